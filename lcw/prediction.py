@@ -29,10 +29,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw import compiled
+from lcw.compiled import PointMassModel
+from lcw.errors import ModelError
 from lcw.impact import RELABEL, ImpactResult
 from lcw.model import Walker
 from lcw.reference import Reference
 from lcw.stance_dynamics import StanceDynamics
+
+BACKENDS = ("auto", "compiled", "pinocchio")
+"""Values of :attr:`PredictorSettings.backend`."""
 
 
 @dataclass(frozen=True)
@@ -48,12 +54,19 @@ class PredictorSettings:
         fall_angle: a predicted torso angle beyond this magnitude (rad from vertical) stops the
             integration and marks the prediction as fallen (the simulator's fall is the torso below the
             hip, |q3| = pi/2).
+        backend: ``"pinocchio"``: the reference implementation, a Python RK4 loop over Pinocchio's RNEA
+            and its derivatives (:mod:`lcw.stance_dynamics`) and :meth:`lcw.model.Walker.impact`;
+            ``"compiled"``: the same arithmetic on the walker's point masses in one Numba call
+            (:mod:`lcw.compiled`, about 50x faster), which must agree with Pinocchio on the walker (checked
+            when the predictor is built, else :class:`lcw.errors.ModelError`); ``"auto"``: compiled when
+            it agrees, else Pinocchio (e.g. a URDF whose links carry rotational inertia).
     """
 
     max_step: float = 0.005
     samples: int = 24
     impact_fd_step: float = 1e-6
     fall_angle: float = 1.52
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         if not (self.max_step > 0 and math.isfinite(self.max_step)):
@@ -64,6 +77,8 @@ class PredictorSettings:
             raise ValueError(f"impact_fd_step must be > 0, got {self.impact_fd_step}")
         if not 0 < self.fall_angle < math.pi:
             raise ValueError(f"fall_angle must be in (0, pi) rad, got {self.fall_angle}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
 
 
 @dataclass(frozen=True)
@@ -126,13 +141,26 @@ class _Grid:
 
 
 class Predictor:
-    """psi and psi+ of eqs. (18)-(19) for a walker (own Pinocchio workspace)."""
+    """psi and psi+ of eqs. (18)-(19) for a walker (own Pinocchio workspace).
+
+    Attributes:
+        backend: ``"compiled"`` or ``"pinocchio"``, the implementation in use (see
+            :attr:`PredictorSettings.backend`).
+        backend_reason: why the compiled backend is not in use (empty when it is).
+    """
 
     def __init__(self, walker: Walker, settings: PredictorSettings | None = None) -> None:
         self.walker = walker
         self.settings = settings or PredictorSettings()
         self.dynamics = StanceDynamics(walker)
         self._a = self.dynamics.unactuated_direction
+        self._pm: PointMassModel | None = None
+        self.backend_reason = "backend 'pinocchio' requested"
+        if self.settings.backend != "pinocchio":
+            self._pm, self.backend_reason = compiled.compiled_model(walker)
+            if self._pm is None and self.settings.backend == "compiled":
+                raise ModelError(f"the compiled prediction backend cannot be used: {self.backend_reason}")
+        self.backend = "compiled" if self._pm is not None else "pinocchio"
 
     def max_samples(self, eta: float) -> int:
         """Largest number of constraint samples of a prediction over a horizon <= eta."""
@@ -163,8 +191,43 @@ class Predictor:
             Ad = np.vstack([Ap, dddq3])
             dtau = D.d_q @ Qd + D.d_dq @ Vd + D.d_ddq @ Ad
             ddq = np.array([acc[0], acc[1], ddq3])
-            sample = (g.t[j], q, dq, ddq, D.tau, dtau, Zp, Vp)
+            sample = (j, q, dq, ddq, D.tau, dtau, Zp, Vp)
         return dx, dS, sample
+
+    def _integrate(
+        self,
+        g: _Grid,
+        x: np.ndarray,
+        S: np.ndarray,
+        h: float,
+        n_steps: int,
+        per_sample: int,
+        include_start: bool,
+    ) -> tuple:
+        """The reference implementation of :func:`lcw.compiled.predict_torso` (same outputs)."""
+        samples = []
+        fell = False
+        for i in range(n_steps):
+            j = 2 * i
+            # constraint samples every per_sample nodes; with include_start also every node of the first
+            # interval (the torque transient right after an impact, where the acceleration is free)
+            want = (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
+            k1x, k1S, smp = self._stage(g, j, x, S, want)
+            if smp is not None:
+                samples.append(smp)
+            k2x, k2S, _ = self._stage(g, j + 1, x + 0.5 * h * k1x, S + 0.5 * h * k1S, False)
+            k3x, k3S, _ = self._stage(g, j + 1, x + 0.5 * h * k2x, S + 0.5 * h * k2S, False)
+            k4x, k4S, _ = self._stage(g, j + 2, x + h * k3x, S + h * k3S, False)
+            x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            S = S + (h / 6.0) * (k1S + 2.0 * k2S + 2.0 * k3S + k4S)
+            if not (np.all(np.isfinite(x)) and abs(x[0]) < self.settings.fall_angle):
+                fell = True
+                break
+        if not fell:
+            samples.append(self._stage(g, 2 * n_steps, x, S, True)[2])
+        cols = list(zip(*samples, strict=True)) if samples else [[]] * 8
+        node = np.array(cols[0], dtype=int)
+        return (x, S, fell, len(samples), node) + tuple(np.array(c) for c in cols[1:])
 
     def predict(
         self,
@@ -195,41 +258,29 @@ class Predictor:
         if initial_sensitivity:
             S[:, n_p:] = np.eye(2)
         n_steps, per_sample = self.steps_for(reference.eta)
-        h = reference.eta / n_steps
-        g = _Grid(reference, n_steps, n_p, n)
-        samples = []
-        fell = False
-        for i in range(n_steps):
-            j = 2 * i
-            # constraint samples every per_sample nodes; with include_start also every node of the first
-            # interval (the torque transient right after an impact, where the acceleration is free)
-            want = (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
-            k1x, k1S, smp = self._stage(g, j, x, S, want)
-            if smp is not None:
-                samples.append(smp)
-            k2x, k2S, _ = self._stage(g, j + 1, x + 0.5 * h * k1x, S + 0.5 * h * k1S, False)
-            k3x, k3S, _ = self._stage(g, j + 1, x + 0.5 * h * k2x, S + 0.5 * h * k2S, False)
-            k4x, k4S, _ = self._stage(g, j + 2, x + h * k3x, S + h * k3S, False)
-            x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            S = S + (h / 6.0) * (k1S + 2.0 * k2S + 2.0 * k3S + k4S)
-            if not (np.all(np.isfinite(x)) and abs(x[0]) < self.settings.fall_angle):
-                fell = True
-                break
+        pm = self._pm
+        if pm is not None:
+            basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
+            out = compiled.predict_torso(
+                pm.mass, pm.lever, pm.g, reference.coefficients, basis, reference.eta, x, S, n_steps,
+                per_sample, include_start, self.settings.fall_angle,
+            )  # fmt: skip
+        else:
+            g = _Grid(reference, n_steps, n_p, n)
+            out = self._integrate(g, x, S, reference.eta / n_steps, n_steps, per_sample, include_start)
+        x, S, fell, _, node, sq, sdq, sddq, stau, sdtau, sZp, sVp = out
         if fell:
             return self._fallen(reference, x, n, n_steps)
-        _, _, smp = self._stage(g, 2 * n_steps, x, S, True)
-        samples.append(smp)
-        z, v = g.z[-1], g.v[-1]
-        q_minus = np.array([z[0], z[1], x[0]])
-        dq_minus = np.array([v[0], v[1], x[1]])
-        impact = self.walker.impact(q_minus, dq_minus)
+        # the last sample is the planned pre-impact instant
+        q_minus = sq[-1].copy()
+        dq_minus = sdq[-1].copy()
+        impact = self.impact(q_minus, dq_minus)
         torso_plus = np.array([impact.q_plus[2], impact.dq_plus[2]])
         # Chain rule through the impact: psi+ depends on (z2, dz2) at the end (through the reference's
         # end parameters, if any) and on psi.
-        d_pre = np.vstack([g.Zp[-1], S[0], g.Vp[-1], S[1]])  # d(q-, dq-)/d directions, (6, n)
+        d_pre = np.vstack([sZp[-1], S[0], sVp[-1], S[1]])  # d(q-, dq-)/d directions, (6, n)
         d_post = self.impact_jacobian(q_minus, dq_minus) @ d_pre  # d(q+, dq+)/d directions, (6, n)
         d_plus = d_post[[2, 5]]
-        st = np.array([s[0] for s in samples])
         return Prediction(
             t_end=reference.t_end,
             q_minus=q_minus,
@@ -240,24 +291,46 @@ class Predictor:
             d_torso_plus=d_plus,
             d_post=d_post,
             impact=impact,
-            sample_t=st,
-            sample_q=np.array([s[1] for s in samples]),
-            sample_dq=np.array([s[2] for s in samples]),
-            sample_ddq=np.array([s[3] for s in samples]),
-            sample_u=np.array([s[4][:2] for s in samples]),
-            sample_du=np.array([s[5][:2] for s in samples]),
-            sample_force=np.array([s[4][3:] for s in samples]),
-            sample_dforce=np.array([s[5][3:] for s in samples]),
-            sample_dz2=np.array([s[6] for s in samples]),
-            sample_dv2=np.array([s[7] for s in samples]),
+            sample_t=np.where(
+                node == 2 * n_steps, reference.t_end, reference.t0 + reference.eta * node / (2 * n_steps)
+            ),
+            sample_q=sq,
+            sample_dq=sdq,
+            sample_ddq=sddq,
+            sample_u=stau[:, :2],
+            sample_du=sdtau[:, :2],
+            sample_force=stau[:, 3:],
+            sample_dforce=sdtau[:, 3:],
+            sample_dz2=sZp,
+            sample_dv2=sVp,
             fell=False,
             rk4_steps=n_steps,
+        )
+
+    def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
+        """The impact map of eqs. (7)-(10) at a pre-impact state (:meth:`lcw.model.Walker.impact`, or its
+        compiled twin :func:`lcw.compiled.impact` on the compiled backend)."""
+        pm = self._pm
+        if pm is None:
+            return self.walker.impact(q, dq)
+        dqe, lam = compiled.impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        return ImpactResult(
+            q_minus=q.copy(),
+            dq_minus=dq.copy(),
+            q_plus=RELABEL @ q,
+            dq_plus=RELABEL @ dqe[:3],
+            dqe_plus=dqe,
+            impulse=lam,
+            trailing_foot_velocity=dqe[3:].copy(),
         )
 
     def impact_jacobian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """d(q+, dq+)/d(q-, dq-) of eqs. (7)-(10), (6, 6): q+ = R q- exactly, the dq+ rows by central
         differences of the impact map."""
         e = self.settings.impact_fd_step
+        pm = self._pm
+        if pm is not None:
+            return compiled.impact_jacobian(pm.mass, pm.lever, pm.swing_foot, q, dq, e)
         J = np.zeros((6, 6))
         J[:3, :3] = RELABEL
         x0 = np.concatenate([q, dq])

@@ -181,12 +181,8 @@ class Reference:
         """d(z2, dz2, ddz2)/dp at the times ts, each (len(ts), 2, n_p)."""
         ts = np.asarray(ts, dtype=float)
         sp, d1, d2 = self._powers_many(np.minimum(ts, self.t_end))
-        B = self.basis
-        Z, V, A = (
-            np.einsum("tk,jkp->tjp", sp, B),
-            np.einsum("tk,jkp->tjp", d1, B),
-            np.einsum("tk,jkp->tjp", d2, B),
-        )
+        B = self.basis  # (2, K, n_p); (t, K) @ (2, K, n_p) -> (2, t, n_p)
+        Z, V, A = ((m @ B).transpose(1, 0, 2) for m in (sp, d1, d2))
         dt = np.maximum(ts - self.t_end, 0.0)[:, None, None]
         return Z + V * dt + 0.5 * A * dt**2, V + A * dt, A
 
@@ -292,13 +288,8 @@ class ReferenceFamily:
         ``previous`` is exactly a member (time consistency) and the residual is at rounding level.
         """
         ts = new.t0 + new.eta * (0.5 - 0.5 * np.cos(np.pi * (np.arange(nodes) + 0.5) / nodes))
-        rows, rhs = [], []
         n = self.dimension
         base = new.with_parameters(np.zeros(new.p.shape[0]))
-        for t in ts:
-            zp, _, _ = new.partials(t)
-            rows.append(zp[:, :n])
-            rhs.append(previous.evaluate(t)[0] - base.evaluate(t)[0])
-        A = np.vstack(rows)
-        b = np.concatenate(rhs)
+        A = new.partials_many(ts)[0][:, :, :n].reshape(-1, n)  # rows (node, leg)
+        b = (previous.evaluate_many(ts)[0] - base.evaluate_many(ts)[0]).reshape(-1)
         return np.linalg.lstsq(A, b, rcond=None)[0]

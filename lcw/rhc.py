@@ -518,10 +518,13 @@ class RHCController:
                 break
             moved = float(np.max(np.abs(accepted[0] - P)))
             e_old = self._error(cur)
+            m_new = self._merit(accepted[1], accepted[0], du)
             P, cur = accepted
             iterates.append((P, cur))
-            if moved < 1e-10 or abs(e_old - self._error(cur)) < 1e-3 * e_old:
-                break  # converged (to the regularized optimum)
+            if moved < 1e-10 or abs(e_old - self._error(cur)) < 1e-3 * e_old or m_cur - m_new < 1e-3 * m_cur:
+                # converged: the step no longer moves P, the torso error, or the regularized objective
+                # (near the regularized optimum the torque-change penalty, not the error, decides)
+                break
         return P, cur, iterates, iterations, status, False
 
     def _decide(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> None:

@@ -3,6 +3,8 @@ forward-sensitivity Jacobian equals finite differences."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -58,15 +60,16 @@ def test_rk4_converges_at_fourth_order(walker, default_gait):
     assert 0.7 * expected < errs[0] / errs[1] < 1.3 * expected
 
 
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
 @pytest.mark.parametrize(
     "family", [ReferenceFamily(), ReferenceFamily(bump_joints=(0,), end_parameters=True)]
 )
-def test_sensitivities_match_finite_differences(walker, default_gait, family, rng):
+def test_sensitivities_match_finite_differences(walker, default_gait, family, backend, rng):
     g = default_gait
     p = rng.normal(0.0, 0.05, family.dimension)
     ref = _reference(g, p, family)
     torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] + 0.05])
-    pr = Predictor(walker)
+    pr = Predictor(walker, PredictorSettings(backend=backend))
     pred = pr.predict(ref, torso, sensitivity=True, initial_sensitivity=True, include_start=True)
     n = family.dimension
     h = 1e-6
@@ -103,9 +106,49 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, rn
         )
 
 
-def test_a_hopeless_torso_is_predicted_to_fall(walker, default_gait):
+@pytest.mark.parametrize("first", [True, False])
+@pytest.mark.parametrize(
+    "family", [ReferenceFamily(), ReferenceFamily(bump_joints=(0, 1), end_parameters=True)]
+)
+def test_compiled_backend_equals_the_pinocchio_reference_implementation(
+    walker, default_gait, family, first, rng
+):
+    """The Numba loop on point masses (lcw.compiled) and the Python loop on Pinocchio give the same
+    prediction, field by field."""
     g = default_gait
-    pred = Predictor(walker).predict(_reference(g, np.zeros(4)), np.array([g.q_plus[2], g.dq_plus[2] + 5.0]))
+    a0 = None if first else np.array([1.5, -2.0])  # rad/s^2: a later decision continues an acceleration
+    ref = family.build(
+        0.1, g.step_time - 0.1, g.q_plus[:2], g.dq_plus[:2], a0, g.z2_final, g.dz2_final,
+        rng.normal(0.0, 0.05, family.dimension),
+    )  # fmt: skip
+    torso = np.array([g.q_plus[2] - 0.02, g.dq_plus[2] + 0.1])
+    preds = {}
+    for backend in ("compiled", "pinocchio"):
+        pr = Predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
+        assert pr.backend == backend
+        preds[backend] = pr.predict(ref, torso, initial_sensitivity=True, include_start=first)
+    fast, slow = preds["compiled"], preds["pinocchio"]
+    assert fast.rk4_steps == slow.rk4_steps and not fast.fell and not slow.fell
+    for f in dataclasses.fields(slow):
+        a, b = getattr(fast, f.name), getattr(slow, f.name)
+        if not isinstance(b, np.ndarray):
+            continue
+        assert a.shape == b.shape, f.name
+        # d_post and d_torso_plus (rows of d_post) go through central differences (step 1e-6) of the
+        # impact map: their round-off (~1e-16 / 1e-6 relative) is the only difference there
+        tol = 1e-7 if f.name in ("d_post", "d_torso_plus") else 1e-9
+        np.testing.assert_allclose(a, b, rtol=tol, atol=tol, err_msg=f.name)
+    for name in ("dqe_plus", "impulse", "trailing_foot_velocity", "dq_plus"):
+        np.testing.assert_allclose(
+            getattr(fast.impact, name), getattr(slow.impact, name), rtol=1e-10, atol=1e-12
+        )
+
+
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+def test_a_hopeless_torso_is_predicted_to_fall(walker, default_gait, backend):
+    g = default_gait
+    pr = Predictor(walker, PredictorSettings(backend=backend))
+    pred = pr.predict(_reference(g, np.zeros(4)), np.array([g.q_plus[2], g.dq_plus[2] + 5.0]))
     assert pred.fell
     assert pred.impact is None
 
