@@ -181,14 +181,50 @@ def _unactuated_row(
 
 
 @njit(cache=True)
+def _unactuated_partials(
+    mass: np.ndarray, lever: np.ndarray, g: float, sc: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
+    F: np.ndarray,
+) -> None:  # fmt: skip
+    """Partials of the unactuated row ``F = a^T (M ddq + N + G)`` (a = (1, 1, 1)) in q, dq, ddq (3 each):
+    the sums over rows 0-2 of :func:`_rows`'s derivatives, without the other rows. With
+    ``P_i = sum_k L[i, k] e'(q_k)``, F = sum_i m_i P_i . w_i and
+    ``dF/dq_j = sum_i m_i (P_i . da_i/dq_j - L[i, j] e(q_j) . w_i)``, ``dF/ddq_j = sum_i m_i P_i . da_i/ddq_j``,
+    ``dF/dddq_j = sum_i m_i L[i, j] P_i . e'(q_j)``; into the rows of F (3, 3): q, dq, ddq."""
+    s = sc[0]
+    c = sc[1]
+    F[:, :] = 0.0
+    for i in range(mass.shape[0]):
+        mi = mass[i]
+        wx = 0.0
+        wy = g
+        Px = 0.0
+        Py = 0.0
+        for k in range(3):
+            Lk = lever[i, k]
+            wx += Lk * (c[k] * ddq[k] - s[k] * dq[k] * dq[k])
+            wy += Lk * (-s[k] * ddq[k] - c[k] * dq[k] * dq[k])
+            Px += Lk * c[k]
+            Py -= Lk * s[k]
+        for j in range(3):
+            Lj = lever[i, j]
+            if Lj == 0.0:
+                continue
+            aqx = Lj * (-s[j] * ddq[j] - c[j] * dq[j] * dq[j])
+            aqy = Lj * (-c[j] * ddq[j] + s[j] * dq[j] * dq[j])
+            F[0, j] += mi * (Px * aqx + Py * aqy - Lj * (s[j] * wx + c[j] * wy))
+            F[1, j] += mi * (-2.0 * Lj * dq[j]) * (Px * s[j] + Py * c[j])
+            F[2, j] += mi * Lj * (Px * c[j] - Py * s[j])
+
+
+@njit(cache=True)
 def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS):  # noqa: ANN001, ANN201
     """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``Predictor._stage``).
 
-    ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos); returns (dq3, ddq3), writes the
+    ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos, F partials); returns (dq3, ddq3), writes the
     sensitivity rates into ``dS`` (2, n) and, if ``want``, leaves the planned (q, dq, ddq), the 5 rows and
     their derivatives along the n directions (dtau) in ``w``. A posture with the torso folded beyond the
     hip line (no finite torso acceleration) gives NaN."""
-    q, dq, ddq, tau, Dq, Dv, Da, dtau, sc = w
+    q, dq, ddq, tau, Dq, Dv, Da, dtau, sc, F = w
     n = S.shape[1]
     q[0] = z[0]
     q[1] = z[1]
@@ -208,16 +244,12 @@ def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS):  # noqa: A
         return np.nan, np.nan
     ddq3 = -f0 / slope
     ddq[2] = ddq3
-    _rows(mass, lever, g, sc, dq, ddq, tau, Dq, Dv, Da, True)
-    Fq0 = Dq[0, 0] + Dq[1, 0] + Dq[2, 0]
-    Fq1 = Dq[0, 1] + Dq[1, 1] + Dq[2, 1]
-    Fq2 = Dq[0, 2] + Dq[1, 2] + Dq[2, 2]
-    Fv0 = Dv[0, 0] + Dv[1, 0] + Dv[2, 0]
-    Fv1 = Dv[0, 1] + Dv[1, 1] + Dv[2, 1]
-    Fv2 = Dv[0, 2] + Dv[1, 2] + Dv[2, 2]
-    Fa0 = Da[0, 0] + Da[1, 0] + Da[2, 0]
-    Fa1 = Da[0, 1] + Da[1, 1] + Da[2, 1]
-    Fa2 = Da[0, 2] + Da[1, 2] + Da[2, 2]
+    _unactuated_partials(mass, lever, g, sc, dq, ddq, F)
+    Fq0, Fq1, Fq2 = F[0, 0], F[0, 1], F[0, 2]
+    Fv0, Fv1, Fv2 = F[1, 0], F[1, 1], F[1, 2]
+    Fa0, Fa1, Fa2 = F[2, 0], F[2, 1], F[2, 2]
+    if want:
+        _rows(mass, lever, g, sc, dq, ddq, tau, Dq, Dv, Da, True)
     for d in range(n):
         dS[0, d] = S[1, d]
         dS[1, d] = -(
@@ -310,7 +342,7 @@ def predict_torso(
     sZp = np.zeros((cap, 2, n))
     sVp = np.zeros((cap, 2, n))
     w = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)),
-         np.zeros((5, 3)), np.zeros((5, n)), np.zeros((2, 3)))  # fmt: skip
+         np.zeros((5, 3)), np.zeros((5, n)), np.zeros((2, 3)), np.zeros((3, 3)))  # fmt: skip
     # the reference at three nodes: the step's start, middle and end (z, v, acc, Zp, Vp, Ap each)
     ref = [(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((2, n)), np.zeros((2, n)), np.zeros((2, n)))
            for _ in range(3)]  # fmt: skip

@@ -186,6 +186,20 @@ class Reference:
         dt = np.maximum(ts - self.t_end, 0.0)[:, None, None]
         return Z + V * dt + 0.5 * A * dt**2, V + A * dt, A
 
+    def coefficients_on(self, t0: float, eta: float) -> np.ndarray:
+        """The coefficients (2, DEGREE+1) of this polynomial in ``s' = (t - t0) / eta`` (no continuation past
+        t_end: the caller's interval is inside this reference's). With ``s = alpha + beta s'``,
+        ``alpha = (t0 - self.t0) / self.eta`` and ``beta = eta / self.eta``,
+        ``s^k = sum_j C(k, j) alpha^(k-j) beta^j s'^j``."""
+        alpha = (t0 - self.t0) / self.eta
+        beta = eta / self.eta
+        K = DEGREE + 1
+        T = np.zeros((K, K))  # T[k, j]: coefficient of s'^j in s^k
+        for k in range(K):
+            for j in range(k + 1):
+                T[k, j] = math.comb(k, j) * alpha ** (k - j) * beta**j
+        return self.coefficients @ T
+
     def with_parameters(self, p: np.ndarray) -> Reference:
         """The member of the same family with parameter p."""
         p = np.asarray(p, dtype=float)
@@ -281,15 +295,17 @@ class ReferenceFamily:
             raise ValueError(f"p must have shape ({n},), got {p_arr.shape}")
         return Reference(t0, eta, coeffs + basis @ p_arr, basis, p_arr)
 
-    def represent(self, previous: Reference, new: Reference, nodes: int = 2 * (DEGREE + 1)) -> np.ndarray:
-        """The p of ``new``'s family member closest (least squares on z2 over the new horizon) to ``previous``.
+    def represent(self, previous: Reference, new: Reference) -> np.ndarray:
+        """The p of ``new``'s family member closest to ``previous`` over the new horizon.
 
-        With the state and acceleration of ``new`` taken from ``previous`` at ``new.t0`` and the same end,
-        ``previous`` is exactly a member (time consistency) and the residual is at rounding level.
+        ``previous`` on [new.t0, new.t_end] is the polynomial ``previous.coefficients`` re-expanded in the new
+        normalized time (``s_old = alpha + beta s_new``, :meth:`Reference.coefficients_on`); p is the least-
+        squares solution of ``basis p = that - new's base`` over the polynomial coefficients. With the state
+        and acceleration of ``new`` taken from ``previous`` at ``new.t0`` and the same end, ``previous`` is
+        exactly a member (time consistency) and the residual is at rounding level.
         """
-        ts = new.t0 + new.eta * (0.5 - 0.5 * np.cos(np.pi * (np.arange(nodes) + 0.5) / nodes))
         n = self.dimension
-        base = new.with_parameters(np.zeros(new.p.shape[0]))
-        A = new.partials_many(ts)[0][:, :, :n].reshape(-1, n)  # rows (node, leg)
-        b = (previous.evaluate_many(ts)[0] - base.evaluate_many(ts)[0]).reshape(-1)
-        return np.linalg.lstsq(A, b, rcond=None)[0]
+        base = new.coefficients - new.basis @ new.p  # the member with p = 0
+        target = previous.coefficients_on(new.t0, new.eta)
+        A = new.basis[:, :, :n].reshape(-1, n)  # rows (leg, power)
+        return np.linalg.lstsq(A, (target - base).reshape(-1), rcond=None)[0]

@@ -153,3 +153,14 @@ def test_after_the_planned_impact_the_reference_keeps_its_end_acceleration(rng):
     ts = np.array([ref.t0, ref.t_end, ref.t_end + 0.2])
     np.testing.assert_allclose(ref.evaluate_many(ts)[0][2], ref.evaluate(ref.t_end + 0.2)[0], atol=1e-12)
     np.testing.assert_allclose(ref.partials_many(ts)[1][2], ref.partials(ref.t_end + 0.2)[1], atol=1e-9)
+
+
+def test_coefficients_on_a_sub_interval_describe_the_same_polynomial(rng):
+    fam = ReferenceFamily()
+    t0, eta, z0, v0, _, zf, vf, p = _random_case(rng, fam, False)
+    ref = fam.build(t0, eta, z0, v0, None, zf, vf, p)
+    t1, eta1 = t0 + 0.3 * eta, 0.6 * eta
+    c = ref.coefficients_on(t1, eta1)
+    for t in t1 + eta1 * np.linspace(0.0, 1.0, 7):
+        s = (t - t1) / eta1
+        np.testing.assert_allclose(c @ s ** np.arange(c.shape[1]), ref.evaluate(t)[0], rtol=1e-12, atol=1e-12)
