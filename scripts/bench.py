@@ -8,9 +8,12 @@
 - decision_time_median_s / _p95_s: wall time of one RHC decision (prediction + linearization + QP);
 - nonlinear_vs_qp_time_ratio: eq. (20) solved by scipy's SLSQP on the nonlinear prediction (the same
   objective, bounds and sampled torque/contact constraints; gradients from the prediction's sensitivities,
-  and a variant with scipy's own finite differences) on the decision states of the walk, stopped as soon as
-  it is as accurate as the RHC's decision, over the RHC decision time; with the accuracy of both;
+  and a variant with scipy's own finite differences, both from P = 0, and a third started from the P the
+  RHC's decision starts from) on the decision states of the walk, stopped as soon as it is as accurate as
+  the RHC's decision, over the RHC decision time; with the accuracy of both;
 - model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.closed_form), us per call;
+- prediction: one torso prediction psi+ with sensitivities (eqs. 18-19, lcw.prediction) over a whole step,
+  on the compiled backend (lcw.compiled) against the Pinocchio reference implementation, us per call;
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
@@ -77,6 +80,28 @@ def model_call_costs(walker, repeat: int = 3, number: int = 2000) -> list[dict]:
     return rows
 
 
+def prediction_costs(walker, repeat: int = 5) -> list[dict]:
+    """One prediction over a whole step (first decision, n_p = 4 sensitivities), per backend."""
+    from lcw.gait import design_gait
+    from lcw.prediction import Predictor, PredictorSettings
+    from lcw.reference import ReferenceFamily
+
+    gait = design_gait(walker)
+    p = np.array([0.02, -0.03, 0.2, -0.1])
+    a0 = np.array([1.0, -2.0])
+    ref = ReferenceFamily().build(
+        0.0, gait.step_time, gait.q_plus[:2], gait.dq_plus[:2], a0, gait.z2_final, gait.dz2_final, p
+    )
+    torso = np.array([gait.q_plus[2] + 0.01, gait.dq_plus[2] - 0.05])
+    rows = []
+    for backend, calls in (("compiled", 200), ("pinocchio", 10)):
+        pr = Predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
+        pr.predict(ref, torso)  # compile / warm up
+        t = min(timeit.repeat(lambda pr=pr: pr.predict(ref, torso), repeat=repeat, number=calls)) / calls
+        rows.append({"backend": backend, "rk4_steps": pr.steps_for(ref.eta)[0], "us_per_call": 1e6 * t})
+    return rows
+
+
 # ---------------------------------------------------------------------- RHC decision capture
 class CapturingController:
     """Wraps the RHC and records the inputs of every decision (for the nonlinear re-solve)."""
@@ -86,9 +111,21 @@ class CapturingController:
         self.states: list[dict] = []
         self._t_k = 0.0
 
+    def _start_guess(self, t, q, dq, a0, first: bool) -> np.ndarray:
+        """The P the RHC's decision starts from (the plan in force in the new family, lcw.rhc)."""
+        ctrl = self.inner
+        eta = self._t_k + ctrl.t_f - t
+        if eta <= 1e-9:
+            return np.zeros(ctrl.horizon.dimension)
+        base = ctrl.family.build(t, eta, q[:2], dq[:2], a0, ctrl.gait.z2_final, ctrl.gait.dz2_final)
+        return ctrl._warm_start(base, first)
+
     def start_step(self, t, q, dq) -> None:  # noqa: D102
         self._t_k = t
-        self.states.append({"t": t, "t_k": t, "q": q.copy(), "dq": dq.copy(), "first": True, "a0": None})
+        P0 = self._start_guess(t, q, dq, None, True)
+        self.states.append(
+            {"t": t, "t_k": t, "q": q.copy(), "dq": dq.copy(), "first": True, "a0": None, "P0": P0}
+        )
         self.inner.start_step(t, q, dq)
 
     def next_update(self, t):  # noqa: D102
@@ -97,8 +134,9 @@ class CapturingController:
     def update(self, t, q, dq) -> None:  # noqa: D102
         ref = self.inner.reference
         a0 = None if ref is None else np.asarray(ref.evaluate(t)[2], dtype=float).copy()
+        P0 = self._start_guess(t, q, dq, a0, False)
         self.states.append(
-            {"t": t, "t_k": self._t_k, "q": q.copy(), "dq": dq.copy(), "first": False, "a0": a0}
+            {"t": t, "t_k": self._t_k, "q": q.copy(), "dq": dq.copy(), "first": False, "a0": a0, "P0": P0}
         )
         self.inner.update(t, q, dq)
 
@@ -106,10 +144,14 @@ class CapturingController:
         return self.inner.torque(t, q, dq)
 
 
-def nonlinear_decision(ctrl, state: dict, target_error: float, use_gradient: bool) -> dict:
+def nonlinear_decision(
+    ctrl, state: dict, target_error: float, use_gradient: bool, warm: bool = False
+) -> dict:
     """Solve eq. (20) at one decision state with SLSQP on the nonlinear (horizon) prediction of the RHC:
-    the same objective (weighted torso error after the horizon's last impact, plus the RHC's regularization),
-    bounds on P and sampled torque and contact constraints; started from P = 0."""
+    the same objective (weighted torso error after the horizon's last impact, plus the RHC's regularization;
+    not the RHC's torque-change penalty, which only makes the RHC's problem harder), bounds on P and sampled
+    torque and contact constraints; started from P = 0, or (``warm``) from the P the RHC's decision started
+    from (the plan in force)."""
     from scipy.optimize import minimize
 
     s = ctrl.settings
@@ -193,7 +235,7 @@ def nonlinear_decision(ctrl, state: dict, target_error: float, use_gradient: boo
     constraint = {"type": "ineq", "fun": cons}
     if use_gradient:
         constraint["jac"] = cons_jac
-    P0 = np.zeros(n)
+    P0 = np.array(state["P0"], dtype=float) if warm else np.zeros(n)
     best["error"] = err(pred(P0))
     t0 = time.perf_counter()
     nfev = 0
@@ -354,6 +396,16 @@ def main(argv: list[str] | None = None) -> int:
     for r in calls:
         print(f"| {r['call']} | {r['pinocchio_us']:.1f} | {r['closed_form_us']:.1f} | {r['ratio']:.2f} |")
 
+    preds = prediction_costs(walker)
+    report["prediction_calls"] = preds
+    print(
+        "\none prediction psi+ with 4 sensitivities over a 0.8 s step:\n| backend | RK4 steps | us per call |"
+    )
+    print("|---|---|---|")
+    for r in preds:
+        print(f"| {r['backend']} | {r['rk4_steps']} | {r['us_per_call']:.0f} |")
+    print(f"  compiled / Pinocchio: {preds[1]['us_per_call'] / preds[0]['us_per_call']:.0f}x faster")
+
     print(f"\nHZD walk, {args.steps} steps ...", flush=True)
     report["hzd_walk"] = hzd_walk(walker, args.steps)
     print(f"  {report['hzd_walk']}")
@@ -384,9 +436,12 @@ def main(argv: list[str] | None = None) -> int:
             "rhc_time_s": d.wall_time,
             "rhc_error": d.predicted_error,
         }
-        for grad in (True, False):
-            r = nonlinear_decision(ctrl, st, target, grad)
-            key = "slsqp_grad" if grad else "slsqp_fd"
+        for key, grad, warm in (
+            ("slsqp_grad", True, False),
+            ("slsqp_fd", False, False),
+            ("slsqp_warm", True, True),
+        ):
+            r = nonlinear_decision(ctrl, st, target, grad, warm)
             row.update(
                 {
                     f"{key}_time_s": r["wall_time_s"],
@@ -397,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(row)
     rhc_t = np.array([r["rhc_time_s"] for r in rows])
     nl = {}
-    for key in ("slsqp_grad", "slsqp_fd"):
+    for key in ("slsqp_grad", "slsqp_fd", "slsqp_warm"):
         t = np.array([r[f"{key}_time_s"] for r in rows])
         nl[key] = {
             "time_median_s": float(np.median(t)),
@@ -417,7 +472,11 @@ def main(argv: list[str] | None = None) -> int:
         f"  RHC decision median {1e3 * np.median(rhc_t):.2f} ms, predicted error median "
         f"{report['nonlinear_vs_qp']['rhc_error_median']:.2e}"
     )
-    for key, label in (("slsqp_grad", "SLSQP, sensitivities"), ("slsqp_fd", "SLSQP, finite differences")):
+    for key, label in (
+        ("slsqp_grad", "SLSQP, sensitivities"),
+        ("slsqp_fd", "SLSQP, finite differences"),
+        ("slsqp_warm", "SLSQP, sensitivities, from the RHC's start"),
+    ):
         v = nl[key]
         print(
             f"  {label}: median {1e3 * v['time_median_s']:.2f} ms, ratio {v['ratio_of_medians']:.1f}, "
