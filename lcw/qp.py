@@ -21,6 +21,17 @@ normalization it made ProxQP report spurious infeasibility on narrow feasible se
 problems). Rows that do not depend on x at all are dropped from the solve (bounds relaxed): no decision
 can change them; the caller checks them on the nonlinear prediction.
 
+Polishing (``polish``, on by default without soft rows): ProxQP first solves to a loose tolerance
+(``polish_eps``), which it reaches in few iterations; the rows its duals mark active are then taken as
+equalities and the KKT system of that equality-constrained least-squares problem is solved directly; while
+a row is violated (the most violated one is added) or a multiplier has the wrong sign (it is dropped), the
+active set is corrected and the system solved again (at most 2 n + 10 times). The result is accepted only if
+it satisfies every KKT condition of the original problem (stationarity, all rows within their bounds,
+multipliers of the right sign, to 1e-9 relative): the exact optimum of a convex QP. Otherwise ProxQP solves
+again to ``eps_abs``. On ill-conditioned problems
+(the 2-step horizon: 11 unknowns, Hessian condition 1e10) ProxQP alone at 1e-9 can take thousands of
+iterations (1.3 s measured); polishing answers the same problem in milliseconds.
+
 Soft rows: with ``soft_weight`` set, the rows marked soft may be violated by a slack ``sigma >= 0`` (in the
 rows' units), penalized by ``soft_weight sigma^2``: the QP is then always feasible and returns the
 least-violating plan when the constraints cannot all be met; :attr:`QPResult.max_violation` reports it.
@@ -49,6 +60,7 @@ class QPResult:
         max_violation: largest violation ``max(l - Cx, Cx - u, 0)`` over the rows that depend on x, in the
             rows' own units.
         slack: the slack sigma (0 without soft rows).
+        polished: the solution is the polished one (exact KKT point of the guessed active set).
     """
 
     x: np.ndarray
@@ -58,6 +70,7 @@ class QPResult:
     objective: float
     max_violation: float
     slack: float
+    polished: bool = False
 
 
 class LeastSquaresQP:
@@ -75,6 +88,8 @@ class LeastSquaresQP:
             its equality-constrained initial guess. Off by default: each Gauss-Newton step is a new
             linearization, and warm starts from the previous one occasionally sent ProxQP into ~10^5 inner
             iterations (18 s for one 4-variable QP) or a spurious infeasibility; cold solves take < 1 ms.
+        polish: solve to ``polish_eps`` first and polish (module doc); only without soft rows.
+        polish_eps: ProxSuite absolute tolerance of the solve before polishing.
     """
 
     def __init__(
@@ -86,6 +101,8 @@ class LeastSquaresQP:
         soft_weight: float | None = None,
         column_scaling: bool = False,
         warm_start: bool = False,
+        polish: bool = True,
+        polish_eps: float = 1e-6,
     ) -> None:
         if n < 1 or n_in < 0:
             raise ControllerError(f"QP needs n >= 1 unknowns and n_in >= 0 rows, got n = {n}, n_in = {n_in}")
@@ -96,6 +113,10 @@ class LeastSquaresQP:
         self.soft_weight = soft_weight
         self.column_scaling = column_scaling
         self.warm_start = warm_start
+        self.polish = polish and soft_weight is None
+        self.polish_eps = polish_eps
+        self.eps_abs = eps_abs
+        self.polished = 0
         n_var = n + (1 if soft_weight is not None else 0)
         n_rows = 2 * n_in + 1 if soft_weight is not None else n_in
         self._qp = proxsuite.proxqp.dense.QP(n_var, 0, n_rows)
@@ -145,15 +166,64 @@ class LeastSquaresQP:
         H = 0.5 * (H + H.T)
         g = Aw.T @ b
         soft_mask = np.zeros(m, bool) if soft is None else np.asarray(soft, bool).reshape(m)
+        polished = None
+        self.solves += 1
+        if self.polish:
+            # loose solve, Jacobi-scaled first: ill-conditioned problems converge there in few iterations
+            # (a spurious infeasibility of that scaling only costs the fallback)
+            info, y, d = self._proxqp(H, g, C, lower, upper, soft_mask, self.polish_eps, True)
+            if info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(y)):
+                polished = self._polish(H, g, C, lower, upper, d * y[:n], np.array(self._qp.results.z))
+        if polished is not None:
+            x, ok, status, slack, finite = polished, True, "PROXQP_SOLVED", 0.0, True
+            self.polished += 1
+            iterations = int(self._qp.results.info.iter)
+        else:
+            info, y, d = self._proxqp(H, g, C, lower, upper, soft_mask, self.eps_abs)
+            status = str(info.status).split(".")[-1]
+            x = d * y[:n]
+            slack = float(y[n]) if self.soft_weight is not None else 0.0
+            finite = bool(np.all(np.isfinite(y)))
+            ok = info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and finite
+            iterations = int(info.iter)
+        if not ok:
+            self.failures += 1
+        kept = np.linalg.norm(C, axis=1) > 1e-9 * max(
+            1.0, float(np.max(np.linalg.norm(C, axis=1))) if m else 1.0
+        )
+        if finite:
+            cx = C @ x
+            viol = float(np.max(np.concatenate([(lower - cx)[kept], (cx - upper)[kept], [0.0]])))
+            obj = float(np.sum(w * (A @ x - b) ** 2) + np.sum(reg * x**2))
+        else:
+            viol, obj = np.inf, np.inf
+        return QPResult(x, ok, status, iterations, obj, viol, slack, polished is not None)
+
+    def _proxqp(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        C: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        soft_mask: np.ndarray,
+        eps_abs: float,
+        column_scaling: bool | None = None,
+    ) -> tuple:
+        """ProxQP on the problem, with the retries of the module doc, starting with ``column_scaling``
+        (default: the object's); returns (info, solution y, column scale d) with x = d y."""
         qp = self._qp
+        qp.settings.eps_abs = eps_abs
         solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         guess = proxsuite.proxqp.InitialGuess
-        attempts = [(self.column_scaling, self.warm_start)]
+        first = self.column_scaling if column_scaling is None else column_scaling
+        attempts = [(first, self.warm_start)]
         if self.warm_start:
-            attempts.append((self.column_scaling, False))
-        attempts.append((not self.column_scaling, False))
+            attempts.append((first, False))
+        attempts.append((not first, False))
+        d = np.ones(self.n)
         for k, (column_scaling, warm) in enumerate(attempts):
-            Hq, gq, Cq, lq, uq, d, flat = self._scaled(H, g, C, lower, upper, soft_mask, column_scaling)
+            Hq, gq, Cq, lq, uq, d, _ = self._scaled(H, g, C, lower, upper, soft_mask, column_scaling)
             if not self._initialized:
                 qp.init(Hq, gq, None, None, Cq, lq, uq)
                 self._initialized = True
@@ -165,29 +235,73 @@ class LeastSquaresQP:
                 )
                 qp.update(Hq, gq, None, None, Cq, lq, uq, update_preconditioner=True)
             qp.solve()
-            if k == 0:
-                self.solves += 1
-            else:
+            if k > 0:
                 self.retries += 1
             if qp.results.info.status == solved:
                 break
-        info = qp.results.info
-        status = str(info.status).split(".")[-1]
-        y = np.array(qp.results.x, dtype=float)
-        x = d * y[:n]
-        slack = float(y[n]) if self.soft_weight is not None else 0.0
-        finite = bool(np.all(np.isfinite(y)))
-        ok = info.status == solved and finite
-        if not ok:
-            self.failures += 1
-        kept = ~flat
-        if finite:
-            cx = C @ x
-            viol = float(np.max(np.concatenate([(lower - cx)[kept], (cx - upper)[kept], [0.0]])))
-            obj = float(np.sum(w * (A @ x - b) ** 2) + np.sum(reg * x**2))
-        else:
-            viol, obj = np.inf, np.inf
-        return QPResult(x, ok, status, int(info.iter), obj, viol, slack)
+        return qp.results.info, np.array(qp.results.x, dtype=float), d
+
+    def _polish(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        C: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        x0: np.ndarray,
+        z: np.ndarray,
+    ) -> np.ndarray | None:
+        """The exact KKT point for the active set of a loose solution x0 with row duals z (> 0 at an upper
+        bound, < 0 at a lower one; any positive row scaling keeps the signs), if it is the optimum of the
+        whole problem (module doc), else None. Minimizes ``x^T H x - 2 g^T x`` s.t. lower <= C x <= upper."""
+        n = self.n
+        norms = np.linalg.norm(C, axis=1)
+        live = norms > 1e-9 * max(1.0, float(np.max(norms)) if norms.size else 1.0)
+        inv = 1.0 / np.where(live, norms, 1.0)
+        Cn = C * inv[:, None]  # unit rows: violations in the unknowns' units
+        lo_n, up_n = lower * inv, upper * inv
+        equal = live & np.isfinite(up_n) & np.isfinite(lo_n) & (up_n - lo_n <= 1e-12 * (1.0 + np.abs(up_n)))
+        cx = Cn @ x0
+        near = 1e-4 * (1.0 + np.abs(x0).max())
+        dual = 1e-9 * max(1.0, float(np.abs(z).max()) if z.size else 1.0)
+        side = np.zeros(C.shape[0], int)  # +1: at the upper bound, -1: at the lower bound
+        side[live & (z > dual) & (up_n - cx < near)] = 1
+        side[live & (z < -dual) & (cx - lo_n < near)] = -1
+        side[equal] = 1
+        scale = max(1.0, float(np.abs(2.0 * g).max()), float(np.abs(2.0 * H).max()))
+        tol = 1e-9
+        for _ in range(2 * n + 10):  # active-set corrections of ProxQP's guess
+            act = np.flatnonzero(side)
+            if act.size > n:
+                return None
+            E = Cn[act]
+            e = np.where(side[act] > 0, up_n[act], lo_n[act])
+            k = act.size
+            K = np.zeros((n + k, n + k))
+            K[:n, :n] = 2.0 * H
+            K[:n, n:] = E.T
+            K[n:, :n] = E
+            try:
+                sol = np.linalg.solve(K, np.concatenate([2.0 * g, e]))
+            except np.linalg.LinAlgError:
+                return None
+            x, nu = sol[:n], sol[n:]
+            if not np.all(np.isfinite(sol)):
+                return None
+            # min f s.t. rows: grad f + E^T nu = 0 with nu >= 0 at an upper bound, <= 0 at a lower bound
+            wrong = np.where(equal[act], 0.0, side[act] * nu)
+            cxn = Cn @ x
+            excess = np.where(live & (side == 0), np.maximum(lo_n - cxn, cxn - up_n), -np.inf)
+            worst = int(np.argmax(excess)) if excess.size else 0
+            xtol = tol * (1.0 + np.abs(x).max())
+            if excess.size and excess[worst] > xtol:
+                side[worst] = 1 if cxn[worst] > up_n[worst] else -1  # add the most violated row
+            elif wrong.size and wrong.min() < -tol * scale:
+                side[act[int(np.argmin(wrong))]] = 0  # drop the multiplier of the wrong sign
+            else:
+                stationary = np.abs(2.0 * H @ x - 2.0 * g + E.T @ nu).max(initial=0.0) <= tol * scale
+                return x if stationary else None
+        return None
 
     def _scaled(
         self,

@@ -413,7 +413,29 @@ class RHCController:
                 rows.append(np.zeros((pad, n)))
                 lo.append(-np.ones(pad))
                 up.append(np.ones(pad))
-        return np.vstack(rows), np.concatenate(lo), np.concatenate(up)
+        C, lo_c, up_c = np.vstack(rows), np.concatenate(lo), np.concatenate(up)
+        return (*self._drop_redundant(C, lo_c, up_c, lo_p, up_p, n),)
+
+    @staticmethod
+    def _drop_redundant(
+        C: np.ndarray, lo: np.ndarray, up: np.ndarray, lo_p: np.ndarray, up_p: np.ndarray, n: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Replace the sample rows (after the first n, the box rows lo_p <= P <= up_p) that no P in the box
+        can violate by empty rows (0 in [-1, 1]): the same feasible set, a much smaller problem for ProxQP
+        (most torque and contact rows are far from their bounds within one trust region)."""
+        D = C[n:]
+        hi = np.maximum(D * lo_p, D * up_p).sum(axis=1)  # max of D P over the box
+        low = np.minimum(D * lo_p, D * up_p).sum(axis=1)
+        slack = 1e-9 * (1.0 + np.abs(D).sum(axis=1))
+        redundant = (low >= lo[n:] + slack) & (hi <= up[n:] - slack)
+        if np.any(redundant):
+            C = C.copy()
+            lo, up = lo.copy(), up.copy()
+            idx = n + np.flatnonzero(redundant)
+            C[idx] = 0.0
+            lo[idx] = -1.0
+            up[idx] = 1.0
+        return C, lo, up
 
     def _linear_guess(self, torso: np.ndarray) -> np.ndarray:
         """P of the first decision from the linearization on the designed orbit (computed once):

@@ -120,3 +120,52 @@ def test_bad_arguments():
     qp = LeastSquaresQP(2, 1)
     with pytest.raises(ValueError, match="lower bound"):
         qp.solve(np.eye(2), np.ones(2), np.ones(2), 0.0, np.ones((1, 2)), np.array([1.0]), np.array([0.0]))
+
+
+@pytest.mark.parametrize("conditioning", [1.0, 1e-5])
+def test_polished_solution_is_the_exact_optimum(rng, conditioning):
+    """Polishing returns the KKT point of the true active set: the enumerated optimum to rounding, also on
+    an ill-conditioned Hessian (eigenvalues spread over 1e10, as with the 2-step horizon). A degenerate
+    optimum (more rows at their bounds than unknowns) is left to ProxQP's tight solve."""
+    n, k = 4, 6
+    qp = LeastSquaresQP(n, k)
+    f_opt = []
+    for _ in range(8):
+        A, b, w, reg, C = _problem(rng, n=n, k=k)
+        A = A * np.array([1.0, conditioning, 1.0, conditioning])
+        reg = np.full(n, 1e-10)
+        stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
+        x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
+        x_feasible = x_free + rng.normal(0.0, 0.5, n)
+        lo = C @ x_feasible - rng.uniform(0.0, 0.3, k)
+        up = C @ x_feasible + rng.uniform(0.0, 0.3, k)
+        best = _active_set_optimum(A, b, w, reg, C, lo, up)
+        res = qp.solve(A, b, w, reg, C, lo, up)
+        assert res.ok
+        scale = 1 + np.abs(best).max()
+        if res.polished:
+            np.testing.assert_allclose(res.x, best, rtol=1e-8, atol=1e-9 * scale)
+            assert res.max_violation <= 1e-9 * scale
+            f_opt.append(res.objective == pytest.approx(_objective(A, b, w, reg)(best), rel=1e-10))
+        else:  # ProxQP to eps_abs = 1e-9
+            np.testing.assert_allclose(res.x, best, rtol=1e-4, atol=1e-5 * scale)
+    assert qp.polished >= 6 and all(f_opt)
+
+
+def test_a_wrong_active_set_guess_is_corrected_or_refused(rng):
+    """_polish starts from any guess: from an empty guess with the optimum on two rows it adds them; it
+    never returns a point that violates a row."""
+    n, k = 4, 6
+    qp = LeastSquaresQP(n, k)
+    A, b, w, reg, C = _problem(rng, n=n, k=k)
+    x_free = np.linalg.lstsq(A * np.sqrt(w)[:, None], b * np.sqrt(w), rcond=None)[0]
+    lo = np.full(k, -np.inf)
+    up = C @ x_free - 0.2  # every row cuts the unconstrained optimum off
+    Aw = A * w[:, None]
+    H = Aw.T @ A + np.diag(reg)
+    g = Aw.T @ b
+    x = qp._polish(H, g, C, lo, up, x_free, np.zeros(k))
+    best = _active_set_optimum(A, b, w, reg, C, lo, up)
+    if x is not None:
+        np.testing.assert_allclose(x, best, rtol=1e-8, atol=1e-9)
+    assert x is None or np.all(C @ x <= up + 1e-9)
