@@ -344,66 +344,74 @@ def predict_torso(
     w = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)),
          np.zeros((5, 3)), np.zeros((5, n)), np.zeros((2, 3)), np.zeros((3, 3)))  # fmt: skip
     # the reference at three nodes: the step's start, middle and end (z, v, acc, Zp, Vp, Ap each)
-    ref = [(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((2, n)), np.zeros((2, n)), np.zeros((2, n)))
-           for _ in range(3)]  # fmt: skip
+    Rz, Rv, Ra = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+    RZp, RVp, RAp = np.zeros((3, 2, n)), np.zeros((3, 2, n)), np.zeros((3, 2, n))
     x = x0.copy()
     S = S0.copy()
     xs = np.empty(2)
     Ss = np.empty((2, n))
-    k1, k2, k3, k4 = np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n))
-    a, b, c = 0, 1, 2  # which of ref is the start, middle, end node
-    za, va, aa, Zpa, Vpa, Apa = ref[a]
-    _reference_at(coeffs, basis, eta, 0.0, za, va, aa, Zpa, Vpa, Apa)
+    kq = np.zeros(4)  # RK4 stage rates of q3, dq3 and of S
+    kv = np.zeros(4)
+    kS = np.zeros((4, 2, n))
+    start, middle, end = 0, 1, 2  # rows of the R arrays holding the step's start, middle and end node
+    _reference_at(coeffs, basis, eta, 0.0, Rz[0], Rv[0], Ra[0], RZp[0], RVp[0], RAp[0])
     count = 0
     fell = False
     for i in range(n_steps + 1):
         j = 2 * i
-        za, va, aa, Zpa, Vpa, Apa = ref[a]
         want = i == n_steps or (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
-        d1, a1 = _stage(mass, lever, g, za, va, aa, Zpa, Vpa, Apa, x, S, want, w, k1)
-        if want:
-            node[count] = j
-            sq[count] = w[0]
-            sdq[count] = w[1]
-            sddq[count] = w[2]
-            stau[count] = w[3]
-            sdtau[count] = w[7]
-            sZp[count] = Zpa
-            sVp[count] = Vpa
-            count += 1
+        if i < n_steps:
+            _reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], RZp[middle],
+                          RVp[middle], RAp[middle])  # fmt: skip
+            s_end = 1.0 if j + 2 == last else (j + 2) / last
+            _reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], RZp[end], RVp[end], RAp[end])
+        for st in range(4 if i < n_steps else 1):  # classical RK4: nodes start, middle, middle, end
+            r = start if st == 0 else (middle if st < 3 else end)
+            f = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+            xs[0] = x[0] + f * kq[st - 1] if st else x[0]
+            xs[1] = x[1] + f * kv[st - 1] if st else x[1]
+            for a in range(2):
+                for d in range(n):
+                    Ss[a, d] = S[a, d] + f * kS[st - 1, a, d] if st else S[a, d]
+            kq[st], kv[st] = _stage(
+                mass,
+                lever,
+                g,
+                Rz[r],
+                Rv[r],
+                Ra[r],
+                RZp[r],
+                RVp[r],
+                RAp[r],
+                xs,
+                Ss,
+                want and st == 0,
+                w,
+                kS[st],
+            )
+            if want and st == 0:
+                node[count] = j
+                sq[count] = w[0]
+                sdq[count] = w[1]
+                sddq[count] = w[2]
+                stau[count] = w[3]
+                sdtau[count] = w[7]
+                sZp[count] = RZp[start]
+                sVp[count] = RVp[start]
+                count += 1
         if i == n_steps:
             break
-        zb, vb, ab, Zpb, Vpb, Apb = ref[b]
-        zc, vc, ac, Zpc, Vpc, Apc = ref[c]
-        _reference_at(coeffs, basis, eta, (j + 1) / last, zb, vb, ab, Zpb, Vpb, Apb)
-        _reference_at(coeffs, basis, eta, 1.0 if j + 2 == last else (j + 2) / last, zc, vc, ac, Zpc, Vpc, Apc)
-        xs[0] = x[0] + 0.5 * h * d1
-        xs[1] = x[1] + 0.5 * h * a1
-        for r in range(2):
+        x[0] = x[0] + (h / 6.0) * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3])
+        x[1] = x[1] + (h / 6.0) * (kv[0] + 2.0 * kv[1] + 2.0 * kv[2] + kv[3])
+        for a in range(2):
             for d in range(n):
-                Ss[r, d] = S[r, d] + 0.5 * h * k1[r, d]
-        d2, a2 = _stage(mass, lever, g, zb, vb, ab, Zpb, Vpb, Apb, xs, Ss, False, w, k2)
-        xs[0] = x[0] + 0.5 * h * d2
-        xs[1] = x[1] + 0.5 * h * a2
-        for r in range(2):
-            for d in range(n):
-                Ss[r, d] = S[r, d] + 0.5 * h * k2[r, d]
-        d3, a3 = _stage(mass, lever, g, zb, vb, ab, Zpb, Vpb, Apb, xs, Ss, False, w, k3)
-        xs[0] = x[0] + h * d3
-        xs[1] = x[1] + h * a3
-        for r in range(2):
-            for d in range(n):
-                Ss[r, d] = S[r, d] + h * k3[r, d]
-        d4, a4 = _stage(mass, lever, g, zc, vc, ac, Zpc, Vpc, Apc, xs, Ss, False, w, k4)
-        x[0] = x[0] + (h / 6.0) * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-        x[1] = x[1] + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        for r in range(2):
-            for d in range(n):
-                S[r, d] = S[r, d] + (h / 6.0) * (k1[r, d] + 2.0 * k2[r, d] + 2.0 * k3[r, d] + k4[r, d])
+                S[a, d] = S[a, d] + (h / 6.0) * (
+                    kS[0, a, d] + 2.0 * kS[1, a, d] + 2.0 * kS[2, a, d] + kS[3, a, d]
+                )
         if not (math.isfinite(x[0]) and math.isfinite(x[1]) and abs(x[0]) < fall_angle):
             fell = True
             break
-        a, c = c, a  # the end node is the next step's start
+        start, end = end, start  # the end node is the next step's start
     return (x, S, fell, count, node[:count], sq[:count], sdq[:count], sddq[:count], stau[:count],
             sdtau[:count], sZp[:count], sVp[:count])  # fmt: skip
 
