@@ -522,7 +522,8 @@ def run_noise(
     err = _errors(res, z_star)
     recovered = res.ok
     return Outcome(
-        scenario=f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms",
+        scenario=f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
+        + (f", seed {seed}" if seed else ""),
         recovered=recovered,
         status=res.status,
         steps_taken=len(res.steps),

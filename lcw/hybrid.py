@@ -13,7 +13,12 @@ Hybrid parts (state layout in :mod:`lcw.model`):
 
 The simulator integrates the continuous dynamics with SciPy's DOP853 (default relative and absolute
 tolerance 1e-10), one segment between two controller decision instants at a time, so that a controller
-whose law changes at decision instants (the RHC of section 5) is integrated exactly.
+whose law changes at decision instants (the RHC of section 5) is integrated exactly. A controller whose law
+between two decisions is the plain computed-torque tracking of a polynomial reference can hand it over
+(``compiled_law``, :class:`CompiledLawController`); on a point-mass plant the segment is then integrated
+in one compiled call (:mod:`lcw.fast_hybrid`: Dormand-Prince 5(4) as accurate as DOP853 at the same
+tolerances, the same events and samples, some 100x faster). :attr:`SimulationOptions.integrator` chooses.
+Either way the bookkeeping (decisions, pushes, impacts, step records, contact checks) is the same code.
 """
 
 from __future__ import annotations
@@ -21,19 +26,25 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from lcw.errors import ControllerError, ModelError
 from lcw.impact import ImpactResult
 from lcw.model import Walker
+
+if TYPE_CHECKING:
+    from lcw.compiled import PointMassModel
+    from lcw.fast_hybrid import TrackingLaw
 
 
 class Controller(Protocol):
     """What the simulator asks of a controller.
 
     ``torque`` must be a function of (t, q, dq) alone between two calls of ``update``/``start_step``.
+    A controller may also offer ``compiled_law`` (:class:`CompiledLawController`).
     """
 
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -47,6 +58,19 @@ class Controller(Protocol):
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = (u1, u2) in N m."""
+
+
+class CompiledLawController(Controller, Protocol):
+    """A controller that can hand its law over to the compiled integrator (:mod:`lcw.fast_hybrid`)."""
+
+    def compiled_law(self, t: float) -> TrackingLaw | None:
+        """The law ``torque`` follows from t (just after ``start_step``/``update``) until the next decision
+        instant, as a :class:`lcw.fast_hybrid.TrackingLaw`; None if it is not one (the simulator then calls
+        ``torque`` through SciPy for this segment)."""
+
+
+INTEGRATORS = ("auto", "scipy", "compiled")
+"""Values of :attr:`SimulationOptions.integrator`."""
 
 
 class FunctionController:
@@ -107,6 +131,14 @@ class SimulationOptions:
         jumps: velocity jumps (pushes) applied at given times of given steps; default none. The
             integration stops at each, the velocity is replaced, and the controller is not called (it
             sees the new state through ``torque`` and at its next decision instant).
+        integrator: "scipy": every segment by SciPy's DOP853 on the controller's ``torque`` and the
+            Pinocchio model; "compiled": every segment by :mod:`lcw.fast_hybrid` (the controller must
+            give a ``compiled_law`` for every segment and the plant must be the point-mass walker of
+            :func:`lcw.compiled.compiled_model`, else :class:`lcw.errors.ControllerError` /
+            :class:`lcw.errors.ModelError`); "auto" (default): compiled for the segments whose law the
+            controller gives, when the plant is a point-mass walker, SciPy otherwise. Both take ``rtol`` and
+            ``atol`` (the compiled path holds its local error to :data:`lcw.fast_hybrid.ACCURACY_FACTOR`
+            times them, which makes the two about equally accurate) and have the same events and samples.
     """
 
     rtol: float = 1e-10
@@ -117,8 +149,13 @@ class SimulationOptions:
     min_hip_height: float = 0.5
     check_contact: bool = True
     jumps: tuple[VelocityJump, ...] = ()
+    integrator: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(
+                f"SimulationOptions.integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}"
+            )
         checks = {
             "rtol": self.rtol > 0,
             "atol": self.atol > 0,
@@ -196,6 +233,8 @@ class SimulationResult:
 
     ``status`` is "walking" when all requested steps were taken, else one of "fell", "no_impact",
     "lifted_off", "slipped", "no_liftoff", "diverged"; ``message`` says what happened, with numbers.
+    ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
+    "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
     """
 
     status: str
@@ -203,6 +242,7 @@ class SimulationResult:
     steps: list[StepRecord]
     trajectory: Trajectory
     impacts: list[ImpactResult] = field(default_factory=list)
+    stats: dict[str, int] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -238,37 +278,234 @@ def is_impact(q: np.ndarray, dq: np.ndarray) -> bool:
 
 
 class _Recorder:
-    def __init__(self) -> None:
-        self.rows: dict[str, list] = {k: [] for k in ("t", "q", "dq", "u", "force", "step", "stance_foot_x")}
+    """The sampled trajectory, kept as one chunk of rows per segment."""
 
-    def add(
-        self,
-        t: float,
-        q: np.ndarray,
-        dq: np.ndarray,
-        u: np.ndarray,
-        f: tuple[float, float],
-        step: int,
-        xf: float,
+    def __init__(self) -> None:
+        self.chunks: list[tuple[np.ndarray, ...]] = []
+        self._last: tuple[int, float] = (-1, -math.inf)
+
+    def extend(
+        self, t: np.ndarray, x: np.ndarray, u: np.ndarray, f: np.ndarray, step: int, xf: float
     ) -> None:
-        for key, value in zip(self.rows, (t, q, dq, u, f, step, xf), strict=True):
-            self.rows[key].append(value)
+        """Rows at the times t (n,) with states x (n, 6), torques u (n, 2), forces f (n, 2)."""
+        n = t.shape[0]
+        if n:
+            self.chunks.append(
+                (t, x[:, :3], x[:, 3:], u, f, np.full(n, step, dtype=int), np.full(n, float(xf)))
+            )
+            self._last = (step, float(t[-1]))
+
+    def last_time(self, step: int) -> float:
+        """Time of the last row of step ``step`` (-inf if it has none yet)."""
+        return self._last[1] if self._last[0] == step else -math.inf
 
     def trajectory(self) -> Trajectory:
-        shapes = {
-            "t": (0,),
-            "q": (0, 3),
-            "dq": (0, 3),
-            "u": (0, 2),
-            "force": (0, 2),
-            "step": (0,),
-            "stance_foot_x": (0,),
-        }
-        arrays = {
-            k: (np.asarray(v, dtype=int if k == "step" else float) if v else np.zeros(shapes[k]))
-            for k, v in self.rows.items()
-        }
-        return Trajectory(**arrays)
+        if not self.chunks:
+            return Trajectory(
+                np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 2)),
+                np.zeros(0, dtype=int), np.zeros(0),
+            )  # fmt: skip
+        cols = [np.concatenate([c[i] for c in self.chunks]) for i in range(7)]
+        return Trajectory(*(np.array(c, dtype=int if i == 5 else float) for i, c in enumerate(cols)))
+
+
+@dataclass
+class _Segment:
+    """One integrated segment: where it ended (s), the state there, what ended it (None, "impact", "hip",
+    "torso"), its samples (times s, states, u N m, forces N; the last at t), and the integrator's counts.
+    ``error`` is set (and ``t`` is where it happened) if the integration failed."""
+
+    t: float
+    x: np.ndarray
+    ended_by: str | None
+    sample_t: np.ndarray
+    sample_x: np.ndarray
+    sample_u: np.ndarray
+    sample_force: np.ndarray
+    evaluations: int = 0
+    steps: int = 0
+    error: str | None = None
+
+
+def _sample_times(next_sample: float, seg_end: float, dt: float, last: float) -> np.ndarray:
+    """The grid ``next_sample + j dt`` after ``last`` and before ``seg_end`` (1e-12 s margins), then seg_end."""
+    grid = np.arange(next_sample, seg_end, dt)
+    grid = grid[(grid > last + 1e-12) & (grid < seg_end - 1e-12)]
+    return np.append(grid, seg_end)
+
+
+def _failed(t: float, x: np.ndarray, message: str) -> _Segment:
+    empty = np.zeros((0, 2))
+    return _Segment(t, x, None, np.zeros(0), np.zeros((0, 6)), empty, empty, error=message)
+
+
+def _segment_scipy(
+    walker: Walker,
+    controller: Controller,
+    t: float,
+    t_end: float,
+    x: np.ndarray,
+    opts: SimulationOptions,
+    t_start: float,
+    next_sample: float,
+    last: float,
+) -> _Segment:
+    """Integrate [t, t_end] by SciPy's DOP853 on ``controller.torque`` and the Pinocchio model, up to the
+    first event: the guard (after ``t_start + 1e-6`` with q1 > q2), the hip below ``opts.min_hip_height``,
+    the torso below the hip."""
+    r = walker.params.r
+
+    def rhs(t_: float, x_: np.ndarray) -> np.ndarray:
+        u = controller.torque(t_, x_[:3], x_[3:])
+        return np.concatenate([x_[3:], walker.forward_dynamics(x_[:3], x_[3:], u)])
+
+    def ev_guard(t_: float, x_: np.ndarray) -> float:
+        return x_[0] + x_[1]
+
+    ev_guard.direction = 1.0  # type: ignore[attr-defined]
+
+    def ev_hip(t_: float, x_: np.ndarray) -> float:
+        return r * math.cos(x_[0]) - opts.min_hip_height
+
+    ev_hip.terminal = True  # type: ignore[attr-defined]
+    ev_hip.direction = -1.0  # type: ignore[attr-defined]
+
+    def ev_torso(t_: float, x_: np.ndarray) -> float:
+        return math.cos(x_[2])
+
+    ev_torso.terminal = True  # type: ignore[attr-defined]
+    ev_torso.direction = -1.0  # type: ignore[attr-defined]
+
+    try:
+        sol = solve_ivp(
+            rhs,
+            (t, t_end),
+            x,
+            method="DOP853",
+            rtol=opts.rtol,
+            atol=opts.atol,
+            events=(ev_guard, ev_hip, ev_torso),
+            dense_output=True,
+        )
+    except (FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+        return _failed(t, x, str(exc))
+    seg_end = sol.t[-1]
+    ended_by = None
+    impact_state = None
+    for te, ye in zip(sol.t_events[0], sol.y_events[0], strict=True):
+        if te > t_start + 1e-6 and ye[0] > ye[1]:
+            seg_end, ended_by, impact_state = te, "impact", ye
+            break
+    for name, idx in (("hip", 1), ("torso", 2)):
+        if len(sol.t_events[idx]) and sol.t_events[idx][0] <= seg_end:
+            seg_end, ended_by = sol.t_events[idx][0], name
+    # A failure of the integrator (or a non-finite state) counts only if it comes before the event
+    # that ends the segment: past an impact the continuous dynamics no longer apply.
+    reached = sol.t <= seg_end
+    if (sol.status == -1 and ended_by is None) or not np.all(np.isfinite(sol.y[:, reached])):
+        return _failed(sol.t[-1], x, sol.message)
+    times = _sample_times(next_sample, seg_end, opts.sample_dt, last)
+    xs = sol.sol(times).T
+    # A touchdown that dips below the ground and back within one DOP853 step (a grazing foot) shows no
+    # sign change at the step ends; the samples (every sample_dt) see it: locate it on the dense output.
+    graze = _grazing_touchdown(sol.sol, t, x, times, xs, t_start)
+    if graze is not None:
+        seg_end, ended_by, impact_state = graze, "impact", sol.sol(graze)
+        times = _sample_times(next_sample, seg_end, opts.sample_dt, last)
+        xs = sol.sol(times).T
+    us = np.zeros((times.shape[0], 2))
+    fs = np.zeros((times.shape[0], 2))
+    for i, ts in enumerate(times):
+        us[i] = controller.torque(ts, xs[i, :3], xs[i, 3:])
+        ddq = walker.forward_dynamics(xs[i, :3], xs[i, 3:], us[i])
+        f = walker.contact_force_from_acceleration(xs[i, :3], xs[i, 3:], ddq)
+        fs[i] = (f.Fx, f.Fy)
+    x_end = impact_state if ended_by == "impact" else sol.sol(seg_end)
+    return _Segment(seg_end, x_end, ended_by, times, xs, us, fs, sol.nfev, len(sol.t) - 1)
+
+
+def _grazing_touchdown(
+    dense: Callable[[float], np.ndarray],
+    t: float,
+    x: np.ndarray,
+    times: np.ndarray,
+    xs: np.ndarray,
+    t_start: float,
+) -> float | None:
+    """The first upward guard crossing (q1 + q2 through 0 with q1 > q2, after t_start + 1e-6 s) between
+    consecutive samples (the segment start (t, x), then ``times``/``xs``), located by Brent's method on the
+    dense output; None if the samples show none."""
+    from scipy.optimize import brentq
+
+    g = np.concatenate([[x[0] + x[1]], xs[:, 0] + xs[:, 1]])
+    tt = np.concatenate([[t], times])
+    ahead = np.concatenate([[x[0] > x[1]], xs[:, 0] > xs[:, 1]])
+    up = np.flatnonzero((g[:-1] < 0.0) & (g[1:] > 0.0) & ahead[1:] & (tt[1:] > t_start + 1e-6))
+    if not up.size:
+        return None
+    i = int(up[0])
+
+    def guard_at(s: float) -> float:
+        y = dense(s)
+        return float(y[0] + y[1])
+
+    return float(brentq(guard_at, tt[i], tt[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps))
+
+
+def _segment_compiled(
+    plant: PointMassModel,
+    law: TrackingLaw,
+    r: float,
+    t: float,
+    t_end: float,
+    x: np.ndarray,
+    opts: SimulationOptions,
+    t_start: float,
+    next_sample: float,
+    last: float,
+    first_step: float,
+) -> tuple[_Segment, float]:
+    """The same as :func:`_segment_scipy` for the closed loop ``plant`` + ``law``, in one compiled call
+    (:func:`lcw.fast_hybrid.integrate_segment`); also returns the step size to try next (s)."""
+    from lcw.fast_hybrid import integrate_segment
+
+    res = integrate_segment(
+        plant, law, t, t_end, x, rtol=opts.rtol, atol=opts.atol, step_start=t_start,
+        min_hip_height=opts.min_hip_height, hip_radius=r, sample_start=next_sample,
+        sample_dt=opts.sample_dt, last_sample=last, first_step=first_step,
+    )  # fmt: skip
+    if not res.ok:
+        return _failed(res.t, x, "required step size is less than the spacing of numbers"), 0.0
+    seg = _Segment(
+        res.t, res.x, res.ended_by, res.sample_t, res.sample_x, res.sample_u, res.sample_force,
+        res.evaluations, res.accepted,
+    )  # fmt: skip
+    return seg, res.next_step
+
+
+def _compiled_path(
+    walker: Walker, controller: Controller, opts: SimulationOptions
+) -> tuple[PointMassModel | None, Callable[[float], TrackingLaw | None] | None]:
+    """(plant point-mass model, ``controller.compiled_law``) if the compiled integrator may be used, else
+    (None, None); with ``integrator="compiled"`` an error says why it may not."""
+    if opts.integrator == "scipy":
+        return None, None
+    law_of = getattr(controller, "compiled_law", None)
+    if not callable(law_of):
+        if opts.integrator == "compiled":
+            raise ControllerError(
+                f"integrator='compiled' needs a controller with compiled_law(t) (lcw.hybrid.CompiledLawController); "
+                f"{type(controller).__name__} has none: use integrator='auto' or 'scipy'"
+            )
+        return None, None
+    from lcw.compiled import compiled_model
+
+    plant, reason = compiled_model(walker)
+    if plant is None:
+        if opts.integrator == "compiled":
+            raise ModelError(f"integrator='compiled' needs a point-mass plant: {reason}")
+        return None, None
+    return plant, law_of
 
 
 def simulate(
@@ -298,35 +535,16 @@ def simulate(
     if q.shape != (3,) or dq.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
         raise ValueError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
     r = walker.params.r
+    plant, law_of = _compiled_path(walker, controller, opts)
     rec = _Recorder()
     records: list[StepRecord] = []
     impacts: list[ImpactResult] = []
+    stats = {"scipy_segments": 0, "compiled_segments": 0, "rhs_evaluations": 0, "integration_steps": 0}
     t = 0.0
     foot_x = 0.0
 
-    def rhs(t_: float, x: np.ndarray) -> np.ndarray:
-        u = controller.torque(t_, x[:3], x[3:])
-        return np.concatenate([x[3:], walker.forward_dynamics(x[:3], x[3:], u)])
-
-    def ev_guard(t_: float, x: np.ndarray) -> float:
-        return x[0] + x[1]
-
-    ev_guard.direction = 1.0  # type: ignore[attr-defined]
-
-    def ev_hip(t_: float, x: np.ndarray) -> float:
-        return r * math.cos(x[0]) - opts.min_hip_height
-
-    ev_hip.terminal = True  # type: ignore[attr-defined]
-    ev_hip.direction = -1.0  # type: ignore[attr-defined]
-
-    def ev_torso(t_: float, x: np.ndarray) -> float:
-        return math.cos(x[2])
-
-    ev_torso.terminal = True  # type: ignore[attr-defined]
-    ev_torso.direction = -1.0  # type: ignore[attr-defined]
-
     def finish(status: str, message: str) -> SimulationResult:
-        return SimulationResult(status, message, records, rec.trajectory(), impacts)
+        return SimulationResult(status, message, records, rec.trajectory(), impacts, stats)
 
     controller.start_step(t, q, dq)
     for k in range(steps):
@@ -337,6 +555,7 @@ def simulate(
         x = np.concatenate([q, dq])
         next_sample = t
         impact_state: np.ndarray | None = None
+        h_next = 0.0  # compiled path: step size to try first (0: choose), kept from segment to segment
         pending = sorted((j for j in opts.jumps if j.step == k), key=lambda j: j.time)
         while True:
             t_deadline = t_start + opts.max_step_time
@@ -344,64 +563,49 @@ def simulate(
             t_end = min(t_deadline, t_upd) if t_upd is not None and t_upd > t else t_deadline
             t_jump = t_start + pending[0].time if pending else math.inf
             t_end = min(t_end, t_jump) if t_jump > t else t_end
-            try:
-                sol = solve_ivp(
-                    rhs,
-                    (t, t_end),
-                    x,
-                    method="DOP853",
-                    rtol=opts.rtol,
-                    atol=opts.atol,
-                    events=(ev_guard, ev_hip, ev_torso),
-                    dense_output=True,
+            last = rec.last_time(k)
+            law = law_of(t) if law_of is not None else None
+            if law is None and opts.integrator == "compiled":
+                raise ControllerError(
+                    f"integrator='compiled': {type(controller).__name__}.compiled_law(t = {t:.4f} s) gave no law "
+                    "(its torque is not the plain computed-torque tracking there); use integrator='auto'"
                 )
-            except (FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
-                return finish("diverged", f"step {k}: integration failed at t = {t:.4f} s: {exc}")
-            seg_end = sol.t[-1]
-            ended_by = None
-            for te, ye in zip(sol.t_events[0], sol.y_events[0], strict=True):
-                if te > t_start + 1e-6 and ye[0] > ye[1]:
-                    seg_end, ended_by, impact_state = te, "impact", ye
-                    break
-            for name, idx in (("hip", 1), ("torso", 2)):
-                if len(sol.t_events[idx]) and sol.t_events[idx][0] <= seg_end:
-                    seg_end, ended_by = sol.t_events[idx][0], name
-            # A failure of the integrator (or a non-finite state) counts only if it comes before the event
-            # that ends the segment: past an impact the continuous dynamics no longer apply.
-            reached = sol.t <= seg_end
-            if (sol.status == -1 and ended_by is None) or not np.all(np.isfinite(sol.y[:, reached])):
+            if law is not None:
+                seg, h_next = _segment_compiled(
+                    plant, law, r, t, t_end, x, opts, t_start, next_sample, last, h_next
+                )
+                stats["compiled_segments"] += 1
+            else:
+                seg = _segment_scipy(walker, controller, t, t_end, x, opts, t_start, next_sample, last)
+                stats["scipy_segments"] += 1
+            stats["rhs_evaluations"] += seg.evaluations
+            stats["integration_steps"] += seg.steps
+            if seg.error is not None:
+                return finish("diverged", f"step {k}: integration failed at t = {seg.t:.4f} s: {seg.error}")
+            # Record the samples (the segment's grid and its end) and check the contact forces there.
+            fx, fy = seg.sample_force[:, 0], seg.sample_force[:, 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(fy > 0.0, np.abs(fx) / np.where(fy > 0.0, fy, 1.0), math.inf)
+            bad = np.flatnonzero((fy < 0.0) | (ratio > opts.mu)) if opts.check_contact else []
+            n = bad[0] + 1 if len(bad) else seg.sample_t.shape[0]
+            rec.extend(seg.sample_t[:n], seg.sample_x[:n], seg.sample_u[:n], seg.sample_force[:n], k, foot_x)
+            if n:
+                min_fn = min(min_fn, float(np.min(fy[:n])))
+                max_ratio = max(max_ratio, float(np.max(ratio[:n])))
+                max_u = np.maximum(max_u, np.max(np.abs(seg.sample_u[:n]), axis=0))
+            if len(bad):
+                i, ts = bad[0], seg.sample_t[bad[0]]
+                if fy[i] < 0.0:
+                    return finish(
+                        "lifted_off", f"step {k}: stance normal force {fy[i]:.2f} N < 0 at t = {ts:.4f} s"
+                    )
                 return finish(
-                    "diverged", f"step {k}: integration failed at t = {sol.t[-1]:.4f} s: {sol.message}"
+                    "slipped",
+                    f"step {k}: stance friction ratio |F_t/F_n| = {ratio[i]:.3f} > mu = {opts.mu} at t = {ts:.4f} s",
                 )
-            # Sample the segment (and its end) for the record and the contact checks.
-            grid = np.arange(next_sample, seg_end, opts.sample_dt)
-            last = rec.rows["t"][-1] if rec.rows["t"] and rec.rows["step"][-1] == k else -math.inf
-            grid = grid[(grid > last + 1e-12) & (grid < seg_end - 1e-12)]
-            times = [*grid, seg_end]  # strictly increasing within the step, ends at seg_end
-            next_sample = times[-2] + opts.sample_dt if len(times) > 1 else next_sample
-            for ts in times:
-                xs = sol.sol(ts)
-                us = controller.torque(ts, xs[:3], xs[3:])
-                ddq = walker.forward_dynamics(xs[:3], xs[3:], us)
-                f = walker.contact_force_from_acceleration(xs[:3], xs[3:], ddq)
-                rec.add(
-                    ts, xs[:3].copy(), xs[3:].copy(), np.asarray(us, float).copy(), (f.Fx, f.Fy), k, foot_x
-                )
-                min_fn = min(min_fn, f.Fy)
-                max_ratio = max(max_ratio, f.friction_ratio())
-                max_u = np.maximum(max_u, np.abs(us))
-                if opts.check_contact and f.Fy < 0.0:
-                    return finish(
-                        "lifted_off", f"step {k}: stance normal force {f.Fy:.2f} N < 0 at t = {ts:.4f} s"
-                    )
-                if opts.check_contact and f.friction_ratio() > opts.mu:
-                    return finish(
-                        "slipped",
-                        f"step {k}: stance friction ratio |F_t/F_n| = {f.friction_ratio():.3f} > mu = {opts.mu} "
-                        f"at t = {ts:.4f} s",
-                    )
-            t = seg_end
-            x = sol.sol(seg_end) if ended_by != "impact" else impact_state
+            if seg.sample_t.shape[0] > 1:
+                next_sample = seg.sample_t[-2] + opts.sample_dt
+            t, x, ended_by = seg.t, seg.x, seg.ended_by
             if ended_by in ("hip", "torso"):
                 what = (
                     f"hip below {opts.min_hip_height:.2f} m" if ended_by == "hip" else "torso below the hip"
@@ -410,6 +614,7 @@ def simulate(
                     "fell", f"step {k}: fell ({what}) at t = {t:.4f} s, q = {np.round(x[:3], 4).tolist()} rad"
                 )
             if ended_by == "impact":
+                impact_state = x
                 break
             if t >= t_deadline - 1e-12:
                 return finish("no_impact", f"step {k}: no impact within {opts.max_step_time} s")

@@ -43,7 +43,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lcw.compiled import compiled_model
 from lcw.errors import ControllerError
+from lcw.fast_hybrid import TrackingLaw
 from lcw.gait import Gait
 from lcw.horizon import HorizonPrediction, HorizonPredictor
 from lcw.model import Walker
@@ -86,6 +88,23 @@ class RHCSettings:
         constraints: include the linearized torque and contact constraints in the QP.
         tracking: gains of the leg tracking; predictor: resolution of the prediction.
         qp_eps_abs: ProxSuite absolute tolerance.
+        check_interval: between decision instants, every this many s (since the step's start) the leg
+            tracking error of the plan in force is checked, and a decision is made at once when it exceeds
+            ``replan_threshold`` (event-triggered re-planning, e.g. after a push); 0 (default) disables.
+        replan_threshold: (|z2 - z2_ref| in rad, |dz2 - dz2_ref| in rad/s), largest over the two legs; an
+            error above either triggers the extra decision.
+        min_replan_time: no event-triggered decision when less than this remains before the planned impact
+            (s): a plan restarted at a disturbed (or noisy) state over a very short remaining time needs very
+            large accelerations.
+        plan_from_reference: at a mid-step decision whose measured leg state is within ``replan_threshold``
+            of the reference in force, the new reference starts at the reference's (z2, dz2) rather than the
+            measured ones (the tracker's PD removes the small difference): noise on the measured leg state
+            then does not enter the plan. Larger errors (pushes) start from the measured state as before.
+        hold_end_velocity: past the planned impact (an impact that comes late) the legs track the end
+            velocity (zero reference acceleration) instead of the reference's end acceleration, so that the
+            swing foot, planned to come down at dq1 + dq2 >= min_approach_rate, keeps coming down (default;
+            False: the reference's own extrapolation, which can lift the swing foot again after a graze:
+            notes/robustness.md).
     """
 
     decisions: int = 10
@@ -112,6 +131,11 @@ class RHCSettings:
     tracking: TrackingGains = field(default_factory=TrackingGains)
     predictor: PredictorSettings = field(default_factory=lambda: PredictorSettings(max_step=0.01))
     qp_eps_abs: float = 1e-9
+    check_interval: float = 0.0
+    replan_threshold: tuple[float, float] = (0.01, 0.1)
+    min_replan_time: float = 0.1
+    hold_end_velocity: bool = True
+    plan_from_reference: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -141,6 +165,10 @@ class RHCSettings:
             "guard_clearance": self.guard_clearance >= 0,
             "min_approach_rate": self.min_approach_rate > 0,
             "qp_eps_abs": self.qp_eps_abs > 0,
+            "check_interval": self.check_interval >= 0 and math.isfinite(self.check_interval),
+            "replan_threshold": len(self.replan_threshold) == 2
+            and all(x > 0 and math.isfinite(x) for x in self.replan_threshold),
+            "min_replan_time": self.min_replan_time >= 0 and math.isfinite(self.min_replan_time),
         }
         for name, ok in checks.items():
             if not ok:
@@ -235,6 +263,8 @@ class RHCController:
         self._plan: HorizonPrediction | None = None
         self._P: np.ndarray | None = None
         self._nominal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.triggered: list[float] = []
+        """Times (s) of the event-triggered extra decisions (``check_interval``)."""
 
     # ------------------------------------------------------------------ Controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -247,21 +277,95 @@ class RHCController:
     def next_update(self, t: float) -> float | None:
         """Next decision instant tau_k^i > t (i < N_c). Past the last one, the instants continue every
         tau_c beyond the planned impact without deciding anything: if the impact comes late they keep the
-        simulator's integration segments short."""
+        simulator's integration segments short. With ``check_interval`` > 0 the tracking-error check
+        instants t_k + j check_interval (before the planned impact) come in between."""
         i = max(self._i + 1, int(math.floor((t - self._t_k) / self.tau_c + 1e-9)) + 1)
-        return self._t_k + i * self.tau_c
+        t_next = self._t_k + i * self.tau_c
+        h = self.settings.check_interval
+        if h > 0:
+            j = int(math.floor((t - self._t_k) / h + 1e-9)) + 1
+            t_check = self._t_k + j * h
+            if t_check < self._t_k + self.t_f - 1e-9 and t_check < t_next - 1e-9:
+                return t_check
+        return t_next
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
-        """Decision instant tau_k^i."""
-        self._i = int(round((t - self._t_k) / self.tau_c))
-        self._decide(t, np.asarray(q, float), np.asarray(dq, float), first=False)
+        """Decision instant tau_k^i, or a tracking-error check instant (``check_interval``)."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        k = (t - self._t_k) / self.tau_c
+        if abs(k - round(k)) <= 1e-6:  # a decision instant
+            self._i = int(round(k))
+            qd, dqd = self._planning_state(t, q, dq)
+            self._decide(t, qd, dqd, first=False)
+            return
+        eta = self._t_k + self.t_f - t
+        if (
+            self._ref is not None
+            and eta >= self.settings.min_replan_time
+            and self._tracking_error_exceeds(t, q, dq)
+        ):
+            self.triggered.append(t)
+            self._decide(t, q, dq, first=False)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Tracking torque of the plan in force (N m)."""
         if self._ref is None:
             raise ControllerError("torque() called before start_step()")
-        z, v, a = self._ref.evaluate(t)
+        z, v, a = self._reference_at(t)
         return self.tracker.torque(q, dq, z, v, a)
+
+    def compiled_law(self, t: float) -> TrackingLaw | None:
+        """The law :meth:`torque` follows from t until the next decision, for the simulator's compiled
+        integrator (:class:`lcw.hybrid.CompiledLawController`): the plain computed torque of the reference in
+        force on this controller's point-mass model. None when the torque is anything else (tracker limits
+        or other tracker options, an overridden torque) or the walker is not a point-mass walker."""
+        g = self.tracker.gains
+        plain = (
+            type(self).torque is RHCController.torque
+            and getattr(type(self), "_reference_at", None) is getattr(RHCController, "_reference_at", None)
+            and type(self.tracker) is Tracker
+            and g == TrackingGains(g.frequency, g.damping)
+        )
+        if self._ref is None or not plain:
+            return None
+        if not hasattr(self, "_law_model"):
+            self._law_model = compiled_model(self.walker)[0]
+        if self._law_model is None:
+            return None
+        ref = self._ref
+        hold = bool(getattr(self.settings, "hold_end_velocity", False))
+        return TrackingLaw(
+            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold
+        )
+
+    # ------------------------------------------------------------------ robustness helpers
+    def _reference_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(z2, dz2, ddz2) of the reference in force; past its end with ``hold_end_velocity``, the end
+        velocity held (zero acceleration)."""
+        ref = self._ref
+        if self.settings.hold_end_velocity and t > ref.t_end:
+            z, v, _ = ref.evaluate(ref.t_end)
+            return z + v * (t - ref.t_end), v, np.zeros(2)
+        return ref.evaluate(t)
+
+    def _planning_state(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state a mid-step decision plans from (``plan_from_reference``): the reference's leg state
+        with the measured torso state when the legs are within ``replan_threshold`` of it, else (q, dq)."""
+        if (
+            not self.settings.plan_from_reference
+            or self._ref is None
+            or t >= self._ref.t_end
+            or self._tracking_error_exceeds(t, q, dq)
+        ):
+            return q, dq
+        z, v, _ = self._ref.evaluate(t)
+        return np.array([z[0], z[1], q[2]]), np.array([v[0], v[1], dq[2]])
+
+    def _tracking_error_exceeds(self, t: float, q: np.ndarray, dq: np.ndarray) -> bool:
+        """|z2 - z2_ref| or |dz2 - dz2_ref| (largest over the legs) above ``replan_threshold``."""
+        z, v, _ = self._reference_at(t)
+        ez, ev = self.settings.replan_threshold
+        return bool(np.max(np.abs(q[:2] - z)) > ez or np.max(np.abs(dq[:2] - v)) > ev)
 
     # ------------------------------------------------------------------ statistics
     def step_statistics(self, step: int) -> tuple[int, int]:

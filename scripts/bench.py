@@ -134,6 +134,9 @@ class CapturingController:
     def update(self, t, q, dq) -> None:  # noqa: D102
         ref = self.inner.reference
         a0 = None if ref is None else np.asarray(ref.evaluate(t)[2], dtype=float).copy()
+        if self._t_k + self.inner.t_f - t <= 1e-9:  # past the planned impact the RHC decides nothing
+            self.inner.update(t, q, dq)
+            return
         P0 = self._start_guess(t, q, dq, a0, False)
         self.states.append(
             {"t": t, "t_k": self._t_k, "q": q.copy(), "dq": dq.copy(), "first": False, "a0": a0, "P0": P0}
@@ -142,6 +145,9 @@ class CapturingController:
 
     def torque(self, t, q, dq):  # noqa: D102
         return self.inner.torque(t, q, dq)
+
+    def compiled_law(self, t):  # noqa: D102 - the walk takes the simulator's compiled path like the RHC itself
+        return self.inner.compiled_law(t)
 
 
 def nonlinear_decision(
@@ -308,13 +314,13 @@ def hzd_walk(walker, steps: int) -> dict:
 
 # ---------------------------------------------------------------------- profile
 COMPONENTS = (
-    ("prediction (RK4 + sensitivities)", ("lcw/prediction.py",)),
+    ("prediction (RK4 + sensitivities)", ("lcw/prediction.py", "lcw/compiled.py")),
     ("reference family", ("lcw/reference.py",)),
     ("QP (ProxSuite + rows)", ("lcw/qp.py", "proxsuite")),
     ("RHC decision logic", ("lcw/rhc.py", "lcw/gait.py")),
     ("tracking (IO linearization)", ("lcw/tracking.py",)),
     ("stance dynamics / model", ("lcw/stance_dynamics.py", "lcw/model.py", "lcw/impact.py")),
-    ("simulator + SciPy integrator", ("lcw/hybrid.py", "scipy/integrate")),
+    ("simulator (SciPy or compiled integrator)", ("lcw/hybrid.py", "lcw/fast_hybrid.py", "scipy/integrate")),
     ("NumPy", ("numpy",)),
 )
 
@@ -429,6 +435,7 @@ def main(argv: list[str] | None = None) -> int:
     for i in idx:
         d = decisions[i]
         st = cap.states[i]
+        assert abs(st["t"] - d.t) < 1e-12, "decision records and captured states are out of step"
         target = max(d.predicted_error, 1e-12) * (1 + 1e-9)
         row = {
             "decision": int(i),
@@ -487,7 +494,7 @@ def main(argv: list[str] | None = None) -> int:
     prof = profile_rhc(walker, spec, args.profile_steps, args.torso_offset, args.torso_rate)
     report["profile"] = prof
     for comp, tt in sorted(prof["by_component_s"].items(), key=lambda kv: -kv[1]):
-        print(f"  {comp:36s} {tt:7.2f} s  {100 * tt / prof['total_s']:5.1f}%")
+        print(f"  {comp:42s} {tt:7.2f} s  {100 * tt / prof['total_s']:5.1f}%")
     print("  top functions by own time:")
     for f in prof["top_functions"][:10]:
         print(f"    {f['tottime_s']:7.3f} s  {f['calls']:8d} calls  {f['function']}")

@@ -28,13 +28,75 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import CONTROLLERS, controller_spec, machine_info  # noqa: E402
+from _common import CONTROLLERS, controller_spec, machine_info, rhc_spec  # noqa: E402
 
 from lcw import disturbance as dist  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
 from lcw.poincare import StepMap, find_fixed_point  # noqa: E402
 
 SCENARIOS = ("push", "model", "slope", "noise")
+
+ROBUST = {"rhc-r": "rhc", "rhc2-r": "rhc2"}
+"""Robust variants (notes/robustness.md): the RHC of the same name with the robustness settings of
+:data:`ROBUST_PARTS` (all by default, ``--robust-parts`` picks)."""
+
+ROBUST_PARTS = ("limits", "hold", "checks", "reference")
+"""limits: contact- and torque-aware tracking (TrackingLimits at the RHC's u_max and mu); hold: the end
+velocity held past the planned impact; checks: event-triggered re-planning on the tracking error every
+``--check-interval`` s; reference: mid-step decisions plan from the reference's leg state when the legs
+are within the threshold (against sensor noise)."""
+
+
+def robust_spec(
+    name: str,
+    walker,
+    decisions: int | None = None,
+    check_interval: float = 0.01,
+    parts: tuple[str, ...] = ROBUST_PARTS,
+    frequency: float | None = None,
+):
+    """The spec of a robust variant ``rhc-r`` / ``rhc2-r`` (see :data:`ROBUST`) with the given parts."""
+    import dataclasses
+
+    from lcw.tracking import TrackingGains, TrackingLimits
+
+    plain = controller_spec(ROBUST[name], walker, decisions=decisions)
+    base = plain.builder(walker).settings
+    limits = TrackingLimits(u_max=base.u_max, mu=base.mu) if "limits" in parts else None
+    settings = dataclasses.replace(
+        base,
+        tracking=TrackingGains(frequency or base.tracking.frequency, base.tracking.damping, limits),
+        check_interval=check_interval if "checks" in parts else 0.0,
+        hold_end_velocity="hold" in parts,
+        plan_from_reference="reference" in parts,
+    )
+    what = "+".join(p if p != "checks" else f"checks {check_interval * 1e3:g} ms" for p in parts)
+    if frequency:
+        what += f", tracking {frequency:g} rad/s"
+    return rhc_spec(name, f"{plain.label}, robust ({what or 'none'})", walker, settings)
+
+
+def make_spec(name: str, walker, args):
+    """A controller by name: those of scripts/_common.py and the robust variants."""
+    if name in ROBUST:
+        return robust_spec(
+            name,
+            walker,
+            decisions=args.decisions,
+            check_interval=args.check_interval,
+            parts=tuple(args.robust_parts),
+            frequency=args.tracking_frequency,
+        )
+    return controller_spec(name, walker, decisions=args.decisions)
+
+
+def sim_options(args):
+    """SimulationOptions with ``--integrator`` (None: the simulator's defaults)."""
+    if args.integrator is None:
+        return None
+    from lcw.hybrid import SimulationOptions
+
+    return SimulationOptions(integrator=args.integrator)
 
 
 def fmt_outcome(o: dist.Outcome) -> str:
@@ -65,6 +127,7 @@ def push_search(walker, spec, orbit, args, log) -> dict:
                     resolution=args.resolution,
                     start=args.push_start,
                     max_impulse=args.max_push,
+                    options=sim_options(args),
                 )
                 key = f"{point}_{word}" + ("" if limit is None else "_within_torque_limit")
                 rows[key] = {
@@ -96,7 +159,14 @@ def example_pushes(walker, specs, orbits, args, out: Path) -> str:
         t_push = 0.5 * orbit.period if args.push_time is None else args.push_time
         push = dist.Push("hip", args.example_push, step=args.push_step, time=t_push)
         o = dist.run_push(
-            walker, spec.builder, orbit.z, push, steps=args.steps, tol=args.tol, settled_fraction=0.0
+            walker,
+            spec.builder,
+            orbit.z,
+            push,
+            steps=args.steps,
+            tol=args.tol,
+            settled_fraction=0.0,
+            options=sim_options(args),
         )
         if o.result is None:
             continue
@@ -153,9 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, "both"),
+        choices=(*CONTROLLERS, *ROBUST, "both"),
         default=["both"],
-        help="one or more controllers; both = hzd and rhc (default)",
+        help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -177,7 +247,33 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mass-error", type=float, default=0.2, help="relative torso-mass error of the model")
     ap.add_argument("--slope-deg", type=float, default=2.0, help="ground slope magnitude (deg)")
     ap.add_argument("--noise", type=float, nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
+    ap.add_argument(
+        "--tracking-frequency",
+        type=float,
+        help="robust variants: leg tracking natural frequency (rad/s, default the RHC's 30)",
+    )
+    ap.add_argument(
+        "--integrator",
+        choices=("auto", "scipy", "compiled"),
+        help="simulator integrator (lcw.hybrid.SimulationOptions.integrator; default: the simulator's)",
+    )
+    ap.add_argument(
+        "--noise-seeds", type=int, default=1, help="noise: runs per level, seeds 0..N-1 (default 1)"
+    )
     ap.add_argument("--decisions", type=int, help="RHC: decisions per step N_c")
+    ap.add_argument(
+        "--check-interval",
+        type=float,
+        default=0.01,
+        help="robust variants: tracking-error check interval (s, default 0.01)",
+    )
+    ap.add_argument(
+        "--robust-parts",
+        nargs="*",
+        choices=ROBUST_PARTS,
+        default=list(ROBUST_PARTS),
+        help="robust variants: which robustness settings (default all; see notes/robustness.md)",
+    )
     args = ap.parse_args(argv)
 
     def log(msg: str) -> None:
@@ -192,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     specs, orbits, results = [], {}, {}
     tmp = tempfile.mkdtemp(prefix="lcw_disturb_")
     for name in names:
-        spec = controller_spec(name, walker, decisions=args.decisions)
+        spec = make_spec(name, walker, args)
         specs.append(spec)
         t0 = time.perf_counter()
         orbit = find_fixed_point(StepMap(walker, lambda spec=spec: spec.builder(walker)), spec.z_guess)
@@ -208,7 +304,14 @@ def main(argv: list[str] | None = None) -> int:
             res["model"] = []
             for f in (1.0 - args.mass_error, 1.0 + args.mass_error):
                 o = dist.run_model_error(
-                    walker, spec.builder, orbit.z, f, tmp, steps=args.steps, tol=args.tol
+                    walker,
+                    spec.builder,
+                    orbit.z,
+                    f,
+                    tmp,
+                    steps=args.steps,
+                    tol=args.tol,
+                    options=sim_options(args),
                 )
                 res["model"].append(o.as_dict())
                 log(
@@ -225,6 +328,7 @@ def main(argv: list[str] | None = None) -> int:
                     model=walker,
                     steps=args.steps,
                     tol=args.tol,
+                    options=sim_options(args),
                 )
                 res["slope"].append(o.as_dict())
                 log(
@@ -233,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
         if "noise" in scenarios:
             res["noise"] = []
-            for scale in (1.0, 3.0):
+            for scale, seed in ((sc, sd) for sc in (1.0, 3.0) for sd in range(args.noise_seeds)):
                 o = dist.run_noise(
                     walker,
                     spec.builder,
@@ -241,6 +345,8 @@ def main(argv: list[str] | None = None) -> int:
                     scale * args.noise[0],
                     scale * args.noise[1],
                     steps=args.steps,
+                    seed=seed,
+                    options=sim_options(args),
                 )
                 res["noise"].append(o.as_dict())
                 log(

@@ -128,3 +128,123 @@ def test_unreachable_torque_bound_is_reported_not_hidden(walker, default_gait):
 def test_bad_settings_are_rejected(kwargs):
     with pytest.raises(ControllerError):
         RHCSettings(**kwargs)
+
+
+# ---------------------------------------------------------------------- robustness settings (notes/robustness.md)
+def _robust(**kw):
+    from lcw.tracking import TrackingGains, TrackingLimits
+
+    base = dict(
+        tracking=TrackingGains(limits=TrackingLimits()),
+        check_interval=0.01,
+        hold_end_velocity=True,
+    )
+    base.update(kw)
+    return RHCSettings(**base)
+
+
+def test_robust_settings_stay_on_the_orbit(walker, default_gait):
+    g = default_gait
+    ctl = RHCController(walker, g, _robust())
+    res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
+    assert res.ok, res.message
+    assert max(_torso_errors(g, res)) < 1e-8
+    _physical(res)
+    # nothing fires on the orbit: the tracking error stays far below the threshold
+    assert not ctl.triggered
+    assert [d.index for d in ctl.decisions if d.step == 1] == list(range(10))
+
+
+def _push(walker, gait, ctl, impulse, time, steps=3, **options):
+    from lcw.disturbance import Push
+    from lcw.hybrid import SimulationOptions
+
+    opts = SimulationOptions(jumps=(Push("hip", impulse, step=0, time=time).jump(walker),), **options)
+    return simulate(walker, ctl, gait.q_plus, gait.dq_plus, steps, opts)
+
+
+def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait):
+    """A 1 N s forward hip push at mid-step. Past the planned impact, tracking the end velocity keeps the
+    swing foot coming down at the planned rate (the end acceleration lifted it again after a graze, which the
+    SciPy integrator's guard detection misses, and the plain RHC slipped there: notes/robustness.md); the
+    walker lands with the foot coming down and is back on the orbit."""
+    g = default_gait
+    ctl = RHCController(walker, g, RHCSettings(hold_end_velocity=True))
+    res = _push(walker, g, ctl, 1.0, 0.4, integrator="scipy")
+    assert res.ok, res.message
+    _physical(res)
+    pre = res.steps[0]
+    assert pre.dq_pre[0] + pre.dq_pre[1] >= RHCSettings().min_approach_rate
+    assert _torso_errors(g, res)[-1] < 1e-3
+
+
+def test_event_triggered_replanning_after_a_push_between_decisions(walker, default_gait):
+    """A push at 0.375 s (decisions at 0.32 and 0.40 s): the error check at 0.38 s decides at once, and the
+    new reference starts at the measured leg state (the tracker's PD error is gone)."""
+    g = default_gait
+    ctl = RHCController(walker, g, _robust())
+    seen = {}
+    update = ctl.update
+
+    def spy(t, q, dq):
+        update(t, q, dq)
+        if ctl.triggered and ctl.triggered[-1] == t and "t" not in seen:
+            seen.update(t=t, q=q.copy(), dq=dq.copy(), ref=ctl.reference.evaluate(t))
+
+    ctl.update = spy
+    res = _push(walker, g, ctl, 2.0, 0.375)
+    assert res.ok, res.message
+    _physical(res)
+    assert seen and seen["t"] == pytest.approx(0.38)
+    z, v, _ = seen["ref"]
+    np.testing.assert_allclose(z, seen["q"][:2], atol=1e-9)
+    np.testing.assert_allclose(v, seen["dq"][:2], atol=1e-9)
+    assert _torso_errors(g, res)[-1] < 1e-3
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"check_interval": -0.01}, {"replan_threshold": (0.0, 0.1)}, {"min_replan_time": -1.0}]
+)
+def test_bad_robustness_settings_are_rejected(kwargs):
+    with pytest.raises(ControllerError):
+        RHCSettings(**kwargs)
+
+
+def test_planning_from_the_reference_ignores_leg_noise_but_not_a_push(walker, default_gait):
+    """plan_from_reference: a decision with the legs within the threshold of the reference continues the
+    reference (its leg state, continuous in value, rate and acceleration); beyond it, from the measurement."""
+    from lcw.hybrid import SimulationOptions
+
+    g = default_gait
+    for noisy in (True, False):
+        ctl = RHCController(walker, g, RHCSettings(plan_from_reference=True))
+        t = g.step_time / 10  # the first mid-step decision instant
+        run = simulate(walker, ctl, g.q_plus, g.dq_plus, 1, SimulationOptions(max_step_time=t))
+        assert run.status == "no_impact" and run.trajectory.t[-1] == pytest.approx(t)
+        q, dq = run.trajectory.q[-1].copy(), run.trajectory.dq[-1].copy()  # the true state at t
+        z, v, a = ctl.reference.evaluate(t)
+        if noisy:  # sensor-noise-sized leg errors: the plan continues the reference
+            q[:2] += (1e-3, -1e-3)
+            dq[:2] += (-1e-2, 1e-2)
+            ctl.update(t, q, dq)
+            z1, v1, a1 = ctl.reference.evaluate(t)
+            np.testing.assert_allclose(z1, z, atol=1e-12)
+            np.testing.assert_allclose(v1, v, atol=1e-12)
+            np.testing.assert_allclose(a1, a, atol=1e-9)  # and the commanded acceleration is continuous
+        else:  # a push-sized leg velocity error (above replan_threshold = 0.1 rad/s): from the measurement
+            dq[0] += 0.3
+            q_plan, dq_plan = ctl._planning_state(t, q, dq)
+            np.testing.assert_array_equal(q_plan, q)
+            np.testing.assert_array_equal(dq_plan, dq)
+
+
+def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
+    """State noise 1e-3 rad / 1e-2 rad/s held 5 ms (the disturbance scenario): the robust settings keep
+    every step physical (the plain RHC slips in the first step, notes/robustness.md)."""
+    from lcw.disturbance import NoisyController
+
+    g = default_gait
+    ctl = RHCController(walker, g, _robust(plan_from_reference=True))
+    res = simulate(walker, NoisyController(ctl, 1e-3, 1e-2, period=0.005, seed=0), g.q_plus, g.dq_plus, 3)
+    assert res.ok, res.message
+    _physical(res, u_max=150.0 + 1e-9)  # the tracker holds |u| at 150 N m exactly when the limit is active

@@ -44,3 +44,107 @@ def test_gains_are_validated():
         TrackingGains(frequency=0.0)
     with pytest.raises(ControllerError, match="damping"):
         TrackingGains(damping=-1.0)
+
+
+# ---------------------------------------------------------------------- contact- and torque-aware feedback
+def _limited(walker, **kw):
+    from lcw.tracking import TrackingLimits
+
+    return Tracker(walker, TrackingGains(limits=TrackingLimits(**kw)))
+
+
+def test_affine_stance_solution_matches_the_models_forward_dynamics_and_contact_force(walker, rng):
+    tracker = _limited(walker)
+    for _ in range(10):
+        q = rng.uniform(-0.5, 0.5, 3)
+        dq = rng.uniform(-2, 2, 3)
+        v = rng.uniform(-20, 20, 2)
+        aff = tracker.affine(q, dq)
+        u = aff.u0 + aff.U @ v
+        # the torques produce v on the legs and c0 + c.v on the torso (ABA of the plant)...
+        ddq = walker.forward_dynamics(q, dq, u)
+        np.testing.assert_allclose(ddq[:2], v, atol=1e-8)
+        assert ddq[2] == pytest.approx(aff.c0 + aff.c @ v, abs=1e-8)
+        # ...and the ground reaction the model computes from that motion (RNEA of the extended model)
+        f = walker.contact_force_from_acceleration(q, dq, ddq)
+        np.testing.assert_allclose(aff.f0 + aff.Fv @ v, [f.Fx, f.Fy], atol=1e-7)
+
+
+def _post_jump_states(walker, default_gait, rng, n):
+    """States of the default orbit with a random velocity jump on the legs (a push), and the reference
+    that was in force (the pre-jump state's): the PD feedback is large."""
+    g = default_gait
+    ref = ReferenceFamily().build(
+        0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
+    )
+    out = []
+    for _ in range(n):
+        t = rng.uniform(0.05, 0.7)
+        z, v, a = ref.evaluate(t)
+        q = np.array([z[0], z[1], g.torso_post[0] - 0.4 * t])
+        dq = np.array([v[0], v[1], g.torso_post[1] - 2.0 * t])
+        dq[:2] += rng.uniform(-2.0, 2.0, 2)
+        out.append((q, dq, z, v, a))
+    return out
+
+
+def test_limited_feedback_keeps_the_simulated_contact_force_in_the_cone(walker, default_gait, rng):
+    lim = dict(u_max=150.0, mu=0.8, friction_margin=0.05, min_normal_force=20.0)
+    tracker = _limited(walker, **lim)
+    plain = Tracker(walker)
+    mu = lim["mu"] - lim["friction_margin"]
+    scaled = 0
+    for q, dq, z, v, a in _post_jump_states(walker, default_gait, rng, 60):
+        # the feedforward alone is inside the limits at these states (checked, not assumed)
+        u_ff = plain.solve(q, dq, a)[0]
+        f_ff = walker.stance_force(q, dq, u_ff)
+        if not (np.max(np.abs(u_ff)) < 150 and f_ff.Fy > 20 and abs(f_ff.Fx) < mu * f_ff.Fy):
+            continue
+        u = tracker.torque(q, dq, z, v, a)
+        f = walker.stance_force(q, dq, u)  # independent: ABA, then the extended model's RNEA
+        assert np.max(np.abs(u)) <= 150.0 + 1e-6
+        assert f.Fy >= 20.0 - 1e-6
+        assert abs(f.Fx) <= mu * f.Fy + 1e-6
+        lam = tracker.last_scale
+        if lam < 1.0:
+            scaled += 1
+            # the scale is the largest one: one limit is active at the commanded acceleration
+            slack = min(150 - abs(u[0]), 150 - abs(u[1]), f.Fy - 20.0, mu * f.Fy - abs(f.Fx))
+            assert slack == pytest.approx(0.0, abs=1e-6)
+            # and the legs get the feedforward plus that fraction of the PD command
+            ddq = walker.forward_dynamics(q, dq, u)
+            want = a + lam * (plain.commanded_acceleration(q, dq, z, v, a) - a)
+            np.testing.assert_allclose(ddq[:2], want, atol=1e-7)
+        else:
+            np.testing.assert_allclose(u, plain.torque(q, dq, z, v, a), atol=1e-9)
+    assert scaled >= 5  # the test exercised the limits (with plain PD these jumps leave the cone)
+
+
+def test_limited_feedback_is_continuous_in_the_state(walker, default_gait, rng):
+    """No switching: along a line of states through the limit, the torque changes by O(step)."""
+    tracker = _limited(walker)
+    q, dq, z, v, a = _post_jump_states(walker, default_gait, rng, 1)[0]
+    direction = np.array([0.0, 0.0, 0.0, 1.0, -1.0, 0.0])
+    hs = np.linspace(-3.0, 3.0, 3001)
+    us, lams = [], []
+    for h in hs:
+        x = np.concatenate([q, dq]) + h * direction
+        us.append(tracker.torque(x[:3], x[3:], z, v, a))
+        lams.append(tracker.last_scale)
+    us = np.array(us)
+    jumps = np.max(np.abs(np.diff(us, axis=0)), axis=1) / (hs[1] - hs[0])
+    assert min(lams) < 1.0 and max(lams) == 1.0  # the line crosses the limit
+    assert np.max(jumps) < 5e3  # N m per rad/s: Lipschitz (a jump would be ~1e5-1e6 here)
+
+
+def test_limits_are_validated():
+    from lcw.tracking import TrackingLimits
+
+    with pytest.raises(ControllerError, match="friction_margin"):
+        TrackingLimits(friction_margin=0.9)
+    with pytest.raises(ControllerError, match="u_max"):
+        TrackingLimits(u_max=0.0)
+    with pytest.raises(ControllerError, match="min_normal_force"):
+        TrackingLimits(min_normal_force=-1.0)
+    with pytest.raises(ControllerError, match="TrackingLimits"):
+        TrackingGains(limits=(150.0, 0.8))

@@ -1,0 +1,444 @@
+"""lcw.fast_hybrid: the compiled segment integrator against the tableau's order conditions, closed forms,
+Pinocchio, and the SciPy path of lcw.hybrid.simulate."""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import lcw
+from lcw import fast_hybrid as fh
+from lcw.compiled import compiled_model
+from lcw.disturbance import sloped_walker, walker_with
+from lcw.errors import ControllerError, ModelError
+from lcw.hybrid import FunctionController, SimulationOptions, simulate
+from lcw.reference import Reference
+from lcw.tracking import Tracker, TrackingGains
+from lcw.walking import WalkOptions, run_walk
+
+# Both integrators hold the local error of every step at the 1e-10 level (rad, rad/s); a walk takes some
+# 10^3 steps, so the two solutions may drift apart by at most ~1e3 x 1e-10 = 1e-7 (the closed loop is
+# contracting: the tracking error decays at 30 rad/s and the RHC corrects the torso every step). The RHC's
+# decisions see states that differ at that level and solve their QPs to ProxSuite's eps_abs = 1e-9, so the
+# plans (reference coefficients) agree to ~1e-8; the torques are the reference's acceleration through a
+# mass matrix of some 10 kg m^2 (eta^-2 ~ 150 1/s^2 at the last decision) plus the PD terms (Kp = 900 1/s^2
+# on 1e-7 rad): ~1e-5 N m at most, and the stance force the same through M_F.
+STATE_TOL = 1e-7  # rad, rad/s, s
+EFFORT_TOL = 1e-5  # N m, N
+
+
+# ---------------------------------------------------------------------------------------- the tableau
+def _trees(order: int) -> list[tuple]:
+    """Rooted trees with ``order`` vertices, each as the sorted tuple of its children's trees."""
+    if order == 1:
+        return [()]
+    out: set[tuple] = set()
+
+    def forests(n: int, largest: tuple | None) -> list[list[tuple]]:
+        # multisets of trees with n vertices in total, in non-increasing order (no duplicates)
+        if n == 0:
+            return [[]]
+        result = []
+        for k in range(n, 0, -1):
+            for t in _trees(k):
+                if largest is not None and (k, t) > largest:
+                    continue
+                for rest in forests(n - k, (k, t)):
+                    result.append([(k, t), *rest])
+        return result
+
+    for forest in forests(order - 1, None):
+        out.add(tuple(sorted(t for _, t in forest)))
+    return sorted(out)
+
+
+def _size(tree: tuple) -> int:
+    return 1 + sum(_size(c) for c in tree)
+
+
+def _gamma(tree: tuple) -> int:
+    return _size(tree) * math.prod(_gamma(c) for c in tree)
+
+
+def _phi(tree: tuple, A: list[list[Fraction]]) -> list[Fraction]:
+    """Internal-stage weights of the tree: Phi_i = prod over the children u of sum_j a_ij Phi_j(u)."""
+    s = len(A)
+    out = [Fraction(1)] * s
+    for child in tree:
+        pc = _phi(child, A)
+        for i in range(s):
+            out[i] *= sum((A[i][j] * pc[j] for j in range(s)), Fraction(0))
+    return out
+
+
+def _order_residuals(b: tuple[Fraction, ...], order: int) -> list[Fraction]:
+    A = [list(row) + [Fraction(0)] * (7 - len(row)) for row in fh.TABLEAU_A]
+    return [
+        sum((bi * p for bi, p in zip(b, _phi(t, A), strict=True)), Fraction(0)) - Fraction(1, _gamma(t))
+        for t in _trees(order)
+    ]
+
+
+def test_tree_count():
+    # the number of rooted trees with 1..6 vertices (OEIS A000081): the order conditions to check
+    assert [len(_trees(n)) for n in range(1, 7)] == [1, 1, 2, 4, 9, 20]
+
+
+def test_tableau_order_conditions():
+    A, c = fh.TABLEAU_A, fh.TABLEAU_C
+    for i, row in enumerate(A):
+        assert sum(row, Fraction(0)) == c[i]  # c_i = sum_j a_ij
+    assert tuple(A[6]) + (Fraction(0),) == fh.TABLEAU_B5  # first same as last
+    # 5th-order weights: all 17 conditions up to order 5, exactly, and not all of order 6
+    for n in range(1, 6):
+        assert all(r == 0 for r in _order_residuals(fh.TABLEAU_B5, n)), n
+    assert any(r != 0 for r in _order_residuals(fh.TABLEAU_B5, 6))
+    # embedded weights: order 4 exactly, not 5
+    for n in range(1, 5):
+        assert all(r == 0 for r in _order_residuals(fh.TABLEAU_B4, n)), n
+    assert any(r != 0 for r in _order_residuals(fh.TABLEAU_B4, 5))
+
+
+# ---------------------------------------------------------------------------------------- the closed loop
+COEF = np.array(
+    [[-0.35, 0.7, 0.05, -0.1, 0.02, 0.01, -0.005], [0.35, -0.9, 0.3, 0.1, -0.05, 0.02, 0.004]]
+)  # a smooth leg reference in s (rad)
+
+
+def _gains() -> TrackingGains:
+    return TrackingGains()
+
+
+def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False) -> fh.TrackingLaw:
+    g = _gains()
+    return fh.TrackingLaw(coef, t0, eta, g.kp, g.kd, model, hold_end_velocity=hold)
+
+
+@pytest.fixture(scope="module")
+def heavy_torso(walker, tmp_path_factory):
+    """A controller model with the torso mass off by +20% (as in the disturbance tests)."""
+    params = walker.params.replace(MT=walker.params.MT * 1.2)
+    return walker_with(params, str(tmp_path_factory.mktemp("heavy")))
+
+
+def test_closed_loop_matches_pinocchio(walker, heavy_torso, rng):
+    # u from lcw.tracking.Tracker on the controller's Pinocchio model, ddq and the stance reaction from
+    # the plant's Pinocchio model: the compiled right-hand side must give the same, also after the
+    # reference's end (constant-acceleration continuation, or the end velocity held).
+    plant, _ = compiled_model(walker)
+    for ctrl_walker in (walker, heavy_torso):
+        model, reason = compiled_model(ctrl_walker)
+        assert model is not None, reason
+        tracker = Tracker(ctrl_walker, _gains())
+        for hold in (False, True):
+            law = _law(model, hold=hold)
+            ref = Reference(law.t0, law.eta, COEF, np.zeros((2, COEF.shape[1], 0)), np.zeros(0))
+            C, L = law.kernel_args()
+            for _ in range(6):
+                t = float(rng.uniform(0.0, 0.6))
+                x = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.0, 2.0, 3)])
+                z, v, a = ref.evaluate(t)
+                if hold and t > ref.t_end:
+                    z_end, v_end, _ = ref.evaluate(ref.t_end)
+                    z, v, a = z_end + v_end * (t - ref.t_end), v_end, np.zeros(2)
+                u = tracker.torque(x[:3], x[3:], z, v, a)
+                ddq = walker.forward_dynamics(x[:3], x[3:], u)
+                f = walker.contact_force_from_acceleration(x[:3], x[3:], ddq)
+                dx, u_c, f_c = fh.closed_loop(fh.model_args(plant), C, L, t, x)
+                np.testing.assert_allclose(u_c, u, rtol=1e-10, atol=1e-9)
+                np.testing.assert_allclose(dx[3:], ddq, rtol=1e-10, atol=1e-9)
+                np.testing.assert_allclose(dx[:3], x[3:], rtol=0, atol=0)
+                np.testing.assert_allclose(f_c, [f.Fx, f.Fy], rtol=1e-10, atol=1e-8)
+
+
+def test_observed_order_on_closed_form_legs(walker):
+    # With the controller's model equal to the plant the legs obey e'' + Kd e' + Kp e = 0 exactly (eq. 11),
+    # critically damped (Kd = 2w, Kp = w^2): z2(t) = z_ref(t) + (e0 + (de0 + w e0) t) exp(-w t). The global
+    # error of fixed-step Dormand-Prince must fall as h^5, and its embedded error estimate as h^5 per step.
+    pm, _ = compiled_model(walker)
+    law = _law(pm)
+    C, L = law.kernel_args()
+    P = fh.model_args(pm)
+    ref = Reference(0.0, law.eta, COEF, np.zeros((2, COEF.shape[1], 0)), np.zeros(0))
+    w = _gains().frequency
+    e0 = np.array([0.05, -0.03])
+    z0, v0, _ = ref.evaluate(0.0)
+    x0 = np.array([*(z0 + e0), 0.1, *v0, 0.2])
+    T = 0.2
+    z_T = ref.evaluate(T)[0] + (e0 + w * e0 * T) * math.exp(-w * T)
+    errors, estimates, hs = [], [], []
+    for n in (20, 40, 80, 160):
+        h = T / n
+        x, _ = fh.fixed_steps(P, C, L, 0.0, x0, h, n)
+        _, est = fh.fixed_steps(P, C, L, 0.0, x0, h, 1)
+        errors.append(float(np.max(np.abs(x[:2] - z_T))))
+        estimates.append(float(np.max(np.abs(est))))
+        hs.append(h)
+    order = np.diff(np.log(errors)) / np.diff(np.log(hs))
+    est_order = np.diff(np.log(estimates)) / np.diff(np.log(hs))
+    assert np.all((order > 4.7) & (order < 5.3)), order
+    assert np.all((est_order > 4.6) & (est_order < 5.4)), est_order
+
+
+# ---------------------------------------------------------------------------------------- test controllers
+class PolynomialTracking:
+    """Tracks one fixed polynomial leg reference per step (started at each step's start) with the project's
+    tracker (lcw.tracking on Pinocchio) through ``torque``, and offers the same law compiled."""
+
+    def __init__(self, walker: lcw.Walker, coef: np.ndarray, eta: float, gains: TrackingGains, period=None):
+        self.tracker = Tracker(walker, gains)
+        self.coef, self.eta, self.gains, self.period = coef, eta, gains, period
+        self.model = compiled_model(walker)[0]
+        self.ref: Reference | None = None
+
+    def start_step(self, t, q, dq):
+        self.ref = Reference(t, self.eta, self.coef, np.zeros((2, self.coef.shape[1], 0)), np.zeros(0))
+
+    def next_update(self, t):
+        return None if self.period is None else (math.floor(t / self.period + 1e-9) + 1) * self.period
+
+    def update(self, t, q, dq):
+        pass
+
+    def torque(self, t, q, dq):
+        z, v, a = self.ref.evaluate(t)
+        return self.tracker.torque(q, dq, z, v, a)
+
+    def compiled_law(self, t):
+        g = self.gains
+        return fh.TrackingLaw(self.ref.coefficients, self.ref.t0, self.ref.eta, g.kp, g.kd, self.model)
+
+
+class NoLaw(PolynomialTracking):
+    def compiled_law(self, t):
+        return None
+
+
+ALPHA, T_STEP, CURV = math.pi / 8, 0.4, 1.0
+
+
+def _guard_reference() -> np.ndarray:
+    """q1 = -a + 2a s, q2 = a - 2a s + c T^2 s (s - 1) with s = t / T: q1 + q2 = c T^2 s (s - 1) crosses 0
+    upward at s = 1 with q1 = a > q2 = -a (the construction of tests/test_hybrid.py)."""
+    a, cT2 = ALPHA, CURV * T_STEP**2
+    coef = np.zeros((2, 7))
+    coef[0, :2] = (-a, 2 * a)
+    coef[1, :3] = (a, -2 * a - cT2, cT2)
+    return coef
+
+
+def test_guard_event_on_the_guard(walker):
+    # Started on the reference with the exact model, the legs follow it exactly: the impact is at T with
+    # q = (a, -a), and the event state is on the guard to rounding.
+    ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains(), period=0.05)
+    q0 = np.array([-ALPHA, ALPHA, 0.2])
+    dq0 = np.array([2 * ALPHA / T_STEP, (-2 * ALPHA - CURV * T_STEP**2) / T_STEP, 0.0])
+    res = simulate(walker, ctl, q0, dq0, 1, SimulationOptions(check_contact=False, integrator="compiled"))
+    assert res.ok, res.message
+    assert res.stats["compiled_segments"] >= 8 and res.stats["scipy_segments"] == 0
+    step = res.steps[0]
+    assert step.duration == pytest.approx(T_STEP, abs=1e-9)
+    np.testing.assert_allclose(step.q_pre[:2], [ALPHA, -ALPHA], atol=1e-9)
+    assert abs(step.q_pre[0] + step.q_pre[1]) < 1e-14
+    assert step.dq_pre[0] + step.dq_pre[1] == pytest.approx(CURV * T_STEP, abs=1e-8)  # d(q1+q2)/dt at s = 1
+    tr = res.trajectory
+    assert tr.t[-1] == step.duration and np.all(np.diff(tr.t) > 0)
+    assert np.all(tr.q[1:-1, 0] + tr.q[1:-1, 1] < 0)  # starts and ends on the guard, no impact between
+
+
+def test_fall_is_a_fall(walker):
+    # No leg feedback and no leg acceleration commanded (Kp = Kd = 0, z_ref = 0): the legs keep their rates,
+    # the swing foot stays above the ground (q1 + q2 = -0.5 rad), and the hip drops below 0.5 m when
+    # r cos q1 = 0.5, at t = acos(0.5 / r) / dq1: both integrators must stop there with "fell".
+    gains = TrackingGains(frequency=1e-9, damping=1.0)  # kp, kd ~ 0
+    q0, dq0 = np.array([0.0, -0.5, 0.0]), np.array([3.0, -3.0, 0.0])
+    t_fall = math.acos(0.5 / walker.params.r) / 3.0
+    out = {}
+    for integ in ("scipy", "compiled"):
+        ctl = PolynomialTracking(walker, np.zeros((2, 7)), 1.0, gains)
+        res = simulate(walker, ctl, q0, dq0, 1, SimulationOptions(check_contact=False, integrator=integ))
+        assert res.status == "fell", res.message
+        assert "hip below 0.50 m" in res.message
+        assert res.trajectory.t[-1] == pytest.approx(t_fall, abs=1e-8)
+        assert walker.params.r * math.cos(res.trajectory.q[-1, 0]) == pytest.approx(0.5, abs=1e-10)
+        out[integ] = res
+    np.testing.assert_allclose(
+        out["compiled"].trajectory.q[-1], out["scipy"].trajectory.q[-1], atol=STATE_TOL
+    )
+
+
+# ---------------------------------------------------------------------------------------- against SciPy
+def _compare(a: lcw.SimulationResult, b: lcw.SimulationResult) -> None:
+    assert a.status == b.status and len(a.steps) == len(b.steps)
+    for sa, sb in zip(a.steps, b.steps, strict=True):
+        assert sa.duration == pytest.approx(sb.duration, abs=STATE_TOL)
+        for name in ("q_pre", "dq_pre", "q_post", "dq_post"):
+            np.testing.assert_allclose(
+                getattr(sa, name), getattr(sb, name), rtol=0, atol=STATE_TOL, err_msg=name
+            )
+        np.testing.assert_allclose(sa.impulse, sb.impulse, rtol=0, atol=EFFORT_TOL)
+        np.testing.assert_allclose(sa.max_abs_torque, sb.max_abs_torque, rtol=0, atol=EFFORT_TOL)
+        assert sa.min_normal_force == pytest.approx(sb.min_normal_force, abs=EFFORT_TOL)
+    ta, tb = a.trajectory, b.trajectory
+    assert ta.t.shape == tb.t.shape and np.array_equal(ta.step, tb.step)
+    np.testing.assert_allclose(ta.t, tb.t, rtol=0, atol=STATE_TOL)
+    np.testing.assert_allclose(ta.q, tb.q, rtol=0, atol=STATE_TOL)
+    np.testing.assert_allclose(ta.dq, tb.dq, rtol=0, atol=STATE_TOL)
+    np.testing.assert_allclose(ta.u, tb.u, rtol=0, atol=EFFORT_TOL)
+    np.testing.assert_allclose(ta.force, tb.force, rtol=0, atol=EFFORT_TOL)
+
+
+def test_rhc_walk_agrees_with_scipy(walker, default_gait):
+    reps = {}
+    for integ in ("scipy", "compiled"):
+        opts = WalkOptions(steps=3, torso_offset=0.03, torso_rate=0.2)
+        reps[integ] = run_walk(
+            opts, walker=walker, gait=default_gait, simulation=SimulationOptions(integrator=integ)
+        )
+    a, b = reps["scipy"].result, reps["compiled"].result
+    assert a.ok and b.ok, (a.message, b.message)
+    assert a.stats["compiled_segments"] == 0 and b.stats["scipy_segments"] == 0
+    _compare(a, b)
+    da, db = reps["scipy"].controller.decisions, reps["compiled"].controller.decisions
+    assert len(da) == len(db)
+    for x, y in zip(da, db, strict=True):
+        np.testing.assert_allclose(x.p, y.p, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("torso_mass_factor", "offset", "push", "status"),
+    [(1.05, 0.02, 0.3, "walking"), (0.9, 0.0, 0.0, "fell")],
+)
+def test_wrong_model_runs_agree_with_scipy(
+    walker, tmp_path, default_gait, torso_mass_factor, offset, push, status
+):
+    # The controller plans and tracks on a walker whose torso mass is off; the plant is the nominal one
+    # (plus a push on the torso rate mid-step). "auto" must choose the compiled path, and agree with SciPy
+    # on the run, on how it ends and where.
+    from lcw.rhc import RHCController
+
+    model = walker_with(walker.params.replace(MT=walker.params.MT * torso_mass_factor), str(tmp_path))
+    g = default_gait
+    q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
+    q0[2] += offset
+
+    def kick(q, dq):
+        return dq + np.array([0.0, 0.0, push])
+
+    jumps = (lcw.hybrid.VelocityJump(step=0, time=0.21, apply=kick),) if push else ()
+    out = {}
+    for integ in ("scipy", "auto"):
+        ctl = RHCController(model, g)
+        out[integ] = simulate(walker, ctl, q0, dq0, 2, SimulationOptions(integrator=integ, jumps=jumps))
+    assert out["auto"].stats["compiled_segments"] > 0 and out["auto"].stats["scipy_segments"] == 0
+    assert out["scipy"].status == status, out["scipy"].message
+    assert out["auto"].message == out["scipy"].message
+    _compare(out["scipy"], out["auto"])
+
+
+@pytest.mark.parametrize("integrator", ["compiled", "scipy"])
+def test_grazing_touchdown_is_an_impact(walker, tmp_path, default_gait, integrator):
+    # With the torso mass 5% light in the controller's model and the torso 0.02 rad off, the swing foot
+    # grazes the ground at the planned step end: q1 + q2 (q1 > q2) rises to ~+3e-4 rad for ~4 ms and falls
+    # back. That touchdown is an impact. (SciPy's DOP853 steps of ~10 ms straddle it and see no sign change
+    # at their ends; the SciPy path finds it at the 2 ms samples. Without that check the run went on with
+    # the foot ~0.1 mm under the ground and slipped at t = 0.822 s.)
+    from lcw.rhc import RHCController
+
+    model = walker_with(walker.params.replace(MT=walker.params.MT * 0.95), str(tmp_path))
+    g = default_gait
+    q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
+    q0[2] += 0.02
+    res = simulate(walker, RHCController(model, g), q0, dq0, 1, SimulationOptions(integrator=integrator))
+    assert res.ok, res.message
+    assert res.stats[f"{integrator}_segments"] > 0
+    step = res.steps[0]
+    assert abs(step.q_pre[0] + step.q_pre[1]) < 1e-12 and step.q_pre[0] > step.q_pre[1]
+    assert step.dq_pre[0] + step.dq_pre[1] > 0  # coming down
+    # on the final approach (from when the foot ahead is first above the ground: it passes the ground
+    # level after mid-stance, retracted) it stays above the ground until the impact
+    tr = res.trajectory
+    height = tr.q[:, 0] + tr.q[:, 1]  # < 0: above the ground, when ahead (q1 > q2)
+    first = np.flatnonzero((tr.q[:, 0] > tr.q[:, 1]) & (height < 0.0))[0]
+    assert tr.t[-1] - tr.t[first] > 0.2
+    assert np.all(height[first:-1] < 0.0) and np.all(tr.q[first:, 0] > tr.q[first:, 1])
+
+
+# ---------------------------------------------------------------------------------------- choosing the path
+def test_function_controllers_use_scipy(walker):
+    res = simulate(
+        walker, lcw.passive(), [-0.3, 0.3, 0.0], [1.5, -1.0, 0.0], 1, SimulationOptions(check_contact=False)
+    )
+    assert res.stats["scipy_segments"] >= 1 and res.stats["compiled_segments"] == 0
+
+
+def test_compiled_without_a_law_is_an_error(walker):
+    ctl = FunctionController(lambda t, q, dq: np.zeros(2))
+    with pytest.raises(ControllerError, match="compiled_law"):
+        simulate(walker, ctl, [-0.3, 0.3, 0.0], [1.5, -1.0, 0.0], 1, SimulationOptions(integrator="compiled"))
+    none = NoLaw(walker, _guard_reference(), T_STEP, _gains())
+    with pytest.raises(ControllerError, match="gave no law"):
+        simulate(
+            walker, none, [-0.3, 0.3, 0.0], [1.5, -1.0, 0.0], 1, SimulationOptions(integrator="compiled")
+        )
+    # "auto" falls back to SciPy for such a controller
+    res = simulate(
+        walker, none, [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0], 1, SimulationOptions(check_contact=False)
+    )
+    assert res.stats["compiled_segments"] == 0 and res.stats["scipy_segments"] >= 1
+
+
+def test_compiled_needs_a_point_mass_plant(walker):
+    # On a slope the plant's gravity is tilted: not the point-mass walker of lcw.compiled.
+    ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains())
+    q0, dq0 = [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0]
+    with pytest.raises(ModelError, match="point-mass"):
+        simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(integrator="compiled"))
+    res = simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(check_contact=False))
+    assert res.stats["compiled_segments"] == 0
+
+
+def test_integrator_option_is_checked():
+    with pytest.raises(ValueError, match="integrator"):
+        SimulationOptions(integrator="rk4")
+
+
+def test_rhc_law_is_its_torque(walker, default_gait):
+    # The RHC's compiled law gives the RHC's own torque (Pinocchio tracker) at any state, before and after
+    # the planned impact, with and without hold_end_velocity; with tracker limits it gives no law.
+    from dataclasses import replace
+
+    from lcw.rhc import RHCController, RHCSettings
+    from lcw.tracking import TrackingLimits
+
+    g = default_gait
+    q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
+    q0[2] += 0.02
+    plant = fh.model_args(compiled_model(walker)[0])
+    for hold in (False, True):
+        ctl = RHCController(walker, g, replace(RHCSettings(), hold_end_velocity=hold))
+        ctl.start_step(0.0, q0, dq0)
+        law = ctl.compiled_law(0.0)
+        assert isinstance(law, fh.TrackingLaw) and law.hold_end_velocity == hold
+        C, L = law.kernel_args()
+        for t in (0.0, 0.3, g.step_time + 0.05):
+            x = np.concatenate([q0 + 0.01, dq0 - 0.1])
+            _, u_c, _ = fh.closed_loop(plant, C, L, t, x)
+            np.testing.assert_allclose(u_c, ctl.torque(t, x[:3], x[3:]), rtol=1e-10, atol=1e-9)
+    limited = RHCSettings(tracking=TrackingGains(limits=TrackingLimits()))
+    ctl = RHCController(walker, g, limited)
+    ctl.start_step(0.0, q0, dq0)
+    assert ctl.compiled_law(0.0) is None
+
+
+def test_tracking_law_is_checked(walker):
+    pm = compiled_model(walker)[0]
+    with pytest.raises(ControllerError, match="eta"):
+        fh.TrackingLaw(COEF, 0.0, 0.0, 1.0, 1.0, pm)
+    with pytest.raises(ControllerError, match="coefficients"):
+        fh.TrackingLaw(np.zeros((3, 7)), 0.0, 1.0, 1.0, 1.0, pm)
+    with pytest.raises(ControllerError, match="kp"):
+        fh.TrackingLaw(COEF, 0.0, 1.0, -1.0, 1.0, pm)
