@@ -248,3 +248,36 @@ def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
     res = simulate(walker, NoisyController(ctl, 1e-3, 1e-2, period=0.005, seed=0), g.q_plus, g.dq_plus, 3)
     assert res.ok, res.message
     _physical(res, u_max=150.0 + 1e-9)  # the tracker holds |u| at 150 N m exactly when the limit is active
+
+
+def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changing_the_qp(walker, default_gait, rng):
+    """The screening of _constraint_rows: every dropped row holds at random points of the trust-region box
+    (it is implied by the box), the rows left in are not all implied, and the QP has the same solution with
+    and without the dropped rows."""
+    g = default_gait
+    ctl = RHCController(walker, g)
+    q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
+    q0[2] += 0.03  # a perturbed first decision: the plan is far from P = 0
+    ctl.start_step(0.0, q0, dq0)
+    P, plan = ctl._P, ctl._plan
+    C, lo, up = ctl._constraint_rows(plan, P)
+    n = P.shape[0]
+    kept = np.linalg.norm(C[n:], axis=1) > 0
+    # the same rows without the screening
+    ctl_raw = RHCController(walker, g)
+    ctl_raw._drop_redundant = lambda C, lo, up, lo_p, up_p, n: (C, lo, up)
+    C0, lo0, up0 = ctl_raw._constraint_rows(plan, P)
+    live0 = np.linalg.norm(C0[n:], axis=1) > 0
+    dropped = live0 & ~kept
+    assert dropped.sum() > 0.5 * live0.sum()  # most torque / contact rows are far from their bounds
+    box_lo, box_up = lo[:n], up[:n]
+    X = box_lo + (box_up - box_lo) * rng.uniform(size=(2000, n))
+    X = np.vstack([X, box_lo, box_up])
+    vals = X @ C0[n:][dropped].T
+    assert np.all(vals >= lo0[n:][dropped] - 1e-12) and np.all(vals <= up0[n:][dropped] + 1e-12)
+    A, b, w = ctl._objective(plan, P)
+    a = ctl.qp.solve(A, b, w, ctl._reg, C, lo, up)
+    ctl_raw.qp.polish = False  # ProxQP alone on the full row set
+    r = ctl_raw.qp.solve(A, b, w, ctl._reg, C0, lo0, up0)
+    assert a.ok and r.ok
+    np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
