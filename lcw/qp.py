@@ -108,6 +108,9 @@ class LeastSquaresQP:
             raise ControllerError(f"QP needs n >= 1 unknowns and n_in >= 0 rows, got n = {n}, n_in = {n_in}")
         if soft_weight is not None and not soft_weight > 0:
             raise ControllerError(f"soft_weight must be > 0, got {soft_weight}")
+        for name, eps in (("eps_abs", eps_abs), ("polish_eps", polish_eps)):
+            if not (eps > 0 and np.isfinite(eps)):
+                raise ControllerError(f"ProxQP tolerance {name} must be a positive number, got {eps}")
         self.n = n
         self.n_in = n_in
         self.soft_weight = soft_weight

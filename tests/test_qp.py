@@ -117,6 +117,10 @@ def test_soft_rows_give_the_least_violating_solution(rng):
 def test_bad_arguments():
     with pytest.raises(ControllerError):
         LeastSquaresQP(0, 1)
+    with pytest.raises(ControllerError, match="polish_eps"):
+        LeastSquaresQP(2, 1, polish_eps=0.0)
+    with pytest.raises(ControllerError, match="eps_abs"):
+        LeastSquaresQP(2, 1, eps_abs=float("nan"))
     qp = LeastSquaresQP(2, 1)
     with pytest.raises(ValueError, match="lower bound"):
         qp.solve(np.eye(2), np.ones(2), np.ones(2), 0.0, np.ones((1, 2)), np.array([1.0]), np.array([0.0]))
