@@ -217,8 +217,11 @@ def _unactuated_partials(
 
 
 @njit(cache=True)
-def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS):  # noqa: ANN001, ANN201
+def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001, ANN201
     """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``Predictor._stage``).
+
+    The unactuated row is ``a^T (M ddq + N + G) = delta`` (N m; 0: eq. 16 as written); column
+    ``delta_col`` of S (-1: none) is the direction of delta, d(ddq3)/d(delta) = 1 / (a^T M[:, 2]).
 
     ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos, F partials); returns (dq3, ddq3), writes the
     sensitivity rates into ``dS`` (2, n) and, if ``want``, leaves the planned (q, dq, ddq), the 5 rows and
@@ -242,7 +245,7 @@ def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS):  # noqa: A
     if not (slope > 1e-12 and math.isfinite(f0)):
         dS[:, :] = np.nan
         return np.nan, np.nan
-    ddq3 = -f0 / slope
+    ddq3 = (delta - f0) / slope
     ddq[2] = ddq3
     _unactuated_partials(mass, lever, g, sc, dq, ddq, F)
     Fq0, Fq1, Fq2 = F[0, 0], F[0, 1], F[0, 2]
@@ -257,6 +260,8 @@ def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS):  # noqa: A
             + Fv0 * Vp[0, d] + Fv1 * Vp[1, d] + Fv2 * S[1, d]
             + Fa0 * Ap[0, d] + Fa1 * Ap[1, d]
         ) / Fa2  # fmt: skip
+    if delta_col >= 0:
+        dS[1, delta_col] += 1.0 / Fa2
     if want:
         for r in range(5):
             for d in range(n):
@@ -316,6 +321,7 @@ def _reference_at(
 def predict_torso(
     mass: np.ndarray, lever: np.ndarray, g: float, coeffs: np.ndarray, basis: np.ndarray, eta: float,
     x0: np.ndarray, S0: np.ndarray, n_steps: int, per_sample: int, include_start: bool, fall_angle: float,
+    delta: float = 0.0, delta_col: int = -1,
 ) -> tuple:  # fmt: skip
     """Classical RK4 of the torso ODE and its forward sensitivities on the half-step grid (the compiled
     twin of :meth:`lcw.prediction.Predictor._integrate`: same nodes, same samples).
@@ -323,7 +329,9 @@ def predict_torso(
     The leg reference is the polynomial ``coeffs @ s^k`` (2, K) in ``s = (t - tau) / eta`` with partials
     ``basis`` (2, K, n_p) in p (:class:`lcw.reference.Reference`); grid node j is at s = j / (2 n_steps),
     RK4 step h = eta / n_steps. S0 (2, n), n >= n_p, is the initial sensitivity of (q3, dq3) (its columns
-    after n_p: directions that do not move the reference).
+    after n_p: directions that do not move the reference). ``delta`` (N m) is a constant disturbance torque
+    on the unactuated row, ``a^T (M ddq + N + G) = delta``; column ``delta_col`` of S (-1: none) is its
+    direction (S0's column there should be 0).
     Returns ``(x, S, fell, count, node, q, dq, ddq, tau, dtau, dz2, dv2)``: the final (q3, dq3) and its
     (2, n) sensitivity, whether the torso passed ``fall_angle`` (rad) or the dynamics broke down, and the
     ``count`` constraint samples (grid node index, planned q, dq, ddq (3,), the 5 rows (N m, N), their
@@ -388,6 +396,8 @@ def predict_torso(
                 want and st == 0,
                 w,
                 kS[st],
+                delta,
+                delta_col,
             )
             if want and st == 0:
                 node[count] = j

@@ -12,6 +12,11 @@ controller's may differ, e.g. a wrong torso mass):
   continued after ``t0 + eta`` with the end acceleration (or, ``hold_end_velocity``, the end velocity);
 - tracking (eq. 11 + eq. 1 on the controller's model): ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``,
   ``Q = h_c + M_c[:, :2] v``, ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2] ddq3)[:2]``;
+  with limits (:class:`lcw.tracking.TrackingLimits`) the PD part d of v is scaled by the lambda of
+  :meth:`lcw.tracking.Tracker.feedback_scale`: on the controller's model u and the stance reaction are
+  affine in v (``ddq3 = c0 + c.v``, ``u = u0 + U v``, ``F = f0 + Fv v``, :meth:`lcw.tracking.Tracker.affine`),
+  the seven limits are rows ``g_i(v) <= 0``, and with ``b_i = dg_i/dv``
+  ``lambda = min(1, min_i {max(0, -g_i(v_ff)) / (b_i . d) : b_i . d > 0})``, ``v = v_ff + lambda d``;
 - plant (eq. 1): ``M_p ddq = S u - h_p`` with ``S = [[1, 0], [0, 1], [-1, -1]]``; the stance reaction (eq. 2) is
   ``F = h_F + M_F ddq``.
 
@@ -86,7 +91,7 @@ ENDED_BY = (None, "impact", "hip", "torso")
 # ------------------------------------------------------------------------------------------ the law
 @dataclass(frozen=True)
 class TrackingLaw:
-    """Computed-torque tracking of a polynomial leg reference (:mod:`lcw.tracking` without limits), compiled.
+    """Computed-torque tracking of a polynomial leg reference (:mod:`lcw.tracking`), compiled.
 
     Attributes:
         coefficients: (2, K) the reference of (q1, q2) in powers of ``s = (t - t0) / eta`` (rad), as
@@ -96,6 +101,10 @@ class TrackingLaw:
         model: the controller's point-mass model (:func:`lcw.compiled.compiled_model` of its walker).
         hold_end_velocity: after ``t0 + eta`` the reference keeps its end velocity (zero acceleration)
             instead of its end acceleration.
+        u_max, mu, friction_margin, min_normal_force: the limits of the feedback scaling
+            (:class:`lcw.tracking.TrackingLimits`): hip torque bound |u_j| (N m, > 0), friction coefficient
+            (> 0), friction margin (in [0, mu)), least normal force (N, >= 0); all four None (default): no
+            limits, the plain computed torque. Either all four are given or none.
     """
 
     coefficients: np.ndarray
@@ -105,6 +114,10 @@ class TrackingLaw:
     kd: float
     model: PointMassModel
     hold_end_velocity: bool = False
+    u_max: float | None = None
+    mu: float | None = None
+    friction_margin: float | None = None
+    min_normal_force: float | None = None
 
     def __post_init__(self) -> None:
         c = np.ascontiguousarray(self.coefficients, dtype=float)
@@ -129,14 +142,50 @@ class TrackingLaw:
             raise ControllerError(
                 f"TrackingLaw.model must be a lcw.compiled.PointMassModel, got {self.model!r}"
             )
+        limits = (self.u_max, self.mu, self.friction_margin, self.min_normal_force)
+        if all(v is None for v in limits):
+            return
+        if any(v is None for v in limits):
+            raise ControllerError(
+                "TrackingLaw limits: give all of u_max, mu, friction_margin, min_normal_force or none, got "
+                f"u_max={self.u_max!r} N m, mu={self.mu!r}, friction_margin={self.friction_margin!r}, "
+                f"min_normal_force={self.min_normal_force!r} N"
+            )
+        u_max, mu, margin, f_min = (float(v) for v in limits)
+        checks = {
+            "u_max": u_max > 0 and math.isfinite(u_max),
+            "mu": mu > 0 and math.isfinite(mu),
+            "friction_margin": 0 <= margin < mu,
+            "min_normal_force": f_min >= 0 and math.isfinite(f_min),
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ControllerError(
+                    f"TrackingLaw.{name} out of range: {getattr(self, name)!r} (u_max N m > 0, mu > 0, "
+                    "0 <= friction_margin < mu, min_normal_force N >= 0)"
+                )
+
+    @property
+    def limited(self) -> bool:
+        """True if the feedback is scaled to limits (u_max, mu, friction_margin, min_normal_force given)."""
+        return self.u_max is not None
 
     def kernel_args(self) -> tuple:
         """The law as the kernels take it: (controller model (:func:`model_args`), (coefficients, t0, eta, kp,
-        kd, hold))."""
+        kd, hold, limited, u_max, mu - friction_margin, min_normal_force)) (the limits 0 when not limited)."""
+        if self.limited:
+            lim = (
+                True,
+                float(self.u_max),
+                float(self.mu) - float(self.friction_margin),
+                float(self.min_normal_force),
+            )
+        else:
+            lim = (False, 0.0, 0.0, 0.0)
         return (
             model_args(self.model),
             (self.coefficients, float(self.t0), float(self.eta), float(self.kp), float(self.kd),
-             bool(self.hold_end_velocity)),
+             bool(self.hold_end_velocity), *lim),
         )  # fmt: skip
 
 
@@ -185,11 +234,25 @@ def _rows(P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2): 
     return W00, W01 * c01, W02 * c02, W11, W12 * c12, W22, h0, h1, h2, hx, hy
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _limit_row(scale, gi, bi):  # noqa: ANN001, ANN201
+    """One row of lambda = min(1, min_i {max(0, -g_i) / b_i : b_i > 0}) (as Python's min / max take them)."""
+    if bi > 0.0:
+        r = -gi
+        if not (r > 0.0):
+            r = 0.0
+        r = r / bi
+        if r < scale:
+            return r
+    return scale
+
+
 @njit(cache=True, error_model="numpy")
 def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
-    """Right-hand side of the closed loop at (t, x): dx = (dq, ddq); out = (u1, u2) (N m) and the stance
-    reaction (F_x, F_y) (N) (see the module doc). All in scalars: no arrays are allocated or passed on."""
-    coef, t0, eta, kp, kd, hold = L
+    """Right-hand side of the closed loop at (t, x): dx = (dq, ddq); out = (u1, u2) (N m), the stance
+    reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the module doc). All in
+    scalars: no arrays are allocated or passed on."""
+    coef, t0, eta, kp, kd, hold, limited, u_max, mu, f_min = L
     s0 = math.sin(x[0])
     s1 = math.sin(x[1])
     s2 = math.sin(x[2])
@@ -232,18 +295,68 @@ def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
             z1 += r1 * dt + 0.5 * a1 * dt * dt
             r0 += a0 * dt
             r1 += a1 * dt
-    # computed torque on the controller's model (lcw.tracking.Tracker.solve)
-    w0 = a0 + kd * (r0 - v0) + kp * (z0 - x[0])
-    w1 = a1 + kd * (r1 - v1) + kp * (z1 - x[1])
     M00, M01, M02, M11, M12, M22, h0, h1, h2, hx, hy = _rows(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
-    Q0 = h0 + M00 * w0 + M01 * w1
-    Q1 = h1 + M01 * w0 + M11 * w1
-    Q2 = h2 + M02 * w0 + M12 * w1
-    ddq3 = -(Q0 + Q1 + Q2) / (M02 + M12 + M22)
-    u0 = Q0 + M02 * ddq3
-    u1 = Q1 + M12 * ddq3
+    lam = 1.0
+    if not limited:
+        # computed torque on the controller's model (lcw.tracking.Tracker.solve)
+        w0 = a0 + kd * (r0 - v0) + kp * (z0 - x[0])
+        w1 = a1 + kd * (r1 - v1) + kp * (z1 - x[1])
+        Q0 = h0 + M00 * w0 + M01 * w1
+        Q1 = h1 + M01 * w0 + M11 * w1
+        Q2 = h2 + M02 * w0 + M12 * w1
+        ddq3 = -(Q0 + Q1 + Q2) / (M02 + M12 + M22)
+        u0 = Q0 + M02 * ddq3
+        u1 = Q1 + M12 * ddq3
+    else:
+        # the feedback scaled to the limits (lcw.tracking.Tracker.affine, feedback_scale, torque): the PD part
+        d0 = kd * (r0 - v0) + kp * (z0 - x[0])
+        d1 = kd * (r1 - v1) + kp * (z1 - x[1])
+        # ddq3 = k0 + k1 v0 + k2 v1 (the unactuated row a.(h + M ddq) = 0)
+        sm = M02 + M12 + M22
+        k0 = -(h0 + h1 + h2) / sm
+        k1 = -(M00 + M01 + M02) / sm
+        k2 = -(M01 + M11 + M12) / sm
+        # u = u0 + U v (rows 0-1); (F_x, F_y) = f0 + Fv v (rows 3-4: M_e[3:, k] = G_k (cos q_k, -sin q_k))
+        ex0 = Cm[6] * c0
+        ex1 = Cm[7] * c1
+        ex2 = Cm[8] * c2
+        ey0 = -Cm[6] * s0
+        ey1 = -Cm[7] * s1
+        ey2 = -Cm[8] * s2
+        p0 = h0 + M02 * k0
+        U00 = M00 + M02 * k1
+        U01 = M01 + M02 * k2
+        p1 = h1 + M12 * k0
+        U10 = M01 + M12 * k1
+        U11 = M11 + M12 * k2
+        fx0 = hx + ex2 * k0
+        F00 = ex0 + ex2 * k1
+        F01 = ex1 + ex2 * k2
+        fy0 = hy + ey2 * k0
+        F10 = ey0 + ey2 * k1
+        F11 = ey1 + ey2 * k2
+        # the rows g_i(v_ff) <= 0 and their change b_i . d along the feedback
+        uf0 = p0 + (U00 * a0 + U01 * a1)
+        uf1 = p1 + (U10 * a0 + U11 * a1)
+        ffx = fx0 + (F00 * a0 + F01 * a1)
+        ffy = fy0 + (F10 * a0 + F11 * a1)
+        du0 = U00 * d0 + U01 * d1
+        du1 = U10 * d0 + U11 * d1
+        dfx = F00 * d0 + F01 * d1
+        dfy = F10 * d0 + F11 * d1
+        lam = _limit_row(lam, uf0 - u_max, du0)
+        lam = _limit_row(lam, -uf0 - u_max, -du0)
+        lam = _limit_row(lam, uf1 - u_max, du1)
+        lam = _limit_row(lam, -uf1 - u_max, -du1)
+        lam = _limit_row(lam, f_min - ffy, -dfy)
+        lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
+        lam = _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+        w0 = a0 + lam * d0
+        w1 = a1 + lam * d1
+        u0 = p0 + (U00 * w0 + U01 * w1)
+        u1 = p1 + (U10 * w0 + U11 * w1)
     # the plant: M ddq = S u - h, by the adjugate of the symmetric 3x3 M
     a, b, cc, d, e, ff, h0, h1, h2, hx, hy = _rows(
         P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
@@ -268,6 +381,7 @@ def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     out[1] = u1
     out[2] = hx + G0 * c0 * dd0 + G1 * c1 * dd1 + G2 * c2 * dd2
     out[3] = hy - G0 * s0 * dd0 - G1 * s1 * dd1 - G2 * s2 * dd2
+    out[4] = lam
     dx[0] = v0
     dx[1] = v1
     dx[2] = v2
@@ -427,8 +541,8 @@ def integrate_segment_kernel(  # noqa: ANN201
 ):
     """Integrate the closed loop from (t, x0) to t_end or the first event (see the module doc).
 
-    P, Cm: plant and controller models (:func:`model_args`); L: the law (coefficients, t0, eta, kp, kd,
-    hold). h: first step to try (<= 0: choose). Events: the guard counts only after ``t_step + 1e-6`` (the
+    P, Cm: plant and controller models (:func:`model_args`); L: the law (:meth:`TrackingLaw.kernel_args`).
+    h: first step to try (<= 0: choose). Events: the guard counts only after ``t_step + 1e-6`` (the
     step's start) and with q1 > q2; r (m), min_hip (m) of the hip event. Samples: the times
     ``grid_start + j dt`` (as numpy.arange spaces them) after ``last + 1e-12`` and before the segment's end
     ``- 1e-12``, then the end itself; at most ``cap``.
@@ -437,7 +551,7 @@ def integrate_segment_kernel(  # noqa: ANN201
     (:data:`ENDED_BY`); sample times, states, u, F; next step to try (s); right-hand side evaluations;
     accepted steps; rejected steps).
     """
-    ws = np.zeros(4)
+    ws = np.zeros(5)
     y = x0.copy()
     y5 = np.empty(6)
     ytmp = np.empty(6)
@@ -474,7 +588,7 @@ def integrate_segment_kernel(  # noqa: ANN201
             n = _store(P, Cm, L, t, y, T, X, U, F, n, scratch, ws)
         jg += 1
         tg = grid_start + dt if jg == 1 else grid_start + jg * delta
-    uf = np.empty(4)
+    uf = np.empty(5)
     rejected = False
     while t < t_end:
         # the step ends at t + h, or at the segment's end (end = 1), or at the next sample time (end = 2):
@@ -572,7 +686,7 @@ def fixed_steps(P, Cm, L, t, x0, h, n):  # noqa: ANN001, ANN201
     """n Dormand-Prince steps of length h from (t, x0), no step control (for the convergence test).
 
     Returns (x at t + n h, the embedded error estimate of the last step (6,))."""
-    ws = np.zeros(4)
+    ws = np.zeros(5)
     y = x0.copy()
     y5 = np.empty(6)
     ytmp = np.empty(6)
@@ -596,10 +710,19 @@ def fixed_steps(P, Cm, L, t, x0, h, n):  # noqa: ANN001, ANN201
 @njit(cache=True, error_model="numpy")
 def closed_loop(P, Cm, L, t, x):  # noqa: ANN001, ANN201
     """(dx (6,), u (2,) N m, (F_x, F_y) (2,) N) of the closed loop at (t, x) (for tests and checks)."""
-    ws = np.zeros(4)
+    ws = np.zeros(5)
     dx = np.empty(6)
     _closed_loop(P, Cm, L, t, x, dx, ws)
-    return dx, ws[:2].copy(), ws[2:].copy()
+    return dx, ws[:2].copy(), ws[2:4].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def feedback_scale(P, Cm, L, t, x):  # noqa: ANN001, ANN201
+    """The feedback scale lambda in [0, 1] of the closed loop at (t, x) (1 without limits; for tests)."""
+    ws = np.zeros(5)
+    dx = np.empty(6)
+    _closed_loop(P, Cm, L, t, x, dx, ws)
+    return ws[4]
 
 
 # ------------------------------------------------------------------------------------------ Python side

@@ -109,19 +109,27 @@ class HorizonPredictor:
         return P[: self.n_now], P[self.n_now :]
 
     def predict(
-        self, base: Reference, P: np.ndarray, torso: np.ndarray, first: bool, steps: int | None = None
+        self,
+        base: Reference,
+        P: np.ndarray,
+        torso: np.ndarray,
+        first: bool,
+        steps: int | None = None,
+        disturbance: float = 0.0,
     ) -> HorizonPrediction:
         """Predict for decision vector P; ``base`` is the present step's p = 0 member.
 
         ``first``: the present decision is the first of its step (then the present acceleration depends
         on p and the start instant is a constraint sample). ``steps`` = 1 predicts only the present step
-        even for a 2-step horizon (P keeps its size; p_next then has no effect).
+        even for a 2-step horizon (P keeps its size; p_next then has no effect). ``disturbance``: the
+        torque delta (N m) on the unactuated row in every step of the horizon (a persistent model error,
+        :meth:`lcw.prediction.Predictor.predict`; 0: none).
         """
         n_steps = self.steps if steps is None else steps
         n = self.dimension
         p_now, p_next = self.split(np.asarray(P, dtype=float))
         ref_now = base.with_parameters(p_now)
-        one = self.predictor.predict(ref_now, torso, include_start=first)
+        one = self.predictor.predict(ref_now, torso, include_start=first, disturbance=disturbance)
         pad = np.zeros((2, n - self.n_now))
         if one.fell:
             return self._fallen([one], [ref_now], n, n_steps)
@@ -160,7 +168,9 @@ class HorizonPredictor:
             start_directions=True,
         )
         torso_next = np.array([imp.q_plus[2], imp.dq_plus[2]])
-        two = self.predictor.predict(ref_next, torso_next, initial_sensitivity=True, include_start=True)
+        two = self.predictor.predict(
+            ref_next, torso_next, initial_sensitivity=True, include_start=True, disturbance=disturbance
+        )
         if two.fell:
             return self._fallen([one, two], [ref_now, ref_next], n, n_steps)
         # Directions of the second prediction: (p_next, start z2, start dz2, start q3, start dq3).

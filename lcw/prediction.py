@@ -11,6 +11,13 @@ torque. This is the exact form of eq. (16) for the Pinocchio model; it is affine
 state to the planned impact time tau + eta (psi, eq. 18), then applies the impact map of eqs. (7)-(10) to
 the planned pre-impact state (z2_ref, S1) (psi+, eq. 19).
 
+Offset-free prediction (the paper's future work, notes/observer.md): with a constant disturbance torque
+delta (N m) on the unactuated row, ``a^T (M ddq + N + G) = delta``, i.e. ``ddq3 = (delta - f0) / slope``
+with ``f0`` the row at ddq3 = 0 and ``slope = a^T M[:, 2]``. delta stands for whatever the controller's
+model misses in the angular-momentum balance about the stance foot (a torso-mass error, a ground slope,
+an external torque on the torso); delta = 0 is eq. (16) as written. delta can be one more sensitivity
+direction: ``d(ddq3)/d(delta) = 1 / slope`` plus the state terms, propagated by the same RK4.
+
 Linearization (how dpsi+/dp is computed): forward sensitivity equations of the same ODE, integrated by the
 same RK4 alongside it (so they are the exact derivative of the discrete prediction), with the partials of
 ``a^T (M ddq + N + G)`` from Pinocchio's ``computeRNEADerivatives``; the reference is affine in p so its
@@ -86,7 +93,7 @@ class Prediction:
     """psi (eq. 18), psi+ (eq. 19) and what the plan needs along the step.
 
     ``n`` below is the number of sensitivity directions: the n_p entries of p, then (if requested) the
-    two initial torso coordinates (q3, dq3).
+    two initial torso coordinates (q3, dq3), then (if requested) the disturbance delta (N m).
 
     Attributes:
         t_end: planned impact time (s).
@@ -172,16 +179,28 @@ class Predictor:
         k = max(1, math.ceil(eta / (ns * self.settings.max_step) - 1e-9))
         return ns * k, k
 
-    def _stage(self, g: _Grid, j: int, x: np.ndarray, S: np.ndarray, want_sample: bool) -> tuple:
-        """Right-hand side of the torso ODE and of its sensitivities at half-grid point j."""
+    def _stage(
+        self,
+        g: _Grid,
+        j: int,
+        x: np.ndarray,
+        S: np.ndarray,
+        want_sample: bool,
+        delta: float = 0.0,
+        delta_col: int = -1,
+    ) -> tuple:
+        """Right-hand side of the torso ODE and of its sensitivities at half-grid point j, with the
+        unactuated row equal to ``delta`` (N m); column ``delta_col`` of S (-1: none) is delta's direction."""
         z, v, acc = g.z[j], g.v[j], g.acc[j]
         Zp, Vp, Ap = g.Zp[j], g.Vp[j], g.Ap[j]
         q = np.array([z[0], z[1], x[0]])
         dq = np.array([v[0], v[1], x[1]])
-        ddq3, Fq, Fv, Fa, D = self.dynamics.constrained_torso(q, dq, acc, full=want_sample)
+        ddq3, Fq, Fv, Fa, D = self.dynamics.constrained_torso(q, dq, acc, full=want_sample, residual=delta)
         if D is None and want_sample:  # degenerate posture: the caller sees NaN and stops as a fall
             want_sample = False
         dddq3 = -(Fq[:2] @ Zp + Fq[2] * S[0] + Fv[:2] @ Vp + Fv[2] * S[1] + Fa[:2] @ Ap) / Fa[2]
+        if delta_col >= 0:  # F = delta: d(ddq3)/d(delta) = 1 / (dF/dddq3)
+            dddq3[delta_col] += 1.0 / Fa[2]
         dx = np.array([x[1], ddq3])
         dS = np.vstack([S[1], dddq3])
         sample = None
@@ -203,6 +222,8 @@ class Predictor:
         n_steps: int,
         per_sample: int,
         include_start: bool,
+        delta: float = 0.0,
+        delta_col: int = -1,
     ) -> tuple:
         """The reference implementation of :func:`lcw.compiled.predict_torso` (same outputs)."""
         samples = []
@@ -212,19 +233,19 @@ class Predictor:
             # constraint samples every per_sample nodes; with include_start also every node of the first
             # interval (the torque transient right after an impact, where the acceleration is free)
             want = (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
-            k1x, k1S, smp = self._stage(g, j, x, S, want)
+            k1x, k1S, smp = self._stage(g, j, x, S, want, delta, delta_col)
             if smp is not None:
                 samples.append(smp)
-            k2x, k2S, _ = self._stage(g, j + 1, x + 0.5 * h * k1x, S + 0.5 * h * k1S, False)
-            k3x, k3S, _ = self._stage(g, j + 1, x + 0.5 * h * k2x, S + 0.5 * h * k2S, False)
-            k4x, k4S, _ = self._stage(g, j + 2, x + h * k3x, S + h * k3S, False)
+            k2x, k2S, _ = self._stage(g, j + 1, x + 0.5 * h * k1x, S + 0.5 * h * k1S, False, delta, delta_col)
+            k3x, k3S, _ = self._stage(g, j + 1, x + 0.5 * h * k2x, S + 0.5 * h * k2S, False, delta, delta_col)
+            k4x, k4S, _ = self._stage(g, j + 2, x + h * k3x, S + h * k3S, False, delta, delta_col)
             x = x + (h / 6.0) * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
             S = S + (h / 6.0) * (k1S + 2.0 * k2S + 2.0 * k3S + k4S)
             if not (np.all(np.isfinite(x)) and abs(x[0]) < self.settings.fall_angle):
                 fell = True
                 break
         if not fell:
-            samples.append(self._stage(g, 2 * n_steps, x, S, True)[2])
+            samples.append(self._stage(g, 2 * n_steps, x, S, True, delta, delta_col)[2])
         cols = list(zip(*samples, strict=True)) if samples else [[]] * 8
         node = np.array(cols[0], dtype=int)
         return (x, S, fell, len(samples), node) + tuple(np.array(c) for c in cols[1:])
@@ -236,6 +257,8 @@ class Predictor:
         sensitivity: bool = True,
         initial_sensitivity: bool = False,
         include_start: bool = False,
+        disturbance: float = 0.0,
+        disturbance_sensitivity: bool = False,
     ) -> Prediction:
         """Predict the torso under perfect tracking of ``reference`` from torso state (q3, dq3) at its t0.
 
@@ -248,26 +271,26 @@ class Predictor:
             include_start: also sample the constraints at the present instant and at every RK4 node of
                 the first sample interval (useful when the present acceleration depends on p, i.e. at the
                 first decision of a step, where the torque has its post-impact transient).
+            disturbance: constant torque delta (N m) on the unactuated row, ``a^T (M ddq + N + G) =
+                delta`` (0: eq. 16 as written). The sampled hip torques (rows 0-1) and forces are those at
+                the acceleration it gives.
+            disturbance_sensitivity: also differentiate with respect to delta (one more direction, last).
         """
         n_p = reference.p.shape[0] if sensitivity else 0
-        n = n_p + (2 if initial_sensitivity else 0)
+        n0 = n_p + (2 if initial_sensitivity else 0)
+        n = n0 + (1 if disturbance_sensitivity else 0)
+        delta_col = n0 if disturbance_sensitivity else -1
+        delta = float(disturbance)
+        if not math.isfinite(delta):
+            raise ValueError(f"the disturbance must be a finite torque (N m), got {disturbance}")
         x = np.asarray(torso, dtype=float).copy()
         if x.shape != (2,):
             raise ValueError(f"torso state must be (q3, dq3), got shape {x.shape}")
         S = np.zeros((2, n))
         if initial_sensitivity:
-            S[:, n_p:] = np.eye(2)
-        n_steps, per_sample = self.steps_for(reference.eta)
-        pm = self._pm
-        if pm is not None:
-            basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
-            out = compiled.predict_torso(
-                pm.mass, pm.lever, pm.g, reference.coefficients, basis, reference.eta, x, S, n_steps,
-                per_sample, include_start, self.settings.fall_angle,
-            )  # fmt: skip
-        else:
-            g = _Grid(reference, n_steps, n_p, n)
-            out = self._integrate(g, x, S, reference.eta / n_steps, n_steps, per_sample, include_start)
+            S[:, n_p:n0] = np.eye(2)
+        out = self._run(reference, x, S, n_p, include_start, delta, delta_col)
+        n_steps = self.steps_for(reference.eta)[0]
         x, S, fell, _, node, sq, sdq, sddq, stau, sdtau, sZp, sVp = out
         if fell:
             return self._fallen(reference, x, n, n_steps)
@@ -306,6 +329,53 @@ class Predictor:
             fell=False,
             rk4_steps=n_steps,
         )
+
+    def _run(
+        self,
+        reference: Reference,
+        x: np.ndarray,
+        S: np.ndarray,
+        n_p: int,
+        include_start: bool,
+        delta: float,
+        delta_col: int,
+    ) -> tuple:
+        """The RK4 loop on the backend in use (outputs of :func:`lcw.compiled.predict_torso`)."""
+        n_steps, per_sample = self.steps_for(reference.eta)
+        pm = self._pm
+        if pm is not None:
+            basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
+            return compiled.predict_torso(
+                pm.mass, pm.lever, pm.g, reference.coefficients, basis, reference.eta, x, S, n_steps,
+                per_sample, include_start, self.settings.fall_angle, delta, delta_col,
+            )  # fmt: skip
+        g = _Grid(reference, n_steps, n_p, S.shape[1])
+        return self._integrate(
+            g, x, S, reference.eta / n_steps, n_steps, per_sample, include_start, delta, delta_col
+        )
+
+    def torso_at(
+        self, reference: Reference, torso: np.ndarray, t0: float, t1: float, disturbance: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The torso state (q3, dq3) at time t1 under perfect tracking of ``reference`` from ``torso`` at t0
+        (``reference.t0 <= t0 < t1 <= reference.t_end``), with the disturbance delta (N m) on the
+        unactuated row, and its derivative d(q3, dq3)/d(delta) (2,) (rad/(N m), rad/(s N m)); no impact
+        map. The same RK4 as :meth:`predict`, on the polynomial restricted to [t0, t1]
+        (:meth:`lcw.reference.Reference.coefficients_on`). None if the torso falls on the way or the
+        interval is not inside the reference's."""
+        eta = float(t1) - float(t0)
+        tol = 1e-9
+        if not (eta > 0.0 and t0 >= reference.t0 - tol and t1 <= reference.t_end + tol):
+            return None
+        coeffs = reference.coefficients_on(float(t0), eta)
+        part = Reference(float(t0), eta, coeffs, np.zeros((2, coeffs.shape[1], 0)), np.zeros(0))
+        x = np.asarray(torso, dtype=float).copy()
+        if x.shape != (2,):
+            raise ValueError(f"torso state must be (q3, dq3), got shape {x.shape}")
+        out = self._run(part, x, np.zeros((2, 1)), 0, False, float(disturbance), 0)
+        if out[2]:
+            return None
+        return out[0], out[1][:, 0].copy()
 
     def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
         """The impact map of eqs. (7)-(10) at a pre-impact state (:meth:`lcw.model.Walker.impact`, or its

@@ -105,6 +105,19 @@ class RHCSettings:
             swing foot, planned to come down at dq1 + dq2 >= min_approach_rate, keeps coming down (default;
             False: the reference's own extrapolation, which can lift the swing foot again after a graze:
             notes/robustness.md).
+        disturbance_observer: estimate a constant disturbance torque delta (N m) on the unactuated row,
+            ``a^T (M ddq + N + G) = delta`` (what the model misses in the angular-momentum balance about the
+            stance foot: a torso-mass error, a slope), and predict with it (offset-free prediction,
+            notes/observer.md). At each mid-step decision the torso state the plan in force predicts for
+            now (re-predicted from the previous decision's measured torso state with the previous delta)
+            is compared with the measured one and delta moves by ``observer_gain`` times the Gauss-Newton
+            step of that discrepancy (least squares over q3, dq3 with the ``weights``); delta is kept
+            across impacts. Off by default.
+        observer_gain: fraction of the Gauss-Newton step taken per decision, in (0, 1].
+        disturbance_bound: |delta| <= this (N m).
+        disturbance_rate: largest change of delta at one decision (N m); inf: none. A push (a velocity
+            jump) looks like a huge torque over one decision interval; this keeps the plans from reacting
+            to it (the defaults 15 N m and 0.5 N m per decision: notes/observer.md).
     """
 
     decisions: int = 10
@@ -136,6 +149,10 @@ class RHCSettings:
     min_replan_time: float = 0.1
     hold_end_velocity: bool = True
     plan_from_reference: bool = False
+    disturbance_observer: bool = False
+    observer_gain: float = 1.0
+    disturbance_bound: float = 15.0
+    disturbance_rate: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -169,6 +186,9 @@ class RHCSettings:
             "replan_threshold": len(self.replan_threshold) == 2
             and all(x > 0 and math.isfinite(x) for x in self.replan_threshold),
             "min_replan_time": self.min_replan_time >= 0 and math.isfinite(self.min_replan_time),
+            "observer_gain": 0 < self.observer_gain <= 1,
+            "disturbance_bound": self.disturbance_bound > 0 and math.isfinite(self.disturbance_bound),
+            "disturbance_rate": self.disturbance_rate > 0,
         }
         for name, ok in checks.items():
             if not ok:
@@ -193,6 +213,8 @@ class DecisionRecord:
         p: the decision vector P of the plan in force.
         peak_torque: largest |u| on the plan's samples (N m).
         wall_time: time spent in the decision (s).
+        disturbance: the disturbance torque delta on the unactuated row the decision planned with (N m;
+            0 without ``disturbance_observer``).
     """
 
     step: int
@@ -208,6 +230,7 @@ class DecisionRecord:
     p: np.ndarray
     peak_torque: float
     wall_time: float
+    disturbance: float = 0.0
 
 
 class RHCController:
@@ -265,6 +288,9 @@ class RHCController:
         self._nominal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.triggered: list[float] = []
         """Times (s) of the event-triggered extra decisions (``check_interval``)."""
+        self.disturbance = 0.0
+        """The estimated disturbance torque delta on the unactuated row (N m, ``disturbance_observer``)."""
+        self._observation: tuple | None = None  # (step, t, measured torso, delta, reference in force)
 
     # ------------------------------------------------------------------ Controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -316,15 +342,21 @@ class RHCController:
 
     def compiled_law(self, t: float) -> TrackingLaw | None:
         """The law :meth:`torque` follows from t until the next decision, for the simulator's compiled
-        integrator (:class:`lcw.hybrid.CompiledLawController`): the plain computed torque of the reference in
-        force on this controller's point-mass model. None when the torque is anything else (tracker limits
-        or other tracker options, an overridden torque) or the walker is not a point-mass walker."""
+        integrator (:class:`lcw.hybrid.CompiledLawController`): the computed torque of the reference in force
+        on this controller's point-mass model, with the feedback scaled to the tracker's
+        :class:`~lcw.tracking.TrackingLimits` if it has them. None when the torque is anything else (other
+        tracker options, a subclassed tracker or limits, an overridden torque) or the walker is not a
+        point-mass walker."""
+        from lcw.tracking import TrackingLimits
+
         g = self.tracker.gains
+        lim = g.limits
         plain = (
             type(self).torque is RHCController.torque
             and getattr(type(self), "_reference_at", None) is getattr(RHCController, "_reference_at", None)
             and type(self.tracker) is Tracker
-            and g == TrackingGains(g.frequency, g.damping)
+            and (lim is None or type(lim) is TrackingLimits)
+            and g == TrackingGains(g.frequency, g.damping, lim)
         )
         if self._ref is None or not plain:
             return None
@@ -334,8 +366,16 @@ class RHCController:
             return None
         ref = self._ref
         hold = bool(getattr(self.settings, "hold_end_velocity", False))
+        limits = {}
+        if lim is not None:
+            limits = {
+                "u_max": lim.u_max,
+                "mu": lim.mu,
+                "friction_margin": lim.friction_margin,
+                "min_normal_force": lim.min_normal_force,
+            }
         return TrackingLaw(
-            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold
+            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold, **limits
         )
 
     # ------------------------------------------------------------------ robustness helpers
@@ -634,7 +674,9 @@ class RHCController:
             du = cur.sample_du
             m_cur = self._merit(cur, P, du)
             for alpha in (1.0, 0.5, 0.25):
-                trial = self.horizon.predict(base, P + alpha * step, torso, first, steps=mode)
+                trial = self.horizon.predict(
+                    base, P + alpha * step, torso, first, steps=mode, disturbance=self.disturbance
+                )
                 better = self._merit(trial, P + alpha * step, du) < m_cur
                 if not trial.fell and (better or (self._feasible(trial) and not self._feasible(cur))):
                     accepted = (P + alpha * step, trial)
@@ -664,27 +706,32 @@ class RHCController:
         previous = None if first or self._plan is None else (self._P, self._plan)
         P = self._warm_start(base, first)
         torso = np.array([q[2], dq[2]])
+        if s.disturbance_observer:
+            self._observe(t, torso, first)
+        delta = self.disturbance
         max_it = s.first_iterations if first else s.iterations
-        cur = self.horizon.predict(base, P, torso, first)
+        cur = self.horizon.predict(base, P, torso, first, disturbance=delta)
         err0 = self._error(cur)
         iterations = 0
+        if cur.fell and delta != 0.0:
+            P, cur, iterations = self._continuation(base, P, torso, first, max_it, delta)
         if cur.fell and first:
             # Even the first guess falls (no gradient to follow): start from the linearization of psi+ on
             # the designed orbit, scaled down until the prediction stands.
             guess = self._linear_guess(torso)
             for scale in (1.0, 0.5, 0.25, 0.125):
-                trial = self.horizon.predict(base, scale * guess, torso, first, steps=1)
+                trial = self.horizon.predict(base, scale * guess, torso, first, steps=1, disturbance=delta)
                 if not trial.fell:
                     P = scale * guess
-                    cur = self.horizon.predict(base, P, torso, first)
+                    cur = self.horizon.predict(base, P, torso, first, disturbance=delta)
                     break
         if cur.fell and s.horizon == 2:
             # The uncorrected next step falls: plan one step ahead first (end parameters frozen), then
             # look two steps ahead from there.
-            one = self.horizon.predict(base, P, torso, first, steps=1)
+            one = self.horizon.predict(base, P, torso, first, steps=1, disturbance=delta)
             P, _, _, it1, _, _ = self._gauss_newton(base, P, one, torso, first, 1, max_it)
             iterations += it1
-            cur = self.horizon.predict(base, P, torso, first)
+            cur = self.horizon.predict(base, P, torso, first, disturbance=delta)
         P, cur, iterates, it2, status, failed = self._gauss_newton(
             base, P, cur, torso, first, s.horizon, max_it
         )
@@ -707,6 +754,8 @@ class RHCController:
                 status += " (no physical plan)"
         self._P, self._plan = chosen
         self._ref = chosen[1].references[0]
+        if s.disturbance_observer:
+            self._observation = (self._step, t, torso.copy(), delta, self._ref)
         plan = chosen[1]
         peak = float(np.max(np.abs(plan.sample_u))) if plan.sample_u.size else math.nan
         self.decisions.append(
@@ -724,5 +773,68 @@ class RHCController:
                 p=chosen[0].copy(),
                 peak_torque=peak,
                 wall_time=time.perf_counter() - wall0,
+                disturbance=delta,
             )
         )
+
+    def _continuation(
+        self, base: Reference, P: np.ndarray, torso: np.ndarray, first: bool, max_it: int, delta: float
+    ) -> tuple[np.ndarray, HorizonPrediction, int]:
+        """Continuation in the disturbance when the starting plan is predicted to fall under delta (no
+        gradient to follow): Gauss-Newton under the largest fraction of delta (of 1/2, 1/4, 1/8, 0) under
+        which the plan stands, then under growing fractions up to delta, each from the previous plan.
+        Returns (P, its prediction under delta, QP solves); if even the last plan falls under delta, the
+        last plan that stands and its prediction under the fraction it stands under (the best the family
+        can do: it is then planned against part of the estimated disturbance only)."""
+        s = self.settings
+        keep = self.disturbance
+        start = None
+        for f in (0.5, 0.25, 0.125, 0.0):
+            if not self.horizon.predict(base, P, torso, first, disturbance=f * delta).fell:
+                start = f
+                break
+        iterations = 0
+        standing = None  # the plan under the largest fraction of delta it stands under
+        if start is not None:
+            try:
+                for f in [start] + [start + (1.0 - start) * k / 4 for k in (1, 2, 3)]:
+                    self.disturbance = f * delta
+                    cur = self.horizon.predict(base, P, torso, first, disturbance=f * delta)
+                    if cur.fell:
+                        break
+                    P, cur, _, it, _, _ = self._gauss_newton(base, P, cur, torso, first, s.horizon, max_it)
+                    iterations += it
+                    standing = (P, cur)
+            finally:
+                self.disturbance = keep
+        full = self.horizon.predict(base, P, torso, first, disturbance=delta)
+        if full.fell and standing is not None:
+            return standing[0], standing[1], iterations
+        return P, full, iterations
+
+    def _observe(self, t: float, torso: np.ndarray, first: bool) -> None:
+        """Update the disturbance estimate (``disturbance_observer``) from the measured torso state at t.
+
+        The plan in force was decided at the previous decision t_prev of this step from the measured
+        torso x_prev with delta_prev; its torso prediction for now, x(t; delta) (perfect tracking of its leg
+        reference, :meth:`lcw.prediction.Predictor.torso_at`), is compared with the measurement x_m, and
+        ``delta = delta_prev - gain (J^T W r) / (J^T W J)`` with r = x(t; delta_prev) - x_m, J = dx/d(delta),
+        W = diag(weights), the change limited to ``disturbance_rate`` and delta to ``disturbance_bound``. The first decision of a step (just after an
+        impact, which the controller does not see coming) keeps delta.
+        """
+        obs = self._observation
+        if first or obs is None or obs[0] != self._step:
+            return
+        _, t_prev, x_prev, d_prev, ref = obs
+        out = self.predictor.torso_at(ref, x_prev, t_prev, t, d_prev)
+        if out is None:
+            return
+        x_pred, J = out
+        w = self._w
+        den = float(J @ (w * J))
+        if not (den > 0.0 and math.isfinite(den)):
+            return
+        s = self.settings
+        step = s.observer_gain * (-float(J @ (w * (x_pred - torso))) / den)
+        step = min(max(step, -s.disturbance_rate), s.disturbance_rate)
+        self.disturbance = float(np.clip(d_prev + step, -s.disturbance_bound, s.disturbance_bound))

@@ -93,12 +93,13 @@ class StanceDynamics:
         return self._T3.T @ M @ self._T3
 
     def constrained_torso(
-        self, q: np.ndarray, dq: np.ndarray, ddz2: np.ndarray, full: bool = False
+        self, q: np.ndarray, dq: np.ndarray, ddz2: np.ndarray, full: bool = False, residual: float = 0.0
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, InverseDynamics | None]:
         """ddq3 for prescribed leg accelerations, and the partials of the unactuated row at that ddq.
 
         Returns ``(ddq3, F_q, F_dq, F_ddq, full_derivatives)`` where ``F = a^T (M ddq + N + G)`` (which
-        vanishes at the returned ddq3) and ``F_q, F_dq, F_ddq`` are its (3,) partials in q, dq, ddq; with
+        equals ``residual`` (N m) at the returned ddq3: 0 by default, else a disturbance torque on the
+        unactuated row, :mod:`lcw.prediction`) and ``F_q, F_dq, F_ddq`` are its (3,) partials in q, dq, ddq; with
         ``full=True`` also the :class:`InverseDynamics` of all 5 rows at that acceleration. For a posture
         where ``a^T M[:, 2] <= 0`` (torso folded beyond the hip line; never on a walking motion) ddq3 and
         the partials are NaN.
@@ -114,7 +115,7 @@ class StanceDynamics:
         if not (slope > 1e-12 and np.isfinite(f0)):  # the hip line: no finite torso acceleration
             nan3 = np.full(3, np.nan)
             return math.nan, nan3, nan3, nan3, None
-        ddq3 = -f0 / slope
+        ddq3 = (residual - f0) / slope
         ap = ap + ddq3 * self._t3
         d_q, d_v, d_a = pin.computeRNEADerivatives(model, data, qp, vp, ap)
         d_a = self._symmetric(d_a)

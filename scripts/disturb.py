@@ -76,8 +76,45 @@ def robust_spec(
     return rhc_spec(name, f"{plain.label}, robust ({what or 'none'})", walker, settings)
 
 
+OBSERVED = {"rhc-o": "rhc", "rhc2-o": "rhc2"}
+"""Variants with the disturbance observer (notes/observer.md): the RHC of the same name with
+``RHCSettings.disturbance_observer`` (gain ``--observer-gain``, bound ``--disturbance-bound``)."""
+
+
+def observer_spec(
+    name: str,
+    walker,
+    decisions: int | None = None,
+    gain: float = 1.0,
+    bound: float = 15.0,
+    rate: float = 0.5,
+):
+    """The spec of an observer variant ``rhc-o`` / ``rhc2-o`` (see :data:`OBSERVED`)."""
+    import dataclasses
+
+    plain = controller_spec(OBSERVED[name], walker, decisions=decisions)
+    base = plain.builder(walker).settings
+    settings = dataclasses.replace(
+        base, disturbance_observer=True, observer_gain=gain, disturbance_bound=bound, disturbance_rate=rate
+    )
+    label = (
+        f"{plain.label}, disturbance observer (gain {gain:g}, |delta| <= {bound:g} N m, "
+        f"<= {rate:g} N m per decision)"
+    )
+    return rhc_spec(name, label, walker, settings)
+
+
 def make_spec(name: str, walker, args):
-    """A controller by name: those of scripts/_common.py and the robust variants."""
+    """A controller by name: those of scripts/_common.py, the robust and the observer variants."""
+    if name in OBSERVED:
+        return observer_spec(
+            name,
+            walker,
+            decisions=args.decisions,
+            gain=args.observer_gain,
+            bound=args.disturbance_bound,
+            rate=args.disturbance_rate,
+        )
     if name in ROBUST:
         return robust_spec(
             name,
@@ -223,9 +260,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, "both"),
+        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, "both"),
         default=["both"],
-        help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants",
+        help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
+        "rhc-o, rhc2-o: with the disturbance observer",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -273,6 +311,21 @@ def main(argv: list[str] | None = None) -> int:
         choices=ROBUST_PARTS,
         default=list(ROBUST_PARTS),
         help="robust variants: which robustness settings (default all; see notes/robustness.md)",
+    )
+    ap.add_argument(
+        "--observer-gain", type=float, default=1.0, help="observer variants: gain in (0, 1] (default 1)"
+    )
+    ap.add_argument(
+        "--disturbance-bound",
+        type=float,
+        default=15.0,
+        help="observer variants: bound on the estimated disturbance torque (N m, default 15)",
+    )
+    ap.add_argument(
+        "--disturbance-rate",
+        type=float,
+        default=0.5,
+        help="observer variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
     )
     args = ap.parse_args(argv)
 

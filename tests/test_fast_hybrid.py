@@ -16,7 +16,7 @@ from lcw.disturbance import sloped_walker, walker_with
 from lcw.errors import ControllerError, ModelError
 from lcw.hybrid import FunctionController, SimulationOptions, simulate
 from lcw.reference import Reference
-from lcw.tracking import Tracker, TrackingGains
+from lcw.tracking import Tracker, TrackingGains, TrackingLimits
 from lcw.walking import WalkOptions, run_walk
 
 # Both integrators hold the local error of every step at the 1e-10 level (rad, rad/s); a walk takes some
@@ -112,9 +112,25 @@ def _gains() -> TrackingGains:
     return TrackingGains()
 
 
-def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False) -> fh.TrackingLaw:
+def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False, limits=None) -> fh.TrackingLaw:
     g = _gains()
-    return fh.TrackingLaw(coef, t0, eta, g.kp, g.kd, model, hold_end_velocity=hold)
+    lim = {}
+    if limits is not None:
+        lim = {
+            "u_max": limits.u_max,
+            "mu": limits.mu,
+            "friction_margin": limits.friction_margin,
+            "min_normal_force": limits.min_normal_force,
+        }
+    return fh.TrackingLaw(coef, t0, eta, g.kp, g.kd, model, hold_end_velocity=hold, **lim)
+
+
+def _reference_state(ref: Reference, t: float, hold: bool):
+    """(z, dz, ddz) of the reference as the RHC tracks it (lcw.rhc.RHCController._reference_at)."""
+    if hold and t > ref.t_end:
+        z_end, v_end, _ = ref.evaluate(ref.t_end)
+        return z_end + v_end * (t - ref.t_end), v_end, np.zeros(2)
+    return ref.evaluate(t)
 
 
 @pytest.fixture(scope="module")
@@ -152,6 +168,55 @@ def test_closed_loop_matches_pinocchio(walker, heavy_torso, rng):
                 np.testing.assert_allclose(dx[3:], ddq, rtol=1e-10, atol=1e-9)
                 np.testing.assert_allclose(dx[:3], x[3:], rtol=0, atol=0)
                 np.testing.assert_allclose(f_c, [f.Fx, f.Fy], rtol=1e-10, atol=1e-8)
+
+
+TIGHT = TrackingLimits(u_max=30.0, mu=0.4, friction_margin=0.1, min_normal_force=200.0)
+"""Limits that the feedforward itself often violates (lambda = 0 rows) near the reference."""
+
+
+def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
+    # With TrackingLimits the compiled right-hand side must give Tracker.torque's u and feedback scale
+    # lambda (Pinocchio: RNEA + CRBA of the extended model, lcw.tracking.Tracker.affine / feedback_scale) on
+    # the controller's model, and the plant's ABA accelerations and stance reaction: near the reference
+    # (small feedback, lambda = 1), farther (0 < lambda < 1), and with a feedforward that violates a limit
+    # (lambda = 0), before and after the reference's end, with and without the end velocity held.
+    plant, _ = compiled_model(walker)
+    P = fh.model_args(plant)
+    seen = {"one": 0, "partial": 0, "zero": 0}
+    for ctrl_walker in (walker, heavy_torso):
+        model, reason = compiled_model(ctrl_walker)
+        assert model is not None, reason
+        for limits in (TrackingLimits(), TIGHT):
+            tracker = Tracker(ctrl_walker, TrackingGains(limits=limits))
+            for hold in (False, True):
+                law = _law(model, hold=hold, limits=limits)
+                assert law.limited
+                ref = Reference(law.t0, law.eta, COEF, np.zeros((2, COEF.shape[1], 0)), np.zeros(0))
+                C, L = law.kernel_args()
+                for k in range(12):
+                    t = float(rng.uniform(0.0, 0.6))
+                    z, v, a = _reference_state(ref, t, hold)
+                    sq, sv = ((0.002, 0.02), (0.02, 0.3), (0.1, 1.0))[k % 3]  # rad, rad/s off the reference
+                    x = np.concatenate(
+                        [
+                            z + rng.normal(0, sq, 2),
+                            [rng.uniform(-0.3, 0.3)],
+                            v + rng.normal(0, sv, 2),
+                            [rng.uniform(-1, 1)],
+                        ]
+                    )
+                    u = tracker.torque(x[:3], x[3:], z, v, a)
+                    lam = tracker.last_scale
+                    ddq = walker.forward_dynamics(x[:3], x[3:], u)
+                    f = walker.contact_force_from_acceleration(x[:3], x[3:], ddq)
+                    dx, u_c, f_c = fh.closed_loop(P, C, L, t, x)
+                    lam_c = fh.feedback_scale(P, C, L, t, x)
+                    assert lam_c == pytest.approx(lam, rel=0, abs=1e-9)
+                    np.testing.assert_allclose(u_c, u, rtol=1e-10, atol=1e-9)
+                    np.testing.assert_allclose(dx[3:], ddq, rtol=1e-10, atol=1e-9)
+                    np.testing.assert_allclose(f_c, [f.Fx, f.Fy], rtol=1e-10, atol=1e-8)
+                    seen["one" if lam == 1.0 else "zero" if lam == 0.0 else "partial"] += 1
+    assert min(seen.values()) >= 10, seen  # every case was exercised
 
 
 def test_observed_order_on_closed_form_legs(walker):
@@ -339,6 +404,50 @@ def test_wrong_model_runs_agree_with_scipy(
     _compare(out["scipy"], out["auto"])
 
 
+@pytest.mark.parametrize(("push_time", "steps", "status"), [(0.4, 1, "walking"), (0.3, 3, "slipped")])
+def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, push_time, steps, status):
+    # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
+    # of notes/robustness.md), pushed forward at the hip by 4 N s: the feedback is scaled down after the
+    # push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the walker slips in
+    # step 0). The compiled integrator must take every segment and give the same steps, samples and end as
+    # SciPy. (Not 3 steps from the push at 0.4 s: there the decision at 1.52 s is on the edge between a
+    # new plan and "kept previous plan", and 1e-16 differences in ProxQP's solution flip it; see
+    # notes/fast_simulation.md.)
+    from lcw.disturbance import Push
+    from lcw.reference import ReferenceFamily
+    from lcw.rhc import RHCController, RHCSettings
+
+    settings = RHCSettings(
+        horizon=2,
+        family=ReferenceFamily(end_parameters=True),
+        tracking=TrackingGains(limits=TrackingLimits()),
+        hold_end_velocity=True,
+    )
+    g = default_gait
+    jumps = (Push("hip", 4.0, step=0, time=push_time).jump(walker),)
+    out, scales = {}, []
+    for integ in ("scipy", "compiled"):
+        ctl = RHCController(walker, g, settings)
+        if integ == "scipy":
+            inner = ctl.tracker.feedback_scale
+
+            def recorded(*args, _inner=inner):
+                scales.append(_inner(*args))
+                return scales[-1]
+
+            ctl.tracker.feedback_scale = recorded  # an instance attribute: the tracker's type is unchanged
+        out[integ] = simulate(
+            walker, ctl, g.q_plus, g.dq_plus, steps, SimulationOptions(integrator=integ, jumps=jumps)
+        )
+    a, b = out["scipy"], out["compiled"]
+    assert a.status == status, a.message
+    assert b.message == a.message
+    assert min(scales) < 0.95 and max(scales) == 1.0  # the scaling was active on part of the run
+    assert b.stats["compiled_segments"] > 0 and b.stats["scipy_segments"] == 0
+    assert a.stats["compiled_segments"] == 0
+    _compare(a, b)
+
+
 @pytest.mark.parametrize("integrator", ["compiled", "scipy"])
 def test_grazing_touchdown_is_an_impact(walker, tmp_path, default_gait, integrator):
     # With the torso mass 5% light in the controller's model and the torso 0.02 rad off, the swing foot
@@ -406,36 +515,74 @@ def test_integrator_option_is_checked():
         SimulationOptions(integrator="rk4")
 
 
-def test_rhc_law_is_its_torque(walker, default_gait):
+def test_rhc_law_is_its_torque(walker, default_gait, rng):
     # The RHC's compiled law gives the RHC's own torque (Pinocchio tracker) at any state, before and after
-    # the planned impact, with and without hold_end_velocity; with tracker limits it gives no law.
+    # the planned impact, with and without hold_end_velocity, with and without tracker limits (then also
+    # the tracker's feedback scale); a subclassed tracker or an overridden torque gives no law.
     from dataclasses import replace
 
     from lcw.rhc import RHCController, RHCSettings
-    from lcw.tracking import TrackingLimits
 
     g = default_gait
     q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
     q0[2] += 0.02
     plant = fh.model_args(compiled_model(walker)[0])
-    for hold in (False, True):
-        ctl = RHCController(walker, g, replace(RHCSettings(), hold_end_velocity=hold))
-        ctl.start_step(0.0, q0, dq0)
-        law = ctl.compiled_law(0.0)
-        assert isinstance(law, fh.TrackingLaw) and law.hold_end_velocity == hold
-        C, L = law.kernel_args()
-        for t in (0.0, 0.3, g.step_time + 0.05):
-            x = np.concatenate([q0 + 0.01, dq0 - 0.1])
-            _, u_c, _ = fh.closed_loop(plant, C, L, t, x)
-            np.testing.assert_allclose(u_c, ctl.torque(t, x[:3], x[3:]), rtol=1e-10, atol=1e-9)
+    seen = set()
+    for limits in (None, TrackingLimits(), TIGHT):
+        for hold in (False, True):
+            settings = replace(RHCSettings(), hold_end_velocity=hold, tracking=TrackingGains(limits=limits))
+            ctl = RHCController(walker, g, settings)
+            ctl.start_step(0.0, q0, dq0)
+            law = ctl.compiled_law(0.0)
+            assert isinstance(law, fh.TrackingLaw) and law.hold_end_velocity == hold
+            assert law.limited == (limits is not None)
+            if limits is not None:
+                assert (law.u_max, law.mu, law.friction_margin, law.min_normal_force) == (
+                    limits.u_max, limits.mu, limits.friction_margin, limits.min_normal_force
+                )  # fmt: skip
+            C, L = law.kernel_args()
+            for t in (0.0, 0.3, g.step_time + 0.05):
+                for spread in (0.01, 0.05):
+                    x = np.concatenate([q0 + rng.normal(0, spread, 3), dq0 + rng.normal(0, 10 * spread, 3)])
+                    ctl.tracker.last_scale = math.nan
+                    u = ctl.torque(t, x[:3], x[3:])
+                    _, u_c, _ = fh.closed_loop(plant, C, L, t, x)
+                    np.testing.assert_allclose(u_c, u, rtol=1e-10, atol=1e-9)
+                    lam_c = fh.feedback_scale(plant, C, L, t, x)
+                    if limits is None:
+                        assert lam_c == 1.0
+                    else:
+                        assert lam_c == pytest.approx(ctl.tracker.last_scale, rel=0, abs=1e-9)
+                        seen.add(lam_c == 1.0)
+    assert seen == {True, False}  # the scale was active at some states, not at others
+
+    class OwnTracker(Tracker):
+        pass
+
+    class OwnTorque(RHCController):
+        def torque(self, t, q, dq):
+            return super().torque(t, q, dq)
+
     limited = RHCSettings(tracking=TrackingGains(limits=TrackingLimits()))
     ctl = RHCController(walker, g, limited)
+    ctl.tracker = OwnTracker(walker, limited.tracking)
+    ctl.start_step(0.0, q0, dq0)
+    assert ctl.compiled_law(0.0) is None
+    ctl = OwnTorque(walker, g, limited)
     ctl.start_step(0.0, q0, dq0)
     assert ctl.compiled_law(0.0) is None
 
 
 def test_tracking_law_is_checked(walker):
     pm = compiled_model(walker)[0]
+    lim = {"u_max": 150.0, "mu": 0.8, "friction_margin": 0.05, "min_normal_force": 20.0}
+    assert fh.TrackingLaw(COEF, 0.0, 1.0, 1.0, 1.0, pm, **lim).limited
+    assert not fh.TrackingLaw(COEF, 0.0, 1.0, 1.0, 1.0, pm).limited
+    for name, bad in (("u_max", 0.0), ("mu", -0.1), ("friction_margin", 0.8), ("min_normal_force", -1.0)):
+        with pytest.raises(ControllerError, match=name):
+            fh.TrackingLaw(COEF, 0.0, 1.0, 1.0, 1.0, pm, **{**lim, name: bad})
+    with pytest.raises(ControllerError, match="all of u_max"):
+        fh.TrackingLaw(COEF, 0.0, 1.0, 1.0, 1.0, pm, u_max=150.0)
     with pytest.raises(ControllerError, match="eta"):
         fh.TrackingLaw(COEF, 0.0, 0.0, 1.0, 1.0, pm)
     with pytest.raises(ControllerError, match="coefficients"):

@@ -21,18 +21,20 @@ def setup(walker, default_gait):
     return g, hp, base
 
 
-def test_two_step_jacobians_match_finite_differences(setup, rng):
+@pytest.mark.parametrize("delta", [0.0, 0.5])
+def test_two_step_jacobians_match_finite_differences(setup, delta, rng):
+    """delta != 0: a disturbance torque (N m) on the unactuated row in both steps."""
     g, hp, base = setup
     P = rng.normal(0.0, 0.02, hp.dimension)
     torso = np.array([g.q_plus[2] + 0.005, g.dq_plus[2] - 0.02])
-    plan = hp.predict(base, P, torso, first=True)
+    plan = hp.predict(base, P, torso, first=True, disturbance=delta)
     assert not plan.fell and plan.torso_plus.shape == (2, 2)
     h = 1e-6
     for j in range(hp.dimension):
         dP = np.zeros(hp.dimension)
         dP[j] = h
-        plus = hp.predict(base, P + dP, torso, first=True)
-        minus = hp.predict(base, P - dP, torso, first=True)
+        plus = hp.predict(base, P + dP, torso, first=True, disturbance=delta)
+        minus = hp.predict(base, P - dP, torso, first=True, disturbance=delta)
         np.testing.assert_allclose(
             plan.jacobians[:, :, j], (plus.torso_plus - minus.torso_plus) / (2 * h), rtol=1e-5, atol=1e-6
         )
@@ -58,6 +60,32 @@ def test_the_second_step_starts_where_the_first_impact_puts_the_walker(setup):
     # the second step ends on the nominal S2^f
     np.testing.assert_allclose(two.q_minus[:2], g.z2_final, atol=1e-12)
     np.testing.assert_allclose(two.dq_minus[:2], g.dz2_final, atol=1e-10)
+
+
+def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup):
+    """Each step of a 2-step horizon under delta (N m) is the one-step prediction under delta from where
+    the horizon says the step starts, and at every sample of both steps the planned motion has
+    ``M ddq + N + G = S u + (0, 0, delta)`` (the model's inverse dynamics): u = rows 0-1 and
+    ``a^T (M ddq + N + G) = delta``."""
+    g, hp, base = setup
+    delta = 0.5  # N m
+    P = np.zeros(hp.dimension)
+    torso = np.array([g.q_plus[2], g.dq_plus[2]])
+    plan = hp.predict(base, P, torso, first=True, disturbance=delta)
+    free = hp.predict(base, P, torso, first=True)
+    assert not plan.fell and not free.fell
+    one, two = plan.steps
+    pr = hp.predictor
+    again = pr.predict(plan.references[1], np.array([one.impact.q_plus[2], one.impact.dq_plus[2]]),
+                       include_start=True, disturbance=delta)  # fmt: skip
+    np.testing.assert_allclose(two.torso_plus, again.torso_plus, atol=1e-12)
+    assert np.all(np.abs(plan.torso_plus - free.torso_plus) > 1e-3)  # both impacts move
+    walker = pr.walker
+    for st in plan.steps:
+        for q, dq, ddq, u in zip(st.sample_q, st.sample_dq, st.sample_ddq, st.sample_u, strict=True):
+            tau = walker.inverse_dynamics(q, dq, ddq)  # M ddq + N + G (N m)
+            np.testing.assert_allclose(tau[:2], u, atol=1e-8)
+            assert tau.sum() == pytest.approx(delta, abs=1e-8)
 
 
 def test_two_step_controller_stays_on_the_orbit(walker, default_gait):

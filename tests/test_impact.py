@@ -15,23 +15,22 @@ from lcw.impact import RELABEL, constrained_impact, relabel
 
 
 def _masses_and_velocities(p: lcw.WalkerParameters, q: np.ndarray, dqe: np.ndarray):
-    """Point masses' (mass, position, velocity) from plain geometry and central differences (h = 1e-6)."""
-
-    def positions(qq: np.ndarray, foot: np.ndarray) -> list[np.ndarray]:
-        hip = foot + p.r * np.array([np.sin(qq[0]), np.cos(qq[0])])
-        return [
-            foot + (hip - foot) / 2,
-            hip,
-            hip - p.r / 2 * np.array([np.sin(qq[1]), np.cos(qq[1])]),
-            hip + p.l * np.array([np.sin(qq[2]), np.cos(qq[2])]),
-        ]
-
-    h = 1e-6
-    x0 = positions(q, np.zeros(2))
-    xp = positions(q + h * dqe[:3], h * dqe[3:])
-    xm = positions(q - h * dqe[:3], -h * dqe[3:])
-    masses = (p.m, p.MH, p.m, p.MT)
-    return [(mass, x, (a - b) / (2 * h)) for mass, x, a, b in zip(masses, x0, xp, xm, strict=True)]
+    """Point masses' (mass, position, velocity) from plain geometry, the velocities by differentiating the
+    positions by hand (d/dt (sin q, cos q) = (cos q, -sin q) dq): exact to rounding. (Central differences
+    of the positions carried a round-off of ~1e-16 / h in every velocity, which at 4 rad/s is ~1e-8 J of
+    kinetic energy: more than the 1e-6 relative Carnot check allows for a small loss.)"""
+    e = lambda a: np.array([np.sin(a), np.cos(a)])  # noqa: E731
+    de = lambda a, rate: np.array([np.cos(a), -np.sin(a)]) * rate  # noqa: E731
+    foot, dfoot = np.zeros(2), np.asarray(dqe[3:], dtype=float)
+    hip = foot + p.r * e(q[0])
+    dhip = dfoot + p.r * de(q[0], dqe[0])
+    bodies = [
+        (p.m, foot + p.r / 2 * e(q[0]), dfoot + p.r / 2 * de(q[0], dqe[0])),
+        (p.MH, hip, dhip),
+        (p.m, hip - p.r / 2 * e(q[1]), dhip - p.r / 2 * de(q[1], dqe[1])),
+        (p.MT, hip + p.l * e(q[2]), dhip + p.l * de(q[2], dqe[2])),
+    ]
+    return bodies
 
 
 def _angular_momentum(p: lcw.WalkerParameters, q: np.ndarray, dqe: np.ndarray, point: np.ndarray) -> float:
@@ -70,12 +69,14 @@ def test_impact_laws(walker, state):
     landing = walker.swing_foot_position(q)
     L_minus = _angular_momentum(p, q, dqe_minus, landing)
     L_plus = _angular_momentum(p, q, res.dqe_plus, landing)
-    assert L_plus == pytest.approx(L_minus, abs=1e-6 * (1 + abs(L_minus)))
+    assert L_plus == pytest.approx(L_minus, abs=1e-9 * (1 + abs(L_minus)))
     T_minus, T_plus = _kinetic(p, q, dqe_minus), _kinetic(p, q, res.dqe_plus)
     assert T_plus <= T_minus + 1e-9
     # Energy lost = 1/2 (dq- - dq+)^T M_e (dq- - dq+) for a perfectly plastic impact (Carnot).
     d = dqe_minus - res.dqe_plus
-    assert T_minus - T_plus == pytest.approx(0.5 * d @ walker.extended_mass_matrix(q) @ d, rel=1e-6, abs=1e-9)
+    assert T_minus - T_plus == pytest.approx(
+        0.5 * d @ walker.extended_mass_matrix(q) @ d, rel=1e-9, abs=1e-11
+    )
 
 
 @settings(max_examples=40, deadline=None)
@@ -89,7 +90,7 @@ def test_impulse_is_momentum_jump(walker, state):
     np.testing.assert_allclose(Me @ (res.dqe_plus - dqe_minus), J2.T @ res.impulse, atol=1e-9)
     p = walker.params
     momentum = [sum(m * v for m, _, v in _masses_and_velocities(p, q, v)) for v in (dqe_minus, res.dqe_plus)]
-    np.testing.assert_allclose(momentum[1] - momentum[0], res.impulse, atol=1e-6)
+    np.testing.assert_allclose(momentum[1] - momentum[0], res.impulse, atol=1e-9)
 
 
 @settings(max_examples=40, deadline=None)

@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from lcw import FunctionController, SimulationOptions, simulate
 from lcw.prediction import Predictor, PredictorSettings
@@ -60,29 +61,51 @@ def test_rk4_converges_at_fourth_order(walker, default_gait):
     assert 0.7 * expected < errs[0] / errs[1] < 1.3 * expected
 
 
+@pytest.mark.parametrize("delta", [0.0, -3.0])
 @pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
 @pytest.mark.parametrize(
     "family", [ReferenceFamily(), ReferenceFamily(bump_joints=(0,), end_parameters=True)]
 )
-def test_sensitivities_match_finite_differences(walker, default_gait, family, backend, rng):
+def test_sensitivities_match_finite_differences(walker, default_gait, family, backend, delta, rng):
+    """delta (N m) != 0: with a disturbance torque on the unactuated row, and its direction (last)."""
     g = default_gait
     p = rng.normal(0.0, 0.05, family.dimension)
     ref = _reference(g, p, family)
     torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] + 0.05])
     pr = Predictor(walker, PredictorSettings(backend=backend))
-    pred = pr.predict(ref, torso, sensitivity=True, initial_sensitivity=True, include_start=True)
+    with_delta = delta != 0.0
+    pred = pr.predict(
+        ref, torso, sensitivity=True, initial_sensitivity=True, include_start=True, disturbance=delta,
+        disturbance_sensitivity=with_delta,
+    )  # fmt: skip
+    assert not pred.fell
     n = family.dimension
-    h = 1e-6
-    for j in range(n + 2):
+    for j in range(n + 2 + with_delta):
+        h = 1e-6 if j < n + 2 else 1e-4  # rad, rad/s; N m
         dp = np.zeros(n)
         dx = np.zeros(2)
+        dd = 0.0
         if j < n:
             dp[j] = h
-        else:
+        elif j < n + 2:
             dx[j - n] = h
-        plus = pr.predict(ref.with_parameters(p + dp), torso + dx, sensitivity=False, include_start=True)
-        minus = pr.predict(ref.with_parameters(p - dp), torso - dx, sensitivity=False, include_start=True)
-        fd = lambda a, b: (a - b) / (2 * h)  # noqa: E731
+        else:
+            dd = h
+        plus = pr.predict(
+            ref.with_parameters(p + dp),
+            torso + dx,
+            sensitivity=False,
+            include_start=True,
+            disturbance=delta + dd,
+        )
+        minus = pr.predict(
+            ref.with_parameters(p - dp),
+            torso - dx,
+            sensitivity=False,
+            include_start=True,
+            disturbance=delta - dd,
+        )
+        fd = lambda a, b, h=h: (a - b) / (2 * h)  # noqa: E731
         np.testing.assert_allclose(
             pred.d_torso_minus[:, j], fd(plus.torso_minus, minus.torso_minus), rtol=1e-5, atol=1e-6
         )
@@ -106,15 +129,16 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, ba
         )
 
 
+@pytest.mark.parametrize("delta", [0.0, -3.0])
 @pytest.mark.parametrize("first", [True, False])
 @pytest.mark.parametrize(
     "family", [ReferenceFamily(), ReferenceFamily(bump_joints=(0, 1), end_parameters=True)]
 )
 def test_compiled_backend_equals_the_pinocchio_reference_implementation(
-    walker, default_gait, family, first, rng
+    walker, default_gait, family, first, delta, rng
 ):
     """The Numba loop on point masses (lcw.compiled) and the Python loop on Pinocchio give the same
-    prediction, field by field."""
+    prediction, field by field (delta != 0: with a disturbance torque (N m) and its direction)."""
     g = default_gait
     a0 = None if first else np.array([1.5, -2.0])  # rad/s^2: a later decision continues an acceleration
     ref = family.build(
@@ -126,7 +150,10 @@ def test_compiled_backend_equals_the_pinocchio_reference_implementation(
     for backend in ("compiled", "pinocchio"):
         pr = Predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
         assert pr.backend == backend
-        preds[backend] = pr.predict(ref, torso, initial_sensitivity=True, include_start=first)
+        preds[backend] = pr.predict(
+            ref, torso, initial_sensitivity=True, include_start=first, disturbance=delta,
+            disturbance_sensitivity=delta != 0.0,
+        )  # fmt: skip
     fast, slow = preds["compiled"], preds["pinocchio"]
     assert fast.rk4_steps == slow.rk4_steps and not fast.fell and not slow.fell
     for f in dataclasses.fields(slow):
@@ -142,6 +169,52 @@ def test_compiled_backend_equals_the_pinocchio_reference_implementation(
         np.testing.assert_allclose(
             getattr(fast.impact, name), getattr(slow.impact, name), rtol=1e-10, atol=1e-12
         )
+
+
+@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+def test_the_disturbance_is_an_external_torque_on_the_torso(walker, default_gait, backend):
+    """delta is a pure torque on the torso body: in the paper's absolute angles the generalized force
+    (0, 0, delta), so ``a^T (M ddq + N + G) = delta`` (a = (1, 1, 1)). Independent integration (SciPy
+    DOP853 on the model's M and N + G): the legs exactly on the reference, the hip torques u and ddq3
+    solved from ``M ddq + N + G = S u + (0, 0, delta)``. The prediction's torso, its hip torques at the
+    samples and :meth:`Predictor.torso_at` mid-step must equal it."""
+    g = default_gait
+    ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
+    torso = np.array([g.q_plus[2], g.dq_plus[2]])
+    delta = 6.0  # N m
+    S = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+
+    def solve(t, y):  # (u1, u2, ddq3) with the legs on the reference
+        z, v, acc = ref.evaluate(t)
+        q, dq = np.array([z[0], z[1], y[0]]), np.array([v[0], v[1], y[1]])
+        M = walker.mass_matrix(q)
+        rhs = np.array([0.0, 0.0, delta]) - walker.bias(q, dq) - M[:, :2] @ acc
+        return np.linalg.solve(np.column_stack([-S, M[:, 2]]), rhs)
+
+    sol = solve_ivp(
+        lambda t, y: [y[1], solve(t, y)[2]], (ref.t0, ref.t_end), torso, method="DOP853", rtol=1e-11,
+        atol=1e-12, dense_output=True,
+    )  # fmt: skip
+    assert sol.success
+    pr = Predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
+    pred = pr.predict(ref, torso, sensitivity=False, disturbance=delta)
+    np.testing.assert_allclose(pred.torso_minus, sol.y[:, -1], atol=1e-6)  # rad, rad/s
+    free = pr.predict(ref, torso, sensitivity=False)
+    assert np.max(np.abs(free.torso_minus - pred.torso_minus)) > 1e-2  # the torque matters
+    for t, u in zip(pred.sample_t, pred.sample_u, strict=True):
+        np.testing.assert_allclose(u, solve(t, sol.sol(t))[:2], atol=1e-4)  # N m
+    t_mid = ref.t0 + 0.37 * ref.eta
+    x, J = pr.torso_at(ref, torso, ref.t0, t_mid, delta)
+    np.testing.assert_allclose(x, sol.sol(t_mid), atol=1e-6)
+    h = 1e-3  # N m
+    xp, _ = pr.torso_at(ref, torso, ref.t0, t_mid, delta + h)
+    xm, _ = pr.torso_at(ref, torso, ref.t0, t_mid, delta - h)
+    np.testing.assert_allclose(J, (xp - xm) / (2 * h), rtol=1e-6, atol=1e-12)
+    # from a later start on the same reference: the same state at the end
+    t_a = ref.t0 + 0.2 * ref.eta
+    x_a, _ = pr.torso_at(ref, torso, ref.t0, t_a, delta)
+    x_end, _ = pr.torso_at(ref, x_a, t_a, ref.t_end, delta)
+    np.testing.assert_allclose(x_end, sol.y[:, -1], atol=1e-6)
 
 
 @pytest.mark.parametrize("backend", ["compiled", "pinocchio"])

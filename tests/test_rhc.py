@@ -250,7 +250,9 @@ def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
     _physical(res, u_max=150.0 + 1e-9)  # the tracker holds |u| at 150 N m exactly when the limit is active
 
 
-def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changing_the_qp(walker, default_gait, rng):
+def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changing_the_qp(
+    walker, default_gait, rng
+):
     """The screening of _constraint_rows: every dropped row holds at random points of the trust-region box
     (it is implied by the box), the rows left in are not all implied, and the QP has the same solution with
     and without the dropped rows."""
