@@ -89,6 +89,16 @@ ENDED_BY = (None, "impact", "hip", "torso")
 
 
 # ------------------------------------------------------------------------------------------ the law
+LIMIT_FIELDS = ("u_max", "mu", "friction_margin", "min_normal_force")
+"""The :class:`TrackingLaw` fields of the feedback limits (the attributes of :class:`lcw.tracking.TrackingLimits`)."""
+
+
+def limit_fields(limits: object | None) -> dict[str, float]:
+    """The keyword arguments of :class:`TrackingLaw` for a limits object with the attributes
+    :data:`LIMIT_FIELDS` (a :class:`lcw.tracking.TrackingLimits`); {} for None (no limits)."""
+    return {} if limits is None else {name: float(getattr(limits, name)) for name in LIMIT_FIELDS}
+
+
 @dataclass(frozen=True)
 class TrackingLaw:
     """Computed-torque tracking of a polynomial leg reference (:mod:`lcw.tracking`), compiled.

@@ -45,7 +45,7 @@ import numpy as np
 
 from lcw.compiled import compiled_model
 from lcw.errors import ControllerError
-from lcw.fast_hybrid import TrackingLaw
+from lcw.fast_hybrid import TrackingLaw, limit_fields
 from lcw.gait import Gait
 from lcw.horizon import HorizonPrediction, HorizonPredictor
 from lcw.model import Walker
@@ -366,17 +366,10 @@ class RHCController:
             return None
         ref = self._ref
         hold = bool(getattr(self.settings, "hold_end_velocity", False))
-        limits = {}
-        if lim is not None:
-            limits = {
-                "u_max": lim.u_max,
-                "mu": lim.mu,
-                "friction_margin": lim.friction_margin,
-                "min_normal_force": lim.min_normal_force,
-            }
         return TrackingLaw(
-            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold, **limits
-        )
+            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold,
+            **limit_fields(lim),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ robustness helpers
     def _reference_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -114,15 +114,7 @@ def _gains() -> TrackingGains:
 
 def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False, limits=None) -> fh.TrackingLaw:
     g = _gains()
-    lim = {}
-    if limits is not None:
-        lim = {
-            "u_max": limits.u_max,
-            "mu": limits.mu,
-            "friction_margin": limits.friction_margin,
-            "min_normal_force": limits.min_normal_force,
-        }
-    return fh.TrackingLaw(coef, t0, eta, g.kp, g.kd, model, hold_end_velocity=hold, **lim)
+    return fh.TrackingLaw(coef, t0, eta, g.kp, g.kd, model, hold_end_velocity=hold, **fh.limit_fields(limits))
 
 
 def _reference_state(ref: Reference, t: float, hold: bool):
