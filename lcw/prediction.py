@@ -31,6 +31,7 @@ needs (rows 0-1 of ``M ddq + N + G``, since S = [[1, 0], [0, 1], [-1, -1]]), the
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -168,6 +169,16 @@ class Predictor:
             if self._pm is None and self.settings.backend == "compiled":
                 raise ModelError(f"the compiled prediction backend cannot be used: {self.backend_reason}")
         self.backend = "compiled" if self._pm is not None else "pinocchio"
+
+    def with_point_masses(self, model: PointMassModel) -> Predictor:
+        """A predictor like this one (same settings) on the compiled backend with the point-mass model
+        ``model`` (e.g. another torso mass, the adaptive prediction of :mod:`lcw.rhc`); this predictor is
+        not changed. Needs the compiled backend (:class:`lcw.errors.ModelError` otherwise)."""
+        if self._pm is None:
+            raise ModelError(f"point masses need the compiled prediction backend: {self.backend_reason}")
+        other = copy.copy(self)
+        other._pm = model
+        return other
 
     def max_samples(self, eta: float) -> int:
         """Largest number of constraint samples of a prediction over a horizon <= eta."""

@@ -37,6 +37,7 @@ Between decisions the legs track the plan by input-output linearization (:mod:`l
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -118,6 +119,31 @@ class RHCSettings:
         disturbance_rate: largest change of delta at one decision (N m); inf: none. A push (a velocity
             jump) looks like a huge torque over one decision interval; this keeps the plans from reacting
             to it (the defaults 15 N m and 0.5 N m per decision: notes/observer.md).
+        estimate_torso_mass: adaptive prediction (notes/adaptive.md): estimate the torso mass MT (kg) the
+            predictions use (the dynamics are linear in the point masses). At each mid-step decision the
+            torso is re-predicted from the previous decision's measured state over the elapsed interval with
+            the estimate and with the estimate +/- ``torso_mass_fd_step`` (central difference), and MT moves
+            by ``torso_mass_gain`` times the Gauss-Newton step of the (q3, dq3) discrepancy (least squares
+            with the ``weights``), limited to ``torso_mass_rate`` per decision and to ``torso_mass_bounds``;
+            the decision's predictions (and their impact maps) then use the estimate. Kept across impacts.
+            The leg tracking stays on the controller's model unless ``adapt_tracking``. Needs the compiled
+            prediction backend (:class:`lcw.errors.ControllerError` otherwise). Off by default.
+        torso_mass_bounds: (low, high) relative to the model's MT: low MT_model <= MT <= high MT_model,
+            0 < low <= 1 <= high < inf (dimensionless).
+        torso_mass_rate: largest change of the MT estimate at one decision (kg); inf: none.
+        torso_mass_gain: fraction of the Gauss-Newton step taken per decision, in (0, 1].
+        torso_mass_fd_step: central-difference step of the torso-prediction derivative in MT (kg), > 0.
+        torso_mass_memory: forgetting factor lambda in [0, 1) of the accumulated information
+            ``I <- lambda I + J^T W J`` (dimensionless; recursive least squares over the past intervals,
+            which weighs each interval by how much it tells about MT); 0: the Gauss-Newton step of the last
+            interval alone (noisier: notes/adaptive.md; default 0.9).
+        torso_mass_gate: an interval whose own Gauss-Newton step ``|J^T W r| / (J^T W J)`` exceeds this
+            (kg) is not used (a push, a velocity jump, reads as a huge mass error over one interval:
+            measured +24 kg for a 3.5 N s hip push); inf: none.
+        adapt_tracking: with ``estimate_torso_mass``, the leg tracking's computed torque also uses the
+            estimated point-mass model (the law :meth:`RHCController.compiled_law` gives, which
+            :meth:`RHCController.torque` then evaluates too, so both integrators follow the same law). Off by
+            default (the tracker stays on the controller's model).
     """
 
     decisions: int = 10
@@ -153,6 +179,14 @@ class RHCSettings:
     observer_gain: float = 1.0
     disturbance_bound: float = 15.0
     disturbance_rate: float = 0.5
+    estimate_torso_mass: bool = False
+    torso_mass_bounds: tuple[float, float] = (0.5, 2.0)
+    torso_mass_rate: float = 0.5
+    torso_mass_gain: float = 1.0
+    torso_mass_fd_step: float = 0.01
+    torso_mass_memory: float = 0.9
+    torso_mass_gate: float = 5.0
+    adapt_tracking: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -189,10 +223,19 @@ class RHCSettings:
             "observer_gain": 0 < self.observer_gain <= 1,
             "disturbance_bound": self.disturbance_bound > 0 and math.isfinite(self.disturbance_bound),
             "disturbance_rate": self.disturbance_rate > 0,
+            "torso_mass_bounds": len(self.torso_mass_bounds) == 2
+            and 0 < self.torso_mass_bounds[0] <= 1 <= self.torso_mass_bounds[1] < math.inf,
+            "torso_mass_rate": self.torso_mass_rate > 0,
+            "torso_mass_gain": 0 < self.torso_mass_gain <= 1,
+            "torso_mass_fd_step": self.torso_mass_fd_step > 0 and math.isfinite(self.torso_mass_fd_step),
+            "torso_mass_memory": 0 <= self.torso_mass_memory < 1,
+            "torso_mass_gate": self.torso_mass_gate > 0,
         }
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(f"RHCSettings.{name} out of range: {getattr(self, name)!r}")
+        if self.adapt_tracking and not self.estimate_torso_mass:
+            raise ControllerError("RHCSettings.adapt_tracking needs estimate_torso_mass=True")
         if self.family.end_parameters and self.horizon == 1 and self.end_weight == 0:
             raise ControllerError("end parameters with a 1-step horizon need end_weight > 0")
 
@@ -215,6 +258,8 @@ class DecisionRecord:
         wall_time: time spent in the decision (s).
         disturbance: the disturbance torque delta on the unactuated row the decision planned with (N m;
             0 without ``disturbance_observer``).
+        torso_mass: the torso mass MT the decision's predictions used (kg): the model's, or the estimate
+            with ``estimate_torso_mass``.
     """
 
     step: int
@@ -231,6 +276,7 @@ class DecisionRecord:
     peak_torque: float
     wall_time: float
     disturbance: float = 0.0
+    torso_mass: float = math.nan
 
 
 class RHCController:
@@ -291,6 +337,11 @@ class RHCController:
         self.disturbance = 0.0
         """The estimated disturbance torque delta on the unactuated row (N m, ``disturbance_observer``)."""
         self._observation: tuple | None = None  # (step, t, measured torso, delta, reference in force)
+        self.torso_mass = float(walker.params.MT)
+        """The torso mass MT the predictions use (kg): the model's, or the estimate (``estimate_torso_mass``)."""
+        self._mass_observation: tuple | None = None  # (step, t, measured torso, MT, delta, reference)
+        if s.estimate_torso_mass:
+            self._init_torso_mass_estimate()
 
     # ------------------------------------------------------------------ Controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -337,6 +388,8 @@ class RHCController:
         """Tracking torque of the plan in force (N m)."""
         if self._ref is None:
             raise ControllerError("torque() called before start_step()")
+        if self.settings.adapt_tracking:
+            return self._adapted_torque(t, q, dq)
         z, v, a = self._reference_at(t)
         return self.tracker.torque(q, dq, z, v, a)
 
@@ -367,7 +420,7 @@ class RHCController:
         ref = self._ref
         hold = bool(getattr(self.settings, "hold_end_velocity", False))
         return TrackingLaw(
-            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._law_model, hold_end_velocity=hold,
+            ref.coefficients, ref.t0, ref.eta, g.kp, g.kd, self._tracking_model(), hold_end_velocity=hold,
             **limit_fields(lim),
         )  # fmt: skip
 
@@ -699,6 +752,8 @@ class RHCController:
         previous = None if first or self._plan is None else (self._P, self._plan)
         P = self._warm_start(base, first)
         torso = np.array([q[2], dq[2]])
+        if s.estimate_torso_mass:
+            self._estimate_torso_mass(t, torso, first)
         if s.disturbance_observer:
             self._observe(t, torso, first)
         delta = self.disturbance
@@ -749,6 +804,8 @@ class RHCController:
         self._ref = chosen[1].references[0]
         if s.disturbance_observer:
             self._observation = (self._step, t, torso.copy(), delta, self._ref)
+        if s.estimate_torso_mass:
+            self._mass_observation = (self._step, t, torso.copy(), self.torso_mass, delta, self._ref)
         plan = chosen[1]
         peak = float(np.max(np.abs(plan.sample_u))) if plan.sample_u.size else math.nan
         self.decisions.append(
@@ -767,6 +824,7 @@ class RHCController:
                 peak_torque=peak,
                 wall_time=time.perf_counter() - wall0,
                 disturbance=delta,
+                torso_mass=self.torso_mass,
             )
         )
 
@@ -831,3 +889,86 @@ class RHCController:
         step = s.observer_gain * (-float(J @ (w * (x_pred - torso))) / den)
         step = min(max(step, -s.disturbance_rate), s.disturbance_rate)
         self.disturbance = float(np.clip(d_prev + step, -s.disturbance_bound, s.disturbance_bound))
+
+    # ------------------------------------------------------------------ adaptive torso mass
+    def _init_torso_mass_estimate(self) -> None:
+        """Set up ``estimate_torso_mass``: the compiled backend's point-mass model is the one adapted."""
+        if self.predictor.backend != "compiled":
+            raise ControllerError(
+                "RHCSettings.estimate_torso_mass needs the compiled prediction backend, but the predictor "
+                f"uses {self.predictor.backend!r}: {self.predictor.backend_reason}"
+            )
+        self._mass_predictor = self.predictor  # the model's point masses
+        self._mass_predictors: dict[float, Predictor] = {}
+        self._mass_information = 0.0  # accumulated J^T W J (rad^2/kg^2 weighted)
+        # the first guess of a step (linearization on the designed orbit) stays on the model the gait was
+        # designed for: under another torso mass the designed orbit's prediction may fall
+        self._linear_guess(self.target)
+
+    def _predictor_for(self, mass: float) -> Predictor:
+        """The predictor on the controller's point-mass model with the torso mass ``mass`` (kg)."""
+        pred = self._mass_predictors.get(mass)
+        if pred is None:
+            if len(self._mass_predictors) > 64:
+                self._mass_predictors.clear()
+            pm = self._mass_predictor._pm
+            masses = pm.mass.copy()
+            masses[3] = mass  # (stance leg, hip, swing leg, torso): lcw.compiled.three_link
+            pred = self._mass_predictor.with_point_masses(dataclasses.replace(pm, mass=masses))
+            self._mass_predictors[mass] = pred
+        return pred
+
+    def _estimate_torso_mass(self, t: float, torso: np.ndarray, first: bool) -> None:
+        """Update the torso-mass estimate (``estimate_torso_mass``) from the measured torso state at t and
+        make the predictions use it.
+
+        With the previous decision's measured torso x_prev at t_prev, its MT estimate m, delta and its
+        reference: x(m) = the torso at t under perfect tracking (:meth:`lcw.prediction.Predictor.torso_at`),
+        J = (x(m + h) - x(m - h)) / (2 h), r = x(m) - x_m, ``I <- lambda I + J^T W J`` (lambda =
+        ``torso_mass_memory``) and ``m <- m - gain (J^T W r) / I``, the change limited to
+        ``torso_mass_rate``, m to ``torso_mass_bounds`` times the model's MT; an interval whose own step
+        ``|J^T W r| / (J^T W J)`` exceeds ``torso_mass_gate`` is skipped. The first
+        decision of a step (after an impact the controller does not see coming) keeps m.
+        """
+        s = self.settings
+        obs = self._mass_observation
+        if not first and obs is not None and obs[0] == self._step:
+            _, t_prev, x_prev, m_prev, d_prev, ref = obs
+            h = s.torso_mass_fd_step
+            outs = [
+                self._predictor_for(m).torso_at(ref, x_prev, t_prev, t, d_prev)
+                for m in (m_prev, m_prev + h, m_prev - h)
+            ]
+            if all(o is not None for o in outs):
+                x0, xp, xm = (o[0] for o in outs)
+                J = (xp - xm) / (2.0 * h)
+                w = self._w
+                info = float(J @ (w * J))
+                den = s.torso_mass_memory * self._mass_information + info
+                g = float(J @ (w * (x0 - torso)))
+                if den > 0.0 and math.isfinite(den) and abs(g) <= s.torso_mass_gate * info:
+                    self._mass_information = den
+                    step = s.torso_mass_gain * (-g / den)
+                    step = min(max(step, -s.torso_mass_rate), s.torso_mass_rate)
+                    m0 = float(self.walker.params.MT)
+                    lo, hi = s.torso_mass_bounds
+                    self.torso_mass = float(np.clip(m_prev + step, lo * m0, hi * m0))
+        self.predictor = self._predictor_for(self.torso_mass)
+        self.horizon.predictor = self.predictor
+
+    def _tracking_model(self) -> object:
+        """The point-mass model of the computed-torque law: the estimated one with ``adapt_tracking``."""
+        return self.predictor._pm if self.settings.adapt_tracking else self._law_model
+
+    def _adapted_torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``adapt_tracking``: the torque (N m) of :meth:`compiled_law` at (t, q, dq), evaluated by the
+        compiled closed loop (:func:`lcw.fast_hybrid.closed_loop`; the torque depends only on the law's
+        model, the plant's entry is the same model)."""
+        from lcw.fast_hybrid import closed_loop, model_args
+
+        law = self.compiled_law(t)
+        if law is None:
+            raise ControllerError("RHCSettings.adapt_tracking needs the plain tracker (no compiled law)")
+        cm, la = law.kernel_args()
+        x = np.concatenate([np.asarray(q, float), np.asarray(dq, float)])
+        return closed_loop(model_args(law.model), cm, la, float(t), x)[1]

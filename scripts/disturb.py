@@ -104,8 +104,35 @@ def observer_spec(
     return rhc_spec(name, label, walker, settings)
 
 
+ADAPTIVE = {"rhc-a": "rhc", "rhc2-a": "rhc2", "rhc-at": "rhc", "rhc2-at": "rhc2"}
+"""Variants with the adaptive torso mass (notes/adaptive.md): the RHC of the same name with
+``RHCSettings.estimate_torso_mass``; the ``-at`` ones also track the legs on the estimated model
+(``adapt_tracking``)."""
+
+
+def adaptive_spec(name: str, walker, decisions: int | None = None, rate: float = 0.5, memory: float = 0.9):
+    """The spec of an adaptive variant (see :data:`ADAPTIVE`)."""
+    import dataclasses
+
+    plain = controller_spec(ADAPTIVE[name], walker, decisions=decisions)
+    base = plain.builder(walker).settings
+    track = name.endswith("-at")
+    settings = dataclasses.replace(
+        base, estimate_torso_mass=True, torso_mass_rate=rate, torso_mass_memory=memory, adapt_tracking=track
+    )
+    label = (
+        f"{plain.label}, adaptive torso mass (<= {rate:g} kg per decision, memory {memory:g}"
+        f"{', adapted tracking' if track else ''})"
+    )
+    return rhc_spec(name, label, walker, settings)
+
+
 def make_spec(name: str, walker, args):
-    """A controller by name: those of scripts/_common.py, the robust and the observer variants."""
+    """A controller by name: those of scripts/_common.py, the robust, observer and adaptive variants."""
+    if name in ADAPTIVE:
+        return adaptive_spec(
+            name, walker, decisions=args.decisions, rate=args.torso_mass_rate, memory=args.torso_mass_memory
+        )
     if name in OBSERVED:
         return observer_spec(
             name,
@@ -260,10 +287,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, "both"),
+        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, "both"),
         default=["both"],
         help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
-        "rhc-o, rhc2-o: with the disturbance observer",
+        "rhc-o, rhc2-o: with the disturbance observer; rhc-a, rhc2-a (rhc-at, rhc2-at): adaptive torso "
+        "mass (and tracking)",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -326,6 +354,18 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=0.5,
         help="observer variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
+    )
+    ap.add_argument(
+        "--torso-mass-rate",
+        type=float,
+        default=0.5,
+        help="adaptive variants: largest change of the torso-mass estimate per decision (kg, default 0.5)",
+    )
+    ap.add_argument(
+        "--torso-mass-memory",
+        type=float,
+        default=0.9,
+        help="adaptive variants: forgetting factor of the estimate's information in [0, 1) (default 0.9)",
     )
     args = ap.parse_args(argv)
 
