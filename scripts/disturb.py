@@ -17,6 +17,7 @@ Prints a table per scenario (Markdown, README-ready), writes JSON and figures (o
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -47,6 +48,14 @@ velocity held past the planned impact; checks: event-triggered re-planning on th
 are within the threshold (against sensor noise)."""
 
 
+def variant_spec(name: str, base_name: str, walker, decisions: int | None, label: str, **settings):
+    """The RHC ``base_name`` (scripts/_common.py) with some RHCSettings fields replaced, as controller
+    ``name``; its label is the base's followed by ``label``."""
+    plain = controller_spec(base_name, walker, decisions=decisions)
+    base = plain.builder(walker).settings
+    return rhc_spec(name, f"{plain.label}, {label}", walker, dataclasses.replace(base, **settings))
+
+
 def robust_spec(
     name: str,
     walker,
@@ -56,24 +65,21 @@ def robust_spec(
     frequency: float | None = None,
 ):
     """The spec of a robust variant ``rhc-r`` / ``rhc2-r`` (see :data:`ROBUST`) with the given parts."""
-    import dataclasses
-
+    from lcw.rhc import RHCSettings
     from lcw.tracking import TrackingGains, TrackingLimits
 
-    plain = controller_spec(ROBUST[name], walker, decisions=decisions)
-    base = plain.builder(walker).settings
+    base = RHCSettings()
     limits = TrackingLimits(u_max=base.u_max, mu=base.mu) if "limits" in parts else None
-    settings = dataclasses.replace(
-        base,
+    what = "+".join(p if p != "checks" else f"checks {check_interval * 1e3:g} ms" for p in parts)
+    if frequency:
+        what += f", tracking {frequency:g} rad/s"
+    return variant_spec(
+        name, ROBUST[name], walker, decisions, f"robust ({what or 'none'})",
         tracking=TrackingGains(frequency or base.tracking.frequency, base.tracking.damping, limits),
         check_interval=check_interval if "checks" in parts else 0.0,
         hold_end_velocity="hold" in parts,
         plan_from_reference="reference" in parts,
-    )
-    what = "+".join(p if p != "checks" else f"checks {check_interval * 1e3:g} ms" for p in parts)
-    if frequency:
-        what += f", tracking {frequency:g} rad/s"
-    return rhc_spec(name, f"{plain.label}, robust ({what or 'none'})", walker, settings)
+    )  # fmt: skip
 
 
 OBSERVED = {"rhc-o": "rhc", "rhc2-o": "rhc2"}
@@ -90,18 +96,11 @@ def observer_spec(
     rate: float = 0.5,
 ):
     """The spec of an observer variant ``rhc-o`` / ``rhc2-o`` (see :data:`OBSERVED`)."""
-    import dataclasses
-
-    plain = controller_spec(OBSERVED[name], walker, decisions=decisions)
-    base = plain.builder(walker).settings
-    settings = dataclasses.replace(
-        base, disturbance_observer=True, observer_gain=gain, disturbance_bound=bound, disturbance_rate=rate
-    )
-    label = (
-        f"{plain.label}, disturbance observer (gain {gain:g}, |delta| <= {bound:g} N m, "
-        f"<= {rate:g} N m per decision)"
-    )
-    return rhc_spec(name, label, walker, settings)
+    label = f"disturbance observer (gain {gain:g}, |delta| <= {bound:g} N m, <= {rate:g} N m per decision)"
+    return variant_spec(
+        name, OBSERVED[name], walker, decisions, label,
+        disturbance_observer=True, observer_gain=gain, disturbance_bound=bound, disturbance_rate=rate,
+    )  # fmt: skip
 
 
 ADAPTIVE = {"rhc-a": "rhc", "rhc2-a": "rhc2", "rhc-at": "rhc", "rhc2-at": "rhc2"}
@@ -112,19 +111,15 @@ ADAPTIVE = {"rhc-a": "rhc", "rhc2-a": "rhc2", "rhc-at": "rhc", "rhc2-at": "rhc2"
 
 def adaptive_spec(name: str, walker, decisions: int | None = None, rate: float = 0.5, memory: float = 0.9):
     """The spec of an adaptive variant (see :data:`ADAPTIVE`)."""
-    import dataclasses
-
-    plain = controller_spec(ADAPTIVE[name], walker, decisions=decisions)
-    base = plain.builder(walker).settings
     track = name.endswith("-at")
-    settings = dataclasses.replace(
-        base, estimate_torso_mass=True, torso_mass_rate=rate, torso_mass_memory=memory, adapt_tracking=track
-    )
     label = (
-        f"{plain.label}, adaptive torso mass (<= {rate:g} kg per decision, memory {memory:g}"
+        f"adaptive torso mass (<= {rate:g} kg per decision, memory {memory:g}"
         f"{', adapted tracking' if track else ''})"
     )
-    return rhc_spec(name, label, walker, settings)
+    return variant_spec(
+        name, ADAPTIVE[name], walker, decisions, label,
+        estimate_torso_mass=True, torso_mass_rate=rate, torso_mass_memory=memory, adapt_tracking=track,
+    )  # fmt: skip
 
 
 def make_spec(name: str, walker, args):
