@@ -966,9 +966,16 @@ class RHCController:
         model, the plant's entry is the same model)."""
         from lcw.fast_hybrid import closed_loop, model_args
 
-        law = self.compiled_law(t)
-        if law is None:
-            raise ControllerError("RHCSettings.adapt_tracking needs the plain tracker (no compiled law)")
-        cm, la = law.kernel_args()
+        # the law changes only at decisions: keep it while the reference in force and the estimate are the same
+        # (the cache holds the reference itself, so its identity cannot be reused by a new one)
+        cached = getattr(self, "_adapted_law", None)
+        key = (self._ref, self.torso_mass)
+        if cached is None or cached[0][0] is not key[0] or cached[0][1] != key[1]:
+            law = self.compiled_law(t)
+            if law is None:
+                raise ControllerError("RHCSettings.adapt_tracking needs the plain tracker (no compiled law)")
+            cached = (key, model_args(law.model), *law.kernel_args())
+            self._adapted_law = cached
+        _, plant, cm, la = cached
         x = np.concatenate([np.asarray(q, float), np.asarray(dq, float)])
-        return closed_loop(model_args(law.model), cm, la, float(t), x)[1]
+        return closed_loop(plant, cm, la, float(t), x)[1]
