@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 import urllib.request
 
 import numpy as np
@@ -233,6 +234,68 @@ def test_browser_screenshot_shows_the_walker(html, run, tmp_path):
     swing_leg = "B" if (len(run.steps) - 1) % 2 == 0 else "A"
     x_red, x_blue = np.nonzero(red)[1].mean(), np.nonzero(blue)[1].mean()
     assert (x_blue > x_red) if swing_leg == "B" else (x_red > x_blue)
+
+
+FAKE_CHROMIUM = textwrap.dedent(
+    """\
+    #!{python}
+    # Stands in for Chromium: hangs (with a child process) on the first HANG calls, then writes a PNG.
+    import pathlib, subprocess, sys, time
+    count = pathlib.Path({count!r})
+    n = int(count.read_text()) + 1 if count.exists() else 1
+    count.write_text(str(n))
+    if n <= {hang}:
+        child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+        pathlib.Path({pids!r}).open("a").write(f"{{child.pid}}\\n")
+        time.sleep(600)
+    shot = next(a.split("=", 1)[1] for a in sys.argv if a.startswith("--screenshot="))
+    pathlib.Path(shot).write_bytes(b"\\x89PNG fake")
+    """
+)
+
+
+def _fake_chromium(tmp_path, hang: int) -> tuple[str, object, object]:
+    count, pids = tmp_path / "calls", tmp_path / "pids"
+    exe = tmp_path / "fake-chromium"
+    exe.write_text(FAKE_CHROMIUM.format(python=sys.executable, count=str(count), pids=str(pids), hang=hang))
+    exe.chmod(0o755)
+    return str(exe), count, pids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_screenshot_retries_a_hung_chromium_and_kills_its_process_group(html, tmp_path):
+    exe, count, pids = _fake_chromium(tmp_path, hang=1)
+    png = replay.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=3.0, attempts=2)
+    assert png.read_bytes() == b"\x89PNG fake"
+    assert count.read_text() == "2"
+    (child,) = (int(p) for p in pids.read_text().split())
+    deadline = time.monotonic() + 5.0
+    while _alive(child) and time.monotonic() < deadline:  # SIGKILL is asynchronous
+        time.sleep(0.05)
+    assert not _alive(child), "the hung attempt's child process survived"
+
+
+def test_screenshot_reports_every_hung_attempt(html, tmp_path):
+    exe, count, _ = _fake_chromium(tmp_path, hang=5)
+    with pytest.raises(
+        RuntimeError, match=r"2 attempt\(s\).*attempt 1: hung, killed after 1 s.*attempt 2: hung"
+    ):
+        replay.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=1.0, attempts=2)
+    assert count.read_text() == "2"
+    assert not (tmp_path / "shot.png").exists()
+
+
+@pytest.mark.parametrize("kwargs", [{"attempts": 0}, {"timeout_s": 0.0}])
+def test_screenshot_rejects_bad_arguments(html, tmp_path, kwargs):
+    with pytest.raises(ValueError, match="attempts|timeout_s"):
+        replay.screenshot(html, tmp_path / "shot.png", chromium="unused", **kwargs)
 
 
 # ---------------------------------------------------------------------------------------------- live
