@@ -78,9 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         f"  peak |u| = ({orbit.peak_torque[0]:.1f}, {orbit.peak_torque[1]:.1f}) N m, min F_n = "
         f"{orbit.min_normal_force:.1f} N, max |F_t/F_n| = {orbit.max_friction_ratio:.3f}"
     )
-    mods = ", ".join(f"{m.real:+.4f}{m.imag:+.4f}j (|.| {abs(m):.4f})" for m in orbit.multipliers)
+    mods = ", ".join(f"{m.real:+.3g}{m.imag:+.3g}j (|.| {abs(m):.3g})" for m in orbit.multipliers)
     print(f"  Poincaré multipliers: {mods}")
-    print(f"  dominant |lambda| = {orbit.dominant:.4f} -> {'stable' if orbit.stable else 'UNSTABLE'}")
+    print(f"  dominant |lambda| = {orbit.dominant:.3g} -> {'stable' if orbit.stable else 'UNSTABLE'}")
     report: dict = {
         "controller": spec.name,
         "label": spec.label,
