@@ -20,6 +20,12 @@ controller's may differ, e.g. a wrong torso mass):
 - plant (eq. 1): ``M_p ddq = S u - h_p`` with ``S = [[1, 0], [0, 1], [-1, -1]]``; the stance reaction (eq. 2) is
   ``F = h_F + M_F ddq``.
 
+The HZD baseline's closed loop (:class:`HZDLaw`, :class:`lcw.hzd.HZDController`, Grizzle, Abba & Plestan
+2001) is the other law: outputs ``y = (q3 - q3_d, q1 + q2 - o(q1))``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on
+the controller's model with v from the Bhat-Bernstein finite-time stabilizer, then the same plant. The kernels
+take either law; which one is decided by the type of its kernel arguments (:func:`_closed_loop`), so each law
+has its own compiled (and cached) specialization of the integrator.
+
 Here ``h = N + G`` and ``M`` are the rows of the point-mass inverse dynamics (the d'Alembert sums of
 :mod:`lcw.compiled`) split into their value at ``ddq = 0`` and their (constant in ddq) Jacobian.
 
@@ -43,7 +49,7 @@ from fractions import Fraction as Fr
 
 import numpy as np
 
-from lcw.compiled import PointMassModel, njit
+from lcw.compiled import AVAILABLE, PointMassModel, njit
 from lcw.errors import ControllerError
 
 # ------------------------------------------------------------------------------------------ the tableau
@@ -80,6 +86,22 @@ SciPy path) delivers far less error than its tolerances on this system; measured
 rtol = atol = 1e-10 against a 1e-13 solution, DOP853 is off by 1.1e-10 (samples) and 5e-13 (pre-impact
 states), 5(4) at 1e-10 by 2.9e-9 and 5e-11, at 1e-11 by 1.1e-10 and 5e-12: the factor 0.1 makes the two paths
 equally accurate (notes/fast_simulation.md)."""
+
+HZD_ACCURACY_FACTOR = 3e-4
+"""The accuracy factor for an :class:`HZDLaw` (instead of :data:`ACCURACY_FACTOR`). The finite-time stabilizer's
+fractional powers (``|eps dy|^0.9``, ``|phi|^0.82``, only Hoelder continuous at 0) give the closed loop large
+high derivatives as the outputs converge, and 5(4) falls behind DOP853 there: over 3 HZD steps at rtol = atol
+= 1e-10 against a 1e-13 DOP853 solution (which a 1e-14 compiled one meets to 5e-12), DOP853 is off by 1e-10 in
+the post-impact states, 5(4) with the factor 0.1 by 1e-8, 1e-3 by 2.7e-10, 3e-4 by 1.0e-10 (1.1e-10 s in the
+step durations; 2.6e-10 in the samples, where DOP853's dense output is off by 1.6e-8), at ~2.7x the steps
+of 0.1 (notes/hzd_compiled.md)."""
+
+
+def accuracy_factor(law: TrackingLaw | HZDLaw) -> float:
+    """The factor on the simulator's rtol and atol for the local error of the steps under ``law``:
+    :data:`HZD_ACCURACY_FACTOR` for an :class:`HZDLaw`, :data:`ACCURACY_FACTOR` otherwise."""
+    return HZD_ACCURACY_FACTOR if isinstance(law, HZDLaw) else ACCURACY_FACTOR
+
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 """Step-size control: new step = old step * clip(SAFETY err^(-1/5), MIN_FACTOR, MAX_FACTOR)."""
@@ -199,6 +221,65 @@ class TrackingLaw:
         )  # fmt: skip
 
 
+@dataclass(frozen=True)
+class HZDLaw:
+    """The output-zeroing law of :class:`lcw.hzd.HZDController` (Grizzle, Abba & Plestan 2001), compiled.
+
+    A static state feedback: outputs ``y = (q3 - torso_angle, q1 + q2 - o(q1))`` with the swing-leg offset
+    ``o(q1) = -2 theta k s^n (1 - s)``, ``s = (q1 + theta) / (2 theta)``; input-output linearization
+    ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's model; v from the Bhat-Bernstein finite-time
+    stabilizer per output (:func:`lcw.hzd.bhat_bernstein`).
+
+    Attributes:
+        model: the controller's point-mass model (:func:`lcw.compiled.compiled_model` of its walker).
+        torso_angle: q3_d (rad), |q3_d| < pi/2; step_angle: theta (rad), in (0, pi/2).
+        approach: k of the offset (dimensionless), in [0, 1); offset_power: n of the offset (integer >= 2).
+        alpha: stabilizer exponent, in (0, 1); epsilon: its time scale (s), > 0.
+        torque_limit: saturation of |u_i| (N m), > 0, or None (default) for none.
+    """
+
+    model: PointMassModel
+    torso_angle: float
+    step_angle: float
+    approach: float
+    alpha: float
+    epsilon: float
+    torque_limit: float | None = None
+    offset_power: int = 4
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, PointMassModel):
+            raise ControllerError(f"HZDLaw.model must be a lcw.compiled.PointMassModel, got {self.model!r}")
+        checks = {
+            "torso_angle": math.isfinite(self.torso_angle) and abs(self.torso_angle) < math.pi / 2,
+            "step_angle": math.isfinite(self.step_angle) and 0.0 < self.step_angle < math.pi / 2,
+            "approach": math.isfinite(self.approach) and 0.0 <= self.approach < 1.0,
+            "alpha": 0.0 < self.alpha < 1.0,
+            "epsilon": math.isfinite(self.epsilon) and self.epsilon > 0.0,
+            "torque_limit": self.torque_limit is None
+            or (self.torque_limit > 0.0 and math.isfinite(self.torque_limit)),
+            "offset_power": isinstance(self.offset_power, int) and self.offset_power >= 2,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ControllerError(
+                    f"HZDLaw.{name} out of range: {getattr(self, name)!r} (torso_angle rad in (-pi/2, pi/2), "
+                    "step_angle rad in (0, pi/2), approach in [0, 1), alpha in (0, 1), epsilon s > 0, "
+                    "torque_limit N m > 0 or None, offset_power integer >= 2)"
+                )
+
+    def kernel_args(self) -> tuple:
+        """The law as the kernels take it: (controller model (:func:`model_args`), (torso_angle, step_angle,
+        approach, alpha, epsilon, limited, torque_limit (0 if none), offset_power as a float))."""
+        limited = self.torque_limit is not None
+        return (
+            model_args(self.model),
+            (float(self.torso_angle), float(self.step_angle), float(self.approach), float(self.alpha),
+             float(self.epsilon), limited, float(self.torque_limit) if limited else 0.0,
+             float(self.offset_power)),
+        )  # fmt: skip
+
+
 _MODEL_ARGS: dict[int, tuple[PointMassModel, tuple[float, ...]]] = {}
 
 
@@ -221,6 +302,33 @@ def model_args(model: PointMassModel) -> tuple[float, ...]:
 
 
 # ------------------------------------------------------------------------------------------ kernels
+@njit(cache=True, error_model="numpy", inline="always")
+def _angles(x):  # noqa: ANN001, ANN201
+    """(s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12) of the state x: s_k, c_k = sin q_k, cos q_k and
+    c_kj, s_kj = cos(q_k - q_j), sin(q_k - q_j) by the difference formulas (the arguments of :func:`_rows`)."""
+    s0 = math.sin(x[0])
+    s1 = math.sin(x[1])
+    s2 = math.sin(x[2])
+    c0 = math.cos(x[0])
+    c1 = math.cos(x[1])
+    c2 = math.cos(x[2])
+    return (
+        s0, s1, s2, c0, c1, c2,
+        c0 * c1 + s0 * s1, s0 * c1 - c0 * s1, c0 * c2 + s0 * s2, s0 * c2 - c0 * s2, c1 * c2 + s1 * s2,
+        s1 * c2 - c1 * s2,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _adjugate(a, b, cc, d, e, ff):  # noqa: ANN001, ANN201
+    """The upper triangle (A00, A01, A02, A11, A12, A22) of the adjugate of the symmetric 3x3 matrix with upper
+    triangle (a, b, cc, d, e, ff), and its determinant: ``M^-1 = A / det``."""
+    A00 = d * ff - e * e
+    A01 = cc * e - b * ff
+    A02 = b * e - cc * d
+    return A00, A01, A02, a * ff - cc * cc, b * cc - a * e, a * d - b * b, a * A00 + b * A01 + cc * A02
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _rows(P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2):  # noqa: ANN001, ANN201
     """The rows (M ddq + N + G, F_x, F_y) of the point-mass inverse dynamics (eqs. 1-2, stance foot at rest)
@@ -258,23 +366,12 @@ def _limit_row(scale, gi, bi):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
-    """Right-hand side of the closed loop at (t, x): dx = (dq, ddq); out = (u1, u2) (N m), the stance
-    reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the module doc). All in
-    scalars: no arrays are allocated or passed on."""
+def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
+    u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
+    module doc). All in scalars: no arrays are allocated or passed on."""
     coef, t0, eta, kp, kd, hold, limited, u_max, mu, f_min = L
-    s0 = math.sin(x[0])
-    s1 = math.sin(x[1])
-    s2 = math.sin(x[2])
-    c0 = math.cos(x[0])
-    c1 = math.cos(x[1])
-    c2 = math.cos(x[2])
-    c01 = c0 * c1 + s0 * s1
-    s01 = s0 * c1 - c0 * s1
-    c02 = c0 * c2 + s0 * s2
-    s02 = s0 * c2 - c0 * s2
-    c12 = c1 * c2 + s1 * s2
-    s12 = s1 * c2 - c1 * s2
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = _angles(x)
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
@@ -367,20 +464,23 @@ def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
         w1 = a1 + lam * d1
         u0 = p0 + (U00 * w0 + U01 * w1)
         u1 = p1 + (U10 * w0 + U11 * w1)
-    # the plant: M ddq = S u - h, by the adjugate of the symmetric 3x3 M
+    # the plant: M ddq = S u - h
+    _plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
+    out[4] = lam
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out):  # noqa: ANN001, ANN201
+    """The plant's part of a closed-loop right-hand side (of :func:`_tracking_loop` and :func:`_hzd_loop`):
+    ``M_p ddq = S u - h_p`` (eq. 1) by the adjugate, dx = (dq, ddq), out[:4] = (u1, u2,
+    F_x, F_y) with the stance reaction ``F = h_F + M_F ddq`` (eq. 2)."""
     a, b, cc, d, e, ff, h0, h1, h2, hx, hy = _rows(
         P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
     b0 = u0 - h0
     b1 = u1 - h1
     b2 = -u0 - u1 - h2
-    A00 = d * ff - e * e
-    A01 = cc * e - b * ff
-    A02 = b * e - cc * d
-    A11 = a * ff - cc * cc
-    A12 = b * cc - a * e
-    A22 = a * d - b * b
-    det = a * A00 + b * A01 + cc * A02
+    A00, A01, A02, A11, A12, A22, det = _adjugate(a, b, cc, d, e, ff)
     dd0 = (A00 * b0 + A01 * b1 + A02 * b2) / det
     dd1 = (A01 * b0 + A11 * b1 + A12 * b2) / det
     dd2 = (A02 * b0 + A12 * b1 + A22 * b2) / det
@@ -391,13 +491,106 @@ def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     out[1] = u1
     out[2] = hx + G0 * c0 * dd0 + G1 * c1 * dd1 + G2 * c2 * dd2
     out[3] = hy - G0 * s0 * dd0 - G1 * s1 * dd1 - G2 * s2 * dd2
-    out[4] = lam
     dx[0] = v0
     dx[1] = v1
     dx[2] = v2
     dx[3] = dd0
     dx[4] = dd1
     dx[5] = dd2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
+    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.hzd.bhat_bernstein`, the same
+    operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``, ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2``
+    with x2 = eps dy."""
+    x2 = eps * dy
+    phi = y + math.copysign(abs(x2) ** (2.0 - alpha), x2) / (2.0 - alpha)
+    psi = -math.copysign(abs(x2) ** alpha, x2) - math.copysign(abs(phi) ** (alpha / (2.0 - alpha)), phi)
+    return psi / eps**2
+
+
+@njit(cache=True, error_model="numpy")
+def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
+    of :class:`lcw.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
+    reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (rows of :func:`_rows`, ``h = N + G``):
+    ``L_g L_f h = H M^-1 S``, ``L_f^2 h = dH/dt dq - H M^-1 h`` with ``H = [[0, 0, 1], [1 - o', 1, 0]]``,
+    ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
+    the torque limit if there is one; then the plant (:func:`_plant_rhs`)."""
+    q3d, th, k, alpha, eps, limited, u_lim, n = L
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = _angles(x)
+    v0 = x[3]
+    v1 = x[4]
+    v2 = x[5]
+    # the outputs y = (q3 - q3d, q1 + q2 - o(q1)), dy = H dq, with o, o', o'' as lcw.hzd.HZDController.offset
+    w = 2.0 * th
+    s = (x[0] + th) / w
+    o = -w * k * s**n * (1.0 - s)
+    do = -k * (n * s ** (n - 1.0) * (1.0 - s) - s**n)
+    ddo = -(k / w) * (n * (n - 1.0) * s ** (n - 2.0) * (1.0 - s) - 2.0 * n * s ** (n - 1.0))
+    e1 = 1.0 - do
+    w0 = _bhat_bernstein(x[2] - q3d, v2, alpha, eps)
+    w1 = _bhat_bernstein(x[0] + x[1] - o, e1 * v0 + v1, alpha, eps)
+    # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
+    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = _rows(
+        Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
+    )
+    A00, A01, A02, A11, A12, A22, det = _adjugate(a, b, cc, d, e, ff)
+    X00 = (A00 - A02) / det  # M^-1 S, column 0 = M^-1 (1, 0, -1)
+    X10 = (A01 - A12) / det
+    X20 = (A02 - A22) / det
+    X01 = (A01 - A02) / det  # column 1 = M^-1 (0, 1, -1)
+    X11 = (A11 - A12) / det
+    X21 = (A12 - A22) / det
+    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det  # M^-1 h
+    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
+    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    # u = (L_g L_f h)^-1 (v - L_f^2 h), by Cramer's rule on the 2x2 decoupling matrix
+    D00 = X20
+    D01 = X21
+    D10 = e1 * X00 + X10
+    D11 = e1 * X01 + X11
+    r0 = w0 + m2
+    r1 = w1 - (-ddo * v0 * v0 - (e1 * m0 + m1))
+    dg = D00 * D11 - D01 * D10
+    u0 = (D11 * r0 - D01 * r1) / dg
+    u1 = (D00 * r1 - D10 * r0) / dg
+    if limited:
+        u0 = min(max(u0, -u_lim), u_lim)
+        u1 = min(max(u1, -u_lim), u_lim)
+    _plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
+    out[4] = 1.0
+
+
+def _closed_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args` or
+    :meth:`HZDLaw.kernel_args`): :func:`_tracking_loop` if L starts with the reference's coefficient array,
+    else :func:`_hzd_loop`. Compiled, the choice is made on L's type (``numba.extending.overload``), so every
+    kernel calling this is specialized (and cached) per law."""
+    if isinstance(L[0], np.ndarray):
+        _tracking_loop(P, Cm, L, t, x, dx, out)
+    else:
+        _hzd_loop(P, Cm, L, t, x, dx, out)
+
+
+if AVAILABLE:
+    from numba import types
+    from numba.extending import overload
+
+    @overload(_closed_loop, jit_options={"cache": True, "error_model": "numpy"})
+    def _closed_loop_typed(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+        if isinstance(L, types.BaseTuple) and isinstance(L.types[0], types.Array):
+
+            def tracking(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+                _tracking_loop(P, Cm, L, t, x, dx, out)
+
+            return tracking
+
+        def hzd(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+            _hzd_loop(P, Cm, L, t, x, dx, out)
+
+        return hzd
 
 
 @njit(cache=True, error_model="numpy")
@@ -766,7 +959,7 @@ class SegmentResult:
 
 def integrate_segment(
     plant: PointMassModel,
-    law: TrackingLaw,
+    law: TrackingLaw | HZDLaw,
     t: float,
     t_end: float,
     x: np.ndarray,
@@ -784,9 +977,9 @@ def integrate_segment(
     """Integrate the closed loop ``plant`` + ``law`` from (t, x) to t_end or the first event (module doc).
 
     Args:
-        plant: the plant's point-mass model; law: the controller's tracking law in force.
+        plant: the plant's point-mass model; law: the controller's law in force (tracking or HZD).
         rtol, atol: the simulator's tolerances (relative; rad and rad/s); the step control holds the local
-            error below :data:`ACCURACY_FACTOR` times them.
+            error below :func:`accuracy_factor` (:data:`ACCURACY_FACTOR`, :data:`HZD_ACCURACY_FACTOR`) times them.
         step_start: start time of the present step (s): the guard counts only after step_start + 1e-6 s.
         min_hip_height: hip height (m) below which the walker has fallen; hip_radius: leg length r (m).
         sample_start, sample_dt, last_sample: the sample grid ``sample_start + j sample_dt`` (s), kept after
@@ -796,8 +989,9 @@ def integrate_segment(
     cap = max(int(math.ceil((t_end - sample_start) / sample_dt)), 0) + 3
     x = np.ascontiguousarray(x, dtype=float)
     C, law_args = law.kernel_args()
+    factor = accuracy_factor(law)
     out = integrate_segment_kernel(
-        model_args(plant), C, law_args, float(t), float(t_end), x, float(first_step), ACCURACY_FACTOR * float(rtol), ACCURACY_FACTOR * float(atol),
+        model_args(plant), C, law_args, float(t), float(t_end), x, float(first_step), factor * float(rtol), factor * float(atol),
         float(step_start), float(hip_radius), float(min_hip_height), float(sample_start), float(sample_dt),
         float(last_sample), cap,
     )  # fmt: skip

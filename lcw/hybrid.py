@@ -37,7 +37,9 @@ from lcw.model import Walker
 
 if TYPE_CHECKING:
     from lcw.compiled import PointMassModel
-    from lcw.fast_hybrid import TrackingLaw
+    from lcw.fast_hybrid import HZDLaw, TrackingLaw
+
+    CompiledLaw = TrackingLaw | HZDLaw
 
 
 class Controller(Protocol):
@@ -63,9 +65,10 @@ class Controller(Protocol):
 class CompiledLawController(Controller, Protocol):
     """A controller that can hand its law over to the compiled integrator (:mod:`lcw.fast_hybrid`)."""
 
-    def compiled_law(self, t: float) -> TrackingLaw | None:
+    def compiled_law(self, t: float) -> CompiledLaw | None:
         """The law ``torque`` follows from t (just after ``start_step``/``update``) until the next decision
-        instant, as a :class:`lcw.fast_hybrid.TrackingLaw`; None if it is not one (the simulator then calls
+        instant, as a :mod:`lcw.fast_hybrid` law (:class:`~lcw.fast_hybrid.TrackingLaw` for the RHC's
+        tracking, :class:`~lcw.fast_hybrid.HZDLaw` for the HZD baseline); None if it is not one (the simulator then calls
         ``torque`` through SciPy for this segment)."""
 
 
@@ -454,7 +457,7 @@ def _grazing_touchdown(
 
 def _segment_compiled(
     plant: PointMassModel,
-    law: TrackingLaw,
+    law: CompiledLaw,
     r: float,
     t: float,
     t_end: float,
@@ -485,7 +488,7 @@ def _segment_compiled(
 
 def _compiled_path(
     walker: Walker, controller: Controller, opts: SimulationOptions
-) -> tuple[PointMassModel | None, Callable[[float], TrackingLaw | None] | None]:
+) -> tuple[PointMassModel | None, Callable[[float], CompiledLaw | None] | None]:
     """(plant point-mass model, ``controller.compiled_law``) if the compiled integrator may be used, else
     (None, None); with ``integrator="compiled"`` an error says why it may not."""
     if opts.integrator == "scipy":
@@ -568,7 +571,7 @@ def simulate(
             if law is None and opts.integrator == "compiled":
                 raise ControllerError(
                     f"integrator='compiled': {type(controller).__name__}.compiled_law(t = {t:.4f} s) gave no law "
-                    "(its torque is not the plain computed-torque tracking there); use integrator='auto'"
+                    "(its torque is not a lcw.fast_hybrid law there: TrackingLaw or HZDLaw); use integrator='auto'"
                 )
             if law is not None:
                 seg, h_next = _segment_compiled(

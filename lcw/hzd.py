@@ -28,6 +28,12 @@ impact happens exactly at q1 = theta with ``d(q1 + q2)/dq1 = k`` (the foot moves
 ``r sin(theta) k dq1`` m/s). o and o' vanish at s = 0 (the post-impact configuration q1 = -theta is
 on y2 = 0) and ``|o| <= 0.082 * 2 theta k`` (0.0064 rad for k = 0.1). k -> 0 is the 2001 controller;
 :func:`find_hzd_orbit` at several k shows how the orbit converges to that limit (notes/proof_and_speed.md).
+
+**Simulation.** The controller hands its law to the simulator's compiled integrator
+(:meth:`HZDController.compiled_law`, :class:`lcw.fast_hybrid.HZDLaw`: the same law in scalars on the point-mass
+model of the controller's walker), so ``SimulationOptions(integrator="auto")`` (the default) integrates HZD
+walks some 30x faster than SciPy's DOP853 on :meth:`HZDController.torque` (``integrator="scipy"``), equally
+accurately (notes/hzd_compiled.md).
 """
 
 from __future__ import annotations
@@ -37,13 +43,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw.compiled import PointMassModel, compiled_model
 from lcw.errors import ControllerError
+from lcw.fast_hybrid import HZDLaw
 from lcw.hybrid import SimulationOptions
 from lcw.model import Walker, load_walker
 from lcw.poincare import PeriodicOrbit, StepMap, find_fixed_point, to_section
 
 OFFSET_POWER = 4
 """n in o(q1) = -2 theta k s^n (1 - s): o, o' vanish at s = 0 and o is small until late in the step."""
+
+
+_POINT_MASS: dict[int, tuple[Walker, PointMassModel | None]] = {}
+
+
+def _point_mass_model(walker: Walker) -> PointMassModel | None:
+    """:func:`lcw.compiled.compiled_model` of ``walker`` (None if it is not a point-mass walker), remembered per
+    walker object (the check against Pinocchio takes ~2.5 ms; the Poincaré map builds a controller per step)."""
+    hit = _POINT_MASS.get(id(walker))
+    if hit is None or hit[0] is not walker:
+        if len(_POINT_MASS) > 64:
+            _POINT_MASS.clear()
+        hit = (walker, compiled_model(walker)[0])
+        _POINT_MASS[id(walker)] = hit
+    return hit[1]
 
 
 @dataclass(frozen=True)
@@ -162,6 +185,33 @@ class HZDController:
         if g.torque_limit is not None:
             u = np.clip(u, -g.torque_limit, g.torque_limit)
         return u
+
+    def compiled_law(self, t: float) -> HZDLaw | None:
+        """This controller's law for the simulator's compiled integrator (:class:`lcw.hybrid.CompiledLawController`,
+        :class:`lcw.fast_hybrid.HZDLaw`): the same outputs, offset, decoupling and stabilizer on the point-mass
+        model of :attr:`walker`; the same at every t (a static feedback). None if :attr:`walker` is not a
+        point-mass walker (:func:`lcw.compiled.compiled_model`) or a subclass overrides a part of the law
+        (the simulator then integrates :meth:`torque` by SciPy)."""
+        hit = self.__dict__.get("_compiled_law")
+        if hit is None or hit[0] is not self.gains or hit[1] is not self.walker:
+            hit = (self.gains, self.walker, self._build_compiled_law())
+            self._compiled_law = hit
+        return hit[2]
+
+    def _build_compiled_law(self) -> HZDLaw | None:
+        cls = type(self)
+        parts = ("torque", "decoupling", "outputs", "output_jacobian", "offset")
+        if any(getattr(cls, name) is not getattr(HZDController, name) for name in parts):
+            return None
+        if not np.array_equal(self._S, [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]]):
+            return None
+        model = _point_mass_model(self.walker)
+        if model is None:
+            return None
+        g = self.gains
+        return HZDLaw(
+            model, g.torso_angle, g.step_angle, g.approach, g.alpha, g.epsilon, g.torque_limit, OFFSET_POWER
+        )
 
 
 def build_hzd(walker: Walker | None = None, gains: HZDGains | None = None, **changes: float) -> HZDController:

@@ -111,6 +111,12 @@ class OwnOrbitController:
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:  # noqa: D102
         return self.controller.torque(t, q, dq)
 
+    def compiled_law(self, t: float) -> Any:
+        """The wrapped controller's law for the compiled integrator (:class:`lcw.hybrid.CompiledLawController`),
+        or None if it has none (the simulator then integrates :meth:`torque` by SciPy)."""
+        law_of = getattr(self.controller, "compiled_law", None)
+        return law_of(t) if callable(law_of) else None
+
     def orbit_post_impact(self) -> tuple[np.ndarray, np.ndarray]:
         """The orbit's post-impact state (rad, rad/s)."""
         return self.q_post, self.dq_post

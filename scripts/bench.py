@@ -4,7 +4,8 @@
                             [--controller rhc|rhc2]
 
 - realtime_factor: simulated time / wall time of an N-step (default 30) closed-loop walk, RHC (from its
-  orbit with the torso off by (0.005 rad, 0.03 rad/s), so that the decisions have work to do) and HZD;
+  orbit with the torso off by (0.005 rad, 0.03 rad/s), so that the decisions have work to do) and HZD (on the
+  compiled path, and on the SciPy path for comparison);
 - decision_time_median_s / _p95_s: wall time of one RHC decision (prediction + linearization + QP);
 - nonlinear_vs_qp_time_ratio: eq. (20) solved by scipy's SLSQP on the nonlinear prediction (the same
   objective, bounds and sampled torque/contact constraints; gradients from the prediction's sensitivities,
@@ -40,7 +41,7 @@ from _common import RHC_VARIANTS, controller_spec, git_revision, machine_info, p
 
 from lcw.cli import number, positive_int  # noqa: E402
 from lcw.closed_form import ClosedFormWalker  # noqa: E402
-from lcw.hybrid import simulate  # noqa: E402
+from lcw.hybrid import SimulationOptions, simulate  # noqa: E402
 from lcw.impact import constrained_impact  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
 from lcw.poincare import from_section  # noqa: E402
@@ -297,11 +298,15 @@ def rhc_walk(
     )
 
 
-def hzd_walk(walker, steps: int) -> dict:
+def hzd_walk(walker, steps: int, integrator: str = "auto") -> dict:
+    """An N-step HZD walk from the orbit guess; ``integrator`` "auto" takes the compiled path
+    (:class:`lcw.fast_hybrid.HZDLaw`), "scipy" the SciPy path. A 1-step walk first loads the Numba cache."""
     spec = controller_spec("hzd", walker)
     q, dq = from_section(spec.z_guess)
+    opts = SimulationOptions(integrator=integrator)
+    simulate(walker, spec.builder(walker), q, dq, 1, opts)
     t0 = time.perf_counter()
-    res = simulate(walker, spec.builder(walker), q, dq, steps)
+    res = simulate(walker, spec.builder(walker), q, dq, steps, opts)
     wall = time.perf_counter() - t0
     return {
         "status": res.status,
@@ -309,6 +314,9 @@ def hzd_walk(walker, steps: int) -> dict:
         "simulated_s": res.duration,
         "wall_s": wall,
         "realtime_factor": res.duration / wall,
+        "integrator": integrator,
+        "compiled_segments": res.stats["compiled_segments"],
+        "scipy_segments": res.stats["scipy_segments"],
     }
 
 
@@ -415,6 +423,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nHZD walk, {args.steps} steps ...", flush=True)
     report["hzd_walk"] = hzd_walk(walker, args.steps)
     print(f"  {report['hzd_walk']}")
+    report["hzd_walk_scipy"] = hzd_walk(walker, args.steps, "scipy")
+    print(f"  {report['hzd_walk_scipy']}")
 
     spec = controller_spec(args.controller, walker, decisions=args.decisions)
     report["controller"] = {"name": spec.name, "label": spec.label}
@@ -505,6 +515,7 @@ def main(argv: list[str] | None = None) -> int:
         "decision_time_p95_s": walk["decision_time_p95_s"],
         "nonlinear_vs_qp_time_ratio": report["nonlinear_vs_qp_time_ratio"],
         "hzd_realtime_factor": report["hzd_walk"]["realtime_factor"],
+        "hzd_realtime_factor_scipy": report["hzd_walk_scipy"]["realtime_factor"],
     }
     report.update(summary)
     print("\n| metric | value | goal |\n|---|---|---|")
@@ -515,6 +526,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"| decision time p95 | {1e3 * walk['decision_time_p95_s']:.2f} ms | |")
     print(f"| nonlinear (SLSQP) / QP time | {report['nonlinear_vs_qp_time_ratio']:.1f} | >= 10 |")
     print(f"| realtime factor, HZD | {report['hzd_walk']['realtime_factor']:.2f} | |")
+    print(
+        f"| realtime factor, HZD, SciPy path (integrator scipy) | {report['hzd_walk_scipy']['realtime_factor']:.2f} | |"
+    )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1, default=float))

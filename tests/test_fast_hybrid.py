@@ -8,6 +8,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from same_run import assert_same_run
 
 import lcw
 from lcw import fast_hybrid as fh
@@ -329,23 +330,7 @@ def test_fall_is_a_fall(walker):
 
 # ---------------------------------------------------------------------------------------- against SciPy
 def _compare(a: lcw.SimulationResult, b: lcw.SimulationResult) -> None:
-    assert a.status == b.status and len(a.steps) == len(b.steps)
-    for sa, sb in zip(a.steps, b.steps, strict=True):
-        assert sa.duration == pytest.approx(sb.duration, abs=STATE_TOL)
-        for name in ("q_pre", "dq_pre", "q_post", "dq_post"):
-            np.testing.assert_allclose(
-                getattr(sa, name), getattr(sb, name), rtol=0, atol=STATE_TOL, err_msg=name
-            )
-        np.testing.assert_allclose(sa.impulse, sb.impulse, rtol=0, atol=EFFORT_TOL)
-        np.testing.assert_allclose(sa.max_abs_torque, sb.max_abs_torque, rtol=0, atol=EFFORT_TOL)
-        assert sa.min_normal_force == pytest.approx(sb.min_normal_force, abs=EFFORT_TOL)
-    ta, tb = a.trajectory, b.trajectory
-    assert ta.t.shape == tb.t.shape and np.array_equal(ta.step, tb.step)
-    np.testing.assert_allclose(ta.t, tb.t, rtol=0, atol=STATE_TOL)
-    np.testing.assert_allclose(ta.q, tb.q, rtol=0, atol=STATE_TOL)
-    np.testing.assert_allclose(ta.dq, tb.dq, rtol=0, atol=STATE_TOL)
-    np.testing.assert_allclose(ta.u, tb.u, rtol=0, atol=EFFORT_TOL)
-    np.testing.assert_allclose(ta.force, tb.force, rtol=0, atol=EFFORT_TOL)
+    assert_same_run(a, b, state_tol=STATE_TOL, effort_tol=EFFORT_TOL)
 
 
 def test_rhc_walk_agrees_with_scipy(walker, default_gait):

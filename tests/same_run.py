@@ -1,0 +1,45 @@
+"""Shared check of the integrator tests: two simulations of the same closed loop are the same run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lcw
+
+
+def assert_same_run(
+    a: lcw.SimulationResult,
+    b: lcw.SimulationResult,
+    *,
+    state_tol: float,
+    effort_tol: float,
+    sample_tol: float | None = None,
+    time_tol: float | None = None,
+    same_message: bool = False,
+) -> None:
+    """Same status and steps; per step the same duration and pre/post-impact states (``state_tol``, s, rad,
+    rad/s), impulse, peak torque and least normal force (``effort_tol``, N s, N m, N); the same sample grid
+    (times to ``time_tol``, default ``state_tol``), samples of q, dq (``sample_tol``, default ``state_tol``)
+    and of u, F (``effort_tol``). ``same_message``: the status messages are equal too."""
+    sample_tol = state_tol if sample_tol is None else sample_tol
+    time_tol = state_tol if time_tol is None else time_tol
+    assert a.status == b.status and len(a.steps) == len(b.steps)
+    if same_message:
+        assert a.message == b.message
+    for sa, sb in zip(a.steps, b.steps, strict=True):
+        assert sa.duration == pytest.approx(sb.duration, abs=state_tol)
+        for name in ("q_pre", "dq_pre", "q_post", "dq_post"):
+            np.testing.assert_allclose(
+                getattr(sa, name), getattr(sb, name), rtol=0, atol=state_tol, err_msg=name
+            )
+        np.testing.assert_allclose(sa.impulse, sb.impulse, rtol=0, atol=effort_tol)
+        np.testing.assert_allclose(sa.max_abs_torque, sb.max_abs_torque, rtol=0, atol=effort_tol)
+        assert sa.min_normal_force == pytest.approx(sb.min_normal_force, abs=effort_tol)
+    ta, tb = a.trajectory, b.trajectory
+    assert ta.t.shape == tb.t.shape and np.array_equal(ta.step, tb.step)
+    np.testing.assert_allclose(ta.t, tb.t, rtol=0, atol=time_tol)
+    np.testing.assert_allclose(ta.q, tb.q, rtol=0, atol=sample_tol)
+    np.testing.assert_allclose(ta.dq, tb.dq, rtol=0, atol=sample_tol)
+    np.testing.assert_allclose(ta.u, tb.u, rtol=0, atol=effort_tol)
+    np.testing.assert_allclose(ta.force, tb.force, rtol=0, atol=effort_tol)
