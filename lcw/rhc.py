@@ -144,6 +144,22 @@ class RHCSettings:
             estimated point-mass model (the law :meth:`RHCController.compiled_law` gives, which
             :meth:`RHCController.torque` then evaluates too, so both integrators follow the same law). Off by
             default (the tracker stays on the controller's model).
+        state_estimate: decisions plan from an estimate of (S1, S2)(tau_k^i) instead of the measured state
+            (against sensor noise, notes/noise.md): the state the plan in force predicts for tau_k^i,
+            S^(tau_k^i | tau_k^(i-1)) (legs on their reference, torso by eq. 18's prediction from the state
+            the previous decision planned from; at the first decision of a step, through the impact map
+            at the actual impact time), moved toward the measurement by ``estimate_gain`` times the
+            innovation (measured minus predicted) of each sub-state whose innovation is within
+            ``replan_threshold``; a larger innovation (a push) is taken as measured. Supersedes
+            ``plan_from_reference``. Off by default; on the model's own orbit the prediction equals the
+            measurement (to the prediction's accuracy), so the orbit and its multipliers do not change.
+        estimate_gain: (S2 legs, S1 torso) fractions of the innovation taken, each in [0, 1]
+            (dimensionless; 1: the measured sub-state; legs 0: the reference, which the tracker enforces).
+        midstep_torque_weight: the torque-change weight rho of the decisions i >= 1 of a step (None: the
+            same ``torque_weight`` as the first decision). Late in a step the levers of p are weak, and a
+            deadbeat re-plan of a small (e.g. noise-made) predicted error costs torques near u_max; a larger
+            weight there leaves part of it to the next step's first decision (notes/noise.md). It changes
+            the dominant multiplier (4e-5 -> 0.04 with 1.0), not the orbit.
     """
 
     decisions: int = 10
@@ -187,6 +203,9 @@ class RHCSettings:
     torso_mass_memory: float = 0.9
     torso_mass_gate: float = 5.0
     adapt_tracking: bool = False
+    state_estimate: bool = False
+    estimate_gain: tuple[float, float] = (0.0, 0.3)
+    midstep_torque_weight: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -230,6 +249,9 @@ class RHCSettings:
             "torso_mass_fd_step": self.torso_mass_fd_step > 0 and math.isfinite(self.torso_mass_fd_step),
             "torso_mass_memory": 0 <= self.torso_mass_memory < 1,
             "torso_mass_gate": self.torso_mass_gate > 0,
+            "estimate_gain": len(self.estimate_gain) == 2 and all(0 <= x <= 1 for x in self.estimate_gain),
+            "midstep_torque_weight": self.midstep_torque_weight is None
+            or (self.midstep_torque_weight >= 0 and math.isfinite(self.midstep_torque_weight)),
         }
         for name, ok in checks.items():
             if not ok:
@@ -340,16 +362,21 @@ class RHCController:
         self.torso_mass = float(walker.params.MT)
         """The torso mass MT the predictions use (kg): the model's, or the estimate (``estimate_torso_mass``)."""
         self._mass_observation: tuple | None = None  # (step, t, measured torso, MT, delta, reference)
+        self._rho = s.torque_weight  # torque-change weight of the decision being made
+        self._planned_from: tuple[int, float, np.ndarray] | None = None  # (step, t, torso S1 planned from)
         if s.estimate_torso_mass:
             self._init_torso_mass_estimate()
 
     # ------------------------------------------------------------------ Controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         """Impact (or start): new step, decision i = 0."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        if self.settings.state_estimate:
+            q, dq = self._estimated_state(t, q, dq, impact=True)
         self._step += 1
         self._t_k = t
         self._i = 0
-        self._decide(t, np.asarray(q, float), np.asarray(dq, float), first=True)
+        self._decide(t, q, dq, first=True)
 
     def next_update(self, t: float) -> float | None:
         """Next decision instant tau_k^i > t (i < N_c). Past the last one, the instants continue every
@@ -372,7 +399,10 @@ class RHCController:
         k = (t - self._t_k) / self.tau_c
         if abs(k - round(k)) <= 1e-6:  # a decision instant
             self._i = int(round(k))
-            qd, dqd = self._planning_state(t, q, dq)
+            if self.settings.state_estimate:
+                qd, dqd = self._estimated_state(t, q, dq, impact=False)
+            else:
+                qd, dqd = self._planning_state(t, q, dq)
             self._decide(t, qd, dqd, first=False)
             return
         eta = self._t_k + self.t_f - t
@@ -446,6 +476,58 @@ class RHCController:
             return q, dq
         z, v, _ = self._ref.evaluate(t)
         return np.array([z[0], z[1], q[2]]), np.array([v[0], v[1], dq[2]])
+
+    def _predicted_state(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(q, dq) the plan in force predicts for time t of its step: the legs on their reference (with
+        ``hold_end_velocity`` past its end), the torso by the prediction of eq. (18) from the torso state
+        the decision that made the plan started from (past the planned impact, extrapolated with the
+        single-support torso acceleration at the held leg velocity). None without such a plan."""
+        prev = self._planned_from
+        ref = self._ref
+        if ref is None or prev is None or prev[0] != self._step:
+            return None
+        _, t_prev, torso = prev
+        t_end = ref.t_end
+        t_pred = min(t, t_end)
+        if t_pred > t_prev:
+            out = self.predictor.torso_at(ref, torso, t_prev, t_pred, self.disturbance)
+            if out is None:
+                return None
+            x3 = out[0]
+        else:
+            x3 = torso.copy()
+        z, v, _ = self._reference_at(t)
+        if t > t_end:
+            ze, ve, ae = ref.evaluate(t_end)
+            a_end = np.zeros(2) if self.settings.hold_end_velocity else ae
+            dd3 = self.tracker.solve(np.array([*ze, x3[0]]), np.array([*ve, x3[1]]), a_end)[1]
+            h = t - t_end
+            x3 = np.array([x3[0] + x3[1] * h + 0.5 * dd3 * h * h, x3[1] + dd3 * h])
+        return np.array([z[0], z[1], x3[0]]), np.array([v[0], v[1], x3[1]])
+
+    def _estimated_state(
+        self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``state_estimate``: the state a decision at t plans from, given the measured (q, dq) (for
+        ``impact``, the post-impact state of the step starting at t; the prediction is then mapped through
+        the impact map, eqs. 7-10). Each sub-state (legs S2, torso S1) whose innovation, measured minus
+        predicted, is within ``replan_threshold`` is the prediction plus ``estimate_gain`` times the
+        innovation; otherwise (or without a prediction) it is the measurement."""
+        pred = self._predicted_state(t)
+        if pred is None:
+            return q, dq
+        if impact:
+            imp = self.predictor.impact(*pred)
+            pred = (imp.q_plus, imp.dq_plus)
+        qp, dqp = pred
+        rq, rdq = q - qp, dq - dqp
+        ez, ev = self.settings.replan_threshold
+        out_q, out_dq = q.copy(), dq.copy()
+        for idx, gain in zip((slice(0, 2), slice(2, 3)), self.settings.estimate_gain, strict=True):
+            if np.max(np.abs(rq[idx])) <= ez and np.max(np.abs(rdq[idx])) <= ev:
+                out_q[idx] = qp[idx] + gain * rq[idx]
+                out_dq[idx] = dqp[idx] + gain * rdq[idx]
+        return out_q, out_dq
 
     def _tracking_error_exceeds(self, t: float, q: np.ndarray, dq: np.ndarray) -> bool:
         """|z2 - z2_ref| or |dz2 - dz2_ref| (largest over the legs) above ``replan_threshold``."""
@@ -546,11 +628,11 @@ class RHCController:
             rhs.append(J @ P - r)
             wts.append(self._w * (1.0 if k == m - 1 else s.intermediate_weight))
         k_s = plan.sample_du.shape[0]
-        if s.torque_weight > 0 and k_s:
+        if self._rho > 0 and k_s:
             du = plan.sample_du.reshape(-1, P.shape[0])
             rows.append(du)
             rhs.append(np.zeros(du.shape[0]))
-            wts.append(np.full(du.shape[0], s.torque_weight / (k_s * s.u_max**2)))
+            wts.append(np.full(du.shape[0], self._rho / (k_s * s.u_max**2)))
         return np.vstack(rows), np.concatenate(rhs), np.concatenate(wts)
 
     def _constraint_rows(
@@ -676,13 +758,9 @@ class RHCController:
         total = 0.0
         if P is not None:
             total += float(np.sum(self._reg * P**2))
-            if du is not None and du.shape[0] and s.torque_weight > 0:
+            if du is not None and du.shape[0] and self._rho > 0:
                 k_s = du.shape[0]
-                total += (
-                    s.torque_weight
-                    / (k_s * s.u_max**2)
-                    * float(np.sum((du.reshape(-1, P.shape[0]) @ P) ** 2))
-                )
+                total += self._rho / (k_s * s.u_max**2) * float(np.sum((du.reshape(-1, P.shape[0]) @ P) ** 2))
         for k in range(m):
             e = plan.torso_plus[k] - self.target
             total += (1.0 if k == m - 1 else self.settings.intermediate_weight) * float(
@@ -747,6 +825,8 @@ class RHCController:
         eta = self._t_k + self.t_f - t
         if eta <= 1e-9:
             return  # past the planned impact: keep extrapolating the plan in force
+        mid = s.midstep_torque_weight
+        self._rho = s.torque_weight if first or mid is None else mid
         a0 = None if first or self._ref is None else self._ref.evaluate(t)[2]
         base = self.family.build(t, eta, q[:2], dq[:2], a0, self.gait.z2_final, self.gait.dz2_final)
         previous = None if first or self._plan is None else (self._P, self._plan)
@@ -802,6 +882,7 @@ class RHCController:
                 status += " (no physical plan)"
         self._P, self._plan = chosen
         self._ref = chosen[1].references[0]
+        self._planned_from = (self._step, t, torso.copy())
         if s.disturbance_observer:
             self._observation = (self._step, t, torso.copy(), delta, self._ref)
         if s.estimate_torso_mass:

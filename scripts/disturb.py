@@ -122,30 +122,61 @@ def adaptive_spec(name: str, walker, decisions: int | None = None, rate: float =
     )  # fmt: skip
 
 
+NOISE = {"rhc-n": "rhc"}
+"""Variant for noisy sensing (notes/noise.md): the 1-step RHC with ``RHCSettings.state_estimate``
+(torso gain ``--estimate-gain``, legs on their reference), ``midstep_torque_weight``
+(``--midstep-torque-weight``), the first decision's ``torque_weight`` (``--first-torque-weight``) and
+leg tracking at ``--tracking-frequency`` (default 15 rad/s for this variant). Not offered for rhc2: with these
+weights its orbit is unstable (dominant multiplier 1.9, notes/noise.md)."""
+
+
+def noise_spec(
+    name: str,
+    walker,
+    decisions: int | None = None,
+    gain: float = 0.3,
+    midstep_weight: float = 1.0,
+    first_weight: float = 0.1,
+    frequency: float = 15.0,
+):
+    """The spec of the noise variant ``rhc-n`` (see :data:`NOISE`)."""
+    from lcw.rhc import RHCSettings
+    from lcw.tracking import TrackingGains
+
+    base = RHCSettings()
+    label = (
+        f"noise profile (state estimate, torso gain {gain:g}; rho {first_weight:g} / {midstep_weight:g} "
+        f"first / later decisions; tracking {frequency:g} rad/s)"
+    )
+    return variant_spec(
+        name, NOISE[name], walker, decisions, label,
+        state_estimate=True, estimate_gain=(0.0, gain), midstep_torque_weight=midstep_weight,
+        torque_weight=first_weight, tracking=TrackingGains(frequency, base.tracking.damping, None),
+    )  # fmt: skip
+
+
 def make_spec(name: str, walker, args):
-    """A controller by name: those of scripts/_common.py, the robust, observer and adaptive variants."""
+    """A controller by name: those of scripts/_common.py, the robust, observer, adaptive and noise variants."""
+    if name in NOISE:
+        return noise_spec(
+            name, walker, decisions=args.decisions, gain=args.estimate_gain,
+            midstep_weight=args.midstep_torque_weight, first_weight=args.first_torque_weight,
+            frequency=args.tracking_frequency or 15.0,
+        )  # fmt: skip
     if name in ADAPTIVE:
         return adaptive_spec(
             name, walker, decisions=args.decisions, rate=args.torso_mass_rate, memory=args.torso_mass_memory
         )
     if name in OBSERVED:
         return observer_spec(
-            name,
-            walker,
-            decisions=args.decisions,
-            gain=args.observer_gain,
-            bound=args.disturbance_bound,
+            name, walker, decisions=args.decisions, gain=args.observer_gain, bound=args.disturbance_bound,
             rate=args.disturbance_rate,
-        )
+        )  # fmt: skip
     if name in ROBUST:
         return robust_spec(
-            name,
-            walker,
-            decisions=args.decisions,
-            check_interval=args.check_interval,
-            parts=tuple(args.robust_parts),
-            frequency=args.tracking_frequency,
-        )
+            name, walker, decisions=args.decisions, check_interval=args.check_interval,
+            parts=tuple(args.robust_parts), frequency=args.tracking_frequency,
+        )  # fmt: skip
     return controller_spec(name, walker, decisions=args.decisions)
 
 
@@ -282,11 +313,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, "both"),
+        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, *NOISE, "both"),
         default=["both"],
         help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
         "rhc-o, rhc2-o: with the disturbance observer; rhc-a, rhc2-a (rhc-at, rhc2-at): adaptive torso "
-        "mass (and tracking)",
+        "mass (and tracking); rhc-n: the noise profile (notes/noise.md)",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -311,7 +342,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--tracking-frequency",
         type=float,
-        help="robust variants: leg tracking natural frequency (rad/s, default the RHC's 30)",
+        help="robust and noise variants: leg tracking natural frequency (rad/s, default the RHC's 30; "
+        "noise variants 15)",
     )
     ap.add_argument(
         "--integrator",
@@ -361,6 +393,24 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=0.9,
         help="adaptive variants: forgetting factor of the estimate's information in [0, 1) (default 0.9)",
+    )
+    ap.add_argument(
+        "--estimate-gain",
+        type=float,
+        default=0.3,
+        help="noise variants: fraction of the torso innovation the state estimate takes, in [0, 1] (default 0.3)",
+    )
+    ap.add_argument(
+        "--midstep-torque-weight",
+        type=float,
+        default=1.0,
+        help="noise variants: torque-change weight rho of the decisions i >= 1 (default 1)",
+    )
+    ap.add_argument(
+        "--first-torque-weight",
+        type=float,
+        default=0.1,
+        help="noise variants: torque-change weight rho of the first decision of a step (default 0.1)",
     )
     args = ap.parse_args(argv)
 
