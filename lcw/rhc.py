@@ -160,6 +160,18 @@ class RHCSettings:
             deadbeat re-plan of a small (e.g. noise-made) predicted error costs torques near u_max; a larger
             weight there leaves part of it to the next step's first decision (notes/noise.md). It changes
             the dominant multiplier (4e-5 -> 0.04 with 1.0), not the orbit.
+        full_state_first_guess: when even the warm start of a step's first decision is predicted to fall
+            (no gradient to follow), its first guess is the linearization of psi+ (eq. 19) on the designed
+            orbit in the deviation of the whole post-impact state, torso S1 *and* legs S2 (the start of
+            the p = 0 reference), from the orbit's, instead of the torso's alone. After a step whose end
+            was moved (free step end, notes/push.md) the legs start off the orbit, and the torso-only guess
+            falls too. Acts only on fallen predictions (never on or near the orbit). Off by default.
+        next_step_weight: with a 1-step horizon, weight (relative to the last impact's, dimensionless) of a
+            look-ahead term on the whole post-impact state: the torso error after the *next* impact that the
+            next step's p = 0 reference would leave, linearized on the designed orbit,
+            ``J_x (S1+ - S1^f) + J_s (S2+ - S2*)`` (the derivatives of ``full_state_first_guess``). A free
+            step end moves S2+ (the impact map's velocities depend on the step angle), which the torso
+            target alone does not see. 0 (default): none. Zero on the orbit.
     """
 
     decisions: int = 10
@@ -206,6 +218,8 @@ class RHCSettings:
     state_estimate: bool = False
     estimate_gain: tuple[float, float] = (0.0, 0.3)
     midstep_torque_weight: float | None = None
+    full_state_first_guess: bool = False
+    next_step_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -252,12 +266,15 @@ class RHCSettings:
             "estimate_gain": len(self.estimate_gain) == 2 and all(0 <= x <= 1 for x in self.estimate_gain),
             "midstep_torque_weight": self.midstep_torque_weight is None
             or (self.midstep_torque_weight >= 0 and math.isfinite(self.midstep_torque_weight)),
+            "next_step_weight": self.next_step_weight >= 0 and math.isfinite(self.next_step_weight),
         }
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(f"RHCSettings.{name} out of range: {getattr(self, name)!r}")
         if self.adapt_tracking and not self.estimate_torso_mass:
             raise ControllerError("RHCSettings.adapt_tracking needs estimate_torso_mass=True")
+        if self.next_step_weight > 0 and self.horizon != 1:
+            raise ControllerError("RHCSettings.next_step_weight needs the 1-step horizon (horizon=1)")
         if self.family.end_parameters and self.horizon == 1 and self.end_weight == 0:
             raise ControllerError("end parameters with a 1-step horizon need end_weight > 0")
 
@@ -354,6 +371,7 @@ class RHCController:
         self._plan: HorizonPrediction | None = None
         self._P: np.ndarray | None = None
         self._nominal: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._nominal_state: tuple[np.ndarray, ...] | None = None  # of _state_guess
         self.triggered: list[float] = []
         """Times (s) of the event-triggered extra decisions (``check_interval``)."""
         self.disturbance = 0.0
@@ -627,6 +645,11 @@ class RHCController:
             rows.append(J)
             rhs.append(J @ P - r)
             wts.append(self._w * (1.0 if k == m - 1 else s.intermediate_weight))
+        look = self._next_step_rows(plan, P)
+        if look is not None:
+            rows.append(look[0])
+            rhs.append(look[1])
+            wts.append(look[2])
         k_s = plan.sample_du.shape[0]
         if self._rho > 0 and k_s:
             du = plan.sample_du.reshape(-1, P.shape[0])
@@ -712,7 +735,6 @@ class RHCController:
     def _linear_guess(self, torso: np.ndarray) -> np.ndarray:
         """P of the first decision from the linearization on the designed orbit (computed once):
         ``min ||J_p p + J_x (torso - S1^f)||_Q^2 + torque-change penalty`` (p_next = 0)."""
-        s = self.settings
         if self._nominal is None:
             g = self.gait
             base = self.family.build(
@@ -722,14 +744,43 @@ class RHCController:
             n = self.family.dimension
             self._nominal = (pred.d_torso_plus[:, :n], pred.d_torso_plus[:, n:], pred.sample_du[:, :, :n])
         J_p, J_x, du = self._nominal
+        return self._orbit_guess(J_p, du, J_x @ (torso - self.target))
+
+    def _orbit_guess(self, J_p: np.ndarray, du: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """P (the first step's parameters, the rest 0) of ``min ||J_p p + error||_Q^2 + rho ||du p||^2 /
+        (K u_max^2) + ||p||_R^2`` within the parameter bounds: the first guesses on the designed orbit's
+        linearization (J_p: torso-error Jacobian in p; du: torque sensitivities at the K samples; error: the
+        linearized torso error at p = 0, rad and rad/s)."""
+        s = self.settings
         n = J_p.shape[1]
         sw = np.sqrt(self._w)
         c = np.sqrt(s.torque_weight / (du.shape[0] * s.u_max**2))
         A = np.vstack([sw[:, None] * J_p, c * du.reshape(-1, n), np.diag(np.sqrt(self._reg[:n] + 1e-12))])
-        b = np.concatenate([-sw * (J_x @ (torso - self.target)), np.zeros(A.shape[0] - 2)])
+        b = np.concatenate([-sw * error, np.zeros(A.shape[0] - 2)])
         P = np.zeros(self.horizon.dimension)
         P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._bound[:n], self._bound[:n])
         return P
+
+    def _state_guess(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``full_state_first_guess``: P of a step's first decision from the linearization of psi+ on the
+        designed orbit in the whole post-impact state (computed once): ``min ||J_p p + J_s (S2 - S2*) +
+        J_x (S1 - S1^f)||_Q^2 + torque-change penalty + ||p||_R^2``, where J_s is the derivative in the start
+        (z2, dz2) of the p = 0 reference (its exact start directions, :meth:`ReferenceFamily.build`)."""
+        if self._nominal_state is None:
+            g = self.gait
+            base = self.family.build(
+                0.0, self.t_f, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final,
+                start_directions=True,
+            )  # fmt: skip
+            pred = self.predictor.predict(base, self.target, initial_sensitivity=True, include_start=True)
+            n = self.family.dimension
+            D = pred.d_torso_plus
+            self._nominal_state = (D[:, :n], D[:, n : n + 4], D[:, n + 4 :], pred.sample_du[:, :, :n])
+        J_p, J_s, J_x, du = self._nominal_state
+        g = self.gait
+        ds = np.concatenate([q[:2] - g.q_plus[:2], dq[:2] - g.dq_plus[:2]])
+        dx = np.array([q[2], dq[2]]) - self.target
+        return self._orbit_guess(J_p, du, J_s @ ds + J_x @ dx)
 
     def _warm_start(self, base: Reference, first: bool) -> np.ndarray:
         """P of the plan in force, expressed in the new decision's family."""
@@ -766,7 +817,41 @@ class RHCController:
             total += (1.0 if k == m - 1 else self.settings.intermediate_weight) * float(
                 np.sum(self._w * e**2)
             )
+        look = self._next_step_error(plan)
+        if look is not None:
+            total += s.next_step_weight * float(np.sum(self._w * look[0] ** 2))
         return total
+
+    def _next_step_error(self, plan: HorizonPrediction) -> tuple[np.ndarray, np.ndarray] | None:
+        """``next_step_weight``: (e, de/dP), e = J_x (S1+ - S1^f) + J_s (S2+ - S2*), the linearized torso error
+        after the next impact under the next step's p = 0 reference (rad, rad/s); None when off."""
+        if self.settings.next_step_weight <= 0 or plan.fell:
+            return None
+        one = plan.steps[0]
+        if one.impact is None:
+            return None
+        if self._nominal_state is None:
+            self._state_guess(self.gait.q_plus, self.gait.dq_plus)  # computes the derivatives once
+        _, J_s, J_x, _ = self._nominal_state
+        g = self.gait
+        qp, dqp = one.impact.q_plus, one.impact.dq_plus
+        ds = np.concatenate([qp[:2] - g.q_plus[:2], dqp[:2] - g.dq_plus[:2]])
+        dx = np.array([qp[2], dqp[2]]) - self.target
+        e = J_s @ ds + J_x @ dx
+        n = plan.jacobians.shape[2]
+        D = one.d_post[:, :n]
+        de = J_s @ D[[0, 1, 3, 4]] + J_x @ D[[2, 5]]
+        return e, de
+
+    def _next_step_rows(
+        self, plan: HorizonPrediction, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The Gauss-Newton rows (A, b, weights) of the ``next_step_weight`` term around P."""
+        look = self._next_step_error(plan)
+        if look is None:
+            return None
+        e, de = look
+        return de, de @ P - e, self._w * self.settings.next_step_weight
 
     def _gauss_newton(
         self,
@@ -846,7 +931,7 @@ class RHCController:
         if cur.fell and first:
             # Even the first guess falls (no gradient to follow): start from the linearization of psi+ on
             # the designed orbit, scaled down until the prediction stands.
-            guess = self._linear_guess(torso)
+            guess = self._state_guess(q, dq) if s.full_state_first_guess else self._linear_guess(torso)
             for scale in (1.0, 0.5, 0.25, 0.125):
                 trial = self.horizon.predict(base, scale * guess, torso, first, steps=1, disturbance=delta)
                 if not trial.fell:

@@ -1,6 +1,6 @@
 """Disturbance rejection, HZD and RHC side by side: pushes, model error, slopes, sensor noise.
 
-    python scripts/disturb.py [--controller hzd|rhc|rhc2|both ...] [--scenario push|model|slope|noise|all]
+    python scripts/disturb.py [--controller hzd|rhc|rhc2|rhc-p|...|both ...] [--scenario push|model|...|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
                               [--points torso hip] [--directions forward backward] [--no-limited]
                               [--push-step K] [--push-time T]
@@ -155,8 +155,47 @@ def noise_spec(
     )  # fmt: skip
 
 
+PUSHED = {"rhc-p": "rhc", "rhc-pl": "rhc"}
+"""Variants against pushes (notes/push.md): the 1-step RHC whose step end S2^f is free (eq. 12's design
+parameter: step angle and final leg rates, ``ReferenceFamily(end_parameters=True)``, weighted
+``--step-end-weight``, default 0.3 per rad^2 and (rad/s)^2), with the look-ahead on the post-impact state
+(``RHCSettings.next_step_weight``, ``--next-step-weight``, default 1: the torso error the next step's p = 0
+reference would leave at the next impact, linearized on the orbit) and ``full_state_first_guess``: a
+foot-placement correction after a push that accounts for the legs it leaves off the orbit. ``rhc-pl`` also
+has the contact- and torque-aware leg tracking (``TrackingLimits`` at the RHC's u_max, mu), which keeps the
+foot from slipping under the tracker's answer to a forward hip push."""
+
+
+def push_spec(
+    name: str, walker, decisions: int | None = None, end_weight: float = 0.3, next_step_weight: float = 1.0
+):
+    """The spec of a push variant ``rhc-p`` / ``rhc-pl`` (see :data:`PUSHED`)."""
+    from lcw.reference import ReferenceFamily
+    from lcw.rhc import RHCSettings
+    from lcw.tracking import TrackingGains, TrackingLimits
+
+    base = RHCSettings()
+    extra = {}
+    label = f"free step end (end weight {end_weight:g}, next-step weight {next_step_weight:g})"
+    if name == "rhc-pl":
+        limits = TrackingLimits(u_max=base.u_max, mu=base.mu)
+        extra["tracking"] = TrackingGains(base.tracking.frequency, base.tracking.damping, limits)
+        label += ", tracking limits"
+    return variant_spec(
+        name, PUSHED[name], walker, decisions, label,
+        family=ReferenceFamily(end_parameters=True), end_weight=end_weight, next_step_weight=next_step_weight,
+        full_state_first_guess=True, **extra,
+    )  # fmt: skip
+
+
 def make_spec(name: str, walker, args):
-    """A controller by name: those of scripts/_common.py, the robust, observer, adaptive and noise variants."""
+    """A controller by name: those of scripts/_common.py, the robust, observer, adaptive, noise and push
+    variants."""
+    if name in PUSHED:
+        return push_spec(
+            name, walker, decisions=args.decisions, end_weight=args.step_end_weight,
+            next_step_weight=args.next_step_weight,
+        )  # fmt: skip
     if name in NOISE:
         return noise_spec(
             name, walker, decisions=args.decisions, gain=args.estimate_gain,
@@ -313,11 +352,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, *NOISE, "both"),
+        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, *NOISE, *PUSHED, "both"),
         default=["both"],
         help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
         "rhc-o, rhc2-o: with the disturbance observer; rhc-a, rhc2-a (rhc-at, rhc2-at): adaptive torso "
-        "mass (and tracking); rhc-n: the noise profile (notes/noise.md)",
+        "mass (and tracking); rhc-n: the noise profile (notes/noise.md); rhc-p (rhc-pl): free step end "
+        "against pushes (and tracking limits; notes/push.md)",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -411,6 +451,19 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=0.1,
         help="noise variants: torque-change weight rho of the first decision of a step (default 0.1)",
+    )
+    ap.add_argument(
+        "--step-end-weight",
+        type=float,
+        default=0.3,
+        help="push variants rhc-p, rhc-pl: weight of the squared end parameters (per rad^2 and (rad/s)^2, "
+        "default 0.3)",
+    )
+    ap.add_argument(
+        "--next-step-weight",
+        type=float,
+        default=1.0,
+        help="push variants: weight of the linearized next-impact torso error (dimensionless, default 1)",
     )
     args = ap.parse_args(argv)
 

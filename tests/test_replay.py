@@ -335,7 +335,8 @@ def test_live_server_serves_until_interrupted(stop):
         with urllib.request.urlopen(url, timeout=10) as resp:
             assert resp.status == 200 and b"meshcat" in resp.read().lower()
         proc.send_signal(stop)
-        assert proc.wait(timeout=20) == 0
+        code = proc.wait(timeout=20)
+        assert code == 0, f"exit {code} after {stop.name}: {proc.stderr.read()[-2000:]}"
         with pytest.raises(OSError):  # the server is gone
             urllib.request.urlopen(url, timeout=2)
     finally:

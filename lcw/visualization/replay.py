@@ -556,11 +556,11 @@ def serve_replay(
         build_scene(vis, walker, frames, opts, geo)
         if html_path is not None:
             Path(html_path).write_text(with_caption(vis.static_html(), caption(result)), encoding="utf-8")
-        print(
-            f"MeshCat replay at {vis.url()}  (the animation plays when the page opens; Ctrl-C to stop)",
-            flush=True,
-        )
-        try:
+        try:  # from the URL on, Ctrl-C is the way out (a signal right after the print included)
+            print(
+                f"MeshCat replay at {vis.url()}  (the animation plays when the page opens; Ctrl-C to stop)",
+                flush=True,
+            )
             while True:
                 time.sleep(0.5)
         except KeyboardInterrupt:
