@@ -172,6 +172,23 @@ class RHCSettings:
             ``J_x (S1+ - S1^f) + J_s (S2+ - S2*)`` (the derivatives of ``full_state_first_guess``). A free
             step end moves S2+ (the impact map's velocities depend on the step angle), which the torso
             target alone does not see. 0 (default): none. Zero on the orbit.
+        best_first_start: with a disturbance delta != 0, the first decision of a step starts Gauss-Newton from
+            the candidate whose prediction stands with the smallest torso error among the warm start P and
+            P + s g (s = 1, 1/2, 1/4), g the linear guess on the designed orbit for delta alone (the shift of
+            the periodic plan that delta asks for). Under a persistent disturbance (a slope: notes/slope.md)
+            the periodic plan is not p = 0, and p = 0 may be predicted to fall. With it, the fallback first
+            guess (used when even the start falls) also includes delta. Off by default.
+        disturbance_median: with ``disturbance_observer``, delta moves toward the median of this interval's
+            own estimate, the previous interval's and delta itself (before ``disturbance_rate``): a push (a
+            velocity jump) reads as one outlying interval and is ignored, a persistent torque (a slope) is
+            taken after two intervals that agree, so the rate limit can be lifted (notes/slope.md). Off by
+            default.
+        slope_forces: read the disturbance delta the decision plans with as a ground slope gamma (the tilted
+            gravity's torque about the stance foot, ``delta = M g sin(gamma) y_c``): the stance-foot
+            tangential force of the predictions, which a torque on the torso leaves unchanged, gets the
+            slope's gravity component ``-M g sin(gamma) = -delta / y_c`` (N; y_c the centre-of-mass height
+            at each sample, m) in the QP's friction rows and the physical check (notes/slope.md). No effect
+            at delta = 0. Off by default.
     """
 
     decisions: int = 10
@@ -220,6 +237,9 @@ class RHCSettings:
     midstep_torque_weight: float | None = None
     full_state_first_guess: bool = False
     next_step_weight: float = 0.0
+    best_first_start: bool = False
+    disturbance_median: bool = False
+    slope_forces: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.decisions, int) or self.decisions < 1:
@@ -271,6 +291,8 @@ class RHCSettings:
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(f"RHCSettings.{name} out of range: {getattr(self, name)!r}")
+        if self.disturbance_median and not self.disturbance_observer:
+            raise ControllerError("RHCSettings.disturbance_median needs disturbance_observer=True")
         if self.adapt_tracking and not self.estimate_torso_mass:
             raise ControllerError("RHCSettings.adapt_tracking needs estimate_torso_mass=True")
         if self.next_step_weight > 0 and self.horizon != 1:
@@ -382,6 +404,8 @@ class RHCController:
         self._mass_observation: tuple | None = None  # (step, t, measured torso, MT, delta, reference)
         self._rho = s.torque_weight  # torque-change weight of the decision being made
         self._planned_from: tuple[int, float, np.ndarray] | None = None  # (step, t, torso S1 planned from)
+        self._nominal_delta: np.ndarray | None = None  # d psi+/d(delta) on the designed orbit
+        self._raw_disturbance: float | None = None  # the last interval's own estimate (disturbance_median)
         if s.estimate_torso_mass:
             self._init_torso_mass_estimate()
 
@@ -588,7 +612,7 @@ class RHCController:
         if not s.constraints:
             return 0.0
         weight = self.walker.params.total_mass * self.walker.params.g
-        fx, fy = plan.sample_force[:, 0], plan.sample_force[:, 1]
+        fx, fy = self._sample_forces(plan).T
         parts = [
             (float(np.max(np.abs(plan.sample_u))) - s.u_max) / s.u_max,
             float(np.max(-fy)) / weight,
@@ -680,7 +704,7 @@ class RHCController:
         if s.constraints:
             far = math.inf  # one-sided rows
             du, u0 = plan.sample_du, plan.sample_u
-            dF, F0 = plan.sample_dforce, plan.sample_force
+            dF, F0 = plan.sample_dforce, self._sample_forces(plan)
             lin = [
                 (du[:, 0], u0[:, 0], -u_lim, u_lim),
                 (du[:, 1], u0[:, 1], -u_lim, u_lim),
@@ -732,9 +756,11 @@ class RHCController:
             up[idx] = 1.0
         return C, lo, up
 
-    def _linear_guess(self, torso: np.ndarray) -> np.ndarray:
+    def _linear_guess(self, torso: np.ndarray, delta: float = 0.0) -> np.ndarray:
         """P of the first decision from the linearization on the designed orbit (computed once):
-        ``min ||J_p p + J_x (torso - S1^f)||_Q^2 + torque-change penalty`` (p_next = 0)."""
+        ``min ||J_p p + J_x (torso - S1^f) + J_delta delta||_Q^2 + torque-change penalty`` (p_next = 0),
+        with J_delta = d psi+/d(delta) on the designed orbit (the disturbance the decision plans with;
+        delta = 0: no such term)."""
         if self._nominal is None:
             g = self.gait
             base = self.family.build(
@@ -744,7 +770,10 @@ class RHCController:
             n = self.family.dimension
             self._nominal = (pred.d_torso_plus[:, :n], pred.d_torso_plus[:, n:], pred.sample_du[:, :, :n])
         J_p, J_x, du = self._nominal
-        return self._orbit_guess(J_p, du, J_x @ (torso - self.target))
+        error = J_x @ (torso - self.target)
+        if delta != 0.0:
+            error = error + self._nominal_disturbance_jacobian() * delta
+        return self._orbit_guess(J_p, du, error)
 
     def _orbit_guess(self, J_p: np.ndarray, du: np.ndarray, error: np.ndarray) -> np.ndarray:
         """P (the first step's parameters, the rest 0) of ``min ||J_p p + error||_Q^2 + rho ||du p||^2 /
@@ -926,12 +955,17 @@ class RHCController:
         cur = self.horizon.predict(base, P, torso, first, disturbance=delta)
         err0 = self._error(cur)
         iterations = 0
+        if first and s.best_first_start:
+            P, cur = self._best_first_start(base, P, cur, torso, delta)
         if cur.fell and delta != 0.0:
             P, cur, iterations = self._continuation(base, P, torso, first, max_it, delta)
         if cur.fell and first:
             # Even the first guess falls (no gradient to follow): start from the linearization of psi+ on
-            # the designed orbit, scaled down until the prediction stands.
-            guess = self._state_guess(q, dq) if s.full_state_first_guess else self._linear_guess(torso)
+            # the designed orbit (with best_first_start including delta), scaled down until it stands.
+            if s.full_state_first_guess:
+                guess = self._state_guess(q, dq)
+            else:
+                guess = self._linear_guess(torso, delta if s.best_first_start else 0.0)
             for scale in (1.0, 0.5, 0.25, 0.125):
                 trial = self.horizon.predict(base, scale * guess, torso, first, steps=1, disturbance=delta)
                 if not trial.fell:
@@ -1029,6 +1063,66 @@ class RHCController:
             return standing[0], standing[1], iterations
         return P, full, iterations
 
+    # ------------------------------------------------------------------ slope (notes/slope.md)
+    def _nominal_disturbance_jacobian(self) -> np.ndarray:
+        """d psi+/d(delta) (rad/(N m), rad/(s N m)) of the p = 0 plan from the designed orbit's post-impact
+        state (computed once)."""
+        if self._nominal_delta is None:
+            g = self.gait
+            base = self.family.build(
+                0.0, self.t_f, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
+            )
+            pred = self.predictor.predict(
+                base, self.target, sensitivity=False, include_start=True, disturbance_sensitivity=True
+            )
+            self._nominal_delta = pred.d_torso_plus[:, 0].copy()
+        return self._nominal_delta
+
+    def _best_first_start(
+        self, base: Reference, P: np.ndarray, cur: HorizonPrediction, torso: np.ndarray, delta: float
+    ) -> tuple[np.ndarray, HorizonPrediction]:
+        """``best_first_start``: (P, prediction) of the standing candidate with the smallest torso error among
+        the warm start (P, cur) and P + s g, s = 1, 1/2, 1/4, with g the disturbance part of the linear guess
+        (the designed orbit's plan shifted for delta, :meth:`_linear_guess` at S1 = S1^f); (P, cur) if none
+        stands or delta = 0."""
+        if delta == 0.0:
+            return P, cur
+        candidates = [(P, cur)]
+        guess = self._linear_guess(self.target, delta)
+        for scale in (1.0, 0.5, 0.25):
+            Pc = P + scale * guess
+            pred = self.horizon.predict(base, Pc, torso, True, disturbance=delta)
+            if not pred.fell:
+                candidates.append((Pc, pred))
+        return min(candidates, key=lambda c: self._merit(c[1]))
+
+    def _sample_forces(self, plan: HorizonPrediction) -> np.ndarray:
+        """(k, 2) stance-foot reaction (F_x, F_y) at the plan's samples (N); with ``slope_forces`` and
+        delta != 0, F_x less the slope's gravity component delta / y_c (see :class:`RHCSettings`)."""
+        F = plan.sample_force
+        delta = self.disturbance
+        if not (self.settings.slope_forces and delta != 0.0 and F.shape[0]):
+            return F
+        p = self.walker.params
+        c = np.cos(plan.sample_q)
+        y_c = (
+            p.m * 0.5 * p.r * c[:, 0]
+            + p.MH * p.r * c[:, 0]
+            + p.m * (p.r * c[:, 0] - 0.5 * p.r * c[:, 1])
+            + p.MT * (p.r * c[:, 0] + p.l * c[:, 2])
+        ) / p.total_mass
+        out = F.copy()
+        out[:, 0] -= delta / y_c
+        return out
+
+    def _median_step(self, d_prev: float, raw: float) -> float:
+        """``disturbance_median``: the change of delta toward the median of this interval's own estimate
+        ``raw``, the previous interval's (delta itself before there is one) and ``d_prev`` (N m)."""
+        last = self._raw_disturbance
+        self._raw_disturbance = raw
+        ref = d_prev if last is None else last
+        return float(np.median([raw, ref, d_prev])) - d_prev
+
     def _observe(self, t: float, torso: np.ndarray, first: bool) -> None:
         """Update the disturbance estimate (``disturbance_observer``) from the measured torso state at t.
 
@@ -1053,6 +1147,8 @@ class RHCController:
             return
         s = self.settings
         step = s.observer_gain * (-float(J @ (w * (x_pred - torso))) / den)
+        if s.disturbance_median:
+            step = self._median_step(d_prev, d_prev + step)
         step = min(max(step, -s.disturbance_rate), s.disturbance_rate)
         self.disturbance = float(np.clip(d_prev + step, -s.disturbance_bound, s.disturbance_bound))
 

@@ -103,6 +103,35 @@ def observer_spec(
     )  # fmt: skip
 
 
+SLOPE = {"rhc-s": "rhc", "rhc2-s": "rhc2"}
+"""Variants for an unknown slope (notes/slope.md): the observer variant of the same RHC (rate limit
+``--slope-rate``, bound ``--disturbance-bound``) whose first decision of each step starts from the better of
+the warm start and the warm start shifted by the linear guess for delta (``best_first_start``);
+``--slope-median`` adds the median filter on the estimate (``disturbance_median``), ``--slope-forces`` the
+slope's tangential gravity in the predicted stance force (``slope_forces``)."""
+
+
+def slope_spec(
+    name: str,
+    walker,
+    decisions: int | None = None,
+    rate: float = 0.5,
+    bound: float = 15.0,
+    median: bool = False,
+    forces: bool = False,
+):
+    """The spec of a slope variant ``rhc-s`` / ``rhc2-s`` (see :data:`SLOPE`)."""
+    label = (
+        f"slope profile (observer{' with median filter' if median else ''}, |delta| <= {bound:g} N m, "
+        f"<= {rate:g} N m per decision; best first start{'; slope forces' if forces else ''})"
+    )
+    return variant_spec(
+        name, SLOPE[name], walker, decisions, label,
+        disturbance_observer=True, disturbance_bound=bound, disturbance_rate=rate, disturbance_median=median,
+        best_first_start=True, slope_forces=forces,
+    )  # fmt: skip
+
+
 ADAPTIVE = {"rhc-a": "rhc", "rhc2-a": "rhc2", "rhc-at": "rhc", "rhc2-at": "rhc2"}
 """Variants with the adaptive torso mass (notes/adaptive.md): the RHC of the same name with
 ``RHCSettings.estimate_torso_mass``; the ``-at`` ones also track the legs on the estimated model
@@ -206,6 +235,11 @@ def make_spec(name: str, walker, args):
         return adaptive_spec(
             name, walker, decisions=args.decisions, rate=args.torso_mass_rate, memory=args.torso_mass_memory
         )
+    if name in SLOPE:
+        return slope_spec(
+            name, walker, decisions=args.decisions, rate=args.slope_rate, bound=args.disturbance_bound,
+            median=args.slope_median, forces=args.slope_forces,
+        )  # fmt: skip
     if name in OBSERVED:
         return observer_spec(
             name, walker, decisions=args.decisions, gain=args.observer_gain, bound=args.disturbance_bound,
@@ -352,12 +386,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *ADAPTIVE, *NOISE, *PUSHED, "both"),
+        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *SLOPE, *ADAPTIVE, *NOISE, *PUSHED, "both"),
         default=["both"],
         help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
         "rhc-o, rhc2-o: with the disturbance observer; rhc-a, rhc2-a (rhc-at, rhc2-at): adaptive torso "
         "mass (and tracking); rhc-n: the noise profile (notes/noise.md); rhc-p (rhc-pl): free step end "
-        "against pushes (and tracking limits; notes/push.md)",
+        "against pushes (and tracking limits; notes/push.md); rhc-s, rhc2-s: the slope profile "
+        "(notes/slope.md)",
     )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
@@ -377,7 +412,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--push-time", type=float, help="time of the push in its step (s, default mid-step)")
     ap.add_argument("--example-push", type=float, default=5.0, help="push of the example figure (N s)")
     ap.add_argument("--mass-error", type=float, default=0.2, help="relative torso-mass error of the model")
-    ap.add_argument("--slope-deg", type=float, default=2.0, help="ground slope magnitude (deg)")
+    ap.add_argument(
+        "--slope-deg", type=float, nargs="+", default=[2.0], help="ground slope magnitudes (deg, default 2)"
+    )
     ap.add_argument("--noise", type=float, nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
     ap.add_argument(
         "--tracking-frequency",
@@ -421,6 +458,23 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=0.5,
         help="observer variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
+    )
+    ap.add_argument(
+        "--slope-rate",
+        type=float,
+        default=0.5,
+        help="slope variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
+    )
+    ap.add_argument(
+        "--slope-median",
+        action="store_true",
+        help="slope variants: median filter on the estimate (RHCSettings.disturbance_median)",
+    )
+    ap.add_argument(
+        "--slope-forces",
+        action="store_true",
+        help="slope variants: the tangential force of the predictions with the slope read from the estimate "
+        "(RHCSettings.slope_forces)",
     )
     ap.add_argument(
         "--torso-mass-rate",
@@ -511,11 +565,11 @@ def main(argv: list[str] | None = None) -> int:
                 )
         if "slope" in scenarios:
             res["slope"] = []
-            for sgn in (1.0, -1.0):
+            for deg, sgn in ((d, sg) for d in args.slope_deg for sg in (1.0, -1.0)):
                 o = dist.run_slope(
                     spec.builder,
                     orbit.z,
-                    sgn * math.radians(args.slope_deg),
+                    sgn * math.radians(deg),
                     model=walker,
                     steps=args.steps,
                     tol=args.tol,

@@ -8,7 +8,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from same_run import assert_same_run
+from checks import assert_same_run
 
 import lcw
 from lcw import fast_hybrid as fh

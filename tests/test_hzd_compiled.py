@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from same_run import assert_same_run
+from checks import assert_same_run
 
 from lcw import fast_hybrid as fh
 from lcw.compiled import compiled_model

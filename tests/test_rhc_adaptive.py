@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from checks import assert_torso_on_target
 
 from lcw import simulate
 from lcw.disturbance import Push, walker_with
@@ -53,8 +54,7 @@ def test_on_the_nominal_model_the_estimate_stays_at_the_true_mass(
     assert len(ctl.decisions) >= 30
     # measured: 1.9e-9 kg
     assert max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions) < 1e-6
-    for s in res.steps:
-        assert abs(s.q_post[2] - g.torso_post[0]) <= 1e-8 and abs(s.dq_post[2] - g.torso_post[1]) <= 1e-8
+    assert_torso_on_target(res, g.torso_post)
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])

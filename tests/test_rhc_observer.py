@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from checks import assert_torso_on_target
 
 from lcw import simulate
 from lcw.compiled import three_link
@@ -44,8 +45,7 @@ def test_on_the_nominal_model_the_observer_estimates_nothing(walker, default_gai
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
     assert res.ok, res.message
     assert max(abs(d.disturbance) for d in ctl.decisions) < 1e-6  # N m
-    for s in res.steps:
-        assert abs(s.q_post[2] - g.torso_post[0]) <= 1e-8 and abs(s.dq_post[2] - g.torso_post[1]) <= 1e-8
+    assert_torso_on_target(res, g.torso_post)
 
 
 def test_the_estimate_is_the_models_residual_along_the_walk(walker, default_gait):

@@ -1,4 +1,4 @@
-"""Shared check of the integrator tests: two simulations of the same closed loop are the same run."""
+"""Shared checks of the tests: two simulations are the same run; a walk stays on the designed orbit."""
 
 from __future__ import annotations
 
@@ -43,3 +43,10 @@ def assert_same_run(
     np.testing.assert_allclose(ta.dq, tb.dq, rtol=0, atol=sample_tol)
     np.testing.assert_allclose(ta.u, tb.u, rtol=0, atol=effort_tol)
     np.testing.assert_allclose(ta.force, tb.force, rtol=0, atol=effort_tol)
+
+
+def assert_torso_on_target(result: lcw.SimulationResult, torso_post: np.ndarray, tol: float = 1e-8) -> None:
+    """Every step of ``result`` ends with the post-impact torso at ``torso_post`` = S1^f (rad, rad/s) to
+    ``tol``."""
+    for s in result.steps:
+        assert abs(s.q_post[2] - torso_post[0]) <= tol and abs(s.dq_post[2] - torso_post[1]) <= tol
