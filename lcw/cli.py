@@ -9,18 +9,22 @@ from collections.abc import Callable
 
 
 def number(
-    kind: type = float, low: float | None = None, high: float | None = None, low_open: bool = False
+    kind: type = float,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    allow_inf: bool = False,
 ) -> Callable[[str], float]:
     """An argparse ``type=`` accepting a finite ``kind`` (int or float) in [low, high] (low excluded if
-    ``low_open``)."""
+    ``low_open``); with ``allow_inf``, also "inf" (for "no limit" options)."""
 
     def parse(text: str) -> float:
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind.__name__}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{text!r} must be finite")
+        if math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
+            raise argparse.ArgumentTypeError(f"{text!r} must be finite{' or inf' if allow_inf else ''}")
         if low is not None and (value <= low if low_open else value < low):
             raise argparse.ArgumentTypeError(f"{value} must be {'>' if low_open else '>='} {low}")
         if high is not None and value > high:

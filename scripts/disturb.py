@@ -32,6 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import CONTROLLERS, controller_spec, machine_info, rhc_spec  # noqa: E402
 
 from lcw import disturbance as dist  # noqa: E402
+from lcw.cli import number, positive_float, positive_int  # noqa: E402
+from lcw.errors import LcwError  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
 from lcw.poincare import StepMap, find_fixed_point  # noqa: E402
 
@@ -397,28 +399,51 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
     ap.add_argument("--out", type=Path, default=Path("out"), help="directory of the figures (default out/)")
-    ap.add_argument("--steps", type=int, default=15, help="steps per run (default 15)")
-    ap.add_argument("--tol", type=float, default=1e-3, help="recovery tolerance on the section state")
-    ap.add_argument("--torque-limit", type=float, default=150.0, help="torque limit for the pushes (N m)")
-    ap.add_argument("--resolution", type=float, default=0.5, help="bisection resolution of the pushes (N s)")
-    ap.add_argument("--max-push", type=float, default=100.0, help="largest push tried (N s)")
+    ap.add_argument("--steps", type=positive_int, default=15, help="steps per run (default 15)")
+    ap.add_argument(
+        "--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state"
+    )
+    ap.add_argument(
+        "--torque-limit", type=positive_float, default=150.0, help="torque limit for the pushes (N m)"
+    )
+    ap.add_argument(
+        "--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)"
+    )
+    ap.add_argument("--max-push", type=positive_float, default=100.0, help="largest push tried (N s)")
     ap.add_argument("--points", nargs="+", choices=dist.PUSH_POINTS, default=list(dist.PUSH_POINTS))
     ap.add_argument(
         "--directions", nargs="+", choices=("forward", "backward"), default=["forward", "backward"]
     )
     ap.add_argument("--no-limited", action="store_true", help="skip the searches with the torque limit")
-    ap.add_argument("--push-start", type=float, default=2.0, help="first push tried (N s, then doubled)")
-    ap.add_argument("--push-step", type=int, default=0, help="step of the push (default 0)")
-    ap.add_argument("--push-time", type=float, help="time of the push in its step (s, default mid-step)")
-    ap.add_argument("--example-push", type=float, default=5.0, help="push of the example figure (N s)")
-    ap.add_argument("--mass-error", type=float, default=0.2, help="relative torso-mass error of the model")
     ap.add_argument(
-        "--slope-deg", type=float, nargs="+", default=[2.0], help="ground slope magnitudes (deg, default 2)"
+        "--push-start", type=positive_float, default=2.0, help="first push tried (N s, then doubled)"
     )
-    ap.add_argument("--noise", type=float, nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
+    ap.add_argument("--push-step", type=number(int, 0), default=0, help="step of the push (default 0)")
+    ap.add_argument(
+        "--push-time", type=positive_float, help="time of the push in its step (s, default mid-step)"
+    )
+    ap.add_argument(
+        "--example-push", type=number(float, 0.0), default=5.0, help="push of the example figure (N s)"
+    )
+    ap.add_argument(
+        "--mass-error",
+        type=number(float, 0.0, 0.9),
+        default=0.2,
+        help="relative torso-mass error of the model",
+    )
+    ap.add_argument(
+        "--slope-deg",
+        type=number(float, 0.0, 44.0),
+        nargs="+",
+        default=[2.0],
+        help="ground slope magnitudes (deg, default 2)",
+    )
+    ap.add_argument(
+        "--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ")
+    )
     ap.add_argument(
         "--tracking-frequency",
-        type=float,
+        type=positive_float,
         help="robust and noise variants: leg tracking natural frequency (rad/s, default the RHC's 30; "
         "noise variants 15)",
     )
@@ -428,12 +453,12 @@ def main(argv: list[str] | None = None) -> int:
         help="simulator integrator (lcw.hybrid.SimulationOptions.integrator; default: the simulator's)",
     )
     ap.add_argument(
-        "--noise-seeds", type=int, default=1, help="noise: runs per level, seeds 0..N-1 (default 1)"
+        "--noise-seeds", type=positive_int, default=1, help="noise: runs per level, seeds 0..N-1 (default 1)"
     )
-    ap.add_argument("--decisions", type=int, help="RHC: decisions per step N_c")
+    ap.add_argument("--decisions", type=positive_int, help="RHC: decisions per step N_c")
     ap.add_argument(
         "--check-interval",
-        type=float,
+        type=number(float, 0.0),
         default=0.01,
         help="robust variants: tracking-error check interval (s, default 0.01)",
     )
@@ -445,23 +470,26 @@ def main(argv: list[str] | None = None) -> int:
         help="robust variants: which robustness settings (default all; see notes/robustness.md)",
     )
     ap.add_argument(
-        "--observer-gain", type=float, default=1.0, help="observer variants: gain in (0, 1] (default 1)"
+        "--observer-gain",
+        type=number(float, 0.0, 1.0, low_open=True),
+        default=1.0,
+        help="observer variants: gain in (0, 1] (default 1)",
     )
     ap.add_argument(
         "--disturbance-bound",
-        type=float,
+        type=positive_float,
         default=15.0,
         help="observer variants: bound on the estimated disturbance torque (N m, default 15)",
     )
     ap.add_argument(
         "--disturbance-rate",
-        type=float,
+        type=number(float, 0.0, low_open=True, allow_inf=True),
         default=0.5,
         help="observer variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
     )
     ap.add_argument(
         "--slope-rate",
-        type=float,
+        type=number(float, 0.0, low_open=True, allow_inf=True),
         default=0.5,
         help="slope variants: largest change of the estimate per decision (N m, default 0.5; inf: none)",
     )
@@ -478,44 +506,44 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument(
         "--torso-mass-rate",
-        type=float,
+        type=positive_float,
         default=0.5,
         help="adaptive variants: largest change of the torso-mass estimate per decision (kg, default 0.5)",
     )
     ap.add_argument(
         "--torso-mass-memory",
-        type=float,
+        type=number(float, 0.0, 0.999),
         default=0.9,
         help="adaptive variants: forgetting factor of the estimate's information in [0, 1) (default 0.9)",
     )
     ap.add_argument(
         "--estimate-gain",
-        type=float,
+        type=number(float, 0.0, 1.0),
         default=0.3,
         help="noise variants: fraction of the torso innovation the state estimate takes, in [0, 1] (default 0.3)",
     )
     ap.add_argument(
         "--midstep-torque-weight",
-        type=float,
+        type=number(float, 0.0),
         default=1.0,
         help="noise variants: torque-change weight rho of the decisions i >= 1 (default 1)",
     )
     ap.add_argument(
         "--first-torque-weight",
-        type=float,
+        type=number(float, 0.0),
         default=0.1,
         help="noise variants: torque-change weight rho of the first decision of a step (default 0.1)",
     )
     ap.add_argument(
         "--step-end-weight",
-        type=float,
+        type=positive_float,
         default=0.3,
         help="push variants rhc-p, rhc-pl: weight of the squared end parameters (per rad^2 and (rad/s)^2, "
         "default 0.3)",
     )
     ap.add_argument(
         "--next-step-weight",
-        type=float,
+        type=number(float, 0.0),
         default=1.0,
         help="push variants: weight of the linearized next-impact torso error (dimensionless, default 1)",
     )
@@ -530,19 +558,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
     args.out.mkdir(parents=True, exist_ok=True)
-    specs, orbits, results = [], {}, {}
+    try:  # settings out of range (e.g. combinations the options' own ranges allow) -> a usage error
+        specs = [make_spec(name, walker, args) for name in names]
+    except (LcwError, ValueError) as e:
+        ap.error(str(e))
+    orbits, results = {}, {}
     tmp = tempfile.mkdtemp(prefix="lcw_disturb_")
-    for name in names:
-        spec = make_spec(name, walker, args)
-        specs.append(spec)
+    for name, spec in zip(names, specs, strict=True):
         t0 = time.perf_counter()
         orbit = find_fixed_point(StepMap(walker, lambda spec=spec: spec.builder(walker)), spec.z_guess)
         orbits[name] = orbit
         log(
             f"{spec.label}: orbit period {orbit.period:.4f} s, speed {orbit.speed:.4f} m/s, dominant multiplier "
-            f"{orbit.dominant:.4f}, peak |u| {orbit.peak_torque.max():.1f} N m ({time.perf_counter() - t0:.0f} s)"
+            f"{orbit.dominant:.3g}, peak |u| {orbit.peak_torque.max():.1f} N m ({time.perf_counter() - t0:.0f} s)"
         )
         res: dict = {"orbit": orbit.as_dict()}
+        if "push" in scenarios and args.push_time is not None and args.push_time >= orbit.period:
+            ap.error(
+                f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)"
+            )
         if "push" in scenarios:
             res["push"] = push_search(walker, spec, orbit, args, log)
         if "model" in scenarios:
