@@ -26,6 +26,7 @@ ddq follow by differentiating e and e' (:func:`inverse_dynamics`).
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -529,6 +530,10 @@ def impact_jacobian(mass, lever, swing_foot, q, dq, step):  # noqa: ANN001, ANN2
     return J
 
 
+_CHECKED: dict[int, tuple[weakref.ref, tuple[PointMassModel | None, str]]] = {}
+"""compiled_model's verdicts by walker (id -> (weak reference, verdict)); a Walker is never changed."""
+
+
 def compiled_model(walker: Walker, states: int = 4, seed: int = 0) -> tuple[PointMassModel | None, str]:
     """The walker's point-mass model for :mod:`lcw.compiled`, if it reproduces Pinocchio on this walker.
 
@@ -537,9 +542,24 @@ def compiled_model(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Poin
     ``states`` pseudo-random states (angles within 1 rad, rates within 3 rad/s, accelerations within
     30 rad/s^2). Returns ``(model, "")`` if the largest disagreement relative to ``1 + |value|`` is at most
     :data:`COMPILED_TOLERANCE`, else ``(None, reason)``.
+
+    The check (1-2.5 ms) runs once per walker object and check (states, seed): every simulation, predictor
+    and controller on the same walker reuses its verdict.
     """
     if not AVAILABLE:
         return None, "numba is not installed"
+    key = id(walker)
+    hit = _CHECKED.get(key)
+    if hit is not None and hit[0]() is walker and (states, seed) == (4, 0):
+        return hit[1]
+    verdict = _check_point_mass(walker, states, seed)
+    if (states, seed) == (4, 0):
+        _CHECKED[key] = (weakref.ref(walker, lambda _ref, key=key: _CHECKED.pop(key, None)), verdict)
+    return verdict
+
+
+def _check_point_mass(walker: Walker, states: int, seed: int) -> tuple[PointMassModel | None, str]:
+    """The comparison of :func:`compiled_model`, uncached."""
     p = walker.params
     pm = three_link(p.m, p.MH, p.MT, p.r, p.l, p.g)
     dyn = StanceDynamics(walker)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcw.compiled import PointMassModel, compiled_model
+from lcw.compiled import compiled_model
 from lcw.errors import ControllerError
 from lcw.fast_hybrid import HZDLaw
 from lcw.hybrid import SimulationOptions
@@ -52,21 +52,6 @@ from lcw.poincare import PeriodicOrbit, StepMap, find_fixed_point, to_section
 
 OFFSET_POWER = 4
 """n in o(q1) = -2 theta k s^n (1 - s): o, o' vanish at s = 0 and o is small until late in the step."""
-
-
-_POINT_MASS: dict[int, tuple[Walker, PointMassModel | None]] = {}
-
-
-def _point_mass_model(walker: Walker) -> PointMassModel | None:
-    """:func:`lcw.compiled.compiled_model` of ``walker`` (None if it is not a point-mass walker), remembered per
-    walker object (the check against Pinocchio takes ~2.5 ms; the Poincaré map builds a controller per step)."""
-    hit = _POINT_MASS.get(id(walker))
-    if hit is None or hit[0] is not walker:
-        if len(_POINT_MASS) > 64:
-            _POINT_MASS.clear()
-        hit = (walker, compiled_model(walker)[0])
-        _POINT_MASS[id(walker)] = hit
-    return hit[1]
 
 
 @dataclass(frozen=True)
@@ -205,7 +190,7 @@ class HZDController:
             return None
         if not np.array_equal(self._S, [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]]):
             return None
-        model = _point_mass_model(self.walker)
+        model = compiled_model(self.walker)[0]
         if model is None:
             return None
         g = self.gains

@@ -4,6 +4,7 @@ not made of point masses."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 from lcw import compiled
 from lcw.errors import ModelError
 from lcw.model import load_walker
+from lcw.parameters import PAPER
 from lcw.prediction import Predictor, PredictorSettings
 from lcw.stance_dynamics import StanceDynamics
 from lcw.urdf import walker_urdf
@@ -100,6 +102,23 @@ def test_a_walker_with_rotational_inertia_is_refused(tmp_path):
     assert Predictor(w).backend == "pinocchio"  # auto falls back
     with pytest.raises(ModelError, match="compiled prediction backend cannot be used"):
         Predictor(w, PredictorSettings(backend="compiled"))
+
+
+def test_the_check_runs_once_per_walker_and_each_walker_gets_its_own_verdict(tmp_path, monkeypatch):
+    calls = []
+    check = compiled._check_point_mass
+    monkeypatch.setattr(compiled, "_check_point_mass", lambda *a: calls.append(a[0]) or check(*a))
+    a = load_walker()
+    heavy = tmp_path / "heavy.urdf"
+    heavy.write_text(walker_urdf(dataclasses.replace(PAPER, MT=12.0)))
+    b = load_walker(heavy)
+    first = compiled.compiled_model(a)
+    assert compiled.compiled_model(a) is first and calls == [a]  # the verdict is reused
+    pm_b, _ = compiled.compiled_model(b)
+    assert calls == [a, b]
+    assert np.isclose(pm_b.mass, 12.0).sum() == 1 and not np.isclose(first[0].mass, 12.0).any()  # its own MT
+    compiled.compiled_model(a, states=2)  # another check is not the cached one
+    assert calls == [a, b, a]
 
 
 def test_backend_setting_is_checked():
