@@ -4,7 +4,8 @@ A controller is given as a *builder* ``Walker -> Controller`` (the walker is the
 a guess of its orbit's post-impact section state; ``hzd`` is the 2001 baseline (:mod:`lcw.hzd`), ``rhc``
 the receding-horizon controller (:mod:`lcw.rhc`, gait of :mod:`lcw.gait`) with its default 1-step horizon,
 ``rhc2`` the same controller with a 2-step horizon and the step end (step angle, final leg rates) free
-(``RHCSettings(horizon=2, family=ReferenceFamily(end_parameters=True))``).
+(``RHCSettings(horizon=2, family=ReferenceFamily(end_parameters=True))``), and the named profiles of
+:mod:`lcw.profiles` (``rhc-p``, ``rhc-n``, ...).
 """
 
 from __future__ import annotations
@@ -20,15 +21,13 @@ import numpy as np
 from lcw.hybrid import Controller
 from lcw.model import Walker
 from lcw.poincare import to_section
+from lcw.profiles import BASES, PROFILES, profile
 
-RHC_VARIANTS: dict[str, tuple[str, dict]] = {
-    "rhc": ("RHC (N_c = {decisions})", {}),
-    "rhc2": ("RHC, 2-step horizon with free step end", {"horizon": 2, "end_parameters": True}),
-}
-"""RHC controller names: (label, with ``{decisions}`` for N_c; RHCSettings overrides, where
-``end_parameters`` selects ``ReferenceFamily(end_parameters=...)``)."""
+CONTROLLERS = ("hzd", *BASES)
+"""The base controllers: the HZD baseline and the two RHCs of :data:`lcw.profiles.BASES`."""
 
-CONTROLLERS = ("hzd", *RHC_VARIANTS)
+ALL_CONTROLLERS = (*CONTROLLERS, *PROFILES)
+"""Those and the named RHC profiles of :mod:`lcw.profiles` (with their default options)."""
 
 
 @dataclass
@@ -61,9 +60,10 @@ def rhc_spec(name: str, label: str, walker: Walker, settings) -> ControllerSpec:
 
 
 def controller_spec(
-    name: str, walker: Walker, decisions: int | None = None, approach: float | None = None
+    name: str, walker: Walker, decisions: int | None = None, approach: float | None = None, **options
 ) -> ControllerSpec:
-    """The controller ``name`` (one of CONTROLLERS) with its defaults (N_c for the RHC, k for the HZD)."""
+    """The controller ``name`` (one of ALL_CONTROLLERS) with its defaults (N_c for the RHC, k for the HZD);
+    ``options``: those of an RHC profile's function (:func:`lcw.profiles.profile`)."""
     if name == "hzd":
         from lcw.hzd import HZDController, HZDGains, initial_guess
 
@@ -72,19 +72,10 @@ def controller_spec(
         return ControllerSpec(
             "hzd", "HZD (Grizzle et al. 2001)", lambda w: HZDController(w, gains), to_section(q, dq)
         )
-    if name in RHC_VARIANTS:
-        from lcw.reference import ReferenceFamily
-        from lcw.rhc import RHCSettings
-
-        label, overrides = RHC_VARIANTS[name]
-        kwargs = dict(overrides)
-        if "end_parameters" in kwargs:
-            kwargs["family"] = ReferenceFamily(end_parameters=kwargs.pop("end_parameters"))
-        if decisions is not None:
-            kwargs["decisions"] = decisions
-        settings = RHCSettings(**kwargs)
-        return rhc_spec(name, label.format(decisions=settings.decisions), walker, settings)
-    raise SystemExit(f"unknown controller {name!r}; choose one of {CONTROLLERS}")
+    if name in ALL_CONTROLLERS:
+        settings, label = profile(name, decisions, **options)
+        return rhc_spec(name, label, walker, settings)
+    raise SystemExit(f"unknown controller {name!r}; choose one of {ALL_CONTROLLERS}")
 
 
 def cpu_model() -> str:

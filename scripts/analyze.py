@@ -19,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import CONTROLLERS, controller_spec, machine_info  # noqa: E402
+from _common import ALL_CONTROLLERS, controller_spec, machine_info  # noqa: E402
 
 from lcw.cli import number, positive_float, positive_int  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
@@ -28,7 +28,7 @@ from lcw.poincare import SECTION_NAMES, StepMap, basin_scan, find_fixed_point, p
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controller", choices=CONTROLLERS, default="rhc")
+    ap.add_argument("--controller", choices=ALL_CONTROLLERS, default="rhc")
     ap.add_argument("--json", type=Path, help="write the certificate and the basin as JSON here")
     ap.add_argument("--png", type=Path, help="basin heat map (default out/basin_<controller>.png)")
     ap.add_argument("--grid", type=positive_int, default=9, help="grid points per axis (default 9)")

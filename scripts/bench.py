@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import RHC_VARIANTS, controller_spec, git_revision, machine_info, pin_to_one_core  # noqa: E402
+from _common import controller_spec, git_revision, machine_info, pin_to_one_core  # noqa: E402
 
 from lcw.cli import number, positive_int  # noqa: E402
 from lcw.closed_form import ClosedFormWalker  # noqa: E402
@@ -45,6 +45,7 @@ from lcw.hybrid import SimulationOptions, simulate  # noqa: E402
 from lcw.impact import constrained_impact  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
 from lcw.poincare import from_section  # noqa: E402
+from lcw.profiles import BASES  # noqa: E402
 
 
 # ---------------------------------------------------------------------- model calls
@@ -370,9 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path)
     ap.add_argument("--steps", type=positive_int, default=30)
     ap.add_argument("--decisions", type=positive_int, default=10, help="RHC N_c (default 10)")
-    ap.add_argument(
-        "--controller", choices=tuple(RHC_VARIANTS), default="rhc", help="RHC variant (default rhc)"
-    )
+    ap.add_argument("--controller", choices=tuple(BASES), default="rhc", help="RHC variant (default rhc)")
     ap.add_argument(
         "--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP"
     )

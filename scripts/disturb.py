@@ -17,7 +17,6 @@ Prints a table per scenario (Markdown, README-ready), writes JSON and figures (o
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -29,9 +28,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import CONTROLLERS, controller_spec, machine_info, rhc_spec  # noqa: E402
+from _common import CONTROLLERS, controller_spec, machine_info  # noqa: E402
 
 from lcw import disturbance as dist  # noqa: E402
+from lcw import profiles  # noqa: E402
 from lcw.cli import number, positive_float, positive_int  # noqa: E402
 from lcw.errors import LcwError  # noqa: E402
 from lcw.model import load_walker  # noqa: E402
@@ -39,220 +39,30 @@ from lcw.poincare import StepMap, find_fixed_point  # noqa: E402
 
 SCENARIOS = ("push", "model", "slope", "noise")
 
-ROBUST = {"rhc-r": "rhc", "rhc2-r": "rhc2"}
-"""Robust variants (notes/robustness.md): the RHC of the same name with the robustness settings of
-:data:`ROBUST_PARTS` (all by default, ``--robust-parts`` picks)."""
-
-ROBUST_PARTS = ("limits", "hold", "checks", "reference")
-"""limits: contact- and torque-aware tracking (TrackingLimits at the RHC's u_max and mu); hold: the end
-velocity held past the planned impact; checks: event-triggered re-planning on the tracking error every
-``--check-interval`` s; reference: mid-step decisions plan from the reference's leg state when the legs
-are within the threshold (against sensor noise)."""
-
-
-def variant_spec(name: str, base_name: str, walker, decisions: int | None, label: str, **settings):
-    """The RHC ``base_name`` (scripts/_common.py) with some RHCSettings fields replaced, as controller
-    ``name``; its label is the base's followed by ``label``."""
-    plain = controller_spec(base_name, walker, decisions=decisions)
-    base = plain.builder(walker).settings
-    return rhc_spec(name, f"{plain.label}, {label}", walker, dataclasses.replace(base, **settings))
-
-
-def robust_spec(
-    name: str,
-    walker,
-    decisions: int | None = None,
-    check_interval: float = 0.01,
-    parts: tuple[str, ...] = ROBUST_PARTS,
-    frequency: float | None = None,
-):
-    """The spec of a robust variant ``rhc-r`` / ``rhc2-r`` (see :data:`ROBUST`) with the given parts."""
-    from lcw.rhc import RHCSettings
-    from lcw.tracking import TrackingGains, TrackingLimits
-
-    base = RHCSettings()
-    limits = TrackingLimits(u_max=base.u_max, mu=base.mu) if "limits" in parts else None
-    what = "+".join(p if p != "checks" else f"checks {check_interval * 1e3:g} ms" for p in parts)
-    if frequency:
-        what += f", tracking {frequency:g} rad/s"
-    return variant_spec(
-        name, ROBUST[name], walker, decisions, f"robust ({what or 'none'})",
-        tracking=TrackingGains(frequency or base.tracking.frequency, base.tracking.damping, limits),
-        check_interval=check_interval if "checks" in parts else 0.0,
-        hold_end_velocity="hold" in parts,
-        plan_from_reference="reference" in parts,
-    )  # fmt: skip
-
-
-OBSERVED = {"rhc-o": "rhc", "rhc2-o": "rhc2"}
-"""Variants with the disturbance observer (notes/observer.md): the RHC of the same name with
-``RHCSettings.disturbance_observer`` (gain ``--observer-gain``, bound ``--disturbance-bound``)."""
-
-
-def observer_spec(
-    name: str,
-    walker,
-    decisions: int | None = None,
-    gain: float = 1.0,
-    bound: float = 15.0,
-    rate: float = 0.5,
-):
-    """The spec of an observer variant ``rhc-o`` / ``rhc2-o`` (see :data:`OBSERVED`)."""
-    label = f"disturbance observer (gain {gain:g}, |delta| <= {bound:g} N m, <= {rate:g} N m per decision)"
-    return variant_spec(
-        name, OBSERVED[name], walker, decisions, label,
-        disturbance_observer=True, observer_gain=gain, disturbance_bound=bound, disturbance_rate=rate,
-    )  # fmt: skip
-
-
-SLOPE = {"rhc-s": "rhc", "rhc2-s": "rhc2"}
-"""Variants for an unknown slope (notes/slope.md): the observer variant of the same RHC (rate limit
-``--slope-rate``, bound ``--disturbance-bound``) whose first decision of each step starts from the better of
-the warm start and the warm start shifted by the linear guess for delta (``best_first_start``);
-``--slope-median`` adds the median filter on the estimate (``disturbance_median``), ``--slope-forces`` the
-slope's tangential gravity in the predicted stance force (``slope_forces``)."""
-
-
-def slope_spec(
-    name: str,
-    walker,
-    decisions: int | None = None,
-    rate: float = 0.5,
-    bound: float = 15.0,
-    median: bool = False,
-    forces: bool = False,
-):
-    """The spec of a slope variant ``rhc-s`` / ``rhc2-s`` (see :data:`SLOPE`)."""
-    label = (
-        f"slope profile (observer{' with median filter' if median else ''}, |delta| <= {bound:g} N m, "
-        f"<= {rate:g} N m per decision; best first start{'; slope forces' if forces else ''})"
-    )
-    return variant_spec(
-        name, SLOPE[name], walker, decisions, label,
-        disturbance_observer=True, disturbance_bound=bound, disturbance_rate=rate, disturbance_median=median,
-        best_first_start=True, slope_forces=forces,
-    )  # fmt: skip
-
-
-ADAPTIVE = {"rhc-a": "rhc", "rhc2-a": "rhc2", "rhc-at": "rhc", "rhc2-at": "rhc2"}
-"""Variants with the adaptive torso mass (notes/adaptive.md): the RHC of the same name with
-``RHCSettings.estimate_torso_mass``; the ``-at`` ones also track the legs on the estimated model
-(``adapt_tracking``)."""
-
-
-def adaptive_spec(name: str, walker, decisions: int | None = None, rate: float = 0.5, memory: float = 0.9):
-    """The spec of an adaptive variant (see :data:`ADAPTIVE`)."""
-    track = name.endswith("-at")
-    label = (
-        f"adaptive torso mass (<= {rate:g} kg per decision, memory {memory:g}"
-        f"{', adapted tracking' if track else ''})"
-    )
-    return variant_spec(
-        name, ADAPTIVE[name], walker, decisions, label,
-        estimate_torso_mass=True, torso_mass_rate=rate, torso_mass_memory=memory, adapt_tracking=track,
-    )  # fmt: skip
-
-
-NOISE = {"rhc-n": "rhc"}
-"""Variant for noisy sensing (notes/noise.md): the 1-step RHC with ``RHCSettings.state_estimate``
-(torso gain ``--estimate-gain``, legs on their reference), ``midstep_torque_weight``
-(``--midstep-torque-weight``), the first decision's ``torque_weight`` (``--first-torque-weight``) and
-leg tracking at ``--tracking-frequency`` (default 15 rad/s for this variant). Not offered for rhc2: with these
-weights its orbit is unstable (dominant multiplier 1.9, notes/noise.md)."""
-
-
-def noise_spec(
-    name: str,
-    walker,
-    decisions: int | None = None,
-    gain: float = 0.3,
-    midstep_weight: float = 1.0,
-    first_weight: float = 0.1,
-    frequency: float = 15.0,
-):
-    """The spec of the noise variant ``rhc-n`` (see :data:`NOISE`)."""
-    from lcw.rhc import RHCSettings
-    from lcw.tracking import TrackingGains
-
-    base = RHCSettings()
-    label = (
-        f"noise profile (state estimate, torso gain {gain:g}; rho {first_weight:g} / {midstep_weight:g} "
-        f"first / later decisions; tracking {frequency:g} rad/s)"
-    )
-    return variant_spec(
-        name, NOISE[name], walker, decisions, label,
-        state_estimate=True, estimate_gain=(0.0, gain), midstep_torque_weight=midstep_weight,
-        torque_weight=first_weight, tracking=TrackingGains(frequency, base.tracking.damping, None),
-    )  # fmt: skip
-
-
-PUSHED = {"rhc-p": "rhc", "rhc-pl": "rhc"}
-"""Variants against pushes (notes/push.md): the 1-step RHC whose step end S2^f is free (eq. 12's design
-parameter: step angle and final leg rates, ``ReferenceFamily(end_parameters=True)``, weighted
-``--step-end-weight``, default 0.3 per rad^2 and (rad/s)^2), with the look-ahead on the post-impact state
-(``RHCSettings.next_step_weight``, ``--next-step-weight``, default 1: the torso error the next step's p = 0
-reference would leave at the next impact, linearized on the orbit) and ``full_state_first_guess``: a
-foot-placement correction after a push that accounts for the legs it leaves off the orbit. ``rhc-pl`` also
-has the contact- and torque-aware leg tracking (``TrackingLimits`` at the RHC's u_max, mu), which keeps the
-foot from slipping under the tracker's answer to a forward hip push."""
-
-
-def push_spec(
-    name: str, walker, decisions: int | None = None, end_weight: float = 0.3, next_step_weight: float = 1.0
-):
-    """The spec of a push variant ``rhc-p`` / ``rhc-pl`` (see :data:`PUSHED`)."""
-    from lcw.reference import ReferenceFamily
-    from lcw.rhc import RHCSettings
-    from lcw.tracking import TrackingGains, TrackingLimits
-
-    base = RHCSettings()
-    extra = {}
-    label = f"free step end (end weight {end_weight:g}, next-step weight {next_step_weight:g})"
-    if name == "rhc-pl":
-        limits = TrackingLimits(u_max=base.u_max, mu=base.mu)
-        extra["tracking"] = TrackingGains(base.tracking.frequency, base.tracking.damping, limits)
-        label += ", tracking limits"
-    return variant_spec(
-        name, PUSHED[name], walker, decisions, label,
-        family=ReferenceFamily(end_parameters=True), end_weight=end_weight, next_step_weight=next_step_weight,
-        full_state_first_guess=True, **extra,
-    )  # fmt: skip
+OPTIONS_FROM_ARGS = {
+    profiles.robust: lambda a: {
+        "check_interval": a.check_interval, "parts": tuple(a.robust_parts), "frequency": a.tracking_frequency,
+    },
+    profiles.observer: lambda a: {"gain": a.observer_gain, "bound": a.disturbance_bound, "rate": a.disturbance_rate},
+    profiles.slope: lambda a: {
+        "rate": a.slope_rate, "bound": a.disturbance_bound, "median": a.slope_median, "forces": a.slope_forces,
+    },
+    profiles.adaptive: lambda a: {"rate": a.torso_mass_rate, "memory": a.torso_mass_memory},
+    profiles.noise: lambda a: {
+        "gain": a.estimate_gain, "midstep_weight": a.midstep_torque_weight, "first_weight": a.first_torque_weight,
+        "frequency": a.tracking_frequency or 15.0,
+    },
+    profiles.push: lambda a: {"end_weight": a.step_end_weight, "next_step_weight": a.next_step_weight},
+}  # fmt: skip
+"""The command-line options of each kind of RHC profile (:mod:`lcw.profiles`), as its function's arguments."""
 
 
 def make_spec(name: str, walker, args):
-    """A controller by name: those of scripts/_common.py, the robust, observer, adaptive, noise and push
-    variants."""
-    if name in PUSHED:
-        return push_spec(
-            name, walker, decisions=args.decisions, end_weight=args.step_end_weight,
-            next_step_weight=args.next_step_weight,
-        )  # fmt: skip
-    if name in NOISE:
-        return noise_spec(
-            name, walker, decisions=args.decisions, gain=args.estimate_gain,
-            midstep_weight=args.midstep_torque_weight, first_weight=args.first_torque_weight,
-            frequency=args.tracking_frequency or 15.0,
-        )  # fmt: skip
-    if name in ADAPTIVE:
-        return adaptive_spec(
-            name, walker, decisions=args.decisions, rate=args.torso_mass_rate, memory=args.torso_mass_memory
-        )
-    if name in SLOPE:
-        return slope_spec(
-            name, walker, decisions=args.decisions, rate=args.slope_rate, bound=args.disturbance_bound,
-            median=args.slope_median, forces=args.slope_forces,
-        )  # fmt: skip
-    if name in OBSERVED:
-        return observer_spec(
-            name, walker, decisions=args.decisions, gain=args.observer_gain, bound=args.disturbance_bound,
-            rate=args.disturbance_rate,
-        )  # fmt: skip
-    if name in ROBUST:
-        return robust_spec(
-            name, walker, decisions=args.decisions, check_interval=args.check_interval,
-            parts=tuple(args.robust_parts), frequency=args.tracking_frequency,
-        )  # fmt: skip
-    return controller_spec(name, walker, decisions=args.decisions)
+    """A controller by name: the base controllers (scripts/_common.py) and the profiles of lcw.profiles, with
+    the profile's options from the command line."""
+    kind = profiles.PROFILES.get(name)
+    options = {} if kind is None else OPTIONS_FROM_ARGS[kind.options](args)
+    return controller_spec(name, walker, decisions=args.decisions, **options)
 
 
 def sim_options(args):
@@ -388,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--controller",
         nargs="+",
-        choices=(*CONTROLLERS, *ROBUST, *OBSERVED, *SLOPE, *ADAPTIVE, *NOISE, *PUSHED, "both"),
+        choices=(*CONTROLLERS, *profiles.PROFILES, "both"),
         default=["both"],
         help="one or more controllers; both = hzd and rhc (default); rhc-r, rhc2-r: robust variants; "
         "rhc-o, rhc2-o: with the disturbance observer; rhc-a, rhc2-a (rhc-at, rhc2-at): adaptive torso "
@@ -465,8 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--robust-parts",
         nargs="*",
-        choices=ROBUST_PARTS,
-        default=list(ROBUST_PARTS),
+        choices=profiles.ROBUST_PARTS,
+        default=list(profiles.ROBUST_PARTS),
         help="robust variants: which robustness settings (default all; see notes/robustness.md)",
     )
     ap.add_argument(

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from lcw import profiles
 from lcw.cli import number, positive_float, positive_int
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
@@ -64,4 +65,4 @@ def test_script_controller_names_cover_the_rhc_variants():
     finally:
         sys.path.remove(str(SCRIPTS))
     assert set(_common.CONTROLLERS) == {"hzd", "rhc", "rhc2"}
-    assert _common.RHC_VARIANTS["rhc2"][1] == {"horizon": 2, "end_parameters": True}
+    assert set(_common.ALL_CONTROLLERS) == {"hzd", "rhc", "rhc2", *profiles.PROFILES}
