@@ -17,3 +17,7 @@ class GaitError(LcwError):
 
 class ControllerError(LcwError):
     """The controller was configured with impossible settings."""
+
+
+class StepMapError(LcwError):
+    """A step of the Poincaré map did not end in a physical impact (fell, slipped, ...)."""

@@ -1,79 +1,66 @@
+#!/usr/bin/env python
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
-    python scripts/analyze.py --controller hzd|rhc|rhc2 [--json PATH] [--png PATH] [--grid N] [--steps N]
+    python scripts/analyze.py --controller hzd|rhc|rhc2|rhc-p|... [--set PATH=VALUE] [--json PATH] [--png PATH]
+                              [--grid N] [--steps N] [--no-basin]
 
-Finds the fixed point of the step-to-step map on the post-impact section (lcw.poincare), its Jacobian
-by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of
-the fixed point and writes the basin as a PNG heat map.
+Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
+by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the
+fixed point and writes the basin as a PNG heat map. Exit status 1 if the orbit is not stable.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import ALL_CONTROLLERS, controller_spec, machine_info  # noqa: E402
-
-from lcw.cli import number, positive_float, positive_int  # noqa: E402
-from lcw.model import load_walker  # noqa: E402
-from lcw.poincare import SECTION_NAMES, StepMap, basin_scan, find_fixed_point, plot_basin  # noqa: E402
+from lcw.experiments.cli import (
+    Progress,
+    add_controller_arguments,
+    controller_spec,
+    positive_float,
+    positive_int,
+    write_json,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--controller", choices=ALL_CONTROLLERS, default="rhc")
+    add_controller_arguments(ap)
     ap.add_argument("--json", type=Path, help="write the certificate and the basin as JSON here")
     ap.add_argument("--png", type=Path, help="basin heat map (default out/basin_<controller>.png)")
     ap.add_argument("--grid", type=positive_int, default=9, help="grid points per axis (default 9)")
-    ap.add_argument(
-        "--offset-range", type=positive_float, default=0.1, help="torso angle perturbations in +/- this (rad)"
-    )
-    ap.add_argument(
-        "--rate-range", type=positive_float, default=0.6, help="torso rate perturbations in +/- this (rad/s)"
-    )
+    ap.add_argument("--offset-range", type=positive_float, default=0.1, help="torso angle perturbations in +/- this (rad)")
+    ap.add_argument("--rate-range", type=positive_float, default=0.6, help="torso rate perturbations in +/- this (rad/s)")
     ap.add_argument("--steps", type=positive_int, default=15, help="steps per basin run (default 15)")
-    ap.add_argument(
-        "--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)"
-    )
-    ap.add_argument(
-        "--torque-limit",
-        type=positive_float,
-        default=150.0,
-        help="report convergence within |u| <= this (N m)",
-    )
-    ap.add_argument(
-        "--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)"
-    )
+    ap.add_argument("--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)")
+    ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
+    ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
-    ap.add_argument("--decisions", type=positive_int, help="RHC: decisions per step N_c")
-    ap.add_argument(
-        "--approach", type=number(float, 0.0), help="HZD: foot approach k = d(q1+q2)/dq1 at impact"
-    )
     args = ap.parse_args(argv)
 
+    from lcw.analysis import SECTION_NAMES, basin_scan
+    from lcw.errors import StepMapError
+    from lcw.experiments.machine import machine_info
+    from lcw.model import load_walker
+
     walker = load_walker()
-    spec = controller_spec(args.controller, walker, decisions=args.decisions, approach=args.approach)
-    factory = lambda: spec.builder(walker)  # noqa: E731
+    spec = controller_spec(ap, args, walker)
     print(f"{spec.label}: searching the fixed point of the step-to-step map ...", flush=True)
     t0 = time.perf_counter()
-    orbit = find_fixed_point(StepMap(walker, factory), spec.z_guess, fd_step=args.fd_step)
+    try:
+        orbit = spec.orbit(walker, fd_step=args.fd_step)
+    except StepMapError as exc:
+        print(f"analyze.py: no periodic orbit near the guess: {exc}", file=sys.stderr)
+        return 1
     t_fp = time.perf_counter() - t0
-    print(
-        f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
-    )
-    print(
-        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)"
-    )
-    print(
-        f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s"
-    )
+    print(f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})")
+    print(f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)")
+    print(f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s")
     print(
         f"  peak |u| = ({orbit.peak_torque[0]:.1f}, {orbit.peak_torque[1]:.1f}) N m, min F_n = "
         f"{orbit.min_normal_force:.1f} N, max |F_t/F_n| = {orbit.max_friction_ratio:.3f}"
@@ -81,14 +68,10 @@ def main(argv: list[str] | None = None) -> int:
     mods = ", ".join(f"{m.real:+.3g}{m.imag:+.3g}j (|.| {abs(m):.3g})" for m in orbit.multipliers)
     print(f"  Poincaré multipliers: {mods}")
     print(f"  dominant |lambda| = {orbit.dominant:.3g} -> {'stable' if orbit.stable else 'UNSTABLE'}")
-    report: dict = {
-        "controller": spec.name,
-        "label": spec.label,
-        **orbit.as_dict(),
-        "fixed_point_wall_time_s": t_fp,
-        "machine": machine_info(),
-    }
+    report: dict = {"controller": spec.name, "label": spec.label, **orbit.as_dict(), "machine": machine_info()}
+    timing = {"fixed_point_wall_time_s": t_fp}
     if not args.no_basin:
+        torque_limit = args.torque_limit or spec.limits.u_max
         offsets = np.linspace(-args.offset_range, args.offset_range, args.grid)
         rates = np.linspace(-args.rate_range, args.rate_range, args.grid)
         print(
@@ -97,25 +80,16 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
         t0 = time.perf_counter()
-
-        def progress(done: int, total: int) -> None:
-            if done % max(1, total // 10) == 0 or done == total:
-                print(f"  {done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)
-
-        basin = basin_scan(
-            walker,
-            factory,
-            orbit.z,
-            offsets,
-            rates,
-            steps=args.steps,
-            tol=args.tol,
-            settled_tol=args.tol / 10,
-            torque_limit=args.torque_limit,
-            progress=progress,
-        )
+        progress = Progress(args.grid * args.grid, "run")
+        try:
+            basin = basin_scan(
+                walker, spec.factory(walker), orbit.z, offsets, rates, steps=args.steps, tol=args.tol,
+                settled_tol=args.tol / 10, torque_limit=torque_limit, progress=lambda done, _: progress.update(done),
+            )  # fmt: skip
+        finally:
+            progress.close()
+        timing["basin_wall_time_s"] = time.perf_counter() - t0
         b = basin.as_dict()
-        b["wall_time_s"] = time.perf_counter() - t0
         report["basin"] = b
         box, box_u = b["largest_converged_box"], b["largest_converged_box_within_torque_limit"]
         print(
@@ -123,21 +97,23 @@ def main(argv: list[str] | None = None) -> int:
             f"+/-{box['offset_rad']:.3f} rad x +/-{box['rate_rad_per_s']:.3f} rad/s"
         )
         print(
-            f"  converged with |u| <= {args.torque_limit:g} N m: "
+            f"  converged with |u| <= {torque_limit:g} N m: "
             f"{100 * b['converged_within_torque_limit_fraction']:.0f}%; box +/-{box_u['offset_rad']:.3f} rad "
             f"x +/-{box_u['rate_rad_per_s']:.3f} rad/s"
         )
         failures = sorted({s for s in basin.status.ravel() if s != "walking"})
         if failures:
             print(f"  failure modes: {', '.join(failures)}")
+        from lcw.visualization import plot_basin
+
         png = args.png or Path("out") / f"basin_{spec.name}.png"
         png.parent.mkdir(parents=True, exist_ok=True)
         plot_basin(basin, str(png), f"{spec.label}: basin of torso perturbations ({args.steps} steps)")
         report["basin_png"] = str(png)
         print(f"  heat map: {png}")
+    report["timing"] = timing
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=1, default=float))
+        write_json(args.json, report)
         print(f"wrote {args.json}")
     return 0 if orbit.stable else 1
 

@@ -1,7 +1,7 @@
 """Benchmarks on one core: realtime factor, decision time, nonlinear vs QP, model call cost, profile.
 
     python scripts/bench.py [--json PATH] [--steps N] [--decisions N_c] [--nonlinear-states N] [--no-pin]
-                            [--controller rhc|rhc2]
+                            [--controller NAME] [--set PATH=VALUE]
 
 - realtime_factor: simulated time / wall time of an N-step (default 30) closed-loop walk, RHC (from its
   orbit with the torso off by (0.005 rad, 0.03 rad/s), so that the decisions have work to do) and HZD (on the
@@ -12,20 +12,22 @@
   and a variant with scipy's own finite differences, both from P = 0, and a third started from the P the
   RHC's decision starts from) on the decision states of the walk, stopped as soon as it is as accurate as
   the RHC's decision, over the RHC decision time; with the accuracy of both;
-- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.closed_form), us per call;
-- prediction: one torso prediction psi+ with sensitivities (eqs. 18-19, lcw.prediction) over a whole step,
-  on the compiled backend (lcw.compiled) against the Pinocchio reference implementation, us per call;
+- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per call;
+- prediction: one torso prediction psi+ with sensitivities (eqs. 18-19) over a whole step,
+  on the compiled backend against the Pinocchio reference implementation (lcw.planning.prediction), us per call;
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
-The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin. No result is asserted.
+The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin. No result is asserted. The CPU is
+printed and written with every timing: absolute times are only comparable on the same machine; compare ratios
+measured side by side in one run. With ``--controller hzd`` only the HZD walks are timed (the RHC's decision
+and solver measurements do not apply).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
-import json
 import math
 import pstats
 import sys
@@ -35,17 +37,13 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _common import controller_spec, git_revision, machine_info, pin_to_one_core  # noqa: E402
-
-from lcw.cli import number, positive_int  # noqa: E402
-from lcw.closed_form import ClosedFormWalker  # noqa: E402
-from lcw.hybrid import SimulationOptions, simulate  # noqa: E402
-from lcw.impact import constrained_impact  # noqa: E402
-from lcw.model import load_walker  # noqa: E402
-from lcw.poincare import from_section  # noqa: E402
-from lcw.profiles import BASES  # noqa: E402
+from lcw.analysis.section import from_section
+from lcw.experiments.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
+from lcw.experiments.machine import git_revision, machine_info, pin_to_one_core
+from lcw.experiments.registry import controller
+from lcw.model import constrained_impact, load_walker
+from lcw.model.closed_form import ClosedFormWalker
+from lcw.sim import SimulationOptions, simulate
 
 
 # ---------------------------------------------------------------------- model calls
@@ -85,8 +83,7 @@ def model_call_costs(walker, repeat: int = 3, number: int = 2000) -> list[dict]:
 def prediction_costs(walker, repeat: int = 5) -> list[dict]:
     """One prediction over a whole step (first decision, n_p = 4 sensitivities), per backend."""
     from lcw.gait import design_gait
-    from lcw.prediction import Predictor, PredictorSettings
-    from lcw.reference import ReferenceFamily
+    from lcw.planning import PredictorSettings, ReferenceFamily, make_predictor
 
     gait = design_gait(walker)
     p = np.array([0.02, -0.03, 0.2, -0.1])
@@ -97,7 +94,7 @@ def prediction_costs(walker, repeat: int = 5) -> list[dict]:
     torso = np.array([gait.q_plus[2] + 0.01, gait.dq_plus[2] - 0.05])
     rows = []
     for backend, calls in (("compiled", 200), ("pinocchio", 10)):
-        pr = Predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
+        pr = make_predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
         pr.predict(ref, torso)  # compile / warm up
         t = min(timeit.repeat(lambda pr=pr: pr.predict(ref, torso), repeat=repeat, number=calls)) / calls
         rows.append({"backend": backend, "rk4_steps": pr.steps_for(ref.eta)[0], "us_per_call": 1e6 * t})
@@ -105,99 +102,49 @@ def prediction_costs(walker, repeat: int = 5) -> list[dict]:
 
 
 # ---------------------------------------------------------------------- RHC decision capture
-class CapturingController:
-    """Wraps the RHC and records the inputs of every decision (for the nonlinear re-solve)."""
-
-    def __init__(self, inner) -> None:
-        self.inner = inner
-        self.states: list[dict] = []
-        self._t_k = 0.0
-
-    def _start_guess(self, t, q, dq, a0, first: bool) -> np.ndarray:
-        """The P the RHC's decision starts from (the plan in force in the new family, lcw.rhc)."""
-        ctrl = self.inner
-        eta = self._t_k + ctrl.t_f - t
-        if eta <= 1e-9:
-            return np.zeros(ctrl.horizon.dimension)
-        base = ctrl.family.build(t, eta, q[:2], dq[:2], a0, ctrl.gait.z2_final, ctrl.gait.dz2_final)
-        return ctrl._warm_start(base, first)
-
-    def start_step(self, t, q, dq) -> None:  # noqa: D102
-        self._t_k = t
-        P0 = self._start_guess(t, q, dq, None, True)
-        self.states.append(
-            {"t": t, "t_k": t, "q": q.copy(), "dq": dq.copy(), "first": True, "a0": None, "P0": P0}
-        )
-        self.inner.start_step(t, q, dq)
-
-    def next_update(self, t):  # noqa: D102
-        return self.inner.next_update(t)
-
-    def update(self, t, q, dq) -> None:  # noqa: D102
-        ref = self.inner.reference
-        a0 = None if ref is None else np.asarray(ref.evaluate(t)[2], dtype=float).copy()
-        if self._t_k + self.inner.t_f - t <= 1e-9:  # past the planned impact the RHC decides nothing
-            self.inner.update(t, q, dq)
-            return
-        P0 = self._start_guess(t, q, dq, a0, False)
-        self.states.append(
-            {"t": t, "t_k": self._t_k, "q": q.copy(), "dq": dq.copy(), "first": False, "a0": a0, "P0": P0}
-        )
-        self.inner.update(t, q, dq)
-
-    def torque(self, t, q, dq):  # noqa: D102
-        return self.inner.torque(t, q, dq)
-
-    def compiled_law(self, t):  # noqa: D102 - the walk takes the simulator's compiled path like the RHC itself
-        return self.inner.compiled_law(t)
+def capture_decisions(ctrl) -> list[tuple]:
+    """Record the problem and the start P of every decision of the RHC ``ctrl`` (for the nonlinear re-solve)."""
+    captured: list[tuple] = []
+    ctrl.on_decision.append(lambda problem, P0: captured.append((problem, np.array(P0, dtype=float))))
+    return captured
 
 
-def nonlinear_decision(
-    ctrl, state: dict, target_error: float, use_gradient: bool, warm: bool = False
-) -> dict:
-    """Solve eq. (20) at one decision state with SLSQP on the nonlinear (horizon) prediction of the RHC:
-    the same objective (weighted torso error after the horizon's last impact, plus the RHC's regularization;
-    not the RHC's torque-change penalty, which only makes the RHC's problem harder), bounds on P and sampled
+def nonlinear_decision(problem, P0: np.ndarray, target_error: float, use_gradient: bool, warm: bool = False) -> dict:
+    """Solve eq. (20) of one captured decision problem with SLSQP on the nonlinear (horizon) prediction: the
+    same objective (weighted torso error after the horizon's last impact, plus the RHC's regularization; not
+    the RHC's torque-change penalty, which only makes the RHC's problem harder), bounds on P and sampled
     torque and contact constraints; started from P = 0, or (``warm``) from the P the RHC's decision started
     from (the plan in force)."""
     from scipy.optimize import minimize
 
-    s = ctrl.settings
-    gait = ctrl.gait
-    t, q, dq = state["t"], state["q"], state["dq"]
-    eta = state["t_k"] + ctrl.t_f - t
-    base = ctrl.family.build(t, eta, q[:2], dq[:2], state["a0"], gait.z2_final, gait.dz2_final)
-    torso = np.array([q[2], dq[2]])
-    w = np.asarray(s.weights, dtype=float)
-    n = ctrl.horizon.dimension
-    reg = np.asarray(getattr(ctrl, "_reg", np.full(n, s.regularization)), dtype=float)
-    bound = np.broadcast_to(np.asarray(getattr(ctrl, "_bound", s.p_bound), dtype=float), (n,))
-    bounds = [(-b, b) for b in bound]
+    w = problem.target.weights
+    target = problem.target.target
+    n = problem.horizon.dimension
+    reg = problem.regularization
+    bounds = [(-b, b) for b in problem.box.bound]
+    u_max, mu = problem.limits.u_max, problem.limits.mu
     cache: dict = {}
 
     def pred(P):
         key = P.tobytes()
         if key not in cache:
             cache.clear()
-            cache[key] = ctrl.horizon.predict(base, P, torso, state["first"])
+            cache[key] = problem.predict(P)
         return cache[key]
 
     def err(pr) -> float:
-        if pr.fell:
-            return math.inf
-        e = pr.torso_plus[-1] - ctrl.target
-        return float(np.sqrt(np.sum(w * e**2) / np.sum(w)))
+        return problem.error(pr)
 
     def fun(P):
         pr = pred(P)
         if pr.fell:
             return 1e6
-        e = pr.torso_plus[-1] - ctrl.target
+        e = pr.torso_plus[-1] - target
         return float(np.sum(w * e**2) / np.sum(w) + reg @ (P * P))
 
     def jac(P):
         pr = pred(P)
-        e = pr.torso_plus[-1] - ctrl.target
+        e = pr.torso_plus[-1] - target
         return 2.0 * (w * e) @ pr.jacobians[-1][:, :n] / np.sum(w) + 2.0 * reg * P
 
     def cons(P):
@@ -206,30 +153,15 @@ def nonlinear_decision(
         if pr.fell or not u.size:
             return -np.ones(7)
         return np.concatenate(
-            [
-                s.u_max - u[:, 0],
-                s.u_max + u[:, 0],
-                s.u_max - u[:, 1],
-                s.u_max + u[:, 1],
-                F[:, 1],
-                s.mu * F[:, 1] - F[:, 0],
-                s.mu * F[:, 1] + F[:, 0],
-            ]
-        )
+            [u_max - u[:, 0], u_max + u[:, 0], u_max - u[:, 1], u_max + u[:, 1], F[:, 1], mu * F[:, 1] - F[:, 0],
+             mu * F[:, 1] + F[:, 0]]
+        )  # fmt: skip
 
     def cons_jac(P):
         pr = pred(P)
         du, dF = pr.sample_du[:, :, :n], pr.sample_dforce[:, :, :n]
         return np.vstack(
-            [
-                -du[:, 0],
-                du[:, 0],
-                -du[:, 1],
-                du[:, 1],
-                dF[:, 1],
-                s.mu * dF[:, 1] - dF[:, 0],
-                s.mu * dF[:, 1] + dF[:, 0],
-            ]
+            [-du[:, 0], du[:, 0], -du[:, 1], du[:, 1], dF[:, 1], mu * dF[:, 1] - dF[:, 0], mu * dF[:, 1] + dF[:, 0]]
         )
 
     best = {"error": math.inf}
@@ -243,7 +175,7 @@ def nonlinear_decision(
     constraint = {"type": "ineq", "fun": cons}
     if use_gradient:
         constraint["jac"] = cons_jac
-    P0 = np.array(state["P0"], dtype=float) if warm else np.zeros(n)
+    P0 = np.array(P0, dtype=float) if warm else np.zeros(n)
     best["error"] = err(pred(P0))
     t0 = time.perf_counter()
     nfev = 0
@@ -272,15 +204,14 @@ def nonlinear_decision(
     }
 
 
-def rhc_walk(
-    walker, spec, steps: int, offset: float, rate: float
-) -> tuple[dict, object, CapturingController]:
-    ctrl = CapturingController(spec.builder(walker))
+def rhc_walk(walker, spec, steps: int, offset: float, rate: float) -> tuple[dict, object, object, list]:
+    ctrl = spec.build(walker)
+    captured = capture_decisions(ctrl)
     q, dq = from_section(spec.z_guess + np.array([0.0, offset, 0.0, 0.0, rate]))
     t0 = time.perf_counter()
     res = simulate(walker, ctrl, q, dq, steps)
     wall = time.perf_counter() - t0
-    dec = np.array([d.wall_time for d in ctrl.inner.decisions])
+    dec = np.array([d.wall_time for d in ctrl.decisions])
     return (
         {
             "status": res.status,
@@ -296,18 +227,18 @@ def rhc_walk(
         },
         res,
         ctrl,
+        captured,
     )
 
 
-def hzd_walk(walker, steps: int, integrator: str = "auto") -> dict:
+def hzd_walk(walker, spec, steps: int, integrator: str = "auto") -> dict:
     """An N-step HZD walk from the orbit guess; ``integrator`` "auto" takes the compiled path
-    (:class:`lcw.fast_hybrid.HZDLaw`), "scipy" the SciPy path. A 1-step walk first loads the Numba cache."""
-    spec = controller_spec("hzd", walker)
+    (:class:`lcw.baselines.hzd.HZDLaw`), "scipy" the SciPy path. A 1-step walk first loads the Numba cache."""
     q, dq = from_section(spec.z_guess)
     opts = SimulationOptions(integrator=integrator)
-    simulate(walker, spec.builder(walker), q, dq, 1, opts)
+    simulate(walker, spec.build(walker), q, dq, 1, opts)
     t0 = time.perf_counter()
-    res = simulate(walker, spec.builder(walker), q, dq, steps, opts)
+    res = simulate(walker, spec.build(walker), q, dq, steps, opts)
     wall = time.perf_counter() - t0
     return {
         "status": res.status,
@@ -323,20 +254,20 @@ def hzd_walk(walker, steps: int, integrator: str = "auto") -> dict:
 
 # ---------------------------------------------------------------------- profile
 COMPONENTS = (
-    ("prediction (RK4 + sensitivities)", ("lcw/prediction.py", "lcw/compiled.py")),
-    ("reference family", ("lcw/reference.py",)),
-    ("QP (ProxSuite + rows)", ("lcw/qp.py", "proxsuite")),
-    ("RHC decision logic", ("lcw/rhc.py", "lcw/gait.py")),
-    ("tracking (IO linearization)", ("lcw/tracking.py",)),
-    ("stance dynamics / model", ("lcw/stance_dynamics.py", "lcw/model.py", "lcw/impact.py")),
-    ("simulator (SciPy or compiled integrator)", ("lcw/hybrid.py", "lcw/fast_hybrid.py", "scipy/integrate")),
+    ("prediction (RK4 + sensitivities)", ("lcw/planning/prediction/", "lcw/planning/horizon.py", "lcw/kernels/")),
+    ("reference family", ("lcw/planning/reference.py",)),
+    ("QP (ProxSuite + rows)", ("lcw/rhc/qp.py", "lcw/rhc/terms.py", "lcw/rhc/problem.py", "proxsuite")),
+    ("RHC decision logic", ("lcw/rhc/", "lcw/gait/")),
+    ("tracking (IO linearization)", ("lcw/planning/tracking.py",)),
+    ("stance dynamics / model", ("lcw/model/",)),
+    ("simulator (SciPy or compiled integrator)", ("lcw/sim/", "scipy/integrate")),
     ("NumPy", ("numpy",)),
 )
 
 
 def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
     q, dq = from_section(spec.z_guess + np.array([0.0, offset, 0.0, 0.0, rate]))
-    ctrl = spec.builder(walker)
+    ctrl = spec.build(walker)
     prof = cProfile.Profile()
     prof.enable()
     simulate(walker, ctrl, q, dq, steps)
@@ -368,28 +299,22 @@ def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_controller_arguments(ap)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--steps", type=positive_int, default=30)
-    ap.add_argument("--decisions", type=positive_int, default=10, help="RHC N_c (default 10)")
-    ap.add_argument("--controller", choices=tuple(BASES), default="rhc", help="RHC variant (default rhc)")
-    ap.add_argument(
-        "--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP"
-    )
+    ap.add_argument("--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP")
     ap.add_argument("--profile-steps", type=positive_int, default=3)
     ap.add_argument(
-        "--torso-offset",
-        type=number(float, -0.5, 0.5),
-        default=0.005,
-        help="RHC walk: start torso angle offset (rad)",
+        "--torso-offset", type=number(float, -0.5, 0.5), default=0.005, help="RHC walk: start torso angle offset (rad)"
     )
     ap.add_argument(
-        "--torso-rate",
-        type=number(float, -5.0, 5.0),
-        default=0.03,
-        help="RHC walk: start torso rate offset (rad/s)",
+        "--torso-rate", type=number(float, -5.0, 5.0), default=0.03, help="RHC walk: start torso rate offset (rad/s)"
     )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the process to core 0")
     args = ap.parse_args(argv)
+    walker = load_walker()
+    spec = controller_spec(ap, args, walker)
+    hzd = spec if spec.name == "hzd" else controller("hzd", walker)  # the baseline is always timed
     pinned = False if args.no_pin else pin_to_one_core(0)
     machine = machine_info()
     print(
@@ -399,7 +324,6 @@ def main(argv: list[str] | None = None) -> int:
         f"lcw {git_revision()}",
         flush=True,
     )
-    walker = load_walker()
     report: dict = {"machine": machine, "pinned_core0": pinned, "revision": git_revision()}
 
     print("model calls (us per call, best of 3 x 2000):", flush=True)
@@ -411,60 +335,65 @@ def main(argv: list[str] | None = None) -> int:
 
     preds = prediction_costs(walker)
     report["prediction_calls"] = preds
-    print(
-        "\none prediction psi+ with 4 sensitivities over a 0.8 s step:\n| backend | RK4 steps | us per call |"
-    )
+    print("\none prediction psi+ with 4 sensitivities over a 0.8 s step:\n| backend | RK4 steps | us per call |")
     print("|---|---|---|")
     for r in preds:
         print(f"| {r['backend']} | {r['rk4_steps']} | {r['us_per_call']:.0f} |")
     print(f"  compiled / Pinocchio: {preds[1]['us_per_call'] / preds[0]['us_per_call']:.0f}x faster")
 
+    summary: dict = {}
     print(f"\nHZD walk, {args.steps} steps ...", flush=True)
-    report["hzd_walk"] = hzd_walk(walker, args.steps)
+    report["hzd_walk"] = hzd_walk(walker, hzd, args.steps)
     print(f"  {report['hzd_walk']}")
-    report["hzd_walk_scipy"] = hzd_walk(walker, args.steps, "scipy")
+    report["hzd_walk_scipy"] = hzd_walk(walker, hzd, args.steps, "scipy")
     print(f"  {report['hzd_walk_scipy']}")
+    summary["hzd_realtime_factor"] = report["hzd_walk"]["realtime_factor"]
+    summary["hzd_realtime_factor_scipy"] = report["hzd_walk_scipy"]["realtime_factor"]
+    if spec.name != "hzd":
+        summary.update(rhc_benchmarks(walker, spec, args, report))
+    report.update(summary)
+    print("\n| metric | value | goal |\n|---|---|---|")
+    if "realtime_factor" in summary:
+        print(f"| realtime factor, {spec.name}, {args.steps} steps | {summary['realtime_factor']:.2f} | >= 50 |")
+        print(f"| decision time median | {1e3 * summary['decision_time_median_s']:.2f} ms | <= 1 ms |")
+        print(f"| decision time p95 | {1e3 * summary['decision_time_p95_s']:.2f} ms | |")
+        print(f"| nonlinear (SLSQP) / QP time | {summary['nonlinear_vs_qp_time_ratio']:.1f} | >= 10 |")
+    if "hzd_realtime_factor" in summary:
+        print(f"| realtime factor, HZD | {summary['hzd_realtime_factor']:.2f} | |")
+        print(f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |")
+    print(f"(CPU: {machine['cpu']})")
+    if args.json:
+        write_json(args.json, report)
+        print(f"wrote {args.json}")
+    return 0
 
-    spec = controller_spec(args.controller, walker, decisions=args.decisions)
+
+def rhc_benchmarks(walker, spec, args, report: dict) -> dict:
+    """The RHC's walk, its decisions against SLSQP, and its profile; returns the summary numbers."""
     report["controller"] = {"name": spec.name, "label": spec.label}
     print(
-        f"\n{spec.label} walk, {args.steps} steps, N_c = {args.decisions}, from the orbit with the torso off by "
+        f"\n{spec.label} walk, {args.steps} steps, from the orbit with the torso off by "
         f"({args.torso_offset} rad, {args.torso_rate} rad/s) ...",
         flush=True,
     )
-    walk, _res, cap = rhc_walk(walker, spec, args.steps, args.torso_offset, args.torso_rate)
+    walk, _res, ctrl, captured = rhc_walk(walker, spec, args.steps, args.torso_offset, args.torso_rate)
     report["rhc_walk"] = walk
     print(f"  {walk}")
 
     print(f"\nnonlinear (SLSQP) vs QP on {args.nonlinear_states} decision states ...", flush=True)
-    ctrl = cap.inner
     decisions = ctrl.decisions
-    idx = np.linspace(0, min(len(decisions), len(cap.states)) - 1, args.nonlinear_states).round().astype(int)
+    idx = np.linspace(0, min(len(decisions), len(captured)) - 1, args.nonlinear_states).round().astype(int)
     rows = []
     for i in idx:
         d = decisions[i]
-        st = cap.states[i]
-        assert abs(st["t"] - d.t) < 1e-12, "decision records and captured states are out of step"
+        problem, P0 = captured[i]
+        if abs(problem.base.t0 - d.t) >= 1e-12:
+            raise RuntimeError("decision records and captured problems are out of step")
         target = max(d.predicted_error, 1e-12) * (1 + 1e-9)
-        row = {
-            "decision": int(i),
-            "first": st["first"],
-            "rhc_time_s": d.wall_time,
-            "rhc_error": d.predicted_error,
-        }
-        for key, grad, warm in (
-            ("slsqp_grad", True, False),
-            ("slsqp_fd", False, False),
-            ("slsqp_warm", True, True),
-        ):
-            r = nonlinear_decision(ctrl, st, target, grad, warm)
-            row.update(
-                {
-                    f"{key}_time_s": r["wall_time_s"],
-                    f"{key}_error": r["error"],
-                    f"{key}_reached": r["reached"],
-                }
-            )
+        row = {"decision": int(i), "first": problem.first, "rhc_time_s": d.wall_time, "rhc_error": d.predicted_error}
+        for key, grad, warm in (("slsqp_grad", True, False), ("slsqp_fd", False, False), ("slsqp_warm", True, True)):
+            r = nonlinear_decision(problem, P0, target, grad, warm)
+            row.update({f"{key}_time_s": r["wall_time_s"], f"{key}_error": r["error"], f"{key}_reached": r["reached"]})
         rows.append(row)
     rhc_t = np.array([r["rhc_time_s"] for r in rows])
     nl = {}
@@ -508,31 +437,12 @@ def main(argv: list[str] | None = None) -> int:
     for f in prof["top_functions"][:10]:
         print(f"    {f['tottime_s']:7.3f} s  {f['calls']:8d} calls  {f['function']}")
 
-    summary = {
+    return {
         "realtime_factor": walk["realtime_factor"],
         "decision_time_median_s": walk["decision_time_median_s"],
         "decision_time_p95_s": walk["decision_time_p95_s"],
         "nonlinear_vs_qp_time_ratio": report["nonlinear_vs_qp_time_ratio"],
-        "hzd_realtime_factor": report["hzd_walk"]["realtime_factor"],
-        "hzd_realtime_factor_scipy": report["hzd_walk_scipy"]["realtime_factor"],
     }
-    report.update(summary)
-    print("\n| metric | value | goal |\n|---|---|---|")
-    print(
-        f"| realtime factor, {spec.name} (N_c = {args.decisions}), {args.steps} steps | {walk['realtime_factor']:.2f} | >= 50 |"
-    )
-    print(f"| decision time median | {1e3 * walk['decision_time_median_s']:.2f} ms | <= 1 ms |")
-    print(f"| decision time p95 | {1e3 * walk['decision_time_p95_s']:.2f} ms | |")
-    print(f"| nonlinear (SLSQP) / QP time | {report['nonlinear_vs_qp_time_ratio']:.1f} | >= 10 |")
-    print(f"| realtime factor, HZD | {report['hzd_walk']['realtime_factor']:.2f} | |")
-    print(
-        f"| realtime factor, HZD, SciPy path (integrator scipy) | {report['hzd_walk_scipy']['realtime_factor']:.2f} | |"
-    )
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=1, default=float))
-        print(f"wrote {args.json}")
-    return 0
 
 
 if __name__ == "__main__":

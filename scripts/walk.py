@@ -1,7 +1,7 @@
 #!/usr/bin/env python
-"""Walk the three-link biped under the receding-horizon controller from a perturbed start.
+"""Walk the three-link biped under a controller (default: the receding-horizon controller) from a perturbed start.
 
-The walker starts at the designed post-impact state with the torso angle and rate perturbed, walks
+The walker starts at the orbit's post-impact state with the torso angle and rate perturbed and walks
 ``--steps`` steps; a table row is printed per step as it completes, then a summary. Unless ``--no-viz``
 the figures and the 3-D replay are written to ``--out`` (lcw.visualization). Exit status 1 if the walker
 falls (or slips, or a step is otherwise not physical), 2 for bad options or impossible gait parameters.
@@ -9,108 +9,60 @@ falls (or slips, or a step is otherwise not physical), 2 for bad options or impo
 Example::
 
     python scripts/walk.py --steps 20 --torso-offset 0.03 --torso-rate 0.2 --json out/walk.json
+    python scripts/walk.py --controller rhc-p --set step_end.weight=0.5
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
+import time
 from pathlib import Path
 
-from lcw.cli import number
+from lcw.experiments.cli import (
+    Progress,
+    add_controller_arguments,
+    controller_spec,
+    number,
+    writable,
+    write_json,
+)
 
 
-def _writable(directory: Path) -> bool:
-    """True if ``directory`` exists or can be created, and a file can be written in it."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        probe = directory / ".lcw-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError:
-        return False
-    return True
-
-
-class Progress:
-    """A one-line progress bar on stderr (only on a terminal: logs get the per-step table)."""
-
-    def __init__(self, total: int) -> None:
-        import time
-
-        self.total, self.t0, self.clock = total, time.perf_counter(), time.perf_counter
-        self.enabled = sys.stderr.isatty()
-
-    def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        elapsed = self.clock() - self.t0
-        eta = elapsed / done * (self.total - done) if done else float("nan")
-        bar = "#" * int(30 * done / self.total)
-        sys.stderr.write(f"\r[{bar:<30}] step {done}/{self.total}, {elapsed:5.1f} s, ETA {eta:5.1f} s ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\r" + " " * 80 + "\r")
-            sys.stderr.flush()
-
-
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    from lcw.walking import CONTROLLERS
-
+def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
     p = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     p.add_argument("--steps", type=number(int, 1, 10000), default=20, help="number of steps")
+    p.add_argument("--torso-offset", type=number(float, -0.5, 0.5), default=0.03, help="torso angle offset (rad)")
+    p.add_argument("--torso-rate", type=number(float, -5.0, 5.0), default=0.2, help="torso rate offset (rad/s)")
     p.add_argument(
-        "--torso-offset", type=number(float, -0.5, 0.5), default=0.03, help="torso angle offset (rad)"
+        "--step-angle", type=number(float, 0.0, math.pi / 4, low_open=True), default=math.pi / 8,
+        help="RHC gait: half inter-leg angle at impact alpha (rad)",
+    )  # fmt: skip
+    p.add_argument(
+        "--step-time", type=number(float, 0.0, 3.0, low_open=True), default=0.8, help="RHC gait: step duration t_f (s)"
     )
     p.add_argument(
-        "--torso-rate", type=number(float, -5.0, 5.0), default=0.2, help="torso rate offset (rad/s)"
-    )
-    p.add_argument(
-        "--step-angle",
-        type=number(float, 0.0, math.pi / 4, low_open=True),
-        default=math.pi / 8,
-        help="half inter-leg angle at impact alpha (rad)",
-    )
-    p.add_argument(
-        "--step-time", type=number(float, 0.0, 3.0, low_open=True), default=0.8, help="step duration t_f (s)"
-    )
-    p.add_argument(
-        "--final-velocities",
-        type=number(float),
-        nargs=2,
-        default=(1.4, -0.98),
-        metavar=("DQ1F", "DQ2F"),
-        help="leg angular velocities just before impact (rad/s); DQ1F + DQ2F > 0",
-    )
-    p.add_argument(
-        "--decisions", type=number(int, 1, 1000), default=10, help="decision instants per step N_c"
-    )
-    p.add_argument("--controller", choices=sorted(CONTROLLERS), default="rhc", help="controller")
+        "--final-velocities", type=number(float), nargs=2, default=(1.4, -0.98), metavar=("DQ1F", "DQ2F"),
+        help="RHC gait: leg angular velocities just before impact (rad/s); DQ1F + DQ2F > 0",
+    )  # fmt: skip
+    add_controller_arguments(p)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
-    p.add_argument(
-        "--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay"
-    )
+    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay")
     p.add_argument("--no-viz", action="store_true", help="do not write figures / replay")
     p.add_argument("--live", action="store_true", help="serve the replay live in meshcat")
     args = p.parse_args(argv)
-    for what, path in (
-        ("--out", None if args.no_viz else args.out),
-        ("--json", args.json and args.json.parent),
-    ):
-        if path is not None and not _writable(path):
+    for what, path in (("--out", None if args.no_viz else args.out), ("--json", args.json and args.json.parent)):
+        if path is not None and not writable(path):
             p.error(f"{what}: cannot write to the directory {path}")
     if args.final_velocities[0] + args.final_velocities[1] <= 0:
         p.error(
             f"--final-velocities: the swing foot must come down at impact, DQ1F + DQ2F = "
             f"{args.final_velocities[0] + args.final_velocities[1]:.3g} rad/s must be > 0"
         )
-    return args
+    return p, args
 
 
 HEADER = (
@@ -129,55 +81,36 @@ def format_row(row) -> str:  # noqa: ANN001
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+    parser, args = parse_args(argv)
     from lcw.errors import LcwError
+    from lcw.experiments import WalkOptions, run_walk
     from lcw.gait import GaitParameters
-    from lcw.walking import WalkOptions, run_walk
-
-    try:
-        options = WalkOptions(
-            steps=args.steps,
-            torso_offset=args.torso_offset,
-            torso_rate=args.torso_rate,
-            decisions=args.decisions,
-            controller=args.controller,
-        )
-        gait_params = GaitParameters(
-            step_angle=args.step_angle,
-            step_time=args.step_time,
-            final_velocities=tuple(args.final_velocities),
-        )
-    except LcwError as exc:
-        print(f"walk.py: error: {exc}", file=sys.stderr)
-        return 2
-    print(
-        f"lcw walk: {args.controller}, alpha = {args.step_angle:.4f} rad, t_f = {args.step_time} s, "
-        f"N_c = {args.decisions}, torso perturbation ({args.torso_offset:+.4f} rad, {args.torso_rate:+.4f} rad/s)",
-        flush=True,
-    )
-    import time
-
-    from lcw.gait import design_gait
     from lcw.model import load_walker
 
+    try:
+        options = WalkOptions(steps=args.steps, torso_offset=args.torso_offset, torso_rate=args.torso_rate)
+        gait_params = GaitParameters(
+            step_angle=args.step_angle, step_time=args.step_time, final_velocities=tuple(args.final_velocities)
+        )
+    except LcwError as exc:
+        parser.error(str(exc))
+    print(
+        f"lcw walk: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, {args.torso_rate:+.4f} rad/s)",
+        flush=True,
+    )
     walker = load_walker()
     t0 = time.perf_counter()
-    try:
-        gait = design_gait(walker, gait_params)
-    except LcwError as exc:
-        print(f"walk.py: error: {exc}", file=sys.stderr)
-        return 2
-    print(gait.summary())
-    if args.controller != "rhc":
-        print(
-            f"note: the {args.controller} controller walks on its own periodic orbit (the gait above and "
-            "--step-angle/--step-time/--final-velocities/--decisions do not apply to it)"
-        )
+    rhc = args.controller != "hzd"
+    if not rhc and (args.step_angle, args.step_time, tuple(args.final_velocities)) != (math.pi / 8, 0.8, (1.4, -0.98)):
+        print("note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
+              "not apply to it")  # fmt: skip
+    spec = controller_spec(parser, args, walker, **({"gait_params": gait_params} if rhc else {}))
+    print(spec.label)
+    if spec.gait is not None:
+        print(spec.gait.summary())
     print(f"  (designed in {time.perf_counter() - t0:.1f} s)")
     initial = max(abs(args.torso_offset), abs(args.torso_rate))
-    print(
-        f"initial torso error {initial:.2e} (the larger of |offset| in rad and |rate| in rad/s)", flush=True
-    )
+    print(f"initial torso error {initial:.2e} (the larger of |offset| in rad and |rate| in rad/s)", flush=True)
     print(HEADER, flush=True)
     progress = Progress(args.steps)
 
@@ -187,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         progress.update(row.record.index + 1)
 
     try:
-        report = run_walk(options, walker=walker, gait=gait, on_step=on_step)
+        report = run_walk(spec, walker, options, on_step=on_step)
     except LcwError as exc:
         print(f"walk.py: error: {exc}", file=sys.stderr)
         return 2
@@ -196,17 +129,13 @@ def main(argv: list[str] | None = None) -> int:
     print(report.summary())
     written = []
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report.to_json(), indent=1))
+        write_json(args.json, report.to_json())
         written.append(str(args.json))
     if not args.no_viz:
-        try:
-            from lcw.visualization import render_run
-        except ImportError as exc:
-            print(f"note: no figures (lcw.visualization is not available: {exc})")
-        else:
-            paths = render_run(report, args.out, live=args.live)
-            written += [str(p) for p in paths.values()]
+        from lcw.visualization import render_run
+
+        paths = render_run(report, args.out, live=args.live)
+        written += [str(p) for p in paths.values()]
     if written:
         print("files: " + ", ".join(written))
     return 0 if report.result.ok else 1

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import lcw
-from lcw.closed_form import ClosedFormWalker
+from lcw.model.closed_form import ClosedFormWalker
 
 
 @pytest.fixture(scope="session")
@@ -30,3 +30,25 @@ def default_gait(walker: lcw.Walker):
     from lcw.gait import design_gait
 
     return design_gait(walker)
+
+
+@pytest.fixture(scope="session")
+def hzd_spec(walker):
+    """The HZD baseline of the registry on the packaged walker."""
+    from lcw.experiments.registry import controller
+
+    return controller("hzd", walker)
+
+
+@pytest.fixture(scope="session")
+def hzd_orbit(walker, hzd_spec):
+    """The HZD's periodic orbit (Newton on the step map, default options: the compiled path)."""
+    return hzd_spec.orbit(walker)
+
+
+@pytest.fixture(scope="session")
+def rhc_spec(walker, default_gait):
+    """The default RHC of the registry on the default gait."""
+    from lcw.experiments.registry import controller
+
+    return controller("rhc", walker, gait=default_gait)

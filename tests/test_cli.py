@@ -1,16 +1,19 @@
-"""lcw.cli: range-checked argparse types, and the scripts rejecting bad options without a traceback."""
+"""lcw.experiments.cli: range-checked argparse types, the shared controller options, and the scripts
+rejecting bad options without a traceback."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from lcw import profiles
-from lcw.cli import number, positive_float, positive_int
+from lcw.experiments.cli import add_controller_arguments, number, positive_float, positive_int, write_json
+from lcw.experiments.registry import CONTROLLERS
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
@@ -33,6 +36,27 @@ def test_number_ranges():
             parse(text)
 
 
+def test_every_script_takes_every_controller_name():
+    """One registry: --controller accepts the HZD and every RHC profile, with --decisions and --set."""
+    for multiple in (False, True):
+        p = argparse.ArgumentParser()
+        add_controller_arguments(p, multiple=multiple)
+        for name in CONTROLLERS:
+            args = p.parse_args(["--controller", name, "--set", "a.b=1", "--set", "c=2"])
+            assert args.controller == ([name] if multiple else name)
+            assert args.overrides == ["a.b=1", "c=2"]
+    assert {"hzd", "rhc", "rhc2", "rhc-p", "rhc-n", "rhc2-s"} <= set(CONTROLLERS)
+    for script in ("walk.py", "analyze.py", "disturb.py", "basin.py", "bench.py"):
+        text = (SCRIPTS / script).read_text()
+        assert "add_controller_arguments" in text and "sys.path" not in text, script
+
+
+def test_json_never_holds_nan(tmp_path):
+    out = tmp_path / "r.json"
+    write_json(out, {"a": math.nan, "b": [1.0, math.inf], "c": {"d": 2}})
+    assert json.loads(out.read_text()) == {"a": None, "b": [1.0, None], "c": {"d": 2}}
+
+
 @pytest.mark.parametrize(
     ("script", "argv", "message"),
     [
@@ -41,8 +65,11 @@ def test_number_ranges():
         ("bench.py", ["--steps", "-2"], "--steps: -2 must be >= 1"),
         ("basin.py", ["--offsets", "0", "--rates", "9"], "--rates: 9.0 must be <= 5.0"),
         ("disturb.py", ["--controller", "rhc3"], "invalid choice"),
-        ("disturb.py", ["--estimate-gain", "2"], "--estimate-gain: 2.0 must be <= 1.0"),
-        ("disturb.py", ["--disturbance-rate=-inf"], "--disturbance-rate: '-inf' must be finite or inf"),
+        ("walk.py", ["--controller", "rhc-n", "--set", "state.gain=0,2"], "PredictedState.gain"),
+        ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "disturbance is None"),
+        ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
+        ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),
+        ("analyze.py", ["--controller", "hzd", "--set", "approach=2"], "approach"),
         (
             "disturb.py",
             ["--controller", "rhc", "--scenario", "push", "--push-time", "5"],
@@ -52,17 +79,7 @@ def test_number_ranges():
 )
 def test_scripts_reject_bad_options(script, argv, message):
     proc = subprocess.run(
-        [sys.executable, str(SCRIPTS / script), *argv], capture_output=True, text=True, timeout=120
+        [sys.executable, str(SCRIPTS / script), *argv], capture_output=True, text=True, timeout=300
     )
-    assert proc.returncode == 2
+    assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr
-
-
-def test_script_controller_names_cover_the_rhc_variants():
-    sys.path.insert(0, str(SCRIPTS))
-    try:
-        import _common
-    finally:
-        sys.path.remove(str(SCRIPTS))
-    assert set(_common.CONTROLLERS) == {"hzd", "rhc", "rhc2"}
-    assert set(_common.ALL_CONTROLLERS) == {"hzd", "rhc", "rhc2", *profiles.PROFILES}

@@ -10,6 +10,7 @@ import pytest
 from lcw import simulate
 from lcw.errors import GaitError
 from lcw.gait import GaitParameters, base_reference_controller, design_gait, simulate_cycle
+from lcw.model import PhysicalLimits
 
 
 def test_designed_orbit_is_periodic_in_the_full_simulation(walker, default_gait):
@@ -38,10 +39,10 @@ def test_designed_orbit_is_physical(default_gait):
     g = default_gait
     p = g.params
     assert g.min_normal_force > 0
-    assert g.max_friction_ratio <= p.mu
-    assert g.impulse[1] > 0 and g.impulse_friction_ratio <= p.mu
+    assert g.max_friction_ratio <= p.limits.mu
+    assert g.impulse[1] > 0 and g.impulse_friction_ratio <= p.limits.mu
     assert g.trailing_foot_speed > 0
-    assert g.peak_torque <= p.u_max
+    assert g.peak_torque <= p.limits.u_max
     assert 0.0 < g.torso_post[0] < math.pi / 2  # torso leaning forward
     assert "S1^f" in g.summary()
 
@@ -84,4 +85,4 @@ def test_gait_without_periodic_orbit_raises_with_numbers(walker):
 
 def test_orbit_beyond_the_torque_bound_is_rejected(walker):
     with pytest.raises(GaitError, match="peak torque"):
-        design_gait(walker, GaitParameters(u_max=30.0), verify=False)
+        design_gait(walker, GaitParameters(limits=PhysicalLimits(u_max=30.0)), verify=False)

@@ -1,4 +1,4 @@
-"""The two-step horizon (lcw.horizon): chain rule through the first impact against finite differences."""
+"""The two-step horizon (lcw.planning.horizon): chain rule through the first impact against finite differences."""
 
 from __future__ import annotations
 
@@ -6,17 +6,18 @@ import numpy as np
 import pytest
 
 from lcw import simulate
-from lcw.horizon import HorizonPredictor
-from lcw.prediction import Predictor
-from lcw.reference import ReferenceFamily
-from lcw.rhc import RHCController, RHCSettings
+from lcw.planning.horizon import HorizonPredictor
+from lcw.planning.prediction import PredictorSettings, make_predictor
+from lcw.planning.reference import ReferenceFamily
+from lcw.rhc import FreeStepEnd, RHCController, RHCSettings, TwoStepHorizon
 
 
 @pytest.fixture(scope="module")
 def setup(walker, default_gait):
     g = default_gait
     family = ReferenceFamily(bump_joints=(0, 1), end_parameters=True)
-    hp = HorizonPredictor(Predictor(walker), family, 2, g.z2_final, g.dz2_final, g.step_time)
+    predictor = make_predictor(walker, PredictorSettings(max_step=0.005))
+    hp = HorizonPredictor(predictor, family, 2, g.z2_final, g.dz2_final, g.step_time)
     base = family.build(0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final)
     return g, hp, base
 
@@ -62,7 +63,7 @@ def test_the_second_step_starts_where_the_first_impact_puts_the_walker(setup):
     np.testing.assert_allclose(two.dq_minus[:2], g.dz2_final, atol=1e-10)
 
 
-def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup):
+def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup, walker):
     """Each step of a 2-step horizon under delta (N m) is the one-step prediction under delta from where
     the horizon says the step starts, and at every sample of both steps the planned motion has
     ``M ddq + N + G = S u + (0, 0, delta)`` (the model's inverse dynamics): u = rows 0-1 and
@@ -80,7 +81,6 @@ def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup):
                        include_start=True, disturbance=delta)  # fmt: skip
     np.testing.assert_allclose(two.torso_plus, again.torso_plus, atol=1e-12)
     assert np.all(np.abs(plan.torso_plus - free.torso_plus) > 1e-3)  # both impacts move
-    walker = pr.walker
     for st in plan.steps:
         for q, dq, ddq, u in zip(st.sample_q, st.sample_dq, st.sample_ddq, st.sample_u, strict=True):
             tau = walker.inverse_dynamics(q, dq, ddq)  # M ddq + N + G (N m)
@@ -90,7 +90,7 @@ def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup):
 
 def test_two_step_controller_stays_on_the_orbit(walker, default_gait):
     g = default_gait
-    settings = RHCSettings(family=ReferenceFamily(bump_joints=(0, 1), end_parameters=True), horizon=2)
+    settings = RHCSettings(horizon=TwoStepHorizon(), step_end=FreeStepEnd())
     ctl = RHCController(walker, g, settings)
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 2)
     assert res.ok, res.message

@@ -10,14 +10,14 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import lcw
+from lcw.analysis.poincare import from_section, run_from_section, to_section
+from lcw.baselines.hzd import HZDGains, bhat_bernstein, build_hzd
 from lcw.errors import ControllerError
-from lcw.hzd import HZDGains, bhat_bernstein, build_hzd, find_hzd_orbit
-from lcw.poincare import from_section, run_from_section, to_section
 
 
 @pytest.fixture(scope="module")
-def orbit(walker):
-    return find_hzd_orbit(walker, HZDGains())
+def orbit(hzd_orbit):
+    return hzd_orbit
 
 
 def test_bhat_bernstein_settles_a_double_integrator_in_finite_time():
@@ -46,15 +46,15 @@ def test_offset_derivatives_by_finite_differences(walker):
     th = c.gains.step_angle
     h = 1e-6
     for q1 in np.linspace(-th, th, 9):
-        o, do, ddo = c.offset(q1)
-        assert do == pytest.approx((c.offset(q1 + h)[0] - c.offset(q1 - h)[0]) / (2 * h), abs=1e-8)
-        assert ddo == pytest.approx((c.offset(q1 + h)[1] - c.offset(q1 - h)[1]) / (2 * h), abs=1e-6)
+        o, do, ddo = c.law(0.0).offset(q1)
+        assert do == pytest.approx((c.law(0.0).offset(q1 + h)[0] - c.law(0.0).offset(q1 - h)[0]) / (2 * h), abs=1e-8)
+        assert ddo == pytest.approx((c.law(0.0).offset(q1 + h)[1] - c.law(0.0).offset(q1 - h)[1]) / (2 * h), abs=1e-6)
     # o vanishes at both ends, o' at the start; d(q1 + q2)/dq1 on y2 = 0 is k at the impact
-    assert c.offset(-th)[0] == pytest.approx(0.0, abs=1e-15) and c.offset(-th)[1] == pytest.approx(
+    assert c.law(0.0).offset(-th)[0] == pytest.approx(0.0, abs=1e-15) and c.law(0.0).offset(-th)[1] == pytest.approx(
         0.0, abs=1e-15
     )
-    assert c.offset(th)[0] == pytest.approx(0.0, abs=1e-15)
-    assert c.offset(th)[1] == pytest.approx(c.gains.approach)
+    assert c.law(0.0).offset(th)[0] == pytest.approx(0.0, abs=1e-15)
+    assert c.law(0.0).offset(th)[1] == pytest.approx(c.gains.approach)
 
 
 def test_input_output_linearization_gives_the_double_integrator(walker, rng):
@@ -67,11 +67,11 @@ def test_input_output_linearization_gives_the_double_integrator(walker, rng):
         dq = rng.uniform(-2.0, 2.0, 3)
         u = c.torque(0.0, q, dq)
         ddq = walker.forward_dynamics(q, dq, u)
-        y, dy = c.outputs(q, dq)
+        y, dy = c.law(0.0).outputs(q, dq)
         v = np.array([bhat_bernstein(y[i], dy[i], g.alpha, g.epsilon) for i in range(2)])
         h = 1e-6
-        dy_p = c.outputs(q + h * dq + 0.5 * h**2 * ddq, dq + h * ddq)[1]
-        dy_m = c.outputs(q - h * dq + 0.5 * h**2 * ddq, dq - h * ddq)[1]
+        dy_p = c.law(0.0).outputs(q + h * dq + 0.5 * h**2 * ddq, dq + h * ddq)[1]
+        dy_m = c.law(0.0).outputs(q - h * dq + 0.5 * h**2 * ddq, dq - h * ddq)[1]
         np.testing.assert_allclose((dy_p - dy_m) / (2 * h), v, rtol=1e-5, atol=1e-4)
 
 
@@ -90,7 +90,7 @@ def test_outputs_reach_zero_in_finite_time_on_the_walker(walker):
         rhs, (0.0, 1.0), np.concatenate([q0, dq0]), t_eval=t, rtol=1e-11, atol=1e-12, method="DOP853"
     )
     assert sol.success
-    ys = np.array([np.concatenate(c.outputs(x[:3], x[3:])) for x in sol.y.T])
+    ys = np.array([np.concatenate(c.law(0.0).outputs(x[:3], x[3:])) for x in sol.y.T])
     err = np.abs(ys).max(axis=1)
     assert err[0] >= 0.05
 

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import lcw
-from lcw.impact import RELABEL, constrained_impact, relabel
+from lcw.model.impact import RELABEL, constrained_impact, relabel
 
 
 def _masses_and_velocities(p: lcw.WalkerParameters, q: np.ndarray, dqe: np.ndarray):

@@ -1,4 +1,5 @@
-"""lcw.poincare: the step-to-step map, its fixed point, multipliers and basin scan."""
+"""lcw.analysis.poincare and lcw.analysis.basin: the step-to-step map, its fixed point, multipliers and the
+basin scan."""
 
 from __future__ import annotations
 
@@ -9,19 +10,12 @@ import numpy as np
 import pytest
 
 import lcw
-from lcw.hzd import HZDGains, build_hzd, find_hzd_orbit
-from lcw.poincare import (
-    BasinResult,
-    StepMap,
-    StepMapError,
-    basin_scan,
-    find_fixed_point,
-    from_section,
-    jacobian,
-    multipliers,
-    plot_basin,
-    to_section,
-)
+from lcw.analysis.basin import BasinCell, BasinResult, basin_scan
+from lcw.analysis.poincare import StepMap, find_fixed_point, jacobian, multipliers
+from lcw.analysis.section import from_section, to_section
+from lcw.baselines.hzd import build_hzd
+from lcw.errors import StepMapError
+from lcw.visualization import plot_basin
 
 
 class AffineMap:
@@ -46,9 +40,6 @@ class AffineMap:
         return self.step(z)[0]
 
 
-@pytest.fixture(scope="module")
-def hzd_orbit(walker):
-    return find_hzd_orbit(walker, HZDGains())
 
 
 def test_section_coordinates_round_trip(rng):
@@ -151,17 +142,11 @@ def test_largest_box_is_the_largest_all_converged_centred_box():
     ok = np.zeros((5, 5), dtype=bool)
     ok[1:4, 0:5] = True  # |offset| <= 0.1 for every rate
     ok[0, 2] = ok[4, 2] = True  # and |offset| <= 0.2 at zero rate
-    b = BasinResult(
-        offsets,
-        rates,
-        ok,
-        np.zeros((5, 5), int),
-        np.zeros((5, 5)),
-        np.zeros((5, 5)),
-        np.full((5, 5), "walking", dtype=object),
-        5,
-        1e-3,
-    )
-    assert b.largest_box() == pytest.approx((0.1, 1.0))
+    def result(ok):
+        cells = [[BasinCell(o, r, "walking", (0.0,), 0 if ok[i, j] else -1, 0.0) for j, r in enumerate(rates)]
+                 for i, o in enumerate(offsets)]  # fmt: skip
+        return BasinResult(offsets, rates, cells, 5, 1e-3)
+
+    assert result(ok).largest_box() == pytest.approx((0.1, 1.0))
     ok[2, 2] = False
-    assert b.largest_box() == (0.0, 0.0)
+    assert result(ok).largest_box() == (0.0, 0.0)

@@ -1,5 +1,7 @@
-"""psi, psi+ (eqs. 17-19): the prediction equals a closed-loop simulation under ideal tracking, and its
-forward-sensitivity Jacobian equals finite differences."""
+"""psi, psi+ (eqs. 17-19), one conformance suite run against both backends (lcw.planning.prediction): the
+prediction equals a closed-loop simulation under ideal tracking, RK4 converges at fourth order, the
+forward-sensitivity Jacobian equals finite differences, the disturbance is an external torque on the torso,
+a hopeless torso falls; and the two backends agree field by field."""
 
 from __future__ import annotations
 
@@ -10,9 +12,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from lcw import FunctionController, SimulationOptions, simulate
-from lcw.prediction import Predictor, PredictorSettings
-from lcw.reference import ReferenceFamily
-from lcw.tracking import Tracker
+from lcw.errors import ControllerError
+from lcw.planning.prediction import PredictorSettings, make_predictor
+from lcw.planning.reference import ReferenceFamily
+from lcw.planning.tracking import Tracker
 
 
 def _reference(gait, p, family=None):
@@ -22,12 +25,18 @@ def _reference(gait, p, family=None):
     )
 
 
+BACKENDS = ["compiled", "pinocchio"]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("p", [np.zeros(4), np.array([0.02, -0.03, 0.2, -0.1])])
-def test_prediction_equals_closed_loop_simulation_under_ideal_tracking(walker, default_gait, p):
+def test_prediction_equals_closed_loop_simulation_under_ideal_tracking(walker, default_gait, p, backend):
     g = default_gait
     ref = _reference(g, p)
     torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] - 0.05])
-    pred = Predictor(walker, PredictorSettings(max_step=0.005)).predict(ref, torso, sensitivity=False)
+    pred = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend)).predict(
+        ref, torso, sensitivity=False
+    )
     tracker = Tracker(walker)
     ctl = FunctionController(lambda t, q, dq: tracker.torque(q, dq, *ref.evaluate(t)))
     q0 = np.array([g.q_plus[0], g.q_plus[1], torso[0]])
@@ -47,14 +56,17 @@ def test_prediction_equals_closed_loop_simulation_under_ideal_tracking(walker, d
             np.testing.assert_allclose(traj.force[i], f, atol=1e-4)
 
 
-def test_rk4_converges_at_fourth_order(walker, default_gait):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rk4_converges_at_fourth_order(walker, default_gait, backend):
     g = default_gait
     ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
     torso = np.array([g.q_plus[2], g.dq_plus[2]])
-    fine = Predictor(walker, PredictorSettings(max_step=0.0005)).predict(ref, torso, sensitivity=False)
+    fine = make_predictor(walker, PredictorSettings(max_step=0.0005, backend=backend)).predict(
+        ref, torso, sensitivity=False
+    )
     errs, steps = [], []
     for h in (0.02, 0.01):
-        pr = Predictor(walker, PredictorSettings(max_step=h)).predict(ref, torso, sensitivity=False)
+        pr = make_predictor(walker, PredictorSettings(max_step=h, backend=backend)).predict(ref, torso, sensitivity=False)
         errs.append(np.max(np.abs(pr.torso_minus - fine.torso_minus)))
         steps.append(pr.rk4_steps)
     expected = (steps[1] / steps[0]) ** 4  # error ~ h^4
@@ -62,7 +74,7 @@ def test_rk4_converges_at_fourth_order(walker, default_gait):
 
 
 @pytest.mark.parametrize("delta", [0.0, -3.0])
-@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize(
     "family", [ReferenceFamily(), ReferenceFamily(bump_joints=(0,), end_parameters=True)]
 )
@@ -72,7 +84,7 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, ba
     p = rng.normal(0.0, 0.05, family.dimension)
     ref = _reference(g, p, family)
     torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] + 0.05])
-    pr = Predictor(walker, PredictorSettings(backend=backend))
+    pr = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
     with_delta = delta != 0.0
     pred = pr.predict(
         ref, torso, sensitivity=True, initial_sensitivity=True, include_start=True, disturbance=delta,
@@ -137,7 +149,7 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, ba
 def test_compiled_backend_equals_the_pinocchio_reference_implementation(
     walker, default_gait, family, first, delta, rng
 ):
-    """The Numba loop on point masses (lcw.compiled) and the Python loop on Pinocchio give the same
+    """The Numba loop on point masses (lcw.planning.prediction.compiled) and the Python loop on Pinocchio give the same
     prediction, field by field (delta != 0: with a disturbance torque (N m) and its direction)."""
     g = default_gait
     a0 = None if first else np.array([1.5, -2.0])  # rad/s^2: a later decision continues an acceleration
@@ -148,7 +160,7 @@ def test_compiled_backend_equals_the_pinocchio_reference_implementation(
     torso = np.array([g.q_plus[2] - 0.02, g.dq_plus[2] + 0.1])
     preds = {}
     for backend in ("compiled", "pinocchio"):
-        pr = Predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
+        pr = make_predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
         assert pr.backend == backend
         preds[backend] = pr.predict(
             ref, torso, initial_sensitivity=True, include_start=first, disturbance=delta,
@@ -171,13 +183,13 @@ def test_compiled_backend_equals_the_pinocchio_reference_implementation(
         )
 
 
-@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_the_disturbance_is_an_external_torque_on_the_torso(walker, default_gait, backend):
     """delta is a pure torque on the torso body: in the paper's absolute angles the generalized force
     (0, 0, delta), so ``a^T (M ddq + N + G) = delta`` (a = (1, 1, 1)). Independent integration (SciPy
     DOP853 on the model's M and N + G): the legs exactly on the reference, the hip torques u and ddq3
     solved from ``M ddq + N + G = S u + (0, 0, delta)``. The prediction's torso, its hip torques at the
-    samples and :meth:`Predictor.torso_at` mid-step must equal it."""
+    samples and :meth:`TorsoPredictor.torso_at` mid-step must equal it."""
     g = default_gait
     ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
     torso = np.array([g.q_plus[2], g.dq_plus[2]])
@@ -196,7 +208,7 @@ def test_the_disturbance_is_an_external_torque_on_the_torso(walker, default_gait
         atol=1e-12, dense_output=True,
     )  # fmt: skip
     assert sol.success
-    pr = Predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
+    pr = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
     pred = pr.predict(ref, torso, sensitivity=False, disturbance=delta)
     np.testing.assert_allclose(pred.torso_minus, sol.y[:, -1], atol=1e-6)  # rad, rad/s
     free = pr.predict(ref, torso, sensitivity=False)
@@ -217,17 +229,17 @@ def test_the_disturbance_is_an_external_torque_on_the_torso(walker, default_gait
     np.testing.assert_allclose(x_end, sol.y[:, -1], atol=1e-6)
 
 
-@pytest.mark.parametrize("backend", ["compiled", "pinocchio"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_a_hopeless_torso_is_predicted_to_fall(walker, default_gait, backend):
     g = default_gait
-    pr = Predictor(walker, PredictorSettings(backend=backend))
+    pr = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
     pred = pr.predict(_reference(g, np.zeros(4)), np.array([g.q_plus[2], g.dq_plus[2] + 5.0]))
     assert pred.fell
     assert pred.impact is None
 
 
 def test_settings_are_validated():
-    with pytest.raises(ValueError, match="max_step"):
+    with pytest.raises(ControllerError, match="max_step"):
         PredictorSettings(max_step=0.0)
-    with pytest.raises(ValueError, match="samples"):
+    with pytest.raises(ControllerError, match="samples"):
         PredictorSettings(samples=0)

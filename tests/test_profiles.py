@@ -1,8 +1,10 @@
-"""lcw.profiles: the named RHC profiles are the settings their notes describe, and they keep the orbit."""
+"""lcw.experiments.profiles and the registry: the named RHC profiles are the settings their docs describe,
+overrides change exactly the field they name, and the profiles keep the designed orbit."""
 
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -10,61 +12,89 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lcw import profiles
+from lcw.analysis.section import to_section
 from lcw.errors import ControllerError
-from lcw.poincare import to_section
-from lcw.rhc import RHCSettings
+from lcw.experiments.profiles import PROFILES, profile, with_overrides
+from lcw.experiments.registry import CONTROLLERS, controller
+from lcw.rhc import (
+    DisturbanceObserver,
+    FreeStepEnd,
+    FullStateGuess,
+    OneStepHorizon,
+    PredictedState,
+    ReferenceLegs,
+    RHCSettings,
+    TwoStepHorizon,
+)
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 
 def test_the_bases():
-    assert profiles.profile("rhc") == (RHCSettings(), "RHC (N_c = 10)")
-    rhc2, label = profiles.profile("rhc2", decisions=8)
-    assert rhc2.horizon == 2 and rhc2.family.end_parameters and rhc2.decisions == 8
-    assert label == "RHC, 2-step horizon with free step end"
+    assert profile("rhc") == (RHCSettings(), "RHC (N_c = 10)")
+    rhc2, label = profile("rhc2", decisions=8)
+    assert isinstance(rhc2.horizon, TwoStepHorizon) and rhc2.step_end == FreeStepEnd() and rhc2.decisions == 8
+    assert label == "RHC, 2-step horizon with free step end (N_c = 8)"
+    assert set(CONTROLLERS) == {"hzd", *PROFILES}
 
 
-@pytest.mark.parametrize("name", sorted(profiles.PROFILES))
-def test_every_profile_is_its_base_with_options_on(name):
-    settings, label = profiles.profile(name)
-    kind = profiles.PROFILES[name]
-    base = profiles.base_settings(kind.base)
-    assert settings != base and label.startswith(profiles.BASES[kind.base].format(decisions=10) + ", ")
-    assert settings.horizon == base.horizon and settings.decisions == base.decisions
+def test_the_profiles_set_what_their_docs_say():
+    p = profile("rhc-p")[0]
+    assert p.step_end.weight == 0.3 and p.horizon == OneStepHorizon(look_ahead=p.horizon.look_ahead)
+    assert p.horizon.look_ahead.weight == 1.0 and isinstance(p.first_guess, FullStateGuess)
+    assert p.tracking.limits is None and profile("rhc-pl")[0].tracking.limits is not None
+    n = profile("rhc-n")[0]
+    assert n.state == PredictedState(gain=(0.0, 0.3)) and n.torque_change.midstep_weight == 1.0
+    assert n.torque_change.weight == 0.1 and n.tracking.frequency == 15.0
+    s = profile("rhc2-s")[0]
+    assert isinstance(s.horizon, TwoStepHorizon) and s.disturbance == DisturbanceObserver(shifted_start=True)
+    assert profile("rhc-at")[0].torso_mass.adapt_tracking and not profile("rhc-a")[0].torso_mass.adapt_tracking
+    r = profile("rhc-r")[0]
+    assert r.tracking.hold_end_velocity and r.trigger.interval == 0.01 and isinstance(r.state, ReferenceLegs)
+    assert r.tracking.limits is not None
 
 
-def test_the_profiles_set_what_their_notes_say():
-    p, label = profiles.profile("rhc-p")
-    assert p.family.end_parameters and p.end_weight == 0.3 and p.next_step_weight == 1.0
-    assert p.full_state_first_guess and p.tracking.limits is None
-    assert label == "RHC (N_c = 10), free step end (end weight 0.3, next-step weight 1)"
-    assert profiles.profile("rhc-pl")[0].tracking.limits is not None
-    n = profiles.profile("rhc-n", gain=0.5)[0]
-    assert n.state_estimate and n.estimate_gain == (0.0, 0.5) and n.midstep_torque_weight == 1.0
-    assert n.torque_weight == 0.1 and n.tracking.frequency == 15.0
-    s = profiles.profile("rhc2-s")[0]
-    assert s.horizon == 2 and s.disturbance_observer and s.best_first_start and not s.disturbance_median
-    assert profiles.profile("rhc-at")[0].adapt_tracking and not profiles.profile("rhc-a")[0].adapt_tracking
-    r = profiles.profile("rhc-r", parts=("hold",))[0]
-    assert r.hold_end_velocity and r.check_interval == 0.0 and not r.plan_from_reference
-    assert r.tracking.limits is None
+def test_overrides_change_the_named_field_only():
+    s = profile("rhc-o")[0]
+    t = with_overrides(s, ["disturbance.rate=inf", "disturbance.median=true", "bumps.trust=0.2,0.4", "decisions=12"])
+    assert t.disturbance.rate == math.inf and t.disturbance.median and t.bumps.trust == (0.2, 0.4)
+    assert t.decisions == 12 and t.disturbance.bound == s.disturbance.bound and t.weights == s.weights
+    assert with_overrides(profile("rhc-r")[0], ["trigger=none"]).trigger is None
+    assert with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight is None
 
 
 @pytest.mark.parametrize(
-    ("name", "options", "message"),
+    ("override", "message"),
     [
-        ("rhc-q", {}, "unknown RHC profile 'rhc-q'"),
-        ("rhc-p", {"gain": 1.0}, "profile 'rhc-p'.*gain"),
-        ("rhc", {"gain": 1.0}, "takes no options"),
-        ("rhc-n", {"gain": 2.0}, "estimate_gain out of range"),
-        ("rhc-r", {"parts": ("limits", "wings")}, "unknown robust parts"),
-        ("rhc-pl", {"limits": False}, "profile 'rhc-pl'"),
+        ("decisions", "not PATH=VALUE"),
+        ("wings=1", "no field 'wings'"),
+        ("disturbance.rate=1", "disturbance is None"),
+        ("disturbance=1", "a part cannot be given as text"),
+        ("decisions=0", "N_c must be an integer >= 1"),
+        ("decisions=none", "cannot be none"),
+        ("torque_change.weight=-1", "TorqueChange.weight out of range"),
+        ("limits.u_max=5", "torque_margin 10.0 N m must be below u_max = 5.0"),
+        ("weights=0,0", "not both 0"),
+        ("solver.tolerance=abc", "'abc' is not a valid float"),
     ],
 )
-def test_bad_profiles_are_refused(name, options, message):
+def test_bad_overrides_are_refused(override, message):
     with pytest.raises(ControllerError, match=message):
-        profiles.profile(name, **options)
+        with_overrides(RHCSettings(), [override])
+
+
+def test_unknown_names_are_refused(walker):
+    with pytest.raises(ControllerError, match="unknown RHC profile 'rhc-q'"):
+        profile("rhc-q")
+    with pytest.raises(ControllerError, match="unknown controller 'pid'"):
+        controller("pid", walker)
+
+
+@pytest.mark.parametrize("name", ["rhc-n", "rhc-p", "rhc2-s"])
+def test_every_profile_is_checked_when_built(walker, default_gait, name):
+    """Each profile builds a controller on the walker's designed gait."""
+    spec = controller(name, walker, gait=default_gait)
+    assert spec.build(walker).settings == PROFILES[name].settings
 
 
 def test_analyze_certifies_a_profile_on_the_designed_orbit(default_gait, tmp_path):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lcw.errors import ControllerError
-from lcw.qp import LeastSquaresQP
+from lcw.rhc.qp import LeastSquaresQP
 
 
 def _problem(rng, n=4, m=3, k=6, scale=True):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lcw.reference import BUMPS_FIRST, BUMPS_LATER, DEGREE, ReferenceFamily
+from lcw.planning.reference import BUMPS_FIRST, BUMPS_LATER, DEGREE, ReferenceFamily
 
 FAMILIES = [
     ReferenceFamily(bump_joints=(0,)),

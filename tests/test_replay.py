@@ -22,7 +22,7 @@ import pytest
 import umsgpack
 
 import lcw
-from lcw.visualization import replay
+from lcw.visualization import browser, geometry, replay
 
 STEPS = 3
 
@@ -57,7 +57,7 @@ def html(walker, run, tmp_path_factory):
 
 # ---------------------------------------------------------------------------------------------- geometry
 def test_geometry_has_two_matching_legs_and_a_body(walker):
-    geo = replay.walker_geometry(walker)
+    geo = geometry.walker_geometry(walker)
     assert {name for name, _, _ in geo.segments} == {"lower", "upper"}
     n_leg = sum(len(a) + len(b) for a, b in geo.leg_parts.values())
     n_body = sum(len(p) for p in geo.body_parts.values())
@@ -211,14 +211,14 @@ def _classify(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.skipif(
-    replay.find_chromium() is None, reason="headless Chromium not installed (apt-get install chromium)"
+    browser.find_chromium() is None, reason="headless Chromium not installed (apt-get install chromium)"
 )
 def test_browser_screenshot_shows_the_walker(html, run, tmp_path):
     from PIL import Image
 
     duration_ms = 1000.0 * (run.trajectory.t[-1] - run.trajectory.t[0])
     # Past the end of the animation: the viewer holds the last frame, the last impact (legs spread).
-    png = replay.screenshot(html, tmp_path / "shot.png", virtual_time_ms=int(duration_ms) + 3000)
+    png = browser.screenshot(html, tmp_path / "shot.png", virtual_time_ms=int(duration_ms) + 3000)
     with Image.open(png) as im:
         assert im.format == "PNG" and im.size == (1024, 768)
         img = np.asarray(im.convert("RGB"))
@@ -272,7 +272,7 @@ def _alive(pid: int) -> bool:
 
 def test_screenshot_retries_a_hung_chromium_and_kills_its_process_group(html, tmp_path):
     exe, count, pids = _fake_chromium(tmp_path, hang=1)
-    png = replay.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=3.0, attempts=2)
+    png = browser.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=3.0, attempts=2)
     assert png.read_bytes() == b"\x89PNG fake"
     assert count.read_text() == "2"
     (child,) = (int(p) for p in pids.read_text().split())
@@ -287,7 +287,7 @@ def test_screenshot_reports_every_hung_attempt(html, tmp_path):
     with pytest.raises(
         RuntimeError, match=r"2 attempt\(s\).*attempt 1: hung, killed after 1 s.*attempt 2: hung"
     ):
-        replay.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=1.0, attempts=2)
+        browser.screenshot(html, tmp_path / "shot.png", chromium=exe, timeout_s=1.0, attempts=2)
     assert count.read_text() == "2"
     assert not (tmp_path / "shot.png").exists()
 
@@ -295,14 +295,14 @@ def test_screenshot_reports_every_hung_attempt(html, tmp_path):
 @pytest.mark.parametrize("kwargs", [{"attempts": 0}, {"timeout_s": 0.0}])
 def test_screenshot_rejects_bad_arguments(html, tmp_path, kwargs):
     with pytest.raises(ValueError, match="attempts|timeout_s"):
-        replay.screenshot(html, tmp_path / "shot.png", chromium="unused", **kwargs)
+        browser.screenshot(html, tmp_path / "shot.png", chromium="unused", **kwargs)
 
 
 # ---------------------------------------------------------------------------------------------- live
 LIVE_SCRIPT = textwrap.dedent(
     """
     import numpy as np, lcw
-    from lcw.visualization import replay
+    from lcw.visualization import browser, replay
     w = lcw.load_walker()
     def u(t, q, dq):
         u2 = -40.0 * (q[1] + 0.45) - 10.0 * dq[1]

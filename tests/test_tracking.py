@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from lcw import FunctionController, SimulationOptions, simulate
-from lcw.errors import ControllerError
-from lcw.reference import ReferenceFamily
-from lcw.tracking import Tracker, TrackingGains
+from lcw.errors import ControllerError, ModelError
+from lcw.model import PhysicalLimits
+from lcw.planning.reference import ReferenceFamily
+from lcw.planning.tracking import Tracker, TrackingLimits, TrackingSettings
 
 
 def test_torque_produces_the_commanded_leg_acceleration(walker, rng):
-    tracker = Tracker(walker, TrackingGains(frequency=20.0, damping=0.8))
+    tracker = Tracker(walker, TrackingSettings(frequency=20.0, damping=0.8))
     for _ in range(10):
         q = rng.uniform(-0.5, 0.5, 3)
         dq = rng.uniform(-2, 2, 3)
@@ -41,16 +42,14 @@ def test_a_reference_from_the_present_state_is_tracked_exactly(walker, default_g
 
 def test_gains_are_validated():
     with pytest.raises(ControllerError, match="frequency"):
-        TrackingGains(frequency=0.0)
+        TrackingSettings(frequency=0.0)
     with pytest.raises(ControllerError, match="damping"):
-        TrackingGains(damping=-1.0)
+        TrackingSettings(damping=-1.0)
 
 
 # ---------------------------------------------------------------------- contact- and torque-aware feedback
-def _limited(walker, **kw):
-    from lcw.tracking import TrackingLimits
-
-    return Tracker(walker, TrackingGains(limits=TrackingLimits(**kw)))
+def _limited(walker, u_max=150.0, mu=0.8, **margins):
+    return Tracker(walker, TrackingSettings(limits=TrackingLimits(**margins)), PhysicalLimits(u_max, mu))
 
 
 def test_affine_stance_solution_matches_the_models_forward_dynamics_and_contact_force(walker, rng):
@@ -137,14 +136,14 @@ def test_limited_feedback_is_continuous_in_the_state(walker, default_gait, rng):
     assert np.max(jumps) < 5e3  # N m per rad/s: Lipschitz (a jump would be ~1e5-1e6 here)
 
 
-def test_limits_are_validated():
-    from lcw.tracking import TrackingLimits
-
+def test_limits_are_validated(walker):
     with pytest.raises(ControllerError, match="friction_margin"):
-        TrackingLimits(friction_margin=0.9)
-    with pytest.raises(ControllerError, match="u_max"):
-        TrackingLimits(u_max=0.0)
+        TrackingLimits(friction_margin=-0.1)
+    with pytest.raises(ControllerError, match="friction_margin 0.9 must be below mu = 0.8"):
+        Tracker(walker, TrackingSettings(limits=TrackingLimits(friction_margin=0.9)))
+    with pytest.raises(ModelError, match="u_max"):
+        PhysicalLimits(u_max=0.0)
     with pytest.raises(ControllerError, match="min_normal_force"):
         TrackingLimits(min_normal_force=-1.0)
     with pytest.raises(ControllerError, match="TrackingLimits"):
-        TrackingGains(limits=(150.0, 0.8))
+        TrackingSettings(limits=(150.0, 0.8))

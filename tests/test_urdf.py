@@ -8,7 +8,7 @@ import pytest
 
 import lcw
 from lcw.errors import ModelError
-from lcw.urdf import POINT_INERTIA, check_urdf, walker_urdf
+from lcw.model.urdf import POINT_INERTIA, check_urdf, walker_urdf
 
 GOOD = walker_urdf(lcw.PAPER)
 

@@ -1,5 +1,6 @@
-"""Looking at a walk: the MeshCat replay (:mod:`lcw.visualization.replay`) and the paper's figures
-(:mod:`lcw.visualization.figures`). :func:`render_run` writes them all for one run of ``scripts/walk.py``;
+"""Looking at a walk: the MeshCat replay (:mod:`lcw.visualization.replay`, screenshots by
+:mod:`lcw.visualization.browser`), the paper's figures (:mod:`lcw.visualization.figures`) and the analyses'
+(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of ``scripts/walk.py``;
 :func:`render` does the same from explicit arguments.
 """
 
@@ -12,8 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from lcw.hybrid import SimulationResult, Trajectory
+from lcw.analysis.section import torso_error
 from lcw.model import Walker
+from lcw.sim import SimulationResult, Trajectory
+from lcw.visualization.analysis_figures import plot_basin, push_bars, push_example
+from lcw.visualization.browser import find_chromium, screenshot
 from lcw.visualization.figures import (
     contact_history,
     convergence_history,
@@ -21,18 +25,15 @@ from lcw.visualization.figures import (
     phase_portrait,
     save_figure,
     torque_history,
-    torso_error,
     torso_errors_from_steps,
 )
+from lcw.visualization.geometry import walker_geometry
 from lcw.visualization.replay import (
     ReplayFrames,
     ReplayOptions,
-    find_chromium,
     replay_frames,
-    screenshot,
     serve_replay,
     swing_retraction,
-    walker_geometry,
     write_replay,
 )
 
@@ -112,7 +113,7 @@ def render(
 
 
 REQUIRED_REPORT_ATTRIBUTES = ("result", "walker", "u_max", "mu")
-"""What :func:`render_run` reads from a report (lcw.walking.WalkReport)."""
+"""What :func:`render_run` reads from a report (:class:`lcw.experiments.WalkReport`)."""
 OPTIONAL_REPORT_ATTRIBUTES = ("designed_cycle", "torso_target", "torso_errors", "tolerance")
 """What :func:`render_run` reads from a report if it is there."""
 
@@ -152,6 +153,9 @@ __all__ = [
     "find_chromium",
     "joint_trajectories",
     "phase_portrait",
+    "plot_basin",
+    "push_bars",
+    "push_example",
     "render",
     "render_run",
     "replay_frames",
@@ -160,7 +164,6 @@ __all__ = [
     "serve_replay",
     "swing_retraction",
     "torque_history",
-    "torso_error",
     "torso_errors_from_steps",
     "walker_geometry",
     "write_replay",

@@ -24,7 +24,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
-from lcw.hybrid import StepRecord, Trajectory
+from lcw.analysis.section import torso_error
+from lcw.sim import StepRecord, Trajectory
 
 FIGSIZE = (9.0, 5.6)
 """Figure size in inches; at :data:`DPI` this is 1080 x 672 pixels."""
@@ -299,12 +300,6 @@ def convergence_history(
     ax.set_xlim(-0.5 if initial_error is not None else 0.5, e.size + 0.5)
     ax.legend(loc="upper right", fontsize=9)
     return fig
-
-
-def torso_error(q: np.ndarray, dq: np.ndarray, torso_target: Sequence[float]) -> float:
-    """max(|q3 - q3^f| (rad), |dq3 - dq3^f| (rad/s)) of a state against the target (q3^f, dq3^f)."""
-    q3f, dq3f = (float(v) for v in torso_target)
-    return max(abs(float(q[2]) - q3f), abs(float(dq[2]) - dq3f))
 
 
 def torso_errors_from_steps(steps: Sequence[StepRecord], torso_target: Sequence[float]) -> np.ndarray:

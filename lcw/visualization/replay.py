@@ -28,11 +28,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
-import shutil
 import signal
-import subprocess
-import tempfile
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -46,18 +42,12 @@ import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 
-from lcw.errors import ModelError
-from lcw.hybrid import SimulationResult, StepRecord, Trajectory
 from lcw.model import Walker
-
-SWING_CHAIN_JOINTS = ("swing_hip", "swing_telescope")
-"""Joints of the full model whose bodies make up the model's swing leg."""
+from lcw.sim import SimulationResult, StepRecord, Trajectory
+from lcw.visualization.geometry import Part, WalkerGeometry, body_name, walker_geometry
 
 ROOT = "lcw"
 """MeshCat path of everything the replay draws (under the viewer's /meshcat root)."""
-
-# Rotation that maps three.js' cylinder axis (y) onto the URDF/hpp-fcl cylinder axis (z).
-_Y_TO_Z = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
@@ -111,141 +101,6 @@ class ReplayOptions:
 
 
 # ---------------------------------------------------------------------------------------------- geometry
-@dataclass(frozen=True)
-class _Part:
-    """One visual geometry: its index in the GeometryModel, its joint, and what to draw."""
-
-    index: int
-    joint: int
-    local: np.ndarray  # 4x4 placement relative to the joint frame, with the cylinder axis fix
-    geometry: mg.Geometry
-    colour: int
-
-
-@dataclass(frozen=True)
-class WalkerGeometry:
-    """The walker's visual geometry sorted into the two legs and the body.
-
-    Attributes:
-        model: the visual GeometryModel (from the URDF, on ``walker.full_model``).
-        segments: for each leg segment, ``(name, stance_joint, swing_joint)``: the full-model joints that
-            carry that segment of the model's stance and swing legs (lower = foot side, upper = hip side).
-        leg_parts: per segment, the parts drawn for physical leg A (stance-chain geometry and colour) and
-            for physical leg B (swing-chain geometry and colour), placed relative to the segment's joint.
-        body_parts: per body joint (hip, torso), the parts attached to it.
-        frame_names: names of the full model's frames (to name the body nodes after their links).
-    """
-
-    model: pin.GeometryModel
-    segments: tuple[tuple[str, int, int], ...]
-    leg_parts: dict[str, tuple[list[_Part], list[_Part]]]
-    body_parts: dict[int, list[_Part]]
-    frame_names: tuple[str, ...]
-
-
-def _shape(geom: pin.GeometryObject) -> tuple[str, tuple[float, ...], mg.Geometry]:
-    g = geom.geometry
-    kind = type(g).__name__
-    if kind == "Cylinder":
-        return kind, (g.radius, g.halfLength), mg.Cylinder(2.0 * g.halfLength, g.radius)
-    if kind == "Sphere":
-        return kind, (g.radius,), mg.Sphere(g.radius)
-    if kind == "Box":
-        half = tuple(float(x) for x in g.halfSide)
-        return kind, half, mg.Box([2.0 * x for x in half])
-    raise ModelError(
-        f"visual geometry {geom.name!r} is a {kind}; the replay draws cylinders, spheres and boxes"
-    )
-
-
-def _colour(geom: pin.GeometryObject) -> int:
-    rgb = np.clip(np.asarray(geom.meshColor[:3], dtype=float), 0.0, 1.0)
-    r, g, b = (int(round(255 * c)) for c in rgb)
-    return (r << 16) | (g << 8) | b
-
-
-def walker_geometry(walker: Walker) -> WalkerGeometry:
-    """Load the URDF's visual geometry and pair the stance-chain and swing-chain parts.
-
-    The swing chain is the set of bodies under the joints :data:`SWING_CHAIN_JOINTS`. In the neutral
-    configuration (all angles and retractions zero) both legs are vertical and coincide, so every
-    swing-chain part has a stance-chain twin of the same shape and size at the same place: that twin is
-    the same part of the other physical leg. Everything else (hip mass, torso) is the body.
-
-    Raises :class:`lcw.errors.ModelError` if a swing-leg part has no twin, or if the twins are not placed
-    alike on their joints.
-    """
-    model = walker.full_model
-    try:
-        gmodel = pin.buildGeomFromUrdf(model, str(walker.urdf_path), pin.GeometryType.VISUAL)
-    except Exception as exc:  # pinocchio raises RuntimeError/ValueError with C++ messages
-        raise ModelError(f"Pinocchio cannot read the visual geometry of {walker.urdf_path}: {exc}") from exc
-    data = model.createData()
-    gdata = pin.GeometryData(gmodel)
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    pin.updateGeometryPlacements(model, data, gmodel, gdata)
-    swing_joints = {model.getJointId(n) for n in SWING_CHAIN_JOINTS}
-    objects = list(gmodel.geometryObjects)
-
-    def part(i: int, joint: int | None = None) -> _Part:
-        obj = objects[i]
-        kind, _, geometry = _shape(obj)
-        local = obj.placement.homogeneous
-        if kind == "Cylinder":
-            local = local @ _Y_TO_Z
-        return _Part(i, obj.parentJoint if joint is None else joint, local, geometry, _colour(obj))
-
-    swing = [i for i, o in enumerate(objects) if o.parentJoint in swing_joints]
-    others = [i for i, o in enumerate(objects) if o.parentJoint not in swing_joints]
-    twins: dict[int, int] = {}
-    for i in swing:
-        kind, dims, _ = _shape(objects[i])
-        matches = [
-            j
-            for j in others
-            if j not in twins.values()
-            and _shape(objects[j])[:2] == (kind, dims)
-            and np.allclose(gdata.oMg[j].homogeneous, gdata.oMg[i].homogeneous, atol=1e-9)
-        ]
-        if not matches:
-            raise ModelError(
-                f"swing-leg visual {objects[i].name!r} ({kind} {dims} m) has no stance-leg twin at the same "
-                "place in the neutral configuration: the two legs of the URDF must have the same visuals"
-            )
-        twins[i] = matches[0]
-    joint_pairs: dict[int, int] = {}  # stance-chain joint -> swing-chain joint
-    for i, j in twins.items():
-        js, jw = objects[j].parentJoint, objects[i].parentJoint
-        if joint_pairs.setdefault(js, jw) != jw:
-            raise ModelError(
-                f"stance-leg visuals on joint {model.names[js]} have twins on two swing-leg joints"
-            )
-        if not np.allclose(data.oMi[js].homogeneous, data.oMi[jw].homogeneous, atol=1e-9):
-            raise ModelError(
-                f"joints {model.names[js]} and {model.names[jw]} carry twin leg visuals but do not coincide in "
-                "the neutral configuration"
-            )
-    order = sorted(joint_pairs, key=lambda js: data.oMi[js].translation[2])
-    names = ("lower", "upper") if len(order) == 2 else tuple(f"segment{k}" for k in range(len(order)))
-    segments = tuple((name, js, joint_pairs[js]) for name, js in zip(names, order, strict=True))
-    leg_parts: dict[str, tuple[list[_Part], list[_Part]]] = {}
-    for name, js, _ in segments:
-        pairs = [(j, i) for i, j in twins.items() if objects[j].parentJoint == js]
-        leg_parts[name] = ([part(j) for j, _ in pairs], [part(i) for _, i in pairs])
-    body_parts: dict[int, list[_Part]] = {}
-    for j in others:
-        if j not in twins.values():
-            body_parts.setdefault(objects[j].parentJoint, []).append(part(j))
-    return WalkerGeometry(gmodel, segments, leg_parts, body_parts, tuple(f.name for f in model.frames))
-
-
-def _body_name(geo: WalkerGeometry, joint: int) -> str:
-    """Name of the link (URDF) that carries a body joint's visuals: "hip", "torso"."""
-    obj = geo.model.geometryObjects[geo.body_parts[joint][0].index]
-    return geo.frame_names[obj.parentFrame]
-
-
-# ---------------------------------------------------------------------------------------------- frames
 def step_phase(trajectory: Trajectory, steps: Sequence[StepRecord]) -> np.ndarray:
     """Phase s in [0, 1] of every trajectory sample within its step: (t - t_start) / duration.
 
@@ -357,7 +212,7 @@ def replay_frames(
     seg_nodes = [(f"walker/leg_{leg}/{name}", leg, js, jw) for name, js, jw in geo.segments for leg in "AB"]
     for path, *_ in seg_nodes:
         transforms[path] = np.empty((n, 4, 4))
-    body_nodes = [(f"walker/body/{_body_name(geo, j)}", j) for j in geo.body_parts]
+    body_nodes = [(f"walker/body/{body_name(geo, j)}", j) for j in geo.body_parts]
     for path, _ in body_nodes:
         transforms[path] = np.empty((n, 4, 4))
     # Leg A nearer the camera (which looks along +y from negative y).
@@ -437,7 +292,7 @@ def build_scene(
         node.set_transform(_translation((x_c, (y_near + y_far) / 2, -thickness / 2)))
 
     # Walker: one node per animated joint frame, the visuals as its children.
-    def add_parts(path: str, parts: list[_Part]) -> None:
+    def add_parts(path: str, parts: list[Part]) -> None:
         for p in parts:
             node = world[path][f"{geo.model.geometryObjects[p.index].name}"]
             node.set_object(p.geometry, _material(p.colour))
@@ -448,7 +303,7 @@ def build_scene(
         add_parts(f"walker/leg_A/{name}", parts_a)
         add_parts(f"walker/leg_B/{name}", parts_b)
     for j, parts in geo.body_parts.items():
-        add_parts(f"walker/body/{_body_name(geo, j)}", parts)
+        add_parts(f"walker/body/{body_name(geo, j)}", parts)
 
     offsets = [_translation((-cx, 0.0, -opts.view_height)) for cx in frames.camera_x]
     world.set_transform(offsets[0])
@@ -582,112 +437,3 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-# ---------------------------------------------------------------------------------------------- browser
-CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
-
-
-def find_chromium() -> str | None:
-    """Path of a Chromium/Chrome executable on PATH, or None."""
-    for name in CHROMIUM_NAMES:
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
-
-
-def screenshot(
-    html_path: Path,
-    png_path: Path,
-    *,
-    virtual_time_ms: int = 2000,
-    window_size: tuple[int, int] = (1024, 768),
-    chromium: str | None = None,
-    timeout_s: float = 60.0,
-    attempts: int = 3,
-) -> Path:
-    """Open ``html_path`` in headless Chromium and save a screenshot after ``virtual_time_ms`` of page time.
-
-    Headless Chromium's virtual-time mode sometimes never finishes its budget and hangs without writing the
-    image: measured here (Chromium 156, Debian 12) in 1 of 23 runs of the replay page, which otherwise take
-    2-5 s. With ``--run-all-compositor-stages-before-draw`` (used here) no run of 109 hung, 1-8 s each.
-    Each attempt still gets ``timeout_s`` seconds of wall time; a hung one is killed with its
-    whole process group (renderer, GPU and zygote processes) and retried with a fresh profile, up to
-    ``attempts`` times.
-
-    Raises FileNotFoundError if no Chromium is installed, ValueError on a bad argument, RuntimeError if
-    every attempt fails or hangs, or Chromium writes no image.
-    """
-    if attempts < 1:
-        raise ValueError(f"attempts must be >= 1, got {attempts}")
-    if not timeout_s > 0.0:
-        raise ValueError(f"timeout_s must be > 0 s, got {timeout_s} s")
-    exe = chromium or find_chromium()
-    if exe is None:
-        raise FileNotFoundError(f"no Chromium found on PATH (looked for {', '.join(CHROMIUM_NAMES)})")
-    html_path, png_path = Path(html_path).resolve(), Path(png_path).resolve()
-    if not html_path.is_file():
-        raise FileNotFoundError(f"no replay to open at {html_path}")
-    failures: list[str] = []
-    for attempt in range(1, attempts + 1):
-        png_path.unlink(missing_ok=True)
-        with tempfile.TemporaryDirectory(prefix="lcw-chromium-") as profile:
-            cmd = [
-                exe,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--enable-unsafe-swiftshader",
-                "--use-angle=swiftshader",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--no-first-run",
-                "--hide-scrollbars",
-                "--run-all-compositor-stages-before-draw",
-                f"--user-data-dir={profile}",
-                f"--screenshot={png_path}",
-                f"--window-size={window_size[0]},{window_size[1]}",
-                f"--virtual-time-budget={int(virtual_time_ms)}",
-                html_path.as_uri(),
-            ]
-            returncode, stderr = _run_process_group(cmd, timeout_s)
-        if returncode == 0 and png_path.is_file():
-            return png_path
-        if returncode is None:
-            failures.append(f"attempt {attempt}: hung, killed after {timeout_s:g} s")
-        else:
-            failures.append(f"attempt {attempt}: exit {returncode}, image written: {png_path.is_file()}")
-    raise RuntimeError(
-        f"Chromium failed to screenshot {html_path} in {attempts} attempt(s) "
-        f"({'; '.join(failures)}); its last output:\n{stderr[-2000:]}"
-    )
-
-
-def _run_process_group(cmd: Sequence[str], timeout_s: float) -> tuple[int | None, str]:
-    """Run ``cmd`` in a new session; return (exit code, stderr), or (None, stderr) if it had to be killed.
-
-    On timeout the whole process group gets SIGKILL, so no helper process outlives the call.
-    """
-    proc = subprocess.Popen(
-        list(cmd),
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        errors="replace",
-        start_new_session=True,
-    )
-    try:
-        _, err = proc.communicate(timeout=timeout_s)
-        return proc.returncode, err or ""
-    except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        try:
-            _, err = proc.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:  # a child left the group and holds the pipe
-            proc.kill()
-            err = ""
-        return None, err or ""

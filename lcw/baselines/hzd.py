@@ -1,0 +1,249 @@
+"""The HZD baseline: the finite-time output-zeroing controller of Grizzle, Abba & Plestan (2001).
+
+The peer a user would pick instead of the RHC, on the same Pinocchio model (coordinates of
+:mod:`lcw.model`). Two outputs, as many as inputs (Grizzle et al. 2001, section V)::
+
+    y1 = q3 - q3_d                      (torso held at q3_d = pi/6, leaning forward)
+    y2 = q1 + q2 - o(q1)                (swing leg the mirror image of the stance leg)
+
+are driven to zero by input-output linearization, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with
+``L_g L_f h = H M^-1 S`` and ``L_f^2 h = dH/dt dq - H M^-1 (N + G)`` from eq. (1) (H = dh/dq), and the
+Bhat-Bernstein finite-time stabilizer per output, with ``alpha = 0.9`` and ``epsilon = 0.1`` s::
+
+    phi = y + sgn(eps dy) |eps dy|^(2 - alpha) / (2 - alpha)
+    v   = (-sgn(eps dy) |eps dy|^alpha - sgn(phi) |phi|^(alpha / (2 - alpha))) / eps^2
+
+**The guard and the offset o(q1).** In 2001 the impact is declared when q1 reaches the step angle
+theta = pi/8 (the telescopic swing leg touches down there), where y2 = q1 + q2 = 0 holds anyway once
+the output has converged. Our simulator (:mod:`lcw.sim`) detects the impact physically, as the
+upward zero crossing of the swing-foot height, i.e. of ``q1 + q2`` with ``q1 > q2``. With the 2001
+output y2 = q1 + q2 held at zero in finite time, ``q1 + q2`` stays at zero and never crosses it: the
+swing foot grazes the ground with zero vertical speed (``dq1 + dq2 = 0``) and the impact is never
+detected. We keep the simulator unchanged and add a small offset that vanishes at both ends of the step::
+
+    o(q1) = -2 theta k s^4 (1 - s),     s = (q1 + theta) / (2 theta)
+
+so that on y2 = 0 the swing foot is lifted slightly (``q1 + q2 = o <= 0``) late in the step and the
+impact happens exactly at q1 = theta with ``d(q1 + q2)/dq1 = k`` (the foot moves down at
+``r sin(theta) k dq1`` m/s). o and o' vanish at s = 0 (the post-impact configuration q1 = -theta is
+on y2 = 0) and ``|o| <= 0.082 * 2 theta k`` (0.0064 rad for k = 0.1). k -> 0 is the 2001 controller;
+The orbit at several k shows how it converges to that limit (docs/proof_and_speed.md).
+
+**Simulation.** The controller hands its law to the simulator (:meth:`HZDController.law`, an
+:class:`HZDLaw` that owns both the Python torque on the Pinocchio model and the same law in scalars on the
+point-mass model of the controller's walker, :func:`lcw.kernels.laws.closed_loop_rhs`), so
+``SimulationOptions(integrator="auto")`` (the default) integrates HZD walks some 30x faster than SciPy's
+DOP853 on the Python torque (``integrator="scipy"``), equally accurately (docs/hzd_compiled.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.errors import ControllerError
+from lcw.model.point_mass import point_mass_model
+from lcw.model.walker import Walker, load_walker
+
+OFFSET_POWER = 4
+"""n in o(q1) = -2 theta k s^n (1 - s): o, o' vanish at s = 0 and o is small until late in the step."""
+
+
+@dataclass(frozen=True)
+class HZDGains:
+    """Settings of the HZD controller.
+
+    Attributes:
+        torso_angle: q3_d, the torso angle held by y1 = 0 (rad from the upward vertical); 2001: pi/6.
+        step_angle: theta, the stance-leg angle q1 at impact (rad); 2001: pi/8. The step starts at -theta.
+        alpha: exponent of the Bhat-Bernstein stabilizer, in (0, 1); 2001: 0.9.
+        epsilon: time scale of the stabilizer (s), > 0; 2001: 0.1.
+        approach: k = d(q1 + q2)/dq1 at impact on y2 = 0 (dimensionless, >= 0): how fast the swing
+            foot comes down; k -> 0 is the 2001 output (see the module doc).
+        torque_limit: optional saturation of |u_i| (N m); None (default, as in 2001) for none.
+    """
+
+    torso_angle: float = math.pi / 6
+    step_angle: float = math.pi / 8
+    alpha: float = 0.9
+    epsilon: float = 0.1
+    approach: float = 0.1
+    torque_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.torso_angle) and abs(self.torso_angle) < math.pi / 2):
+            raise ControllerError(f"torso_angle must be in (-pi/2, pi/2) rad, got {self.torso_angle} rad")
+        if not (math.isfinite(self.step_angle) and 0.0 < self.step_angle < math.pi / 2):
+            raise ControllerError(f"step_angle must be in (0, pi/2) rad, got {self.step_angle} rad")
+        if not 0.0 < self.alpha < 1.0:
+            raise ControllerError(f"alpha must be in (0, 1), got {self.alpha}")
+        if not (math.isfinite(self.epsilon) and self.epsilon > 0.0):
+            raise ControllerError(f"epsilon must be > 0 s, got {self.epsilon} s")
+        if not (math.isfinite(self.approach) and 0.0 <= self.approach < 1.0):
+            raise ControllerError(f"approach k must be in [0, 1), got {self.approach}")
+        if self.torque_limit is not None and not self.torque_limit > 0.0:
+            raise ControllerError(f"torque_limit must be > 0 N m or None, got {self.torque_limit} N m")
+
+
+def bhat_bernstein(y: float, dy: float, alpha: float, epsilon: float) -> float:
+    """The finite-time stabilizer v(y, dy) of the double integrator ddy = v (Bhat & Bernstein 1998).
+
+    With psi(x1, x2) = -sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a)), phi = x1 + sgn(x2)|x2|^(2-a)/(2-a),
+    returns v = psi(y, eps dy) / eps^2 (units of y per s^2): y reaches 0 in finite time and stays there.
+    """
+    x2 = epsilon * dy
+    phi = y + math.copysign(abs(x2) ** (2.0 - alpha), x2) / (2.0 - alpha)
+    psi = -math.copysign(abs(x2) ** alpha, x2) - math.copysign(abs(phi) ** (alpha / (2.0 - alpha)), phi)
+    return psi / epsilon**2
+
+
+class HZDLaw:
+    """The 2001 output-zeroing law on the controller's walker (a static state feedback): outputs
+    ``y = (q3 - q3_d, q1 + q2 - o(q1))``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from
+    :func:`bhat_bernstein` per output.
+
+    It owns both forms of the law: :meth:`torque` on the walker's Pinocchio model, and :meth:`kernel_args`,
+    the same law on the walker's point-mass model for the compiled integrator (None when the walker is not a
+    point-mass walker).
+    """
+
+    accuracy_factor = 3e-4
+    """The compiled integrator holds its local error below 3e-4 (atol + rtol |y|) under this law (0.1 under the
+    RHC's tracking). The finite-time stabilizer's fractional powers (``|eps dy|^0.9``, ``|phi|^0.82``, only
+    Hoelder continuous at 0) give the closed loop large high derivatives as the outputs converge, and 5(4)
+    falls behind DOP853 there: over 3 HZD steps at rtol = atol = 1e-10 against a 1e-13 DOP853 solution
+    (which a 1e-14 compiled one meets to 5e-12), DOP853 is off by 1e-10 in the post-impact states, 5(4)
+    with the factor 0.1 by 1e-8, 1e-3 by 2.7e-10, 3e-4 by 1.0e-10 (1.1e-10 s in the step durations; 2.6e-10
+    in the samples, where DOP853's dense output is off by 1.6e-8), at ~2.7x the steps of 0.1
+    (docs/hzd_compiled.md)."""
+
+    def __init__(self, walker: Walker, gains: HZDGains) -> None:
+        self.walker = walker
+        self.gains = gains
+        self._S = walker.input_matrix()
+        self._args: tuple | None = None
+        standard = np.array_equal(self._S, [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])  # the kernels' S
+        self._model = point_mass_model(walker)[0] if standard else None
+
+    # ------------------------------------------------------------------ outputs
+    def offset(self, q1: float) -> tuple[float, float, float]:
+        """o(q1), o'(q1), o''(q1) of the swing-leg output (rad, 1, 1/rad)."""
+        th, k, n = self.gains.step_angle, self.gains.approach, OFFSET_POWER
+        w = 2.0 * th
+        s = (q1 + th) / w
+        o = -w * k * s**n * (1.0 - s)
+        do = -k * (n * s ** (n - 1) * (1.0 - s) - s**n)
+        ddo = -(k / w) * (n * (n - 1) * s ** (n - 2) * (1.0 - s) - 2.0 * n * s ** (n - 1))
+        return o, do, ddo
+
+    def outputs(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """y = h(q) and dy = H dq (rad, rad/s)."""
+        o, do, _ = self.offset(float(q[0]))
+        y = np.array([q[2] - self.gains.torso_angle, q[0] + q[1] - o])
+        dy = np.array([dq[2], (1.0 - do) * dq[0] + dq[1]])
+        return y, dy
+
+    def output_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """H = dh/dq, 2x3."""
+        _, do, _ = self.offset(float(q[0]))
+        return np.array([[0.0, 0.0, 1.0], [1.0 - do, 1.0, 0.0]])
+
+    def decoupling(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(L_g L_f h, L_f^2 h) = (H M^-1 S, dH/dt dq - H M^-1 (N + G)) on the controller's model."""
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        M = self.walker.mass_matrix(q)
+        b = self.walker.bias(q, dq)
+        H = self.output_jacobian(q)
+        _, _, ddo = self.offset(float(q[0]))
+        Minv_S_b = np.linalg.solve(M, np.column_stack([self._S, b]))
+        LgLf = H @ Minv_S_b[:, :2]
+        Lf2 = np.array([0.0, -ddo * dq[0] ** 2]) - H @ Minv_S_b[:, 2]
+        return LgLf, Lf2
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = (L_g L_f h)^-1 (v - L_f^2 h) with v from :func:`bhat_bernstein` per output (N m)."""
+        g = self.gains
+        y, dy = self.outputs(q, dq)
+        v = np.array([bhat_bernstein(y[i], dy[i], g.alpha, g.epsilon) for i in range(2)])
+        LgLf, Lf2 = self.decoupling(q, dq)
+        u = np.linalg.solve(LgLf, v - Lf2)
+        if g.torque_limit is not None:
+            u = np.clip(u, -g.torque_limit, g.torque_limit)
+        return u
+
+    def kernel_args(self) -> tuple | None:
+        """``(controller model args, (torso_angle, step_angle, approach, alpha, epsilon, limited, torque_limit
+        (0 if none), offset_power as a float))`` for :func:`lcw.kernels.laws.closed_loop_rhs`, or None if the
+        walker is not a point-mass walker."""
+        if self._model is None:
+            return None
+        if self._args is None:
+            g = self.gains
+            limited = g.torque_limit is not None
+            self._args = (
+                self._model.args,
+                (float(g.torso_angle), float(g.step_angle), float(g.approach), float(g.alpha), float(g.epsilon),
+                 limited, float(g.torque_limit) if limited else 0.0, float(OFFSET_POWER)),
+            )  # fmt: skip
+        return self._args
+
+
+class HZDController:
+    """The 2001 controller as an :class:`lcw.sim.LawController` (a static state feedback, :class:`HZDLaw`).
+
+    ``walker`` is the controller's model (it may differ from the simulated plant, e.g. a wrong torso
+    mass); it supplies M, N + G and S of eq. (1).
+    """
+
+    def __init__(self, walker: Walker, gains: HZDGains | None = None) -> None:
+        self.walker = walker
+        self.gains = gains or HZDGains()
+        self._law = HZDLaw(walker, self.gains)
+
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+        pass
+
+    def next_update(self, t: float) -> float | None:  # noqa: D102
+        return None
+
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+        pass
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u of :meth:`HZDLaw.torque` (N m)."""
+        return self._law.torque(t, q, dq)
+
+    def law(self, t: float) -> HZDLaw:
+        """The law (the same at every t)."""
+        return self._law
+
+
+def build_hzd(walker: Walker | None = None, gains: HZDGains | None = None, **changes: float) -> HZDController:
+    """The HZD controller on ``walker`` (default: the packaged walker) with ``gains`` (default: 2001's).
+
+    Keyword ``changes`` override fields of the gains, e.g. ``build_hzd(approach=0.05)``.
+    """
+    base = gains or HZDGains()
+    if changes:
+        fields = {name: getattr(base, name) for name in HZDGains.__dataclass_fields__}
+        unknown = set(changes) - set(fields)
+        if unknown:
+            raise ControllerError(f"unknown HZD gain(s) {sorted(unknown)}; known: {sorted(fields)}")
+        fields.update(changes)
+        base = HZDGains(**fields)
+    return HZDController(walker or load_walker(), base)
+
+
+def initial_guess(
+    walker: Walker, gains: HZDGains | None = None, pre_impact_rate: float = 1.6
+) -> tuple[np.ndarray, np.ndarray]:
+    """A post-impact state for the orbit search: the impact map (eqs. 7-10) applied to the pre-impact
+    state on the zero dynamics y = dy = 0 at q1 = theta with stance rate ``pre_impact_rate`` (rad/s)."""
+    g = gains or HZDGains()
+    q = np.array([g.step_angle, -g.step_angle, g.torso_angle])
+    dq = np.array([pre_impact_rate, -(1.0 - g.approach) * pre_impact_rate, 0.0])
+    imp = walker.impact(q, dq)
+    return imp.q_plus, imp.dq_plus

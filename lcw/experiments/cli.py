@@ -1,0 +1,164 @@
+"""What the scripts share: argument types with ranges (so that bad options give an argparse error, "argument
+--steps: 0 must be >= 1", instead of a traceback from deep inside the library), the controller options, a
+progress bar, and JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+
+def number(
+    kind: type = float,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    allow_inf: bool = False,
+) -> Callable[[str], float]:
+    """An argparse ``type=`` accepting a finite ``kind`` (int or float) in [low, high] (low excluded if
+    ``low_open``); with ``allow_inf``, also "inf" (for "no limit" options)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a valid {kind.__name__}") from None
+        if math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
+            raise argparse.ArgumentTypeError(f"{text!r} must be finite{' or inf' if allow_inf else ''}")
+        if low is not None and (value <= low if low_open else value < low):
+            raise argparse.ArgumentTypeError(f"{value} must be {'>' if low_open else '>='} {low}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"{value} must be <= {high}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
+
+
+positive_int = number(int, 1)
+"""An integer >= 1."""
+
+positive_float = number(float, 0.0, low_open=True)
+"""A finite float > 0."""
+
+
+# ---------------------------------------------------------------------------------------- the controller
+def add_controller_arguments(
+    parser: argparse.ArgumentParser, default: str | tuple[str, ...] = "rhc", multiple: bool = False
+) -> None:
+    """``--controller NAME`` (one of :data:`lcw.experiments.registry.CONTROLLERS`; ``multiple``: one or more),
+    ``--decisions N_c`` (RHC) and ``--set PATH=VALUE`` (repeatable changes of the controller's settings,
+    :func:`lcw.experiments.profiles.with_overrides`)."""
+    from lcw.experiments.registry import CONTROLLERS
+
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        nargs="+" if multiple else None,
+        default=list(default) if multiple else default,
+        metavar="NAME",
+        help=f"controller{'s' if multiple else ''}: {', '.join(CONTROLLERS)} (default "
+        f"{' '.join(default) if multiple else default})",
+    )
+    parser.add_argument("--decisions", type=number(int, 1, 1000), help="RHC: decision instants per step N_c")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="change a setting of the controller, e.g. --set disturbance.rate=inf, --set tracking.frequency=20, "
+        "--set approach=0.05 (HZD); repeatable",
+    )
+
+
+def controller_spec(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, walker: object, name: str | None = None, **kwargs: object
+) -> object:
+    """The :class:`lcw.experiments.registry.ControllerSpec` of the parsed ``--controller`` (or ``name``),
+    ``--decisions`` and ``--set``; a bad combination is a usage error (exit 2) that names it."""
+    from lcw.errors import LcwError
+    from lcw.experiments.registry import controller
+
+    try:
+        return controller(
+            name or args.controller, walker, decisions=args.decisions, overrides=args.overrides, **kwargs
+        )
+    except LcwError as exc:
+        parser.error(str(exc))
+
+
+# ---------------------------------------------------------------------------------------- progress
+class Progress:
+    """A one-line progress bar on stderr for ``total`` units of work (only on a terminal: logs get the
+    scripts' own lines)."""
+
+    def __init__(self, total: int, unit: str = "step") -> None:
+        import sys
+        import time
+
+        self.total, self.unit, self.clock = total, unit, time.perf_counter
+        self.t0 = self.clock()
+        self.stream = sys.stderr
+        self.enabled = self.stream.isatty()
+
+    def update(self, done: int) -> None:
+        """Show ``done`` of ``total``."""
+        if not self.enabled:
+            return
+        elapsed = self.clock() - self.t0
+        eta = elapsed / done * (self.total - done) if done else float("nan")
+        bar = "#" * int(30 * done / self.total)
+        self.stream.write(f"\r[{bar:<30}] {self.unit} {done}/{self.total}, {elapsed:5.1f} s, ETA {eta:5.1f} s ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Clear the line."""
+        if self.enabled:
+            self.stream.write("\r" + " " * 80 + "\r")
+            self.stream.flush()
+
+
+def writable(directory: object) -> bool:
+    """True if ``directory`` exists or can be created, and a file can be written in it."""
+    from pathlib import Path
+
+    d = Path(directory)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / ".lcw-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError:
+        return False
+    return True
+
+
+def write_json(path: object, report: dict) -> None:
+    """Write ``report`` as JSON (floats exactly as Python prints them; NaN and inf as null)."""
+    import json
+    from pathlib import Path
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(_finite(report), indent=1))
+
+
+def _finite(x: object) -> object:
+    """JSON-safe: NaN and inf become None, numpy scalars and arrays plain Python."""
+    import math
+
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _finite(x.tolist())
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x

@@ -1,0 +1,123 @@
+"""The controller registry: every controller lcw can run, by name, with one builder signature.
+
+:func:`controller` gives a :class:`ControllerSpec` for a name of :data:`CONTROLLERS`: the HZD baseline
+(``hzd``, :mod:`lcw.baselines.hzd`) or an RHC profile (``rhc``, ``rhc2``, ``rhc-p``, ...,
+:mod:`lcw.experiments.profiles`). Every script takes ``--controller NAME`` from here.
+
+A spec builds a fresh controller on a *model* walker (``spec.build(model)``; the model may differ from the
+simulated plant, e.g. a wrong torso mass), knows a guess of its periodic orbit on the post-impact section
+(``spec.z_guess``) and finds that orbit (:meth:`ControllerSpec.orbit`). The RHC walks the gait designed on
+its model (:func:`lcw.gait.design_gait`, once per model walker); the HZD walks its own orbit.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from lcw.analysis.poincare import PeriodicOrbit, StepMap, find_fixed_point
+from lcw.analysis.section import to_section
+from lcw.baselines.hzd import HZDController, HZDGains, initial_guess
+from lcw.errors import ControllerError
+from lcw.experiments.profiles import PROFILES, profile, with_overrides
+from lcw.gait import Gait, GaitParameters, design_gait
+from lcw.model.parameters import LIMITS, PhysicalLimits
+from lcw.model.walker import Walker
+from lcw.rhc import RHCController, RHCSettings
+from lcw.sim import Controller, SimulationOptions
+
+CONTROLLERS: tuple[str, ...] = ("hzd", *PROFILES)
+"""Every controller name: the HZD baseline and the RHC profiles."""
+
+
+@dataclass
+class ControllerSpec:
+    """A controller by name (module doc).
+
+    Attributes:
+        name, label: its registry name and a label for tables.
+        build: ``model walker -> fresh controller``.
+        z_guess: a guess of its orbit's post-impact section state (the RHC's: its designed gait's).
+        settings: its settings (:class:`lcw.rhc.RHCSettings` or :class:`lcw.baselines.hzd.HZDGains`).
+        limits: the torque bound and friction its runs are judged against.
+        gait: the gait the RHC walks on the spec's own walker (None for the HZD).
+    """
+
+    name: str
+    label: str
+    build: Callable[[Walker], Controller]
+    z_guess: np.ndarray
+    settings: RHCSettings | HZDGains
+    limits: PhysicalLimits = LIMITS
+    gait: Gait | None = None
+    _orbits: dict = field(default_factory=dict, repr=False)
+
+    def factory(self, model: Walker) -> Callable[[], Controller]:
+        """A callable returning a fresh controller on ``model`` (for :mod:`lcw.analysis`)."""
+        return lambda: self.build(model)
+
+    def orbit(self, plant: Walker, model: Walker | None = None, options: SimulationOptions | None = None,
+              **newton: float) -> PeriodicOrbit:  # fmt: skip
+        """Its periodic orbit on ``plant`` with the controller on ``model`` (default: the plant), by Newton
+        from :attr:`z_guess` (:func:`lcw.analysis.poincare.find_fixed_point`; ``newton``: its keyword
+        options). Remembered for the default model and options."""
+        key = (id(plant), id(model), tuple(sorted(newton.items()))) if options is None else None
+        if key is not None and key in self._orbits:
+            return self._orbits[key][1]
+        step_map = StepMap(plant, self.factory(model or plant), options)
+        orbit = find_fixed_point(step_map, self.z_guess, **newton)
+        if key is not None:
+            self._orbits[key] = ((plant, model), orbit)  # keep the walkers alive so that their ids stay theirs
+        return orbit
+
+
+def controller(
+    name: str,
+    walker: Walker,
+    *,
+    decisions: int | None = None,
+    overrides: Iterable[str] = (),
+    gait_params: GaitParameters | None = None,
+    gait: Gait | None = None,
+) -> ControllerSpec:
+    """The controller ``name`` (one of :data:`CONTROLLERS`) on ``walker``.
+
+    Args:
+        decisions: N_c of an RHC (None: the profile's; the HZD has none and rejects it).
+        overrides: ``"path=value"`` changes of its settings (:func:`lcw.experiments.profiles.with_overrides`),
+            e.g. ``"disturbance.rate=inf"`` for an RHC, ``"approach=0.05"`` for the HZD.
+        gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the profile's limits).
+        gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).
+
+    Raises :class:`lcw.errors.ControllerError` for an unknown name, a bad override or option, and
+    :class:`lcw.errors.GaitError` for a gait without a periodic orbit.
+    """
+    if name == "hzd":
+        if decisions is not None:
+            raise ControllerError("the HZD controller has no decision instants (--decisions is for the RHC)")
+        if gait_params is not None or gait is not None:
+            raise ControllerError("the HZD controller walks its own orbit: gait parameters are for the RHC")
+        gains = with_overrides(HZDGains(), overrides)
+        q, dq = initial_guess(walker, gains)
+        return ControllerSpec(
+            "hzd", "HZD (Grizzle et al. 2001)", lambda w: HZDController(w, gains), to_section(q, dq), gains
+        )
+    if name not in PROFILES:
+        raise ControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
+    settings, label = profile(name, decisions, overrides)
+    params = replace(gait_params or GaitParameters(), limits=settings.limits)
+    if gait is None:
+        gait = design_gait(walker, params)
+    gaits: dict[int, tuple[weakref.ref, Gait]] = {id(walker): (weakref.ref(walker), gait)}
+
+    def build(model: Walker) -> Controller:
+        hit = gaits.get(id(model))
+        if hit is None or hit[0]() is not model:
+            hit = (weakref.ref(model), design_gait(model, params))  # the gait designed on the model, once
+            gaits[id(model)] = hit
+        return RHCController(model, hit[1], settings)
+
+    return ControllerSpec(name, label, build, to_section(gait.q_plus, gait.dq_plus), settings, settings.limits, gait)

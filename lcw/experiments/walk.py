@@ -1,0 +1,318 @@
+"""A complete walk: a controller of the registry on its orbit, started with the torso perturbed, simulated
+with every physical check, and its report (table rows, JSON, and what the figures need).
+
+:func:`run_walk` takes a :class:`lcw.experiments.registry.ControllerSpec`: the RHC walks its designed gait
+(started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
+are measured against that orbit's post-impact torso state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lcw.analysis.section import from_section, to_section, torso_error
+from lcw.errors import ControllerError
+from lcw.experiments.registry import ControllerSpec
+from lcw.model.walker import Walker
+from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory, simulate
+
+
+@dataclass(frozen=True)
+class WalkOptions:
+    """The run besides the controller.
+
+    Attributes:
+        steps: number of steps to simulate, >= 1.
+        torso_offset: added to the orbit's post-impact torso angle (rad), |offset| < 1.
+        torso_rate: added to the orbit's post-impact torso rate (rad/s).
+        tolerance: torso error below which a step counts as converged (rad and rad/s), > 0.
+    """
+
+    steps: int = 20
+    torso_offset: float = 0.03
+    torso_rate: float = 0.2
+    tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.steps, int) or self.steps < 1:
+            raise ControllerError(f"steps must be an integer >= 1, got {self.steps}")
+        for name in ("torso_offset", "torso_rate"):
+            if not math.isfinite(getattr(self, name)):
+                raise ControllerError(f"{name} must be finite, got {getattr(self, name)}")
+        if abs(self.torso_offset) >= 1.0:
+            raise ControllerError(f"torso offset {self.torso_offset} rad is not a perturbation (|offset| < 1 rad)")
+        if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
+            raise ControllerError(f"tolerance must be > 0, got {self.tolerance}")
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """The periodic orbit a walk is started on and measured against.
+
+    Attributes:
+        z: its post-impact section state (rad, rad/s); cycle: one period of it (time from 0), or None;
+        period: its step duration (s).
+    """
+
+    z: np.ndarray
+    cycle: Trajectory | None
+    period: float
+
+    @property
+    def torso_target(self) -> np.ndarray:
+        """The post-impact torso state (q3, dq3) (rad, rad/s)."""
+        return np.array([self.z[1], self.z[4]])
+
+
+def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
+    """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""
+    if spec.gait is not None:
+        g = spec.gait
+        return Orbit(to_section(g.q_plus, g.dq_plus), g.cycle, g.step_time)
+    orbit = spec.orbit(walker)
+    cycle = simulate(walker, spec.build(walker), orbit.q_post, orbit.dq_post, 1).trajectory
+    return Orbit(orbit.z, cycle, orbit.period)
+
+
+@dataclass
+class StepRow:
+    """One row of the per-step table (a :class:`lcw.sim.StepRecord` plus the controller's numbers)."""
+
+    record: StepRecord
+    torso_error: float
+    qp_solves: int
+    qp_failures: int
+
+    def to_json(self) -> dict[str, Any]:
+        """The step entry of the JSON report."""
+        r = self.record
+        return {
+            "index": r.index,
+            "duration": r.duration,
+            "q_pre": r.q_pre.tolist(),
+            "dq_pre": r.dq_pre.tolist(),
+            "q_post": r.q_post.tolist(),
+            "dq_post": r.dq_post.tolist(),
+            "impulse": r.impulse.tolist(),
+            "min_normal_force": r.min_normal_force,
+            "max_friction_ratio": r.max_friction_ratio,
+            "max_abs_torque": r.max_abs_torque.tolist(),
+            "torso_error": self.torso_error,
+            "qp_solves": self.qp_solves,
+            "qp_failures": self.qp_failures,
+            "impulse_friction_ratio": r.impulse_friction_ratio,
+            "trailing_foot_velocity": r.trailing_foot_velocity.tolist(),
+            "step_length": r.step_length,
+        }
+
+
+@dataclass
+class WalkReport:
+    """Everything about one walk (for the table, the JSON, and the figures of :mod:`lcw.visualization`).
+
+    Attributes:
+        walker: the simulated :class:`lcw.model.Walker`.
+        spec: the controller's :class:`lcw.experiments.registry.ControllerSpec` (``spec.gait``: the RHC's
+            designed gait, with its targets and checks).
+        orbit: the orbit walked on (:class:`Orbit`).
+        options: the :class:`WalkOptions` of the run.
+        controller: the controller object (for the RHC: ``controller.decisions``, one
+            :class:`lcw.rhc.DecisionRecord` per decision instant).
+        result: the :class:`lcw.sim.SimulationResult`.
+        rows: one :class:`StepRow` per completed step.
+        q0, dq0: the initial state (rad, rad/s).
+        wall_time: wall-clock time of the simulation (s).
+    """
+
+    walker: Walker
+    spec: ControllerSpec
+    orbit: Orbit
+    options: WalkOptions
+    controller: Controller
+    result: SimulationResult
+    rows: list[StepRow]
+    q0: np.ndarray
+    dq0: np.ndarray
+    wall_time: float
+
+    @property
+    def designed_cycle(self) -> Trajectory | None:
+        """One period of the orbit, to overlay on figures."""
+        return self.orbit.cycle
+
+    @property
+    def torso_target(self) -> np.ndarray:
+        """The orbit's post-impact torso state S1^f (rad, rad/s)."""
+        return self.orbit.torso_target
+
+    @property
+    def tolerance(self) -> float:
+        """Convergence tolerance on the torso error."""
+        return self.options.tolerance
+
+    @property
+    def u_max(self) -> float:
+        """Torque bound (N m)."""
+        return self.spec.limits.u_max
+
+    @property
+    def mu(self) -> float:
+        """Friction coefficient."""
+        return self.spec.limits.mu
+
+    @property
+    def torso_errors(self) -> list[float]:
+        """Torso error after each impact."""
+        return [row.torso_error for row in self.rows]
+
+    @property
+    def fell(self) -> bool:
+        """The run did not take all its steps."""
+        return not self.result.ok
+
+    @property
+    def converged_at(self) -> int | None:
+        """First step index from which every torso error is <= ``options.tolerance`` (None if never)."""
+        errs = self.torso_errors
+        if not self.result.ok or not errs:
+            return None
+        tol = self.options.tolerance
+        for i in range(len(errs)):
+            if all(e <= tol for e in errs[i:]):
+                return i
+        return None
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated time / wall-clock time (> 1: faster than real time)."""
+        return self.result.duration / self.wall_time if self.wall_time > 0 else math.nan
+
+    @property
+    def decision_times(self) -> list[float]:
+        """Wall-clock time of each decision (s), if the controller reports it."""
+        fn = getattr(self.controller, "decision_times", None)
+        return list(fn()) if callable(fn) else []
+
+    @property
+    def decision_time_median(self) -> float:
+        """Median decision time (s), NaN if none."""
+        times = self.decision_times
+        return float(np.median(times)) if times else math.nan
+
+    @property
+    def peak_torque(self) -> float:
+        """Largest |u| over the run (N m)."""
+        return max((float(np.max(r.record.max_abs_torque)) for r in self.rows), default=0.0)
+
+    def to_json(self) -> dict[str, Any]:
+        """The report (q, dq in the paper's coordinates; pre = just before the impact that ends the step, post =
+        just after it, relabeled). Everything but ``timing`` is a function of the inputs: two identical runs
+        give identical JSON there."""
+        wp = self.walker.params
+        q_end = None if self.orbit.cycle is None or not len(self.orbit.cycle.t) else self.orbit.cycle
+        if self.spec.gait is not None:
+            p = self.spec.gait.params
+            step_angle, final_velocities = p.step_angle, list(p.final_velocities)
+            z2_final, dz2_final = self.spec.gait.z2_final.tolist(), self.spec.gait.dz2_final.tolist()
+        else:  # the controller's own orbit: its pre-impact state is the last sample of its cycle
+            z2_final = q_end.q[-1, :2].tolist() if q_end is not None else None
+            dz2_final = q_end.dq[-1, :2].tolist() if q_end is not None else None
+            step_angle, final_velocities = (z2_final[0] if z2_final else None), dz2_final
+        settings = self.spec.settings
+        return {
+            "params": {
+                "steps": self.options.steps,
+                "torso_offset": self.options.torso_offset,
+                "torso_rate": self.options.torso_rate,
+                "step_angle": step_angle,
+                "step_time": self.orbit.period,
+                "final_velocities": final_velocities,
+                "decisions": getattr(settings, "decisions", None),
+                "controller": self.spec.name,
+                "u_max": self.u_max,
+                "mu": self.mu,
+                "walker": {"m": wp.m, "MH": wp.MH, "MT": wp.MT, "r": wp.r, "l": wp.l, "g": wp.g},
+            },
+            "target": {
+                "torso_post": [float(self.torso_target[0]), float(self.torso_target[1])],
+                "z2_final": z2_final,
+                "dz2_final": dz2_final,
+            },
+            "steps": [row.to_json() for row in self.rows],
+            "status": self.result.status,
+            "message": self.result.message,
+            "converged_at": self.converged_at,
+            "peak_torque": self.peak_torque,
+            "average_speed": self.result.average_speed,
+            "timing": {
+                "wall_time_s": self.wall_time,
+                "realtime_factor": self.realtime_factor,
+                "decision_time_median_s": self.decision_time_median,
+            },
+        }
+
+    def summary(self) -> str:
+        """One line: converged or not, in how many steps, speed."""
+        n = len(self.rows)
+        conv = self.converged_at
+        if self.fell:
+            head = f"FELL ({self.result.status}) after {n} steps: {self.result.message}"
+        elif conv is None:
+            head = f"walked {n} steps, NOT converged (last torso error {self.torso_errors[-1]:.2e})"
+        else:
+            head = f"walked {n} steps, converged: torso error <= {self.options.tolerance:g} from step {conv} on"
+        return (
+            f"{head}; speed {self.result.average_speed:.3f} m/s, peak |u| {self.peak_torque:.1f} N m, "
+            + (
+                f"median decision {1e3 * self.decision_time_median:.1f} ms, "
+                if math.isfinite(self.decision_time_median)
+                else ""
+            )
+            + f"realtime factor {self.realtime_factor:.2f}"
+        )
+
+
+def run_walk(
+    spec: ControllerSpec,
+    walker: Walker,
+    options: WalkOptions | None = None,
+    on_step: Callable[[StepRow], None] | None = None,
+    simulation: SimulationOptions | None = None,
+) -> WalkReport:
+    """Walk the controller of ``spec`` on ``walker`` from its orbit with the torso perturbed, and report.
+
+    Args:
+        spec: the controller (:func:`lcw.experiments.registry.controller`).
+        walker: the simulated walker (the controller's model too).
+        options: the run (steps, perturbation, tolerance).
+        on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
+        simulation: simulator options (default: the spec's friction, contact checks on).
+    """
+    options = options or WalkOptions()
+    orbit = walk_orbit(spec, walker)
+    controller = spec.build(walker)
+    q0, dq0 = from_section(orbit.z)
+    q0[2] += options.torso_offset
+    dq0[2] += options.torso_rate
+    target = orbit.torso_target
+    rows: list[StepRow] = []
+    stats = getattr(controller, "step_statistics", None)
+
+    def record(step: StepRecord) -> None:
+        solves, failures = stats(step.index) if callable(stats) else (0, 0)
+        row = StepRow(step, torso_error(step.q_post, step.dq_post, target), solves, failures)
+        rows.append(row)
+        if on_step is not None:
+            on_step(row)
+
+    sim = simulation or SimulationOptions(mu=spec.limits.mu)
+    t1 = time.perf_counter()
+    result = simulate(walker, controller, q0, dq0, options.steps, sim, on_step=record)
+    wall = time.perf_counter() - t1
+    return WalkReport(walker, spec, orbit, options, controller, result, rows, q0, dq0, wall)

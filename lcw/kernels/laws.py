@@ -1,0 +1,262 @@
+"""The closed-loop right-hand sides of the laws that the compiled integrator (:mod:`lcw.sim.dopri`) can take.
+
+A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
+(:attr:`lcw.model.point_mass.PointMassModel.args`) and the law's own numbers. Two laws exist:
+
+- the RHC's leg tracking (:class:`lcw.planning.TrackingLaw`): a polynomial leg reference
+  ``z2_ref(t) = sum_k C[:, k] s^k``, ``s = (t - t0) / eta``, continued after ``t0 + eta`` with the end
+  acceleration (or, ``hold_end_velocity``, the end velocity); computed torque (eq. 11 + eq. 1 on the
+  controller's model) ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``, ``Q = h_c + M_c[:, :2] v``,
+  ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2] ddq3)[:2]``; with limits
+  (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the lambda of
+  :meth:`lcw.planning.Tracker.feedback_scale`;
+- the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
+  outputs ``y = (q3 - q3_d, q1 + q2 - o(q1))``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
+  model with v from the Bhat-Bernstein finite-time stabilizer.
+
+Either law then drives the plant of eq. (1), ``M_p ddq = S u - h_p`` (:func:`lcw.kernels.point_mass.plant_rhs`).
+:func:`closed_loop_rhs` chooses the law by the type of L (``numba.extending.overload``), so every kernel
+calling it is specialized (and cached) per law.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lcw.kernels import AVAILABLE, njit
+from lcw.kernels.point_mass import adjugate, angles, plant_rhs, scalar_rows
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _limit_row(scale, gi, bi):  # noqa: ANN001, ANN201
+    """One row of lambda = min(1, min_i {max(0, -g_i) / b_i : b_i > 0}) (as Python's min / max take them)."""
+    if bi > 0.0:
+        r = -gi
+        if not (r > 0.0):
+            r = 0.0
+        r = r / bi
+        if r < scale:
+            return r
+    return scale
+
+
+@njit(cache=True, error_model="numpy")
+def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
+    u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
+    module doc). All in scalars: no arrays are allocated or passed on."""
+    coef, t0, eta, kp, kd, hold, limited, u_max, mu, f_min = L
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x)
+    v0 = x[3]
+    v1 = x[4]
+    v2 = x[5]
+    # the reference (Horner for the polynomial in s and its two derivatives), continued after t0 + eta
+    t_end = t0 + eta
+    s = ((t if t <= t_end else t_end) - t0) / eta
+    z0 = d10 = d20 = z1 = d11 = d21 = 0.0
+    for k in range(coef.shape[1] - 1, -1, -1):
+        d20 = d20 * s + 2.0 * d10
+        d10 = d10 * s + z0
+        z0 = z0 * s + coef[0, k]
+        d21 = d21 * s + 2.0 * d11
+        d11 = d11 * s + z1
+        z1 = z1 * s + coef[1, k]
+    r0 = d10 / eta
+    r1 = d11 / eta
+    a0 = d20 / (eta * eta)
+    a1 = d21 / (eta * eta)
+    if t > t_end:
+        dt = t - t_end
+        if hold:
+            z0 += r0 * dt
+            z1 += r1 * dt
+            a0 = 0.0
+            a1 = 0.0
+        else:
+            z0 += r0 * dt + 0.5 * a0 * dt * dt
+            z1 += r1 * dt + 0.5 * a1 * dt * dt
+            r0 += a0 * dt
+            r1 += a1 * dt
+    M00, M01, M02, M11, M12, M22, h0, h1, h2, hx, hy = scalar_rows(
+        Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
+    )
+    lam = 1.0
+    if not limited:
+        # computed torque on the controller's model (lcw.tracking.Tracker.solve)
+        w0 = a0 + kd * (r0 - v0) + kp * (z0 - x[0])
+        w1 = a1 + kd * (r1 - v1) + kp * (z1 - x[1])
+        Q0 = h0 + M00 * w0 + M01 * w1
+        Q1 = h1 + M01 * w0 + M11 * w1
+        Q2 = h2 + M02 * w0 + M12 * w1
+        ddq3 = -(Q0 + Q1 + Q2) / (M02 + M12 + M22)
+        u0 = Q0 + M02 * ddq3
+        u1 = Q1 + M12 * ddq3
+    else:
+        # the feedback scaled to the limits (lcw.tracking.Tracker.affine, feedback_scale, torque): the PD part
+        d0 = kd * (r0 - v0) + kp * (z0 - x[0])
+        d1 = kd * (r1 - v1) + kp * (z1 - x[1])
+        # ddq3 = k0 + k1 v0 + k2 v1 (the unactuated row a.(h + M ddq) = 0)
+        sm = M02 + M12 + M22
+        k0 = -(h0 + h1 + h2) / sm
+        k1 = -(M00 + M01 + M02) / sm
+        k2 = -(M01 + M11 + M12) / sm
+        # u = u0 + U v (rows 0-1); (F_x, F_y) = f0 + Fv v (rows 3-4: M_e[3:, k] = G_k (cos q_k, -sin q_k))
+        ex0 = Cm[6] * c0
+        ex1 = Cm[7] * c1
+        ex2 = Cm[8] * c2
+        ey0 = -Cm[6] * s0
+        ey1 = -Cm[7] * s1
+        ey2 = -Cm[8] * s2
+        p0 = h0 + M02 * k0
+        U00 = M00 + M02 * k1
+        U01 = M01 + M02 * k2
+        p1 = h1 + M12 * k0
+        U10 = M01 + M12 * k1
+        U11 = M11 + M12 * k2
+        fx0 = hx + ex2 * k0
+        F00 = ex0 + ex2 * k1
+        F01 = ex1 + ex2 * k2
+        fy0 = hy + ey2 * k0
+        F10 = ey0 + ey2 * k1
+        F11 = ey1 + ey2 * k2
+        # the rows g_i(v_ff) <= 0 and their change b_i . d along the feedback
+        uf0 = p0 + (U00 * a0 + U01 * a1)
+        uf1 = p1 + (U10 * a0 + U11 * a1)
+        ffx = fx0 + (F00 * a0 + F01 * a1)
+        ffy = fy0 + (F10 * a0 + F11 * a1)
+        du0 = U00 * d0 + U01 * d1
+        du1 = U10 * d0 + U11 * d1
+        dfx = F00 * d0 + F01 * d1
+        dfy = F10 * d0 + F11 * d1
+        lam = _limit_row(lam, uf0 - u_max, du0)
+        lam = _limit_row(lam, -uf0 - u_max, -du0)
+        lam = _limit_row(lam, uf1 - u_max, du1)
+        lam = _limit_row(lam, -uf1 - u_max, -du1)
+        lam = _limit_row(lam, f_min - ffy, -dfy)
+        lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
+        lam = _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+        w0 = a0 + lam * d0
+        w1 = a1 + lam * d1
+        u0 = p0 + (U00 * w0 + U01 * w1)
+        u1 = p1 + (U10 * w0 + U11 * w1)
+    # the plant: M ddq = S u - h
+    plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
+    out[4] = lam
+
+
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
+    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.hzd.bhat_bernstein`, the same
+    operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``, ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2``
+    with x2 = eps dy."""
+    x2 = eps * dy
+    phi = y + math.copysign(abs(x2) ** (2.0 - alpha), x2) / (2.0 - alpha)
+    psi = -math.copysign(abs(x2) ** alpha, x2) - math.copysign(abs(phi) ** (alpha / (2.0 - alpha)), phi)
+    return psi / eps**2
+
+
+@njit(cache=True, error_model="numpy")
+def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
+    of :class:`lcw.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
+    reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (rows of :func:`_rows`, ``h = N + G``):
+    ``L_g L_f h = H M^-1 S``, ``L_f^2 h = dH/dt dq - H M^-1 h`` with ``H = [[0, 0, 1], [1 - o', 1, 0]]``,
+    ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
+    the torque limit if there is one; then the plant (:func:`_plant_rhs`)."""
+    q3d, th, k, alpha, eps, limited, u_lim, n = L
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x)
+    v0 = x[3]
+    v1 = x[4]
+    v2 = x[5]
+    # the outputs y = (q3 - q3d, q1 + q2 - o(q1)), dy = H dq, with o, o', o'' as lcw.hzd.HZDController.offset
+    w = 2.0 * th
+    s = (x[0] + th) / w
+    o = -w * k * s**n * (1.0 - s)
+    do = -k * (n * s ** (n - 1.0) * (1.0 - s) - s**n)
+    ddo = -(k / w) * (n * (n - 1.0) * s ** (n - 2.0) * (1.0 - s) - 2.0 * n * s ** (n - 1.0))
+    e1 = 1.0 - do
+    w0 = _bhat_bernstein(x[2] - q3d, v2, alpha, eps)
+    w1 = _bhat_bernstein(x[0] + x[1] - o, e1 * v0 + v1, alpha, eps)
+    # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
+    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = scalar_rows(
+        Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
+    )
+    A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
+    X00 = (A00 - A02) / det  # M^-1 S, column 0 = M^-1 (1, 0, -1)
+    X10 = (A01 - A12) / det
+    X20 = (A02 - A22) / det
+    X01 = (A01 - A02) / det  # column 1 = M^-1 (0, 1, -1)
+    X11 = (A11 - A12) / det
+    X21 = (A12 - A22) / det
+    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det  # M^-1 h
+    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
+    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    # u = (L_g L_f h)^-1 (v - L_f^2 h), by Cramer's rule on the 2x2 decoupling matrix
+    D00 = X20
+    D01 = X21
+    D10 = e1 * X00 + X10
+    D11 = e1 * X01 + X11
+    r0 = w0 + m2
+    r1 = w1 - (-ddo * v0 * v0 - (e1 * m0 + m1))
+    dg = D00 * D11 - D01 * D10
+    u0 = (D11 * r0 - D01 * r1) / dg
+    u1 = (D00 * r1 - D10 * r0) / dg
+    if limited:
+        u0 = min(max(u0, -u_lim), u_lim)
+        u1 = min(max(u1, -u_lim), u_lim)
+    plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
+    out[4] = 1.0
+
+
+def closed_loop_rhs(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+    """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args` or
+    :meth:`HZDLaw.kernel_args`): :func:`_tracking_loop` if L starts with the reference's coefficient array,
+    else :func:`_hzd_loop`. Compiled, the choice is made on L's type (``numba.extending.overload``), so every
+    kernel calling this is specialized (and cached) per law."""
+    if isinstance(L[0], np.ndarray):
+        _tracking_loop(P, Cm, L, t, x, dx, out)
+    else:
+        _hzd_loop(P, Cm, L, t, x, dx, out)
+
+
+if AVAILABLE:
+    from numba import types
+    from numba.extending import overload
+
+    @overload(closed_loop_rhs, jit_options={"cache": True, "error_model": "numpy"})
+    def _closed_loop_typed(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+        if isinstance(L, types.BaseTuple) and isinstance(L.types[0], types.Array):
+
+            def tracking(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+                _tracking_loop(P, Cm, L, t, x, dx, out)
+
+            return tracking
+
+        def hzd(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+            _hzd_loop(P, Cm, L, t, x, dx, out)
+
+        return hzd
+
+
+@njit(cache=True, error_model="numpy")
+def closed_loop(P, Cm, L, t, x):  # noqa: ANN001, ANN201
+    """(dx (6,), u (2,) N m, (F_x, F_y) (2,) N) of the closed loop at (t, x) (for tests and checks)."""
+    ws = np.zeros(5)
+    dx = np.empty(6)
+    closed_loop_rhs(P, Cm, L, t, x, dx, ws)
+    return dx, ws[:2].copy(), ws[2:4].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def feedback_scale(P, Cm, L, t, x):  # noqa: ANN001, ANN201
+    """The feedback scale lambda in [0, 1] of the closed loop at (t, x) (1 without limits; for tests)."""
+    ws = np.zeros(5)
+    dx = np.empty(6)
+    closed_loop_rhs(P, Cm, L, t, x, dx, ws)
+    return ws[4]
+
+

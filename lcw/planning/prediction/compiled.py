@@ -1,0 +1,286 @@
+"""The compiled backend of the torso prediction: the RK4 loop of eq. (18) with its forward sensitivities and
+the constraint samples in one Numba call, on the walker's point masses (:mod:`lcw.kernels.point_mass`).
+
+It is the same arithmetic as the Pinocchio backend (:mod:`lcw.planning.prediction.pinocchio`): the same grid
+nodes, stages and samples; the tests compare every field of the two predictions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lcw.kernels import njit
+from lcw.kernels.point_mass import impact, impact_jacobian, rows, unactuated_partials, unactuated_row
+from lcw.model.impact import RELABEL, ImpactResult
+from lcw.model.point_mass import PointMassModel
+from lcw.planning.prediction.base import PredictorSettings, TorsoPredictor
+from lcw.planning.reference import Reference
+
+
+@njit(cache=True)
+def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001, ANN201
+    """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``PinocchioPredictor._stage``).
+
+    The unactuated row is ``a^T (M ddq + N + G) = delta`` (N m; 0: eq. 16 as written); column
+    ``delta_col`` of S (-1: none) is the direction of delta, d(ddq3)/d(delta) = 1 / (a^T M[:, 2]).
+
+    ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos, F partials); returns (dq3, ddq3), writes the
+    sensitivity rates into ``dS`` (2, n) and, if ``want``, leaves the planned (q, dq, ddq), the 5 rows and
+    their derivatives along the n directions (dtau) in ``w``. A posture with the torso folded beyond the
+    hip line (no finite torso acceleration) gives NaN."""
+    q, dq, ddq, tau, Dq, Dv, Da, dtau, sc, F = w
+    n = S.shape[1]
+    q[0] = z[0]
+    q[1] = z[1]
+    q[2] = x[0]
+    dq[0] = v[0]
+    dq[1] = v[1]
+    dq[2] = x[1]
+    ddq[0] = acc[0]
+    ddq[1] = acc[1]
+    ddq[2] = 0.0
+    for k in range(3):
+        sc[0, k] = math.sin(q[k])
+        sc[1, k] = math.cos(q[k])
+    f0, slope = unactuated_row(mass, lever, g, sc, dq, ddq)
+    if not (slope > 1e-12 and math.isfinite(f0)):
+        dS[:, :] = np.nan
+        return np.nan, np.nan
+    ddq3 = (delta - f0) / slope
+    ddq[2] = ddq3
+    unactuated_partials(mass, lever, g, sc, dq, ddq, F)
+    Fq0, Fq1, Fq2 = F[0, 0], F[0, 1], F[0, 2]
+    Fv0, Fv1, Fv2 = F[1, 0], F[1, 1], F[1, 2]
+    Fa0, Fa1, Fa2 = F[2, 0], F[2, 1], F[2, 2]
+    if want:
+        rows(mass, lever, g, sc, dq, ddq, tau, Dq, Dv, Da, True)
+    for d in range(n):
+        dS[0, d] = S[1, d]
+        dS[1, d] = -(
+            Fq0 * Zp[0, d] + Fq1 * Zp[1, d] + Fq2 * S[0, d]
+            + Fv0 * Vp[0, d] + Fv1 * Vp[1, d] + Fv2 * S[1, d]
+            + Fa0 * Ap[0, d] + Fa1 * Ap[1, d]
+        ) / Fa2  # fmt: skip
+    if delta_col >= 0:
+        dS[1, delta_col] += 1.0 / Fa2
+    if want:
+        for r in range(5):
+            for d in range(n):
+                dtau[r, d] = (
+                    Dq[r, 0] * Zp[0, d] + Dq[r, 1] * Zp[1, d] + Dq[r, 2] * S[0, d]
+                    + Dv[r, 0] * Vp[0, d] + Dv[r, 1] * Vp[1, d] + Dv[r, 2] * S[1, d]
+                    + Da[r, 0] * Ap[0, d] + Da[r, 1] * Ap[1, d] + Da[r, 2] * dS[1, d]
+                )  # fmt: skip
+    return x[1], ddq3
+
+
+@njit(cache=True)
+def _reference_at(
+    coeffs: np.ndarray, basis: np.ndarray, eta: float, s: float, z: np.ndarray, v: np.ndarray,
+    acc: np.ndarray, Zp: np.ndarray, Vp: np.ndarray, Ap: np.ndarray,
+) -> None:  # fmt: skip
+    """The leg reference of :class:`lcw.planning.Reference` at normalized time s in [0, 1]: (z2, dz2,
+    ddz2) into z, v, acc (rad, rad/s, rad/s^2) and their partials in p (the first ``basis.shape[2]``
+    columns of Zp, Vp, Ap; the other columns stay zero)."""
+    n_p = basis.shape[2]
+    K = coeffs.shape[1]
+    for leg in range(2):
+        z[leg] = 0.0
+        v[leg] = 0.0
+        acc[leg] = 0.0
+        for d in range(n_p):
+            Zp[leg, d] = 0.0
+            Vp[leg, d] = 0.0
+            Ap[leg, d] = 0.0
+    sk = 1.0  # s^k
+    sk1 = 0.0  # k s^(k-1)
+    sk2 = 0.0  # k (k-1) s^(k-2)
+    prev1 = 0.0  # s^(k-1)
+    prev2 = 0.0  # s^(k-2)
+    for k in range(K):
+        if k > 0:
+            prev2 = prev1
+            prev1 = sk
+            sk = sk * s
+        sk1 = k * prev1
+        sk2 = k * (k - 1) * prev2
+        d1 = sk1 / eta
+        d2 = sk2 / (eta * eta)
+        for leg in range(2):
+            c = coeffs[leg, k]
+            z[leg] += c * sk
+            v[leg] += c * d1
+            acc[leg] += c * d2
+            for d in range(n_p):
+                b = basis[leg, k, d]
+                Zp[leg, d] += b * sk
+                Vp[leg, d] += b * d1
+                Ap[leg, d] += b * d2
+
+
+@njit(cache=True)
+def predict_torso(
+    mass: np.ndarray, lever: np.ndarray, g: float, coeffs: np.ndarray, basis: np.ndarray, eta: float,
+    x0: np.ndarray, S0: np.ndarray, n_steps: int, per_sample: int, include_start: bool, fall_angle: float,
+    delta: float = 0.0, delta_col: int = -1,
+) -> tuple:  # fmt: skip
+    """Classical RK4 of the torso ODE and its forward sensitivities on the half-step grid (the compiled
+    twin of :meth:`lcw.planning.prediction.pinocchio.PinocchioPredictor._integrate`: same nodes, same
+    samples).
+
+    The leg reference is the polynomial ``coeffs @ s^k`` (2, K) in ``s = (t - tau) / eta`` with partials
+    ``basis`` (2, K, n_p) in p (:class:`lcw.planning.Reference`); grid node j is at s = j / (2 n_steps),
+    RK4 step h = eta / n_steps. S0 (2, n), n >= n_p, is the initial sensitivity of (q3, dq3) (its columns
+    after n_p: directions that do not move the reference). ``delta`` (N m) is a constant disturbance torque
+    on the unactuated row, ``a^T (M ddq + N + G) = delta``; column ``delta_col`` of S (-1: none) is its
+    direction (S0's column there should be 0).
+    Returns ``(x, S, fell, count, node, q, dq, ddq, tau, dtau, dz2, dv2)``: the final (q3, dq3) and its
+    (2, n) sensitivity, whether the torso passed ``fall_angle`` (rad) or the dynamics broke down, and the
+    ``count`` constraint samples (grid node index, planned q, dq, ddq (3,), the 5 rows (N m, N), their
+    (5, n) derivatives, and the (2, n) derivatives of the planned z2 and dz2).
+    """
+    n = S0.shape[1]
+    h = eta / n_steps
+    last = 2 * n_steps
+    cap = n_steps + per_sample + 2
+    node = np.zeros(cap, np.int64)
+    sq = np.zeros((cap, 3))
+    sdq = np.zeros((cap, 3))
+    sddq = np.zeros((cap, 3))
+    stau = np.zeros((cap, 5))
+    sdtau = np.zeros((cap, 5, n))
+    sZp = np.zeros((cap, 2, n))
+    sVp = np.zeros((cap, 2, n))
+    w = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)),
+         np.zeros((5, 3)), np.zeros((5, n)), np.zeros((2, 3)), np.zeros((3, 3)))  # fmt: skip
+    # the reference at three nodes: the step's start, middle and end (z, v, acc, Zp, Vp, Ap each)
+    Rz, Rv, Ra = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+    RZp, RVp, RAp = np.zeros((3, 2, n)), np.zeros((3, 2, n)), np.zeros((3, 2, n))
+    x = x0.copy()
+    S = S0.copy()
+    xs = np.empty(2)
+    Ss = np.empty((2, n))
+    kq = np.zeros(4)  # RK4 stage rates of q3, dq3 and of S
+    kv = np.zeros(4)
+    kS = np.zeros((4, 2, n))
+    start, middle, end = 0, 1, 2  # rows of the R arrays holding the step's start, middle and end node
+    _reference_at(coeffs, basis, eta, 0.0, Rz[0], Rv[0], Ra[0], RZp[0], RVp[0], RAp[0])
+    count = 0
+    fell = False
+    for i in range(n_steps + 1):
+        j = 2 * i
+        want = i == n_steps or (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
+        if i < n_steps:
+            _reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], RZp[middle],
+                          RVp[middle], RAp[middle])  # fmt: skip
+            s_end = 1.0 if j + 2 == last else (j + 2) / last
+            _reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], RZp[end], RVp[end], RAp[end])
+        for st in range(4 if i < n_steps else 1):  # classical RK4: nodes start, middle, middle, end
+            r = start if st == 0 else (middle if st < 3 else end)
+            f = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+            xs[0] = x[0] + f * kq[st - 1] if st else x[0]
+            xs[1] = x[1] + f * kv[st - 1] if st else x[1]
+            for a in range(2):
+                for d in range(n):
+                    Ss[a, d] = S[a, d] + f * kS[st - 1, a, d] if st else S[a, d]
+            kq[st], kv[st] = _stage(
+                mass,
+                lever,
+                g,
+                Rz[r],
+                Rv[r],
+                Ra[r],
+                RZp[r],
+                RVp[r],
+                RAp[r],
+                xs,
+                Ss,
+                want and st == 0,
+                w,
+                kS[st],
+                delta,
+                delta_col,
+            )
+            if want and st == 0:
+                node[count] = j
+                sq[count] = w[0]
+                sdq[count] = w[1]
+                sddq[count] = w[2]
+                stau[count] = w[3]
+                sdtau[count] = w[7]
+                sZp[count] = RZp[start]
+                sVp[count] = RVp[start]
+                count += 1
+        if i == n_steps:
+            break
+        x[0] = x[0] + (h / 6.0) * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3])
+        x[1] = x[1] + (h / 6.0) * (kv[0] + 2.0 * kv[1] + 2.0 * kv[2] + kv[3])
+        for a in range(2):
+            for d in range(n):
+                S[a, d] = S[a, d] + (h / 6.0) * (
+                    kS[0, a, d] + 2.0 * kS[1, a, d] + 2.0 * kS[2, a, d] + kS[3, a, d]
+                )
+        if not (math.isfinite(x[0]) and math.isfinite(x[1]) and abs(x[0]) < fall_angle):
+            fell = True
+            break
+        start, end = end, start  # the end node is the next step's start
+    return (x, S, fell, count, node[:count], sq[:count], sdq[:count], sddq[:count], stau[:count],
+            sdtau[:count], sZp[:count], sVp[:count])  # fmt: skip
+
+
+class CompiledPredictor(TorsoPredictor):
+    """psi and psi+ of eqs. (18)-(19) on a point-mass model (:class:`lcw.model.point_mass.PointMassModel`).
+
+    Attributes:
+        model: the point-mass model the predictions use (the walker's, or one with an estimated torso mass:
+            :meth:`with_model`).
+    """
+
+    backend = "compiled"
+
+    def __init__(self, model: PointMassModel, settings: PredictorSettings | None = None) -> None:
+        super().__init__(settings)
+        self.model = model
+
+    def with_model(self, model: PointMassModel) -> CompiledPredictor:
+        """A predictor like this one (same settings) on another point-mass model (e.g. another torso mass)."""
+        return CompiledPredictor(model, self.settings)
+
+    def _run(
+        self,
+        reference: Reference,
+        x: np.ndarray,
+        S: np.ndarray,
+        n_p: int,
+        include_start: bool,
+        delta: float,
+        delta_col: int,
+    ) -> tuple:
+        n_steps, per_sample = self.steps_for(reference.eta)
+        pm = self.model
+        basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
+        return predict_torso(
+            pm.mass, pm.lever, pm.g, reference.coefficients, basis, reference.eta, x, S, n_steps,
+            per_sample, include_start, self.settings.fall_angle, delta, delta_col,
+        )  # fmt: skip
+
+    def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
+        """The impact map of eqs. (7)-(10) at a pre-impact state (:func:`lcw.kernels.point_mass.impact`)."""
+        pm = self.model
+        dqe, lam = impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        return ImpactResult(
+            q_minus=q.copy(),
+            dq_minus=dq.copy(),
+            q_plus=RELABEL @ q,
+            dq_plus=RELABEL @ dqe[:3],
+            dqe_plus=dqe,
+            impulse=lam,
+            trailing_foot_velocity=dqe[3:].copy(),
+        )
+
+    def impact_jacobian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """d(q+, dq+)/d(q-, dq-) of eqs. (7)-(10), (6, 6), by central differences of the compiled impact."""
+        pm = self.model
+        return impact_jacobian(pm.mass, pm.lever, pm.swing_foot, q, dq, self.settings.impact_fd_step)

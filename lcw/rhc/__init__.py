@@ -1,0 +1,47 @@
+"""The receding-horizon controller of section 5 (eqs. 11-20), built from composable parts
+(:mod:`lcw.rhc.settings`): the decision problem and its terms, the Gauss-Newton/ProxSuite solver, the first
+guesses, the estimators and the event trigger, wired together by :class:`RHCController`."""
+
+from lcw.rhc.controller import RHCController
+from lcw.rhc.estimation import (
+    DisturbanceObserver,
+    MeasuredState,
+    PredictedState,
+    ReferenceLegs,
+    TorsoMassEstimator,
+)
+from lcw.rhc.guesses import FullStateGuess, TorsoGuess
+from lcw.rhc.problem import DecisionProblem
+from lcw.rhc.qp import LeastSquaresQP, QPResult
+from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
+from lcw.rhc.solver import GaussNewtonSettings
+from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
+from lcw.rhc.trigger import EventTrigger
+
+__all__ = [
+    "Belief",
+    "Bumps",
+    "DecisionProblem",
+    "DecisionRecord",
+    "DisturbanceObserver",
+    "EventTrigger",
+    "FreeStepEnd",
+    "FullStateGuess",
+    "GaussNewtonSettings",
+    "LeastSquaresQP",
+    "LookAhead",
+    "MeasuredState",
+    "OneStepHorizon",
+    "Plan",
+    "PlanConstraints",
+    "PredictedState",
+    "QPResult",
+    "RHCController",
+    "RHCSettings",
+    "ReferenceLegs",
+    "TorqueChange",
+    "TorsoGuess",
+    "TorsoMassEstimator",
+    "TwoStepHorizon",
+]

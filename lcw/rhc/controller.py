@@ -1,0 +1,264 @@
+"""The receding-horizon controller of section 5 (eqs. 11-20), an :class:`lcw.sim.LawController`.
+
+The simulator calls :meth:`RHCController.start_step` after each impact (decision i = 0) and
+:meth:`RHCController.update` at each later instant :meth:`RHCController.next_update` returns
+(:mod:`lcw.rhc.trigger`). At each decision, with the remaining time ``eta = t_k + t_f - tau`` (eq. 13):
+
+1. estimate the state to plan from (:mod:`lcw.rhc.estimation.state`);
+2. update the belief about the model: the torso mass, then the disturbance delta
+   (:mod:`lcw.rhc.estimation`);
+3. build the decision problem (:class:`lcw.rhc.problem.DecisionProblem`): the family of eq. (14) from the
+   present S2 and the present reference acceleration (the one applied just before, so that the commanded
+   acceleration, hence the torque, is continuous; at i = 0 the acceleration is free), the torso state, the
+   belief, and the terms of the settings;
+4. solve it: from the plan in force expressed in the new family (:mod:`lcw.rhc.guesses`), Gauss-Newton on
+   eq. (20) with one ProxSuite QP per iteration (:mod:`lcw.rhc.solver`)::
+
+       min  sum_m w_m ||psi+_m - S1^f||_Q^2  +  rho / (n_s u_max^2) sum_j |du_j/dP P|^2  +  ||P||_R^2
+       s.t. trust region and bounds on P; at the n_s samples of the planned step(s), linearized:
+            |u| <= u_max - margin,  F_n >= F_min,  |F_t| <= (mu - margin) F_n,
+            no early impact (on the final approach q1 + q2 <= -clearance), dq1 + dq2 >= rate at impact
+
+5. keep the plan: the last iterate if its nonlinear prediction is physical, else the most accurate physical
+   iterate, else the previous plan (each counted as a failure in :class:`lcw.rhc.DecisionRecord`).
+
+Between decisions the legs track the plan's reference (:class:`lcw.planning.TrackingLaw`, handed to the
+simulator by :meth:`RHCController.law`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from lcw.errors import ControllerError
+from lcw.gait import Gait
+from lcw.model.point_mass import point_mass_model
+from lcw.model.walker import Walker
+from lcw.planning.horizon import HorizonPredictor
+from lcw.planning.prediction import make_predictor
+from lcw.planning.reference import Reference
+from lcw.planning.tracking import Tracker, TrackingLaw
+from lcw.rhc.estimation import EstimationContext
+from lcw.rhc.guesses import OrbitLinearization, StartingPoint, warm_start
+from lcw.rhc.problem import DecisionProblem
+from lcw.rhc.qp import LeastSquaresQP
+from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.settings import OneStepHorizon, RHCSettings, TwoStepHorizon
+from lcw.rhc.solver import Candidate, Iterates, choose_plan, gauss_newton
+from lcw.rhc.terms import LookAheadTerm, ParameterBox, Target, TorqueChangeTerm
+from lcw.rhc.trigger import DecisionSchedule
+
+
+class RHCController:
+    """Receding-horizon controller (section 5) for a designed gait (module doc).
+
+    Attributes:
+        settings: the :class:`RHCSettings`.
+        belief: what the controller believes of the model now (:class:`lcw.rhc.Belief`).
+        plan: the plan in force (:class:`lcw.rhc.Plan`), None before the first decision.
+        decisions: the :class:`DecisionRecord` of every decision so far.
+        triggered: times (s) of the event-triggered extra decisions.
+        qp: the one :class:`lcw.rhc.qp.LeastSquaresQP` (ProxSuite object) reused by all decisions.
+        on_decision: callables ``(problem, start P)`` called at the start of each decision's Gauss-Newton
+            (for instrumentation, e.g. re-solving the same problems with another solver).
+    """
+
+    def __init__(self, walker: Walker, gait: Gait, settings: RHCSettings | None = None) -> None:
+        s = self.settings = settings or RHCSettings()
+        self.walker, self.gait = walker, gait
+        self.family = s.family()
+        predictor = make_predictor(walker, s.prediction)
+        self.horizon = HorizonPredictor(
+            predictor, self.family, s.horizon.steps, gait.z2_final, gait.dz2_final, gait.step_time
+        )
+        self.tracker = Tracker(walker, s.tracking, s.limits)
+        self._law_model = point_mass_model(walker)[0]
+        self.schedule = DecisionSchedule(gait.step_time, s.decisions, s.trigger)
+        self.target = np.asarray(gait.torso_post, dtype=float)
+        w = np.asarray(s.weights, dtype=float)
+        self.context = EstimationContext(w, predictor, self.tracker, s.tracking, float(walker.params.MT))
+        if s.torso_mass is not None:
+            s.torso_mass.check(predictor)
+        self.estimators = tuple(e for e in (s.torso_mass, s.disturbance) if e is not None)
+        intermediate = s.horizon.intermediate_weight if isinstance(s.horizon, TwoStepHorizon) else 0.0
+        self._target = Target(self.target, w, intermediate)
+        self._box, self._regularization = self._parameter_box()
+        self._constraints = () if s.constraints is None else s.constraints.terms()
+        n, samples = self.horizon.dimension, self.horizon.samples_per_horizon()
+        rows = n + sum(term.row_count(samples) for term in self._constraints)
+        self.qp = LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs)
+        self.linearization = OrbitLinearization(gait, self.family, predictor)
+        shifted = s.disturbance is not None and s.disturbance.shifted_start
+        self.starting_point = StartingPoint(self.linearization, s.first_guess, shifted, self._orbit_guess)
+        look = s.horizon.look_ahead if isinstance(s.horizon, OneStepHorizon) else None
+        self._error_terms = (
+            ()
+            if look is None
+            else (LookAheadTerm(look.weight, w, self.linearization, gait.q_plus, gait.dq_plus, self.target),)
+        )
+        initial = 0.0 if s.disturbance is None else s.disturbance.initial
+        self.belief = Belief(initial, float(walker.params.MT), predictor)
+        self.plan: Plan | None = None
+        self._law: TrackingLaw | None = None
+        self.decisions: list[DecisionRecord] = []
+        self.triggered: list[float] = []
+        self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
+        self._step, self._t_k, self._i = -1, 0.0, 0
+
+    def _parameter_box(self) -> tuple[ParameterBox, np.ndarray]:
+        """The trust region, bounds and regularization of each entry of P (bumps by leg, end parameters)."""
+        s, h = self.settings, self.horizon
+        trust, bound, reg = [], [], []
+        for fam in [self.family] + ([h.next_family] if h.next_family is not None else []):
+            for j in fam.bump_joints:
+                trust += [s.bumps.trust[j]] * 2
+                bound += [s.bumps.bound[j]] * 2
+                reg += [s.solver.regularization] * 2
+            if fam.end_parameters:
+                trust += [s.step_end.trust] * 3
+                bound += [s.step_end.bound] * 3
+                reg += [s.step_end.weight] * 3
+        end = slice(self.family.dimension - 3, self.family.dimension) if self.family.end_parameters else None
+        return ParameterBox(np.array(trust), np.array(bound), end), np.array(reg)
+
+    def _orbit_guess(self, J_p: np.ndarray, du: np.ndarray, error: np.ndarray) -> np.ndarray:
+        """P (the first step's parameters, the rest 0) of ``min ||J_p p + error||_Q^2 + rho ||du p||^2 /
+        (K u_max^2) + ||p||_R^2`` within the bounds: the first guesses on the designed orbit's linearization
+        (J_p: torso-error Jacobian in p; du: torque sensitivities at the K samples; error: the linearized
+        torso error at p = 0, rad and rad/s)."""
+        s = self.settings
+        n = J_p.shape[1]
+        sw = np.sqrt(self.context.weights)
+        c = np.sqrt(s.torque_change.weight / (du.shape[0] * s.limits.u_max**2))
+        reg = self._regularization[:n]
+        A = np.vstack([sw[:, None] * J_p, c * du.reshape(-1, n), np.diag(np.sqrt(reg + 1e-12))])
+        b = np.concatenate([-sw * error, np.zeros(A.shape[0] - 2)])
+        P = np.zeros(self.horizon.dimension)
+        P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._box.bound[:n], self._box.bound[:n])
+        return P
+
+    # ------------------------------------------------------------------ the controller protocol
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """Impact (or start): new step, decision i = 0."""
+        q, dq = self.planning_state(t, np.asarray(q, float), np.asarray(dq, float), impact=True)
+        self._step += 1
+        self._t_k, self._i = t, 0
+        self._decide(t, q, dq, first=True)
+
+    def next_update(self, t: float) -> float | None:
+        """Next decision instant tau_k^i > t, or the trigger's next check (:mod:`lcw.rhc.trigger`)."""
+        return self.schedule.next_update(t, self._t_k, self._i)
+
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """Decision instant tau_k^i, or an event-trigger check instant."""
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        i = self.schedule.decision_index(t, self._t_k)
+        if i is not None:
+            self._i = i
+            self._decide(t, *self.planning_state(t, q, dq, impact=False), first=False)
+            return
+        eta = self._t_k + self.schedule.t_f - t
+        trigger = self.settings.trigger
+        if trigger is not None and trigger.fires(t, eta, q, dq, self._law):
+            self.triggered.append(t)
+            self._decide(t, q, dq, first=False)
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Tracking torque of the plan in force (N m)."""
+        if self._law is None:
+            raise ControllerError("torque() called before start_step()")
+        return self._law.torque(t, q, dq)
+
+    def law(self, t: float) -> TrackingLaw | None:
+        """The law :meth:`torque` follows from t until the next decision (the reference in force tracked by
+        computed torque, with both its Python and its compiled form), None before the first decision."""
+        return self._law
+
+    @property
+    def reference(self) -> Reference | None:
+        """The leg reference in force."""
+        return None if self.plan is None else self.plan.reference
+
+    def step_statistics(self, step: int) -> tuple[int, int]:
+        """(QP solves, failed decisions) during step ``step``."""
+        ds = [d for d in self.decisions if d.step == step]
+        return sum(d.iterations for d in ds), sum(1 for d in ds if d.failed)
+
+    def decision_times(self) -> list[float]:
+        """Wall-clock time of every decision so far (s)."""
+        return [d.wall_time for d in self.decisions]
+
+    # ------------------------------------------------------------------ the decision
+    def planning_state(
+        self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The state a decision at t plans from, for the measured (q, dq) (for ``impact``: the post-impact
+        state of a step starting at t), by the state estimator of the settings."""
+        return self.settings.state.estimate(
+            t, q, dq, impact, self.plan, self._step, self._law, self.belief, self.context
+        )
+
+    def base_reference(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> Reference:
+        """The p = 0 member of the present step's family at t from the planning state (q, dq): to S2^f from
+        the present leg state and, at a mid-step decision, the present reference acceleration."""
+        g = self.gait
+        eta = self._t_k + self.schedule.t_f - t
+        a0 = None if first or self.plan is None else self.plan.reference.evaluate(t)[2]
+        return self.family.build(t, eta, q[:2], dq[:2], a0, g.z2_final, g.dz2_final)
+
+    def problem(self, base: Reference, q: np.ndarray, dq: np.ndarray, first: bool) -> DecisionProblem:
+        """The decision problem at ``base.t0`` for the planning state (q, dq) with the present belief."""
+        s = self.settings
+        effort = (TorqueChangeTerm(s.torque_change.at(first), s.limits.u_max),)
+        return DecisionProblem(
+            base=base, torso=np.array([q[2], dq[2]]), first=first, disturbance=self.belief.disturbance,
+            horizon=self.horizon.with_predictor(self.belief.predictor), target=self._target,
+            error_terms=self._error_terms, effort_terms=effort, regularization=self._regularization,
+            box=self._box, constraints=self._constraints, limits=s.limits, params=self.walker.params,
+            slope_forces=s.disturbance is not None and s.disturbance.slope_forces,
+        )  # fmt: skip
+
+    def _solve(self, problem: DecisionProblem, start: Candidate, steps: int) -> Iterates:
+        sv = self.settings.solver
+        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), sv.tolerance)
+
+    def _decide(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> None:
+        wall0 = time.perf_counter()
+        eta = self._t_k + self.schedule.t_f - t
+        if eta <= 1e-9:
+            return  # past the planned impact: keep extrapolating the plan in force
+        base = self.base_reference(t, q, dq, first)
+        previous = None if first or self.plan is None else (self.plan.P, self.plan.prediction)
+        P = warm_start(self.horizon, self.family, self.plan, base, first)
+        torso = np.array([q[2], dq[2]])
+        for estimator in self.estimators:
+            self.belief = estimator.update(self.belief, self.plan, self._step, t, torso, first, self.context)
+        problem = self.problem(base, q, dq, first)
+        cur = problem.predict(P)
+        err0 = problem.error(cur)
+        for hook in self.on_decision:
+            hook(problem, P)
+        P, cur, iterations = self.starting_point.start(problem, P, cur, q, dq, self._solve)
+        result = self._solve(problem, (P, cur), problem.horizon.steps)
+        (P, plan), status, failed = choose_plan(problem, result, previous)
+        self.plan = Plan(self._step, t, torso.copy(), P, plan, self.belief)
+        tracker = None if self._adapted_tracking() else self.tracker
+        model = self.belief.predictor.model if tracker is None else self._law_model
+        self._law = TrackingLaw(plan.references[0], self.settings.tracking, self.settings.limits, tracker, model)
+        peak = float(np.max(np.abs(plan.sample_u))) if plan.sample_u.size else math.nan
+        self.decisions.append(
+            DecisionRecord(
+                step=self._step, index=self._i, t=t, eta=eta, iterations=iterations + result.iterations,
+                failed=failed, status=status, predicted_error=problem.error(plan), initial_error=err0,
+                next_impact_error=problem.error(plan, 0), p=P.copy(), peak_torque=peak,
+                wall_time=time.perf_counter() - wall0, disturbance=problem.disturbance,
+                torso_mass=self.belief.torso_mass,
+            )
+        )  # fmt: skip
+
+    def _adapted_tracking(self) -> bool:
+        return self.settings.torso_mass is not None and self.settings.torso_mass.adapt_tracking

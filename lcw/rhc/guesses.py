@@ -1,0 +1,241 @@
+"""Where Gauss-Newton starts: the plan in force (warm start), and the first guesses for a step's first
+decision when even that is predicted to fall.
+
+- :func:`warm_start`: the plan in force expressed in the new decision's family (exactly: the family is time
+  consistent); at a step's first decision, the next-step part of the last plan (2-step horizon) or P = 0.
+- :class:`OrbitLinearization`: psi+ linearized on the designed orbit (computed once, lazily, on the
+  controller's own model), in p, in the post-impact state and in the disturbance delta. The first guesses
+  and the look-ahead term (:class:`lcw.rhc.terms.LookAhead`) use it.
+- the first-guess strategies, a part of :class:`lcw.rhc.RHCSettings`: :class:`TorsoGuess` (the torso's
+  deviation only, the default) and :class:`FullStateGuess` (the whole post-impact state);
+- :class:`StartingPoint`: the sequence a decision runs before its own Gauss-Newton (module doc of
+  :mod:`lcw.rhc.controller`): a start shifted for the estimated disturbance, continuation in the
+  disturbance, the first guess, and the 2-step horizon planned one step ahead first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.gait import Gait
+from lcw.planning.horizon import HorizonPrediction, HorizonPredictor
+from lcw.planning.prediction import TorsoPredictor
+from lcw.planning.reference import Reference, ReferenceFamily
+from lcw.rhc.problem import DecisionProblem
+from lcw.rhc.records import Plan
+from lcw.rhc.solver import Candidate, Iterates
+
+
+@dataclass(frozen=True)
+class TorsoGuess:
+    """First guess of a step's first decision when even the warm start is predicted to fall (no gradient to
+    follow): the linearization of psi+ on the designed orbit in the torso's deviation S1 - S1^f."""
+
+
+@dataclass(frozen=True)
+class FullStateGuess:
+    """First guess from the linearization of psi+ on the designed orbit in the deviation of the whole
+    post-impact state, torso S1 *and* legs S2 (the start of the p = 0 reference), from the orbit's. After a
+    step whose end was moved (a free step end, docs/push.md) the legs start off the orbit, and the
+    torso-only guess falls too. Acts only on fallen predictions (never on or near the orbit)."""
+
+
+def warm_start(
+    horizon: HorizonPredictor, family: ReferenceFamily, plan: Plan | None, base: Reference, first: bool
+) -> np.ndarray:
+    """P of the plan in force, expressed in the new decision's family (``base`` is its p = 0 member)."""
+    P = np.zeros(horizon.dimension)
+    if plan is None:
+        return P
+    if first:
+        if horizon.steps == 2:  # the next-step part of the last plan becomes the present step's bumps
+            _, p_next = horizon.split(plan.P)
+            P[: len(p_next)] = p_next
+        return P
+    P[: horizon.n_now] = family.represent(plan.reference, base)
+    P[horizon.n_now :] = horizon.split(plan.P)[1]
+    return P
+
+
+class OrbitLinearization:
+    """psi+ (eq. 19) of the p = 0 reference from the designed orbit's post-impact state, linearized in p, in
+    the start state and in the disturbance (each computed once, on first use)."""
+
+    def __init__(self, gait: Gait, family: ReferenceFamily, predictor: TorsoPredictor) -> None:
+        self.gait = gait
+        self.family = family
+        self.predictor = predictor
+        self.target = np.asarray(gait.torso_post, dtype=float)
+        self._torso: tuple[np.ndarray, ...] | None = None
+        self._full: tuple[np.ndarray, ...] | None = None
+        self._delta: np.ndarray | None = None
+
+    def _base(self, start_directions: bool = False) -> Reference:
+        g = self.gait
+        return self.family.build(
+            0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final,
+            start_directions=start_directions,
+        )  # fmt: skip
+
+    def torso(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J_p, J_x, du): d psi+/dp, d psi+/d(q3, dq3) and the torque sensitivities at the samples."""
+        if self._torso is None:
+            pred = self.predictor.predict(self._base(), self.target, initial_sensitivity=True, include_start=True)
+            n = self.family.dimension
+            self._torso = (pred.d_torso_plus[:, :n], pred.d_torso_plus[:, n:], pred.sample_du[:, :, :n])
+        return self._torso
+
+    def full_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(J_p, J_s, J_x, du): also d psi+/d(z2, dz2) of the start state of the p = 0 reference (its exact
+        start directions, :meth:`lcw.planning.ReferenceFamily.build`)."""
+        if self._full is None:
+            pred = self.predictor.predict(
+                self._base(start_directions=True), self.target, initial_sensitivity=True, include_start=True
+            )
+            n = self.family.dimension
+            D = pred.d_torso_plus
+            self._full = (D[:, :n], D[:, n : n + 4], D[:, n + 4 :], pred.sample_du[:, :, :n])
+        return self._full
+
+    def disturbance(self) -> np.ndarray:
+        """d psi+/d(delta) (rad/(N m), rad/(s N m))."""
+        if self._delta is None:
+            pred = self.predictor.predict(
+                self._base(), self.target, sensitivity=False, include_start=True, disturbance_sensitivity=True
+            )
+            self._delta = pred.d_torso_plus[:, 0].copy()
+        return self._delta
+
+
+class StartingPoint:
+    """The start of a decision's Gauss-Newton, and the first guesses (module doc).
+
+    Args:
+        linearization: the designed orbit's linearization.
+        first_guess: :class:`TorsoGuess` or :class:`FullStateGuess`.
+        shifted_start: the disturbance-shifted start of a step's first decision
+            (:attr:`lcw.rhc.DisturbanceObserver.shifted_start`); with it the first guess includes delta.
+        orbit_guess: ``(J_p, du, error) -> P``, the least-squares plan on the linearization.
+    """
+
+    def __init__(
+        self,
+        linearization: OrbitLinearization,
+        first_guess: TorsoGuess | FullStateGuess,
+        shifted_start: bool,
+        orbit_guess: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    ) -> None:
+        self.linearization = linearization
+        self.first_guess = first_guess
+        self.shifted_start = shifted_start
+        self.orbit_guess = orbit_guess
+
+    def linear_guess(self, torso: np.ndarray, delta: float = 0.0) -> np.ndarray:
+        """P of ``min ||J_p p + J_x (torso - S1^f) + J_delta delta||_Q^2 + torque-change penalty`` on the
+        designed orbit (p_next = 0; delta = 0: no such term)."""
+        J_p, J_x, du = self.linearization.torso()
+        error = J_x @ (torso - self.linearization.target)
+        if delta != 0.0:
+            error = error + self.linearization.disturbance() * delta
+        return self.orbit_guess(J_p, du, error)
+
+    def state_guess(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """P of ``min ||J_p p + J_s (S2 - S2*) + J_x (S1 - S1^f)||_Q^2 + torque-change penalty`` on the
+        designed orbit, for the post-impact state (q, dq)."""
+        J_p, J_s, J_x, du = self.linearization.full_state()
+        g = self.linearization.gait
+        ds = np.concatenate([q[:2] - g.q_plus[:2], dq[:2] - g.dq_plus[:2]])
+        dx = np.array([q[2], dq[2]]) - self.linearization.target
+        return self.orbit_guess(J_p, du, J_s @ ds + J_x @ dx)
+
+    def shifted(self, problem: DecisionProblem, P: np.ndarray, cur: HorizonPrediction) -> Candidate:
+        """The standing candidate with the smallest torso error among the warm start (P, cur) and P + s g,
+        s = 1, 1/2, 1/4, with g the disturbance part of the linear guess (the designed orbit's plan shifted
+        for delta); (P, cur) if none stands or delta = 0. Under a persistent disturbance (a slope,
+        docs/slope.md) the periodic plan is not p = 0, and p = 0 may be predicted to fall."""
+        delta = problem.disturbance
+        if delta == 0.0:
+            return P, cur
+        candidates = [(P, cur)]
+        guess = self.linear_guess(self.linearization.target, delta)
+        for scale in (1.0, 0.5, 0.25):
+            Pc = P + scale * guess
+            pred = problem.predict(Pc)
+            if not pred.fell:
+                candidates.append((Pc, pred))
+        return min(candidates, key=lambda c: problem.merit(c[1]))
+
+    def continuation(
+        self, problem: DecisionProblem, P: np.ndarray, solve: Callable[[DecisionProblem, Candidate, int], Iterates]
+    ) -> tuple[np.ndarray, HorizonPrediction, int]:
+        """Continuation in the disturbance when the starting plan is predicted to fall under delta (no
+        gradient to follow): Gauss-Newton under the largest fraction of delta (of 1/2, 1/4, 1/8, 0) under
+        which the plan stands, then under growing fractions up to delta, each from the previous plan.
+        Returns (P, its prediction under delta, QP solves); if even the last plan falls under delta, the
+        last plan that stands and its prediction under the fraction it stands under (the best the family
+        can do: it is then planned against part of the estimated disturbance only)."""
+        delta = problem.disturbance
+        start = None
+        for f in (0.5, 0.25, 0.125, 0.0):
+            if not problem.with_disturbance(f * delta).predict(P).fell:
+                start = f
+                break
+        iterations = 0
+        standing = None  # the plan under the largest fraction of delta it stands under
+        if start is not None:
+            for f in [start] + [start + (1.0 - start) * k / 4 for k in (1, 2, 3)]:
+                part = problem.with_disturbance(f * delta)
+                cur = part.predict(P)
+                if cur.fell:
+                    break
+                res = solve(part, (P, cur), problem.horizon.steps)
+                P, cur = res.P, res.prediction
+                iterations += res.iterations
+                standing = (P, cur)
+        full = problem.predict(P)
+        if full.fell and standing is not None:
+            return standing[0], standing[1], iterations
+        return P, full, iterations
+
+    def start(
+        self,
+        problem: DecisionProblem,
+        P: np.ndarray,
+        cur: HorizonPrediction,
+        q: np.ndarray,
+        dq: np.ndarray,
+        solve: Callable[[DecisionProblem, Candidate, int], Iterates],
+    ) -> tuple[np.ndarray, HorizonPrediction, int]:
+        """The start of the decision's Gauss-Newton from the warm start (P, cur) at the planning state
+        (q, dq); ``solve(problem, (P, cur), steps)`` runs Gauss-Newton. Returns (P, prediction, QP solves)."""
+        iterations = 0
+        delta = problem.disturbance
+        if problem.first and self.shifted_start:
+            P, cur = self.shifted(problem, P, cur)
+        if cur.fell and delta != 0.0:
+            P, cur, iterations = self.continuation(problem, P, solve)
+        if cur.fell and problem.first:
+            # Even the first guess falls (no gradient to follow): start from the linearization of psi+ on
+            # the designed orbit (with the shifted start including delta), scaled down until it stands.
+            if isinstance(self.first_guess, FullStateGuess):
+                guess = self.state_guess(q, dq)
+            else:
+                guess = self.linear_guess(problem.torso, delta if self.shifted_start else 0.0)
+            for scale in (1.0, 0.5, 0.25, 0.125):
+                trial = problem.predict(scale * guess, steps=1)
+                if not trial.fell:
+                    P = scale * guess
+                    cur = problem.predict(P)
+                    break
+        if cur.fell and problem.horizon.steps == 2:
+            # The uncorrected next step falls: plan one step ahead first (end parameters frozen), then
+            # look two steps ahead from there.
+            one = problem.predict(P, steps=1)
+            res = solve(problem, (P, one), 1)
+            P = res.P
+            iterations += res.iterations
+            cur = problem.predict(P)
+        return P, cur, iterations

@@ -1,0 +1,96 @@
+"""What the controller keeps: its belief about the model, the plan in force, and a record of each decision."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.planning.horizon import HorizonPrediction
+from lcw.planning.prediction import TorsoPredictor
+from lcw.planning.reference import Reference
+
+
+@dataclass(frozen=True)
+class Belief:
+    """What the controller believes of the model when it plans (updated by the estimators).
+
+    Attributes:
+        disturbance: the disturbance torque delta on the unactuated row the predictions use (N m),
+            ``a^T (M ddq + N + G) = delta``; 0 without a disturbance observer.
+        torso_mass: the torso mass MT the predictions use (kg): the model's, or the estimate.
+        predictor: the one-step prediction on that model (the model's, or one with the estimated torso mass).
+        raw_disturbance: the disturbance observer's own estimate of the last interval (its median filter
+            remembers it; None before there is one).
+        mass_information: the torso-mass estimate's accumulated information ``J^T W J`` (weighted
+            rad^2/kg^2).
+    """
+
+    disturbance: float
+    torso_mass: float
+    predictor: TorsoPredictor
+    raw_disturbance: float | None = None
+    mass_information: float = 0.0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The plan in force: decided at time ``t`` of step ``step`` from the torso state ``torso`` = S1(t) with
+    ``belief``.
+
+    Attributes:
+        P: the decision vector (p of the present step, and of the next one with a 2-step horizon).
+        prediction: its prediction over the horizon; ``prediction.references[0]`` is the leg reference the
+            legs track (:attr:`reference`).
+    """
+
+    step: int
+    t: float
+    torso: np.ndarray
+    P: np.ndarray
+    prediction: HorizonPrediction
+    belief: Belief
+
+    @property
+    def reference(self) -> Reference:
+        """The leg reference of the present step."""
+        return self.prediction.references[0]
+
+
+@dataclass
+class DecisionRecord:
+    """One decision of the controller.
+
+    Attributes:
+        step: step index; index: i of tau_k^i; t: time (s); eta: remaining time (s).
+        iterations: QPs solved.
+        failed: a QP failed or no iterate was physical (the best physical plan, or the previous one, was
+            kept).
+        status: last QP status, "converged" (nothing to do) or what was kept.
+        predicted_error: torso error (RMS over q3, dq3 of the weighted errors) of the plan in force after the
+            last impact of the horizon; initial_error: the same for the starting plan.
+        next_impact_error: the same after the next impact.
+        p: the decision vector P of the plan in force.
+        peak_torque: largest |u| on the plan's samples (N m).
+        wall_time: time spent in the decision (s).
+        disturbance: the disturbance torque delta on the unactuated row the decision planned with (N m;
+            0 without a disturbance observer).
+        torso_mass: the torso mass MT the decision's predictions used (kg): the model's, or the estimate.
+    """
+
+    step: int
+    index: int
+    t: float
+    eta: float
+    iterations: int
+    failed: bool
+    status: str
+    predicted_error: float
+    initial_error: float
+    next_impact_error: float
+    p: np.ndarray
+    peak_torque: float
+    wall_time: float
+    disturbance: float = 0.0
+    torso_mass: float = math.nan

@@ -1,0 +1,89 @@
+"""When the RHC decides: the decision instants of eq. (13), and the optional event trigger between them.
+
+Decision instants ``tau_k^i = t_k + i tau_c``, ``i = 0 .. N_c - 1``, ``tau_c = t_f / N_c``, with t_k the
+start of step k. Past the last one, the instants continue every tau_c beyond the planned impact without
+deciding anything: if the impact comes late they keep the simulator's integration segments short.
+
+With an :class:`EventTrigger`, the leg tracking error of the plan in force is also checked every
+``interval`` s between the decision instants, and a decision is made at once when it exceeds the
+threshold (event-triggered re-planning, e.g. after a push).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.errors import ControllerError
+from lcw.planning.tracking import TrackingLaw
+
+
+@dataclass(frozen=True)
+class EventTrigger:
+    """Event-triggered re-planning (module doc).
+
+    Attributes:
+        interval: the tracking error is checked every this many s since the step's start, > 0.
+        threshold: (|z2 - z2_ref| in rad, |dz2 - dz2_ref| in rad/s), largest over the two legs; an error
+            above either triggers an extra decision.
+        min_remaining: no event-triggered decision when less than this remains before the planned impact
+            (s): a plan restarted at a disturbed (or noisy) state over a very short remaining time needs
+            very large accelerations.
+    """
+
+    interval: float = 0.01
+    threshold: tuple[float, float] = (0.01, 0.1)
+    min_remaining: float = 0.1
+
+    def __post_init__(self) -> None:
+        checks = {
+            "interval": self.interval > 0 and math.isfinite(self.interval),
+            "threshold": len(self.threshold) == 2 and all(x > 0 and math.isfinite(x) for x in self.threshold),
+            "min_remaining": self.min_remaining >= 0 and math.isfinite(self.min_remaining),
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ControllerError(f"EventTrigger.{name} out of range: {getattr(self, name)!r}")
+
+    def fires(self, t: float, eta: float, q: np.ndarray, dq: np.ndarray, law: TrackingLaw | None) -> bool:
+        """An extra decision at t (remaining time eta, s) for the measured (q, dq)."""
+        return law is not None and eta >= self.min_remaining and legs_off_reference(law, t, q, dq, self.threshold)
+
+
+def legs_off_reference(
+    law: TrackingLaw, t: float, q: np.ndarray, dq: np.ndarray, threshold: tuple[float, float]
+) -> bool:
+    """|z2 - z2_ref| or |dz2 - dz2_ref| (largest over the legs) above ``threshold`` (rad, rad/s), for the leg
+    reference the law tracks at t."""
+    z, v, _ = law.reference_state(t)
+    ez, ev = threshold
+    return bool(np.max(np.abs(q[:2] - z)) > ez or np.max(np.abs(dq[:2] - v)) > ev)
+
+
+class DecisionSchedule:
+    """The decision instants of a step (module doc): ``t_f`` (s), N_c = ``decisions``, and the trigger's
+    check instants in between."""
+
+    def __init__(self, step_time: float, decisions: int, trigger: EventTrigger | None) -> None:
+        self.t_f = float(step_time)
+        self.tau_c = self.t_f / decisions
+        self.trigger = trigger
+
+    def next_update(self, t: float, t_k: float, i: int) -> float:
+        """The next instant after t of the step that started at t_k, whose last decision was i."""
+        i = max(i + 1, int(math.floor((t - t_k) / self.tau_c + 1e-9)) + 1)
+        t_next = t_k + i * self.tau_c
+        if self.trigger is not None:
+            h = self.trigger.interval
+            j = int(math.floor((t - t_k) / h + 1e-9)) + 1
+            t_check = t_k + j * h
+            if t_check < t_k + self.t_f - 1e-9 and t_check < t_next - 1e-9:
+                return t_check
+        return t_next
+
+    def decision_index(self, t: float, t_k: float) -> int | None:
+        """i if t is the decision instant tau_k^i of the step that started at t_k, else None (a check)."""
+        k = (t - t_k) / self.tau_c
+        return int(round(k)) if abs(k - round(k)) <= 1e-6 else None

@@ -1,0 +1,140 @@
+"""What a simulation records: one :class:`StepRecord` per step, the sampled :class:`Trajectory`, and the
+:class:`SimulationResult` with the status that ends the run."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lcw.model.impact import ImpactResult
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step of the walk, from the start of a single-support phase to the impact that ends it.
+
+    Attributes:
+        index: step number, 0 for the first.
+        t_start: time of the step's start (s); duration: its length (s).
+        q_start, dq_start: state at the start (post-impact of the previous step, relabeled).
+        q_pre, dq_pre: state just before the impact that ends the step (rad, rad/s).
+        q_post, dq_post: state just after it, relabeled (eq. 8).
+        impulse: (F_x, F_y) ground impulse on the landing foot (N s).
+        impulse_friction_ratio: |F_x / F_y| of the impulse.
+        trailing_foot_velocity: (vx, vy) of the trailing foot just after impact (m/s); vy > 0 lifts off.
+        min_normal_force: smallest stance normal force F_y over the step's samples (N).
+        max_friction_ratio: largest |F_x / F_y| over the step's samples.
+        max_abs_torque: largest (|u1|, |u2|) over the step's samples (N m).
+        stance_foot_x: world x of the stance foot during the step (m).
+        step_length: distance from the stance foot to the landing foot (m).
+    """
+
+    index: int
+    t_start: float
+    duration: float
+    q_start: np.ndarray
+    dq_start: np.ndarray
+    q_pre: np.ndarray
+    dq_pre: np.ndarray
+    q_post: np.ndarray
+    dq_post: np.ndarray
+    impulse: np.ndarray
+    impulse_friction_ratio: float
+    trailing_foot_velocity: np.ndarray
+    min_normal_force: float
+    max_friction_ratio: float
+    max_abs_torque: np.ndarray
+    stance_foot_x: float
+    step_length: float
+
+
+@dataclass
+class Trajectory:
+    """The sampled run; row i is at time t[i]. Physical leg A is the stance leg on even steps.
+
+    Attributes: t (s), q (rad), dq (rad/s), u (N m), force (F_x, F_y on the stance foot, N),
+    step (index of the step), stance_foot_x (world x of the stance foot, m).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    u: np.ndarray
+    force: np.ndarray
+    step: np.ndarray
+    stance_foot_x: np.ndarray
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of :func:`simulate`.
+
+    ``status`` is "walking" when all requested steps were taken, else one of "fell", "no_impact",
+    "lifted_off", "slipped", "no_liftoff", "diverged"; ``message`` says what happened, with numbers.
+    ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
+    "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
+    """
+
+    status: str
+    message: str
+    steps: list[StepRecord]
+    trajectory: Trajectory
+    impacts: list[ImpactResult] = field(default_factory=list)
+    stats: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True if the walker took every requested step."""
+        return self.status == "walking"
+
+    @property
+    def distance(self) -> float:
+        """Distance walked (m): world x of the last landing foot minus the first stance foot."""
+        if not self.steps:
+            return 0.0
+        return self.steps[-1].stance_foot_x + self.steps[-1].step_length - self.steps[0].stance_foot_x
+
+    @property
+    def duration(self) -> float:
+        """Simulated time (s) up to the last impact."""
+        return sum(s.duration for s in self.steps)
+
+    @property
+    def average_speed(self) -> float:
+        """Distance / simulated time (m/s) over the completed steps."""
+        return self.distance / self.duration if self.steps else 0.0
+
+
+class Recorder:
+    """The sampled trajectory, kept as one chunk of rows per segment."""
+
+    def __init__(self) -> None:
+        self.chunks: list[tuple[np.ndarray, ...]] = []
+        self._last: tuple[int, float] = (-1, -math.inf)
+
+    def extend(
+        self, t: np.ndarray, x: np.ndarray, u: np.ndarray, f: np.ndarray, step: int, xf: float
+    ) -> None:
+        """Rows at the times t (n,) with states x (n, 6), torques u (n, 2), forces f (n, 2)."""
+        n = t.shape[0]
+        if n:
+            self.chunks.append(
+                (t, x[:, :3], x[:, 3:], u, f, np.full(n, step, dtype=int), np.full(n, float(xf)))
+            )
+            self._last = (step, float(t[-1]))
+
+    def last_time(self, step: int) -> float:
+        """Time of the last row of step ``step`` (-inf if it has none yet)."""
+        return self._last[1] if self._last[0] == step else -math.inf
+
+    def trajectory(self) -> Trajectory:
+        if not self.chunks:
+            return Trajectory(
+                np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 2)),
+                np.zeros(0, dtype=int), np.zeros(0),
+            )  # fmt: skip
+        cols = [np.concatenate([c[i] for c in self.chunks]) for i in range(7)]
+        return Trajectory(*(np.array(c, dtype=int if i == 5 else float) for i, c in enumerate(cols)))
+

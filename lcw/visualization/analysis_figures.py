@@ -1,0 +1,98 @@
+"""Figures of the analyses: basin heat maps, disturbance rejection (largest pushes, an example push)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from lcw.analysis.basin import BasinResult
+from lcw.sim import SimulationResult
+
+
+def plot_basin(basin: BasinResult, path: str, title: str = "") -> None:
+    """Two heat maps side by side: steps to converge (white: not converged) and peak |u| (N m)."""
+    fig = Figure(figsize=(11, 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 2)
+    extent = (basin.rates[0], basin.rates[-1], basin.offsets[0], basin.offsets[-1])
+    settle = np.where(basin.converged, basin.settle_step, np.nan).astype(float)
+    im0 = axes[0].imshow(
+        settle, origin="lower", aspect="auto", extent=extent, cmap="viridis", interpolation="nearest"
+    )
+    fig.colorbar(im0, ax=axes[0], label=f"steps until |z - z*| <= {basin.tol:.0e}")
+    axes[0].set_title("converged (colour) / not (white)")
+    peak = np.where(np.isfinite(basin.peak_torque), basin.peak_torque, np.nan)
+    im1 = axes[1].imshow(
+        peak, origin="lower", aspect="auto", extent=extent, cmap="magma", interpolation="nearest"
+    )
+    fig.colorbar(im1, ax=axes[1], label="peak |u| over the run (N m)")
+    if basin.torque_limit is not None:
+        bad = basin.converged & (basin.peak_torque > basin.torque_limit)
+        ii, jj = np.nonzero(bad)
+        axes[1].scatter(
+            basin.rates[jj],
+            basin.offsets[ii],
+            marker="x",
+            color="cyan",
+            s=18,
+            label=f"converged but |u| > {basin.torque_limit:g} N m",
+        )
+        if len(ii):
+            axes[1].legend(loc="upper right", fontsize=8)
+    ii, jj = np.nonzero(~basin.converged)
+    axes[1].scatter(basin.rates[jj], basin.offsets[ii], marker=".", color="white", s=10)
+    for ax in axes:
+        ax.set_xlabel("torso rate perturbation d(dq3) (rad/s)")
+        ax.set_ylabel("torso angle perturbation d(q3) (rad)")
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+
+
+def push_example(runs: Sequence[tuple[str, SimulationResult]], torque_limit: float, title: str, path: Path) -> Path:
+    """Torso angle and the larger hip torque over time after the same push, one line per controller
+    (``runs``: (label, simulation)); the torque limit dashed."""
+    fig = Figure(figsize=(9, 6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 1, sharex=True)
+    for label, res in runs:
+        tr = res.trajectory
+        axes[0].plot(tr.t, tr.q[:, 2], label=f"{label}: {'walks' if res.ok else res.status}")
+        axes[1].plot(tr.t, np.abs(tr.u).max(axis=1), label=label)
+    axes[0].set_ylabel("torso angle q3 (rad)")
+    axes[1].axhline(torque_limit, color="gray", ls="--", lw=0.8)
+    axes[1].set_ylabel("max(|u1|, |u2|) (N m)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(title)
+    fig.savefig(path, dpi=110)
+    return Path(path)
+
+
+def push_bars(
+    largest: dict[str, dict[str, float]], keys: Sequence[str], variants: Sequence[tuple[str, str | None, str]], path: Path
+) -> Path:
+    """Bars of the largest recovered push (N s) per direction (``keys``, e.g. "hip_forward") and controller
+    (``largest[label][key + suffix]``); ``variants``: (suffix, hatch, label suffix), e.g. the runs within the
+    torque limit."""
+    fig = Figure(figsize=(9, 4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    width = 0.8 / (len(variants) * max(len(largest), 1))
+    x = np.arange(len(keys))
+    i = 0
+    for label, rows in largest.items():
+        for suffix, hatch, extra in variants:
+            vals = [rows.get(k + suffix, np.nan) for k in keys]
+            pos = x + (i - 0.5 * len(variants) * len(largest) + 0.5) * width
+            ax.bar(pos, vals, width, label=label + extra, hatch=hatch)
+            i += 1
+    ax.set_xticks(x, [k.replace("_", " ") for k in keys])
+    ax.set_ylabel("largest recovered impulse (N s)")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    return Path(path)

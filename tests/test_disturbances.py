@@ -1,0 +1,173 @@
+"""lcw.disturbance and the simulator's velocity-jump hook: pushes obey impulse mechanics, the sloped
+plant is the flat one seen in a rotated frame, noise is sampled and held, model error goes through URDF."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import lcw
+from lcw.analysis.disturbances import (
+    NoisyController,
+    Push,
+    point_jacobian,
+    point_position,
+    push_effect,
+    run_push,
+)
+from lcw.baselines.hzd import build_hzd, initial_guess
+from lcw.errors import ModelError
+from lcw.model.variants import sloped_walker, walker_with
+from lcw.sim import SimulationOptions, VelocityJump, simulate
+
+
+def point_masses(params, q):
+    """(mass, position) of the four point masses, written from the geometry (independent of Pinocchio)."""
+    r, l = params.r, params.l
+    hip = r * np.array([math.sin(q[0]), math.cos(q[0])])
+    return [
+        (params.m, 0.5 * hip),
+        (params.MH, hip),
+        (params.m, hip - 0.5 * r * np.array([math.sin(q[1]), math.cos(q[1])])),
+        (params.MT, hip + l * np.array([math.sin(q[2]), math.cos(q[2])])),
+    ]
+
+
+def linear_momentum(params, q, dq, h=1e-7):
+    total = np.zeros(2)
+    for i, (m, _) in enumerate(point_masses(params, q)):
+        vel = (point_masses(params, q + h * dq)[i][1] - point_masses(params, q - h * dq)[i][1]) / (2 * h)
+        total += m * vel
+    return total
+
+
+@pytest.mark.parametrize("point", ["torso", "hip"])
+def test_push_obeys_impulse_mechanics(walker, rng, point):
+    for _ in range(10):
+        q = rng.uniform(-0.4, 0.4, 3)
+        dq = rng.uniform(-1.5, 1.5, 3)
+        P = rng.uniform(-20.0, 20.0, 2)
+        eff = push_effect(walker, q, dq, point, P)
+        # angular momentum about the stance foot (a^T M dq, a = (1,1,1), clockwise-positive like the
+        # angles) jumps by the moment of P about the foot: y_p P_x - x_p P_y
+        x_p, y_p = point_masses(walker.params, q)[3 if point == "torso" else 1][1]
+        dH = walker.momentum_row(q) @ (eff.dq_plus - dq)
+        assert dH == pytest.approx(y_p * P[0] - x_p * P[1], abs=1e-8)
+        # linear momentum: the push plus the ground's impulse
+        dp = linear_momentum(walker.params, q, eff.dq_plus) - linear_momentum(walker.params, q, dq)
+        np.testing.assert_allclose(dp, P + eff.ground_impulse, atol=1e-6)
+        # the point's own velocity jump is J_p M^-1 J_p^T P, along P
+        J = point_jacobian(walker, q, point)
+        assert (J @ (eff.dq_plus - dq)) @ P > 0.0
+
+
+def test_point_positions_are_the_masses(walker, rng):
+    for _ in range(5):
+        q = rng.uniform(-0.5, 0.5, 3)
+        masses = point_masses(walker.params, q)
+        np.testing.assert_allclose(point_position(walker, q, "hip"), masses[1][1], atol=1e-12)
+        np.testing.assert_allclose(point_position(walker, q, "torso"), masses[3][1], atol=1e-12)
+    with pytest.raises(ValueError, match="push point"):
+        Push("knee", 1.0)
+
+
+def test_sloped_walker_is_the_flat_walker_in_a_rotated_frame(walker, rng):
+    # In the slope frame the angles are q' = q_abs - gamma; the dynamics are frame-independent, so the
+    # accelerations, and the ground reaction rotated into the slope frame, must agree.
+    gamma = math.radians(2.0)
+    sloped = sloped_walker(gamma)
+    c, s = math.cos(gamma), math.sin(gamma)
+    to_slope = np.array([[c, -s], [s, c]])  # world (x, y) -> slope (x', y') components
+    for _ in range(10):
+        q = rng.uniform(-0.4, 0.4, 3)
+        dq = rng.uniform(-1.5, 1.5, 3)
+        u = rng.uniform(-50.0, 50.0, 2)
+        np.testing.assert_allclose(
+            sloped.forward_dynamics(q, dq, u), walker.forward_dynamics(q + gamma, dq, u), atol=1e-10
+        )
+        f_s = sloped.stance_force(q, dq, u)
+        f_w = walker.stance_force(q + gamma, dq, u)
+        np.testing.assert_allclose([f_s.Fx, f_s.Fy], to_slope @ [f_w.Fx, f_w.Fy], atol=1e-9)
+    # the packaged walker is untouched
+    np.testing.assert_allclose(lcw.load_walker().stance_model.gravity.linear, [0.0, 0.0, -9.81])
+    with pytest.raises(ModelError, match="slope"):
+        sloped_walker(1.0)
+
+
+def test_model_error_walker_through_urdf(walker, tmp_path):
+    params = walker.params.replace(MT=12.0)
+    w = walker_with(params, str(tmp_path))
+    assert w.params == params
+    q = np.array([0.1, -0.2, 0.4])
+    # only the torso terms of M change, by the torso mass ratio
+    dM = w.mass_matrix(q) - walker.mass_matrix(q)
+    assert dM[2, 2] == pytest.approx(2.0 * params.l**2)
+    assert dM[1, 1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_velocity_jump_equals_stopping_and_restarting(walker):
+    # The hook must be the same as: simulate up to T, change the velocity, simulate on. HZD is a
+    # static feedback, so restarting it is harmless.
+    q0, dq0 = initial_guess(walker)
+    T = 0.3
+
+    def kick(q, dq):
+        return dq + np.array([0.05, -0.1, 0.2])
+
+    with_jump = simulate(
+        walker, build_hzd(walker), q0, dq0, 1, SimulationOptions(jumps=(VelocityJump(0, T, kick),))
+    )
+    first = simulate(walker, build_hzd(walker), q0, dq0, 1, SimulationOptions(max_step_time=T))
+    assert first.status == "no_impact"
+    q_T, dq_T = first.trajectory.q[-1], first.trajectory.dq[-1]
+    assert first.trajectory.t[-1] == pytest.approx(T)
+    second = simulate(walker, build_hzd(walker), q_T, kick(q_T, dq_T), 1)
+    assert with_jump.ok and second.ok
+    np.testing.assert_allclose(with_jump.steps[0].q_pre, second.steps[0].q_pre, atol=1e-8)
+    np.testing.assert_allclose(with_jump.steps[0].dq_post, second.steps[0].dq_post, atol=1e-7)
+    assert with_jump.steps[0].duration == pytest.approx(T + second.steps[0].duration, abs=1e-8)
+    # an identity jump changes nothing
+    plain = simulate(walker, build_hzd(walker), q0, dq0, 1)
+    ident = simulate(
+        walker,
+        build_hzd(walker),
+        q0,
+        dq0,
+        1,
+        SimulationOptions(jumps=(VelocityJump(0, T, lambda q, dq: dq),)),
+    )
+    np.testing.assert_allclose(ident.steps[0].dq_post, plain.steps[0].dq_post, atol=1e-8)
+
+
+def test_noise_is_sampled_and_held(walker):
+    inner = build_hzd(walker)
+    c = NoisyController(inner, 1e-3, 1e-2, period=0.01, seed=3)
+    q = np.array([-0.3, 0.3, 0.5])
+    dq = np.array([1.0, -0.5, 0.2])
+    assert c.next_update(0.0) == pytest.approx(0.01)
+    u1 = c.torque(0.002, q, dq)
+    u2 = c.torque(0.008, q, dq)
+    np.testing.assert_array_equal(u1, u2)  # held within the period
+    noise = c.noise.copy()
+    np.testing.assert_allclose(u1, inner.torque(0.0, q + noise[:3], dq + noise[3:]))
+    c.update(0.01, q, dq)  # the tick redraws it
+    assert not np.array_equal(c.noise, noise)
+    # zero noise: the same closed loop as the bare controller
+    q0, dq0 = initial_guess(walker)
+    bare = simulate(walker, build_hzd(walker), q0, dq0, 1)
+    quiet = simulate(walker, NoisyController(build_hzd(walker), 0.0, 0.0, period=0.02), q0, dq0, 1)
+    np.testing.assert_allclose(quiet.steps[0].dq_post, bare.steps[0].dq_post, atol=1e-8)
+
+
+def test_small_push_is_rejected_by_hzd(walker):
+    q0, dq0 = initial_guess(walker)
+    from lcw.analysis.poincare import StepMap, find_fixed_point
+    from lcw.analysis.section import to_section
+
+    orbit = find_fixed_point(StepMap(walker, lambda: build_hzd(walker)), to_section(q0, dq0), tol=1e-6)
+    out = run_push(walker, build_hzd, orbit.z, Push("hip", -3.0, step=0, time=0.4), steps=6, tol=1e-2)
+    assert out.recovered, out.message
+    assert out.extra["ground_impulse_Ns"][0] < 0.0  # the ground holds the foot against the push
+    assert 1 <= out.steps_to_recover <= 6

@@ -1,0 +1,125 @@
+"""The compiled point-mass kernels (lcw.kernels.point_mass, lcw.model.point_mass) against Pinocchio on the URDF: inverse dynamics with
+its derivatives, the impact map of eq. (7) and its Jacobian, and the check that refuses a walker that is
+not made of point masses."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from lcw.errors import ControllerError, ModelError
+from lcw.kernels import point_mass as kernels
+from lcw.model import load_walker, point_mass
+from lcw.model.dynamics import StanceDynamics
+from lcw.model.parameters import PAPER
+from lcw.model.urdf import walker_urdf
+from lcw.planning.prediction import PredictorSettings, make_predictor
+
+
+@pytest.fixture(scope="module")
+def point_masses(walker):
+    pm, reason = point_mass.point_mass_model(walker)
+    assert pm is not None, reason
+    return pm
+
+
+def test_inverse_dynamics_and_derivatives_equal_pinocchio_rnea_derivatives(walker, point_masses, rng):
+    pm = point_masses
+    dyn = StanceDynamics(walker)
+    tau, d_q, d_v, d_a, sc = (
+        np.zeros(5),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((2, 3)),
+    )
+    for _ in range(50):
+        q, dq, ddq = rng.uniform(-1.5, 1.5, 3), rng.uniform(-4, 4, 3), rng.uniform(-50, 50, 3)
+        ref = dyn.derivatives(q, dq, ddq)
+        kernels.inverse_dynamics(pm.mass, pm.lever, pm.g, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
+        np.testing.assert_allclose(tau, ref.tau, rtol=1e-10, atol=1e-9)  # N m, N
+        np.testing.assert_allclose(d_q, ref.d_q, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(d_v, ref.d_dq, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(d_a, ref.d_ddq, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(d_a[:3], walker.mass_matrix(q), rtol=1e-10, atol=1e-9)  # kg m^2
+
+
+def test_reaction_rows_are_the_total_force_on_the_walker(walker, point_masses, rng):
+    """Rows 3-4 are the ground reaction: total mass times (COM acceleration + g), with the COM acceleration
+    from a second difference of the COM position along a smooth motion."""
+    pm = point_masses
+    tau, d = np.zeros(5), np.zeros((5, 3))
+    sc = np.zeros((2, 3))
+    q0, dq, ddq = rng.uniform(-0.5, 0.5, 3), rng.uniform(-2, 2, 3), rng.uniform(-10, 10, 3)
+
+    def com(t):
+        q = q0 + dq * t + 0.5 * ddq * t**2
+        pos = np.stack([pm.lever @ np.sin(q), pm.lever @ np.cos(q)], axis=1)  # (n, 2) positions (m)
+        return pm.mass @ pos / pm.mass.sum()
+
+    h = 1e-4
+    acc = (com(h) - 2 * com(0.0) + com(-h)) / h**2
+    kernels.inverse_dynamics(pm.mass, pm.lever, pm.g, q0, dq, ddq, tau, d, d.copy(), d.copy(), False, sc)
+    expected = pm.mass.sum() * (acc + np.array([0.0, pm.g]))
+    np.testing.assert_allclose(tau[3:], expected, rtol=1e-6, atol=1e-5)  # N
+
+
+def test_impact_equals_the_pinocchio_impact_map(walker, point_masses, rng):
+    pm = point_masses
+    for _ in range(30):
+        q, dq = rng.uniform(-1, 1, 3), rng.uniform(-3, 3, 3)
+        ref = walker.impact(q, dq)
+        dqe, lam = kernels.impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        np.testing.assert_allclose(dqe, ref.dqe_plus, rtol=1e-10, atol=1e-11)  # rad/s, m/s
+        np.testing.assert_allclose(lam, ref.impulse, rtol=1e-10, atol=1e-11)  # N s
+
+
+def test_impact_jacobian_equals_the_reference_finite_differences(walker, point_masses):
+    ref = make_predictor(walker, PredictorSettings(backend="pinocchio"))
+    fast = make_predictor(walker, PredictorSettings(backend="compiled"))
+    q, dq = np.array([0.39, -0.39, 0.6]), np.array([0.8, -0.3, 2.0])
+    # both are central differences with step 1e-6 of maps that agree to 1e-15: the difference is the
+    # finite differences' round-off, ~1e-16 / 1e-6 times the velocity scale
+    np.testing.assert_allclose(fast.impact_jacobian(q, dq), ref.impact_jacobian(q, dq), atol=1e-8)
+
+
+def test_a_walker_with_rotational_inertia_is_refused(tmp_path):
+    text = walker_urdf()
+    # give the torso a real rotational inertia (kg m^2): Pinocchio's dynamics change, the point masses do not
+    text, n = re.subn(
+        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5", text,
+        count=1, flags=re.S,
+    )  # fmt: skip
+    assert n == 1
+    path = tmp_path / "inertial.urdf"
+    path.write_text(text)
+    w = load_walker(path)
+    pm, reason = point_mass.point_mass_model(w)
+    assert pm is None and "differs from Pinocchio" in reason
+    assert make_predictor(w).backend == "pinocchio"  # auto falls back
+    with pytest.raises(ModelError, match="compiled prediction backend cannot be used"):
+        make_predictor(w, PredictorSettings(backend="compiled"))
+
+
+def test_the_check_runs_once_per_walker_and_each_walker_gets_its_own_verdict(tmp_path, monkeypatch):
+    calls = []
+    check = point_mass.check_point_mass
+    monkeypatch.setattr(point_mass, "check_point_mass", lambda *a: calls.append(a[0]) or check(*a))
+    a = load_walker()
+    heavy = tmp_path / "heavy.urdf"
+    heavy.write_text(walker_urdf(dataclasses.replace(PAPER, MT=12.0)))
+    b = load_walker(heavy)
+    first = point_mass.point_mass_model(a)
+    assert point_mass.point_mass_model(a) is first and calls == [a]  # the verdict is reused
+    pm_b, _ = point_mass.point_mass_model(b)
+    assert calls == [a, b]
+    assert np.isclose(pm_b.mass, 12.0).sum() == 1 and not np.isclose(first[0].mass, 12.0).any()  # its own MT
+    assert check(a, states=2)[0] is not None  # the uncached check, on other states
+
+
+def test_backend_setting_is_checked():
+    with pytest.raises(ControllerError, match="backend must be one of"):
+        PredictorSettings(backend="numba")

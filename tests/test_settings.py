@@ -1,0 +1,56 @@
+"""lcw.rhc.settings: the RHC is composed of parts; a combination that would do nothing cannot be written, the
+limits are defined once, and every named profile builds and keeps its designed orbit."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lcw.analysis.section import post_impact, to_section
+from lcw.errors import ControllerError
+from lcw.experiments.profiles import PROFILES
+from lcw.model import LIMITS, PhysicalLimits
+from lcw.planning.tracking import TrackingLimits, TrackingSettings
+from lcw.rhc import RHCController, RHCSettings
+from lcw.sim import simulate
+
+CORE = {
+    "decisions", "weights", "horizon", "bumps", "step_end", "torque_change", "constraints", "limits", "solver",
+    "prediction", "tracking", "state", "disturbance", "torso_mass", "trigger", "first_guess",
+}  # fmt: skip
+
+
+def test_the_settings_are_the_core_and_the_parts():
+    assert {f.name for f in dataclasses.fields(RHCSettings)} == CORE
+    # the options that act only with another part are fields of that part, not switches here
+    for name in ("slope_forces", "best_first_start", "disturbance_median", "adapt_tracking", "next_step_weight",
+                 "full_state_first_guess", "plan_from_reference", "state_estimate", "u_max", "mu"):  # fmt: skip
+        with pytest.raises(TypeError):
+            RHCSettings(**{name: True})
+
+
+def test_the_limits_are_defined_once():
+    s = RHCSettings()
+    assert s.limits is LIMITS and (LIMITS.u_max, LIMITS.mu) == (150.0, 0.8)
+    c = RHCController.__init__.__defaults__  # no limits of its own
+    assert c is None or all(not isinstance(v, PhysicalLimits) for v in c)
+    with pytest.raises(ControllerError, match="TrackingLimits.friction_margin 0.5 must be below mu = 0.4"):
+        RHCSettings(
+            limits=PhysicalLimits(mu=0.4), constraints=None,
+            tracking=TrackingSettings(limits=TrackingLimits(friction_margin=0.5)),
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(PROFILES))
+def test_every_profile_keeps_the_designed_orbit(walker, default_gait, name):
+    """From the designed post-impact state every profile walks a step back onto it (to 1e-6 rad, rad/s): on the
+    orbit P = 0, no estimate moves and no option acts."""
+    g = default_gait
+    ctl = RHCController(walker, g, PROFILES[name].settings)
+    res = simulate(walker, ctl, g.q_plus, g.dq_plus, 1)
+    assert res.ok, res.message
+    np.testing.assert_allclose(post_impact(res.steps[0]), to_section(g.q_plus, g.dq_plus), atol=1e-6)
+    assert all(abs(d.disturbance) < 1e-6 for d in ctl.decisions)
+    assert all(abs(d.torso_mass - walker.params.MT) < 1e-6 for d in ctl.decisions)

@@ -1,0 +1,142 @@
+"""run_walk and its report (lcw.experiments.walk), and the scripts/walk.py front end."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lcw.errors import ControllerError
+from lcw.experiments.walk import WalkOptions, run_walk
+
+STEP_KEYS = {
+    "index", "duration", "q_pre", "dq_pre", "q_post", "dq_post", "impulse", "min_normal_force",
+    "max_friction_ratio", "max_abs_torque", "torso_error", "qp_solves", "qp_failures",
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def report(walker, rhc_spec):
+    rows = []
+    rep = run_walk(rhc_spec, walker, WalkOptions(steps=3, torso_offset=0.004, torso_rate=-0.02), on_step=rows.append)
+    rep.progress = rows
+    return rep
+
+
+def test_report_json_has_the_issue_format(report, default_gait):
+    data = json.loads(json.dumps(report.to_json()))  # serializable
+    assert {"params", "target", "steps", "status", "average_speed", "timing"} <= set(data)
+    assert {"wall_time_s", "realtime_factor", "decision_time_median_s"} == set(data["timing"])
+    assert data["status"] == "walking"
+    assert set(data["target"]) == {"torso_post", "z2_final", "dz2_final"}
+    np.testing.assert_allclose(data["target"]["torso_post"], default_gait.torso_post)
+    assert len(data["steps"]) == 3
+    for i, step in enumerate(data["steps"]):
+        assert STEP_KEYS <= set(step)
+        assert step["index"] == i
+        assert len(step["q_pre"]) == 3 and len(step["max_abs_torque"]) == 2
+        # post is the relabeled impact of pre (eq. 8): the legs swap
+        assert step["q_post"][0] == pytest.approx(step["q_pre"][1], abs=1e-12)
+        assert step["torso_error"] == pytest.approx(
+            max(
+                abs(step["q_post"][2] - default_gait.torso_post[0]),
+                abs(step["dq_post"][2] - default_gait.torso_post[1]),
+            )
+        )
+    assert data["average_speed"] == pytest.approx(report.result.distance / report.result.duration)
+    assert data["timing"]["decision_time_median_s"] > 0
+
+
+def test_report_converges_and_carries_what_the_figures_need(report):
+    assert report.converged_at is not None and report.converged_at <= 1
+    assert len(report.progress) == 3  # on_step was called per step, in order
+    assert report.torso_errors == [row.torso_error for row in report.progress]
+    for name in (
+        "result",
+        "walker",
+        "u_max",
+        "mu",
+        "designed_cycle",
+        "torso_target",
+        "torso_errors",
+        "tolerance",
+    ):
+        assert getattr(report, name) is not None
+    cyc = report.designed_cycle
+    assert cyc.t[0] == 0.0 and cyc.t[-1] == pytest.approx(report.spec.gait.step_time, abs=1e-6)
+    assert "converged" in report.summary()
+
+
+def test_options_are_validated():
+    with pytest.raises(ControllerError, match="steps"):
+        WalkOptions(steps=0)
+    with pytest.raises(ControllerError, match="torso offset"):
+        WalkOptions(torso_offset=1.5)
+    with pytest.raises(ControllerError, match="tolerance"):
+        WalkOptions(tolerance=0.0)
+
+
+def _walk_script():
+    path = Path(__file__).resolve().parents[1] / "scripts" / "walk.py"
+    spec = importlib.util.spec_from_file_location("walk_script", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--step-time", "-1"], "--step-time"),
+        (["--decisions", "0"], "--decisions"),
+        (["--steps", "abc"], "--steps"),
+        (["--final-velocities", "1.0", "-2.0"], "come down"),
+        (["--controller", "pid"], "--controller"),
+        (["--out", "/proc/lcw-not-writable"], "cannot write"),
+    ],
+)
+def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
+    walk = _walk_script()
+    with pytest.raises(SystemExit) as exc:
+        walk.main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_walk_script_runs_and_writes_json(tmp_path, capsys):
+    walk = _walk_script()
+    out = tmp_path / "r.json"
+    code = walk.main(["--steps", "2", "--torso-rate", "0.02", "--no-viz", "--json", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "step" in text and "converged" in text
+    data = json.loads(out.read_text())
+    assert len(data["steps"]) == 2 and data["status"] == "walking"
+
+
+def test_walk_script_reports_an_impossible_gait(capsys):
+    walk = _walk_script()
+    with pytest.raises(SystemExit) as exc:
+        walk.main(["--steps", "1", "--step-time", "0.6", "--final-velocities", "0.8", "-0.64", "--no-viz"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "no periodic orbit" in err and "Traceback" not in err
+
+
+def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
+    """--controller hzd: the run starts on the 2001 orbit (torso at pi/6) and the report says so."""
+    rep = run_walk(hzd_spec, walker, WalkOptions(steps=2, torso_offset=0.0, torso_rate=0.0))
+    assert rep.result.ok, rep.result.message
+    assert rep.q0[2] == pytest.approx(np.pi / 6, abs=1e-9)
+    data = rep.to_json()
+    assert data["params"]["controller"] == "hzd"
+    np.testing.assert_allclose(data["target"]["z2_final"], [np.pi / 8, -np.pi / 8], atol=1e-6)
+    # On its own periodic orbit, each step returns to the start state (Newton residual ~1e-10).
+    for row in rep.rows:
+        assert row.torso_error < 1e-6
+        assert row.record.duration == pytest.approx(data["params"]["step_time"], abs=1e-6)
+    assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-9)
