@@ -39,12 +39,30 @@ def test_inverse_dynamics_and_derivatives_equal_pinocchio_rnea_derivatives(walke
     for _ in range(50):
         q, dq, ddq = rng.uniform(-1.5, 1.5, 3), rng.uniform(-4, 4, 3), rng.uniform(-50, 50, 3)
         ref = dyn.derivatives(q, dq, ddq)
-        kernels.inverse_dynamics(pm.mass, pm.lever, pm.g, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
+        kernels.rows(pm.args, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
         np.testing.assert_allclose(tau, ref.tau, rtol=1e-10, atol=1e-9)  # N m, N
         np.testing.assert_allclose(d_q, ref.d_q, rtol=1e-10, atol=1e-9)
         np.testing.assert_allclose(d_v, ref.d_dq, rtol=1e-10, atol=1e-9)
         np.testing.assert_allclose(d_a, ref.d_ddq, rtol=1e-10, atol=1e-9)
         np.testing.assert_allclose(d_a[:3], walker.mass_matrix(q), rtol=1e-10, atol=1e-9)  # kg m^2
+
+
+def test_unactuated_row_and_its_partials_are_the_sum_of_the_first_three_rows(walker, point_masses, rng):
+    """The torso prediction's row a^T (M ddq + N + G) (a = (1, 1, 1)): its value at ddq3 = 0, its slope in
+    ddq3 and its partials are those of Pinocchio's RNEA summed over the three joint rows."""
+    pm = point_masses
+    dyn = StanceDynamics(walker)
+    F, sc = np.zeros((3, 3)), np.zeros((2, 3))
+    for _ in range(30):
+        q, dq, ddq = rng.uniform(-1.5, 1.5, 3), rng.uniform(-4, 4, 3), rng.uniform(-50, 50, 3)
+        at_zero = dyn.derivatives(q, dq, np.array([ddq[0], ddq[1], 0.0]))
+        f0, slope = kernels.unactuated(pm.args, q, dq, ddq[0], ddq[1])
+        assert f0 == pytest.approx(at_zero.tau[:3].sum(), rel=1e-10, abs=1e-9)  # N m
+        assert slope == pytest.approx(walker.mass_matrix(q)[:, 2].sum(), rel=1e-10)  # kg m^2
+        ref = dyn.derivatives(q, dq, ddq)
+        kernels.unactuated_partials(pm.args, q, dq, ddq, F, sc)
+        for row, d in zip(F, (ref.d_q, ref.d_dq, ref.d_ddq), strict=True):
+            np.testing.assert_allclose(row, d[:3].sum(axis=0), rtol=1e-10, atol=1e-9)
 
 
 def test_reaction_rows_are_the_total_force_on_the_walker(walker, point_masses, rng):
@@ -62,7 +80,7 @@ def test_reaction_rows_are_the_total_force_on_the_walker(walker, point_masses, r
 
     h = 1e-4
     acc = (com(h) - 2 * com(0.0) + com(-h)) / h**2
-    kernels.inverse_dynamics(pm.mass, pm.lever, pm.g, q0, dq, ddq, tau, d, d.copy(), d.copy(), False, sc)
+    kernels.rows(pm.args, q0, dq, ddq, tau, d, d.copy(), d.copy(), False, sc)
     expected = pm.mass.sum() * (acc + np.array([0.0, pm.g]))
     np.testing.assert_allclose(tau[3:], expected, rtol=1e-6, atol=1e-5)  # N
 
@@ -72,7 +90,7 @@ def test_impact_equals_the_pinocchio_impact_map(walker, point_masses, rng):
     for _ in range(30):
         q, dq = rng.uniform(-1, 1, 3), rng.uniform(-3, 3, 3)
         ref = walker.impact(q, dq)
-        dqe, lam = kernels.impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        dqe, lam = kernels.impact(pm.args, q, dq)
         np.testing.assert_allclose(dqe, ref.dqe_plus, rtol=1e-10, atol=1e-11)  # rad/s, m/s
         np.testing.assert_allclose(lam, ref.impulse, rtol=1e-10, atol=1e-11)  # N s
 

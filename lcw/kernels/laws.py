@@ -26,7 +26,8 @@ import math
 import numpy as np
 
 from lcw.kernels import AVAILABLE, njit
-from lcw.kernels.point_mass import adjugate, angles, plant_rhs, scalar_rows
+from lcw.kernels.point_mass import adjugate, angles, mass_bias, plant_rhs
+from lcw.kernels.polynomial import reference_state
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -48,38 +49,13 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
     module doc). All in scalars: no arrays are allocated or passed on."""
     coef, t0, eta, kp, kd, hold, limited, u_max, mu, f_min = L
-    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x)
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
-    # the reference (Horner for the polynomial in s and its two derivatives), continued after t0 + eta
-    t_end = t0 + eta
-    s = ((t if t <= t_end else t_end) - t0) / eta
-    z0 = d10 = d20 = z1 = d11 = d21 = 0.0
-    for k in range(coef.shape[1] - 1, -1, -1):
-        d20 = d20 * s + 2.0 * d10
-        d10 = d10 * s + z0
-        z0 = z0 * s + coef[0, k]
-        d21 = d21 * s + 2.0 * d11
-        d11 = d11 * s + z1
-        z1 = z1 * s + coef[1, k]
-    r0 = d10 / eta
-    r1 = d11 / eta
-    a0 = d20 / (eta * eta)
-    a1 = d21 / (eta * eta)
-    if t > t_end:
-        dt = t - t_end
-        if hold:
-            z0 += r0 * dt
-            z1 += r1 * dt
-            a0 = 0.0
-            a1 = 0.0
-        else:
-            z0 += r0 * dt + 0.5 * a0 * dt * dt
-            z1 += r1 * dt + 0.5 * a1 * dt * dt
-            r0 += a0 * dt
-            r1 += a1 * dt
-    M00, M01, M02, M11, M12, M22, h0, h1, h2, hx, hy = scalar_rows(
+    # the reference and its continuation after t0 + eta (lcw.kernels.polynomial)
+    z0, z1, r0, r1, a0, a1 = reference_state(coef, t0, eta, hold, t)
+    M00, M01, M02, M11, M12, M22, h0, h1, h2, hx, hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
     lam = 1.0
@@ -163,12 +139,12 @@ def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
 def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
     of :class:`lcw.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
-    reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (rows of :func:`_rows`, ``h = N + G``):
+    reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``):
     ``L_g L_f h = H M^-1 S``, ``L_f^2 h = dH/dt dq - H M^-1 h`` with ``H = [[0, 0, 1], [1 - o', 1, 0]]``,
     ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
-    the torque limit if there is one; then the plant (:func:`_plant_rhs`)."""
+    the torque limit if there is one; then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
     q3d, th, k, alpha, eps, limited, u_lim, n = L
-    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x)
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
@@ -182,7 +158,7 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     w0 = _bhat_bernstein(x[2] - q3d, v2, alpha, eps)
     w1 = _bhat_bernstein(x[0] + x[1] - o, e1 * v0 + v1, alpha, eps)
     # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
-    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = scalar_rows(
+    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
     A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)

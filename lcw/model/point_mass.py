@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from lcw.kernels import AVAILABLE
-from lcw.kernels.point_mass import impact, inverse_dynamics
+from lcw.kernels.point_mass import impact, rows
 from lcw.model.dynamics import StanceDynamics
 from lcw.model.walker import Walker
 
@@ -40,14 +40,14 @@ class PointMassModel:
 
     @cached_property
     def args(self) -> tuple[float, ...]:
-        """The model as the integrator's kernels take it, 11 numbers: the upper triangle (W00, W01, W02, W11,
-        W12, W22) of ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m), the total mass (kg) and g (m/s^2)
-        (:func:`lcw.kernels.point_mass.scalar_rows`)."""
+        """The model as the kernels take it (:mod:`lcw.kernels.point_mass`), 14 numbers: the upper triangle
+        (W00, W01, W02, W11, W12, W22) of ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m), the total
+        mass (kg), g (m/s^2) and the swing foot's levers (m)."""
         m = np.asarray(self.mass, dtype=float)
         L = np.asarray(self.lever, dtype=float)
         W = L.T @ (m[:, None] * L)
         G = L.T @ m
-        return tuple(float(v) for v in (*W[np.triu_indices(3)], *G, np.sum(m), self.g))
+        return tuple(float(v) for v in (*W[np.triu_indices(3)], *G, np.sum(m), self.g, *self.swing_foot))
 
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to
@@ -112,9 +112,9 @@ def check_point_mass(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Po
     for _ in range(states):
         q, dq, ddq = rng.uniform(-1, 1, 3), rng.uniform(-3, 3, 3), rng.uniform(-30, 30, 3)
         ref = dyn.derivatives(q, dq, ddq)
-        inverse_dynamics(pm.mass, pm.lever, pm.g, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
+        rows(pm.args, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
         imp = walker.impact(q, dq)
-        dqe, lam = impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        dqe, lam = impact(pm.args, q, dq)
         for mine, theirs in (
             (tau, ref.tau), (d_q, ref.d_q), (d_v, ref.d_dq), (d_a, ref.d_ddq), (dqe, imp.dqe_plus), (lam, imp.impulse)
         ):  # fmt: skip

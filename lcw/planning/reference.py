@@ -47,8 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw.kernels.polynomial import evaluate_many, reference_partials, reference_state_array
+
 DEGREE = 6
-_POWERS = np.arange(DEGREE + 1)
 
 # Bump bases as coefficient vectors in s (ascending powers), normalized to a peak value of 1.
 
@@ -112,8 +113,8 @@ class Reference:
             raise ValueError(f"remaining time eta must be > 0 s, got {eta} s")
         self.t0 = float(t0)
         self.eta = float(eta)
-        self.coefficients = coefficients
-        self.basis = basis
+        self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
+        self.basis = np.ascontiguousarray(basis, dtype=float)
         self.p = np.asarray(p, dtype=float)
 
     @property
@@ -121,70 +122,33 @@ class Reference:
         """Planned impact time tau + eta (s)."""
         return self.t0 + self.eta
 
-    def _powers(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s = (t - self.t0) / self.eta
-        k = _POWERS
-        sp = np.empty(DEGREE + 1)
-        sp[0] = 1.0
-        for i in range(1, DEGREE + 1):
-            sp[i] = sp[i - 1] * s
-        d1 = np.zeros(DEGREE + 1)
-        d1[1:] = k[1:] * sp[:-1] / self.eta
-        d2 = np.zeros(DEGREE + 1)
-        d2[2:] = k[2:] * (k[2:] - 1) * sp[:-2] / self.eta**2
-        return sp, d1, d2
-
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(z2, dz2, ddz2) of the reference at absolute time t (rad, rad/s, rad/s^2).
 
         After the planned impact (an impact that comes late) the reference continues with the constant
         acceleration it has at ``t_end`` (a polynomial of degree 6 would run away).
         """
-        if t > self.t_end:
-            z, v, a = self.evaluate(self.t_end)
-            dt = t - self.t_end
-            return z + v * dt + 0.5 * a * dt**2, v + a * dt, a
-        sp, d1, d2 = self._powers(t)
-        c = self.coefficients
-        return c @ sp, c @ d1, c @ d2
+        return reference_state_array(self.coefficients, self.t0, self.eta, False, float(t))
 
     def partials(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """d(z2, dz2, ddz2)/dp at time t, each (2, n_p) (exact: the reference is affine in p)."""
-        if t > self.t_end:
-            Z, V, A = self.partials(self.t_end)
-            dt = t - self.t_end
-            return Z + V * dt + 0.5 * A * dt**2, V + A * dt, A
-        sp, d1, d2 = self._powers(t)
-        B = self.basis
-        return sp @ B, d1 @ B, d2 @ B
-
-    def _powers_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s = (np.asarray(ts, dtype=float) - self.t0) / self.eta
-        k = _POWERS
-        sp = s[:, None] ** k[None, :]
-        d1 = np.zeros_like(sp)
-        d1[:, 1:] = k[1:] * sp[:, :-1] / self.eta
-        d2 = np.zeros_like(sp)
-        d2[:, 2:] = k[2:] * (k[2:] - 1) * sp[:, :-2] / self.eta**2
-        return sp, d1, d2
+        n = self.basis.shape[2]
+        Z, V, A = np.zeros((2, n)), np.zeros((2, n)), np.zeros((2, n))
+        reference_partials(self.basis, self.t0, self.eta, float(t), Z, V, A)
+        return Z, V, A
 
     def evaluate_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(z2, dz2, ddz2) at the times ts, each (len(ts), 2) (same continuation as :meth:`evaluate`)."""
-        ts = np.asarray(ts, dtype=float)
-        sp, d1, d2 = self._powers_many(np.minimum(ts, self.t_end))
-        c = self.coefficients.T
-        z, v, a = sp @ c, d1 @ c, d2 @ c
-        dt = np.maximum(ts - self.t_end, 0.0)[:, None]
-        return z + v * dt + 0.5 * a * dt**2, v + a * dt, a
+        return evaluate_many(self.coefficients, self.t0, self.eta, np.asarray(ts, dtype=float))
 
     def partials_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """d(z2, dz2, ddz2)/dp at the times ts, each (len(ts), 2, n_p)."""
         ts = np.asarray(ts, dtype=float)
-        sp, d1, d2 = self._powers_many(np.minimum(ts, self.t_end))
-        B = self.basis  # (2, K, n_p); (t, K) @ (2, K, n_p) -> (2, t, n_p)
-        Z, V, A = ((m @ B).transpose(1, 0, 2) for m in (sp, d1, d2))
-        dt = np.maximum(ts - self.t_end, 0.0)[:, None, None]
-        return Z + V * dt + 0.5 * A * dt**2, V + A * dt, A
+        n = self.basis.shape[2]
+        out = tuple(np.zeros((ts.shape[0], 2, n)) for _ in range(3))
+        for i, t in enumerate(ts):
+            reference_partials(self.basis, self.t0, self.eta, float(t), out[0][i], out[1][i], out[2][i])
+        return out
 
     def coefficients_on(self, t0: float, eta: float) -> np.ndarray:
         """The coefficients (2, DEGREE+1) of this polynomial in ``s' = (t - t0) / eta`` (no continuation past

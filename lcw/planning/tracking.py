@@ -43,6 +43,7 @@ import numpy as np
 
 from lcw.errors import ControllerError
 from lcw.kernels.laws import closed_loop
+from lcw.kernels.polynomial import reference_state_array
 from lcw.model.dynamics import StanceDynamics
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.point_mass import PointMassModel
@@ -265,10 +266,7 @@ class TrackingLaw:
         """(z2, dz2, ddz2) the legs track at t: the reference, and past its end with ``hold_end_velocity`` the
         end velocity held (zero acceleration)."""
         ref = self.reference
-        if self.settings.hold_end_velocity and t > ref.t_end:
-            z, v, _ = ref.evaluate(ref.t_end)
-            return z + v * (t - ref.t_end), v, np.zeros(2)
-        return ref.evaluate(t)
+        return reference_state_array(ref.coefficients, ref.t0, ref.eta, self.settings.hold_end_velocity, float(t))
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """The hip torques u (N m) at (t, q, dq)."""

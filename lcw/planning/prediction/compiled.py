@@ -12,7 +12,8 @@ import math
 import numpy as np
 
 from lcw.kernels import njit
-from lcw.kernels.point_mass import impact, impact_jacobian, rows, unactuated_partials, unactuated_row
+from lcw.kernels.point_mass import impact, impact_jacobian, rows, unactuated, unactuated_partials
+from lcw.kernels.polynomial import reference_at
 from lcw.model.impact import RELABEL, ImpactResult
 from lcw.model.point_mass import PointMassModel
 from lcw.planning.prediction.base import PredictorSettings, TorsoPredictor
@@ -20,7 +21,7 @@ from lcw.planning.reference import Reference
 
 
 @njit(cache=True)
-def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001, ANN201
+def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001, ANN201
     """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``PinocchioPredictor._stage``).
 
     The unactuated row is ``a^T (M ddq + N + G) = delta`` (N m; 0: eq. 16 as written); column
@@ -41,21 +42,18 @@ def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delt
     ddq[0] = acc[0]
     ddq[1] = acc[1]
     ddq[2] = 0.0
-    for k in range(3):
-        sc[0, k] = math.sin(q[k])
-        sc[1, k] = math.cos(q[k])
-    f0, slope = unactuated_row(mass, lever, g, sc, dq, ddq)
+    f0, slope = unactuated(P, q, dq, acc[0], acc[1])
     if not (slope > 1e-12 and math.isfinite(f0)):
         dS[:, :] = np.nan
         return np.nan, np.nan
     ddq3 = (delta - f0) / slope
     ddq[2] = ddq3
-    unactuated_partials(mass, lever, g, sc, dq, ddq, F)
+    unactuated_partials(P, q, dq, ddq, F, sc)
     Fq0, Fq1, Fq2 = F[0, 0], F[0, 1], F[0, 2]
     Fv0, Fv1, Fv2 = F[1, 0], F[1, 1], F[1, 2]
     Fa0, Fa1, Fa2 = F[2, 0], F[2, 1], F[2, 2]
     if want:
-        rows(mass, lever, g, sc, dq, ddq, tau, Dq, Dv, Da, True)
+        rows(P, q, dq, ddq, tau, Dq, Dv, Da, True, sc)
     for d in range(n):
         dS[0, d] = S[1, d]
         dS[1, d] = -(
@@ -77,52 +75,8 @@ def _stage(mass, lever, g, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delt
 
 
 @njit(cache=True)
-def _reference_at(
-    coeffs: np.ndarray, basis: np.ndarray, eta: float, s: float, z: np.ndarray, v: np.ndarray,
-    acc: np.ndarray, Zp: np.ndarray, Vp: np.ndarray, Ap: np.ndarray,
-) -> None:  # fmt: skip
-    """The leg reference of :class:`lcw.planning.Reference` at normalized time s in [0, 1]: (z2, dz2,
-    ddz2) into z, v, acc (rad, rad/s, rad/s^2) and their partials in p (the first ``basis.shape[2]``
-    columns of Zp, Vp, Ap; the other columns stay zero)."""
-    n_p = basis.shape[2]
-    K = coeffs.shape[1]
-    for leg in range(2):
-        z[leg] = 0.0
-        v[leg] = 0.0
-        acc[leg] = 0.0
-        for d in range(n_p):
-            Zp[leg, d] = 0.0
-            Vp[leg, d] = 0.0
-            Ap[leg, d] = 0.0
-    sk = 1.0  # s^k
-    sk1 = 0.0  # k s^(k-1)
-    sk2 = 0.0  # k (k-1) s^(k-2)
-    prev1 = 0.0  # s^(k-1)
-    prev2 = 0.0  # s^(k-2)
-    for k in range(K):
-        if k > 0:
-            prev2 = prev1
-            prev1 = sk
-            sk = sk * s
-        sk1 = k * prev1
-        sk2 = k * (k - 1) * prev2
-        d1 = sk1 / eta
-        d2 = sk2 / (eta * eta)
-        for leg in range(2):
-            c = coeffs[leg, k]
-            z[leg] += c * sk
-            v[leg] += c * d1
-            acc[leg] += c * d2
-            for d in range(n_p):
-                b = basis[leg, k, d]
-                Zp[leg, d] += b * sk
-                Vp[leg, d] += b * d1
-                Ap[leg, d] += b * d2
-
-
-@njit(cache=True)
 def predict_torso(
-    mass: np.ndarray, lever: np.ndarray, g: float, coeffs: np.ndarray, basis: np.ndarray, eta: float,
+    P: tuple, coeffs: np.ndarray, basis: np.ndarray, eta: float,
     x0: np.ndarray, S0: np.ndarray, n_steps: int, per_sample: int, include_start: bool, fall_angle: float,
     delta: float = 0.0, delta_col: int = -1,
 ) -> tuple:  # fmt: skip
@@ -130,8 +84,9 @@ def predict_torso(
     twin of :meth:`lcw.planning.prediction.pinocchio.PinocchioPredictor._integrate`: same nodes, same
     samples).
 
-    The leg reference is the polynomial ``coeffs @ s^k`` (2, K) in ``s = (t - tau) / eta`` with partials
-    ``basis`` (2, K, n_p) in p (:class:`lcw.planning.Reference`); grid node j is at s = j / (2 n_steps),
+    P is the point-mass model (:attr:`lcw.model.point_mass.PointMassModel.args`). The leg reference is the
+    polynomial ``coeffs @ s^k`` (2, K) in ``s = (t - tau) / eta`` with partials ``basis`` (2, K, n_p) in p
+    (:class:`lcw.planning.Reference`, :func:`lcw.kernels.polynomial.reference_at`); grid node j is at s = j / (2 n_steps),
     RK4 step h = eta / n_steps. S0 (2, n), n >= n_p, is the initial sensitivity of (q3, dq3) (its columns
     after n_p: directions that do not move the reference). ``delta`` (N m) is a constant disturbance torque
     on the unactuated row, ``a^T (M ddq + N + G) = delta``; column ``delta_col`` of S (-1: none) is its
@@ -166,17 +121,17 @@ def predict_torso(
     kv = np.zeros(4)
     kS = np.zeros((4, 2, n))
     start, middle, end = 0, 1, 2  # rows of the R arrays holding the step's start, middle and end node
-    _reference_at(coeffs, basis, eta, 0.0, Rz[0], Rv[0], Ra[0], RZp[0], RVp[0], RAp[0])
+    reference_at(coeffs, basis, eta, 0.0, Rz[0], Rv[0], Ra[0], RZp[0], RVp[0], RAp[0])
     count = 0
     fell = False
     for i in range(n_steps + 1):
         j = 2 * i
         want = i == n_steps or (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
         if i < n_steps:
-            _reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], RZp[middle],
+            reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], RZp[middle],
                           RVp[middle], RAp[middle])  # fmt: skip
             s_end = 1.0 if j + 2 == last else (j + 2) / last
-            _reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], RZp[end], RVp[end], RAp[end])
+            reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], RZp[end], RVp[end], RAp[end])
         for st in range(4 if i < n_steps else 1):  # classical RK4: nodes start, middle, middle, end
             r = start if st == 0 else (middle if st < 3 else end)
             f = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
@@ -186,9 +141,7 @@ def predict_torso(
                 for d in range(n):
                     Ss[a, d] = S[a, d] + f * kS[st - 1, a, d] if st else S[a, d]
             kq[st], kv[st] = _stage(
-                mass,
-                lever,
-                g,
+                P,
                 Rz[r],
                 Rv[r],
                 Ra[r],
@@ -262,14 +215,14 @@ class CompiledPredictor(TorsoPredictor):
         pm = self.model
         basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
         return predict_torso(
-            pm.mass, pm.lever, pm.g, reference.coefficients, basis, reference.eta, x, S, n_steps,
+            pm.args, reference.coefficients, basis, reference.eta, x, S, n_steps,
             per_sample, include_start, self.settings.fall_angle, delta, delta_col,
         )  # fmt: skip
 
     def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
         """The impact map of eqs. (7)-(10) at a pre-impact state (:func:`lcw.kernels.point_mass.impact`)."""
         pm = self.model
-        dqe, lam = impact(pm.mass, pm.lever, pm.swing_foot, q, dq)
+        dqe, lam = impact(pm.args, q, dq)
         return ImpactResult(
             q_minus=q.copy(),
             dq_minus=dq.copy(),
@@ -283,4 +236,4 @@ class CompiledPredictor(TorsoPredictor):
     def impact_jacobian(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """d(q+, dq+)/d(q-, dq-) of eqs. (7)-(10), (6, 6), by central differences of the compiled impact."""
         pm = self.model
-        return impact_jacobian(pm.mass, pm.lever, pm.swing_foot, q, dq, self.settings.impact_fd_step)
+        return impact_jacobian(pm.args, q, dq, self.settings.impact_fd_step)
