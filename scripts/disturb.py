@@ -32,6 +32,7 @@ from lcw.experiments.cli import (
 
 def main(argv: list[str] | None = None) -> int:
     from lcw.analysis.disturbances import PUSH_POINTS
+    from lcw.model import LIMITS
     from lcw.experiments.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -41,7 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out"), help="directory of the figures (default out/)")
     ap.add_argument("--steps", type=positive_int, default=15, help="steps per run (default 15)")
     ap.add_argument("--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state")
-    ap.add_argument("--torque-limit", type=positive_float, default=150.0, help="torque limit for the pushes (N m)")
+    ap.add_argument(
+        "--torque-limit", type=positive_float, default=LIMITS.u_max, help="torque limit for the pushes (N m)"
+    )
     ap.add_argument("--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)")
     ap.add_argument("--max-push", type=positive_float, default=100.0, help="largest push tried (N s)")
     ap.add_argument("--points", nargs="+", choices=PUSH_POINTS, default=list(PUSH_POINTS))

@@ -1,4 +1,4 @@
-"""lcw.disturbance and the simulator's velocity-jump hook: pushes obey impulse mechanics, the sloped
+"""lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics, the sloped
 plant is the flat one seen in a rotated frame, noise is sampled and held, model error goes through URDF."""
 
 from __future__ import annotations

@@ -125,7 +125,7 @@ def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False, limits=None, physical=DE
 
 
 def _reference_state(ref: Reference, t: float, hold: bool):
-    """(z, dz, ddz) of the reference as the RHC tracks it (lcw.rhc.RHCController._reference_at)."""
+    """(z, dz, ddz) of the reference as the RHC tracks it (lcw.planning.TrackingLaw.reference_state)."""
     if hold and t > ref.t_end:
         z_end, v_end, _ = ref.evaluate(ref.t_end)
         return z_end + v_end * (t - ref.t_end), v_end, np.zeros(2)
@@ -140,7 +140,7 @@ def heavy_torso(walker, tmp_path_factory):
 
 
 def test_closed_loop_matches_pinocchio(walker, heavy_torso, rng):
-    # u from lcw.tracking.Tracker on the controller's Pinocchio model, ddq and the stance reaction from
+    # u from lcw.planning.Tracker on the controller's Pinocchio model, ddq and the stance reaction from
     # the plant's Pinocchio model: the compiled right-hand side must give the same, also after the
     # reference's end (constant-acceleration continuation, or the end velocity held).
     plant, _ = point_mass_model(walker)
@@ -176,7 +176,7 @@ LIMITS = (TrackingLimits(), PhysicalLimits())
 
 def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
     # With TrackingLimits the compiled right-hand side must give Tracker.torque's u and feedback scale
-    # lambda (Pinocchio: RNEA + CRBA of the extended model, lcw.tracking.Tracker.affine / feedback_scale) on
+    # lambda (Pinocchio: RNEA + CRBA of the extended model, lcw.planning.Tracker.affine / feedback_scale) on
     # the controller's model, and the plant's ABA accelerations and stance reaction: near the reference
     # (small feedback, lambda = 1), farther (0 < lambda < 1), and with a feedforward that violates a limit
     # (lambda = 0), before and after the reference's end, with and without the end velocity held.
@@ -251,7 +251,7 @@ def test_observed_order_on_closed_form_legs(walker):
 # ---------------------------------------------------------------------------------------- test controllers
 class PolynomialTracking:
     """Tracks one fixed polynomial leg reference per step (started at each step's start) with the project's
-    tracker (lcw.tracking on Pinocchio) through ``torque``, and offers the same law compiled."""
+    tracker (lcw.planning.tracking on Pinocchio) through ``torque``, and offers the same law compiled."""
 
     def __init__(self, walker: lcw.Walker, coef: np.ndarray, eta: float, gains: TrackingSettings, period=None):
         self.tracker = Tracker(walker, gains)
@@ -388,7 +388,7 @@ def test_wrong_model_runs_agree_with_scipy(
 @pytest.mark.parametrize(("push_time", "steps", "status"), [(0.4, 1, "walking"), (0.3, 3, "slipped")])
 def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, push_time, steps, status):
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
-    # of notes/robustness.md), pushed forward at the hip by 4 N s: the feedback is scaled down after the
+    # of docs/robustness.md), pushed forward at the hip by 4 N s: the feedback is scaled down after the
     # push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the walker slips in
     # step 0). The compiled integrator must take every segment and give the same steps, samples and end as
     # SciPy. (Not 3 steps from the push at 0.4 s: there the decision at 1.52 s is on the edge between a
@@ -478,7 +478,7 @@ def test_compiled_without_a_law_is_an_error(walker):
 
 
 def test_compiled_needs_a_point_mass_plant(walker):
-    # On a slope the plant's gravity is tilted: not the point-mass walker of lcw.compiled.
+    # On a slope the plant's gravity is tilted: not the point-mass walker of lcw.model.point_mass.
     ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains())
     q0, dq0 = [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0]
     with pytest.raises(ModelError, match="point-mass"):

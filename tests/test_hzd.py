@@ -1,4 +1,4 @@
-"""lcw.hzd: the Grizzle-Abba-Plestan (2001) controller zeroes its outputs in finite time and walks
+"""lcw.baselines.hzd: the Grizzle-Abba-Plestan (2001) controller zeroes its outputs in finite time and walks
 on a physical periodic orbit."""
 
 from __future__ import annotations

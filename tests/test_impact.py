@@ -1,4 +1,4 @@
-"""lcw.impact and Walker.impact: eq. (7) and the relabeling of eqs. (8)-(10) against mechanics."""
+"""lcw.model.impact and Walker.impact: eq. (7) and the relabeling of eqs. (8)-(10) against mechanics."""
 
 from __future__ import annotations
 

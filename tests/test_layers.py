@@ -74,3 +74,12 @@ def test_scripts_are_front_ends():
         text = script.read_text()
         assert "sys.path" not in text, script.name
         assert "argparse" in text, script.name
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists every subpackage (a wheel built from it has them all)."""
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.relative_to(ROOT).parent.parts) for p in PACKAGE.rglob("__init__.py")}
+    assert found <= listed, sorted(found - listed)

@@ -157,7 +157,7 @@ def test_polished_solution_is_the_exact_optimum(rng, conditioning):
 
 
 def test_a_wrong_active_set_guess_is_corrected_or_refused(rng):
-    """_polish starts from any guess: from an empty guess with the optimum on two rows it adds them; it
+    """kkt_point (the polishing) starts from any guess: from an empty guess with the optimum on two rows it adds them; it
     never returns a point that violates a row."""
     n, k = 4, 6
     qp = LeastSquaresQP(n, k)
@@ -168,7 +168,7 @@ def test_a_wrong_active_set_guess_is_corrected_or_refused(rng):
     Aw = A * w[:, None]
     H = Aw.T @ A + np.diag(reg)
     g = Aw.T @ b
-    x = qp._polish(H, g, C, lo, up, x_free, np.zeros(k))
+    x = qp.kkt_point(H, g, C, lo, up, x_free, np.zeros(k))
     best = _active_set_optimum(A, b, w, reg, C, lo, up)
     if x is not None:
         np.testing.assert_allclose(x, best, rtol=1e-8, atol=1e-9)

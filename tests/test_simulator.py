@@ -1,4 +1,4 @@
-"""lcw.hybrid: guard, event timing, energy conservation, and failure statuses of the simulator."""
+"""lcw.sim.simulator: guard, event timing, energy conservation, and failure statuses of the simulator."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Input-output linearization of z2 (lcw.tracking): torques produce the commanded leg accelerations."""
+"""Input-output linearization of z2 (lcw.planning.tracking): torques produce the commanded leg accelerations."""
 
 from __future__ import annotations
 

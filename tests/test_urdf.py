@@ -1,4 +1,4 @@
-"""lcw.urdf: the walker's URDF, and clear errors for URDFs that are not the three-link walker."""
+"""lcw.model.urdf: the walker's URDF, and clear errors for URDFs that are not the three-link walker."""
 
 from __future__ import annotations
 

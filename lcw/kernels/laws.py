@@ -60,7 +60,7 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     )
     lam = 1.0
     if not limited:
-        # computed torque on the controller's model (lcw.tracking.Tracker.solve)
+        # computed torque on the controller's model (lcw.planning.Tracker.solve)
         w0 = a0 + kd * (r0 - v0) + kp * (z0 - x[0])
         w1 = a1 + kd * (r1 - v1) + kp * (z1 - x[1])
         Q0 = h0 + M00 * w0 + M01 * w1
@@ -70,7 +70,7 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
         u0 = Q0 + M02 * ddq3
         u1 = Q1 + M12 * ddq3
     else:
-        # the feedback scaled to the limits (lcw.tracking.Tracker.affine, feedback_scale, torque): the PD part
+        # the feedback scaled to the limits (lcw.planning.Tracker.affine, feedback_scale, torque): the PD part
         d0 = kd * (r0 - v0) + kp * (z0 - x[0])
         d1 = kd * (r1 - v1) + kp * (z1 - x[1])
         # ddq3 = k0 + k1 v0 + k2 v1 (the unactuated row a.(h + M ddq) = 0)
@@ -126,7 +126,7 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
-    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.hzd.bhat_bernstein`, the same
+    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.baselines.hzd.bhat_bernstein`, the same
     operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``, ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2``
     with x2 = eps dy."""
     x2 = eps * dy
@@ -138,7 +138,7 @@ def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
 @njit(cache=True, error_model="numpy")
 def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
-    of :class:`lcw.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
+    of :class:`lcw.baselines.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
     reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``):
     ``L_g L_f h = H M^-1 S``, ``L_f^2 h = dH/dt dq - H M^-1 h`` with ``H = [[0, 0, 1], [1 - o', 1, 0]]``,
     ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
@@ -148,7 +148,7 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
-    # the outputs y = (q3 - q3d, q1 + q2 - o(q1)), dy = H dq, with o, o', o'' as lcw.hzd.HZDController.offset
+    # the outputs y = (q3 - q3d, q1 + q2 - o(q1)), dy = H dq, with o, o', o'' as lcw.baselines.hzd.HZDController.offset
     w = 2.0 * th
     s = (x[0] + th) / w
     o = -w * k * s**n * (1.0 - s)

@@ -19,7 +19,7 @@ and with value, slope (and curvature when ``a(tau)`` is given) at s = 0, so (15)
     "late");
   - later decisions: ``s^3 (1-s)^3`` (peak at s = 0.5, early) and ``s^4 (1-s)^2`` (peak at s = 2/3, late).
 Which directions act how (measured on the default gait, derivative of psi+ = (q3+, dq3+) per rad of bump
-peak, and RMS torque change per rad over the step; notes/controller.md): at the first decision the swing-leg
+peak, and RMS torque change per rad over the step; docs/controller.md): at the first decision the swing-leg
 bumps move mostly dq3+ (-0.64, -2.31 and -0.33, -1.54) for only 29 and 45 N m RMS: the swing leg is light
 and moves the gravity torque about the stance foot, which integrates into the angular momentum, so it is the
 cheap lever; the stance-leg bumps reach both components (-1.88, -1.56 and -0.31, +3.74) but cost 364 and

@@ -1,7 +1,7 @@
 """The quadratic program of eq. (20), solved with ProxSuite's dense ProxQP.
 
 One Gauss-Newton step of the decision linearizes psi+ around the current p_k,
-``psi+(p) ~ r_k + J (p - p_k)`` with ``r_k = psi+(p_k) - S1^f`` (:mod:`lcw.prediction`), and solves::
+``psi+(p) ~ r_k + J (p - p_k)`` with ``r_k = psi+(p_k) - S1^f`` (:mod:`lcw.planning.prediction`), and solves::
 
     min_p   || r_k + J (p - p_k) ||_Q^2 + (other least-squares rows) + || p ||_R^2
     s.t.    l <= C p <= u       (trust region and bounds on p: hard;
@@ -224,7 +224,7 @@ class LeastSquaresQP:
             # (a spurious infeasibility of that scaling only costs the fallback)
             info, y, d = self._proxqp(H, g, C, lower, upper, soft_mask, self.polish_eps, True)
             if info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(y)):
-                polished = self._polish(H, g, C, lower, upper, d * y[:n], np.array(self._qp.results.z))
+                polished = self.kkt_point(H, g, C, lower, upper, d * y[:n], np.array(self._qp.results.z))
         if polished is not None:
             x, ok, status, slack, finite = polished, True, "PROXQP_SOLVED", 0.0, True
             self.polished += 1
@@ -292,7 +292,7 @@ class LeastSquaresQP:
                 break
         return qp.results.info, np.array(qp.results.x, dtype=float), d
 
-    def _polish(
+    def kkt_point(
         self,
         H: np.ndarray,
         g: np.ndarray,

@@ -22,7 +22,6 @@ states of the simulator's grid are partial steps the same way. No dense-output f
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from fractions import Fraction as Fr
 
 import numpy as np
@@ -30,6 +29,7 @@ import numpy as np
 from lcw.kernels import njit
 from lcw.kernels.laws import closed_loop_rhs
 from lcw.model.point_mass import PointMassModel
+from lcw.sim.hybrid import Segment, failed_segment
 
 # ------------------------------------------------------------------------------------------ the tableau
 TABLEAU_C = (Fr(0), Fr(1, 5), Fr(3, 10), Fr(4, 5), Fr(8, 9), Fr(1), Fr(1))
@@ -384,34 +384,6 @@ def fixed_steps(P, Cm, L, t, x0, h, n):  # noqa: ANN001, ANN201
     return y, err
 
 
-@dataclass(frozen=True)
-class SegmentResult:
-    """One segment integrated by :func:`integrate_segment`.
-
-    Attributes:
-        ok: False if the step size underflowed (the state stopped being integrable) at ``t``.
-        t: where the segment ended (s): its end time, or the event time.
-        x: the state there (q, dq) (rad, rad/s).
-        ended_by: None (end time reached), "impact", "hip" or "torso".
-        sample_t, sample_x, sample_u, sample_force: the samples (s; rad and rad/s; N m; N), the last one at t.
-        next_step: the step size (s) to try first in the next segment.
-        evaluations, accepted, rejected: right-hand side evaluations, accepted and rejected steps.
-    """
-
-    ok: bool
-    t: float
-    x: np.ndarray
-    ended_by: str | None
-    sample_t: np.ndarray
-    sample_x: np.ndarray
-    sample_u: np.ndarray
-    sample_force: np.ndarray
-    next_step: float
-    evaluations: int
-    accepted: int
-    rejected: int
-
-
 def integrate_segment(
     plant: PointMassModel,
     law_args: tuple,
@@ -429,8 +401,10 @@ def integrate_segment(
     sample_dt: float,
     last_sample: float,
     first_step: float = 0.0,
-) -> SegmentResult:
+) -> tuple[Segment, float]:
     """Integrate the closed loop ``plant`` + ``law`` from (t, x) to t_end or the first event (module doc).
+    Returns the :class:`lcw.sim.hybrid.Segment` (failed if the step size underflowed: the state stopped
+    being integrable) and the step size (s) to try first in the next segment.
 
     Args:
         plant: the plant's point-mass model; law_args: the kernel arguments of the controller's law in force
@@ -453,19 +427,8 @@ def integrate_segment(
         float(step_start), float(hip_radius), float(min_hip_height), float(sample_start), float(sample_dt),
         float(last_sample), cap,
     )  # fmt: skip
-    status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, n_rej = out
-    return SegmentResult(
-        ok=status == 0,
-        t=float(t_out),
-        x=x_out,
-        ended_by=ENDED_BY[ended],
-        sample_t=ts,
-        sample_x=xs,
-        sample_u=us,
-        sample_force=fs,
-        next_step=float(h_next),
-        evaluations=int(n_eval),
-        accepted=int(n_acc),
-        rejected=int(n_rej),
-    )
-
+    status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, _n_rej = out
+    if status != 0:
+        return failed_segment(float(t_out), x, "required step size is less than the spacing of numbers"), 0.0
+    segment = Segment(float(t_out), x_out, ENDED_BY[ended], ts, xs, us, fs, int(n_eval), int(n_acc))
+    return segment, float(h_next)

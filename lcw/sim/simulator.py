@@ -19,7 +19,7 @@ from lcw.model.point_mass import PointMassModel, point_mass_model
 from lcw.model.walker import Walker
 from lcw.sim.controller import CompiledLaw, Controller
 from lcw.sim.dopri import integrate_segment
-from lcw.sim.hybrid import Segment, failed_segment
+from lcw.sim.hybrid import Segment
 from lcw.sim.options import SimulationOptions
 from lcw.sim.records import Recorder, SimulationResult, StepRecord
 from lcw.sim.scipy_path import integrate_segment_scipy
@@ -41,18 +41,11 @@ def _segment_compiled(
 ) -> tuple[Segment, float]:
     """The same as :func:`lcw.sim.scipy_path.integrate_segment_scipy` for the closed loop ``plant`` + ``law``
     (kernel arguments ``args``), in one compiled call; also returns the step size to try next (s)."""
-    res = integrate_segment(
+    return integrate_segment(
         plant, args, law.accuracy_factor, t, t_end, x, rtol=opts.rtol, atol=opts.atol, step_start=t_start,
         min_hip_height=opts.min_hip_height, hip_radius=r, sample_start=next_sample,
         sample_dt=opts.sample_dt, last_sample=last, first_step=first_step,
     )  # fmt: skip
-    if not res.ok:
-        return failed_segment(res.t, x, "required step size is less than the spacing of numbers"), 0.0
-    seg = Segment(
-        res.t, res.x, res.ended_by, res.sample_t, res.sample_x, res.sample_u, res.sample_force,
-        res.evaluations, res.accepted,
-    )  # fmt: skip
-    return seg, res.next_step
 
 
 def _compiled_path(

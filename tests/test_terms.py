@@ -145,7 +145,7 @@ def _check_physical(walker, res, settings):
 
 @pytest.mark.parametrize("impulse", [-3.0, 3.0])
 def test_a_push_the_default_does_not_recover_is_recovered_by_foot_placement(walker, default_gait, impulse):
-    """3 N s on the torso at mid-step of step 0: the default (fixed step end) fails (notes/push.md: it
+    """3 N s on the torso at mid-step of step 0: the default (fixed step end) fails (docs/push.md: it
     recovers 1.75 N s backward and 2.0 N s forward on a 0.25 N s grid), the profile walks back onto
     the orbit within 1e-3 with physical contact and |u| <= 150 N m, by moving its foot."""
     gait = default_gait

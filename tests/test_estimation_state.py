@@ -119,7 +119,7 @@ def test_the_options_leave_the_designed_orbit(walker, default_gait, settings):
 
 
 def test_the_estimate_leaves_the_step_map_jacobian(walker, default_gait):
-    """The Poincaré map's Jacobian (central differences, 1e-5) with ``state_estimate`` equals the default
+    """The Poincaré map's Jacobian (central differences, 1e-5) with the state estimate (``PredictedState``) equals the default
     controller's to 1e-5 (each step starts with a measured first decision; the later ones see a prediction
     equal to the measurement to the RK4 accuracy)."""
     g = default_gait
@@ -154,7 +154,7 @@ def test_the_gain_moves_the_planning_state_from_the_prediction_to_the_measuremen
 
 def test_a_push_beyond_the_threshold_is_planned_from_as_measured(walker, default_gait):
     """A 2 N s hip push at t = 0.37 s (between the decisions 0.32 / 0.40 s) jumps the velocities by more
-    than ``replan_threshold``: the decision at 0.40 s plans from the plant's torso state (exactly)."""
+    than the estimate's threshold: the decision at 0.40 s plans from the plant's torso state (exactly)."""
     g = default_gait
     ctl = RHCController(walker, g, PROFILE)
     probe = _Probe(ctl, ctl, walker)

@@ -94,14 +94,14 @@ def test_one_degree_downhill_the_observer_finds_the_tilted_gravity_torque(walker
     # the independent value, and its closed form for point masses: M g sin(gamma) y_c (y_c ~ 0.97 m)
     p = walker.params
     assert r.mean() == pytest.approx(p.total_mass * p.g * math.sin(slope) * 0.97, rel=0.05)
-    # the estimate is that torque, less what the legs' tracking error absorbs (~10 %, notes/observer.md)
+    # the estimate is that torque, less what the legs' tracking error absorbs (~10 %, docs/observer.md)
     est = ctl.decisions[-1].disturbance
     assert abs(est - r.mean()) <= 0.15 * abs(r.mean())
     assert abs(ctl.decisions[-1].disturbance - ctl.decisions[-11].disturbance) < 0.05  # settled (N m)
 
 
 def test_with_the_slope_torque_known_two_degrees_downhill_are_walked(walker, default_gait):
-    """The 1-step family holds an orbit 2 deg downhill with the designed targets (notes/slope.md); from the
+    """The 1-step family holds an orbit 2 deg downhill with the designed targets (docs/slope.md); from the
     first decision on, with delta = the tilted gravity's torque at the designed post-impact posture, the
     controller walks onto it."""
     g = default_gait
@@ -117,7 +117,7 @@ def test_with_the_slope_torque_known_two_degrees_downhill_are_walked(walker, def
 
 
 def test_two_degrees_downhill_the_two_step_rhc_settles_with_the_observer(walker, default_gait):
-    """The 2-step RHC with free step end, the observer (default rate limit) and best_first_start, started on
+    """The 2-step RHC with free step end, the observer (default rate limit) and its shifted start, started on
     the flat-ground orbit at the foot of a 2 deg downhill slope: a new periodic orbit within 7 steps, the
     stance foot in the friction cone throughout, the estimate within 15 % of the tilted gravity's torque."""
     g = default_gait

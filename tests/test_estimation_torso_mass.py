@@ -63,7 +63,7 @@ def test_the_estimate_moves_to_the_plants_torso_mass(walker, default_gait, wrong
     decision, memory 0.9): every estimate lies between the model's mass and the plant's (overshoot
     < 0.1 kg; measured 0.06 kg at x1.2, none at x0.8), and by the last decision of step 0 at least 70 %
     of the error is gone (measured: 9.548 kg at x0.8, where the walk slips late in step 0 as the plain
-    RHC does (notes/adaptive.md); 10.182 kg at x1.2, then within 0.19 kg of 10 kg in steps 1-2)."""
+    RHC does (docs/adaptive.md); 10.182 kg at x1.2, then within 0.19 kg of 10 kg in steps 1-2)."""
     model, gait = wrong_models[factor]
     true, m0 = walker.params.MT, model.params.MT
     ctl = RHCController(model, gait, RHCSettings(torso_mass=TorsoMassEstimator()))
@@ -82,7 +82,7 @@ def test_with_adapted_tracking_the_heavy_model_converges_to_its_gaits_orbit(
     """Model MT = 12 kg, plant 10 kg, ``adapt_tracking``: the walk converges to the periodic orbit of the
     controller's gait (its S1^f after every impact), geometrically (measured: 3.4e-1 after step 0,
     2.4e-6 after step 9, 5.9e-7 after step 11 (rad, rad/s)); the plain and the observer RHC slip in
-    step 0-1 (notes/observer.md). The estimate ends within 0.05 kg of 10 kg (measured 2.6e-6 kg)."""
+    step 0-1 (docs/observer.md). The estimate ends within 0.05 kg of 10 kg (measured 2.6e-6 kg)."""
     model, gait = wrong_models[1.2]
     settings = RHCSettings(torso_mass=TorsoMassEstimator(adapt_tracking=True))
     ctl = RHCController(model, gait, settings)
@@ -119,7 +119,7 @@ def test_a_push_is_not_read_as_a_mass_error(walker, default_gait, point, impulse
     """Nominal model, a mid-step push (N s): the velocity jump is a huge one-interval 'mass error' (+24 kg
     for the hip push), which the gate (5 kg) rejects: the estimate stays at the true 10 kg (measured
     2e-7 kg) and the walk returns to the orbit as the plain RHC does (the largest pushes the plain RHC
-    recovers from, notes/observer.md). Without the gate the estimate moves by more than 0.2 kg (measured
+    recovers from, docs/observer.md). Without the gate the estimate moves by more than 0.2 kg (measured
     0.39 / 0.23 kg; the hip push then slips)."""
     g = default_gait
     push = Push(point, impulse, step=0, time=0.4 + 9e-14)

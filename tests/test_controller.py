@@ -177,7 +177,7 @@ def _push(walker, gait, ctl, impulse, time, steps=3, **options):
 def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait):
     """A 1 N s forward hip push at mid-step. Past the planned impact, tracking the end velocity keeps the
     swing foot coming down at the planned rate (the end acceleration lifted it again after a graze, which the
-    SciPy integrator's guard detection misses, and the plain RHC slipped there: notes/robustness.md); the
+    SciPy integrator's guard detection misses, and the plain RHC slipped there: docs/robustness.md); the
     walker lands with the foot coming down and is back on the orbit."""
     g = default_gait
     ctl = RHCController(walker, g, RHCSettings())  # the end velocity is held by default
@@ -240,7 +240,7 @@ def test_planning_from_the_reference_ignores_leg_noise_but_not_a_push(walker, de
             np.testing.assert_allclose(z1, z, atol=1e-12)
             np.testing.assert_allclose(v1, v, atol=1e-12)
             np.testing.assert_allclose(a1, a, atol=1e-9)  # and the commanded acceleration is continuous
-        else:  # a push-sized leg velocity error (above replan_threshold = 0.1 rad/s): from the measurement
+        else:  # a push-sized leg velocity error (above the threshold of 0.1 rad/s): from the measurement
             dq[0] += 0.3
             q_plan, dq_plan = ctl.planning_state(t, q, dq)
             np.testing.assert_array_equal(q_plan, q)
@@ -249,7 +249,7 @@ def test_planning_from_the_reference_ignores_leg_noise_but_not_a_push(walker, de
 
 def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
     """State noise 1e-3 rad / 1e-2 rad/s held 5 ms (the disturbance scenario): the robust settings keep
-    every step physical (the plain RHC slips in the first step, notes/robustness.md)."""
+    every step physical (the plain RHC slips in the first step, docs/robustness.md)."""
     from lcw.analysis.disturbances import NoisyController
 
     g = default_gait
