@@ -32,8 +32,8 @@ from lcw.experiments.cli import (
 
 def main(argv: list[str] | None = None) -> int:
     from lcw.analysis.disturbances import PUSH_POINTS
-    from lcw.model import LIMITS
     from lcw.experiments.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
+    from lcw.model import LIMITS
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap, default=("hzd", "rhc"), multiple=True)

@@ -199,9 +199,17 @@ class HZDController:
     """
 
     def __init__(self, walker: Walker, gains: HZDGains | None = None) -> None:
-        self.walker = walker
-        self.gains = gains or HZDGains()
-        self._law = HZDLaw(walker, self.gains)
+        self._law = HZDLaw(walker, gains or HZDGains())
+
+    @property
+    def walker(self) -> Walker:
+        """The controller's model (fixed: a new model is a new controller)."""
+        return self._law.walker
+
+    @property
+    def gains(self) -> HZDGains:
+        """The gains (fixed: new gains are a new controller)."""
+        return self._law.gains
 
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
         pass

@@ -179,10 +179,9 @@ def markdown_tables(results: dict, specs: Sequence[ControllerSpec], scenarios: S
             for sp in specs:
                 d = results[sp.name][key][i]
                 if key == "noise":
-                    cells.append(
-                        f"{'walks' if d['recovered'] else '**' + d['status'] + '**'}, error max "
-                        f"{d['max_section_error']:.3f}, peak {d['peak_torque_Nm']:.0f} N m"
-                    )
+                    err = d["max_section_error"]
+                    what = f"walks, error max {err:.3f}" if d["recovered"] else f"**{d['status']}** (step {d['steps_taken']})"
+                    cells.append(f"{what}, peak {d['peak_torque_Nm']:.0f} N m")
                 elif d["recovered"]:
                     cells.append(
                         f"new orbit in {d['steps_to_recover']} steps, {d.get('orbit_speed_m_per_s', 0):.2f} m/s, "

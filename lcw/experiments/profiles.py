@@ -122,7 +122,7 @@ def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:  # noqa: ANN
     """``settings`` with fields changed by ``"path=value"`` overrides, e.g. ``"disturbance.rate=inf"``,
     ``"torque_change.midstep_weight=1"``, ``"bumps.trust=0.1,0.3"``, ``"trigger=none"``: the path names
     fields of nested frozen dataclasses; the value is read by the type of the field (a number, an integer,
-    true/false, a comma-separated tuple, none). Every changed object is validated again (its own range
+    true/false, a comma-separated tuple, a word such as ``prediction.backend=pinocchio``, none). Every changed object is validated again (its own range
     checks). Raises :class:`lcw.errors.ControllerError` with the path on any problem."""
     for text in overrides:
         path, sep, value = text.partition("=")
@@ -171,6 +171,8 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
             f"override {path!r}: a part cannot be given as text; set its fields (e.g. {path}.FIELD=VALUE) or "
             "choose a profile that has it"
         )
+    if isinstance(current, str):
+        return text
     try:
         if isinstance(current, bool):
             if lowered in ("true", "1", "yes", "on"):

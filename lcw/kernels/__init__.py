@@ -10,15 +10,52 @@
   (:class:`lcw.planning.TrackingLaw`, :class:`lcw.baselines.hzd.HZDLaw`).
 
 Every kernel here has an independent reference implementation on Pinocchio, and the tests compare them.
-The kernels are compiled once per machine and cached next to the sources (``cache=True``).
+The kernels are compiled once per machine and cached next to the sources (``cache=True``). Numba checks a
+cached kernel only against its own file, not against the kernels it calls from other files, so this module
+keeps a fingerprint of every compiled source of the package and drops all the package's caches when any of
+them changes (see :func:`refresh_caches`).
 """
 
 from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent
+FINGERPRINT = Path(__file__).resolve().parent / "__pycache__" / "compiled-sources.sha256"
+
+
+def compiled_sources(package: Path = PACKAGE) -> list[Path]:
+    """The source files under ``package`` that define compiled kernels."""
+    return sorted(p for p in package.rglob("*.py") if "njit" in p.read_text(encoding="utf-8"))
+
+
+def refresh_caches(package: Path = PACKAGE, fingerprint: Path = FINGERPRINT) -> bool:
+    """Delete the Numba caches under ``package`` if any compiled source changed since they were written.
+
+    Returns True when the caches were dropped. An install that cannot be written to is left alone.
+    """
+    digest = hashlib.sha256()
+    for path in compiled_sources(package):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    current = digest.hexdigest()
+    try:
+        if fingerprint.is_file() and fingerprint.read_text().strip() == current:
+            return False
+        for cache in package.rglob("__pycache__/*.nb[ic]"):
+            cache.unlink(missing_ok=True)
+        fingerprint.parent.mkdir(parents=True, exist_ok=True)
+        fingerprint.write_text(current + "\n")
+    except OSError:  # a read-only install: its sources do not change either
+        return False
+    return True
 
 try:  # Numba is a dependency of lcw; without it the Pinocchio paths are used
     from numba import njit
 
     AVAILABLE = True
+    refresh_caches()
 except ImportError:  # pragma: no cover - exercised only on installs without numba
     AVAILABLE = False
 
@@ -29,4 +66,4 @@ except ImportError:  # pragma: no cover - exercised only on installs without num
         return wrap if not args or not callable(args[0]) else args[0]
 
 
-__all__ = ["AVAILABLE", "njit"]
+__all__ = ["AVAILABLE", "njit", "refresh_caches"]

@@ -108,3 +108,15 @@ def reference_state_array(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
     """:func:`reference_state` as three (2,) arrays."""
     z0, z1, r0, r1, a0, a1 = reference_state(coeffs, t0, eta, hold, t)
     return np.array([z0, z1]), np.array([r0, r1]), np.array([a0, a1])
+
+
+@njit(cache=True, error_model="numpy")
+def partials_many(basis, t0, eta, ts):  # noqa: ANN001, ANN201
+    """d(z2, dz2, ddz2)/dp at the times ts, each (len(ts), 2, n_p)."""
+    n = ts.shape[0]
+    Z = np.zeros((n, 2, basis.shape[2]))
+    V = np.zeros((n, 2, basis.shape[2]))
+    A = np.zeros((n, 2, basis.shape[2]))
+    for i in range(n):
+        reference_partials(basis, t0, eta, ts[i], Z[i], V[i], A[i])
+    return Z, V, A

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcw.kernels.polynomial import evaluate_many, reference_partials, reference_state_array
+from lcw.kernels.polynomial import evaluate_many, partials_many, reference_partials, reference_state_array
 
 DEGREE = 6
 
@@ -143,12 +143,7 @@ class Reference:
 
     def partials_many(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """d(z2, dz2, ddz2)/dp at the times ts, each (len(ts), 2, n_p)."""
-        ts = np.asarray(ts, dtype=float)
-        n = self.basis.shape[2]
-        out = tuple(np.zeros((ts.shape[0], 2, n)) for _ in range(3))
-        for i, t in enumerate(ts):
-            reference_partials(self.basis, self.t0, self.eta, float(t), out[0][i], out[1][i], out[2][i])
-        return out
+        return partials_many(self.basis, self.t0, self.eta, np.asarray(ts, dtype=float))
 
     def coefficients_on(self, t0: float, eta: float) -> np.ndarray:
         """The coefficients (2, DEGREE+1) of this polynomial in ``s' = (t - t0) / eta`` (no continuation past

@@ -168,7 +168,8 @@ class RHCController:
             self._decide(t, q, dq, first=False)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Tracking torque of the plan in force (N m)."""
+        """Tracking torque of the plan in force (N m): the torque of :meth:`law` (a variant with another torque
+        provides another law, which both integrators then follow)."""
         if self._law is None:
             raise ControllerError("torque() called before start_step()")
         return self._law.torque(t, q, dq)

@@ -46,7 +46,8 @@ class CompiledLaw(Protocol):
 
 
 class LawController(Controller, Protocol):
-    """A controller that can hand its law over to the simulator (for the compiled integrator)."""
+    """A controller that can hand its law over to the simulator (for the compiled integrator). Its ``torque``
+    must be the law's: the compiled integrator evaluates the law's kernel, the SciPy path ``torque``."""
 
     def law(self, t: float) -> CompiledLaw | None:
         """The law ``torque`` follows from t (just after ``start_step``/``update``) until the next decision

@@ -15,8 +15,9 @@ Hairer, Norsett & Wanner (Solving ODEs I, sec. II.4).
 Events (the same as the SciPy path, :mod:`lcw.sim.scipy_path`): a sign change of the event function between
 the ends of an accepted step (``g <= 0 <= g_new`` upward, ``g >= 0 >= g_new`` downward) is located by the
 Illinois variant of regula falsi on the length of a partial step re-taken from the accepted step's start,
-so the event state is a genuine 5th-order Runge-Kutta state, on the event surface to rounding. The sample
-states of the simulator's grid are partial steps the same way. No dense-output formula is used.
+so the event state is a genuine 5th-order Runge-Kutta state, on the event surface to rounding. The steps
+end on the simulator's sample times, so the samples are step ends; only the samples before an event inside a
+step are partial steps, taken the same way. No dense-output formula is used.
 """
 
 from __future__ import annotations
