@@ -314,8 +314,16 @@ LIVE_SCRIPT = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_live_server_serves_until_interrupted(stop):
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as a shell starts a background job
+
+
+@pytest.mark.parametrize(
+    ("stop", "start"),
+    [(signal.SIGINT, None), (signal.SIGTERM, None), (signal.SIGINT, _ignore_sigint)],
+    ids=["ctrl-c", "sigterm", "ctrl-c-in-background-job"],
+)
+def test_live_server_serves_until_interrupted(stop, start):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
         [sys.executable, "-c", LIVE_SCRIPT],
@@ -323,6 +331,7 @@ def test_live_server_serves_until_interrupted(stop):
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        preexec_fn=start,
     )
     try:
         url = None

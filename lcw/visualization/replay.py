@@ -403,11 +403,12 @@ def serve_replay(
     """Start a MeshCat server, print its URL, play the run there and serve until Ctrl-C.
 
     If ``html_path`` is given, the static replay is written there too (from the same scene). SIGTERM
-    stops it like Ctrl-C (in the main thread), so that the server subprocess never outlives it.
+    stops it like Ctrl-C (in the main thread), so that the server subprocess never outlives it; Ctrl-C works
+    also in a process started with SIGINT ignored (as a shell starts background jobs).
     """
     opts = options or ReplayOptions()
     frames, geo = _frames_for(result, walker, opts)
-    with _Server(quiet=True) as vis, _sigterm_as_interrupt():
+    with _Server(quiet=True) as vis, _signals_as_interrupt():
         build_scene(vis, walker, frames, opts, geo)
         if html_path is not None:
             Path(html_path).write_text(with_caption(vis.static_html(), caption(result)), encoding="utf-8")
@@ -423,8 +424,8 @@ def serve_replay(
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises KeyboardInterrupt (main thread only; elsewhere a no-op)."""
+def _signals_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM raise KeyboardInterrupt (main thread only; elsewhere a no-op)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -432,8 +433,9 @@ def _sigterm_as_interrupt() -> Iterator[None]:
     def handler(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
