@@ -4,6 +4,7 @@ closed forms, Pinocchio, and the SciPy path of lcw.sim.simulate; the RHC's track
 from __future__ import annotations
 
 import math
+import re
 from fractions import Fraction
 
 import numpy as np
@@ -17,6 +18,7 @@ from lcw.kernels.laws import closed_loop, feedback_scale
 from lcw.model import LIMITS as DEFAULT_LIMITS
 from lcw.model import PhysicalLimits
 from lcw.model.point_mass import point_mass_model
+from lcw.model.urdf import walker_urdf
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.reference import Reference
 from lcw.planning.tracking import Tracker, TrackingLaw, TrackingLimits, TrackingSettings
@@ -477,14 +479,38 @@ def test_compiled_without_a_law_is_an_error(walker):
     assert res.stats["compiled_segments"] == 0 and res.stats["scipy_segments"] >= 1
 
 
-def test_compiled_needs_a_point_mass_plant(walker):
-    # On a slope the plant's gravity is tilted: not the point-mass walker of lcw.model.point_mass.
+def test_compiled_needs_a_point_mass_plant(walker, tmp_path):
+    # A torso with real rotational inertia: not the point-mass walker of lcw.model.point_mass.
+    text, n = re.subn(
+        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5",
+        walker_urdf(), count=1, flags=re.S,
+    )  # fmt: skip
+    assert n == 1
+    path = tmp_path / "inertia.urdf"
+    path.write_text(text)
+    plant = lcw.load_walker(path)
     ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains())
     q0, dq0 = [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0]
     with pytest.raises(ModelError, match="point-mass"):
-        simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(integrator="compiled"))
-    res = simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(check_contact=False))
+        simulate(plant, ctl, q0, dq0, 1, SimulationOptions(integrator="compiled"))
+    res = simulate(plant, ctl, q0, dq0, 1, SimulationOptions(check_contact=False))
     assert res.stats["compiled_segments"] == 0
+
+
+@pytest.mark.parametrize("slope", [0.02, -0.02])
+def test_sloped_plant_runs_compiled_and_agrees_with_scipy(walker, rhc_spec, slope):
+    # On a slope the plant's gravity is tilted in the slope's frame; the point-mass kernels carry it, so
+    # "auto" integrates compiled and agrees with SciPy's DOP853 on Pinocchio (the controller plans on level
+    # ground: for it the slope is an unknown disturbance).
+    plant = sloped_walker(slope)
+    g = rhc_spec.gait
+    out = {}
+    for integ in ("scipy", "auto"):
+        ctl = rhc_spec.build(walker)
+        out[integ] = simulate(plant, ctl, g.q_plus, g.dq_plus, 2, SimulationOptions(integrator=integ))
+    assert out["auto"].stats["compiled_segments"] > 0 and out["auto"].stats["scipy_segments"] == 0
+    assert out["auto"].status == out["scipy"].status and out["auto"].message == out["scipy"].message
+    _compare(out["scipy"], out["auto"])
 
 
 def test_integrator_option_is_checked():

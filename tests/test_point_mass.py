@@ -26,6 +26,19 @@ def point_masses(walker):
     return pm
 
 
+SLOPES = (0.05, -0.05, 0.3)
+"""Ground slopes (rad, + downhill) the kernels are checked on besides level ground."""
+
+
+@pytest.fixture(scope="module", params=SLOPES, ids=lambda s: f"slope{s:+g}")
+def sloped(request):
+    """(walker on the slope, its point-mass model): gravity tilted in the slope's frame."""
+    w = load_walker(slope=request.param)
+    pm, reason = point_mass.point_mass_model(w)
+    assert pm is not None, reason
+    return w, pm
+
+
 def test_inverse_dynamics_and_derivatives_equal_pinocchio_rnea_derivatives(walker, point_masses, rng):
     pm = point_masses
     dyn = StanceDynamics(walker)
@@ -45,6 +58,40 @@ def test_inverse_dynamics_and_derivatives_equal_pinocchio_rnea_derivatives(walke
         np.testing.assert_allclose(d_v, ref.d_dq, rtol=1e-10, atol=1e-9)
         np.testing.assert_allclose(d_a, ref.d_ddq, rtol=1e-10, atol=1e-9)
         np.testing.assert_allclose(d_a[:3], walker.mass_matrix(q), rtol=1e-10, atol=1e-9)  # kg m^2
+
+
+def test_inverse_dynamics_on_a_slope_equal_pinocchio_with_tilted_gravity(sloped, rng):
+    w, pm = sloped
+    assert pm.slope == w.slope
+    dyn = StanceDynamics(w)
+    tau, d_q, d_v, d_a, sc = np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((2, 3))
+    F = np.zeros((3, 3))
+    for _ in range(20):
+        q, dq, ddq = rng.uniform(-1.5, 1.5, 3), rng.uniform(-4, 4, 3), rng.uniform(-50, 50, 3)
+        ref = dyn.derivatives(q, dq, ddq)
+        kernels.rows(pm.args, q, dq, ddq, tau, d_q, d_v, d_a, True, sc)
+        for mine, theirs in ((tau, ref.tau), (d_q, ref.d_q), (d_v, ref.d_dq), (d_a, ref.d_ddq)):
+            np.testing.assert_allclose(mine, theirs, rtol=1e-10, atol=1e-9)  # N m, N and their partials
+        kernels.unactuated_partials(pm.args, q, dq, ddq, F, sc)
+        for row, d in zip(F, (ref.d_q, ref.d_dq, ref.d_ddq), strict=True):
+            np.testing.assert_allclose(row, d[:3].sum(axis=0), rtol=1e-10, atol=1e-9)
+
+
+def test_a_slope_is_level_ground_with_every_angle_turned_by_it(sloped, point_masses, rng):
+    """Closed form: angles are measured from the ground normal, so on a slope gamma the joint rows at q are
+    the level-ground rows at q + gamma (the inertial terms depend on angle differences only), and the ground
+    reaction is the level-ground one expressed in the slope's frame."""
+    w, pm = sloped
+    g = w.slope
+    turn = np.array([[np.cos(g), -np.sin(g)], [np.sin(g), np.cos(g)]])  # level-frame components -> slope's
+    a, b = np.zeros(5), np.zeros(5)
+    d, sc = np.zeros((5, 3)), np.zeros((2, 3))
+    for _ in range(20):
+        q, dq, ddq = rng.uniform(-1, 1, 3), rng.uniform(-3, 3, 3), rng.uniform(-30, 30, 3)
+        kernels.rows(pm.args, q, dq, ddq, a, d, d.copy(), d.copy(), False, sc)
+        kernels.rows(point_masses.args, q + g, dq, ddq, b, d, d.copy(), d.copy(), False, sc)
+        np.testing.assert_allclose(a[:3], b[:3], rtol=1e-12, atol=1e-10)  # N m
+        np.testing.assert_allclose(a[3:], turn @ b[3:], rtol=1e-12, atol=1e-9)  # N
 
 
 def test_unactuated_row_and_its_partials_are_the_sum_of_the_first_three_rows(walker, point_masses, rng):

@@ -6,15 +6,20 @@ with ``e(q) = (sin q, cos q)`` and ``p_f`` the stance foot (:func:`lcw.model.poi
 stance foot at rest, d'Alembert's principle reduces the extended model of eq. (3) to the matrices
 ``W = L^T diag(m) L`` (kg m^2) and ``G = L^T m`` (kg m) and the total mass::
 
-    (M ddq + N + G)_k = sum_j W_kj cos(q_k - q_j) ddq_j + sum_j W_kj sin(q_k - q_j) dq_j^2 - g G_k sin q_k
-    F_x = sum_k G_k (cos q_k ddq_k - sin q_k dq_k^2)
-    F_y = m_tot g - sum_k G_k (sin q_k ddq_k + cos q_k dq_k^2)
+    (M ddq + N + G)_k = sum_j W_kj cos(q_k - q_j) ddq_j + sum_j W_kj sin(q_k - q_j) dq_j^2
+                        - G_k (g_c sin q_k + g_s cos q_k)
+    F_x = sum_k G_k (cos q_k ddq_k - sin q_k dq_k^2) - m_tot g_s
+    F_y = m_tot g_c - sum_k G_k (sin q_k ddq_k + cos q_k dq_k^2)
+
+with gravity ``(g_s, -g_c) = (g sin gamma, -g cos gamma)`` in the frame of a ground inclined by gamma
+(+ downhill; :attr:`lcw.model.Walker.slope`; level ground: g_s = 0, g_c = g), so that the gravity term is
+``-g G_k sin(q_k + gamma)``;
 
 the last two the stance-foot reaction (the lambda of eq. 2); the extended mass matrix of eq. (3) has
 ``M_e[:3, :3] = M``, ``M_e[3, k] = G_k cos q_k``, ``M_e[4, k] = -G_k sin q_k`` and ``m_tot`` on the foot's
-diagonal. A model is passed to the kernels as the 14 numbers of
-:attr:`lcw.model.point_mass.PointMassModel.args`: the upper triangle of W, G, m_tot, g and the swing foot's
-levers (the swing foot sits at ``p_f + sum_k sf_k e(q_k)``).
+diagonal. A model is passed to the kernels as the 15 numbers of
+:attr:`lcw.model.point_mass.PointMassModel.args`: the upper triangle of W, G, m_tot, g_c, the swing foot's
+levers (the swing foot sits at ``p_f + sum_k sf_k e(q_k)``) and g_s.
 
 :func:`mass_bias` evaluates M and ``h = N + G`` in scalars (the closed-loop right-hand sides of
 :mod:`lcw.kernels.laws` use it, allocation-free); :func:`rows` adds ddq and the exact partial derivatives in
@@ -54,15 +59,16 @@ def angles(q0, q1, q2):  # noqa: ANN001, ANN201
 def mass_bias(P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2):  # noqa: ANN001, ANN201
     """M(q) (upper triangle M00, M01, M02, M11, M12, M22; kg m^2), h = N + G (h0, h1, h2; N m) and the stance
     reaction at ddq = 0 (hx, hy; N) of the model P (module doc), from the :func:`angles` of q and dq = v."""
-    W00, W01, W02, W11, W12, W22, G0, G1, G2, mtot, g = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10]
+    W00, W01, W02, W11, W12, W22, G0, G1, G2, mtot, gc = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10]
+    gs = P[14]
     a0 = v0 * v0
     a1 = v1 * v1
     a2 = v2 * v2
-    h0 = W01 * s01 * a1 + W02 * s02 * a2 - g * G0 * s0
-    h1 = -W01 * s01 * a0 + W12 * s12 * a2 - g * G1 * s1
-    h2 = -W02 * s02 * a0 - W12 * s12 * a1 - g * G2 * s2
-    hx = -(G0 * s0 * a0 + G1 * s1 * a1 + G2 * s2 * a2)
-    hy = mtot * g - (G0 * c0 * a0 + G1 * c1 * a1 + G2 * c2 * a2)
+    h0 = W01 * s01 * a1 + W02 * s02 * a2 - G0 * (gc * s0 + gs * c0)
+    h1 = -W01 * s01 * a0 + W12 * s12 * a2 - G1 * (gc * s1 + gs * c1)
+    h2 = -W02 * s02 * a0 - W12 * s12 * a1 - G2 * (gc * s2 + gs * c2)
+    hx = -(G0 * s0 * a0 + G1 * s1 * a1 + G2 * s2 * a2) - mtot * gs
+    hy = mtot * gc - (G0 * c0 * a0 + G1 * c1 * a1 + G2 * c2 * a2)
     return W00, W01 * c01, W02 * c02, W11, W12 * c12, W22, h0, h1, h2, hx, hy
 
 
@@ -131,10 +137,10 @@ def rows(P, q, dq, ddq, tau, d_q, d_dq, d_ddq, derivatives, sc):  # noqa: ANN001
         return
     sc[0, 0], sc[0, 1], sc[0, 2] = s0, s1, s2
     sc[1, 0], sc[1, 1], sc[1, 2] = c0, c1, c2
-    g = P[10]
+    gc, gs = P[10], P[14]
     for k in range(3):
         sk, ck, Gk = sc[0, k], sc[1, k], P[6 + k]
-        diag = -g * Gk * ck
+        diag = -Gk * (gc * ck - gs * sk)
         for j in range(3):
             w = _w(P, k, j)
             sj, cj = sc[0, j], sc[1, j]
@@ -176,18 +182,19 @@ def unactuated_partials(P, q, dq, ddq, F, sc):  # noqa: ANN001, ANN201
     q, dq, ddq into the rows of F (3, 3)::
 
         dF/dddq_j = sum_k W_kj c_kj,   dF/ddq_j = 2 dq_j sum_k W_kj s_kj,
-        dF/dq_j   = sum_(k != j) [W_kj s_kj (ddq_j + ddq_k) + W_kj c_kj (dq_k^2 - dq_j^2)] - g G_j cos q_j
+        dF/dq_j   = sum_(k != j) [W_kj s_kj (ddq_j + ddq_k) + W_kj c_kj (dq_k^2 - dq_j^2)]
+                    - G_j (g_c cos q_j - g_s sin q_j)
 
     with c_kj, s_kj = cos, sin(q_k - q_j); ``sc`` is a (2, 3) scratch array."""
     for k in range(3):
         sc[0, k] = math.sin(q[k])
         sc[1, k] = math.cos(q[k])
-    g = P[10]
+    gc, gs = P[10], P[14]
     for j in range(3):
         sj, cj = sc[0, j], sc[1, j]
         fa = 0.0
         fv = 0.0
-        fq = -g * P[6 + j] * cj
+        fq = -P[6 + j] * (gc * cj - gs * sj)
         for k in range(3):
             w = _w(P, k, j)
             sk, ck = sc[0, k], sc[1, k]

@@ -4,12 +4,14 @@ check that a walker is one.
 The walker of the paper is four point masses on three massless links; its URDF carries each mass with a
 negligible rotational inertia (:data:`lcw.model.urdf.POINT_INERTIA`). :func:`point_mass_model` builds the
 point-mass description of a walker from its parameters and accepts it only if the compiled dynamics reproduce
-Pinocchio's on that walker, so a compiled path is never used on a walker it does not describe (a URDF whose
-links carry real rotational inertia, or gravity tilted by a slope).
+Pinocchio's on that walker, so a compiled path is never used on a walker it does not describe (e.g. a URDF
+whose links carry real rotational inertia). A ground slope is part of the model (gravity tilted in the
+slope's frame, :attr:`lcw.model.Walker.slope`).
 """
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 from functools import cached_property
@@ -30,43 +32,52 @@ class PointMassModel:
         mass: (n,) the point masses (kg).
         lever: (n, 3) L[i, k]: the mass i sits at ``p_f + sum_k L[i, k] (sin q_k, cos q_k)`` (m).
         swing_foot: (3,) the swing foot sits at ``p_f + sum_k swing_foot[k] (sin q_k, cos q_k)`` (m).
-        g: gravity along -y (m/s^2).
+        g: the magnitude of gravity (m/s^2).
+        slope: the ground slope gamma (rad, + downhill): gravity is ``(g sin gamma, -g cos gamma)`` in the
+            slope's frame, where the ground is flat (0: level ground, gravity along -y).
     """
 
     mass: np.ndarray
     lever: np.ndarray
     swing_foot: np.ndarray
     g: float
+    slope: float = 0.0
 
     @cached_property
     def args(self) -> tuple[float, ...]:
-        """The model as the kernels take it (:mod:`lcw.kernels.point_mass`), 14 numbers: the upper triangle
+        """The model as the kernels take it (:mod:`lcw.kernels.point_mass`), 15 numbers: the upper triangle
         (W00, W01, W02, W11, W12, W22) of ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m), the total
-        mass (kg), g (m/s^2) and the swing foot's levers (m)."""
+        mass (kg), g cos(slope) (m/s^2), the swing foot's levers (m) and g sin(slope) (m/s^2)."""
         m = np.asarray(self.mass, dtype=float)
         L = np.asarray(self.lever, dtype=float)
         W = L.T @ (m[:, None] * L)
         G = L.T @ m
-        return tuple(float(v) for v in (*W[np.triu_indices(3)], *G, np.sum(m), self.g, *self.swing_foot))
+        gc, gs = (self.g, 0.0) if self.slope == 0.0 else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
+        return tuple(float(v) for v in (*W[np.triu_indices(3)], *G, np.sum(m), gc, *self.swing_foot, gs))
 
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to
         ``mass`` (kg)."""
         masses = np.array(self.mass, dtype=float)
         masses[index] = mass
-        return PointMassModel(masses, self.lever, self.swing_foot, self.g)
+        return PointMassModel(masses, self.lever, self.swing_foot, self.g, self.slope)
+
+    def with_slope(self, slope: float) -> PointMassModel:
+        """The same walker on a ground inclined by ``slope`` (rad, + downhill)."""
+        return PointMassModel(self.mass, self.lever, self.swing_foot, self.g, float(slope))
 
 
 TORSO = 3
 """Index of the torso mass in :func:`three_link`'s layout."""
 
 
-def three_link(m: float, MH: float, MT: float, r: float, l: float, g: float) -> PointMassModel:
+def three_link(m: float, MH: float, MT: float, r: float, l: float, g: float, slope: float = 0.0) -> PointMassModel:
     """The point-mass layout of the three-link walker (:mod:`lcw.model`): legs r (m) with m (kg) at
-    mid-leg, hip MH (kg), torso MT (kg) at l (m) above the hip; order (stance leg, hip, swing leg, torso)."""
+    mid-leg, hip MH (kg), torso MT (kg) at l (m) above the hip; order (stance leg, hip, swing leg, torso);
+    on a ground inclined by ``slope`` (rad, + downhill)."""
     mass = np.array([m, MH, m, MT], dtype=float)
     lever = np.array([[r / 2, 0.0, 0.0], [r, 0.0, 0.0], [r, -r / 2, 0.0], [r, 0.0, l]])
-    return PointMassModel(mass, lever, np.array([r, -r, 0.0]), float(g))
+    return PointMassModel(mass, lever, np.array([r, -r, 0.0]), float(g), float(slope))
 
 
 COMPILED_TOLERANCE = 1e-8
@@ -103,7 +114,7 @@ def check_point_mass(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Po
     3 rad/s, accelerations within 30 rad/s^2); uncached. Returns ``(model, "")`` if the largest
     disagreement relative to ``1 + |value|`` is at most :data:`COMPILED_TOLERANCE`, else ``(None, reason)``."""
     p = walker.params
-    pm = three_link(p.m, p.MH, p.MT, p.r, p.l, p.g)
+    pm = three_link(p.m, p.MH, p.MT, p.r, p.l, p.g, walker.slope)
     dyn = StanceDynamics(walker)
     rng = np.random.default_rng(seed)
     worst = 0.0
@@ -122,7 +133,6 @@ def check_point_mass(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Po
     if not worst <= COMPILED_TOLERANCE:
         return None, (
             f"the point-mass model of {walker.urdf_path} differs from Pinocchio by {worst:.2e} (relative) "
-            f"> {COMPILED_TOLERANCE:.0e}: the walker is not the point-mass walker (rotational inertia, or "
-            "gravity tilted by a slope?)"
+            f"> {COMPILED_TOLERANCE:.0e}: the walker is not the point-mass walker (rotational inertia?)"
         )
     return pm, ""
