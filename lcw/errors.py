@@ -21,3 +21,7 @@ class ControllerError(LcwError):
 
 class StepMapError(LcwError):
     """A step of the Poincaré map did not end in a physical impact (fell, slipped, ...)."""
+
+
+class EngineError(LcwError):
+    """A simulation engine other than lcw's own is not installed, or was given impossible settings."""

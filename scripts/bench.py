@@ -15,6 +15,8 @@
 - model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per call;
 - prediction: one torso prediction psi+ with sensitivities (eqs. 18-19) over a whole step,
   on the compiled backend against the Pinocchio reference implementation (lcw.planning.prediction), us per call;
+- engines: the same walk on lcw's rigid simulator and on MuJoCo (lcw.engines), the realtime factor of each
+  side by side, and the cost of one bare MuJoCo step;
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
@@ -297,6 +299,38 @@ def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
     }
 
 
+# ---------------------------------------------------------------------- MuJoCo engine
+def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict | None:
+    """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (lcw.engines, default
+    settings: 1 ms step, 1 kHz control), with each engine's realtime factor (simulated time up to the run's
+    end / wall time; the MuJoCo walk may end early, see docs/mujoco.md), and the cost of one bare MuJoCo step. None
+    without the mujoco package."""
+    try:
+        import mujoco
+
+        from lcw.engines import MujocoEngine, MujocoWalker
+    except ImportError:
+        return None
+    from lcw.experiments import WalkOptions, run_walk
+
+    options = WalkOptions(steps=steps, torso_offset=offset, torso_rate=rate)
+    out = {}
+    for name, engine in (("lcw", None), ("mujoco", MujocoEngine())):
+        rep = run_walk(spec, walker, options, engine=engine)
+        simulated = float(rep.result.trajectory.t[-1]) if len(rep.result.trajectory.t) else 0.0
+        out[name] = {"status": rep.result.status, "steps": len(rep.rows), "simulated_s": simulated,
+                     "wall_s": rep.wall_time, "realtime_factor": simulated / rep.wall_time}  # fmt: skip
+    mw = MujocoWalker(walker)
+    data = mw.new_data()
+    q, dq = from_section(spec.z_guess)
+    mw.set_state(data, q, dq)
+    n = 2000
+    t_step = min(timeit.repeat(lambda: mujoco.mj_step(mw.model, data), repeat=3, number=n)) / n
+    out["mj_step_us"] = 1e6 * t_step
+    out["mujoco_version"] = mujoco.__version__
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap)
@@ -351,6 +385,19 @@ def main(argv: list[str] | None = None) -> int:
     summary["hzd_realtime_factor_scipy"] = report["hzd_walk_scipy"]["realtime_factor"]
     if spec.name != "hzd":
         summary.update(rhc_benchmarks(walker, spec, args, report))
+    print(f"\nthe same walk on lcw's rigid simulator and on MuJoCo, {args.steps} steps ...", flush=True)
+    engines = engine_walks(walker, spec, args.steps, args.torso_offset, args.torso_rate)
+    if engines is None:
+        print("  (mujoco not installed: pip install -e \".[mujoco]\")")
+    else:
+        report["engines"] = engines
+        for name in ("lcw", "mujoco"):
+            e = engines[name]
+            print(f"  {name}: {e['steps']} steps ({e['status']}), {e['simulated_s']:.2f} s simulated in "
+                  f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}")  # fmt: skip
+        summary["mujoco_realtime_factor"] = engines["mujoco"]["realtime_factor"]
+        summary["mujoco_vs_rigid_realtime_ratio"] = engines["mujoco"]["realtime_factor"] / engines["lcw"]["realtime_factor"]
+        print(f"  one bare mj_step: {engines['mj_step_us']:.1f} us (MuJoCo {engines['mujoco_version']})")
     report.update(summary)
     print("\n| metric | value | goal |\n|---|---|---|")
     if "realtime_factor" in summary:
@@ -361,6 +408,9 @@ def main(argv: list[str] | None = None) -> int:
     if "hzd_realtime_factor" in summary:
         print(f"| realtime factor, HZD | {summary['hzd_realtime_factor']:.2f} | |")
         print(f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |")
+    if "mujoco_realtime_factor" in summary:
+        print(f"| realtime factor, {spec.name} on MuJoCo (1 kHz control) | {summary['mujoco_realtime_factor']:.2f} | |")
+        print(f"| MuJoCo / rigid realtime factor, same run | {summary['mujoco_vs_rigid_realtime_ratio']:.3f} | |")
     print(f"(CPU: {machine['cpu']})")
     if args.json:
         write_json(args.json, report)

@@ -10,6 +10,7 @@ Example::
 
     python scripts/walk.py --steps 20 --torso-offset 0.03 --torso-rate 0.2 --json out/walk.json
     python scripts/walk.py --controller rhc-p --set step_end.weight=0.5
+    python scripts/walk.py --engine mujoco --steps 30 --control-rate 1000
 """
 
 from __future__ import annotations
@@ -53,7 +54,17 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay")
     p.add_argument("--no-viz", action="store_true", help="do not write figures / replay")
     p.add_argument("--live", action="store_true", help="serve the replay live in meshcat")
+    p.add_argument(
+        "--engine", choices=("lcw", "mujoco"), default="lcw",
+        help="simulation engine: lcw's rigid simulator, or MuJoCo (pip install -e \".[mujoco]\")",
+    )  # fmt: skip
+    p.add_argument(
+        "--control-rate", type=number(float, 0.0, 1e5, low_open=True), default=None, metavar="HZ",
+        help="MuJoCo engine: control ticks per second (default 1000)",
+    )  # fmt: skip
     args = p.parse_args(argv)
+    if args.control_rate is not None and args.engine != "mujoco":
+        p.error("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
     for what, path in (("--out", None if args.no_viz else args.out), ("--json", args.json and args.json.parent)):
         if path is not None and not writable(path):
             p.error(f"{what}: cannot write to the directory {path}")
@@ -88,6 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.model import load_walker
 
     try:
+        engine = None
+        if args.engine == "mujoco":
+            from lcw.engines import MujocoEngine, MujocoSettings
+
+            rate = {} if args.control_rate is None else {"control_rate": args.control_rate}
+            engine = MujocoEngine(MujocoSettings(**rate))
         options = WalkOptions(steps=args.steps, torso_offset=args.torso_offset, torso_rate=args.torso_rate)
         gait_params = GaitParameters(
             step_angle=args.step_angle, step_time=args.step_time, final_velocities=tuple(args.final_velocities)
@@ -95,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     except LcwError as exc:
         parser.error(str(exc))
     print(
-        f"lcw walk: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, {args.torso_rate:+.4f} rad/s)",
+        f"lcw walk on {args.engine}: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, {args.torso_rate:+.4f} rad/s)",
         flush=True,
     )
     walker = load_walker()
@@ -120,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         progress.update(row.record.index + 1)
 
     try:
-        report = run_walk(spec, walker, options, on_step=on_step)
+        report = run_walk(spec, walker, options, on_step=on_step, engine=engine)
     except LcwError as exc:
         print(f"walk.py: error: {exc}", file=sys.stderr)
         return 2

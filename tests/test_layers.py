@@ -15,6 +15,7 @@ BELOW: dict[str, set[str]] = {
     "kernels": {"errors"},
     "model": {"errors", "kernels"},
     "sim": {"errors", "kernels", "model"},
+    "engines": {"errors", "kernels", "model", "sim"},
     "planning": {"errors", "kernels", "model", "sim"},
     "gait": {"errors", "kernels", "model", "sim", "planning"},
     "rhc": {"errors", "kernels", "model", "sim", "planning", "gait"},
@@ -22,7 +23,8 @@ BELOW: dict[str, set[str]] = {
     "analysis": {"errors", "model", "sim"},
     "visualization": {"errors", "model", "sim", "analysis"},
     "experiments": {
-        "errors", "kernels", "model", "sim", "planning", "gait", "rhc", "baselines", "analysis", "visualization"
+        "errors", "kernels", "model", "sim", "engines", "planning", "gait", "rhc", "baselines", "analysis",
+        "visualization",
     },
 }  # fmt: skip
 """What each subpackage may import: the layers below it (analysis is generic over the controllers, so it

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from lcw.analysis.section import from_section, to_section, torso_error
+from lcw.engines import Engine
 from lcw.errors import ControllerError
 from lcw.experiments.registry import ControllerSpec
 from lcw.model.walker import Walker
@@ -244,7 +245,11 @@ class WalkReport:
                 "z2_final": z2_final,
                 "dz2_final": dz2_final,
             },
-            "steps": [row.to_json() for row in self.rows],
+            "engine": self.result.engine,
+            "steps": [
+                {**row.to_json(), **({"contact": c.to_json()} if (c := self._contact(row)) is not None else {})}
+                for row in self.rows
+            ],
             "status": self.result.status,
             "message": self.result.message,
             "converged_at": self.converged_at,
@@ -256,6 +261,10 @@ class WalkReport:
                 "decision_time_median_s": self.decision_time_median,
             },
         }
+
+    def _contact(self, row: StepRow) -> Any:  # noqa: ANN401 - an engine's per-step contact record
+        i = row.record.index
+        return self.result.contacts[i] if i < len(self.result.contacts) else None
 
     def summary(self) -> str:
         """One line: converged or not, in how many steps, speed."""
@@ -284,6 +293,7 @@ def run_walk(
     options: WalkOptions | None = None,
     on_step: Callable[[StepRow], None] | None = None,
     simulation: SimulationOptions | None = None,
+    engine: Engine | None = None,
 ) -> WalkReport:
     """Walk the controller of ``spec`` on ``walker`` from its orbit with the torso perturbed, and report.
 
@@ -293,6 +303,8 @@ def run_walk(
         options: the run (steps, perturbation, tolerance).
         on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
         simulation: simulator options (default: the spec's friction, contact checks on).
+        engine: the engine that simulates the walker (default: lcw's rigid simulator, :func:`lcw.sim.simulate`),
+            e.g. :class:`lcw.engines.MujocoEngine`; the controller's model stays ``walker``.
     """
     options = options or WalkOptions()
     orbit = walk_orbit(spec, walker)
@@ -313,6 +325,9 @@ def run_walk(
 
     sim = simulation or SimulationOptions(mu=spec.limits.mu)
     t1 = time.perf_counter()
-    result = simulate(walker, controller, q0, dq0, options.steps, sim, on_step=record)
+    if engine is None:
+        result = simulate(walker, controller, q0, dq0, options.steps, sim, on_step=record)
+    else:
+        result = engine.simulate(walker, controller, q0, dq0, options.steps, sim, record, orbit.period)
     wall = time.perf_counter() - t1
     return WalkReport(walker, spec, orbit, options, controller, result, rows, q0, dq0, wall)

@@ -55,7 +55,9 @@ class Trajectory:
     """The sampled run; row i is at time t[i]. Physical leg A is the stance leg on even steps.
 
     Attributes: t (s), q (rad), dq (rad/s), u (N m), force (F_x, F_y on the stance foot, N),
-    step (index of the step), stance_foot_x (world x of the stance foot, m).
+    step (index of the step), stance_foot_x (world x of the stance foot, m), retraction (the (stance, swing)
+    telescopes' retraction, m, shape (n, 2), from an engine that moves them; None: the rigid legs of lcw's
+    simulator, whose swing foot clears the ground by assumption).
     """
 
     t: np.ndarray
@@ -65,6 +67,7 @@ class Trajectory:
     force: np.ndarray
     step: np.ndarray
     stance_foot_x: np.ndarray
+    retraction: np.ndarray | None = None
 
 
 @dataclass
@@ -75,6 +78,9 @@ class SimulationResult:
     "lifted_off", "slipped", "no_liftoff", "diverged"; ``message`` says what happened, with numbers.
     ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
     "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
+    ``engine``: the engine that simulated the run ("lcw": this simulator; "mujoco": :mod:`lcw.engines`).
+    ``contacts``: per step, what an engine with compliant contacts measured (objects with ``to_json()``,
+    e.g. :class:`lcw.engines.ContactRecord`); empty for the rigid engine.
     """
 
     status: str
@@ -83,6 +89,8 @@ class SimulationResult:
     trajectory: Trajectory
     impacts: list[ImpactResult] = field(default_factory=list)
     stats: dict[str, int] = field(default_factory=dict)
+    engine: str = "lcw"
+    contacts: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

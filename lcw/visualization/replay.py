@@ -148,7 +148,8 @@ class ReplayFrames:
     Attributes:
         t: frame times (s), from the first to the last sample of the run.
         sample: index of the trajectory sample shown in each frame (the last one at or before t).
-        step: step index of each frame. retraction: swing-telescope retraction (m).
+        step: step index of each frame. retraction: swing-telescope retraction (m): the trajectory's own
+            (an engine that moves the telescopes), else :func:`swing_retraction`.
         hip_x: world x of the hip (m). camera_x: the smoothed hip x that the camera follows (m).
         transforms: for each animated node (relative path under :data:`ROOT`), its world placements,
             shape (n, 4, 4): ``walker/leg_A/lower`` etc. (physical legs) and ``walker/body/<link>``.
@@ -203,7 +204,12 @@ def replay_frames(
     q = np.asarray(trajectory.q, dtype=float)[sample]
     step = np.asarray(trajectory.step, dtype=int)[sample]
     foot_x = np.asarray(trajectory.stance_foot_x, dtype=float)[sample]
-    rho = swing_retraction(walker, q, step_phase(trajectory, steps)[sample], opts.clearance)
+    if trajectory.retraction is None:  # rigid legs: the retraction of the telescopic-leg assumption
+        rho_stance = np.zeros(q.shape[0])
+        rho = swing_retraction(walker, q, step_phase(trajectory, steps)[sample], opts.clearance)
+    else:  # the telescopes as the engine moved them
+        moved = np.clip(np.asarray(trajectory.retraction, dtype=float)[sample], 0.0, walker.telescope_retraction)
+        rho_stance, rho = moved[:, 0], moved[:, 1]
 
     model = walker.full_model
     data = model.createData()
@@ -218,7 +224,7 @@ def replay_frames(
     # Leg A nearer the camera (which looks along +y from negative y).
     lateral = {"A": -opts.leg_spacing / 2, "B": opts.leg_spacing / 2}
     for f in range(n):
-        qf = walker.full_configuration(q[f], (foot_x[f], 0.0), (0.0, float(rho[f])))
+        qf = walker.full_configuration(q[f], (foot_x[f], 0.0), (float(rho_stance[f]), float(rho[f])))
         pin.forwardKinematics(model, data, qf)
         a_is_stance = step[f] % 2 == 0
         for path, leg, js, jw in seg_nodes:

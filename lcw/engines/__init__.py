@@ -1,0 +1,50 @@
+"""Simulation engines other than lcw's own rigid simulator, for sim-to-sim checks of the controllers:
+MuJoCo (``pip install -e ".[mujoco]"``), with compliant contacts, finite-time impacts, a friction cone,
+sphere feet and telescopes that really retract.
+
+:mod:`lcw.engines.mujoco_model` builds the MuJoCo model from the walker's URDF and checks it against
+lcw's model; :mod:`lcw.engines.mujoco_engine` runs any :class:`lcw.sim.Controller` on it and produces the
+same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`. Importing this package does not import
+MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
+"""
+
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+from lcw.engines.mujoco_engine import (
+    ContactRecord,
+    FootContacts,
+    MujocoEngine,
+    TouchdownDetector,
+    simulate_mujoco,
+)
+from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingRetraction, cross_check
+from lcw.model.walker import Walker
+from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord
+
+
+class Engine(Protocol):
+    """What a walk asks of a simulation engine other than lcw's own (:func:`lcw.experiments.run_walk`)."""
+
+    name: str
+
+    def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
+                 steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
+                 step_time: float) -> SimulationResult:  # fmt: skip
+        """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like :func:`lcw.sim.simulate`;
+        ``step_time`` (s) is the orbit's period."""
+
+
+__all__ = [
+    "INTEGRATORS",
+    "Engine",
+    "FootContacts",
+    "ContactRecord",
+    "MujocoEngine",
+    "MujocoSettings",
+    "MujocoWalker",
+    "SwingRetraction",
+    "TouchdownDetector",
+    "cross_check",
+    "simulate_mujoco",
+]

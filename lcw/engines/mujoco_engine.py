@@ -1,0 +1,399 @@
+"""The controller in the loop on MuJoCo: any :class:`lcw.sim.Controller` walks the MuJoCo walker of
+:mod:`lcw.engines.mujoco_model`, with the same step records and trajectory as lcw's rigid simulator.
+
+At every control tick (``MujocoSettings.control_rate``) the engine
+
+1. reads MuJoCo's state and maps it to the paper's coordinates with the stance leg of the contacts (the leg
+   whose foot touched down last);
+2. detects the touchdown: a new contact of the swing foot (after it has left the ground) ahead of the
+   stance foot; the legs are relabeled there (eq. 8);
+3. calls the controller as lcw's simulator does: ``update`` at each decision instant (at the first tick at
+   or after it, with the instant's time), ``torque`` at every tick, held over the tick's MuJoCo steps;
+   ``start_step`` with the measured, relabeled state once the impact is over;
+4. sets the telescope servos: the stance leg at full length, the swing leg on its retraction profile
+   (:class:`lcw.engines.SwingRetraction`), so that its foot clears the ground mid-swing.
+
+The impact is not instantaneous: it lasts from the touchdown until the landing foot stops sinking into the
+ground (slower than ``rest_speed``). Meanwhile the hip motors hold their last torques; then the next step
+starts, with its post-impact state measured. A step's duration is from touchdown to touchdown.
+
+Each :class:`lcw.sim.StepRecord` has the pre-impact state of the tick before the touchdown, the state
+measured at the end of the impact as the post-impact state, the impulse of the ground on the landing foot
+over the impact (N s), and the contact forces that MuJoCo computed on the stance foot; the
+:class:`ContactRecord` of each step has what the rigid model does not have (impact duration, peak
+force, slip). The run ends with a status like the rigid simulator's: "fell" (hip below
+``SimulationOptions.min_hip_height`` or torso below the hip), "no_impact" (no touchdown within
+``max_step_time``), "slipped" (a stance foot slid farther than ``max_slip``), "lifted_off" (no foot on the
+ground for longer than ``max_flight``), "diverged" (MuJoCo's state not finite, or its accelerations unstable).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
+from lcw.errors import EngineError
+from lcw.model.walker import Walker
+from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory
+
+OTHER = {"A": "B", "B": "A"}
+
+
+@dataclass(frozen=True)
+class ContactRecord:
+    """What the compliant contact did in one step (the rigid model has none of it).
+
+    Attributes:
+        touchdown: time of the touchdown that ends the step (s).
+        impact_duration: from that touchdown until the landing foot stopped sinking (s).
+        peak_normal_force: largest normal force on the landing foot during the impact (N).
+        slip: largest sliding of the stance foot's contact point during the step, from its touchdown to the
+            next (m): the displacement of the foot's centre less its rolling ``foot_radius * angle``.
+        trailing_liftoff: time from the touchdown until the trailing foot left the ground (s), None if it had
+            not left by the end of the impact (the swing telescope then lifts it).
+        scuffs: contacts of the swing foot with the ground that were not a touchdown (foot behind the stance
+            foot, or before it had left the ground after the step's start).
+    """
+
+    touchdown: float
+    impact_duration: float
+    peak_normal_force: float
+    slip: float
+    trailing_liftoff: float | None
+    scuffs: int
+
+    def to_json(self) -> dict[str, float | int | None]:
+        """The JSON entry (SI units)."""
+        return {
+            "touchdown": self.touchdown, "impact_duration": self.impact_duration,
+            "peak_normal_force": self.peak_normal_force, "slip": self.slip,
+            "trailing_liftoff": self.trailing_liftoff, "scuffs": self.scuffs,
+        }  # fmt: skip
+
+
+class FootContacts:
+    """The ground's contact forces on the two feet of a MuJoCo walker at one instant.
+
+    Attributes:
+        force: per physical leg ("A", "B"), the world (F_x, F_z) on its foot (N), summed over its contacts;
+            None when the foot does not touch the ground.
+    """
+
+    def __init__(self, mw: MujocoWalker, data: object) -> None:
+        mj = mw.mujoco
+        self.force: dict[str, np.ndarray | None] = {"A": None, "B": None}
+        f6 = np.zeros(6)
+        for i in range(data.ncon):
+            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
+            for leg, geom in mw.foot_geom.items():
+                if geom in (g1, g2) and mw.floor in (g1, g2):
+                    mj.mj_contactForce(mw.model, data, i, f6)
+                    F = f6[:3] @ data.contact.frame[i].reshape(3, 3)  # on geom2, from geom1
+                    F = F if geom == g2 else -F
+                    prev = self.force[leg]
+                    self.force[leg] = F[[0, 2]] if prev is None else prev + F[[0, 2]]
+
+    def touching(self, leg: str) -> bool:
+        """The foot of ``leg`` touches the ground."""
+        return self.force[leg] is not None
+
+    def on(self, leg: str) -> np.ndarray:
+        """(F_x, F_z) on the foot of ``leg`` (N), zero without contact."""
+        f = self.force[leg]
+        return np.zeros(2) if f is None else f
+
+
+class TouchdownDetector:
+    """The touchdown of the swing foot: a new contact with the ground, after the foot has left it since the
+    step's start, with the foot ahead of the stance foot. A contact that is not one (the foot behind the
+    stance foot, or touching again before it has left the ground) is counted as a scuff.
+
+    Attributes:
+        lifted: the swing foot has been off the ground since the step's start (or the last scuff).
+        scuffs: the scuffs of this step.
+    """
+
+    def __init__(self, lifted: bool = False) -> None:
+        self.lifted, self.scuffs = lifted, 0
+
+    def update(self, touching: bool, ahead: bool) -> bool:
+        """True at the touchdown, for the swing foot's contact now (``touching``) and its place (``ahead`` of the
+        stance foot)."""
+        if not touching:
+            self.lifted = True
+            return False
+        if self.lifted and ahead:
+            return True
+        if self.lifted:
+            self.scuffs += 1
+        self.lifted = False
+        return False
+
+
+class _Run:
+    """The per-tick record of a MuJoCo run (module doc), turned into a :class:`lcw.sim.Trajectory`."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple] = []
+
+    def add(self, t: float, q: np.ndarray, dq: np.ndarray, u: np.ndarray, f: np.ndarray, step: int,
+            foot_x: float, rho: tuple[float, float]) -> None:  # fmt: skip
+        self.rows.append((t, q, dq, u, f, step, foot_x, rho))
+
+    def trajectory(self) -> Trajectory:
+        if not self.rows:
+            z = np.zeros((0, 3))
+            return Trajectory(np.zeros(0), z, z, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=int),
+                              np.zeros(0), np.zeros((0, 2)))  # fmt: skip
+        cols = list(zip(*self.rows, strict=True))
+        return Trajectory(
+            np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[3]), np.array(cols[4]),
+            np.array(cols[5], dtype=int), np.array(cols[6]), np.array(cols[7]),
+        )  # fmt: skip
+
+
+def simulate_mujoco(
+    mujoco_walker: MujocoWalker,
+    controller: Controller,
+    q0: Sequence[float],
+    dq0: Sequence[float],
+    steps: int,
+    step_time: float,
+    options: SimulationOptions | None = None,
+    on_step: Callable[[StepRecord], bool | None] | None = None,
+) -> SimulationResult:
+    """Walk ``steps`` steps on MuJoCo from the single-support state (q0, dq0), leg A in stance at the origin
+    (module doc).
+
+    Args:
+        step_time: the nominal step time (s) that the swing retraction's phase is measured in.
+        options: ``max_step_time`` and ``min_hip_height`` as for lcw's simulator; ``jumps`` are not applied
+            on MuJoCo (an error); the contact checks are MuJoCo's physics here, and ``mu`` is
+            ``MujocoSettings.mu``.
+        on_step: called with each step's record as soon as its impact is over; True ends the run.
+    """
+    opts = options or SimulationOptions()
+    if opts.jumps:
+        raise EngineError("SimulationOptions.jumps (pushes) are not applied by the MuJoCo engine; use the rigid engine")
+    if steps < 0:
+        raise EngineError(f"steps must be >= 0, got {steps}")
+    if not (math.isfinite(step_time) and step_time > 0):
+        raise EngineError(f"step_time must be a positive number of s, got {step_time!r} s")
+    q = np.asarray(q0, dtype=float).copy()
+    dq = np.asarray(dq0, dtype=float).copy()
+    if q.shape != (3,) or dq.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        raise EngineError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
+    return _Loop(mujoco_walker, controller, step_time, opts, on_step).run(q, dq, steps)
+
+
+class _Loop:
+    """One run of :func:`simulate_mujoco`: the tick loop and its bookkeeping."""
+
+    def __init__(self, mw: MujocoWalker, controller: Controller, step_time: float, opts: SimulationOptions,
+                 on_step: Callable[[StepRecord], bool | None] | None) -> None:  # fmt: skip
+        self.mw, self.controller, self.step_time, self.opts, self.on_step = mw, controller, step_time, opts, on_step
+        self.mj, self.s = mw.mujoco, mw.settings
+        self.data = mw.new_data()
+        self.run_rows = _Run()
+        self.records: list[StepRecord] = []
+        self.contacts: list[ContactRecord] = []
+        self.stats = {"mujoco_steps": 0, "control_ticks": 0, "decisions": 0}
+
+    # ------------------------------------------------------------------ measurements
+    def _site(self, leg: str) -> np.ndarray:
+        return self.data.site_xpos[self.mw.foot_site[leg]][[0, 2]].copy()
+
+    def _site_velocity(self, leg: str) -> np.ndarray:
+        v = np.zeros(6)
+        self.mj.mj_objectVelocity(self.mw.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.mw.foot_site[leg], v, 0)
+        return v[[3, 5]]
+
+    def _rolling(self, leg: str, q1: float) -> float:
+        """Foot centre x less its rolling: constant while the stance foot rolls without sliding (m)."""
+        return float(self._site(leg)[0] - self.s.foot_radius * q1)
+
+    def _at_rest(self, leg: str, q1: float) -> bool:
+        """The landing foot has stopped: its contact point slides slower than ``rest_speed`` and it no longer
+        sinks faster than that (the centre of a rolling sphere moves at ``foot_radius`` times its rate)."""
+        v = self._site_velocity(leg)
+        dq1 = float(self.mw.paper_state(self.data, leg)[1][0])
+        return abs(v[0] - self.s.foot_radius * dq1) < self.s.rest_speed and v[1] > -self.s.rest_speed
+
+    def _retraction(self) -> dict[str, float]:
+        return {leg: float(self.data.qpos[self.mw.qpos[self.mw.telescope[leg]]]) for leg in ("A", "B")}
+
+    def _fell(self) -> str | None:
+        hip = self.data.xpos[self.mw.hip_body][2]
+        torso = self.data.xipos[self.mw.torso_body][2]
+        if hip < self.opts.min_hip_height:
+            return f"hip below {self.opts.min_hip_height:.2f} m"
+        if torso < hip:
+            return "torso below the hip"
+        return None
+
+    # ------------------------------------------------------------------ the loop
+    def finish(self, status: str, message: str) -> SimulationResult:
+        return SimulationResult(status, message, self.records, self.run_rows.trajectory(), [], self.stats,
+                                engine="mujoco", contacts=self.contacts)  # fmt: skip
+
+    def run(self, q: np.ndarray, dq: np.ndarray, steps: int) -> SimulationResult:
+        mj, mw, s, d, ctrl = self.mj, self.mw, self.s, self.data, self.controller
+        mw.set_state(d, q, dq)
+        stance, k = "A", 0
+        t = 0.0
+        ctrl.start_step(t, q, dq)
+        motors = mw.motor_commands(np.asarray(ctrl.torque(t, q, dq), dtype=float), stance)
+        for leg in ("A", "B"):
+            d.ctrl[mw.motor[leg]] = motors[leg]
+        mw.settle(d)
+        rho0 = float(d.qpos[mw.qpos["swing_telescope"]])  # keeps foot B at the surface: held in step 0
+        t_dec = t_step = 0.0  # the last decision instant, the step's start (its touchdown)
+        q_start, dq_start = q.copy(), dq.copy()
+        foot_x = float(self._site("A")[0])
+        slip_ref, slip = self._rolling("A", q[0]), 0.0
+        min_fn, max_ratio, max_u = math.inf, 0.0, np.zeros(2)
+        detector, flight = TouchdownDetector(), 0.0
+        impact: dict | None = None  # the impact in progress: touchdown time, pre state, impulse, peak force
+        prev = (q.copy(), dq.copy())
+        if steps == 0:
+            return self.finish("walking", "took 0 steps")
+        while True:
+            q, dq = mw.paper_state(d, stance)
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))) or d.warning[
+                mj.mjtWarning.mjWARN_BADQACC
+            ].number:
+                return self.finish("diverged", f"step {k}: MuJoCo's state diverged at t = {t:.4f} s")
+            fell = self._fell()
+            if fell is not None:
+                return self.finish("fell", f"step {k}: fell ({fell}) at t = {t:.4f} s, q = {np.round(q, 4).tolist()} rad")
+            contacts = FootContacts(mw, d)
+            swing = OTHER[stance]
+            flight = 0.0 if contacts.touching("A") or contacts.touching("B") else flight + s.tick
+            if flight > s.max_flight:
+                return self.finish("lifted_off", f"step {k}: no foot on the ground for {flight:.3f} s at t = {t:.4f} s")
+            if t - t_step > self.opts.max_step_time:
+                what = "no touchdown" if impact is None else "the landing foot did not come to rest"
+                return self.finish("no_impact", f"step {k}: {what} within {self.opts.max_step_time} s")
+            if impact is None:
+                if detector.update(contacts.touching(swing), self._site(swing)[0] > self._site(stance)[0]):
+                    step_length = float(self._site(swing)[0] - foot_x)
+                    impact = {"t": t, "pre": prev, "impulse": np.zeros(2), "peak": 0.0, "liftoff": None,
+                              "length": step_length, "foot_x": foot_x, "slip": slip, "scuffs": detector.scuffs, "stats": (min_fn, max_ratio, max_u)}  # fmt: skip
+                    stance, swing = swing, stance
+                    q, dq = mw.paper_state(d, stance)
+                    foot_x = float(self._site(stance)[0])
+                    slip_ref, slip = self._rolling(stance, q[0]), 0.0
+                    min_fn, max_ratio, max_u = math.inf, 0.0, np.zeros(2)
+                    k += 1
+                    t_step = t
+            if impact is not None:
+                f = contacts.on(stance)
+                impact["impulse"] += f * s.tick
+                impact["peak"] = max(impact["peak"], float(f[1]))
+                if impact["liftoff"] is None and not contacts.touching(swing):
+                    impact["liftoff"] = t - impact["t"]
+                if self._at_rest(stance, q[0]):  # the impact is over
+                    stop = self._end_impact(impact, stance, t, q, dq, k, q_start, dq_start)
+                    if stop is not None:
+                        return stop
+                    impact = None
+                    if k >= steps:
+                        return self.finish("walking", f"took {steps} steps")
+                    ctrl.start_step(t, q, dq)
+                    t_dec = t
+                    q_start, dq_start = q.copy(), dq.copy()
+                    detector = TouchdownDetector(lifted=not contacts.touching(swing))
+            if impact is None:
+                t_next = ctrl.next_update(t_dec)
+                while t_next is not None and t_dec < t_next <= t + 1e-9:
+                    ctrl.update(t_next, q, dq)
+                    self.stats["decisions"] += 1
+                    t_dec, t_next = t_next, ctrl.next_update(t_next)
+                u = np.asarray(ctrl.torque(t, q, dq), dtype=float)
+                if u.shape != (2,) or not np.all(np.isfinite(u)):
+                    raise EngineError(f"the controller's torque at t = {t:.4f} s is not two finite numbers: {u!r}")
+                motors = mw.motor_commands(u, stance)
+                rho = s.retraction.at((t - t_step) / self.step_time) + (rho0 if k == 0 else 0.0)
+            else:
+                u = np.array([motors[stance], motors[swing]])  # held through the impact
+                rho = s.retraction.at((t - t_step) / self.step_time)
+            f_st = contacts.on(stance)
+            if f_st[1] > 0:
+                max_ratio = max(max_ratio, abs(f_st[0]) / f_st[1])
+            min_fn = min(min_fn, float(f_st[1]))
+            max_u = np.maximum(max_u, np.abs(u))
+            slip = max(slip, abs(self._rolling(stance, q[0]) - slip_ref))
+            if slip > s.max_slip:
+                return self.finish("slipped", f"step {k}: the stance foot slid {slip:.3f} m > {s.max_slip} m at t = {t:.4f} s")
+            retr = self._retraction()
+            self.run_rows.add(t, q, dq, u, f_st, k, float(self._site(stance)[0]), (retr[stance], retr[swing]))
+            for leg in ("A", "B"):
+                d.ctrl[mw.motor[leg]] = motors[leg]
+            d.ctrl[mw.servo[stance]] = 0.0
+            d.ctrl[mw.servo[swing]] = rho
+            prev = (q, dq)
+            mj.mj_step(mw.model, d, nstep=s.substeps)
+            self.stats["mujoco_steps"] += s.substeps
+            self.stats["control_ticks"] += 1
+            t = float(d.time)
+
+    def _end_impact(self, impact: dict, stance: str, t: float, q: np.ndarray, dq: np.ndarray, k: int,
+                    q_start: np.ndarray, dq_start: np.ndarray) -> SimulationResult | None:  # fmt: skip
+        """Record step k - 1 at the end of the impact that ends it; a result if the run ends here."""
+        q_pre, dq_pre = impact["pre"]
+        min_fn, max_ratio, max_u = impact["stats"]
+        impulse = impact["impulse"].copy()
+        trailing = self._site_velocity(OTHER[stance])
+        t0 = self.records[-1].t_start + self.records[-1].duration if self.records else 0.0
+        record = StepRecord(
+            index=k - 1, t_start=t0, duration=impact["t"] - t0, q_start=q_start, dq_start=dq_start,
+            q_pre=np.asarray(q_pre, dtype=float), dq_pre=np.asarray(dq_pre, dtype=float), q_post=q.copy(),
+            dq_post=dq.copy(), impulse=impulse,
+            impulse_friction_ratio=abs(impulse[0] / impulse[1]) if impulse[1] > 0 else math.inf,
+            trailing_foot_velocity=trailing, min_normal_force=min_fn, max_friction_ratio=max_ratio,
+            max_abs_torque=max_u, stance_foot_x=impact["foot_x"], step_length=impact["length"],
+        )  # fmt: skip
+        self.records.append(record)
+        self.contacts.append(ContactRecord(
+            impact["t"], t - impact["t"], impact["peak"], impact["slip"], impact["liftoff"], impact["scuffs"]
+        ))  # fmt: skip
+        stop = bool(self.on_step(record)) if self.on_step is not None else False
+        if stop:
+            return self.finish("walking", f"stopped after {k} steps (on_step)")
+        return None
+
+
+class MujocoEngine:
+    """MuJoCo as the simulation engine of a walk (:func:`lcw.experiments.run_walk`): builds the MuJoCo model
+    of each walker once, and runs :func:`simulate_mujoco` on it.
+
+    Attributes:
+        name: "mujoco"; settings: the :class:`lcw.engines.MujocoSettings`.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, settings: MujocoSettings | None = None) -> None:
+        self.settings = settings or MujocoSettings()
+        self._models: dict[int, tuple[Walker, MujocoWalker]] = {}
+
+    def model(self, walker: Walker) -> MujocoWalker:
+        """The MuJoCo model of ``walker`` (built once)."""
+        hit = self._models.get(id(walker))
+        if hit is None or hit[0] is not walker:
+            hit = (walker, MujocoWalker(walker, self.settings))
+            self._models[id(walker)] = hit
+        return hit[1]
+
+    def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
+                 steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
+                 step_time: float) -> SimulationResult:  # fmt: skip
+        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``."""
+        return simulate_mujoco(self.model(walker), controller, q0, dq0, steps, step_time, options, on_step)
+
+
+__all__ = ["ContactRecord", "FootContacts", "MujocoEngine", "TouchdownDetector", "simulate_mujoco"]

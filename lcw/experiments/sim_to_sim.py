@@ -1,0 +1,140 @@
+"""Sim-to-sim: the same controller walked on lcw's rigid simulator and on MuJoCo, and the gap between them.
+
+:func:`gap` walks a controller of the registry from its orbit (the torso perturbed as in
+:class:`lcw.experiments.WalkOptions`) on both engines and measures, per engine: the steps taken and the run's
+status, the mean step period, the speed, the peak torque, the torso error after each touchdown, and on
+MuJoCo the impact duration, the peak contact force and the stance foot's slip (:class:`lcw.engines.ContactRecord`).
+:func:`sweep` walks it on MuJoCo over a grid of contact time constants (``solref``) and time steps and
+reports how far it walked at each.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from lcw.engines import MujocoEngine, MujocoSettings
+from lcw.experiments.registry import ControllerSpec
+from lcw.experiments.walk import WalkOptions, WalkReport, run_walk
+from lcw.model.walker import Walker
+
+
+@dataclass(frozen=True)
+class EngineRun:
+    """What one walk measured (module doc). Units: s, m/s, N m, rad and rad/s (torso error), N, m."""
+
+    engine: str
+    status: str
+    message: str
+    steps: int
+    period: float
+    speed: float
+    peak_torque: float
+    torso_errors: tuple[float, ...]
+    impact_duration: float | None = None
+    peak_contact_force: float | None = None
+    max_slip: float | None = None
+    realtime_factor: float = math.nan
+
+    @staticmethod
+    def of(report: WalkReport) -> EngineRun:
+        """The measurements of a walk's report."""
+        res = report.result
+        contacts = res.contacts
+        period = float(np.mean([s.duration for s in res.steps])) if res.steps else math.nan
+
+        def worst(name: str) -> float | None:
+            return max(getattr(c, name) for c in contacts) if contacts else None
+
+        return EngineRun(
+            res.engine, res.status, res.message, len(res.steps), period, res.average_speed, report.peak_torque,
+            tuple(report.torso_errors), worst("impact_duration"), worst("peak_normal_force"), worst("slip"),
+            report.realtime_factor,
+        )  # fmt: skip
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON entry."""
+        return {**self.__dict__, "torso_errors": list(self.torso_errors)}
+
+
+def gap(
+    spec: ControllerSpec, walker: Walker, options: WalkOptions, settings: MujocoSettings | None = None,
+    on_step: Callable[[str, int], None] | None = None,
+) -> tuple[EngineRun, EngineRun]:  # fmt: skip
+    """The same walk on lcw's rigid simulator and on MuJoCo (``settings``): (rigid, MuJoCo).
+    ``on_step(engine, index)`` is called after each step (progress)."""
+    runs = []
+    for engine in (None, MujocoEngine(settings or MujocoSettings())):
+        name = "lcw" if engine is None else engine.name
+
+        def progress(row: Any, name: str = name) -> None:  # noqa: ANN401 - a StepRow
+            if on_step is not None:
+                on_step(name, row.record.index)
+
+        runs.append(EngineRun.of(run_walk(spec, walker, options, on_step=progress, engine=engine)))
+    return runs[0], runs[1]
+
+
+def sweep(
+    spec: ControllerSpec, walker: Walker, options: WalkOptions, timeconsts: Sequence[float | None],
+    timesteps: Sequence[float], settings: MujocoSettings | None = None,
+    on_run: Callable[[float | None, float, EngineRun], None] | None = None,
+) -> list[tuple[float | None, float, EngineRun]]:  # fmt: skip
+    """The MuJoCo walk at each (contact time constant s or None for MuJoCo's default, time step s), the
+    control rate of ``settings`` (a time step that does not divide the control period is skipped)."""
+    base = settings or MujocoSettings()
+    out = []
+    for tc in timeconsts:
+        for dt in timesteps:
+            ratio = 1.0 / (base.control_rate * dt)
+            if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+                continue
+            s = replace(base, contact_timeconst=tc, timestep=dt)
+            run = EngineRun.of(run_walk(spec, walker, options, engine=MujocoEngine(s)))
+            out.append((tc, dt, run))
+            if on_run is not None:
+                on_run(tc, dt, run)
+    return out
+
+
+def _num(x: float | None, fmt: str) -> str:
+    return "–" if x is None or not math.isfinite(x) else format(x, fmt)
+
+
+def gap_table(rigid: EngineRun, mujoco: EngineRun, u_max: float) -> str:
+    """The gap as a Markdown table (one column per engine)."""
+    rows = [
+        ("steps walked (status)", lambda r: f"{r.steps} ({r.status})"),
+        ("mean step period (s)", lambda r: _num(r.period, ".4f")),
+        ("speed (m/s)", lambda r: _num(r.speed, ".3f")),
+        (f"peak torque (N m, bound {u_max:g})", lambda r: _num(r.peak_torque, ".1f")),
+        ("torso error after touchdowns 1, 2, 3 / last", lambda r: " / ".join(
+            [", ".join(f"{e:.2g}" for e in r.torso_errors[:3]), _num(r.torso_errors[-1] if r.torso_errors else None, ".2g")])),
+        ("impact duration, longest (ms)", lambda r: _num(None if r.impact_duration is None else 1e3 * r.impact_duration, ".0f") if r.engine != "lcw" else "0 (impulsive)"),
+        ("peak contact force (N)", lambda r: _num(r.peak_contact_force, ".0f") if r.engine != "lcw" else "impulse"),
+        ("largest stance-foot slip in a step (mm)", lambda r: _num(None if r.max_slip is None else 1e3 * r.max_slip, ".1f") if r.engine != "lcw" else "0 (pinned)"),
+    ]  # fmt: skip
+    lines = ["| | lcw (rigid) | MuJoCo |", "|---|---|---|"]
+    lines += [f"| {name} | {f(rigid)} | {f(mujoco)} |" for name, f in rows]
+    return "\n".join(lines)
+
+
+def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
+    """The sweep as a Markdown table: steps walked (and status) per time constant (rows) and time step (columns)."""
+    tcs = list(dict.fromkeys(tc for tc, _, _ in results))
+    dts = sorted(set(dt for _, dt, _ in results))
+    cell = {(tc, dt): r for tc, dt, r in results}
+    head = "| solref time constant \\ time step | " + " | ".join(f"{1e3 * dt:g} ms" for dt in dts) + " |"
+    lines = [head, "|---" * (len(dts) + 1) + "|"]
+    for tc in tcs:
+        label = "0.02 s (MuJoCo's default)" if tc is None else f"{tc:g} s"
+        cells = []
+        for dt in dts:
+            r = cell.get((tc, dt))
+            cells.append("–" if r is None else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.peak_torque, '.0f')} N m)")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

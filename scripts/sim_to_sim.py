@@ -1,0 +1,76 @@
+#!/usr/bin/env python
+"""Sim-to-sim: the controller on lcw's rigid simulator and on MuJoCo, and a sweep of MuJoCo's contact settings.
+
+Walks ``--steps`` steps from the orbit (torso perturbed as in scripts/walk.py) on both engines and prints the
+gap as a Markdown table (period, speed, peak torque, torso errors, impact duration, contact force, slip);
+then, unless ``--no-sweep``, walks on MuJoCo at each contact time constant (``solref``, s) and time step and
+prints how far it walked. Exit status 2 for bad options.
+
+    python scripts/sim_to_sim.py --steps 30 --json out/sim_to_sim.json
+    python scripts/sim_to_sim.py --timeconsts 0.005 0.01 0.02 --timesteps 0.0005 0.001
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from lcw.experiments.cli import add_controller_arguments, controller_spec, number, writable, write_json
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--steps", type=number(int, 1, 1000), default=30, help="steps per walk")
+    p.add_argument("--control-rate", type=number(float, 0.0, 1e5, low_open=True), default=1000.0, metavar="HZ",
+                   help="MuJoCo control rate (Hz)")  # fmt: skip
+    p.add_argument("--timeconsts", type=number(float, 0.0, 1.0, low_open=True), nargs="+",
+                   default=[0.002, 0.005, 0.01, 0.02, 0.04], metavar="S", help="solref time constants to sweep (s)")  # fmt: skip
+    p.add_argument("--timesteps", type=number(float, 0.0, 0.01, low_open=True), nargs="+",
+                   default=[0.00025, 0.0005, 0.001], metavar="S", help="MuJoCo time steps to sweep (s)")  # fmt: skip
+    p.add_argument("--no-sweep", action="store_true", help="only the gap at MuJoCo's defaults")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
+    add_controller_arguments(p)
+    args = p.parse_args(argv)
+    if args.json is not None and not writable(args.json.parent):
+        p.error(f"--json: cannot write to the directory {args.json.parent}")
+    from lcw.engines import MujocoSettings
+    from lcw.errors import LcwError
+    from lcw.experiments import WalkOptions
+    from lcw.experiments.sim_to_sim import gap, gap_table, sweep, sweep_table
+    from lcw.model import load_walker
+
+    try:
+        settings = MujocoSettings(control_rate=args.control_rate)
+        options = WalkOptions(steps=args.steps)
+    except LcwError as exc:
+        p.error(str(exc))
+    walker = load_walker()
+    spec = controller_spec(p, args, walker)
+    try:
+        rigid, mujoco = gap(spec, walker, options, settings)
+        print(f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
+              f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact settings, "
+              f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz\n")  # fmt: skip
+        print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
+        print(f"\nMuJoCo: {mujoco.message}\n", flush=True)
+        results = []
+        if not args.no_sweep:
+            results = sweep(spec, walker, options, args.timeconsts, args.timesteps, settings,
+                            on_run=lambda tc, dt, r: print(f"  solref {tc} s, dt {dt} s: {r.steps} steps, {r.status}",
+                                                           flush=True))  # fmt: skip
+            print("\n" + sweep_table(results))
+    except LcwError as exc:
+        print(f"sim_to_sim.py: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json is not None:
+        write_json(args.json, {
+            "controller": spec.name, "steps": args.steps, "rigid": rigid.to_json(), "mujoco": mujoco.to_json(),
+            "sweep": [{"timeconst": tc, "timestep": dt, **r.to_json()} for tc, dt, r in results],
+        })  # fmt: skip
+        print(f"files: {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""lcw.engines.mujoco_engine: touchdown detection on a scripted drop (against free fall), and the controller in
+the loop on MuJoCo producing lcw's step records, trajectory and replay."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')")
+
+from lcw.analysis.section import from_section  # noqa: E402
+from lcw.engines import (  # noqa: E402
+    FootContacts,
+    MujocoEngine,
+    MujocoSettings,
+    MujocoWalker,
+    TouchdownDetector,
+    simulate_mujoco,
+)
+from lcw.errors import EngineError  # noqa: E402
+from lcw.experiments import WalkOptions, controller, run_walk  # noqa: E402
+from lcw.model import load_walker  # noqa: E402
+from lcw.sim import SimulationOptions, VelocityJump, passive  # noqa: E402
+
+STATUSES = ("walking", "fell", "no_impact", "slipped", "lifted_off", "diverged")
+
+
+@pytest.fixture(scope="module")
+def walker():
+    return load_walker()
+
+
+def test_touchdown_on_a_scripted_drop(walker):
+    """The walker, legs spread and at rest, dropped from h: both feet touch down at the free-fall time
+    sqrt(2 h / g), the swing foot's touchdown is detected then, and the feet then carry the walker's weight.
+    After a step, MuJoCo's contacts are those it found at the step's start: the detection comes at most two
+    time steps after the free-fall time (and no earlier than one before it: semi-implicit Euler falls a bit
+    faster)."""
+    import mujoco
+
+    mw = MujocoWalker(walker, MujocoSettings(timestep=0.0005, control_rate=2000))
+    data = mw.new_data()
+    alpha, h = math.pi / 8, 0.05
+    mw.set_state(data, np.array([alpha, -alpha, 0.0]), np.zeros(3))  # pre-impact posture: foot B ahead
+    data.qpos[mw.qpos["base_z"]] = h
+    mujoco.mj_forward(mw.model, data)
+    detector = TouchdownDetector()
+    touchdown = None
+    for _ in range(2000):
+        contacts = FootContacts(mw, data)
+        ahead = data.site_xpos[mw.foot_site["B"]][0] > data.site_xpos[mw.foot_site["A"]][0]
+        if detector.update(contacts.touching("B"), ahead) and touchdown is None:
+            touchdown = data.time
+            assert contacts.touching("A")  # both feet land together
+        mujoco.mj_step(mw.model, data)
+    t_fall = math.sqrt(2.0 * h / walker.params.g)
+    dt = mw.settings.timestep
+    assert touchdown is not None and t_fall - dt <= touchdown <= t_fall + 2 * dt + 1e-9
+    assert detector.scuffs == 0
+    contacts = FootContacts(mw, data)
+    weight = mw.total_mass * walker.params.g
+    assert contacts.on("A")[1] + contacts.on("B")[1] == pytest.approx(weight, rel=0.01)
+
+
+def test_a_scuff_is_not_a_touchdown():
+    d = TouchdownDetector(lifted=False)
+    assert not d.update(True, True)  # still on the ground since the step's start: not a touchdown
+    assert not d.update(False, False)
+    assert not d.update(True, False) and d.scuffs == 1  # behind the stance foot
+    assert not d.update(False, True)
+    assert d.update(True, True)
+
+
+@pytest.fixture(scope="module")
+def rhc(walker):
+    from lcw.experiments.cli import add_controller_arguments  # the scripts' default controller
+    import argparse
+
+    p = argparse.ArgumentParser()
+    add_controller_arguments(p)
+    return controller(p.parse_args([]).controller, walker)
+
+
+def test_a_short_walk_steps_forward(walker, rhc):
+    """The default RHC on MuJoCo for 3 steps: every completed step lands ahead of the stance foot at about
+    the designed step length, the walk moves forward, the run ends with a status of the rigid engine's, the
+    telescopes move (the swing leg retracts mid-swing, then lands at full length), and the report's JSON
+    names the engine."""
+    engine = MujocoEngine()
+    report = run_walk(rhc, walker, WalkOptions(steps=3), engine=engine)
+    res = report.result
+    assert res.engine == "mujoco" and res.status in STATUSES
+    assert len(res.steps) >= 1, res.message
+    design = 2.0 * walker.params.r * math.sin(rhc.gait.params.step_angle)
+    for record in res.steps:
+        assert record.step_length == pytest.approx(design, rel=0.1)
+        assert record.duration == pytest.approx(rhc.gait.step_time, rel=0.1)
+        assert record.impulse[1] > 0.0
+    assert np.all(np.diff([s.stance_foot_x for s in res.steps] + [res.distance]) > 0)
+    assert len(res.contacts) == len(res.steps)
+    assert all(c.impact_duration > 0 and c.peak_normal_force > 0 for c in res.contacts)
+    traj = res.trajectory
+    first = traj.step == 0
+    phase = traj.t[first] / rhc.gait.step_time
+    mid = first & (np.abs(traj.t / rhc.gait.step_time - 0.4) < 0.05)
+    assert traj.retraction[mid, 1].min() > 0.5 * engine.settings.retraction.depth
+    assert np.abs(traj.retraction[first][phase > 0.9, 1]).max() < 0.005
+    data = report.to_json()
+    assert data["engine"] == "mujoco" and "contact" in data["steps"][0]
+    if res.status != "walking":
+        print(f"MuJoCo walk: {res.message}")  # shown by pytest -rA: the documented gap
+
+
+def test_replay_shows_mujocos_telescopes(walker, rhc):
+    from lcw.visualization import replay_frames
+
+    engine = MujocoEngine()
+    q0, dq0 = from_section(rhc.z_guess)
+    res = engine.simulate(walker, rhc.build(walker), q0, dq0, 1, None, None, rhc.gait.step_time)
+    frames = replay_frames(walker, res.trajectory, res.steps)
+    moved = np.clip(res.trajectory.retraction[frames.sample, 1], 0.0, walker.telescope_retraction)
+    assert np.allclose(frames.retraction, moved)
+    assert frames.retraction.max() > 0.5 * engine.settings.retraction.depth
+
+
+def test_bad_runs_are_rejected(walker, rhc):
+    mw = MujocoWalker(walker)
+    q0, dq0 = from_section(rhc.z_guess)
+    push = SimulationOptions(jumps=(VelocityJump(0, 0.2, lambda q, dq: dq),))
+    with pytest.raises(EngineError, match="jumps"):
+        simulate_mujoco(mw, passive(), q0, dq0, 1, 0.8, push)
+    with pytest.raises(EngineError, match="step_time"):
+        simulate_mujoco(mw, passive(), q0, dq0, 1, -1.0)
+    with pytest.raises(EngineError, match="initial state"):
+        simulate_mujoco(mw, passive(), [np.nan, 0, 0], dq0, 1, 0.8)
+
+
+def test_passive_walker_falls_with_a_clear_status(walker, rhc):
+    q0, dq0 = from_section(rhc.z_guess)
+    res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 2, 0.8)
+    assert res.status in ("fell", "slipped", "lifted_off", "no_impact") and f"step {len(res.steps)}" in res.message
+    assert np.all(np.isfinite(res.trajectory.q))
