@@ -69,6 +69,8 @@ def test_json_never_holds_nan(tmp_path):
         ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "disturbance is None"),
         ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
         ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),
+        ("walk.py", ["--control-rate", "500"], "only the MuJoCo engine has a control rate"),
+        ("sim_to_sim.py", ["--timesteps", "0.02"], "--timesteps: 0.02 must be <= 0.01"),
         ("analyze.py", ["--controller", "hzd", "--set", "approach=2"], "approach"),
         (
             "disturb.py",

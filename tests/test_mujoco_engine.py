@@ -75,8 +75,9 @@ def test_a_scuff_is_not_a_touchdown():
 
 @pytest.fixture(scope="module")
 def rhc(walker):
-    from lcw.experiments.cli import add_controller_arguments  # the scripts' default controller
     import argparse
+
+    from lcw.experiments.cli import add_controller_arguments  # the scripts' default controller
 
     p = argparse.ArgumentParser()
     add_controller_arguments(p)
