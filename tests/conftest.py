@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,22 @@ def walker() -> lcw.Walker:
 @pytest.fixture(scope="session")
 def closed_form() -> ClosedFormWalker:
     return ClosedFormWalker(lcw.PAPER)
+
+
+@pytest.fixture(scope="session")
+def inertia_walker(tmp_path_factory) -> lcw.Walker:
+    """The walker with a torso of real rotational inertia (0.5 kg m^2): not the point-mass walker of
+    lcw.model.point_mass, so nothing compiled may stand in for Pinocchio on it."""
+    from lcw.model.urdf import walker_urdf
+
+    text, n = re.subn(
+        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5",
+        walker_urdf(), count=1, flags=re.S,
+    )  # fmt: skip
+    assert n == 1
+    path = tmp_path_factory.mktemp("inertia") / "inertia.urdf"
+    path.write_text(text)
+    return lcw.load_walker(path)
 
 
 @pytest.fixture()

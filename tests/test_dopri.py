@@ -4,7 +4,6 @@ closed forms, Pinocchio, and the SciPy path of lcw.sim.simulate; the RHC's track
 from __future__ import annotations
 
 import math
-import re
 from fractions import Fraction
 
 import numpy as np
@@ -18,7 +17,6 @@ from lcw.kernels.laws import closed_loop, feedback_scale
 from lcw.model import LIMITS as DEFAULT_LIMITS
 from lcw.model import PhysicalLimits
 from lcw.model.point_mass import point_mass_model
-from lcw.model.urdf import walker_urdf
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.reference import Reference
 from lcw.planning.tracking import Tracker, TrackingLaw, TrackingLimits, TrackingSettings
@@ -479,16 +477,8 @@ def test_compiled_without_a_law_is_an_error(walker):
     assert res.stats["compiled_segments"] == 0 and res.stats["scipy_segments"] >= 1
 
 
-def test_compiled_needs_a_point_mass_plant(walker, tmp_path):
-    # A torso with real rotational inertia: not the point-mass walker of lcw.model.point_mass.
-    text, n = re.subn(
-        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5",
-        walker_urdf(), count=1, flags=re.S,
-    )  # fmt: skip
-    assert n == 1
-    path = tmp_path / "inertia.urdf"
-    path.write_text(text)
-    plant = lcw.load_walker(path)
+def test_compiled_needs_a_point_mass_plant(walker, inertia_walker):
+    plant = inertia_walker
     ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains())
     q0, dq0 = [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0]
     with pytest.raises(ModelError, match="point-mass"):

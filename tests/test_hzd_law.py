@@ -223,13 +223,16 @@ class NoLaw(HZDController):
         return None
 
 
-def test_no_compiled_law_means_scipy(walker, orbit):
-    # A controller that hands over no law, or a law with no compiled form (a sloped walker's tilted gravity
-    # is not the point-mass walker's): "auto" integrates torque() by SciPy.
+def test_no_compiled_law_means_scipy(walker, inertia_walker, orbit):
+    # A controller that hands over no law, or a law with no compiled form (a torso with rotational inertia
+    # is not the point-mass walker): "auto" integrates torque() by SciPy.
     q, dq = from_section(orbit.z)
     res = simulate(walker, NoLaw(walker), q, dq, 1, SimulationOptions(max_step_time=0.05))
     assert res.stats["compiled_segments"] == 0 and res.stats["scipy_segments"] == 1
-    assert HZDController(sloped_walker(0.05)).law(0.0).kernel_args() is None
+    assert HZDController(inertia_walker).law(0.0).kernel_args() is None
+    # a slope only tilts gravity: the sloped walker's law is compiled, with g cos and g sin in its model
+    C, _ = HZDController(sloped_walker(0.05)).law(0.0).kernel_args()
+    assert C[10] == pytest.approx(9.81 * math.cos(0.05)) and C[14] == pytest.approx(9.81 * math.sin(0.05))
 
 
 def test_the_law_carries_the_gains(walker):

@@ -5,7 +5,6 @@ not made of point masses."""
 from __future__ import annotations
 
 import dataclasses
-import re
 
 import numpy as np
 import pytest
@@ -151,17 +150,9 @@ def test_impact_jacobian_equals_the_reference_finite_differences(walker, point_m
     np.testing.assert_allclose(fast.impact_jacobian(q, dq), ref.impact_jacobian(q, dq), atol=1e-8)
 
 
-def test_a_walker_with_rotational_inertia_is_refused(tmp_path):
-    text = walker_urdf()
-    # give the torso a real rotational inertia (kg m^2): Pinocchio's dynamics change, the point masses do not
-    text, n = re.subn(
-        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5", text,
-        count=1, flags=re.S,
-    )  # fmt: skip
-    assert n == 1
-    path = tmp_path / "inertial.urdf"
-    path.write_text(text)
-    w = load_walker(path)
+def test_a_walker_with_rotational_inertia_is_refused(inertia_walker):
+    # a torso with rotational inertia: Pinocchio's dynamics change, the point masses do not
+    w = inertia_walker
     pm, reason = point_mass.point_mass_model(w)
     assert pm is None and "differs from Pinocchio" in reason
     assert make_predictor(w).backend == "pinocchio"  # auto falls back
