@@ -25,3 +25,11 @@ class StepMapError(LcwError):
 
 class EngineError(LcwError):
     """A simulation engine other than lcw's own is not installed, or was given impossible settings."""
+
+
+def check_fields(settings: object, checks: dict[str, bool]) -> None:
+    """Raise :class:`ControllerError` naming the first field of ``settings`` whose range check in ``checks``
+    (field name -> whether its value is in range) failed, with its value."""
+    for name, ok in checks.items():
+        if not ok:
+            raise ControllerError(f"{type(settings).__name__}.{name} out of range: {getattr(settings, name)!r}")

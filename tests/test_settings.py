@@ -18,7 +18,7 @@ from lcw.sim import simulate
 
 CORE = {
     "decisions", "weights", "horizon", "bumps", "step_end", "torque_change", "constraints", "limits", "solver",
-    "prediction", "tracking", "state", "disturbance", "torso_mass", "trigger", "first_guess",
+    "prediction", "tracking", "state", "disturbance", "torso_mass", "model", "retarget", "trigger", "first_guess",
 }  # fmt: skip
 
 

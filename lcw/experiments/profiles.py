@@ -14,6 +14,9 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   (docs/noise.md).
 - ``rhc-p``, ``rhc-pl``: the free step end with the look-ahead and the full-state first guess, and with the
   contact- and torque-aware tracking too (docs/push.md).
+- ``rhc-m``: ``rhc-pl`` with the joint estimate of the ground slope and the torso mass
+  (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
+  (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -31,11 +34,13 @@ from typing import Any
 from lcw.errors import ControllerError
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc import (
+    BeliefOrbit,
     DisturbanceObserver,
     EventTrigger,
     FreeStepEnd,
     FullStateGuess,
     LookAhead,
+    ModelEstimator,
     OneStepHorizon,
     PredictedState,
     ReferenceLegs,
@@ -100,6 +105,13 @@ PROFILES: dict[str, Profile] = {
     "rhc-pl": Profile(
         "RHC, push profile with tracking limits",
         replace(_RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits())),
+    ),
+    "rhc-m": Profile(
+        "RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)",
+        replace(
+            _RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits()), model=ModelEstimator(),
+            retarget=BeliefOrbit(),
+        ),
     ),
 }
 """The named profiles (module doc)."""

@@ -7,6 +7,7 @@ from lcw.gait.design import (
     base_reference_controller,
     design_gait,
     simulate_cycle,
+    torso_orbit,
 )
 
 __all__ = [
@@ -16,4 +17,5 @@ __all__ = [
     "base_reference_controller",
     "design_gait",
     "simulate_cycle",
+    "torso_orbit",
 ]

@@ -24,11 +24,13 @@ parameters raise :class:`lcw.errors.GaitError` with the numbers.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from lcw.errors import GaitError
+from lcw.model.impact import ImpactResult
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
 from lcw.planning.prediction import Prediction, PredictorSettings, TorsoPredictor, make_predictor
@@ -164,7 +166,7 @@ class Gait:
 
 
 def _orbit_step(
-    walker: Walker,
+    impact: Callable[[np.ndarray, np.ndarray], ImpactResult],
     predictor: TorsoPredictor,
     family: ReferenceFamily,
     params: GaitParameters,
@@ -173,12 +175,13 @@ def _orbit_step(
 ) -> tuple[np.ndarray, np.ndarray | None, Prediction]:
     """One uncontrolled step (p = 0) from the pre-impact torso state x-: returns P(x-), dP/dx-, prediction.
 
-    The Jacobian is by central differences of P (step 1e-6), for the offline Newton iteration only.
+    ``impact`` is the impact map of eqs. (7)-(10) the step starts with (the walker's, or a predictor's on
+    another model). The Jacobian is by central differences of P (step 1e-6).
     """
     zf, vf = params.z2_final, params.dz2_final
 
     def step_map(x: np.ndarray) -> Prediction:
-        imp = walker.impact(np.array([zf[0], zf[1], x[0]]), np.array([vf[0], vf[1], x[1]]))
+        imp = impact(np.array([zf[0], zf[1], x[0]]), np.array([vf[0], vf[1], x[1]]))
         q0, dq0 = imp.q_plus, imp.dq_plus
         ref = family.build(0.0, params.step_time, q0[:2], dq0[:2], None, zf, vf)
         return predictor.predict(ref, np.array([q0[2], dq0[2]]), sensitivity=False)
@@ -196,6 +199,72 @@ def _orbit_step(
             return pred.torso_minus, None, pred
         J[:, j] = (pp.torso_minus - pm.torso_minus) / (2.0 * e)
     return pred.torso_minus, J, pred
+
+
+def _fixed_point(
+    step: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray | None, Prediction]],
+    x: np.ndarray,
+    tol: float,
+    max_iterations: int,
+    params: GaitParameters,
+) -> tuple[np.ndarray, float, np.ndarray, Prediction, int]:
+    """Newton with backtracking on ``P(x-) = x-`` from x: (x-, residual, dP/dx-, prediction, iterations).
+    Raises :class:`lcw.errors.GaitError` if it stalls, the torso falls or the Jacobian is singular."""
+    px, J, pred = step(x)
+    F = px - x
+    if J is None:
+        raise GaitError(f"the torso falls near the starting point x- = {x.tolist()}")
+    it = 0
+    while it < max_iterations and np.linalg.norm(F) > tol:
+        it += 1
+        try:
+            dx = np.linalg.solve(J - np.eye(2), -F)
+        except np.linalg.LinAlgError as exc:
+            raise GaitError(f"fixed-point Newton: singular Jacobian at x- = {x.tolist()}") from exc
+        lam = 1.0
+        while True:
+            xn = x + lam * dx
+            pxn, Jn, predn = step(xn)
+            Fn = pxn - xn
+            if (
+                not predn.fell
+                and Jn is not None
+                and np.linalg.norm(Fn) < (1.0 - 1e-4 * lam) * np.linalg.norm(F)
+            ):
+                break
+            lam *= 0.5
+            if lam < 1e-4:
+                raise GaitError(
+                    f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
+                    f"dz2f = {tuple(params.final_velocities)} rad/s: Newton stalled at pre-impact torso "
+                    f"({x[0]:.4f} rad, {x[1]:.4f} rad/s) with residual {np.linalg.norm(F):.2e}"
+                )
+        x, F, J, pred = xn, Fn, Jn, predn
+    return x, float(np.linalg.norm(F)), J, pred, it
+
+
+def torso_orbit(
+    predictor: TorsoPredictor,
+    params: GaitParameters,
+    x_minus: np.ndarray,
+    tol: float = 1e-9,
+    max_iterations: int = 8,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The periodic orbit of the gait ``params`` on the model of ``predictor`` (p = 0, the predictor's own
+    impact map), by Newton from the pre-impact torso state ``x_minus``: ``(x-, x+, residual)`` with x+ the
+    torso state just after the impact (the target S1^f of that model). Unlike :func:`design_gait` there is
+    no scan, no physical check and no simulation: it follows an orbit known nearby, e.g. the designed gait's
+    on a model whose torso mass or slope an estimator has changed. Raises :class:`lcw.errors.GaitError`."""
+    family = ReferenceFamily()
+    x, residual, _J, _pred, _it = _fixed_point(
+        lambda x: _orbit_step(predictor.impact, predictor, family, params, x, jacobian=True),
+        np.asarray(x_minus, dtype=float), tol, max_iterations, params,
+    )  # fmt: skip
+    if residual > 1e3 * tol:
+        raise GaitError(f"no periodic orbit of the gait on this model: residual {residual:.2e}")
+    zf, vf = params.z2_final, params.dz2_final
+    imp = predictor.impact(np.array([zf[0], zf[1], x[0]]), np.array([vf[0], vf[1], x[1]]))
+    return x, np.array([imp.q_plus[2], imp.dq_plus[2]]), residual
 
 
 def design_gait(
@@ -224,7 +293,7 @@ def design_gait(
     for q3 in np.linspace(-0.2, 1.2, 15):
         for dq3 in np.linspace(-3.0, 3.0, 13):
             x = np.array([q3, dq3])
-            px, _, pred = _orbit_step(walker, coarse, family, params, x, jacobian=False)
+            px, _, pred = _orbit_step(walker.impact, coarse, family, params, x, jacobian=False)
             if pred.fell:
                 continue
             res = float(np.linalg.norm(px - x))
@@ -236,38 +305,10 @@ def design_gait(
             f"dz2f = {tuple(params.final_velocities)} rad/s the torso falls from every scanned pre-impact state"
         )
     # 2. Newton with backtracking on the residual norm.
-    x = best[1]
-    px, J, pred = _orbit_step(walker, predictor, family, params, x, jacobian=True)
-    F = px - x
-    if J is None:
-        raise GaitError(f"the torso falls near the scanned starting point x- = {x.tolist()}")
-    it = 0
-    while it < max_iterations and np.linalg.norm(F) > tol:
-        it += 1
-        try:
-            step = np.linalg.solve(J - np.eye(2), -F)
-        except np.linalg.LinAlgError as exc:
-            raise GaitError(f"fixed-point Newton: singular Jacobian at x- = {x.tolist()}") from exc
-        lam = 1.0
-        while True:
-            xn = x + lam * step
-            pxn, Jn, predn = _orbit_step(walker, predictor, family, params, xn, jacobian=True)
-            Fn = pxn - xn
-            if (
-                not predn.fell
-                and Jn is not None
-                and np.linalg.norm(Fn) < (1.0 - 1e-4 * lam) * np.linalg.norm(F)
-            ):
-                break
-            lam *= 0.5
-            if lam < 1e-4:
-                raise GaitError(
-                    f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
-                    f"dz2f = {tuple(params.final_velocities)} rad/s: Newton stalled at pre-impact torso "
-                    f"({x[0]:.4f} rad, {x[1]:.4f} rad/s) with residual {np.linalg.norm(F):.2e}"
-                )
-        x, F, J, pred = xn, Fn, Jn, predn
-    residual = float(np.linalg.norm(F))
+    x, residual, J, pred, it = _fixed_point(
+        lambda x: _orbit_step(walker.impact, predictor, family, params, x, jacobian=True),
+        best[1], tol, max_iterations, params,
+    )  # fmt: skip
     if residual > 1e3 * tol:
         raise GaitError(
             f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "

@@ -6,6 +6,7 @@ from lcw.rhc.controller import RHCController
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     MeasuredState,
+    ModelEstimator,
     PredictedState,
     ReferenceLegs,
     TorsoMassEstimator,
@@ -14,6 +15,7 @@ from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP, QPResult
 from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
@@ -21,6 +23,7 @@ from lcw.rhc.trigger import EventTrigger
 
 __all__ = [
     "Belief",
+    "BeliefOrbit",
     "Bumps",
     "DecisionProblem",
     "DecisionRecord",
@@ -32,6 +35,7 @@ __all__ = [
     "LeastSquaresQP",
     "LookAhead",
     "MeasuredState",
+    "ModelEstimator",
     "OneStepHorizon",
     "Plan",
     "PlanConstraints",

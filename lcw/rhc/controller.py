@@ -47,6 +47,7 @@ from lcw.rhc.guesses import OrbitLinearization, StartingPoint, warm_start
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP
 from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.retarget import OrbitTarget
 from lcw.rhc.settings import OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import Candidate, Iterates, choose_plan, gauss_newton
 from lcw.rhc.terms import LookAheadTerm, ParameterBox, Target, TorqueChangeTerm
@@ -81,9 +82,14 @@ class RHCController:
         self.target = np.asarray(gait.torso_post, dtype=float)
         w = np.asarray(s.weights, dtype=float)
         self.context = EstimationContext(w, predictor, self.tracker, s.tracking, float(walker.params.MT))
-        if s.torso_mass is not None:
-            s.torso_mass.check(predictor)
-        self.estimators = tuple(e for e in (s.torso_mass, s.disturbance) if e is not None)
+        for estimator in (s.torso_mass, s.model):
+            if estimator is not None:
+                estimator.check(predictor)
+        self.estimators = tuple(e for e in (s.torso_mass, s.model, s.disturbance) if e is not None)
+        self.orbit = OrbitTarget(
+            gait, s.retarget, float(walker.params.MT),
+            None if s.model is None else lambda slope, mass: s.model.predictor_for(self.context, slope, mass),
+        )  # fmt: skip
         intermediate = s.horizon.intermediate_weight if isinstance(s.horizon, TwoStepHorizon) else 0.0
         self._target = Target(self.target, w, intermediate)
         self._box, self._regularization = self._parameter_box()
@@ -93,13 +99,10 @@ class RHCController:
         self.qp = LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs)
         self.linearization = OrbitLinearization(gait, self.family, predictor)
         shifted = s.disturbance is not None and s.disturbance.shifted_start
-        self.starting_point = StartingPoint(self.linearization, s.first_guess, shifted, self._orbit_guess)
-        look = s.horizon.look_ahead if isinstance(s.horizon, OneStepHorizon) else None
-        self._error_terms = (
-            ()
-            if look is None
-            else (LookAheadTerm(look.weight, w, self.linearization, gait.q_plus, gait.dq_plus, self.target),)
+        self.starting_point = StartingPoint(
+            self.linearization, s.first_guess, shifted, self._orbit_guess, self.orbit
         )
+        self._error_terms = self._look_ahead()
         initial = 0.0 if s.disturbance is None else s.disturbance.initial
         self.belief = Belief(initial, float(walker.params.MT), predictor)
         self.plan: Plan | None = None
@@ -108,6 +111,14 @@ class RHCController:
         self.triggered: list[float] = []
         self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
         self._step, self._t_k, self._i = -1, 0.0, 0
+
+    def _look_ahead(self) -> tuple[LookAheadTerm, ...]:
+        """The look-ahead term on the orbit aimed at, if the horizon has one."""
+        s, o = self.settings, self.orbit
+        look = s.horizon.look_ahead if isinstance(s.horizon, OneStepHorizon) else None
+        if look is None:
+            return ()
+        return (LookAheadTerm(look.weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),)
 
     def _parameter_box(self) -> tuple[ParameterBox, np.ndarray]:
         """The trust region, bounds and regularization of each entry of P (bumps by leg, end parameters)."""
@@ -238,6 +249,10 @@ class RHCController:
         torso = np.array([q[2], dq[2]])
         for estimator in self.estimators:
             self.belief = estimator.update(self.belief, self.plan, self._step, t, torso, first, self.context)
+        if self.orbit.follow(self.belief):
+            self.target = self.orbit.target
+            self._target = Target(self.target, self._target.weights, self._target.intermediate_weight)
+            self._error_terms = self._look_ahead()
         problem = self.problem(base, q, dq, first)
         cur = problem.predict(P)
         err0 = problem.error(cur)
@@ -257,9 +272,11 @@ class RHCController:
                 failed=failed, status=status, predicted_error=problem.error(plan), initial_error=err0,
                 next_impact_error=problem.error(plan, 0), p=P.copy(), peak_torque=peak,
                 wall_time=time.perf_counter() - wall0, disturbance=problem.disturbance,
-                torso_mass=self.belief.torso_mass,
+                torso_mass=self.belief.torso_mass, slope=self.belief.slope, target=self.target.copy(),
             )
         )  # fmt: skip
 
     def _adapted_tracking(self) -> bool:
-        return self.settings.torso_mass is not None and self.settings.torso_mass.adapt_tracking
+        """The tracking's computed torque runs on the believed model (the estimate's point masses)."""
+        s = self.settings
+        return s.model is not None or (s.torso_mass is not None and s.torso_mass.adapt_tracking)

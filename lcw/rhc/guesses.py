@@ -26,6 +26,7 @@ from lcw.planning.prediction import TorsoPredictor
 from lcw.planning.reference import Reference, ReferenceFamily
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.records import Plan
+from lcw.rhc.retarget import OrbitTarget
 from lcw.rhc.solver import Candidate, Iterates
 
 
@@ -119,7 +120,16 @@ class StartingPoint:
         shifted_start: the disturbance-shifted start of a step's first decision
             (:attr:`lcw.rhc.DisturbanceObserver.shifted_start`); with it the first guess includes delta.
         orbit_guess: ``(J_p, du, error) -> P``, the least-squares plan on the linearization.
+        orbit: the orbit aimed at (:class:`lcw.rhc.retarget.OrbitTarget`); the guesses measure the
+            deviation from it (None: the designed orbit).
     """
+
+    def _aim(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(S1^f, q+, dq+) of the orbit aimed at."""
+        if self.orbit is None:
+            g = self.linearization.gait
+            return self.linearization.target, g.q_plus, g.dq_plus
+        return self.orbit.target, self.orbit.q_plus, self.orbit.dq_plus
 
     def __init__(
         self,
@@ -127,17 +137,19 @@ class StartingPoint:
         first_guess: TorsoGuess | FullStateGuess,
         shifted_start: bool,
         orbit_guess: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+        orbit: OrbitTarget | None = None,
     ) -> None:
         self.linearization = linearization
         self.first_guess = first_guess
         self.shifted_start = shifted_start
         self.orbit_guess = orbit_guess
+        self.orbit = orbit
 
     def linear_guess(self, torso: np.ndarray, delta: float = 0.0) -> np.ndarray:
         """P of ``min ||J_p p + J_x (torso - S1^f) + J_delta delta||_Q^2 + torque-change penalty`` on the
         designed orbit (p_next = 0; delta = 0: no such term)."""
         J_p, J_x, du = self.linearization.torso()
-        error = J_x @ (torso - self.linearization.target)
+        error = J_x @ (torso - self._aim()[0])
         if delta != 0.0:
             error = error + self.linearization.disturbance() * delta
         return self.orbit_guess(J_p, du, error)
@@ -146,9 +158,9 @@ class StartingPoint:
         """P of ``min ||J_p p + J_s (S2 - S2*) + J_x (S1 - S1^f)||_Q^2 + torque-change penalty`` on the
         designed orbit, for the post-impact state (q, dq)."""
         J_p, J_s, J_x, du = self.linearization.full_state()
-        g = self.linearization.gait
-        ds = np.concatenate([q[:2] - g.q_plus[:2], dq[:2] - g.dq_plus[:2]])
-        dx = np.array([q[2], dq[2]]) - self.linearization.target
+        target, q_plus, dq_plus = self._aim()
+        ds = np.concatenate([q[:2] - q_plus[:2], dq[:2] - dq_plus[:2]])
+        dx = np.array([q[2], dq[2]]) - target
         return self.orbit_guess(J_p, du, J_s @ ds + J_x @ dx)
 
     def shifted(self, problem: DecisionProblem, P: np.ndarray, cur: HorizonPrediction) -> Candidate:
@@ -160,7 +172,7 @@ class StartingPoint:
         if delta == 0.0:
             return P, cur
         candidates = [(P, cur)]
-        guess = self.linear_guess(self.linearization.target, delta)
+        guess = self.linear_guess(self._aim()[0], delta)
         for scale in (1.0, 0.5, 0.25):
             Pc = P + scale * guess
             pred = problem.predict(Pc)

@@ -25,6 +25,9 @@ class Belief:
             remembers it; None before there is one).
         mass_information: the torso-mass estimate's accumulated information ``J^T W J`` (weighted
             rad^2/kg^2).
+        slope: the ground slope the predictions use (rad, + downhill): 0, or the model estimate's.
+        information: the model estimate's accumulated information on (slope, torso mass), 2x2 (None before
+            there is one; :class:`lcw.rhc.ModelEstimator`).
     """
 
     disturbance: float
@@ -32,6 +35,8 @@ class Belief:
     predictor: TorsoPredictor
     raw_disturbance: float | None = None
     mass_information: float = 0.0
+    slope: float = 0.0
+    information: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,8 @@ class DecisionRecord:
         disturbance: the disturbance torque delta on the unactuated row the decision planned with (N m;
             0 without a disturbance observer).
         torso_mass: the torso mass MT the decision's predictions used (kg): the model's, or the estimate.
+        slope: the ground slope the decision's predictions used (rad): 0, or the estimate.
+        target: the target S1^f the decision aimed at (rad, rad/s).
     """
 
     step: int
@@ -94,3 +101,5 @@ class DecisionRecord:
     wall_time: float
     disturbance: float = 0.0
     torso_mass: float = math.nan
+    slope: float = 0.0
+    target: np.ndarray | None = None

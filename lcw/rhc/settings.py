@@ -32,11 +32,13 @@ from lcw.planning.tracking import TrackingSettings
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     MeasuredState,
+    ModelEstimator,
     PredictedState,
     ReferenceLegs,
     TorsoMassEstimator,
 )
 from lcw.rhc.guesses import FullStateGuess, TorsoGuess
+from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
 from lcw.rhc.trigger import EventTrigger
@@ -136,6 +138,8 @@ _PARTS: dict[str, tuple[type, ...]] = {
     "state": (MeasuredState, ReferenceLegs, PredictedState),
     "disturbance": (DisturbanceObserver, type(None)),
     "torso_mass": (TorsoMassEstimator, type(None)),
+    "model": (ModelEstimator, type(None)),
+    "retarget": (BeliefOrbit, type(None)),
     "trigger": (EventTrigger, type(None)),
     "first_guess": (TorsoGuess, FullStateGuess),
 }
@@ -159,7 +163,11 @@ class RHCSettings:
         solver: Gauss-Newton and the QP; prediction: the resolution and backend of the prediction.
         tracking: the leg tracking between decisions.
         state: the state a decision plans from; disturbance: the disturbance observer or None;
-            torso_mass: the torso-mass estimate or None.
+            torso_mass: the torso-mass estimate or None; model: the joint estimate of the slope and the
+            torso mass (:class:`lcw.rhc.ModelEstimator`; its predictions and tracking run on the belief) or
+            None.
+        retarget: aim at the gait's periodic orbit on the believed model (:class:`lcw.rhc.BeliefOrbit`),
+            or None (the designed orbit's S1^f).
         trigger: event-triggered extra decisions, or None.
         first_guess: the first guess of a step's first decision when the warm start falls.
     """
@@ -178,6 +186,8 @@ class RHCSettings:
     state: MeasuredState | ReferenceLegs | PredictedState = field(default_factory=MeasuredState)
     disturbance: DisturbanceObserver | None = None
     torso_mass: TorsoMassEstimator | None = None
+    model: ModelEstimator | None = None
+    retarget: BeliefOrbit | None = None
     trigger: EventTrigger | None = None
     first_guess: TorsoGuess | FullStateGuess = field(default_factory=TorsoGuess)
 
@@ -194,6 +204,10 @@ class RHCSettings:
             if not isinstance(value, types):
                 names = " or ".join("None" if t is type(None) else t.__name__ for t in types)
                 raise ControllerError(f"RHCSettings.{name} must be a {names}, got {value!r}")
+        if self.model is not None and self.torso_mass is not None:
+            raise ControllerError("RHCSettings.model estimates the torso mass itself: leave torso_mass None")
+        if self.retarget is not None and self.model is None:
+            raise ControllerError("RHCSettings.retarget follows the believed model: it needs a model estimate")
         if isinstance(self.horizon, OneStepHorizon) and self.step_end is not None and self.step_end.weight == 0:
             raise ControllerError("a free step end with a one-step horizon needs FreeStepEnd.weight > 0")
         c, lim = self.constraints, self.limits

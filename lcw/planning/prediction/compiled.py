@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from lcw.errors import ControllerError
 from lcw.kernels import njit
 from lcw.kernels.point_mass import impact, impact_jacobian, rows, unactuated, unactuated_partials
 from lcw.kernels.polynomial import reference_at
@@ -192,6 +193,16 @@ class CompiledPredictor(TorsoPredictor):
     """
 
     backend = "compiled"
+
+    @staticmethod
+    def require(predictor: TorsoPredictor, owner: str) -> None:
+        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is compiled (``owner``, the part that
+        needs it, is named in the message)."""
+        if not isinstance(predictor, CompiledPredictor):
+            raise ControllerError(
+                f"{owner} needs the compiled prediction backend, but the predictor uses "
+                f"{predictor.backend!r}: {predictor.backend_reason}"
+            )
 
     def __init__(self, model: PointMassModel, settings: PredictorSettings | None = None) -> None:
         super().__init__(settings)

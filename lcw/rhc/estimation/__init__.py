@@ -6,8 +6,8 @@ One interface each, one file per estimator:
   :class:`ReferenceLegs` and :class:`PredictedState`, each with
   ``estimate(t, q, dq, impact, plan, step, law, belief, context) -> (q, dq)``;
 - the model belief (:class:`lcw.rhc.records.Belief`): the disturbance observer
-  (:mod:`lcw.rhc.estimation.disturbance`) and the torso-mass estimate
-  (:mod:`lcw.rhc.estimation.torso_mass`), each with
+  (:mod:`lcw.rhc.estimation.disturbance`), the torso-mass estimate (:mod:`lcw.rhc.estimation.torso_mass`)
+  and the joint estimate of the slope and the torso mass (:mod:`lcw.rhc.estimation.model`), each with
   ``update(belief, plan, step, t, torso, first, context) -> Belief``.
 
 Estimators are frozen settings with no state of their own: what they remember between decisions is in the
@@ -24,6 +24,7 @@ import numpy as np
 from lcw.planning.prediction import TorsoPredictor
 from lcw.planning.tracking import Tracker, TrackingSettings
 from lcw.rhc.estimation.disturbance import DisturbanceObserver
+from lcw.rhc.estimation.model import ModelEstimator
 from lcw.rhc.estimation.state import MeasuredState, PredictedState, ReferenceLegs
 from lcw.rhc.estimation.torso_mass import TorsoMassEstimator
 
@@ -50,6 +51,7 @@ __all__ = [
     "DisturbanceObserver",
     "EstimationContext",
     "MeasuredState",
+    "ModelEstimator",
     "PredictedState",
     "ReferenceLegs",
     "TorsoMassEstimator",

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lcw.errors import ControllerError
+from lcw.errors import check_fields
 from lcw.model.point_mass import TORSO
 from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
 from lcw.rhc.records import Belief, Plan
@@ -65,18 +65,12 @@ class TorsoMassEstimator:
             "memory": 0 <= self.memory < 1,
             "gate": self.gate > 0,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ControllerError(f"TorsoMassEstimator.{name} out of range: {getattr(self, name)!r}")
+        check_fields(self, checks)
 
     @staticmethod
     def check(predictor: TorsoPredictor) -> None:
         """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is on the compiled backend."""
-        if not isinstance(predictor, CompiledPredictor):
-            raise ControllerError(
-                "TorsoMassEstimator needs the compiled prediction backend, but the predictor uses "
-                f"{predictor.backend!r}: {predictor.backend_reason}"
-            )
+        CompiledPredictor.require(predictor, "TorsoMassEstimator")
 
     @staticmethod
     def predictor_for(context: EstimationContext, mass: float) -> CompiledPredictor:

@@ -1,0 +1,136 @@
+"""The model estimate: the ground slope and the torso mass together, from the torso's motion.
+
+A slope tilts gravity (a torque about the stance foot that hardly depends on the posture); a torso-mass error
+changes the torso's weight and inertia (a torque that changes sign with the stance leg's angle, and the
+impact). Both show in the torso state a decision measures against the state the plan in force predicted for
+that instant, and one estimator separates them: at each mid-step decision the torso is re-predicted over the
+elapsed interval, from the previous decision's planning torso state along the reference the legs tracked,
+on the believed model and on the models with the slope and the torso mass moved by +/- their
+``fd_steps`` (central differences: J = d(q3, dq3)/d(slope, MT)). The estimate theta = (slope, MT) is the
+recursive Gauss-Newton (least-squares) step with exponential forgetting::
+
+    I <- memory I + J^T W J + (1 - memory) I0,        theta <- theta - I^-1 J^T W r
+
+(r: predicted minus measured torso state; W: the weights Q; I0 = diag(prior)^-2, the information one step
+of forgetting leaves), limited to ``rate`` per decision and to the bounds. The first decision of a step
+keeps the estimate (an impact lies in between); it is kept across impacts. An interval whose own
+Gauss-Newton step is beyond ``gate`` is not used: a push (a velocity jump) reads as a huge model error
+over the one interval that contains it.
+
+The predictions of the decision and the tracking's computed torque then run on the believed model (the
+point-mass kernels carry the slope as tilted gravity, :class:`lcw.model.point_mass.PointMassModel`), so
+both need the compiled backend.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from lcw.errors import check_fields
+from lcw.model.point_mass import TORSO
+from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
+from lcw.rhc.records import Belief, Plan
+
+if TYPE_CHECKING:
+    from lcw.rhc.estimation import EstimationContext
+
+
+@dataclass(frozen=True)
+class ModelEstimator:
+    """The joint estimate of the ground slope and the torso mass (module doc).
+
+    Attributes:
+        slope_bound: |slope| <= this (rad), in (0, pi/8].
+        mass_bounds: (low, high) relative to the model's MT, 0 < low <= 1 <= high < inf.
+        rate: largest change of (slope, MT) at one decision (rad, kg), > 0 each.
+        memory: forgetting factor in [0, 1) of the accumulated information.
+        prior: (slope, MT) scales (rad, kg), > 0 each: I0 = diag(prior)^-2 keeps the information invertible
+            when an interval tells nothing about one of them.
+        gate: (rad, kg), > 0 each: an interval whose own Gauss-Newton step exceeds either is not used.
+        fd_steps: central-difference steps of the torso prediction in (slope, MT) (rad, kg), > 0 each.
+    """
+
+    slope_bound: float = 0.15
+    mass_bounds: tuple[float, float] = (0.5, 2.0)
+    rate: tuple[float, float] = (0.01, 0.5)
+    memory: float = 0.9
+    prior: tuple[float, float] = (0.5, 20.0)
+    gate: tuple[float, float] = (0.1, 5.0)
+    fd_steps: tuple[float, float] = (1e-4, 0.01)
+
+    def __post_init__(self) -> None:
+        def pair(v: tuple[float, float]) -> bool:
+            return len(v) == 2 and all(x > 0 and math.isfinite(x) for x in v)
+
+        b = self.mass_bounds
+        checks = {
+            "slope_bound": 0 < self.slope_bound <= math.pi / 8,
+            "mass_bounds": len(b) == 2 and 0 < b[0] <= 1 <= b[1] < math.inf,
+            "rate": pair(self.rate),
+            "memory": 0 <= self.memory < 1,
+            "prior": pair(self.prior),
+            "gate": pair(self.gate),
+            "fd_steps": pair(self.fd_steps),
+        }
+        check_fields(self, checks)
+
+    @staticmethod
+    def check(predictor: TorsoPredictor) -> None:
+        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is on the compiled backend."""
+        CompiledPredictor.require(predictor, "ModelEstimator")
+
+    @staticmethod
+    def predictor_for(context: EstimationContext, slope: float, mass: float) -> CompiledPredictor:
+        """The predictor on the controller's point-mass model on the slope ``slope`` (rad) with the torso
+        mass ``mass`` (kg)."""
+        base = context.predictor
+        return base.with_model(base.model.with_mass(TORSO, mass).with_slope(slope))
+
+    def update(
+        self, belief: Belief, plan: Plan | None, step: int, t: float, torso: np.ndarray, first: bool,
+        context: EstimationContext,
+    ) -> Belief:  # fmt: skip
+        """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
+        predictor is on the believed slope and torso mass."""
+        theta = np.array([belief.slope, belief.torso_mass])
+        information = belief.information
+        if not first and plan is not None and plan.step == step:
+            prev = np.array([plan.belief.slope, plan.belief.torso_mass])
+            h = np.asarray(self.fd_steps, dtype=float)
+            ref, x0, t0, d = plan.reference, plan.torso, plan.t, plan.belief.disturbance
+
+            def at(s: float, m: float) -> np.ndarray | None:
+                out = self.predictor_for(context, s, m).torso_at(ref, x0, t0, t, d)
+                return None if out is None else out[0]
+
+            base = at(*prev)
+            moved = [at(*(prev + sign * h[j] * np.eye(2)[j])) for j in range(2) for sign in (1.0, -1.0)]
+            if base is not None and all(x is not None for x in moved):
+                J = np.column_stack([(moved[2 * j] - moved[2 * j + 1]) / (2.0 * h[j]) for j in range(2)])
+                w = context.weights
+                r = base - torso
+                own = J.T @ (w[:, None] * J)
+                prior = np.diag(1.0 / np.asarray(self.prior, dtype=float) ** 2)
+                g = J.T @ (w * r)
+                own_step = np.linalg.solve(own + prior, g)
+                if np.all(np.abs(own_step) <= np.asarray(self.gate)):
+                    past = prior if information is None else information
+                    information = self.memory * past + own + (1.0 - self.memory) * prior
+                    change = -np.linalg.solve(information, g)
+                    change = np.clip(change, -np.asarray(self.rate), np.asarray(self.rate))
+                    m0 = context.model_torso_mass
+                    lo, hi = self.mass_bounds
+                    theta = np.array([
+                        float(np.clip(prev[0] + change[0], -self.slope_bound, self.slope_bound)),
+                        float(np.clip(prev[1] + change[1], lo * m0, hi * m0)),
+                    ])  # fmt: skip
+        slope, mass = float(theta[0]), float(theta[1])
+        return dataclasses.replace(
+            belief, slope=slope, torso_mass=mass, information=information,
+            predictor=self.predictor_for(context, slope, mass),
+        )  # fmt: skip

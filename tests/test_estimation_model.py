@@ -1,0 +1,107 @@
+"""The joint estimate of the ground slope and the torso mass (lcw.rhc.estimation.model) and the orbit the RHC
+then aims at (lcw.rhc.retarget).
+
+Checks against the truth of the plant, which the controller does not know: on a slope, and with the plant's
+torso mass off the controller's model, the estimate moves to the plant's slope and torso mass (numbers of the
+plant's URDF and gravity, independent of the estimator); on the nominal model it stays put; a push is gated
+out; the believed model's predictor is the one of the plant's own walker; the settings are range-checked."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lcw import simulate
+from lcw.analysis.disturbances import Push
+from lcw.errors import ControllerError
+from lcw.experiments.profiles import profile
+from lcw.model.variants import sloped_walker, walker_with
+from lcw.planning.prediction import PredictorSettings, make_predictor
+from lcw.planning.reference import ReferenceFamily
+from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings
+from lcw.sim import SimulationOptions
+
+ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+MODEL_BELIEF = profile("rhc-m")[0]  # the free step end and the tracking limits keep the first steps physical
+
+
+def _walk(plant, walker, gait, steps, settings=ESTIMATE, options=None):
+    ctl = RHCController(walker, gait, settings)
+    res = simulate(plant, ctl, gait.q_plus, gait.dq_plus, steps, options)
+    return ctl, res
+
+
+def test_on_the_nominal_model_the_estimate_stays_at_the_model(walker, default_gait):
+    ctl, res = _walk(walker, walker, default_gait, 2)
+    assert res.ok, res.message
+    assert max(abs(d.slope) for d in ctl.decisions) < 1e-8  # rad; measured ~1e-12
+    assert max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions) < 1e-6  # kg
+    assert ctl.orbit.failures == 0
+    np.testing.assert_array_equal(ctl.target, default_gait.torso_post)  # the designed orbit is kept
+
+
+@pytest.mark.parametrize("degrees", [2.0, -2.0])
+def test_on_a_slope_the_estimate_finds_the_slope(walker, default_gait, degrees):
+    slope = math.radians(degrees)
+    ctl, res = _walk(sloped_walker(slope), walker, default_gait, 4, MODEL_BELIEF)
+    assert res.ok, res.message
+    last = ctl.decisions[-1]
+    assert last.slope == pytest.approx(slope, abs=math.radians(0.05))
+    assert last.torso_mass == pytest.approx(walker.params.MT, abs=0.05)
+
+
+@pytest.mark.parametrize("mass", [8.0, 12.0])
+def test_with_another_torso_mass_the_estimate_finds_it(walker, default_gait, tmp_path, mass):
+    plant = walker_with(walker.params.replace(MT=mass), str(tmp_path))
+    ctl, res = _walk(plant, walker, default_gait, 4, MODEL_BELIEF)
+    assert res.ok, res.message
+    last = ctl.decisions[-1]
+    assert last.torso_mass == pytest.approx(mass, abs=0.05)
+    assert abs(last.slope) < math.radians(0.05)
+
+
+def test_a_push_is_not_read_as_a_model_error(walker, default_gait):
+    # A 3 N s hip push mid-step is a velocity jump: the interval containing it asks for a model error far
+    # beyond the gate and is skipped; the other intervals see the plant as it is.
+    jumps = (Push("hip", 3.0, step=0, time=0.41).jump(walker),)
+    ctl, res = _walk(walker, walker, default_gait, 2, options=SimulationOptions(jumps=jumps))
+    assert res.ok, res.message
+    assert max(abs(d.slope) for d in ctl.decisions) < math.radians(0.2)
+    assert max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions) < 0.2
+
+
+def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default_gait, tmp_path):
+    """The predictor on the believed (slope, MT) is the compiled prediction on the point-mass model of a walker
+    built with that slope and torso mass (its URDF and Pinocchio check)."""
+    slope, mass = 0.04, 11.5
+    plant = sloped_walker(slope, walker_with(walker.params.replace(MT=mass), str(tmp_path)).urdf_path)
+    own = make_predictor(plant, PredictorSettings())
+    ctl = RHCController(walker, default_gait, ESTIMATE)
+    believed = ModelEstimator.predictor_for(ctl.context, slope, mass)
+    g = default_gait
+    ref = ReferenceFamily().build(0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final)
+    a = own.predict(ref, g.torso_post)
+    b = believed.predict(ref, g.torso_post)
+    np.testing.assert_allclose(b.torso_minus, a.torso_minus, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.sample_force, a.sample_force, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("slope_bound", 0.0), ("slope_bound", 1.0), ("mass_bounds", (1.2, 2.0)), ("rate", (0.0, 1.0)),
+     ("memory", 1.0), ("prior", (0.1,)), ("gate", (math.inf, 1.0)), ("fd_steps", (1e-4, -1.0))],
+)  # fmt: skip
+def test_model_estimator_settings_are_checked(field, value):
+    with pytest.raises(ControllerError, match=f"ModelEstimator.{field}"):
+        ModelEstimator(**{field: value})
+
+
+def test_the_model_estimate_excludes_the_torso_mass_estimate_and_retargeting_needs_it():
+    from lcw.rhc import TorsoMassEstimator
+
+    with pytest.raises(ControllerError, match="leave torso_mass None"):
+        RHCSettings(model=ModelEstimator(), torso_mass=TorsoMassEstimator())
+    with pytest.raises(ControllerError, match="needs a model estimate"):
+        RHCSettings(retarget=BeliefOrbit())

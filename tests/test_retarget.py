@@ -1,0 +1,82 @@
+"""The orbit the RHC aims at (lcw.rhc.retarget): the gait's periodic orbit on the believed model.
+
+Checks: followed onto a slope or another torso mass, the orbit is the plant's own periodic orbit of the same gait
+(the one lcw.gait.design_gait designs on the plant's walker, itself verified by a full simulation), also when
+the belief jumps far (continuation); on the plant's own model the retargeted controller walks that orbit with
+plans p -> 0; the settings are range-checked."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from lcw import simulate
+from lcw.errors import ControllerError
+from lcw.gait import design_gait
+from lcw.model.variants import sloped_walker
+from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings
+from lcw.rhc.retarget import OrbitTarget
+
+ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+
+
+def _belief(ctl: RHCController, slope: float, mass: float):
+    return dataclasses.replace(
+        ctl.belief, slope=slope, torso_mass=mass, predictor=ModelEstimator.predictor_for(ctl.context, slope, mass)
+    )
+
+
+@pytest.mark.parametrize("degrees", [3.0, 1.0, -0.5])  # uphill, the orbit of this gait folds near -1.05 deg
+def test_the_followed_orbit_is_the_plant_s_own(walker, default_gait, degrees):
+    # design_gait on the plant with the controller's own prediction (the RK4 step of 0.01 s, not the design's
+    # 0.005 s) and to its own tolerance (1e-11)
+    slope = math.radians(degrees)
+    ctl = RHCController(walker, default_gait, dataclasses.replace(ESTIMATE, retarget=BeliefOrbit(tolerance=1e-11)))
+    orbit = ctl.orbit
+    assert orbit.follow(_belief(ctl, slope, walker.params.MT))  # from level ground in one call
+    try:
+        own = design_gait(sloped_walker(slope), predictor_settings=ctl.settings.prediction)
+    except Exception as exc:  # noqa: BLE001 - design_gait's coarse scan may not find every orbit
+        pytest.skip(f"design_gait finds no orbit on this slope to compare with: {exc}")
+    np.testing.assert_allclose(orbit.target, own.torso_post, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(orbit.dq_plus, own.dq_plus, rtol=0, atol=1e-8)
+
+
+def test_an_orbit_that_cannot_be_followed_keeps_the_last_one(walker, default_gait):
+    ctl = RHCController(walker, default_gait, ESTIMATE)
+    before = ctl.orbit.target.copy()
+    assert not ctl.orbit.follow(_belief(ctl, math.radians(8.0), 4.0))  # far beyond the gait's orbits
+    assert ctl.orbit.failures == 1
+    np.testing.assert_array_equal(ctl.orbit.target, before)
+
+
+def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker, default_gait):
+    # The controller believes the plant's slope from the start: its target is the plant's orbit, which the
+    # p = 0 reference walks; the plans go to zero as the start's deviation (the level orbit's state) fades.
+    slope = math.radians(2.0)
+    ctl = RHCController(walker, default_gait, ESTIMATE)
+    ctl.belief = _belief(ctl, slope, walker.params.MT)
+    res = simulate(sloped_walker(slope), ctl, default_gait.q_plus, default_gait.dq_plus, 6)
+    assert res.ok, res.message
+    last = [d for d in ctl.decisions if d.step == 5]
+    assert max(float(np.max(np.abs(d.p))) for d in last) < 1e-3  # rad
+    step = res.steps[-1]
+    np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.orbit.target, atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("slope_change", 0.0), ("mass_change", -1.0), ("tolerance", math.nan), ("max_iterations", 0), ("halvings", -1)],
+)
+def test_belief_orbit_settings_are_checked(field, value):
+    with pytest.raises(ControllerError, match=f"BeliefOrbit.{field}"):
+        BeliefOrbit(**{field: value})
+
+
+def test_without_settings_the_designed_orbit_is_kept(walker, default_gait):
+    ctl = RHCController(walker, default_gait, RHCSettings(model=ModelEstimator()))
+    assert not ctl.orbit.follow(_belief(ctl, 0.03, 11.0))
+    assert isinstance(ctl.orbit, OrbitTarget)
