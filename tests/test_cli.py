@@ -69,7 +69,7 @@ def test_json_never_holds_nan(tmp_path):
         ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "disturbance is None"),
         ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
         ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),
-        ("analyze.py", ["--controller", "hzd", "--set", "approach=2"], "approach"),
+        ("analyze.py", ["--controller", "hzd", "--set", "alpha=2"], "alpha"),
         (
             "disturb.py",
             ["--controller", "rhc", "--scenario", "push", "--push-time", "5"],

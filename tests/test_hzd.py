@@ -41,20 +41,13 @@ def test_bhat_bernstein_settles_a_double_integrator_in_finite_time():
     assert np.all(y[t > 1.5] < 1e-10)
 
 
-def test_offset_derivatives_by_finite_differences(walker):
-    c = build_hzd(walker)
-    th = c.gains.step_angle
-    h = 1e-6
-    for q1 in np.linspace(-th, th, 9):
-        o, do, ddo = c.law(0.0).offset(q1)
-        assert do == pytest.approx((c.law(0.0).offset(q1 + h)[0] - c.law(0.0).offset(q1 - h)[0]) / (2 * h), abs=1e-8)
-        assert ddo == pytest.approx((c.law(0.0).offset(q1 + h)[1] - c.law(0.0).offset(q1 - h)[1]) / (2 * h), abs=1e-6)
-    # o vanishes at both ends, o' at the start; d(q1 + q2)/dq1 on y2 = 0 is k at the impact
-    assert c.law(0.0).offset(-th)[0] == pytest.approx(0.0, abs=1e-15) and c.law(0.0).offset(-th)[1] == pytest.approx(
-        0.0, abs=1e-15
-    )
-    assert c.law(0.0).offset(th)[0] == pytest.approx(0.0, abs=1e-15)
-    assert c.law(0.0).offset(th)[1] == pytest.approx(c.gains.approach)
+def test_orbit_is_the_2001_orbit(orbit):
+    # The published numbers of the 2001 controller on this walker (Grizzle, Abba & Plestan 2001): a step of
+    # 0.828 s at 0.9245 m/s, dominant multiplier 0.555, peak torque about 149 N m.
+    assert orbit.period == pytest.approx(0.828, rel=5e-3)
+    assert orbit.speed == pytest.approx(0.9245, rel=1e-2)
+    assert orbit.dominant == pytest.approx(0.555, abs=1e-2)
+    assert orbit.peak_torque.max() == pytest.approx(149.0, abs=1.0)
 
 
 def test_input_output_linearization_gives_the_double_integrator(walker, rng):
@@ -115,9 +108,11 @@ def test_orbit_is_periodic_and_impacts_where_designed(walker, orbit):
     for rec in res.steps:
         np.testing.assert_allclose(to_section(rec.q_post, rec.dq_post), orbit.z, atol=1e-7)
         assert rec.duration == pytest.approx(orbit.period, abs=1e-7)
-        # the impact is at q1 = theta, q2 = -theta, torso at pi/6, with the swing foot moving down
+        # the switch is at q1 = theta, q2 = -theta, torso at pi/6: the swing foot is on the ground there (to
+        # far below the guard's tolerance), landing tangentially (on y2 = 0 its vertical speed is 0)
         np.testing.assert_allclose(rec.q_pre, [th, -th, math.pi / 6], atol=1e-8)
-        assert rec.dq_pre[0] + rec.dq_pre[1] > 0.0
+        assert abs(lcw.sim.swing_foot_height(rec.q_pre, walker.params.r)) < 1e-3 * build_hzd(walker).guard.tolerance
+        assert abs(rec.dq_pre[0] + rec.dq_pre[1]) < 1e-7
     assert orbit.speed == pytest.approx(orbit.step_length / orbit.period)
     assert orbit.step_length == pytest.approx(2 * math.sin(th), abs=1e-8)
 
@@ -159,10 +154,42 @@ def test_dominant_multiplier_is_the_decay_rate_of_errors(walker, orbit):
     assert np.all(np.abs(orbit.multipliers[1:]) < 1e-3)
 
 
+@pytest.mark.parametrize(
+    ("case", "q", "dq"),
+    [
+        # q1 reaches theta 0.006 rad short of the mirror image (the foot ~2 mm up): the step ends later, when the
+        # stabilizer has brought the foot down to the tolerance
+        ("late", [math.pi / 8 - 0.01, -(math.pi / 8 - 0.01) - 0.006, math.pi / 6], [1.6, -1.6, 0.0]),
+        # the swing leg swung down at 5 rad/s relative to the mirror image: the foot goes below the ground's
+        # level ahead of the stance foot before q1 = theta, the early touchdown
+        ("early", [0.1, -0.11, math.pi / 6], [1.5, 3.5, 0.0]),
+    ],
+)
+def test_switch_off_the_zero_dynamics(walker, case, q, dq):
+    tol = build_hzd(walker).guard.tolerance
+    ends = {}
+    for integrator in ("scipy", "compiled"):
+        res = lcw.simulate(
+            walker, build_hzd(walker), q, dq, 1, lcw.SimulationOptions(integrator=integrator, check_contact=False)
+        )
+        assert res.ok, res.message
+        rec = res.steps[0]
+        height = lcw.sim.swing_foot_height(rec.q_pre, walker.params.r)
+        if case == "late":
+            assert rec.q_pre[0] > math.pi / 8 and height == pytest.approx(tol, abs=1e-12)
+        else:
+            assert 0.0 < rec.q_pre[0] < math.pi / 8 and height == pytest.approx(-tol, abs=1e-12)
+        ends[integrator] = rec
+    assert ends["scipy"].duration == pytest.approx(ends["compiled"].duration, abs=1e-8)
+    np.testing.assert_allclose(ends["scipy"].q_pre, ends["compiled"].q_pre, atol=1e-7)
+
+
 def test_bad_gains_are_rejected(walker):
     with pytest.raises(ControllerError, match="alpha"):
         HZDGains(alpha=1.2)
     with pytest.raises(ControllerError, match="epsilon"):
         HZDGains(epsilon=0.0)
+    with pytest.raises(ControllerError, match="touchdown_tolerance"):
+        HZDGains(touchdown_tolerance=-1e-3)
     with pytest.raises(ControllerError, match="unknown HZD gain"):
         build_hzd(walker, alfa=0.9)

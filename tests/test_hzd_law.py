@@ -21,14 +21,19 @@ from lcw.sim import SimulationOptions, simulate
 # 5(4) at HZD_ACCURACY_FACTOR times that. DOP853 takes ~140 steps per walking step, so its error after a step
 # is at most ~140 x 1e-10 x (1 + |x| <= 2.5) ~ 3.5e-8 (the compiled path's bound is lower); the step-to-step map
 # contracts (dominant multiplier 0.55, the others ~0), so over a walk the bound stays below
-# 3.5e-8 / (1 - 0.55) ~ 8e-8. Measured against 1e-13 solutions over 3 steps: DOP853 off by 1e-10 (nominal
-# model) to 2.1e-9 (controller's torso mass +20%), the compiled path by <= 1e-10. The tolerance sits between.
-IMPACT_TOL = 1e-8  # rad, rad/s, s
-# The SciPy path's samples come from DOP853's dense output (off by up to ~4e-8 rad/s at rtol = 1e-10), the
-# compiled ones are step ends; the torques at the samples inherit that through the stabilizer's gain (its
-# derivative in dy grows like |eps dy|^(alpha - 1) near dy = 0) and the decoupling matrix.
-SAMPLE_TOL = 1e-7  # rad, rad/s
-EFFORT_TOL = 1e-5  # N m, N
+# 3.5e-8 / (1 - 0.55) ~ 8e-8. Measured against 1e-13 solutions: DOP853 off by 1e-10 (nominal model, 3 steps)
+# to 2.1e-9 (controller's torso mass +20%, 3 steps) and 1.8e-8 (the 5 steps back from a torso perturbation
+# of test_hzd_walk_agrees_with_scipy, in dq3 just before the switch, where the torso's output sits at the
+# stabilizer's Hoelder point), the compiled path by <= 2.2e-10. The tolerance sits between.
+IMPACT_TOL = 5e-8  # rad, rad/s, s
+# The SciPy path's samples come from DOP853's dense output, the compiled ones are step ends. Once the outputs
+# have reached zero the closed loop sits on the stabilizer's Hoelder points (y = dy = 0), where its derivatives
+# are unbounded and DOP853's interpolant between step ends is poor: measured against 1e-13 solutions in the
+# walks of these tests, the dense output is off by up to 5.3e-7 rad/s in dq and 2.2e-5 N m in u, the compiled
+# samples by <= 2.2e-9 rad/s and 6.8e-7 N m. The torques inherit the state's error through the stabilizer's
+# gain (its derivative in dy grows like |eps dy|^(alpha - 1) near dy = 0) and the decoupling matrix.
+SAMPLE_TOL = 1e-6  # rad, rad/s
+EFFORT_TOL = 1e-4  # N m, N
 
 
 @pytest.fixture(scope="module")
@@ -50,14 +55,13 @@ def _random_state(rng, ctrl: HZDController, kind: int) -> np.ndarray:
     dq = rng.uniform(-2.0, 2.0, 3)
     if kind:
         g = ctrl.gains
-        o, do, _ = ctrl.law(0.0).offset(q[0])
         small = 1e-9 if kind == 2 else 0.0
         q[2] = g.torso_angle + small * rng.uniform(-1, 1)
-        q[1] = o - q[0] + small * rng.uniform(-1, 1)
+        q[1] = -q[0] + small * rng.uniform(-1, 1)
         if kind == 3:
             q[1:] += rng.uniform(-0.05, 0.05, 2)
         dq[2] = small * rng.uniform(-1, 1)
-        dq[1] = -(1.0 - do) * dq[0] + small * rng.uniform(-1, 1)
+        dq[1] = -dq[0] + small * rng.uniform(-1, 1)
     return np.concatenate([q, dq])
 
 
@@ -70,7 +74,7 @@ def test_compiled_torque_is_the_controllers_torque(walker, heavy_torso, rng):
     P = plant.args
     seen_limited = 0
     for ctrl_walker in (walker, heavy_torso):
-        for gains in (HZDGains(), HZDGains(torque_limit=60.0, approach=0.05)):
+        for gains in (HZDGains(), HZDGains(torque_limit=60.0, torso_angle=0.4)):
             ctrl = HZDController(ctrl_walker, gains)
             law = ctrl.law(0.0)
             assert isinstance(law, HZDLaw)
@@ -104,8 +108,7 @@ def test_compiled_law_linearizes_the_outputs(walker, rng):
         q, dq = x[:3], x[3:]
         dx, _, _ = closed_loop(P, C, L, 0.0, x)
         ddq = dx[3:]
-        _, do, ddo = ctrl.law(0.0).offset(q[0])
-        ddy = np.array([ddq[2], (1.0 - do) * ddq[0] + ddq[1] - ddo * dq[0] ** 2])
+        ddy = np.array([ddq[2], ddq[0] + ddq[1]])
         y, dy = ctrl.law(0.0).outputs(q, dq)
         v = np.array([bhat_bernstein(y[k], dy[k], g.alpha, g.epsilon) for k in range(2)])
         np.testing.assert_allclose(ddy, v, rtol=1e-9, atol=1e-9)
@@ -142,29 +145,27 @@ def test_hzd_walk_agrees_with_scipy(walker, orbit):
 
 def test_wrong_model_and_torque_limit_agree_with_scipy(walker, heavy_torso, orbit):
     # The controller's model with +20% torso mass and |u| <= 140 N m (the orbit's peak is ~149 N m, so the
-    # limit acts every step). The saturation leaves u only Lipschitz where it sets in: DOP853's dense output
-    # over a step across that kink is off by up to 2.4e-7 rad/s and 1.8e-5 N m in the samples (measured
-    # against a 1e-13 solution; the compiled samples, step ends, by 7e-12 and 9e-10), hence 10x the sample
-    # tolerances here. The impacts are unaffected.
+    # limit acts every step). The saturation leaves u only Lipschitz where it sets in: measured against a 1e-13
+    # solution, DOP853's dense output is off by up to 1.6e-8 rad/s and 1.8e-6 N m in the samples of this walk
+    # (the compiled samples, step ends, by 4e-11 and 2e-9), within the sample tolerances.
     q, dq = from_section(orbit.z)
     a, b = _both(walker, q, dq, 3, heavy_torso, HZDGains(torque_limit=140.0))
     assert a.ok and b.ok, (a.message, b.message)
     assert np.max(np.abs(b.trajectory.u)) == pytest.approx(140.0, abs=1e-12)
-    _compare(a, b, sample_tol=10 * SAMPLE_TOL, effort_tol=10 * EFFORT_TOL)
+    _compare(a, b)
 
 
 def test_outputs_settle_within_the_step_on_both_paths(walker, orbit):
     # Started mid-step near the zero dynamics (torso 1 mrad off, at rest relative to the outputs), the
     # outputs reach zero in finite time (~0.55 s) and stay there: the closed loop then sits on the stabilizer's
     # Hoelder points (y = dy = 0). The step control must cope (no step-size underflow), the impact must be
-    # the designed one (q = (theta, -theta, pi/6), the swing foot moving down at k dq1 r sin theta) and the two
-    # paths the same.
+    # the designed one (q = (theta, -theta, pi/6), the swing foot landing tangentially on the switching surface
+    # q1 = theta) and the two paths the same.
     g = HZDGains()
     ctrl = HZDController(walker, g)
     q1, dq1 = -0.3, 1.0
-    o, do, _ = ctrl.law(0.0).offset(q1)
-    q = np.array([q1, o - q1, g.torso_angle + 1e-3])
-    dq = np.array([dq1, -(1.0 - do) * dq1, 0.0])
+    q = np.array([q1, -q1, g.torso_angle + 1e-3])
+    dq = np.array([dq1, -dq1, 0.0])
     a, b = _both(walker, q, dq, 1)
     assert a.ok and b.ok, (a.message, b.message)
     _compare(a, b)
@@ -173,9 +174,9 @@ def test_outputs_settle_within_the_step_on_both_paths(walker, orbit):
         rec = res.steps[0]
         np.testing.assert_allclose(rec.q_pre, [th, -th, g.torso_angle], atol=1e-9)
         y, dy = ctrl.law(0.0).outputs(rec.q_pre, rec.dq_pre)
-        assert np.max(np.abs(y)) < 1e-10 and np.max(np.abs(dy)) < 1e-9
-        # swing foot speed along the guard: d(q1 + q2)/dt = o'(theta) dq1 = k dq1
-        assert rec.dq_pre[0] + rec.dq_pre[1] == pytest.approx(g.approach * rec.dq_pre[0], abs=1e-9)
+        # the outputs are zero at the switch, their rates to the integrators' accuracy (DOP853 is off by 5e-9
+        # rad/s here, the compiled path by 6e-11): with dy2 = dq1 + dq2 = 0 the swing foot lands tangentially
+        assert np.max(np.abs(y)) < 1e-10 and np.max(np.abs(dy)) < IMPACT_TOL
     ys = np.array(
         [
             np.abs(ctrl.law(0.0).outputs(qs, dqs)[0]).max()
@@ -190,10 +191,9 @@ def test_a_slip_is_the_same_slip(walker, orbit):
     # The orbit's post-impact configuration with the torso at rest: the walker is too slow, the stance foot
     # slips; both paths must stop at the same sample with the same message.
     q, dq = from_section(orbit.z)
-    ctrl = HZDController(walker)
     dq = dq.copy()
     dq[2] = 0.0
-    dq[1] = -(1.0 - ctrl.law(0.0).offset(q[0])[1]) * dq[0]
+    dq[1] = -dq[0]
     q = q.copy()
     q[2] += 1e-3
     a, b = _both(walker, q, dq, 1)
@@ -233,14 +233,15 @@ def test_no_compiled_law_means_scipy(walker, orbit):
 
 
 def test_the_law_carries_the_gains(walker):
-    gains = HZDGains(torso_angle=0.5, step_angle=0.4, approach=0.1, alpha=0.9, epsilon=0.1, torque_limit=80.0)
+    gains = HZDGains(torso_angle=0.5, step_angle=0.4, alpha=0.9, epsilon=0.1, torque_limit=80.0)
     C, L = HZDLaw(walker, gains).kernel_args()
     assert C == point_mass_model(walker)[0].args
-    assert L == (0.5, 0.4, 0.1, 0.9, 0.1, True, 80.0, 4.0)
-    assert HZDLaw(walker, HZDGains()).kernel_args()[1][5:7] == (False, 0.0)
+    assert L == (0.5, 0.9, 0.1, True, 80.0)
+    assert HZDLaw(walker, HZDGains()).kernel_args()[1][3:5] == (False, 0.0)
+    # the step angle is the controller's switching surface
+    assert HZDController(walker, gains).guard.angle == 0.4
     for name, bad in (
-        ("alpha", 1.0), ("epsilon", 0.0), ("step_angle", 2.0), ("approach", -0.1), ("torso_angle", math.nan),
-        ("torque_limit", -1.0),
+        ("alpha", 1.0), ("epsilon", 0.0), ("step_angle", 2.0), ("torso_angle", math.nan), ("torque_limit", -1.0),
     ):  # fmt: skip
         with pytest.raises(ControllerError, match=name):
             HZDGains(**{name: bad})

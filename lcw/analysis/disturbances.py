@@ -166,6 +166,12 @@ class NoisyController:
     def _noisy(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(q) + self.noise[:3], np.asarray(dq) + self.noise[3:]
 
+    @property
+    def guard(self) -> object:
+        """The inner controller's switching surface (:class:`lcw.sim.hybrid.Guard`), if it has one: the step
+        ends on the true state, the noise is in the measurement only."""
+        return getattr(self.inner, "guard", None)
+
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
         self.inner.start_step(t, *self._noisy(q, dq))
 

@@ -4,30 +4,29 @@ The peer a user would pick instead of the RHC, on the same Pinocchio model (coor
 :mod:`lcw.model`). Two outputs, as many as inputs (Grizzle et al. 2001, section V)::
 
     y1 = q3 - q3_d                      (torso held at q3_d = pi/6, leaning forward)
-    y2 = q1 + q2 - o(q1)                (swing leg the mirror image of the stance leg)
+    y2 = q1 + q2                        (swing leg the mirror image of the stance leg)
 
 are driven to zero by input-output linearization, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with
-``L_g L_f h = H M^-1 S`` and ``L_f^2 h = dH/dt dq - H M^-1 (N + G)`` from eq. (1) (H = dh/dq), and the
+``L_g L_f h = H M^-1 S`` and ``L_f^2 h = -H M^-1 (N + G)`` from eq. (1) (H = dh/dq, constant), and the
 Bhat-Bernstein finite-time stabilizer per output, with ``alpha = 0.9`` and ``epsilon = 0.1`` s::
 
     phi = y + sgn(eps dy) |eps dy|^(2 - alpha) / (2 - alpha)
     v   = (-sgn(eps dy) |eps dy|^alpha - sgn(phi) |phi|^(alpha / (2 - alpha))) / eps^2
 
-**The guard and the offset o(q1).** In 2001 the impact is declared when q1 reaches the step angle
-theta = pi/8 (the telescopic swing leg touches down there), where y2 = q1 + q2 = 0 holds anyway once
-the output has converged. Our simulator (:mod:`lcw.sim`) detects the impact physically, as the
-upward zero crossing of the swing-foot height, i.e. of ``q1 + q2`` with ``q1 > q2``. With the 2001
-output y2 = q1 + q2 held at zero in finite time, ``q1 + q2`` stays at zero and never crosses it: the
-swing foot grazes the ground with zero vertical speed (``dq1 + dq2 = 0``) and the impact is never
-detected. We keep the simulator unchanged and add a small offset that vanishes at both ends of the step::
-
-    o(q1) = -2 theta k s^4 (1 - s),     s = (q1 + theta) / (2 theta)
-
-so that on y2 = 0 the swing foot is lifted slightly (``q1 + q2 = o <= 0``) late in the step and the
-impact happens exactly at q1 = theta with ``d(q1 + q2)/dq1 = k`` (the foot moves down at
-``r sin(theta) k dq1`` m/s). o and o' vanish at s = 0 (the post-impact configuration q1 = -theta is
-on y2 = 0) and ``|o| <= 0.082 * 2 theta k`` (0.0064 rad for k = 0.1). k -> 0 is the 2001 controller;
-The orbit at several k shows how it converges to that limit (docs/proof_and_speed.md).
+**The switching surface.** The 2001 controller ends a step when the stance leg reaches the step angle,
+q1 = theta = pi/8: the telescopic swing leg, retracted through the swing, extends there and touches down. On
+the zero dynamics (y = 0) that is exactly where the swing foot reaches the ground ahead of the stance foot:
+y2 = 0 keeps the swing leg's full-length end at ground level all through the step, which also means that the
+simulator's default guard, the swing foot crossing the ground level downward, would only ever see a graze.
+The controller therefore declares its switching surface (:attr:`HZDController.guard`, a
+:class:`lcw.sim.StanceAngle` at theta), which both integrators of :mod:`lcw.sim` use. Off the zero dynamics
+(after a push, a slope, a wrong model) the foot may be above the ground when q1 reaches theta (the step
+then ends when it comes down to ``touchdown_tolerance`` = 1 mm above the ground), or reach the ground ahead of the stance foot
+before q1 = theta (the step ends there, an early touchdown); the simulator's checks of the impact (impulse
+up, within the friction cone, trailing foot lifting off) are the same as for every controller.
+On its periodic orbit the walker steps every 0.828 s at 0.9245 m/s (step length 2 r sin(pi/8)), with a
+dominant Poincare multiplier of 0.555 and a peak torque of 149 N m, the numbers of 2001
+(docs/proof_and_speed.md).
 
 **Simulation.** The controller hands its law to the simulator (:meth:`HZDController.law`, an
 :class:`HZDLaw` that owns both the Python torque on the Pinocchio model and the same law in scalars on the
@@ -46,9 +45,7 @@ import numpy as np
 from lcw.errors import ControllerError
 from lcw.model.point_mass import point_mass_model
 from lcw.model.walker import Walker, load_walker
-
-OFFSET_POWER = 4
-"""n in o(q1) = -2 theta k s^n (1 - s): o, o' vanish at s = 0 and o is small until late in the step."""
+from lcw.sim.hybrid import StanceAngle
 
 
 @dataclass(frozen=True)
@@ -57,20 +54,24 @@ class HZDGains:
 
     Attributes:
         torso_angle: q3_d, the torso angle held by y1 = 0 (rad from the upward vertical); 2001: pi/6.
-        step_angle: theta, the stance-leg angle q1 at impact (rad); 2001: pi/8. The step starts at -theta.
+        step_angle: theta, the stance-leg angle q1 of the switching surface (rad); 2001: pi/8. On the orbit
+            the step starts at -theta.
         alpha: exponent of the Bhat-Bernstein stabilizer, in (0, 1); 2001: 0.9.
         epsilon: time scale of the stabilizer (s), > 0; 2001: 0.1.
-        approach: k = d(q1 + q2)/dq1 at impact on y2 = 0 (dimensionless, >= 0): how fast the swing
-            foot comes down; k -> 0 is the 2001 output (see the module doc).
         torque_limit: optional saturation of |u_i| (N m); None (default, as in 2001) for none.
+        touchdown_tolerance: the swing foot's distance from the ground accepted at the switch (m), > 0: the
+            telescopic swing leg takes up this much when it extends at q1 = theta, and its retraction clears the
+            ground by this much before (:class:`lcw.sim.StanceAngle`). On the zero dynamics the foot is on the
+            ground at the switch; off them, the 2001 output y2 = q1 + q2 leaves no clearance, so with 0.1 mm a
+            wrong torso mass (+-10 %), a 2 deg slope or 1e-3 rad of noise already end in an early touchdown.
     """
 
     torso_angle: float = math.pi / 6
     step_angle: float = math.pi / 8
     alpha: float = 0.9
     epsilon: float = 0.1
-    approach: float = 0.1
     torque_limit: float | None = None
+    touchdown_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.torso_angle) and abs(self.torso_angle) < math.pi / 2):
@@ -81,10 +82,10 @@ class HZDGains:
             raise ControllerError(f"alpha must be in (0, 1), got {self.alpha}")
         if not (math.isfinite(self.epsilon) and self.epsilon > 0.0):
             raise ControllerError(f"epsilon must be > 0 s, got {self.epsilon} s")
-        if not (math.isfinite(self.approach) and 0.0 <= self.approach < 1.0):
-            raise ControllerError(f"approach k must be in [0, 1), got {self.approach}")
         if self.torque_limit is not None and not self.torque_limit > 0.0:
             raise ControllerError(f"torque_limit must be > 0 N m or None, got {self.torque_limit} N m")
+        if not (math.isfinite(self.touchdown_tolerance) and 0.0 < self.touchdown_tolerance <= 0.05):
+            raise ControllerError(f"touchdown_tolerance must be in (0, 0.05] m, got {self.touchdown_tolerance} m")
 
 
 def bhat_bernstein(y: float, dy: float, alpha: float, epsilon: float) -> float:
@@ -101,7 +102,7 @@ def bhat_bernstein(y: float, dy: float, alpha: float, epsilon: float) -> float:
 
 class HZDLaw:
     """The 2001 output-zeroing law on the controller's walker (a static state feedback): outputs
-    ``y = (q3 - q3_d, q1 + q2 - o(q1))``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from
+    ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from
     :func:`bhat_bernstein` per output.
 
     It owns both forms of the law: :meth:`torque` on the walker's Pinocchio model, and :meth:`kernel_args`,
@@ -128,40 +129,24 @@ class HZDLaw:
         self._model = point_mass_model(walker)[0] if standard else None
 
     # ------------------------------------------------------------------ outputs
-    def offset(self, q1: float) -> tuple[float, float, float]:
-        """o(q1), o'(q1), o''(q1) of the swing-leg output (rad, 1, 1/rad)."""
-        th, k, n = self.gains.step_angle, self.gains.approach, OFFSET_POWER
-        w = 2.0 * th
-        s = (q1 + th) / w
-        o = -w * k * s**n * (1.0 - s)
-        do = -k * (n * s ** (n - 1) * (1.0 - s) - s**n)
-        ddo = -(k / w) * (n * (n - 1) * s ** (n - 2) * (1.0 - s) - 2.0 * n * s ** (n - 1))
-        return o, do, ddo
+    OUTPUT_JACOBIAN = np.array([[0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
+    """H = dh/dq of the outputs (constant: they are linear in q)."""
 
     def outputs(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """y = h(q) and dy = H dq (rad, rad/s)."""
-        o, do, _ = self.offset(float(q[0]))
-        y = np.array([q[2] - self.gains.torso_angle, q[0] + q[1] - o])
-        dy = np.array([dq[2], (1.0 - do) * dq[0] + dq[1]])
+        y = np.array([q[2] - self.gains.torso_angle, q[0] + q[1]])
+        dy = np.array([dq[2], dq[0] + dq[1]])
         return y, dy
 
-    def output_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """H = dh/dq, 2x3."""
-        _, do, _ = self.offset(float(q[0]))
-        return np.array([[0.0, 0.0, 1.0], [1.0 - do, 1.0, 0.0]])
-
     def decoupling(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(L_g L_f h, L_f^2 h) = (H M^-1 S, dH/dt dq - H M^-1 (N + G)) on the controller's model."""
+        """(L_g L_f h, L_f^2 h) = (H M^-1 S, -H M^-1 (N + G)) on the controller's model (dH/dt = 0)."""
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
         M = self.walker.mass_matrix(q)
         b = self.walker.bias(q, dq)
-        H = self.output_jacobian(q)
-        _, _, ddo = self.offset(float(q[0]))
+        H = self.OUTPUT_JACOBIAN
         Minv_S_b = np.linalg.solve(M, np.column_stack([self._S, b]))
-        LgLf = H @ Minv_S_b[:, :2]
-        Lf2 = np.array([0.0, -ddo * dq[0] ** 2]) - H @ Minv_S_b[:, 2]
-        return LgLf, Lf2
+        return H @ Minv_S_b[:, :2], -H @ Minv_S_b[:, 2]
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = (L_g L_f h)^-1 (v - L_f^2 h) with v from :func:`bhat_bernstein` per output (N m)."""
@@ -175,9 +160,8 @@ class HZDLaw:
         return u
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, (torso_angle, step_angle, approach, alpha, epsilon, limited, torque_limit
-        (0 if none), offset_power as a float))`` for :func:`lcw.kernels.laws.closed_loop_rhs`, or None if the
-        walker is not a point-mass walker."""
+        """``(controller model args, (torso_angle, alpha, epsilon, limited, torque_limit (0 if none)))`` for
+        :func:`lcw.kernels.laws.closed_loop_rhs`, or None if the walker is not a point-mass walker."""
         if self._model is None:
             return None
         if self._args is None:
@@ -185,14 +169,15 @@ class HZDLaw:
             limited = g.torque_limit is not None
             self._args = (
                 self._model.args,
-                (float(g.torso_angle), float(g.step_angle), float(g.approach), float(g.alpha), float(g.epsilon),
-                 limited, float(g.torque_limit) if limited else 0.0, float(OFFSET_POWER)),
+                (float(g.torso_angle), float(g.alpha), float(g.epsilon), limited,
+                 float(g.torque_limit) if limited else 0.0),
             )  # fmt: skip
         return self._args
 
 
 class HZDController:
-    """The 2001 controller as an :class:`lcw.sim.LawController` (a static state feedback, :class:`HZDLaw`).
+    """The 2001 controller as an :class:`lcw.sim.LawController` (a static state feedback, :class:`HZDLaw`) with
+    its switching surface q1 = theta (:attr:`guard`, module doc).
 
     ``walker`` is the controller's model (it may differ from the simulated plant, e.g. a wrong torso
     mass); it supplies M, N + G and S of eq. (1).
@@ -200,6 +185,8 @@ class HZDController:
 
     def __init__(self, walker: Walker, gains: HZDGains | None = None) -> None:
         self._law = HZDLaw(walker, gains or HZDGains())
+        g = self._law.gains
+        self._guard = StanceAngle(g.step_angle, g.touchdown_tolerance)
 
     @property
     def walker(self) -> Walker:
@@ -210,6 +197,11 @@ class HZDController:
     def gains(self) -> HZDGains:
         """The gains (fixed: new gains are a new controller)."""
         return self._law.gains
+
+    @property
+    def guard(self) -> StanceAngle:
+        """The switching surface q1 = theta (:class:`lcw.sim.StanceAngle`), read by the simulator."""
+        return self._guard
 
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
         pass
@@ -232,7 +224,7 @@ class HZDController:
 def build_hzd(walker: Walker | None = None, gains: HZDGains | None = None, **changes: float) -> HZDController:
     """The HZD controller on ``walker`` (default: the packaged walker) with ``gains`` (default: 2001's).
 
-    Keyword ``changes`` override fields of the gains, e.g. ``build_hzd(approach=0.05)``.
+    Keyword ``changes`` override fields of the gains, e.g. ``build_hzd(torque_limit=150.0)``.
     """
     base = gains or HZDGains()
     if changes:
@@ -252,6 +244,6 @@ def initial_guess(
     state on the zero dynamics y = dy = 0 at q1 = theta with stance rate ``pre_impact_rate`` (rad/s)."""
     g = gains or HZDGains()
     q = np.array([g.step_angle, -g.step_angle, g.torso_angle])
-    dq = np.array([pre_impact_rate, -(1.0 - g.approach) * pre_impact_rate, 0.0])
+    dq = np.array([pre_impact_rate, -pre_impact_rate, 0.0])
     imp = walker.impact(q, dq)
     return imp.q_plus, imp.dq_plus

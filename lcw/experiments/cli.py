@@ -69,7 +69,7 @@ def add_controller_arguments(
         default=[],
         metavar="PATH=VALUE",
         help="change a setting of the controller, e.g. --set disturbance.rate=inf, --set tracking.frequency=20, "
-        "--set approach=0.05 (HZD); repeatable",
+        "--set alpha=0.8 (HZD); repeatable",
     )
 
 

@@ -88,7 +88,7 @@ def controller(
     Args:
         decisions: N_c of an RHC (None: the profile's; the HZD has none and rejects it).
         overrides: ``"path=value"`` changes of its settings (:func:`lcw.experiments.profiles.with_overrides`),
-            e.g. ``"disturbance.rate=inf"`` for an RHC, ``"approach=0.05"`` for the HZD.
+            e.g. ``"disturbance.rate=inf"`` for an RHC, ``"torque_limit=150"`` for the HZD.
         gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the profile's limits).
         gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).
 

@@ -11,7 +11,7 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
   (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the lambda of
   :meth:`lcw.planning.Tracker.feedback_scale`;
 - the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
-  outputs ``y = (q3 - q3_d, q1 + q2 - o(q1))``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
+  outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
   model with v from the Bhat-Bernstein finite-time stabilizer.
 
 Either law then drives the plant of eq. (1), ``M_p ddq = S u - h_p`` (:func:`lcw.kernels.point_mass.plant_rhs`).
@@ -140,23 +140,17 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
     of :class:`lcw.baselines.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
     reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``):
-    ``L_g L_f h = H M^-1 S``, ``L_f^2 h = dH/dt dq - H M^-1 h`` with ``H = [[0, 0, 1], [1 - o', 1, 0]]``,
+    ``L_g L_f h = H M^-1 S``, ``L_f^2 h = -H M^-1 h`` with ``H = [[0, 0, 1], [1, 1, 0]]``,
     ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
     the torque limit if there is one; then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
-    q3d, th, k, alpha, eps, limited, u_lim, n = L
+    q3d, alpha, eps, limited, u_lim = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
-    # the outputs y = (q3 - q3d, q1 + q2 - o(q1)), dy = H dq, with o, o', o'' as lcw.baselines.hzd.HZDController.offset
-    w = 2.0 * th
-    s = (x[0] + th) / w
-    o = -w * k * s**n * (1.0 - s)
-    do = -k * (n * s ** (n - 1.0) * (1.0 - s) - s**n)
-    ddo = -(k / w) * (n * (n - 1.0) * s ** (n - 2.0) * (1.0 - s) - 2.0 * n * s ** (n - 1.0))
-    e1 = 1.0 - do
+    # the outputs y = (q3 - q3d, q1 + q2), dy = H dq
     w0 = _bhat_bernstein(x[2] - q3d, v2, alpha, eps)
-    w1 = _bhat_bernstein(x[0] + x[1] - o, e1 * v0 + v1, alpha, eps)
+    w1 = _bhat_bernstein(x[0] + x[1], v0 + v1, alpha, eps)
     # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
     a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
@@ -174,10 +168,10 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     # u = (L_g L_f h)^-1 (v - L_f^2 h), by Cramer's rule on the 2x2 decoupling matrix
     D00 = X20
     D01 = X21
-    D10 = e1 * X00 + X10
-    D11 = e1 * X01 + X11
+    D10 = X00 + X10
+    D11 = X01 + X11
     r0 = w0 + m2
-    r1 = w1 - (-ddo * v0 * v0 - (e1 * m0 + m1))
+    r1 = w1 + (m0 + m1)
     dg = D00 * D11 - D01 * D10
     u0 = (D11 * r0 - D01 * r1) / dg
     u1 = (D00 * r1 - D10 * r0) / dg

@@ -2,19 +2,24 @@
 reset map), the two integrators and the simulator with its physical checks and records."""
 
 from lcw.sim.controller import CompiledLaw, Controller, FunctionController, LawController, passive
-from lcw.sim.hybrid import guard, is_impact
+from lcw.sim.hybrid import DEFAULT_GUARD, FootContact, Guard, StanceAngle, guard, is_impact, swing_foot_height
 from lcw.sim.options import INTEGRATORS, SimulationOptions, VelocityJump
-from lcw.sim.records import SimulationResult, StepRecord, Trajectory
+from lcw.sim.records import JumpRecord, SimulationResult, StepRecord, Trajectory
 from lcw.sim.simulator import simulate
 
 __all__ = [
+    "DEFAULT_GUARD",
     "INTEGRATORS",
     "CompiledLaw",
     "Controller",
+    "FootContact",
     "FunctionController",
+    "Guard",
+    "JumpRecord",
     "LawController",
     "SimulationOptions",
     "SimulationResult",
+    "StanceAngle",
     "StepRecord",
     "Trajectory",
     "VelocityJump",
@@ -22,4 +27,5 @@ __all__ = [
     "is_impact",
     "passive",
     "simulate",
+    "swing_foot_height",
 ]

@@ -12,7 +12,9 @@ class Controller(Protocol):
     """What the simulator asks of a controller.
 
     ``torque`` must be a function of (t, q, dq) alone between two calls of ``update``/``start_step``.
-    A controller may also hand over that function as a law (:class:`LawController`).
+    A controller may also hand over that function as a law (:class:`LawController`), and it may declare its
+    switching surface as an attribute ``guard`` (a :class:`lcw.sim.hybrid.Guard`, read at the start of every
+    step; without one the step ends when the swing foot reaches the ground, :class:`lcw.sim.FootContact`).
     """
 
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:

@@ -30,7 +30,7 @@ import numpy as np
 from lcw.kernels import njit
 from lcw.kernels.laws import closed_loop_rhs
 from lcw.model.point_mass import PointMassModel
-from lcw.sim.hybrid import Segment, failed_segment
+from lcw.sim.hybrid import DEFAULT_GUARD, Segment, failed_segment
 
 # ------------------------------------------------------------------------------------------ the tableau
 TABLEAU_C = (Fr(0), Fr(1, 5), Fr(3, 10), Fr(4, 5), Fr(8, 9), Fr(1), Fr(1))
@@ -100,16 +100,21 @@ def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _event_values(y, r, min_hip, out):  # noqa: ANN001, ANN201
-    """Guard q1 + q2 (impact: upward), hip height r cos q1 - min_hip (fall: downward), cos q3 (torso below the
-    hip: downward)."""
-    out[0] = y[0] + y[1]
+def _event_values(y, r, min_hip, G, out):  # noqa: ANN001, ANN201
+    """The guard (impact: upward; G = (kind, angle, tolerance) of :meth:`lcw.sim.hybrid.Guard.kernel_args`:
+    kind 0 q1 + q2, kind 1 the stance-angle surface of :class:`lcw.sim.hybrid.StanceAngle`), hip height
+    r cos q1 - min_hip (fall: downward), cos q3 (torso below the hip: downward)."""
+    if G[0] == 0.0:
+        out[0] = y[0] + y[1]
+    else:
+        h = r * (math.cos(y[0]) - math.cos(y[1]))
+        out[0] = max(min(y[0] - G[1], (G[2] - h) / r), (-G[2] - h) / r)
     out[1] = r * math.cos(y[0]) - min_hip
     out[2] = math.cos(y[2])
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, Kp, ytmp, ye, ws, gv):  # noqa: ANN001, ANN201
+def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, G, Kp, ytmp, ye, ws, gv):  # noqa: ANN001, ANN201
     """Length tau in [0, h] of the partial step from (t, y) (K[0] = f(t, y)) whose end state ye is on the
     zero of event ``which`` (fa, fb: its values at tau = 0 and at tau = h, where the state is y5; of opposite
     signs or zero), by the Illinois method. Returns (tau, right-hand side evaluations)."""
@@ -131,7 +136,7 @@ def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, Kp, ytmp, ye, w
         if not (a < tau < b):
             tau = 0.5 * (a + b)
         n_eval += _stages(P, Cm, L, t, y, tau, Kp, ytmp, ye, ws)
-        _event_values(ye, r, min_hip, gv)
+        _event_values(ye, r, min_hip, G, gv)
         fc = gv[which]
         if fc == 0.0:
             break
@@ -211,6 +216,7 @@ def integrate_segment_kernel(  # noqa: ANN201
     t_step,  # noqa: ANN001
     r,  # noqa: ANN001
     min_hip,  # noqa: ANN001
+    G,  # noqa: ANN001
     grid_start,  # noqa: ANN001
     dt,  # noqa: ANN001
     last,  # noqa: ANN001
@@ -220,8 +226,8 @@ def integrate_segment_kernel(  # noqa: ANN201
 
     P, Cm: plant and controller models (:attr:`lcw.model.point_mass.PointMassModel.args`); L: the law
     (its ``kernel_args``, :mod:`lcw.kernels.laws`).
-    h: first step to try (<= 0: choose). Events: the guard counts only after ``t_step + 1e-6`` (the
-    step's start) and with q1 > q2; r (m), min_hip (m) of the hip event. Samples: the times
+    h: first step to try (<= 0: choose). Events: the guard G (:func:`_event_values`) counts only after
+    ``t_step + 1e-6`` (the step's start) and with q1 > q2; r (m), min_hip (m) of the hip event. Samples: the times
     ``grid_start + j dt`` (as numpy.arange spaces them) after ``last + 1e-12`` and before the segment's end
     ``- 1e-12``, then the end itself; at most ``cap``.
 
@@ -256,7 +262,7 @@ def integrate_segment_kernel(  # noqa: ANN201
         h = _initial_step(P, Cm, L, t, y, K[0], t_end, rtol, atol, ws)
         n_eval += 1
     h_next = h
-    _event_values(y, r, min_hip, g_old)
+    _event_values(y, r, min_hip, G, g_old)
     # the sample grid, spaced as numpy.arange(grid_start, ., dt) spaces it; tg: the next sample time
     delta = (grid_start + dt) - grid_start
     jg = 0
@@ -301,7 +307,7 @@ def integrate_segment_kernel(  # noqa: ANN201
         rejected = False
         h_next = h if end != 0 and hs < h else hs * fac  # a shortened step says nothing about h
         # events in this step
-        _event_values(y5, r, min_hip, g_new)
+        _event_values(y5, r, min_hip, G, g_new)
         t_stop = t_new
         for which in range(3):
             up = g_old[which] <= 0.0 and g_new[which] >= 0.0
@@ -309,7 +315,7 @@ def integrate_segment_kernel(  # noqa: ANN201
             if not (up if which == 0 else down):
                 continue
             tau, ne = _locate(
-                P, Cm, L, t, y, y5, K, hs, which, g_old[which], g_new[which], r, min_hip, Kp, ytmp, ye, ws, gv
+                P, Cm, L, t, y, y5, K, hs, which, g_old[which], g_new[which], r, min_hip, G, Kp, ytmp, ye, ws, gv
             )
             n_eval += ne
             te = t + tau if tau < hs else t_new
@@ -402,6 +408,7 @@ def integrate_segment(
     sample_dt: float,
     last_sample: float,
     first_step: float = 0.0,
+    guard: np.ndarray | None = None,
 ) -> tuple[Segment, float]:
     """Integrate the closed loop ``plant`` + ``law`` from (t, x) to t_end or the first event (module doc).
     Returns the :class:`lcw.sim.hybrid.Segment` (failed if the step size underflowed: the state stopped
@@ -418,14 +425,17 @@ def integrate_segment(
         sample_start, sample_dt, last_sample: the sample grid ``sample_start + j sample_dt`` (s), kept after
             ``last_sample + 1e-12`` and before the segment's end ``- 1e-12``; the end is always sampled.
         first_step: the step size (s) to try first (<= 0: chosen by the starting-step heuristic).
+        guard: the guard's kernel arguments (:meth:`lcw.sim.hybrid.Guard.kernel_args`; default
+            :class:`lcw.sim.hybrid.FootContact`).
     """
     cap = max(int(math.ceil((t_end - sample_start) / sample_dt)), 0) + 3
     x = np.ascontiguousarray(x, dtype=float)
     C, L = law_args
     factor = float(accuracy_factor)
+    G = np.ascontiguousarray(DEFAULT_GUARD.kernel_args() if guard is None else guard, dtype=float)
     out = integrate_segment_kernel(
         plant.args, C, L, float(t), float(t_end), x, float(first_step), factor * float(rtol), factor * float(atol),
-        float(step_start), float(hip_radius), float(min_hip_height), float(sample_start), float(sample_dt),
+        float(step_start), float(hip_radius), float(min_hip_height), G, float(sample_start), float(sample_dt),
         float(last_sample), cap,
     )  # fmt: skip
     status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, _n_rej = out

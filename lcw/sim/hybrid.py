@@ -11,6 +11,16 @@ Hybrid parts (state layout in :mod:`lcw.model`):
   is the paper's telescopic-leg assumption, so that crossing is not an impact;
 - reset map: the impact of eq. (7) and the relabeling of eq. (8) (:meth:`lcw.model.Walker.impact`).
 
+**A controller's switching surface.** The guard above is :class:`FootContact`, the default. A controller
+may declare its own (``controller.guard``, a :class:`Guard`): the HZD controller of Grizzle et al. (2001)
+switches when the stance leg reaches the step angle, :class:`StanceAngle`. Its outputs hold the swing
+leg at the mirror image of the stance leg, q1 + q2 = 0, so the (retracted, telescopic) swing leg's full
+length ends at ground level all through the step: the physical crossing is a graze, without a sign change
+to detect. Either guard is one function ``value(q, r)`` whose upward zero crossing with q1 > q2 (after the
+step's first microsecond) is the impact, on both integrators; at the impact the simulator checks that the
+swing foot is within the guard's ``tolerance`` of the ground, and the impact's physical checks (impulse up,
+within the friction cone, trailing foot lifting off) are the same for every guard.
+
 The simulator (:func:`lcw.sim.simulate`) integrates the continuous dynamics one segment at a time, between
 two decision instants of the controller, by one of two integrators with the same events and samples:
 SciPy's DOP853 on the controller's torque and the Pinocchio model (:mod:`lcw.sim.scipy_path`), or, for
@@ -20,14 +30,100 @@ the segments whose law the controller hands over, a compiled Dormand-Prince 5(4)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+
+from lcw.errors import ControllerError
 
 
 def guard(q: np.ndarray) -> float:
     """Guard function q1 + q2: the impact is its upward zero crossing with q1 > q2 (see module doc)."""
     return float(q[0] + q[1])
+
+
+def swing_foot_height(q: np.ndarray, r: float) -> float:
+    """Height of the swing leg's end above the ground at full length r (m): ``r (cos q1 - cos q2)``."""
+    return r * (math.cos(q[0]) - math.cos(q[1]))
+
+
+class Guard(Protocol):
+    """The switching surface of a step: the impact is the first upward zero crossing of :meth:`value` with the
+    swing foot ahead of the stance foot (q1 > q2), after the step's first microsecond."""
+
+    tolerance: float
+    """At the impact the swing foot is within this distance of the ground (m); the simulator checks it."""
+
+    def value(self, q: np.ndarray, r: float) -> float:
+        """The guard function at the configuration q (rad) of a walker with legs of length r (m)."""
+
+    def kernel_args(self) -> np.ndarray | None:
+        """(kind, angle rad, tolerance m) for the compiled integrator (:func:`lcw.sim.dopri.integrate_segment`):
+        kind 0 is :class:`FootContact`, 1 :class:`StanceAngle`; None if the guard has no compiled form (its
+        steps are then integrated by SciPy)."""
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """The default guard: the swing foot reaches the ground moving down, ahead of the stance foot (module doc):
+    ``value = q1 + q2`` (rad)."""
+
+    tolerance: float = 1e-9
+
+    def value(self, q: np.ndarray, r: float) -> float:  # noqa: D102
+        return float(q[0] + q[1])
+
+    def kernel_args(self) -> np.ndarray:  # noqa: D102
+        return np.array([0.0, 0.0, self.tolerance])
+
+
+@dataclass(frozen=True)
+class StanceAngle:
+    """The switching surface q1 = ``angle`` of a controller that keeps the swing foot at the ground's level
+    (Grizzle, Abba & Plestan 2001: the swing leg extends and touches down when the stance leg reaches the step
+    angle). With h the swing foot's height (:func:`swing_foot_height`) and ``tol`` = ``tolerance``, the step
+    ends at the first of
+
+    - q1 reaching ``angle`` (upward) with |h| <= tol: the switch (on the zero dynamics, h = 0 there);
+    - after q1 has passed ``angle`` with the foot higher than tol (e.g. a push lifted it): h coming down to
+      tol, the late touchdown;
+    - before q1 reaches ``angle``: h going below -tol ahead of the stance foot, the early touchdown (the foot
+      hits the ground; it never goes through it).
+
+    as the upward zero crossing of ``value = max(min(q1 - angle, (tol - h) / r), (-tol - h) / r)`` (rad).
+
+    Attributes:
+        angle: the stance-leg angle q1 of the switch (rad), in (0, pi/2).
+        tolerance: how far from the ground the foot may be at the impact (m), > 0: the telescopic swing leg
+            takes up this much at touchdown (and its retraction this much before the switch).
+    """
+
+    angle: float
+    tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.angle) and 0.0 < self.angle < math.pi / 2):
+            raise ControllerError(f"StanceAngle.angle must be in (0, pi/2) rad, got {self.angle} rad")
+        if not (math.isfinite(self.tolerance) and self.tolerance > 0.0):
+            raise ControllerError(f"StanceAngle.tolerance must be > 0 m, got {self.tolerance} m")
+
+    def value(self, q: np.ndarray, r: float) -> float:  # noqa: D102
+        h = swing_foot_height(q, r)
+        return max(min(q[0] - self.angle, (self.tolerance - h) / r), (-self.tolerance - h) / r)
+
+    def kernel_args(self) -> np.ndarray:  # noqa: D102
+        return np.array([1.0, self.angle, self.tolerance])
+
+
+DEFAULT_GUARD = FootContact()
+"""The guard of a controller that declares none."""
+
+
+def guard_of(controller: object) -> Guard:
+    """The controller's ``guard`` attribute, or :data:`DEFAULT_GUARD`."""
+    return getattr(controller, "guard", None) or DEFAULT_GUARD
 
 
 def is_impact(q: np.ndarray, dq: np.ndarray) -> bool:

@@ -50,6 +50,24 @@ class StepRecord:
     step_length: float
 
 
+@dataclass(frozen=True)
+class JumpRecord:
+    """A velocity jump (:class:`lcw.sim.VelocityJump`) the simulator applied.
+
+    Attributes:
+        index: its index in :attr:`lcw.sim.SimulationOptions.jumps`; step: the step it acted in.
+        t: when (s, from the start of the run); q: the configuration then (rad);
+        dq_before, dq_after: the velocity just before and just after it (rad/s).
+    """
+
+    index: int
+    step: int
+    t: float
+    q: np.ndarray
+    dq_before: np.ndarray
+    dq_after: np.ndarray
+
+
 @dataclass
 class Trajectory:
     """The sampled run; row i is at time t[i]. Physical leg A is the stance leg on even steps.
@@ -72,9 +90,10 @@ class SimulationResult:
     """Outcome of :func:`simulate`.
 
     ``status`` is "walking" when all requested steps were taken, else one of "fell", "no_impact",
-    "lifted_off", "slipped", "no_liftoff", "diverged"; ``message`` says what happened, with numbers.
-    ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
+    "lifted_off", "slipped", "no_liftoff", "off_ground", "diverged"; ``message`` says what happened, with
+    numbers. ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
     "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
+    ``jumps``: the velocity jumps applied, in order (a jump whose step ended before its time is not there).
     """
 
     status: str
@@ -83,6 +102,7 @@ class SimulationResult:
     trajectory: Trajectory
     impacts: list[ImpactResult] = field(default_factory=list)
     stats: dict[str, int] = field(default_factory=dict)
+    jumps: list[JumpRecord] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from lcw.model.walker import Walker
 from lcw.sim.controller import Controller
-from lcw.sim.hybrid import Segment, failed_segment, sample_times
+from lcw.sim.hybrid import DEFAULT_GUARD, Guard, Segment, failed_segment, sample_times
 from lcw.sim.options import SimulationOptions
 
 
@@ -29,10 +29,11 @@ def integrate_segment_scipy(
     t_start: float,
     next_sample: float,
     last: float,
+    guard: Guard = DEFAULT_GUARD,
 ) -> Segment:
     """Integrate [t, t_end] by SciPy's DOP853 on ``controller.torque`` and the Pinocchio model, up to the
-    first event: the guard (after ``t_start + 1e-6`` with q1 > q2), the hip below ``opts.min_hip_height``,
-    the torso below the hip."""
+    first event: the ``guard`` (:class:`lcw.sim.hybrid.Guard`, after ``t_start + 1e-6`` with q1 > q2), the hip
+    below ``opts.min_hip_height``, the torso below the hip."""
     r = walker.params.r
 
     def rhs(t_: float, x_: np.ndarray) -> np.ndarray:
@@ -40,7 +41,7 @@ def integrate_segment_scipy(
         return np.concatenate([x_[3:], walker.forward_dynamics(x_[:3], x_[3:], u)])
 
     def ev_guard(t_: float, x_: np.ndarray) -> float:
-        return x_[0] + x_[1]
+        return guard.value(x_[:3], r)
 
     ev_guard.direction = 1.0  # type: ignore[attr-defined]
 
@@ -88,7 +89,7 @@ def integrate_segment_scipy(
     xs = sol.sol(times).T
     # A touchdown that dips below the ground and back within one DOP853 step (a grazing foot) shows no
     # sign change at the step ends; the samples (every sample_dt) see it: locate it on the dense output.
-    graze = _grazing_touchdown(sol.sol, t, x, times, xs, t_start)
+    graze = _grazing_touchdown(sol.sol, t, x, times, xs, t_start, lambda y: guard.value(y[:3], r))
     if graze is not None:
         seg_end, ended_by, impact_state = graze, "impact", sol.sol(graze)
         times = sample_times(next_sample, seg_end, opts.sample_dt, last)
@@ -111,11 +112,12 @@ def _grazing_touchdown(
     times: np.ndarray,
     xs: np.ndarray,
     t_start: float,
+    value: Callable[[np.ndarray], float],
 ) -> float | None:
-    """The first upward guard crossing (q1 + q2 through 0 with q1 > q2, after t_start + 1e-6 s) between
-    consecutive samples (the segment start (t, x), then ``times``/``xs``), located by Brent's method on the
-    dense output; None if the samples show none."""
-    g = np.concatenate([[x[0] + x[1]], xs[:, 0] + xs[:, 1]])
+    """The first upward guard crossing (``value`` of the state through 0 with q1 > q2, after t_start + 1e-6 s)
+    between consecutive samples (the segment start (t, x), then ``times``/``xs``), located by Brent's method on
+    the dense output; None if the samples show none."""
+    g = np.array([value(x), *(value(row) for row in xs)])
     tt = np.concatenate([[t], times])
     ahead = np.concatenate([[x[0] > x[1]], xs[:, 0] > xs[:, 1]])
     up = np.flatnonzero((g[:-1] < 0.0) & (g[1:] > 0.0) & ahead[1:] & (tt[1:] > t_start + 1e-6))
@@ -124,8 +126,7 @@ def _grazing_touchdown(
     i = int(up[0])
 
     def guard_at(s: float) -> float:
-        y = dense(s)
-        return float(y[0] + y[1])
+        return float(value(dense(s)))
 
     return float(brentq(guard_at, tt[i], tt[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps))
 

@@ -19,9 +19,9 @@ from lcw.model.point_mass import PointMassModel, point_mass_model
 from lcw.model.walker import Walker
 from lcw.sim.controller import CompiledLaw, Controller
 from lcw.sim.dopri import integrate_segment
-from lcw.sim.hybrid import Segment
+from lcw.sim.hybrid import Guard, Segment, guard_of, swing_foot_height
 from lcw.sim.options import SimulationOptions
-from lcw.sim.records import Recorder, SimulationResult, StepRecord
+from lcw.sim.records import JumpRecord, Recorder, SimulationResult, StepRecord
 from lcw.sim.scipy_path import integrate_segment_scipy
 
 
@@ -38,13 +38,14 @@ def _segment_compiled(
     next_sample: float,
     last: float,
     first_step: float,
+    guard: Guard,
 ) -> tuple[Segment, float]:
     """The same as :func:`lcw.sim.scipy_path.integrate_segment_scipy` for the closed loop ``plant`` + ``law``
     (kernel arguments ``args``), in one compiled call; also returns the step size to try next (s)."""
     return integrate_segment(
         plant, args, law.accuracy_factor, t, t_end, x, rtol=opts.rtol, atol=opts.atol, step_start=t_start,
         min_hip_height=opts.min_hip_height, hip_radius=r, sample_start=next_sample,
-        sample_dt=opts.sample_dt, last_sample=last, first_step=first_step,
+        sample_dt=opts.sample_dt, last_sample=last, first_step=first_step, guard=guard.kernel_args(),
     )  # fmt: skip
 
 
@@ -82,14 +83,18 @@ def simulate(
 ) -> SimulationResult:
     """Simulate ``steps`` steps of the hybrid walker from the single-support state (q0, dq0).
 
-    Each step: integrate eq. (1) under ``controller`` until the guard (:func:`lcw.sim.guard`), apply the
+    Each step: integrate eq. (1) under ``controller`` until the guard (the controller's ``guard`` if it has
+    one, else :class:`lcw.sim.FootContact`; :mod:`lcw.sim.hybrid`), apply the
     impact map of eqs. (7)-(10), record a :class:`StepRecord` and call ``on_step`` with it; if ``on_step``
     returns True the run ends there, physical so far, with status "walking" (e.g. back on an orbit). The run
     ends early with a status other than "walking" when the walker falls (hip below
     ``options.min_hip_height`` or torso below the hip), when no impact comes within
     ``options.max_step_time``, when the state stops being finite, or (``options.check_contact``) when the
     stance foot would need a pulling normal force or more friction than ``options.mu``, or the trailing
-    foot would not lift off at impact. The trajectory never contains non-finite values.
+    foot would not lift off at impact, and ("off_ground") when the guard ends a step with the swing foot
+    farther from the ground than the guard's tolerance. Velocity jumps (``options.jumps``) act at their time
+    after the actual start of their step; the applied ones are in ``result.jumps``. The trajectory never
+    contains non-finite values.
     """
     opts = options or SimulationOptions()
     if steps < 0:
@@ -106,9 +111,10 @@ def simulate(
     stats = {"scipy_segments": 0, "compiled_segments": 0, "rhs_evaluations": 0, "integration_steps": 0}
     t = 0.0
     foot_x = 0.0
+    applied: list[JumpRecord] = []
 
     def finish(status: str, message: str) -> SimulationResult:
-        return SimulationResult(status, message, records, rec.trajectory(), impacts, stats)
+        return SimulationResult(status, message, records, rec.trajectory(), impacts, stats, applied)
 
     controller.start_step(t, q, dq)
     for k in range(steps):
@@ -120,28 +126,32 @@ def simulate(
         next_sample = t
         impact_state: np.ndarray | None = None
         h_next = 0.0  # compiled path: step size to try first (0: choose), kept from segment to segment
-        pending = sorted((j for j in opts.jumps if j.step == k), key=lambda j: j.time)
+        pending = sorted((i for i, j in enumerate(opts.jumps) if j.step == k), key=lambda i: opts.jumps[i].time)
+        step_guard = guard_of(controller)
+        compiled_guard = step_guard.kernel_args() is not None
         while True:
             t_deadline = t_start + opts.max_step_time
             t_upd = controller.next_update(t)
             t_end = min(t_deadline, t_upd) if t_upd is not None and t_upd > t else t_deadline
-            t_jump = t_start + pending[0].time if pending else math.inf
+            t_jump = t_start + opts.jumps[pending[0]].time if pending else math.inf
             t_end = min(t_end, t_jump) if t_jump > t else t_end
             last = rec.last_time(k)
-            law = law_of(t) if law_of is not None else None
+            law = law_of(t) if law_of is not None and compiled_guard else None
             args = law.kernel_args() if law is not None else None
             if args is None and opts.integrator == "compiled":
                 raise ControllerError(
                     f"integrator='compiled': {type(controller).__name__}.law(t = {t:.4f} s) gave no law with a "
-                    "compiled form (lcw.kernels.laws) there; use integrator='auto'"
+                    "compiled form (lcw.kernels.laws) there, or its guard has none; use integrator='auto'"
                 )
             if args is not None:
                 seg, h_next = _segment_compiled(
-                    plant, law, args, r, t, t_end, x, opts, t_start, next_sample, last, h_next
+                    plant, law, args, r, t, t_end, x, opts, t_start, next_sample, last, h_next, step_guard
                 )
                 stats["compiled_segments"] += 1
             else:
-                seg = integrate_segment_scipy(walker, controller, t, t_end, x, opts, t_start, next_sample, last)
+                seg = integrate_segment_scipy(
+                    walker, controller, t, t_end, x, opts, t_start, next_sample, last, step_guard
+                )
                 stats["scipy_segments"] += 1
             stats["rhs_evaluations"] += seg.evaluations
             stats["integration_steps"] += seg.steps
@@ -184,12 +194,21 @@ def simulate(
             if t >= t_deadline - 1e-12:
                 return finish("no_impact", f"step {k}: no impact within {opts.max_step_time} s")
             if pending and t >= t_jump:
-                dq_new = pending.pop(0).apply(x[:3].copy(), x[3:].copy())
-                x = np.concatenate([x[:3], np.asarray(dq_new, dtype=float)])
+                index = pending.pop(0)
+                dq_new = np.asarray(opts.jumps[index].apply(x[:3].copy(), x[3:].copy()), dtype=float)
+                applied.append(JumpRecord(index, k, t, x[:3].copy(), x[3:].copy(), dq_new.copy()))
+                x = np.concatenate([x[:3], dq_new])
                 if not (t_upd is not None and t >= t_upd):
                     continue
             controller.update(t, x[:3], x[3:])
         q_pre, dq_pre = impact_state[:3].copy(), impact_state[3:].copy()
+        height = swing_foot_height(q_pre, r)
+        if abs(height) > step_guard.tolerance + 1e-9:
+            return finish(
+                "off_ground",
+                f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {height:.3g} m from the "
+                f"ground (tolerance {step_guard.tolerance:g} m)",
+            )
         imp = walker.impact(q_pre, dq_pre)
         impacts.append(imp)
         step_length = float(walker.swing_foot_position(q_pre)[0])
