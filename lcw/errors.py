@@ -21,3 +21,16 @@ class ControllerError(LcwError):
 
 class StepMapError(LcwError):
     """A step of the Poincaré map did not end in a physical impact (fell, slipped, ...)."""
+
+
+class DisturbanceError(LcwError, ValueError):
+    """A disturbance that cannot be applied (a push on an unknown point, a slope out of range, ...).
+
+    Attributes:
+        field: the field of :class:`lcw.analysis.disturbance_set.Disturbances` it is about ("pushes", "slope",
+            "plant_torso_mass", "noise", "seed").
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field

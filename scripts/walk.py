@@ -10,6 +10,7 @@ Example::
 
     python scripts/walk.py --steps 20 --torso-offset 0.03 --torso-rate 0.2 --json out/walk.json
     python scripts/walk.py --controller rhc-p --set step_end.weight=0.5
+    python scripts/walk.py --controller hzd --push hip:5:1:0.4 --slope-deg 1 --noise 1e-3 1e-2 --seed 3
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ from lcw.experiments.cli import (
     number,
     writable,
     write_json,
+)
+from lcw.experiments.disturbance_args import (
+    add_disturbance_arguments,
+    check_step_time,
+    disturbances_from_args,
 )
 
 
@@ -49,6 +55,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
         help="RHC gait: leg angular velocities just before impact (rad/s); DQ1F + DQ2F > 0",
     )  # fmt: skip
     add_controller_arguments(p)
+    add_disturbance_arguments(p)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay")
     p.add_argument("--no-viz", action="store_true", help="do not write figures / replay")
@@ -87,8 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.gait import GaitParameters
     from lcw.model import load_walker
 
+    disturbances = disturbances_from_args(parser, args)
     try:
-        options = WalkOptions(steps=args.steps, torso_offset=args.torso_offset, torso_rate=args.torso_rate)
+        options = WalkOptions(
+            steps=args.steps, torso_offset=args.torso_offset, torso_rate=args.torso_rate, disturbances=disturbances
+        )
         gait_params = GaitParameters(
             step_angle=args.step_angle, step_time=args.step_time, final_velocities=tuple(args.final_velocities)
         )
@@ -105,12 +115,18 @@ def main(argv: list[str] | None = None) -> int:
         print("note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
               "not apply to it")  # fmt: skip
     spec = controller_spec(parser, args, walker, **({"gait_params": gait_params} if rhc else {}))
+    if disturbances.pushes:
+        from lcw.experiments.walk import walk_orbit
+
+        check_step_time(parser, disturbances, walk_orbit(spec, walker).period)
     print(spec.label)
     if spec.gait is not None:
         print(spec.gait.summary())
     print(f"  (designed in {time.perf_counter() - t0:.1f} s)")
     initial = max(abs(args.torso_offset), abs(args.torso_rate))
     print(f"initial torso error {initial:.2e} (the larger of |offset| in rad and |rate| in rad/s)", flush=True)
+    if not disturbances.none:
+        print(f"disturbances: {disturbances.describe(walker)}", flush=True)
     print(HEADER, flush=True)
     progress = Progress(args.steps)
 

@@ -1,5 +1,7 @@
-"""lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics, the sloped
-plant is the flat one seen in a rotated frame, noise is sampled and held, model error goes through URDF."""
+"""lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics and act at their
+time after the actual start of their step, the sloped plant is the flat one seen in a rotated frame, noise is
+sampled and held, model error goes through URDF; the Disturbances of a run check their values and make the
+plant, the simulation options and the measured state."""
 
 from __future__ import annotations
 
@@ -10,15 +12,16 @@ import pytest
 
 import lcw
 from lcw.analysis.disturbances import (
+    Disturbances,
     NoisyController,
     Push,
+    SensorNoise,
     point_jacobian,
     point_position,
     push_effect,
-    run_push,
 )
 from lcw.baselines.hzd import build_hzd, initial_guess
-from lcw.errors import ModelError
+from lcw.errors import DisturbanceError, ModelError
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.sim import SimulationOptions, VelocityJump, simulate
 
@@ -161,13 +164,67 @@ def test_noise_is_sampled_and_held(walker):
     np.testing.assert_allclose(quiet.steps[0].dq_post, bare.steps[0].dq_post, atol=1e-8)
 
 
-def test_small_push_is_rejected_by_hzd(walker):
-    q0, dq0 = initial_guess(walker)
-    from lcw.analysis.poincare import StepMap, find_fixed_point
-    from lcw.analysis.section import to_section
+@pytest.mark.parametrize(
+    ("make", "field", "message"),
+    [
+        (lambda: Push("knee", 1.0), "pushes", "push point"),
+        (lambda: Push("hip", math.inf), "pushes", "N s"),
+        (lambda: Push("hip", 1.0, step=-1), "pushes", "step"),
+        (lambda: Push("hip", 1.0, time=0.0), "pushes", "> 0 s"),
+        (lambda: Disturbances(slope=math.radians(10.5)), "slope", r"10.5 deg is beyond \+-10 deg"),
+        (lambda: Disturbances(plant_torso_mass=-1.0), "plant_torso_mass", "-1.0 kg"),
+        (lambda: SensorNoise(1e-3, -1.0), "noise", "sigma_dq must be >= 0 rad/s"),
+        (lambda: Disturbances(seed=-2), "seed", "seed"),
+        (lambda: Disturbances(pushes=(Push("hip", 1.0, 1, 0.9),)).check_step_time(0.8), "pushes", "past the step"),
+    ],
+)
+def test_bad_disturbances_name_their_field(make, field, message):
+    with pytest.raises(DisturbanceError, match=message) as exc:
+        make()
+    assert exc.value.field == field
 
-    orbit = find_fixed_point(StepMap(walker, lambda: build_hzd(walker)), to_section(q0, dq0), tol=1e-6)
-    out = run_push(walker, build_hzd, orbit.z, Push("hip", -3.0, step=0, time=0.4), steps=6, tol=1e-2)
-    assert out.recovered, out.message
-    assert out.extra["ground_impulse_Ns"][0] < 0.0  # the ground holds the foot against the push
-    assert 1 <= out.steps_to_recover <= 6
+
+def test_disturbances_make_the_plant_the_options_and_the_measurement(walker):
+    d = Disturbances(
+        pushes=(Push("torso", -2.0, 1, 0.3),), slope=math.radians(2.0), plant_torso_mass=12.0,
+        noise=SensorNoise(1e-3, 1e-2, hold=0.01), seed=4,
+    )  # fmt: skip
+    plant = d.plant(walker)
+    assert plant.params == walker.params.replace(MT=12.0) and plant.slope == pytest.approx(math.radians(2.0))
+    assert Disturbances().plant(walker) is walker and Disturbances().none and not d.none
+    base = SimulationOptions(mu=0.7)
+    opts = d.simulation(plant, base)
+    assert opts.mu == 0.7 and len(opts.jumps) == 1 and (opts.jumps[0].step, opts.jumps[0].time) == (1, 0.3)
+    measured = d.measured(build_hzd(walker))
+    assert isinstance(measured, NoisyController) and measured.period == 0.01
+    assert (measured.sigma_q, measured.sigma_dq) == (1e-3, 1e-2)
+    # the seed is the noise's: the same draws as a NoisyController seeded alike
+    np.testing.assert_array_equal(measured.noise, NoisyController(build_hzd(walker), 1e-3, 1e-2, 0.01, 4).noise)
+    # the push stays horizontal on the slope: rotated back from the slope's frame it is (P, 0)
+    c, s = math.cos(plant.slope), math.sin(plant.slope)
+    np.testing.assert_allclose(np.array([[c, s], [-s, c]]) @ d.pushes[0].vector(plant), [-2.0, 0.0], atol=1e-15)
+    record = d.as_dict(walker)
+    assert record["slope_deg"] == pytest.approx(2.0) and record["plant_torso_mass_kg"] == 12.0
+    assert record["model_torso_mass_kg"] == walker.params.MT and record["seed"] == 4
+    assert "plant torso mass 12 kg" in d.describe(walker) and Disturbances().describe(walker) == "none"
+
+
+def test_push_acts_after_the_actual_start_of_its_step(walker):
+    # Started off the orbit, the HZD's steps are shorter than its orbit's 0.828 s: the push of step 1 acts
+    # 0.3 s after that step's actual start, and the record says so; a push in a step the run never reaches
+    # does not act, and the record says why.
+    q0, dq0 = initial_guess(walker, pre_impact_rate=2.0)
+    d = Disturbances(pushes=(Push("hip", 0.5, 1, 0.3), Push("hip", 0.5, 5, 0.3)))
+    opts = d.simulation(walker, SimulationOptions())
+    res = simulate(walker, build_hzd(walker), q0, dq0, 2, opts)
+    assert res.ok, res.message
+    assert abs(res.steps[0].duration - 0.828) > 1e-2
+    (jump,) = res.jumps
+    assert jump.index == 0 and jump.step == 1
+    assert jump.t == pytest.approx(res.steps[0].duration + 0.3, abs=1e-12)
+    effect = push_effect(walker, jump.q, jump.dq_before, "hip", (0.5, 0.0))
+    np.testing.assert_allclose(jump.dq_after, effect.dq_plus, atol=1e-12)
+    first, second = d.push_records(walker, res, opts)
+    assert first["applied"] and first["at_s"] == jump.t
+    np.testing.assert_allclose(first["ground_impulse_Ns"], effect.ground_impulse)
+    assert not second["applied"] and "before step 5" in second["why"]

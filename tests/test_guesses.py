@@ -19,9 +19,10 @@ import pytest
 from checks import assert_torso_on_target
 
 from lcw import simulate
-from lcw.analysis.disturbances import Push, sloped_walker
+from lcw.analysis.disturbances import Push
 from lcw.analysis.poincare import to_section
 from lcw.errors import ControllerError
+from lcw.model.variants import sloped_walker
 from lcw.rhc import (
     DisturbanceObserver,
     FreeStepEnd,

@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 from lcw import simulate
-from lcw.analysis.disturbances import Push, run_push
+from lcw.analysis.disturbances import Push
 from lcw.analysis.poincare import to_section
+from lcw.analysis.recovery import run_push
 from lcw.errors import ControllerError
 from lcw.planning.reference import ReferenceFamily
 from lcw.rhc import (

@@ -107,6 +107,53 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
     assert message in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--push", "knee:5:1:0.4"], "argument --push: 'knee:5:1:0.4': push point must be one of torso, hip"),
+        (["--push", "hip:5:1:0.85", "--controller", "hzd"], "argument --push: push 1 at 0.85 s is past the step"),
+        (["--push", "hip:5"], "argument --push: 'hip:5' is not POINT:IMPULSE:STEP:TIME"),
+        (["--plant-torso-mass", "-3"], "argument --plant-torso-mass: plant torso mass must be > 0 kg, got -3.0 kg"),
+        (["--slope-deg", "-10.5"], "argument --slope-deg: slope -10.5 deg is beyond +-10 deg"),
+        (["--noise", "1e-3", "-0.1"], "argument --noise: noise sigma_dq must be >= 0 rad/s"),
+    ],
+)
+def test_walk_script_rejects_bad_disturbances(argv, message, capsys):
+    walk = _walk_script()
+    with pytest.raises(SystemExit) as exc:
+        walk.main(["--steps", "1", "--no-viz", *argv])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_walk_script_records_every_disturbance_in_the_json(tmp_path, capsys):
+    # One HZD step from its orbit with a push, a slope, a heavier plant torso and noise, all at once: the report
+    # keeps its schema and records each of them; the push acts at its time in the step, on the plant.
+    walk = _walk_script()
+    out = tmp_path / "d.json"
+    argv = [
+        "--controller", "hzd", "--steps", "1", "--torso-offset", "0", "--torso-rate", "0", "--no-viz",
+        "--push", "torso:-2:0:0.3", "--slope-deg", "0.5", "--plant-torso-mass", "10.4", "--noise", "1e-4", "1e-3",
+        "--seed", "7", "--json", str(out),
+    ]  # fmt: skip
+    walk.main(argv)
+    text = capsys.readouterr().out
+    assert "disturbances: push -2 N s on the torso at 0.300 s of step 0; slope +0.5 deg" in text
+    assert "push 1 at t = 0.300 s" in text
+    data = json.loads(out.read_text())
+    assert {"params", "target", "steps", "status", "average_speed", "timing"} <= set(data)
+    for step in data["steps"]:
+        assert STEP_KEYS <= set(step)
+    d = data["disturbances"]
+    assert d["slope_deg"] == pytest.approx(0.5) and d["plant_torso_mass_kg"] == 10.4 and d["model_torso_mass_kg"] == 10
+    assert d["noise"] == {"sigma_q_rad": 1e-4, "sigma_dq_rad_per_s": 1e-3, "hold_s": 0.005} and d["seed"] == 7
+    (push,) = d["pushes"]
+    assert push["point"] == "torso" and push["impulse_Ns"] == -2.0 and push["applied"]
+    assert push["at_s"] == pytest.approx(0.3, abs=1e-12) and push["ground_impulse_Ns"][1] != 0.0
+    assert data["params"]["walker"]["MT"] == 10.4  # the simulated walker
+
+
 def test_walk_script_runs_and_writes_json(tmp_path, capsys):
     walk = _walk_script()
     out = tmp_path / "r.json"
@@ -116,6 +163,8 @@ def test_walk_script_runs_and_writes_json(tmp_path, capsys):
     assert "step" in text and "converged" in text
     data = json.loads(out.read_text())
     assert len(data["steps"]) == 2 and data["status"] == "walking"
+    assert data["disturbances"]["pushes"] == [] and data["disturbances"]["noise"] is None
+    assert "disturbances" not in text  # an undisturbed run says nothing about them
 
 
 def test_walk_script_reports_an_impossible_gait(capsys):
@@ -131,7 +180,8 @@ def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
     """--controller hzd: the run starts on the 2001 orbit (torso at pi/6) and the report says so."""
     rep = run_walk(hzd_spec, walker, WalkOptions(steps=2, torso_offset=0.0, torso_rate=0.0))
     assert rep.result.ok, rep.result.message
-    assert rep.q0[2] == pytest.approx(np.pi / 6, abs=1e-9)
+    # (the torso's output takes the whole step to settle: 1.7e-9 rad, -1.2e-7 rad/s left at the switch)
+    assert rep.q0[2] == pytest.approx(np.pi / 6, abs=1e-8)
     data = rep.to_json()
     assert data["params"]["controller"] == "hzd"
     np.testing.assert_allclose(data["target"]["z2_final"], [np.pi / 8, -np.pi / 8], atol=1e-6)
@@ -139,4 +189,4 @@ def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
     for row in rep.rows:
         assert row.torso_error < 1e-6
         assert row.record.duration == pytest.approx(data["params"]["step_time"], abs=1e-6)
-    assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-9)
+    assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-8)

@@ -1,47 +1,44 @@
-"""Disturbance rejection (the seed paper's future work): pushes, model error, slopes, sensor noise.
+"""Disturbances (the seed paper's future work) and how a run applies them: pushes, a ground slope, a plant whose
+torso mass differs from the controller's model, and noise on the measured state; :class:`Disturbances` is the
+set of them for one run, unknown to the controller.
 
-Every scenario runs a closed-loop walk from the nominal post-impact fixed point z* of a controller
-(:mod:`lcw.analysis.poincare`) under :func:`lcw.sim.simulate` with all its physical checks, and reports
-whether the walker recovers, after how many steps, and the peak torque. Generic over the controller:
-a *builder* ``Walker -> Controller`` (the walker passed is the controller's model, which may differ
-from the simulated plant).
-
-- **Push**: an impulse P (N s, horizontal, + forward) on the torso mass or on the hip, mid-step. With
-  the stance foot pinned, the velocity jumps by ``dq+ - dq- = M^-1 J_p^T P`` (J_p: the point's 2x3
-  Jacobian), the impulsive analogue of eq. (4) with the push in place of the impact; the ground supplies
-  the impulse ``Lambda = d(linear momentum) - P`` (reported, with its friction ratio: an ideal impulse
-  has no time for gravity to load the foot, so the ratio says how short a push the foot would hold).
-  Applied through :class:`lcw.sim.VelocityJump`.
-- **Model error**: the controller's model has the torso mass MT scaled (e.g. +/-20%),
-  :func:`lcw.model.variants.walker_with`; the plant is the true walker.
+- **Push**: an impulse P (N s, horizontal, + forward) on the torso mass or on the hip. With the stance foot
+  pinned, the velocity jumps by ``dq+ - dq- = M^-1 J_p^T P`` (J_p: the point's 2x3 Jacobian), the impulsive
+  analogue of eq. (4) with the push in place of the impact; the ground supplies the impulse
+  ``Lambda = d(linear momentum) - P`` (reported, with its friction ratio: an ideal impulse has no time for
+  gravity to load the foot, so the ratio says how short a push the foot would hold). Applied through
+  :class:`lcw.sim.VelocityJump` at its time after the actual start of its step.
 - **Slope**: ground inclined by gamma (rad, + downhill), :func:`lcw.model.variants.sloped_walker`: the
   plant is simulated in the slope's frame, where the ground is flat and gravity is tilted. The controller
   is unchanged: for it, the slope is an unknown tilt of gravity.
+- **Torso mass**: the plant's torso mass differs from the controller's model
+  (:func:`lcw.model.variants.walker_with`, through the URDF).
 - **Noise**: the controller sees ``(q + n_q, dq + n_dq)``, Gaussian, redrawn every ``period`` s and held
-  in between (a sampled sensor), with a fixed seed.
+  in between (a sampled sensor), with a fixed seed (:class:`NoisyController`).
 
-Recovery criteria (section error ``e_k = max |z_k - z*|`` after step k, in rad and rad/s):
-pushes recover when ``e_k <= tol`` from some step on to the end of the run; model error and slopes move
-the orbit, so they recover when the run settles on a periodic orbit, ``max |z_{k+1} - z_k| <= tol``.
+:mod:`lcw.analysis.recovery` runs them from a controller's orbit and judges the recovery.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lcw.analysis.section import from_section, post_impact, section_error
-from lcw.model.variants import sloped_walker, walker_with
-from lcw.model.walker import Walker, load_walker
-from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, VelocityJump, simulate
+from lcw.errors import DisturbanceError
+from lcw.model.variants import plant_walker
+from lcw.model.walker import Walker
+from lcw.sim import Controller, SimulationOptions, SimulationResult, VelocityJump
 
 ControllerBuilder = Callable[[Walker], Controller]
 """Builds a fresh controller on the given model walker."""
 
 PUSH_POINTS = ("torso", "hip")
+
+MAX_SLOPE_DEG = 10.0
+"""The steepest slope a run may be given (deg, either way)."""
 
 
 # ---------------------------------------------------------------------- pushes
@@ -51,7 +48,7 @@ def point_position(walker: Walker, q: np.ndarray, point: str) -> np.ndarray:
         return walker.hip_position(q)
     if point == "torso":
         return walker.torso_mass_position(q)
-    raise ValueError(f"push point must be one of {PUSH_POINTS}, got {point!r}")
+    raise DisturbanceError(f"push point must be one of {', '.join(PUSH_POINTS)}, got {point!r}", "pushes")
 
 
 def point_jacobian(walker: Walker, q: np.ndarray, point: str, h: float = 1e-5) -> np.ndarray:
@@ -103,9 +100,14 @@ class Push:
 
     Attributes:
         point: "torso" (the torso mass) or "hip".
-        impulse: horizontal impulse (N s), + forward (walking direction), - backward.
-        step: index of the step in which it acts.
-        time: time after that step's start (s).
+        impulse: horizontal impulse (N s), + forward (walking direction), - backward; horizontal in the world
+            also on a slope (:meth:`vector`).
+        step: index of the step in which it acts, >= 0.
+        time: time after that step's actual start (s), > 0 (the simulator's :class:`lcw.sim.VelocityJump`); a
+            step that ends sooner never gets the push.
+
+    Raises :class:`lcw.errors.DisturbanceError` (field "pushes") for an unknown point, a non-finite impulse, a
+    negative step or a time <= 0.
     """
 
     point: str
@@ -115,20 +117,34 @@ class Push:
 
     def __post_init__(self) -> None:
         if self.point not in PUSH_POINTS:
-            raise ValueError(f"push point must be one of {PUSH_POINTS}, got {self.point!r}")
-        if not (math.isfinite(self.impulse) and self.time > 0.0 and self.step >= 0):
-            raise ValueError(f"push needs a finite impulse (N s), time > 0 s and step >= 0, got {self}")
+            raise DisturbanceError(f"push point must be one of {', '.join(PUSH_POINTS)}, got {self.point!r}", "pushes")
+        if not math.isfinite(self.impulse):
+            raise DisturbanceError(f"push impulse must be finite (N s), got {self.impulse}", "pushes")
+        if not (isinstance(self.step, (int, np.integer)) and self.step >= 0):
+            raise DisturbanceError(f"push step must be an integer >= 0, got {self.step}", "pushes")
+        if not (math.isfinite(self.time) and self.time > 0.0):
+            raise DisturbanceError(f"push time must be > 0 s after the start of its step, got {self.time} s", "pushes")
+
+    def vector(self, walker: Walker) -> np.ndarray:
+        """The impulse (N s) in the frame of ``walker``: (P, 0) on level ground, rotated into the slope's frame
+        (x along the ground) on a slope, so that the push stays horizontal."""
+        return self.impulse * np.array([math.cos(walker.slope), math.sin(walker.slope)])
 
     def jump(self, walker: Walker, log: list[PushEffect] | None = None) -> VelocityJump:
         """The :class:`lcw.sim.VelocityJump` of this push on ``walker`` (the plant)."""
+        impulse = self.vector(walker)
 
         def apply(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-            eff = push_effect(walker, q, dq, self.point, (self.impulse, 0.0))
+            eff = push_effect(walker, q, dq, self.point, impulse)
             if log is not None:
                 log.append(eff)
             return eff.dq_plus
 
         return VelocityJump(self.step, self.time, apply)
+
+    def describe(self) -> str:
+        """E.g. "push +5 N s on the hip at 0.400 s of step 1"."""
+        return f"push {self.impulse:+g} N s on the {self.point} at {self.time:.3f} s of step {self.step}"
 
 
 # ---------------------------------------------------------------------- noise
@@ -146,9 +162,11 @@ class NoisyController:
     def __init__(
         self, inner: Controller, sigma_q: float, sigma_dq: float, period: float = 0.005, seed: int = 0
     ) -> None:
-        if sigma_q < 0 or sigma_dq < 0 or not period > 0:
-            raise ValueError(
-                f"noise needs sigma_q, sigma_dq >= 0 and period > 0 s, got {sigma_q}, {sigma_dq}, {period}"
+        if not (sigma_q >= 0 and sigma_dq >= 0 and math.isfinite(sigma_q + sigma_dq) and period > 0):
+            raise DisturbanceError(
+                f"noise needs sigma_q >= 0 rad, sigma_dq >= 0 rad/s and period > 0 s, got {sigma_q}, {sigma_dq}, "
+                f"{period}",
+                "noise",
             )
         self.inner = inner
         self.sigma_q, self.sigma_dq, self.period = sigma_q, sigma_dq, period
@@ -192,314 +210,141 @@ class NoisyController:
         return self.inner.torque(t, *self._noisy(q, dq))
 
 
-# ---------------------------------------------------------------------- scenarios
-@dataclass
-class Outcome:
-    """Result of one disturbance run.
+# ---------------------------------------------------------------------- the set of one run
+@dataclass(frozen=True)
+class SensorNoise:
+    """Gaussian noise on the measured state, drawn every ``hold`` s and held in between (:class:`NoisyController`).
 
     Attributes:
-        scenario: what was done (text); recovered: see the module doc; status: the simulator's.
-        steps_to_recover: steps after the disturbance until the criterion holds for good (-1 if never).
-        peak_torque: max |u| over the run (N m); steps_taken; final_error: last e_k or |z_{k+1} - z_k|.
-        message: the simulator's message; extra: scenario-specific numbers.
+        sigma_q: standard deviation on q (rad), >= 0; sigma_dq: on dq (rad/s), >= 0; hold: s, > 0.
     """
 
-    scenario: str
-    recovered: bool
-    status: str
-    steps_taken: int
-    steps_to_recover: int
-    peak_torque: float
-    final_error: float
-    message: str
-    extra: dict = field(default_factory=dict)
-    result: SimulationResult | None = field(default=None, repr=False)
+    sigma_q: float
+    sigma_dq: float
+    hold: float = 0.005
 
-    def as_dict(self) -> dict:
-        """JSON-ready."""
+    def __post_init__(self) -> None:
+        for name, unit in (("sigma_q", "rad"), ("sigma_dq", "rad/s")):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise DisturbanceError(f"noise {name} must be >= 0 {unit}, got {value} {unit}", "noise")
+        if not (math.isfinite(self.hold) and self.hold > 0.0):
+            raise DisturbanceError(f"noise hold must be > 0 s, got {self.hold} s", "noise")
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """The disturbances of one run, all unknown to the controller (which keeps its nominal model).
+
+    Attributes:
+        pushes: the pushes (:class:`Push`), in any order.
+        slope: ground slope (rad, + downhill), at most :data:`MAX_SLOPE_DEG` either way.
+        plant_torso_mass: the simulated walker's torso mass (kg), > 0; None: the controller's model's.
+        noise: noise on the measured state (:class:`SensorNoise`), or None.
+        seed: seed of the noise (an integer >= 0).
+
+    Raises :class:`lcw.errors.DisturbanceError` naming the field, the value and its unit.
+    """
+
+    pushes: tuple[Push, ...] = ()
+    slope: float = 0.0
+    plant_torso_mass: float | None = None
+    noise: SensorNoise | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pushes", tuple(self.pushes))
+        if not all(isinstance(p, Push) for p in self.pushes):
+            raise DisturbanceError(f"pushes must be Push objects, got {self.pushes!r}", "pushes")
+        if not (math.isfinite(self.slope) and abs(self.slope) <= math.radians(MAX_SLOPE_DEG) + 1e-15):
+            raise DisturbanceError(
+                f"slope {math.degrees(self.slope):g} deg is beyond +-{MAX_SLOPE_DEG:g} deg", "slope"
+            )
+        mass = self.plant_torso_mass
+        if mass is not None and not (math.isfinite(mass) and mass > 0.0):
+            raise DisturbanceError(f"plant torso mass must be > 0 kg, got {mass} kg", "plant_torso_mass")
+        if not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
+            raise DisturbanceError(f"seed must be an integer >= 0, got {self.seed}", "seed")
+
+    @property
+    def none(self) -> bool:
+        """True if the run is undisturbed (the seed alone does nothing)."""
+        return not self.pushes and self.slope == 0.0 and self.plant_torso_mass is None and self.noise is None
+
+    def check_step_time(self, step_time: float) -> None:
+        """Raise :class:`lcw.errors.DisturbanceError` if a push comes later in its step than ``step_time`` (s),
+        the nominal step duration of the controller's orbit."""
+        for i, p in enumerate(self.pushes):
+            if p.time > step_time:
+                raise DisturbanceError(
+                    f"push {i + 1} at {p.time:g} s is past the step: the controller's nominal step lasts "
+                    f"{step_time:.4f} s",
+                    "pushes",
+                )
+
+    def plant(self, model: Walker) -> Walker:
+        """The simulated walker: ``model`` with the plant's torso mass, on the slope (``model`` itself when
+        neither is set)."""
+        if self.slope == 0.0 and self.plant_torso_mass in (None, model.params.MT):
+            return model
+        params = model.params if self.plant_torso_mass is None else model.params.replace(MT=self.plant_torso_mass)
+        return plant_walker(params, self.slope)
+
+    def simulation(self, plant: Walker, base: SimulationOptions) -> SimulationOptions:
+        """``base`` with the pushes (on ``plant``) added to its velocity jumps."""
+        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in self.pushes))
+
+    def measured(self, controller: Controller) -> Controller:
+        """The controller as the run drives it: behind :class:`NoisyController` if there is noise."""
+        if self.noise is None:
+            return controller
+        n = self.noise
+        return NoisyController(controller, n.sigma_q, n.sigma_dq, n.hold, int(self.seed))
+
+    def push_records(self, plant: Walker, result: SimulationResult, options: SimulationOptions) -> list[dict]:
+        """What became of each push in ``result`` (simulated with ``options`` = :meth:`simulation`): when it
+        acted and the ground's impulse, or why it did not."""
+        first = len(options.jumps) - len(self.pushes)
+        acted = {j.index - first: j for j in result.jumps if j.index >= first}
+        out = []
+        for i, p in enumerate(self.pushes):
+            entry = {"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time}
+            j = acted.get(i)
+            if j is not None:
+                eff = push_effect(plant, j.q, j.dq_before, p.point, p.vector(plant))
+                entry.update(
+                    applied=True, at_s=j.t, ground_impulse_Ns=eff.ground_impulse.tolist(),
+                    ground_friction_ratio=eff.ground_friction_ratio,
+                )  # fmt: skip
+            elif p.step < len(result.steps):
+                entry.update(applied=False, why=f"step {p.step} ended after {result.steps[p.step].duration:.4f} s")
+            else:
+                entry.update(applied=False, why=f"the run ended before step {p.step} ({result.status})")
+            out.append(entry)
+        return out
+
+    def as_dict(self, model: Walker) -> dict:
+        """JSON-ready, with the controller's model torso mass for reference."""
+        n = self.noise
         return {
-            "scenario": self.scenario,
-            "recovered": self.recovered,
-            "status": self.status,
-            "steps_taken": self.steps_taken,
-            "steps_to_recover": self.steps_to_recover,
-            "peak_torque_Nm": self.peak_torque,
-            "final_error": self.final_error,
-            "message": self.message,
-            **self.extra,
+            "pushes": [{"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time} for p in self.pushes],
+            "slope_deg": math.degrees(self.slope),
+            "plant_torso_mass_kg": model.params.MT if self.plant_torso_mass is None else self.plant_torso_mass,
+            "model_torso_mass_kg": model.params.MT,
+            "noise": None if n is None else {"sigma_q_rad": n.sigma_q, "sigma_dq_rad_per_s": n.sigma_dq, "hold_s": n.hold},
+            "seed": int(self.seed),
         }
 
-
-def _settle_index(errors: np.ndarray, tol: float) -> int:
-    """Smallest k with errors[k:] <= tol (len(errors) if the last one is above tol)."""
-    k = len(errors)
-    while k > 0 and errors[k - 1] <= tol:
-        k -= 1
-    return k
-
-
-def _peak(res: SimulationResult) -> float:
-    return float(np.abs(res.trajectory.u).max()) if res.trajectory.u.size else math.nan
-
-
-def run_push(
-    plant: Walker,
-    builder: ControllerBuilder,
-    z_star: Sequence[float],
-    push: Push,
-    *,
-    steps: int = 12,
-    tol: float = 1e-3,
-    settled_fraction: float = 0.1,
-    model: Walker | None = None,
-    options: SimulationOptions | None = None,
-) -> Outcome:
-    """Walk from z* with ``push``; recovered when e_k <= tol from some step after the push to the end.
-
-    The run stops early (recovered) once e_k <= tol * settled_fraction after the push: back on the
-    orbit to well within the tolerance, where the orbit's own stability keeps it. ``result`` holds the
-    simulation.
-    """
-    z_star = np.asarray(z_star, dtype=float)
-    log: list[PushEffect] = []
-    base = options or SimulationOptions()
-    opts = SimulationOptions(**{**base.__dict__, "jumps": (push.jump(plant, log),)})
-    q, dq = from_section(z_star)
-    records: list[StepRecord] = []
-
-    def on_step(rec: StepRecord) -> bool:
-        records.append(rec)
-        return bool(log) and rec.index >= push.step and section_error(post_impact(rec), z_star) <= tol * settled_fraction
-
-    res = simulate(plant, builder(model or plant), q, dq, steps, opts, on_step)
-    settled = res.ok and len(res.steps) < steps
-    err = np.array([section_error(post_impact(r), z_star) for r in records])
-    k = _settle_index(err, tol)
-    walked = res.ok
-    recovered = walked and bool(log) and k < len(err)
-    extra = {
-        "push_point": push.point,
-        "push_impulse_Ns": push.impulse,
-        "push_step": push.step,
-        "push_time_s": push.time,
-    }
-    if log:
-        extra["ground_impulse_Ns"] = log[0].ground_impulse.tolist()
-        extra["ground_friction_ratio"] = log[0].ground_friction_ratio
-    peaks = [float(np.max(r.max_abs_torque)) for r in records]
-    if res.trajectory.u.size:
-        peaks.append(_peak(res))
-    status = res.status if log else "push_not_applied"
-    return Outcome(
-        scenario=f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}",
-        recovered=recovered,
-        status=status,
-        steps_taken=len(records),
-        steps_to_recover=(k - push.step) if recovered else -1,
-        peak_torque=max(peaks) if peaks else math.nan,
-        final_error=float(err[-1]) if err.size else math.nan,
-        message=f"back on the orbit after {len(records)} steps" if settled else res.message,
-        extra=extra,
-        result=res,
-    )
-
-
-def largest_push(
-    plant: Walker,
-    builder: ControllerBuilder,
-    z_star: Sequence[float],
-    point: str,
-    direction: float,
-    *,
-    step: int = 1,
-    time: float = 0.4,
-    steps: int = 12,
-    tol: float = 1e-3,
-    torque_limit: float | None = None,
-    resolution: float = 0.5,
-    start: float = 2.0,
-    max_impulse: float = 200.0,
-    options: SimulationOptions | None = None,
-) -> tuple[float, Outcome | None, Outcome | None]:
-    """The largest push magnitude (N s) in ``direction`` (+1 forward, -1 backward) that is recovered
-    (and, with ``torque_limit``, with peak |u| <= torque_limit N m), to within ``resolution`` N s.
-
-    Doubling from ``start`` until a failure, then bisection; assumes recovery is monotone in the
-    magnitude along the bracket (a bisection cannot see isolated failing islands below it).
-    Returns (magnitude, outcome at it, outcome of the smallest failure found).
-    """
-
-    def trial(mag: float) -> Outcome:
-        return run_push(
-            plant,
-            builder,
-            z_star,
-            Push(point, direction * mag, step, time),
-            steps=steps,
-            tol=tol,
-            options=options,
-        )
-
-    def ok(o: Outcome) -> bool:
-        return o.recovered and (torque_limit is None or o.peak_torque <= torque_limit)
-
-    lo, lo_out = 0.0, None
-    hi, hi_out = start, trial(start)
-    while ok(hi_out):
-        lo, lo_out = hi, hi_out
-        if hi >= max_impulse:
-            return lo, lo_out, None
-        hi = min(2.0 * hi, max_impulse)
-        hi_out = trial(hi)
-    while hi - lo > resolution:
-        mid = 0.5 * (lo + hi)
-        out = trial(mid)
-        if ok(out):
-            lo, lo_out = mid, out
-        else:
-            hi, hi_out = mid, out
-    return lo, lo_out, hi_out
-
-
-def _run_to_orbit(
-    plant: Walker,
-    controller: Controller,
-    z0: np.ndarray,
-    steps: int,
-    tol: float,
-    z_star: np.ndarray,
-    options: SimulationOptions | None,
-) -> tuple[SimulationResult, np.ndarray, int]:
-    q, dq = from_section(z0)
-    res = simulate(plant, controller, q, dq, steps, options)
-    zs = np.array([post_impact(r) for r in res.steps]).reshape(-1, 5)
-    change = np.abs(np.diff(np.vstack([z0, zs]), axis=0)).max(axis=1) if len(zs) else np.array([])
-    return res, change, _settle_index(change, tol)
-
-
-def run_orbit_shift(
-    scenario: str,
-    plant: Walker,
-    controller: Controller,
-    z_star: Sequence[float],
-    *,
-    steps: int = 15,
-    tol: float = 1e-3,
-    options: SimulationOptions | None = None,
-    extra: dict | None = None,
-) -> Outcome:
-    """Walk from z* under a persistent disturbance (model error, slope): recovered when the run
-    settles on a periodic orbit, max |z_{k+1} - z_k| <= tol from some step to the end; reports the new
-    orbit's offset from z*, its period and speed."""
-    z_star = np.asarray(z_star, dtype=float)
-    res, change, k = _run_to_orbit(plant, controller, z_star, steps, tol, z_star, options)
-    recovered = res.ok and k < len(change)
-    info = dict(extra or {})
-    if res.steps:
-        last = res.steps[-1]
-        z_last = post_impact(last)
-        info.update(
-            {
-                "orbit_z": z_last.tolist(),
-                "orbit_offset": float(np.abs(z_last - z_star).max()),
-                "orbit_period_s": last.duration,
-                "orbit_speed_m_per_s": last.step_length / last.duration,
-            }
-        )
-    return Outcome(
-        scenario=scenario,
-        recovered=recovered,
-        status=res.status,
-        steps_taken=len(res.steps),
-        steps_to_recover=k if recovered else -1,
-        peak_torque=_peak(res),
-        final_error=float(change[-1]) if change.size else math.nan,
-        message=res.message,
-        extra=info,
-    )
-
-
-def run_model_error(
-    plant: Walker,
-    builder: ControllerBuilder,
-    z_star: Sequence[float],
-    torso_mass_factor: float,
-    directory: str,
-    **kwargs: float,
-) -> Outcome:
-    """The controller's model has MT * torso_mass_factor; the plant is ``plant``."""
-    params = plant.params.replace(MT=plant.params.MT * torso_mass_factor)
-    model = walker_with(params, directory)
-    return run_orbit_shift(
-        f"controller model with torso mass x{torso_mass_factor:g} ({params.MT:g} kg vs {plant.params.MT:g} kg)",
-        plant,
-        builder(model),
-        z_star,
-        extra={"torso_mass_factor": torso_mass_factor},
-        **kwargs,
-    )
-
-
-def run_slope(
-    builder: ControllerBuilder,
-    z_star: Sequence[float],
-    slope: float,
-    model: Walker | None = None,
-    **kwargs: float,
-) -> Outcome:
-    """The plant walks on a slope (rad, + downhill); the controller is built for flat ground."""
-    plant = sloped_walker(slope)
-    model = model or load_walker()
-    return run_orbit_shift(
-        f"ground slope {math.degrees(slope):+.1f} deg ({'downhill' if slope > 0 else 'uphill'})",
-        plant,
-        builder(model),
-        z_star,
-        extra={"slope_rad": slope},
-        **kwargs,
-    )
-
-
-def run_noise(
-    plant: Walker,
-    builder: ControllerBuilder,
-    z_star: Sequence[float],
-    sigma_q: float,
-    sigma_dq: float,
-    *,
-    period: float = 0.005,
-    seed: int = 0,
-    steps: int = 15,
-    tol: float = 1e-2,
-    options: SimulationOptions | None = None,
-) -> Outcome:
-    """Noisy measurements: "recovered" = all steps walked (noise keeps the walker off z*: the errors
-    e_k are reported as ``max_section_error``, ``rms_section_error`` and ``steps_within_tol`` =
-    the number of post-impact states with e_k <= ``tol``)."""
-    z_star = np.asarray(z_star, dtype=float)
-    controller = NoisyController(builder(plant), sigma_q, sigma_dq, period, seed)
-    q, dq = from_section(z_star)
-    res = simulate(plant, controller, q, dq, steps, options)
-    err = np.array([section_error(post_impact(r), z_star) for r in res.steps])
-    recovered = res.ok
-    return Outcome(
-        scenario=f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
-        + (f", seed {seed}" if seed else ""),
-        recovered=recovered,
-        status=res.status,
-        steps_taken=len(res.steps),
-        steps_to_recover=0 if recovered else -1,
-        peak_torque=_peak(res),
-        final_error=float(err[-1]) if err.size else math.nan,
-        message=res.message,
-        extra={
-            "steps_within_tol": int(np.sum(err <= tol)),
-            "tol": tol,
-            "sigma_q_rad": sigma_q,
-            "sigma_dq_rad_per_s": sigma_dq,
-            "noise_period_s": period,
-            "seed": seed,
-            "max_section_error": float(err.max()) if err.size else math.nan,
-            "rms_section_error": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
-        },
-    )
+    def describe(self, model: Walker) -> str:
+        """One line for a run's summary ("none" when undisturbed)."""
+        parts = [p.describe() for p in self.pushes]
+        if self.slope:
+            parts.append(f"slope {math.degrees(self.slope):+g} deg ({'downhill' if self.slope > 0 else 'uphill'})")
+        if self.plant_torso_mass is not None:
+            parts.append(f"plant torso mass {self.plant_torso_mass:g} kg (controller's model {model.params.MT:g} kg)")
+        if self.noise is not None:
+            n = self.noise
+            parts.append(
+                f"noise {n.sigma_q:g} rad / {n.sigma_dq:g} rad/s held {1e3 * n.hold:g} ms (seed {int(self.seed)})"
+            )
+        return "; ".join(parts) if parts else "none"

@@ -3,7 +3,9 @@ with every physical check, and its report (table rows, JSON, and what the figure
 
 :func:`run_walk` takes a :class:`lcw.experiments.registry.ControllerSpec`: the RHC walks its designed gait
 (started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
-are measured against that orbit's post-impact torso state.
+are measured against that orbit's post-impact torso state. The run may be disturbed
+(:attr:`WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope, the
+plant's torso mass, sensor noise), unknown to the controller, which keeps its nominal model.
 """
 
 from __future__ import annotations
@@ -11,11 +13,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from lcw.analysis.disturbances import Disturbances
 from lcw.analysis.section import from_section, to_section, torso_error
 from lcw.errors import ControllerError
 from lcw.experiments.registry import ControllerSpec
@@ -32,12 +35,14 @@ class WalkOptions:
         torso_offset: added to the orbit's post-impact torso angle (rad), |offset| < 1.
         torso_rate: added to the orbit's post-impact torso rate (rad/s).
         tolerance: torso error below which a step counts as converged (rad and rad/s), > 0.
+        disturbances: what disturbs the run (:class:`lcw.analysis.disturbances.Disturbances`; default none).
     """
 
     steps: int = 20
     torso_offset: float = 0.03
     torso_rate: float = 0.2
     tolerance: float = 1e-3
+    disturbances: Disturbances = field(default_factory=Disturbances)
 
     def __post_init__(self) -> None:
         if not isinstance(self.steps, int) or self.steps < 1:
@@ -49,6 +54,8 @@ class WalkOptions:
             raise ControllerError(f"torso offset {self.torso_offset} rad is not a perturbation (|offset| < 1 rad)")
         if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
             raise ControllerError(f"tolerance must be > 0, got {self.tolerance}")
+        if not isinstance(self.disturbances, Disturbances):
+            raise ControllerError(f"disturbances must be a Disturbances, got {self.disturbances!r}")
 
 
 @dataclass(frozen=True)
@@ -117,7 +124,8 @@ class WalkReport:
     """Everything about one walk (for the table, the JSON, and the figures of :mod:`lcw.visualization`).
 
     Attributes:
-        walker: the simulated :class:`lcw.model.Walker`.
+        walker: the simulated :class:`lcw.model.Walker` (the plant; with disturbances it may differ from
+            ``model``).
         spec: the controller's :class:`lcw.experiments.registry.ControllerSpec` (``spec.gait``: the RHC's
             designed gait, with its targets and checks).
         orbit: the orbit walked on (:class:`Orbit`).
@@ -128,6 +136,8 @@ class WalkReport:
         rows: one :class:`StepRow` per completed step.
         q0, dq0: the initial state (rad, rad/s).
         wall_time: wall-clock time of the simulation (s).
+        model: the controller's model walker (None: ``walker``).
+        pushes: what became of each push (:meth:`lcw.analysis.disturbances.Disturbances.push_records`).
     """
 
     walker: Walker
@@ -140,6 +150,8 @@ class WalkReport:
     q0: np.ndarray
     dq0: np.ndarray
     wall_time: float
+    model: Walker | None = None
+    pushes: list[dict] = field(default_factory=list)
 
     @property
     def designed_cycle(self) -> Trajectory | None:
@@ -250,6 +262,7 @@ class WalkReport:
             "converged_at": self.converged_at,
             "peak_torque": self.peak_torque,
             "average_speed": self.result.average_speed,
+            "disturbances": self.disturbance_record(),
             "timing": {
                 "wall_time_s": self.wall_time,
                 "realtime_factor": self.realtime_factor,
@@ -257,8 +270,21 @@ class WalkReport:
             },
         }
 
+    def disturbance_record(self) -> dict[str, Any]:
+        """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with what
+        became of it."""
+        return {**self.options.disturbances.as_dict(self.model or self.walker), "pushes": self.pushes}
+
+    def disturbance_summary(self) -> str:
+        """One line: the disturbances applied (and the pushes that did not act, with why)."""
+        d = self.options.disturbances
+        text = f"disturbances: {d.describe(self.model or self.walker)}"
+        acted = [f"push {i + 1} at t = {p['at_s']:.3f} s" for i, p in enumerate(self.pushes) if p["applied"]]
+        missed = [f"push {i + 1} did not act ({p['why']})" for i, p in enumerate(self.pushes) if not p["applied"]]
+        return text + "".join(f"; {item}" for item in acted + missed)
+
     def summary(self) -> str:
-        """One line: converged or not, in how many steps, speed."""
+        """One line: converged or not, in how many steps, speed (and a line on the disturbances if any)."""
         n = len(self.rows)
         conv = self.converged_at
         if self.fell:
@@ -275,6 +301,7 @@ class WalkReport:
                 else ""
             )
             + f"realtime factor {self.realtime_factor:.2f}"
+            + ("" if self.options.disturbances.none else "\n" + self.disturbance_summary())
         )
 
 
@@ -293,9 +320,17 @@ def run_walk(
         options: the run (steps, perturbation, tolerance).
         on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
         simulation: simulator options (default: the spec's friction, contact checks on).
+
+    With ``options.disturbances`` the plant is :meth:`~lcw.analysis.disturbances.Disturbances.plant` of
+    ``walker`` (the controller keeps ``walker`` as its model), the pushes are added to the simulation and the
+    controller sees the noisy state. Raises :class:`lcw.errors.DisturbanceError` for a push later in its step
+    than the orbit's step duration.
     """
     options = options or WalkOptions()
+    disturbances = options.disturbances
     orbit = walk_orbit(spec, walker)
+    disturbances.check_step_time(orbit.period)
+    plant = disturbances.plant(walker)
     controller = spec.build(walker)
     q0, dq0 = from_section(orbit.z)
     q0[2] += options.torso_offset
@@ -311,8 +346,9 @@ def run_walk(
         if on_step is not None:
             on_step(row)
 
-    sim = simulation or SimulationOptions(mu=spec.limits.mu)
+    sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu))
     t1 = time.perf_counter()
-    result = simulate(walker, controller, q0, dq0, options.steps, sim, on_step=record)
+    result = simulate(plant, disturbances.measured(controller), q0, dq0, options.steps, sim, on_step=record)
     wall = time.perf_counter() - t1
-    return WalkReport(walker, spec, orbit, options, controller, result, rows, q0, dq0, wall)
+    pushes = disturbances.push_records(plant, result, sim)
+    return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)
