@@ -1,8 +1,25 @@
 #!/usr/bin/env python
 """Disturbance rejection, controllers side by side: pushes, model error, slopes, sensor noise.
 
+    python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture] [--steps N]
+                              [--noise-seeds N] [--push-times S ...] [--unlimited] [--json PATH] [--out DIR]
     python scripts/disturb.py [--controller hzd rhc rhc-p ... (default hzd rhc)] [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
+
+``--suite`` (lcw.experiments.comparison): the comparison of the goals, one table in one run, a column per
+controller (default: hzd, rhc, rhc-p and the registry's default controller), a row per disturbance:
+- pushes on the hip and the torso, forward and backward, at 0.1, 0.4 and 0.7 s of step 1 (scaled by T / 0.8 s
+  for a nominal step T shorter than 0.8 s): the largest impulse recovered (back within --tol of the orbit,
+  every step physical, peak |u| <= --torque-limit), by bisection; with --unlimited also at any torque, in
+  parentheses; a push row passes when it reaches the HZD's;
+- slopes -3..+3 deg and plant torso masses 8..12 kg (the controller keeps its 10 kg model): walks --steps
+  steps within the torque limit and settles onto a periodic orbit within 15 % of the nominal speed;
+- noise 1e-3 rad / 1e-2 rad/s and 3e-3 / 3e-2, held 5 ms, --noise-seeds seeds (default 5): walks --steps steps
+  within the torque limit;
+- three mixtures (slope +-1 deg, torso mass +-8 %, noise 1e-3 / 1e-2, a 3 N s push at 0.4 s of step 1): as noise.
+It prints the table (Markdown) with a summary line per controller (cases passed of the total) and the README's
+compact table, and draws out/disturb_suite.png (the pushes' bars, the HZD's hatched, and a pass/fail matrix).
+Without ``--suite``:
 
 For each controller: its periodic orbit z*, then from z* (lcw.experiments.disturbance_suite)
 - push: the largest horizontal impulse (N s) on the torso or the hip, forward and backward, at mid-step,
@@ -32,15 +49,24 @@ from lcw.experiments.cli import (
 
 def main(argv: list[str] | None = None) -> int:
     from lcw.analysis.disturbances import PUSH_POINTS
+    from lcw.experiments.comparison import KINDS
     from lcw.experiments.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
     from lcw.model import LIMITS
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap, default=("hzd", "rhc"), multiple=True)
+    ap.set_defaults(controller=None)  # --suite: its own default columns
+    ap.add_argument("--suite", action="store_true", help="the comparison suite (see above)")
+    ap.add_argument("--rows", nargs="+", choices=KINDS, default=list(KINDS), help="--suite: the row sets")
+    ap.add_argument("--push-times", type=positive_float, nargs="+", default=[0.1, 0.4, 0.7], metavar="S",
+                    help="--suite: push times in the step (s, for a 0.8 s step)")  # fmt: skip
+    ap.add_argument("--unlimited", action="store_true", help="--suite: also bisect the pushes at any torque")
+    ap.add_argument("--reduce", type=Path, metavar="JSON",
+                    help="--suite: reduce the cases of a suite's JSON (--json) again instead of running them")  # fmt: skip
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
     ap.add_argument("--out", type=Path, default=Path("out"), help="directory of the figures (default out/)")
-    ap.add_argument("--steps", type=positive_int, default=15, help="steps per run (default 15)")
+    ap.add_argument("--steps", type=number(int, 2), help="steps per run (default 15, --suite 30)")
     ap.add_argument("--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state")
     ap.add_argument(
         "--torque-limit", type=positive_float, default=LIMITS.u_max, help="torque limit for the pushes (N m)"
@@ -57,9 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mass-error", type=number(float, 0.0, 0.9), default=0.2, help="relative torso-mass error of the model")
     ap.add_argument("--slope-deg", type=number(float, 0.0, 44.0), nargs="+", default=[2.0], help="ground slopes (deg)")
     ap.add_argument("--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
-    ap.add_argument("--noise-seeds", type=positive_int, default=1, help="noise: runs per level, seeds 0..N-1")
+    ap.add_argument("--noise-seeds", type=positive_int, help="noise: runs per level, seeds 0..N-1 (default 1, --suite 5)")
     ap.add_argument("--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)")
     args = ap.parse_args(argv)
+    if args.suite:
+        return comparison(ap, args)
+    args.controller = args.controller or ["hzd", "rhc"]
+    args.steps = args.steps or 15
+    args.noise_seeds = args.noise_seeds or 1
 
     from lcw.experiments.disturbance_suite import example_push, markdown_tables, run_suite
     from lcw.experiments.machine import machine_info
@@ -105,6 +136,80 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         settings = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
         write_json(args.json, {"results": results, "figures": figures, "settings": settings, "machine": machine_info()})
+        print(f"wrote {args.json}")
+    return 0
+
+
+def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """``--suite``: the cases one by one (or those of ``--reduce``), then the table, the figure and the JSON."""
+    import json
+    import time
+
+    from lcw.errors import LcwError
+    from lcw.experiments.cli import Progress
+    from lcw.experiments.comparison import (
+        SuiteSettings,
+        column_label,
+        run_case,
+        suite_cases,
+        suite_context,
+        suite_controllers,
+        suite_rows,
+    )
+    from lcw.experiments.comparison_table import cell_text, reduce_cases
+    from lcw.experiments.machine import machine_info
+    from lcw.model import load_walker
+    from lcw.sim import SimulationOptions
+    from lcw.visualization import comparison_figure
+
+    t0 = time.perf_counter()
+    source, results = args, None
+    if args.reduce is not None:
+        try:
+            data = json.loads(args.reduce.read_text())
+            source, results = argparse.Namespace(**data["settings"]), data["cases"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            ap.error(f"--reduce: {args.reduce} is not the JSON of a suite: {exc}")
+    names = tuple(dict.fromkeys(source.controller or suite_controllers()))
+    try:
+        settings = SuiteSettings(
+            kinds=tuple(source.rows), steps=source.steps or 30, tol=source.tol, torque_limit=source.torque_limit,
+            push_points=tuple(source.points), push_directions=tuple(source.directions),
+            push_times=tuple(source.push_times), resolution=source.resolution, push_start=source.push_start,
+            max_push=source.max_push, unlimited=source.unlimited, seeds=source.noise_seeds or 5,
+            simulation=None if source.integrator is None else SimulationOptions(integrator=source.integrator),
+        )  # fmt: skip
+        if results is None:
+            for name in names:
+                suite_context(name, tuple(args.overrides))
+    except LcwError as exc:
+        ap.error(str(exc))
+    labels = {name: column_label(name) for name in names}
+    rows = suite_rows(settings, load_walker().params.MT)
+    cases = suite_cases(names, rows, args.overrides)
+    print(f"disturbance suite: {len(rows)} rows x {len(names)} controllers = {len(cases)} cases", flush=True)
+    if results is None:
+        results = []
+        progress = Progress(len(cases), "case")
+        for done, case in enumerate(cases, start=1):
+            r = run_case(case, settings)
+            results.append(r)
+            progress.close()
+            print(f"  {labels[case.controller]} | {case.row.label}: {cell_text(case.row, r)} "
+                  f"({r['wall_time_s']:.1f} s)", flush=True)  # fmt: skip
+            progress.update(done)
+        progress.close()
+    table = reduce_cases(results, rows, names, labels)
+    print("\n" + table.markdown() + "\n\nCompact (README):\n\n" + table.compact_markdown() + "\n")
+    args.out.mkdir(parents=True, exist_ok=True)
+    figure = comparison_figure(*table.figure_data(), args.out / "disturb_suite.png",
+                               reference=labels.get(table.reference or ""))  # fmt: skip
+    wall = time.perf_counter() - t0
+    print(f"figure: {figure}\nwall time {wall:.0f} s")
+    if args.json:
+        settings_record = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(source).items()}
+        write_json(args.json, {"cases": results, "table": table.as_dict(), "settings": settings_record,
+                               "figure": str(figure), "wall_time_s": wall, "machine": machine_info()})  # fmt: skip
         print(f"wrote {args.json}")
     return 0
 

@@ -154,25 +154,25 @@ def largest_push(
     start: float = 2.0,
     max_impulse: float = 200.0,
     options: SimulationOptions | None = None,
+    memo: dict[float, Outcome] | None = None,
 ) -> tuple[float, Outcome | None, Outcome | None]:
     """The largest push magnitude (N s) in ``direction`` (+1 forward, -1 backward) that is recovered
     (and, with ``torque_limit``, with peak |u| <= torque_limit N m), to within ``resolution`` N s.
 
     Doubling from ``start`` until a failure, then bisection; assumes recovery is monotone in the
     magnitude along the bracket (a bisection cannot see isolated failing islands below it).
-    Returns (magnitude, outcome at it, outcome of the smallest failure found).
+    ``memo`` (magnitude -> outcome) keeps the runs for another search of the same push, e.g. with and
+    without the torque limit. Returns (magnitude, outcome at it, outcome of the smallest failure found).
     """
+    memo = {} if memo is None else memo
 
     def trial(mag: float) -> Outcome:
-        return run_push(
-            plant,
-            builder,
-            z_star,
-            Push(point, direction * mag, step, time),
-            steps=steps,
-            tol=tol,
-            options=options,
-        )
+        if mag not in memo:
+            memo[mag] = run_push(
+                plant, builder, z_star, Push(point, direction * mag, step, time), steps=steps, tol=tol,
+                options=options,
+            )  # fmt: skip
+        return memo[mag]
 
     def ok(o: Outcome) -> bool:
         return o.recovered and (torque_limit is None or o.peak_torque <= torque_limit)

@@ -45,12 +45,16 @@ positive_float = number(float, 0.0, low_open=True)
 
 # ---------------------------------------------------------------------------------------- the controller
 def add_controller_arguments(
-    parser: argparse.ArgumentParser, default: str | tuple[str, ...] = "rhc", multiple: bool = False
+    parser: argparse.ArgumentParser, default: str | tuple[str, ...] | None = None, multiple: bool = False
 ) -> None:
-    """``--controller NAME`` (one of :data:`lcw.experiments.registry.CONTROLLERS`; ``multiple``: one or more),
-    ``--decisions N_c`` (RHC) and ``--set PATH=VALUE`` (repeatable changes of the controller's settings,
+    """``--controller NAME`` (one of :data:`lcw.experiments.registry.CONTROLLERS`, default ``default`` or
+    :data:`lcw.experiments.registry.DEFAULT_CONTROLLER`; ``multiple``: one or more), ``--decisions N_c`` (RHC)
+    and ``--set PATH=VALUE`` (repeatable changes of the controller's settings,
     :func:`lcw.experiments.profiles.with_overrides`)."""
-    from lcw.experiments.registry import CONTROLLERS
+    from lcw.experiments.registry import CONTROLLERS, DEFAULT_CONTROLLER
+
+    if default is None:
+        default = (DEFAULT_CONTROLLER,) if multiple else DEFAULT_CONTROLLER
 
     parser.add_argument(
         "--controller",

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from lcw.analysis import disturbances as dist
+from lcw.analysis import recovery
 from lcw.analysis.poincare import PeriodicOrbit
 from lcw.experiments.registry import ControllerSpec
 from lcw.model.parameters import LIMITS
@@ -54,7 +55,7 @@ class SuiteSettings:
         return 0.5 * orbit.period if self.push_time is None else self.push_time
 
 
-def _outcome(o: dist.Outcome) -> str:
+def _outcome(o: recovery.Outcome) -> str:
     if o.recovered:
         return f"recovers in {o.steps_to_recover} steps, peak {o.peak_torque:.0f} N m"
     return f"**{o.status}** (step {o.steps_taken}), peak {o.peak_torque:.0f} N m"
@@ -70,7 +71,7 @@ def push_search(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, s: S
             direction = 1.0 if word == "forward" else -1.0
             for limit in (None, s.torque_limit) if s.limited else (None,):
                 t0 = time.perf_counter()
-                mag, best, fail = dist.largest_push(
+                mag, best, fail = recovery.largest_push(
                     walker, spec.build, orbit.z, point, direction, step=s.push_step, time=t_push, steps=s.steps,
                     tol=s.tol, torque_limit=limit, resolution=s.resolution, start=s.push_start,
                     max_impulse=s.max_push, options=s.simulation,
@@ -105,7 +106,7 @@ def run_suite(
         res["model"] = []
         with tempfile.TemporaryDirectory(prefix="lcw_model_") as tmp:
             for f in (1.0 - s.mass_error, 1.0 + s.mass_error):
-                o = dist.run_model_error(walker, spec.build, orbit.z, f, tmp, steps=s.steps, tol=s.tol,
+                o = recovery.run_model_error(walker, spec.build, orbit.z, f, tmp, steps=s.steps, tol=s.tol,
                                          options=s.simulation)  # fmt: skip
                 res["model"].append(o.as_dict())
                 log(
@@ -115,7 +116,7 @@ def run_suite(
     if "slope" in scenarios:
         res["slope"] = []
         for deg, sign in ((d, sg) for d in s.slope_deg for sg in (1.0, -1.0)):
-            o = dist.run_slope(spec.build, orbit.z, sign * math.radians(deg), model=walker, steps=s.steps, tol=s.tol,
+            o = recovery.run_slope(spec.build, orbit.z, sign * math.radians(deg), model=walker, steps=s.steps, tol=s.tol,
                                options=s.simulation)  # fmt: skip
             res["slope"].append(o.as_dict())
             log(
@@ -125,7 +126,7 @@ def run_suite(
     if "noise" in scenarios:
         res["noise"] = []
         for scale, seed in ((sc, sd) for sc in (1.0, 3.0) for sd in range(s.noise_seeds)):
-            o = dist.run_noise(walker, spec.build, orbit.z, scale * s.noise[0], scale * s.noise[1], steps=s.steps,
+            o = recovery.run_noise(walker, spec.build, orbit.z, scale * s.noise[0], scale * s.noise[1], steps=s.steps,
                                seed=seed, options=s.simulation)  # fmt: skip
             res["noise"].append(o.as_dict())
             log(
@@ -140,7 +141,7 @@ def example_push(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, imp
                  s: SuiteSettings) -> SimulationResult:  # fmt: skip
     """The whole run after a forward hip push of ``impulse`` N s (for the example figure)."""
     push = dist.Push("hip", impulse, step=s.push_step, time=s.push_instant(orbit))
-    o = dist.run_push(walker, spec.build, orbit.z, push, steps=s.steps, tol=s.tol, settled_fraction=0.0,
+    o = recovery.run_push(walker, spec.build, orbit.z, push, steps=s.steps, tol=s.tol, settled_fraction=0.0,
                       options=s.simulation)  # fmt: skip
     return o.result
 

@@ -32,6 +32,9 @@ from lcw.sim import Controller, SimulationOptions
 CONTROLLERS: tuple[str, ...] = ("hzd", *PROFILES)
 """Every controller name: the HZD baseline and the RHC profiles."""
 
+DEFAULT_CONTROLLER = "rhc"
+"""The controller the scripts run when none is named."""
+
 
 @dataclass
 class ControllerSpec:

@@ -16,7 +16,7 @@ import numpy as np
 from lcw.analysis.section import torso_error
 from lcw.model import Walker
 from lcw.sim import SimulationResult, Trajectory
-from lcw.visualization.analysis_figures import plot_basin, push_bars, push_example
+from lcw.visualization.analysis_figures import comparison_figure, plot_basin, push_bars, push_example
 from lcw.visualization.browser import find_chromium, screenshot
 from lcw.visualization.figures import (
     contact_history,
@@ -148,6 +148,7 @@ __all__ = [
     "REQUIRED_REPORT_ATTRIBUTES",
     "ReplayFrames",
     "ReplayOptions",
+    "comparison_figure",
     "contact_history",
     "convergence_history",
     "find_chromium",

@@ -1,4 +1,4 @@
-"""Figures of the analyses: basin heat maps, disturbance rejection (largest pushes, an example push)."""
+"""Figures of the analyses: basin heat maps, disturbance rejection (largest pushes, an example push, the comparison suite)."""
 
 from __future__ import annotations
 
@@ -82,17 +82,61 @@ def push_bars(
     fig = Figure(figsize=(9, 4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    width = 0.8 / (len(variants) * max(len(largest), 1))
-    x = np.arange(len(keys))
-    i = 0
-    for label, rows in largest.items():
-        for suffix, hatch, extra in variants:
-            vals = [rows.get(k + suffix, np.nan) for k in keys]
-            pos = x + (i - 0.5 * len(variants) * len(largest) + 0.5) * width
-            ax.bar(pos, vals, width, label=label + extra, hatch=hatch)
-            i += 1
-    ax.set_xticks(x, [k.replace("_", " ") for k in keys])
+    bars = [
+        (label + extra, [rows.get(k + suffix, np.nan) for k in keys], hatch)
+        for label, rows in largest.items()
+        for suffix, hatch, extra in variants
+    ]
+    _grouped_bars(ax, [k.replace("_", " ") for k in keys], bars)
+    fig.savefig(path, dpi=110)
+    return Path(path)
+
+
+def _grouped_bars(ax, groups: Sequence[str], bars: Sequence[tuple[str, Sequence[float], str | None]]) -> None:  # noqa: ANN001
+    """A group of bars per entry of ``groups``, one bar per (label, values, hatch) of ``bars``."""
+    width = 0.8 / max(len(bars), 1)
+    x = np.arange(len(groups))
+    for i, (label, values, hatch) in enumerate(bars):
+        ax.bar(x + (i - 0.5 * len(bars) + 0.5) * width, values, width, label=label, hatch=hatch)
+    ax.set_xticks(x, groups)
     ax.set_ylabel("largest recovered impulse (N s)")
     ax.legend(fontsize=8)
+
+
+def comparison_figure(
+    push_labels: Sequence[str],
+    values: dict[str, Sequence[float]],
+    other_labels: Sequence[str],
+    verdicts: dict[str, Sequence[bool | None]],
+    path: Path,
+    title: str = "",
+    reference: str | None = None,
+) -> Path:
+    """The comparison of the disturbance suite: bars of the largest recovered push (N s) per push row and
+    controller (``values``: label -> one value per push row; the ``reference`` controller's bars hatched), and a
+    pass/fail matrix of the other rows (``verdicts``: label -> True, False or None per row)."""
+    panels = [k for k, n in (("bars", len(push_labels)), ("matrix", len(other_labels))) if n]
+    fig = Figure(figsize=(max(9.0, 0.45 * max(len(push_labels), len(other_labels))), 3.8 * len(panels)),
+                 layout="constrained")  # fmt: skip
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(len(panels), 1)) if panels else []
+    for ax, panel in zip(axes, panels, strict=True):
+        if panel == "bars":
+            bars = [(label, vals, "//" if label == reference else None) for label, vals in values.items()]
+            _grouped_bars(ax, push_labels, bars)
+            ax.tick_params(axis="x", labelrotation=45, labelsize=8)
+            ax.set_title("pushes: largest impulse recovered within the torque limit")
+        else:
+            names = list(verdicts)
+            code = {True: 1.0, False: 0.0, None: np.nan}
+            grid = np.array([[code[v] for v in verdicts[n]] for n in names], dtype=float)
+            ax.imshow(grid, cmap="RdYlGn", vmin=-0.2, vmax=1.2, aspect="auto", interpolation="nearest")
+            for (i, j), v in np.ndenumerate(grid):
+                ax.text(j, i, "-" if np.isnan(v) else ("pass" if v else "fail"), ha="center", va="center", fontsize=7)
+            ax.set_yticks(range(len(names)), names, fontsize=8)
+            ax.set_xticks(range(len(other_labels)), other_labels, rotation=60, ha="right", fontsize=7)
+            ax.set_title("persistent disturbances, noise and mixtures")
+    if title:
+        fig.suptitle(title)
     fig.savefig(path, dpi=110)
     return Path(path)
