@@ -70,6 +70,8 @@ def test_json_never_holds_nan(tmp_path):
         ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
         ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),
         ("analyze.py", ["--controller", "hzd", "--set", "alpha=2"], "alpha"),
+        ("walk.py", ["--control-rate", "500"], "only the MuJoCo engine has a control rate"),
+        ("sim_to_sim.py", ["--timesteps", "0.02"], "--timesteps: 0.02 must be <= 0.01"),
         (
             "disturb.py",
             ["--controller", "rhc", "--scenario", "push", "--push-time", "5"],

@@ -116,6 +116,7 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
         (["--plant-torso-mass", "-3"], "argument --plant-torso-mass: plant torso mass must be > 0 kg, got -3.0 kg"),
         (["--slope-deg", "-10.5"], "argument --slope-deg: slope -10.5 deg is beyond +-10 deg"),
         (["--noise", "1e-3", "-0.1"], "argument --noise: noise sigma_dq must be >= 0 rad/s"),
+        (["--push", "hip:5:1:0.4", "--engine", "mujoco"], "--push: the MuJoCo engine applies no pushes"),
     ],
 )
 def test_walk_script_rejects_bad_disturbances(argv, message, capsys):

@@ -20,6 +20,7 @@ import numpy as np
 
 from lcw.analysis.disturbances import Disturbances
 from lcw.analysis.section import from_section, to_section, torso_error
+from lcw.engines import Engine
 from lcw.errors import ControllerError
 from lcw.experiments.registry import ControllerSpec
 from lcw.model.walker import Walker
@@ -256,7 +257,11 @@ class WalkReport:
                 "z2_final": z2_final,
                 "dz2_final": dz2_final,
             },
-            "steps": [row.to_json() for row in self.rows],
+            "engine": self.result.engine,
+            "steps": [
+                {**row.to_json(), **({"contact": c.to_json()} if (c := self._contact(row)) is not None else {})}
+                for row in self.rows
+            ],
             "status": self.result.status,
             "message": self.result.message,
             "converged_at": self.converged_at,
@@ -282,6 +287,10 @@ class WalkReport:
         acted = [f"push {i + 1} at t = {p['at_s']:.3f} s" for i, p in enumerate(self.pushes) if p["applied"]]
         missed = [f"push {i + 1} did not act ({p['why']})" for i, p in enumerate(self.pushes) if not p["applied"]]
         return text + "".join(f"; {item}" for item in acted + missed)
+
+    def _contact(self, row: StepRow) -> Any:  # noqa: ANN401 - an engine's per-step contact record
+        i = row.record.index
+        return self.result.contacts[i] if i < len(self.result.contacts) else None
 
     def summary(self) -> str:
         """One line: converged or not, in how many steps, speed (and a line on the disturbances if any)."""
@@ -311,6 +320,7 @@ def run_walk(
     options: WalkOptions | None = None,
     on_step: Callable[[StepRow], None] | None = None,
     simulation: SimulationOptions | None = None,
+    engine: Engine | None = None,
 ) -> WalkReport:
     """Walk the controller of ``spec`` on ``walker`` from its orbit with the torso perturbed, and report.
 
@@ -320,6 +330,8 @@ def run_walk(
         options: the run (steps, perturbation, tolerance).
         on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
         simulation: simulator options (default: the spec's friction, contact checks on).
+        engine: the engine that simulates the walker (default: lcw's rigid simulator, :func:`lcw.sim.simulate`),
+            e.g. :class:`lcw.engines.MujocoEngine`; the controller's model stays ``walker``.
 
     With ``options.disturbances`` the plant is :meth:`~lcw.analysis.disturbances.Disturbances.plant` of
     ``walker`` (the controller keeps ``walker`` as its model), the pushes are added to the simulation and the
@@ -348,7 +360,11 @@ def run_walk(
 
     sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu))
     t1 = time.perf_counter()
-    result = simulate(plant, disturbances.measured(controller), q0, dq0, options.steps, sim, on_step=record)
+    measured = disturbances.measured(controller)
+    if engine is None:
+        result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
+    else:
+        result = engine.simulate(plant, measured, q0, dq0, options.steps, sim, record, orbit.period)
     wall = time.perf_counter() - t1
     pushes = disturbances.push_records(plant, result, sim)
     return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)
