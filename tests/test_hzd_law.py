@@ -196,9 +196,17 @@ def test_a_slip_is_the_same_slip(walker, orbit):
     dq[1] = -dq[0]
     q = q.copy()
     q[2] += 1e-3
+    # On the way to the slip the stance force changes fast while the outputs sit on the Hoelder points:
+    # DOP853's dense output at its default tolerances is off by 1.4e-4 N in F there (4.0e-7 rad/s in dq)
+    # against a 1e-13 solution, the compiled path by 5.8e-7 N. So the compiled run is compared with that
+    # solution, and the default SciPy run must stop where both do, with the same message.
     a, b = _both(walker, q, dq, 1)
     assert a.status == "slipped", a.message
-    _compare(a, b)
+    ref = simulate(walker, HZDController(walker), q, dq, 1, SimulationOptions(integrator="scipy", rtol=1e-13, atol=1e-13))
+    _compare(ref, b)
+    assert a.status == b.status and a.message == b.message
+    assert a.trajectory.t.shape == b.trajectory.t.shape
+    np.testing.assert_allclose(a.trajectory.q, b.trajectory.q, rtol=0, atol=SAMPLE_TOL)
 
 
 def test_fixed_point_is_the_scipy_paths_fixed_point(walker, orbit):
