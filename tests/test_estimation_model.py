@@ -8,6 +8,7 @@ out; the believed model's predictor is the one of the plant's own walker; the se
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -55,7 +56,7 @@ def test_on_a_slope_the_estimate_finds_the_slope(walker, default_gait, degrees):
 @pytest.mark.parametrize("mass", [8.0, 12.0])
 def test_with_another_torso_mass_the_estimate_finds_it(walker, default_gait, tmp_path, mass):
     plant = walker_with(walker.params.replace(MT=mass), str(tmp_path))
-    ctl, res = _walk(plant, walker, default_gait, 4, MODEL_BELIEF)
+    ctl, res = _walk(plant, walker, default_gait, 6, MODEL_BELIEF)  # measured: 12 kg within 0.03 kg after 6 steps
     assert res.ok, res.message
     last = ctl.decisions[-1]
     assert last.torso_mass == pytest.approx(mass, abs=0.05)
@@ -88,9 +89,24 @@ def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default
     np.testing.assert_allclose(b.sample_force, a.sample_force, rtol=0, atol=1e-9)
 
 
+def test_a_small_push_is_not_confirmed(walker, default_gait):
+    # 0.5 N s on the torso early in step 1: small enough to pass the gate, the interval containing it is the only
+    # one with a large residual, and the next interval does not confirm it; unconfirmed, the same push moves
+    # the belief away from the plant's true model (its torso mass is the model's).
+    jumps = (Push("torso", 0.5, step=1, time=0.1).jump(walker),)
+    moved = {}
+    for confirm in ((3.0, 1e-4), None):
+        settings = dataclasses.replace(MODEL_BELIEF, model=ModelEstimator(confirm=confirm))
+        ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
+        moved[confirm] = max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions)
+        if confirm is not None:
+            assert res.ok, res.message
+    assert moved[(3.0, 1e-4)] < 1e-3 and moved[None] > 0.1  # kg; measured 2e-7 and 0.31
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("slope_bound", 0.0), ("slope_bound", 1.0), ("mass_bounds", (1.2, 2.0)), ("rate", (0.0, 1.0)),
+    [("confirm", (0.5, 1e-4)), ("confirm", (3.0, 0.0)), ("slope_bound", 0.0), ("slope_bound", 1.0), ("mass_bounds", (1.2, 2.0)), ("rate", (0.0, 1.0)),
      ("memory", 1.0), ("prior", (0.1,)), ("gate", (math.inf, 1.0)), ("fd_steps", (1e-4, -1.0))],
 )  # fmt: skip
 def test_model_estimator_settings_are_checked(field, value):

@@ -17,6 +17,8 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
 - ``rhc-m``: ``rhc-pl`` with the joint estimate of the ground slope and the torso mass
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
+- ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
+  for sensor noise too: the scripts' default controller (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -73,6 +75,9 @@ _PUSH = {
     "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0)),
     "first_guess": FullStateGuess(),
 }
+_MODEL_BELIEF = replace(
+    _RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits()), model=ModelEstimator(), retarget=BeliefOrbit()
+)
 
 PROFILES: dict[str, Profile] = {
     "rhc": Profile("RHC", _RHC),
@@ -106,12 +111,10 @@ PROFILES: dict[str, Profile] = {
         "RHC, push profile with tracking limits",
         replace(_RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits())),
     ),
-    "rhc-m": Profile(
-        "RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)",
-        replace(
-            _RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits()), model=ModelEstimator(),
-            retarget=BeliefOrbit(),
-        ),
+    "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
+    "rhc-mn": Profile(
+        "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight)",
+        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=1.0)),
     ),
 }
 """The named profiles (module doc)."""

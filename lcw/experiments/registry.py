@@ -32,8 +32,8 @@ from lcw.sim import Controller, SimulationOptions
 CONTROLLERS: tuple[str, ...] = ("hzd", *PROFILES)
 """Every controller name: the HZD baseline and the RHC profiles."""
 
-DEFAULT_CONTROLLER = "rhc"
-"""The controller the scripts run when none is named."""
+DEFAULT_CONTROLLER = "rhc-mn"
+"""The controller the scripts run when none is named: the model belief for disturbances (docs/model_belief.md)."""
 
 
 @dataclass

@@ -249,7 +249,7 @@ class RHCController:
         torso = np.array([q[2], dq[2]])
         for estimator in self.estimators:
             self.belief = estimator.update(self.belief, self.plan, self._step, t, torso, first, self.context)
-        if self.orbit.follow(self.belief):
+        if first and self.orbit.follow(self.belief):  # the orbit aimed at changes between steps
             self.target = self.orbit.target
             self._target = Target(self.target, self._target.weights, self._target.intermediate_weight)
             self._error_terms = self._look_ahead()

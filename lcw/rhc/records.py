@@ -28,6 +28,9 @@ class Belief:
         slope: the ground slope the predictions use (rad, + downhill): 0, or the model estimate's.
         information: the model estimate's accumulated information on (slope, torso mass), 2x2 (None before
             there is one; :class:`lcw.rhc.ModelEstimator`).
+        pending: the model estimate's last interval, waiting for the next one to confirm it
+            (``ModelEstimator.confirm``): (J^T W J, J^T W r, weighted |r|, the belief it was predicted on), or
+            None.
     """
 
     disturbance: float
@@ -37,6 +40,7 @@ class Belief:
     mass_information: float = 0.0
     slope: float = 0.0
     information: np.ndarray | None = None
+    pending: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ disturbance that orbit is not periodic for the plant, and returning to it each s
 plan every step, often beyond the torque and friction bounds (a torso-mass error of -20 %, a few degrees of
 slope). With :class:`BeliefOrbit` the controller aims instead at the periodic orbit of the same gait (step
 angle, step time, end velocities) on the model its estimator believes in (:class:`lcw.rhc.ModelEstimator`):
-whenever the belief has moved, :func:`lcw.gait.torso_orbit` follows the orbit by Newton from the last one
+whenever the belief has moved, at the first decision of a step (a target that moved mid-step would ask the
+last decisions, whose levers are weak, for the whole change), :func:`lcw.gait.torso_orbit` follows the orbit by Newton from the last one
 (by continuation through intermediate models when the belief moved too far for one Newton solve), and the
 target, the post-impact state the look-ahead and the first guesses refer to, change with it. On the
 plant's own model that orbit is walked with p = 0: the walk settles where the gait is periodic for the

@@ -53,6 +53,11 @@ class ModelEstimator:
             when an interval tells nothing about one of them.
         gate: (rad, kg), > 0 each: an interval whose own Gauss-Newton step exceeds either is not used.
         fd_steps: central-difference steps of the torso prediction in (slope, MT) (rad, kg), > 0 each.
+        confirm: (ratio >= 1, floor > 0): an interval is used one decision late, and only if its weighted
+            residual is at most ratio times the next interval's, or below floor (the residual's units; None:
+            every interval at once, unconfirmed). A push is a velocity jump inside one interval: that
+            interval's residual stands out and the next one, measured from after the push, does not repeat
+            it; a slope or a mass error shows in every interval.
     """
 
     slope_bound: float = 0.15
@@ -62,6 +67,7 @@ class ModelEstimator:
     prior: tuple[float, float] = (0.5, 20.0)
     gate: tuple[float, float] = (0.1, 5.0)
     fd_steps: tuple[float, float] = (1e-4, 0.01)
+    confirm: tuple[float, float] | None = (3.0, 1e-4)
 
     def __post_init__(self) -> None:
         def pair(v: tuple[float, float]) -> bool:
@@ -76,6 +82,7 @@ class ModelEstimator:
             "prior": pair(self.prior),
             "gate": pair(self.gate),
             "fd_steps": pair(self.fd_steps),
+            "confirm": self.confirm is None or (pair(self.confirm) and self.confirm[0] >= 1),
         }
         check_fields(self, checks)
 
@@ -98,7 +105,7 @@ class ModelEstimator:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
         predictor is on the believed slope and torso mass."""
         theta = np.array([belief.slope, belief.torso_mass])
-        information = belief.information
+        information, pending = belief.information, belief.pending
         if not first and plan is not None and plan.step == step:
             prev = np.array([plan.belief.slope, plan.belief.torso_mass])
             h = np.asarray(self.fd_steps, dtype=float)
@@ -114,23 +121,41 @@ class ModelEstimator:
                 J = np.column_stack([(moved[2 * j] - moved[2 * j + 1]) / (2.0 * h[j]) for j in range(2)])
                 w = context.weights
                 r = base - torso
-                own = J.T @ (w[:, None] * J)
-                prior = np.diag(1.0 / np.asarray(self.prior, dtype=float) ** 2)
-                g = J.T @ (w * r)
-                own_step = np.linalg.solve(own + prior, g)
-                if np.all(np.abs(own_step) <= np.asarray(self.gate)):
-                    past = prior if information is None else information
-                    information = self.memory * past + own + (1.0 - self.memory) * prior
-                    change = -np.linalg.solve(information, g)
-                    change = np.clip(change, -np.asarray(self.rate), np.asarray(self.rate))
-                    m0 = context.model_torso_mass
-                    lo, hi = self.mass_bounds
-                    theta = np.array([
-                        float(np.clip(prev[0] + change[0], -self.slope_bound, self.slope_bound)),
-                        float(np.clip(prev[1] + change[1], lo * m0, hi * m0)),
-                    ])  # fmt: skip
+                size = float(np.sqrt(r @ (w * r)))
+                evidence = (J.T @ (w[:, None] * J), J.T @ (w * r), size, prev)
+                if self.confirm is None:
+                    theta, information = self._use(evidence, prev, information, context)
+                else:
+                    held, pending = pending, evidence
+                    ratio, floor = self.confirm
+                    if held is not None and held[2] <= max(ratio * size, floor):
+                        theta, information = self._use(held, prev, information, context)
         slope, mass = float(theta[0]), float(theta[1])
         return dataclasses.replace(
-            belief, slope=slope, torso_mass=mass, information=information,
+            belief, slope=slope, torso_mass=mass, information=information, pending=pending,
             predictor=self.predictor_for(context, slope, mass),
         )  # fmt: skip
+
+    def _use(
+        self, evidence: tuple[np.ndarray, np.ndarray, float, np.ndarray], prev: np.ndarray,
+        information: np.ndarray | None, context: EstimationContext,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(slope, MT) and the information after one interval's ``evidence`` (J^T W J, J^T W r, |r|_W, the
+        belief it was predicted on) from ``prev``; unchanged if the interval is gated out. The gradient is
+        moved to ``prev`` along the interval's own linearization (r + J (prev - its belief))."""
+        own, g, _, at_belief = evidence
+        g = g + own @ (prev - at_belief)
+        prior = np.diag(1.0 / np.asarray(self.prior, dtype=float) ** 2)
+        own_step = np.linalg.solve(own + prior, g)
+        if not np.all(np.abs(own_step) <= np.asarray(self.gate)):
+            return prev, information
+        past = prior if information is None else information
+        information = self.memory * past + own + (1.0 - self.memory) * prior
+        change = np.clip(-np.linalg.solve(information, g), -np.asarray(self.rate), np.asarray(self.rate))
+        m0 = context.model_torso_mass
+        lo, hi = self.mass_bounds
+        theta = np.array([
+            float(np.clip(prev[0] + change[0], -self.slope_bound, self.slope_bound)),
+            float(np.clip(prev[1] + change[1], lo * m0, hi * m0)),
+        ])  # fmt: skip
+        return theta, information
