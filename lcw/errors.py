@@ -21,3 +21,7 @@ class ControllerError(LcwError):
 
 class StepMapError(LcwError):
     """A step of the Poincaré map did not end in a physical impact (fell, slipped, ...)."""
+
+
+class SweepError(LcwError):
+    """A sweep cannot run as asked: a bad option, an unreachable scheduler, a table that cannot be read."""

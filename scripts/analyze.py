@@ -7,6 +7,8 @@
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
 by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the
 fixed point and writes the basin as a PNG heat map. Exit status 1 if the orbit is not stable.
+The basin's runs are the cases of a sweep: --workers N runs them on N local worker processes, --scheduler
+tcp://HOST:8786 on a Dask cluster; one row per run goes to --table (Parquet), --resume skips those there.
 """
 
 from __future__ import annotations
@@ -19,11 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from lcw.experiments.cli import (
-    Progress,
     add_controller_arguments,
-    controller_spec,
+    add_sweep_arguments,
+    controller_ref,
+    open_sweep,
     positive_float,
     positive_int,
+    sweep_options,
     write_json,
 )
 
@@ -41,15 +45,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
     ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
+    add_sweep_arguments(ap, "out/analyze.parquet")
     args = ap.parse_args(argv)
+    options = sweep_options(ap, args)
 
-    from lcw.analysis import SECTION_NAMES, basin_scan
+    from lcw.analysis import SECTION_NAMES
     from lcw.errors import StepMapError
+    from lcw.experiments.campaign import summary
+    from lcw.experiments.cases import shared_walker
+    from lcw.experiments.grids import torso_basin
     from lcw.experiments.machine import machine_info
-    from lcw.model import load_walker
 
-    walker = load_walker()
-    spec = controller_spec(ap, args, walker)
+    walker = shared_walker()
+    ref = controller_ref(ap, args)
+    spec = ref.spec()
     print(f"{spec.label}: searching the fixed point of the step-to-step map ...", flush=True)
     t0 = time.perf_counter()
     try:
@@ -80,15 +89,11 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
         t0 = time.perf_counter()
-        progress = Progress(args.grid * args.grid, "run")
-        try:
-            basin = basin_scan(
-                walker, spec.factory(walker), orbit.z, offsets, rates, steps=args.steps, tol=args.tol,
-                settled_tol=args.tol / 10, torque_limit=torque_limit, progress=lambda done, _: progress.update(done),
-            )  # fmt: skip
-        finally:
-            progress.close()
+        with open_sweep(ap, options) as sweep:
+            basin, rows = torso_basin(sweep, ref, orbit.z, offsets, rates, args.steps, tol=args.tol, error="section",
+                                      settled_tol=args.tol / 10, torque_limit=torque_limit)  # fmt: skip
         timing["basin_wall_time_s"] = time.perf_counter() - t0
+        print(f"  {summary(rows)}; table {args.table}")
         b = basin.as_dict()
         report["basin"] = b
         box, box_u = b["largest_converged_box"], b["largest_converged_box_within_torque_limit"]

@@ -6,6 +6,10 @@ torso angle and rate perturbed, and walks ``--steps`` steps; it converged when e
 the torso error stays <= ``--tol`` from some step on. Example (the required range, 30 steps each)::
 
     python scripts/basin.py --offsets -0.005 0 0.005 --rates -0.03 0 0.03 --steps 30 --json out/basin.json
+
+Each run is a case of a sweep (lcw.experiments.campaign): ``--workers N`` runs them on N local worker
+processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per run goes to ``--table`` (Parquet),
+and ``--resume`` skips the runs already there.
 """
 
 from __future__ import annotations
@@ -15,7 +19,17 @@ import math
 import sys
 from pathlib import Path
 
-from lcw.experiments.cli import add_controller_arguments, number, positive_float, positive_int, write_json
+from lcw.experiments.cli import (
+    add_controller_arguments,
+    add_sweep_arguments,
+    controller_ref,
+    number,
+    open_sweep,
+    positive_float,
+    positive_int,
+    sweep_options,
+    write_json,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,18 +40,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=positive_int, default=30, help="steps per run")
     p.add_argument("--tol", type=positive_float, default=1e-3, help="convergence tolerance (rad, rad/s)")
     p.add_argument("--check-from", type=number(int, 0), default=10, help="report the largest error from this step on")
-    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
     p.add_argument("--json", type=Path, default=None, help="write the grid here")
+    add_sweep_arguments(p, "out/basin.parquet")
     args = p.parse_args(argv)
-    from lcw.errors import LcwError
+    options = sweep_options(p, args)
+    from lcw.experiments.campaign import failures, summary
+    from lcw.experiments.cases import shared_walker
     from lcw.experiments.grids import torso_basin
+    from lcw.experiments.walk import walk_orbit
 
-    try:
-        basin = torso_basin(
-            args.controller, args.offsets, args.rates, args.steps, args.tol, args.decisions, args.overrides, args.jobs
-        )
-    except LcwError as exc:
-        p.error(str(exc))
+    ref = controller_ref(p, args)
+    centre = walk_orbit(ref.spec(), shared_walker()).z
+    with open_sweep(p, options) as sweep:
+        basin, table = torso_basin(sweep, ref, centre, args.offsets, args.rates, args.steps, tol=args.tol)
     print(f"{'offset':>8} {'rate':>7} {'status':>10} {'conv@':>5} {'final err':>9} {'max err >=' + str(args.check_from):>12} "
           f"{'peak |u|':>8} {'fails':>9} {'wall':>6}")  # fmt: skip
     rows, n_ok = [], 0
@@ -53,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({**c.as_dict(), "max_error_after": worst, "ok": bool(ok), "wall_time_s": c.wall_time})
     total = len(rows)
     print(f"{n_ok}/{total} grid points walked, physical, within {basin.torque_limit:g} N m and converged")
+    print(f"{summary(table)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))
+    for r in failures(table):
+        print(f"  offset {r['offset']:+.4f} rad, rate {r['rate']:+.3f} rad/s: {r['status']}: {r['fault']}")
     if args.json is not None:
         write_json(args.json, {"controller": args.controller, "steps": args.steps, "tol": args.tol, "points": rows})
     return 0 if n_ok == total else 1

@@ -18,7 +18,11 @@
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
-The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin. No result is asserted. The CPU is
+- sweeps (``--sweeps``, instead of the above, on all cores): a 20-case basin sweep (lcw.experiments.campaign)
+  in this process, on a Dask LocalCluster of 1 and of 2 worker processes, each started cold (the workers
+  import lcw and build their walker and controller) and again warm; the speed-up of 2 workers over 1, the
+  overhead of Dask over the in-process loop, and the cost of a case with and without the per-process cache.
+The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin or --sweeps. No result is asserted. The CPU is
 printed and written with every timing: absolute times are only comparable on the same machine; compare ratios
 measured side by side in one run. With ``--controller hzd`` only the HZD walks are timed (the RHC's decision
 and solver measurements do not apply).
@@ -311,7 +315,12 @@ def main(argv: list[str] | None = None) -> int:
         "--torso-rate", type=number(float, -5.0, 5.0), default=0.03, help="RHC walk: start torso rate offset (rad/s)"
     )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the process to core 0")
+    ap.add_argument("--sweeps", action="store_true", help="only the sweep benchmark (all cores)")
+    ap.add_argument("--sweep-steps", type=positive_int, default=15, help="sweeps: steps per basin case")
+    ap.add_argument("--sweep-repeat", type=positive_int, default=2, help="sweeps: warm runs, the fastest counts")
     args = ap.parse_args(argv)
+    if args.sweeps:
+        return sweep_benchmarks(ap, args)
     walker = load_walker()
     spec = controller_spec(ap, args, walker)
     hzd = spec if spec.name == "hzd" else controller("hzd", walker)  # the baseline is always timed
@@ -361,7 +370,12 @@ def main(argv: list[str] | None = None) -> int:
     if "hzd_realtime_factor" in summary:
         print(f"| realtime factor, HZD | {summary['hzd_realtime_factor']:.2f} | |")
         print(f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |")
-    print(f"(CPU: {machine['cpu']})")
+    return _finish(args, report, machine)
+
+
+def _finish(args, report: dict, machine: dict) -> int:
+    """The CPU line and the JSON."""
+    print(f"(CPU: {machine['cpu']}, {machine['logical_cpus']} logical CPUs)")
     if args.json:
         write_json(args.json, report)
         print(f"wrote {args.json}")
@@ -443,6 +457,95 @@ def rhc_benchmarks(walker, spec, args, report: dict) -> dict:
         "decision_time_p95_s": walk["decision_time_p95_s"],
         "nonlinear_vs_qp_time_ratio": report["nonlinear_vs_qp_time_ratio"],
     }
+
+
+# ---------------------------------------------------------------------- sweeps
+def sweep_benchmarks(ap, args) -> int:
+    """The 20-case basin sweep in this process and on 1 and 2 Dask workers (module doc)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    from lcw.experiments.campaign import Sweep, SweepOptions, chunk_size
+    from lcw.experiments.cases import ControllerRef, clear_caches, shared_walker
+    from lcw.experiments.grids import basin_cases
+    from lcw.experiments.walk import walk_orbit
+
+    machine = machine_info()
+    print(f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, affinity {machine['affinity']}; "
+          f"lcw {git_revision()}", flush=True)  # fmt: skip
+    ref = ControllerRef(args.controller, args.decisions, tuple(args.overrides))
+    t0 = time.perf_counter()
+    spec = ref.warm()
+    setup_in_process = time.perf_counter() - t0
+    centre = walk_orbit(spec, shared_walker()).z
+    cases = basin_cases(ref, centre, np.linspace(-0.005, 0.005, 5), np.linspace(-0.03, 0.03, 4), args.sweep_steps)
+    report: dict = {"machine": machine, "revision": git_revision(), "controller": spec.name, "cases": len(cases),
+                    "steps_per_case": args.sweep_steps, "setup_in_process_s": setup_in_process}  # fmt: skip
+
+    def timed(options: SweepOptions, repeat: int = 1) -> tuple[float, list]:
+        """The fastest of ``repeat`` new sweeps of the cases (a sweep runs each case once), each timed from
+        connecting to its last row."""
+        best = math.inf
+        for _ in range(repeat):
+            t = time.perf_counter()
+            with Sweep(options) as sweep:
+                rows = sweep.run(cases)
+            best = min(best, time.perf_counter() - t)
+        return best, rows
+
+    quiet = SweepOptions(progress=False)
+    t_local, rows_local = timed(quiet, args.sweep_repeat)
+    print(f"in this process: {t_local:.2f} s for {len(cases)} cases "
+          f"({t_local / len(cases):.3f} s per case; setup before {setup_in_process:.2f} s)", flush=True)  # fmt: skip
+    # a case's cost with and without the per-process cache (walker, controller, gait, loaded kernels)
+    few = cases[:3]
+    t = time.perf_counter()
+    for c in few:
+        clear_caches()
+        Sweep(quiet).run([c])
+    t_cold_case = (time.perf_counter() - t) / len(few)
+    t = time.perf_counter()
+    for c in few:
+        Sweep(quiet).run([c])
+    t_warm_case = (time.perf_counter() - t) / len(few)
+    print(f"one case: {t_cold_case:.3f} s building the walker and the controller first, {t_warm_case:.3f} s "
+          f"from the per-process cache ({t_cold_case / t_warm_case:.1f}x)", flush=True)  # fmt: skip
+    report.update({"in_process_s": t_local, "case_without_cache_s": t_cold_case, "case_with_cache_s": t_warm_case})
+    runs = {}
+    for n in (1, 2):
+        t = time.perf_counter()
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                          silence_logs=logging.CRITICAL) as cluster:
+            t_start = time.perf_counter() - t
+            on_cluster = SweepOptions(scheduler=cluster.scheduler_address, progress=False)
+            t_cold, _ = timed(on_cluster)
+            t_warm, rows_warm = timed(on_cluster, args.sweep_repeat)
+        same = all(_same_rows(a, b) for a, b in zip(rows_local, rows_warm, strict=True))
+        runs[n] = {"cluster_start_s": t_start, "cold_s": t_cold, "warm_s": t_warm, "rows_as_in_process": same,
+                   "cases_per_task": chunk_size(len(cases), n)}  # fmt: skip
+        print(f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s (workers "
+              f"import lcw and build their caches), again {t_warm:.2f} s; {chunk_size(len(cases), n)} case(s) per "
+              f"task; rows as in this process: {same}", flush=True)  # fmt: skip
+    report["dask"] = runs
+    report["speedup_2_over_1_workers"] = runs[1]["warm_s"] / runs[2]["warm_s"]
+    report["speedup_2_workers_over_in_process"] = t_local / runs[2]["warm_s"]
+    report["dask_overhead_1_worker"] = runs[1]["warm_s"] / t_local - 1.0
+    print("\n| metric | value |\n|---|---|")
+    print(f"| speed-up, 2 workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |")
+    print(f"| speed-up, 2 workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |")
+    print(f"| Dask overhead, 1 worker against this process (warm) | {100 * report['dask_overhead_1_worker']:+.1f} % |")
+    print(f"| a case without / with the per-process cache | {t_cold_case / t_warm_case:.1f}x |")
+    return _finish(args, report, machine)
+
+
+def _same_rows(a: dict, b: dict) -> bool:
+    """Equal but for the wall time (NaN equal to NaN)."""
+    import json
+
+    return json.dumps({k: v for k, v in a.items() if k != "wall_time_s"}, sort_keys=True) == json.dumps(
+        {k: v for k, v in b.items() if k != "wall_time_s"}, sort_keys=True
+    )
 
 
 if __name__ == "__main__":

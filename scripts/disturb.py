@@ -12,6 +12,9 @@ For each controller: its periodic orbit z*, then from z* (lcw.experiments.distur
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms.
 Prints a table per scenario (Markdown, README-ready), writes JSON and figures (out/disturb_*.png).
 ``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with rhc-o rhc2-o).
+Every run (a whole push bisection is one) is a case of a sweep: ``--workers N`` runs them on N local worker
+processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per case goes to ``--table``
+(Parquet), and ``--resume`` skips the cases already there.
 """
 
 from __future__ import annotations
@@ -22,10 +25,13 @@ from pathlib import Path
 
 from lcw.experiments.cli import (
     add_controller_arguments,
-    controller_spec,
+    add_sweep_arguments,
+    controller_ref,
     number,
+    open_sweep,
     positive_float,
     positive_int,
+    sweep_options,
     write_json,
 )
 
@@ -59,18 +65,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
     ap.add_argument("--noise-seeds", type=positive_int, default=1, help="noise: runs per level, seeds 0..N-1")
     ap.add_argument("--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)")
+    add_sweep_arguments(ap, "out/disturb.parquet")
     args = ap.parse_args(argv)
+    options = sweep_options(ap, args)
 
-    from lcw.experiments.disturbance_suite import example_push, markdown_tables, run_suite
+    import time
+
+    from lcw.experiments.campaign import summary
+    from lcw.experiments.cases import shared_walker
+    from lcw.experiments.disturbance_suite import (
+        example_push,
+        markdown_tables,
+        orbit_line,
+        suite_cases,
+        suite_results,
+    )
     from lcw.experiments.machine import machine_info
-    from lcw.model import load_walker
     from lcw.sim import SimulationOptions
     from lcw.visualization import push_bars, push_example
 
-    walker = load_walker()
+    walker = shared_walker()
     names = tuple(dict.fromkeys(args.controller))
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
-    specs = [controller_spec(ap, args, walker, name) for name in names]
+    refs = [controller_ref(ap, args, name) for name in names]
+    specs = [ref.spec() for ref in refs]
     suite = SuiteSettings(
         steps=args.steps, tol=args.tol, torque_limit=args.torque_limit, resolution=args.resolution,
         max_push=args.max_push, push_start=args.push_start, points=tuple(args.points),
@@ -80,13 +98,24 @@ def main(argv: list[str] | None = None) -> int:
         simulation=None if args.integrator is None else SimulationOptions(integrator=args.integrator),
     )  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)
-    orbits, results = {}, {}
+    orbits, cases, results = {}, {}, {}
+    for ref, spec in zip(refs, specs, strict=True):
+        t0 = time.perf_counter()
+        orbits[spec.name] = orbit = spec.orbit(walker)
+        print(orbit_line(spec, orbit, time.perf_counter() - t0), flush=True)
+        if "push" in scenarios and args.push_time is not None and args.push_time >= orbit.period:
+            ap.error(f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)")
+        cases[spec.name] = suite_cases(ref, orbit, scenarios, suite)
+    with open_sweep(ap, options) as sweep:
+        rows = sweep.run([c for name in cases for c in cases[name]])
+    print(f"{summary(rows)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))
+    start = 0
     for spec in specs:
-        if "push" in scenarios and args.push_time is not None:
-            period = spec.orbit(walker).period
-            if args.push_time >= period:
-                ap.error(f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {period:.4f} s)")
-        orbits[spec.name], results[spec.name] = run_suite(walker, spec, scenarios, suite, lambda m: print(m, flush=True))
+        mine = rows[start : start + len(cases[spec.name])]
+        start += len(mine)
+        print(f"{spec.label}:")
+        results[spec.name] = {"orbit": orbits[spec.name].as_dict(),
+                              **suite_results(cases[spec.name], mine, lambda m: print(m, flush=True))}  # fmt: skip
     print()
     print(markdown_tables(results, specs, scenarios, suite))
     figures = []

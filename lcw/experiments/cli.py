@@ -1,6 +1,6 @@
 """What the scripts share: argument types with ranges (so that bad options give an argparse error, "argument
---steps: 0 must be >= 1", instead of a traceback from deep inside the library), the controller options, a
-progress bar, and JSON output."""
+--steps: 0 must be >= 1", instead of a traceback from deep inside the library), the controller options, the
+sweep options, a progress bar, and JSON output."""
 
 from __future__ import annotations
 
@@ -85,6 +85,70 @@ def controller_spec(
         return controller(
             name or args.controller, walker, decisions=args.decisions, overrides=args.overrides, **kwargs
         )
+    except LcwError as exc:
+        parser.error(str(exc))
+
+
+def controller_ref(parser: argparse.ArgumentParser, args: argparse.Namespace, name: str | None = None) -> object:
+    """The :class:`lcw.experiments.cases.ControllerRef` of the parsed ``--controller`` (or ``name``),
+    ``--decisions`` and ``--set``, checked by building it once (its spec is then kept for the sweep's cases in
+    this process); a bad combination is a usage error (exit 2)."""
+    from lcw.errors import LcwError
+    from lcw.experiments.cases import ControllerRef
+
+    try:
+        ref = ControllerRef(name or args.controller, args.decisions, tuple(args.overrides))
+        ref.spec()
+    except LcwError as exc:
+        parser.error(str(exc))
+    return ref
+
+
+# ---------------------------------------------------------------------------------------- sweeps
+def add_sweep_arguments(parser: argparse.ArgumentParser, table: str) -> None:
+    """``--workers N`` or ``--scheduler ADDRESS``, ``--timeout S``, ``--table PATH`` (default ``table``) and
+    ``--resume`` (:class:`lcw.experiments.campaign.SweepOptions`)."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=positive_int, default=1,
+        help="worker processes: 1 runs the cases in this process, N > 1 on a local Dask cluster (default 1)",
+    )  # fmt: skip
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="run the cases on a running Dask cluster, e.g. tcp://HOST:8786 (dask scheduler / dask worker)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--timeout", type=number(float, 0.0, low_open=True, allow_inf=True), default=600.0, metavar="S",
+        help="wall-clock limit per case (s; inf: none; default 600); a case past it gets a 'timeout' row",
+    )  # fmt: skip
+    parser.add_argument("--table", default=table, metavar="PATH",
+                        help=f"the results table, one row per case (Parquet; default {table})")  # fmt: skip
+    parser.add_argument("--resume", action="store_true", help="skip the cases already in --table")
+
+
+def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> object:
+    """The :class:`lcw.experiments.campaign.SweepOptions` of the parsed sweep options (usage error if bad)."""
+    from pathlib import Path
+
+    from lcw.errors import LcwError
+    from lcw.experiments.campaign import SweepOptions
+
+    try:
+        return SweepOptions(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
+                            table=Path(args.table), resume=args.resume)  # fmt: skip
+    except LcwError as exc:
+        parser.error(str(exc))
+
+
+def open_sweep(parser: argparse.ArgumentParser, options: object) -> object:
+    """The :class:`lcw.experiments.campaign.Sweep` of ``options`` (:func:`sweep_options`), started (its
+    cluster or its connection; use it in a ``with`` block, which closes it); an unreadable table or an
+    unreachable scheduler is a usage error."""
+    from lcw.errors import LcwError
+    from lcw.experiments.campaign import Sweep
+
+    try:
+        return Sweep(options).__enter__()
     except LcwError as exc:
         parser.error(str(exc))
 

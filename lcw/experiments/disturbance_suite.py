@@ -7,18 +7,25 @@ For each controller: its orbit z* (:meth:`lcw.experiments.registry.ControllerSpe
 - model: the controller's model with the torso mass off by -``mass_error`` and +``mass_error``;
 - slope: ground inclined by + (downhill) and - (uphill) each of ``slope_deg``, unknown to the controller;
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms, at 1x and 3x ``noise``.
+
+Each run (a whole push bisection counts as one) is a case of :mod:`lcw.experiments.disturbance_cases`:
+:func:`suite_cases` lists them, a sweep (:mod:`lcw.experiments.campaign`) runs them, in this process or on
+Dask, and :func:`suite_results` turns their rows into the outcomes by scenario.
 """
 
 from __future__ import annotations
 
 import math
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from lcw.analysis import disturbances as dist
 from lcw.analysis.poincare import PeriodicOrbit
+from lcw.errors import SweepError
+from lcw.experiments import disturbance_cases as dc
+from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions
+from lcw.experiments.cases import ControllerRef, shared_walker
 from lcw.experiments.registry import ControllerSpec
 from lcw.model.parameters import LIMITS
 from lcw.model.walker import Walker
@@ -54,86 +61,119 @@ class SuiteSettings:
         return 0.5 * orbit.period if self.push_time is None else self.push_time
 
 
-def _outcome(o: dist.Outcome) -> str:
-    if o.recovered:
-        return f"recovers in {o.steps_to_recover} steps, peak {o.peak_torque:.0f} N m"
-    return f"**{o.status}** (step {o.steps_taken}), peak {o.peak_torque:.0f} N m"
+def _outcome(o: dict) -> str:
+    if o["recovered"]:
+        return f"recovers in {o['steps_to_recover']} steps, peak {o['peak_torque_Nm']:.0f} N m"
+    return f"**{o['status']}** (step {o['steps_taken']}), peak {o['peak_torque_Nm']:.0f} N m"
 
 
-def push_search(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, s: SuiteSettings,
-                log: Callable[[str], None]) -> dict:  # fmt: skip
-    """The largest recovered push per point and direction, with and without the torque limit."""
-    rows = {}
-    t_push = s.push_instant(orbit)
-    for point in s.points:
-        for word in s.directions:
-            direction = 1.0 if word == "forward" else -1.0
-            for limit in (None, s.torque_limit) if s.limited else (None,):
-                t0 = time.perf_counter()
-                mag, best, fail = dist.largest_push(
-                    walker, spec.build, orbit.z, point, direction, step=s.push_step, time=t_push, steps=s.steps,
-                    tol=s.tol, torque_limit=limit, resolution=s.resolution, start=s.push_start,
-                    max_impulse=s.max_push, options=s.simulation,
-                )  # fmt: skip
-                key = f"{point}_{word}" + ("" if limit is None else "_within_torque_limit")
-                rows[key] = {
-                    "largest_recovered_Ns": mag,
-                    "at_largest": best.as_dict() if best else None,
-                    "smallest_failure": fail.as_dict() if fail else None,
-                    "wall_time_s": time.perf_counter() - t0,
-                }
-                lim = "any torque" if limit is None else f"|u| <= {limit:g} N m"
-                why = f"fails above: {fail.status}, peak {fail.peak_torque:.0f} N m" if fail else "no failure found"
-                log(f"  push on the {point}, {word}, {lim}: largest recovered {mag:.2f} N s ({why})")
-    return rows
+def suite_cases(ref: ControllerRef, orbit: PeriodicOrbit, scenarios: Sequence[str], s: SuiteSettings) -> list:
+    """The cases of the suite for one controller from its orbit (module doc), in the order of its tables."""
+    run = {"controller": ref, "centre": tuple(orbit.z), "steps": s.steps, "integrator": _integrator(s)}
+    cases: list = []
+    if "push" in scenarios:
+        search = {"step": s.push_step, "time": s.push_instant(orbit), "tol": s.tol, "resolution": s.resolution,
+                  "start": s.push_start, "max_impulse": s.max_push}  # fmt: skip
+        for point in s.points:
+            for word in s.directions:
+                for limit in (None, s.torque_limit) if s.limited else (None,):
+                    cases.append(dc.PushSearch(**run, **search, point=point, direction=word, torque_limit=limit))
+    if "model" in scenarios:
+        for f in (1.0 - s.mass_error, 1.0 + s.mass_error):
+            cases.append(dc.ModelError(**run, mass_factor=f, tol=s.tol))
+    if "slope" in scenarios:
+        for deg, sign in ((d, sg) for d in s.slope_deg for sg in (1.0, -1.0)):
+            cases.append(dc.Slope(**run, slope=sign * math.radians(deg), tol=s.tol))
+    if "noise" in scenarios:
+        for scale, seed in ((sc, sd) for sc in (1.0, 3.0) for sd in range(s.noise_seeds)):
+            cases.append(dc.Noise(**run, sigma_q=scale * s.noise[0], sigma_dq=scale * s.noise[1], noise_seed=seed))
+    return cases
+
+
+def _integrator(s: SuiteSettings) -> str | None:
+    """The integrator of ``s.simulation`` (a case carries only its name)."""
+    if s.simulation is None:
+        return None
+    if s.simulation != SimulationOptions(integrator=s.simulation.integrator):
+        raise SweepError("the disturbance suite's simulation options can set only the integrator")
+    return s.simulation.integrator
+
+
+def _fault_outcome(row: dict) -> dict:
+    """The outcome entry of a case without a result."""
+    return {"scenario": f"{row['kind']} case: {row['status']}", "recovered": False, "status": row["status"],
+            "steps_taken": 0, "steps_to_recover": -1, "peak_torque_Nm": math.nan, "final_error": math.nan,
+            "max_section_error": math.nan, "message": row["fault"]}  # fmt: skip
+
+
+def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], None]) -> dict:
+    """The outcomes of one controller's :func:`suite_cases` from their rows, JSON-ready, by scenario (and the
+    log lines of each)."""
+    res: dict = {}
+    for case, row in zip(cases, rows, strict=True):
+        faulty = row["status"] in FAULTS
+        if isinstance(case, dc.PushSearch):
+            key = f"{case.point}_{case.direction}" + ("" if case.torque_limit is None else "_within_torque_limit")
+            res.setdefault("push", {})[key] = {
+                "largest_recovered_Ns": math.nan if faulty else row["largest_recovered_Ns"],
+                "at_largest": dc.outcome_of(case, row, "at_largest."),
+                "smallest_failure": dc.outcome_of(case, row, "smallest_failure."),
+                "wall_time_s": row["wall_time_s"],
+                **({"fault": row["fault"]} if faulty else {}),
+            }
+            lim = "any torque" if case.torque_limit is None else f"|u| <= {case.torque_limit:g} N m"
+            head = f"  push on the {case.point}, {case.direction}, {lim}: "
+            if faulty:
+                log(head + f"{row['status']}: {row['fault']}")
+                continue
+            fail = res["push"][key]["smallest_failure"]
+            why = f"fails above: {fail['status']}, peak {fail['peak_torque_Nm']:.0f} N m" if fail else "no failure found"
+            log(head + f"largest recovered {row['largest_recovered_Ns']:.2f} N s ({why})")
+            continue
+        scenario = {dc.ModelError: "model", dc.Slope: "slope", dc.Noise: "noise"}[type(case)]
+        o = _fault_outcome(row) if faulty else dc.outcome_of(case, row)
+        res.setdefault(scenario, []).append(o)
+        if faulty:
+            log(f"  {o['scenario']}: {o['message']}")
+        elif scenario == "model":
+            log(f"  {o['scenario']}: {_outcome(o)}; orbit moves by {o.get('orbit_offset', math.nan):.3f}, "
+                f"speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s")  # fmt: skip
+        elif scenario == "slope":
+            log(f"  {o['scenario']}: {_outcome(o)}; speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
+                + ("" if o["recovered"] else f" ({o['message']})"))  # fmt: skip
+        else:
+            log(f"  {o['scenario']}: {'walks' if o['recovered'] else o['status']} {o['steps_taken']} steps, peak "
+                f"{o['peak_torque_Nm']:.0f} N m, section error max {o['max_section_error']:.3f}, rms "
+                f"{o['rms_section_error']:.3f}")  # fmt: skip
+    return res
+
+
+def orbit_line(spec: ControllerSpec, orbit: PeriodicOrbit, seconds: float) -> str:
+    """The log line of a controller's orbit."""
+    return (
+        f"{spec.label}: orbit period {orbit.period:.4f} s, speed {orbit.speed:.4f} m/s, dominant multiplier "
+        f"{orbit.dominant:.3g}, peak |u| {orbit.peak_torque.max():.1f} N m ({seconds:.0f} s)"
+    )
 
 
 def run_suite(
-    walker: Walker, spec: ControllerSpec, scenarios: Sequence[str], s: SuiteSettings, log: Callable[[str], None]
-) -> tuple[PeriodicOrbit, dict]:
-    """The orbit of ``spec`` and the outcomes of each scenario (module doc), JSON-ready."""
+    walker: Walker, spec: ControllerSpec, scenarios: Sequence[str], s: SuiteSettings, log: Callable[[str], None],
+    sweep: Sweep | None = None,
+) -> tuple[PeriodicOrbit, dict]:  # fmt: skip
+    """The orbit of ``spec`` and the outcomes of each scenario (module doc), JSON-ready; the cases run on
+    ``sweep`` (default: in this process). ``walker`` must be the packaged walker (the cases run on it)."""
+    if walker.params != shared_walker().params:
+        raise SweepError("the disturbance suite runs on the packaged walker (lcw.load_walker())")
     t0 = time.perf_counter()
     orbit = spec.orbit(walker)
-    log(
-        f"{spec.label}: orbit period {orbit.period:.4f} s, speed {orbit.speed:.4f} m/s, dominant multiplier "
-        f"{orbit.dominant:.3g}, peak |u| {orbit.peak_torque.max():.1f} N m ({time.perf_counter() - t0:.0f} s)"
-    )
-    res: dict = {"orbit": orbit.as_dict()}
-    if "push" in scenarios:
-        res["push"] = push_search(walker, spec, orbit, s, log)
-    if "model" in scenarios:
-        res["model"] = []
-        with tempfile.TemporaryDirectory(prefix="lcw_model_") as tmp:
-            for f in (1.0 - s.mass_error, 1.0 + s.mass_error):
-                o = dist.run_model_error(walker, spec.build, orbit.z, f, tmp, steps=s.steps, tol=s.tol,
-                                         options=s.simulation)  # fmt: skip
-                res["model"].append(o.as_dict())
-                log(
-                    f"  {o.scenario}: {_outcome(o)}; orbit moves by {o.extra.get('orbit_offset', math.nan):.3f}, "
-                    f"speed {o.extra.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
-                )
-    if "slope" in scenarios:
-        res["slope"] = []
-        for deg, sign in ((d, sg) for d in s.slope_deg for sg in (1.0, -1.0)):
-            o = dist.run_slope(spec.build, orbit.z, sign * math.radians(deg), model=walker, steps=s.steps, tol=s.tol,
-                               options=s.simulation)  # fmt: skip
-            res["slope"].append(o.as_dict())
-            log(
-                f"  {o.scenario}: {_outcome(o)}; speed {o.extra.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
-                + ("" if o.recovered else f" ({o.message})")
-            )
-    if "noise" in scenarios:
-        res["noise"] = []
-        for scale, seed in ((sc, sd) for sc in (1.0, 3.0) for sd in range(s.noise_seeds)):
-            o = dist.run_noise(walker, spec.build, orbit.z, scale * s.noise[0], scale * s.noise[1], steps=s.steps,
-                               seed=seed, options=s.simulation)  # fmt: skip
-            res["noise"].append(o.as_dict())
-            log(
-                f"  {o.scenario}: {'walks' if o.recovered else o.status} {o.steps_taken} steps, peak "
-                f"{o.peak_torque:.0f} N m, section error max {o.extra['max_section_error']:.3f}, rms "
-                f"{o.extra['rms_section_error']:.3f}"
-            )
-    return orbit, res
+    log(orbit_line(spec, orbit, time.perf_counter() - t0))
+    cases = suite_cases(ControllerRef.of(spec), orbit, scenarios, s)
+    if sweep is None:
+        with Sweep(SweepOptions(progress=False)) as own:
+            rows = own.run(cases)
+    else:
+        rows = sweep.run(cases)
+    return orbit, {"orbit": orbit.as_dict(), **suite_results(cases, rows, log)}
 
 
 def example_push(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, impulse: float,

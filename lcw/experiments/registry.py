@@ -44,6 +44,8 @@ class ControllerSpec:
         settings: its settings (:class:`lcw.rhc.RHCSettings` or :class:`lcw.baselines.hzd.HZDGains`).
         limits: the torque bound and friction its runs are judged against.
         gait: the gait the RHC walks on the spec's own walker (None for the HZD).
+        decisions, overrides: the N_c and the ``"path=value"`` changes it was built with (so that a sweep's
+            workers can build it again by name, :class:`lcw.experiments.cases.ControllerRef`).
     """
 
     name: str
@@ -53,6 +55,8 @@ class ControllerSpec:
     settings: RHCSettings | HZDGains
     limits: PhysicalLimits = LIMITS
     gait: Gait | None = None
+    decisions: int | None = None
+    overrides: tuple[str, ...] = ()
     _orbits: dict = field(default_factory=dict, repr=False)
 
     def factory(self, model: Walker) -> Callable[[], Controller]:
@@ -95,6 +99,7 @@ def controller(
     Raises :class:`lcw.errors.ControllerError` for an unknown name, a bad override or option, and
     :class:`lcw.errors.GaitError` for a gait without a periodic orbit.
     """
+    overrides = tuple(overrides)
     if name == "hzd":
         if decisions is not None:
             raise ControllerError("the HZD controller has no decision instants (--decisions is for the RHC)")
@@ -103,8 +108,9 @@ def controller(
         gains = with_overrides(HZDGains(), overrides)
         q, dq = initial_guess(walker, gains)
         return ControllerSpec(
-            "hzd", "HZD (Grizzle et al. 2001)", lambda w: HZDController(w, gains), to_section(q, dq), gains
-        )
+            "hzd", "HZD (Grizzle et al. 2001)", lambda w: HZDController(w, gains), to_section(q, dq), gains,
+            overrides=overrides,
+        )  # fmt: skip
     if name not in PROFILES:
         raise ControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
     settings, label = profile(name, decisions, overrides)
@@ -120,4 +126,6 @@ def controller(
             gaits[id(model)] = hit
         return RHCController(model, hit[1], settings)
 
-    return ControllerSpec(name, label, build, to_section(gait.q_plus, gait.dq_plus), settings, settings.limits, gait)
+    return ControllerSpec(
+        name, label, build, to_section(gait.q_plus, gait.dq_plus), settings, settings.limits, gait, decisions, overrides,
+    )  # fmt: skip
