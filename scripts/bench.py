@@ -21,7 +21,9 @@
 - sweeps (``--sweeps``, instead of the above, on all cores): a 20-case basin sweep (lcw.experiments.campaign)
   in this process, on a Dask LocalCluster of 1 and of 2 worker processes, each started cold (the workers
   import lcw and build their walker and controller) and again warm; the speed-up of 2 workers over 1, the
-  overhead of Dask over the in-process loop, and the cost of a case with and without the per-process cache.
+  overhead of Dask over the in-process loop, the workers' time outside the cases (scheduling, transfers,
+  idle: 1 - the cases' summed wall times / (workers x the sweep's wall time)), and the cost of a case with
+  and without the per-process cache.
 The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin or --sweeps. No result is asserted. The CPU is
 printed and written with every timing: absolute times are only comparable on the same machine; compare ratios
 measured side by side in one run. With ``--controller hzd`` only the HZD walks are timed (the RHC's decision
@@ -494,10 +496,16 @@ def sweep_benchmarks(ap, args) -> int:
             best = min(best, time.perf_counter() - t)
         return best, rows
 
+    def busy(rows: list, seconds: float, workers: int) -> float:
+        """The fraction of the workers' time spent inside the cases (the rest: scheduling, transfers, idle)."""
+        return sum(r["wall_time_s"] for r in rows) / (workers * seconds)
+
     quiet = SweepOptions(progress=False)
     t_local, rows_local = timed(quiet, args.sweep_repeat)
-    print(f"in this process: {t_local:.2f} s for {len(cases)} cases "
-          f"({t_local / len(cases):.3f} s per case; setup before {setup_in_process:.2f} s)", flush=True)  # fmt: skip
+    report["in_process_busy"] = busy(rows_local, t_local, 1)
+    print(f"in this process: {t_local:.2f} s for {len(cases)} cases ({t_local / len(cases):.3f} s per case; setup "
+          f"before {setup_in_process:.2f} s); {100 * report['in_process_busy']:.1f} % of it inside the cases",
+          flush=True)  # fmt: skip
     # a case's cost with and without the per-process cache (walker, controller, gait, loaded kernels)
     few = cases[:3]
     t = time.perf_counter()
@@ -523,10 +531,12 @@ def sweep_benchmarks(ap, args) -> int:
             t_warm, rows_warm = timed(on_cluster, args.sweep_repeat)
         same = all(_same_rows(a, b) for a, b in zip(rows_local, rows_warm, strict=True))
         runs[n] = {"cluster_start_s": t_start, "cold_s": t_cold, "warm_s": t_warm, "rows_as_in_process": same,
-                   "cases_per_task": chunk_size(len(cases), n)}  # fmt: skip
+                   "cases_per_task": chunk_size(len(cases), n), "busy": busy(rows_warm, t_warm, n),
+                   "case_time_mean_s": sum(r["wall_time_s"] for r in rows_warm) / len(cases)}  # fmt: skip
         print(f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s (workers "
-              f"import lcw and build their caches), again {t_warm:.2f} s; {chunk_size(len(cases), n)} case(s) per "
-              f"task; rows as in this process: {same}", flush=True)  # fmt: skip
+              f"import lcw and build their caches), again {t_warm:.2f} s ({runs[n]['case_time_mean_s']:.3f} s per "
+              f"case; {100 * runs[n]['busy']:.1f} % of the workers' time inside the cases); "
+              f"{chunk_size(len(cases), n)} case(s) per task; rows as in this process: {same}", flush=True)  # fmt: skip
     report["dask"] = runs
     report["speedup_2_over_1_workers"] = runs[1]["warm_s"] / runs[2]["warm_s"]
     report["speedup_2_workers_over_in_process"] = t_local / runs[2]["warm_s"]
@@ -535,6 +545,9 @@ def sweep_benchmarks(ap, args) -> int:
     print(f"| speed-up, 2 workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |")
     print(f"| speed-up, 2 workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |")
     print(f"| Dask overhead, 1 worker against this process (warm) | {100 * report['dask_overhead_1_worker']:+.1f} % |")
+    for n in (1, 2):
+        print(f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | {100 * (1 - runs[n]['busy']):.1f} % |")
+    print(f"| this process's time outside the cases | {100 * (1 - report['in_process_busy']):.1f} % |")
     print(f"| a case without / with the per-process cache | {t_cold_case / t_warm_case:.1f}x |")
     return _finish(args, report, machine)
 

@@ -73,13 +73,20 @@ class ControllerRef:
     @classmethod
     def of(cls, spec: ControllerSpec) -> ControllerRef:
         """The reference that builds ``spec`` again by name. Raises :class:`lcw.errors.ControllerError` for a
-        spec whose RHC walks a gait of its own (workers design the profile's default gait)."""
+        spec whose RHC walks a gait of its own (workers design the profile's default gait) or whose settings
+        are not those of its name."""
         if spec.gait is not None and spec.gait.params != replace(GaitParameters(), limits=spec.limits):
             raise ControllerError(
                 f"{spec.name} walks its own gait parameters {spec.gait.params}: a sweep builds its controllers "
                 "by name, on the profile's default gait"
             )
-        return cls(spec.name, spec.decisions, spec.overrides)
+        ref = cls(spec.name, spec.decisions, spec.overrides)
+        if ref.spec().settings != spec.settings:
+            raise ControllerError(
+                f"{spec.name}'s settings are not those its name, N_c and overrides give: a sweep builds its "
+                "controllers by name (add a profile to lcw.experiments.profiles.PROFILES for a new one)"
+            )
+        return ref
 
     def spec(self) -> ControllerSpec:
         """The controller on :func:`shared_walker`, built once per process (raises what
