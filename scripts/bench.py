@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import math
+import os
 import pstats
 import sys
 import time
@@ -475,7 +476,9 @@ def sweep_benchmarks(ap, args) -> int:
 
     machine = machine_info()
     print(f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, affinity {machine['affinity']}; "
-          f"lcw {git_revision()}", flush=True)  # fmt: skip
+          f"lcw {git_revision()}; load average {os.getloadavg()[0]:.2f} (other jobs on the cores slow the "
+          "workers down)", flush=True)  # fmt: skip
+    load = [os.getloadavg()[0]]
     ref = ControllerRef(args.controller, args.decisions, tuple(args.overrides))
     t0 = time.perf_counter()
     spec = ref.warm()
@@ -488,12 +491,13 @@ def sweep_benchmarks(ap, args) -> int:
     def timed(options: SweepOptions, repeat: int = 1) -> tuple[float, list]:
         """The fastest of ``repeat`` new sweeps of the cases (a sweep runs each case once), each timed from
         connecting to its last row."""
-        best = math.inf
+        best, rows = math.inf, []
         for _ in range(repeat):
             t = time.perf_counter()
             with Sweep(options) as sweep:
-                rows = sweep.run(cases)
-            best = min(best, time.perf_counter() - t)
+                got = sweep.run(cases)
+            if time.perf_counter() - t < best:
+                best, rows = time.perf_counter() - t, got
         return best, rows
 
     def busy(rows: list, seconds: float, workers: int) -> float:
@@ -538,6 +542,8 @@ def sweep_benchmarks(ap, args) -> int:
               f"case; {100 * runs[n]['busy']:.1f} % of the workers' time inside the cases); "
               f"{chunk_size(len(cases), n)} case(s) per task; rows as in this process: {same}", flush=True)  # fmt: skip
     report["dask"] = runs
+    load.append(os.getloadavg()[0])
+    report["load_average_1min"] = load
     report["speedup_2_over_1_workers"] = runs[1]["warm_s"] / runs[2]["warm_s"]
     report["speedup_2_workers_over_in_process"] = t_local / runs[2]["warm_s"]
     report["dask_overhead_1_worker"] = runs[1]["warm_s"] / t_local - 1.0
@@ -549,6 +555,7 @@ def sweep_benchmarks(ap, args) -> int:
         print(f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | {100 * (1 - runs[n]['busy']):.1f} % |")
     print(f"| this process's time outside the cases | {100 * (1 - report['in_process_busy']):.1f} % |")
     print(f"| a case without / with the per-process cache | {t_cold_case / t_warm_case:.1f}x |")
+    print(f"| load average (1 min) at the start, at the end | {load[0]:.2f}, {load[1]:.2f} |")
     return _finish(args, report, machine)
 
 

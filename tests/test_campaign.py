@@ -11,7 +11,7 @@ import pytest
 
 from lcw.errors import SweepError
 from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions, summary
-from lcw.experiments.cases import ControllerRef
+from lcw.experiments.cases import ControllerRef, cache_size
 from lcw.experiments.grids import BasinCase, basin_cases
 from lcw.experiments.table import read_rows
 
@@ -47,6 +47,9 @@ def test_two_workers_give_the_rows_of_one(centre, tmp_path):
         with Sweep(options) as sweep:
             assert (sweep.client is None) == (workers == 1)
             rows[workers] = sweep.run(cases)
+            if workers == 2:  # each worker built the HZD once for all its cases (the bad setting raised)
+                built = sweep.client.run(cache_size)
+                assert len(built) == 2 and set(built.values()) <= {0, 1} and sum(built.values()) >= 1
         assert _without_wall_times(read_rows(options.table)) == _without_wall_times(rows[workers])
     assert _without_wall_times(rows[1]) == _without_wall_times(rows[2])
     got = rows[1]
