@@ -65,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
     ap.add_argument("--noise-seeds", type=positive_int, default=1, help="noise: runs per level, seeds 0..N-1")
     ap.add_argument("--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)")
-    add_sweep_arguments(ap, "out/disturb.parquet")
+    add_sweep_arguments(ap, None, "disturb.parquet in --out")
     args = ap.parse_args(argv)
-    options = sweep_options(ap, args)
+    options = sweep_options(ap, args, args.out / "disturb.parquet")
 
     import time
 

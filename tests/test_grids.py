@@ -3,12 +3,16 @@ that lcw.analysis.basin_scan walks in one loop."""
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 
 from lcw.analysis import basin_scan, torso_section_error
 from lcw.experiments.campaign import Sweep, SweepOptions
 from lcw.experiments.cases import ControllerRef, shared_walker
 from lcw.experiments.grids import torso_basin
+from lcw.experiments.table import read_rows
 
 
 def test_basin_sweep_is_the_basin_scan(hzd_spec, tmp_path):
@@ -24,3 +28,22 @@ def test_basin_sweep_is_the_basin_scan(hzd_spec, tmp_path):
         assert a.errors == b.errors and a.status == b.status and a.peak_torque == b.peak_torque
     assert [(r["offset"], r["rate"]) for r in rows] == [(o, r) for o in offsets for r in rates]
     assert {r["kind"] for r in rows} == {"basin"} and all(r["controller"] == "hzd" for r in rows)
+
+
+def test_basin_script_writes_its_table_and_resumes_from_it(tmp_path, capsys):
+    path = Path(__file__).resolve().parents[1] / "scripts" / "basin.py"
+    spec = importlib.util.spec_from_file_location("basin_script", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    table = tmp_path / "b.parquet"
+    argv = ["--controller", "hzd", "--offsets", "0", "--rates", "-0.1", "0.1", "--steps", "2", "--check-from", "0",
+            "--table", str(table)]  # fmt: skip
+    codes = [module.main([*argv, "--json", str(tmp_path / "first.json")])]
+    first = capsys.readouterr().out
+    rows = read_rows(table)
+    assert [(r["offset"], r["rate"], r["steps_taken"]) for r in rows] == [(0.0, -0.1, 2), (0.0, 0.1, 2)]
+    assert "2 cases: 2 with a result; table" in first and "resumed" not in first
+    codes.append(module.main([*argv, "--resume", "--json", str(tmp_path / "again.json")]))
+    assert "(2 resumed)" in capsys.readouterr().out and read_rows(table) == rows
+    assert codes[0] == codes[1]
+    assert (tmp_path / "first.json").read_text() == (tmp_path / "again.json").read_text()

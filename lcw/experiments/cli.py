@@ -105,9 +105,10 @@ def controller_ref(parser: argparse.ArgumentParser, args: argparse.Namespace, na
 
 
 # ---------------------------------------------------------------------------------------- sweeps
-def add_sweep_arguments(parser: argparse.ArgumentParser, table: str) -> None:
-    """``--workers N`` or ``--scheduler ADDRESS``, ``--timeout S``, ``--table PATH`` (default ``table``) and
-    ``--resume`` (:class:`lcw.experiments.campaign.SweepOptions`)."""
+def add_sweep_arguments(parser: argparse.ArgumentParser, table: str | None, where: str | None = None) -> None:
+    """``--workers N`` or ``--scheduler ADDRESS``, ``--timeout S``, ``--table PATH`` (default ``table``; None:
+    the script's own, given to :func:`sweep_options` and described by ``where``) and ``--resume``
+    (:class:`lcw.experiments.campaign.SweepOptions`)."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=positive_int, default=1,
@@ -122,20 +123,22 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, table: str) -> None:
         help="wall-clock limit per case (s; inf: none; default 600); a case past it gets a 'timeout' row",
     )  # fmt: skip
     parser.add_argument("--table", default=table, metavar="PATH",
-                        help=f"the results table, one row per case (Parquet; default {table})")  # fmt: skip
+                        help=f"the results table, one row per case (Parquet; default {where or table})")  # fmt: skip
     parser.add_argument("--resume", action="store_true", help="skip the cases already in --table")
 
 
-def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> object:
-    """The :class:`lcw.experiments.campaign.SweepOptions` of the parsed sweep options (usage error if bad)."""
+def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace, table: object = None) -> object:
+    """The :class:`lcw.experiments.campaign.SweepOptions` of the parsed sweep options (``table``: the path
+    without ``--table``); sets ``args.table`` to the path used. A bad option is a usage error."""
     from pathlib import Path
 
     from lcw.errors import LcwError
     from lcw.experiments.campaign import SweepOptions
 
+    args.table = Path(args.table if args.table is not None else table)
     try:
         return SweepOptions(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
-                            table=Path(args.table), resume=args.resume)  # fmt: skip
+                            table=args.table, resume=args.resume)  # fmt: skip
     except LcwError as exc:
         parser.error(str(exc))
 
