@@ -25,3 +25,7 @@ class StepMapError(LcwError):
 
 class SweepError(LcwError):
     """A sweep cannot run as asked: a bad option, an unreachable scheduler, a table that cannot be read."""
+
+
+class EngineError(LcwError):
+    """A simulation engine other than lcw's own is not installed, or was given impossible settings."""

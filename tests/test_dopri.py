@@ -477,14 +477,30 @@ def test_compiled_without_a_law_is_an_error(walker):
     assert res.stats["compiled_segments"] == 0 and res.stats["scipy_segments"] >= 1
 
 
-def test_compiled_needs_a_point_mass_plant(walker):
-    # On a slope the plant's gravity is tilted: not the point-mass walker of lcw.model.point_mass.
+def test_compiled_needs_a_point_mass_plant(walker, inertia_walker):
+    plant = inertia_walker
     ctl = PolynomialTracking(walker, _guard_reference(), T_STEP, _gains())
     q0, dq0 = [-ALPHA, ALPHA, 0.2], [2.0, -2.0, 0.0]
     with pytest.raises(ModelError, match="point-mass"):
-        simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(integrator="compiled"))
-    res = simulate(sloped_walker(0.03), ctl, q0, dq0, 1, SimulationOptions(check_contact=False))
+        simulate(plant, ctl, q0, dq0, 1, SimulationOptions(integrator="compiled"))
+    res = simulate(plant, ctl, q0, dq0, 1, SimulationOptions(check_contact=False))
     assert res.stats["compiled_segments"] == 0
+
+
+@pytest.mark.parametrize("slope", [0.02, -0.02])
+def test_sloped_plant_runs_compiled_and_agrees_with_scipy(walker, rhc_spec, slope):
+    # On a slope the plant's gravity is tilted in the slope's frame; the point-mass kernels carry it, so
+    # "auto" integrates compiled and agrees with SciPy's DOP853 on Pinocchio (the controller plans on level
+    # ground: for it the slope is an unknown disturbance).
+    plant = sloped_walker(slope)
+    g = rhc_spec.gait
+    out = {}
+    for integ in ("scipy", "auto"):
+        ctl = rhc_spec.build(walker)
+        out[integ] = simulate(plant, ctl, g.q_plus, g.dq_plus, 2, SimulationOptions(integrator=integ))
+    assert out["auto"].stats["compiled_segments"] > 0 and out["auto"].stats["scipy_segments"] == 0
+    assert out["auto"].status == out["scipy"].status and out["auto"].message == out["scipy"].message
+    _compare(out["scipy"], out["auto"])
 
 
 def test_integrator_option_is_checked():
