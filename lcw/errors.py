@@ -27,5 +27,26 @@ class SweepError(LcwError):
     """A sweep cannot run as asked: a bad option, an unreachable scheduler, a table that cannot be read."""
 
 
+class DisturbanceError(LcwError, ValueError):
+    """A disturbance that cannot be applied (a push on an unknown point, a slope out of range, ...).
+
+    Attributes:
+        field: the field of :class:`lcw.analysis.disturbances.Disturbances` it is about ("pushes", "slope",
+            "plant_torso_mass", "noise", "seed").
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+
+
 class EngineError(LcwError):
     """A simulation engine other than lcw's own is not installed, or was given impossible settings."""
+
+
+def check_fields(settings: object, checks: dict[str, bool]) -> None:
+    """Raise :class:`ControllerError` naming the first field of ``settings`` whose range check in ``checks``
+    (field name -> whether its value is in range) failed, with its value."""
+    for name, ok in checks.items():
+        if not ok:
+            raise ControllerError(f"{type(settings).__name__}.{name} out of range: {getattr(settings, name)!r}")

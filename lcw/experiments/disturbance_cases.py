@@ -1,14 +1,14 @@
 """The cases of the disturbance suite (:mod:`lcw.experiments.disturbance_suite`), one per run of
-:mod:`lcw.analysis.disturbances`, each from the controller's orbit ``centre`` (its post-impact section state).
+:mod:`lcw.analysis.recovery`, each from the controller's orbit ``centre`` (its post-impact section state).
 
 - :class:`PushSearch`: the largest recovered push on a point in a direction (a whole bisection, several
-  runs, :func:`lcw.analysis.disturbances.largest_push`); its row holds the magnitude and the outcomes at it
+  runs, :func:`lcw.analysis.recovery.largest_push`); its row holds the magnitude and the outcomes at it
   and at the smallest failure, their columns prefixed ``at_largest.`` and ``smallest_failure.``;
 - :class:`ModelError`: the controller's torso mass off by a factor;
 - :class:`Slope`: ground inclined (rad, + downhill);
 - :class:`Noise`: sampled Gaussian noise on the measured state, with its seed.
 
-A row's outcome columns are those of :meth:`lcw.analysis.disturbances.Outcome.as_dict` (:func:`outcome_of`
+A row's outcome columns are those of :meth:`lcw.analysis.recovery.Outcome.as_dict` (:func:`outcome_of`
 gives the dict back); the parameters are named apart from them.
 """
 
@@ -18,7 +18,7 @@ import tempfile
 from dataclasses import dataclass
 from typing import ClassVar
 
-from lcw.analysis import disturbances as dist
+from lcw.analysis import recovery
 from lcw.experiments.cases import CaseFields, ControllerRef, shared_walker
 from lcw.sim import SimulationOptions
 
@@ -30,7 +30,7 @@ def _options(integrator: str | None) -> SimulationOptions | None:
     return None if integrator is None else SimulationOptions(integrator=integrator)
 
 
-def prefixed(outcome: dist.Outcome | None, prefix: str) -> dict:
+def prefixed(outcome: recovery.Outcome | None, prefix: str) -> dict:
     """The outcome's columns with ``prefix`` (none for no outcome)."""
     return {} if outcome is None else {f"{prefix}{k}": v for k, v in outcome.as_dict().items()}
 
@@ -85,7 +85,7 @@ class PushSearch(_Disturbance):
 
     def run(self) -> dict:  # noqa: D102
         spec = self.controller.spec()
-        mag, best, fail = dist.largest_push(
+        mag, best, fail = recovery.largest_push(
             shared_walker(), spec.build, self.centre, self.point, 1.0 if self.direction == "forward" else -1.0,
             step=self.step, time=self.time, steps=self.steps, tol=self.tol, torque_limit=self.torque_limit,
             resolution=self.resolution, start=self.start, max_impulse=self.max_impulse,
@@ -109,7 +109,7 @@ class ModelError(_Disturbance):
 
     def run(self) -> dict:  # noqa: D102
         with tempfile.TemporaryDirectory(prefix="lcw_model_") as tmp:
-            o = dist.run_model_error(shared_walker(), self.controller.spec().build, self.centre, self.mass_factor,
+            o = recovery.run_model_error(shared_walker(), self.controller.spec().build, self.centre, self.mass_factor,
                                      tmp, steps=self.steps, tol=self.tol, options=_options(self.integrator))  # fmt: skip
         return o.as_dict()
 
@@ -123,7 +123,7 @@ class Slope(_Disturbance):
     tol: float = 1e-3
 
     def run(self) -> dict:  # noqa: D102
-        o = dist.run_slope(self.controller.spec().build, self.centre, self.slope, model=shared_walker(),
+        o = recovery.run_slope(self.controller.spec().build, self.centre, self.slope, model=shared_walker(),
                            steps=self.steps, tol=self.tol, options=_options(self.integrator))  # fmt: skip
         return o.as_dict()
 
@@ -138,6 +138,6 @@ class Noise(_Disturbance):
     noise_seed: int = 0
 
     def run(self) -> dict:  # noqa: D102
-        o = dist.run_noise(shared_walker(), self.controller.spec().build, self.centre, self.sigma_q, self.sigma_dq,
+        o = recovery.run_noise(shared_walker(), self.controller.spec().build, self.centre, self.sigma_q, self.sigma_dq,
                            steps=self.steps, seed=self.noise_seed, options=_options(self.integrator))  # fmt: skip
         return o.as_dict()

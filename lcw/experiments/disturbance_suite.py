@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from lcw.analysis import disturbances as dist
+from lcw.analysis import recovery
 from lcw.analysis.poincare import PeriodicOrbit
 from lcw.errors import SweepError
 from lcw.experiments import disturbance_cases as dc
@@ -180,7 +181,7 @@ def example_push(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, imp
                  s: SuiteSettings) -> SimulationResult:  # fmt: skip
     """The whole run after a forward hip push of ``impulse`` N s (for the example figure)."""
     push = dist.Push("hip", impulse, step=s.push_step, time=s.push_instant(orbit))
-    o = dist.run_push(walker, spec.build, orbit.z, push, steps=s.steps, tol=s.tol, settled_fraction=0.0,
+    o = recovery.run_push(walker, spec.build, orbit.z, push, steps=s.steps, tol=s.tol, settled_fraction=0.0,
                       options=s.simulation)  # fmt: skip
     return o.result
 
