@@ -23,6 +23,10 @@ class StepMapError(LcwError):
     """A step of the Poincaré map did not end in a physical impact (fell, slipped, ...)."""
 
 
+class SweepError(LcwError):
+    """A sweep cannot run as asked: a bad option, an unreachable scheduler, a table that cannot be read."""
+
+
 class DisturbanceError(LcwError, ValueError):
     """A disturbance that cannot be applied (a push on an unknown point, a slope out of range, ...).
 

@@ -3,6 +3,7 @@
 
     python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture] [--steps N]
                               [--noise-seeds N] [--push-times S ...] [--unlimited] [--json PATH] [--out DIR]
+                              [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume]
     python scripts/disturb.py [--controller hzd rhc rhc-p ... (default hzd rhc)] [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
 
@@ -29,6 +30,9 @@ For each controller: its periodic orbit z*, then from z* (lcw.experiments.distur
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms.
 Prints a table per scenario (Markdown, README-ready), writes JSON and figures (out/disturb_*.png).
 ``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with rhc-o rhc2-o).
+With or without ``--suite``, every run (a whole push bisection is one) is a case of a sweep: ``--workers N``
+runs them on N local worker processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per case
+goes to ``--table`` (Parquet, default in --out), and ``--resume`` skips the cases already there.
 """
 
 from __future__ import annotations
@@ -39,10 +43,13 @@ from pathlib import Path
 
 from lcw.experiments.cli import (
     add_controller_arguments,
-    controller_spec,
+    add_sweep_arguments,
+    controller_ref,
     number,
+    open_sweep,
     positive_float,
     positive_int,
+    sweep_options,
     write_json,
 )
 
@@ -85,23 +92,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
     ap.add_argument("--noise-seeds", type=positive_int, help="noise: runs per level, seeds 0..N-1 (default 1, --suite 5)")
     ap.add_argument("--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)")
+    add_sweep_arguments(ap, None, "disturb.parquet in --out")
     args = ap.parse_args(argv)
+    options = sweep_options(ap, args, args.out / "disturb.parquet")
     if args.suite:
-        return comparison(ap, args)
+        return comparison(ap, args, options)
     args.controller = args.controller or ["hzd", "rhc"]
     args.steps = args.steps or 15
     args.noise_seeds = args.noise_seeds or 1
 
-    from lcw.experiments.disturbance_suite import example_push, markdown_tables, run_suite
+    import time
+
+    from lcw.experiments.campaign import summary
+    from lcw.experiments.cases import shared_walker
+    from lcw.experiments.disturbance_suite import (
+        example_push,
+        markdown_tables,
+        orbit_line,
+        suite_cases,
+        suite_results,
+    )
     from lcw.experiments.machine import machine_info
-    from lcw.model import load_walker
     from lcw.sim import SimulationOptions
     from lcw.visualization import push_bars, push_example
 
-    walker = load_walker()
+    walker = shared_walker()
     names = tuple(dict.fromkeys(args.controller))
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
-    specs = [controller_spec(ap, args, walker, name) for name in names]
+    refs = [controller_ref(ap, args, name) for name in names]
+    specs = [ref.spec() for ref in refs]
     suite = SuiteSettings(
         steps=args.steps, tol=args.tol, torque_limit=args.torque_limit, resolution=args.resolution,
         max_push=args.max_push, push_start=args.push_start, points=tuple(args.points),
@@ -111,13 +130,24 @@ def main(argv: list[str] | None = None) -> int:
         simulation=None if args.integrator is None else SimulationOptions(integrator=args.integrator),
     )  # fmt: skip
     args.out.mkdir(parents=True, exist_ok=True)
-    orbits, results = {}, {}
+    orbits, cases, results = {}, {}, {}
+    for ref, spec in zip(refs, specs, strict=True):
+        t0 = time.perf_counter()
+        orbits[spec.name] = orbit = spec.orbit(walker)
+        print(orbit_line(spec, orbit, time.perf_counter() - t0), flush=True)
+        if "push" in scenarios and args.push_time is not None and args.push_time >= orbit.period:
+            ap.error(f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)")
+        cases[spec.name] = suite_cases(ref, orbit, scenarios, suite)
+    with open_sweep(ap, options) as sweep:
+        rows = sweep.run([c for name in cases for c in cases[name]])
+    print(f"{summary(rows)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))
+    start = 0
     for spec in specs:
-        if "push" in scenarios and args.push_time is not None:
-            period = spec.orbit(walker).period
-            if args.push_time >= period:
-                ap.error(f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {period:.4f} s)")
-        orbits[spec.name], results[spec.name] = run_suite(walker, spec, scenarios, suite, lambda m: print(m, flush=True))
+        mine = rows[start : start + len(cases[spec.name])]
+        start += len(mine)
+        print(f"{spec.label}:")
+        results[spec.name] = {"orbit": orbits[spec.name].as_dict(),
+                              **suite_results(cases[spec.name], mine, lambda m: print(m, flush=True))}  # fmt: skip
     print()
     print(markdown_tables(results, specs, scenarios, suite))
     figures = []
@@ -140,22 +170,23 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    """``--suite``: the cases one by one (or those of ``--reduce``), then the table, the figure and the JSON."""
+def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: object) -> int:
+    """``--suite``: the cases on the sweep of ``options`` (or those of ``--reduce``), then the table, the figure
+    and the JSON."""
     import json
     import time
 
     from lcw.errors import LcwError
-    from lcw.experiments.cli import Progress
+    from lcw.experiments.campaign import summary
     from lcw.experiments.comparison import (
         SuiteSettings,
         column_label,
-        run_case,
         suite_cases,
         suite_context,
         suite_controllers,
         suite_rows,
     )
+    from lcw.experiments.comparison_cases import case_result, sweep_cases
     from lcw.experiments.comparison_table import cell_text, reduce_cases
     from lcw.experiments.machine import machine_info
     from lcw.model import load_walker
@@ -189,16 +220,13 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     cases = suite_cases(names, rows, args.overrides)
     print(f"disturbance suite: {len(rows)} rows x {len(names)} controllers = {len(cases)} cases", flush=True)
     if results is None:
-        results = []
-        progress = Progress(len(cases), "case")
-        for done, case in enumerate(cases, start=1):
-            r = run_case(case, settings)
-            results.append(r)
-            progress.close()
+        with open_sweep(ap, options) as sweep:
+            swept = sweep.run(sweep_cases(cases, settings))
+        results = [case_result(r) for r in swept]
+        for case, r in zip(cases, results, strict=True):
             print(f"  {labels[case.controller]} | {case.row.label}: {cell_text(case.row, r)} "
                   f"({r['wall_time_s']:.1f} s)", flush=True)  # fmt: skip
-            progress.update(done)
-        progress.close()
+        print(f"{summary(swept)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))
     table = reduce_cases(results, rows, names, labels)
     print("\n" + table.markdown() + "\n\nCompact (README):\n\n" + table.compact_markdown() + "\n")
     args.out.mkdir(parents=True, exist_ok=True)

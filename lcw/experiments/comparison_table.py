@@ -151,7 +151,10 @@ class ComparisonTable:
 
 def cell_text(row: Row, r: dict, verdict: bool | None = None) -> str:
     """The text of a case result: a push row's largest impulse (N s; at any torque in parentheses) and, with a
-    ``verdict``, its mark; the other rows' verdict, with the speed and peak torque or what failed."""
+    ``verdict``, its mark; the other rows' verdict, with the speed and peak torque or what failed; a case
+    without a result (its ``fault``, :mod:`lcw.experiments.comparison_cases`) its status."""
+    if r.get("fault"):
+        return f"✗ {r['status']}"
     if row.kind == "push":
         text = f"{r['value_Ns']:.1f}" + (f" ({r['unlimited_Ns']:.1f})" if "unlimited_Ns" in r else "")
         return text if verdict is None else text + (" ✓" if verdict else " ✗")
