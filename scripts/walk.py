@@ -10,6 +10,7 @@ Example::
 
     python scripts/walk.py --steps 20 --torso-offset 0.03 --torso-rate 0.2 --json out/walk.json
     python scripts/walk.py --controller rhc-p --set step_end.weight=0.5
+    python scripts/walk.py --speed-schedule 0:0.6,8:1.0,16:0.8 --steps 24   # walking speed on command
 """
 
 from __future__ import annotations
@@ -49,6 +50,19 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
         help="RHC gait: leg angular velocities just before impact (rad/s); DQ1F + DQ2F > 0",
     )  # fmt: skip
     add_controller_arguments(p)
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument(
+        "--speed", type=number(float, 0.0, low_open=True), metavar="V",
+        help="RHC: walk at V m/s on the gait family's orbit (lcw.gait.gait_family; built once, then cached)",
+    )  # fmt: skip
+    speed.add_argument(
+        "--speed-schedule", metavar="STEP:V,...",
+        help="RHC: commanded speeds (m/s) from the given steps on, e.g. 0:0.6,8:1.0,16:0.8 (steps from 0, increasing)",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-speed-change", type=number(float, 0.0, 1.0, low_open=True), default=None, metavar="DV",
+        help="with a speed command: largest change of the speed aimed at per step (m/s; default lcw.rhc.SpeedRamp's)",
+    )  # fmt: skip
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay")
     p.add_argument("--no-viz", action="store_true", help="do not write figures / replay")
@@ -57,6 +71,25 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
     for what, path in (("--out", None if args.no_viz else args.out), ("--json", args.json and args.json.parent)):
         if path is not None and not writable(path):
             p.error(f"{what}: cannot write to the directory {path}")
+    args.speed_command = None
+    if args.speed is not None or args.speed_schedule is not None:
+        from lcw.errors import LcwError
+        from lcw.rhc import SpeedSchedule
+
+        try:
+            args.speed_command = (
+                SpeedSchedule.constant(args.speed) if args.speed is not None else SpeedSchedule.parse(args.speed_schedule)
+            )
+        except LcwError as exc:
+            p.error(f"{'--speed' if args.speed is not None else '--speed-schedule'}: {exc}")
+        if args.controller == "hzd":
+            p.error("--speed/--speed-schedule: the HZD controller walks its own orbit; a speed command is for the RHC")
+        gait_options = (args.step_angle, args.step_time, tuple(args.final_velocities))
+        if gait_options != (math.pi / 8, 0.8, (1.4, -0.98)):
+            p.error("--speed/--speed-schedule walk the gait family's orbits: --step-angle/--step-time/"
+                    "--final-velocities do not apply")  # fmt: skip
+    elif args.max_speed_change is not None:
+        p.error("--max-speed-change needs --speed or --speed-schedule")
     if args.final_velocities[0] + args.final_velocities[1] <= 0:
         p.error(
             f"--final-velocities: the swing foot must come down at impact, DQ1F + DQ2F = "
@@ -67,7 +100,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
 
 HEADER = (
     f"{'step':>4} {'T (s)':>7} {'q3+ (rad)':>10} {'dq3+ (rad/s)':>12} {'torso err':>10} "
-    f"{'|u1| max':>9} {'|u2| max':>9} {'min Fn (N)':>10} {'max Ft/Fn':>9} {'QPs':>4} {'fail':>4}"
+    f"{'|u1| max':>9} {'|u2| max':>9} {'min Fn (N)':>10} {'max Ft/Fn':>9} {'QPs':>4} {'fail':>4} "
+    f"{'v (m/s)':>8} {'target':>7}"
 )
 
 
@@ -76,7 +110,7 @@ def format_row(row) -> str:  # noqa: ANN001
     return (
         f"{r.index:4d} {r.duration:7.4f} {r.q_post[2]:10.5f} {r.dq_post[2]:12.5f} {row.torso_error:10.2e} "
         f"{r.max_abs_torque[0]:9.1f} {r.max_abs_torque[1]:9.1f} {r.min_normal_force:10.1f} "
-        f"{r.max_friction_ratio:9.3f} {row.qp_solves:4d} {row.qp_failures:4d}"
+        f"{r.max_friction_ratio:9.3f} {row.qp_solves:4d} {row.qp_failures:4d} {row.speed:8.4f} {row.target_speed:7.3f}"
     )
 
 
@@ -104,7 +138,19 @@ def main(argv: list[str] | None = None) -> int:
     if not rhc and (args.step_angle, args.step_time, tuple(args.final_velocities)) != (math.pi / 8, 0.8, (1.4, -0.98)):
         print("note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
               "not apply to it")  # fmt: skip
-    spec = controller_spec(parser, args, walker, **({"gait_params": gait_params} if rhc else {}))
+    if args.speed_command is not None:
+        from lcw.gait import family_path
+        from lcw.rhc import SpeedRamp
+
+        if not family_path(walker).exists():
+            print(f"building the gait family (once; cached in {family_path(walker).parent}) ...", flush=True)
+        ramp = SpeedRamp() if args.max_speed_change is None else SpeedRamp(args.max_speed_change)
+        extra = {"speed": args.speed_command, "ramp": ramp}
+    else:
+        extra = {"gait_params": gait_params} if rhc else {}
+    spec = controller_spec(parser, args, walker, **extra)
+    if spec.family is not None:
+        print(f"gait family: {len(spec.family.members)} orbits, {spec.family.describe_range()}")
     print(spec.label)
     if spec.gait is not None:
         print(spec.gait.summary())

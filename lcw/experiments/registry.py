@@ -23,10 +23,10 @@ from lcw.analysis.section import to_section
 from lcw.baselines.hzd import HZDController, HZDGains, initial_guess
 from lcw.errors import ControllerError
 from lcw.experiments.profiles import PROFILES, profile, with_overrides
-from lcw.gait import Gait, GaitParameters, design_gait
+from lcw.gait import FamilySettings, Gait, GaitFamily, GaitParameters, design_gait, gait_family, verified
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
-from lcw.rhc import RHCController, RHCSettings
+from lcw.rhc import RHCController, RHCSettings, SpeedCommandedRHC, SpeedRamp, SpeedSchedule
 from lcw.sim import Controller, SimulationOptions
 
 CONTROLLERS: tuple[str, ...] = ("hzd", *PROFILES)
@@ -43,7 +43,11 @@ class ControllerSpec:
         z_guess: a guess of its orbit's post-impact section state (the RHC's: its designed gait's).
         settings: its settings (:class:`lcw.rhc.RHCSettings` or :class:`lcw.baselines.hzd.HZDGains`).
         limits: the torque bound and friction its runs are judged against.
-        gait: the gait the RHC walks on the spec's own walker (None for the HZD).
+        gait: the gait the RHC walks on the spec's own walker (None for the HZD); with a speed command, the
+            orbit of the first commanded speed, which the walk starts on.
+        speed: the speed command (None: the designed gait, no command).
+        family: the gait family a speed command walks (None without one).
+        ramp: how the speed aimed at follows the command (None without one).
     """
 
     name: str
@@ -53,6 +57,9 @@ class ControllerSpec:
     settings: RHCSettings | HZDGains
     limits: PhysicalLimits = LIMITS
     gait: Gait | None = None
+    speed: SpeedSchedule | None = None
+    family: GaitFamily | None = None
+    ramp: SpeedRamp | None = None
     _orbits: dict = field(default_factory=dict, repr=False)
 
     def factory(self, model: Walker) -> Callable[[], Controller]:
@@ -82,6 +89,9 @@ def controller(
     overrides: Iterable[str] = (),
     gait_params: GaitParameters | None = None,
     gait: Gait | None = None,
+    speed: SpeedSchedule | None = None,
+    family: GaitFamily | None = None,
+    ramp: SpeedRamp | None = None,
 ) -> ControllerSpec:
     """The controller ``name`` (one of :data:`CONTROLLERS`) on ``walker``.
 
@@ -91,11 +101,18 @@ def controller(
             e.g. ``"disturbance.rate=inf"`` for an RHC, ``"approach=0.05"`` for the HZD.
         gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the profile's limits).
         gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).
+        speed: a speed command for the RHC (:class:`lcw.rhc.SpeedSchedule`): it starts on the orbit of the
+            first speed of ``family`` and walks the family's orbits (:class:`lcw.rhc.SpeedCommandedRHC`).
+        family: the gait family on ``walker`` (default: :func:`lcw.gait.gait_family` with the profile's limits,
+            from the cache or built once).
+        ramp: how the speed aimed at follows the command (default :class:`lcw.rhc.SpeedRamp`).
 
     Raises :class:`lcw.errors.ControllerError` for an unknown name, a bad override or option, and
-    :class:`lcw.errors.GaitError` for a gait without a periodic orbit.
+    :class:`lcw.errors.GaitError` for a gait without a periodic orbit or a speed outside the family.
     """
     if name == "hzd":
+        if speed is not None:
+            raise ControllerError("the HZD controller walks its own orbit: a speed command is for the RHC")
         if decisions is not None:
             raise ControllerError("the HZD controller has no decision instants (--decisions is for the RHC)")
         if gait_params is not None or gait is not None:
@@ -108,6 +125,10 @@ def controller(
     if name not in PROFILES:
         raise ControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
     settings, label = profile(name, decisions, overrides)
+    if speed is not None:
+        if gait_params is not None or gait is not None:
+            raise ControllerError("a speed command walks the orbits of the gait family: no gait parameters with it")
+        return _commanded(name, label, walker, settings, speed, family, ramp or SpeedRamp())
     params = replace(gait_params or GaitParameters(), limits=settings.limits)
     if gait is None:
         gait = design_gait(walker, params)
@@ -121,3 +142,28 @@ def controller(
         return RHCController(model, hit[1], settings)
 
     return ControllerSpec(name, label, build, to_section(gait.q_plus, gait.dq_plus), settings, settings.limits, gait)
+
+
+def _commanded(name: str, label: str, walker: Walker, settings: RHCSettings, speed: SpeedSchedule,
+               family: GaitFamily | None, ramp: SpeedRamp) -> ControllerSpec:  # fmt: skip
+    """The RHC of ``settings`` walking the speed command on the gait family (:func:`controller`)."""
+    fam_settings = FamilySettings(limits=settings.limits)
+    fam = family or gait_family(walker, fam_settings)
+    for v in speed.speeds:
+        fam.check_speed(v)
+    start = verified(walker, fam.gait(speed.speeds[0], walker))
+    families: dict[int, tuple[weakref.ref, GaitFamily]] = {id(walker): (weakref.ref(walker), fam)}
+
+    def build(model: Walker) -> Controller:
+        hit = families.get(id(model))
+        if hit is None or hit[0]() is not model:
+            hit = (weakref.ref(model), gait_family(model, fam_settings))  # the family of the model, once
+            families[id(model)] = hit
+        on_model = hit[1]
+        gait = start if model is walker else on_model.gait(speed.speeds[0], model)
+        rhc = RHCController(model, gait, settings)
+        return SpeedCommandedRHC(rhc, speed, lambda v: on_model.gait(v, model), ramp)
+
+    label = f"{label}, speed command {speed.text()} m/s"
+    z = to_section(start.q_plus, start.dq_plus)
+    return ControllerSpec(name, label, build, z, settings, settings.limits, start, speed, fam, ramp)

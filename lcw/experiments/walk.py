@@ -57,12 +57,13 @@ class Orbit:
 
     Attributes:
         z: its post-impact section state (rad, rad/s); cycle: one period of it (time from 0), or None;
-        period: its step duration (s).
+        period: its step duration (s); speed: its walking speed, step length / period (m/s).
     """
 
     z: np.ndarray
     cycle: Trajectory | None
     period: float
+    speed: float = math.nan
 
     @property
     def torso_target(self) -> np.ndarray:
@@ -74,20 +75,32 @@ def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
     """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""
     if spec.gait is not None:
         g = spec.gait
-        return Orbit(to_section(g.q_plus, g.dq_plus), g.cycle, g.step_time)
+        return Orbit(to_section(g.q_plus, g.dq_plus), g.cycle, g.step_time, 2.0 * walker.params.r * math.sin(
+            g.params.step_angle) / g.step_time)  # fmt: skip
     orbit = spec.orbit(walker)
     cycle = simulate(walker, spec.build(walker), orbit.q_post, orbit.dq_post, 1).trajectory
-    return Orbit(orbit.z, cycle, orbit.period)
+    return Orbit(orbit.z, cycle, orbit.period, orbit.speed)
 
 
 @dataclass
 class StepRow:
-    """One row of the per-step table (a :class:`lcw.sim.StepRecord` plus the controller's numbers)."""
+    """One row of the per-step table (a :class:`lcw.sim.StepRecord` plus the controller's numbers).
+
+    ``target_speed``: the commanded speed of the step (the orbit's without a command), ``planned_speed``: the
+    speed of the orbit the step aimed at (an intermediate one while a change is absorbed), m/s."""
 
     record: StepRecord
     torso_error: float
     qp_solves: int
     qp_failures: int
+    target_speed: float = math.nan
+    planned_speed: float = math.nan
+
+    @property
+    def speed(self) -> float:
+        """The measured speed of the step, step length / step duration (m/s)."""
+        r = self.record
+        return r.step_length / r.duration if r.duration > 0 else math.nan
 
     def to_json(self) -> dict[str, Any]:
         """The step entry of the JSON report."""
@@ -109,6 +122,9 @@ class StepRow:
             "impulse_friction_ratio": r.impulse_friction_ratio,
             "trailing_foot_velocity": r.trailing_foot_velocity.tolist(),
             "step_length": r.step_length,
+            "speed": self.speed,
+            "target_speed": self.target_speed,
+            "planned_speed": self.planned_speed,
         }
 
 
@@ -206,6 +222,52 @@ class WalkReport:
         return float(np.median(times)) if times else math.nan
 
     @property
+    def speeds(self) -> list[float]:
+        """The measured speed of each step (m/s)."""
+        return [row.speed for row in self.rows]
+
+    @property
+    def target_speeds(self) -> list[float]:
+        """The commanded speed of each step (m/s)."""
+        return [row.target_speed for row in self.rows]
+
+    @property
+    def planned_speeds(self) -> list[float]:
+        """The speed of the orbit each step aimed at (m/s)."""
+        return [row.planned_speed for row in self.rows]
+
+    @property
+    def replay_note(self) -> str | None:
+        """The speed command, for the replay's caption (None without one)."""
+        if self.spec.speed is None:
+            return None
+        per_step = " ".join(f"{v:.2f}" for v in self.speeds)
+        return f"speed command {self.spec.speed.text()} m/s; measured per step: {per_step} m/s"
+
+    def speed_changes(self, tolerance: float = 0.01) -> list[dict[str, Any]]:
+        """Each commanded speed of the schedule (none without a command): its first step, and the step from
+        which on every measured speed until the next change is within ``tolerance`` (relative) of it
+        (``settled_at``, None if never), and ``steps``: settled_at - step + 1, the steps it took."""
+        schedule = self.spec.speed
+        if schedule is None:
+            return []
+        out = []
+        bounds = [s for s, _ in schedule.entries[1:]] + [len(self.rows)]
+        for (step, speed), end in zip(schedule.entries, bounds, strict=True):
+            measured = self.speeds[step:end]
+            settled = None
+            for i in range(len(measured)):
+                if all(abs(v - speed) <= tolerance * speed for v in measured[i:]):
+                    settled = step + i
+                    break
+            done = step < len(self.rows) and (end <= len(self.rows))
+            out.append({
+                "step": step, "speed": speed, "settled_at": settled if done else None,
+                "steps": None if settled is None or not done else settled - step + 1,
+            })  # fmt: skip
+        return out
+
+    @property
     def peak_torque(self) -> float:
         """Largest |u| over the run (N m)."""
         return max((float(np.max(r.record.max_abs_torque)) for r in self.rows), default=0.0)
@@ -250,11 +312,23 @@ class WalkReport:
             "converged_at": self.converged_at,
             "peak_torque": self.peak_torque,
             "average_speed": self.result.average_speed,
+            "speed_command": self._speed_command(),
             "timing": {
                 "wall_time_s": self.wall_time,
                 "realtime_factor": self.realtime_factor,
                 "decision_time_median_s": self.decision_time_median,
             },
+        }
+
+    def _speed_command(self) -> dict[str, Any] | None:
+        spec = self.spec
+        if spec.speed is None:
+            return None
+        return {
+            "schedule": [[s, v] for s, v in spec.speed.entries],
+            "max_change_per_step": spec.ramp.max_change if spec.ramp is not None else None,
+            "family_range": list(spec.family.speed_range) if spec.family is not None else None,
+            "changes": self.speed_changes(),
         }
 
     def summary(self) -> str:
@@ -267,6 +341,13 @@ class WalkReport:
             head = f"walked {n} steps, NOT converged (last torso error {self.torso_errors[-1]:.2e})"
         else:
             head = f"walked {n} steps, converged: torso error <= {self.options.tolerance:g} from step {conv} on"
+        changes = self.speed_changes()
+        if changes:
+            head += "; speed " + ", ".join(
+                f"{c['speed']:g} m/s from step {c['step']} "
+                + (f"settled in {c['steps']} steps" if c["steps"] is not None else "not settled")
+                for c in changes
+            )
         return (
             f"{head}; speed {self.result.average_speed:.3f} m/s, peak |u| {self.peak_torque:.1f} N m, "
             + (
@@ -303,10 +384,12 @@ def run_walk(
     target = orbit.torso_target
     rows: list[StepRow] = []
     stats = getattr(controller, "step_statistics", None)
+    targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
 
     def record(step: StepRecord) -> None:
         solves, failures = stats(step.index) if callable(stats) else (0, 0)
-        row = StepRow(step, torso_error(step.q_post, step.dq_post, target), solves, failures)
+        commanded, planned, torso = targets(step.index) if callable(targets) else (orbit.speed, orbit.speed, target)
+        row = StepRow(step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned)
         rows.append(row)
         if on_step is not None:
             on_step(row)

@@ -198,49 +198,38 @@ def _orbit_step(
     return pred.torso_minus, J, pred
 
 
-def design_gait(
+def periodic_orbit(
     walker: Walker,
     params: GaitParameters | None = None,
     predictor_settings: PredictorSettings | None = None,
     tol: float = 1e-11,
     max_iterations: int = 40,
-    verify: bool = True,
+    guess: np.ndarray | None = None,
 ) -> Gait:
-    """Solve the fixed point of the uncontrolled step map and check the orbit (see the module doc).
+    """The fixed point of the uncontrolled step map (module doc) and its physical measures, neither checked
+    against the limits nor simulated (:func:`design_gait` does both).
 
-    With ``verify`` one step of the orbit is also simulated with :func:`lcw.sim.simulate` (full model,
-    contact checks on) and stored as :attr:`Gait.cycle`, with its post-impact error :attr:`Gait.cycle_error`.
+    Args:
+        guess: a pre-impact torso state (q3-, dq3-) (rad, rad/s) to start Newton from (e.g. a neighbouring
+            orbit's); None: the best point of the coarse scan.
 
     Raises:
-        GaitError: no fixed point found, the torso falls on every candidate, or the orbit violates a
-            physical check (numbers in the message).
+        GaitError: no fixed point found, or the torso falls on every candidate (numbers in the message).
     """
     params = params or GaitParameters()
     family = ReferenceFamily()  # p = 0 on the orbit: only the base (cubic) matters
     predictor = make_predictor(walker, predictor_settings or DESIGN_PREDICTION)
-    coarse = make_predictor(walker, PredictorSettings(max_step=0.02, samples=4))
-    # 1. coarse scan of the pre-impact torso state for a starting point.
-    best: tuple[float, np.ndarray] | None = None
-    for q3 in np.linspace(-0.2, 1.2, 15):
-        for dq3 in np.linspace(-3.0, 3.0, 13):
-            x = np.array([q3, dq3])
-            px, _, pred = _orbit_step(walker, coarse, family, params, x, jacobian=False)
-            if pred.fell:
-                continue
-            res = float(np.linalg.norm(px - x))
-            if best is None or res < best[0]:
-                best = (res, x)
-    if best is None:
-        raise GaitError(
-            f"no periodic orbit: with alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
-            f"dz2f = {tuple(params.final_velocities)} rad/s the torso falls from every scanned pre-impact state"
-        )
-    # 2. Newton with backtracking on the residual norm.
-    x = best[1]
+    if guess is None:
+        x = _scan(walker, family, params)
+    else:
+        x = np.asarray(guess, dtype=float)
+        if x.shape != (2,) or not np.all(np.isfinite(x)):
+            raise GaitError(f"the guess must be a finite pre-impact torso state (q3 rad, dq3 rad/s), got {guess!r}")
+    # Newton with backtracking on the residual norm.
     px, J, pred = _orbit_step(walker, predictor, family, params, x, jacobian=True)
     F = px - x
     if J is None:
-        raise GaitError(f"the torso falls near the scanned starting point x- = {x.tolist()}")
+        raise GaitError(f"the torso falls near the starting point x- = {x.tolist()}")
     it = 0
     while it < max_iterations and np.linalg.norm(F) > tol:
         it += 1
@@ -275,14 +264,14 @@ def design_gait(
         )
     if abs(x[0]) > math.pi / 2 - 0.05:
         raise GaitError(f"the orbit's torso angle {x[0]:.3f} rad is too close to horizontal")
-    # 3. The orbit: pre-impact state (x = P(x)), impact, and the step's prediction for the checks.
+    # The orbit: pre-impact state (x = P(x)), impact, and the step's prediction for the checks.
     q_minus = np.array([params.step_angle, -params.step_angle, x[0]])
     dq_minus = np.array([params.final_velocities[0], params.final_velocities[1], x[1]])
     final_imp = walker.impact(q_minus, dq_minus)
     u_peak = float(np.max(np.abs(pred.sample_u)))
     fn = pred.sample_force[:, 1]
     ratio = np.abs(pred.sample_force[:, 0]) / np.where(fn > 0, fn, np.nan)
-    gait = Gait(
+    return Gait(
         params=params,
         q_minus=q_minus,
         dq_minus=dq_minus,
@@ -301,15 +290,68 @@ def design_gait(
         fixed_point_residual=residual,
         newton_iterations=it,
     )
-    _check(gait)
-    if verify:
-        result = simulate_cycle(walker, gait)
-        if not result.ok:
-            raise GaitError(f"the designed orbit fails in simulation: {result.message}")
-        step = result.steps[0]
-        err = float(np.max(np.abs(np.concatenate([step.q_post - gait.q_plus, step.dq_post - gait.dq_plus]))))
-        gait = replace(gait, cycle=result.trajectory, cycle_error=err)
-    return gait
+
+
+def _scan(walker: Walker, family: ReferenceFamily, params: GaitParameters) -> np.ndarray:
+    """The best point of a coarse scan of the pre-impact torso state (15 x 13 points, coarse RK4)."""
+    coarse = make_predictor(walker, PredictorSettings(max_step=0.02, samples=4))
+    best: tuple[float, np.ndarray] | None = None
+    for q3 in np.linspace(-0.2, 1.2, 15):
+        for dq3 in np.linspace(-3.0, 3.0, 13):
+            x = np.array([q3, dq3])
+            px, _, pred = _orbit_step(walker, coarse, family, params, x, jacobian=False)
+            if pred.fell:
+                continue
+            res = float(np.linalg.norm(px - x))
+            if best is None or res < best[0]:
+                best = (res, x)
+    if best is None:
+        raise GaitError(
+            f"no periodic orbit: with alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
+            f"dz2f = {tuple(params.final_velocities)} rad/s the torso falls from every scanned pre-impact state"
+        )
+    return best[1]
+
+
+def design_gait(
+    walker: Walker,
+    params: GaitParameters | None = None,
+    predictor_settings: PredictorSettings | None = None,
+    tol: float = 1e-11,
+    max_iterations: int = 40,
+    verify: bool = True,
+    guess: np.ndarray | None = None,
+) -> Gait:
+    """Solve the fixed point of the uncontrolled step map (:func:`periodic_orbit`) and check the orbit against
+    the limits (see the module doc).
+
+    With ``verify`` one step of the orbit is also simulated with :func:`lcw.sim.simulate` (full model,
+    contact checks on) and stored as :attr:`Gait.cycle`, with its post-impact error :attr:`Gait.cycle_error`.
+
+    Raises:
+        GaitError: no fixed point found, the torso falls on every candidate, or the orbit violates a
+            physical check (numbers in the message).
+    """
+    gait = periodic_orbit(walker, params, predictor_settings, tol, max_iterations, guess)
+    problems = physical_problems(gait)
+    if problems:
+        raise GaitError(f"the periodic orbit {_where(gait.params)} is not physical: " + "; ".join(problems))
+    return verified(walker, gait) if verify else gait
+
+
+def verified(walker: Walker, gait: Gait) -> Gait:
+    """The gait with one step of its orbit simulated by :func:`lcw.sim.simulate` (full model, contact checks
+    on) as :attr:`Gait.cycle` and the post-impact error of that step as :attr:`Gait.cycle_error`.
+
+    Raises:
+        GaitError: the simulated step is not physical.
+    """
+    result = simulate_cycle(walker, gait)
+    if not result.ok:
+        raise GaitError(f"the designed orbit fails in simulation: {result.message}")
+    step = result.steps[0]
+    err = float(np.max(np.abs(np.concatenate([step.q_post - gait.q_plus, step.dq_post - gait.dq_plus]))))
+    return replace(gait, cycle=result.trajectory, cycle_error=err)
 
 
 def base_reference_controller(walker: Walker, gait: Gait) -> FunctionController:
@@ -339,24 +381,64 @@ def simulate_cycle(walker: Walker, gait: Gait, steps: int = 1) -> SimulationResu
     return simulate(walker, base_reference_controller(walker, gait), gait.q_plus, gait.dq_plus, steps, options)
 
 
-def _check(g: Gait) -> None:
+@dataclass(frozen=True)
+class Margins:
+    """How far inside the physical limits an orbit must stay (all 0: the limits themselves).
+
+    Attributes:
+        torque: peak |u| <= u_max - torque (N m), >= 0.
+        friction: stance |F_t/F_n| and impulse |F_x/F_y| <= mu - friction, >= 0.
+        normal_force: stance F_n >= normal_force (N), and F_n > 0 in any case; >= 0.
+        lift_off: trailing-foot vertical speed after impact >= lift_off (m/s), and > 0 in any case; >= 0.
+        approach_rate: dq1f + dq2f >= approach_rate (rad/s), and > 0 in any case; >= 0.
+    """
+
+    torque: float = 0.0
+    friction: float = 0.0
+    normal_force: float = 0.0
+    lift_off: float = 0.0
+    approach_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        units = {"torque": "N m", "friction": "", "normal_force": "N", "lift_off": "m/s", "approach_rate": "rad/s"}
+        for name, unit in units.items():
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise GaitError(f"Margins.{name} must be a finite number >= 0 {unit}, got {v!r}")
+
+
+def physical_problems(g: Gait, margins: Margins | None = None) -> list[str]:
+    """What makes the orbit not physical, or not within ``margins`` of the limits (empty: none), with the
+    numbers: stance F_n, stance and impulse friction, the impulse pushing up, trailing-foot lift-off, the
+    swing foot coming down, the peak torque."""
+    m = margins or Margins()
     p = g.params
-    where = (
-        f"(alpha = {p.step_angle:.4f} rad, t_f = {p.step_time} s, dz2f = {tuple(p.final_velocities)} rad/s)"
-    )
     problems = []
-    if g.min_normal_force <= 0.0:
-        problems.append(f"stance normal force drops to {g.min_normal_force:.1f} N <= 0")
+    if g.min_normal_force <= 0.0 or g.min_normal_force < m.normal_force:
+        problems.append(
+            f"stance normal force drops to {g.min_normal_force:.1f} N (needs > 0 and >= {m.normal_force} N)"
+        )
     mu, u_max = p.limits.mu, p.limits.u_max
-    if g.max_friction_ratio > mu:
-        problems.append(f"stance friction ratio {g.max_friction_ratio:.3f} > mu = {mu}")
+    if g.max_friction_ratio > mu - m.friction:
+        problems.append(f"stance friction ratio {g.max_friction_ratio:.3f} > mu - margin = {mu - m.friction:g}")
     if g.impulse[1] <= 0.0:
         problems.append(f"impact impulse F_y = {g.impulse[1]:.3f} N s does not push up")
-    elif g.impulse_friction_ratio > mu:
-        problems.append(f"impulse friction ratio {g.impulse_friction_ratio:.3f} > mu = {mu}")
-    if g.trailing_foot_speed <= 0.0:
-        problems.append(f"trailing foot does not lift off (vertical speed {g.trailing_foot_speed:.4f} m/s)")
-    if g.peak_torque > u_max:
-        problems.append(f"peak torque {g.peak_torque:.1f} N m > u_max = {u_max} N m")
-    if problems:
-        raise GaitError(f"the periodic orbit {where} is not physical: " + "; ".join(problems))
+    elif g.impulse_friction_ratio > mu - m.friction:
+        problems.append(
+            f"impulse friction ratio {g.impulse_friction_ratio:.3f} > mu - margin = {mu - m.friction:g}"
+        )
+    if g.trailing_foot_speed <= 0.0 or g.trailing_foot_speed < m.lift_off:
+        problems.append(
+            f"trailing foot does not lift off (vertical speed {g.trailing_foot_speed:.4f} m/s, needs > 0 and "
+            f">= {m.lift_off} m/s)"
+        )
+    rate = float(np.sum(p.dz2_final))
+    if rate < m.approach_rate:
+        problems.append(f"swing foot approach dq1f + dq2f = {rate:.3f} rad/s < {m.approach_rate} rad/s")
+    if g.peak_torque > u_max - m.torque:
+        problems.append(f"peak torque {g.peak_torque:.1f} N m > u_max - margin = {u_max - m.torque:g} N m")
+    return problems
+
+
+def _where(p: GaitParameters) -> str:
+    return f"(alpha = {p.step_angle:.4f} rad, t_f = {p.step_time} s, dz2f = {tuple(p.final_velocities)} rad/s)"

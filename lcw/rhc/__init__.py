@@ -1,7 +1,9 @@
 """The receding-horizon controller of section 5 (eqs. 11-20), built from composable parts
 (:mod:`lcw.rhc.settings`): the decision problem and its terms, the Gauss-Newton/ProxSuite solver, the first
-guesses, the estimators and the event trigger, wired together by :class:`RHCController`."""
+guesses, the estimators and the event trigger, wired together by :class:`RHCController`; and walking speed
+on command (:mod:`lcw.rhc.command`)."""
 
+from lcw.rhc.command import SpeedCommandedRHC, SpeedRamp, SpeedSchedule
 from lcw.rhc.controller import RHCController
 from lcw.rhc.estimation import (
     DisturbanceObserver,
@@ -40,6 +42,9 @@ __all__ = [
     "RHCController",
     "RHCSettings",
     "ReferenceLegs",
+    "SpeedCommandedRHC",
+    "SpeedRamp",
+    "SpeedSchedule",
     "TorqueChange",
     "TorsoGuess",
     "TorsoMassEstimator",

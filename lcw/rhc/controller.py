@@ -141,6 +141,23 @@ class RHCController:
         P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._box.bound[:n], self._box.bound[:n])
         return P
 
+    GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "qp", "linearization", "starting_point",
+                  "_error_terms")  # fmt: skip
+    """What :meth:`retarget` replaces: every part built from the gait."""
+
+    def retarget(self, gait: Gait) -> None:
+        """Walk ``gait`` from the next step on: call between steps, before :meth:`start_step`.
+
+        The parts built from the gait (:attr:`GAIT_PARTS`: the target S1^f, the horizon's S2^f and step time,
+        the decision schedule, the QP sized for that step time, the orbit linearization of the first guesses
+        and of the look-ahead) become those of a controller built on ``gait``; the plan in force, the belief
+        and the records carry over. Moving from orbit to orbit this way is one step of eq. (20) with new
+        targets: the same constraints hold as on an orbit.
+        """
+        fresh = RHCController(self.walker, gait, self.settings)
+        for name in self.GAIT_PARTS:
+            setattr(self, name, getattr(fresh, name))
+
     # ------------------------------------------------------------------ the controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         """Impact (or start): new step, decision i = 0."""

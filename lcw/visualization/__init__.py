@@ -24,6 +24,7 @@ from lcw.visualization.figures import (
     joint_trajectories,
     phase_portrait,
     save_figure,
+    speed_history,
     torque_history,
     torso_errors_from_steps,
 )
@@ -44,6 +45,7 @@ OUTPUT_FILES = {
     "torques": "torques.png",
     "contact": "contact.png",
     "convergence": "convergence.png",
+    "speed": "speed.png",
 }
 """Keys of :func:`render`'s result and the file each one is written to in the output directory."""
 
@@ -70,10 +72,16 @@ def render(
     torso_target: Sequence[float] | None = None,
     torso_errors: Sequence[float] | None = None,
     tolerance: float | None = None,
+    target_speeds: Sequence[float] | None = None,
+    planned_speeds: Sequence[float] | None = None,
+    replay_note: str | None = None,
     live: bool = False,
     options: ReplayOptions | None = None,
 ) -> dict[str, Path]:
     """Write the replay and the figures of one run into ``out_dir`` and return their paths.
+
+    ``target_speeds`` and ``planned_speeds`` (m/s per step) go into the speed figure, ``replay_note`` (e.g. a
+    speed command) into the replay's caption.
 
     ``torso_errors`` (after each impact) default to those against ``torso_target``; without either the
     convergence figure is skipped. With ``live`` the MeshCat server is started after the files are written,
@@ -96,6 +104,8 @@ def render(
         "torques": lambda: torque_history(traj, steps, u_max),
         "contact": lambda: contact_history(traj, steps, mu),
     }
+    if steps:
+        figures["speed"] = lambda: speed_history(steps, target_speeds, planned_speeds)
     initial = None
     if steps and torso_target is not None:
         initial = torso_error(steps[0].q_start, steps[0].dq_start, torso_target)
@@ -106,15 +116,17 @@ def render(
     html = out / OUTPUT_FILES["replay"]
     if live:
         paths["replay"] = html
-        serve_replay(result, walker, options, html_path=html)
+        serve_replay(result, walker, options, html_path=html, note=replay_note)
     else:
-        paths["replay"] = write_replay(result, walker, html, options)
+        paths["replay"] = write_replay(result, walker, html, options, note=replay_note)
     return {key: paths[key] for key in OUTPUT_FILES if key in paths}
 
 
 REQUIRED_REPORT_ATTRIBUTES = ("result", "walker", "u_max", "mu")
 """What :func:`render_run` reads from a report (:class:`lcw.experiments.WalkReport`)."""
-OPTIONAL_REPORT_ATTRIBUTES = ("designed_cycle", "torso_target", "torso_errors", "tolerance")
+OPTIONAL_REPORT_ATTRIBUTES = (
+    "designed_cycle", "torso_target", "torso_errors", "tolerance", "target_speeds", "planned_speeds", "replay_note"
+)  # fmt: skip
 """What :func:`render_run` reads from a report if it is there."""
 
 
@@ -134,7 +146,8 @@ def render_run(report: Any, out_dir: Path, *, live: bool = False) -> dict[str, P
 
     ``report`` is the controller's run report; read from it: ``result`` (SimulationResult), ``walker``,
     ``u_max`` (N m), ``mu``, and if present ``designed_cycle`` (one-period Trajectory), ``torso_target``
-    ((q3^f, dq3^f) just after impact), ``torso_errors`` (after each impact) and ``tolerance``.
+    ((q3^f, dq3^f) just after impact), ``torso_errors`` (after each impact), ``tolerance``, ``target_speeds``,
+    ``planned_speeds`` (per step, m/s) and ``replay_note`` (a line for the replay's caption).
     Files (keys of the returned dict): see :data:`OUTPUT_FILES`.
     """
     req = {n: _report_attribute(report, n, True) for n in REQUIRED_REPORT_ATTRIBUTES}
@@ -161,6 +174,7 @@ __all__ = [
     "replay_frames",
     "save_figure",
     "screenshot",
+    "speed_history",
     "serve_replay",
     "swing_retraction",
     "torque_history",

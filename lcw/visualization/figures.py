@@ -312,3 +312,31 @@ def save_figure(fig: Figure, path: Path) -> Path:
     path = Path(path)
     fig.savefig(path, format="png", dpi=DPI)
     return path
+
+
+def speed_history(
+    steps: Sequence[StepRecord],
+    target_speeds: Sequence[float] | None = None,
+    planned_speeds: Sequence[float] | None = None,
+) -> Figure:
+    """The measured speed of each step (step length / step duration, m/s) against the step number, with the
+    commanded speed and the speed of the orbit each step aimed at (the intermediate orbits of a change),
+    and a 1 % band around the command."""
+    if not steps:
+        raise ValueError("speed: the run has no completed step; nothing to plot")
+    v = np.array([s.step_length / s.duration for s in steps], dtype=float)
+    k = np.arange(v.size)
+    fig, (ax,) = _new_figure()
+    if target_speeds is not None and np.all(np.isfinite(np.asarray(target_speeds, dtype=float))):
+        t = np.asarray(target_speeds, dtype=float)[: v.size]
+        ax.step(k, t, where="mid", color="tab:red", linewidth=1.3, label="commanded")
+        ax.fill_between(k, 0.99 * t, 1.01 * t, step="mid", color="tab:red", alpha=0.15, label="commanded +/- 1 %")
+    if planned_speeds is not None and np.all(np.isfinite(np.asarray(planned_speeds, dtype=float))):
+        ax.plot(k, np.asarray(planned_speeds, dtype=float)[: v.size], "x", color="tab:green", markersize=7,
+                label="orbit aimed at")  # fmt: skip
+    ax.plot(k, v, "o-", color="tab:blue", linewidth=1.2, markersize=4, label="measured (step length / duration)")
+    ax.set_xlabel("step number")
+    ax.set_ylabel("walking speed (m/s)")
+    ax.set_title("Walking speed of each step")
+    ax.legend(loc="best", fontsize=9)
+    return fig

@@ -354,11 +354,13 @@ def _frames_for(
 
 
 def write_replay(
-    result: SimulationResult, walker: Walker, path: Path, options: ReplayOptions | None = None
-) -> Path:
+    result: SimulationResult, walker: Walker, path: Path, options: ReplayOptions | None = None,
+    note: str | None = None,
+) -> Path:  # fmt: skip
     """Write ``path`` (replay.html): MeshCat's static HTML of the animated run, viewable offline.
 
     The file embeds the MeshCat viewer (three.js) and the scene; it needs no network and no server.
+    ``note``: one more line for the caption (e.g. the speed command).
     """
     opts = options or ReplayOptions()
     frames, geo = _frames_for(result, walker, opts)
@@ -366,12 +368,13 @@ def write_replay(
     with _Server() as vis:
         build_scene(vis, walker, frames, opts, geo)
         html = vis.static_html()
-    path.write_text(with_caption(html, caption(result)), encoding="utf-8")
+    path.write_text(with_caption(html, caption(result, note)), encoding="utf-8")
     return path
 
 
-def caption(result: SimulationResult) -> str:
-    """One line about the run for the replay page: steps, time, distance, speed, outcome, colours."""
+def caption(result: SimulationResult, note: str | None = None) -> str:
+    """One line about the run for the replay page: steps, time, distance, speed, outcome, colours (and
+    ``note``)."""
     parts = [
         f"{len(result.steps)} steps in {result.duration:.2f} s",
         f"{result.distance:.2f} m at {result.average_speed:.3f} m/s",
@@ -379,7 +382,7 @@ def caption(result: SimulationResult) -> str:
         "red = leg A (stance on even steps), blue = leg B",
         "real speed; Open Controls > Animations to play again or scrub",
     ]
-    return " | ".join(parts)
+    return " | ".join(parts + ([note] if note else []))
 
 
 def with_caption(html: str, text: str) -> str:
@@ -399,6 +402,7 @@ def serve_replay(
     options: ReplayOptions | None = None,
     *,
     html_path: Path | None = None,
+    note: str | None = None,
 ) -> None:
     """Start a MeshCat server, print its URL, play the run there and serve until Ctrl-C.
 
@@ -411,7 +415,7 @@ def serve_replay(
     with _Server(quiet=True) as vis, _signals_as_interrupt():
         build_scene(vis, walker, frames, opts, geo)
         if html_path is not None:
-            Path(html_path).write_text(with_caption(vis.static_html(), caption(result)), encoding="utf-8")
+            Path(html_path).write_text(with_caption(vis.static_html(), caption(result, note)), encoding="utf-8")
         try:  # from the URL on, Ctrl-C is the way out (a signal right after the print included)
             print(
                 f"MeshCat replay at {vis.url()}  (the animation plays when the page opens; Ctrl-C to stop)",

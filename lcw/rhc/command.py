@@ -1,0 +1,190 @@
+"""Walking speed on command: which orbit of the gait family each step aims at.
+
+A :class:`SpeedSchedule` gives the commanded speed from given steps on (``0:0.6,8:1.0,16:0.8``). The
+walker starts on the first speed's orbit. At every step the RHC aims at one orbit of the family
+(:class:`lcw.gait.GaitFamily`): its S1^f, S2^f and step time (:meth:`lcw.rhc.RHCController.retarget`).
+A change of the commanded speed larger than one step can absorb goes through intermediate orbits of the
+family: the speed aimed at moves towards the command by at most :attr:`SpeedRamp.max_change` per step
+(:meth:`SpeedRamp.planned`).
+
+:class:`SpeedCommandedRHC` is the RHC with its command: a controller of the simulator that, at each step's
+start, retargets the RHC to the step's orbit and then decides as the RHC does.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from lcw.errors import ControllerError
+from lcw.gait import Gait
+from lcw.planning.tracking import TrackingLaw
+from lcw.rhc.controller import RHCController
+
+
+@dataclass(frozen=True)
+class SpeedSchedule:
+    """The commanded walking speed: ``speed`` from ``step`` on, for each entry.
+
+    Attributes:
+        entries: ((step, speed m/s), ...), steps integers strictly increasing from 0, speeds finite > 0.
+    """
+
+    entries: tuple[tuple[int, float], ...]
+
+    def __post_init__(self) -> None:
+        e = self.entries
+        if not e:
+            raise ControllerError("a speed schedule needs at least one STEP:SPEED entry")
+        for k, (step, speed) in enumerate(e):
+            if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+                raise ControllerError(f"speed schedule entry {k}: the step must be an integer >= 0, got {step!r}")
+            if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+                raise ControllerError(f"speed schedule entry {k}: the speed must be > 0 m/s, got {speed!r}")
+        if e[0][0] != 0:
+            raise ControllerError(f"a speed schedule starts at step 0 (the orbit walked from the start), got step {e[0][0]}")
+        steps = [s for s, _ in e]
+        for a, b in zip(steps, steps[1:], strict=False):
+            if b <= a:
+                raise ControllerError(f"speed schedule steps must increase: step {b} follows step {a}")
+
+    @classmethod
+    def parse(cls, text: str) -> SpeedSchedule:
+        """From ``"STEP:SPEED,STEP:SPEED,..."`` (e.g. ``"0:0.6,8:1.0,16:0.8"``; speeds in m/s)."""
+        entries = []
+        for k, item in enumerate(str(text).split(",")):
+            parts = item.strip().split(":")
+            if len(parts) != 2:
+                raise ControllerError(f"speed schedule entry {k} {item.strip()!r} is not STEP:SPEED (e.g. 8:1.0)")
+            try:
+                step, speed = int(parts[0]), float(parts[1])
+            except ValueError:
+                raise ControllerError(
+                    f"speed schedule entry {k} {item.strip()!r}: STEP must be an integer and SPEED a number of m/s"
+                ) from None
+            entries.append((step, speed))
+        return cls(tuple(entries))
+
+    @classmethod
+    def constant(cls, speed: float) -> SpeedSchedule:
+        """``speed`` (m/s) from the start on."""
+        return cls(((0, float(speed)),))
+
+    @property
+    def speeds(self) -> tuple[float, ...]:
+        """Every commanded speed (m/s)."""
+        return tuple(float(v) for _, v in self.entries)
+
+    def commanded(self, step: int) -> float:
+        """The commanded speed at ``step`` (m/s)."""
+        speed = self.entries[0][1]
+        for s, v in self.entries:
+            if s <= step:
+                speed = v
+        return float(speed)
+
+    def text(self) -> str:
+        """The schedule as ``STEP:SPEED,...``."""
+        return ",".join(f"{s}:{v:g}" for s, v in self.entries)
+
+
+@dataclass(frozen=True)
+class SpeedRamp:
+    """How the speed aimed at follows the command: by at most ``max_change`` per step, through the orbits of
+    the family in between (docs/gait_family.md: what one step absorbs).
+
+    Attributes:
+        max_change: largest change of the speed aimed at from one step to the next (m/s), > 0.
+    """
+
+    max_change: float = 0.2
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_change) and self.max_change > 0):
+            raise ControllerError(f"SpeedRamp.max_change must be > 0 m/s, got {self.max_change!r}")
+
+    def planned(self, previous: float, commanded: float) -> float:
+        """The speed the next step aims at after a step that aimed at ``previous`` (m/s)."""
+        change = commanded - previous
+        if abs(change) <= self.max_change + 1e-12:
+            return float(commanded)
+        return float(previous + math.copysign(self.max_change, change))
+
+
+class SpeedCommandedRHC:
+    """The RHC walking a speed schedule (module doc).
+
+    Args:
+        rhc: the controller, built on the orbit of the schedule's first speed.
+        schedule: the commanded speeds.
+        gait_at: ``speed (m/s) -> Gait``, the family's orbit at that speed on the RHC's model.
+        ramp: how the speed aimed at follows the command.
+
+    Attributes:
+        planned: the speed each step so far aimed at (m/s); ``commanded``: the commanded speed of each.
+    """
+
+    def __init__(
+        self, rhc: RHCController, schedule: SpeedSchedule, gait_at: Callable[[float], Gait], ramp: SpeedRamp
+    ) -> None:
+        self.rhc, self.schedule, self.ramp = rhc, schedule, ramp
+        self._gait_at = gait_at
+        self._gaits: dict[float, Gait] = {schedule.speeds[0]: rhc.gait}
+        self.planned: list[float] = []
+        self.commanded: list[float] = []
+
+    def gait(self, speed: float) -> Gait:
+        """The family's orbit at ``speed`` (m/s), designed once per speed."""
+        if speed not in self._gaits:
+            self._gaits[speed] = self._gait_at(speed)
+        return self._gaits[speed]
+
+    def step_gait(self, step: int) -> Gait:
+        """The orbit step ``step`` aimed at."""
+        return self.gait(self.planned[step])
+
+    def step_target(self, step: int) -> tuple[float, float, np.ndarray]:
+        """(commanded speed m/s, speed aimed at m/s, the post-impact torso target S1^f of the orbit aimed at)
+        of step ``step``."""
+        return self.commanded[step], self.planned[step], np.asarray(self.step_gait(step).torso_post, dtype=float)
+
+    # ------------------------------------------------------------------ the controller protocol
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """A new step: retarget the RHC to the step's orbit, then its first decision."""
+        step = len(self.planned)
+        commanded = self.schedule.commanded(step)
+        planned = commanded if step == 0 else self.ramp.planned(self.planned[-1], commanded)
+        if step > 0 and planned != self.planned[-1]:
+            self.rhc.retarget(self.gait(planned))
+        self.planned.append(planned)
+        self.commanded.append(commanded)
+        self.rhc.start_step(t, q, dq)
+
+    def next_update(self, t: float) -> float | None:  # noqa: D102
+        return self.rhc.next_update(t)
+
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+        self.rhc.update(t, q, dq)
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:  # noqa: D102
+        return self.rhc.torque(t, q, dq)
+
+    def law(self, t: float) -> TrackingLaw | None:  # noqa: D102
+        return self.rhc.law(t)
+
+    # ------------------------------------------------------------------ the RHC's records
+    def step_statistics(self, step: int) -> tuple[int, int]:
+        """(QP solves, failed decisions) during step ``step``."""
+        return self.rhc.step_statistics(step)
+
+    def decision_times(self) -> list[float]:
+        """Wall-clock time of every decision so far (s)."""
+        return self.rhc.decision_times()
+
+    @property
+    def decisions(self) -> list:
+        """The RHC's :class:`lcw.rhc.DecisionRecord` s."""
+        return self.rhc.decisions
