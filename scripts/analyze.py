@@ -2,11 +2,12 @@
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
     python scripts/analyze.py --controller hzd|rhc|rhc2|rhc-p|... [--set PATH=VALUE] [--json PATH] [--png PATH]
-                              [--grid N] [--steps N] [--no-basin]
+                              [--grid N] [--steps N] [--no-basin] [--speed V]
 
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
 by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the
-fixed point and writes the basin as a PNG heat map. Exit status 1 if the orbit is not stable.
+fixed point and writes the basin as a PNG heat map. With --speed V the RHC walks the gait family's orbit at
+V m/s (lcw.gait.gait_family). Exit status 1 if the orbit is not stable.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
     ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
+    ap.add_argument("--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s)")
     args = ap.parse_args(argv)
 
     from lcw.analysis import SECTION_NAMES, basin_scan
@@ -49,7 +51,19 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.model import load_walker
 
     walker = load_walker()
-    spec = controller_spec(ap, args, walker)
+    extra = {}
+    if args.speed is not None:
+        from lcw.rhc import SpeedSchedule
+
+        extra = {"speed": SpeedSchedule.constant(args.speed)}
+    spec = controller_spec(ap, args, walker, **extra)
+    if spec.family is not None:
+        m = spec.family.member_at(args.speed)
+        g = spec.gait
+        print(f"gait family {spec.family.describe_range()}; the orbit at {args.speed:g} m/s:")
+        print(g.summary())
+        print(f"  nearest member {m.speed:.3f} m/s: cost of transport {m.cost_of_transport:.4f}, peak |u| "
+              f"{m.peak_torque:.1f} N m, uncontrolled multiplier {m.unstable_multiplier:.3g}")  # fmt: skip
     print(f"{spec.label}: searching the fixed point of the step-to-step map ...", flush=True)
     t0 = time.perf_counter()
     try:
@@ -69,6 +83,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  Poincaré multipliers: {mods}")
     print(f"  dominant |lambda| = {orbit.dominant:.3g} -> {'stable' if orbit.stable else 'UNSTABLE'}")
     report: dict = {"controller": spec.name, "label": spec.label, **orbit.as_dict(), "machine": machine_info()}
+    if spec.family is not None:
+        g = spec.gait
+        report["speed"] = {
+            "commanded_m_per_s": args.speed,
+            "step_angle": g.params.step_angle,
+            "step_time": g.params.step_time,
+            "final_velocities": list(g.params.final_velocities),
+            "uncontrolled_multipliers": [abs(complex(v)) for v in np.linalg.eigvals(g.monodromy)],
+            "family_range_m_per_s": list(spec.family.speed_range),
+        }
     timing = {"fixed_point_wall_time_s": t_fp}
     if not args.no_basin:
         torque_limit = args.torque_limit or spec.limits.u_max

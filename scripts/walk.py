@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
 
         if not family_path(walker).exists():
             print(f"building the gait family (once; cached in {family_path(walker).parent}) ...", flush=True)
-        ramp = SpeedRamp() if args.max_speed_change is None else SpeedRamp(args.max_speed_change)
+        ramp = SpeedRamp() if args.max_speed_change is None else SpeedRamp(args.max_speed_change, min(0.025, args.max_speed_change))
         extra = {"speed": args.speed_command, "ramp": ramp}
     else:
         extra = {"gait_params": gait_params} if rhc else {}

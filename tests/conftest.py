@@ -52,3 +52,16 @@ def rhc_spec(walker, default_gait):
     from lcw.experiments.registry import controller
 
     return controller("rhc", walker, gait=default_gait)
+
+
+@pytest.fixture(scope="session")
+def speed_family(walker, tmp_path_factory):
+    """A short segment of the gait family (0.9 and 1.0 m/s, continued from a start at 0.95 m/s), built once
+    per session into a temporary cache directory (~15 s): (family, its settings, the cache directory)."""
+    from lcw.gait import FamilySettings, GaitParameters, gait_family
+
+    settings = FamilySettings(
+        speed_range=(0.9, 1.0), speed_step=0.1, start=GaitParameters(0.3355, 0.6931, (1.625, 0.671))
+    )
+    cache = tmp_path_factory.mktemp("lcw-cache")
+    return gait_family(walker, settings, cache), settings, cache

@@ -140,3 +140,53 @@ def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
         assert row.torso_error < 1e-6
         assert row.record.duration == pytest.approx(data["params"]["step_time"], abs=1e-6)
     assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-9)
+
+
+@pytest.fixture()
+def family_cache(walker, speed_family, monkeypatch, tmp_path):
+    """The short family segment cached as the default family, in a temporary cache directory."""
+    from lcw.gait import CACHE_ENV, FamilySettings, family_path
+    from lcw.gait.store import family_key, save_family
+
+    family, _, _ = speed_family
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+    save_family(family_path(walker, FamilySettings()), json.loads(json.dumps(family_key(walker, FamilySettings()))), family)
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--speed-schedule", "0:0.9,4:1.0,4:0.9"], "must increase"),
+        (["--speed-schedule", "0:0.9,4"], "not STEP:SPEED"),
+        (["--speed-schedule", "0:0.9,four:1.0"], "STEP must be an integer"),
+        (["--speed", "2.5"], "outside the gait family: it reaches 0.900-1.000 m/s"),
+        (["--speed-schedule", "0:0.9,3:0.2"], "outside the gait family"),
+        (["--speed", "-1"], "--speed"),
+        (["--speed", "0.9", "--speed-schedule", "0:0.9"], "not allowed with"),
+        (["--speed", "0.9", "--controller", "hzd"], "HZD"),
+        (["--speed", "0.9", "--step-time", "0.7"], "do not apply"),
+        (["--max-speed-change", "0.1"], "needs --speed"),
+    ],
+)
+def test_walk_script_rejects_bad_speed_commands(family_cache, argv, message, capsys):
+    walk = _walk_script()
+    with pytest.raises(SystemExit) as exc:
+        walk.main(argv + ["--steps", "2", "--no-viz"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
+    walk = _walk_script()
+    out = tmp_path / "r.json"
+    code = walk.main(["--speed-schedule", "0:0.9,2:1.0", "--steps", "4", "--no-viz", "--json", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "1 m/s from step 2 settled in" in text and "v (m/s)" in text
+    data = json.loads(out.read_text())
+    assert [s["target_speed"] for s in data["steps"]] == [0.9, 0.9, 1.0, 1.0]
+    assert data["steps"][-1]["speed"] == pytest.approx(1.0, rel=1e-6)
+    assert data["speed_command"]["changes"][1]["steps"] <= 2
+    assert data["speed_command"]["schedule"] == [[0, 0.9], [2, 1.0]]

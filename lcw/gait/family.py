@@ -283,8 +283,10 @@ def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarra
     res = minimize(objective, x0, method="SLSQP", bounds=bounds, constraints=[{"type": "ineq", "fun": constraints}],
                    options={"maxiter": 100, "ftol": 1e-9, "eps": 1e-6})  # fmt: skip
     best = evaluate(res.x)
-    if best is None:
-        raise GaitError(f"at {speed:.3f} m/s the optimizer ended without a periodic orbit ({res.message})")
+    if best is None:  # say what is wrong where it started
+        best = evaluate(x0)
+        if best is None:
+            raise GaitError(f"at {speed:.3f} m/s no periodic orbit near the start x = {np.round(x0, 4).tolist()}")
     gait = best[0]
     problems = physical_problems(gait, mg)
     if best[2] > lim.u_max - mg.torque:

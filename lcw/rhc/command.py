@@ -4,7 +4,8 @@ A :class:`SpeedSchedule` gives the commanded speed from given steps on (``0:0.6,
 walker starts on the first speed's orbit. At every step the RHC aims at one orbit of the family
 (:class:`lcw.gait.GaitFamily`): its S1^f, S2^f and step time (:meth:`lcw.rhc.RHCController.retarget`).
 A change of the commanded speed larger than one step can absorb goes through intermediate orbits of the
-family: the speed aimed at moves towards the command by at most :attr:`SpeedRamp.max_change` per step
+family: the speed aimed at moves towards the command as far as the RHC's first decision of the step is
+predicted to land on the orbit aimed at, and by at most :attr:`SpeedRamp.max_change` per step
 (:meth:`SpeedRamp.planned`).
 
 :class:`SpeedCommandedRHC` is the RHC with its command: a controller of the simulator that, at each step's
@@ -23,6 +24,7 @@ from lcw.errors import ControllerError
 from lcw.gait import Gait
 from lcw.planning.tracking import TrackingLaw
 from lcw.rhc.controller import RHCController
+from lcw.rhc.records import DecisionRecord
 
 
 @dataclass(frozen=True)
@@ -91,27 +93,66 @@ class SpeedSchedule:
         return ",".join(f"{s}:{v:g}" for s, v in self.entries)
 
 
+Preview = Callable[[float], DecisionRecord]
+"""``speed (m/s) -> the first decision of the coming step aiming at the family's orbit at that speed``
+(:meth:`lcw.rhc.RHCController.preview`)."""
+
+
 @dataclass(frozen=True)
 class SpeedRamp:
-    """How the speed aimed at follows the command: by at most ``max_change`` per step, through the orbits of
-    the family in between (docs/gait_family.md: what one step absorbs).
+    """The speed aimed at moves towards the command by at most ``max_change`` per step, as far as one step
+    absorbs: of the speeds ``previous + k resolution`` towards the command (and the command itself), the
+    farthest whose first decision (:meth:`lcw.rhc.RHCController.preview`) is predicted to land on its orbit
+    (no failed decision, predicted torso error <= ``tolerance``); if none is, the one of least predicted torso
+    error (the decisions later in the step and the next steps correct the rest), and if every decision fails,
+    the speed aimed at stays. Every speed in between is an orbit of the family.
 
     Attributes:
         max_change: largest change of the speed aimed at from one step to the next (m/s), > 0.
+        resolution: spacing of the speeds tried (m/s), in (0, max_change].
+        tolerance: the predicted torso error (RMS over (q3, dq3), rad and rad/s) below which a step counts as
+            landing on its orbit, > 0.
     """
 
     max_change: float = 0.2
+    resolution: float = 0.025
+    tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_change) and self.max_change > 0):
-            raise ControllerError(f"SpeedRamp.max_change must be > 0 m/s, got {self.max_change!r}")
+        for name in ("max_change", "resolution", "tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ControllerError(f"SpeedRamp.{name} must be > 0, got {v!r}")
+        if self.resolution > self.max_change:
+            raise ControllerError(
+                f"SpeedRamp.resolution {self.resolution} m/s must not exceed max_change {self.max_change} m/s"
+            )
 
-    def planned(self, previous: float, commanded: float) -> float:
-        """The speed the next step aims at after a step that aimed at ``previous`` (m/s)."""
+    def candidates(self, previous: float, commanded: float) -> list[float]:
+        """The speeds tried after a step that aimed at ``previous``, the farthest first (m/s)."""
         change = commanded - previous
+        if change == 0.0:
+            return [float(commanded)]
+        span = min(abs(change), self.max_change)
+        n = max(1, math.ceil(span / self.resolution - 1e-9))
+        out = [round(previous + math.copysign(min(span, k * self.resolution), change), 9) for k in range(n, 0, -1)]
         if abs(change) <= self.max_change + 1e-12:
-            return float(commanded)
-        return float(previous + math.copysign(self.max_change, change))
+            out[0] = float(commanded)
+        return out
+
+    def planned(self, previous: float, commanded: float, preview: Preview) -> float:
+        """The speed the coming step aims at (module doc)."""
+        options = self.candidates(previous, commanded)
+        if len(options) == 1 and options[0] == previous:
+            return previous
+        standing = []
+        for v in options:
+            record = preview(v)
+            if not record.failed and record.predicted_error <= self.tolerance:
+                return v
+            if not record.failed:
+                standing.append((record.predicted_error, v))
+        return min(standing)[1] if standing else previous
 
 
 class SpeedCommandedRHC:
@@ -156,7 +197,10 @@ class SpeedCommandedRHC:
         """A new step: retarget the RHC to the step's orbit, then its first decision."""
         step = len(self.planned)
         commanded = self.schedule.commanded(step)
-        planned = commanded if step == 0 else self.ramp.planned(self.planned[-1], commanded)
+        if step == 0:
+            planned = commanded
+        else:
+            planned = self.ramp.planned(self.planned[-1], commanded, lambda v: self.rhc.preview(self.gait(v), t, q, dq))
         if step > 0 and planned != self.planned[-1]:
             self.rhc.retarget(self.gait(planned))
         self.planned.append(planned)

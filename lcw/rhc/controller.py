@@ -28,6 +28,7 @@ simulator by :meth:`RHCController.law`).
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -157,6 +158,16 @@ class RHCController:
         fresh = RHCController(self.walker, gait, self.settings)
         for name in self.GAIT_PARTS:
             setattr(self, name, getattr(fresh, name))
+
+    def preview(self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray) -> DecisionRecord:
+        """The first decision a step starting at t from the post-impact state (q, dq) would make aiming at
+        ``gait`` (:meth:`retarget`), without changing this controller (its record: predicted torso error,
+        failure, peak torque)."""
+        trial = copy.copy(self)
+        trial.decisions, trial.triggered, trial.on_decision = [], [], []
+        trial.retarget(gait)
+        trial.start_step(t, q, dq)
+        return trial.decisions[-1]
 
     # ------------------------------------------------------------------ the controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:

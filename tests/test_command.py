@@ -1,0 +1,104 @@
+"""Walking speed on command (lcw.rhc.command): the schedule and the ramp, retargeting the RHC between steps,
+and a walk that reaches every commanded speed of the short family segment (``speed_family``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lcw.errors import ControllerError
+from lcw.experiments import WalkOptions, run_walk
+from lcw.experiments.registry import controller
+from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
+
+
+def test_schedule_parses_and_answers_per_step():
+    s = SpeedSchedule.parse("0:0.6, 8:1.0,16:0.8")
+    assert s.entries == ((0, 0.6), (8, 1.0), (16, 0.8))
+    assert [s.commanded(k) for k in (0, 7, 8, 15, 16, 100)] == [0.6, 0.6, 1.0, 1.0, 0.8, 0.8]
+    assert SpeedSchedule.constant(0.9).entries == ((0, 0.9),) and s.text() == "0:0.6,8:1,16:0.8"
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("0:0.6,8:1.0,8:0.8", "must increase"),
+        ("0:0.6,8:1.0,4:0.8", "must increase"),
+        ("0:0.6,8", "not STEP:SPEED"),
+        ("0:0.6,x:1.0", "STEP must be an integer"),
+        ("0:0.6,8:fast", "SPEED a number"),
+        ("3:0.6", "starts at step 0"),
+        ("0:-0.6", "> 0 m/s"),
+        ("0:nan", "> 0 m/s"),
+        ("", "not STEP:SPEED"),
+    ],
+)
+def test_bad_schedules_are_rejected_with_the_entry(text, message):
+    with pytest.raises(ControllerError, match=message):
+        SpeedSchedule.parse(text)
+
+
+def test_ramp_tries_the_farthest_speed_first_and_keeps_to_its_bound():
+    ramp = SpeedRamp(max_change=0.1, resolution=0.025)
+    assert ramp.candidates(0.6, 1.0) == pytest.approx([0.7, 0.675, 0.65, 0.625])
+    assert ramp.candidates(0.6, 0.65) == pytest.approx([0.65, 0.625])
+    assert ramp.candidates(0.8, 0.8) == [0.8]
+    tried = []
+
+    def preview(v, ok_from=0.66):
+        tried.append(v)
+        return type("R", (), {"failed": False, "predicted_error": 0.0 if v <= ok_from else 1.0})()
+
+    assert ramp.planned(0.6, 1.0, preview) == pytest.approx(0.65)  # the farthest that lands
+    assert tried == pytest.approx([0.7, 0.675, 0.65])
+    with pytest.raises(ControllerError, match="resolution"):
+        SpeedRamp(max_change=0.01, resolution=0.025)
+
+
+def test_retarget_gives_the_controller_built_on_that_gait(walker, speed_family):
+    """Deciding from the same post-impact state: an RHC retargeted from the 0.9 m/s orbit to the 1.0 m/s one
+    plans exactly what an RHC built on the 1.0 m/s orbit plans."""
+    family, _, _ = speed_family
+    slow, fast = (m.gait for m in family.members)
+    q, dq = slow.q_plus.copy(), slow.dq_plus.copy()
+    built = RHCController(walker, fast)
+    built.start_step(0.0, q, dq)
+    moved = RHCController(walker, slow)
+    preview = moved.preview(fast, 0.0, q, dq)
+    assert moved.decisions == [] and moved.plan is None  # a preview changes nothing
+    moved.retarget(fast)
+    moved.start_step(0.0, q, dq)
+    np.testing.assert_array_equal(moved.plan.P, built.plan.P)
+    assert moved.decisions[-1].predicted_error == built.decisions[-1].predicted_error == preview.predicted_error
+    assert moved.next_update(0.0) == built.next_update(0.0) == pytest.approx(fast.step_time / 10)
+
+
+def test_a_schedule_reaches_every_target_speed(walker, speed_family):
+    """0.9 -> 1.0 -> 0.9 m/s: each change settles to 1 % within 5 steps, every step physical and within the
+    torque bound, the torso on each new orbit."""
+    family, _, _ = speed_family
+    spec = controller("rhc", walker, speed=SpeedSchedule.parse("0:0.9,2:1.0,7:0.9"), family=family)
+    report = run_walk(spec, walker, WalkOptions(steps=11, torso_offset=0.0, torso_rate=0.0))
+    assert report.result.ok, report.result.message
+    assert report.peak_torque <= spec.limits.u_max
+    changes = report.speed_changes()
+    assert [c["speed"] for c in changes] == [0.9, 1.0, 0.9]
+    assert all(c["steps"] is not None and c["steps"] <= 5 for c in changes), changes
+    for row in report.rows:
+        assert row.speed == pytest.approx(row.planned_speed, rel=1e-6)  # the step ends where it aims
+    assert report.torso_errors[-1] < 1e-6 and report.torso_errors[6] < 1e-6
+    data = report.to_json()
+    assert [s["target_speed"] for s in data["steps"]] == [0.9] * 2 + [1.0] * 5 + [0.9] * 4
+    assert data["speed_command"]["changes"] == changes and math.isclose(data["steps"][-1]["speed"], 0.9)
+
+
+def test_the_hzd_and_gait_parameters_refuse_a_speed_command(walker, speed_family):
+    family, _, _ = speed_family
+    with pytest.raises(ControllerError, match="HZD"):
+        controller("hzd", walker, speed=SpeedSchedule.constant(0.9))
+    from lcw.gait import GaitParameters
+
+    with pytest.raises(ControllerError, match="gait family"):
+        controller("rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters())
