@@ -41,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)")
     ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
     ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
+    ap.add_argument("--fixed-point-tol", type=positive_float, default=1e-9,
+                    help="Newton: max |P(z) - z| of the fixed point (default 1e-9)")  # fmt: skip
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
     ap.add_argument("--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s)")
     args = ap.parse_args(argv)
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{spec.label}: searching the fixed point of the step-to-step map ...", flush=True)
     t0 = time.perf_counter()
     try:
-        orbit = spec.orbit(walker, fd_step=args.fd_step)
+        orbit = spec.orbit(walker, fd_step=args.fd_step, tol=args.fixed_point_tol)
     except StepMapError as exc:
         print(f"analyze.py: no periodic orbit near the guess: {exc}", file=sys.stderr)
         return 1

@@ -18,6 +18,8 @@
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
+- with ``--family``: the gait family (lcw.gait.gait_family) built cold into an empty cache directory and then
+  loaded from it, wall time of each (``--family-only``: only that).
 The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin. No result is asserted. The CPU is
 printed and written with every timing: absolute times are only comparable on the same machine; compare ratios
 measured side by side in one run. With ``--controller hzd`` only the HZD walks are timed (the RHC's decision
@@ -297,6 +299,23 @@ def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
     }
 
 
+def family_timings(walker) -> dict:
+    """Wall time of the gait family built cold (an empty cache directory) and then loaded from the cache."""
+    import tempfile
+
+    from lcw.gait import gait_family
+
+    with tempfile.TemporaryDirectory() as cache:
+        t0 = time.perf_counter()
+        built = gait_family(walker, cache_dir=cache)
+        t1 = time.perf_counter()
+        loaded = gait_family(walker, cache_dir=cache)
+        t2 = time.perf_counter()
+    same = [m.gait.torso_post.tolist() for m in built.members] == [m.gait.torso_post.tolist() for m in loaded.members]
+    return {"members": len(built.members), "speed_range": list(built.speed_range), "cold_s": t1 - t0,
+            "cached_s": t2 - t1, "cold_over_cached": (t1 - t0) / (t2 - t1), "loaded_equals_built": same}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap)
@@ -311,6 +330,8 @@ def main(argv: list[str] | None = None) -> int:
         "--torso-rate", type=number(float, -5.0, 5.0), default=0.03, help="RHC walk: start torso rate offset (rad/s)"
     )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the process to core 0")
+    ap.add_argument("--family", action="store_true", help="also time the gait family, cold and cached (minutes)")
+    ap.add_argument("--family-only", action="store_true", help="only time the gait family, cold and cached")
     args = ap.parse_args(argv)
     walker = load_walker()
     spec = controller_spec(ap, args, walker)
@@ -325,6 +346,16 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     report: dict = {"machine": machine, "pinned_core0": pinned, "revision": git_revision()}
+    if args.family or args.family_only:
+        print("gait family, cold (empty cache) and cached ...", flush=True)
+        report["gait_family"] = fam = family_timings(walker)
+        print(f"  {fam['members']} orbits, {fam['speed_range'][0]:.2f}-{fam['speed_range'][1]:.2f} m/s: cold "
+              f"{fam['cold_s']:.1f} s, cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
+              f"loaded = built: {fam['loaded_equals_built']} (CPU: {machine['cpu']})", flush=True)  # fmt: skip
+        if args.family_only:
+            if args.json:
+                write_json(args.json, report)
+            return 0
 
     print("model calls (us per call, best of 3 x 2000):", flush=True)
     calls = model_call_costs(walker)

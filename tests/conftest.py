@@ -61,7 +61,7 @@ def speed_family(walker, tmp_path_factory):
     from lcw.gait import FamilySettings, GaitParameters, gait_family
 
     settings = FamilySettings(
-        speed_range=(0.9, 1.0), speed_step=0.1, start=GaitParameters(0.3355, 0.6931, (1.625, 0.671))
+        speed_range=(0.9, 1.0), speed_step=0.1, start=GaitParameters(0.4011, 0.822, (1.965, 1.49))
     )
     cache = tmp_path_factory.mktemp("lcw-cache")
     return gait_family(walker, settings, cache), settings, cache

@@ -123,7 +123,7 @@ def test_settings_are_range_checked(kwargs, field):
 
 def test_a_family_that_cannot_be_started_says_why(walker):
     """No orbit within 2 N m of correction torque: the continuation cannot start, and the error says where."""
-    settings = FamilySettings(max_correction_torque=2.0, start=GaitParameters(0.3355, 0.6931, (1.625, 0.671)))
+    settings = FamilySettings(max_correction_torque=2.0, start=GaitParameters(0.4011, 0.822, (1.965, 1.49)))
     with pytest.raises(GaitError, match=r"cannot be started at the default orbit \(0\.950 m/s\).*correct"):
         from lcw.gait import build_family
 

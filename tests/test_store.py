@@ -9,8 +9,7 @@ import json
 import numpy as np
 
 import lcw
-from lcw.gait import CACHE_ENV, cache_directory, family_path, gait_family
-from lcw.gait import store
+from lcw.gait import CACHE_ENV, cache_directory, family_path, gait_family, store
 
 
 def _same(a, b):

@@ -20,7 +20,8 @@ previous members. The result is a local optimum, the one the continuation follow
 
 **Continuation.** From the default orbit (:class:`lcw.gait.GaitParameters`, 0.957 m/s), first to the
 criterion's optimum at that speed, then outwards in both directions over the grid of ``speed_step``: each
-new member starts from the secant extrapolation of the two previous ones (parameters and fixed point);
+new member starts from the secant extrapolation of the two previous ones (parameters and fixed point) and
+stays within ``trust_region`` of it (one branch of optima, no jumps between branches);
 a speed at which the corrector fails is approached in halved steps, down to ``speed_step / 8``; where that
 fails too the family ends, and the reason is kept (:attr:`GaitFamily.stopped`). Every member is simulated
 over one step by the full simulator (:func:`lcw.gait.verified`).
@@ -73,6 +74,10 @@ class FamilySettings:
         margins: how far inside the limits every member stays (:class:`lcw.gait.Margins`).
         step_angle_range: (lowest, highest) alpha (rad), within (0, pi/4].
         max_rate: |dq1f|, |dq2f| <= this (rad/s), > 0.
+        trust_region: how far each new member's x = (alpha rad, dq1f rad/s, dq2f rad/s) may lie from the
+            continuation's prediction, per ``speed_step`` of speed (scaled with the step taken), > 0: the
+            family follows one branch of optima (the cost of transport hardly depends on dq2f, and has
+            optima on both sides of it).
         correction_error: the torso errors (q3 rad, dq3 rad/s) the RHC must be able to cancel in one step, > 0.
         max_correction_torque: the largest hip-torque change that cancelling any torso error within
             ``correction_error`` may take, on the linearization (:func:`correction_torque`; N m), > 0.
@@ -85,8 +90,9 @@ class FamilySettings:
     margins: Margins = PLANNING_MARGINS
     step_angle_range: tuple[float, float] = (0.1, math.pi / 4)
     max_rate: float = 5.0
+    trust_region: tuple[float, float, float] = (0.03, 0.3, 0.3)
     correction_error: tuple[float, float] = (0.03, 0.2)
-    max_correction_torque: float = 60.0
+    max_correction_torque: float = 30.0
     limits: PhysicalLimits = LIMITS
     start: GaitParameters = field(default_factory=GaitParameters)
 
@@ -101,6 +107,9 @@ class FamilySettings:
             raise GaitError(
                 f"FamilySettings.step_angle_range must be 0 < low < high <= pi/4 rad, got {self.step_angle_range!r}"
             )
+        if len(self.trust_region) != 3 or not all(math.isfinite(v) and v > 0 for v in self.trust_region):
+            raise GaitError(f"FamilySettings.trust_region must be three numbers > 0 (rad, rad/s, rad/s), got "
+                            f"{self.trust_region!r}")  # fmt: skip
         if not (math.isfinite(self.max_rate) and self.max_rate > 0.0):
             raise GaitError(f"FamilySettings.max_rate must be > 0 rad/s, got {self.max_rate!r}")
         e = self.correction_error
@@ -210,6 +219,8 @@ class _Measure:
         p = gait.params
         ref = self.family.build(0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final)
         pred = self.planning.predict(ref, gait.torso_post, include_start=True)
+        if pred.fell:
+            raise GaitError(f"the orbit {p} falls on the RHC's prediction")
         n = self.family.dimension
         J, D = pred.d_torso_plus[:, :n], pred.sample_du[:, :, :n].reshape(-1, n)
         # least-squares torque plan for each unit torso error: min |D p|^2 subject to J p = e
@@ -224,15 +235,18 @@ class _Measure:
         p = gait.params
         ref = self.family.build(0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final)
         pred = self.predictor.predict(ref, gait.torso_post, sensitivity=False)
+        if pred.fell:
+            raise GaitError(f"the orbit {p} falls on the fine prediction (5 ms RK4 steps)")
         cot = cost_of_transport(pred.sample_t, pred.sample_dq, pred.sample_u, self.weight,
                                 step_length(self.walker, p.step_angle))  # fmt: skip
         return cot, float(np.max(np.abs(pred.sample_u)))
 
 
 def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarray, guess: np.ndarray,
-           measure: _Measure | None = None) -> Gait:  # fmt: skip
+           measure: _Measure | None = None, trust: np.ndarray | None = None) -> Gait:  # fmt: skip
     """The admissible orbit of least cost of transport at ``speed`` (module doc) by SLSQP from
-    x0 = (alpha, dq1f, dq2f), with Newton started from the pre-impact torso state ``guess``.
+    x0 = (alpha, dq1f, dq2f), with Newton started from the pre-impact torso state ``guess``; with ``trust``,
+    within |x - x0| <= trust (rad, rad/s, rad/s).
 
     Raises:
         GaitError: SLSQP ends without an admissible orbit (with the reason).
@@ -278,6 +292,8 @@ def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarra
     r = settings.max_rate
     bounds = [settings.step_angle_range, (-r, r), (-r, r)]
     x0 = np.clip(np.asarray(x0, dtype=float), [b[0] for b in bounds], [b[1] for b in bounds])
+    if trust is not None:
+        bounds = [(max(lo, c - d), min(hi, c + d)) for (lo, hi), c, d in zip(bounds, x0, trust, strict=True)]
     if evaluate(x0) is not None:
         rows["correction"] = evaluate(x0)[3].size
     res = minimize(objective, x0, method="SLSQP", bounds=bounds, constraints=[{"type": "ineq", "fun": constraints}],
@@ -468,12 +484,13 @@ def _continue(walker: Walker, s: FamilySettings, m: _Measure, first: _Point, tar
                 w = (v - last.speed) / (last.speed - prev.speed)
                 x, guess = last.x + w * (last.x - prev.x), last.guess + w * (last.guess - prev.guess)
             try:
-                gait = select(walker, s, v, x, guess, m)
+                trust = np.asarray(s.trust_region) * abs(step) / s.speed_step
+                gait = select(walker, s, v, x, guess, m, trust)
                 mb = member(walker, gait, v, m) if v == target else None
             except GaitError as exc:
                 h /= 2.0
                 if h < s.speed_step / 8.0 - 1e-12:
-                    return found, f"at {v:.3f} m/s: {exc}"
+                    return found, str(exc)
                 continue
             prev, last = last, _Point.of(v, gait)
             if mb is not None:

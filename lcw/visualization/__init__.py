@@ -16,7 +16,7 @@ import numpy as np
 from lcw.analysis.section import torso_error
 from lcw.model import Walker
 from lcw.sim import SimulationResult, Trajectory
-from lcw.visualization.analysis_figures import plot_basin, push_bars, push_example
+from lcw.visualization.analysis_figures import plot_basin, plot_gait_family, push_bars, push_example
 from lcw.visualization.browser import find_chromium, screenshot
 from lcw.visualization.figures import (
     contact_history,
@@ -167,6 +167,7 @@ __all__ = [
     "joint_trajectories",
     "phase_portrait",
     "plot_basin",
+    "plot_gait_family",
     "push_bars",
     "push_example",
     "render",

@@ -96,3 +96,31 @@ def push_bars(
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=110)
     return Path(path)
+
+
+def plot_gait_family(
+    speeds: Sequence[float],
+    series: Sequence[tuple[str, Sequence[float], str]],
+    path: Path,
+    title: str = "The gait family",
+    limits: Sequence[tuple[int, float, str]] = (),
+) -> Path:
+    """One panel per ``(label, values, unit)`` of ``series`` against the walking speed (m/s), e.g. the cost
+    of transport, the peak torque and the unstable multiplier of the uncontrolled step map along the gait
+    family; ``limits``: horizontal lines ``(panel, value, label)`` (a bound)."""
+    v = np.asarray(speeds, dtype=float)
+    fig = Figure(figsize=(7.5, 2.2 * len(series) + 0.6), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(series), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (label, values, unit) in zip(axes, series, strict=True):
+        ax.plot(v, np.asarray(values, dtype=float), "o-", markersize=4, linewidth=1.3)
+        ax.set_ylabel(f"{label}" + (f" ({unit})" if unit else ""))
+        ax.grid(True, alpha=0.3)
+    for panel, value, label in limits:
+        axes[panel].axhline(value, color="tab:red", linestyle="--", linewidth=1.0, label=label)
+        axes[panel].legend(loc="best", fontsize=8)
+    axes[0].set_title(title)
+    axes[-1].set_xlabel("walking speed (m/s)")
+    path = Path(path)
+    fig.savefig(path, format="png")
+    return path

@@ -1,0 +1,89 @@
+"""Experiments over the gait family: every member checked by the full simulator, the RHC's closed-loop orbit
+at given speeds (its multipliers), and speed changes walked (the steps each one takes to settle).
+``scripts/family.py`` is their front end."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from lcw.experiments.registry import controller
+from lcw.experiments.walk import WalkOptions, run_walk
+from lcw.gait import GaitFamily, simulate_cycle
+from lcw.model.walker import Walker
+from lcw.rhc import SpeedRamp, SpeedSchedule
+
+
+def member_checks(walker: Walker, family: GaitFamily) -> list[dict[str, Any]]:
+    """Each member, and one step of it by the full simulator from its post-impact state: the fixed-point
+    error (largest |post-impact state - the member's|, rad and rad/s) and the step's physical measures."""
+    rows = []
+    for m in family.members:
+        res = simulate_cycle(walker, m.gait)
+        p = m.gait.params
+        row: dict[str, Any] = {
+            "speed": m.speed, "step_angle": p.step_angle, "step_time": p.step_time, "step_length": m.step_length,
+            "final_velocities": list(p.final_velocities), "torso_post": m.gait.torso_post.tolist(),
+            "cost_of_transport": m.cost_of_transport, "simulated_cost_of_transport": m.simulated_cost_of_transport,
+            "peak_torque": m.peak_torque, "correction_torque": m.correction_torque,
+            "unstable_multiplier": m.unstable_multiplier, "simulated": res.status,
+        }  # fmt: skip
+        if res.ok:
+            s = res.steps[0]
+            row.update({
+                "fixed_point_error": float(np.max(np.abs(np.concatenate(
+                    [s.q_post - m.gait.q_plus, s.dq_post - m.gait.dq_plus])))),
+                "simulated_peak_torque": float(np.max(s.max_abs_torque)),
+                "max_friction_ratio": s.max_friction_ratio, "impulse_friction_ratio": s.impulse_friction_ratio,
+                "min_normal_force": s.min_normal_force, "lift_off_speed": float(s.trailing_foot_velocity[1]),
+            })  # fmt: skip
+        rows.append(row)
+    return rows
+
+
+def rhc_orbits(walker: Walker, family: GaitFamily, speeds: Sequence[float], name: str = "rhc", tol: float = 1e-8,
+               progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """The closed-loop orbit of the RHC ``name`` walking each speed (Newton on the step map to max |P(z) - z|
+    <= ``tol``, :meth:`lcw.experiments.registry.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
+    few 1e-9), with the family's cost of transport there."""
+    rows = []
+    for v in speeds:
+        spec = controller(name, walker, speed=SpeedSchedule.constant(v), family=family)
+        orbit = spec.orbit(walker, tol=tol)
+        m = family.member_at(v)
+        row = {
+            "speed": v, "period": orbit.period, "step_length": orbit.step_length,
+            "peak_torque": float(np.max(orbit.peak_torque)), "dominant_multiplier": orbit.dominant,
+            "cost_of_transport": m.cost_of_transport if abs(m.speed - v) < 1e-9 else None,
+            "unstable_multiplier": float(np.max(np.abs(np.linalg.eigvals(spec.gait.monodromy)))),
+        }  # fmt: skip
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+    return rows
+
+
+def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[float, float]], name: str = "rhc",
+                  ramp: SpeedRamp | None = None, settle_steps: int = 10,
+                  progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """Walk each change ``(from, to)`` (m/s): two steps at ``from`` (no perturbation), then ``to`` for
+    ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
+    and the largest torso error against the orbit each step aimed at."""
+    rows = []
+    for a, b in changes:
+        schedule = SpeedSchedule(((0, float(a)), (2, float(b))))
+        spec = controller(name, walker, speed=schedule, family=family, ramp=ramp)
+        report = run_walk(spec, walker, WalkOptions(steps=2 + settle_steps, torso_offset=0.0, torso_rate=0.0))
+        change = report.speed_changes()[1]
+        row = {
+            "from": a, "to": b, "status": report.result.status, "settle_steps": change["steps"],
+            "planned": report.planned_speeds[2:], "peak_torque": report.peak_torque,
+            "max_friction_ratio": max((r.record.max_friction_ratio for r in report.rows), default=None),
+            "max_torso_error": max(report.torso_errors, default=None),
+        }  # fmt: skip
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+    return rows
