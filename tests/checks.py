@@ -1,6 +1,12 @@
-"""Shared checks of the tests: two simulations are the same run; a walk stays on the designed orbit."""
+"""Shared checks of the tests: two simulations are the same run; a walk stays on the designed orbit; a script
+rejects bad options with a usage error."""
 
 from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -50,3 +56,21 @@ def assert_torso_on_target(result: lcw.SimulationResult, torso_post: np.ndarray,
     ``tol``."""
     for s in result.steps:
         assert abs(s.q_post[2] - torso_post[0]) <= tol and abs(s.dq_post[2] - torso_post[1]) <= tol
+
+
+def load_script(name: str) -> ModuleType:
+    """The script ``scripts/<name>`` as a module (its ``main(argv)`` can run in the test's process)."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / name
+    spec = importlib.util.spec_from_file_location(Path(name).stem + "_script", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def assert_usage_error(main: Callable[[list[str]], int], argv: list[str], message: str, capsys) -> None:  # noqa: ANN001
+    """``main(argv)`` exits with status 2 and a message on stderr containing ``message``, no traceback."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err

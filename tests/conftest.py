@@ -57,7 +57,8 @@ def rhc_spec(walker, default_gait):
 @pytest.fixture(scope="session")
 def speed_family(walker, tmp_path_factory):
     """A short segment of the gait family (0.9 and 1.0 m/s, continued from a start at 0.95 m/s), built once
-    per session into a temporary cache directory (~15 s): (family, its settings, the cache directory)."""
+    per session into a temporary cache directory (about 18 s of CPU): (family, its settings, the cache
+    directory)."""
     from lcw.gait import FamilySettings, GaitParameters, gait_family
 
     settings = FamilySettings(
@@ -65,3 +66,18 @@ def speed_family(walker, tmp_path_factory):
     )
     cache = tmp_path_factory.mktemp("lcw-cache")
     return gait_family(walker, settings, cache), settings, cache
+
+
+@pytest.fixture()
+def family_cache(walker, speed_family, monkeypatch, tmp_path):
+    """The short family segment (``speed_family``) cached as the default family, in a temporary cache
+    directory that ``LCW_CACHE_DIR`` points at: what the scripts load."""
+    import json
+
+    from lcw.gait import CACHE_ENV, FamilySettings, family_path
+    from lcw.gait.store import family_key, save_family
+
+    family, _, _ = speed_family
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+    save_family(family_path(walker, FamilySettings()), json.loads(json.dumps(family_key(walker, FamilySettings()))), family)
+    return tmp_path

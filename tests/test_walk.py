@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import assert_usage_error, load_script
 
 from lcw.errors import ControllerError
 from lcw.experiments.walk import WalkOptions, run_walk
@@ -80,11 +79,7 @@ def test_options_are_validated():
 
 
 def _walk_script():
-    path = Path(__file__).resolve().parents[1] / "scripts" / "walk.py"
-    spec = importlib.util.spec_from_file_location("walk_script", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("walk.py")
 
 
 @pytest.mark.parametrize(
@@ -142,18 +137,6 @@ def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
     assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-9)
 
 
-@pytest.fixture()
-def family_cache(walker, speed_family, monkeypatch, tmp_path):
-    """The short family segment cached as the default family, in a temporary cache directory."""
-    from lcw.gait import CACHE_ENV, FamilySettings, family_path
-    from lcw.gait.store import family_key, save_family
-
-    family, _, _ = speed_family
-    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
-    save_family(family_path(walker, FamilySettings()), json.loads(json.dumps(family_key(walker, FamilySettings()))), family)
-    return tmp_path
-
-
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -170,23 +153,24 @@ def family_cache(walker, speed_family, monkeypatch, tmp_path):
     ],
 )
 def test_walk_script_rejects_bad_speed_commands(family_cache, argv, message, capsys):
-    walk = _walk_script()
-    with pytest.raises(SystemExit) as exc:
-        walk.main(argv + ["--steps", "2", "--no-viz"])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
-    assert message in err and "Traceback" not in err
+    assert_usage_error(_walk_script().main, argv + ["--steps", "2", "--no-viz"], message, capsys)
 
 
 def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
+    """0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two members (0.95 m/s,
+    interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one it aimed at."""
     walk = _walk_script()
     out = tmp_path / "r.json"
-    code = walk.main(["--speed-schedule", "0:0.9,2:1.0", "--steps", "4", "--no-viz", "--json", str(out)])
+    argv = ["--speed-schedule", "0:0.9,2:1.0", "--max-speed-change", "0.05", "--steps", "4", "--no-viz"]
+    code = walk.main(argv + ["--json", str(out)])
     assert code == 0
     text = capsys.readouterr().out
-    assert "1 m/s from step 2 settled in" in text and "v (m/s)" in text
+    assert "1 m/s from step 2 settled in 2 steps" in text and "v (m/s)" in text
     data = json.loads(out.read_text())
     assert [s["target_speed"] for s in data["steps"]] == [0.9, 0.9, 1.0, 1.0]
-    assert data["steps"][-1]["speed"] == pytest.approx(1.0, rel=1e-6)
-    assert data["speed_command"]["changes"][1]["steps"] <= 2
+    assert [s["planned_speed"] for s in data["steps"]] == [0.9, 0.9, 0.95, 1.0]
+    assert [s["speed"] for s in data["steps"]] == pytest.approx([0.9, 0.9, 0.95, 1.0], rel=1e-6)
+    assert all(s["torso_error"] < 1e-4 for s in data["steps"])
+    assert data["speed_command"]["changes"][1]["steps"] == 2
     assert data["speed_command"]["schedule"] == [[0, 0.9], [2, 1.0]]
+    assert data["speed_command"]["max_change_per_step"] == 0.05

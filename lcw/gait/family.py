@@ -9,13 +9,17 @@ S2^f). At a given speed v the free parameters are x = (alpha, dq1f, dq2f), and `
 :class:`FamilySettings` (:func:`lcw.gait.physical_problems`): by default the RHC's planning margins
 (:class:`lcw.rhc.PlanConstraints`): peak |u| <= u_max - 10 N m, stance |F_t/F_n| and impulse |F_x/F_y| <=
 mu - 0.1, stance F_n >= 10 N, the trailing foot lifting off at >= 0.02 m/s, dq1f + dq2f >= 0.1 rad/s.
-alpha stays in ``step_angle_range``, |dq1f|, |dq2f| <= ``max_rate``.
+alpha stays in ``step_angle_range``, |dq1f|, |dq2f| <= ``max_rate``. And the RHC must be able to correct the
+torso: cancelling a torso error within ``correction_error`` (0.03 rad, 0.2 rad/s) in one step may take at
+most ``max_correction_torque`` (30 N m) of hip-torque change, on the RHC's prediction linearized on the orbit
+(:attr:`FamilyMember.correction_torque`; the default orbit needs 45 N m). Without it the least-CoT orbits
+take short fast steps the RHC cannot steer (docs/gait_family.md).
 
 **Criterion.** Among the admissible orbits at v, the one of least *cost of transport*: the positive
 mechanical work of the two hips over a step per weight and distance, ``CoT = W+ / (M g d)`` with
 ``W+ = sum_j int max(0, u_j (dq_j - dq3)) dt`` (u_j acts between the torso and leg j: S = [[1, 0],
 [0, 1], [-1, -1]]), negative work not recovered. It is evaluated on the prediction under perfect tracking
-(one sample per RK4 step of 5 ms) and minimized by SLSQP (SciPy) over x, from a start predicted by the
+(601 samples over the step, RK4 steps of at most 5 ms) and minimized by SLSQP (SciPy) over x, from a start predicted by the
 previous members. The result is a local optimum, the one the continuation follows.
 
 **Continuation.** From the default orbit (:class:`lcw.gait.GaitParameters`, 0.957 m/s), first to the
@@ -61,7 +65,8 @@ PLANNING_MARGINS = Margins(torque=10.0, friction=0.1, normal_force=10.0, lift_of
 and a lift-off speed of 0.02 m/s."""
 
 MEASURE_STEP = 0.005
-"""RK4 step of the prediction the cost of transport and the peak torque are measured on (s), one sample each."""
+"""Largest RK4 step of the prediction the cost of transport and the peak torque are measured on (s); it
+samples every RK4 step, 601 over a step of up to 3 s."""
 
 
 @dataclass(frozen=True)
@@ -140,7 +145,7 @@ class FamilyMember:
         cost_of_transport: W+ / (M g d) on the orbit (module doc), dimensionless.
         correction_torque: the largest hip-torque change the RHC's plan needs to cancel a torso error within
             ``FamilySettings.correction_error`` in one step, on the linearization (N m).
-        peak_torque: largest |u| of the orbit, on the 5 ms prediction samples (N m).
+        peak_torque: largest |u| of the orbit, on the prediction samples of the criterion (N m).
         simulated_peak_torque: largest |u| of the step simulated by the full simulator (N m).
         simulated_cost_of_transport: the cost of transport of that simulated step.
     """

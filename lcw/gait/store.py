@@ -1,4 +1,5 @@
-"""The gait family on disk: built once (:func:`lcw.gait.build_family`, about two minutes), then loaded.
+"""The gait family on disk: built once (:func:`lcw.gait.build_family`, minutes: ``scripts/bench.py
+--family``), then loaded.
 
 The file is JSON, ``gait_family-<key>.json`` in the cache directory, where the key is a hash of what the
 family depends on: the walker's parameters, the :class:`lcw.gait.FamilySettings`, the prediction the
