@@ -302,20 +302,22 @@ def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
 
 
 def family_timings(walker) -> dict:
-    """Wall time of the gait family built cold (an empty cache directory) and then loaded from the cache."""
+    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and the
+    wall time of loading it from the cache."""
     import tempfile
 
     from lcw.gait import gait_family
 
     with tempfile.TemporaryDirectory() as cache:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         built = gait_family(walker, cache_dir=cache)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         loaded = gait_family(walker, cache_dir=cache)
         t2 = time.perf_counter()
     same = [m.gait.torso_post.tolist() for m in built.members] == [m.gait.torso_post.tolist() for m in loaded.members]
     return {"members": len(built.members), "speed_range": list(built.speed_range), "cold_s": t1 - t0,
-            "cached_s": t2 - t1, "cold_over_cached": (t1 - t0) / (t2 - t1), "loaded_equals_built": same}
+            "cold_cpu_s": c1 - c0, "cached_s": t2 - t1, "cold_over_cached": (t1 - t0) / (t2 - t1),
+            "loaded_equals_built": same}  # fmt: skip
 
 # ---------------------------------------------------------------------- MuJoCo engine
 def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict | None:
@@ -383,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
         print("gait family, cold (empty cache) and cached ...", flush=True)
         report["gait_family"] = fam = family_timings(walker)
         print(f"  {fam['members']} orbits, {fam['speed_range'][0]:.2f}-{fam['speed_range'][1]:.2f} m/s: cold "
-              f"{fam['cold_s']:.1f} s, cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
+              f"{fam['cold_s']:.1f} s ({fam['cold_cpu_s']:.1f} s of CPU), cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
               f"loaded = built: {fam['loaded_equals_built']} (CPU: {machine['cpu']})", flush=True)  # fmt: skip
         if args.family_only:
             if args.json:
