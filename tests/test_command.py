@@ -75,6 +75,35 @@ def test_retarget_gives_the_controller_built_on_that_gait(walker, speed_family):
     assert moved.next_update(0.0) == built.next_update(0.0) == pytest.approx(fast.step_time / 10)
 
 
+def test_retarget_keeps_the_belief_and_its_orbit_follows_the_new_gait(walker, speed_family):
+    """With the model belief (:class:`lcw.rhc.BeliefOrbit`): retargeted from the 0.9 to the 1.0 m/s orbit,
+    the RHC keeps its belief (a 1 degree slope) and aims at the new gait's orbit on that slope, the one a
+    controller built on the 1.0 m/s orbit follows to from the same belief."""
+    import dataclasses
+
+    from lcw.rhc import BeliefOrbit, ModelEstimator, RHCSettings
+
+    family, _, _ = speed_family
+    slow, fast = (m.gait for m in family.members)
+    settings = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+    slope = math.radians(1.0)
+
+    def believing(gait):
+        ctl = RHCController(walker, gait, settings)
+        predictor = ModelEstimator.predictor_for(ctl.context, slope, walker.params.MT)
+        ctl.belief = dataclasses.replace(ctl.belief, slope=slope, predictor=predictor)
+        assert ctl.orbit.follow(ctl.belief)
+        return ctl
+
+    moved, built = believing(slow), believing(fast)
+    moved.retarget(fast)
+    assert moved.belief.slope == slope and moved.orbit.gait is fast
+    np.testing.assert_array_equal(moved.target, fast.torso_post)  # the designed orbit until the next decision
+    assert moved.orbit.follow(moved.belief)
+    np.testing.assert_allclose(moved.orbit.target, built.orbit.target, rtol=0, atol=1e-9)
+    assert np.max(np.abs(built.orbit.target - fast.torso_post)) > 1e-3  # the slope moves the orbit
+
+
 def test_a_schedule_reaches_every_target_speed(walker, speed_family):
     """0.9 -> 1.0 -> 0.9 m/s: each change settles to 1 % within 5 steps, every step physical and within the
     torque bound, the torso on each new orbit."""

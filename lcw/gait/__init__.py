@@ -11,6 +11,7 @@ from lcw.gait.design import (
     periodic_orbit,
     physical_problems,
     simulate_cycle,
+    torso_orbit,
     verified,
 )
 from lcw.gait.family import (
@@ -43,5 +44,6 @@ __all__ = [
     "periodic_orbit",
     "physical_problems",
     "simulate_cycle",
+    "torso_orbit",
     "verified",
 ]

@@ -8,6 +8,7 @@ from lcw.rhc.controller import RHCController
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     MeasuredState,
+    ModelEstimator,
     PredictedState,
     ReferenceLegs,
     TorsoMassEstimator,
@@ -16,6 +17,7 @@ from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP, QPResult
 from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
@@ -23,6 +25,7 @@ from lcw.rhc.trigger import EventTrigger
 
 __all__ = [
     "Belief",
+    "BeliefOrbit",
     "Bumps",
     "DecisionProblem",
     "DecisionRecord",
@@ -34,6 +37,7 @@ __all__ = [
     "LeastSquaresQP",
     "LookAhead",
     "MeasuredState",
+    "ModelEstimator",
     "OneStepHorizon",
     "Plan",
     "PlanConstraints",
