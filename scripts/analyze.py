@@ -2,13 +2,15 @@
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
     python scripts/analyze.py --controller hzd|rhc|rhc2|rhc-p|... [--set PATH=VALUE] [--json PATH] [--png PATH]
-                              [--grid N] [--steps N] [--no-basin]
+                              [--grid N] [--steps N] [--no-basin] [--speed V]
 
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
 by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the
-fixed point and writes the basin as a PNG heat map. Exit status 1 if the orbit is not stable.
-The basin's runs are the cases of a sweep: --workers N runs them on N local worker processes, --scheduler
-tcp://HOST:8786 on a Dask cluster; one row per run goes to --table (Parquet), --resume skips those there.
+fixed point and writes the basin as a PNG heat map. With --speed V the RHC walks the gait family's orbit at
+V m/s (lcw.gait.gait_family): its fixed point and multipliers, no basin. Exit status 1 if the orbit is not
+stable. The basin's runs are the cases of a sweep: --workers N runs them on N local worker processes,
+--scheduler tcp://HOST:8786 on a Dask cluster; one row per run goes to --table (Parquet), --resume skips
+those there.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from lcw.experiments.cli import (
     add_controller_arguments,
     add_sweep_arguments,
     controller_ref,
+    controller_spec,
     open_sweep,
     positive_float,
     positive_int,
@@ -44,8 +47,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)")
     ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
     ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
+    ap.add_argument("--fixed-point-tol", type=positive_float, default=1e-9,
+                    help="Newton: max |P(z) - z| of the fixed point (default 1e-9)")  # fmt: skip
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
     add_sweep_arguments(ap, "out/analyze.parquet")
+    ap.add_argument("--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s); no basin")
     args = ap.parse_args(argv)
     options = sweep_options(ap, args)
 
@@ -57,12 +63,23 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.experiments.machine import machine_info
 
     walker = shared_walker()
-    ref = controller_ref(ap, args)
-    spec = ref.spec()
+    if args.speed is not None:
+        from lcw.rhc import SpeedSchedule
+
+        ref = None
+        spec = controller_spec(ap, args, walker, speed=SpeedSchedule.constant(args.speed))
+        m = spec.family.member_at(args.speed)
+        print(f"gait family {spec.family.describe_range()}; the orbit at {args.speed:g} m/s:")
+        print(spec.gait.summary())
+        print(f"  nearest member {m.speed:.3f} m/s: cost of transport {m.cost_of_transport:.4f}, peak |u| "
+              f"{m.peak_torque:.1f} N m, uncontrolled multiplier {m.unstable_multiplier:.3g}")  # fmt: skip
+    else:
+        ref = controller_ref(ap, args)
+        spec = ref.spec()
     print(f"{spec.label}: searching the fixed point of the step-to-step map ...", flush=True)
     t0 = time.perf_counter()
     try:
-        orbit = spec.orbit(walker, fd_step=args.fd_step)
+        orbit = spec.orbit(walker, fd_step=args.fd_step, tol=args.fixed_point_tol)
     except StepMapError as exc:
         print(f"analyze.py: no periodic orbit near the guess: {exc}", file=sys.stderr)
         return 1
@@ -78,8 +95,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  Poincaré multipliers: {mods}")
     print(f"  dominant |lambda| = {orbit.dominant:.3g} -> {'stable' if orbit.stable else 'UNSTABLE'}")
     report: dict = {"controller": spec.name, "label": spec.label, **orbit.as_dict(), "machine": machine_info()}
+    if spec.family is not None:
+        g = spec.gait
+        report["speed"] = {
+            "commanded_m_per_s": args.speed,
+            "step_angle": g.params.step_angle,
+            "step_time": g.params.step_time,
+            "final_velocities": list(g.params.final_velocities),
+            "uncontrolled_multipliers": [abs(complex(v)) for v in np.linalg.eigvals(g.monodromy)],
+            "family_range_m_per_s": list(spec.family.speed_range),
+        }
     timing = {"fixed_point_wall_time_s": t_fp}
-    if not args.no_basin:
+    if ref is not None and not args.no_basin:
         torque_limit = args.torque_limit or spec.limits.u_max
         offsets = np.linspace(-args.offset_range, args.offset_range, args.grid)
         rates = np.linspace(-args.rate_range, args.rate_range, args.grid)

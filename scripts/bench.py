@@ -26,6 +26,8 @@
   overhead of Dask over the in-process loop, the workers' time outside the cases (scheduling, transfers,
   idle: 1 - the cases' summed wall times / (workers x the sweep's wall time)), and the cost of a case with
   and without the per-process cache.
+- with ``--family``: the gait family (lcw.gait.gait_family) built cold into an empty cache directory and then
+  loaded from it, wall time of each (``--family-only``: only that).
 The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin or --sweeps. No result is asserted. The CPU is
 printed and written with every timing: absolute times are only comparable on the same machine; compare ratios
 measured side by side in one run. With ``--controller hzd`` only the HZD walks are timed (the RHC's decision
@@ -306,6 +308,24 @@ def profile_rhc(walker, spec, steps: int, offset: float, rate: float) -> dict:
     }
 
 
+def family_timings(walker) -> dict:
+    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and the
+    wall time of loading it from the cache."""
+    import tempfile
+
+    from lcw.gait import gait_family
+
+    with tempfile.TemporaryDirectory() as cache:
+        t0, c0 = time.perf_counter(), time.process_time()
+        built = gait_family(walker, cache_dir=cache)
+        t1, c1 = time.perf_counter(), time.process_time()
+        loaded = gait_family(walker, cache_dir=cache)
+        t2 = time.perf_counter()
+    same = [m.gait.torso_post.tolist() for m in built.members] == [m.gait.torso_post.tolist() for m in loaded.members]
+    return {"members": len(built.members), "speed_range": list(built.speed_range), "cold_s": t1 - t0,
+            "cold_cpu_s": c1 - c0, "cached_s": t2 - t1, "cold_over_cached": (t1 - t0) / (t2 - t1),
+            "loaded_equals_built": same}  # fmt: skip
+
 # ---------------------------------------------------------------------- MuJoCo engine
 def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict | None:
     """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (lcw.engines, default
@@ -355,6 +375,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweeps", action="store_true", help="only the sweep benchmark (all cores)")
     ap.add_argument("--sweep-steps", type=positive_int, default=15, help="sweeps: steps per basin case")
     ap.add_argument("--sweep-repeat", type=positive_int, default=2, help="sweeps: warm runs, the fastest counts")
+    ap.add_argument("--family", action="store_true", help="also time the gait family, cold and cached (minutes)")
+    ap.add_argument("--family-only", action="store_true", help="only time the gait family, cold and cached")
     args = ap.parse_args(argv)
     if args.sweeps:
         return sweep_benchmarks(ap, args)
@@ -371,6 +393,16 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     report: dict = {"machine": machine, "pinned_core0": pinned, "revision": git_revision()}
+    if args.family or args.family_only:
+        print("gait family, cold (empty cache) and cached ...", flush=True)
+        report["gait_family"] = fam = family_timings(walker)
+        print(f"  {fam['members']} orbits, {fam['speed_range'][0]:.2f}-{fam['speed_range'][1]:.2f} m/s: cold "
+              f"{fam['cold_s']:.1f} s ({fam['cold_cpu_s']:.1f} s of CPU), cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
+              f"loaded = built: {fam['loaded_equals_built']} (CPU: {machine['cpu']})", flush=True)  # fmt: skip
+        if args.family_only:
+            if args.json:
+                write_json(args.json, report)
+            return 0
 
     print("model calls (us per call, best of 3 x 2000):", flush=True)
     calls = model_call_costs(walker)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from checks import assert_usage_error, load_script
 
 from lcw.errors import ControllerError
 from lcw.experiments.walk import WalkOptions, run_walk
@@ -80,11 +79,7 @@ def test_options_are_validated():
 
 
 def _walk_script():
-    path = Path(__file__).resolve().parents[1] / "scripts" / "walk.py"
-    spec = importlib.util.spec_from_file_location("walk_script", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("walk.py")
 
 
 @pytest.mark.parametrize(
@@ -191,3 +186,42 @@ def test_hzd_baseline_walks_from_its_own_orbit(walker, hzd_spec):
         assert row.torso_error < 1e-6
         assert row.record.duration == pytest.approx(data["params"]["step_time"], abs=1e-6)
     assert rep.designed_cycle is not None and rep.designed_cycle.q[0, 2] == pytest.approx(np.pi / 6, abs=1e-8)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--speed-schedule", "0:0.9,4:1.0,4:0.9"], "must increase"),
+        (["--speed-schedule", "0:0.9,4"], "not STEP:SPEED"),
+        (["--speed-schedule", "0:0.9,four:1.0"], "STEP must be an integer"),
+        (["--speed", "2.5"], "outside the gait family: it reaches 0.900-1.000 m/s"),
+        (["--speed-schedule", "0:0.9,3:0.2"], "outside the gait family"),
+        (["--speed", "-1"], "--speed"),
+        (["--speed", "0.9", "--speed-schedule", "0:0.9"], "not allowed with"),
+        (["--speed", "0.9", "--controller", "hzd"], "HZD"),
+        (["--speed", "0.9", "--step-time", "0.7"], "do not apply"),
+        (["--max-speed-change", "0.1"], "needs --speed"),
+    ],
+)
+def test_walk_script_rejects_bad_speed_commands(family_cache, argv, message, capsys):
+    assert_usage_error(_walk_script().main, argv + ["--steps", "2", "--no-viz"], message, capsys)
+
+
+def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
+    """0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two members (0.95 m/s,
+    interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one it aimed at."""
+    walk = _walk_script()
+    out = tmp_path / "r.json"
+    argv = ["--speed-schedule", "0:0.9,2:1.0", "--max-speed-change", "0.05", "--steps", "4", "--no-viz"]
+    code = walk.main(argv + ["--json", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "1 m/s from step 2 settled in 2 steps" in text and "v (m/s)" in text
+    data = json.loads(out.read_text())
+    assert [s["target_speed"] for s in data["steps"]] == [0.9, 0.9, 1.0, 1.0]
+    assert [s["planned_speed"] for s in data["steps"]] == [0.9, 0.9, 0.95, 1.0]
+    assert [s["speed"] for s in data["steps"]] == pytest.approx([0.9, 0.9, 0.95, 1.0], rel=1e-6)
+    assert all(s["torso_error"] < 1e-4 for s in data["steps"])
+    assert data["speed_command"]["changes"][1]["steps"] == 2
+    assert data["speed_command"]["schedule"] == [[0, 0.9], [2, 1.0]]
+    assert data["speed_command"]["max_change_per_step"] == 0.05

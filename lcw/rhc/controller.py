@@ -28,6 +28,7 @@ simulator by :meth:`RHCController.law`).
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -151,6 +152,34 @@ class RHCController:
         P = np.zeros(self.horizon.dimension)
         P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._box.bound[:n], self._box.bound[:n])
         return P
+
+    GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "orbit", "qp", "linearization",
+                  "starting_point", "_error_terms")  # fmt: skip
+    """What :meth:`retarget` replaces: every part built from the gait."""
+
+    def retarget(self, gait: Gait) -> None:
+        """Walk ``gait`` from the next step on: call between steps, before :meth:`start_step`.
+
+        The parts built from the gait (:attr:`GAIT_PARTS`: the target S1^f and the orbit aimed at, the
+        horizon's S2^f and step time, the decision schedule, the QP sized for that step time, the orbit
+        linearization of the first guesses and of the look-ahead) become those of a controller built on
+        ``gait``; the plan in force, the belief and the records carry over. Moving from orbit to orbit this way
+        is one step of eq. (20) with new targets: the same constraints hold as on an orbit. With
+        :class:`lcw.rhc.BeliefOrbit` the next decision moves the new gait's orbit to the believed model.
+        """
+        fresh = RHCController(self.walker, gait, self.settings)
+        for name in self.GAIT_PARTS:
+            setattr(self, name, getattr(fresh, name))
+
+    def preview(self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray) -> DecisionRecord:
+        """The first decision a step starting at t from the post-impact state (q, dq) would make aiming at
+        ``gait`` (:meth:`retarget`), without changing this controller (its record: predicted torso error,
+        failure, peak torque)."""
+        trial = copy.copy(self)
+        trial.decisions, trial.triggered, trial.on_decision = [], [], []
+        trial.retarget(gait)
+        trial.start_step(t, q, dq)
+        return trial.decisions[-1]
 
     # ------------------------------------------------------------------ the controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
