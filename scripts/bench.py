@@ -7,6 +7,8 @@
   orbit with the torso off by (0.005 rad, 0.03 rad/s), so that the decisions have work to do) and HZD (on the
   compiled path, and on the SciPy path for comparison);
 - decision_time_median_s / _p95_s: wall time of one RHC decision (prediction + linearization + QP);
+  decision_time_over_paper_rhc: the median over that of the paper's RHC (``rhc``) on the same walk, run right
+  after it in the same process (for any other RHC);
 - nonlinear_vs_qp_time_ratio: eq. (20) solved by scipy's SLSQP on the nonlinear prediction (the same
   objective, bounds and sampled torque/contact constraints; gradients from the prediction's sensitivities,
   and a variant with scipy's own finite differences, both from P = 0, and a third started from the P the
@@ -429,6 +431,12 @@ def main(argv: list[str] | None = None) -> int:
     summary["hzd_realtime_factor_scipy"] = report["hzd_walk_scipy"]["realtime_factor"]
     if spec.name != "hzd":
         summary.update(rhc_benchmarks(walker, spec, args, report))
+    if spec.name not in ("hzd", "rhc"):
+        print("\nthe paper's RHC (rhc), the same walk, for the ratio of decision times ...", flush=True)
+        paper, *_ = rhc_walk(walker, controller("rhc", walker), args.steps, args.torso_offset, args.torso_rate)
+        report["paper_rhc_walk"] = paper
+        print(f"  {paper}")
+        summary["decision_time_over_paper_rhc"] = summary["decision_time_median_s"] / paper["decision_time_median_s"]
     print(f"\nthe same walk on lcw's rigid simulator and on MuJoCo, {args.steps} steps ...", flush=True)
     engines = engine_walks(walker, spec, args.steps, args.torso_offset, args.torso_rate)
     if engines is None:
@@ -449,6 +457,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| decision time median | {1e3 * summary['decision_time_median_s']:.2f} ms | <= 1 ms |")
         print(f"| decision time p95 | {1e3 * summary['decision_time_p95_s']:.2f} ms | |")
         print(f"| nonlinear (SLSQP) / QP time | {summary['nonlinear_vs_qp_time_ratio']:.1f} | >= 10 |")
+    if "decision_time_over_paper_rhc" in summary:
+        print(f"| decision time median, {spec.name} / rhc, same run | {summary['decision_time_over_paper_rhc']:.2f} | <= 2 |")
     if "hzd_realtime_factor" in summary:
         print(f"| realtime factor, HZD | {summary['hzd_realtime_factor']:.2f} | |")
         print(f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |")

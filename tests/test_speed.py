@@ -30,13 +30,13 @@ def test_member_checks_simulate_every_member(walker, speed_family):
 
 
 def test_analyze_certifies_the_rhc_on_a_family_orbit(walker, speed_family, family_cache, tmp_path, capsys):
-    """analyze.py --speed 1.0: the RHC's fixed point on the Poincaré section is the family orbit's own
+    """analyze.py --controller rhc --speed 1.0: the paper's RHC's fixed point on the Poincaré section is the family orbit's own
     post-impact state (the RHC lands on its target), walked at 1.0 m/s, and it is stable (deadbeat to a
     few 1e-5), while the same orbit without control is unstable."""
     family, _, _ = speed_family
     member = family.member_at(1.0)
     out = tmp_path / "a.json"
-    code = load_script("analyze.py").main(["--speed", "1.0", "--no-basin", "--fixed-point-tol", "1e-8", "--json", str(out)])
+    code = load_script("analyze.py").main(["--controller", "rhc", "--speed", "1.0", "--no-basin", "--fixed-point-tol", "1e-8", "--json", str(out)])
     assert code == 0
     assert "gait family 0.900-1.000 m/s" in capsys.readouterr().out
     data = json.loads(out.read_text())

@@ -208,11 +208,12 @@ def test_walk_script_rejects_bad_speed_commands(family_cache, argv, message, cap
 
 
 def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
-    """0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two members (0.95 m/s,
+    """The paper's RHC, 0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two members (0.95 m/s,
     interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one it aimed at."""
     walk = _walk_script()
     out = tmp_path / "r.json"
-    argv = ["--speed-schedule", "0:0.9,2:1.0", "--max-speed-change", "0.05", "--steps", "4", "--no-viz"]
+    argv = ["--controller", "rhc", "--speed-schedule", "0:0.9,2:1.0", "--max-speed-change", "0.05", "--steps", "4",
+            "--no-viz"]  # fmt: skip
     code = walk.main(argv + ["--json", str(out)])
     assert code == 0
     text = capsys.readouterr().out
@@ -225,3 +226,19 @@ def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
     assert data["speed_command"]["changes"][1]["steps"] == 2
     assert data["speed_command"]["schedule"] == [[0, 0.9], [2, 1.0]]
     assert data["speed_command"]["max_change_per_step"] == 0.05
+
+
+def test_on_a_slope_the_default_converges_to_the_orbit_it_aims_at(walker, default_gait):
+    # The default RHC moves its target to the believed plant's orbit; the per-step torso error is measured
+    # against that target, which on the 1 deg plant is not the level orbit's.
+    import math
+
+    from lcw.analysis.disturbances import Disturbances
+    from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
+
+    spec = controller(DEFAULT_CONTROLLER, walker, gait=default_gait)
+    rep = run_walk(spec, walker, WalkOptions(steps=7, disturbances=Disturbances(slope=math.radians(1.0))))
+    assert not rep.fell and len(rep.rows) == 7 and rep.converged_at is not None and rep.converged_at <= 5, rep.summary()
+    last = rep.rows[-1].record
+    level = np.hypot(last.q_post[2] - default_gait.torso_post[0], last.dq_post[2] - default_gait.torso_post[1])
+    assert level > 1e-2  # rad: the plant's orbit is another one

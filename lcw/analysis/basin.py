@@ -22,6 +22,7 @@ import numpy as np
 from lcw.analysis.poincare import ControllerFactory, run_from_section
 from lcw.analysis.section import post_impact, section_error
 from lcw.errors import StepMapError
+from lcw.model.parameters import within_torque_limit
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, StepRecord
 
@@ -194,7 +195,7 @@ class BasinResult:
         """Converged and, if a limit is given, peak torque <= torque_limit (N m)."""
         if torque_limit is None:
             return self.converged
-        return self.converged & (self.peak_torque <= torque_limit)
+        return self.converged & within_torque_limit(self.peak_torque, torque_limit)
 
     def largest_box(self, torque_limit: float | None = None) -> tuple[float, float]:
         """Half-widths (rad, rad/s) of the largest centred grid box whose every point converged."""

@@ -22,6 +22,7 @@ import numpy as np
 
 from lcw.analysis.disturbances import ControllerBuilder, Disturbances, NoisyController, Push, PushEffect
 from lcw.analysis.section import from_section, post_impact, section_error
+from lcw.model.parameters import within_torque_limit
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, simulate
@@ -175,7 +176,7 @@ def largest_push(
         return memo[mag]
 
     def ok(o: Outcome) -> bool:
-        return o.recovered and (torque_limit is None or o.peak_torque <= torque_limit)
+        return o.recovered and (torque_limit is None or within_torque_limit(o.peak_torque, torque_limit))
 
     lo, lo_out = 0.0, None
     hi, hi_out = start, trial(start)

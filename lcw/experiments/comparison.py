@@ -35,7 +35,7 @@ from lcw.analysis.recovery import largest_push, run_disturbed
 from lcw.errors import DisturbanceError
 from lcw.experiments.registry import DEFAULT_CONTROLLER, ControllerSpec, controller
 from lcw.experiments.walk import walk_orbit
-from lcw.model.parameters import LIMITS
+from lcw.model.parameters import LIMITS, within_torque_limit
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import SimulationOptions
 
@@ -264,7 +264,7 @@ def run_case(case: Case, settings: SuiteSettings) -> dict:
         d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
         o = run_disturbed(ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation)
         walked = bool(o.extra["walked"])
-        within = o.peak_torque <= s.torque_limit
+        within = within_torque_limit(o.peak_torque, s.torque_limit)
         persistent = row.kind in ("slope", "mass")
         speed = o.extra.get("orbit_speed_m_per_s", math.nan) if persistent else o.extra["average_speed_m_per_s"]
         speed_ok = abs(speed / ctx.speed - 1.0) <= s.speed_tolerance

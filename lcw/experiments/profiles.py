@@ -114,7 +114,7 @@ PROFILES: dict[str, Profile] = {
     "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight)",
-        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=1.0)),
+        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3)),
     ),
 }
 """The named profiles (module doc)."""

@@ -94,8 +94,11 @@ def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
 class StepRow:
     """One row of the per-step table (a :class:`lcw.sim.StepRecord` plus the controller's numbers).
 
-    ``target_speed``: the commanded speed of the step (the orbit's without a command), ``planned_speed``: the
-    speed of the orbit the step aimed at (an intermediate one while a change is absorbed), m/s."""
+    ``torso_error``: the post-impact torso state's distance to the target the step aimed at (the designed
+    orbit's S1^f, or the believed plant's orbit of an RHC that moves its target, or the commanded speed's
+    orbit). ``target_speed``: the commanded speed of the step (the orbit's without a command),
+    ``planned_speed``: the speed of the orbit the step aimed at (an intermediate one while a change is
+    absorbed), m/s."""
 
     record: StepRecord
     torso_error: float
@@ -432,10 +435,13 @@ def run_walk(
     rows: list[StepRow] = []
     stats = getattr(controller, "step_statistics", None)
     targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
+    aimed = getattr(controller, "aimed_at", None)  # the orbit of the believed plant, if the RHC moves its target
 
     def record(step: StepRecord) -> None:
         solves, failures = stats(step.index) if callable(stats) else (0, 0)
         commanded, planned, torso = targets(step.index) if callable(targets) else (orbit.speed, orbit.speed, target)
+        if not callable(targets) and callable(aimed) and (a := aimed(step.index)) is not None:
+            torso = a
         row = StepRow(step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned)
         rows.append(row)
         if on_step is not None:

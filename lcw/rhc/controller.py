@@ -229,6 +229,12 @@ class RHCController:
         ds = [d for d in self.decisions if d.step == step]
         return sum(d.iterations for d in ds), sum(1 for d in ds if d.failed)
 
+    def aimed_at(self, step: int) -> np.ndarray | None:
+        """The target S1^f the last decision of step ``step`` aimed at (rad, rad/s): the designed orbit's, or
+        the believed plant's with :class:`lcw.rhc.BeliefOrbit`; None if the step had no decision."""
+        last = next((d for d in reversed(self.decisions) if d.step == step), None)
+        return None if last is None else last.target.copy()
+
     def decision_times(self) -> list[float]:
         """Wall-clock time of every decision so far (s)."""
         return [d.wall_time for d in self.decisions]

@@ -33,6 +33,8 @@ class BeliefOrbit:
 
     Attributes:
         slope_change: the orbit is followed again when the believed slope moved by more than this (rad), > 0.
+            The walk settles onto the plant's orbit only to within what these leave out: 2e-3 rad leaves a
+            post-impact torso error of 1.6e-3 on a 1 deg slope, 2e-4 rad one of 2.3e-4.
         mass_change: ... or the believed torso mass by more than this (kg), > 0.
         tolerance: Newton's tolerance on the fixed-point residual (rad, rad/s), > 0.
         max_iterations: Newton iterations at most per solve, >= 1.
@@ -40,8 +42,8 @@ class BeliefOrbit:
             to this many times (continuation), >= 0.
     """
 
-    slope_change: float = 2e-3
-    mass_change: float = 0.05
+    slope_change: float = 2e-4
+    mass_change: float = 0.005
     tolerance: float = 1e-9
     max_iterations: int = 8
     halvings: int = 3
