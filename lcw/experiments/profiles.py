@@ -18,7 +18,8 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
-  for sensor noise too: the scripts' default controller (docs/model_belief.md).
+  for sensor noise too, and keeping the plan at mid-step decisions that find the walker on plan
+  (:class:`lcw.rhc.OnPlan`): the scripts' default controller (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -41,9 +42,11 @@ from lcw.rhc import (
     EventTrigger,
     FreeStepEnd,
     FullStateGuess,
+    GaussNewtonSettings,
     LookAhead,
     ModelEstimator,
     OneStepHorizon,
+    OnPlan,
     PredictedState,
     ReferenceLegs,
     RHCSettings,
@@ -113,8 +116,11 @@ PROFILES: dict[str, Profile] = {
     ),
     "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
     "rhc-mn": Profile(
-        "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight)",
-        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3)),
+        "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight, on-plan stop)",
+        replace(
+            _MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3),
+            solver=GaussNewtonSettings(on_plan=OnPlan()),
+        ),
     ),
 }
 """The named profiles (module doc)."""

@@ -53,7 +53,8 @@ class PointMassModel:
         W = L.T @ (m[:, None] * L)
         G = L.T @ m
         gc, gs = (self.g, 0.0) if self.slope == 0.0 else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
-        return tuple(float(v) for v in (*W[np.triu_indices(3)], *G, np.sum(m), gc, *self.swing_foot, gs))
+        upper = (W[0, 0], W[0, 1], W[0, 2], W[1, 1], W[1, 2], W[2, 2])
+        return tuple(float(v) for v in (*upper, *G, np.sum(m), gc, *self.swing_foot, gs))
 
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to

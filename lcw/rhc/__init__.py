@@ -19,7 +19,7 @@ from lcw.rhc.qp import LeastSquaresQP, QPResult
 from lcw.rhc.records import Belief, DecisionRecord, Plan
 from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
-from lcw.rhc.solver import GaussNewtonSettings
+from lcw.rhc.solver import GaussNewtonSettings, OnPlan
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
 from lcw.rhc.trigger import EventTrigger
 
@@ -34,6 +34,7 @@ __all__ = [
     "FreeStepEnd",
     "FullStateGuess",
     "GaussNewtonSettings",
+    "OnPlan",
     "LeastSquaresQP",
     "LookAhead",
     "MeasuredState",

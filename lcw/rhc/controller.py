@@ -271,7 +271,10 @@ class RHCController:
 
     def _solve(self, problem: DecisionProblem, start: Candidate, steps: int) -> Iterates:
         sv = self.settings.solver
-        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), sv.tolerance)
+        last = self.decisions[-1] if self.decisions else None
+        planned = last.predicted_error if last is not None and last.step == self._step else None
+        stop = sv.stop_error(problem.first, planned)
+        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop)
 
     def _decide(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> None:
         wall0 = time.perf_counter()

@@ -26,6 +26,42 @@ Candidate = tuple[np.ndarray, HorizonPrediction]
 
 
 @dataclass(frozen=True)
+class OnPlan:
+    """The stop of a mid-step decision that finds the walker where the plan in force expected it.
+
+    That plan was its decision's optimum. With a torque-change or look-ahead term the optimum is not at zero
+    torso error, and the error tolerance alone would re-solve the same trade at every decision instant. A
+    mid-step decision stops as soon as its predicted torso error is at most ``ratio`` times the error the
+    plan in force predicted when it was made, if that error was at most ``ceiling``: on plan, it keeps the
+    plan without a QP; a push, noise or a change of belief raises the error and it solves. Far from the
+    orbit (a planned error above ``ceiling``, e.g. after a push) every decision solves: there each
+    decision's refinement speeds the return.
+
+    Attributes:
+        ratio: >= 1 (dimensionless).
+        ceiling: the largest planned error that may be kept (the error's units: rad, rad/s weighted), > 0.
+    """
+
+    ratio: float = 1.01
+    ceiling: float = 1e-3
+
+    def __post_init__(self) -> None:
+        checks = {
+            "ratio": self.ratio >= 1 and math.isfinite(self.ratio),
+            "ceiling": self.ceiling > 0 and math.isfinite(self.ceiling),
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ControllerError(f"OnPlan.{name} out of range: {getattr(self, name)!r}")
+
+    def stop_error(self, planned: float) -> float:
+        """The stop for the error ``planned`` by the plan in force (0: none)."""
+        if not (math.isfinite(planned) and planned <= self.ceiling):
+            return 0.0
+        return self.ratio * planned
+
+
+@dataclass(frozen=True)
 class GaussNewtonSettings:
     """Settings of the solver.
 
@@ -36,6 +72,8 @@ class GaussNewtonSettings:
             impact of the horizon) is below this, > 0.
         regularization: weight of ||P||^2 on the bump entries (1/rad^2), >= 0: keeps the QP strictly convex.
         qp_eps_abs: ProxSuite absolute tolerance, > 0.
+        on_plan: the stop of a mid-step decision that finds the walker on plan (:class:`OnPlan`; None: only
+            ``tolerance`` stops).
     """
 
     iterations: int = 4
@@ -43,6 +81,7 @@ class GaussNewtonSettings:
     tolerance: float = 1e-8
     regularization: float = 1e-10
     qp_eps_abs: float = 1e-9
+    on_plan: OnPlan | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -51,6 +90,7 @@ class GaussNewtonSettings:
             "tolerance": self.tolerance > 0 and math.isfinite(self.tolerance),
             "regularization": self.regularization >= 0 and math.isfinite(self.regularization),
             "qp_eps_abs": self.qp_eps_abs > 0 and math.isfinite(self.qp_eps_abs),
+            "on_plan": self.on_plan is None or isinstance(self.on_plan, OnPlan),
         }
         for name, ok in checks.items():
             if not ok:
@@ -59,6 +99,13 @@ class GaussNewtonSettings:
     def max_iterations(self, first: bool) -> int:
         """The iteration limit of a decision."""
         return self.first_iterations if first else self.iterations
+
+    def stop_error(self, first: bool, planned: float | None) -> float:
+        """The predicted torso error below which a decision's Gauss-Newton stops: ``tolerance``, or at a
+        mid-step decision the :class:`OnPlan` bound for the error ``planned`` by the plan in force."""
+        if first or planned is None or self.on_plan is None:
+            return self.tolerance
+        return max(self.tolerance, self.on_plan.stop_error(planned))
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,9 @@ changes the torso's weight and inertia (a torque that changes sign with the stan
 impact). Both show in the torso state a decision measures against the state the plan in force predicted for
 that instant, and one estimator separates them: at each mid-step decision the torso is re-predicted over the
 elapsed interval, from the previous decision's planning torso state along the reference the legs tracked,
-on the believed model and on the models with the slope and the torso mass moved by +/- their
-``fd_steps`` (central differences: J = d(q3, dq3)/d(slope, MT)). The estimate theta = (slope, MT) is the
+on the believed model and on the models with the slope and the torso mass moved by their ``fd_steps``
+(forward differences: J = d(q3, dq3)/d(slope, MT); the estimate needs J to a few digits, and the two
+differences cost one torso prediction each). The estimate theta = (slope, MT) is the
 recursive Gauss-Newton (least-squares) step with exponential forgetting::
 
     I <- memory I + J^T W J + (1 - memory) I0,        theta <- theta - I^-1 J^T W r
@@ -52,7 +53,7 @@ class ModelEstimator:
         prior: (slope, MT) scales (rad, kg), > 0 each: I0 = diag(prior)^-2 keeps the information invertible
             when an interval tells nothing about one of them.
         gate: (rad, kg), > 0 each: an interval whose own Gauss-Newton step exceeds either is not used.
-        fd_steps: central-difference steps of the torso prediction in (slope, MT) (rad, kg), > 0 each.
+        fd_steps: forward-difference steps of the torso prediction in (slope, MT) (rad, kg), > 0 each.
         confirm: (ratio >= 1, floor > 0): an interval is used one decision late, and only if its weighted
             residual is at most ratio times the next interval's, or below floor (the residual's units; None:
             every interval at once, unconfirmed). A push is a velocity jump inside one interval: that
@@ -116,9 +117,9 @@ class ModelEstimator:
                 return None if out is None else out[0]
 
             base = at(*prev)
-            moved = [at(*(prev + sign * h[j] * np.eye(2)[j])) for j in range(2) for sign in (1.0, -1.0)]
+            moved = [at(*(prev + h[j] * np.eye(2)[j])) for j in range(2)]
             if base is not None and all(x is not None for x in moved):
-                J = np.column_stack([(moved[2 * j] - moved[2 * j + 1]) / (2.0 * h[j]) for j in range(2)])
+                J = np.column_stack([(moved[j] - base) / h[j] for j in range(2)])
                 w = context.weights
                 r = base - torso
                 size = float(np.sqrt(r @ (w * r)))
