@@ -104,10 +104,27 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
     assert moved[(3.0, 1e-4)] < 1e-3 and moved[None] > 0.1  # kg; measured 2e-7 and 0.31
 
 
+def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, default_gait):
+    # The default (rhc-mn) plans from the reference's legs when the measured legs are near it. A 1.5 N s
+    # backward torso push at 0.4 s of step 1 moves them by 0.07 rad/s, within that: over the next interval the
+    # tracker pulls them back and the torso's reaction confirms the push's interval, unless the legs gate
+    # drops both.
+    jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
+    base = profile("rhc-mn")[0]
+    moved = {}
+    for gate in ((0.003, 0.03), None):
+        settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))
+        ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
+        assert res.ok, res.message
+        moved[gate] = max(abs(d.slope) for d in ctl.decisions)
+    assert moved[(0.003, 0.03)] < 1e-6 and moved[None] > math.radians(0.2)  # rad; measured 1.3e-10 and 0.38 deg
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [("confirm", (0.5, 1e-4)), ("confirm", (3.0, 0.0)), ("slope_bound", 0.0), ("slope_bound", 1.0), ("mass_bounds", (1.2, 2.0)), ("rate", (0.0, 1.0)),
-     ("memory", 1.0), ("prior", (0.1,)), ("gate", (math.inf, 1.0)), ("fd_steps", (1e-4, -1.0))],
+     ("memory", 1.0), ("prior", (0.1,)), ("gate", (math.inf, 1.0)), ("fd_steps", (1e-4, -1.0)),
+     ("legs_gate", (0.0, 0.03)), ("legs_gate", (0.003,))],
 )  # fmt: skip
 def test_model_estimator_settings_are_checked(field, value):
     with pytest.raises(ControllerError, match=f"ModelEstimator.{field}"):

@@ -199,7 +199,9 @@ class RHCController:
         i = self.schedule.decision_index(t, self._t_k)
         if i is not None:
             self._i = i
-            self._decide(t, *self.planning_state(t, q, dq, impact=False), first=False)
+            qp, dqp = self.planning_state(t, q, dq, impact=False)
+            offset = (float(np.max(np.abs(q[:2] - qp[:2]))), float(np.max(np.abs(dq[:2] - dqp[:2]))))
+            self._decide(t, qp, dqp, first=False, legs_offset=offset)
             return
         eta = self._t_k + self.schedule.t_f - t
         trigger = self.settings.trigger
@@ -276,7 +278,9 @@ class RHCController:
         stop = sv.stop_error(problem.first, planned)
         return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop)
 
-    def _decide(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> None:
+    def _decide(
+        self, t: float, q: np.ndarray, dq: np.ndarray, first: bool, legs_offset: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
         wall0 = time.perf_counter()
         eta = self._t_k + self.schedule.t_f - t
         if eta <= 1e-9:
@@ -299,7 +303,7 @@ class RHCController:
         P, cur, iterations = self.starting_point.start(problem, P, cur, q, dq, self._solve)
         result = self._solve(problem, (P, cur), problem.horizon.steps)
         (P, plan), status, failed = choose_plan(problem, result, previous)
-        self.plan = Plan(self._step, t, torso.copy(), P, plan, self.belief)
+        self.plan = Plan(self._step, t, torso.copy(), P, plan, self.belief, legs_offset)
         tracker = None if self._adapted_tracking() else self.tracker
         model = self.belief.predictor.model if tracker is None else self._law_model
         self._law = TrackingLaw(plan.references[0], self.settings.tracking, self.settings.limits, tracker, model)

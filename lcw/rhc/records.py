@@ -52,6 +52,9 @@ class Plan:
         P: the decision vector (p of the present step, and of the next one with a 2-step horizon).
         prediction: its prediction over the horizon; ``prediction.references[0]`` is the leg reference the
             legs track (:attr:`reference`).
+        legs_offset: how far the measured legs were from the reference's start (largest |z2 - z2_ref| in rad,
+            |dz2 - dz2_ref| in rad/s): zero when the plan starts from the measured legs, the measurement's
+            deviation when it starts from the reference's legs (:class:`lcw.rhc.ReferenceLegs`).
     """
 
     step: int
@@ -60,6 +63,7 @@ class Plan:
     P: np.ndarray
     prediction: HorizonPrediction
     belief: Belief
+    legs_offset: tuple[float, float] = (0.0, 0.0)
 
     @property
     def reference(self) -> Reference:

@@ -32,23 +32,28 @@ class OnPlan:
     That plan was its decision's optimum. With a torque-change or look-ahead term the optimum is not at zero
     torso error, and the error tolerance alone would re-solve the same trade at every decision instant. A
     mid-step decision stops as soon as its predicted torso error is at most ``ratio`` times the error the
-    plan in force predicted when it was made, if that error was at most ``ceiling``: on plan, it keeps the
-    plan without a QP; a push, noise or a change of belief raises the error and it solves. Far from the
+    plan in force predicted when it was made plus ``slack``, if that error was at most ``ceiling``: on plan,
+    it keeps the plan without a QP; a push, noise or a change of belief raises the error and it solves. The
+    slack covers what the plan cannot predict on the orbit itself (the simulated walker against the RK4
+    prediction: predicted errors of 1e-8 to 6e-8 where the plan predicted 1e-9). Far from the
     orbit (a planned error above ``ceiling``, e.g. after a push) every decision solves: there each
     decision's refinement speeds the return.
 
     Attributes:
         ratio: >= 1 (dimensionless).
         ceiling: the largest planned error that may be kept (the error's units: rad, rad/s weighted), > 0.
+        slack: added to the bound (the error's units), >= 0.
     """
 
     ratio: float = 1.01
     ceiling: float = 1e-3
+    slack: float = 1e-7
 
     def __post_init__(self) -> None:
         checks = {
             "ratio": self.ratio >= 1 and math.isfinite(self.ratio),
             "ceiling": self.ceiling > 0 and math.isfinite(self.ceiling),
+            "slack": self.slack >= 0 and math.isfinite(self.slack),
         }
         for name, ok in checks.items():
             if not ok:
@@ -58,7 +63,7 @@ class OnPlan:
         """The stop for the error ``planned`` by the plan in force (0: none)."""
         if not (math.isfinite(planned) and planned <= self.ceiling):
             return 0.0
-        return self.ratio * planned
+        return self.ratio * planned + self.slack
 
 
 @dataclass(frozen=True)

@@ -254,9 +254,11 @@ class TorsoPredictor:
         include_start: bool,
         delta: float,
         delta_col: int,
+        steps: tuple[int, int] | None = None,
     ) -> tuple:
         """The RK4 loop: ``(x, S, fell, count, node, q, dq, ddq, tau, dtau, dz2, dv2)``, see
-        :func:`lcw.planning.prediction.compiled.predict_torso`."""
+        :func:`lcw.planning.prediction.compiled.predict_torso`; ``steps``: (RK4 steps, steps per sample),
+        None: :meth:`steps_for` the reference's horizon."""
         raise NotImplementedError
 
     def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
@@ -275,7 +277,7 @@ class TorsoPredictor:
         (``reference.t0 <= t0 < t1 <= reference.t_end``), with the disturbance delta (N m) on the
         unactuated row, and its derivative d(q3, dq3)/d(delta) (2,) (rad/(N m), rad/(s N m)); no impact
         map. The same RK4 as :meth:`predict`, on the polynomial restricted to [t0, t1]
-        (:meth:`lcw.planning.Reference.coefficients_on`). None if the torso falls on the way or the
+        (:meth:`lcw.planning.Reference.coefficients_on`), on the same grid but without the constraint samples. None if the torso falls on the way or the
         interval is not inside the reference's."""
         eta = float(t1) - float(t0)
         tol = 1e-9
@@ -286,7 +288,8 @@ class TorsoPredictor:
         x = np.asarray(torso, dtype=float).copy()
         if x.shape != (2,):
             raise ValueError(f"torso state must be (q3, dq3), got shape {x.shape}")
-        out = self._run(part, x, np.zeros((2, 1)), 0, False, float(disturbance), 0)
+        n = self.steps_for(eta)[0]  # the grid of predict; no constraint samples but the end
+        out = self._run(part, x, np.zeros((2, 1)), 0, False, float(disturbance), 0, steps=(n, n))
         if out[2]:
             return None
         return out[0], out[1][:, 0].copy()

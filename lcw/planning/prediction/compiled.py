@@ -221,8 +221,9 @@ class CompiledPredictor(TorsoPredictor):
         include_start: bool,
         delta: float,
         delta_col: int,
+        steps: tuple[int, int] | None = None,
     ) -> tuple:
-        n_steps, per_sample = self.steps_for(reference.eta)
+        n_steps, per_sample = self.steps_for(reference.eta) if steps is None else steps
         pm = self.model
         basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
         return predict_torso(

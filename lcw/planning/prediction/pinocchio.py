@@ -117,8 +117,9 @@ class PinocchioPredictor(TorsoPredictor):
         include_start: bool,
         delta: float,
         delta_col: int,
+        steps: tuple[int, int] | None = None,
     ) -> tuple:
-        n_steps, per_sample = self.steps_for(reference.eta)
+        n_steps, per_sample = self.steps_for(reference.eta) if steps is None else steps
         g = _Grid(reference, n_steps, n_p, S.shape[1])
         return self._integrate(
             g, x, S, reference.eta / n_steps, n_steps, per_sample, include_start, delta, delta_col

@@ -16,7 +16,8 @@ recursive Gauss-Newton (least-squares) step with exponential forgetting::
 of forgetting leaves), limited to ``rate`` per decision and to the bounds. The first decision of a step
 keeps the estimate (an impact lies in between); it is kept across impacts. An interval whose own
 Gauss-Newton step is beyond ``gate`` is not used: a push (a velocity jump) reads as a huge model error
-over the one interval that contains it.
+over the one interval that contains it. An interval is used only once the next one confirms it
+(``confirm``), and not when its plan started with the measured legs off the reference (``legs_gate``).
 
 The predictions of the decision and the tracking's computed torque then run on the believed model (the
 point-mass kernels carry the slope as tilted gravity, :class:`lcw.model.point_mass.PointMassModel`), so
@@ -59,6 +60,12 @@ class ModelEstimator:
             every interval at once, unconfirmed). A push is a velocity jump inside one interval: that
             interval's residual stands out and the next one, measured from after the push, does not repeat
             it; a slope or a mass error shows in every interval.
+        legs_gate: (rad, rad/s), > 0 each, or None: an interval whose plan started with the measured legs
+            farther than this from its reference (:attr:`lcw.rhc.records.Plan.legs_offset`) is not used, and
+            neither is the unconfirmed interval before it. The torso is predicted with the legs on the
+            reference from the interval's start; after a push the tracker pulls them back to it, and the
+            torso's reaction to that reads as a model error over the next interval too, which would confirm
+            the push's interval.
     """
 
     slope_bound: float = 0.15
@@ -69,6 +76,7 @@ class ModelEstimator:
     gate: tuple[float, float] = (0.1, 5.0)
     fd_steps: tuple[float, float] = (1e-4, 0.01)
     confirm: tuple[float, float] | None = (3.0, 1e-4)
+    legs_gate: tuple[float, float] | None = (0.003, 0.03)
 
     def __post_init__(self) -> None:
         def pair(v: tuple[float, float]) -> bool:
@@ -84,6 +92,7 @@ class ModelEstimator:
             "gate": pair(self.gate),
             "fd_steps": pair(self.fd_steps),
             "confirm": self.confirm is None or (pair(self.confirm) and self.confirm[0] >= 1),
+            "legs_gate": self.legs_gate is None or pair(self.legs_gate),
         }
         check_fields(self, checks)
 
@@ -107,7 +116,9 @@ class ModelEstimator:
         predictor is on the believed slope and torso mass."""
         theta = np.array([belief.slope, belief.torso_mass])
         information, pending = belief.information, belief.pending
-        if not first and plan is not None and plan.step == step:
+        if not first and plan is not None and plan.step == step and self._legs_off(plan):
+            pending = None
+        elif not first and plan is not None and plan.step == step:
             prev = np.array([plan.belief.slope, plan.belief.torso_mass])
             h = np.asarray(self.fd_steps, dtype=float)
             ref, x0, t0, d = plan.reference, plan.torso, plan.t, plan.belief.disturbance
@@ -136,6 +147,11 @@ class ModelEstimator:
             belief, slope=slope, torso_mass=mass, information=information, pending=pending,
             predictor=self.predictor_for(context, slope, mass),
         )  # fmt: skip
+
+    def _legs_off(self, plan: Plan) -> bool:
+        """The plan in force started with the measured legs beyond ``legs_gate`` of its reference."""
+        gate = self.legs_gate
+        return gate is not None and (plan.legs_offset[0] > gate[0] or plan.legs_offset[1] > gate[1])
 
     def _use(
         self, evidence: tuple[np.ndarray, np.ndarray, float, np.ndarray], prev: np.ndarray,
