@@ -300,7 +300,8 @@ class RHCController:
         err0 = problem.error(cur)
         for hook in self.on_decision:
             hook(problem, P)
-        P, cur, iterations = self.starting_point.start(problem, P, cur, q, dq, self._solve)
+        anchor = self._predicted_torso(t) if cur.fell and not first else None
+        P, cur, iterations = self.starting_point.start(problem, P, cur, q, dq, self._solve, anchor)
         result = self._solve(problem, (P, cur), problem.horizon.steps)
         (P, plan), status, failed = choose_plan(problem, result, previous)
         self.plan = Plan(self._step, t, torso.copy(), P, plan, self.belief, legs_offset)
@@ -317,6 +318,14 @@ class RHCController:
                 torso_mass=self.belief.torso_mass, slope=self.belief.slope, target=self.target.copy(),
             )
         )  # fmt: skip
+
+    def _predicted_torso(self, t: float) -> np.ndarray | None:
+        """The torso state (q3, dq3) the plan in force predicted for t (None: none, or it fell)."""
+        plan = self.plan
+        if plan is None or plan.step != self._step:
+            return None
+        out = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, plan.belief.disturbance)
+        return None if out is None else out[0]
 
     def _adapted_tracking(self) -> bool:
         """The tracking's computed torque runs on the believed model (the estimate's point masses)."""

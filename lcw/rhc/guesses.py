@@ -15,6 +15,7 @@ decision when even that is predicted to fall.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -212,6 +213,29 @@ class StartingPoint:
             return standing[0], standing[1], iterations
         return P, full, iterations
 
+    @staticmethod
+    def torso_continuation(
+        problem: DecisionProblem, P: np.ndarray, anchor: np.ndarray,
+        solve: Callable[[DecisionProblem, Candidate, int], Iterates],
+    ) -> tuple[np.ndarray, HorizonPrediction, int]:  # fmt: skip
+        """Continuation in the torso state when a mid-step warm start is predicted to fall from it (a push
+        since the last decision; no gradient to follow): Gauss-Newton from the torso state ``anchor`` the plan
+        in force predicted for now, moved towards the measured one in quarters, each from the previous
+        plan. Returns (P, its prediction from the measured state, QP solves); if that falls, the last plan
+        that stands and its prediction from the state it stands from."""
+        iterations, standing = 0, None
+        for f in (0.25, 0.5, 0.75, 1.0):
+            part = dataclasses.replace(problem, torso=anchor + f * (problem.torso - anchor))
+            cur = part.predict(P)
+            if cur.fell:
+                break
+            res = solve(part, (P, cur), problem.horizon.steps)
+            P, iterations, standing = res.P, iterations + res.iterations, (res.P, res.prediction)
+        full = problem.predict(P)
+        if full.fell and standing is not None:
+            return standing[0], standing[1], iterations
+        return P, full, iterations
+
     def start(
         self,
         problem: DecisionProblem,
@@ -220,9 +244,12 @@ class StartingPoint:
         q: np.ndarray,
         dq: np.ndarray,
         solve: Callable[[DecisionProblem, Candidate, int], Iterates],
+        anchor: np.ndarray | None = None,
     ) -> tuple[np.ndarray, HorizonPrediction, int]:
         """The start of the decision's Gauss-Newton from the warm start (P, cur) at the planning state
-        (q, dq); ``solve(problem, (P, cur), steps)`` runs Gauss-Newton. Returns (P, prediction, QP solves)."""
+        (q, dq); ``solve(problem, (P, cur), steps)`` runs Gauss-Newton; ``anchor``: the torso state the plan
+        in force predicted for a mid-step decision (:meth:`torso_continuation`). Returns (P, prediction, QP
+        solves)."""
         iterations = 0
         delta = problem.disturbance
         if problem.first and self.shifted_start:
@@ -242,6 +269,8 @@ class StartingPoint:
                     P = scale * guess
                     cur = problem.predict(P)
                     break
+        if cur.fell and anchor is not None and not problem.first:
+            P, cur, iterations = self.torso_continuation(problem, P, anchor, solve)
         if cur.fell and problem.horizon.steps == 2:
             # The uncorrected next step falls: plan one step ahead first (end parameters frozen), then
             # look two steps ahead from there.
