@@ -10,7 +10,7 @@ import pytest
 
 from lcw.errors import ControllerError
 from lcw.experiments import WalkOptions, run_walk
-from lcw.experiments.registry import controller
+from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
 
 
@@ -131,3 +131,32 @@ def test_the_hzd_and_gait_parameters_refuse_a_speed_command(walker, speed_family
 
     with pytest.raises(ControllerError, match="gait family"):
         controller("rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters())
+
+
+def _change_walk(walker, family, overrides=()):
+    spec = controller(DEFAULT_CONTROLLER, walker, speed=SpeedSchedule.parse("0:0.9,2:1.0,6:0.9"), family=family,
+                      overrides=overrides)  # fmt: skip
+    return spec, run_walk(spec, walker, WalkOptions(steps=9, torso_offset=0.0, torso_rate=0.0))
+
+
+def test_the_default_controller_follows_a_schedule_onto_each_orbit(walker, speed_family):
+    """The default controller (model belief, reference legs, a large torque-change weight against noise):
+    0.9 -> 1.0 -> 0.9 m/s settles to 1 % within 5 steps, every step physical and within the torque bound, and
+    every step lands on the orbit it aimed at (torso error <= 1e-4, the ramp's landing criterion). Without
+    the transition weight (the commanded change weighed like a noise-made error) the same walk leaves more
+    than 5e-4 at every step of the change, moves by 0.025 m/s per step and is not back at 0.9 m/s within
+    the 3 steps."""
+    family, _, _ = speed_family
+    spec, report = _change_walk(walker, family)
+    assert report.result.ok, report.result.message
+    assert report.peak_torque <= spec.limits.u_max
+    changes = report.speed_changes()
+    assert [c["speed"] for c in changes] == [0.9, 1.0, 0.9]
+    assert all(c["steps"] is not None and c["steps"] <= 5 for c in changes), changes
+    assert max(report.torso_errors) <= 1e-4, report.torso_errors
+    assert report.speed_track.commanded == tuple(report.target_speeds)  # the replay's speed bars
+    for row in report.rows:
+        assert row.speed == pytest.approx(row.planned_speed, rel=1e-3)  # the step ends where it aims
+    _, before = _change_walk(walker, family, ["torque_change.transition_weight=none"])
+    assert before.result.ok and min(before.torso_errors[2:]) > 3e-4 and max(before.torso_errors) > 5e-4
+    assert before.speed_changes()[2]["steps"] is None

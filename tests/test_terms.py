@@ -164,3 +164,29 @@ def test_a_push_the_default_does_not_recover_is_recovered_by_foot_placement(walk
     nominal = res.steps[-1].step_length
     assert np.sign(res.steps[0].step_length - nominal) == np.sign(impulse)
     assert abs(res.steps[0].step_length - nominal) > 1e-3  # m
+
+
+def test_torque_change_anchor_and_transition_weight(walker, default_gait, rng):
+    """The torque-change term measures the change from its anchor: its rows' targets are du P_a, its merit is
+    zero at P = P_a and equals the un-anchored merit of P - P_a (the term is quadratic in du P); the first
+    decision of a transition step takes the transition weight, a later one the mid-step weight."""
+    from lcw.rhc import TorqueChange
+    from lcw.rhc.terms import TorqueChangeTerm
+
+    ctl = RHCController(walker, default_gait)
+    ctl.start_step(0.0, default_gait.q_plus.copy(), default_gait.dq_plus.copy())
+    plan = ctl.plan.prediction
+    n = ctl.plan.P.shape[0]
+    du = plan.sample_du
+    P, anchor = rng.normal(0.0, 0.1, n), rng.normal(0.0, 0.1, n)
+    plain, anchored = TorqueChangeTerm(0.3, 150.0), TorqueChangeTerm(0.3, 150.0, anchor)
+    A, b, w = anchored.rows(plan, P)
+    np.testing.assert_allclose(b, du.reshape(-1, n) @ anchor, rtol=1e-14, atol=0)
+    assert np.all(w == plain.rows(plan, P)[2]) and np.all(plain.rows(plan, P)[1] == 0.0)
+    assert anchored.merit(plan, anchor, du) == [0.0]
+    assert anchored.merit(plan, P, du)[0] == pytest.approx(plain.merit(plan, P - anchor, du)[0], rel=1e-12)
+    tc = TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4)
+    assert (tc.at(True), tc.at(True, True), tc.at(False), tc.at(False, True)) == (0.1, 1e-4, 0.3, 0.3)
+    assert TorqueChange(weight=0.1).at(True, True) == 0.1
+    with pytest.raises(ControllerError, match="transition_weight"):
+        TorqueChange(transition_weight=-1.0)

@@ -18,7 +18,9 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
-  for sensor noise too: the scripts' default controller (docs/model_belief.md).
+  for sensor noise too, and the paper's torque-change weight at the first decision of a step of a speed
+  change (``TorqueChange.transition_weight``, docs/gait_family.md): the scripts' default controller
+  (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -114,7 +116,7 @@ PROFILES: dict[str, Profile] = {
     "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight)",
-        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3)),
+        replace(_MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4)),
     ),
 }
 """The named profiles (module doc)."""

@@ -260,6 +260,15 @@ class WalkReport:
         per_step = " ".join(f"{v:.2f}" for v in self.speeds)
         return f"speed command {self.spec.speed.text()} m/s; measured per step: {per_step} m/s"
 
+    @property
+    def speed_track(self) -> Any:  # noqa: ANN401 - lcw.visualization.SpeedTrack, imported only when drawn
+        """Each step's commanded speed, for the replay's speed bars (None without a speed command)."""
+        if self.spec.speed is None or not self.rows:
+            return None
+        from lcw.visualization.speed_track import SpeedTrack  # the replay's module: not needed by sweeps
+
+        return SpeedTrack(tuple(self.target_speeds[: len(self.result.steps)]))
+
     def speed_changes(self, tolerance: float = 0.01) -> list[dict[str, Any]]:
         """Each commanded speed of the schedule (none without a command): its first step, and the step from
         which on every measured speed until the next change is within ``tolerance`` (relative) of it

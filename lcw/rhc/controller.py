@@ -67,6 +67,7 @@ class RHCController:
         qp: the one :class:`lcw.rhc.qp.LeastSquaresQP` (ProxSuite object) reused by all decisions.
         on_decision: callables ``(problem, start P)`` called at the start of each decision's Gauss-Newton
             (for instrumentation, e.g. re-solving the same problems with another solver).
+        transition: the present step aims at a new orbit (:meth:`retarget` was called before it).
     """
 
     def __init__(self, walker: Walker, gait: Gait, settings: RHCSettings | None = None) -> None:
@@ -112,6 +113,8 @@ class RHCController:
         self.triggered: list[float] = []
         self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
         self._step, self._t_k, self._i = -1, 0.0, 0
+        self._retargeted = False  # retarget() was called: the coming step aims at a new orbit
+        self.transition = False
 
     def _look_ahead(self) -> tuple[LookAheadTerm, ...]:
         """The look-ahead term on the orbit aimed at, if the horizon has one."""
@@ -145,7 +148,7 @@ class RHCController:
         s = self.settings
         n = J_p.shape[1]
         sw = np.sqrt(self.context.weights)
-        c = np.sqrt(s.torque_change.weight / (du.shape[0] * s.limits.u_max**2))
+        c = np.sqrt(s.torque_change.at(True, self.transition) / (du.shape[0] * s.limits.u_max**2))
         reg = self._regularization[:n]
         A = np.vstack([sw[:, None] * J_p, c * du.reshape(-1, n), np.diag(np.sqrt(reg + 1e-12))])
         b = np.concatenate([-sw * error, np.zeros(A.shape[0] - 2)])
@@ -164,12 +167,15 @@ class RHCController:
         horizon's S2^f and step time, the decision schedule, the QP sized for that step time, the orbit
         linearization of the first guesses and of the look-ahead) become those of a controller built on
         ``gait``; the plan in force, the belief and the records carry over. Moving from orbit to orbit this way
-        is one step of eq. (20) with new targets: the same constraints hold as on an orbit. With
+        is one step of eq. (20) with new targets: the same constraints hold as on an orbit. The next step is
+        a transition step (:attr:`transition`) for the torque-change term (:class:`lcw.rhc.TorqueChange`). With
         :class:`lcw.rhc.BeliefOrbit` the next decision moves the new gait's orbit to the believed model.
         """
         fresh = RHCController(self.walker, gait, self.settings)
         for name in self.GAIT_PARTS:
             setattr(self, name, getattr(fresh, name))
+        self.starting_point.orbit_guess = self._orbit_guess
+        self._retargeted = True
 
     def preview(self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray) -> DecisionRecord:
         """The first decision a step starting at t from the post-impact state (q, dq) would make aiming at
@@ -187,6 +193,7 @@ class RHCController:
         q, dq = self.planning_state(t, np.asarray(q, float), np.asarray(dq, float), impact=True)
         self._step += 1
         self._t_k, self._i = t, 0
+        self.transition, self._retargeted = self._retargeted, False
         self._decide(t, q, dq, first=True)
 
     def next_update(self, t: float) -> float | None:
@@ -257,10 +264,13 @@ class RHCController:
         a0 = None if first or self.plan is None else self.plan.reference.evaluate(t)[2]
         return self.family.build(t, eta, q[:2], dq[:2], a0, g.z2_final, g.dz2_final)
 
-    def problem(self, base: Reference, q: np.ndarray, dq: np.ndarray, first: bool) -> DecisionProblem:
-        """The decision problem at ``base.t0`` for the planning state (q, dq) with the present belief."""
+    def problem(
+        self, base: Reference, q: np.ndarray, dq: np.ndarray, first: bool, anchor: np.ndarray | None = None
+    ) -> DecisionProblem:
+        """The decision problem at ``base.t0`` for the planning state (q, dq) with the present belief; ``anchor``:
+        the P the torque-change term measures the change from (None: p = 0; :class:`lcw.rhc.TorqueChange`)."""
         s = self.settings
-        effort = (TorqueChangeTerm(s.torque_change.at(first), s.limits.u_max),)
+        effort = (TorqueChangeTerm(s.torque_change.at(first, self.transition), s.limits.u_max, anchor),)
         return DecisionProblem(
             base=base, torso=np.array([q[2], dq[2]]), first=first, disturbance=self.belief.disturbance,
             horizon=self.horizon.with_predictor(self.belief.predictor), target=self._target,
@@ -288,7 +298,8 @@ class RHCController:
             self.target = self.orbit.target
             self._target = Target(self.target, self._target.weights, self._target.intermediate_weight)
             self._error_terms = self._look_ahead()
-        problem = self.problem(base, q, dq, first)
+        anchor = P.copy() if self.transition and not first else None  # keep the transition the step planned
+        problem = self.problem(base, q, dq, first, anchor)
         cur = problem.predict(P)
         err0 = problem.error(cur)
         for hook in self.on_decision:

@@ -46,7 +46,15 @@ def _check(owner: str, checks: dict[str, bool], values: object) -> None:
 @dataclass(frozen=True)
 class TorqueChange:
     """The torque-change term: among plans that reach S1^f, prefer those that change the hip torques least
-    (zero on the orbit, P = 0): ``rho / (n_s u_max^2) sum_j |du_j/dP P|^2`` over the n_s constraint samples.
+    (zero on the orbit, P = 0): ``rho / (n_s u_max^2) sum_j |du_j/dP (P - P_a)|^2`` over the n_s constraint
+    samples, with the anchor P_a = 0 (the p = 0 member of the decision's family).
+
+    A step that aims at a new orbit (:meth:`lcw.rhc.RHCController.retarget`, e.g. a speed command's change)
+    has to change the torques: the p = 0 member from the old orbit's state does not land on the new one. On
+    such a *transition* step the first decision weighs the torque change by ``transition_weight``, and the
+    later decisions anchor the term at the plan in force (P_a: its P in the decision's family) instead of
+    p = 0: they trade only the change of the transition the first decision planned against the target, not
+    the transition itself, which is commanded and no error to filter.
 
     Attributes:
         weight: rho (dimensionless), >= 0 (0: no term).
@@ -54,25 +62,31 @@ class TorqueChange:
             of p are weak, and a deadbeat re-plan of a small (e.g. noise-made) predicted error costs torques
             near u_max; a larger weight there leaves part of it to the next step's first decision
             (docs/noise.md). It changes the dominant multiplier (4e-5 -> 0.04 with 1.0), not the orbit.
+        transition_weight: rho of the first decision of a transition step (None: ``weight``), >= 0.
     """
 
     weight: float = 1e-4
     midstep_weight: float | None = None
+    transition_weight: float | None = None
 
     def __post_init__(self) -> None:
-        m = self.midstep_weight
+        m, t = self.midstep_weight, self.transition_weight
         _check(
             "TorqueChange",
             {
                 "weight": self.weight >= 0 and math.isfinite(self.weight),
                 "midstep_weight": m is None or (m >= 0 and math.isfinite(m)),
+                "transition_weight": t is None or (t >= 0 and math.isfinite(t)),
             },
             self,
         )
 
-    def at(self, first: bool) -> float:
-        """rho of a decision: ``weight`` at the first decision of a step, ``midstep_weight`` (if set) later."""
-        return self.weight if first or self.midstep_weight is None else self.midstep_weight
+    def at(self, first: bool, transition: bool = False) -> float:
+        """rho of a decision: ``weight`` at the first decision of a step (``transition_weight``, if set, on a
+        transition step), ``midstep_weight`` (if set) later."""
+        if first:
+            return self.transition_weight if transition and self.transition_weight is not None else self.weight
+        return self.weight if self.midstep_weight is None else self.midstep_weight
 
 
 @dataclass(frozen=True)
@@ -186,26 +200,32 @@ class Target:
 
 
 class TorqueChangeTerm:
-    """The rows of :class:`TorqueChange` at one decision (rho of that decision, u_max in N m)."""
+    """The rows of :class:`TorqueChange` at one decision (rho of that decision, u_max in N m, the anchor P_a:
+    None for P_a = 0)."""
 
-    def __init__(self, rho: float, u_max: float) -> None:
+    def __init__(self, rho: float, u_max: float, anchor: np.ndarray | None = None) -> None:
         self.rho = float(rho)
         self.u_max = float(u_max)
+        self.anchor = None if anchor is None else np.asarray(anchor, dtype=float)
 
     def _scale(self, samples: int) -> float:
         return self.rho / (samples * self.u_max**2)
+
+    def _offset(self, P: np.ndarray) -> np.ndarray:
+        return P if self.anchor is None else P - self.anchor
 
     def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows | None:  # noqa: D102
         k_s = plan.sample_du.shape[0]
         if not (self.rho > 0 and k_s):
             return None
         du = plan.sample_du.reshape(-1, P.shape[0])
-        return du, np.zeros(du.shape[0]), np.full(du.shape[0], self._scale(k_s))
+        b = np.zeros(du.shape[0]) if self.anchor is None else du @ self.anchor
+        return du, b, np.full(du.shape[0], self._scale(k_s))
 
     def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:  # noqa: D102
         if P is None or du is None or not du.shape[0] or not self.rho > 0:
             return []
-        return [self._scale(du.shape[0]) * float(np.sum((du.reshape(-1, P.shape[0]) @ P) ** 2))]
+        return [self._scale(du.shape[0]) * float(np.sum((du.reshape(-1, P.shape[0]) @ self._offset(P)) ** 2))]
 
 
 class LookAheadTerm:

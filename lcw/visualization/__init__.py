@@ -43,6 +43,7 @@ from lcw.visualization.replay import (
     swing_retraction,
     write_replay,
 )
+from lcw.visualization.speed_track import SpeedTrack
 
 OUTPUT_FILES = {
     "replay": "replay.html",
@@ -81,13 +82,15 @@ def render(
     target_speeds: Sequence[float] | None = None,
     planned_speeds: Sequence[float] | None = None,
     replay_note: str | None = None,
+    speed_track: SpeedTrack | None = None,
     live: bool = False,
     options: ReplayOptions | None = None,
 ) -> dict[str, Path]:
     """Write the replay and the figures of one run into ``out_dir`` and return their paths.
 
     ``target_speeds`` and ``planned_speeds`` (m/s per step) go into the speed figure, ``replay_note`` (e.g. a
-    speed command) into the replay's caption.
+    speed command) into the replay's caption, ``speed_track`` (each step's commanded speed) into the replay's
+    scene as a bar per step (:class:`SpeedTrack`).
 
     ``torso_errors`` (after each impact) default to those against ``torso_target``; without either the
     convergence figure is skipped. With ``live`` the MeshCat server is started after the files are written,
@@ -122,16 +125,17 @@ def render(
     html = out / OUTPUT_FILES["replay"]
     if live:
         paths["replay"] = html
-        serve_replay(result, walker, options, html_path=html, note=replay_note)
+        serve_replay(result, walker, options, html_path=html, note=replay_note, speeds=speed_track)
     else:
-        paths["replay"] = write_replay(result, walker, html, options, note=replay_note)
+        paths["replay"] = write_replay(result, walker, html, options, note=replay_note, speeds=speed_track)
     return {key: paths[key] for key in OUTPUT_FILES if key in paths}
 
 
 REQUIRED_REPORT_ATTRIBUTES = ("result", "walker", "u_max", "mu")
 """What :func:`render_run` reads from a report (:class:`lcw.experiments.WalkReport`)."""
 OPTIONAL_REPORT_ATTRIBUTES = (
-    "designed_cycle", "torso_target", "torso_errors", "tolerance", "target_speeds", "planned_speeds", "replay_note"
+    "designed_cycle", "torso_target", "torso_errors", "tolerance", "target_speeds", "planned_speeds", "replay_note",
+    "speed_track",
 )  # fmt: skip
 """What :func:`render_run` reads from a report if it is there."""
 
@@ -153,7 +157,8 @@ def render_run(report: Any, out_dir: Path, *, live: bool = False) -> dict[str, P
     ``report`` is the controller's run report; read from it: ``result`` (SimulationResult), ``walker``,
     ``u_max`` (N m), ``mu``, and if present ``designed_cycle`` (one-period Trajectory), ``torso_target``
     ((q3^f, dq3^f) just after impact), ``torso_errors`` (after each impact), ``tolerance``, ``target_speeds``,
-    ``planned_speeds`` (per step, m/s) and ``replay_note`` (a line for the replay's caption).
+    ``planned_speeds`` (per step, m/s), ``replay_note`` (a line for the replay's caption) and ``speed_track``
+    (the speed bars of the replay's scene, :class:`SpeedTrack`).
     Files (keys of the returned dict): see :data:`OUTPUT_FILES`.
     """
     req = {n: _report_attribute(report, n, True) for n in REQUIRED_REPORT_ATTRIBUTES}
@@ -167,6 +172,7 @@ __all__ = [
     "REQUIRED_REPORT_ATTRIBUTES",
     "ReplayFrames",
     "ReplayOptions",
+    "SpeedTrack",
     "comparison_figure",
     "contact_history",
     "convergence_history",

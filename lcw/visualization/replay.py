@@ -45,6 +45,7 @@ import pinocchio as pin
 from lcw.model import Walker
 from lcw.sim import SimulationResult, StepRecord, Trajectory
 from lcw.visualization.geometry import Part, WalkerGeometry, body_name, walker_geometry
+from lcw.visualization.speed_track import SpeedTrack, draw_speed_track, legend
 
 ROOT = "lcw"
 """MeshCat path of everything the replay draws (under the viewer's /meshcat root)."""
@@ -260,8 +261,10 @@ def build_scene(
     geometry: WalkerGeometry | None = None,
     *,
     play: bool = True,
+    speeds: tuple[SpeedTrack, Sequence[StepRecord]] | None = None,
 ) -> None:
-    """Draw the ground and the walker in ``vis`` and load the animation of ``frames`` (real speed)."""
+    """Draw the ground and the walker in ``vis`` and load the animation of ``frames`` (real speed); with
+    ``speeds`` = (track, the run's steps) also each step's speed (:mod:`lcw.visualization.speed_track`)."""
     opts = options or ReplayOptions()
     geo = geometry or walker_geometry(walker)
     root = vis[ROOT]
@@ -322,6 +325,8 @@ def build_scene(
             frame[f"{ROOT}/world"].set_transform(offsets[f])
             for path, mats in frames.transforms.items():
                 frame[f"{ROOT}/world/{path}"].set_transform(mats[f])
+    if speeds is not None:
+        draw_speed_track(vis, world, f"{ROOT}/world", speeds[0], speeds[1], anim, float(frames.t[0]), opts.fps)
     vis.set_animation(anim, play=play, repetitions=1)
 
 
@@ -361,26 +366,31 @@ def _frames_for(
 
 def write_replay(
     result: SimulationResult, walker: Walker, path: Path, options: ReplayOptions | None = None,
-    note: str | None = None,
+    note: str | None = None, speeds: SpeedTrack | None = None,
 ) -> Path:  # fmt: skip
     """Write ``path`` (replay.html): MeshCat's static HTML of the animated run, viewable offline.
 
     The file embeds the MeshCat viewer (three.js) and the scene; it needs no network and no server.
-    ``note``: one more line for the caption (e.g. the speed command).
+    ``note``: one more line for the caption (e.g. the speed command); ``speeds``: each step's speed drawn in
+    the scene (:class:`lcw.visualization.SpeedTrack`).
     """
     opts = options or ReplayOptions()
     frames, geo = _frames_for(result, walker, opts)
     path = Path(path)
     with _Server() as vis:
-        build_scene(vis, walker, frames, opts, geo)
+        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds))
         html = vis.static_html()
-    path.write_text(with_caption(html, caption(result, note)), encoding="utf-8")
+    path.write_text(with_caption(html, caption(result, note, speeds)), encoding="utf-8")
     return path
 
 
-def caption(result: SimulationResult, note: str | None = None) -> str:
+def _track(result: SimulationResult, speeds: SpeedTrack | None) -> tuple[SpeedTrack, list[StepRecord]] | None:
+    return None if speeds is None else (speeds, list(result.steps))
+
+
+def caption(result: SimulationResult, note: str | None = None, speeds: SpeedTrack | None = None) -> str:
     """One line about the run for the replay page: steps, time, distance, speed, outcome, colours (and
-    ``note``)."""
+    ``note``, and what the speed bars of ``speeds`` mean)."""
     parts = [
         f"{len(result.steps)} steps in {result.duration:.2f} s",
         f"{result.distance:.2f} m at {result.average_speed:.3f} m/s",
@@ -388,7 +398,7 @@ def caption(result: SimulationResult, note: str | None = None) -> str:
         "red = leg A (stance on even steps), blue = leg B",
         "real speed; Open Controls > Animations to play again or scrub",
     ]
-    return " | ".join(parts + ([note] if note else []))
+    return " | ".join(parts + ([note] if note else []) + ([legend(speeds)] if speeds is not None else []))
 
 
 def with_caption(html: str, text: str) -> str:
@@ -409,6 +419,7 @@ def serve_replay(
     *,
     html_path: Path | None = None,
     note: str | None = None,
+    speeds: SpeedTrack | None = None,
 ) -> None:
     """Start a MeshCat server, print its URL, play the run there and serve until Ctrl-C.
 
@@ -419,9 +430,9 @@ def serve_replay(
     opts = options or ReplayOptions()
     frames, geo = _frames_for(result, walker, opts)
     with _Server(quiet=True) as vis, _signals_as_interrupt():
-        build_scene(vis, walker, frames, opts, geo)
+        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds))
         if html_path is not None:
-            Path(html_path).write_text(with_caption(vis.static_html(), caption(result, note)), encoding="utf-8")
+            Path(html_path).write_text(with_caption(vis.static_html(), caption(result, note, speeds)), encoding="utf-8")
         try:  # from the URL on, Ctrl-C is the way out (a signal right after the print included)
             print(
                 f"MeshCat replay at {vis.url()}  (the animation plays when the page opens; Ctrl-C to stop)",
