@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.experiments.cli import add_controller_arguments, write_json
+from lcw.experiments.cli import add_controller_arguments, number, write_json
 
 
 def _speeds(text: str) -> list[float]:
@@ -46,6 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache-dir", type=Path, help="the family's cache directory (default: the user's)")
     ap.add_argument("--rhc", type=_speeds, metavar="V,...", help="the RHC's closed-loop orbit at these speeds")
     ap.add_argument("--changes", type=_changes, metavar="A:B,...", help="walk these speed changes (m/s)")
+    ap.add_argument("--settle-steps", type=number(int, 1, 1000), default=10, metavar="N",
+                    help="with --changes: steps walked at the second speed")
     args = ap.parse_args(argv)
 
     from lcw.errors import LcwError
@@ -89,12 +91,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.rhc:
             print(f"{'v (m/s)':>8} {'period (s)':>10} {'step (m)':>9} {'peak |u|':>9} {'CoT':>7} {'RHC |lam|':>10}")
-            report["rhc"] = rhc_orbits(walker, family, args.rhc, args.controller, progress=lambda r: print(
+            report["rhc"] = rhc_orbits(walker, family, args.rhc, args.controller, overrides=args.overrides,
+                                       decisions=args.decisions, progress=lambda r: print(
                 f"{r['speed']:8.3f} {r['period']:10.4f} {r['step_length']:9.4f} {r['peak_torque']:9.1f} "
                 f"{r['cost_of_transport'] if r['cost_of_transport'] is not None else float('nan'):7.4f} "
                 f"{r['dominant_multiplier']:10.2g}", flush=True))  # fmt: skip
         if args.changes:
-            report["changes"] = speed_changes(walker, family, args.changes, args.controller, progress=lambda r: print(
+            report["changes"] = speed_changes(
+                walker, family, args.changes, args.controller, overrides=args.overrides, decisions=args.decisions,
+                settle_steps=args.settle_steps, progress=lambda r: print(
                 f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} steps, aiming at "
                 f"{', '.join(f'{p:.3f}' for p in r['planned'][:8])}; peak |u| {r['peak_torque']:.1f} N m, "
                 f"friction {r['max_friction_ratio']:.3f}, largest torso error {r['max_torso_error']:.1e}", flush=True))

@@ -44,13 +44,16 @@ def member_checks(walker: Walker, family: GaitFamily) -> list[dict[str, Any]]:
 
 
 def rhc_orbits(walker: Walker, family: GaitFamily, speeds: Sequence[float], name: str = "rhc", tol: float = 1e-8,
-               progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
-    """The closed-loop orbit of the RHC ``name`` walking each speed (Newton on the step map to max |P(z) - z|
+               progress: Callable[[dict[str, Any]], None] | None = None, overrides: Sequence[str] = (),
+               decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """The closed-loop orbit of the RHC ``name`` (with N_c = ``decisions`` and the settings ``overrides`` of
+    :func:`lcw.experiments.profiles.with_overrides`) walking each speed (Newton on the step map to max |P(z) - z|
     <= ``tol``, :meth:`lcw.experiments.registry.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
     few 1e-9), with the family's cost of transport there."""
     rows = []
     for v in speeds:
-        spec = controller(name, walker, speed=SpeedSchedule.constant(v), family=family)
+        spec = controller(name, walker, speed=SpeedSchedule.constant(v), family=family, decisions=decisions,
+                          overrides=overrides)  # fmt: skip
         orbit = spec.orbit(walker, tol=tol)
         m = family.member_at(v)
         row = {
@@ -67,14 +70,17 @@ def rhc_orbits(walker: Walker, family: GaitFamily, speeds: Sequence[float], name
 
 def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[float, float]], name: str = "rhc",
                   ramp: SpeedRamp | None = None, settle_steps: int = 10,
-                  progress: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
-    """Walk each change ``(from, to)`` (m/s): two steps at ``from`` (no perturbation), then ``to`` for
+                  progress: Callable[[dict[str, Any]], None] | None = None, overrides: Sequence[str] = (),
+                  decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """Walk each change ``(from, to)`` (m/s) under the RHC ``name`` (``decisions``, ``overrides`` as in
+    :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
     ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
     and the largest torso error against the orbit each step aimed at."""
     rows = []
     for a, b in changes:
         schedule = SpeedSchedule(((0, float(a)), (2, float(b))))
-        spec = controller(name, walker, speed=schedule, family=family, ramp=ramp)
+        spec = controller(name, walker, speed=schedule, family=family, ramp=ramp, decisions=decisions,
+                          overrides=overrides)  # fmt: skip
         report = run_walk(spec, walker, WalkOptions(steps=2 + settle_steps, torso_offset=0.0, torso_rate=0.0))
         change = report.speed_changes()[1]
         row = {
