@@ -166,10 +166,11 @@ def test_a_push_the_default_does_not_recover_is_recovered_by_foot_placement(walk
     assert abs(res.steps[0].step_length - nominal) > 1e-3  # m
 
 
-def test_torque_change_anchor_and_transition_weight(walker, default_gait, rng):
+def test_torque_change_anchor_and_transition_weights(walker, default_gait, rng):
     """The torque-change term measures the change from its anchor: its rows' targets are du P_a, its merit is
     zero at P = P_a and equals the un-anchored merit of P - P_a (the term is quadratic in du P); the first
-    decision of a transition step takes the transition weight, a later one the mid-step weight."""
+    decision of a transition step takes the transition weight, a later one the mid-step weight; the
+    look-ahead takes its transition weight on a transition step."""
     from lcw.rhc import TorqueChange
     from lcw.rhc.terms import TorqueChangeTerm
 
@@ -190,3 +191,7 @@ def test_torque_change_anchor_and_transition_weight(walker, default_gait, rng):
     assert TorqueChange(weight=0.1).at(True, True) == 0.1
     with pytest.raises(ControllerError, match="transition_weight"):
         TorqueChange(transition_weight=-1.0)
+    look = LookAhead(weight=1.0, transition_weight=1e-3)
+    assert (look.at(False), look.at(True), LookAhead().at(True)) == (1.0, 1e-3, 1.0)
+    with pytest.raises(ControllerError, match="transition_weight"):
+        LookAhead(transition_weight=-1.0)

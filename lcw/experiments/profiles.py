@@ -13,7 +13,8 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
 - ``rhc-n``: planning from the predicted state, a larger torque-change weight mid-step, softer tracking
   (docs/noise.md).
 - ``rhc-p``, ``rhc-pl``: the free step end with the look-ahead and the full-state first guess, and with the
-  contact- and torque-aware tracking too (docs/push.md).
+  contact- and torque-aware tracking too (docs/push.md); no look-ahead on the steps of a speed change
+  (``LookAhead.transition_weight``, docs/gait_family.md).
 - ``rhc-m``: ``rhc-pl`` with the joint estimate of the ground slope and the torso mass
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
@@ -74,7 +75,7 @@ _OBSERVER = {"disturbance": DisturbanceObserver()}
 _SLOPE = {"disturbance": DisturbanceObserver(shifted_start=True)}
 _PUSH = {
     "step_end": FreeStepEnd(weight=0.3),
-    "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0)),
+    "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0, transition_weight=0.0)),
     "first_guess": FullStateGuess(),
 }
 _MODEL_BELIEF = replace(

@@ -99,6 +99,7 @@ class RHCController:
         n, samples = self.horizon.dimension, self.horizon.samples_per_horizon()
         rows = n + sum(term.row_count(samples) for term in self._constraints)
         self.qp = LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs)
+        self.transition = False
         self.linearization = OrbitLinearization(gait, self.family, predictor)
         shifted = s.disturbance is not None and s.disturbance.shifted_start
         self.starting_point = StartingPoint(
@@ -114,15 +115,18 @@ class RHCController:
         self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
         self._step, self._t_k, self._i = -1, 0.0, 0
         self._retargeted = False  # retarget() was called: the coming step aims at a new orbit
-        self.transition = False
 
     def _look_ahead(self) -> tuple[LookAheadTerm, ...]:
-        """The look-ahead term on the orbit aimed at, if the horizon has one."""
+        """The look-ahead term on the orbit aimed at, if the horizon has one (and, on a transition step, a
+        weight there)."""
         s, o = self.settings, self.orbit
         look = s.horizon.look_ahead if isinstance(s.horizon, OneStepHorizon) else None
         if look is None:
             return ()
-        return (LookAheadTerm(look.weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),)
+        weight = look.at(self.transition)
+        if weight == 0.0:
+            return ()
+        return (LookAheadTerm(weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),)
 
     def _parameter_box(self) -> tuple[ParameterBox, np.ndarray]:
         """The trust region, bounds and regularization of each entry of P (bumps by leg, end parameters)."""
@@ -194,6 +198,7 @@ class RHCController:
         self._step += 1
         self._t_k, self._i = t, 0
         self.transition, self._retargeted = self._retargeted, False
+        self._error_terms = self._look_ahead()  # its weight on a transition step
         self._decide(t, q, dq, first=True)
 
     def next_update(self, t: float) -> float | None:

@@ -99,12 +99,30 @@ class LookAhead:
 
     Attributes:
         weight: weight relative to the last impact's (dimensionless), > 0.
+        transition_weight: the weight on a transition step (one that aims at a new orbit,
+            :class:`TorqueChange`), >= 0 (0: no look-ahead on such a step); None: ``weight``. The look-ahead
+            shapes the path of a transition step's Gauss-Newton: with it, a step from the 1.0 m/s orbit
+            towards 1.05 m/s stops at a line search 8.6e-3 from its orbit, and none from 0.5 m/s towards 0.475
+            m/s finds a physical plan (docs/gait_family.md).
     """
 
     weight: float = 1.0
+    transition_weight: float | None = None
 
     def __post_init__(self) -> None:
-        _check("LookAhead", {"weight": self.weight > 0 and math.isfinite(self.weight)}, self)
+        t = self.transition_weight
+        _check(
+            "LookAhead",
+            {
+                "weight": self.weight > 0 and math.isfinite(self.weight),
+                "transition_weight": t is None or (t >= 0 and math.isfinite(t)),
+            },
+            self,
+        )
+
+    def at(self, transition: bool) -> float:
+        """The weight of a decision (of a transition step or not)."""
+        return self.transition_weight if transition and self.transition_weight is not None else self.weight
 
 
 @dataclass(frozen=True)
