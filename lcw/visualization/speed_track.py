@@ -4,7 +4,8 @@ For a walk under a speed command the replay draws, behind the walker, at the lan
 
 - a **bar** whose height is the step's measured speed (step length / step duration) times
   :attr:`SpeedTrack.scale`, coloured by the step's commanded speed (yellow at the slowest command of the run,
-  dark green at the fastest: neither the red nor the blue of the legs); it appears the moment the step's impact happens;
+  dark green at the fastest: neither the red nor the blue of the legs); it rises out of the ground at the
+  step's impact;
 - a thin grey **plate** at the height of the commanded speed, so a bar that reaches its plate is a step at
   the commanded speed, and the bars climbing from plate to plate over the steps after a change show how the
   walker settles onto the new speed;
