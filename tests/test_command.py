@@ -10,7 +10,7 @@ import pytest
 
 from lcw.errors import ControllerError
 from lcw.experiments import WalkOptions, run_walk
-from lcw.experiments.registry import controller
+from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
 
 
@@ -131,3 +131,32 @@ def test_the_hzd_and_gait_parameters_refuse_a_speed_command(walker, speed_family
 
     with pytest.raises(ControllerError, match="gait family"):
         controller("rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters())
+
+
+def _change_walk(walker, family, overrides=()):
+    spec = controller(DEFAULT_CONTROLLER, walker, speed=SpeedSchedule.parse("0:0.9,2:1.0,6:0.9"), family=family,
+                      overrides=overrides)  # fmt: skip
+    return spec, run_walk(spec, walker, WalkOptions(steps=9, torso_offset=0.0, torso_rate=0.0))
+
+
+def test_the_default_controller_follows_a_schedule_onto_each_orbit(walker, speed_family):
+    """The default controller (model belief, reference legs, a large torque-change weight against noise):
+    0.9 -> 1.0 -> 0.9 m/s settles to 1 % within 5 steps (2 and 1), every step physical and within the torque
+    bound, and every step lands on the orbit it aimed at (torso error <= 5e-4, where the walk counts as
+    converged at 1e-3). Without the torque-change transition weight (the commanded change weighed like a
+    noise-made error) the ramp finds no larger change that lands and creeps by 0.025 m/s per step: 1.0 ->
+    0.9 m/s is not reached within the 3 steps."""
+    family, _, _ = speed_family
+    spec, report = _change_walk(walker, family)
+    assert report.result.ok, report.result.message
+    assert report.peak_torque <= spec.limits.u_max
+    changes = report.speed_changes()
+    assert [c["speed"] for c in changes] == [0.9, 1.0, 0.9]
+    assert [c["steps"] for c in changes] == [1, 2, 1], changes
+    assert max(report.torso_errors) <= 5e-4, report.torso_errors
+    assert report.speed_track.commanded == tuple(report.target_speeds)  # the replay's speed bars
+    for row in report.rows:  # its free step end moves the end of a step of the change a little (0.4 %)
+        assert row.speed == pytest.approx(row.planned_speed, rel=5e-3)
+    _, before = _change_walk(walker, family, ["torque_change.transition_weight=none"])
+    assert before.result.ok and before.speed_changes()[2]["steps"] is None
+    assert np.max(np.abs(np.diff(before.planned_speeds))) == pytest.approx(0.025, abs=1e-9)

@@ -13,13 +13,16 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
 - ``rhc-n``: planning from the predicted state, a larger torque-change weight mid-step, softer tracking
   (docs/noise.md).
 - ``rhc-p``, ``rhc-pl``: the free step end with the look-ahead and the full-state first guess, and with the
-  contact- and torque-aware tracking too (docs/push.md).
+  contact- and torque-aware tracking too (docs/push.md); no look-ahead on the steps of a speed change
+  (``LookAhead.transition_weight``, docs/gait_family.md).
 - ``rhc-m``: ``rhc-pl`` with the joint estimate of the ground slope and the torso mass
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
-  for sensor noise too, and keeping the plan at mid-step decisions that find the walker on plan
-  (:class:`lcw.rhc.OnPlan`): the scripts' default controller (docs/model_belief.md).
+  for sensor noise too, keeping the plan at mid-step decisions that find the walker on plan
+  (:class:`lcw.rhc.OnPlan`), and the paper's torque-change weight at the first decision of a step of a speed
+  change (``TorqueChange.transition_weight``, docs/gait_family.md): the scripts' default controller
+  (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -75,7 +78,7 @@ _OBSERVER = {"disturbance": DisturbanceObserver()}
 _SLOPE = {"disturbance": DisturbanceObserver(shifted_start=True)}
 _PUSH = {
     "step_end": FreeStepEnd(weight=0.3),
-    "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0)),
+    "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0, transition_weight=0.0)),
     "first_guess": FullStateGuess(),
 }
 _MODEL_BELIEF = replace(
@@ -118,7 +121,8 @@ PROFILES: dict[str, Profile] = {
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight, on-plan stop)",
         replace(
-            _MODEL_BELIEF, state=ReferenceLegs(), torque_change=TorqueChange(weight=0.1, midstep_weight=0.3),
+            _MODEL_BELIEF, state=ReferenceLegs(),
+            torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
         ),
     ),
