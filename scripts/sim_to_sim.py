@@ -8,6 +8,7 @@ prints how far it walked. Exit status 2 for bad options.
 
     python scripts/sim_to_sim.py --steps 30 --json out/sim_to_sim.json
     python scripts/sim_to_sim.py --timeconsts 0.005 0.01 0.02 --timesteps 0.0005 0.001
+    python scripts/sim_to_sim.py --no-sweep --impact hold     # the last torques held through MuJoCo's impact
 """
 
 from __future__ import annotations
@@ -28,20 +29,24 @@ def main(argv: list[str] | None = None) -> int:
                    default=[0.002, 0.005, 0.01, 0.02, 0.04], metavar="S", help="solref time constants to sweep (s)")  # fmt: skip
     p.add_argument("--timesteps", type=number(float, 0.0, 0.01, low_open=True), nargs="+",
                    default=[0.00025, 0.0005, 0.001], metavar="S", help="MuJoCo time steps to sweep (s)")  # fmt: skip
+    p.add_argument("--impact", choices=("servo", "hold"), default="servo",
+                   help="hip torques during MuJoCo's impact: servo the torso to the rigid impact map's post-impact "
+                        "state (default), or hold the last torques")  # fmt: skip
     p.add_argument("--no-sweep", action="store_true", help="only the gap at MuJoCo's defaults")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
     add_controller_arguments(p)
     args = p.parse_args(argv)
     if args.json is not None and not writable(args.json.parent):
         p.error(f"--json: cannot write to the directory {args.json.parent}")
-    from lcw.engines import MujocoSettings
+    from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
     from lcw.errors import LcwError
     from lcw.experiments import WalkOptions
     from lcw.experiments.sim_to_sim import gap, gap_table, sweep, sweep_table
     from lcw.model import load_walker
 
     try:
-        settings = MujocoSettings(control_rate=args.control_rate)
+        law = TorsoServo() if args.impact == "servo" else HeldTorques()
+        settings = MujocoSettings(control_rate=args.control_rate, impact_law=law)
         options = WalkOptions(steps=args.steps)
     except LcwError as exc:
         p.error(str(exc))
@@ -51,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
         rigid, mujoco = gap(spec, walker, options, settings)
         print(f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
               f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact settings, "
-              f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz\n")  # fmt: skip
+              f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, impact law "
+              f"{law}\n")  # fmt: skip
         print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
         print(f"\nMuJoCo: {mujoco.message}\n", flush=True)
         results = []
@@ -65,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.json is not None:
         write_json(args.json, {
-            "controller": spec.name, "steps": args.steps, "rigid": rigid.to_json(), "mujoco": mujoco.to_json(),
+            "controller": spec.name, "impact_law": args.impact, "steps": args.steps, "rigid": rigid.to_json(),
+            "mujoco": mujoco.to_json(),
             "sweep": [{"timeconst": tc, "timestep": dt, **r.to_json()} for tc, dt, r in results],
         })  # fmt: skip
         print(f"files: {args.json}")

@@ -74,6 +74,7 @@ def test_json_never_holds_nan(tmp_path):
         ("analyze.py", ["--controller", "hzd", "--set", "alpha=2"], "alpha"),
         ("walk.py", ["--control-rate", "500"], "only the MuJoCo engine has a control rate"),
         ("sim_to_sim.py", ["--timesteps", "0.02"], "--timesteps: 0.02 must be <= 0.01"),
+        ("sim_to_sim.py", ["--impact", "zero"], "--impact: invalid choice"),
         (
             "disturb.py",
             ["--controller", "rhc", "--scenario", "push", "--push-time", "5"],

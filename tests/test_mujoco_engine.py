@@ -13,9 +13,11 @@ pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoco package
 from lcw.analysis.section import from_section  # noqa: E402
 from lcw.engines import (  # noqa: E402
     FootContacts,
+    HeldTorques,
     MujocoEngine,
     MujocoSettings,
     MujocoWalker,
+    TorsoServo,
     TouchdownDetector,
     simulate_mujoco,
 )
@@ -143,3 +145,30 @@ def test_passive_walker_falls_with_a_clear_status(walker, rhc):
     res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 2, 0.8)
     assert res.status in ("fell", "slipped", "lifted_off", "no_impact") and f"step {len(res.steps)}" in res.message
     assert np.all(np.isfinite(res.trajectory.q))
+
+
+def test_the_impact_servo_lands_on_the_rigid_impact_map(walker, rhc):
+    """MuJoCo's 40 ms impact at its default contact, against eq. (7) applied to the measured pre-impact state:
+    holding the last torques through it leaves the torso's rate more than 0.5 rad/s off the rigid map's;
+    the default torso servo ends the impact within 0.1 rad/s of it."""
+    off = {}
+    for law in (HeldTorques(), TorsoServo()):
+        report = run_walk(rhc, walker, WalkOptions(steps=1), engine=MujocoEngine(MujocoSettings(impact_law=law)))
+        step = report.result.steps[0]
+        rigid = walker.impact(step.q_pre, step.dq_pre)
+        off[type(law).__name__] = abs(step.dq_post[2] - rigid.dq_plus[2])
+    assert off["HeldTorques"] > 0.5 and off["TorsoServo"] < 0.1, off
+
+
+def test_the_default_rhc_walks_30_steps_on_mujoco(walker, rhc):
+    """The goal of the sim-to-sim check: the default RHC (its model lcw's rigid one) walks 30 steps from the
+    perturbed orbit on MuJoCo at its default contact and a 1 ms step, with the controller's torques within the
+    bound between impacts (MuJoCo clamps the impact servo's) and the speed within 10 % of the rigid run's."""
+    from lcw.experiments.sim_to_sim import gap
+
+    rigid, mujoco = gap(rhc, walker, WalkOptions(steps=30))
+    assert rigid.status == "walking" and rigid.steps == 30
+    assert mujoco.status == "walking" and mujoco.steps == 30, mujoco.message
+    assert mujoco.step_peak_torque <= rhc.limits.u_max * (1 + 1e-9)
+    assert mujoco.peak_torque <= rhc.limits.u_max * (1 + 1e-9)
+    assert mujoco.speed == pytest.approx(rigid.speed, rel=0.1)

@@ -4,13 +4,15 @@ sphere feet and telescopes that really retract.
 
 :mod:`lcw.engines.mujoco_model` builds the MuJoCo model from the walker's URDF and checks it against
 lcw's model; :mod:`lcw.engines.mujoco_engine` runs any :class:`lcw.sim.Controller` on it and produces the
-same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`. Importing this package does not import
+same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`; :mod:`lcw.engines.impact_law` sets the hip
+torques while MuJoCo's finite impact lasts. Importing this package does not import
 MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
 """
 
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
+from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoServo
 from lcw.engines.mujoco_engine import (
     ContactRecord,
     FootContacts,
@@ -30,9 +32,9 @@ class Engine(Protocol):
 
     def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
                  steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
-                 step_time: float) -> SimulationResult:  # fmt: skip
+                 step_time: float, model: Walker | None = None) -> SimulationResult:  # fmt: skip
         """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like :func:`lcw.sim.simulate`;
-        ``step_time`` (s) is the orbit's period."""
+        ``step_time`` (s) is the orbit's period, ``model`` the controller's rigid model (default ``walker``)."""
 
 
 __all__ = [
@@ -40,10 +42,14 @@ __all__ = [
     "Engine",
     "FootContacts",
     "ContactRecord",
+    "HeldTorques",
+    "ImpactLaw",
+    "ImpactPhase",
     "MujocoEngine",
     "MujocoSettings",
     "MujocoWalker",
     "SwingRetraction",
+    "TorsoServo",
     "TouchdownDetector",
     "cross_check",
     "simulate_mujoco",

@@ -14,8 +14,11 @@ At every control tick (``MujocoSettings.control_rate``) the engine
    (:class:`lcw.engines.SwingRetraction`), so that its foot clears the ground mid-swing.
 
 The impact is not instantaneous: it lasts from the touchdown until the landing foot stops sinking into the
-ground (slower than ``rest_speed``). Meanwhile the hip motors hold their last torques; then the next step
-starts, with its post-impact state measured. A step's duration is from touchdown to touchdown.
+ground (slower than ``rest_speed``), and at least the impact law's ``min_duration``. Meanwhile the hip torques
+are those of ``MujocoSettings.impact_law`` (:mod:`lcw.engines.impact_law`: by default a servo of the torso
+and the new swing leg to the post-impact state of the controller's rigid impact map), clamped to ``u_max``;
+then the next step starts, with its post-impact state measured. A step's duration is from touchdown to
+touchdown, so it includes the impact: the controller's step starts at the impact's end.
 
 Each :class:`lcw.sim.StepRecord` has the pre-impact state of the tick before the touchdown, the state
 measured at the end of the impact as the post-impact state, the impulse of the ground on the landing foot
@@ -35,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw.engines.impact_law import ImpactPhase
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
 from lcw.errors import EngineError
 from lcw.model.walker import Walker
@@ -165,6 +169,7 @@ def simulate_mujoco(
     step_time: float,
     options: SimulationOptions | None = None,
     on_step: Callable[[StepRecord], bool | None] | None = None,
+    model: Walker | None = None,
 ) -> SimulationResult:
     """Walk ``steps`` steps on MuJoCo from the single-support state (q0, dq0), leg A in stance at the origin
     (module doc).
@@ -175,6 +180,7 @@ def simulate_mujoco(
             on MuJoCo (an error); the contact checks are MuJoCo's physics here, and ``mu`` is
             ``MujocoSettings.mu``.
         on_step: called with each step's record as soon as its impact is over; True ends the run.
+        model: the controller's rigid model, which the impact law uses (default: ``mujoco_walker.walker``).
     """
     opts = options or SimulationOptions()
     if opts.jumps:
@@ -187,15 +193,17 @@ def simulate_mujoco(
     dq = np.asarray(dq0, dtype=float).copy()
     if q.shape != (3,) or dq.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
         raise EngineError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
-    return _Loop(mujoco_walker, controller, step_time, opts, on_step).run(q, dq, steps)
+    loop = _Loop(mujoco_walker, controller, step_time, opts, on_step, model or mujoco_walker.walker)
+    return loop.run(q, dq, steps)
 
 
 class _Loop:
     """One run of :func:`simulate_mujoco`: the tick loop and its bookkeeping."""
 
     def __init__(self, mw: MujocoWalker, controller: Controller, step_time: float, opts: SimulationOptions,
-                 on_step: Callable[[StepRecord], bool | None] | None) -> None:  # fmt: skip
+                 on_step: Callable[[StepRecord], bool | None] | None, model: Walker) -> None:  # fmt: skip
         self.mw, self.controller, self.step_time, self.opts, self.on_step = mw, controller, step_time, opts, on_step
+        self.model = model
         self.mj, self.s = mw.mujoco, mw.settings
         self.data = mw.new_data()
         self.run_rows = _Run()
@@ -258,6 +266,7 @@ class _Loop:
         min_fn, max_ratio, max_u = math.inf, 0.0, np.zeros(2)
         detector, flight = TouchdownDetector(), 0.0
         impact: dict | None = None  # the impact in progress: touchdown time, pre state, impulse, peak force
+        phase: ImpactPhase | None = None  # the impact law's torques meanwhile
         prev = (q.copy(), dq.copy())
         if steps == 0:
             return self.finish("walking", "took 0 steps")
@@ -290,13 +299,15 @@ class _Loop:
                     min_fn, max_ratio, max_u = math.inf, 0.0, np.zeros(2)
                     k += 1
                     t_step = t
+                    held = np.array([motors[stance], motors[swing]])
+                    phase = s.impact_law.begin(self.model, t, *prev, held)
             if impact is not None:
                 f = contacts.on(stance)
                 impact["impulse"] += f * s.tick
                 impact["peak"] = max(impact["peak"], float(f[1]))
                 if impact["liftoff"] is None and not contacts.touching(swing):
                     impact["liftoff"] = t - impact["t"]
-                if self._at_rest(stance, q[0]):  # the impact is over
+                if self._at_rest(stance, q[0]) and t - impact["t"] >= phase.min_duration - 1e-9:  # it is over
                     stop = self._end_impact(impact, stance, t, q, dq, k, q_start, dq_start)
                     if stop is not None:
                         return stop
@@ -319,7 +330,11 @@ class _Loop:
                 motors = mw.motor_commands(u, stance)
                 rho = s.retraction.at((t - t_step) / self.step_time) + (rho0 if k == 0 else 0.0)
             else:
-                u = np.array([motors[stance], motors[swing]])  # held through the impact
+                u = np.asarray(phase.torque(t, q, dq), dtype=float)
+                if u.shape != (2,) or not np.all(np.isfinite(u)):
+                    raise EngineError(f"the impact law's torque at t = {t:.4f} s is not two finite numbers: {u!r}")
+                u = np.clip(u, -s.u_max, s.u_max)
+                motors = mw.motor_commands(u, stance)
                 rho = s.retraction.at((t - t_step) / self.step_time)
             f_st = contacts.on(stance)
             if f_st[1] > 0:
@@ -391,9 +406,10 @@ class MujocoEngine:
 
     def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
                  steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
-                 step_time: float) -> SimulationResult:  # fmt: skip
-        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``."""
-        return simulate_mujoco(self.model(walker), controller, q0, dq0, steps, step_time, options, on_step)
+                 step_time: float, model: Walker | None = None) -> SimulationResult:  # fmt: skip
+        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``; ``model`` is the controller's rigid model
+        (default ``walker``)."""
+        return simulate_mujoco(self.model(walker), controller, q0, dq0, steps, step_time, options, on_step, model)
 
 
 __all__ = ["ContactRecord", "FootContacts", "MujocoEngine", "TouchdownDetector", "simulate_mujoco"]

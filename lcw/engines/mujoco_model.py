@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lcw.engines.impact_law import ImpactLaw, TorsoServo
 from lcw.errors import EngineError
 from lcw.model.parameters import LIMITS
 from lcw.model.urdf import POINT_INERTIA
@@ -104,7 +105,10 @@ class MujocoSettings:
         telescope_damping: the telescope servos' damping (N s/m), >= 0.
         integrator: MuJoCo's integrator, one of :data:`INTEGRATORS`.
         retraction: the swing telescope's profile (:class:`SwingRetraction`).
-        rest_speed: the impact ends when the landing foot sinks slower than this (m/s), > 0.
+        impact_law: the hip torques while an impact lasts (:mod:`lcw.engines.impact_law`); default the
+            :class:`lcw.engines.TorsoServo` to the rigid impact map's post-impact state.
+        rest_speed: the impact ends when the landing foot sinks slower than this (m/s), > 0 (and not before
+            the impact law's ``min_duration``).
         max_slip: a stance foot that slides farther than this in one step ends the run as "slipped" (m), > 0.
         max_flight: no foot on the ground for longer than this ends the run as "lifted_off" (s), > 0.
     """
@@ -120,6 +124,7 @@ class MujocoSettings:
     telescope_damping: float = 4e3
     integrator: str = "implicitfast"
     retraction: SwingRetraction = field(default_factory=SwingRetraction)
+    impact_law: ImpactLaw = field(default_factory=TorsoServo)
     rest_speed: float = 0.02
     max_slip: float = 0.05
     max_flight: float = 0.05
@@ -154,6 +159,11 @@ class MujocoSettings:
             )
         if not isinstance(self.retraction, SwingRetraction):
             raise EngineError(f"MujocoSettings.retraction must be a SwingRetraction, got {self.retraction!r}")
+        if not callable(getattr(self.impact_law, "begin", None)):
+            raise EngineError(
+                f"MujocoSettings.impact_law must be an impact law (e.g. TorsoServo(), HeldTorques()), got "
+                f"{self.impact_law!r}"
+            )
         ratio = 1.0 / (self.control_rate * self.timestep)
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
             raise EngineError(

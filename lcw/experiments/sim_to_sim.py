@@ -25,7 +25,11 @@ from lcw.model.walker import Walker
 
 @dataclass(frozen=True)
 class EngineRun:
-    """What one walk measured (module doc). Units: s, m/s, N m, rad and rad/s (torso error), N, m."""
+    """What one walk measured (module doc). Units: s, m/s, N m, rad and rad/s (torso error), N, m.
+
+    ``peak_torque`` is over the completed steps, ``step_peak_torque`` the same outside MuJoCo's impacts (where
+    the impact law, not the controller, sets the torques); on the rigid engine the two are the same. Both are
+    the torques asked for: MuJoCo clamps them to the motors' bound."""
 
     engine: str
     status: str
@@ -39,6 +43,7 @@ class EngineRun:
     peak_contact_force: float | None = None
     max_slip: float | None = None
     realtime_factor: float = math.nan
+    step_peak_torque: float = math.nan
 
     @staticmethod
     def of(report: WalkReport) -> EngineRun:
@@ -50,10 +55,16 @@ class EngineRun:
         def worst(name: str) -> float | None:
             return max(getattr(c, name) for c in contacts) if contacts else None
 
+        traj = res.trajectory
+        between = traj.step < len(res.steps)  # the completed steps, as the report's peak torque
+        for c in contacts or ():
+            between &= ~((traj.t >= c.touchdown - 1e-9) & (traj.t < c.touchdown + c.impact_duration - 1e-9))
+        step_peak = float(np.max(np.abs(traj.u[between]))) if between.any() else math.nan
+
         return EngineRun(
             res.engine, res.status, res.message, len(res.steps), period, res.average_speed, report.peak_torque,
             tuple(report.torso_errors), worst("impact_duration"), worst("peak_normal_force"), worst("slip"),
-            report.realtime_factor,
+            report.realtime_factor, step_peak if contacts else report.peak_torque,
         )  # fmt: skip
 
     def to_json(self) -> dict[str, Any]:
@@ -112,6 +123,7 @@ def gap_table(rigid: EngineRun, mujoco: EngineRun, u_max: float) -> str:
         ("mean step period (s)", lambda r: _num(r.period, ".4f")),
         ("speed (m/s)", lambda r: _num(r.speed, ".3f")),
         (f"peak torque (N m, bound {u_max:g})", lambda r: _num(r.peak_torque, ".1f")),
+        ("peak torque outside the impacts (N m)", lambda r: _num(r.step_peak_torque, ".1f")),
         ("torso error after touchdowns 1, 2, 3 / last", lambda r: " / ".join(
             [", ".join(f"{e:.2g}" for e in r.torso_errors[:3]), _num(r.torso_errors[-1] if r.torso_errors else None, ".2g")])),
         ("impact duration, longest (ms)", lambda r: _num(None if r.impact_duration is None else 1e3 * r.impact_duration, ".0f") if r.engine != "lcw" else "0 (impulsive)"),
@@ -124,7 +136,8 @@ def gap_table(rigid: EngineRun, mujoco: EngineRun, u_max: float) -> str:
 
 
 def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
-    """The sweep as a Markdown table: steps walked (and status) per time constant (rows) and time step (columns)."""
+    """The sweep as a Markdown table: steps walked (status, speed, peak torque outside the impacts) per time
+    constant (rows) and time step (columns)."""
     tcs = list(dict.fromkeys(tc for tc, _, _ in results))
     dts = sorted(set(dt for _, dt, _ in results))
     cell = {(tc, dt): r for tc, dt, r in results}
@@ -135,6 +148,6 @@ def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
         cells = []
         for dt in dts:
             r = cell.get((tc, dt))
-            cells.append("–" if r is None else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.peak_torque, '.0f')} N m)")
+            cells.append("–" if r is None else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.step_peak_torque, '.0f')} N m)")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -453,7 +453,7 @@ def run_walk(
     if engine is None:
         result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
     else:
-        result = engine.simulate(plant, measured, q0, dq0, options.steps, sim, record, orbit.period)
+        result = engine.simulate(plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker)
     wall = time.perf_counter() - t1
     pushes = disturbances.push_records(plant, result, sim)
     return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)

@@ -1,0 +1,133 @@
+"""What the hip motors do while MuJoCo's impact lasts.
+
+lcw's rigid model makes the impact instantaneous: the controller's plan ends at the pre-impact state and the
+next one starts at the post-impact state of eq. (7) and the relabeling of eq. (8). On MuJoCo the landing
+foot sinks into a compliant ground for 10-50 ms (``solref``); the engine calls ``start_step`` only once the
+foot has stopped (:mod:`lcw.engines.mujoco_engine`). An :class:`ImpactLaw` sets the hip torques in between:
+
+- :class:`HeldTorques` holds the last torques of the step that ended. Over a 40 ms impact the held torques
+  and the soft contact leave the torso 0.5-2 rad/s off the rigid post-impact rate; the RHC's torso (step-map
+  eigenvalue 7.2) does not recover from that within the torque bound.
+- :class:`TorsoServo` servos the torso and the new swing leg to the state the rigid impact map predicts. At
+  the touchdown it applies lcw's impact map (:meth:`lcw.model.Walker.impact`, the controller's rigid model)
+  to the measured pre-impact state; during the impact it computes the torques with which the rigid model
+  (new stance foot pinned) gives the swing leg and the torso the accelerations of a PD law towards that
+  post-impact state (angles moving at the post-impact rates from the touchdown). The landing foot carries
+  the torques into the ground, so the torso is actuated as long as the foot holds.
+
+Each law is frozen settings; :meth:`ImpactLaw.begin` makes the :class:`ImpactPhase` of one impact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from lcw.errors import EngineError
+from lcw.model.walker import Walker
+
+
+class ImpactPhase(Protocol):
+    """The hip torques of one impact in progress.
+
+    Attributes:
+        min_duration: the impact lasts at least this long after the touchdown (s), even once the landing
+            foot has stopped.
+    """
+
+    min_duration: float
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u = (u1, u2) in N m at time t (s) and the measured state (q, dq), relabeled (the landing leg in
+        stance)."""
+
+
+class ImpactLaw(Protocol):
+    """Makes the :class:`ImpactPhase` of each impact."""
+
+    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
+              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+        """The phase of the impact whose touchdown is at t (s): ``q_pre, dq_pre`` the last measured state
+        before it (old labels, rad and rad/s), ``u_last`` the torques then (N m), ``model`` the controller's
+        rigid model."""
+
+
+class _Held:
+    min_duration = 0.0
+
+    def __init__(self, u: np.ndarray) -> None:
+        self.u = np.asarray(u, dtype=float).copy()
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return self.u
+
+
+@dataclass(frozen=True)
+class HeldTorques:
+    """Hold the last torques of the step through the impact (module doc)."""
+
+    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
+              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+        """The phase that returns ``u_last`` (N m)."""
+        return _Held(u_last)
+
+
+@dataclass(frozen=True)
+class TorsoServo:
+    """Servo the torso and the new swing leg to the rigid impact map's post-impact state (module doc).
+
+    Attributes:
+        natural_frequency: of the PD law on the swing leg's and the torso's absolute angles (rad/s), in
+            (0, 1000]. The impact lasts 2-3 contact time constants; 40-60 rad/s reaches the post-impact rates
+            within MuJoCo's default 20 ms contact. Torques beyond the motors' bound are clamped by MuJoCo.
+        damping_ratio: of that law, > 0.
+        min_duration: the impact phase lasts at least this long (s), >= 0: on a stiff contact the landing
+            foot stops within a few ms, before the servo has converged.
+    """
+
+    natural_frequency: float = 50.0
+    damping_ratio: float = 1.0
+    min_duration: float = 0.03
+
+    def __post_init__(self) -> None:
+        checks = {"natural_frequency": (0.0, 1000.0, "rad/s"), "damping_ratio": (0.0, 100.0, ""),
+                  "min_duration": (-1.0, 1.0, "s")}  # fmt: skip
+        for name, (lo, hi, unit) in checks.items():
+            value = getattr(self, name)
+            ok = isinstance(value, (int, float)) and math.isfinite(value) and lo < value <= hi
+            if name == "min_duration":
+                ok = ok and value >= 0.0
+            if not ok:
+                low = "[0" if name == "min_duration" else f"({lo:g}"
+                raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}] {unit}, got {value!r} {unit}")
+
+    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
+              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+        """The servo towards ``model.impact(q_pre, dq_pre)``'s post-impact state."""
+        return _Servo(self, model, t, model.impact(q_pre, dq_pre))
+
+
+class _Servo:
+    def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: object) -> None:
+        w = law.natural_frequency
+        self.kp, self.kd, self.min_duration = w * w, 2.0 * law.damping_ratio * w, law.min_duration
+        self.model, self.t0 = model, t
+        self.q_plus, self.dq_plus = rigid.q_plus.copy(), rigid.dq_plus.copy()
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u with which eq. (1) gives (ddq2, ddq3) = -kp (q - q_ref) - kd (dq - dq+) in rows 2, 3, q_ref the
+        post-impact angles moving at the post-impact rates since the touchdown."""
+        m = self.model
+        q_ref = self.q_plus + self.dq_plus * (t - self.t0)
+        a = -self.kp * (q - q_ref) - self.kd * (dq - self.dq_plus)
+        # ddq = M^-1 (S u - h): rows 2 and 3 are A u - b
+        Minv = np.linalg.inv(m.mass_matrix(q))
+        A = (Minv @ m.input_matrix())[1:]
+        b = (Minv @ m.bias(q, dq))[1:]
+        return np.linalg.solve(A, a[1:] + b)
+
+
+__all__ = ["HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo"]

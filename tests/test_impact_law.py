@@ -1,0 +1,76 @@
+"""lcw.engines.impact_law: the torso servo's torques give, by lcw's forward dynamics (Pinocchio's ABA, not the
+servo's own mass-matrix solve), the accelerations of its PD law towards eq. (7)'s post-impact state; held
+torques are held; bad settings are rejected by name. (On MuJoCo: tests/test_mujoco_engine.py.)"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lcw.analysis.section import from_section
+from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
+from lcw.errors import EngineError
+from lcw.model import load_walker
+from lcw.model.impact import relabel
+
+
+@pytest.fixture(scope="module")
+def walker():
+    return load_walker()
+
+
+@pytest.fixture(scope="module")
+def pre_impact(walker):
+    """A pre-impact state: the relabeled post-impact posture of a symmetric step, legs swinging into it."""
+    q, dq = from_section([-0.39269908, 0.58758724, 0.81096546, -0.25312165, 2.91358755])
+    q_pre, _ = relabel(q, dq)
+    return q_pre, np.array([1.36, -0.96, 1.19])
+
+
+def test_servo_torques_give_the_pd_accelerations(walker, pre_impact):
+    law = TorsoServo(natural_frequency=40.0, damping_ratio=0.8, min_duration=0.02)
+    q_pre, dq_pre = pre_impact
+    phase = law.begin(walker, 1.0, q_pre, dq_pre, np.zeros(2))
+    rigid = walker.impact(q_pre, dq_pre)
+    assert phase.min_duration == 0.02
+    rng = np.random.default_rng(3)
+    kp, kd = 40.0**2, 2 * 0.8 * 40.0
+    for _ in range(20):
+        t = 1.0 + rng.uniform(0.0, 0.04)
+        q = rigid.q_plus + rng.uniform(-0.05, 0.05, 3)
+        dq = rigid.dq_plus + rng.uniform(-1.0, 1.0, 3)
+        u = phase.torque(t, q, dq)
+        ddq = walker.forward_dynamics(q, dq, u)
+        q_ref = rigid.q_plus + rigid.dq_plus * (t - 1.0)
+        want = -kp * (q - q_ref) - kd * (dq - rigid.dq_plus)
+        np.testing.assert_allclose(ddq[1:], want[1:], rtol=1e-9, atol=1e-7)
+
+
+def test_servo_is_at_rest_on_the_rigid_post_impact_state(walker, pre_impact):
+    """At the touchdown on eq. (7)'s post-impact state the law asks for no acceleration of the swing leg and
+    the torso: it only holds what the rigid impact would have given."""
+    q_pre, dq_pre = pre_impact
+    rigid = walker.impact(q_pre, dq_pre)
+    u = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2)).torque(0.0, rigid.q_plus, rigid.dq_plus)
+    np.testing.assert_allclose(walker.forward_dynamics(rigid.q_plus, rigid.dq_plus, u)[1:], 0.0, atol=1e-8)
+
+
+def test_held_torques_are_held(walker, pre_impact):
+    phase = HeldTorques().begin(walker, 0.0, *pre_impact, np.array([12.0, -3.0]))
+    assert phase.min_duration == 0.0
+    np.testing.assert_array_equal(phase.torque(0.01, *pre_impact), [12.0, -3.0])
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("natural_frequency", 0.0), ("damping_ratio", -1.0), ("min_duration", -0.01),
+                         ("natural_frequency", float("nan")), ("min_duration", 2.0)],
+)  # fmt: skip
+def test_bad_servo_settings_are_named(field, value):
+    with pytest.raises(EngineError, match=f"TorsoServo.{field}"):
+        TorsoServo(**{field: value})
+
+
+def test_settings_take_only_an_impact_law():
+    assert isinstance(MujocoSettings().impact_law, TorsoServo)
+    with pytest.raises(EngineError, match="MujocoSettings.impact_law"):
+        MujocoSettings(impact_law="hold")
