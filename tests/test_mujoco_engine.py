@@ -1,4 +1,5 @@
-"""lcw.engines.mujoco_engine: touchdown detection on a scripted drop (against free fall), and the controller in
+"""lcw.engines.mujoco_engine: touchdown detection on a scripted drop (against free fall), the impact servo against
+eq. (7), the default RHC walking 30 steps at MuJoCo's defaults, and the controller in
 the loop on MuJoCo producing lcw's step records, trajectory and replay."""
 
 from __future__ import annotations
