@@ -28,8 +28,9 @@ class EngineRun:
     """What one walk measured (module doc). Units: s, m/s, N m, rad and rad/s (torso error), N, m.
 
     ``peak_torque`` is over the completed steps, ``step_peak_torque`` the same outside MuJoCo's impacts (where
-    the impact law, not the controller, sets the torques); on the rigid engine the two are the same. Both are
-    the torques asked for: MuJoCo clamps them to the motors' bound."""
+    the impact law, not the controller, sets the torques, clamped to the motors' bound); on the rigid engine the
+    two are the same. Outside the impacts they are the controller's torques as it asked for them (MuJoCo clamps
+    them to the bound)."""
 
     engine: str
     status: str
