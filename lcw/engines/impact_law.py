@@ -82,7 +82,7 @@ class TorsoServo:
     Attributes:
         natural_frequency: of the PD law on the swing leg's and the torso's absolute angles (rad/s), in
             (0, 1000]. The impact lasts 2-3 contact time constants; 40-60 rad/s reaches the post-impact rates
-            within MuJoCo's default 20 ms contact. Torques beyond the motors' bound are clamped by MuJoCo.
+            within MuJoCo's default 20 ms contact. The engine clamps the torques to the motors' bound.
         damping_ratio: of that law, > 0.
         min_duration: the impact phase lasts at least this long (s), >= 0: on a stiff contact the landing
             foot stops within a few ms, before the servo has converged.
