@@ -88,8 +88,9 @@ def rhc(walker):
 
 
 def test_a_short_walk_steps_forward(walker, rhc):
-    """The default RHC on MuJoCo for 3 steps: every completed step lands ahead of the stance foot at about
-    the designed step length, the walk moves forward, the run ends with a status of the rigid engine's, the
+    """The default RHC on MuJoCo for 3 steps: every completed step lands ahead of the stance foot at the
+    step length its last decision planned (the default's step end is free: 2 r sin(alpha + d_alpha), to 5 %;
+    measured within 3.6 %, the landing foot slides in MuJoCo's impact), the walk moves forward, the run ends with a status of the rigid engine's, the
     telescopes move (the swing leg retracts mid-swing, then lands at full length), and the report's JSON
     names the engine."""
     engine = MujocoEngine()
@@ -97,9 +98,11 @@ def test_a_short_walk_steps_forward(walker, rhc):
     res = report.result
     assert res.engine == "mujoco" and res.status in STATUSES
     assert len(res.steps) >= 1, res.message
-    design = 2.0 * walker.params.r * math.sin(rhc.gait.params.step_angle)
+    alpha = rhc.gait.params.step_angle
     for record in res.steps:
-        assert record.step_length == pytest.approx(design, rel=0.1)
+        last = [d for d in report.controller.decisions if d.step == record.index][-1]
+        planned = 2.0 * walker.params.r * math.sin(alpha + last.p[-3])  # the free step end's d_alpha
+        assert record.step_length == pytest.approx(planned, rel=0.05)
         assert record.duration == pytest.approx(rhc.gait.step_time, rel=0.1)
         assert record.impulse[1] > 0.0
     assert np.all(np.diff([s.stance_foot_x for s in res.steps] + [res.distance]) > 0)

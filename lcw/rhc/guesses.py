@@ -269,8 +269,6 @@ class StartingPoint:
                     P = scale * guess
                     cur = problem.predict(P)
                     break
-        if cur.fell and anchor is not None and not problem.first:
-            P, cur, iterations = self.torso_continuation(problem, P, anchor, solve)
         if cur.fell and problem.horizon.steps == 2:
             # The uncorrected next step falls: plan one step ahead first (end parameters frozen), then
             # look two steps ahead from there.
@@ -279,4 +277,7 @@ class StartingPoint:
             P = res.P
             iterations += res.iterations
             cur = problem.predict(P)
+        if cur.fell and anchor is not None and not problem.first:
+            P, cur, more = self.torso_continuation(problem, P, anchor, solve)
+            iterations += more
         return P, cur, iterations
