@@ -277,8 +277,8 @@ class TorsoPredictor:
         (``reference.t0 <= t0 < t1 <= reference.t_end``), with the disturbance delta (N m) on the
         unactuated row, and its derivative d(q3, dq3)/d(delta) (2,) (rad/(N m), rad/(s N m)); no impact
         map. The same RK4 as :meth:`predict`, on the polynomial restricted to [t0, t1]
-        (:meth:`lcw.planning.Reference.coefficients_on`), on the same grid but without the constraint samples. None if the torso falls on the way or the
-        interval is not inside the reference's."""
+        (:meth:`lcw.planning.Reference.coefficients_on`), on the same grid but without the constraint
+        samples. None if the torso falls on the way or the interval is not inside the reference's."""
         eta = float(t1) - float(t0)
         tol = 1e-9
         if not (eta > 0.0 and t0 >= reference.t0 - tol and t1 <= reference.t_end + tol):
