@@ -274,10 +274,10 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     ctl.start_step(0.0, q0, dq0)
     (problem,) = problems
     P, plan = ctl.plan.P, ctl.plan.prediction
-    C, lo, up = problem.constraint_rows(plan, P, ctl.qp.n_in)
+    C, lo, up, _ = problem.constraint_rows(plan, P, ctl.qp.n_in)
     n = P.shape[0]
     kept = np.linalg.norm(C[n:], axis=1) > 0
-    C0, lo0, up0 = problem.constraint_rows(plan, P, ctl.qp.n_in, screen=False)  # the same rows, unscreened
+    C0, lo0, up0, _ = problem.constraint_rows(plan, P, ctl.qp.n_in, screen=False)  # the same rows, unscreened
     live0 = np.linalg.norm(C0[n:], axis=1) > 0
     dropped = live0 & ~kept
     assert dropped.sum() > 0.5 * live0.sum()  # most torque / contact rows are far from their bounds

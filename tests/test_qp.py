@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lcw.errors import ControllerError
-from lcw.rhc.qp import LeastSquaresQP
+from lcw.rhc.qp import LeastSquaresQP, SoftRows
 
 
 def _problem(rng, n=4, m=3, k=6, scale=True):
@@ -103,7 +103,7 @@ def test_infeasible_problem_is_reported_not_raised(rng):
 
 
 def test_soft_rows_give_the_least_violating_solution(rng):
-    qp = LeastSquaresQP(2, 2, soft_weight=1e4)
+    qp = LeastSquaresQP(2, 2, soft=SoftRows(quadratic=1e4))
     A, b, w = np.eye(2), np.ones(2), np.ones(2)
     C = np.array([[1.0, 0.0], [1.0, 0.0]])
     res = qp.solve(
@@ -114,9 +114,76 @@ def test_soft_rows_give_the_least_violating_solution(rng):
     assert abs(res.x[0]) < 0.1
 
 
+@pytest.mark.parametrize(("linear", "slack"), [(1.0, 0.5), (1.5, 0.25), (2.5, 0.0), (10.0, 0.0)])
+def test_linear_penalty_is_exact_above_the_multiplier(linear, slack):
+    """min (x0 - 1)^2 + (x1 - 1)^2 s.t. x0 <= 0 has the multiplier 2 on its row. Softened, the slack obeys
+    2 (sigma - 1) + linear = 0: sigma = max(0, 1 - linear / 2), so the hard solution x0 = 0 is the soft
+    one exactly when linear >= 2; a quadratic penalty alone moves it for any weight."""
+    A, b, w, C = np.eye(2), np.ones(2), np.ones(2), np.array([[1.0, 0.0]])
+    res = LeastSquaresQP(2, 1, soft=SoftRows(linear=linear)).solve(
+        A, b, w, 0.0, C, np.array([-np.inf]), np.array([0.0]), soft=np.array([True])
+    )
+    assert res.ok
+    assert res.slack == pytest.approx(slack, abs=1e-7)
+    np.testing.assert_allclose(res.x, [slack, 1.0], atol=1e-7)
+    quadratic = LeastSquaresQP(2, 1, soft=SoftRows(quadratic=1e6)).solve(
+        A, b, w, 0.0, C, np.array([-np.inf]), np.array([0.0]), soft=np.array([True])
+    )
+    assert 0.0 < quadratic.x[0] < 1e-5  # 1 / (1 + 1e6): close, never exact
+
+
+def _multipliers(A, b, w, reg, C, lo, up, x):
+    """The multipliers of the unit-normalized rows at the optimum x (0 on the inactive rows), from the
+    stationarity of the objective on the active rows."""
+    grad = 2.0 * ((A * w[:, None]).T @ (A @ x - b) + reg * x)
+    Cn = C / np.linalg.norm(C, axis=1)[:, None]
+    active = np.flatnonzero((np.abs(C @ x - up) < 1e-7) | (np.abs(C @ x - lo) < 1e-7))
+    z = np.zeros(C.shape[0])
+    if active.size:
+        z[active] = np.linalg.lstsq(Cn[active].T, -grad, rcond=None)[0]
+    np.testing.assert_allclose(Cn.T @ z, -grad, atol=1e-6 * (1.0 + np.abs(grad).max()))
+    return z
+
+
+def test_soft_rows_are_exact_when_the_hard_problem_is_feasible(rng):
+    """On random feasible problems, every row soft with a linear weight above the sum of the multipliers
+    gives the hard optimum (found by enumerating active sets) with no slack; below it, the optimum moves
+    off the rows and trades violation for objective."""
+    n, k = 4, 6
+    exact, below = 0, 0
+    for _ in range(8):
+        A, b, w, reg, C = _problem(rng)
+        stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
+        x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
+        x_feasible = x_free + rng.normal(0.0, 0.5, n)
+        lo = C @ x_feasible - rng.uniform(0.0, 0.3, k)
+        up = C @ x_feasible + rng.uniform(0.0, 0.3, k)
+        best = _active_set_optimum(A, b, w, reg, C, lo, up)
+        total = float(np.sum(np.abs(_multipliers(A, b, w, reg, C, lo, up, best))))
+        f = _objective(A, b, w, reg)
+        soft = np.ones(k, bool)
+        res = LeastSquaresQP(n, k, soft=SoftRows(linear=1.5 * total + 1e-6)).solve(A, b, w, reg, C, lo, up, soft=soft)
+        assert res.ok
+        assert res.slack < 1e-7 and res.max_violation < 1e-7
+        np.testing.assert_allclose(res.x, best, rtol=1e-4, atol=1e-6)
+        assert res.objective == pytest.approx(f(best), rel=1e-6)
+        exact += 1
+        if total > 1e-3:
+            res = LeastSquaresQP(n, k, soft=SoftRows(linear=0.5 * total)).solve(A, b, w, reg, C, lo, up, soft=soft)
+            assert res.ok
+            assert res.slack > 1e-6 and res.max_violation > 1e-6
+            assert res.objective < f(best)
+            below += 1
+    assert exact == 8 and below >= 4
+
+
 def test_bad_arguments():
     with pytest.raises(ControllerError):
         LeastSquaresQP(0, 1)
+    with pytest.raises(ControllerError, match="SoftRows.linear"):
+        SoftRows()
+    with pytest.raises(ControllerError, match="SoftRows.linear"):
+        SoftRows(linear=-1.0, quadratic=1.0)
     with pytest.raises(ControllerError, match="polish_eps"):
         LeastSquaresQP(2, 1, polish_eps=0.0)
     with pytest.raises(ControllerError, match="eps_abs"):

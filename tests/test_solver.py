@@ -13,7 +13,7 @@ from lcw import simulate
 from lcw.analysis.disturbances import Push
 from lcw.errors import ControllerError
 from lcw.experiments.profiles import profile
-from lcw.rhc import RHCController
+from lcw.rhc import RHCController, SoftRows
 from lcw.rhc.solver import GaussNewtonSettings, OnPlan
 from lcw.sim import SimulationOptions
 
@@ -95,3 +95,49 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
     assert e_ref[1] > 0.05  # the push matters
     np.testing.assert_array_less(e_run, 3 * e_ref + 1e-6)
     assert e_run[-1] < 1e-4
+
+
+def _soft_settings(violated):
+    settings, _ = profile("rhc-mn")
+    return replace(settings, constraints=replace(settings.constraints, violated=violated))
+
+
+def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, default_gait):
+    """Softened violated rows (:attr:`lcw.rhc.PlanConstraints.violated`) act only on a Gauss-Newton step from
+    a plan that violates a sample row: a walk from a small torso error, whose plans violate none, makes the
+    same decisions bit for bit with and without them."""
+    runs = []
+    for violated in (None, SoftRows(linear=1e3)):
+        ctl = RHCController(walker, default_gait, _soft_settings(violated))
+        q, dq = default_gait.q_plus.copy(), default_gait.dq_plus.copy()
+        q[2] += 0.005
+        dq[2] += 0.03
+        res = simulate(walker, ctl, q, dq, 3)
+        assert res.ok, res.message
+        runs.append(ctl.decisions)
+    plain, soft = runs
+    assert len(plain) == len(soft)
+    for a, b in zip(plain, soft, strict=True):
+        assert np.array_equal(a.p, b.p) and a.predicted_error == b.predicted_error
+
+
+def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
+    """A 16 N s backward push on the hip at 0.4 s of step 1. With violated rows relaxed to "no worse than
+    now", every Gauss-Newton step after the push keeps the torque rows the plan in force already breaks,
+    the decisions find no physical plan and the walker slips; with the rows kept at their bounds as soft rows
+    of an exact penalty, the steps trade the violation away and the walker is back on its orbit within
+    1e-3, every step physical and within 150 N m."""
+    from lcw.analysis.recovery import run_push
+    from lcw.experiments.registry import controller
+
+    spec = controller("rhc-mn", walker)
+    z = spec.orbit(walker).z
+    outcomes = []
+    for violated in (None, SoftRows(linear=1e3)):
+        settings = _soft_settings(violated)
+        build = lambda w, s=settings: RHCController(w, spec.gait, s)  # noqa: E731
+        outcomes.append(run_push(walker, build, z, Push("hip", -16.0, step=1, time=0.4), steps=8, tol=1e-3))
+    relaxed, soft = outcomes
+    assert not relaxed.recovered and relaxed.status != "walking"
+    assert soft.recovered and soft.status == "walking"
+    assert soft.peak_torque <= 150.0 + 1e-9

@@ -20,8 +20,9 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
   for sensor noise too, keeping the plan at mid-step decisions that find the walker on plan
-  (:class:`lcw.rhc.OnPlan`), and the paper's torque-change weight at the first decision of a step of a speed
-  change (``TorqueChange.transition_weight``, docs/gait_family.md): the scripts' default controller
+  (:class:`lcw.rhc.OnPlan`), stepping from an unphysical plan with its violated rows softened by an exact
+  penalty (``PlanConstraints.violated``), and the paper's torque-change weight at the first decision of a step
+  of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md): the scripts' default controller
   (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
@@ -50,9 +51,11 @@ from lcw.rhc import (
     ModelEstimator,
     OneStepHorizon,
     OnPlan,
+    PlanConstraints,
     PredictedState,
     ReferenceLegs,
     RHCSettings,
+    SoftRows,
     TorqueChange,
     TorsoMassEstimator,
     TwoStepHorizon,
@@ -124,6 +127,7 @@ PROFILES: dict[str, Profile] = {
             _MODEL_BELIEF, state=ReferenceLegs(),
             torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
+            constraints=PlanConstraints(violated=SoftRows(linear=1e3)),
         ),
     ),
 }

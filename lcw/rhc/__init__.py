@@ -15,7 +15,7 @@ from lcw.rhc.estimation import (
 )
 from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.problem import DecisionProblem
-from lcw.rhc.qp import LeastSquaresQP, QPResult
+from lcw.rhc.qp import LeastSquaresQP, QPResult, SoftRows
 from lcw.rhc.records import Belief, DecisionRecord, Plan
 from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
@@ -34,11 +34,11 @@ __all__ = [
     "FreeStepEnd",
     "FullStateGuess",
     "GaussNewtonSettings",
-    "OnPlan",
     "LeastSquaresQP",
     "LookAhead",
     "MeasuredState",
     "ModelEstimator",
+    "OnPlan",
     "OneStepHorizon",
     "Plan",
     "PlanConstraints",
@@ -47,6 +47,7 @@ __all__ = [
     "RHCController",
     "RHCSettings",
     "ReferenceLegs",
+    "SoftRows",
     "SpeedCommandedRHC",
     "SpeedRamp",
     "SpeedSchedule",

@@ -99,6 +99,8 @@ class RHCController:
         n, samples = self.horizon.dimension, self.horizon.samples_per_horizon()
         rows = n + sum(term.row_count(samples) for term in self._constraints)
         self.qp = LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs)
+        soft = None if s.constraints is None else s.constraints.violated
+        self.soft_qp = None if soft is None else LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs, soft=soft)
         self.transition = False
         self.linearization = OrbitLinearization(gait, self.family, predictor)
         shifted = s.disturbance is not None and s.disturbance.shifted_start
@@ -160,7 +162,7 @@ class RHCController:
         P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._box.bound[:n], self._box.bound[:n])
         return P
 
-    GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "orbit", "qp", "linearization",
+    GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "orbit", "qp", "soft_qp", "linearization",
                   "starting_point", "_error_terms")  # fmt: skip
     """What :meth:`retarget` replaces: every part built from the gait."""
 
@@ -291,7 +293,7 @@ class RHCController:
         last = self.decisions[-1] if self.decisions else None
         planned = last.predicted_error if last is not None and last.step == self._step else None
         stop = sv.stop_error(problem.first, planned)
-        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop)
+        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop, self.soft_qp)
 
     def _decide(
         self, t: float, q: np.ndarray, dq: np.ndarray, first: bool, legs_offset: tuple[float, float] = (0.0, 0.0)

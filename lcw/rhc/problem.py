@@ -113,33 +113,42 @@ class DecisionProblem:
         return np.vstack(A), np.concatenate(b), np.concatenate(w)
 
     def constraint_rows(
-        self, plan: HorizonPrediction, P: np.ndarray, n_rows: int, freeze_end: bool = False, screen: bool = True
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self, plan: HorizonPrediction, P: np.ndarray, n_rows: int, freeze_end: bool = False, screen: bool = True,
+        keep_violated: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """Rows l <= C P <= u (``n_rows`` of them, padded with empty rows): the box on P, then every
-        constraint term's rows linearized at P.
+        constraint term's rows linearized at P; and the mask of the sample rows P violates (of those that
+        depend on P: a row no plan can change is left to the nonlinear check).
 
         A sample row already violated at P is relaxed to "no worse than now", so P itself is feasible and
-        the QP always is; the nonlinear check then decides whether the plan is physical. ``freeze_end``
-        keeps the end parameters where they are (used while planning one step ahead only). ``screen``
-        replaces the rows that no P in the box can violate by empty rows
-        (:func:`lcw.rhc.terms.drop_implied_rows`).
+        the QP always is; the nonlinear check then decides whether the plan is physical. With
+        ``keep_violated`` such a row keeps its bound (for a QP that softens the masked rows,
+        :attr:`lcw.rhc.PlanConstraints.violated`). ``freeze_end`` keeps the end parameters where they are
+        (used while planning one step ahead only). ``screen`` replaces the rows that no P in the box can
+        violate by empty rows (:func:`lcw.rhc.terms.drop_implied_rows`; a violated row is never one).
         """
         n = P.shape[0]
         lo_p, up_p = self.box.limits(P, freeze_end)
-        rows, lo, up = [np.eye(n)], [lo_p], [up_p]
+        rows, lo, up, violated = [np.eye(n)], [lo_p], [up_p], [np.zeros(n, bool)]
         if self.constraints:
             for term in self.constraints:
                 for D, v0, lo_v, up_v in term.rows(plan, P, self):
                     c0 = v0 - D @ P
                     rows.append(D)
-                    lo.append(np.minimum(lo_v, v0) - c0)
-                    up.append(np.maximum(up_v, v0) - c0)
+                    violated.append(((v0 < lo_v) | (v0 > up_v)) & np.any(D != 0.0, axis=1))
+                    if keep_violated:
+                        lo.append(lo_v - c0)
+                        up.append(up_v - c0)
+                    else:
+                        lo.append(np.minimum(lo_v, v0) - c0)
+                        up.append(np.maximum(up_v, v0) - c0)
             pad = n_rows - sum(r.shape[0] for r in rows)
             if pad > 0:  # fewer samples than the QP was sized for (short horizons): unused rows
                 rows.append(np.zeros((pad, n)))
                 lo.append(-np.ones(pad))
                 up.append(np.ones(pad))
-        C, lo_c, up_c = np.vstack(rows), np.concatenate(lo), np.concatenate(up)
+                violated.append(np.zeros(pad, bool))
+        C, lo_c, up_c, mask = np.vstack(rows), np.concatenate(lo), np.concatenate(up), np.concatenate(violated)
         if not screen:
-            return C, lo_c, up_c
-        return drop_implied_rows(C, lo_c, up_c, lo_p, up_p, n)
+            return C, lo_c, up_c, mask
+        return (*drop_implied_rows(C, lo_c, up_c, lo_p, up_p, n), mask)

@@ -32,13 +32,20 @@ again to ``eps_abs``. On ill-conditioned problems
 (the 2-step horizon: 11 unknowns, Hessian condition 1e10) ProxQP alone at 1e-9 can take thousands of
 iterations (1.3 s measured); polishing answers the same problem in milliseconds.
 
-Soft rows: with ``soft_weight`` set, the rows marked soft may be violated by a slack ``sigma >= 0`` (in the
-rows' units), penalized by ``soft_weight sigma^2``: the QP is then always feasible and returns the
-least-violating plan when the constraints cannot all be met; :attr:`QPResult.max_violation` reports it.
+Soft rows (``soft``, :class:`SoftRows`): the rows marked soft may be violated by one shared slack
+``sigma >= 0``, in the units of the unit-normalized rows (the unknowns' units), penalized by
+``linear sigma + quadratic sigma^2``. The QP is then feasible whenever the hard rows are, and returns the
+least-violating solution when the soft rows cannot all be met; :attr:`QPResult.max_violation` reports it. The
+linear part makes the penalty *exact*: if the problem with every row hard is feasible and ``linear`` is
+larger than the sum of the absolute values of its soft rows' multipliers (unit-normalized rows), its
+solution is the soft problem's, with sigma = 0 (the slack's optimality condition at sigma = 0 is
+``linear - sum |z_i| >= 0``, whatever ``quadratic``). A purely quadratic penalty is never exact: it violates
+every active row by a little.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import types
@@ -47,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcw.errors import ControllerError
+from lcw.errors import ControllerError, check_fields
 
 
 def _import_proxsuite() -> types.ModuleType:
@@ -96,6 +103,27 @@ PROXSUITE_BUILD = _build_name(proxsuite)
 
 
 @dataclass(frozen=True)
+class SoftRows:
+    """The penalty of the slack of the soft rows (module doc).
+
+    Attributes:
+        linear: weight of sigma (the objective's units per unit of slack), >= 0; above the sum of the soft
+            rows' multipliers the penalty is exact.
+        quadratic: weight of sigma^2, >= 0. At least one of the two is > 0.
+    """
+
+    linear: float = 0.0
+    quadratic: float = 0.0
+
+    def __post_init__(self) -> None:
+        def weight(x: float) -> bool:
+            return x >= 0 and math.isfinite(x)
+
+        ok = weight(self.linear) and weight(self.quadratic)
+        check_fields(self, {"linear": ok and self.linear + self.quadratic > 0, "quadratic": ok})
+
+
+@dataclass(frozen=True)
 class QPResult:
     """Outcome of one solve.
 
@@ -130,13 +158,13 @@ class LeastSquaresQP:
         eps_abs: ProxSuite absolute tolerance (ProxSuite's own default 1e-5 is too loose for a deadbeat
             torso target).
         max_iter: ProxSuite iteration limit.
-        soft_weight: penalty of the slack of the soft rows; None makes every row hard.
+        soft: the penalty of the soft rows' slack (:class:`SoftRows`); None makes every row hard.
         column_scaling: also solve in Jacobi-scaled unknowns (unit Hessian diagonal).
         warm_start: start ProxQP from the previous result (``WARM_START_WITH_PREVIOUS_RESULT``) instead of
             its equality-constrained initial guess. Off by default: each Gauss-Newton step is a new
             linearization, and warm starts from the previous one occasionally sent ProxQP into ~10^5 inner
             iterations (18 s for one 4-variable QP) or a spurious infeasibility; cold solves take < 1 ms.
-        polish: solve to ``polish_eps`` first and polish (module doc); only without soft rows.
+        polish: solve to ``polish_eps`` first and polish (module doc); only without ``soft``.
         polish_eps: ProxSuite absolute tolerance of the solve before polishing.
     """
 
@@ -146,7 +174,7 @@ class LeastSquaresQP:
         n_in: int,
         eps_abs: float = 1e-9,
         max_iter: int = 300,
-        soft_weight: float | None = None,
+        soft: SoftRows | None = None,
         column_scaling: bool = False,
         warm_start: bool = False,
         polish: bool = True,
@@ -154,22 +182,22 @@ class LeastSquaresQP:
     ) -> None:
         if n < 1 or n_in < 0:
             raise ControllerError(f"QP needs n >= 1 unknowns and n_in >= 0 rows, got n = {n}, n_in = {n_in}")
-        if soft_weight is not None and not soft_weight > 0:
-            raise ControllerError(f"soft_weight must be > 0, got {soft_weight}")
+        if soft is not None and not isinstance(soft, SoftRows):
+            raise ControllerError(f"soft must be a SoftRows penalty or None, got {soft!r}")
         for name, eps in (("eps_abs", eps_abs), ("polish_eps", polish_eps)):
             if not (eps > 0 and np.isfinite(eps)):
                 raise ControllerError(f"ProxQP tolerance {name} must be a positive number, got {eps}")
         self.n = n
         self.n_in = n_in
-        self.soft_weight = soft_weight
+        self.soft = soft
         self.column_scaling = column_scaling
         self.warm_start = warm_start
-        self.polish = polish and soft_weight is None
+        self.polish = polish and soft is None
         self.polish_eps = polish_eps
         self.eps_abs = eps_abs
         self.polished = 0
-        n_var = n + (1 if soft_weight is not None else 0)
-        n_rows = 2 * n_in + 1 if soft_weight is not None else n_in
+        n_var = n + (1 if soft is not None else 0)
+        n_rows = 2 * n_in + 1 if soft is not None else n_in
         self._qp = proxsuite.proxqp.dense.QP(n_var, 0, n_rows)
         self._qp.settings.eps_abs = eps_abs
         self._qp.settings.eps_rel = 0.0
@@ -198,7 +226,7 @@ class LeastSquaresQP:
             A, b, weights: the least-squares rows and the diagonal of W (>= 0).
             regularization: diagonal of R (>= 0), scalar or (n,).
             C, lower, upper: the inequality rows (n_in of them); a bound may be -inf or +inf (one-sided).
-            soft: boolean mask of the soft rows (only with ``soft_weight``; default: none soft).
+            soft: boolean mask of the soft rows (only with the object's ``soft`` penalty; default: none soft).
         """
         n, m = self.n, self.n_in
         A = np.atleast_2d(np.asarray(A, dtype=float))
@@ -233,7 +261,7 @@ class LeastSquaresQP:
             info, y, d = self._proxqp(H, g, C, lower, upper, soft_mask, self.eps_abs)
             status = str(info.status).split(".")[-1]
             x = d * y[:n]
-            slack = float(y[n]) if self.soft_weight is not None else 0.0
+            slack = float(y[n]) if self.soft is not None else 0.0
             finite = bool(np.all(np.isfinite(y)))
             ok = info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and finite
             iterations = int(info.iter)
@@ -385,13 +413,13 @@ class LeastSquaresQP:
         far = 1e20  # ProxQP takes +-1e20 as "no bound" (one-sided rows come with an infinite bound)
         ls = np.where(np.isfinite(ls), ls, -far)
         us = np.where(np.isfinite(us), us, far)
-        if self.soft_weight is None:
+        if self.soft is None:
             return Hs, gs, Cs, ls, us, d, flat
         sig = soft.astype(float)
         Hq = np.zeros((n + 1, n + 1))
         Hq[:n, :n] = Hs
-        Hq[n, n] = 2.0 * self.soft_weight
-        gq = np.concatenate([gs, [0.0]])
+        Hq[n, n] = 2.0 * self.soft.quadratic
+        gq = np.concatenate([gs, [self.soft.linear]])
         # l - sigma <= c x  and  c x <= u + sigma (the same rows twice, each relaxed on one side)
         pos = np.zeros((1, n + 1))
         pos[0, n] = 1.0

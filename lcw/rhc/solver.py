@@ -141,17 +141,34 @@ def gauss_newton(
     steps: int,
     max_iterations: int,
     tolerance: float,
+    soft_qp: LeastSquaresQP | None = None,
 ) -> Iterates:
     """Gauss-Newton from (P, cur) over ``steps`` steps of the horizon (fewer than the horizon's: the end
-    parameters stay where they are), with a trust region and a backtracking line search on the merit."""
+    parameters stay where they are), with a trust region and a backtracking line search on the merit.
+
+    With ``soft_qp`` (a QP of the same size with soft rows, :attr:`lcw.rhc.PlanConstraints.violated`), a step
+    from an unphysical plan (its nonlinear prediction breaks a physical limit,
+    :meth:`DecisionProblem.violation`) keeps the bounds of the rows that plan violates as soft rows; the line
+    search then also takes a step that lowers the nonlinear violation, and such a step does not end
+    Gauss-Newton by itself. If that QP fails, the step is the hard one with the rows relaxed. A physical plan
+    that only eats into the planning margins is stepped from with the relaxed rows, as without it."""
     iterates = [(P, cur)]
     iterations, status = 0, "converged"
     freeze_end = steps != problem.horizon.steps
     while iterations < max_iterations and not cur.fell and problem.error(cur) > tolerance:
         iterations += 1
-        C, lo, up = problem.constraint_rows(cur, P, qp.n_in, freeze_end=freeze_end)
+        C, lo, up, violated = problem.constraint_rows(cur, P, qp.n_in, freeze_end=freeze_end)
         A, b, wts = problem.least_squares(cur, P)
-        res = qp.solve(A, b, wts, problem.regularization, C, lo, up)
+        # soft rows only from a plan that breaks a physical limit, not only a planning margin
+        v_cur = problem.violation(cur) if soft_qp is not None and np.any(violated) else 0.0
+        softened = v_cur > 0.0
+        res = None
+        if softened:
+            kept = problem.constraint_rows(cur, P, qp.n_in, freeze_end=freeze_end, keep_violated=True)
+            res = soft_qp.solve(A, b, wts, problem.regularization, *kept[:3], soft=violated)
+            softened = res.ok  # otherwise the step of the relaxed rows ("no worse than now")
+        if not softened:
+            res = qp.solve(A, b, wts, problem.regularization, C, lo, up)
         status = res.status
         if not res.ok:
             return Iterates(P, cur, iterates, iterations, status, True)
@@ -162,7 +179,9 @@ def gauss_newton(
         for alpha in (1.0, 0.5, 0.25):
             trial = problem.predict(P + alpha * step, steps=steps)
             better = problem.merit(trial, P + alpha * step, du) < m_cur
-            if not trial.fell and (better or (problem.feasible(trial) and not problem.feasible(cur))):
+            physical = problem.feasible(trial) and not problem.feasible(cur)
+            less_violating = softened and not trial.fell and problem.violation(trial) < v_cur
+            if not trial.fell and (better or physical or less_violating):
                 accepted = (P + alpha * step, trial)
                 break
         if accepted is None:
@@ -173,7 +192,9 @@ def gauss_newton(
         m_new = problem.merit(accepted[1], accepted[0], du)
         P, cur = accepted
         iterates.append((P, cur))
-        if moved < 1e-10 or abs(e_old - problem.error(cur)) < 1e-3 * e_old or m_cur - m_new < 1e-3 * m_cur:
+        if moved < 1e-10 or (
+            not softened and (abs(e_old - problem.error(cur)) < 1e-3 * e_old or m_cur - m_new < 1e-3 * m_cur)
+        ):
             # converged: the step no longer moves P, the torso error, or the regularized objective
             # (near the regularized optimum the torque-change penalty, not the error, decides)
             break

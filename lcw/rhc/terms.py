@@ -25,6 +25,7 @@ import numpy as np
 
 from lcw.errors import ControllerError
 from lcw.planning.horizon import HorizonPrediction
+from lcw.rhc.qp import SoftRows
 
 if TYPE_CHECKING:
     from lcw.rhc.guesses import OrbitLinearization
@@ -141,6 +142,13 @@ class PlanConstraints:
         guard_clearance: at the samples before the planned impact where the swing foot is ahead (q1 > q2),
             q1 + q2 <= -guard_clearance (rad): the swing foot stays above the ground, no early impact.
         min_approach_rate: dq1 + dq2 >= this at the planned impact (rad/s), > 0: the swing foot comes down.
+        violated: how a sample row that the plan being improved already violates enters the QP of the next
+            Gauss-Newton step. None: relaxed to "no worse than now" (the QP stays feasible at that plan, and
+            cannot trade the violation away). A :class:`lcw.rhc.qp.SoftRows` penalty: if that plan is
+            unphysical (its nonlinear prediction breaks a physical limit), the row keeps its bound, softened
+            by the QP's slack with that penalty (exact: with a linear weight above the rows' multipliers the
+            step is the hard one whenever the hard rows can be met), and the line search also takes a step
+            that makes the prediction less unphysical. Steps from physical plans are the same either way.
     """
 
     torque_margin: float = 10.0
@@ -148,6 +156,7 @@ class PlanConstraints:
     min_normal_force: float = 10.0
     guard_clearance: float = 1e-3
     min_approach_rate: float = 0.1
+    violated: SoftRows | None = None
 
     def __post_init__(self) -> None:
         _check(
@@ -158,6 +167,7 @@ class PlanConstraints:
                 "min_normal_force": self.min_normal_force >= 0 and math.isfinite(self.min_normal_force),
                 "guard_clearance": self.guard_clearance >= 0 and math.isfinite(self.guard_clearance),
                 "min_approach_rate": self.min_approach_rate > 0 and math.isfinite(self.min_approach_rate),
+                "violated": self.violated is None or isinstance(self.violated, SoftRows),
             },
             self,
         )
