@@ -47,14 +47,30 @@ class PointMassModel:
     def args(self) -> tuple[float, ...]:
         """The model as the kernels take it (:mod:`lcw.kernels.point_mass`), 15 numbers: the upper triangle
         (W00, W01, W02, W11, W12, W22) of ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m), the total
-        mass (kg), g cos(slope) (m/s^2), the swing foot's levers (m) and g sin(slope) (m/s^2)."""
+        mass (kg) (:attr:`inertia`), g cos(slope) (m/s^2), the swing foot's levers (m) and g sin(slope)
+        (m/s^2)."""
+        gc, gs = (self.g, 0.0) if self.slope == 0.0 else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
+        return (*self.inertia, float(gc), *np.asarray(self.swing_foot, dtype=float).tolist(), float(gs))
+
+    @cached_property
+    def inertia(self) -> tuple[float, ...]:
+        """The first ten of :attr:`args`, the part that does not depend on gravity: the upper triangle of
+        ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m) and the total mass (kg)."""
         m = np.asarray(self.mass, dtype=float)
         L = np.asarray(self.lever, dtype=float)
-        W = L.T @ (m[:, None] * L)
-        G = L.T @ m
-        gc, gs = (self.g, 0.0) if self.slope == 0.0 else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
-        upper = (W[0, 0], W[0, 1], W[0, 2], W[1, 1], W[1, 2], W[2, 2])
-        return tuple(float(v) for v in (*upper, *G, np.sum(m), gc, *self.swing_foot, gs))
+        W = (L.T @ (m[:, None] * L)).tolist()
+        G = (L.T @ m).tolist()
+        return (W[0][0], W[0][1], W[0][2], W[1][1], W[1][2], W[2][2], *G, float(np.sum(m)))
+
+    def same(self, other: PointMassModel) -> bool:
+        """Whether ``other`` holds the same numbers in every field (and so the same :attr:`args`)."""
+        def equal(a: np.ndarray, b: np.ndarray) -> bool:
+            return a is b or np.array_equal(a, b)
+
+        return self is other or (
+            self.g == other.g and self.slope == other.slope and equal(self.mass, other.mass)
+            and equal(self.lever, other.lever) and equal(self.swing_foot, other.swing_foot)
+        )  # fmt: skip
 
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to
@@ -64,8 +80,12 @@ class PointMassModel:
         return PointMassModel(masses, self.lever, self.swing_foot, self.g, self.slope)
 
     def with_slope(self, slope: float) -> PointMassModel:
-        """The same walker on a ground inclined by ``slope`` (rad, + downhill)."""
-        return PointMassModel(self.mass, self.lever, self.swing_foot, self.g, float(slope))
+        """The same walker on a ground inclined by ``slope`` (rad, + downhill); it shares this model's
+        :attr:`inertia` (the same masses and levers) once that is computed."""
+        model = PointMassModel(self.mass, self.lever, self.swing_foot, self.g, float(slope))
+        if "inertia" in self.__dict__:  # a cached_property's value, kept in the instance's __dict__
+            model.__dict__["inertia"] = self.inertia
+        return model
 
 
 TORSO = 3

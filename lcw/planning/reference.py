@@ -51,6 +51,11 @@ from lcw.kernels.polynomial import evaluate_many, partials_many, reference_parti
 
 DEGREE = 6
 
+_BINOMIAL = [(math.comb(k, j), k, j) for k in range(DEGREE + 1) for j in range(k + 1)]
+"""(C(k, j), k, j) for 0 <= j <= k <= DEGREE."""
+_LOWER = [k * (DEGREE + 1) + j for _, k, j in _BINOMIAL]
+"""Their places in a (DEGREE + 1)^2 array read row by row."""
+
 # Bump bases as coefficient vectors in s (ascending powers), normalized to a peak value of 1.
 
 
@@ -153,11 +158,11 @@ class Reference:
         alpha = (t0 - self.t0) / self.eta
         beta = eta / self.eta
         K = DEGREE + 1
-        T = np.zeros((K, K))  # T[k, j]: coefficient of s'^j in s^k
-        for k in range(K):
-            for j in range(k + 1):
-                T[k, j] = math.comb(k, j) * alpha ** (k - j) * beta**j
-        return self.coefficients @ T
+        a = [alpha**i for i in range(K)]
+        b = [beta**i for i in range(K)]
+        T = np.zeros(K * K)  # T[k, j]: coefficient of s'^j in s^k, row by row
+        T[_LOWER] = [c * a[k - j] * b[j] for c, k, j in _BINOMIAL]
+        return self.coefficients @ T.reshape(K, K)
 
     def with_parameters(self, p: np.ndarray) -> Reference:
         """The member of the same family with parameter p."""

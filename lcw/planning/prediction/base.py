@@ -279,20 +279,32 @@ class TorsoPredictor:
         map. The same RK4 as :meth:`predict`, on the polynomial restricted to [t0, t1]
         (:meth:`lcw.planning.Reference.coefficients_on`), on the same grid but without the constraint
         samples. None if the torso falls on the way or the interval is not inside the reference's."""
-        eta = float(t1) - float(t0)
-        tol = 1e-9
-        if not (eta > 0.0 and t0 >= reference.t0 - tol and t1 <= reference.t_end + tol):
+        interval = self._interval(reference, torso, t0, t1)
+        if interval is None:
             return None
-        coeffs = reference.coefficients_on(float(t0), eta)
+        coeffs, eta, x, n = interval
         part = Reference(float(t0), eta, coeffs, np.zeros((2, coeffs.shape[1], 0)), np.zeros(0))
-        x = np.asarray(torso, dtype=float).copy()
-        if x.shape != (2,):
-            raise ValueError(f"torso state must be (q3, dq3), got shape {x.shape}")
-        n = self.steps_for(eta)[0]  # the grid of predict; no constraint samples but the end
         out = self._run(part, x, np.zeros((2, 1)), 0, False, float(disturbance), 0, steps=(n, n))
         if out[2]:
             return None
         return out[0], out[1][:, 0].copy()
+
+    def _interval(
+        self, reference: Reference, torso: np.ndarray, t0: float, t1: float
+    ) -> tuple[np.ndarray, float, np.ndarray, int] | None:
+        """:meth:`torso_at`'s interval: (the coefficients of the reference restricted to [t0, t1]
+        (:meth:`lcw.planning.Reference.coefficients_on`), its length t1 - t0 (s), the torso state (2,) as a
+        new array, the RK4 steps of :meth:`predict`'s grid over it), or None if the interval is empty or not
+        inside the reference's."""
+        eta = float(t1) - float(t0)
+        tol = 1e-9
+        if not (eta > 0.0 and t0 >= reference.t0 - tol and t1 <= reference.t_end + tol):
+            return None
+        x = np.asarray(torso, dtype=float).copy()
+        if x.shape != (2,):
+            raise ValueError(f"torso state must be (q3, dq3), got shape {x.shape}")
+        # the grid of predict; no constraint samples but the end
+        return reference.coefficients_on(float(t0), eta), eta, x, self.steps_for(eta)[0]
 
     def _fallen(self, reference: Reference, x: np.ndarray, n: int, n_steps: int) -> Prediction:
         nan2 = np.full(2, np.nan)

@@ -8,6 +8,7 @@ nodes, stages and samples; the tests compare every field of the two predictions.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,6 +20,23 @@ from lcw.model.impact import RELABEL, ImpactResult
 from lcw.model.point_mass import PointMassModel
 from lcw.planning.prediction.base import PredictorSettings, TorsoPredictor
 from lcw.planning.reference import Reference
+
+
+@njit(cache=True, inline="always")
+def _torso_acceleration(P, z, v, acc, x, q, dq, delta):  # noqa: ANN001, ANN201
+    """ddq3 of the torso ODE (module doc of :mod:`lcw.planning.prediction.base`) with the legs at (z, v, acc)
+    and the torso at x = (q3, dq3): ``(delta - f0) / slope`` of the unactuated row; NaN when the torso is
+    folded beyond the hip line (slope <= 0) or the row is not finite. Writes the posture into q, dq (3,)."""
+    q[0] = z[0]
+    q[1] = z[1]
+    q[2] = x[0]
+    dq[0] = v[0]
+    dq[1] = v[1]
+    dq[2] = x[1]
+    f0, slope = unactuated(P, q, dq, acc[0], acc[1])
+    if not (slope > 1e-12 and math.isfinite(f0)):
+        return np.nan
+    return (delta - f0) / slope
 
 
 @njit(cache=True)
@@ -34,20 +52,13 @@ def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # no
     hip line (no finite torso acceleration) gives NaN."""
     q, dq, ddq, tau, Dq, Dv, Da, dtau, sc, F = w
     n = S.shape[1]
-    q[0] = z[0]
-    q[1] = z[1]
-    q[2] = x[0]
-    dq[0] = v[0]
-    dq[1] = v[1]
-    dq[2] = x[1]
     ddq[0] = acc[0]
     ddq[1] = acc[1]
     ddq[2] = 0.0
-    f0, slope = unactuated(P, q, dq, acc[0], acc[1])
-    if not (slope > 1e-12 and math.isfinite(f0)):
+    ddq3 = _torso_acceleration(P, z, v, acc, x, q, dq, delta)
+    if math.isnan(ddq3):
         dS[:, :] = np.nan
         return np.nan, np.nan
-    ddq3 = (delta - f0) / slope
     ddq[2] = ddq3
     unactuated_partials(P, q, dq, ddq, F, sc)
     Fq0, Fq1, Fq2 = F[0, 0], F[0, 1], F[0, 2]
@@ -184,6 +195,54 @@ def predict_torso(
             sdtau[:count], sZp[:count], sVp[:count])  # fmt: skip
 
 
+@njit(cache=True)
+def torso_states(models, coeffs, eta, x0, n_steps, fall_angle, delta):  # noqa: ANN001, ANN201
+    """The torso state (q3, dq3) at the end of the reference ``coeffs`` (2, K) over eta (s) from x0, on each
+    of several point-mass models at once (``models``: a tuple of :attr:`lcw.model.point_mass.PointMassModel.args`),
+    by the RK4 of :func:`predict_torso` with ``n_steps`` steps, without sensitivities or samples: the same
+    nodes, stages and arithmetic, so each row is bit for bit the state :func:`predict_torso` gives on that
+    model (its x). The reference is evaluated once per node for all the models. ``delta`` (N m): the
+    disturbance torque on the unactuated row. Returns ``(x, fell)``: (m, 2) and (m,), fell as in
+    :func:`predict_torso` (past ``fall_angle`` (rad), or the dynamics broke down; that row is then
+    meaningless)."""
+    m = len(models)
+    h = eta / n_steps
+    last = 2 * n_steps
+    basis = np.zeros((2, coeffs.shape[1], 0))
+    Rz, Rv, Ra = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
+    none = np.zeros((2, 0))
+    x = np.empty((m, 2))
+    for k in range(m):
+        x[k, 0] = x0[0]
+        x[k, 1] = x0[1]
+    fell = np.zeros(m, np.bool_)
+    q, dq, xs = np.zeros(3), np.zeros(3), np.empty(2)
+    kq, kv = np.zeros(4), np.zeros(4)
+    start, middle, end = 0, 1, 2  # rows of the R arrays holding the step's start, middle and end node
+    reference_at(coeffs, basis, eta, 0.0, Rz[0], Rv[0], Ra[0], none, none, none)
+    for i in range(n_steps):
+        j = 2 * i
+        reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], none, none, none)
+        s_end = 1.0 if j + 2 == last else (j + 2) / last
+        reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], none, none, none)
+        for k in range(m):
+            if fell[k]:
+                continue
+            for st in range(4):  # classical RK4: nodes start, middle, middle, end
+                r = start if st == 0 else (middle if st < 3 else end)
+                f = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+                xs[0] = x[k, 0] + f * kq[st - 1] if st else x[k, 0]
+                xs[1] = x[k, 1] + f * kv[st - 1] if st else x[k, 1]
+                kv[st] = _torso_acceleration(models[k], Rz[r], Rv[r], Ra[r], xs, q, dq, delta)
+                kq[st] = np.nan if math.isnan(kv[st]) else xs[1]
+            x[k, 0] = x[k, 0] + (h / 6.0) * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3])
+            x[k, 1] = x[k, 1] + (h / 6.0) * (kv[0] + 2.0 * kv[1] + 2.0 * kv[2] + kv[3])
+            if not (math.isfinite(x[k, 0]) and math.isfinite(x[k, 1]) and abs(x[k, 0]) < fall_angle):
+                fell[k] = True
+        start, end = end, start  # the end node is the next step's start
+    return x, fell
+
+
 class CompiledPredictor(TorsoPredictor):
     """psi and psi+ of eqs. (18)-(19) on a point-mass model (:class:`lcw.model.point_mass.PointMassModel`).
 
@@ -230,6 +289,22 @@ class CompiledPredictor(TorsoPredictor):
             pm.args, reference.coefficients, basis, reference.eta, x, S, n_steps,
             per_sample, include_start, self.settings.fall_angle, delta, delta_col,
         )  # fmt: skip
+
+    def torso_states_at(
+        self, models: Sequence[PointMassModel], reference: Reference, torso: np.ndarray, t0: float, t1: float,
+        disturbance: float = 0.0,
+    ) -> list[np.ndarray | None]:  # fmt: skip
+        """The torso state (q3, dq3) at t1 on each of ``models`` (the same settings as this predictor) in one
+        compiled call (:func:`torso_states`): each is ``self.with_model(model).torso_at(reference, torso, t0,
+        t1, disturbance)[0]`` bit for bit, without its derivative in delta; None where the torso falls on the
+        way, all None if the interval is not inside the reference's (:meth:`torso_at`)."""
+        interval = self._interval(reference, torso, t0, t1)
+        if interval is None:
+            return [None] * len(models)
+        coeffs, eta, x, n = interval
+        args = tuple(model.args for model in models)
+        states, fell = torso_states(args, coeffs, eta, x, n, self.settings.fall_angle, float(disturbance))
+        return [None if f else state for state, f in zip(states, fell.tolist(), strict=True)]
 
     def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
         """The impact map of eqs. (7)-(10) at a pre-impact state (:func:`lcw.kernels.point_mass.impact`)."""

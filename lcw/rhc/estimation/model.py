@@ -6,9 +6,11 @@ impact). Both show in the torso state a decision measures against the state the 
 that instant, and one estimator separates them: at each mid-step decision the torso is re-predicted over the
 elapsed interval, from the previous decision's planning torso state along the reference the legs tracked,
 on the believed model and on the models with the slope and the torso mass moved by their ``fd_steps``
-(forward differences: J = d(q3, dq3)/d(slope, MT); the estimate needs J to a few digits, and the two
-differences cost one torso prediction each). The estimate theta = (slope, MT) is the
-recursive Gauss-Newton (least-squares) step with exponential forgetting::
+(forward differences: J = d(q3, dq3)/d(slope, MT); the estimate needs J to a few digits). The three torso
+predictions run in one compiled call (:meth:`lcw.planning.prediction.CompiledPredictor.torso_states_at`, bit
+for bit three calls of ``torso_at``), the one on the believed model with the plan's own predictor. The
+estimate theta = (slope, MT) is the recursive Gauss-Newton (least-squares) step with exponential
+forgetting::
 
     I <- memory I + J^T W J + (1 - memory) I0,        theta <- theta - I^-1 J^T W r
 
@@ -29,12 +31,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lcw.errors import check_fields
-from lcw.model.point_mass import TORSO
+from lcw.model.point_mass import TORSO, PointMassModel
 from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
 from lcw.rhc.records import Belief, Plan
 
@@ -102,11 +105,22 @@ class ModelEstimator:
         CompiledPredictor.require(predictor, "ModelEstimator")
 
     @staticmethod
-    def predictor_for(context: EstimationContext, slope: float, mass: float) -> CompiledPredictor:
-        """The predictor on the controller's point-mass model on the slope ``slope`` (rad) with the torso
-        mass ``mass`` (kg)."""
+    def model_for(context: EstimationContext, slope: float, mass: float) -> PointMassModel:
+        """The controller's point-mass model on the slope ``slope`` (rad) with the torso mass ``mass`` (kg)."""
+        return context.predictor.model.with_mass(TORSO, mass).with_slope(slope)
+
+    @classmethod
+    def predictor_for(
+        cls, context: EstimationContext, slope: float, mass: float, known: TorsoPredictor | None = None
+    ) -> CompiledPredictor:
+        """The predictor on :meth:`model_for` (``slope``, ``mass``): ``known`` itself if it is that predictor
+        already (compiled, the controller's settings, a model with the same numbers; its kernel arguments are
+        then not computed again), else a new one."""
         base = context.predictor
-        return base.with_model(base.model.with_mass(TORSO, mass).with_slope(slope))
+        model = cls.model_for(context, slope, mass)
+        if isinstance(known, CompiledPredictor) and known.settings == base.settings and known.model.same(model):
+            return known
+        return base.with_model(model)
 
     def update(
         self, belief: Belief, plan: Plan | None, step: int, t: float, torso: np.ndarray, first: bool,
@@ -121,14 +135,12 @@ class ModelEstimator:
         elif not first and plan is not None and plan.step == step:
             prev = np.array([plan.belief.slope, plan.belief.torso_mass])
             h = np.asarray(self.fd_steps, dtype=float)
-            ref, x0, t0, d = plan.reference, plan.torso, plan.t, plan.belief.disturbance
-
-            def at(s: float, m: float) -> np.ndarray | None:
-                out = self.predictor_for(context, s, m).torso_at(ref, x0, t0, t, d)
-                return None if out is None else out[0]
-
-            base = at(*prev)
-            moved = [at(*(prev + h[j] * np.eye(2)[j])) for j in range(2)]
+            on_prev = self.predictor_for(context, *prev, known=plan.belief.predictor)
+            at = on_prev.model  # and with the slope, the torso mass moved by their fd_steps:
+            models = (at, at.with_slope(prev[0] + h[0]), at.with_mass(TORSO, prev[1] + h[1]))
+            base, *moved = on_prev.torso_states_at(
+                models, plan.reference, plan.torso, plan.t, t, plan.belief.disturbance
+            )  # fmt: skip
             if base is not None and all(x is not None for x in moved):
                 J = np.column_stack([(moved[j] - base) / h[j] for j in range(2)])
                 w = context.weights
@@ -145,7 +157,7 @@ class ModelEstimator:
         slope, mass = float(theta[0]), float(theta[1])
         return dataclasses.replace(
             belief, slope=slope, torso_mass=mass, information=information, pending=pending,
-            predictor=self.predictor_for(context, slope, mass),
+            predictor=self.predictor_for(context, slope, mass, known=belief.predictor),
         )  # fmt: skip
 
     def _legs_off(self, plan: Plan) -> bool:
@@ -162,17 +174,28 @@ class ModelEstimator:
         moved to ``prev`` along the interval's own linearization (r + J (prev - its belief))."""
         own, g, _, at_belief = evidence
         g = g + own @ (prev - at_belief)
-        prior = np.diag(1.0 / np.asarray(self.prior, dtype=float) ** 2)
-        own_step = np.linalg.solve(own + prior, g)
-        if not np.all(np.abs(own_step) <= np.asarray(self.gate)):
+        prior = self._prior_information
+        own_step = np.linalg.solve(own + prior, g).tolist()
+        if not all(abs(x) <= gate for x, gate in zip(own_step, self.gate, strict=True)):
             return prev, information
         past = prior if information is None else information
         information = self.memory * past + own + (1.0 - self.memory) * prior
-        change = np.clip(-np.linalg.solve(information, g), -np.asarray(self.rate), np.asarray(self.rate))
+        step = (-np.linalg.solve(information, g)).tolist()
+        change = [_clip(c, -rate, rate) for c, rate in zip(step, self.rate, strict=True)]
         m0 = context.model_torso_mass
         lo, hi = self.mass_bounds
         theta = np.array([
-            float(np.clip(prev[0] + change[0], -self.slope_bound, self.slope_bound)),
-            float(np.clip(prev[1] + change[1], lo * m0, hi * m0)),
+            _clip(float(prev[0] + change[0]), -self.slope_bound, self.slope_bound),
+            _clip(float(prev[1] + change[1]), lo * m0, hi * m0),
         ])  # fmt: skip
         return theta, information
+
+    @cached_property
+    def _prior_information(self) -> np.ndarray:
+        """I0 = diag(prior)^-2 (module doc)."""
+        return np.diag(1.0 / np.asarray(self.prior, dtype=float) ** 2)
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """x limited to [lo, hi] (NaN stays NaN, as with np.clip)."""
+    return min(max(x, lo), hi)
