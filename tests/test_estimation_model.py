@@ -138,3 +138,32 @@ def test_the_model_estimate_excludes_the_torso_mass_estimate_and_retargeting_nee
         RHCSettings(model=ModelEstimator(), torso_mass=TorsoMassEstimator())
     with pytest.raises(ControllerError, match="needs a model estimate"):
         RHCSettings(retarget=BeliefOrbit())
+
+
+def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_gait):
+    """The estimate's fast path (the three interval predictions in one compiled call, the plan's own predictor
+    on the believed model) against its plain reference: one ``torso_at`` per model of :meth:`predictor_for`,
+    the forward differences and weighted sums of the module doc; the same numbers exactly. The belief's
+    predictor is kept when the belief does not move, and is the believed model's when it does."""
+    ctl, res = _walk(sloped_walker(math.radians(2.0)), walker, default_gait, 1, MODEL_BELIEF)
+    assert res.ok, res.message
+    est, ctx, plan = MODEL_BELIEF.model, ctl.context, ctl.plan
+    assert plan.belief.slope != 0.0  # the believed model is not the controller's
+    t = plan.t + 0.5 * (plan.reference.t_end - plan.t)
+    d = plan.belief.disturbance
+    torso = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, d)[0] + np.array([1e-3, 1e-2])
+    out = est.update(ctl.belief, plan, plan.step, t, torso, False, ctx)
+    s, m = plan.belief.slope, plan.belief.torso_mass
+    h = est.fd_steps
+    x = [
+        ModelEstimator.predictor_for(ctx, *theta).torso_at(plan.reference, plan.torso, plan.t, t, d)[0]
+        for theta in ((s, m), (s + h[0], m), (s, m + h[1]))
+    ]
+    J = np.column_stack([(x[1] - x[0]) / h[0], (x[2] - x[0]) / h[1]])
+    w = ctx.weights
+    r = x[0] - torso
+    for got, want in zip(out.pending[:3], (J.T @ (w[:, None] * J), J.T @ (w * r), float(np.sqrt(r @ (w * r)))), strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert out.predictor.model.same(ModelEstimator.model_for(ctx, out.slope, out.torso_mass))
+    kept = est.update(ctl.belief, plan, plan.step, t, torso, True, ctx)  # a step's first decision keeps it
+    assert kept.predictor is ctl.belief.predictor

@@ -5,6 +5,7 @@ not made of point masses."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -179,3 +180,22 @@ def test_the_check_runs_once_per_walker_and_each_walker_gets_its_own_verdict(tmp
 def test_backend_setting_is_checked():
     with pytest.raises(ControllerError, match="backend must be one of"):
         PredictorSettings(backend="numba")
+
+
+def test_a_model_on_another_slope_shares_the_inertia_and_has_a_fresh_model_s_arguments(point_masses):
+    """:meth:`PointMassModel.with_slope` carries the gravity-free part of the kernel arguments over; they are
+    exactly those of a model built afresh from copies of the same numbers, and :meth:`PointMassModel.same`
+    tells models apart by their numbers."""
+    pm = point_masses
+    pm.args  # noqa: B018 - computes (and caches) the inertia part
+    for slope in (0.0, 0.05, -0.3):
+        moved = pm.with_slope(slope)
+        fresh = point_mass.PointMassModel(
+            pm.mass.copy(), pm.lever.copy(), pm.swing_foot.copy(), pm.g, slope
+        )  # fmt: skip
+        assert moved.args == fresh.args
+        assert moved.same(fresh) and fresh.same(moved)
+        assert moved.args[10] == pm.g * math.cos(slope) and moved.args[14] == pm.g * math.sin(slope)  # m/s^2
+    heavier = pm.with_mass(point_mass.TORSO, pm.mass[point_mass.TORSO] + 0.01)
+    assert not heavier.same(pm) and not pm.with_slope(1e-9).same(pm)
+    assert heavier.args[:10] != pm.args[:10] and heavier.args[10:] == pm.args[10:]

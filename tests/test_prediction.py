@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 
 from lcw import FunctionController, SimulationOptions, simulate
 from lcw.errors import ControllerError
+from lcw.model.point_mass import TORSO
 from lcw.planning.prediction import PredictorSettings, make_predictor
 from lcw.planning.reference import ReferenceFamily
 from lcw.planning.tracking import Tracker
@@ -243,3 +244,31 @@ def test_settings_are_validated():
         PredictorSettings(max_step=0.0)
     with pytest.raises(ControllerError, match="samples"):
         PredictorSettings(samples=0)
+
+
+def test_torso_states_at_equals_torso_at_on_each_model_bit_for_bit(walker, default_gait):
+    """The estimate's fast path (one compiled call for several point-mass models,
+    :meth:`CompiledPredictor.torso_states_at`) against its plain reference, one :meth:`torso_at` per model:
+    the same numbers exactly, a fall where that model falls (over the whole step the 7 kg torso does),
+    nothing outside the reference."""
+    g = default_gait
+    pr = make_predictor(walker, PredictorSettings(backend="compiled"))
+    base = pr.model
+    models = [base, base.with_slope(0.03), base.with_mass(TORSO, 12.5).with_slope(-0.02), base.with_mass(TORSO, 7.0)]
+    ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
+    torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] - 0.05])
+    t_a = ref.t0 + 0.2 * ref.eta
+    later = pr.torso_at(ref, torso, ref.t0, t_a)[0]
+    fell = []
+    for x0, t0, t1, delta in (
+        (torso, ref.t0, ref.t0 + 0.37 * ref.eta, 0.0), (later, t_a, ref.t_end, 2.0), (torso, ref.t0, ref.t_end, -3.0)
+    ):  # fmt: skip
+        states = pr.torso_states_at(models, ref, x0, t0, t1, delta)
+        for model, state in zip(models, states, strict=True):
+            plain = pr.with_model(model).torso_at(ref, x0, t0, t1, delta)
+            assert (state is None) == (plain is None)
+            if plain is not None:
+                np.testing.assert_array_equal(state, plain[0])
+            fell.append(plain is None)
+    assert fell == [False] * 11 + [True]
+    assert pr.torso_states_at(models, ref, torso, ref.t0, ref.t_end + 0.1) == [None] * len(models)
