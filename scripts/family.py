@@ -38,6 +38,23 @@ def _changes(text: str) -> list[tuple[float, float]]:
     return pairs  # type: ignore[return-value]
 
 
+def _reach(text: str) -> tuple[float, list[float]]:
+    start, _, rest = text.partition(":")
+    try:
+        return float(start), _speeds(rest)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not FROM:V,... (m/s)") from None
+
+
+def _holds(text: str) -> tuple[float, ...]:
+    if text.strip().lower() == "none":
+        return ()
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of fractions, or none") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap)
@@ -48,11 +65,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--changes", type=_changes, metavar="A:B,...", help="walk these speed changes (m/s)")
     ap.add_argument("--settle-steps", type=number(int, 1, 1000), default=10, metavar="N",
                     help="with --changes: steps walked at the second speed")
+    ap.add_argument("--reach", type=_reach, metavar="FROM:V,...",
+                    help="one step's reach: from the orbit at FROM, the first decision aiming at each V (m/s)")
+    ap.add_argument("--reach-step-times", type=_speeds, default=[], metavar="T,...",
+                    help="with --reach: step times tried besides each orbit's own (s)")
+    ap.add_argument("--max-speed-change", type=number(float, 0.0), metavar="M/S",
+                    help="with --changes: largest change of the speed aimed at per step (default lcw.rhc.SpeedRamp's)")
+    ap.add_argument("--step-time-holds", type=_holds, metavar="H,...|none",
+                    help="with --changes: the step times a step of a change may hold towards the previous step's "
+                         "(fractions, lcw.rhc.SpeedRamp.step_time_holds; none: every step at its orbit's t_f)")
     args = ap.parse_args(argv)
 
     from lcw.errors import LcwError
     from lcw.experiments.machine import machine_info
-    from lcw.experiments.speed import member_checks, rhc_orbits, speed_changes
+    from lcw.experiments.speed import member_checks, rhc_orbits, speed_changes, step_reach
     from lcw.gait import gait_family
     from lcw.model import load_walker
     from lcw.visualization import plot_gait_family
@@ -97,12 +123,30 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['cost_of_transport'] if r['cost_of_transport'] is not None else float('nan'):7.4f} "
                 f"{r['dominant_multiplier']:10.2g}", flush=True))  # fmt: skip
         if args.changes:
+            from lcw.rhc import SpeedRamp
+
+            fields = {"step_time_holds": args.step_time_holds, "max_change": args.max_speed_change}
+            if args.max_speed_change is not None:
+                fields["resolution"] = min(SpeedRamp.resolution, args.max_speed_change)
+            ramp = SpeedRamp(**{k: v for k, v in fields.items() if v is not None})
             report["changes"] = speed_changes(
-                walker, family, args.changes, args.controller, overrides=args.overrides, decisions=args.decisions,
+                walker, family, args.changes, args.controller, ramp=ramp, overrides=args.overrides,
+                decisions=args.decisions,
                 settle_steps=args.settle_steps, progress=lambda r: print(
                 f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} steps, aiming at "
-                f"{', '.join(f'{p:.3f}' for p in r['planned'][:8])}; peak |u| {r['peak_torque']:.1f} N m, "
+                f"{', '.join(f'{p:.3f}' for p in r['planned'][:8])} in "
+                f"{', '.join(f'{t:.3f}' for t in r['step_times'][:8])} s; peak |u| {r['peak_torque']:.1f} N m, "
                 f"friction {r['max_friction_ratio']:.3f}, largest torso error {r['max_torso_error']:.1e}", flush=True))
+        if args.reach:
+            start, speeds = args.reach
+            print(f"one step from the {start:g} m/s orbit: {'V (m/s)':>8} {'t_f (s)':>8} {'step (s)':>9} "
+                  f"{'error':>8} {'peak |u|':>9}")
+            report["reach"] = reach = step_reach(walker, family, start, speeds, args.reach_step_times,
+                                                 args.controller, overrides=args.overrides, decisions=args.decisions)
+            for r in reach:
+                error = "failed" if r["failed"] else f"{r['predicted_error']:8.1e}"
+                print(f"{'':27}{r['speed']:8.3f} {r['orbit_step_time']:8.3f} {r['step_time']:9.3f} {error:>8} "
+                      f"{r['peak_torque']:9.1f}")
     except LcwError as exc:
         ap.error(str(exc))
     if args.json:

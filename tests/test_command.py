@@ -115,8 +115,10 @@ def test_a_schedule_reaches_every_target_speed(walker, speed_family):
     changes = report.speed_changes()
     assert [c["speed"] for c in changes] == [0.9, 1.0, 0.9]
     assert all(c["steps"] is not None and c["steps"] <= 5 for c in changes), changes
-    for row in report.rows:
-        assert row.speed == pytest.approx(row.planned_speed, rel=1e-6)  # the step ends where it aims
+    ctl = report.controller
+    for k, row in enumerate(report.rows):  # the step ends where it aims, after the duration it planned
+        assert row.record.duration == pytest.approx(ctl.durations[k], rel=1e-6)
+        assert row.speed == pytest.approx(row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=1e-6)
     assert report.torso_errors[-1] < 1e-6 and report.torso_errors[6] < 1e-6
     data = report.to_json()
     assert [s["target_speed"] for s in data["steps"]] == [0.9] * 2 + [1.0] * 5 + [0.9] * 4
@@ -133,9 +135,9 @@ def test_the_hzd_and_gait_parameters_refuse_a_speed_command(walker, speed_family
         controller("rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters())
 
 
-def _change_walk(walker, family, overrides=()):
+def _change_walk(walker, family, overrides=(), ramp=None):
     spec = controller(DEFAULT_CONTROLLER, walker, speed=SpeedSchedule.parse("0:0.9,2:1.0,6:0.9"), family=family,
-                      overrides=overrides)  # fmt: skip
+                      overrides=overrides, ramp=ramp)  # fmt: skip
     return spec, run_walk(spec, walker, WalkOptions(steps=9, torso_offset=0.0, torso_rate=0.0))
 
 
@@ -144,8 +146,8 @@ def test_the_default_controller_follows_a_schedule_onto_each_orbit(walker, speed
     0.9 -> 1.0 -> 0.9 m/s settles to 1 % within 5 steps (2 and 1), every step physical and within the torque
     bound, and every step lands on the orbit it aimed at (torso error <= 5e-4, where the walk counts as
     converged at 1e-3). Without the torque-change transition weight (the commanded change weighed like a
-    noise-made error) the ramp finds no larger change that lands and creeps by 0.025 m/s per step: 1.0 ->
-    0.9 m/s is not reached within the 3 steps."""
+    noise-made error) and every step at its orbit's own t_f, the ramp finds no larger change that lands and
+    creeps by 0.025 m/s per step: 1.0 -> 0.9 m/s is not reached within the 3 steps."""
     family, _, _ = speed_family
     spec, report = _change_walk(walker, family)
     assert report.result.ok, report.result.message
@@ -155,8 +157,81 @@ def test_the_default_controller_follows_a_schedule_onto_each_orbit(walker, speed
     assert [c["steps"] for c in changes] == [1, 2, 1], changes
     assert max(report.torso_errors) <= 5e-4, report.torso_errors
     assert report.speed_track.commanded == tuple(report.target_speeds)  # the replay's speed bars
-    for row in report.rows:  # its free step end moves the end of a step of the change a little (0.4 %)
-        assert row.speed == pytest.approx(row.planned_speed, rel=5e-3)
-    _, before = _change_walk(walker, family, ["torque_change.transition_weight=none"])
+    ctl = report.controller
+    for k, row in enumerate(report.rows):  # its free step end moves the end of a step of the change a little
+        assert row.record.duration == pytest.approx(ctl.durations[k], rel=1e-6)
+        assert row.speed == pytest.approx(row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=5e-3)
+    _, before = _change_walk(walker, family, ["torque_change.transition_weight=none"], SpeedRamp(step_time_holds=()))
     assert before.result.ok and before.speed_changes()[2]["steps"] is None
     assert np.max(np.abs(np.diff(before.planned_speeds))) == pytest.approx(0.025, abs=1e-9)
+
+
+def test_ramp_tries_each_speed_at_its_own_step_time_then_held_towards_the_previous_one():
+    ramp = SpeedRamp(max_change=0.1, resolution=0.05, step_time_holds=(0.5, 1.0))
+    assert ramp.step_times(0.7, 0.9) == pytest.approx([None, 0.8, 0.9], abs=1e-12)
+    assert ramp.step_times(0.7, 0.7) == [None]  # no other duration to hold
+    tried = []
+
+    def preview(v, t):
+        tried.append((v, t))
+        return type("R", (), {"failed": False, "predicted_error": 0.0 if (v <= 0.65 or t == 0.9) else 1.0})()
+
+    assert ramp.choose(0.6, 1.0, preview, lambda v: ramp.step_times(0.7, 0.9)) == (0.7, 0.9)
+    assert tried == [(0.7, None), (0.7, pytest.approx(0.8)), (0.7, 0.9)]
+    assert SpeedRamp(step_time_holds=()).step_times(0.7, 0.9) == [None]
+    for bad in ((0.0,), (2.5,), (math.nan,), [0.5]):
+        with pytest.raises(ControllerError, match="step_time_holds"):
+            SpeedRamp(step_time_holds=bad)
+
+
+def test_retime_changes_the_step_time_only_and_checks_it(walker, default_gait):
+    ctl = RHCController(walker, default_gait)
+    with pytest.raises(ControllerError, match="step time"):
+        ctl.retime(-0.1)
+    ctl.retime(1.1 * default_gait.step_time)
+    assert ctl.schedule.t_f == pytest.approx(1.1 * default_gait.step_time) and not ctl.transition
+    np.testing.assert_array_equal(ctl.target, default_gait.torso_post)
+
+
+def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker):
+    """0.8 -> 1.2 m/s under the default controller, on orbits designed from the family's parameters at 0.8, 1.0
+    and 1.2 m/s (docs/gait_family.md) and a ramp of 0.2 m/s: a step lasting its new orbit's own t_f does
+    not land on the 1.0 m/s orbit from the 0.8 m/s one (the hips cannot move the torso that far in the
+    shorter step within the 140 N m and friction margins); held towards the previous step's duration it
+    does, and the change settles to 1 % of 1.2 m/s within 5 steps, every step physical (full simulator:
+    |u| <= 150 N m, stance and impulse within the friction cone, F_n > 0, the trailing foot lifting off),
+    each step of the change ending on the orbit it aimed at. Without the held step times the ramp
+    finds no step that lands: 1.2 m/s is not reached within those 5 steps."""
+    from lcw.experiments.profiles import profile
+    from lcw.gait import GaitParameters, design_gait
+    from lcw.rhc import SpeedCommandedRHC
+    from lcw.sim import SimulationOptions, simulate
+
+    settings, _ = profile(DEFAULT_CONTROLLER)
+    table = {0.8: (0.3926, 0.9565, (1.814, 1.199)), 1.0: (0.4054, 0.7887, (2.008, 1.500)),
+             1.2: (0.4197, 0.6792, (2.160, 1.111))}  # fmt: skip
+    gaits = [design_gait(walker, GaitParameters(a, t, v, settings.limits), verify=False) for a, t, v in table.values()]
+    speeds = [2 * walker.params.r * math.sin(g.params.step_angle) / g.step_time for g in gaits]
+
+    def walk(ramp):
+        rhc = RHCController(walker, gaits[0], settings)
+        command = SpeedSchedule(((0, speeds[0]), (2, speeds[2])))
+        ctl = SpeedCommandedRHC(rhc, command, lambda v: gaits[int(np.argmin(np.abs(np.subtract(speeds, v))))], ramp)
+        res = simulate(walker, ctl, gaits[0].q_plus, gaits[0].dq_plus, 8, SimulationOptions(mu=settings.limits.mu))
+        return ctl, res
+
+    ctl, res = walk(SpeedRamp(max_change=0.2, resolution=0.2))
+    assert res.ok, res.message
+    measured = [s.step_length / s.duration for s in res.steps]
+    assert all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in measured[6:]), measured  # step 6: the 5th at 1.2
+    lim = settings.limits
+    for s in res.steps:
+        assert np.max(s.max_abs_torque) <= lim.u_max and s.max_friction_ratio <= lim.mu
+        assert s.impulse_friction_ratio <= lim.mu and s.min_normal_force > 0 and s.trailing_foot_velocity[1] > 0
+    assert any(abs(ctl.durations[k] - ctl.step_gait(k).step_time) > 0.05 for k in range(2, 8))  # the lever acts
+    for k, s in enumerate(res.steps[2:5], start=2):  # each step of the change lands on the orbit it aimed at
+        target = ctl.step_gait(k).torso_post
+        assert np.max(np.abs([s.q_post[2] - target[0], s.dq_post[2] - target[1]])) <= 1e-3
+    _, plain = walk(SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=()))
+    slow = [s.step_length / s.duration for s in plain.steps]
+    assert not (plain.ok and all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in slow[6:]))

@@ -59,3 +59,40 @@ def test_analyze_certifies_the_rhc_on_a_family_orbit(walker, speed_family, famil
 )
 def test_analyze_rejects_bad_speeds(family_cache, argv, message, capsys):
     assert_usage_error(load_script("analyze.py").main, argv + ["--no-basin"], message, capsys)
+
+
+@pytest.mark.parametrize("name", ["rhc", "rhc-mn"])
+def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_family, name):
+    """One step's reach from the 0.9 m/s orbit towards 1.0 m/s, in the orbit's own t_f and in the step times
+    the ramp holds: the decision it previews for the duration a 0.9 -> 1.0 m/s change takes is the first
+    decision that change makes (the same predicted torso error and plan)."""
+    from lcw.experiments import WalkOptions, run_walk
+    from lcw.experiments.registry import controller
+    from lcw.experiments.speed import step_reach
+    from lcw.rhc import SpeedRamp, SpeedSchedule
+
+    family, _, _ = speed_family
+    ramp = SpeedRamp()
+    held = [t for t in ramp.step_times(family.member_at(1.0).gait.step_time, family.member_at(0.9).gait.step_time) if t]
+    rows = step_reach(walker, family, 0.9, [1.0], held, name)
+    assert [r["step_time"] for r in rows] == pytest.approx([family.member_at(1.0).gait.step_time, *held], rel=1e-12)
+    spec = controller(name, walker, speed=SpeedSchedule(((0, 0.9), (2, 1.0))), family=family, ramp=ramp)
+    ctl = run_walk(spec, walker, WalkOptions(steps=3, torso_offset=0.0, torso_rate=0.0)).controller
+    first = next(d for d in ctl.decisions if d.step == 2)
+    row = next(r for r in rows if r["step_time"] == pytest.approx(ctl.durations[2], rel=1e-12))
+    assert row["predicted_error"] == pytest.approx(first.predicted_error, rel=1e-9, abs=1e-15)
+    assert row["peak_torque"] == pytest.approx(first.peak_torque, rel=1e-9) and not row["failed"]
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--changes", "0.9:1.0", "--step-time-holds", "3"], "step_time_holds"),
+        (["--changes", "0.9:1.0", "--step-time-holds", "half"], "--step-time-holds"),
+        (["--reach", "0.9:2.0"], "outside the gait family"),
+        (["--reach", "0.9"], "--reach"),
+        (["--changes", "0.9:1.0", "--max-speed-change", "-0.1"], "--max-speed-change"),
+    ],
+)
+def test_family_script_rejects_bad_ramps_and_reaches(family_cache, tmp_path, argv, message, capsys):
+    assert_usage_error(load_script("family.py").main, argv + ["--png", str(tmp_path / "f.png")], message, capsys)

@@ -75,7 +75,9 @@ def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[fl
     """Walk each change ``(from, to)`` (m/s) under the RHC ``name`` (``decisions``, ``overrides`` as in
     :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
     ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
-    and the largest torso error against the orbit each step aimed at."""
+    and the largest torso error against the orbit each step aimed at; ``step_times``: the duration each
+    step from the change on was planned with (s: the orbit's t_f, or held towards the previous step's,
+    :class:`lcw.rhc.SpeedRamp`)."""
     rows = []
     for a, b in changes:
         schedule = SpeedSchedule(((0, float(a)), (2, float(b))))
@@ -85,11 +87,40 @@ def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[fl
         change = report.speed_changes()[1]
         row = {
             "from": a, "to": b, "status": report.result.status, "settle_steps": change["steps"],
-            "planned": report.planned_speeds[2:], "peak_torque": report.peak_torque,
+            "planned": report.planned_speeds[2:], "step_times": report.controller.durations[2:],
+            "peak_torque": report.peak_torque,
             "max_friction_ratio": max((r.record.max_friction_ratio for r in report.rows), default=None),
             "max_torso_error": max(report.torso_errors, default=None),
         }  # fmt: skip
         rows.append(row)
         if progress is not None:
             progress(row)
+    return rows
+
+
+def step_reach(walker: Walker, family: GaitFamily, start: float, speeds: Sequence[float],
+               step_times: Sequence[float], name: str = "rhc", overrides: Sequence[str] = (),
+               decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+    """How far one step can go: after two steps walked on the orbit at ``start`` (m/s; no perturbation), the
+    first decision of the RHC ``name`` (``decisions``, ``overrides`` as in :func:`rhc_orbits`) aiming at the
+    orbit at each of ``speeds`` (m/s), in its own t_f and in each of ``step_times`` (s), previewed from the
+    post-impact state the walk reached (:meth:`lcw.rhc.RHCController.preview`, the decision a speed change
+    previews): per speed and step time, the predicted torso error, whether the decision failed, and the peak
+    |u| of its plan."""
+    spec = controller(name, walker, speed=SpeedSchedule.constant(start), family=family, decisions=decisions,
+                      overrides=overrides)  # fmt: skip
+    report = run_walk(spec, walker, WalkOptions(steps=2, torso_offset=0.0, torso_rate=0.0))
+    last = report.result.steps[-1]
+    t, q, dq = last.t_start + last.duration, last.q_post, last.dq_post
+    ctl = report.controller
+    rows = []
+    for v in speeds:
+        gait = ctl.gait(float(v))
+        for step_time in [None, *step_times]:
+            record = ctl.rhc.preview(gait, t, q, dq, step_time)
+            rows.append({
+                "speed": float(v), "orbit_step_time": gait.step_time,
+                "step_time": gait.step_time if step_time is None else float(step_time),
+                "failed": record.failed, "predicted_error": record.predicted_error, "peak_torque": record.peak_torque,
+            })  # fmt: skip
     return rows

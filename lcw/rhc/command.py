@@ -6,7 +6,9 @@ walker starts on the first speed's orbit. At every step the RHC aims at one orbi
 A change of the commanded speed larger than one step can absorb goes through intermediate orbits of the
 family: the speed aimed at moves towards the command as far as the RHC's first decision of the step is
 predicted to land on the orbit aimed at, and by at most :attr:`SpeedRamp.max_change` per step
-(:meth:`SpeedRamp.planned`).
+(:meth:`SpeedRamp.choose`). A step of a change that does not land in its orbit's own step time may take
+longer, its duration held towards the previous step's (:attr:`SpeedRamp.step_time_holds`,
+:meth:`lcw.rhc.RHCController.retime`): it still ends on the orbit aimed at, and the next step walks it.
 
 :class:`SpeedCommandedRHC` is the RHC with its command: a controller of the simulator that, at each step's
 start, retargets the RHC to the step's orbit and then decides as the RHC does.
@@ -15,7 +17,7 @@ start, retargets the RHC to the step's orbit and then decides as the RHC does.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,6 +99,10 @@ Preview = Callable[[float], DecisionRecord]
 """``speed (m/s) -> the first decision of the coming step aiming at the family's orbit at that speed``
 (:meth:`lcw.rhc.RHCController.preview`)."""
 
+TimedPreview = Callable[[float, "float | None"], DecisionRecord]
+"""``(speed m/s, step time s or None) -> the first decision of the coming step aiming at the family's orbit at
+that speed, lasting that long (None: the orbit's t_f)`` (:meth:`lcw.rhc.RHCController.preview`)."""
+
 
 @dataclass(frozen=True)
 class SpeedRamp:
@@ -107,16 +113,25 @@ class SpeedRamp:
     error (the decisions later in the step and the next steps correct the rest), and if every decision fails,
     the speed aimed at stays. Every speed in between is an orbit of the family.
 
+    A step of a change lasts the orbit's own t_f, or, where that does not land, a step time held towards the
+    previous step's (``step_time_holds``): the step still ends on the orbit aimed at (its S2^f and S1^f), but
+    the hips have longer to move the torso. From the 0.8 m/s orbit a step of the orbit's own duration lands
+    up to 0.875 m/s; lasting as long as the previous step, up to 1.1 m/s (docs/gait_family.md).
+
     Attributes:
         max_change: largest change of the speed aimed at from one step to the next (m/s), > 0.
         resolution: spacing of the speeds tried (m/s), in (0, max_change].
         tolerance: the predicted torso error (RMS over (q3, dq3), rad and rad/s) below which a step counts as
             landing on its orbit, > 0.
+        step_time_holds: the fractions h tried, in this order, after the orbit's own t_f, for a step of a
+            change: it lasts ``t_f + h (t_prev - t_f)`` (s), t_prev the previous step's duration; each in
+            (0, 2] (dimensionless; 1: as long as the previous step); () : always the orbit's own t_f.
     """
 
     max_change: float = 0.2
     resolution: float = 0.025
     tolerance: float = 1e-4
+    step_time_holds: tuple[float, ...] = (0.5, 1.0)
 
     def __post_init__(self) -> None:
         for name in ("max_change", "resolution", "tolerance"):
@@ -127,6 +142,11 @@ class SpeedRamp:
             raise ControllerError(
                 f"SpeedRamp.resolution {self.resolution} m/s must not exceed max_change {self.max_change} m/s"
             )
+        holds = self.step_time_holds
+        if not isinstance(holds, tuple) or not all(
+            isinstance(h, (int, float)) and math.isfinite(h) and 0.0 < h <= 2.0 for h in holds
+        ):
+            raise ControllerError(f"SpeedRamp.step_time_holds must be a tuple of fractions in (0, 2], got {holds!r}")
 
     def candidates(self, previous: float, commanded: float) -> list[float]:
         """The speeds tried after a step that aimed at ``previous``, the farthest first (m/s)."""
@@ -140,19 +160,44 @@ class SpeedRamp:
             out[0] = float(commanded)
         return out
 
+    def step_times(self, step_time: float, previous: float) -> list[float | None]:
+        """The durations tried for a step towards an orbit of t_f = ``step_time`` after a step of ``previous``
+        (s): None (the orbit's own), then each hold (module doc), the ones equal to t_f left out."""
+        out: list[float | None] = [None]
+        for h in self.step_time_holds:
+            t = step_time + h * (previous - step_time)
+            if abs(t - step_time) > 1e-9 and 0.0 < t <= 3.0 and t not in out:
+                out.append(t)
+        return out
+
     def planned(self, previous: float, commanded: float, preview: Preview) -> float:
-        """The speed the coming step aims at (module doc)."""
+        """The speed the coming step aims at, every step lasting its orbit's t_f (class doc)."""
+        return self.choose(previous, commanded, lambda v, _t: preview(v), lambda _v: [None])[0]
+
+    def choose(
+        self,
+        previous: float,
+        commanded: float,
+        preview: TimedPreview,
+        durations: Callable[[float], Sequence[float | None]],
+    ) -> tuple[float, float | None]:
+        """(speed m/s, step time s or None for the orbit's t_f) of the coming step (class doc): for each
+        speed, the farthest first, each of ``durations(speed)`` (e.g. :meth:`step_times`) in order."""
         options = self.candidates(previous, commanded)
         if len(options) == 1 and options[0] == previous:
-            return previous
+            return previous, None
         standing = []
         for v in options:
-            record = preview(v)
-            if not record.failed and record.predicted_error <= self.tolerance:
-                return v
-            if not record.failed:
-                standing.append((record.predicted_error, v))
-        return min(standing)[1] if standing else previous
+            for k, t in enumerate(durations(v)):
+                record = preview(v, t)
+                if not record.failed and record.predicted_error <= self.tolerance:
+                    return v, t
+                if not record.failed:
+                    standing.append((record.predicted_error, k, v, t))
+        if not standing:
+            return previous, None
+        _, _, v, t = min(standing, key=lambda c: c[:3])
+        return v, t
 
 
 class SpeedCommandedRHC:
@@ -165,7 +210,9 @@ class SpeedCommandedRHC:
         ramp: how the speed aimed at follows the command.
 
     Attributes:
-        planned: the speed each step so far aimed at (m/s); ``commanded``: the commanded speed of each.
+        planned: the speed each step so far aimed at (m/s); ``commanded``: the commanded speed of each;
+            ``durations``: the step time each was planned with (s; the orbit's t_f but on steps of a change
+            held towards the previous step's, :class:`SpeedRamp`).
     """
 
     def __init__(
@@ -176,6 +223,7 @@ class SpeedCommandedRHC:
         self._gaits: dict[float, Gait] = {schedule.speeds[0]: rhc.gait}
         self.planned: list[float] = []
         self.commanded: list[float] = []
+        self.durations: list[float] = []
 
     def gait(self, speed: float) -> Gait:
         """The family's orbit at ``speed`` (m/s), designed once per speed."""
@@ -197,14 +245,21 @@ class SpeedCommandedRHC:
         """A new step: retarget the RHC to the step's orbit, then its first decision."""
         step = len(self.planned)
         commanded = self.schedule.commanded(step)
-        if step == 0:
-            planned = commanded
-        else:
-            planned = self.ramp.planned(self.planned[-1], commanded, lambda v: self.rhc.preview(self.gait(v), t, q, dq))
-        if step > 0 and planned != self.planned[-1]:
-            self.rhc.retarget(self.gait(planned))
+        planned, step_time = commanded, None
+        if step > 0:
+            last = self.rhc.schedule.t_f  # the step just walked
+            planned, step_time = self.ramp.choose(
+                self.planned[-1], commanded,
+                lambda v, tf: self.rhc.preview(self.gait(v), t, q, dq, tf),
+                lambda v: self.ramp.step_times(self.gait(v).step_time, last),
+            )  # fmt: skip
+            if planned != self.planned[-1]:
+                self.rhc.retarget(self.gait(planned), step_time)
+            elif self.rhc.schedule.t_f != self.rhc.gait.step_time:  # back to the orbit's own timing
+                self.rhc.retime(self.rhc.gait.step_time)
         self.planned.append(planned)
         self.commanded.append(commanded)
+        self.durations.append(self.rhc.schedule.t_f)
         self.rhc.start_step(t, q, dq)
 
     def next_update(self, t: float) -> float | None:  # noqa: D102

@@ -96,9 +96,7 @@ class RHCController:
         self._target = Target(self.target, w, intermediate)
         self._box, self._regularization = self._parameter_box()
         self._constraints = () if s.constraints is None else s.constraints.terms()
-        n, samples = self.horizon.dimension, self.horizon.samples_per_horizon()
-        rows = n + sum(term.row_count(samples) for term in self._constraints)
-        self.qp = LeastSquaresQP(n, rows, eps_abs=s.solver.qp_eps_abs)
+        self.qp = self._sized_qp(gait.step_time)
         self.transition = False
         self.linearization = OrbitLinearization(gait, self.family, predictor)
         shifted = s.disturbance is not None and s.disturbance.shifted_start
@@ -127,6 +125,13 @@ class RHCController:
         if weight == 0.0:
             return ()
         return (LookAheadTerm(weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),)
+
+    def _sized_qp(self, step_time: float) -> LeastSquaresQP:
+        """The QP sized for a present step of ``step_time`` (s) and the horizon's steps of the orbit's."""
+        h = self.horizon
+        samples = h.samples_per_horizon() + max(0, h.predictor.max_samples(step_time) - h.predictor.max_samples(h.step_time))
+        rows = h.dimension + sum(term.row_count(samples) for term in self._constraints)
+        return LeastSquaresQP(h.dimension, rows, eps_abs=self.settings.solver.qp_eps_abs)
 
     def _parameter_box(self) -> tuple[ParameterBox, np.ndarray]:
         """The trust region, bounds and regularization of each entry of P (bumps by leg, end parameters)."""
@@ -164,8 +169,9 @@ class RHCController:
                   "starting_point", "_error_terms")  # fmt: skip
     """What :meth:`retarget` replaces: every part built from the gait."""
 
-    def retarget(self, gait: Gait) -> None:
-        """Walk ``gait`` from the next step on: call between steps, before :meth:`start_step`.
+    def retarget(self, gait: Gait, step_time: float | None = None) -> None:
+        """Walk ``gait`` from the next step on: call between steps, before :meth:`start_step`; the coming step
+        lasts ``step_time`` (s; None: the gait's t_f, see :meth:`retime`).
 
         The parts built from the gait (:attr:`GAIT_PARTS`: the target S1^f and the orbit aimed at, the
         horizon's S2^f and step time, the decision schedule, the QP sized for that step time, the orbit
@@ -180,14 +186,33 @@ class RHCController:
             setattr(self, name, getattr(fresh, name))
         self.starting_point.orbit_guess = self._orbit_guess
         self._retargeted = True
+        if step_time is not None:
+            self.retime(step_time)
 
-    def preview(self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray) -> DecisionRecord:
+    def retime(self, step_time: float) -> None:
+        """The coming step ends at the orbit aimed at after ``step_time`` (s) instead of its t_f: call between
+        steps, before :meth:`start_step`. The step's end S2^f and target S1^f stay the orbit's, so a step
+        that lands arrives on the orbit's post-impact state whatever its duration; only the decision schedule
+        and the QP's samples follow the duration (a 2-step horizon's second step keeps the orbit's t_f). A
+        transition step may take longer than the new orbit's step: the hips then have more time to move the
+        torso (docs/gait_family.md). ``retime(gait.step_time)`` restores the orbit's own timing; unlike
+        :meth:`retarget` it does not make the step a transition step.
+        """
+        t = float(step_time)
+        if not (math.isfinite(t) and 0.0 < t <= 3.0):
+            raise ControllerError(f"the step time of a step must be in (0, 3] s, got {step_time!r} s")
+        self.schedule = DecisionSchedule(t, self.settings.decisions, self.settings.trigger)
+        self.qp = self._sized_qp(t)
+
+    def preview(
+        self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray, step_time: float | None = None
+    ) -> DecisionRecord:
         """The first decision a step starting at t from the post-impact state (q, dq) would make aiming at
-        ``gait`` (:meth:`retarget`), without changing this controller (its record: predicted torso error,
-        failure, peak torque)."""
+        ``gait`` with a duration of ``step_time`` (s; None: the gait's; :meth:`retarget`), without changing
+        this controller (its record: predicted torso error, failure, peak torque)."""
         trial = copy.copy(self)
         trial.decisions, trial.triggered, trial.on_decision = [], [], []
-        trial.retarget(gait)
+        trial.retarget(gait, step_time)
         trial.start_step(t, q, dq)
         return trial.decisions[-1]
 
