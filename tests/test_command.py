@@ -186,8 +186,9 @@ def test_ramp_tries_each_speed_at_its_own_step_time_then_held_towards_the_previo
 
 def test_retime_changes_the_step_time_only_and_checks_it(walker, default_gait):
     ctl = RHCController(walker, default_gait)
-    with pytest.raises(ControllerError, match="step time"):
-        ctl.retime(-0.1)
+    for bad in (-0.1, 0.0, 3.5, math.inf, "1.0"):
+        with pytest.raises(ControllerError, match="step time"):
+            ctl.retime(bad)
     ctl.retime(1.1 * default_gait.step_time)
     assert ctl.schedule.t_f == pytest.approx(1.1 * default_gait.step_time) and not ctl.transition
     np.testing.assert_array_equal(ctl.target, default_gait.torso_post)

@@ -198,9 +198,10 @@ class RHCController:
         torso (docs/gait_family.md). ``retime(gait.step_time)`` restores the orbit's own timing; unlike
         :meth:`retarget` it does not make the step a transition step.
         """
-        t = float(step_time)
-        if not (math.isfinite(t) and 0.0 < t <= 3.0):
+        ok = isinstance(step_time, (int, float)) and not isinstance(step_time, bool)
+        if not (ok and math.isfinite(step_time) and 0.0 < step_time <= 3.0):
             raise ControllerError(f"the step time of a step must be in (0, 3] s, got {step_time!r} s")
+        t = float(step_time)
         self.schedule = DecisionSchedule(t, self.settings.decisions, self.settings.trigger)
         self.qp = self._sized_qp(t)
 
