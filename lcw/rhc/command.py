@@ -128,7 +128,7 @@ class SpeedRamp:
             (0, 2] (dimensionless; 1: as long as the previous step); () : always the orbit's own t_f.
     """
 
-    max_change: float = 0.2
+    max_change: float = 0.4
     resolution: float = 0.025
     tolerance: float = 1e-4
     step_time_holds: tuple[float, ...] = (0.5, 1.0)
