@@ -145,6 +145,15 @@ def _multipliers(A, b, w, reg, C, lo, up, x):
     return z
 
 
+def _bounds_off_the_free_optimum(rng, A, b, w, reg, C):
+    """Row bounds around a random feasible point away from the unconstrained optimum (some rows cut it off)."""
+    n, k = A.shape[1], C.shape[0]
+    stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
+    x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
+    x_feasible = x_free + rng.normal(0.0, 0.5, n)
+    return C @ x_feasible - rng.uniform(0.0, 0.3, k), C @ x_feasible + rng.uniform(0.0, 0.3, k)
+
+
 def test_soft_rows_are_exact_when_the_hard_problem_is_feasible(rng):
     """On random feasible problems, every row soft with a linear weight above the sum of the multipliers
     gives the hard optimum (found by enumerating active sets) with no slack; below it, the optimum moves
@@ -153,11 +162,7 @@ def test_soft_rows_are_exact_when_the_hard_problem_is_feasible(rng):
     exact, below = 0, 0
     for _ in range(8):
         A, b, w, reg, C = _problem(rng)
-        stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
-        x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
-        x_feasible = x_free + rng.normal(0.0, 0.5, n)
-        lo = C @ x_feasible - rng.uniform(0.0, 0.3, k)
-        up = C @ x_feasible + rng.uniform(0.0, 0.3, k)
+        lo, up = _bounds_off_the_free_optimum(rng, A, b, w, reg, C)
         best = _active_set_optimum(A, b, w, reg, C, lo, up)
         total = float(np.sum(np.abs(_multipliers(A, b, w, reg, C, lo, up, best))))
         f = _objective(A, b, w, reg)
@@ -205,11 +210,7 @@ def test_polished_solution_is_the_exact_optimum(rng, conditioning):
         A, b, w, reg, C = _problem(rng, n=n, k=k)
         A = A * np.array([1.0, conditioning, 1.0, conditioning])
         reg = np.full(n, 1e-10)
-        stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
-        x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
-        x_feasible = x_free + rng.normal(0.0, 0.5, n)
-        lo = C @ x_feasible - rng.uniform(0.0, 0.3, k)
-        up = C @ x_feasible + rng.uniform(0.0, 0.3, k)
+        lo, up = _bounds_off_the_free_optimum(rng, A, b, w, reg, C)
         best = _active_set_optimum(A, b, w, reg, C, lo, up)
         res = qp.solve(A, b, w, reg, C, lo, up)
         assert res.ok
