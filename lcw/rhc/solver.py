@@ -178,10 +178,15 @@ def gauss_newton(
         m_cur = problem.merit(cur, P, du)
         for alpha in (1.0, 0.5, 0.25):
             trial = problem.predict(P + alpha * step, steps=steps)
-            better = problem.merit(trial, P + alpha * step, du) < m_cur
-            physical = problem.feasible(trial) and not problem.feasible(cur)
-            less_violating = softened and not trial.fell and problem.violation(trial) < v_cur
-            if not trial.fell and (better or physical or less_violating):
+            if trial.fell:
+                continue
+            # in order, each only if the one before fails: a better merit, a first physical plan, or (from an
+            # unphysical plan with soft rows) a less unphysical one
+            if (
+                problem.merit(trial, P + alpha * step, du) < m_cur
+                or (problem.feasible(trial) and not problem.feasible(cur))
+                or (softened and problem.violation(trial) < v_cur)
+            ):
                 accepted = (P + alpha * step, trial)
                 break
         if accepted is None:
