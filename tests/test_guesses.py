@@ -190,11 +190,12 @@ def test_the_observers_options_are_parts_of_the_observer():
 
 
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
-    """A 7 N s backward push on the torso at 0.1 s of step 1 under the default rhc-mn. From the measured
-    state the plan in force is predicted to fall before the impact, so Gauss-Newton has no gradient to
-    follow (the decision kept the plan in force, and the walker slipped in step 2). The torso continuation
-    plans from the state the plan predicted, moved to the measured one in quarters: the decision makes a
-    plan that stands, and the walker is back within 1e-3 of the orbit."""
+    """A 12 N s backward push on the torso at 0.3 s of step 1 under the default rhc-mn. From the measured
+    state at the decision of that instant the plan in force is predicted to fall before the impact, so
+    Gauss-Newton has no gradient to follow. The torso continuation plans from the state the plan predicted,
+    moved to the measured one in quarters: the decision makes a plan that stands, and the walker is back
+    within 1e-3 of the orbit (peak 142.9 N m; without the continuation the next decisions recover it at
+    150 N m)."""
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
@@ -206,10 +207,11 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
         built.append(spec.build(w))
         return built[-1]
 
-    out = run_push(walker, build, z, Push("torso", -7.0, step=1, time=0.1), steps=10, tol=1e-3)
+    push = Push("torso", -12.0, step=1, time=0.3)
+    out = run_push(walker, build, z, push, steps=10, tol=1e-3)
     assert out.recovered and out.peak_torque <= 150.0 + 1e-9, (out.status, out.peak_torque)
     ctl = built[-1]
     step1 = [d for d in ctl.decisions if d.step == ctl.decisions[0].step + 1]
-    after = next(d for d in step1 if d.t - step1[0].t > 0.1)
+    after = next(d for d in step1 if d.t - step1[0].t >= push.time - 1e-9)  # the decision at the push
     assert math.isinf(after.initial_error)  # the warm start falls from the measured state
     assert after.iterations >= 1 and math.isfinite(after.predicted_error) and not after.failed
