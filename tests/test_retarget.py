@@ -15,6 +15,7 @@ import pytest
 
 from lcw import simulate
 from lcw.errors import ControllerError
+from lcw.experiments.profiles import profile
 from lcw.gait import design_gait
 from lcw.model.variants import sloped_walker
 from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings
@@ -65,6 +66,28 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
     assert max(float(np.max(np.abs(d.p))) for d in last) < 1e-3  # rad
     step = res.steps[-1]
     np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.orbit.target, atol=1e-4)
+
+
+def test_the_default_walks_3_deg_downhill_onto_the_plant_s_own_orbit(walker, default_gait):
+    # The default controller (rhc-mn) from the level orbit's post-impact state on a 3 deg downhill slope it does
+    # not know. Its estimate finds the slope within the first intervals of step 0 (decisions every 50 ms; with
+    # N_c = 10, every 80 ms, the walker slips in step 0), and the walk settles onto the plant's own periodic
+    # orbit of the gait, the one design_gait finds on the sloped walker. Measured: peak 138.6 N m, F_n >= 37.8 N,
+    # friction <= 0.765, the last post-impact state within 7e-5 of that orbit.
+    slope = math.radians(3.0)
+    plant = sloped_walker(slope)
+    settings = profile("rhc-mn")[0]
+    ctl = RHCController(walker, default_gait, settings)
+    res = simulate(plant, ctl, default_gait.q_plus, default_gait.dq_plus, 30)
+    assert res.ok, res.message
+    assert max(float(np.max(st.max_abs_torque)) for st in res.steps) <= 150.0
+    assert min(st.min_normal_force for st in res.steps) > 0.0
+    assert max(st.max_friction_ratio for st in res.steps) <= settings.limits.mu
+    assert ctl.decisions[-1].slope == pytest.approx(slope, abs=math.radians(0.01))
+    own = design_gait(plant, predictor_settings=settings.prediction)
+    for step in res.steps[-3:]:
+        np.testing.assert_allclose(step.q_post, own.q_plus, atol=1e-3)
+        np.testing.assert_allclose(step.dq_post, own.dq_plus, atol=1e-3)
 
 
 @pytest.mark.parametrize(
