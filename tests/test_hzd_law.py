@@ -174,9 +174,11 @@ def test_outputs_settle_within_the_step_on_both_paths(walker, orbit):
         rec = res.steps[0]
         np.testing.assert_allclose(rec.q_pre, [th, -th, g.torso_angle], atol=1e-9)
         y, dy = ctrl.law(0.0).outputs(rec.q_pre, rec.dq_pre)
-        # the outputs are zero at the switch, their rates to the integrators' accuracy (DOP853 is off by 5e-9
-        # rad/s here, the compiled path by 6e-11): with dy2 = dq1 + dq2 = 0 the swing foot lands tangentially
-        assert np.max(np.abs(y)) < 1e-10 and np.max(np.abs(dy)) < IMPACT_TOL
+        # the outputs are zero at the switch to the accuracy q_pre is checked to above (they are combinations
+        # of q with unit coefficients; measured 3e-11 to 3e-10, depending on the CPU's floating point), their
+        # rates to the integrators' accuracy (DOP853 is off by 5e-9 rad/s here, the compiled path by 6e-11):
+        # with dy2 = dq1 + dq2 = 0 the swing foot lands tangentially
+        assert np.max(np.abs(y)) < 1e-9 and np.max(np.abs(dy)) < IMPACT_TOL
     ys = np.array(
         [
             np.abs(ctrl.law(0.0).outputs(qs, dqs)[0]).max()
