@@ -98,6 +98,7 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
 
 
 def _soft_settings(violated):
+    """rhc-mn with the violated rows ``violated``."""
     settings, _ = profile("rhc-mn")
     return replace(settings, constraints=replace(settings.constraints, violated=violated))
 
@@ -122,9 +123,9 @@ def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, defa
 
 
 def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
-    """A 16 N s backward push on the hip at 0.4 s of step 1. With violated rows relaxed to "no worse than
-    now", every Gauss-Newton step after the push keeps the torque rows the plan in force already breaks,
-    the decisions find no physical plan and the walker slips; with the rows kept at their bounds as soft rows
+    """A 10 N s backward push on the hip at 0.1 s of step 1, every step lasting the orbit's t_f. With violated
+    rows relaxed to "no worse than now", the Gauss-Newton steps after the push keep the torque rows the plan in
+    force already breaks and the walker slips; with the rows kept at their bounds as soft rows
     of an exact penalty, the steps trade the violation away and the walker is back on its orbit within
     1e-3, every step physical and within 150 N m."""
     from lcw.analysis.recovery import run_push
@@ -136,7 +137,7 @@ def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
     for violated in (None, SoftRows(linear=1e3)):
         settings = _soft_settings(violated)
         build = lambda w, s=settings: RHCController(w, spec.gait, s)  # noqa: E731
-        outcomes.append(run_push(walker, build, z, Push("hip", -16.0, step=1, time=0.4), steps=8, tol=1e-3))
+        outcomes.append(run_push(walker, build, z, Push("hip", -10.0, step=1, time=0.1), steps=8, tol=1e-3))
     relaxed, soft = outcomes
     assert not relaxed.recovered and relaxed.status != "walking"
     assert soft.recovered and soft.status == "walking"
