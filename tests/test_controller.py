@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from lcw import simulate
+from lcw.analysis.disturbances import Push
 from lcw.errors import ControllerError
 from lcw.model import PhysicalLimits
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
@@ -19,6 +20,7 @@ from lcw.rhc import (
     ReferenceLegs,
     RHCController,
     RHCSettings,
+    StepExtension,
     TwoStepHorizon,
 )
 
@@ -167,7 +169,6 @@ def test_robust_settings_stay_on_the_orbit(walker, default_gait):
 
 
 def _push(walker, gait, ctl, impulse, time, steps=3, **options):
-    from lcw.analysis.disturbances import Push
     from lcw.sim import SimulationOptions
 
     opts = SimulationOptions(jumps=(Push("hip", impulse, step=0, time=time).jump(walker),), **options)
@@ -292,3 +293,41 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     r = raw.solve(A, b, w, problem.regularization, C0, lo0, up0)
     assert a.ok and r.ok
     np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
+
+
+def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
+    """An 11 N s backward push on the hip at 0.1 s of step 1 under rhc-mn. In the 0.7 s left the legs cannot
+    reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
+    plan misses the orbit by 0.8 and the walker slips in step 2. With the step extension the decision at the
+    push previews longer steps and takes one that nearly lands: the walker is back within 1e-3 of the orbit,
+    within 150 N m, and the steps after the pushed one last the orbit's 0.8 s again."""
+    from lcw.analysis.recovery import run_push
+    from lcw.experiments.registry import controller
+
+    push = Push("hip", -11.0, step=1, time=0.1)
+    runs = {}
+    for name, overrides in (("fixed", ("extension=none",)), ("extended", ())):
+        spec = controller("rhc-mn", walker, overrides=overrides)
+        built = []
+
+        def build(w, spec=spec, built=built):
+            built.append(spec.build(w))
+            return built[-1]
+
+        runs[name] = (run_push(walker, build, spec.orbit(walker).z, push, steps=8, tol=1e-3), built[-1])
+    fixed, _ = runs["fixed"]
+    out, ctl = runs["extended"]
+    assert not fixed.recovered
+    assert out.recovered and out.peak_torque <= 150.0 + 1e-9, (out.status, out.peak_torque)
+    assert isinstance(ctl.settings.extension, StepExtension)
+    durations = [s.duration for s in out.result.steps]
+    assert durations[1] > 0.8 + 0.05
+    assert durations[2:] == pytest.approx([0.8] * (len(durations) - 2), abs=0.01)
+    pushed = [d for d in ctl.decisions if d.step == 1 and d.t >= durations[0] + 0.1 - 1e-9][0]
+    assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the decision at the push extended the step
+
+
+@pytest.mark.parametrize("kwargs", [{"tolerance": 0.0}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)}])
+def test_bad_step_extension_settings_are_rejected(kwargs):
+    with pytest.raises(ControllerError, match="StepExtension"):
+        StepExtension(**kwargs)

@@ -190,7 +190,7 @@ def test_the_observers_options_are_parts_of_the_observer():
 
 
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_state(walker, default_gait):
-    """A 10 N s backward push on the hip at 0.1 s of step 1 under rhc-mn.
+    """A 10 N s backward push on the hip at 0.1 s of step 1 under rhc-mn, every step lasting the orbit's t_f.
     The push moves the legs off the reference, so the decision at the push plans from the measured legs, and
     from there the plan in force is predicted to fall before the impact: Gauss-Newton has no gradient to
     follow (a continuation in the torso state alone found no standing plan, and the decision kept the plan in
@@ -200,7 +200,7 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_state(walk
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
-    spec = controller("rhc-mn", walker)
+    spec = controller("rhc-mn", walker, overrides=("extension=none",))
     z = spec.orbit(walker).z
     built = []
 

@@ -98,9 +98,9 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
 
 
 def _soft_settings(violated):
-    """rhc-mn with the violated rows ``violated``."""
+    """rhc-mn with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension)."""
     settings, _ = profile("rhc-mn")
-    return replace(settings, constraints=replace(settings.constraints, violated=violated))
+    return replace(settings, constraints=replace(settings.constraints, violated=violated), extension=None)
 
 
 def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, default_gait):

@@ -21,9 +21,10 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
   for sensor noise too, keeping the plan at mid-step decisions that find the walker on plan
   (:class:`lcw.rhc.OnPlan`), stepping from an unphysical plan with its violated rows softened by an exact
-  penalty (``PlanConstraints.violated``), and the paper's torque-change weight at the first decision of a step
-  of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md): the scripts' default controller
-  (docs/model_belief.md).
+  penalty (``PlanConstraints.violated``), the paper's torque-change weight at the first decision of a step
+  of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer step when a
+  mid-step decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for pushes
+  backwards): the scripts' default controller (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -56,6 +57,7 @@ from lcw.rhc import (
     ReferenceLegs,
     RHCSettings,
     SoftRows,
+    StepExtension,
     TorqueChange,
     TorsoMassEstimator,
     TwoStepHorizon,
@@ -129,6 +131,7 @@ PROFILES: dict[str, Profile] = {
             solver=GaussNewtonSettings(on_plan=OnPlan()),
             constraints=PlanConstraints(violated=SoftRows(linear=1e3)),
             decisions=16,
+            extension=StepExtension(),
         ),
     ),
 }

@@ -21,7 +21,7 @@ from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import GaussNewtonSettings, OnPlan
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
-from lcw.rhc.trigger import EventTrigger
+from lcw.rhc.trigger import EventTrigger, StepExtension
 
 __all__ = [
     "Belief",
@@ -51,6 +51,7 @@ __all__ = [
     "SpeedCommandedRHC",
     "SpeedRamp",
     "SpeedSchedule",
+    "StepExtension",
     "TorqueChange",
     "TorsoGuess",
     "TorsoMassEstimator",

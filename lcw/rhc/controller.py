@@ -113,6 +113,7 @@ class RHCController:
         self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
         self._step, self._t_k, self._i = -1, 0.0, 0
         self._retargeted = False  # retarget() was called: the coming step aims at a new orbit
+        self._extended: tuple[float, float] | None = None  # (planned, extended) duration of the step (s)
 
     def _look_ahead(self) -> tuple[LookAheadTerm, ...]:
         """The look-ahead term on the orbit aimed at, if the horizon has one (and, on a transition step, a
@@ -200,14 +201,18 @@ class RHCController:
         and the QP's samples follow the duration (a 2-step horizon's second step keeps the orbit's t_f). A
         transition step may take longer than the new orbit's step: the hips then have more time to move the
         torso (docs/gait_family.md). ``retime(gait.step_time)`` restores the orbit's own timing; unlike
-        :meth:`retarget` it does not make the step a transition step.
+        :meth:`retarget` it does not make the step a transition step. (A :class:`lcw.rhc.StepExtension` lengthens
+        the present step mid-step the same way.)
         """
         ok = isinstance(step_time, (int, float)) and not isinstance(step_time, bool)
         if not (ok and math.isfinite(step_time) and 0.0 < step_time <= 3.0):
             raise ControllerError(f"the step time of a step must be in (0, 3] s, got {step_time!r} s")
-        t = float(step_time)
-        self.schedule = DecisionSchedule(t, self.settings.decisions, self.settings.trigger)
-        self.qp, self.soft_qp = self._sized_qps(t)
+        self._time(float(step_time))
+
+    def _time(self, step_time: float) -> None:
+        """The decision schedule and the QPs of a present step of ``step_time`` (s)."""
+        self.schedule = DecisionSchedule(step_time, self.settings.decisions, self.settings.trigger)
+        self.qp, self.soft_qp = self._sized_qps(step_time)
 
     def preview(
         self, gait: Gait, t: float, q: np.ndarray, dq: np.ndarray, step_time: float | None = None
@@ -225,6 +230,9 @@ class RHCController:
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         """Impact (or start): new step, decision i = 0."""
         q, dq = self.planning_state(t, np.asarray(q, float), np.asarray(dq, float), impact=True)
+        if self._extended is not None and self.schedule.t_f == self._extended[1]:
+            self._time(self._extended[0])  # the next step walks the planned duration again
+        self._extended = None
         self._step += 1
         self._t_k, self._i = t, 0
         self.transition, self._retargeted = self._retargeted, False
@@ -243,7 +251,10 @@ class RHCController:
             self._i = i
             qp, dqp = self.planning_state(t, q, dq, impact=False)
             offset = (float(np.max(np.abs(q[:2] - qp[:2]))), float(np.max(np.abs(dq[:2] - dqp[:2]))))
+            before = copy.copy(self) if self.settings.extension is not None and self._extended is None else None
             self._decide(t, qp, dqp, first=False, legs_offset=offset)
+            if before is not None:
+                self._extend(before, t, qp, dqp, offset)
             return
         eta = self._t_k + self.schedule.t_f - t
         trigger = self.settings.trigger
@@ -324,15 +335,18 @@ class RHCController:
         return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop, self.soft_qp)
 
     def _decide(
-        self, t: float, q: np.ndarray, dq: np.ndarray, first: bool, legs_offset: tuple[float, float] = (0.0, 0.0)
+        self, t: float, q: np.ndarray, dq: np.ndarray, first: bool, legs_offset: tuple[float, float] = (0.0, 0.0),
+        warm: bool = True,
     ) -> None:
+        """The decision at t from the planning state (q, dq), Gauss-Newton from the plan in force (``warm``) or
+        from p = 0."""
         wall0 = time.perf_counter()
         eta = self._t_k + self.schedule.t_f - t
         if eta <= 1e-9:
             return  # past the planned impact: keep extrapolating the plan in force
         base = self.base_reference(t, q, dq, first)
         previous = None if first or self.plan is None else (self.plan.P, self.plan.prediction)
-        P = warm_start(self.horizon, self.family, self.plan, base, first)
+        P = warm_start(self.horizon, self.family, self.plan, base, first) if warm else np.zeros(self.horizon.dimension)
         torso = np.array([q[2], dq[2]])
         for estimator in self.estimators:
             self.belief = estimator.update(self.belief, self.plan, self._step, t, torso, first, self.context)
@@ -364,6 +378,39 @@ class RHCController:
                 torso_mass=self.belief.torso_mass, slope=self.belief.slope, target=self.target.copy(),
             )
         )  # fmt: skip
+
+    def _extend(
+        self, before: RHCController, t: float, q: np.ndarray, dq: np.ndarray, offset: tuple[float, float]
+    ) -> None:
+        """The decision at t, made from the controller ``before`` it, again with the step extended
+        (:class:`lcw.rhc.StepExtension`) if its plan misses the orbit; the best extension replaces it. The
+        decision's record counts the QPs and the wall time of every preview."""
+        ext, record = self.settings.extension, self.decisions[-1]
+        if not (record.failed or record.predicted_error > ext.threshold):
+            return
+        wall0 = time.perf_counter()
+        planned, solves = self.schedule.t_f, record.iterations
+        best, best_error = None, math.inf if record.failed else record.predicted_error
+        for extra in ext.extra:
+            trial = copy.copy(before)
+            trial.decisions, trial.triggered, trial.on_decision = [], [], []
+            trial._time(planned + extra)
+            trial._decide(t, q, dq, first=False, legs_offset=offset, warm=False)
+            r = trial.decisions[-1]
+            solves += r.iterations
+            if not r.failed and r.predicted_error < best_error:
+                best, best_error = trial, r.predicted_error
+                if best_error <= ext.tolerance:
+                    break
+        wall = record.wall_time + time.perf_counter() - wall0
+        if best is None:
+            record.iterations, record.wall_time = solves, wall
+            return
+        for name in ("plan", "_law", "belief", "target", "_target", "_error_terms", "schedule", "qp", "soft_qp"):
+            setattr(self, name, getattr(best, name))
+        self.decisions[-1] = best.decisions[-1]
+        self.decisions[-1].iterations, self.decisions[-1].wall_time = solves, wall
+        self._extended = (planned, best.schedule.t_f)
 
     def _predicted_state(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> PlannedState | None:
         """The state the plan in force predicted for t (its reference's legs, its predicted torso) against the

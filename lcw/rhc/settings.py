@@ -11,7 +11,8 @@ units and ranges:
 - the estimators: the state (:class:`lcw.rhc.MeasuredState`, :class:`lcw.rhc.ReferenceLegs`,
   :class:`lcw.rhc.PredictedState`), the disturbance (:class:`lcw.rhc.DisturbanceObserver`), the torso mass
   (:class:`lcw.rhc.TorsoMassEstimator`);
-- the event trigger (:class:`lcw.rhc.EventTrigger`) and the first guess (:class:`lcw.rhc.TorsoGuess`,
+- the event trigger (:class:`lcw.rhc.EventTrigger`), the step extension (:class:`lcw.rhc.StepExtension`) and
+  the first guess (:class:`lcw.rhc.TorsoGuess`,
   :class:`lcw.rhc.FullStateGuess`).
 
 A part that only makes sense with another is a field of it (the look-ahead of the one-step horizon, the
@@ -41,7 +42,7 @@ from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
-from lcw.rhc.trigger import EventTrigger
+from lcw.rhc.trigger import EventTrigger, StepExtension
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,7 @@ _PARTS: dict[str, tuple[type, ...]] = {
     "model": (ModelEstimator, type(None)),
     "retarget": (BeliefOrbit, type(None)),
     "trigger": (EventTrigger, type(None)),
+    "extension": (StepExtension, type(None)),
     "first_guess": (TorsoGuess, FullStateGuess),
 }
 """The parts of :class:`RHCSettings` and the types each may take."""
@@ -169,6 +171,9 @@ class RHCSettings:
         retarget: aim at the gait's periodic orbit on the believed model (:class:`lcw.rhc.BeliefOrbit`),
             or None (the designed orbit's S1^f).
         trigger: event-triggered extra decisions, or None.
+        extension: a longer step when a mid-step decision finds no plan landing on the orbit
+            (:class:`lcw.rhc.StepExtension`), or None (every step lasts the orbit's t_f, or the speed
+            command's duration).
         first_guess: the first guess of a step's first decision when the warm start falls.
     """
 
@@ -189,6 +194,7 @@ class RHCSettings:
     model: ModelEstimator | None = None
     retarget: BeliefOrbit | None = None
     trigger: EventTrigger | None = None
+    extension: StepExtension | None = None
     first_guess: TorsoGuess | FullStateGuess = field(default_factory=TorsoGuess)
 
     def __post_init__(self) -> None:

@@ -7,6 +7,9 @@ deciding anything: if the impact comes late they keep the simulator's integratio
 With an :class:`EventTrigger`, the leg tracking error of the plan in force is also checked every
 ``interval`` s between the decision instants, and a decision is made at once when it exceeds the
 threshold (event-triggered re-planning, e.g. after a push).
+
+With a :class:`StepExtension`, a mid-step decision that finds no plan landing on the orbit in the time left
+may lengthen the step: the instants of the rest of the step are then those of the longer step's schedule.
 """
 
 from __future__ import annotations
@@ -50,6 +53,50 @@ class EventTrigger:
     def fires(self, t: float, eta: float, q: np.ndarray, dq: np.ndarray, law: TrackingLaw | None) -> bool:
         """An extra decision at t (remaining time eta, s) for the measured (q, dq)."""
         return law is not None and eta >= self.min_remaining and legs_off_reference(law, t, q, dq, self.threshold)
+
+
+
+@dataclass(frozen=True)
+class StepExtension:
+    """A longer step when a mid-step decision finds no plan landing on the orbit in the time left.
+
+    A push backwards slows the walker: the legs must then reach the step end S2^f in the time left by
+    accelerating, and the hips' reaction throws the torso back. When the plan of a mid-step decision fails or
+    is predicted to miss the orbit by more than ``threshold``, the same decision is previewed with the step
+    lasting ``extra`` s longer, each in turn, Gauss-Newton from p = 0 of the longer step (the step end S2^f and
+    the target S1^f stay the orbit's: :meth:`lcw.rhc.RHCController.retime`); the first whose plan lands within
+    ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A step is
+    extended at most once (after previews that all fail or do no better, the next decision tries again); the
+    next step walks its planned duration again. The threshold sits above the
+    errors that sensor noise and model errors leave (up to 0.1 after a start on the wrong model), where the
+    orbit's own duration does: a longer step there swings the foot lower for longer, and uphill it struck
+    the ground early.
+
+    Attributes:
+        threshold: the predicted torso error (RMS over (q3, dq3), rad and rad/s) above which a longer step is
+            tried, > 0.
+        tolerance: the predicted torso error counted as landing, in (0, threshold].
+        extra: the extensions tried, in this order (s), each in (0, 2].
+    """
+
+    threshold: float = 0.3
+    tolerance: float = 1e-2
+    extra: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4)
+
+    def __post_init__(self) -> None:
+        for name in ("threshold", "tolerance"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ControllerError(f"StepExtension.{name} must be > 0, got {v!r}")
+        if self.tolerance > self.threshold:
+            raise ControllerError(
+                f"StepExtension.tolerance {self.tolerance} must not exceed the threshold {self.threshold}"
+            )
+        e = self.extra
+        if not isinstance(e, tuple) or not e or not all(
+            isinstance(x, (int, float)) and math.isfinite(x) and 0.0 < x <= 2.0 for x in e
+        ):
+            raise ControllerError(f"StepExtension.extra must be a non-empty tuple of durations in (0, 2] s, got {e!r}")
 
 
 def legs_off_reference(
