@@ -189,17 +189,18 @@ def test_the_observers_options_are_parts_of_the_observer():
         DisturbanceObserver(initial=20.0)
 
 
-def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
-    """A 12 N s backward push on the torso at 0.3 s of step 1 under the default rhc-mn. From the measured
-    state at the decision of that instant the plan in force is predicted to fall before the impact, so
-    Gauss-Newton has no gradient to follow. The torso continuation plans from the state the plan predicted,
-    moved to the measured one in quarters: the decision makes a plan that stands, and the walker is back
-    within 1e-3 of the orbit (peak 142.9 N m; without the continuation the next decisions recover it at
-    150 N m)."""
+def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_state(walker, default_gait):
+    """A 10 N s backward push on the hip at 0.1 s of step 1 under rhc-mn, every step lasting the orbit's t_f.
+    The push moves the legs off the reference, so the decision at the push plans from the measured legs, and
+    from there the plan in force is predicted to fall before the impact: Gauss-Newton has no gradient to
+    follow (a continuation in the torso state alone found no standing plan, and the decision kept the plan in
+    force). The state continuation plans from the state the plan predicted (its legs and torso), moved to the
+    measured one: the decision at the push makes a plan that stands, and the walker is back within 1e-3 of
+    the orbit."""
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
-    spec = controller("rhc-mn", walker)
+    spec = controller("rhc-mn", walker, overrides=("extension=none",))
     z = spec.orbit(walker).z
     built = []
 
@@ -207,11 +208,10 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
         built.append(spec.build(w))
         return built[-1]
 
-    push = Push("torso", -12.0, step=1, time=0.3)
-    out = run_push(walker, build, z, push, steps=10, tol=1e-3)
+    out = run_push(walker, build, z, Push("hip", -10.0, step=1, time=0.1), steps=10, tol=1e-3)
     assert out.recovered and out.peak_torque <= 150.0 + 1e-9, (out.status, out.peak_torque)
     ctl = built[-1]
     step1 = [d for d in ctl.decisions if d.step == ctl.decisions[0].step + 1]
-    after = next(d for d in step1 if d.t - step1[0].t >= push.time - 1e-9)  # the decision at the push
-    assert math.isinf(after.initial_error)  # the warm start falls from the measured state
-    assert after.iterations >= 1 and math.isfinite(after.predicted_error) and not after.failed
+    at_push = next(d for d in step1 if d.t - step1[0].t >= 0.1 - 1e-9)
+    assert math.isinf(at_push.initial_error)  # the warm start falls from the measured state
+    assert at_push.iterations >= 1 and math.isfinite(at_push.predicted_error) and not at_push.failed
