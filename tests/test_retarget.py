@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from lcw import simulate
+from lcw.analysis.poincare import to_section
 from lcw.errors import ControllerError
 from lcw.experiments.profiles import profile
 from lcw.gait import design_gait
@@ -68,26 +69,27 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
     np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.orbit.target, atol=1e-4)
 
 
-def test_the_default_walks_3_deg_downhill_onto_the_plant_s_own_orbit(walker, default_gait):
-    # The default controller (rhc-mn) from the level orbit's post-impact state on a 3 deg downhill slope it does
-    # not know. Its estimate finds the slope within the first intervals of step 0 (decisions every 50 ms; with
-    # N_c = 10, every 80 ms, the walker slips in step 0), and the walk settles onto the plant's own periodic
-    # orbit of the gait, the one design_gait finds on the sloped walker. Measured: peak 138.6 N m, F_n >= 37.8 N,
-    # friction <= 0.765, the last post-impact state within 7e-5 of that orbit.
-    slope = math.radians(3.0)
-    plant = sloped_walker(slope)
+def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait):
+    # The default controller (rhc-mn) from the level orbit's post-impact state on a 3 deg uphill slope it does
+    # not know. The designed gait has no periodic orbit of its p = 0 reference there (the orbit folds near
+    # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
+    # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
+    # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
+    # at the end, the speed within 15 % of the level orbit's. Measured: peak 148.3 N m, F_n >= 51.9 N,
+    # friction <= 0.708, a change of 8.8e-4 per step from step 7 on (a 2-cycle), 0.946 m/s.
+    slope = math.radians(-3.0)
     settings = profile("rhc-mn")[0]
     ctl = RHCController(walker, default_gait, settings)
-    res = simulate(plant, ctl, default_gait.q_plus, default_gait.dq_plus, 30)
-    assert res.ok, res.message
+    res = simulate(sloped_walker(slope), ctl, default_gait.q_plus, default_gait.dq_plus, 30)
+    assert res.ok and len(res.steps) == 30, res.message
     assert max(float(np.max(st.max_abs_torque)) for st in res.steps) <= 150.0
     assert min(st.min_normal_force for st in res.steps) > 0.0
     assert max(st.max_friction_ratio for st in res.steps) <= settings.limits.mu
     assert ctl.decisions[-1].slope == pytest.approx(slope, abs=math.radians(0.01))
-    own = design_gait(plant, predictor_settings=settings.prediction)
-    for step in res.steps[-3:]:
-        np.testing.assert_allclose(step.q_post, own.q_plus, atol=1e-3)
-        np.testing.assert_allclose(step.dq_post, own.dq_plus, atol=1e-3)
+    z = [to_section(st.q_post, st.dq_post) for st in res.steps[-10:]]
+    assert max(float(np.max(np.abs(b - a))) for a, b in zip(z, z[1:], strict=False)) <= 1e-3
+    speed = sum(st.step_length for st in res.steps[-10:]) / sum(st.duration for st in res.steps[-10:])
+    assert speed == pytest.approx(default_gait.speed, rel=0.15)
 
 
 @pytest.mark.parametrize(

@@ -35,7 +35,9 @@ class BeliefOrbit:
         slope_change: the orbit is followed again when the believed slope moved by more than this (rad), > 0.
             The walk settles onto the plant's orbit only to within what these leave out: 2e-3 rad leaves a
             post-impact torso error of 1.6e-3 on a 1 deg slope, 2e-4 rad one of 2.3e-4.
-        mass_change: ... or the believed torso mass by more than this (kg), > 0.
+        mass_change: ... or the believed torso mass by more than this (kg), > 0. 0.005 kg left a target
+            8.8e-4 rad/s off the believed model's orbit after a push the estimate briefly misread; 0.001 kg
+            leaves at most about 2e-4.
         tolerance: Newton's tolerance on the fixed-point residual (rad, rad/s), > 0.
         max_iterations: Newton iterations at most per solve, >= 1.
         halvings: when a solve fails, the way from the last orbit's model to the believed one is halved up
@@ -43,7 +45,7 @@ class BeliefOrbit:
     """
 
     slope_change: float = 2e-4
-    mass_change: float = 0.005
+    mass_change: float = 0.001
     tolerance: float = 1e-9
     max_iterations: int = 8
     halvings: int = 3
