@@ -385,15 +385,18 @@ def test_wrong_model_runs_agree_with_scipy(
     _compare(out["scipy"], out["auto"])
 
 
-@pytest.mark.parametrize(("push_time", "steps", "status"), [(0.4, 1, "walking"), (0.3, 3, "slipped")])
-def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, push_time, steps, status):
+@pytest.mark.parametrize(
+    ("impulse", "push_time", "steps", "status"), [(4.5, 0.4, 1, "walking"), (4.0, 0.3, 3, "slipped")]
+)
+def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, impulse, push_time, steps, status):
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
-    # of docs/robustness.md), pushed forward at the hip by 4 N s: the feedback is scaled down after the
-    # push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the walker slips in
-    # step 0). The compiled integrator must take every segment and give the same steps, samples and end as
-    # SciPy. (Not 3 steps from the push at 0.4 s: there the decision at 1.52 s is on the edge between a
-    # new plan and "kept previous plan", and 1e-16 differences in ProxQP's solution flip it; see
-    # docs/fast_simulation.md.)
+    # of docs/robustness.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
+    # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
+    # walker slips in step 0). The compiled integrator must take every segment and give the same steps, samples and end as
+    # SciPy. (Not 4 N s at 0.4 s: there the decision at 0.56 s continues from a fallen warm start
+    # (lcw.rhc.StartingPoint.state_continuation) and stands on the edge between its part-way plan and the
+    # whole one, which 1e-9 differences in the plan flip; and 3 steps on, the decision at 1.52 s is on the
+    # edge between a new plan and "kept previous plan", see docs/fast_simulation.md.)
     from lcw.analysis.disturbances import Push
     from lcw.rhc import FreeStepEnd, RHCController, RHCSettings, TwoStepHorizon
 
@@ -401,7 +404,7 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, pu
         horizon=TwoStepHorizon(), step_end=FreeStepEnd(), tracking=TrackingSettings(limits=TrackingLimits())
     )
     g = default_gait
-    jumps = (Push("hip", 4.0, step=0, time=push_time).jump(walker),)
+    jumps = (Push("hip", impulse, step=0, time=push_time).jump(walker),)
     out, scales = {}, []
     for integ in ("scipy", "compiled"):
         ctl = RHCController(walker, g, settings)
