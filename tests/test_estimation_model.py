@@ -108,20 +108,16 @@ def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, d
     # The default (rhc-mn) plans from the reference's legs when the measured legs are near it. A 1.5 N s
     # backward torso push at 0.4 s of step 1 moves them by 0.07 rad/s, within that: over the next interval the
     # tracker pulls them back and the torso's reaction confirms the push's interval, unless the legs gate
-    # drops both. The estimate is read at the decisions those two intervals end at (the push at 1.2 s of the
-    # walk). With 50 ms intervals the torso still reacts in the ones after, which move it by up to 7e-4 rad.
-    push = Push("torso", -1.5, step=1, time=0.4)
-    jumps = (push.jump(walker),)
+    # drops both.
+    jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
     base = profile("rhc-mn")[0]
-    t_push = default_gait.step_time + push.time
-    window = t_push + 2.5 * default_gait.step_time / base.decisions
     moved = {}
     for gate in ((0.003, 0.03), None):
         settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))
         ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
         assert res.ok, res.message
-        moved[gate] = max(abs(d.slope) for d in ctl.decisions if d.t <= window)
-    assert moved[(0.003, 0.03)] < 1e-6 and moved[None] > math.radians(0.2)  # rad; measured 8e-12 and 0.46 deg
+        moved[gate] = max(abs(d.slope) for d in ctl.decisions)
+    assert moved[(0.003, 0.03)] < 1e-6 and moved[None] > math.radians(0.2)  # rad; measured 1.3e-10 and 0.38 deg
 
 
 @pytest.mark.parametrize(

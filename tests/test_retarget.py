@@ -31,7 +31,7 @@ def _belief(ctl: RHCController, slope: float, mass: float):
     )
 
 
-@pytest.mark.parametrize("degrees", [3.0, 1.0, -0.5])  # uphill, the orbit of this gait folds near -1.05 deg
+@pytest.mark.parametrize("degrees", [3.0, 1.0, -0.5])  # uphill, the orbit of this gait folds between -2.5 and -2.6 deg
 def test_the_followed_orbit_is_the_plant_s_own(walker, default_gait, degrees):
     # design_gait on the plant with the controller's own prediction (the RK4 step of 0.01 s, not the design's
     # 0.005 s) and to its own tolerance (1e-11)
@@ -75,8 +75,8 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait):
     # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
     # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
     # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
-    # at the end, the speed within 15 % of the level orbit's. Measured: peak 148.3 N m, F_n >= 51.9 N,
-    # friction <= 0.708, a change of 8.8e-4 per step from step 7 on (a 2-cycle), 0.946 m/s.
+    # at the end, the speed within 15 % of the level orbit's. Measured: peak 148.4 N m, F_n >= 54.5 N,
+    # friction <= 0.710, a change of 3.0e-4 per step from step 10 on (a 2-cycle), 0.954 m/s.
     slope = math.radians(-3.0)
     settings = profile("rhc-mn")[0]
     ctl = RHCController(walker, default_gait, settings)

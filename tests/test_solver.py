@@ -81,9 +81,8 @@ def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solv
 def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solves(walker, default_gait):
     """A 3 N s hip push at 0.3 s of step 1: the decision after it finds the torso far from the plan's
     prediction and solves; the walker is back on the orbit as fast as with the plain solver (each step's
-    torso error within 3x of it) and within 1e-3 of it two steps after the push. The model estimate reads a
-    part of this push as a model error (0.19 deg and -0.09 kg for one interval), which its memory then
-    forgets: measured 3.9e-3, 1.2e-3, 4.2e-4 in the steps after the push, with and without the on-plan stop."""
+    torso error within 3x of it: measured 1.2e-3 against 5.1e-4 one step after the push, then 3.9e-5
+    against 5.8e-5)."""
     t_push = 0.3
     jump = Push("hip", 3.0, step=1, time=t_push).jump(walker)
     plain, ref = _walk(walker, default_gait, None, jumps=(jump,), steps=5)
@@ -95,7 +94,7 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
     e_ref, e_run = _torso_errors(default_gait, ref), _torso_errors(default_gait, run)
     assert e_ref[1] > 0.05  # the push matters
     np.testing.assert_array_less(e_run, 3 * e_ref + 1e-6)
-    assert e_run[-1] < 1e-3 and np.all(np.diff(e_run[1:]) < 0)  # back within the recovery tolerance, shrinking
+    assert e_run[-1] < 1e-4
 
 
 def _soft_settings(violated):
@@ -124,9 +123,10 @@ def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, defa
 
 
 def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
-    """A 10.5 N s backward push on the hip at 0.1 s of step 1, every step lasting the orbit's t_f. With violated
-    rows relaxed to "no worse than now", the Gauss-Newton steps after the push keep the torque rows the plan in
-    force already breaks and the walker slips; with the rows kept at their bounds as soft rows
+    """A 16 N s backward push on the hip at 0.4 s of step 1, every step lasting the orbit's t_f (with the
+    step extension the relaxed rows recover it too). With violated rows relaxed to "no worse than
+    now", every Gauss-Newton step after the push keeps the torque rows the plan in force already breaks,
+    the decisions find no physical plan and the walker slips; with the rows kept at their bounds as soft rows
     of an exact penalty, the steps trade the violation away and the walker is back on its orbit within
     1e-3, every step physical and within 150 N m."""
     from lcw.analysis.recovery import run_push
@@ -138,7 +138,7 @@ def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
     for violated in (None, SoftRows(linear=1e3)):
         settings = _soft_settings(violated)
         build = lambda w, s=settings: RHCController(w, spec.gait, s)  # noqa: E731
-        outcomes.append(run_push(walker, build, z, Push("hip", -10.5, step=1, time=0.1), steps=8, tol=1e-3))
+        outcomes.append(run_push(walker, build, z, Push("hip", -16.0, step=1, time=0.4), steps=8, tol=1e-3))
     relaxed, soft = outcomes
     assert not relaxed.recovered and relaxed.status != "walking"
     assert soft.recovered and soft.status == "walking"

@@ -130,7 +130,6 @@ PROFILES: dict[str, Profile] = {
             torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
             constraints=PlanConstraints(violated=SoftRows(linear=1e3)),
-            decisions=12,
             extension=StepExtension(),
         ),
     ),

@@ -44,7 +44,7 @@ from lcw.planning.prediction import make_predictor
 from lcw.planning.reference import Reference
 from lcw.planning.tracking import Tracker, TrackingLaw
 from lcw.rhc.estimation import EstimationContext
-from lcw.rhc.guesses import OrbitLinearization, PlannedState, StartingPoint, warm_start
+from lcw.rhc.guesses import OrbitLinearization, StartingPoint, warm_start
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP
 from lcw.rhc.records import Belief, DecisionRecord, Plan
@@ -360,7 +360,7 @@ class RHCController:
         err0 = problem.error(cur)
         for hook in self.on_decision:
             hook(problem, P)
-        anchor = self._predicted_state(t, q, dq, first) if cur.fell and not first else None
+        anchor = self._predicted_torso(t) if cur.fell and not first else None
         P, cur, iterations = self.starting_point.start(problem, P, cur, q, dq, self._solve, anchor)
         result = self._solve(problem, (P, cur), problem.horizon.steps)
         (P, plan), status, failed = choose_plan(problem, result, previous)
@@ -411,18 +411,6 @@ class RHCController:
         self.decisions[-1] = best.decisions[-1]
         self.decisions[-1].iterations, self.decisions[-1].wall_time = solves, wall
         self._extended = (planned, best.schedule.t_f)
-
-    def _predicted_state(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> PlannedState | None:
-        """The state the plan in force predicted for t (its reference's legs, its predicted torso) against the
-        planning state (q, dq) (None: no plan of this step, or its torso fell)."""
-        torso = self._predicted_torso(t)
-        if torso is None:
-            return None
-        z, v, _ = self.plan.reference.evaluate(t)
-        return PlannedState(
-            np.array([z[0], z[1], torso[0]]), np.array([v[0], v[1], torso[1]]), q, dq,
-            lambda legs, rates: self.base_reference(t, np.array([*legs, q[2]]), np.array([*rates, dq[2]]), first),
-        )
 
     def _predicted_torso(self, t: float) -> np.ndarray | None:
         """The torso state (q3, dq3) the plan in force predicted for t (None: none, or it fell)."""

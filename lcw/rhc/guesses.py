@@ -45,33 +45,6 @@ class FullStateGuess:
     torso-only guess falls too. Acts only on fallen predictions (never on or near the orbit)."""
 
 
-@dataclass(frozen=True)
-class PlannedState:
-    """The state the plan in force predicted for a mid-step decision, and the decision's planning state:
-    the problems of the states in between (:meth:`StartingPoint.state_continuation`).
-
-    Attributes:
-        q, dq: the predicted state (its reference's legs, its predicted torso; rad, rad/s).
-        q_plan, dq_plan: the planning state of the decision.
-        rebase: ``(legs q, legs dq) -> the p = 0 member of the family from that leg state``.
-    """
-
-    q: np.ndarray
-    dq: np.ndarray
-    q_plan: np.ndarray
-    dq_plan: np.ndarray
-    rebase: Callable[[np.ndarray, np.ndarray], Reference]
-
-    def at(self, f: float) -> tuple[np.ndarray, np.ndarray]:
-        """The state a fraction ``f`` of the way from the predicted to the planning state."""
-        return self.q + f * (self.q_plan - self.q), self.dq + f * (self.dq_plan - self.dq)
-
-    def problem(self, problem: DecisionProblem, f: float) -> DecisionProblem:
-        """``problem`` planned from the state a fraction ``f`` of the way."""
-        q, dq = self.at(f)
-        return dataclasses.replace(problem, base=self.rebase(q[:2], dq[:2]), torso=np.array([q[2], dq[2]]))
-
-
 def warm_start(
     horizon: HorizonPredictor, family: ReferenceFamily, plan: Plan | None, base: Reference, first: bool
 ) -> np.ndarray:
@@ -241,26 +214,24 @@ class StartingPoint:
         return P, full, iterations
 
     @staticmethod
-    def state_continuation(
-        problem: DecisionProblem, P: np.ndarray, anchor: PlannedState,
+    def torso_continuation(
+        problem: DecisionProblem, P: np.ndarray, anchor: np.ndarray,
         solve: Callable[[DecisionProblem, Candidate, int], Iterates],
     ) -> tuple[np.ndarray, HorizonPrediction, int]:  # fmt: skip
-        """Continuation in the planning state when a mid-step warm start is predicted to fall from it (a push
-        since the last decision; no gradient to follow): Gauss-Newton from the state ``anchor`` the plan in
-        force predicted for now (its reference's legs, its predicted torso), moved towards the planning state
-        by quarters of the way, each from the previous plan; a part-way state from which the plan falls is
-        approached by halves of the stride, down to 1/64 of the way. A push on the hip moves the legs off the
-        reference, and the decision plans from the measured legs: the continuation in the torso alone then
-        starts from a state that falls. Returns (P, its prediction from the planning state, QP
-        solves); if that falls, the last plan that stands and its prediction from the state it stands from."""
+        """Continuation in the torso state when a mid-step warm start is predicted to fall from it (a push
+        since the last decision; no gradient to follow): Gauss-Newton from the torso state ``anchor`` the plan
+        in force predicted for now, moved towards the planning one by quarters of the way, each from the
+        previous plan; a part-way state from which the plan falls is approached by halves of the stride, down
+        to 1/64 of the way. Returns (P, its prediction from the planning state, QP solves); if that falls,
+        the last plan that stands and its prediction from the state it stands from."""
         iterations, standing = 0, None
-        done, step = 0.0, 0.25
-        while done < 1.0 and step >= 1.0 / 64:
-            f = min(1.0, done + step)
-            part = anchor.problem(problem, f) if f < 1.0 else problem
+        done, stride = 0.0, 0.25
+        while done < 1.0 and stride >= 1.0 / 64:
+            f = min(1.0, done + stride)
+            part = dataclasses.replace(problem, torso=anchor + f * (problem.torso - anchor))
             cur = part.predict(P)
             if cur.fell:
-                step *= 0.5
+                stride *= 0.5
                 continue
             res = solve(part, (P, cur), problem.horizon.steps)
             P, iterations, standing = res.P, iterations + res.iterations, (res.P, res.prediction)
@@ -278,11 +249,11 @@ class StartingPoint:
         q: np.ndarray,
         dq: np.ndarray,
         solve: Callable[[DecisionProblem, Candidate, int], Iterates],
-        anchor: PlannedState | None = None,
+        anchor: np.ndarray | None = None,
     ) -> tuple[np.ndarray, HorizonPrediction, int]:
         """The start of the decision's Gauss-Newton from the warm start (P, cur) at the planning state
-        (q, dq); ``solve(problem, (P, cur), steps)`` runs Gauss-Newton; ``anchor``: the state the plan in
-        force predicted for a mid-step decision (:meth:`state_continuation`). Returns (P, prediction, QP
+        (q, dq); ``solve(problem, (P, cur), steps)`` runs Gauss-Newton; ``anchor``: the torso state the plan
+        in force predicted for a mid-step decision (:meth:`torso_continuation`). Returns (P, prediction, QP
         solves)."""
         iterations = 0
         delta = problem.disturbance
@@ -312,6 +283,6 @@ class StartingPoint:
             iterations += res.iterations
             cur = problem.predict(P)
         if cur.fell and anchor is not None and not problem.first:
-            P, cur, more = self.state_continuation(problem, P, anchor, solve)
+            P, cur, more = self.torso_continuation(problem, P, anchor, solve)
             iterations += more
         return P, cur, iterations

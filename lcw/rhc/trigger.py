@@ -55,7 +55,6 @@ class EventTrigger:
         return law is not None and eta >= self.min_remaining and legs_off_reference(law, t, q, dq, self.threshold)
 
 
-
 @dataclass(frozen=True)
 class StepExtension:
     """A longer step when a mid-step decision finds no plan landing on the orbit in the time left.
@@ -67,10 +66,9 @@ class StepExtension:
     the target S1^f stay the orbit's: :meth:`lcw.rhc.RHCController.retime`); the first whose plan lands within
     ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A step is
     extended at most once (after previews that all fail or do no better, the next decision tries again); the
-    next step walks its planned duration again. The threshold sits above the
-    errors that sensor noise and model errors leave (up to 0.1 after a start on the wrong model), where the
-    orbit's own duration does: a longer step there swings the foot lower for longer, and uphill it struck
-    the ground early.
+    next step walks its planned duration again. The threshold sits above the predicted errors that sensor
+    noise and model errors leave (up to 0.1 after a start on the wrong model), which the orbit's own duration
+    corrects: a longer step there swings the foot lower for longer, and uphill it struck the ground early.
 
     Attributes:
         threshold: the predicted torso error (RMS over (q3, dq3), rad and rad/s) above which a longer step is
