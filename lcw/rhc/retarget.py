@@ -36,8 +36,8 @@ class BeliefOrbit:
             The walk settles onto the plant's orbit only to within what these leave out: 2e-3 rad leaves a
             post-impact torso error of 1.6e-3 on a 1 deg slope, 2e-4 rad one of 2.3e-4.
         mass_change: ... or the believed torso mass by more than this (kg), > 0. 0.005 kg left a target
-            8.8e-4 rad/s off the believed model's orbit after a push the estimate briefly misread; 0.001 kg
-            leaves at most about 2e-4.
+            8.8e-4 rad/s off the believed model's orbit after a push the estimate briefly misread (with 12
+            decisions per step); 0.001 kg leaves about 2e-4.
         tolerance: Newton's tolerance on the fixed-point residual (rad, rad/s), > 0.
         max_iterations: Newton iterations at most per solve, >= 1.
         halvings: when a solve fails, the way from the last orbit's model to the believed one is halved up
