@@ -327,7 +327,9 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the decision at the push extended the step
 
 
-@pytest.mark.parametrize("kwargs", [{"tolerance": 0.0}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)}])
+@pytest.mark.parametrize(
+    "kwargs", [{"tolerance": 0.0}, {"tolerance": 0.5}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)}]
+)
 def test_bad_step_extension_settings_are_rejected(kwargs):
     with pytest.raises(ControllerError, match="StepExtension"):
         StepExtension(**kwargs)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcw.errors import ControllerError
+from lcw.errors import ControllerError, check_fields
 from lcw.planning.tracking import TrackingLaw
 
 
@@ -82,19 +82,15 @@ class StepExtension:
     extra: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4)
 
     def __post_init__(self) -> None:
-        for name in ("threshold", "tolerance"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ControllerError(f"StepExtension.{name} must be > 0, got {v!r}")
-        if self.tolerance > self.threshold:
-            raise ControllerError(
-                f"StepExtension.tolerance {self.tolerance} must not exceed the threshold {self.threshold}"
-            )
+        def positive(v: object) -> bool:
+            return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+
         e = self.extra
-        if not isinstance(e, tuple) or not e or not all(
-            isinstance(x, (int, float)) and math.isfinite(x) and 0.0 < x <= 2.0 for x in e
-        ):
-            raise ControllerError(f"StepExtension.extra must be a non-empty tuple of durations in (0, 2] s, got {e!r}")
+        check_fields(self, {
+            "threshold": positive(self.threshold),
+            "tolerance": positive(self.tolerance) and self.tolerance <= self.threshold,
+            "extra": isinstance(e, tuple) and len(e) > 0 and all(positive(x) and x <= 2.0 for x in e),
+        })  # fmt: skip
 
 
 def legs_off_reference(
