@@ -298,9 +298,10 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
 def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     """An 11 N s backward push on the hip at 0.1 s of step 1 under rhc-mn. In the 0.7 s left the legs cannot
     reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
-    plan misses the orbit by 0.8 and the walker slips in step 2. With the step extension the decision at the
-    push previews longer steps and takes one that nearly lands: the walker is back within 1e-3 of the orbit,
-    within 150 N m, and the steps after the pushed one last the orbit's 0.8 s again."""
+    plans miss the orbit by 0.79-0.91 and the walker slips in step 2. With the step extension the first
+    decision after the push (at 0.16 s) previews longer steps and takes one that nearly lands (0.4 s longer,
+    predicted error 0.011): the walker is back within 1e-3 of the orbit, within 150 N m, and the steps after
+    the pushed one last the orbit's 0.8 s again."""
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
@@ -324,7 +325,7 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     assert durations[1] > 0.8 + 0.05
     assert durations[2:] == pytest.approx([0.8] * (len(durations) - 2), abs=0.01)
     pushed = [d for d in ctl.decisions if d.step == 1 and d.t >= durations[0] + 0.1 - 1e-9][0]
-    assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the decision at the push extended the step
+    assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the first decision after the push extended the step
 
 
 @pytest.mark.parametrize(

@@ -191,9 +191,9 @@ def test_the_observers_options_are_parts_of_the_observer():
 
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
     """A 7 N s backward push on the torso at 0.1 s of step 1 under the default rhc-mn, every step lasting the
-    orbit's t_f. From the measured
-    state the plan in force is predicted to fall before the impact, so Gauss-Newton has no gradient to
-    follow (the decision kept the plan in force, and the walker slipped in step 2). The torso continuation
+    orbit's t_f. From the measured state the plan in force is predicted to fall before the impact, so
+    Gauss-Newton has no gradient to follow (the decision kept the plan in force, and the walker slipped in
+    step 2). The torso continuation
     plans from the state the plan predicted, moved to the measured one by quarters of the way (halved where
     a part-way state falls): the decision makes a plan that stands, and the walker is back within 1e-3 of
     the orbit."""
