@@ -3,6 +3,8 @@ its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -328,9 +330,57 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the first decision after the push extended the step
 
 
+def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
+    """rhc-mn from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
+    lasting the orbit's 0.8 s the plans from the decision at 0.32 s on fail (predicted errors 0.55-1.65) and
+    the walker slips in step 0. With the shorter step the decision at 0.32 s previews the step 0.1 s shorter
+    (predicted error 0.025 against the failed plan's 0.55) and takes it: step 0 lasts 0.7 s, the steps after
+    it the orbit's 0.8 s, within 150 N m, and the walk settles (the post-impact state changes by 0.17 after
+    step 1 and by 4.3e-3 after step 7)."""
+    from lcw.analysis.recovery import post_impact, run_slope
+    from lcw.experiments.registry import controller
+
+    runs = {}
+    for name, overrides in (("fixed", ("extension.shorter=",)), ("shorter", ())):
+        spec = controller("rhc-mn", walker, overrides=overrides)
+        built = []
+
+        def build(w, spec=spec, built=built):
+            built.append(spec.build(w))
+            return built[-1]
+
+        out = run_slope(build, spec.orbit(walker).z, math.radians(3.0), model=walker, steps=8, tol=1e-3)
+        runs[name] = (out, built[-1])
+    fixed, _ = runs["fixed"]
+    out, ctl = runs["shorter"]
+    assert fixed.status == "slipped" and fixed.steps_taken == 0
+    assert ctl.settings.extension.shorter == (0.1,)
+    assert out.status == "walking" and out.steps_taken == 8 and out.peak_torque <= 150.0
+    durations = [s.duration for s in out.result.steps]
+    assert durations[0] == pytest.approx(0.7, abs=0.01)
+    assert durations[1:] == pytest.approx([0.8] * 7, abs=0.01)
+    shortened = next(d for d in ctl.decisions if d.step == 0 and d.eta < 0.8 - d.t - 0.05)
+    assert shortened.t == pytest.approx(0.32) and not shortened.failed and shortened.predicted_error < 0.05
+    z = np.array([post_impact(s) for s in out.result.steps])
+    change = np.max(np.abs(np.diff(z, axis=0)), axis=1)
+    assert np.all(np.diff(change[-4:]) < 0) and change[-1] < 1e-2
+
+
+def test_the_step_extension_previews_shorter_steps_first_while_enough_remains():
+    ext = StepExtension(shorter=(0.1, 0.2), min_remaining=0.1)
+    assert ext.changes(0.5) == [-0.1, -0.2, 0.1, 0.2, 0.3, 0.4]
+    assert ext.changes(0.25) == [-0.1, 0.1, 0.2, 0.3, 0.4]
+    assert ext.changes(0.15) == [0.1, 0.2, 0.3, 0.4]
+    assert StepExtension(shorter=()).changes(0.5) == [0.1, 0.2, 0.3, 0.4]
+
+
 @pytest.mark.parametrize(
-    "kwargs", [{"tolerance": 0.0}, {"tolerance": 0.5}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)}]
-)
+    "kwargs",
+    [
+        {"tolerance": 0.0}, {"tolerance": 0.5}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)},
+        {"shorter": (1.0,)}, {"shorter": (-0.1,)}, {"shorter": [0.1]}, {"min_remaining": 0.0},
+    ],
+)  # fmt: skip
 def test_bad_step_extension_settings_are_rejected(kwargs):
     with pytest.raises(ControllerError, match="StepExtension"):
         StepExtension(**kwargs)

@@ -3,6 +3,7 @@ overrides change exactly the field they name, and the profiles keep the designed
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -52,6 +53,10 @@ def test_the_profiles_set_what_their_docs_say():
     r = profile("rhc-r")[0]
     assert r.tracking.hold_end_velocity and r.trigger.interval == 0.01 and isinstance(r.state, ReferenceLegs)
     assert r.tracking.limits is not None
+    m, mn = profile("rhc-m")[0], profile("rhc-mn")[0]
+    assert mn.model.rate == (0.005, 0.25) and m.model.rate == (0.01, 0.5)  # half rhc-m's, against noise
+    assert mn.model == dataclasses.replace(m.model, rate=mn.model.rate) and mn.retarget == m.retarget
+    assert mn.extension.shorter == (0.1,) and mn.extension.extra == (0.1, 0.2, 0.3, 0.4)
 
 
 def test_overrides_change_the_named_field_only():
@@ -61,6 +66,7 @@ def test_overrides_change_the_named_field_only():
     assert t.decisions == 12 and t.disturbance.bound == s.disturbance.bound and t.weights == s.weights
     assert with_overrides(profile("rhc-r")[0], ["trigger=none"]).trigger is None
     assert with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight is None
+    assert with_overrides(profile("rhc-mn")[0], ["extension.shorter="]).extension.shorter == ()  # nothing: ()
 
 
 @pytest.mark.parametrize(
@@ -76,6 +82,7 @@ def test_overrides_change_the_named_field_only():
         ("limits.u_max=5", "torque_margin 10.0 N m must be below u_max = 5.0"),
         ("weights=0,0", "not both 0"),
         ("solver.tolerance=abc", "'abc' is not a valid float"),
+        ("bumps.trust=", "Bumps"),
     ],
 )
 def test_bad_overrides_are_refused(override, message):

@@ -75,8 +75,8 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait):
     # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
     # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
     # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
-    # at the end, the speed within 15 % of the level orbit's. Measured: peak 148.4 N m, F_n >= 54.5 N,
-    # friction <= 0.710, a change of 3.0e-4 per step from step 10 on (a 2-cycle), 0.954 m/s.
+    # at the end, the speed within 15 % of the level orbit's. Measured: peak 146.5 N m, F_n >= 53.0 N,
+    # friction <= 0.713, a change below 1e-4 per step from step 9 on (a periodic orbit), 0.955 m/s.
     slope = math.radians(-3.0)
     settings = profile("rhc-mn")[0]
     ctl = RHCController(walker, default_gait, settings)

@@ -19,12 +19,13 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
 - ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
-  for sensor noise too, keeping the plan at mid-step decisions that find the walker on plan
-  (:class:`lcw.rhc.OnPlan`), stepping from an unphysical plan with its violated rows softened by an exact
-  penalty (``PlanConstraints.violated``), the paper's torque-change weight at the first decision of a step
-  of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer step when a
-  mid-step decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for pushes
-  backwards): the scripts' default controller (docs/model_belief.md).
+  for sensor noise too, with the model estimate moving at half ``rhc-m``'s rate (noise moves it less),
+  keeping the plan at mid-step decisions that find the walker on plan (:class:`lcw.rhc.OnPlan`), stepping
+  from an unphysical plan with its violated rows softened by an exact penalty (``PlanConstraints.violated``),
+  the paper's torque-change weight at the first decision of a step of a speed change
+  (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer or a shorter step when a mid-step
+  decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for pushes backwards and
+  forward and for downhill slopes): the scripts' default controller (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -126,7 +127,7 @@ PROFILES: dict[str, Profile] = {
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight, on-plan stop)",
         replace(
-            _MODEL_BELIEF, state=ReferenceLegs(),
+            _MODEL_BELIEF, state=ReferenceLegs(), model=ModelEstimator(rate=(0.005, 0.25)),
             torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
             constraints=PlanConstraints(violated=SoftRows(linear=1e3)),
@@ -154,7 +155,8 @@ def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:  # noqa: ANN
     """``settings`` with fields changed by ``"path=value"`` overrides, e.g. ``"disturbance.rate=inf"``,
     ``"torque_change.midstep_weight=1"``, ``"bumps.trust=0.1,0.3"``, ``"trigger=none"``: the path names
     fields of nested frozen dataclasses; the value is read by the type of the field (a number, an integer,
-    true/false, a comma-separated tuple, a word such as ``prediction.backend=pinocchio``, none). Every changed object is validated again (its own range
+    true/false, a comma-separated tuple (nothing: the empty tuple, ``"extension.shorter="``), a word such
+    as ``prediction.backend=pinocchio``, none). Every changed object is validated again (its own range
     checks). Raises :class:`lcw.errors.ControllerError` with the path on any problem."""
     for text in overrides:
         path, sep, value = text.partition("=")
@@ -213,7 +215,7 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
                 return False
             raise ValueError(text)
         if isinstance(current, tuple):
-            return tuple(_number(x, current[0] if current else 0.0) for x in text.split(","))
+            return tuple(_number(x, current[0] if current else 0.0) for x in text.split(",")) if text else ()
         if isinstance(current, int):
             return int(text)
         return _number(text, 0.0)

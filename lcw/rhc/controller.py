@@ -202,7 +202,7 @@ class RHCController:
         transition step may take longer than the new orbit's step: the hips then have more time to move the
         torso (docs/gait_family.md). ``retime(gait.step_time)`` restores the orbit's own timing; unlike
         :meth:`retarget` it does not make the step a transition step. (A :class:`lcw.rhc.StepExtension` lengthens
-        the present step mid-step the same way.)
+        or shortens the present step mid-step the same way.)
         """
         ok = isinstance(step_time, (int, float)) and not isinstance(step_time, bool)
         if not (ok and math.isfinite(step_time) and 0.0 < step_time <= 3.0):
@@ -382,23 +382,25 @@ class RHCController:
     def _extend(
         self, before: RHCController, t: float, q: np.ndarray, dq: np.ndarray, offset: tuple[float, float]
     ) -> None:
-        """The decision at t, made from the controller ``before`` it, again with the step extended
-        (:class:`lcw.rhc.StepExtension`) if its plan misses the orbit; the best extension replaces it. The
-        decision's record counts the QPs and the wall time of every preview."""
+        """The decision at t, made from the controller ``before`` it, again with the step shortened or
+        extended (:class:`lcw.rhc.StepExtension`) if its plan misses the orbit; the best preview replaces it
+        (a shorter step only if it beats the plan's own predicted error). The decision's record counts the QPs
+        and the wall time of every preview."""
         ext, record = self.settings.extension, self.decisions[-1]
         if not (record.failed or record.predicted_error > ext.threshold):
             return
         wall0 = time.perf_counter()
         planned, solves = self.schedule.t_f, record.iterations
         best, best_error = None, math.inf if record.failed else record.predicted_error
-        for extra in ext.extra:
+        for change in ext.changes(self._t_k + planned - t):
             trial = copy.copy(before)
             trial.decisions, trial.triggered, trial.on_decision = [], [], []
-            trial._time(planned + extra)
+            trial._time(planned + change)
             trial._decide(t, q, dq, first=False, legs_offset=offset, warm=False)
             r = trial.decisions[-1]
             solves += r.iterations
-            if not r.failed and r.predicted_error < best_error:
+            bar = record.predicted_error if change < 0 else best_error  # a shorter step must beat the plan
+            if not r.failed and r.predicted_error < min(bar, best_error):
                 best, best_error = trial, r.predicted_error
                 if best_error <= ext.tolerance:
                     break

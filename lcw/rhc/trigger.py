@@ -9,7 +9,8 @@ With an :class:`EventTrigger`, the leg tracking error of the plan in force is al
 threshold (event-triggered re-planning, e.g. after a push).
 
 With a :class:`StepExtension`, a mid-step decision that finds no plan landing on the orbit in the time left
-may lengthen the step: the instants of the rest of the step are then those of the longer step's schedule.
+may lengthen or shorten the step: the instants of the rest of the step are then those of the new step's
+schedule.
 """
 
 from __future__ import annotations
@@ -57,40 +58,57 @@ class EventTrigger:
 
 @dataclass(frozen=True)
 class StepExtension:
-    """A longer step when a mid-step decision finds no plan landing on the orbit in the time left.
+    """A longer or shorter step when a mid-step decision finds no plan landing on the orbit in the time left.
 
     A push backwards slows the walker: the legs must then reach the step end S2^f in the time left by
     accelerating, and the hips' reaction throws the torso back. When the plan of a mid-step decision fails or
     is predicted to miss the orbit by more than ``threshold``, the same decision is previewed with the step
     lasting ``extra`` s longer, each in turn, Gauss-Newton from p = 0 of the longer step (the step end S2^f and
     the target S1^f stay the orbit's: :meth:`lcw.rhc.RHCController.retime`); the first whose plan lands within
-    ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A step is
-    extended at most once (after previews that all fail or do no better, the next decision tries again); the
-    next step walks its planned duration again. The threshold sits above the predicted errors that sensor
-    noise and model errors leave (up to 0.1 after a start on the wrong model), which the orbit's own duration
-    corrects: a longer step there swings the foot lower for longer, and uphill it struck the ground early.
+    ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A step's
+    duration is changed at most once (after previews that all fail or do no better, the next decision tries
+    again); the next step walks its planned duration again. The threshold sits above the predicted errors
+    that sensor noise and model errors leave (up to 0.1 after a start on the wrong model), which the orbit's
+    own duration corrects: a longer step there swings the foot lower for longer, and uphill it struck the
+    ground early.
+
+    The other way round, a torso falling forward (an unknown downhill slope: gravity tilted forward) is caught
+    by stepping sooner: the step ``shorter`` s shorter is previewed first, in the same way, and kept only if
+    its predicted error is below the plan's own, even a failed plan's (on an orbit whose plans fail by a
+    narrow margin but land, a shorter step would leave the orbit), and only while at least ``min_remaining``
+    s of the shorter step remain.
 
     Attributes:
-        threshold: the predicted torso error (RMS over (q3, dq3), rad and rad/s) above which a longer step is
-            tried, > 0.
+        threshold: the predicted torso error (RMS over (q3, dq3), rad and rad/s) above which another step
+            duration is tried, > 0.
         tolerance: the predicted torso error counted as landing, in (0, threshold].
         extra: the extensions tried, in this order (s), each in (0, 2].
+        shorter: the shortenings tried before them, in this order (s), each in (0, 1); () for none.
+        min_remaining: a shortening is not tried when less than this would remain of the shorter step (s), > 0.
     """
 
     threshold: float = 0.3
     tolerance: float = 1e-2
     extra: tuple[float, ...] = (0.1, 0.2, 0.3, 0.4)
+    shorter: tuple[float, ...] = (0.1,)
+    min_remaining: float = 0.1
 
     def __post_init__(self) -> None:
         def positive(v: object) -> bool:
             return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
 
-        e = self.extra
+        e, c = self.extra, self.shorter
         check_fields(self, {
             "threshold": positive(self.threshold),
             "tolerance": positive(self.tolerance) and self.tolerance <= self.threshold,
             "extra": isinstance(e, tuple) and len(e) > 0 and all(positive(x) and x <= 2.0 for x in e),
+            "shorter": isinstance(c, tuple) and all(positive(x) and x < 1.0 for x in c),
+            "min_remaining": positive(self.min_remaining),
         })  # fmt: skip
+
+    def changes(self, remaining: float) -> list[float]:
+        """The changes of the step's duration to preview (s, - shorter) with ``remaining`` s left of it."""
+        return [-x for x in self.shorter if remaining - x >= self.min_remaining] + list(self.extra)
 
 
 def legs_off_reference(
