@@ -297,6 +297,21 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
 
 
+def _default_run(walker, overrides, run):
+    """``run(build, z*)`` of rhc-mn with ``overrides`` from its orbit z*: its outcome, and the controller it
+    built last (the one that walked)."""
+    from lcw.experiments.registry import controller
+
+    spec = controller("rhc-mn", walker, overrides=overrides)
+    built = []
+
+    def build(w):
+        built.append(spec.build(w))
+        return built[-1]
+
+    return run(build, spec.orbit(walker).z), built[-1]
+
+
 def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     """An 11 N s backward push on the hip at 0.1 s of step 1 under rhc-mn. In the 0.7 s left the legs cannot
     reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
@@ -305,19 +320,12 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     predicted error 0.011): the walker is back within 1e-3 of the orbit, within 150 N m, and the steps after
     the pushed one last the orbit's 0.8 s again."""
     from lcw.analysis.recovery import run_push
-    from lcw.experiments.registry import controller
 
     push = Push("hip", -11.0, step=1, time=0.1)
-    runs = {}
-    for name, overrides in (("fixed", ("extension=none",)), ("extended", ())):
-        spec = controller("rhc-mn", walker, overrides=overrides)
-        built = []
-
-        def build(w, spec=spec, built=built):
-            built.append(spec.build(w))
-            return built[-1]
-
-        runs[name] = (run_push(walker, build, spec.orbit(walker).z, push, steps=8, tol=1e-3), built[-1])
+    runs = {
+        name: _default_run(walker, overrides, lambda build, z: run_push(walker, build, z, push, steps=8, tol=1e-3))
+        for name, overrides in (("fixed", ("extension=none",)), ("extended", ()))
+    }
     fixed, _ = runs["fixed"]
     out, ctl = runs["extended"]
     assert not fixed.recovered
@@ -338,19 +346,12 @@ def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(wa
     it the orbit's 0.8 s, within 150 N m, and the walk settles (the post-impact state changes by 0.17 after
     step 1 and by 4.3e-3 after step 7)."""
     from lcw.analysis.recovery import post_impact, run_slope
-    from lcw.experiments.registry import controller
 
-    runs = {}
-    for name, overrides in (("fixed", ("extension.shorter=",)), ("shorter", ())):
-        spec = controller("rhc-mn", walker, overrides=overrides)
-        built = []
+    def walk(build, z):
+        return run_slope(build, z, math.radians(3.0), model=walker, steps=8, tol=1e-3)
 
-        def build(w, spec=spec, built=built):
-            built.append(spec.build(w))
-            return built[-1]
-
-        out = run_slope(build, spec.orbit(walker).z, math.radians(3.0), model=walker, steps=8, tol=1e-3)
-        runs[name] = (out, built[-1])
+    cases = (("fixed", ("extension.shorter=",)), ("shorter", ()))
+    runs = {name: _default_run(walker, overrides, walk) for name, overrides in cases}
     fixed, _ = runs["fixed"]
     out, ctl = runs["shorter"]
     assert fixed.status == "slipped" and fixed.steps_taken == 0
