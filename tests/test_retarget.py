@@ -69,16 +69,21 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
     np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.orbit.target, atol=1e-4)
 
 
-def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait):
+@pytest.mark.parametrize("overrides", [(), ("model.rate=0.01,0.5",)], ids=["default", "earlier-rate"])
+def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overrides):
     # The default controller (rhc-mn) from the level orbit's post-impact state on a 3 deg uphill slope it does
     # not know. The designed gait has no periodic orbit of its p = 0 reference there (the orbit folds near
     # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
     # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
     # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
     # at the end, the speed within 15 % of the level orbit's. Measured: peak 146.5 N m, F_n >= 53.0 N,
-    # friction <= 0.713, a change below 1e-4 per step from step 9 on (a periodic orbit), 0.955 m/s.
+    # friction <= 0.713, a change below 1e-4 per step from step 9 on (a periodic orbit), 0.955 m/s. With the
+    # model estimate at rhc-m's rate (0.01 rad, 0.5 kg per decision) its plans fail narrowly (predicted errors
+    # about 4e-3) and land: the step extension's shorter step, which beats a failed plan there but not its
+    # predicted error, must not be taken (taken, it shortened steps 9, 10, 24 and 25 and the walk did not
+    # settle); it settles onto a 2-cycle 3.0e-4 apart, 0.954 m/s.
     slope = math.radians(-3.0)
-    settings = profile("rhc-mn")[0]
+    settings = profile("rhc-mn", overrides=overrides)[0]
     ctl = RHCController(walker, default_gait, settings)
     res = simulate(sloped_walker(slope), ctl, default_gait.q_plus, default_gait.dq_plus, 30)
     assert res.ok and len(res.steps) == 30, res.message
@@ -86,6 +91,7 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait):
     assert min(st.min_normal_force for st in res.steps) > 0.0
     assert max(st.max_friction_ratio for st in res.steps) <= settings.limits.mu
     assert ctl.decisions[-1].slope == pytest.approx(slope, abs=math.radians(0.01))
+    assert min(st.duration for st in res.steps) >= default_gait.step_time - 0.01  # no step shortened
     z = [to_section(st.q_post, st.dq_post) for st in res.steps[-10:]]
     assert max(float(np.max(np.abs(b - a))) for a, b in zip(z, z[1:], strict=False)) <= 1e-3
     speed = sum(st.step_length for st in res.steps[-10:]) / sum(st.duration for st in res.steps[-10:])
