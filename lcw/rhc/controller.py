@@ -54,6 +54,10 @@ from lcw.rhc.solver import Candidate, Iterates, choose_plan, gauss_newton
 from lcw.rhc.terms import LookAheadTerm, ParameterBox, Target, TorqueChangeTerm
 from lcw.rhc.trigger import DecisionSchedule
 
+MAX_STEP_TIME = 3.0
+"""The longest a present step may last (s): :meth:`RHCController.retime`, and a step's change by a
+:class:`lcw.rhc.StepExtension` (a longer preview beyond it is not made)."""
+
 
 class RHCController:
     """Receding-horizon controller (section 5) for a designed gait (module doc).
@@ -205,8 +209,8 @@ class RHCController:
         or shortens the present step mid-step the same way.)
         """
         ok = isinstance(step_time, (int, float)) and not isinstance(step_time, bool)
-        if not (ok and math.isfinite(step_time) and 0.0 < step_time <= 3.0):
-            raise ControllerError(f"the step time of a step must be in (0, 3] s, got {step_time!r} s")
+        if not (ok and math.isfinite(step_time) and 0.0 < step_time <= MAX_STEP_TIME):
+            raise ControllerError(f"the step time of a step must be in (0, {MAX_STEP_TIME:g}] s, got {step_time!r} s")
         self._time(float(step_time))
 
     def _time(self, step_time: float) -> None:
@@ -393,14 +397,16 @@ class RHCController:
         planned, solves = self.schedule.t_f, record.iterations
         best, best_error = None, math.inf if record.failed else record.predicted_error
         for change in ext.changes(self._t_k + planned - t):
+            if planned + change > MAX_STEP_TIME:
+                continue
             trial = copy.copy(before)
             trial.decisions, trial.triggered, trial.on_decision = [], [], []
             trial._time(planned + change)
             trial._decide(t, q, dq, first=False, legs_offset=offset, warm=False)
             r = trial.decisions[-1]
             solves += r.iterations
-            bar = record.predicted_error if change < 0 else best_error  # a shorter step must beat the plan
-            if not r.failed and r.predicted_error < min(bar, best_error):
+            bar = min(best_error, record.predicted_error) if change < 0 else best_error  # shorter: beat the plan
+            if not r.failed and r.predicted_error < bar:
                 best, best_error = trial, r.predicted_error
                 if best_error <= ext.tolerance:
                     break

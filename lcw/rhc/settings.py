@@ -171,7 +171,7 @@ class RHCSettings:
         retarget: aim at the gait's periodic orbit on the believed model (:class:`lcw.rhc.BeliefOrbit`),
             or None (the designed orbit's S1^f).
         trigger: event-triggered extra decisions, or None.
-        extension: a longer step when a mid-step decision finds no plan landing on the orbit
+        extension: a longer or shorter step when a mid-step decision finds no plan landing on the orbit
             (:class:`lcw.rhc.StepExtension`), or None (every step lasts the orbit's t_f, or the speed
             command's duration).
         first_guess: the first guess of a step's first decision when the warm start falls.
