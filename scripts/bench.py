@@ -7,8 +7,9 @@
   orbit with the torso off by (0.005 rad, 0.03 rad/s), so that the decisions have work to do) and HZD (on the
   compiled path, and on the SciPy path for comparison);
 - decision_time_median_s / _p95_s: wall time of one RHC decision (prediction + linearization + QP);
-  decision_time_over_paper_rhc: the median over that of the paper's RHC (``rhc``) on the same walk, run right
-  after it in the same process (for any other RHC);
+  decision_time_over_paper_rhc (for any other RHC): the median over that of the paper's RHC (``rhc``) on the
+  same walk, the two walks alternating in the same process (``--ratio-rounds``, 5), the median of the rounds'
+  ratios;
 - nonlinear_vs_qp_time_ratio: eq. (20) solved by scipy's SLSQP on the nonlinear prediction (the same
   objective, bounds and sampled torque/contact constraints; gradients from the prediction's sensitivities,
   and a variant with scipy's own finite differences, both from P = 0, and a third started from the P the
@@ -244,6 +245,24 @@ def rhc_walk(walker, spec, steps: int, offset: float, rate: float) -> tuple[dict
     )
 
 
+def decision_ratio(walker, spec, args) -> dict:
+    """The median decision time of ``spec`` over that of the paper's RHC on the same walk, the two walks
+    alternating for ``args.ratio_rounds`` rounds, so that both see the same load: each round's medians, and
+    the median of the rounds' ratios (``ratio``)."""
+    paper = controller("rhc", walker)
+    mine, theirs, walks = [], [], []
+    for _ in range(args.ratio_rounds):
+        mine.append(rhc_walk(walker, spec, args.steps, args.torso_offset, args.torso_rate)[0]["decision_time_median_s"])
+        walks.append(rhc_walk(walker, paper, args.steps, args.torso_offset, args.torso_rate)[0])
+        theirs.append(walks[-1]["decision_time_median_s"])
+    return {
+        "median_s": mine,
+        "paper_median_s": theirs,
+        "ratio": float(np.median(np.array(mine) / np.array(theirs))),
+        "paper_walks": walks,
+    }
+
+
 def hzd_walk(walker, spec, steps: int, integrator: str = "auto") -> dict:
     """An N-step HZD walk from the orbit guess; ``integrator`` "auto" takes the compiled path
     (:class:`lcw.baselines.hzd.HZDLaw`), "scipy" the SciPy path. A 1-step walk first loads the Numba cache."""
@@ -368,6 +387,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP")
     ap.add_argument("--profile-steps", type=positive_int, default=3)
     ap.add_argument(
+        "--ratio-rounds", type=positive_int, default=5,
+        help="rounds of the controller's and rhc's walks, alternating, for the ratio of decision times",
+    )  # fmt: skip
+    ap.add_argument(
         "--torso-offset", type=number(float, -0.5, 0.5), default=0.005, help="RHC walk: start torso angle offset (rad)"
     )
     ap.add_argument(
@@ -432,11 +455,13 @@ def main(argv: list[str] | None = None) -> int:
     if spec.name != "hzd":
         summary.update(rhc_benchmarks(walker, spec, args, report))
     if spec.name not in ("hzd", "rhc"):
-        print("\nthe paper's RHC (rhc), the same walk, for the ratio of decision times ...", flush=True)
-        paper, *_ = rhc_walk(walker, controller("rhc", walker), args.steps, args.torso_offset, args.torso_rate)
-        report["paper_rhc_walk"] = paper
-        print(f"  {paper}")
-        summary["decision_time_over_paper_rhc"] = summary["decision_time_median_s"] / paper["decision_time_median_s"]
+        print(f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, {args.ratio_rounds} rounds, "
+              "for the ratio of decision times ...", flush=True)  # fmt: skip
+        report["decision_ratio"] = ratio = decision_ratio(walker, spec, args)
+        report["paper_rhc_walk"] = ratio["paper_walks"][0]
+        for k, (mine, paper) in enumerate(zip(ratio["median_s"], ratio["paper_median_s"], strict=True)):
+            print(f"  round {k + 1}: {1e3 * mine:.2f} ms / {1e3 * paper:.2f} ms = {mine / paper:.2f}")
+        summary["decision_time_over_paper_rhc"] = ratio["ratio"]
     print(f"\nthe same walk on lcw's rigid simulator and on MuJoCo, {args.steps} steps ...", flush=True)
     engines = engine_walks(walker, spec, args.steps, args.torso_offset, args.torso_rate)
     if engines is None:

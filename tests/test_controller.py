@@ -343,28 +343,27 @@ def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(wa
     lasting the orbit's 0.8 s the plans from the decision at 0.32 s on fail (predicted errors 0.55-1.65) and
     the walker slips in step 0. With the shorter step the decision at 0.32 s previews the step 0.1 s shorter
     (predicted error 0.025 against the failed plan's 0.55) and takes it: step 0 lasts 0.7 s, the steps after
-    it the orbit's 0.8 s, within 150 N m, and the walk settles (the post-impact state changes by 0.17 after
-    step 1 and by 4.3e-3 after step 7)."""
+    it the orbit's 0.8 s, within 150 N m, and the walk settles: the post-impact state changes by at most 1e-3
+    per step over the last five of 20 steps (the suite's rule; measured 0.46 from step 1 to 2, 2.3e-3 from
+    step 5 to 6, 8e-4 from step 14 to 15)."""
     from lcw.analysis.recovery import post_impact, run_slope
 
-    def walk(build, z):
-        return run_slope(build, z, math.radians(3.0), model=walker, steps=8, tol=1e-3)
+    def walk(steps):
+        return lambda build, z: run_slope(build, z, math.radians(3.0), model=walker, steps=steps, tol=1e-3)
 
-    cases = (("fixed", ("extension.shorter=",)), ("shorter", ()))
-    runs = {name: _default_run(walker, overrides, walk) for name, overrides in cases}
-    fixed, _ = runs["fixed"]
-    out, ctl = runs["shorter"]
+    fixed, _ = _default_run(walker, ("extension.shorter=",), walk(2))
+    out, ctl = _default_run(walker, (), walk(20))
     assert fixed.status == "slipped" and fixed.steps_taken == 0
     assert ctl.settings.extension.shorter == (0.1,)
-    assert out.status == "walking" and out.steps_taken == 8 and out.peak_torque <= 150.0
+    assert out.status == "walking" and out.steps_taken == 20 and out.peak_torque <= 150.0
     durations = [s.duration for s in out.result.steps]
     assert durations[0] == pytest.approx(0.7, abs=0.01)
-    assert durations[1:] == pytest.approx([0.8] * 7, abs=0.01)
+    assert durations[1:] == pytest.approx([0.8] * 19, abs=0.01)
     shortened = next(d for d in ctl.decisions if d.step == 0 and d.eta < 0.8 - d.t - 0.05)
     assert shortened.t == pytest.approx(0.32) and not shortened.failed and shortened.predicted_error < 0.05
     z = np.array([post_impact(s) for s in out.result.steps])
     change = np.max(np.abs(np.diff(z, axis=0)), axis=1)
-    assert np.all(np.diff(change[-4:]) < 0) and change[-1] < 1e-2
+    assert np.all(change[14:] <= 1e-3) and change[1] > 0.1
 
 
 def test_the_step_extension_previews_shorter_steps_first_while_enough_remains():

@@ -21,7 +21,7 @@ from lcw.experiments.profiles import profile
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.prediction import PredictorSettings, make_predictor
 from lcw.planning.reference import ReferenceFamily
-from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings
+from lcw.rhc import BeliefOrbit, ModelEstimator, ReferenceLegs, RHCController, RHCSettings
 from lcw.sim import SimulationOptions
 
 ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
@@ -105,12 +105,12 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
 
 
 def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, default_gait):
-    # The default (rhc-mn) plans from the reference's legs when the measured legs are near it. A 1.5 N s
-    # backward torso push at 0.4 s of step 1 moves them by 0.07 rad/s, within that: over the next interval the
-    # tracker pulls them back and the torso's reaction confirms the push's interval, unless the legs gate
-    # drops both.
+    # rhc-mn planning from the reference's legs when the measured legs are near it (ReferenceLegs; the
+    # default's own PredictedState does the same for the legs, and blends the torso). A 1.5 N s backward torso
+    # push at 0.4 s of step 1 moves them by 0.07 rad/s, within that: over the next interval the tracker pulls
+    # them back and the torso's reaction confirms the push's interval, unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
-    base = profile("rhc-mn")[0]
+    base = dataclasses.replace(profile("rhc-mn")[0], state=ReferenceLegs())
     moved = {}
     for gate in ((0.003, 0.03), None):
         settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))

@@ -79,6 +79,9 @@ def test_settings_are_range_checked():
             PredictedState(gain=bad)
     with pytest.raises(ControllerError, match="PredictedState.threshold"):
         PredictedState(threshold=(0.0, 0.1))
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ControllerError, match="PredictedState.bias_rate"):
+            PredictedState(bias_rate=bad)
     for bad in (-1.0, float("inf"), float("nan")):
         with pytest.raises(ControllerError, match="midstep_weight"):
             TorqueChange(midstep_weight=bad)
@@ -184,3 +187,38 @@ def test_with_noise_the_stance_foot_stays_in_the_friction_cone(walker, default_g
         ddq = walker.forward_dynamics(q, dq, u)
         f = walker.contact_force_from_acceleration(q, dq, ddq)
         assert f.Fy > 0.0 and abs(f.Fx) <= s.limits.mu * f.Fy
+
+
+@pytest.mark.parametrize("bias_rate", [0.0, 0.5])
+def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, bias_rate):
+    """A torso innovation r that stays the same decision after decision (what a model error the prediction
+    does not know leaves) is learned as the prediction's bias: the n-th estimate is the prediction plus
+    ``(1 - (1 - bias_rate)^n (1 - gain)) r``, which tends to the measurement; without the bias it stays at
+    ``gain r``. Mid-step decisions and step starts learn apart, and an innovation above the threshold is
+    taken as measured without moving the bias."""
+    g = default_gait
+    est = PredictedState(gain=(0.0, 0.3), bias_rate=bias_rate)
+    ctl = RHCController(walker, g, RHCSettings(state=est))
+    t = g.step_time / 10  # the first mid-step decision instant
+    run = simulate(walker, ctl, g.q_plus, g.dq_plus, 1, SimulationOptions(max_step_time=t))
+    assert run.status == "no_impact"
+    pred = predicted_state(t, ctl.plan, ctl.plan.step, ctl.law(t), ctl.belief, ctl.context)
+    r = np.array([2e-3, -2e-2])  # within the threshold (0.01 rad, 0.1 rad/s)
+    q, dq = pred[0].copy(), pred[1].copy()
+    q[2] += r[0]
+    dq[2] += r[1]
+    for n in range(1, 6):
+        qe, dqe = ctl.planning_state(t, q, dq)
+        share = 1.0 - (1.0 - bias_rate) ** n * (1.0 - est.gain[1])
+        np.testing.assert_allclose([qe[2] - pred[0][2], dqe[2] - pred[1][2]], share * r, rtol=1e-9, atol=1e-15)
+        np.testing.assert_array_equal(qe[:2], pred[0][:2])  # legs: gain 0, the reference
+    bias = ctl.belief.prediction_bias
+    if bias_rate == 0.0:
+        assert bias is None
+    else:
+        np.testing.assert_allclose(bias[0], (1.0 - (1.0 - bias_rate) ** 5) * r, rtol=1e-12)
+        np.testing.assert_array_equal(bias[1], 0.0)  # step starts have learned nothing
+    dq[2] += 0.2  # a push-sized innovation: as measured, the bias kept
+    qe, dqe = ctl.planning_state(t, q, dq)
+    assert qe[2] == q[2] and dqe[2] == dq[2]
+    assert ctl.belief.prediction_bias is bias

@@ -57,6 +57,8 @@ def test_the_profiles_set_what_their_docs_say():
     assert mn.model.rate == (0.005, 0.25) and m.model.rate == (0.01, 0.5)  # half rhc-m's, against noise
     assert mn.model == dataclasses.replace(m.model, rate=mn.model.rate) and mn.retarget == m.retarget
     assert mn.extension.shorter == (0.1,) and mn.extension.extra == (0.1, 0.2, 0.3, 0.4)
+    assert mn.state == PredictedState(gain=(0.0, 0.3), bias_rate=0.5) and mn.constraints.guard_clearance == 0.01
+    assert mn.torque_change.weight == 0.3 and mn.torque_change.midstep_weight == 0.3
 
 
 def test_overrides_change_the_named_field_only():

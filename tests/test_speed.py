@@ -65,7 +65,10 @@ def test_analyze_rejects_bad_speeds(family_cache, argv, message, capsys):
 def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_family, name):
     """One step's reach from the 0.9 m/s orbit towards 1.0 m/s, in the orbit's own t_f and in the step times
     the ramp holds: the decision it previews for the duration a 0.9 -> 1.0 m/s change takes is the first
-    decision that change makes (the same predicted torso error and plan)."""
+    decision that change makes (the same predicted torso error and plan). The preview plans from the orbit's
+    post-impact state; the walk's decision, for rhc-mn, from its own prediction of that state
+    (:class:`lcw.rhc.PredictedState`), which equals it to the prediction's accuracy (about 1e-9 here, 1e-6
+    asserted in test_estimation_state): the two agree to 1e-6 relative then."""
     from lcw.experiments import WalkOptions, run_walk
     from lcw.experiments.registry import controller
     from lcw.experiments.speed import step_reach
@@ -80,8 +83,9 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
     ctl = run_walk(spec, walker, WalkOptions(steps=3, torso_offset=0.0, torso_rate=0.0)).controller
     first = next(d for d in ctl.decisions if d.step == 2)
     row = next(r for r in rows if r["step_time"] == pytest.approx(ctl.durations[2], rel=1e-12))
-    assert row["predicted_error"] == pytest.approx(first.predicted_error, rel=1e-9, abs=1e-15)
-    assert row["peak_torque"] == pytest.approx(first.peak_torque, rel=1e-9) and not row["failed"]
+    rel = 1e-9 if name == "rhc" else 1e-6
+    assert row["predicted_error"] == pytest.approx(first.predicted_error, rel=rel, abs=1e-15)
+    assert row["peak_torque"] == pytest.approx(first.peak_torque, rel=rel) and not row["failed"]
 
 
 @pytest.mark.parametrize(

@@ -18,8 +18,11 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
 - ``rhc-m``: ``rhc-pl`` with the joint estimate of the ground slope and the torso mass
   (:class:`lcw.rhc.ModelEstimator`) and the target moved to the believed plant's periodic orbit
   (:class:`lcw.rhc.BeliefOrbit`), for slopes and torso-mass errors (docs/model_belief.md).
-- ``rhc-mn``: ``rhc-m`` planning from the reference's legs with the mid-step torque-change weight of ``rhc-n``,
-  for sensor noise too, with the model estimate moving at half ``rhc-m``'s rate (noise moves it less),
+- ``rhc-mn``: ``rhc-m`` for sensor noise too: planning from the plan's predicted state, the legs on the
+  reference and the torso moved 0.3 of the way to the measurement after the prediction's learned bias
+  (:class:`lcw.rhc.PredictedState` with ``bias_rate``), a torque-change weight of 0.3 at every decision, the
+  swing foot planned at least 0.01 rad above the ground before its impact (``PlanConstraints.guard_clearance``,
+  above the tracking error noise leaves), the model estimate moving at half ``rhc-m``'s rate (noise moves it less),
   keeping the plan at mid-step decisions that find the walker on plan (:class:`lcw.rhc.OnPlan`), stepping
   from an unphysical plan with its violated rows softened by an exact penalty (``PlanConstraints.violated``),
   the paper's torque-change weight at the first decision of a step of a speed change
@@ -125,12 +128,12 @@ PROFILES: dict[str, Profile] = {
     ),
     "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
     "rhc-mn": Profile(
-        "RHC, model belief for noise (rhc-m, reference legs, mid-step torque-change weight, on-plan stop)",
+        "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop)",
         replace(
-            _MODEL_BELIEF, state=ReferenceLegs(), model=ModelEstimator(rate=(0.005, 0.25)),
-            torque_change=TorqueChange(weight=0.1, midstep_weight=0.3, transition_weight=1e-4),
+            _MODEL_BELIEF, state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5), model=ModelEstimator(rate=(0.005, 0.25)),
+            torque_change=TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
-            constraints=PlanConstraints(violated=SoftRows(linear=1e3)),
+            constraints=PlanConstraints(guard_clearance=0.01, violated=SoftRows(linear=1e3)),
             extension=StepExtension(),
         ),
     ),

@@ -303,10 +303,11 @@ class RHCController:
         self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """The state a decision at t plans from, for the measured (q, dq) (for ``impact``: the post-impact
-        state of a step starting at t), by the state estimator of the settings."""
-        return self.settings.state.estimate(
+        state of a step starting at t), by the state estimator of the settings, which updates the belief."""
+        q, dq, self.belief = self.settings.state.estimate(
             t, q, dq, impact, self.plan, self._step, self._law, self.belief, self.context
         )
+        return q, dq
 
     def base_reference(self, t: float, q: np.ndarray, dq: np.ndarray, first: bool) -> Reference:
         """The p = 0 member of the present step's family at t from the planning state (q, dq): to S2^f from

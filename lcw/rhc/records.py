@@ -31,6 +31,9 @@ class Belief:
         pending: the model estimate's last interval, waiting for the next one to confirm it
             (``ModelEstimator.confirm``): (J^T W J, J^T W r, weighted |r|, the belief it was predicted on), or
             None.
+        prediction_bias: the state estimate's learned bias of its torso prediction
+            (:attr:`lcw.rhc.PredictedState.bias_rate`), rows (mid-step decisions, step starts), columns
+            (q3 in rad, dq3 in rad/s); None before there is one.
     """
 
     disturbance: float
@@ -41,6 +44,7 @@ class Belief:
     slope: float = 0.0
     information: np.ndarray | None = None
     pending: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
+    prediction_bias: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ One interface each, one file per estimator:
 
 - the state estimate (:mod:`lcw.rhc.estimation.state`): :class:`MeasuredState` (the paper's RHC),
   :class:`ReferenceLegs` and :class:`PredictedState`, each with
-  ``estimate(t, q, dq, impact, plan, step, law, belief, context) -> (q, dq)``;
+  ``estimate(t, q, dq, impact, plan, step, law, belief, context) -> (q, dq, belief)`` (the belief keeps what
+  the estimate learns of its own prediction);
 - the model belief (:class:`lcw.rhc.records.Belief`): the disturbance observer
   (:mod:`lcw.rhc.estimation.disturbance`), the torso-mass estimate (:mod:`lcw.rhc.estimation.torso_mass`)
   and the joint estimate of the slope and the torso mass (:mod:`lcw.rhc.estimation.model`), each with

@@ -11,11 +11,14 @@
   impact time), moved toward the measurement by a gain times the innovation (measured minus predicted) of
   each sub-state whose innovation is within a threshold; a larger innovation (a push) is taken as measured.
   On the model's own orbit the prediction equals the measurement (to the prediction's accuracy), so the
-  orbit and its multipliers do not change.
+  orbit and its multipliers do not change. With a ``bias_rate`` the torso innovation's running mean is
+  learned as the prediction's bias and added to it (offset-free): a model error that the prediction does
+  not know leaves a steady innovation, which would otherwise bias every state planned from.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -31,6 +34,7 @@ if TYPE_CHECKING:
     from lcw.rhc.estimation import EstimationContext
 
 State = tuple[np.ndarray, np.ndarray]
+Estimate = tuple[np.ndarray, np.ndarray, Belief]
 
 
 def _check_threshold(owner: str, threshold: tuple[float, float]) -> None:
@@ -45,9 +49,9 @@ class MeasuredState:
     def estimate(
         self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
         law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> State:  # fmt: skip
-        """The state to plan from at t, given the measured (q, dq) (module doc)."""
-        return q, dq
+    ) -> Estimate:  # fmt: skip
+        """The state to plan from at t, given the measured (q, dq), and the belief (module doc)."""
+        return q, dq, belief
 
 
 @dataclass(frozen=True)
@@ -67,12 +71,12 @@ class ReferenceLegs:
     def estimate(
         self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
         law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> State:  # fmt: skip
-        """The state to plan from at t, given the measured (q, dq) (module doc)."""
+    ) -> Estimate:  # fmt: skip
+        """The state to plan from at t, given the measured (q, dq), and the belief (module doc)."""
         if impact or law is None or t >= law.reference.t_end or legs_off_reference(law, t, q, dq, self.threshold):
-            return q, dq
+            return q, dq, belief
         z, v, _ = law.reference.evaluate(t)
-        return np.array([z[0], z[1], q[2]]), np.array([v[0], v[1], dq[2]])
+        return np.array([z[0], z[1], q[2]]), np.array([v[0], v[1], dq[2]]), belief
 
 
 @dataclass(frozen=True)
@@ -84,25 +88,35 @@ class PredictedState:
         gain: (S2 legs, S1 torso) fractions of the innovation taken, each in [0, 1] (dimensionless; 1: the
             measured sub-state; legs 0: the reference, which the tracker enforces).
         threshold: (rad, rad/s) an innovation above either, in a sub-state, is taken as measured.
+        bias_rate: in [0, 1) (per decision): the torso prediction's bias is learned as the running mean of
+            its innovation, ``b <- b + bias_rate (r - b)``, kept apart for mid-step decisions and step starts
+            (:attr:`lcw.rhc.records.Belief.prediction_bias`), and the torso estimate is
+            ``predicted + b + gain (r - b)``: offset-free, so that a model error the prediction does not know
+            (a slope, a torso mass, before the model estimate has them) does not bias the state planned
+            from. 0: no bias (the estimate then lags a biased prediction by (1 - gain) / gain intervals' drift).
     """
 
     gain: tuple[float, float] = (0.0, 0.3)
     threshold: tuple[float, float] = (0.01, 0.1)
+    bias_rate: float = 0.0
 
     def __post_init__(self) -> None:
         if len(self.gain) != 2 or not all(0 <= x <= 1 for x in self.gain):
             raise ControllerError(f"PredictedState.gain must be two numbers in [0, 1], got {self.gain!r}")
         _check_threshold("PredictedState", self.threshold)
+        if not (0.0 <= self.bias_rate < 1.0):
+            raise ControllerError(f"PredictedState.bias_rate must be in [0, 1), got {self.bias_rate!r}")
 
     def estimate(
         self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
         law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> State:  # fmt: skip
-        """The state to plan from at t, given the measured (q, dq); for ``impact``, the post-impact state of
-        the step starting at t (the prediction is then mapped through the impact map, eqs. 7-10)."""
+    ) -> Estimate:  # fmt: skip
+        """The state to plan from at t, given the measured (q, dq), and the belief with the learned bias; for
+        ``impact``, the post-impact state of the step starting at t (the prediction is then mapped through the
+        impact map, eqs. 7-10)."""
         pred = predicted_state(t, plan, step, law, belief, context)
         if pred is None:
-            return q, dq
+            return q, dq, belief
         if impact:
             imp = belief.predictor.impact(*pred)
             pred = (imp.q_plus, imp.dq_plus)
@@ -110,11 +124,21 @@ class PredictedState:
         rq, rdq = q - qp, dq - dqp
         ez, ev = self.threshold
         out_q, out_dq = q.copy(), dq.copy()
-        for idx, gain in zip((slice(0, 2), slice(2, 3)), self.gain, strict=True):
-            if np.max(np.abs(rq[idx])) <= ez and np.max(np.abs(rdq[idx])) <= ev:
-                out_q[idx] = qp[idx] + gain * rq[idx]
-                out_dq[idx] = dqp[idx] + gain * rdq[idx]
-        return out_q, out_dq
+        (legs, torso), bias = self.gain, belief.prediction_bias
+        if np.max(np.abs(rq[:2])) <= ez and np.max(np.abs(rdq[:2])) <= ev:
+            out_q[:2], out_dq[:2] = qp[:2] + legs * rq[:2], dqp[:2] + legs * rdq[:2]
+        if abs(rq[2]) <= ez and abs(rdq[2]) <= ev:
+            r = np.array([rq[2], rdq[2]])
+            if self.bias_rate > 0.0:
+                bias = np.zeros((2, 2)) if bias is None else bias.copy()
+                bias[int(impact)] += self.bias_rate * (r - bias[int(impact)])
+                b = bias[int(impact)]
+            else:
+                b = np.zeros(2)
+            out_q[2], out_dq[2] = qp[2] + b[0] + torso * (r[0] - b[0]), dqp[2] + b[1] + torso * (r[1] - b[1])
+        if bias is not belief.prediction_bias:
+            belief = dataclasses.replace(belief, prediction_bias=bias)
+        return out_q, out_dq, belief
 
 
 def predicted_state(
