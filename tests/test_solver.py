@@ -13,7 +13,7 @@ from lcw import simulate
 from lcw.analysis.disturbances import Push
 from lcw.errors import ControllerError
 from lcw.experiments.profiles import profile
-from lcw.rhc import RHCController, SoftRows
+from lcw.rhc import ReferenceLegs, RHCController, SoftRows
 from lcw.rhc.solver import GaussNewtonSettings, OnPlan
 from lcw.sim import SimulationOptions
 
@@ -45,8 +45,15 @@ def test_bad_on_plan_settings_are_rejected(kwargs, field):
 
 
 def _walk(walker, gait, on_plan, jumps=(), steps=3):
+    """rhc-mn with the Gauss-Newton stop ``on_plan``, planning from the measured torso (``ReferenceLegs``) and
+    weighing the first decision's torque change at 0.1: near-deadbeat plans, which make the comparison of the
+    two solvers sharp (the default's own state estimate returns from small errors more slowly, by design:
+    docs/model_belief.md)."""
     settings, _ = profile("rhc-mn")
-    settings = replace(settings, solver=replace(settings.solver, on_plan=on_plan))
+    settings = replace(
+        settings, solver=replace(settings.solver, on_plan=on_plan), state=ReferenceLegs(),
+        torque_change=replace(settings.torque_change, weight=0.1),
+    )  # fmt: skip
     ctl = RHCController(walker, gait, settings)
     q, dq = gait.q_plus.copy(), gait.dq_plus.copy()
     q[2] += 0.005
@@ -63,17 +70,15 @@ def _torso_errors(gait, result):
 
 def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solves(walker, default_gait):
     """rhc-mn has a torque-change term, so its optimum is not at zero torso error and the 1e-8 tolerance
-    never stops it: the plain solver makes a QP at every decision. With :class:`OnPlan` (the default profile's),
-    most mid-step decisions of an undisturbed walk find the walker on plan and solve nothing (measured 27 of
-    36, and 28 QPs against 80, from the torso off by 0.005 rad / 0.03 rad/s: step 0's plans, weighing the
-    torque change at 0.3, do not land within the stop's 1e-3 at first); the walk converges onto the orbit as
-    the plain one does (each step's torso error within 10x of it, below 1e-6 by the fourth step)."""
+    never stops it: the plain solver makes a QP at every decision. With :class:`OnPlan` (the default profile's), most mid-step
+    decisions of an undisturbed walk find the walker on plan and solve nothing; the walk converges onto the
+    orbit as the plain one does (each step's torso error within 10x of it, below 1e-6 by the fourth step)."""
     plain, ref = _walk(walker, default_gait, None, steps=4)
     fast, run = _walk(walker, default_gait, OnPlan(), steps=4)
     assert all(d.iterations >= 1 for d in plain.decisions if d.index > 0)
     mid = [d for d in fast.decisions if d.index > 0]
-    assert sum(d.iterations == 0 for d in mid) >= 0.7 * len(mid)
-    assert sum(d.iterations for d in fast.decisions) <= 0.4 * sum(d.iterations for d in plain.decisions)
+    assert sum(d.iterations == 0 for d in mid) >= 0.8 * len(mid)
+    assert sum(d.iterations for d in fast.decisions) <= 0.3 * sum(d.iterations for d in plain.decisions)
     e_ref, e_run = _torso_errors(default_gait, ref), _torso_errors(default_gait, run)
     np.testing.assert_array_less(e_run, np.maximum(10 * e_ref, 1e-7))
     assert e_ref[-1] < 1e-6 and e_run[-1] < 1e-6
@@ -83,12 +88,12 @@ def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solv
 def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solves(walker, default_gait):
     """A 3 N s hip push at 0.3 s of step 1: the decision after it finds the torso far from the plan's
     prediction and solves; the walker is back on the orbit as fast as with the plain solver (each step's
-    torso error within 3x of it). The push moves the slope estimate by 0.1 deg, which relaxes back over the
-    next steps: measured 1.8e-2, 5.6e-3, 1.5e-3, 8.5e-4 after steps 2-5 with the stop, 9.0e-4 without."""
+    torso error within 3x of it: measured 1.2e-3 against 5.1e-4 one step after the push, then 3.9e-5
+    against 5.8e-5)."""
     t_push = 0.3
     jump = Push("hip", 3.0, step=1, time=t_push).jump(walker)
-    plain, ref = _walk(walker, default_gait, None, jumps=(jump,), steps=6)
-    fast, run = _walk(walker, default_gait, OnPlan(), jumps=(jump,), steps=6)
+    plain, ref = _walk(walker, default_gait, None, jumps=(jump,), steps=5)
+    fast, run = _walk(walker, default_gait, OnPlan(), jumps=(jump,), steps=5)
     step1 = [d for d in fast.decisions if d.step == fast.decisions[0].step + 1]
     after = next(d for d in step1 if d.t - step1[0].t > t_push)
     assert after.iterations >= 1
@@ -96,7 +101,7 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
     e_ref, e_run = _torso_errors(default_gait, ref), _torso_errors(default_gait, run)
     assert e_ref[1] > 0.05  # the push matters
     np.testing.assert_array_less(e_run, 3 * e_ref + 1e-6)
-    assert e_run[-1] < 1e-3  # the suite's "recovered"
+    assert e_run[-1] < 1e-4
 
 
 def _soft_settings(violated):
