@@ -340,30 +340,31 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
 
 def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
     """rhc-mn from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
-    lasting the orbit's 0.8 s the plans from the decision at 0.32 s on fail (predicted errors 0.55-1.65) and
-    the walker slips in step 0. With the shorter step the decision at 0.32 s previews the step 0.1 s shorter
-    (predicted error 0.025 against the failed plan's 0.55) and takes it: step 0 lasts 0.7 s, the steps after
-    it the orbit's 0.8 s, within 150 N m, and the walk settles: the post-impact state changes by at most 1e-3
-    per step over the last five of 20 steps (the suite's rule; measured 0.46 from step 1 to 2, 2.3e-3 from
-    step 5 to 6, 8e-4 from step 14 to 15)."""
+    lasting the orbit's 0.8 s the walker slips in step 0. With the shorter step the decision at 0.40 s, whose
+    plan misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter
+    (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision,
+    still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and the steps after
+    them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state changes by at
+    most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule; measured 0.64 from
+    step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
     from lcw.analysis.recovery import post_impact, run_slope
 
     def walk(steps):
         return lambda build, z: run_slope(build, z, math.radians(3.0), model=walker, steps=steps, tol=1e-3)
 
     fixed, _ = _default_run(walker, ("extension.shorter=",), walk(2))
-    out, ctl = _default_run(walker, (), walk(20))
+    out, ctl = _default_run(walker, (), walk(26))
     assert fixed.status == "slipped" and fixed.steps_taken == 0
     assert ctl.settings.extension.shorter == (0.1,)
-    assert out.status == "walking" and out.steps_taken == 20 and out.peak_torque <= 150.0
+    assert out.status == "walking" and out.steps_taken == 26 and out.peak_torque <= 150.0
     durations = [s.duration for s in out.result.steps]
-    assert durations[0] == pytest.approx(0.7, abs=0.01)
-    assert durations[1:] == pytest.approx([0.8] * 19, abs=0.01)
+    assert durations[:3] == pytest.approx([0.7] * 3, abs=0.01)
+    assert durations[3:] == pytest.approx([0.8] * 23, abs=0.01)
     shortened = next(d for d in ctl.decisions if d.step == 0 and d.eta < 0.8 - d.t - 0.05)
-    assert shortened.t == pytest.approx(0.32) and not shortened.failed and shortened.predicted_error < 0.05
+    assert shortened.t == pytest.approx(0.40) and not shortened.failed and shortened.predicted_error < 0.05
     z = np.array([post_impact(s) for s in out.result.steps])
     change = np.max(np.abs(np.diff(z, axis=0)), axis=1)
-    assert np.all(change[14:] <= 1e-3) and change[1] > 0.1
+    assert np.all(change[-7:] <= 1e-3) and change[3] > 0.1
 
 
 def test_the_step_extension_previews_shorter_steps_first_while_enough_remains():

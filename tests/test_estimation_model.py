@@ -106,11 +106,16 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
 
 def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, default_gait):
     # rhc-mn planning from the reference's legs when the measured legs are near it (ReferenceLegs; the
-    # default's own PredictedState does the same for the legs, and blends the torso). A 1.5 N s backward torso
-    # push at 0.4 s of step 1 moves them by 0.07 rad/s, within that: over the next interval the tracker pulls
-    # them back and the torso's reaction confirms the push's interval, unless the legs gate drops both.
+    # default's own PredictedState does the same for the legs, and blends the torso), its estimate moving up
+    # to 0.005 rad and 0.25 kg per decision (the default's 0.0025 rad would cap what an unguarded push can
+    # do). A 1.5 N s backward torso push at 0.4 s of step 1 moves the legs by 0.07 rad/s, within that: over
+    # the next interval the tracker pulls them back and the torso's reaction confirms the push's interval,
+    # unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
-    base = dataclasses.replace(profile("rhc-mn")[0], state=ReferenceLegs())
+    base = profile("rhc-mn")[0]
+    base = dataclasses.replace(
+        base, state=ReferenceLegs(), model=dataclasses.replace(base.model, rate=(0.005, 0.25))
+    )  # fmt: skip
     moved = {}
     for gate in ((0.003, 0.03), None):
         settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))

@@ -54,7 +54,7 @@ def test_the_profiles_set_what_their_docs_say():
     assert r.tracking.hold_end_velocity and r.trigger.interval == 0.01 and isinstance(r.state, ReferenceLegs)
     assert r.tracking.limits is not None
     m, mn = profile("rhc-m")[0], profile("rhc-mn")[0]
-    assert mn.model.rate == (0.005, 0.25) and m.model.rate == (0.01, 0.5)  # half rhc-m's, against noise
+    assert mn.model.rate == (0.0025, 0.125) and m.model.rate == (0.01, 0.5)  # a quarter of rhc-m's, against noise
     assert mn.model == dataclasses.replace(m.model, rate=mn.model.rate) and mn.retarget == m.retarget
     assert mn.extension.shorter == (0.1,) and mn.extension.extra == (0.1, 0.2, 0.3, 0.4)
     assert mn.state == PredictedState(gain=(0.0, 0.3), bias_rate=0.5) and mn.constraints.guard_clearance == 0.01

@@ -76,9 +76,9 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overri
     # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
     # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
     # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
-    # at the end, the speed within 15 % of the level orbit's. Measured: peak 146.5 N m, F_n >= 53.0 N,
-    # friction <= 0.713, a change below 1e-4 per step from step 9 on (a periodic orbit), 0.955 m/s. With the
-    # model estimate at rhc-m's rate (0.01 rad, 0.5 kg per decision) its plans fail narrowly (predicted errors
+    # at the end, the speed within 15 % of the level orbit's. Measured: peak 143.9 N m, F_n >= 71.0 N,
+    # friction <= 0.755, the estimate on -3.000 deg and 10.000 kg, a change of 5.4e-4 per step from step 19 on
+    # (a 2-cycle), 0.909 m/s, one step lengthened to 0.9 s. With the model estimate at rhc-m's rate (0.01 rad, 0.5 kg per decision) its plans fail narrowly (predicted errors
     # about 4e-3) and land: the step extension's shorter step, which beats a failed plan there but not its
     # predicted error, must not be taken (taken, it shortened steps 9, 10, 24 and 25 and the walk did not
     # settle); it settles onto a 2-cycle 3.0e-4 apart, 0.954 m/s.

@@ -231,16 +231,17 @@ def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
 def test_on_a_slope_the_default_converges_to_the_orbit_it_aims_at(walker, default_gait):
     # The default RHC moves its target to the believed plant's orbit; the per-step torso error is measured
     # against that target, which on the 1 deg plant is not the level orbit's. From the script's default start
-    # (torso off by 0.03 rad, 0.2 rad/s) the estimate ends step 0 at 1.2 deg and 9.5 kg and then relaxes onto
-    # the plant (0.7 per step): the torso error is within 1e-3 of the moving target from step 12 on.
+    # (torso off by 0.03 rad, 0.2 rad/s) the estimate leaves step 0 off the plant (the state estimate blends
+    # the torso) and then relaxes onto it at a capped rate: the torso error is within 1e-3 of the moving
+    # target from step 13 on.
     import math
 
     from lcw.analysis.disturbances import Disturbances
     from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 
     spec = controller(DEFAULT_CONTROLLER, walker, gait=default_gait)
-    rep = run_walk(spec, walker, WalkOptions(steps=14, disturbances=Disturbances(slope=math.radians(1.0))))
-    assert not rep.fell and len(rep.rows) == 14 and rep.converged_at is not None and rep.converged_at <= 12, rep.summary()
+    rep = run_walk(spec, walker, WalkOptions(steps=15, disturbances=Disturbances(slope=math.radians(1.0))))
+    assert not rep.fell and len(rep.rows) == 15 and rep.converged_at is not None and rep.converged_at <= 13, rep.summary()
     last = rep.rows[-1].record
     level = np.hypot(last.q_post[2] - default_gait.torso_post[0], last.dq_post[2] - default_gait.torso_post[1])
     assert level > 1e-2  # rad: the plant's orbit is another one

@@ -22,8 +22,8 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   reference and the torso moved 0.3 of the way to the measurement after the prediction's learned bias
   (:class:`lcw.rhc.PredictedState` with ``bias_rate``), a torque-change weight of 0.3 at every decision, the
   swing foot planned at least 0.01 rad above the ground before its impact (``PlanConstraints.guard_clearance``,
-  above the tracking error noise leaves), the model estimate moving at half ``rhc-m``'s rate (noise moves it less),
-  keeping the plan at mid-step decisions that find the walker on plan (:class:`lcw.rhc.OnPlan`), stepping
+  above the tracking error noise leaves), the model estimate moving at a quarter of ``rhc-m``'s rate (noise
+  moves it less), keeping the plan at mid-step decisions that find the walker on plan (:class:`lcw.rhc.OnPlan`), stepping
   from an unphysical plan with its violated rows softened by an exact penalty (``PlanConstraints.violated``),
   the paper's torque-change weight at the first decision of a step of a speed change
   (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer or a shorter step when a mid-step
@@ -130,7 +130,8 @@ PROFILES: dict[str, Profile] = {
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop)",
         replace(
-            _MODEL_BELIEF, state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5), model=ModelEstimator(rate=(0.005, 0.25)),
+            _MODEL_BELIEF, state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
+            model=ModelEstimator(rate=(0.0025, 0.125)),
             torque_change=TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
             constraints=PlanConstraints(guard_clearance=0.01, violated=SoftRows(linear=1e3)),
