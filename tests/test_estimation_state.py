@@ -8,7 +8,9 @@ Checks: the prediction the estimate starts from is the plant's own state on the 
 the step map's Jacobian alone; under sample-and-hold noise the estimate is closer to the true torso than
 the measurement; a push beyond the threshold is planned from as measured; and the closed loop with noise
 (1e-3 rad, 1e-2 rad/s, held 5 ms) keeps the stance foot in the friction cone and the torques within
-u_max, with the forces recomputed independently from the plant's dynamics."""
+u_max, with the forces recomputed independently from the plant's dynamics; the learned bias of the
+prediction makes the estimate offset-free; and the default controller walks 30 steps through noise of
+3e-3 rad / 3e-2 rad/s, physical by the same independent check."""
 
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import NoisyController, Push
-from lcw.analysis.poincare import StepMap, jacobian, to_section
+from lcw.analysis.poincare import StepMap, from_section, jacobian, to_section
 from lcw.errors import ControllerError
 from lcw.planning.tracking import TrackingSettings
 from lcw.rhc import PredictedState, RHCController, RHCSettings, TorqueChange
@@ -222,3 +224,29 @@ def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, b
     qe, dqe = ctl.planning_state(t, q, dq)
     assert qe[2] == q[2] and dqe[2] == dq[2]
     assert ctl.belief.prediction_bias is bias
+
+
+def test_the_default_walks_through_noise_of_3e_3(walker):
+    """The default controller (rhc-mn: the predicted state with its learned bias, the model estimate at a
+    quarter of rhc-m's rate) under noise of 3e-3 rad / 3e-2 rad/s held 5 ms, seed 9: 30 steps, and at every
+    10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded torque has
+    F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half rhc-m's
+    rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9."""
+    from lcw.experiments.registry import controller
+
+    runs = {}
+    for name, overrides in (("default", ()), ("half", ("model.rate=0.005,0.25",))):
+        spec = controller("rhc-mn", walker, overrides=overrides)
+        q, dq = from_section(spec.orbit(walker).z)
+        ctl = NoisyController(spec.build(walker), 3e-3, 3e-2, 0.005, seed=9)
+        runs[name] = simulate(walker, ctl, q, dq, 30)
+    half = runs["half"]
+    assert half.status == "slipped" and len(half.steps) == 9, half.message
+    res = runs["default"]
+    assert res.ok and len(res.steps) == 30, res.message
+    tr = res.trajectory
+    assert np.abs(tr.u).max() <= 150.0 * (1 + 1e-12)  # the tracking holds |u| at the bound when it is active
+    for q, dq, u in zip(tr.q[::5], tr.dq[::5], tr.u[::5], strict=True):
+        ddq = walker.forward_dynamics(q, dq, u)
+        f = walker.contact_force_from_acceleration(q, dq, ddq)
+        assert f.Fy > 0.0 and abs(f.Fx) <= 0.8 * f.Fy
