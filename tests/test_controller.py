@@ -344,9 +344,9 @@ def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(wa
     plan misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter
     (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision,
     still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and the steps after
-    them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state changes by at
-    most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule; measured 0.64 from
-    step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
+    them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state
+    changes by at most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule;
+    measured 0.64 from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
     from lcw.analysis.recovery import post_impact, run_slope
 
     def walk(steps):

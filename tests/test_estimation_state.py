@@ -81,7 +81,7 @@ def test_settings_are_range_checked():
             PredictedState(gain=bad)
     with pytest.raises(ControllerError, match="PredictedState.threshold"):
         PredictedState(threshold=(0.0, 0.1))
-    for bad in (-0.1, 1.0, float("nan")):
+    for bad in (-0.1, 1.0, float("nan"), "0.5"):
         with pytest.raises(ControllerError, match="PredictedState.bias_rate"):
             PredictedState(bias_rate=bad)
     for bad in (-1.0, float("inf"), float("nan")):

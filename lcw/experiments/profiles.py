@@ -24,11 +24,12 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   swing foot planned at least 0.01 rad above the ground before its impact (``PlanConstraints.guard_clearance``,
   above the tracking error noise leaves), the model estimate moving at a quarter of ``rhc-m``'s rate (noise
   moves it less), keeping the plan at mid-step decisions that find the walker on plan
-  (:class:`lcw.rhc.OnPlan`), stepping from an unphysical plan with its violated rows softened by an exact penalty (``PlanConstraints.violated``),
-  the paper's torque-change weight at the first decision of a step of a speed change
-  (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer or a shorter step when a mid-step
-  decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for pushes backwards and
-  forward and for downhill slopes): the scripts' default controller (docs/model_belief.md).
+  (:class:`lcw.rhc.OnPlan`), stepping from an unphysical plan with its violated rows softened by an exact
+  penalty (``PlanConstraints.violated``), the paper's torque-change weight at the first decision of a step
+  of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer or a shorter
+  step when a mid-step decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for
+  pushes backwards and forward and for downhill slopes): the scripts' default controller
+  (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.

@@ -104,7 +104,7 @@ class PredictedState:
         if len(self.gain) != 2 or not all(0 <= x <= 1 for x in self.gain):
             raise ControllerError(f"PredictedState.gain must be two numbers in [0, 1], got {self.gain!r}")
         _check_threshold("PredictedState", self.threshold)
-        if not (0.0 <= self.bias_rate < 1.0):
+        if not (isinstance(self.bias_rate, (int, float)) and 0.0 <= self.bias_rate < 1.0):
             raise ControllerError(f"PredictedState.bias_rate must be in [0, 1), got {self.bias_rate!r}")
 
     def estimate(
