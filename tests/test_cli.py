@@ -70,6 +70,8 @@ def test_json_never_holds_nan(tmp_path):
         ("disturb.py", ["--controller", "rhc3"], "invalid choice"),
         ("walk.py", ["--controller", "rhc-n", "--set", "state.gain=0,2"], "PredictedState.gain"),
         ("walk.py", ["--set", "state.bias_rate=1"], "PredictedState.bias_rate must be in"),
+        ("walk.py", ["--set", "rescue.frequency=0"], "PathRescue.frequency out of range"),
+        ("walk.py", ["--set", "rescue.torque_limit=-1"], "PathRescue.torque_limit out of range"),
         ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "disturbance is None"),
         ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
         ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),

@@ -3,6 +3,7 @@ and a walk that reaches every commanded speed of the short family segment (``spe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -201,8 +202,10 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     shorter step within the 140 N m and friction margins); held towards the previous step's duration it
     does, and the change settles to 1 % of 1.2 m/s within 5 steps, every step physical (full simulator:
     |u| <= 150 N m, stance and impulse within the friction cone, F_n > 0, the trailing foot lifting off),
-    each step of the change ending on the orbit it aimed at. Without the held step times the ramp
-    finds no step that lands: 1.2 m/s is not reached within those 5 steps."""
+    each step of the change ending on the orbit it aimed at. Without the held step times no plan of step 3
+    lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
+    1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
+    5 steps."""
     from lcw.experiments.profiles import profile
     from lcw.gait import GaitParameters, design_gait
     from lcw.rhc import SpeedCommandedRHC
@@ -214,7 +217,7 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     gaits = [design_gait(walker, GaitParameters(a, t, v, settings.limits), verify=False) for a, t, v in table.values()]
     speeds = [2 * walker.params.r * math.sin(g.params.step_angle) / g.step_time for g in gaits]
 
-    def walk(ramp):
+    def walk(ramp, settings=settings):
         rhc = RHCController(walker, gaits[0], settings)
         command = SpeedSchedule(((0, speeds[0]), (2, speeds[2])))
         ctl = SpeedCommandedRHC(rhc, command, lambda v: gaits[int(np.argmin(np.abs(np.subtract(speeds, v))))], ramp)
@@ -233,6 +236,11 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     for k, s in enumerate(res.steps[2:5], start=2):  # each step of the change lands on the orbit it aimed at
         target = ctl.step_gait(k).torso_post
         assert np.max(np.abs([s.q_post[2] - target[0], s.dq_post[2] - target[1]])) <= 1e-3
-    _, plain = walk(SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=()))
+    assert not ctl.rhc.rescues
+    plain_ramp = SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=())
+    rescued, plain = walk(plain_ramp)
+    assert rescued.rhc.rescues and all(plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.rhc.rescues)
+    assert plain.steps[3].step_length / plain.steps[3].duration > 1.2 * speeds[2]
+    _, plain = walk(plain_ramp, dataclasses.replace(settings, rescue=None))
     slow = [s.step_length / s.duration for s in plain.steps]
     assert not (plain.ok and all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in slow[6:]))

@@ -192,7 +192,9 @@ def test_the_observers_options_are_parts_of_the_observer():
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
     """A 7 N s backward push on the torso at 0.1 s of step 1 under rhc-mn, every step lasting the orbit's t_f
     and the model estimate moving up to 0.005 rad and 0.25 kg per decision (at the default's 0.0025 rad the
-    push's trace in the estimate fades more slowly than the 10 steps of the test). From the measured state the plan in force is predicted to fall before the impact, so
+    push's trace in the estimate fades more slowly than the 10 steps of the test), and without the rescue (whose
+    check re-plans within 5 ms of the push, before the decision looked at here). From the measured state the plan
+    in force is predicted to fall before the impact, so
     Gauss-Newton has no gradient to follow (the decision kept the plan in force, and the walker slipped in
     step 2). The torso continuation
     plans from the state the plan predicted, moved to the measured one by quarters of the way (halved where
@@ -201,7 +203,7 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
-    spec = controller("rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25"))
+    spec = controller("rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none"))
     z = spec.orbit(walker).z
     built = []
 

@@ -19,9 +19,11 @@ from lcw.experiments.profiles import PROFILES, profile, with_overrides
 from lcw.experiments.registry import CONTROLLERS, controller
 from lcw.rhc import (
     DisturbanceObserver,
+    EventTrigger,
     FreeStepEnd,
     FullStateGuess,
     OneStepHorizon,
+    PathRescue,
     PredictedState,
     ReferenceLegs,
     RHCSettings,
@@ -59,6 +61,9 @@ def test_the_profiles_set_what_their_docs_say():
     assert mn.extension.shorter == (0.1,) and mn.extension.extra == (0.1, 0.2, 0.3, 0.4)
     assert mn.state == PredictedState(gain=(0.0, 0.3), bias_rate=0.5) and mn.constraints.guard_clearance == 0.01
     assert mn.torque_change.weight == 0.3 and mn.torque_change.midstep_weight == 0.3
+    assert mn.rescue == PathRescue(check=EventTrigger(interval=0.005, threshold=(0.02, 0.2)))
+    assert mn.trigger is None
+    assert mn.rescue.torque_limit is None and mn.rescue.frequency == 15.0  # saturated at the plans' u_max
 
 
 def test_overrides_change_the_named_field_only():

@@ -19,7 +19,7 @@ from lcw.sim import simulate
 CORE = {
     "decisions", "weights", "horizon", "bumps", "step_end", "torque_change", "constraints", "limits", "solver",
     "prediction", "tracking", "state", "disturbance", "torso_mass", "model", "retarget", "trigger", "extension",
-    "first_guess",
+    "rescue", "first_guess",
 }  # fmt: skip
 
 

@@ -105,9 +105,12 @@ def test_a_push_makes_the_next_decision_solve_and_recovers_as_the_one_that_solve
 
 
 def _soft_settings(violated):
-    """rhc-mn with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension)."""
+    """rhc-mn with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension) and no
+    rescue (its check re-plans at once after a push, with which the relaxed rows recover the push below too)."""
     settings, _ = profile("rhc-mn")
-    return replace(settings, constraints=replace(settings.constraints, violated=violated), extension=None)
+    return replace(
+        settings, constraints=replace(settings.constraints, violated=violated), extension=None, rescue=None
+    )
 
 
 def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, default_gait):
@@ -130,8 +133,8 @@ def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, defa
 
 
 def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
-    """A 16 N s backward push on the hip at 0.4 s of step 1, every step lasting the orbit's t_f (with the
-    step extension the relaxed rows recover it too). With violated rows relaxed to "no worse than
+    """A 16 N s backward push on the hip at 0.4 s of step 1, every step lasting the orbit's t_f, without the
+    rescue's check (with the step extension or the check the relaxed rows recover it too). With violated rows relaxed to "no worse than
     now", every Gauss-Newton step after the push keeps the torque rows the plan in force already breaks,
     the decisions find no physical plan and the walker slips; with the rows kept at their bounds as soft rows
     of an exact penalty, the steps trade the violation away and the walker is back on its orbit within

@@ -140,13 +140,7 @@ class HZDLaw:
 
     def decoupling(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(L_g L_f h, L_f^2 h) = (H M^-1 S, -H M^-1 (N + G)) on the controller's model (dH/dt = 0)."""
-        q = np.asarray(q, dtype=float)
-        dq = np.asarray(dq, dtype=float)
-        M = self.walker.mass_matrix(q)
-        b = self.walker.bias(q, dq)
-        H = self.OUTPUT_JACOBIAN
-        Minv_S_b = np.linalg.solve(M, np.column_stack([self._S, b]))
-        return H @ Minv_S_b[:, :2], -H @ Minv_S_b[:, 2]
+        return self.walker.output_decoupling(self.OUTPUT_JACOBIAN, np.asarray(q, float), np.asarray(dq, float))
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = (L_g L_f h)^-1 (v - L_f^2 h) with v from :func:`bhat_bernstein` per output (N m)."""

@@ -28,8 +28,11 @@ Each profile is an :class:`lcw.rhc.RHCSettings` composed of parts (docs/ names t
   penalty (``PlanConstraints.violated``), the paper's torque-change weight at the first decision of a step
   of a speed change (``TorqueChange.transition_weight``, docs/gait_family.md), and a longer or a shorter
   step when a mid-step decision finds no plan landing on the orbit (:class:`lcw.rhc.StepExtension`, for
-  pushes backwards and forward and for downhill slopes): the scripts' default controller
-  (docs/model_belief.md).
+  pushes backwards and forward and for downhill slopes), and the orbit's virtual constraints for the rest of
+  a step whose plan in force falls while no plan lands near the orbit and the walker has more energy than on
+  the orbit (:class:`lcw.rhc.PathRescue`, checked every 5 ms once the legs are 0.02 rad or 0.2 rad/s off
+  their reference, saturated at the plans' torque bound; for large forward pushes, docs/rescue.md): the
+  scripts' default controller (docs/model_belief.md).
 
 :func:`with_overrides` changes fields of any settings by dotted path (``"disturbance.rate=inf"``), the
 command-line option ``--set`` of the scripts.
@@ -57,6 +60,7 @@ from lcw.rhc import (
     ModelEstimator,
     OneStepHorizon,
     OnPlan,
+    PathRescue,
     PlanConstraints,
     PredictedState,
     ReferenceLegs,
@@ -129,7 +133,8 @@ PROFILES: dict[str, Profile] = {
     ),
     "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
     "rhc-mn": Profile(
-        "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop)",
+        "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop) "
+        "with the orbit's virtual constraints as rescue",
         replace(
             _MODEL_BELIEF, state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
             model=ModelEstimator(rate=(0.0025, 0.125)),
@@ -137,6 +142,7 @@ PROFILES: dict[str, Profile] = {
             solver=GaussNewtonSettings(on_plan=OnPlan()),
             constraints=PlanConstraints(guard_clearance=0.01, violated=SoftRows(linear=1e3)),
             extension=StepExtension(),
+            rescue=PathRescue(check=EventTrigger(interval=0.005, threshold=(0.02, 0.2))),
         ),
     ),
 }

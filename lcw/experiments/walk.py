@@ -343,6 +343,7 @@ class WalkReport:
             "average_speed": self.result.average_speed,
             "speed_command": self._speed_command(),
             "disturbances": self.disturbance_record(),
+            "rescues": self.rescues(),
             "timing": {
                 "wall_time_s": self.wall_time,
                 "realtime_factor": self.realtime_factor,
@@ -360,6 +361,17 @@ class WalkReport:
             "family_range": list(spec.family.speed_range) if spec.family is not None else None,
             "changes": self.speed_changes(),
         }
+
+    def rescues(self) -> list[dict[str, Any]]:
+        """The steps the RHC's rescue took over (:class:`lcw.rhc.PathRescue`): "step" and "t_s", the time (s)
+        from which the orbit's virtual constraints held it; empty for a controller without a rescue."""
+        c = self.controller
+        while c is not None and not hasattr(c, "rescues"):
+            c = getattr(c, "inner", None) or getattr(c, "rhc", None)  # a noisy or speed-commanded RHC
+        times = [] if c is None else c.rescues
+        starts = [row.record.t_start for row in self.rows]
+        step = [max(0, int(np.searchsorted(starts, t, side="right")) - 1) for t in times]
+        return [{"step": k, "t_s": float(t)} for k, t in zip(step, times, strict=True)]
 
     def disturbance_record(self) -> dict[str, Any]:
         """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with what
@@ -404,6 +416,10 @@ class WalkReport:
             )
             + f"realtime factor {self.realtime_factor:.2f}"
             + ("" if self.options.disturbances.none else "\n" + self.disturbance_summary())
+            + "".join(
+                f"\nrescue: the orbit's virtual constraints held step {r['step']} from t = {r['t_s']:.3f} s"
+                for r in self.rescues()
+            )
         )
 
 

@@ -215,6 +215,13 @@ class Walker:
         )
         return self._T3.T @ h
 
+    def output_decoupling(self, H: np.ndarray, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(H M^-1 S, -H M^-1 (N + G)) of eq. (1) for outputs y with dy = H dq (H: (2, 3)): the outputs'
+        acceleration is ``ddy = H M^-1 S u - H M^-1 (N + G) + dH/dt dq``, affine in the hip torques u."""
+        M = self.mass_matrix(q)
+        X = np.linalg.solve(M, np.column_stack([self._S, self.bias(q, dq)]))
+        return H @ X[:, :2], -H @ X[:, 2]
+
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """G(q) of eq. (1) in N m (Pinocchio computeGeneralizedGravity)."""
         return self._T3.T @ pin.computeGeneralizedGravity(self.stance_model, self._stance_data, self._q3(q))

@@ -1,6 +1,6 @@
 """The receding-horizon controller of section 5 (eqs. 11-20), built from composable parts
 (:mod:`lcw.rhc.settings`): the decision problem and its terms, the Gauss-Newton/ProxSuite solver, the first
-guesses, the estimators and the event trigger, wired together by :class:`RHCController`; and walking speed
+guesses, the estimators, the event trigger and the rescue, wired together by :class:`RHCController`; and walking speed
 on command (:mod:`lcw.rhc.command`)."""
 
 from lcw.rhc.command import SpeedCommandedRHC, SpeedRamp, SpeedSchedule
@@ -17,6 +17,7 @@ from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP, QPResult, SoftRows
 from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.rescue import PathRescue
 from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import GaussNewtonSettings, OnPlan
@@ -40,6 +41,7 @@ __all__ = [
     "ModelEstimator",
     "OnPlan",
     "OneStepHorizon",
+    "PathRescue",
     "Plan",
     "PlanConstraints",
     "PredictedState",

@@ -23,7 +23,9 @@ The simulator calls :meth:`RHCController.start_step` after each impact (decision
    iterate, else the previous plan (each counted as a failure in :class:`lcw.rhc.DecisionRecord`).
 
 Between decisions the legs track the plan's reference (:class:`lcw.planning.TrackingLaw`, handed to the
-simulator by :meth:`RHCController.law`).
+simulator by :meth:`RHCController.law`). With a :class:`lcw.rhc.PathRescue`, a mid-step decision that finds no
+plan saving the step hands the rest of it to the orbit's virtual constraints
+(:class:`lcw.planning.virtual.PathLaw`); the next step starts afresh, as from a start without a plan.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from lcw.planning.horizon import HorizonPredictor
 from lcw.planning.prediction import make_predictor
 from lcw.planning.reference import Reference
 from lcw.planning.tracking import Tracker, TrackingLaw
+from lcw.planning.virtual import OrbitPath, PathLaw
 from lcw.rhc.estimation import EstimationContext
 from lcw.rhc.guesses import OrbitLinearization, StartingPoint, warm_start
 from lcw.rhc.problem import DecisionProblem
@@ -68,6 +71,9 @@ class RHCController:
         plan: the plan in force (:class:`lcw.rhc.Plan`), None before the first decision.
         decisions: the :class:`DecisionRecord` of every decision so far.
         triggered: times (s) of the event-triggered extra decisions.
+        rescues: times (s) of the decisions that handed their step to the rescue (:class:`lcw.rhc.PathRescue`).
+        checks: the :class:`DecisionRecord` of every decision of the rescue's check (:attr:`PathRescue.check`),
+            kept or forgotten (a kept one is in ``decisions`` too).
         qp: the one :class:`lcw.rhc.qp.LeastSquaresQP` (ProxSuite object) reused by all decisions.
         on_decision: callables ``(problem, start P)`` called at the start of each decision's Gauss-Newton
             (for instrumentation, e.g. re-solving the same problems with another solver).
@@ -84,7 +90,7 @@ class RHCController:
         )
         self.tracker = Tracker(walker, s.tracking, s.limits)
         self._law_model = point_mass_model(walker)[0]
-        self.schedule = DecisionSchedule(gait.step_time, s.decisions, s.trigger)
+        self.schedule = DecisionSchedule(gait.step_time, s.decisions, s.checks())
         self.target = np.asarray(gait.torso_post, dtype=float)
         w = np.asarray(s.weights, dtype=float)
         self.context = EstimationContext(w, predictor, self.tracker, s.tracking, float(walker.params.MT))
@@ -114,6 +120,10 @@ class RHCController:
         self._law: TrackingLaw | None = None
         self.decisions: list[DecisionRecord] = []
         self.triggered: list[float] = []
+        self.rescues: list[float] = []
+        self.checks: list[DecisionRecord] = []
+        self._rescue: PathLaw | None = None  # the rescue's law while it holds the present step
+        self._path: OrbitPath | None = None  # the orbit's path, fitted on the first rescue
         self.on_decision: list[Callable[[DecisionProblem, np.ndarray], None]] = []
         self._step, self._t_k, self._i = -1, 0.0, 0
         self._retargeted = False  # retarget() was called: the coming step aims at a new orbit
@@ -175,7 +185,7 @@ class RHCController:
         return P
 
     GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "orbit", "qp", "soft_qp", "linearization",
-                  "starting_point", "_error_terms")  # fmt: skip
+                  "starting_point", "_error_terms", "_path")  # fmt: skip
     """What :meth:`retarget` replaces: every part built from the gait."""
 
     def retarget(self, gait: Gait, step_time: float | None = None) -> None:
@@ -215,7 +225,7 @@ class RHCController:
 
     def _time(self, step_time: float) -> None:
         """The decision schedule and the QPs of a present step of ``step_time`` (s)."""
-        self.schedule = DecisionSchedule(step_time, self.settings.decisions, self.settings.trigger)
+        self.schedule = DecisionSchedule(step_time, self.settings.decisions, self.settings.checks())
         self.qp, self.soft_qp = self._sized_qps(step_time)
 
     def preview(
@@ -237,6 +247,7 @@ class RHCController:
         if self._extended is not None and self.schedule.t_f == self._extended[1]:
             self._time(self._extended[0])  # the next step walks the planned duration again
         self._extended = None
+        self._rescue = None
         self._step += 1
         self._t_k, self._i = t, 0
         self.transition, self._retargeted = self._retargeted, False
@@ -249,34 +260,88 @@ class RHCController:
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         """Decision instant tau_k^i, or an event-trigger check instant."""
+        if self._rescue is not None:
+            return  # the rescue holds the rest of the step
         q, dq = np.asarray(q, float), np.asarray(dq, float)
+        n = len(self.decisions)
         i = self.schedule.decision_index(t, self._t_k)
-        if i is not None:
+        trigger, rescue = self.settings.trigger, self.settings.rescue
+        if i is not None and i > self._i:  # (a lengthened step's instants can fall on one already decided)
             self._i = i
-            qp, dqp = self.planning_state(t, q, dq, impact=False)
-            offset = (float(np.max(np.abs(q[:2] - qp[:2]))), float(np.max(np.abs(dq[:2] - dqp[:2]))))
-            before = copy.copy(self) if self.settings.extension is not None and self._extended is None else None
-            self._decide(t, qp, dqp, first=False, legs_offset=offset)
-            if before is not None:
-                self._extend(before, t, qp, dqp, offset)
+            self._scheduled_decision(t, q, dq)
+        else:
+            eta = self._t_k + self.schedule.t_f - t
+            if trigger is not None and trigger.fires(t, eta, q, dq, self._law):
+                self.triggered.append(t)
+                self._decide(t, q, dq, first=False)
+            elif rescue is not None and rescue.check is not None and rescue.check.fires(t, eta, q, dq, self._law):
+                self._check(t, q, dq)
+                return
+        decided = len(self.decisions) > n
+        if rescue is not None and decided and rescue.engages(self.decisions[-1], self._surplus(q, dq)):
+            self._start_rescue(t)
+
+    def _surplus(self, q: np.ndarray, dq: np.ndarray) -> float:
+        """The walker's energy at (q, dq) above the orbit's at the same stance angle (J)."""
+        return self.walker.energy(q, dq) - float(self._orbit_path().energy(float(q[0])))
+
+    def _orbit_path(self) -> OrbitPath:
+        """The designed orbit's path (:class:`lcw.planning.virtual.OrbitPath`), fitted on first use."""
+        if self._path is None:
+            q, dq = self.linearization.path_samples()
+            energy = np.array([self.walker.energy(a, b) for a, b in zip(q, dq, strict=True)])
+            self._path = OrbitPath.fit(q, energy, self.settings.rescue.degree)
+        return self._path
+
+    def _check(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """The rescue's check at t (:attr:`lcw.rhc.PathRescue.check` fired): the scheduled decision, made now;
+        it rescues if it engages the rescue, replaces the plan in force if that plan falls from the present
+        state and it found a physical one, and is forgotten otherwise."""
+        trial = copy.copy(self)
+        trial.decisions, trial.triggered, trial.on_decision = [], [], []
+        trial._scheduled_decision(t, q, dq)
+        if not trial.decisions:
             return
-        eta = self._t_k + self.schedule.t_f - t
-        trigger = self.settings.trigger
-        if trigger is not None and trigger.fires(t, eta, q, dq, self._law):
+        record = trial.decisions[-1]
+        self.checks.append(record)
+        if self.settings.rescue.engages(record, self._surplus(q, dq)):
+            self._start_rescue(t)
+        elif not math.isfinite(record.initial_error) and not record.failed:
+            kept = {name: getattr(self, name) for name in ("decisions", "triggered", "on_decision")}
+            vars(self).update(vars(trial))
+            vars(self).update(kept)
+            self.decisions.append(record)
             self.triggered.append(t)
-            self._decide(t, q, dq, first=False)
+
+    def _scheduled_decision(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """The decision of a decision instant at t from the measured (q, dq): from the planning state, with the
+        step extension's previews."""
+        qp, dqp = self.planning_state(t, q, dq, impact=False)
+        offset = (float(np.max(np.abs(q[:2] - qp[:2]))), float(np.max(np.abs(dq[:2] - dqp[:2]))))
+        before = copy.copy(self) if self.settings.extension is not None and self._extended is None else None
+        self._decide(t, qp, dqp, first=False, legs_offset=offset)
+        if before is not None:
+            self._extend(before, t, qp, dqp, offset)
+
+    def _start_rescue(self, t: float) -> None:
+        """Hand the rest of the present step to the rescue's law (:class:`lcw.rhc.PathRescue`)."""
+        self._rescue = self.settings.rescue.law(self.walker, self._orbit_path(), self.settings.limits.u_max)
+        self.plan = None  # no plan predicts this step: the next one starts as a run does
+        self.rescues.append(t)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Tracking torque of the plan in force (N m): the torque of :meth:`law` (a variant with another torque
-        provides another law, which both integrators then follow)."""
-        if self._law is None:
+        """Tracking torque of the plan in force (N m), or the rescue's: the torque of :meth:`law` (a variant
+        with another torque provides another law, which both integrators then follow)."""
+        law = self.law(t)
+        if law is None:
             raise ControllerError("torque() called before start_step()")
-        return self._law.torque(t, q, dq)
+        return law.torque(t, q, dq)
 
-    def law(self, t: float) -> TrackingLaw | None:
+    def law(self, t: float) -> TrackingLaw | PathLaw | None:
         """The law :meth:`torque` follows from t until the next decision (the reference in force tracked by
-        computed torque, with both its Python and its compiled form), None before the first decision."""
-        return self._law
+        computed torque, with both its Python and its compiled form; or the rescue's law, which has no compiled
+        form, to the end of the step), None before the first decision."""
+        return self._law if self._rescue is None else self._rescue
 
     @property
     def reference(self) -> Reference | None:
@@ -404,6 +469,8 @@ class RHCController:
             trial.decisions, trial.triggered, trial.on_decision = [], [], []
             trial._time(planned + change)
             trial._decide(t, q, dq, first=False, legs_offset=offset, warm=False)
+            if not trial.decisions:
+                continue  # a shorter step whose planned impact has passed
             r = trial.decisions[-1]
             solves += r.iterations
             bar = min(best_error, record.predicted_error) if change < 0 else best_error  # shorter: beat the plan

@@ -102,6 +102,17 @@ class OrbitLinearization:
             self._full = (D[:, :n], D[:, n : n + 4], D[:, n + 4 :], pred.sample_du[:, :, :n])
         return self._full
 
+    def path_samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dq) ((k, 3) rad, rad/s) of the orbit at the prediction's samples of the p = 0 reference, in time
+        order from the post-impact state to the pre-impact one, for its path
+        (:class:`lcw.planning.virtual.OrbitPath`)."""
+        g = self.gait
+        pred = self.predictor.predict(self._base(), self.target, sensitivity=False)
+        q = np.vstack([g.q_plus, pred.sample_q, pred.q_minus])
+        dq = np.vstack([g.dq_plus, pred.sample_dq, pred.dq_minus])
+        keep = np.concatenate([[True], np.diff(q[:, 0]) > 0.0])  # the last sample may be at the impact
+        return q[keep], dq[keep]
+
     def disturbance(self) -> np.ndarray:
         """d psi+/d(delta) (rad/(N m), rad/(s N m))."""
         if self._delta is None:

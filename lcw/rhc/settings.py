@@ -11,9 +11,9 @@ units and ranges:
 - the estimators: the state (:class:`lcw.rhc.MeasuredState`, :class:`lcw.rhc.ReferenceLegs`,
   :class:`lcw.rhc.PredictedState`), the disturbance (:class:`lcw.rhc.DisturbanceObserver`), the torso mass
   (:class:`lcw.rhc.TorsoMassEstimator`);
-- the event trigger (:class:`lcw.rhc.EventTrigger`), the step extension (:class:`lcw.rhc.StepExtension`) and
-  the first guess (:class:`lcw.rhc.TorsoGuess`,
-  :class:`lcw.rhc.FullStateGuess`).
+- the event trigger (:class:`lcw.rhc.EventTrigger`), the step extension (:class:`lcw.rhc.StepExtension`), the
+  rescue of a step no plan saves (:class:`lcw.rhc.PathRescue`) and the first guess
+  (:class:`lcw.rhc.TorsoGuess`, :class:`lcw.rhc.FullStateGuess`).
 
 A part that only makes sense with another is a field of it (the look-ahead of the one-step horizon, the
 disturbance-shifted start and the slope forces of the observer, the adapted tracking of the torso-mass
@@ -39,6 +39,7 @@ from lcw.rhc.estimation import (
     TorsoMassEstimator,
 )
 from lcw.rhc.guesses import FullStateGuess, TorsoGuess
+from lcw.rhc.rescue import PathRescue
 from lcw.rhc.retarget import BeliefOrbit
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
@@ -143,6 +144,7 @@ _PARTS: dict[str, tuple[type, ...]] = {
     "retarget": (BeliefOrbit, type(None)),
     "trigger": (EventTrigger, type(None)),
     "extension": (StepExtension, type(None)),
+    "rescue": (PathRescue, type(None)),
     "first_guess": (TorsoGuess, FullStateGuess),
 }
 """The parts of :class:`RHCSettings` and the types each may take."""
@@ -174,6 +176,8 @@ class RHCSettings:
         extension: a longer or shorter step when a mid-step decision finds no plan landing on the orbit
             (:class:`lcw.rhc.StepExtension`), or None (every step lasts the orbit's t_f, or the speed
             command's duration).
+        rescue: the orbit's virtual constraints for the rest of a step whose mid-step decision finds no plan
+            (:class:`lcw.rhc.PathRescue`), or None (the plan in force is kept).
         first_guess: the first guess of a step's first decision when the warm start falls.
     """
 
@@ -195,6 +199,7 @@ class RHCSettings:
     retarget: BeliefOrbit | None = None
     trigger: EventTrigger | None = None
     extension: StepExtension | None = None
+    rescue: PathRescue | None = None
     first_guess: TorsoGuess | FullStateGuess = field(default_factory=TorsoGuess)
 
     def __post_init__(self) -> None:
@@ -223,9 +228,22 @@ class RHCSettings:
             )
         if c is not None and not c.friction_margin < lim.mu:
             raise ControllerError(f"PlanConstraints.friction_margin {c.friction_margin} must be below mu = {lim.mu}")
+        check = None if self.rescue is None else self.rescue.check
+        if check is not None and self.trigger is not None and check.interval != self.trigger.interval:
+            raise ControllerError(
+                f"PathRescue.check checks at the event trigger's instants: its interval {check.interval} s "
+                f"must be the trigger's {self.trigger.interval} s"
+            )
         t = self.tracking.limits
         if t is not None and not t.friction_margin < lim.mu:
             raise ControllerError(f"TrackingLimits.friction_margin {t.friction_margin} must be below mu = {lim.mu}")
+
+    def checks(self) -> EventTrigger | None:
+        """The trigger whose ``interval`` sets the check instants between decisions: the event trigger's, else
+        the rescue's check's, else None (no checks)."""
+        if self.trigger is not None:
+            return self.trigger
+        return None if self.rescue is None else self.rescue.check
 
     def family(self) -> ReferenceFamily:
         """The reference family of the present step: the bumps, and the end parameters if the step end is

@@ -118,7 +118,7 @@ def legs_off_reference(
     reference the law tracks at t."""
     z, v, _ = law.reference_state(t)
     ez, ev = threshold
-    return bool(np.max(np.abs(q[:2] - z)) > ez or np.max(np.abs(dq[:2] - v)) > ev)
+    return bool(abs(q[0] - z[0]) > ez or abs(q[1] - z[1]) > ez or abs(dq[0] - v[0]) > ev or abs(dq[1] - v[1]) > ev)
 
 
 class DecisionSchedule:

@@ -1,0 +1,104 @@
+"""Virtual constraints on a periodic orbit's path: the torso and the swing leg as functions of the stance angle.
+
+Along a walking orbit the stance-leg angle q1 rises monotonically through the step, so the orbit's path in
+the configuration space is a curve ``q1 + q2 = s(q1)``, ``q3 = c(q1)`` (:class:`OrbitPath`, polynomials fitted
+to the orbit's samples). The outputs
+
+    y = (q3 - c(q1), q1 + q2 - s(q1)),   dy = H(q1) dq,   H = [[-c'(q1), 0, 1], [1 - s'(q1), 1, 0]]
+
+vanish on that path at any walking speed. :class:`PathLaw` zeroes them by input-output linearization on the
+controller's eq. (1), as the HZD baseline does with its constant outputs (:mod:`lcw.baselines.hzd`)::
+
+    ddy = H M^-1 (S u - N - G) + dH/dt dq = -w^2 y - 2 w dy,   dH/dt dq = -(c''(q1), s''(q1)) dq1^2
+
+a critically damped error at the natural frequency w. The torso is then held on the orbit's lean whatever
+the stance leg's rate, and the swing leg keeps the orbit's clearance and lands at the orbit's step angle
+(s = 0 there: the swing foot reaches the ground): the law turns a push's energy into a faster, shorter step
+instead of a torso rotation. The torque is whatever the outputs need (optionally saturated).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import Polynomial
+
+from lcw.errors import ControllerError
+from lcw.model.walker import Walker
+
+
+@dataclass(frozen=True)
+class OrbitPath:
+    """The path of a periodic orbit as functions of the stance angle q1 (module doc).
+
+    Attributes:
+        swing: s(q1) = q1 + q2 on the orbit (rad); torso: c(q1) = q3 on the orbit (rad).
+        energy: the walker's total energy on the orbit at q1 (J, :meth:`lcw.model.Walker.energy`).
+        stance_range: (q1 at the step's start, q1 at its end) of the samples fitted (rad).
+        fit_error: largest |fitted - sampled| over the samples and both curves (rad).
+    """
+
+    swing: Polynomial
+    torso: Polynomial
+    energy: Polynomial
+    stance_range: tuple[float, float]
+    fit_error: float
+
+    @classmethod
+    def fit(cls, q: np.ndarray, energy: np.ndarray, degree: int) -> OrbitPath:
+        """The path through the orbit's samples ``q`` ((k, 3) rad, in time order over one step) and the energy
+        there (``energy``, (k,) J) by least squares polynomials of ``degree`` in q1. Raises
+        :class:`lcw.errors.ControllerError` when q1 does not rise through the samples or there are too few."""
+        q, energy = np.asarray(q, dtype=float), np.asarray(energy, dtype=float)
+        if q.ndim != 2 or q.shape[1] != 3 or len(q) <= degree or energy.shape != (len(q),):
+            raise ControllerError(
+                f"an orbit path of degree {degree} needs more than {degree} samples: q (k, 3) and energy (k,), got "
+                f"{q.shape} and {energy.shape}"
+            )
+        q1 = q[:, 0]
+        if not np.all(np.diff(q1) > 0.0):
+            raise ControllerError("the orbit's stance angle q1 must rise through the step to be its path's phase")
+        swing = Polynomial.fit(q1, q[:, 0] + q[:, 1], degree)
+        torso = Polynomial.fit(q1, q[:, 2], degree)
+        err = max(np.max(np.abs(swing(q1) - q[:, 0] - q[:, 1])), np.max(np.abs(torso(q1) - q[:, 2])))
+        return cls(swing, torso, Polynomial.fit(q1, energy, degree), (float(q1[0]), float(q1[-1])), float(err))
+
+    def outputs(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(y, dy, H, dH/dt dq) of the module doc at (q, dq) (rad, rad/s, -, rad/s^2)."""
+        a, w1 = float(q[0]), float(dq[0])
+        ds, dc = self.swing.deriv()(a), self.torso.deriv()(a)
+        H = np.array([[-dc, 0.0, 1.0], [1.0 - ds, 1.0, 0.0]])
+        y = np.array([q[2] - self.torso(a), q[0] + q[1] - self.swing(a)])
+        curvature = -np.array([self.torso.deriv(2)(a), self.swing.deriv(2)(a)]) * w1 * w1
+        return y, H @ dq, H, curvature
+
+
+class PathLaw:
+    """Input-output linearization of the :class:`OrbitPath` outputs on the controller's walker (module doc): a
+    static state feedback, :meth:`torque` on the walker's Pinocchio model (no compiled form: the simulator
+    integrates it by SciPy)."""
+
+    accuracy_factor = 1.0
+
+    def __init__(self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None) -> None:
+        if not (math.isfinite(frequency) and frequency > 0.0):
+            raise ControllerError(f"the path law's frequency must be > 0 rad/s, got {frequency}")
+        self.walker, self.path = walker, path
+        self.frequency, self.torque_limit = float(frequency), torque_limit
+
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """u with ``ddy = -w^2 y - 2 w dy`` (N m), saturated at ``torque_limit`` if set."""
+        q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        y, dy, H, curvature = self.path.outputs(q, dq)
+        w = self.frequency
+        gain, drift = self.walker.output_decoupling(H, q, dq)
+        u = np.linalg.solve(gain, -w * w * y - 2.0 * w * dy - curvature - drift)
+        if self.torque_limit is not None:
+            u = np.clip(u, -self.torque_limit, self.torque_limit)
+        return u
+
+    def kernel_args(self) -> None:
+        """None: the law has no compiled form."""
+        return None
