@@ -72,11 +72,18 @@ def test_engagement_needs_a_falling_plan_no_saving_plan_and_surplus_energy(walke
     record = rhc.decisions[-1]
     r = PathRescue(miss=0.5)
     lost = dataclasses.replace(record, initial_error=math.inf, failed=True)
-    assert r.engages(lost, 1.0) and not r.engages(lost, -1.0)  # energy surplus only
-    assert not r.engages(dataclasses.replace(lost, initial_error=0.2), 1.0)  # the plan in force stands
+    calls = []
+
+    def surplus(value):
+        return lambda: calls.append(value) or value
+
+    assert r.engages(lost, surplus(1.0)) and not r.engages(lost, surplus(-1.0))  # energy surplus only
+    assert calls == [1.0, -1.0]
+    assert not r.engages(dataclasses.replace(lost, initial_error=0.2), surplus(1.0))  # the plan in force stands
     missed = dataclasses.replace(lost, failed=False, predicted_error=0.6)
-    assert r.engages(missed, 1.0) and not PathRescue(miss=math.inf).engages(missed, 1.0)
-    assert not r.engages(dataclasses.replace(missed, predicted_error=0.4), 1.0)  # a plan lands near the orbit
+    assert r.engages(missed, surplus(1.0)) and not PathRescue(miss=math.inf).engages(missed, surplus(1.0))
+    assert not r.engages(dataclasses.replace(missed, predicted_error=0.4), surplus(1.0))  # a plan lands near
+    assert calls == [1.0, -1.0, 1.0]  # the surplus is asked for only once the decision has found no plan
 
 
 def test_the_rescue_saturates_at_the_plans_bound_unless_told(walker):

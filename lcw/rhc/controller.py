@@ -278,7 +278,7 @@ class RHCController:
                 self._check(t, q, dq)
                 return
         decided = len(self.decisions) > n
-        if rescue is not None and decided and rescue.engages(self.decisions[-1], self._surplus(q, dq)):
+        if rescue is not None and decided and rescue.engages(self.decisions[-1], lambda: self._surplus(q, dq)):
             self._start_rescue(t)
 
     def _surplus(self, q: np.ndarray, dq: np.ndarray) -> float:
@@ -304,7 +304,7 @@ class RHCController:
             return
         record = trial.decisions[-1]
         self.checks.append(record)
-        if self.settings.rescue.engages(record, self._surplus(q, dq)):
+        if self.settings.rescue.engages(record, lambda: self._surplus(q, dq)):
             self._start_rescue(t)
         elif not math.isfinite(record.initial_error) and not record.failed:
             kept = {name: getattr(self, name) for name in ("decisions", "triggered", "on_decision")}

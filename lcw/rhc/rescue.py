@@ -23,6 +23,7 @@ predicts that it keeps the walker within the friction cone; its torque saturates
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from lcw.errors import ControllerError
@@ -71,12 +72,12 @@ class PathRescue:
         if not (self.check is None or isinstance(self.check, EventTrigger)):
             raise ControllerError(f"PathRescue.check must be an EventTrigger or None, got {self.check!r}")
 
-    def engages(self, record: DecisionRecord, surplus: float) -> bool:
+    def engages(self, record: DecisionRecord, surplus: Callable[[], float]) -> bool:
         """The decision of ``record`` (mid-step) hands the step to the rescue: the plan in force falls, the
-        decision finds no plan near the orbit, and the walker has ``surplus`` > 0 J more energy than the orbit
-        at the same stance angle."""
+        decision finds no plan near the orbit, and the walker has more energy than the orbit at the same stance
+        angle, ``surplus()`` > 0 J (called only when the first two hold)."""
         lost = not math.isfinite(record.initial_error) and (record.failed or record.predicted_error > self.miss)
-        return lost and surplus > 0.0
+        return lost and surplus() > 0.0
 
     def law(self, walker: Walker, path: OrbitPath, u_max: float) -> PathLaw:
         """The rescue's law on the controller's walker, for plans bounded by ``u_max`` (N m)."""
