@@ -155,3 +155,7 @@ def test_the_walk_report_says_which_step_was_rescued(walker):
     assert "rescue: the orbit's virtual constraints held step 1 from t = 0.900 s" in report.summary()
     calm = run_walk(spec, walker, WalkOptions(steps=2))
     assert calm.rescues() == [] and "rescue" not in calm.summary()
+    # 21 N s is more than the rescue holds: the walk ends in the rescued step, which is still named
+    options = dataclasses.replace(options, disturbances=Disturbances(pushes=(Push("torso", 21.0, step=1, time=0.1),)))
+    fell = run_walk(spec, walker, options)
+    assert fell.fell and len(fell.rows) == 1 and [r["step"] for r in fell.rescues()] == [1]

@@ -370,6 +370,8 @@ class WalkReport:
             c = getattr(c, "inner", None) or getattr(c, "rhc", None)  # a noisy or speed-commanded RHC
         times = [] if c is None else c.rescues
         starts = [row.record.t_start for row in self.rows]
+        if self.rows:  # and the step in progress when the walk ended
+            starts.append(self.rows[-1].record.t_start + self.rows[-1].record.duration)
         step = [max(0, int(np.searchsorted(starts, t, side="right")) - 1) for t in times]
         return [{"step": k, "t_s": float(t)} for k, t in zip(step, times, strict=True)]
 
