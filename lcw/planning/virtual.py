@@ -81,6 +81,7 @@ class PathLaw:
     integrates it by SciPy)."""
 
     accuracy_factor = 1.0
+    """Part of the :class:`lcw.sim.CompiledLaw` interface; unused, as the law has no compiled form."""
 
     def __init__(self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None) -> None:
         if not (math.isfinite(frequency) and frequency > 0.0):
