@@ -19,6 +19,7 @@ instead of a torso rotation. The torque is whatever the outputs need (optionally
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -65,13 +66,19 @@ class OrbitPath:
         err = max(np.max(np.abs(swing(q1) - q[:, 0] - q[:, 1])), np.max(np.abs(torso(q1) - q[:, 2])))
         return cls(swing, torso, Polynomial.fit(q1, energy, degree), (float(q1[0]), float(q1[-1])), float(err))
 
+    @functools.cached_property
+    def _slopes(self) -> tuple[Polynomial, Polynomial, Polynomial, Polynomial]:
+        """(s', c', s'', c''), built once: the law evaluates them at every step of the integrator."""
+        return self.swing.deriv(), self.torso.deriv(), self.swing.deriv(2), self.torso.deriv(2)
+
     def outputs(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(y, dy, H, dH/dt dq) of the module doc at (q, dq) (rad, rad/s, -, rad/s^2)."""
         a, w1 = float(q[0]), float(dq[0])
-        ds, dc = self.swing.deriv()(a), self.torso.deriv()(a)
+        d_swing, d_torso, dd_swing, dd_torso = self._slopes
+        ds, dc = d_swing(a), d_torso(a)
         H = np.array([[-dc, 0.0, 1.0], [1.0 - ds, 1.0, 0.0]])
         y = np.array([q[2] - self.torso(a), q[0] + q[1] - self.swing(a)])
-        curvature = -np.array([self.torso.deriv(2)(a), self.swing.deriv(2)(a)]) * w1 * w1
+        curvature = -np.array([dd_torso(a), dd_swing(a)]) * w1 * w1
         return y, H @ dq, H, curvature
 
 
