@@ -49,4 +49,6 @@ def check_fields(settings: object, checks: dict[str, bool]) -> None:
     (field name -> whether its value is in range) failed, with its value."""
     for name, ok in checks.items():
         if not ok:
-            raise ControllerError(f"{type(settings).__name__}.{name} out of range: {getattr(settings, name)!r}")
+            raise ControllerError(
+                f"{type(settings).__name__}.{name} out of range: {getattr(settings, name)!r}"
+            )

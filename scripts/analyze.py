@@ -41,17 +41,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the certificate and the basin as JSON here")
     ap.add_argument("--png", type=Path, help="basin heat map (default out/basin_<controller>.png)")
     ap.add_argument("--grid", type=positive_int, default=9, help="grid points per axis (default 9)")
-    ap.add_argument("--offset-range", type=positive_float, default=0.1, help="torso angle perturbations in +/- this (rad)")
-    ap.add_argument("--rate-range", type=positive_float, default=0.6, help="torso rate perturbations in +/- this (rad/s)")
+    ap.add_argument(
+        "--offset-range", type=positive_float, default=0.1, help="torso angle perturbations in +/- this (rad)"
+    )
+    ap.add_argument(
+        "--rate-range", type=positive_float, default=0.6, help="torso rate perturbations in +/- this (rad/s)"
+    )
     ap.add_argument("--steps", type=positive_int, default=15, help="steps per basin run (default 15)")
-    ap.add_argument("--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)")
-    ap.add_argument("--torque-limit", type=positive_float, help="report convergence within |u| <= this (N m; default u_max)")
-    ap.add_argument("--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)")
-    ap.add_argument("--fixed-point-tol", type=positive_float, default=1e-9,
-                    help="Newton: max |P(z) - z| of the fixed point (default 1e-9)")  # fmt: skip
+    ap.add_argument(
+        "--tol", type=positive_float, default=1e-3, help="convergence: max |z - z*| <= tol (default 1e-3)"
+    )
+    ap.add_argument(
+        "--torque-limit",
+        type=positive_float,
+        help="report convergence within |u| <= this (N m; default u_max)",
+    )
+    ap.add_argument(
+        "--fd-step", type=positive_float, default=1e-5, help="central-difference step (default 1e-5)"
+    )
+    ap.add_argument(
+        "--fixed-point-tol",
+        type=positive_float,
+        default=1e-9,
+        help="Newton: max |P(z) - z| of the fixed point (default 1e-9)",
+    )
     ap.add_argument("--no-basin", action="store_true", help="only the fixed point and multipliers")
     add_sweep_arguments(ap, "out/analyze.parquet")
-    ap.add_argument("--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s); no basin")
+    ap.add_argument(
+        "--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s); no basin"
+    )
     args = ap.parse_args(argv)
     options = sweep_options(ap, args)
 
@@ -71,8 +89,10 @@ def main(argv: list[str] | None = None) -> int:
         m = spec.family.member_at(args.speed)
         print(f"gait family {spec.family.describe_range()}; the orbit at {args.speed:g} m/s:")
         print(spec.gait.summary())
-        print(f"  nearest member {m.speed:.3f} m/s: cost of transport {m.cost_of_transport:.4f}, peak |u| "
-              f"{m.peak_torque:.1f} N m, uncontrolled multiplier {m.unstable_multiplier:.3g}")  # fmt: skip
+        print(
+            f"  nearest member {m.speed:.3f} m/s: cost of transport {m.cost_of_transport:.4f}, peak |u| "
+            f"{m.peak_torque:.1f} N m, uncontrolled multiplier {m.unstable_multiplier:.3g}"
+        )
     else:
         ref = controller_ref(ap, args)
         spec = ref.spec()
@@ -84,9 +104,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"analyze.py: no periodic orbit near the guess: {exc}", file=sys.stderr)
         return 1
     t_fp = time.perf_counter() - t0
-    print(f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})")
-    print(f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)")
-    print(f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s")
+    print(
+        f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
+    )
+    print(
+        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)"
+    )
+    print(
+        f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s"
+    )
     print(
         f"  peak |u| = ({orbit.peak_torque[0]:.1f}, {orbit.peak_torque[1]:.1f}) N m, min F_n = "
         f"{orbit.min_normal_force:.1f} N, max |F_t/F_n| = {orbit.max_friction_ratio:.3f}"
@@ -94,7 +120,12 @@ def main(argv: list[str] | None = None) -> int:
     mods = ", ".join(f"{m.real:+.3g}{m.imag:+.3g}j (|.| {abs(m):.3g})" for m in orbit.multipliers)
     print(f"  Poincaré multipliers: {mods}")
     print(f"  dominant |lambda| = {orbit.dominant:.3g} -> {'stable' if orbit.stable else 'UNSTABLE'}")
-    report: dict = {"controller": spec.name, "label": spec.label, **orbit.as_dict(), "machine": machine_info()}
+    report: dict = {
+        "controller": spec.name,
+        "label": spec.label,
+        **orbit.as_dict(),
+        "machine": machine_info(),
+    }
     if spec.family is not None:
         g = spec.gait
         report["speed"] = {
@@ -117,8 +148,18 @@ def main(argv: list[str] | None = None) -> int:
         )
         t0 = time.perf_counter()
         with open_sweep(ap, options) as sweep:
-            basin, rows = torso_basin(sweep, ref, orbit.z, offsets, rates, args.steps, tol=args.tol, error="section",
-                                      settled_tol=args.tol / 10, torque_limit=torque_limit)  # fmt: skip
+            basin, rows = torso_basin(
+                sweep,
+                ref,
+                orbit.z,
+                offsets,
+                rates,
+                args.steps,
+                tol=args.tol,
+                error="section",
+                settled_tol=args.tol / 10,
+                torque_limit=torque_limit,
+            )
         timing["basin_wall_time_s"] = time.perf_counter() - t0
         print(f"  {summary(rows)}; table {args.table}")
         b = basin.as_dict()

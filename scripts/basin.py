@@ -35,11 +35,17 @@ from lcw.experiments.cli import (
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_controller_arguments(p)
-    p.add_argument("--offsets", type=number(float, -0.5, 0.5), nargs="+", required=True, help="torso angle offsets (rad)")
-    p.add_argument("--rates", type=number(float, -5.0, 5.0), nargs="+", required=True, help="torso rate offsets (rad/s)")
+    p.add_argument(
+        "--offsets", type=number(float, -0.5, 0.5), nargs="+", required=True, help="torso angle offsets (rad)"
+    )
+    p.add_argument(
+        "--rates", type=number(float, -5.0, 5.0), nargs="+", required=True, help="torso rate offsets (rad/s)"
+    )
     p.add_argument("--steps", type=positive_int, default=30, help="steps per run")
     p.add_argument("--tol", type=positive_float, default=1e-3, help="convergence tolerance (rad, rad/s)")
-    p.add_argument("--check-from", type=number(int, 0), default=10, help="report the largest error from this step on")
+    p.add_argument(
+        "--check-from", type=number(int, 0), default=10, help="report the largest error from this step on"
+    )
     p.add_argument("--json", type=Path, default=None, help="write the grid here")
     add_sweep_arguments(p, "out/basin.parquet")
     args = p.parse_args(argv)
@@ -53,8 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     centre = walk_orbit(ref.spec(), shared_walker()).z
     with open_sweep(p, options) as sweep:
         basin, table = torso_basin(sweep, ref, centre, args.offsets, args.rates, args.steps, tol=args.tol)
-    print(f"{'offset':>8} {'rate':>7} {'status':>10} {'conv@':>5} {'final err':>9} {'max err >=' + str(args.check_from):>12} "
-          f"{'peak |u|':>8} {'fails':>9} {'wall':>6}")  # fmt: skip
+    print(
+        f"{'offset':>8} {'rate':>7} {'status':>10} {'conv@':>5} {'final err':>9} {'max err >=' + str(args.check_from):>12} "
+        f"{'peak |u|':>8} {'fails':>9} {'wall':>6}"
+    )
     rows, n_ok = [], 0
     for row in basin.cells:
         for c in row:
@@ -63,8 +71,10 @@ def main(argv: list[str] | None = None) -> int:
             ok = c.converged and c.peak_torque <= basin.torque_limit
             n_ok += ok
             conv = "-" if c.converged_at is None else str(c.converged_at)
-            print(f"{c.offset:+8.4f} {c.rate:+7.3f} {c.status:>10} {conv:>5} {c.final_error:9.1e} {worst:12.1e} "
-                  f"{c.peak_torque:8.1f} {c.failed_decisions:4d}/{c.decisions:<4d} {c.wall_time:6.1f}")  # fmt: skip
+            print(
+                f"{c.offset:+8.4f} {c.rate:+7.3f} {c.status:>10} {conv:>5} {c.final_error:9.1e} {worst:12.1e} "
+                f"{c.peak_torque:8.1f} {c.failed_decisions:4d}/{c.decisions:<4d} {c.wall_time:6.1f}"
+            )
             rows.append({**c.as_dict(), "max_error_after": worst, "ok": bool(ok), "wall_time_s": c.wall_time})
     total = len(rows)
     print(f"{n_ok}/{total} grid points walked, physical, within {basin.torque_limit:g} N m and converged")
@@ -72,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     for r in failures(table):
         print(f"  offset {r['offset']:+.4f} rad, rate {r['rate']:+.3f} rad/s: {r['status']}: {r['fault']}")
     if args.json is not None:
-        write_json(args.json, {"controller": args.controller, "steps": args.steps, "tol": args.tol, "points": rows})
+        write_json(
+            args.json, {"controller": args.controller, "steps": args.steps, "tol": args.tol, "points": rows}
+        )
     return 0 if n_ok == total else 1
 
 

@@ -123,7 +123,9 @@ def capture_decisions(ctrl) -> list[tuple]:
     return captured
 
 
-def nonlinear_decision(problem, P0: np.ndarray, target_error: float, use_gradient: bool, warm: bool = False) -> dict:
+def nonlinear_decision(
+    problem, P0: np.ndarray, target_error: float, use_gradient: bool, warm: bool = False
+) -> dict:
     """Solve eq. (20) of one captured decision problem with SLSQP on the nonlinear (horizon) prediction: the
     same objective (weighted torso error after the horizon's last impact, plus the RHC's regularization; not
     the RHC's torque-change penalty, which only makes the RHC's problem harder), bounds on P and sampled
@@ -167,15 +169,30 @@ def nonlinear_decision(problem, P0: np.ndarray, target_error: float, use_gradien
         if pr.fell or not u.size:
             return -np.ones(7)
         return np.concatenate(
-            [u_max - u[:, 0], u_max + u[:, 0], u_max - u[:, 1], u_max + u[:, 1], F[:, 1], mu * F[:, 1] - F[:, 0],
-             mu * F[:, 1] + F[:, 0]]
-        )  # fmt: skip
+            [
+                u_max - u[:, 0],
+                u_max + u[:, 0],
+                u_max - u[:, 1],
+                u_max + u[:, 1],
+                F[:, 1],
+                mu * F[:, 1] - F[:, 0],
+                mu * F[:, 1] + F[:, 0],
+            ]
+        )
 
     def cons_jac(P):
         pr = pred(P)
         du, dF = pr.sample_du[:, :, :n], pr.sample_dforce[:, :, :n]
         return np.vstack(
-            [-du[:, 0], du[:, 0], -du[:, 1], du[:, 1], dF[:, 1], mu * dF[:, 1] - dF[:, 0], mu * dF[:, 1] + dF[:, 0]]
+            [
+                -du[:, 0],
+                du[:, 0],
+                -du[:, 1],
+                du[:, 1],
+                dF[:, 1],
+                mu * dF[:, 1] - dF[:, 0],
+                mu * dF[:, 1] + dF[:, 0],
+            ]
         )
 
     best = {"error": math.inf}
@@ -252,7 +269,11 @@ def decision_ratio(walker, spec, args) -> dict:
     paper = controller("rhc", walker)
     mine, theirs, walks = [], [], []
     for _ in range(args.ratio_rounds):
-        mine.append(rhc_walk(walker, spec, args.steps, args.torso_offset, args.torso_rate)[0]["decision_time_median_s"])
+        mine.append(
+            rhc_walk(walker, spec, args.steps, args.torso_offset, args.torso_rate)[0][
+                "decision_time_median_s"
+            ]
+        )
         walks.append(rhc_walk(walker, paper, args.steps, args.torso_offset, args.torso_rate)[0])
         theirs.append(walks[-1]["decision_time_median_s"])
     return {
@@ -286,7 +307,10 @@ def hzd_walk(walker, spec, steps: int, integrator: str = "auto") -> dict:
 
 # ---------------------------------------------------------------------- profile
 COMPONENTS = (
-    ("prediction (RK4 + sensitivities)", ("lcw/planning/prediction/", "lcw/planning/horizon.py", "lcw/kernels/")),
+    (
+        "prediction (RK4 + sensitivities)",
+        ("lcw/planning/prediction/", "lcw/planning/horizon.py", "lcw/kernels/"),
+    ),
     ("reference family", ("lcw/planning/reference.py",)),
     ("QP (ProxSuite + rows)", ("lcw/rhc/qp.py", "lcw/rhc/terms.py", "lcw/rhc/problem.py", "proxsuite")),
     ("RHC decision logic", ("lcw/rhc/", "lcw/gait/")),
@@ -342,10 +366,19 @@ def family_timings(walker) -> dict:
         t1, c1 = time.perf_counter(), time.process_time()
         loaded = gait_family(walker, cache_dir=cache)
         t2 = time.perf_counter()
-    same = [m.gait.torso_post.tolist() for m in built.members] == [m.gait.torso_post.tolist() for m in loaded.members]
-    return {"members": len(built.members), "speed_range": list(built.speed_range), "cold_s": t1 - t0,
-            "cold_cpu_s": c1 - c0, "cached_s": t2 - t1, "cold_over_cached": (t1 - t0) / (t2 - t1),
-            "loaded_equals_built": same}  # fmt: skip
+    same = [m.gait.torso_post.tolist() for m in built.members] == [
+        m.gait.torso_post.tolist() for m in loaded.members
+    ]
+    return {
+        "members": len(built.members),
+        "speed_range": list(built.speed_range),
+        "cold_s": t1 - t0,
+        "cold_cpu_s": c1 - c0,
+        "cached_s": t2 - t1,
+        "cold_over_cached": (t1 - t0) / (t2 - t1),
+        "loaded_equals_built": same,
+    }
+
 
 # ---------------------------------------------------------------------- MuJoCo engine
 def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict | None:
@@ -366,8 +399,13 @@ def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict |
     for name, engine in (("lcw", None), ("mujoco", MujocoEngine())):
         rep = run_walk(spec, walker, options, engine=engine)
         simulated = float(rep.result.trajectory.t[-1]) if len(rep.result.trajectory.t) else 0.0
-        out[name] = {"status": rep.result.status, "steps": len(rep.rows), "simulated_s": simulated,
-                     "wall_s": rep.wall_time, "realtime_factor": simulated / rep.wall_time}  # fmt: skip
+        out[name] = {
+            "status": rep.result.status,
+            "steps": len(rep.rows),
+            "simulated_s": simulated,
+            "wall_s": rep.wall_time,
+            "realtime_factor": simulated / rep.wall_time,
+        }
     mw = MujocoWalker(walker)
     data = mw.new_data()
     q, dq = from_section(spec.z_guess)
@@ -384,23 +422,37 @@ def main(argv: list[str] | None = None) -> int:
     add_controller_arguments(ap)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--steps", type=positive_int, default=30)
-    ap.add_argument("--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP")
+    ap.add_argument(
+        "--nonlinear-states", type=positive_int, default=20, help="decision states re-solved by SLSQP"
+    )
     ap.add_argument("--profile-steps", type=positive_int, default=3)
     ap.add_argument(
-        "--ratio-rounds", type=positive_int, default=5,
+        "--ratio-rounds",
+        type=positive_int,
+        default=5,
         help="rounds of the controller's and rhc's walks, alternating, for the ratio of decision times",
-    )  # fmt: skip
-    ap.add_argument(
-        "--torso-offset", type=number(float, -0.5, 0.5), default=0.005, help="RHC walk: start torso angle offset (rad)"
     )
     ap.add_argument(
-        "--torso-rate", type=number(float, -5.0, 5.0), default=0.03, help="RHC walk: start torso rate offset (rad/s)"
+        "--torso-offset",
+        type=number(float, -0.5, 0.5),
+        default=0.005,
+        help="RHC walk: start torso angle offset (rad)",
+    )
+    ap.add_argument(
+        "--torso-rate",
+        type=number(float, -5.0, 5.0),
+        default=0.03,
+        help="RHC walk: start torso rate offset (rad/s)",
     )
     ap.add_argument("--no-pin", action="store_true", help="do not pin the process to core 0")
     ap.add_argument("--sweeps", action="store_true", help="only the sweep benchmark (all cores)")
     ap.add_argument("--sweep-steps", type=positive_int, default=15, help="sweeps: steps per basin case")
-    ap.add_argument("--sweep-repeat", type=positive_int, default=2, help="sweeps: warm runs, the fastest counts")
-    ap.add_argument("--family", action="store_true", help="also time the gait family, cold and cached (minutes)")
+    ap.add_argument(
+        "--sweep-repeat", type=positive_int, default=2, help="sweeps: warm runs, the fastest counts"
+    )
+    ap.add_argument(
+        "--family", action="store_true", help="also time the gait family, cold and cached (minutes)"
+    )
     ap.add_argument("--family-only", action="store_true", help="only time the gait family, cold and cached")
     args = ap.parse_args(argv)
     if args.sweeps:
@@ -421,9 +473,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.family or args.family_only:
         print("gait family, cold (empty cache) and cached ...", flush=True)
         report["gait_family"] = fam = family_timings(walker)
-        print(f"  {fam['members']} orbits, {fam['speed_range'][0]:.2f}-{fam['speed_range'][1]:.2f} m/s: cold "
-              f"{fam['cold_s']:.1f} s ({fam['cold_cpu_s']:.1f} s of CPU), cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
-              f"loaded = built: {fam['loaded_equals_built']} (CPU: {machine['cpu']})", flush=True)  # fmt: skip
+        print(
+            f"  {fam['members']} orbits, {fam['speed_range'][0]:.2f}-{fam['speed_range'][1]:.2f} m/s: cold "
+            f"{fam['cold_s']:.1f} s ({fam['cold_cpu_s']:.1f} s of CPU), cached {1e3 * fam['cached_s']:.0f} ms ({fam['cold_over_cached']:.0f}x); "
+            f"loaded = built: {fam['loaded_equals_built']} (CPU: {machine['cpu']})",
+            flush=True,
+        )
         if args.family_only:
             if args.json:
                 write_json(args.json, report)
@@ -438,7 +493,9 @@ def main(argv: list[str] | None = None) -> int:
 
     preds = prediction_costs(walker)
     report["prediction_calls"] = preds
-    print("\none prediction psi+ with 4 sensitivities over a 0.8 s step:\n| backend | RK4 steps | us per call |")
+    print(
+        "\none prediction psi+ with 4 sensitivities over a 0.8 s step:\n| backend | RK4 steps | us per call |"
+    )
     print("|---|---|---|")
     for r in preds:
         print(f"| {r['backend']} | {r['rk4_steps']} | {r['us_per_call']:.0f} |")
@@ -455,8 +512,11 @@ def main(argv: list[str] | None = None) -> int:
     if spec.name != "hzd":
         summary.update(rhc_benchmarks(walker, spec, args, report))
     if spec.name not in ("hzd", "rhc"):
-        print(f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, {args.ratio_rounds} rounds, "
-              "for the ratio of decision times ...", flush=True)  # fmt: skip
+        print(
+            f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, {args.ratio_rounds} rounds, "
+            "for the ratio of decision times ...",
+            flush=True,
+        )
         report["decision_ratio"] = ratio = decision_ratio(walker, spec, args)
         report["paper_rhc_walk"] = ratio["paper_walks"][0]
         for k, (mine, paper) in enumerate(zip(ratio["median_s"], ratio["paper_median_s"], strict=True)):
@@ -465,31 +525,45 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nthe same walk on lcw's rigid simulator and on MuJoCo, {args.steps} steps ...", flush=True)
     engines = engine_walks(walker, spec, args.steps, args.torso_offset, args.torso_rate)
     if engines is None:
-        print("  (mujoco not installed: pip install -e \".[mujoco]\")")
+        print('  (mujoco not installed: pip install -e ".[mujoco]")')
     else:
         report["engines"] = engines
         for name in ("lcw", "mujoco"):
             e = engines[name]
-            print(f"  {name}: {e['steps']} steps ({e['status']}), {e['simulated_s']:.2f} s simulated in "
-                  f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}")  # fmt: skip
+            print(
+                f"  {name}: {e['steps']} steps ({e['status']}), {e['simulated_s']:.2f} s simulated in "
+                f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}"
+            )
         summary["mujoco_realtime_factor"] = engines["mujoco"]["realtime_factor"]
-        summary["mujoco_vs_rigid_realtime_ratio"] = engines["mujoco"]["realtime_factor"] / engines["lcw"]["realtime_factor"]
+        summary["mujoco_vs_rigid_realtime_ratio"] = (
+            engines["mujoco"]["realtime_factor"] / engines["lcw"]["realtime_factor"]
+        )
         print(f"  one bare mj_step: {engines['mj_step_us']:.1f} us (MuJoCo {engines['mujoco_version']})")
     report.update(summary)
     print("\n| metric | value | goal |\n|---|---|---|")
     if "realtime_factor" in summary:
-        print(f"| realtime factor, {spec.name}, {args.steps} steps | {summary['realtime_factor']:.2f} | >= 50 |")
+        print(
+            f"| realtime factor, {spec.name}, {args.steps} steps | {summary['realtime_factor']:.2f} | >= 50 |"
+        )
         print(f"| decision time median | {1e3 * summary['decision_time_median_s']:.2f} ms | <= 1 ms |")
         print(f"| decision time p95 | {1e3 * summary['decision_time_p95_s']:.2f} ms | |")
         print(f"| nonlinear (SLSQP) / QP time | {summary['nonlinear_vs_qp_time_ratio']:.1f} | >= 10 |")
     if "decision_time_over_paper_rhc" in summary:
-        print(f"| decision time median, {spec.name} / rhc, same run | {summary['decision_time_over_paper_rhc']:.2f} | <= 2 |")
+        print(
+            f"| decision time median, {spec.name} / rhc, same run | {summary['decision_time_over_paper_rhc']:.2f} | <= 2 |"
+        )
     if "hzd_realtime_factor" in summary:
         print(f"| realtime factor, HZD | {summary['hzd_realtime_factor']:.2f} | |")
-        print(f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |")
+        print(
+            f"| realtime factor, HZD, SciPy path (integrator scipy) | {summary['hzd_realtime_factor_scipy']:.2f} | |"
+        )
     if "mujoco_realtime_factor" in summary:
-        print(f"| realtime factor, {spec.name} on MuJoCo (1 kHz control) | {summary['mujoco_realtime_factor']:.2f} | |")
-        print(f"| MuJoCo / rigid realtime factor, same run | {summary['mujoco_vs_rigid_realtime_ratio']:.3f} | |")
+        print(
+            f"| realtime factor, {spec.name} on MuJoCo (1 kHz control) | {summary['mujoco_realtime_factor']:.2f} | |"
+        )
+        print(
+            f"| MuJoCo / rigid realtime factor, same run | {summary['mujoco_vs_rigid_realtime_ratio']:.3f} | |"
+        )
     return _finish(args, report, machine)
 
 
@@ -524,10 +598,25 @@ def rhc_benchmarks(walker, spec, args, report: dict) -> dict:
         if abs(problem.base.t0 - d.t) >= 1e-12:
             raise RuntimeError("decision records and captured problems are out of step")
         target = max(d.predicted_error, 1e-12) * (1 + 1e-9)
-        row = {"decision": int(i), "first": problem.first, "rhc_time_s": d.wall_time, "rhc_error": d.predicted_error}
-        for key, grad, warm in (("slsqp_grad", True, False), ("slsqp_fd", False, False), ("slsqp_warm", True, True)):
+        row = {
+            "decision": int(i),
+            "first": problem.first,
+            "rhc_time_s": d.wall_time,
+            "rhc_error": d.predicted_error,
+        }
+        for key, grad, warm in (
+            ("slsqp_grad", True, False),
+            ("slsqp_fd", False, False),
+            ("slsqp_warm", True, True),
+        ):
             r = nonlinear_decision(problem, P0, target, grad, warm)
-            row.update({f"{key}_time_s": r["wall_time_s"], f"{key}_error": r["error"], f"{key}_reached": r["reached"]})
+            row.update(
+                {
+                    f"{key}_time_s": r["wall_time_s"],
+                    f"{key}_error": r["error"],
+                    f"{key}_reached": r["reached"],
+                }
+            )
         rows.append(row)
     rhc_t = np.array([r["rhc_time_s"] for r in rows])
     nl = {}
@@ -592,18 +681,29 @@ def sweep_benchmarks(ap, args) -> int:
     from lcw.experiments.walk import walk_orbit
 
     machine = machine_info()
-    print(f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, affinity {machine['affinity']}; "
-          f"lcw {git_revision()}; load average {os.getloadavg()[0]:.2f} (other jobs on the cores slow the "
-          "workers down)", flush=True)  # fmt: skip
+    print(
+        f"machine: {machine['cpu']}, {machine['logical_cpus']} logical CPUs, affinity {machine['affinity']}; "
+        f"lcw {git_revision()}; load average {os.getloadavg()[0]:.2f} (other jobs on the cores slow the "
+        "workers down)",
+        flush=True,
+    )
     load = [os.getloadavg()[0]]
     ref = ControllerRef(args.controller, args.decisions, tuple(args.overrides))
     t0 = time.perf_counter()
     spec = ref.warm()
     setup_in_process = time.perf_counter() - t0
     centre = walk_orbit(spec, shared_walker()).z
-    cases = basin_cases(ref, centre, np.linspace(-0.005, 0.005, 5), np.linspace(-0.03, 0.03, 4), args.sweep_steps)
-    report: dict = {"machine": machine, "revision": git_revision(), "controller": spec.name, "cases": len(cases),
-                    "steps_per_case": args.sweep_steps, "setup_in_process_s": setup_in_process}  # fmt: skip
+    cases = basin_cases(
+        ref, centre, np.linspace(-0.005, 0.005, 5), np.linspace(-0.03, 0.03, 4), args.sweep_steps
+    )
+    report: dict = {
+        "machine": machine,
+        "revision": git_revision(),
+        "controller": spec.name,
+        "cases": len(cases),
+        "steps_per_case": args.sweep_steps,
+        "setup_in_process_s": setup_in_process,
+    }
 
     def timed(options: SweepOptions, repeat: int = 1) -> tuple[float, list]:
         """The fastest of ``repeat`` new sweeps of the cases (a sweep runs each case once), each timed from
@@ -624,9 +724,11 @@ def sweep_benchmarks(ap, args) -> int:
     quiet = SweepOptions(progress=False)
     t_local, rows_local = timed(quiet, args.sweep_repeat)
     report["in_process_busy"] = busy(rows_local, t_local, 1)
-    print(f"in this process: {t_local:.2f} s for {len(cases)} cases ({t_local / len(cases):.3f} s per case; setup "
-          f"before {setup_in_process:.2f} s); {100 * report['in_process_busy']:.1f} % of it inside the cases",
-          flush=True)  # fmt: skip
+    print(
+        f"in this process: {t_local:.2f} s for {len(cases)} cases ({t_local / len(cases):.3f} s per case; setup "
+        f"before {setup_in_process:.2f} s); {100 * report['in_process_busy']:.1f} % of it inside the cases",
+        flush=True,
+    )
     # a case's cost with and without the per-process cache (walker, controller, gait, loaded kernels)
     few = cases[:3]
     t = time.perf_counter()
@@ -638,26 +740,45 @@ def sweep_benchmarks(ap, args) -> int:
     for c in few:
         Sweep(quiet).run([c])
     t_warm_case = (time.perf_counter() - t) / len(few)
-    print(f"one case: {t_cold_case:.3f} s building the walker and the controller first, {t_warm_case:.3f} s "
-          f"from the per-process cache ({t_cold_case / t_warm_case:.1f}x)", flush=True)  # fmt: skip
-    report.update({"in_process_s": t_local, "case_without_cache_s": t_cold_case, "case_with_cache_s": t_warm_case})
+    print(
+        f"one case: {t_cold_case:.3f} s building the walker and the controller first, {t_warm_case:.3f} s "
+        f"from the per-process cache ({t_cold_case / t_warm_case:.1f}x)",
+        flush=True,
+    )
+    report.update(
+        {"in_process_s": t_local, "case_without_cache_s": t_cold_case, "case_with_cache_s": t_warm_case}
+    )
     runs = {}
     for n in (1, 2):
         t = time.perf_counter()
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=logging.CRITICAL) as cluster:
+        with LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        ) as cluster:
             t_start = time.perf_counter() - t
             on_cluster = SweepOptions(scheduler=cluster.scheduler_address, progress=False)
             t_cold, _ = timed(on_cluster)
             t_warm, rows_warm = timed(on_cluster, args.sweep_repeat)
         same = all(_same_rows(a, b) for a, b in zip(rows_local, rows_warm, strict=True))
-        runs[n] = {"cluster_start_s": t_start, "cold_s": t_cold, "warm_s": t_warm, "rows_as_in_process": same,
-                   "cases_per_task": chunk_size(len(cases), n), "busy": busy(rows_warm, t_warm, n),
-                   "case_time_mean_s": sum(r["wall_time_s"] for r in rows_warm) / len(cases)}  # fmt: skip
-        print(f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s (workers "
-              f"import lcw and build their caches), again {t_warm:.2f} s ({runs[n]['case_time_mean_s']:.3f} s per "
-              f"case; {100 * runs[n]['busy']:.1f} % of the workers' time inside the cases); "
-              f"{chunk_size(len(cases), n)} case(s) per task; rows as in this process: {same}", flush=True)  # fmt: skip
+        runs[n] = {
+            "cluster_start_s": t_start,
+            "cold_s": t_cold,
+            "warm_s": t_warm,
+            "rows_as_in_process": same,
+            "cases_per_task": chunk_size(len(cases), n),
+            "busy": busy(rows_warm, t_warm, n),
+            "case_time_mean_s": sum(r["wall_time_s"] for r in rows_warm) / len(cases),
+        }
+        print(
+            f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s (workers "
+            f"import lcw and build their caches), again {t_warm:.2f} s ({runs[n]['case_time_mean_s']:.3f} s per "
+            f"case; {100 * runs[n]['busy']:.1f} % of the workers' time inside the cases); "
+            f"{chunk_size(len(cases), n)} case(s) per task; rows as in this process: {same}",
+            flush=True,
+        )
     report["dask"] = runs
     load.append(os.getloadavg()[0])
     report["load_average_1min"] = load
@@ -667,9 +788,13 @@ def sweep_benchmarks(ap, args) -> int:
     print("\n| metric | value |\n|---|---|")
     print(f"| speed-up, 2 workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |")
     print(f"| speed-up, 2 workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |")
-    print(f"| Dask overhead, 1 worker against this process (warm) | {100 * report['dask_overhead_1_worker']:+.1f} % |")
+    print(
+        f"| Dask overhead, 1 worker against this process (warm) | {100 * report['dask_overhead_1_worker']:+.1f} % |"
+    )
     for n in (1, 2):
-        print(f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | {100 * (1 - runs[n]['busy']):.1f} % |")
+        print(
+            f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | {100 * (1 - runs[n]['busy']):.1f} % |"
+        )
     print(f"| this process's time outside the cases | {100 * (1 - report['in_process_busy']):.1f} % |")
     print(f"| a case without / with the per-process cache | {t_cold_case / t_warm_case:.1f}x |")
     print(f"| load average (1 min) at the start, at the end | {load[0]:.2f}, {load[1]:.2f} |")

@@ -65,33 +65,66 @@ def main(argv: list[str] | None = None) -> int:
     ap.set_defaults(controller=None)  # --suite: its own default columns
     ap.add_argument("--suite", action="store_true", help="the comparison suite (see above)")
     ap.add_argument("--rows", nargs="+", choices=KINDS, default=list(KINDS), help="--suite: the row sets")
-    ap.add_argument("--push-times", type=positive_float, nargs="+", default=[0.1, 0.4, 0.7], metavar="S",
-                    help="--suite: push times in the step (s, for a 0.8 s step)")  # fmt: skip
+    ap.add_argument(
+        "--push-times",
+        type=positive_float,
+        nargs="+",
+        default=[0.1, 0.4, 0.7],
+        metavar="S",
+        help="--suite: push times in the step (s, for a 0.8 s step)",
+    )
     ap.add_argument("--unlimited", action="store_true", help="--suite: also bisect the pushes at any torque")
-    ap.add_argument("--reduce", type=Path, metavar="JSON",
-                    help="--suite: reduce the cases of a suite's JSON (--json) again instead of running them")  # fmt: skip
+    ap.add_argument(
+        "--reduce",
+        type=Path,
+        metavar="JSON",
+        help="--suite: reduce the cases of a suite's JSON (--json) again instead of running them",
+    )
     ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
     ap.add_argument("--out", type=Path, default=Path("out"), help="directory of the figures (default out/)")
     ap.add_argument("--steps", type=number(int, 2), help="steps per run (default 15, --suite 30)")
-    ap.add_argument("--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state")
+    ap.add_argument(
+        "--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state"
+    )
     ap.add_argument(
         "--torque-limit", type=positive_float, default=LIMITS.u_max, help="torque limit for the pushes (N m)"
     )
-    ap.add_argument("--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)")
+    ap.add_argument(
+        "--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)"
+    )
     ap.add_argument("--max-push", type=positive_float, default=100.0, help="largest push tried (N s)")
     ap.add_argument("--points", nargs="+", choices=PUSH_POINTS, default=list(PUSH_POINTS))
     ap.add_argument("--directions", nargs="+", choices=DIRECTIONS, default=list(DIRECTIONS))
     ap.add_argument("--no-limited", action="store_true", help="skip the searches with the torque limit")
-    ap.add_argument("--push-start", type=positive_float, default=2.0, help="first push tried (N s, then doubled)")
+    ap.add_argument(
+        "--push-start", type=positive_float, default=2.0, help="first push tried (N s, then doubled)"
+    )
     ap.add_argument("--push-step", type=number(int, 0), default=0, help="step of the push (default 0)")
-    ap.add_argument("--push-time", type=positive_float, help="time of the push in its step (s, default mid-step)")
-    ap.add_argument("--example-push", type=number(float, 0.0), default=5.0, help="push of the example figure (N s)")
-    ap.add_argument("--mass-error", type=number(float, 0.0, 0.9), default=0.2, help="relative torso-mass error of the model")
-    ap.add_argument("--slope-deg", type=number(float, 0.0, 44.0), nargs="+", default=[2.0], help="ground slopes (deg)")
-    ap.add_argument("--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ"))
-    ap.add_argument("--noise-seeds", type=positive_int, help="noise: runs per level, seeds 0..N-1 (default 1, --suite 5)")
-    ap.add_argument("--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)")
+    ap.add_argument(
+        "--push-time", type=positive_float, help="time of the push in its step (s, default mid-step)"
+    )
+    ap.add_argument(
+        "--example-push", type=number(float, 0.0), default=5.0, help="push of the example figure (N s)"
+    )
+    ap.add_argument(
+        "--mass-error",
+        type=number(float, 0.0, 0.9),
+        default=0.2,
+        help="relative torso-mass error of the model",
+    )
+    ap.add_argument(
+        "--slope-deg", type=number(float, 0.0, 44.0), nargs="+", default=[2.0], help="ground slopes (deg)"
+    )
+    ap.add_argument(
+        "--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ")
+    )
+    ap.add_argument(
+        "--noise-seeds", type=positive_int, help="noise: runs per level, seeds 0..N-1 (default 1, --suite 5)"
+    )
+    ap.add_argument(
+        "--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)"
+    )
     add_sweep_arguments(ap, None, "disturb.parquet in --out")
     args = ap.parse_args(argv)
     options = sweep_options(ap, args, args.out / "disturb.parquet")
@@ -122,13 +155,23 @@ def main(argv: list[str] | None = None) -> int:
     refs = [controller_ref(ap, args, name) for name in names]
     specs = [ref.spec() for ref in refs]
     suite = SuiteSettings(
-        steps=args.steps, tol=args.tol, torque_limit=args.torque_limit, resolution=args.resolution,
-        max_push=args.max_push, push_start=args.push_start, points=tuple(args.points),
-        directions=tuple(args.directions), limited=not args.no_limited, push_step=args.push_step,
-        push_time=args.push_time, mass_error=args.mass_error, slope_deg=tuple(args.slope_deg),
-        noise=tuple(args.noise), noise_seeds=args.noise_seeds,
+        steps=args.steps,
+        tol=args.tol,
+        torque_limit=args.torque_limit,
+        resolution=args.resolution,
+        max_push=args.max_push,
+        push_start=args.push_start,
+        points=tuple(args.points),
+        directions=tuple(args.directions),
+        limited=not args.no_limited,
+        push_step=args.push_step,
+        push_time=args.push_time,
+        mass_error=args.mass_error,
+        slope_deg=tuple(args.slope_deg),
+        noise=tuple(args.noise),
+        noise_seeds=args.noise_seeds,
         simulation=None if args.integrator is None else SimulationOptions(integrator=args.integrator),
-    )  # fmt: skip
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     orbits, cases, results = {}, {}, {}
     for ref, spec in zip(refs, specs, strict=True):
@@ -136,7 +179,9 @@ def main(argv: list[str] | None = None) -> int:
         orbits[spec.name] = orbit = spec.orbit(walker)
         print(orbit_line(spec, orbit, time.perf_counter() - t0), flush=True)
         if "push" in scenarios and args.push_time is not None and args.push_time >= orbit.period:
-            ap.error(f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)")
+            ap.error(
+                f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)"
+            )
         cases[spec.name] = suite_cases(ref, orbit, scenarios, suite)
     with open_sweep(ap, options) as sweep:
         rows = sweep.run([c for name in cases for c in cases[name]])
@@ -146,26 +191,38 @@ def main(argv: list[str] | None = None) -> int:
         mine = rows[start : start + len(cases[spec.name])]
         start += len(mine)
         print(f"{spec.label}:")
-        results[spec.name] = {"orbit": orbits[spec.name].as_dict(),
-                              **suite_results(cases[spec.name], mine, lambda m: print(m, flush=True))}  # fmt: skip
+        results[spec.name] = {
+            "orbit": orbits[spec.name].as_dict(),
+            **suite_results(cases[spec.name], mine, lambda m: print(m, flush=True)),
+        }
     print()
     print(markdown_tables(results, specs, scenarios, suite))
     figures = []
     if "push" in scenarios:
         keys = [f"{p}_{d}" for p in args.points for d in args.directions]
-        variants = [("", None, "")] + ([] if args.no_limited else [("_within_torque_limit", "//", f", |u| <= {args.torque_limit:g} N m")])
+        variants = [("", None, "")] + (
+            [] if args.no_limited else [("_within_torque_limit", "//", f", |u| <= {args.torque_limit:g} N m")]
+        )
         largest = {
-            sp.label: {k: v["largest_recovered_Ns"] for k, v in results[sp.name]["push"].items()} for sp in specs
+            sp.label: {k: v["largest_recovered_Ns"] for k, v in results[sp.name]["push"].items()}
+            for sp in specs
         }
         figures.append(str(push_bars(largest, keys, variants, args.out / "disturb_pushes.png")))
-        runs = [(sp.label, example_push(walker, sp, orbits[sp.name], args.example_push, suite)) for sp in specs]
+        runs = [
+            (sp.label, example_push(walker, sp, orbits[sp.name], args.example_push, suite)) for sp in specs
+        ]
         when = "mid-step" if args.push_time is None else f"t = {args.push_time:g} s"
         title = f"forward push of {args.example_push:g} N s on the hip at {when} of step {args.push_step}"
-        figures.append(str(push_example(runs, args.torque_limit, title, args.out / "disturb_push_example.png")))
+        figures.append(
+            str(push_example(runs, args.torque_limit, title, args.out / "disturb_push_example.png"))
+        )
         print("figures: " + ", ".join(figures))
     if args.json:
         settings = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-        write_json(args.json, {"results": results, "figures": figures, "settings": settings, "machine": machine_info()})
+        write_json(
+            args.json,
+            {"results": results, "figures": figures, "settings": settings, "machine": machine_info()},
+        )
         print(f"wrote {args.json}")
     return 0
 
@@ -204,12 +261,20 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     names = tuple(dict.fromkeys(source.controller or suite_controllers()))
     try:
         settings = SuiteSettings(
-            kinds=tuple(source.rows), steps=source.steps or 30, tol=source.tol, torque_limit=source.torque_limit,
-            push_points=tuple(source.points), push_directions=tuple(source.directions),
-            push_times=tuple(source.push_times), resolution=source.resolution, push_start=source.push_start,
-            max_push=source.max_push, unlimited=source.unlimited, seeds=source.noise_seeds or 5,
+            kinds=tuple(source.rows),
+            steps=source.steps or 30,
+            tol=source.tol,
+            torque_limit=source.torque_limit,
+            push_points=tuple(source.points),
+            push_directions=tuple(source.directions),
+            push_times=tuple(source.push_times),
+            resolution=source.resolution,
+            push_start=source.push_start,
+            max_push=source.max_push,
+            unlimited=source.unlimited,
+            seeds=source.noise_seeds or 5,
             simulation=None if source.integrator is None else SimulationOptions(integrator=source.integrator),
-        )  # fmt: skip
+        )
         if results is None:
             for name in names:
                 suite_context(name, tuple(args.overrides))
@@ -224,20 +289,35 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
             swept = sweep.run(sweep_cases(cases, settings))
         results = [case_result(r) for r in swept]
         for case, r in zip(cases, results, strict=True):
-            print(f"  {labels[case.controller]} | {case.row.label}: {cell_text(case.row, r)} "
-                  f"({r['wall_time_s']:.1f} s)", flush=True)  # fmt: skip
-        print(f"{summary(swept)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))
+            print(
+                f"  {labels[case.controller]} | {case.row.label}: {cell_text(case.row, r)} "
+                f"({r['wall_time_s']:.1f} s)",
+                flush=True,
+            )
+        print(
+            f"{summary(swept)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else "")
+        )
     table = reduce_cases(results, rows, names, labels)
     print("\n" + table.markdown() + "\n\nCompact (README):\n\n" + table.compact_markdown() + "\n")
     args.out.mkdir(parents=True, exist_ok=True)
-    figure = comparison_figure(*table.figure_data(), args.out / "disturb_suite.png",
-                               reference=labels.get(table.reference or ""))  # fmt: skip
+    figure = comparison_figure(
+        *table.figure_data(), args.out / "disturb_suite.png", reference=labels.get(table.reference or "")
+    )
     wall = time.perf_counter() - t0
     print(f"figure: {figure}\nwall time {wall:.0f} s")
     if args.json:
         settings_record = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(source).items()}
-        write_json(args.json, {"cases": results, "table": table.as_dict(), "settings": settings_record,
-                               "figure": str(figure), "wall_time_s": wall, "machine": machine_info()})  # fmt: skip
+        write_json(
+            args.json,
+            {
+                "cases": results,
+                "table": table.as_dict(),
+                "settings": settings_record,
+                "figure": str(figure),
+                "wall_time_s": wall,
+                "machine": machine_info(),
+            },
+        )
         print(f"wrote {args.json}")
     return 0
 

@@ -25,14 +25,38 @@ def main(argv: list[str] | None = None) -> int:
 
     default = GaitParameters()
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--step-angle", type=number(float, 0.0, math.pi / 4, low_open=True), nargs="+",
-                    default=[default.step_angle], metavar="RAD", help="step angles alpha (rad, in (0, pi/4])")  # fmt: skip
-    ap.add_argument("--step-time", type=number(float, 0.0, 3.0, low_open=True), nargs="+",
-                    default=[default.step_time], metavar="S", help="step times t_f (s, in (0, 3])")  # fmt: skip
-    ap.add_argument("--dq1f", type=number(float, -20.0, 20.0), nargs="+", default=[default.final_velocities[0]],
-                    metavar="RAD_S", help="stance leg velocities at the step's end (rad/s)")  # fmt: skip
-    ap.add_argument("--dq2f", type=number(float, -20.0, 20.0), nargs="+", default=[default.final_velocities[1]],
-                    metavar="RAD_S", help="swing leg velocities at the step's end (rad/s)")  # fmt: skip
+    ap.add_argument(
+        "--step-angle",
+        type=number(float, 0.0, math.pi / 4, low_open=True),
+        nargs="+",
+        default=[default.step_angle],
+        metavar="RAD",
+        help="step angles alpha (rad, in (0, pi/4])",
+    )
+    ap.add_argument(
+        "--step-time",
+        type=number(float, 0.0, 3.0, low_open=True),
+        nargs="+",
+        default=[default.step_time],
+        metavar="S",
+        help="step times t_f (s, in (0, 3])",
+    )
+    ap.add_argument(
+        "--dq1f",
+        type=number(float, -20.0, 20.0),
+        nargs="+",
+        default=[default.final_velocities[0]],
+        metavar="RAD_S",
+        help="stance leg velocities at the step's end (rad/s)",
+    )
+    ap.add_argument(
+        "--dq2f",
+        type=number(float, -20.0, 20.0),
+        nargs="+",
+        default=[default.final_velocities[1]],
+        metavar="RAD_S",
+        help="swing leg velocities at the step's end (rad/s)",
+    )
     ap.add_argument("--json", type=Path, help="write the rows as JSON here")
     add_sweep_arguments(ap, "out/gait_scan.parquet")
     args = ap.parse_args(argv)
@@ -48,8 +72,10 @@ def main(argv: list[str] | None = None) -> int:
         rows = sweep.run(cases, unit="gait")
     print("\n".join(table_lines(rows)))
     feasible = sum(r["status"] == "feasible" for r in rows)
-    print(f"{feasible}/{len(rows)} feasible; {summary(rows)}; table {args.table}"
-          + (f" ({sweep.resumed} resumed)" if sweep.resumed else ""))  # fmt: skip
+    print(
+        f"{feasible}/{len(rows)} feasible; {summary(rows)}; table {args.table}"
+        + (f" ({sweep.resumed} resumed)" if sweep.resumed else "")
+    )
     if args.json:
         keep = [{k: v for k, v in r.items() if k != "case_key"} for r in rows]
         write_json(args.json, {"gaits": keep, "machine": machine_info()})

@@ -23,15 +23,36 @@ from lcw.experiments.cli import add_controller_arguments, controller_spec, numbe
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=number(int, 1, 1000), default=30, help="steps per walk")
-    p.add_argument("--control-rate", type=number(float, 0.0, 1e5, low_open=True), default=1000.0, metavar="HZ",
-                   help="MuJoCo control rate (Hz)")  # fmt: skip
-    p.add_argument("--timeconsts", type=number(float, 0.0, 1.0, low_open=True), nargs="+",
-                   default=[0.002, 0.005, 0.01, 0.02, 0.04], metavar="S", help="solref time constants to sweep (s)")  # fmt: skip
-    p.add_argument("--timesteps", type=number(float, 0.0, 0.01, low_open=True), nargs="+",
-                   default=[0.00025, 0.0005, 0.001], metavar="S", help="MuJoCo time steps to sweep (s)")  # fmt: skip
-    p.add_argument("--impact", choices=("servo", "hold"), default="servo",
-                   help="hip torques during MuJoCo's impact: servo the torso to the rigid impact map's post-impact "
-                        "state (default), or hold the last torques")  # fmt: skip
+    p.add_argument(
+        "--control-rate",
+        type=number(float, 0.0, 1e5, low_open=True),
+        default=1000.0,
+        metavar="HZ",
+        help="MuJoCo control rate (Hz)",
+    )
+    p.add_argument(
+        "--timeconsts",
+        type=number(float, 0.0, 1.0, low_open=True),
+        nargs="+",
+        default=[0.002, 0.005, 0.01, 0.02, 0.04],
+        metavar="S",
+        help="solref time constants to sweep (s)",
+    )
+    p.add_argument(
+        "--timesteps",
+        type=number(float, 0.0, 0.01, low_open=True),
+        nargs="+",
+        default=[0.00025, 0.0005, 0.001],
+        metavar="S",
+        help="MuJoCo time steps to sweep (s)",
+    )
+    p.add_argument(
+        "--impact",
+        choices=("servo", "hold"),
+        default="servo",
+        help="hip torques during MuJoCo's impact: servo the torso to the rigid impact map's post-impact "
+        "state (default), or hold the last torques",
+    )
     p.add_argument("--no-sweep", action="store_true", help="only the gap at MuJoCo's defaults")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
     add_controller_arguments(p)
@@ -54,27 +75,43 @@ def main(argv: list[str] | None = None) -> int:
     spec = controller_spec(p, args, walker)
     try:
         rigid, mujoco = gap(spec, walker, options, settings)
-        print(f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
-              f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact settings, "
-              f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, impact law "
-              f"{law}\n")  # fmt: skip
+        print(
+            f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
+            f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact settings, "
+            f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, impact law "
+            f"{law}\n"
+        )
         print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
         print(f"\nMuJoCo: {mujoco.message}\n", flush=True)
         results = []
         if not args.no_sweep:
-            results = sweep(spec, walker, options, args.timeconsts, args.timesteps, settings,
-                            on_run=lambda tc, dt, r: print(f"  solref {tc} s, dt {dt} s: {r.steps} steps, {r.status}",
-                                                           flush=True))  # fmt: skip
+            results = sweep(
+                spec,
+                walker,
+                options,
+                args.timeconsts,
+                args.timesteps,
+                settings,
+                on_run=lambda tc, dt, r: print(
+                    f"  solref {tc} s, dt {dt} s: {r.steps} steps, {r.status}", flush=True
+                ),
+            )
             print("\n" + sweep_table(results))
     except LcwError as exc:
         print(f"sim_to_sim.py: error: {exc}", file=sys.stderr)
         return 2
     if args.json is not None:
-        write_json(args.json, {
-            "controller": spec.name, "impact_law": args.impact, "steps": args.steps, "rigid": rigid.to_json(),
-            "mujoco": mujoco.to_json(),
-            "sweep": [{"timeconst": tc, "timestep": dt, **r.to_json()} for tc, dt, r in results],
-        })  # fmt: skip
+        write_json(
+            args.json,
+            {
+                "controller": spec.name,
+                "impact_law": args.impact,
+                "steps": args.steps,
+                "rigid": rigid.to_json(),
+                "mujoco": mujoco.to_json(),
+                "sweep": [{"timeconst": tc, "timestep": dt, **r.to_json()} for tc, dt, r in results],
+            },
+        )
         print(f"files: {args.json}")
     return 0
 

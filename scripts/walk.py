@@ -43,52 +43,81 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
         description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     p.add_argument("--steps", type=number(int, 1, 10000), default=20, help="number of steps")
-    p.add_argument("--torso-offset", type=number(float, -0.5, 0.5), default=0.03, help="torso angle offset (rad)")
-    p.add_argument("--torso-rate", type=number(float, -5.0, 5.0), default=0.2, help="torso rate offset (rad/s)")
     p.add_argument(
-        "--step-angle", type=number(float, 0.0, math.pi / 4, low_open=True), default=math.pi / 8,
-        help="RHC gait: half inter-leg angle at impact alpha (rad)",
-    )  # fmt: skip
-    p.add_argument(
-        "--step-time", type=number(float, 0.0, 3.0, low_open=True), default=0.8, help="RHC gait: step duration t_f (s)"
+        "--torso-offset", type=number(float, -0.5, 0.5), default=0.03, help="torso angle offset (rad)"
     )
     p.add_argument(
-        "--final-velocities", type=number(float), nargs=2, default=(1.4, -0.98), metavar=("DQ1F", "DQ2F"),
+        "--torso-rate", type=number(float, -5.0, 5.0), default=0.2, help="torso rate offset (rad/s)"
+    )
+    p.add_argument(
+        "--step-angle",
+        type=number(float, 0.0, math.pi / 4, low_open=True),
+        default=math.pi / 8,
+        help="RHC gait: half inter-leg angle at impact alpha (rad)",
+    )
+    p.add_argument(
+        "--step-time",
+        type=number(float, 0.0, 3.0, low_open=True),
+        default=0.8,
+        help="RHC gait: step duration t_f (s)",
+    )
+    p.add_argument(
+        "--final-velocities",
+        type=number(float),
+        nargs=2,
+        default=(1.4, -0.98),
+        metavar=("DQ1F", "DQ2F"),
         help="RHC gait: leg angular velocities just before impact (rad/s); DQ1F + DQ2F > 0",
-    )  # fmt: skip
+    )
     add_controller_arguments(p)
     speed = p.add_mutually_exclusive_group()
     speed.add_argument(
-        "--speed", type=number(float, 0.0, low_open=True), metavar="V",
+        "--speed",
+        type=number(float, 0.0, low_open=True),
+        metavar="V",
         help="RHC: walk at V m/s on the gait family's orbit (lcw.gait.gait_family; built once, then cached)",
-    )  # fmt: skip
+    )
     speed.add_argument(
-        "--speed-schedule", metavar="STEP:V,...",
+        "--speed-schedule",
+        metavar="STEP:V,...",
         help="RHC: commanded speeds (m/s) from the given steps on, e.g. 0:0.6,8:1.0,16:0.8 (steps from 0, increasing)",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--max-speed-change", type=number(float, 0.0, 1.0, low_open=True), default=None, metavar="DV",
+        "--max-speed-change",
+        type=number(float, 0.0, 1.0, low_open=True),
+        default=None,
+        metavar="DV",
         help="with a speed command: largest change of the speed aimed at per step (m/s; default lcw.rhc.SpeedRamp's)",
-    )  # fmt: skip
+    )
     add_disturbance_arguments(p)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
-    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay")
+    p.add_argument(
+        "--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay"
+    )
     p.add_argument("--no-viz", action="store_true", help="do not write figures / replay")
     p.add_argument("--live", action="store_true", help="serve the replay live in meshcat")
     p.add_argument(
-        "--engine", choices=("lcw", "mujoco"), default="lcw",
-        help="simulation engine: lcw's rigid simulator, or MuJoCo (pip install -e \".[mujoco]\")",
-    )  # fmt: skip
+        "--engine",
+        choices=("lcw", "mujoco"),
+        default="lcw",
+        help='simulation engine: lcw\'s rigid simulator, or MuJoCo (pip install -e ".[mujoco]")',
+    )
     p.add_argument(
-        "--control-rate", type=number(float, 0.0, 1e5, low_open=True), default=None, metavar="HZ",
+        "--control-rate",
+        type=number(float, 0.0, 1e5, low_open=True),
+        default=None,
+        metavar="HZ",
         help="MuJoCo engine: control ticks per second (default 1000)",
-    )  # fmt: skip
+    )
     args = p.parse_args(argv)
     if args.control_rate is not None and args.engine != "mujoco":
         p.error("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
     if args.pushes and args.engine == "mujoco":
         p.error("--push: the MuJoCo engine applies no pushes (use --engine lcw)")
-    for what, path in (("--out", None if args.no_viz else args.out), ("--json", args.json and args.json.parent)):
+    for what, path in (
+        ("--out", None if args.no_viz else args.out),
+        ("--json", args.json and args.json.parent),
+    ):
         if path is not None and not writable(path):
             p.error(f"{what}: cannot write to the directory {path}")
     args.speed_command = None
@@ -98,16 +127,22 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
 
         try:
             args.speed_command = (
-                SpeedSchedule.constant(args.speed) if args.speed is not None else SpeedSchedule.parse(args.speed_schedule)
+                SpeedSchedule.constant(args.speed)
+                if args.speed is not None
+                else SpeedSchedule.parse(args.speed_schedule)
             )
         except LcwError as exc:
             p.error(f"{'--speed' if args.speed is not None else '--speed-schedule'}: {exc}")
         if args.controller == "hzd":
-            p.error("--speed/--speed-schedule: the HZD controller walks its own orbit; a speed command is for the RHC")
+            p.error(
+                "--speed/--speed-schedule: the HZD controller walks its own orbit; a speed command is for the RHC"
+            )
         gait_options = (args.step_angle, args.step_time, tuple(args.final_velocities))
         if gait_options != (math.pi / 8, 0.8, (1.4, -0.98)):
-            p.error("--speed/--speed-schedule walk the gait family's orbits: --step-angle/--step-time/"
-                    "--final-velocities do not apply")  # fmt: skip
+            p.error(
+                "--speed/--speed-schedule walk the gait family's orbits: --step-angle/--step-time/"
+                "--final-velocities do not apply"
+            )
     elif args.max_speed_change is not None:
         p.error("--max-speed-change needs --speed or --speed-schedule")
     if args.final_velocities[0] + args.final_velocities[1] <= 0:
@@ -125,7 +160,7 @@ HEADER = (
 )
 
 
-def format_row(row) -> str:  # noqa: ANN001
+def format_row(row) -> str:
     r = row.record
     return (
         f"{r.index:4d} {r.duration:7.4f} {r.q_post[2]:10.5f} {r.dq_post[2]:12.5f} {row.torso_error:10.2e} "
@@ -150,10 +185,15 @@ def main(argv: list[str] | None = None) -> int:
             rate = {} if args.control_rate is None else {"control_rate": args.control_rate}
             engine = MujocoEngine(MujocoSettings(**rate))
         options = WalkOptions(
-            steps=args.steps, torso_offset=args.torso_offset, torso_rate=args.torso_rate, disturbances=disturbances
+            steps=args.steps,
+            torso_offset=args.torso_offset,
+            torso_rate=args.torso_rate,
+            disturbances=disturbances,
         )
         gait_params = GaitParameters(
-            step_angle=args.step_angle, step_time=args.step_time, final_velocities=tuple(args.final_velocities)
+            step_angle=args.step_angle,
+            step_time=args.step_time,
+            final_velocities=tuple(args.final_velocities),
         )
     except LcwError as exc:
         parser.error(str(exc))
@@ -164,16 +204,26 @@ def main(argv: list[str] | None = None) -> int:
     walker = load_walker()
     t0 = time.perf_counter()
     rhc = args.controller != "hzd"
-    if not rhc and (args.step_angle, args.step_time, tuple(args.final_velocities)) != (math.pi / 8, 0.8, (1.4, -0.98)):
-        print("note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
-              "not apply to it")  # fmt: skip
+    if not rhc and (args.step_angle, args.step_time, tuple(args.final_velocities)) != (
+        math.pi / 8,
+        0.8,
+        (1.4, -0.98),
+    ):
+        print(
+            "note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
+            "not apply to it"
+        )
     if args.speed_command is not None:
         from lcw.gait import family_path
         from lcw.rhc import SpeedRamp
 
         if not family_path(walker).exists():
             print(f"building the gait family (once; cached in {family_path(walker).parent}) ...", flush=True)
-        ramp = SpeedRamp() if args.max_speed_change is None else SpeedRamp(args.max_speed_change, min(0.025, args.max_speed_change))
+        ramp = (
+            SpeedRamp()
+            if args.max_speed_change is None
+            else SpeedRamp(args.max_speed_change, min(0.025, args.max_speed_change))
+        )
         extra = {"speed": args.speed_command, "ramp": ramp}
     else:
         extra = {"gait_params": gait_params} if rhc else {}
@@ -189,13 +239,15 @@ def main(argv: list[str] | None = None) -> int:
         print(spec.gait.summary())
     print(f"  (designed in {time.perf_counter() - t0:.1f} s)")
     initial = max(abs(args.torso_offset), abs(args.torso_rate))
-    print(f"initial torso error {initial:.2e} (the larger of |offset| in rad and |rate| in rad/s)", flush=True)
+    print(
+        f"initial torso error {initial:.2e} (the larger of |offset| in rad and |rate| in rad/s)", flush=True
+    )
     if not disturbances.none:
         print(f"disturbances: {disturbances.describe(walker)}", flush=True)
     print(HEADER, flush=True)
     progress = Progress(args.steps)
 
-    def on_step(row) -> None:  # noqa: ANN001
+    def on_step(row) -> None:
         progress.close()
         print(format_row(row), flush=True)
         progress.update(row.record.index + 1)

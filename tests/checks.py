@@ -67,7 +67,7 @@ def load_script(name: str) -> ModuleType:
     return module
 
 
-def assert_usage_error(main: Callable[[list[str]], int], argv: list[str], message: str, capsys) -> None:  # noqa: ANN001
+def assert_usage_error(main: Callable[[list[str]], int], argv: list[str], message: str, capsys) -> None:
     """``main(argv)`` exits with status 2 and a message on stderr containing ``message``, no traceback."""
     with pytest.raises(SystemExit) as exc:
         main(argv)

@@ -28,9 +28,12 @@ def inertia_walker(tmp_path_factory) -> lcw.Walker:
     from lcw.model.urdf import walker_urdf
 
     text, n = re.subn(
-        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*', r"\g<1>0.5\g<2>0.5",
-        walker_urdf(), count=1, flags=re.S,
-    )  # fmt: skip
+        r'(<link name="torso">.*?<inertia ixx=")[^"]*(" ixy="0" ixz="0" iyy=")[^"]*',
+        r"\g<1>0.5\g<2>0.5",
+        walker_urdf(),
+        count=1,
+        flags=re.S,
+    )
     assert n == 1
     path = tmp_path_factory.mktemp("inertia") / "inertia.urdf"
     path.write_text(text)
@@ -97,5 +100,9 @@ def family_cache(walker, speed_family, monkeypatch, tmp_path):
 
     family, _, _ = speed_family
     monkeypatch.setenv(CACHE_ENV, str(tmp_path))
-    save_family(family_path(walker, FamilySettings()), json.loads(json.dumps(family_key(walker, FamilySettings()))), family)
+    save_family(
+        family_path(walker, FamilySettings()),
+        json.loads(json.dumps(family_key(walker, FamilySettings()))),
+        family,
+    )
     return tmp_path

@@ -43,7 +43,9 @@ def test_two_workers_give_the_rows_of_one(centre, tmp_path):
     cases = _cases(centre)
     rows = {}
     for workers in (1, 2):
-        options = SweepOptions(workers=workers, timeout=1.5, table=tmp_path / f"w{workers}.parquet", progress=False)
+        options = SweepOptions(
+            workers=workers, timeout=1.5, table=tmp_path / f"w{workers}.parquet", progress=False
+        )
         with Sweep(options) as sweep:
             assert (sweep.client is None) == (workers == 1)
             rows[workers] = sweep.run(cases)
@@ -59,7 +61,9 @@ def test_two_workers_give_the_rows_of_one(centre, tmp_path):
     assert bad_setting["status"] == "error" and "ControllerError" in bad_setting["fault"]
     assert "wings" in bad_setting["fault"]
     assert bad_start["status"] == "error" and "initial state must be two finite" in bad_start["fault"]
-    assert too_long["status"] == "timeout" and "its run took longer than the limit of 1.5 s" in too_long["fault"]
+    assert (
+        too_long["status"] == "timeout" and "its run took longer than the limit of 1.5 s" in too_long["fault"]
+    )
     assert too_long["steps_taken"] is None
     assert summary(got) == "7 cases: 4 with a result, 2 error, 1 timeout"
     assert {r["revision"] for r in got} == {got[0]["revision"]} and got[0]["revision"].startswith("0.")

@@ -65,8 +65,16 @@ def test_json_never_holds_nan(tmp_path):
         ("bench.py", ["--steps", "-2"], "--steps: -2 must be >= 1"),
         ("bench.py", ["--ratio-rounds", "0"], "--ratio-rounds: 0 must be >= 1"),
         ("basin.py", ["--offsets", "0", "--rates", "9"], "--rates: 9.0 must be <= 5.0"),
-        ("basin.py", ["--offsets", "0", "--rates", "0", "--table", "b.csv"], "a sweep table is a Parquet file"),
-        ("gait_scan.py", ["--step-angle", "0.3", "--workers", "2", "--scheduler", "tcp://h:1"], "not allowed with"),
+        (
+            "basin.py",
+            ["--offsets", "0", "--rates", "0", "--table", "b.csv"],
+            "a sweep table is a Parquet file",
+        ),
+        (
+            "gait_scan.py",
+            ["--step-angle", "0.3", "--workers", "2", "--scheduler", "tcp://h:1"],
+            "not allowed with",
+        ),
         ("disturb.py", ["--controller", "rhc3"], "invalid choice"),
         ("walk.py", ["--controller", "rhc-n", "--set", "state.gain=0,2"], "PredictedState.gain"),
         ("walk.py", ["--set", "state.bias_rate=1"], "PredictedState.bias_rate must be in"),

@@ -72,7 +72,9 @@ def test_retarget_gives_the_controller_built_on_that_gait(walker, speed_family):
     moved.retarget(fast)
     moved.start_step(0.0, q, dq)
     np.testing.assert_array_equal(moved.plan.P, built.plan.P)
-    assert moved.decisions[-1].predicted_error == built.decisions[-1].predicted_error == preview.predicted_error
+    assert (
+        moved.decisions[-1].predicted_error == built.decisions[-1].predicted_error == preview.predicted_error
+    )
     assert moved.next_update(0.0) == built.next_update(0.0) == pytest.approx(fast.step_time / 10)
 
 
@@ -119,7 +121,9 @@ def test_a_schedule_reaches_every_target_speed(walker, speed_family):
     ctl = report.controller
     for k, row in enumerate(report.rows):  # the step ends where it aims, after the duration it planned
         assert row.record.duration == pytest.approx(ctl.durations[k], rel=1e-6)
-        assert row.speed == pytest.approx(row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=1e-6)
+        assert row.speed == pytest.approx(
+            row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=1e-6
+        )
     assert report.torso_errors[-1] < 1e-6 and report.torso_errors[6] < 1e-6
     data = report.to_json()
     assert [s["target_speed"] for s in data["steps"]] == [0.9] * 2 + [1.0] * 5 + [0.9] * 4
@@ -133,12 +137,20 @@ def test_the_hzd_and_gait_parameters_refuse_a_speed_command(walker, speed_family
     from lcw.gait import GaitParameters
 
     with pytest.raises(ControllerError, match="gait family"):
-        controller("rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters())
+        controller(
+            "rhc", walker, speed=SpeedSchedule.constant(0.9), family=family, gait_params=GaitParameters()
+        )
 
 
 def _change_walk(walker, family, overrides=(), ramp=None):
-    spec = controller(DEFAULT_CONTROLLER, walker, speed=SpeedSchedule.parse("0:0.9,2:1.0,6:0.9"), family=family,
-                      overrides=overrides, ramp=ramp)  # fmt: skip
+    spec = controller(
+        DEFAULT_CONTROLLER,
+        walker,
+        speed=SpeedSchedule.parse("0:0.9,2:1.0,6:0.9"),
+        family=family,
+        overrides=overrides,
+        ramp=ramp,
+    )
     return spec, run_walk(spec, walker, WalkOptions(steps=9, torso_offset=0.0, torso_rate=0.0))
 
 
@@ -161,8 +173,12 @@ def test_the_default_controller_follows_a_schedule_onto_each_orbit(walker, speed
     ctl = report.controller
     for k, row in enumerate(report.rows):  # its free step end moves the end of a step of the change a little
         assert row.record.duration == pytest.approx(ctl.durations[k], rel=1e-6)
-        assert row.speed == pytest.approx(row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=5e-3)
-    _, before = _change_walk(walker, family, ["torque_change.transition_weight=none"], SpeedRamp(step_time_holds=()))
+        assert row.speed == pytest.approx(
+            row.planned_speed * ctl.step_gait(k).step_time / ctl.durations[k], rel=5e-3
+        )
+    _, before = _change_walk(
+        walker, family, ["torque_change.transition_weight=none"], SpeedRamp(step_time_holds=())
+    )
     assert before.result.ok and before.speed_changes()[2]["steps"] is None
     assert np.max(np.abs(np.diff(before.planned_speeds))) == pytest.approx(0.025, abs=1e-9)
 
@@ -212,34 +228,52 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     from lcw.sim import SimulationOptions, simulate
 
     settings, _ = profile(DEFAULT_CONTROLLER)
-    table = {0.8: (0.3926, 0.9565, (1.814, 1.199)), 1.0: (0.4054, 0.7887, (2.008, 1.500)),
-             1.2: (0.4197, 0.6792, (2.160, 1.111))}  # fmt: skip
-    gaits = [design_gait(walker, GaitParameters(a, t, v, settings.limits), verify=False) for a, t, v in table.values()]
+    table = {
+        0.8: (0.3926, 0.9565, (1.814, 1.199)),
+        1.0: (0.4054, 0.7887, (2.008, 1.500)),
+        1.2: (0.4197, 0.6792, (2.160, 1.111)),
+    }
+    gaits = [
+        design_gait(walker, GaitParameters(a, t, v, settings.limits), verify=False)
+        for a, t, v in table.values()
+    ]
     speeds = [2 * walker.params.r * math.sin(g.params.step_angle) / g.step_time for g in gaits]
 
     def walk(ramp, settings=settings):
         rhc = RHCController(walker, gaits[0], settings)
         command = SpeedSchedule(((0, speeds[0]), (2, speeds[2])))
-        ctl = SpeedCommandedRHC(rhc, command, lambda v: gaits[int(np.argmin(np.abs(np.subtract(speeds, v))))], ramp)
-        res = simulate(walker, ctl, gaits[0].q_plus, gaits[0].dq_plus, 8, SimulationOptions(mu=settings.limits.mu))
+        ctl = SpeedCommandedRHC(
+            rhc, command, lambda v: gaits[int(np.argmin(np.abs(np.subtract(speeds, v))))], ramp
+        )
+        res = simulate(
+            walker, ctl, gaits[0].q_plus, gaits[0].dq_plus, 8, SimulationOptions(mu=settings.limits.mu)
+        )
         return ctl, res
 
     ctl, res = walk(SpeedRamp(max_change=0.2, resolution=0.2))
     assert res.ok, res.message
     measured = [s.step_length / s.duration for s in res.steps]
-    assert all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in measured[6:]), measured  # step 6: the 5th at 1.2
+    assert all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in measured[6:]), (
+        measured
+    )  # step 6: the 5th at 1.2
     lim = settings.limits
     for s in res.steps:
         assert np.max(s.max_abs_torque) <= lim.u_max and s.max_friction_ratio <= lim.mu
-        assert s.impulse_friction_ratio <= lim.mu and s.min_normal_force > 0 and s.trailing_foot_velocity[1] > 0
-    assert any(abs(ctl.durations[k] - ctl.step_gait(k).step_time) > 0.05 for k in range(2, 8))  # the lever acts
+        assert (
+            s.impulse_friction_ratio <= lim.mu and s.min_normal_force > 0 and s.trailing_foot_velocity[1] > 0
+        )
+    assert any(
+        abs(ctl.durations[k] - ctl.step_gait(k).step_time) > 0.05 for k in range(2, 8)
+    )  # the lever acts
     for k, s in enumerate(res.steps[2:5], start=2):  # each step of the change lands on the orbit it aimed at
         target = ctl.step_gait(k).torso_post
         assert np.max(np.abs([s.q_post[2] - target[0], s.dq_post[2] - target[1]])) <= 1e-3
     assert not ctl.rhc.rescues
     plain_ramp = SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=())
     rescued, plain = walk(plain_ramp)
-    assert rescued.rhc.rescues and all(plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.rhc.rescues)
+    assert rescued.rhc.rescues and all(
+        plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.rhc.rescues
+    )
     assert plain.steps[3].step_length / plain.steps[3].duration > 1.2 * speeds[2]
     _, plain = walk(plain_ramp, dataclasses.replace(settings, rescue=None))
     slow = [s.step_length / s.duration for s in plain.steps]

@@ -37,9 +37,9 @@ def test_the_full_suite_has_the_rows_of_the_goals():
     slopes = sorted(round(math.degrees(r.disturbances.slope)) for r in rows if r.kind == "slope")
     assert slopes == [-3, -2, -1, 1, 2, 3]
     mixtures = [r.disturbances for r in rows if r.kind == "mixture"]
-    assert {(round(math.degrees(d.slope)), round(d.plant_torso_mass, 9), d.pushes[0].impulse) for d in mixtures} == {
-        (1, 10.8, 3.0), (-1, 9.2, -3.0), (1, 9.2, 3.0)
-    }
+    assert {
+        (round(math.degrees(d.slope)), round(d.plant_torso_mass, 9), d.pushes[0].impulse) for d in mixtures
+    } == {(1, 10.8, 3.0), (-1, 9.2, -3.0), (1, 9.2, 3.0)}
     assert all(d.noise.sigma_q == 1e-3 and d.pushes[0].step == 1 for d in mixtures)
     # the columns: hzd, rhc, rhc-p and the registry's default, once
     assert suite_controllers()[:3] == ("hzd", "rhc", "rhc-p") and DEFAULT_CONTROLLER in suite_controllers()
@@ -53,9 +53,14 @@ def test_the_full_suite_has_the_rows_of_the_goals():
 
 
 TINY = SuiteSettings(
-    kinds=("push", "mass"), steps=8, push_points=("hip",), push_directions=("forward",), push_times=(0.4,),
-    resolution=0.5, torso_masses=(9.0,),
-)  # fmt: skip
+    kinds=("push", "mass"),
+    steps=8,
+    push_points=("hip",),
+    push_directions=("forward",),
+    push_times=(0.4,),
+    resolution=0.5,
+    torso_masses=(9.0,),
+)
 
 
 def test_a_push_case_is_the_largest_push_recovered_within_the_torque_limit():
@@ -66,7 +71,9 @@ def test_a_push_case_is_the_largest_push_recovered_within_the_torque_limit():
     assert r["kind"] == "push" and r["passed"] is None and r["time_s"] == 0.4
 
     def within(mag: float) -> bool:
-        o = run_push(ctx.walker, ctx.spec.build, ctx.z, Push("hip", mag, 1, 0.4), steps=TINY.steps, tol=TINY.tol)
+        o = run_push(
+            ctx.walker, ctx.spec.build, ctx.z, Push("hip", mag, 1, 0.4), steps=TINY.steps, tol=TINY.tol
+        )
         return o.recovered and o.peak_torque <= TINY.torque_limit
 
     # the bisection's bracket: recovered within the limit at the value, not half a newton second above it
@@ -87,8 +94,10 @@ def test_a_persistent_case_judges_the_walk_it_reports():
     assert r["status"] == res.status and r["steps_taken"] == len(res.steps)
     assert r["speed_m_per_s"] == pytest.approx(last.step_length / last.duration, rel=1e-9)
     assert r["peak_torque_Nm"] == pytest.approx(float(np.abs(res.trajectory.u).max()), rel=1e-9)
-    change = np.abs(np.concatenate([res.steps[-1].q_post[[0, 2]], res.steps[-1].dq_post])
-                    - np.concatenate([res.steps[-2].q_post[[0, 2]], res.steps[-2].dq_post])).max()  # fmt: skip
+    change = np.abs(
+        np.concatenate([res.steps[-1].q_post[[0, 2]], res.steps[-1].dq_post])
+        - np.concatenate([res.steps[-2].q_post[[0, 2]], res.steps[-2].dq_post])
+    ).max()
     assert r["settled"] == (change <= TINY.tol)
     speed_ok = abs(r["speed_m_per_s"] / ctx.speed - 1.0) <= TINY.speed_tolerance
     assert r["passed"] == (res.ok and r["peak_torque_Nm"] <= 150.0 and r["settled"] and speed_ok)
@@ -99,8 +108,19 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("disturb_script", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    argv = ["--suite", "--controller", "hzd", "--rows", "mass", "--steps", "3", "--out", str(tmp_path),
-            "--json", str(tmp_path / "s.json")]  # fmt: skip
+    argv = [
+        "--suite",
+        "--controller",
+        "hzd",
+        "--rows",
+        "mass",
+        "--steps",
+        "3",
+        "--out",
+        str(tmp_path),
+        "--json",
+        str(tmp_path / "s.json"),
+    ]
     assert module.main(argv) == 0
     text = capsys.readouterr().out
     assert "| disturbance | hzd |" in text and "| plant torso mass 12 kg |" in text
@@ -109,7 +129,7 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     data = json.loads((tmp_path / "s.json").read_text())
     assert len(data["cases"]) == 4 and data["table"]["controllers"] == ["hzd"]
     # the reduction alone, from the JSON: the same table
-    table = text[text.index("| disturbance |"):text.index("Compact (README)")]
+    table = text[text.index("| disturbance |") : text.index("Compact (README)")]
     assert module.main(["--suite", "--reduce", str(tmp_path / "s.json"), "--out", str(tmp_path)]) == 0
     assert table in capsys.readouterr().out
     with pytest.raises(SystemExit) as exc:

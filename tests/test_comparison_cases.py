@@ -13,9 +13,15 @@ from lcw.experiments.comparison_table import reduce_cases
 from lcw.experiments.table import read_rows
 
 TINY = SuiteSettings(
-    kinds=("push", "mass"), steps=3, push_points=("hip",), push_directions=("forward",), push_times=(0.4,),
-    resolution=2.0, max_push=4.0, torso_masses=(9.0,),
-)  # fmt: skip
+    kinds=("push", "mass"),
+    steps=3,
+    push_points=("hip",),
+    push_directions=("forward",),
+    push_times=(0.4,),
+    resolution=2.0,
+    max_push=4.0,
+    torso_masses=(9.0,),
+)
 
 
 def _plain(result):

@@ -12,9 +12,14 @@ from lcw.experiments.comparison import SuiteSettings, suite_rows
 from lcw.experiments.comparison_table import reduce_cases
 
 SETTINGS = SuiteSettings(
-    kinds=("push", "mass", "noise"), push_points=("hip",), push_directions=("forward", "backward"), push_times=(0.4,),
-    torso_masses=(8.0, 12.0), noise_levels=((1e-3, 1e-2),), seeds=1,
-)  # fmt: skip
+    kinds=("push", "mass", "noise"),
+    push_points=("hip",),
+    push_directions=("forward", "backward"),
+    push_times=(0.4,),
+    torso_masses=(8.0, 12.0),
+    noise_levels=((1e-3, 1e-2),),
+    seeds=1,
+)
 ROWS = suite_rows(SETTINGS, 10.0)
 NAMES = ["hzd", "rhc", "new"]
 
@@ -25,24 +30,40 @@ def _push(name, key, value):
 
 def _other(name, key, kind, passed, status="walking", peak=120.0, settled=True, speed_ok=True, speed=0.9):
     return {
-        "controller": name, "row": key, "kind": kind, "passed": passed, "status": status, "steps_taken": 30,
-        "peak_torque_Nm": peak, "within_torque_limit": peak <= 150.0, "settled": settled, "speed_ok": speed_ok,
-        "speed_m_per_s": speed, "message": "",
-    }  # fmt: skip
+        "controller": name,
+        "row": key,
+        "kind": kind,
+        "passed": passed,
+        "status": status,
+        "steps_taken": 30,
+        "peak_torque_Nm": peak,
+        "within_torque_limit": peak <= 150.0,
+        "settled": settled,
+        "speed_ok": speed_ok,
+        "speed_m_per_s": speed,
+        "message": "",
+    }
 
 
 def _results():
     fwd, back, m8, m12, noise = (r.key for r in ROWS)
     return [
-        _push("hzd", fwd, 1.0), _push("hzd", back, 27.5),
-        _push("rhc", fwd, 2.5), _push("rhc", back, 2.0),
-        _push("new", fwd, 1.0), _push("new", back, 30.0),
-        _other("hzd", m8, "mass", False, peak=152.0), _other("hzd", m12, "mass", True), _other("hzd", noise, "noise", True),
-        _other("rhc", m8, "mass", False, status="slipped"), _other("rhc", m12, "mass", False, settled=False),
+        _push("hzd", fwd, 1.0),
+        _push("hzd", back, 27.5),
+        _push("rhc", fwd, 2.5),
+        _push("rhc", back, 2.0),
+        _push("new", fwd, 1.0),
+        _push("new", back, 30.0),
+        _other("hzd", m8, "mass", False, peak=152.0),
+        _other("hzd", m12, "mass", True),
+        _other("hzd", noise, "noise", True),
+        _other("rhc", m8, "mass", False, status="slipped"),
+        _other("rhc", m12, "mass", False, settled=False),
         _other("rhc", noise, "noise", False, status="slipped"),
-        _other("new", m8, "mass", False, speed_ok=False, speed=0.6), _other("new", m12, "mass", True),
+        _other("new", m8, "mass", False, speed_ok=False, speed=0.6),
+        _other("new", m12, "mass", True),
         _other("new", noise, "noise", True),
-    ]  # fmt: skip
+    ]
 
 
 def test_rows_of_the_tiny_configuration():
@@ -76,12 +97,18 @@ def test_the_reduction_counts_and_compares_with_the_reference():
     md = table.markdown()
     assert md.count("\n| ") == len(ROWS) and "| push hip backward at 0.4 s | 27.5 | 2.0 ✗ | 30.0 ✓ |" in md
     compact = table.compact_markdown()
-    assert "| largest push within the torque limit (N s), hip forward, at 0.4 s | 1.0 | 2.5 | 1.0 |" in compact
+    assert (
+        "| largest push within the torque limit (N s), hip forward, at 0.4 s | 1.0 | 2.5 | 1.0 |" in compact
+    )
     assert "| torso mass: passed | 1 of 2 | 0 of 2 | 1 of 2 |" in compact
     assert "| all cases passed (pushes: at least the HZD's) | 2 of 3 | 1 of 5 | 4 of 5 |" in compact
     pushes, values, others, verdicts = table.figure_data()
     assert pushes == ["hip fwd 0.4 s", "hip back 0.4 s"] and values["rhc"] == [2.5, 2.0]
-    assert others == ["torso 8 kg", "torso 12 kg", "noise 0.001 #0"] and verdicts["new"] == [False, True, True]
+    assert others == ["torso 8 kg", "torso 12 kg", "noise 0.001 #0"] and verdicts["new"] == [
+        False,
+        True,
+        True,
+    ]
 
 
 def test_cases_reduce_alike_in_any_order_and_missing_ones_show():
@@ -94,8 +121,12 @@ def test_cases_reduce_alike_in_any_order_and_missing_ones_show():
     assert c.reference is None and c.counts("rhc")["push"] == (0, 0)
     d = reduce_cases([r for r in results if r["row"] != ROWS[4].key], ROWS, NAMES, {n: n for n in NAMES})
     assert d.cell(ROWS[4], "new") == "-" and d.counts("new")["noise"] == (0, 0)
-    e = reduce_cases([r for r in results if (r["row"], r["controller"]) != (ROWS[0].key, "new")], ROWS, NAMES,
-                     {n: n for n in NAMES})  # fmt: skip
+    e = reduce_cases(
+        [r for r in results if (r["row"], r["controller"]) != (ROWS[0].key, "new")],
+        ROWS,
+        NAMES,
+        {n: n for n in NAMES},
+    )
     assert math.isnan(e.figure_data()[1]["new"][0]) and e.passed(ROWS[0], "new") is None
 
 

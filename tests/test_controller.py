@@ -90,7 +90,9 @@ def test_the_prediction_of_the_first_decision_is_what_happens(walker, default_ga
     dq0[2] += 0.1
     ctl = RHCController(walker, g)
     plans = []
-    res = simulate(walker, ctl, q0, dq0, 1, on_step=lambda s: plans.append(ctl.plan.prediction))  # before the next step
+    res = simulate(
+        walker, ctl, q0, dq0, 1, on_step=lambda s: plans.append(ctl.plan.prediction)
+    )  # before the next step
     assert res.ok
     plan = plans[0]  # the plan in force at the impact
     step = res.steps[0]
@@ -137,7 +139,10 @@ def test_unreachable_torque_bound_is_reported_not_hidden(walker, default_gait):
         ({"horizon": 3}, "horizon must be a OneStepHorizon or TwoStepHorizon"),
         ({"weights": (0.0, 0.0)}, "not both 0"),
         ({"bumps": (0.1, 0.3)}, "bumps must be a Bumps"),
-        ({"constraints": PlanConstraints(torque_margin=200.0)}, "torque_margin 200.0 N m must be below u_max"),
+        (
+            {"constraints": PlanConstraints(torque_margin=200.0)},
+            "torque_margin 200.0 N m must be below u_max",
+        ),
         ({"constraints": PlanConstraints(friction_margin=0.9)}, "friction_margin 0.9 must be below mu"),
         ({"disturbance": 0.5}, "disturbance must be a DisturbanceObserver or None"),
     ],
@@ -291,7 +296,9 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     assert np.all(vals >= lo0[n:][dropped] - 1e-12) and np.all(vals <= up0[n:][dropped] + 1e-12)
     A, b, w = problem.least_squares(plan, P)
     a = ctl.qp.solve(A, b, w, problem.regularization, C, lo, up)
-    raw = LeastSquaresQP(ctl.qp.n, ctl.qp.n_in, eps_abs=1e-9, polish=False)  # ProxQP alone on the full row set
+    raw = LeastSquaresQP(
+        ctl.qp.n, ctl.qp.n_in, eps_abs=1e-9, polish=False
+    )  # ProxQP alone on the full row set
     r = raw.solve(A, b, w, problem.regularization, C0, lo0, up0)
     assert a.ok and r.ok
     np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
@@ -323,7 +330,9 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
 
     push = Push("hip", -11.0, step=1, time=0.1)
     runs = {
-        name: _default_run(walker, overrides, lambda build, z: run_push(walker, build, z, push, steps=8, tol=1e-3))
+        name: _default_run(
+            walker, overrides, lambda build, z: run_push(walker, build, z, push, steps=8, tol=1e-3)
+        )
         for name, overrides in (("fixed", ("extension=none",)), ("extended", ()))
     }
     fixed, _ = runs["fixed"]
@@ -335,7 +344,9 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     assert durations[1] > 0.8 + 0.05
     assert durations[2:] == pytest.approx([0.8] * (len(durations) - 2), abs=0.01)
     pushed = [d for d in ctl.decisions if d.step == 1 and d.t >= durations[0] + 0.1 - 1e-9][0]
-    assert pushed.eta > 0.7 + 0.05 and not pushed.failed  # the first decision after the push extended the step
+    assert (
+        pushed.eta > 0.7 + 0.05 and not pushed.failed
+    )  # the first decision after the push extended the step
 
 
 def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
@@ -378,10 +389,17 @@ def test_the_step_extension_previews_shorter_steps_first_while_enough_remains():
 @pytest.mark.parametrize(
     "kwargs",
     [
-        {"tolerance": 0.0}, {"tolerance": 0.5}, {"extra": ()}, {"extra": (0.1, -0.1)}, {"extra": (3.0,)},
-        {"shorter": (1.0,)}, {"shorter": (-0.1,)}, {"shorter": [0.1]}, {"min_remaining": 0.0},
+        {"tolerance": 0.0},
+        {"tolerance": 0.5},
+        {"extra": ()},
+        {"extra": (0.1, -0.1)},
+        {"extra": (3.0,)},
+        {"shorter": (1.0,)},
+        {"shorter": (-0.1,)},
+        {"shorter": [0.1]},
+        {"min_remaining": 0.0},
     ],
-)  # fmt: skip
+)
 def test_bad_step_extension_settings_are_rejected(kwargs):
     with pytest.raises(ControllerError, match="StepExtension"):
         StepExtension(**kwargs)

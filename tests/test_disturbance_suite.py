@@ -10,14 +10,33 @@ from lcw.experiments.disturbance_suite import SuiteSettings, markdown_tables, ru
 
 
 def test_suite_through_the_sweep_is_the_direct_runs(walker, hzd_spec, hzd_orbit):
-    s = SuiteSettings(steps=1, resolution=2.0, max_push=4.0, points=("hip",), directions=("forward",),
-                      limited=False, slope_deg=(2.0,))  # fmt: skip
+    s = SuiteSettings(
+        steps=1,
+        resolution=2.0,
+        max_push=4.0,
+        points=("hip",),
+        directions=("forward",),
+        limited=False,
+        slope_deg=(2.0,),
+    )
     lines: list[str] = []
     orbit, res = run_suite(walker, hzd_spec, ("push", "slope"), s, lines.append)
     assert orbit is hzd_orbit
     z = orbit.z
-    mag, best, fail = recovery.largest_push(walker, hzd_spec.build, z, "hip", 1.0, step=0, time=0.5 * orbit.period,
-                                        steps=1, tol=s.tol, resolution=2.0, start=2.0, max_impulse=4.0)  # fmt: skip
+    mag, best, fail = recovery.largest_push(
+        walker,
+        hzd_spec.build,
+        z,
+        "hip",
+        1.0,
+        step=0,
+        time=0.5 * orbit.period,
+        steps=1,
+        tol=s.tol,
+        resolution=2.0,
+        start=2.0,
+        max_impulse=4.0,
+    )
     push = res["push"]["hip_forward"]
     assert push["largest_recovered_Ns"] == mag
     assert push["at_largest"] == (best.as_dict() if best else None)

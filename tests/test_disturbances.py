@@ -175,7 +175,11 @@ def test_noise_is_sampled_and_held(walker):
         (lambda: Disturbances(plant_torso_mass=-1.0), "plant_torso_mass", "-1.0 kg"),
         (lambda: SensorNoise(1e-3, -1.0), "noise", "sigma_dq must be >= 0 rad/s"),
         (lambda: Disturbances(seed=-2), "seed", "seed"),
-        (lambda: Disturbances(pushes=(Push("hip", 1.0, 1, 0.9),)).check_step_time(0.8), "pushes", "past the step"),
+        (
+            lambda: Disturbances(pushes=(Push("hip", 1.0, 1, 0.9),)).check_step_time(0.8),
+            "pushes",
+            "past the step",
+        ),
     ],
 )
 def test_bad_disturbances_name_their_field(make, field, message):
@@ -186,9 +190,12 @@ def test_bad_disturbances_name_their_field(make, field, message):
 
 def test_disturbances_make_the_plant_the_options_and_the_measurement(walker):
     d = Disturbances(
-        pushes=(Push("torso", -2.0, 1, 0.3),), slope=math.radians(2.0), plant_torso_mass=12.0,
-        noise=SensorNoise(1e-3, 1e-2, hold=0.01), seed=4,
-    )  # fmt: skip
+        pushes=(Push("torso", -2.0, 1, 0.3),),
+        slope=math.radians(2.0),
+        plant_torso_mass=12.0,
+        noise=SensorNoise(1e-3, 1e-2, hold=0.01),
+        seed=4,
+    )
     plant = d.plant(walker)
     assert plant.params == walker.params.replace(MT=12.0) and plant.slope == pytest.approx(math.radians(2.0))
     assert Disturbances().plant(walker) is walker and Disturbances().none and not d.none
@@ -199,10 +206,14 @@ def test_disturbances_make_the_plant_the_options_and_the_measurement(walker):
     assert isinstance(measured, NoisyController) and measured.period == 0.01
     assert (measured.sigma_q, measured.sigma_dq) == (1e-3, 1e-2)
     # the seed is the noise's: the same draws as a NoisyController seeded alike
-    np.testing.assert_array_equal(measured.noise, NoisyController(build_hzd(walker), 1e-3, 1e-2, 0.01, 4).noise)
+    np.testing.assert_array_equal(
+        measured.noise, NoisyController(build_hzd(walker), 1e-3, 1e-2, 0.01, 4).noise
+    )
     # the push stays horizontal on the slope: rotated back from the slope's frame it is (P, 0)
     c, s = math.cos(plant.slope), math.sin(plant.slope)
-    np.testing.assert_allclose(np.array([[c, s], [-s, c]]) @ d.pushes[0].vector(plant), [-2.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(
+        np.array([[c, s], [-s, c]]) @ d.pushes[0].vector(plant), [-2.0, 0.0], atol=1e-15
+    )
     record = d.as_dict(walker)
     assert record["slope_deg"] == pytest.approx(2.0) and record["plant_torso_mass_kg"] == 12.0
     assert record["model_torso_mass_kg"] == walker.params.MT and record["seed"] == 4

@@ -253,7 +253,9 @@ class PolynomialTracking:
     """Tracks one fixed polynomial leg reference per step (started at each step's start) with the project's
     tracker (lcw.planning.tracking on Pinocchio) through ``torque``, and offers the same law compiled."""
 
-    def __init__(self, walker: lcw.Walker, coef: np.ndarray, eta: float, gains: TrackingSettings, period=None):
+    def __init__(
+        self, walker: lcw.Walker, coef: np.ndarray, eta: float, gains: TrackingSettings, period=None
+    ):
         self.tracker = Tracker(walker, gains)
         self.coef, self.eta, self.gains, self.period = coef, eta, gains, period
         self.model = point_mass_model(walker)[0]
@@ -388,7 +390,9 @@ def test_wrong_model_runs_agree_with_scipy(
 @pytest.mark.parametrize(
     ("impulse", "push_time", "steps", "status"), [(4.5, 0.4, 1, "walking"), (4.0, 0.3, 3, "slipped")]
 )
-def test_rhc_with_limits_after_a_push_agrees_with_scipy(walker, default_gait, impulse, push_time, steps, status):
+def test_rhc_with_limits_after_a_push_agrees_with_scipy(
+    walker, default_gait, impulse, push_time, steps, status
+):
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
     # of docs/robustness.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
     # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
@@ -525,7 +529,9 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
     seen = set()
     for limits, physical in ((None, PhysicalLimits()), LIMITS, TIGHT):
         for hold in (False, True):
-            settings = replace(RHCSettings(limits=physical), tracking=TrackingSettings(limits=limits, hold_end_velocity=hold))
+            settings = replace(
+                RHCSettings(limits=physical), tracking=TrackingSettings(limits=limits, hold_end_velocity=hold)
+            )
             ctl = RHCController(walker, g, settings)
             ctl.start_step(0.0, q0, dq0)
             law = ctl.law(0.0)
@@ -533,7 +539,11 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
             C, L = law.kernel_args()
             assert L[5] == hold and L[6] == (limits is not None)
             if limits is not None:
-                assert L[7:] == (physical.u_max, physical.mu - limits.friction_margin, limits.min_normal_force)
+                assert L[7:] == (
+                    physical.u_max,
+                    physical.mu - limits.friction_margin,
+                    limits.min_normal_force,
+                )
             for t in (0.0, 0.3, g.step_time + 0.05):
                 for spread in (0.01, 0.05):
                     x = np.concatenate([q0 + rng.normal(0, spread, 3), dq0 + rng.normal(0, 10 * spread, 3)])
@@ -560,4 +570,6 @@ def test_tracking_law_needs_a_form(walker):
     both = TrackingLaw(ref, _gains(), PhysicalLimits(), Tracker(walker), pm)
     x = np.array([-0.3, 0.3, 0.5, 1.0, -1.0, 0.2])
     # the compiled-only law's torque is its kernel's; it equals the Pinocchio tracker's
-    np.testing.assert_allclose(_law(pm).torque(0.1, x[:3], x[3:]), both.torque(0.1, x[:3], x[3:]), rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(
+        _law(pm).torque(0.1, x[:3], x[3:]), both.torque(0.1, x[:3], x[3:]), rtol=1e-10, atol=1e-9
+    )

@@ -54,7 +54,9 @@ def test_the_estimate_is_the_models_residual_along_the_walk(walker, default_gait
     g = default_gait
     plant = sloped_walker(math.radians(-2.0))
     settings = RHCSettings(
-        disturbance=DisturbanceObserver(rate=math.inf),  # the plain Gauss-Newton estimate of the last interval
+        disturbance=DisturbanceObserver(
+            rate=math.inf
+        ),  # the plain Gauss-Newton estimate of the last interval
         tracking=TrackingSettings(frequency=100.0),
         **TWO_STEP,
     )

@@ -56,7 +56,9 @@ def test_on_a_slope_the_estimate_finds_the_slope(walker, default_gait, degrees):
 @pytest.mark.parametrize("mass", [8.0, 12.0])
 def test_with_another_torso_mass_the_estimate_finds_it(walker, default_gait, tmp_path, mass):
     plant = walker_with(walker.params.replace(MT=mass), str(tmp_path))
-    ctl, res = _walk(plant, walker, default_gait, 6, MODEL_BELIEF)  # measured: 12 kg within 0.03 kg after 6 steps
+    ctl, res = _walk(
+        plant, walker, default_gait, 6, MODEL_BELIEF
+    )  # measured: 12 kg within 0.03 kg after 6 steps
     assert res.ok, res.message
     last = ctl.decisions[-1]
     assert last.torso_mass == pytest.approx(mass, abs=0.05)
@@ -82,7 +84,9 @@ def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default
     ctl = RHCController(walker, default_gait, ESTIMATE)
     believed = ModelEstimator.predictor_for(ctl.context, slope, mass)
     g = default_gait
-    ref = ReferenceFamily().build(0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final)
+    ref = ReferenceFamily().build(
+        0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
+    )
     a = own.predict(ref, g.torso_post)
     b = believed.predict(ref, g.torso_post)
     np.testing.assert_allclose(b.torso_minus, a.torso_minus, rtol=0, atol=1e-12)
@@ -115,22 +119,35 @@ def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, d
     base = profile("rhc-mn")[0]
     base = dataclasses.replace(
         base, state=ReferenceLegs(), model=dataclasses.replace(base.model, rate=(0.005, 0.25))
-    )  # fmt: skip
+    )
     moved = {}
     for gate in ((0.003, 0.03), None):
         settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))
         ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
         assert res.ok, res.message
         moved[gate] = max(abs(d.slope) for d in ctl.decisions)
-    assert moved[(0.003, 0.03)] < 1e-6 and moved[None] > math.radians(0.2)  # rad; measured 1.3e-10 and 0.38 deg
+    assert moved[(0.003, 0.03)] < 1e-6 and moved[None] > math.radians(
+        0.2
+    )  # rad; measured 1.3e-10 and 0.38 deg
 
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("confirm", (0.5, 1e-4)), ("confirm", (3.0, 0.0)), ("slope_bound", 0.0), ("slope_bound", 1.0), ("mass_bounds", (1.2, 2.0)), ("rate", (0.0, 1.0)),
-     ("memory", 1.0), ("prior", (0.1,)), ("gate", (math.inf, 1.0)), ("fd_steps", (1e-4, -1.0)),
-     ("legs_gate", (0.0, 0.03)), ("legs_gate", (0.003,))],
-)  # fmt: skip
+    [
+        ("confirm", (0.5, 1e-4)),
+        ("confirm", (3.0, 0.0)),
+        ("slope_bound", 0.0),
+        ("slope_bound", 1.0),
+        ("mass_bounds", (1.2, 2.0)),
+        ("rate", (0.0, 1.0)),
+        ("memory", 1.0),
+        ("prior", (0.1,)),
+        ("gate", (math.inf, 1.0)),
+        ("fd_steps", (1e-4, -1.0)),
+        ("legs_gate", (0.0, 0.03)),
+        ("legs_gate", (0.003,)),
+    ],
+)
 def test_model_estimator_settings_are_checked(field, value):
     with pytest.raises(ControllerError, match=f"ModelEstimator.{field}"):
         ModelEstimator(**{field: value})
@@ -156,7 +173,9 @@ def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_
     assert plan.belief.slope != 0.0  # the believed model is not the controller's
     t = plan.t + 0.5 * (plan.reference.t_end - plan.t)
     d = plan.belief.disturbance
-    torso = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, d)[0] + np.array([1e-3, 1e-2])
+    torso = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, d)[0] + np.array(
+        [1e-3, 1e-2]
+    )
     out = est.update(ctl.belief, plan, plan.step, t, torso, False, ctx)
     s, m = plan.belief.slope, plan.belief.torso_mass
     h = est.fd_steps
@@ -167,7 +186,9 @@ def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_
     J = np.column_stack([(x[1] - x[0]) / h[0], (x[2] - x[0]) / h[1]])
     w = ctx.weights
     r = x[0] - torso
-    for got, want in zip(out.pending[:3], (J.T @ (w[:, None] * J), J.T @ (w * r), float(np.sqrt(r @ (w * r)))), strict=True):
+    for got, want in zip(
+        out.pending[:3], (J.T @ (w[:, None] * J), J.T @ (w * r), float(np.sqrt(r @ (w * r)))), strict=True
+    ):
         np.testing.assert_array_equal(got, want)
     assert out.predictor.model.same(ModelEstimator.model_for(ctx, out.slope, out.torso_mass))
     kept = est.update(ctl.belief, plan, plan.step, t, torso, True, ctx)  # a step's first decision keeps it

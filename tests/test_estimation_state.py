@@ -47,7 +47,9 @@ class _Probe:
 
     def _record(self, t, q, dq, impact: bool, call) -> None:
         rhc = self.rhc
-        pred = predicted_state(t, rhc.plan, rhc.plan.step if rhc.plan else -1, rhc.law(t), rhc.belief, rhc.context)
+        pred = predicted_state(
+            t, rhc.plan, rhc.plan.step if rhc.plan else -1, rhc.law(t), rhc.belief, rhc.context
+        )
         if pred is not None and impact:
             imp = self.walker.impact(*pred)
             pred = (imp.q_plus, imp.dq_plus)
@@ -56,7 +58,9 @@ class _Probe:
         after = rhc.plan
         if after is not None and after is not before and after.t == t:
             noise = getattr(self.inner, "noise", np.zeros(6)).copy()  # NoisyController's held noise, if any
-            self.rows.append((t, np.array(q, float), np.array(dq, float), pred, after.torso.copy(), impact, noise))
+            self.rows.append(
+                (t, np.array(q, float), np.array(dq, float), pred, after.torso.copy(), impact, noise)
+            )
 
     def start_step(self, t, q, dq):
         self._record(t, q, dq, True, lambda: self.inner.start_step(t, q, dq))
@@ -107,7 +111,9 @@ def test_the_prediction_is_the_plant_state_on_the_noise_free_loop(walker, defaul
         assert np.max(np.abs(planned - [q[2], dq[2]])) <= 1e-6
 
 
-@pytest.mark.parametrize("settings", [RHCSettings(state=PredictedState()), PROFILE], ids=["estimate", "profile"])
+@pytest.mark.parametrize(
+    "settings", [RHCSettings(state=PredictedState()), PROFILE], ids=["estimate", "profile"]
+)
 def test_the_options_leave_the_designed_orbit(walker, default_gait, settings):
     """From the designed fixed point every post-impact torso is S1^f to 1e-6 rad, rad/s (the controller's
     requirement, which the default meets at 8.6e-9) and peak |u| is the orbit's (the same as the
@@ -212,7 +218,9 @@ def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, b
     for n in range(1, 6):
         qe, dqe = ctl.planning_state(t, q, dq)
         share = 1.0 - (1.0 - bias_rate) ** n * (1.0 - est.gain[1])
-        np.testing.assert_allclose([qe[2] - pred[0][2], dqe[2] - pred[1][2]], share * r, rtol=1e-9, atol=1e-15)
+        np.testing.assert_allclose(
+            [qe[2] - pred[0][2], dqe[2] - pred[1][2]], share * r, rtol=1e-9, atol=1e-15
+        )
         np.testing.assert_array_equal(qe[:2], pred[0][:2])  # legs: gain 0, the reference
     bias = ctl.belief.prediction_bias
     if bias_rate == 0.0:

@@ -56,7 +56,10 @@ def test_members_keep_the_planning_margins(walker, speed_family):
 def test_the_default_margins_are_the_rhc_planning_margins():
     c = PlanConstraints()
     assert (PLANNING_MARGINS.torque, PLANNING_MARGINS.friction) == (c.torque_margin, c.friction_margin)
-    assert (PLANNING_MARGINS.normal_force, PLANNING_MARGINS.approach_rate) == (c.min_normal_force, c.min_approach_rate)
+    assert (PLANNING_MARGINS.normal_force, PLANNING_MARGINS.approach_rate) == (
+        c.min_normal_force,
+        c.min_approach_rate,
+    )
 
 
 def test_net_hip_work_is_the_energy_lost_at_impact(walker, closed_form, speed_family):
@@ -95,8 +98,12 @@ def test_family_is_continuous_in_speed(walker, speed_family):
     for mine, left, right in ((x_mid, a.x, b.x), (mid.torso_post, a.gait.torso_post, b.gait.torso_post)):
         assert np.all(np.abs(mine - 0.5 * (left + right)) <= 0.25 * np.abs(right - left) + 1e-9)
     between = family.gait(v, walker)  # the interpolated orbit the RHC walks there
-    assert np.max(np.abs(between.torso_post - mid.torso_post)) < 0.25 * np.max(np.abs(b.gait.torso_post - a.gait.torso_post))
-    assert between.params.step_time * v == pytest.approx(2 * walker.params.r * math.sin(between.params.step_angle))
+    assert np.max(np.abs(between.torso_post - mid.torso_post)) < 0.25 * np.max(
+        np.abs(b.gait.torso_post - a.gait.torso_post)
+    )
+    assert between.params.step_time * v == pytest.approx(
+        2 * walker.params.r * math.sin(between.params.step_angle)
+    )
 
 
 @pytest.mark.parametrize("speed", [2.0, 0.5, -1.0, math.nan])

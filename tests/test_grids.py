@@ -21,8 +21,18 @@ def test_basin_sweep_is_the_basin_scan(hzd_spec, tmp_path):
     with Sweep(SweepOptions(table=tmp_path / "basin.parquet", progress=False)) as sweep:
         swept, rows = torso_basin(sweep, ControllerRef("hzd"), centre, offsets, rates, steps=3, tol=1e-2)
     walker = shared_walker()
-    plain = basin_scan(walker, hzd_spec.factory(walker), centre, offsets, rates, steps=3, tol=1e-2,
-                       error=torso_section_error, settled_tol=None, torque_limit=swept.torque_limit)  # fmt: skip
+    plain = basin_scan(
+        walker,
+        hzd_spec.factory(walker),
+        centre,
+        offsets,
+        rates,
+        steps=3,
+        tol=1e-2,
+        error=torso_section_error,
+        settled_tol=None,
+        torque_limit=swept.torque_limit,
+    )
     assert swept.as_dict() == plain.as_dict()
     for a, b in zip(np.ravel(swept.cells), np.ravel(plain.cells), strict=True):
         assert a.errors == b.errors and a.status == b.status and a.peak_torque == b.peak_torque
@@ -36,8 +46,21 @@ def test_basin_script_writes_its_table_and_resumes_from_it(tmp_path, capsys):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     table = tmp_path / "b.parquet"
-    argv = ["--controller", "hzd", "--offsets", "0", "--rates", "-0.1", "0.1", "--steps", "2", "--check-from", "0",
-            "--table", str(table)]  # fmt: skip
+    argv = [
+        "--controller",
+        "hzd",
+        "--offsets",
+        "0",
+        "--rates",
+        "-0.1",
+        "0.1",
+        "--steps",
+        "2",
+        "--check-from",
+        "0",
+        "--table",
+        str(table),
+    ]
     codes = [module.main([*argv, "--json", str(tmp_path / "first.json")])]
     first = capsys.readouterr().out
     rows = read_rows(table)

@@ -109,7 +109,9 @@ def test_with_the_slope_torque_known_two_degrees_downhill_are_walked(walker, def
     plant = sloped_walker(math.radians(2.0))
     known = float(_tilted_torque(walker, plant, [g.q_plus])[0])
     assert known > 10.0  # N m
-    ctl = RHCController(walker, g, RHCSettings(disturbance=DisturbanceObserver(shifted_start=True, initial=known)))
+    ctl = RHCController(
+        walker, g, RHCSettings(disturbance=DisturbanceObserver(shifted_start=True, initial=known))
+    )
     res = simulate(plant, ctl, g.q_plus, g.dq_plus, 4)
     assert res.ok, res.message
     _in_friction_cone(res.trajectory, ctl.settings.limits.mu)

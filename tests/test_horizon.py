@@ -77,8 +77,12 @@ def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup, walker):
     assert not plan.fell and not free.fell
     one, two = plan.steps
     pr = hp.predictor
-    again = pr.predict(plan.references[1], np.array([one.impact.q_plus[2], one.impact.dq_plus[2]]),
-                       include_start=True, disturbance=delta)  # fmt: skip
+    again = pr.predict(
+        plan.references[1],
+        np.array([one.impact.q_plus[2], one.impact.dq_plus[2]]),
+        include_start=True,
+        disturbance=delta,
+    )
     np.testing.assert_allclose(two.torso_plus, again.torso_plus, atol=1e-12)
     assert np.all(np.abs(plan.torso_plus - free.torso_plus) > 1e-3)  # both impacts move
     for st in plan.steps:

@@ -111,7 +111,10 @@ def test_orbit_is_periodic_and_impacts_where_designed(walker, orbit):
         # the switch is at q1 = theta, q2 = -theta, torso at pi/6: the swing foot is on the ground there (to
         # far below the guard's tolerance), landing tangentially (on y2 = 0 its vertical speed is 0)
         np.testing.assert_allclose(rec.q_pre, [th, -th, math.pi / 6], atol=1e-8)
-        assert abs(lcw.sim.swing_foot_height(rec.q_pre, walker.params.r)) < 1e-3 * build_hzd(walker).guard.tolerance
+        assert (
+            abs(lcw.sim.swing_foot_height(rec.q_pre, walker.params.r))
+            < 1e-3 * build_hzd(walker).guard.tolerance
+        )
         assert abs(rec.dq_pre[0] + rec.dq_pre[1]) < 1e-7
     assert orbit.speed == pytest.approx(orbit.step_length / orbit.period)
     assert orbit.step_length == pytest.approx(2 * math.sin(th), abs=1e-8)
@@ -170,7 +173,12 @@ def test_switch_off_the_zero_dynamics(walker, case, q, dq):
     ends = {}
     for integrator in ("scipy", "compiled"):
         res = lcw.simulate(
-            walker, build_hzd(walker), q, dq, 1, lcw.SimulationOptions(integrator=integrator, check_contact=False)
+            walker,
+            build_hzd(walker),
+            q,
+            dq,
+            1,
+            lcw.SimulationOptions(integrator=integrator, check_contact=False),
         )
         assert res.ok, res.message
         rec = res.steps[0]

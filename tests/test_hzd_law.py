@@ -116,9 +116,14 @@ def test_compiled_law_linearizes_the_outputs(walker, rng):
 
 def _compare(a, b, sample_tol: float = SAMPLE_TOL, effort_tol: float = EFFORT_TOL) -> None:
     assert_same_run(
-        a, b, state_tol=IMPACT_TOL, effort_tol=effort_tol, sample_tol=sample_tol,
-        time_tol=len(a.steps) * IMPACT_TOL, same_message=True,
-    )  # fmt: skip
+        a,
+        b,
+        state_tol=IMPACT_TOL,
+        effort_tol=effort_tol,
+        sample_tol=sample_tol,
+        time_tol=len(a.steps) * IMPACT_TOL,
+        same_message=True,
+    )
 
 
 def _both(walker, q, dq, steps, ctrl_walker=None, gains=None):
@@ -204,7 +209,9 @@ def test_a_slip_is_the_same_slip(walker, orbit):
     # solution, and the default SciPy run must stop where both do, with the same message.
     a, b = _both(walker, q, dq, 1)
     assert a.status == "slipped", a.message
-    ref = simulate(walker, HZDController(walker), q, dq, 1, SimulationOptions(integrator="scipy", rtol=1e-13, atol=1e-13))
+    ref = simulate(
+        walker, HZDController(walker), q, dq, 1, SimulationOptions(integrator="scipy", rtol=1e-13, atol=1e-13)
+    )
     _compare(ref, b)
     assert a.status == b.status and a.message == b.message
     assert a.trajectory.t.shape == b.trajectory.t.shape
@@ -254,7 +261,11 @@ def test_the_law_carries_the_gains(walker):
     # the step angle is the controller's switching surface
     assert HZDController(walker, gains).guard.angle == 0.4
     for name, bad in (
-        ("alpha", 1.0), ("epsilon", 0.0), ("step_angle", 2.0), ("torso_angle", math.nan), ("torque_limit", -1.0),
-    ):  # fmt: skip
+        ("alpha", 1.0),
+        ("epsilon", 0.0),
+        ("step_angle", 2.0),
+        ("torso_angle", math.nan),
+        ("torque_limit", -1.0),
+    ):
         with pytest.raises(ControllerError, match=name):
             HZDGains(**{name: bad})

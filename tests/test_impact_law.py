@@ -62,9 +62,15 @@ def test_held_torques_are_held(walker, pre_impact):
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("natural_frequency", 0.0), ("damping_ratio", -1.0), ("min_duration", -0.01),
-                         ("natural_frequency", float("nan")), ("min_duration", 2.0)],
-)  # fmt: skip
+    ("field", "value"),
+    [
+        ("natural_frequency", 0.0),
+        ("damping_ratio", -1.0),
+        ("min_duration", -0.01),
+        ("natural_frequency", float("nan")),
+        ("min_duration", 2.0),
+    ],
+)
 def test_bad_servo_settings_are_named(field, value):
     with pytest.raises(EngineError, match=f"TorsoServo.{field}"):
         TorsoServo(**{field: value})

@@ -23,10 +23,19 @@ BELOW: dict[str, set[str]] = {
     "analysis": {"errors", "model", "sim"},
     "visualization": {"errors", "model", "sim", "analysis"},
     "experiments": {
-        "errors", "kernels", "model", "sim", "engines", "planning", "gait", "rhc", "baselines", "analysis",
+        "errors",
+        "kernels",
+        "model",
+        "sim",
+        "engines",
+        "planning",
+        "gait",
+        "rhc",
+        "baselines",
+        "analysis",
         "visualization",
     },
-}  # fmt: skip
+}
 """What each subpackage may import: the layers below it (analysis is generic over the controllers, so it
 imports none of them; the RHC and the HZD baseline know nothing of each other)."""
 

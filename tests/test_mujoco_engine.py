@@ -9,10 +9,12 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')")
+pytest.importorskip(
+    "mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')"
+)
 
-from lcw.analysis.section import from_section  # noqa: E402
-from lcw.engines import (  # noqa: E402
+from lcw.analysis.section import from_section
+from lcw.engines import (
     FootContacts,
     HeldTorques,
     MujocoEngine,
@@ -22,10 +24,10 @@ from lcw.engines import (  # noqa: E402
     TouchdownDetector,
     simulate_mujoco,
 )
-from lcw.errors import EngineError  # noqa: E402
-from lcw.experiments import WalkOptions, controller, run_walk  # noqa: E402
-from lcw.model import load_walker  # noqa: E402
-from lcw.sim import SimulationOptions, VelocityJump, passive  # noqa: E402
+from lcw.errors import EngineError
+from lcw.experiments import WalkOptions, controller, run_walk
+from lcw.model import load_walker
+from lcw.sim import SimulationOptions, VelocityJump, passive
 
 STATUSES = ("walking", "fell", "no_impact", "slipped", "lifted_off", "diverged")
 
@@ -147,7 +149,10 @@ def test_bad_runs_are_rejected(walker, rhc):
 def test_passive_walker_falls_with_a_clear_status(walker, rhc):
     q0, dq0 = from_section(rhc.z_guess)
     res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 2, 0.8)
-    assert res.status in ("fell", "slipped", "lifted_off", "no_impact") and f"step {len(res.steps)}" in res.message
+    assert (
+        res.status in ("fell", "slipped", "lifted_off", "no_impact")
+        and f"step {len(res.steps)}" in res.message
+    )
     assert np.all(np.isfinite(res.trajectory.q))
 
 
@@ -157,7 +162,9 @@ def test_the_impact_servo_lands_on_the_rigid_impact_map(walker, rhc):
     the default torso servo ends the impact within 0.1 rad/s of it."""
     off = {}
     for law in (HeldTorques(), TorsoServo()):
-        report = run_walk(rhc, walker, WalkOptions(steps=1), engine=MujocoEngine(MujocoSettings(impact_law=law)))
+        report = run_walk(
+            rhc, walker, WalkOptions(steps=1), engine=MujocoEngine(MujocoSettings(impact_law=law))
+        )
         step = report.result.steps[0]
         rigid = walker.impact(step.q_pre, step.dq_pre)
         off[type(law).__name__] = abs(step.dq_post[2] - rigid.dq_plus[2])

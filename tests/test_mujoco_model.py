@@ -6,11 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')")
+pytest.importorskip(
+    "mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')"
+)
 
-from lcw.engines import MujocoSettings, MujocoWalker, SwingRetraction, cross_check  # noqa: E402
-from lcw.errors import EngineError  # noqa: E402
-from lcw.model import load_walker  # noqa: E402
+from lcw.engines import MujocoSettings, MujocoWalker, SwingRetraction, cross_check
+from lcw.errors import EngineError
+from lcw.model import load_walker
 
 
 @pytest.fixture(scope="module")

@@ -40,8 +40,6 @@ class AffineMap:
         return self.step(z)[0]
 
 
-
-
 def test_section_coordinates_round_trip(rng):
     for _ in range(10):
         q1 = rng.uniform(-0.5, 0.0)
@@ -142,9 +140,12 @@ def test_largest_box_is_the_largest_all_converged_centred_box():
     ok = np.zeros((5, 5), dtype=bool)
     ok[1:4, 0:5] = True  # |offset| <= 0.1 for every rate
     ok[0, 2] = ok[4, 2] = True  # and |offset| <= 0.2 at zero rate
+
     def result(ok):
-        cells = [[BasinCell(o, r, "walking", (0.0,), 0 if ok[i, j] else -1, 0.0) for j, r in enumerate(rates)]
-                 for i, o in enumerate(offsets)]  # fmt: skip
+        cells = [
+            [BasinCell(o, r, "walking", (0.0,), 0 if ok[i, j] else -1, 0.0) for j, r in enumerate(rates)]
+            for i, o in enumerate(offsets)
+        ]
         return BasinResult(offsets, rates, cells, 5, 1e-3)
 
     assert result(ok).largest_box() == pytest.approx((0.1, 1.0))

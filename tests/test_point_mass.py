@@ -64,7 +64,13 @@ def test_inverse_dynamics_on_a_slope_equal_pinocchio_with_tilted_gravity(sloped,
     w, pm = sloped
     assert pm.slope == w.slope
     dyn = StanceDynamics(w)
-    tau, d_q, d_v, d_a, sc = np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((2, 3))
+    tau, d_q, d_v, d_a, sc = (
+        np.zeros(5),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((2, 3)),
+    )
     F = np.zeros((3, 3))
     for _ in range(20):
         q, dq, ddq = rng.uniform(-1.5, 1.5, 3), rng.uniform(-4, 4, 3), rng.uniform(-50, 50, 3)
@@ -190,9 +196,7 @@ def test_a_model_on_another_slope_shares_the_inertia_and_has_a_fresh_model_s_arg
     pm.args  # noqa: B018 - computes (and caches) the inertia part
     for slope in (0.0, 0.05, -0.3):
         moved = pm.with_slope(slope)
-        fresh = point_mass.PointMassModel(
-            pm.mass.copy(), pm.lever.copy(), pm.swing_foot.copy(), pm.g, slope
-        )  # fmt: skip
+        fresh = point_mass.PointMassModel(pm.mass.copy(), pm.lever.copy(), pm.swing_foot.copy(), pm.g, slope)
         assert moved.args == fresh.args
         assert moved.same(fresh) and fresh.same(moved)
         assert moved.args[10] == pm.g * math.cos(slope) and moved.args[14] == pm.g * math.sin(slope)  # m/s^2

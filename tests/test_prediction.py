@@ -67,7 +67,9 @@ def test_rk4_converges_at_fourth_order(walker, default_gait, backend):
     )
     errs, steps = [], []
     for h in (0.02, 0.01):
-        pr = make_predictor(walker, PredictorSettings(max_step=h, backend=backend)).predict(ref, torso, sensitivity=False)
+        pr = make_predictor(walker, PredictorSettings(max_step=h, backend=backend)).predict(
+            ref, torso, sensitivity=False
+        )
         errs.append(np.max(np.abs(pr.torso_minus - fine.torso_minus)))
         steps.append(pr.rk4_steps)
     expected = (steps[1] / steps[0]) ** 4  # error ~ h^4
@@ -88,9 +90,14 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, ba
     pr = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
     with_delta = delta != 0.0
     pred = pr.predict(
-        ref, torso, sensitivity=True, initial_sensitivity=True, include_start=True, disturbance=delta,
+        ref,
+        torso,
+        sensitivity=True,
+        initial_sensitivity=True,
+        include_start=True,
+        disturbance=delta,
         disturbance_sensitivity=with_delta,
-    )  # fmt: skip
+    )
     assert not pred.fell
     n = family.dimension
     for j in range(n + 2 + with_delta):
@@ -155,18 +162,28 @@ def test_compiled_backend_equals_the_pinocchio_reference_implementation(
     g = default_gait
     a0 = None if first else np.array([1.5, -2.0])  # rad/s^2: a later decision continues an acceleration
     ref = family.build(
-        0.1, g.step_time - 0.1, g.q_plus[:2], g.dq_plus[:2], a0, g.z2_final, g.dz2_final,
+        0.1,
+        g.step_time - 0.1,
+        g.q_plus[:2],
+        g.dq_plus[:2],
+        a0,
+        g.z2_final,
+        g.dz2_final,
         rng.normal(0.0, 0.05, family.dimension),
-    )  # fmt: skip
+    )
     torso = np.array([g.q_plus[2] - 0.02, g.dq_plus[2] + 0.1])
     preds = {}
     for backend in ("compiled", "pinocchio"):
         pr = make_predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
         assert pr.backend == backend
         preds[backend] = pr.predict(
-            ref, torso, initial_sensitivity=True, include_start=first, disturbance=delta,
+            ref,
+            torso,
+            initial_sensitivity=True,
+            include_start=first,
+            disturbance=delta,
             disturbance_sensitivity=delta != 0.0,
-        )  # fmt: skip
+        )
     fast, slow = preds["compiled"], preds["pinocchio"]
     assert fast.rk4_steps == slow.rk4_steps and not fast.fell and not slow.fell
     for f in dataclasses.fields(slow):
@@ -205,9 +222,14 @@ def test_the_disturbance_is_an_external_torque_on_the_torso(walker, default_gait
         return np.linalg.solve(np.column_stack([-S, M[:, 2]]), rhs)
 
     sol = solve_ivp(
-        lambda t, y: [y[1], solve(t, y)[2]], (ref.t0, ref.t_end), torso, method="DOP853", rtol=1e-11,
-        atol=1e-12, dense_output=True,
-    )  # fmt: skip
+        lambda t, y: [y[1], solve(t, y)[2]],
+        (ref.t0, ref.t_end),
+        torso,
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-12,
+        dense_output=True,
+    )
     assert sol.success
     pr = make_predictor(walker, PredictorSettings(max_step=0.005, backend=backend))
     pred = pr.predict(ref, torso, sensitivity=False, disturbance=delta)
@@ -254,15 +276,22 @@ def test_torso_states_at_equals_torso_at_on_each_model_bit_for_bit(walker, defau
     g = default_gait
     pr = make_predictor(walker, PredictorSettings(backend="compiled"))
     base = pr.model
-    models = [base, base.with_slope(0.03), base.with_mass(TORSO, 12.5).with_slope(-0.02), base.with_mass(TORSO, 7.0)]
+    models = [
+        base,
+        base.with_slope(0.03),
+        base.with_mass(TORSO, 12.5).with_slope(-0.02),
+        base.with_mass(TORSO, 7.0),
+    ]
     ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
     torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] - 0.05])
     t_a = ref.t0 + 0.2 * ref.eta
     later = pr.torso_at(ref, torso, ref.t0, t_a)[0]
     fell = []
     for x0, t0, t1, delta in (
-        (torso, ref.t0, ref.t0 + 0.37 * ref.eta, 0.0), (later, t_a, ref.t_end, 2.0), (torso, ref.t0, ref.t_end, -3.0)
-    ):  # fmt: skip
+        (torso, ref.t0, ref.t0 + 0.37 * ref.eta, 0.0),
+        (later, t_a, ref.t_end, 2.0),
+        (torso, ref.t0, ref.t_end, -3.0),
+    ):
         states = pr.torso_states_at(models, ref, x0, t0, t1, delta)
         for model, state in zip(models, states, strict=True):
             plain = pr.with_model(model).torso_at(ref, x0, t0, t1, delta)

@@ -51,15 +51,22 @@ def test_the_profiles_set_what_their_docs_say():
     assert n.torque_change.weight == 0.1 and n.tracking.frequency == 15.0
     s = profile("rhc2-s")[0]
     assert isinstance(s.horizon, TwoStepHorizon) and s.disturbance == DisturbanceObserver(shifted_start=True)
-    assert profile("rhc-at")[0].torso_mass.adapt_tracking and not profile("rhc-a")[0].torso_mass.adapt_tracking
+    assert (
+        profile("rhc-at")[0].torso_mass.adapt_tracking and not profile("rhc-a")[0].torso_mass.adapt_tracking
+    )
     r = profile("rhc-r")[0]
     assert r.tracking.hold_end_velocity and r.trigger.interval == 0.01 and isinstance(r.state, ReferenceLegs)
     assert r.tracking.limits is not None
     m, mn = profile("rhc-m")[0], profile("rhc-mn")[0]
-    assert mn.model.rate == (0.0025, 0.125) and m.model.rate == (0.01, 0.5)  # a quarter of rhc-m's, against noise
+    assert mn.model.rate == (0.0025, 0.125) and m.model.rate == (
+        0.01,
+        0.5,
+    )  # a quarter of rhc-m's, against noise
     assert mn.model == dataclasses.replace(m.model, rate=mn.model.rate) and mn.retarget == m.retarget
     assert mn.extension.shorter == (0.1,) and mn.extension.extra == (0.1, 0.2, 0.3, 0.4)
-    assert mn.state == PredictedState(gain=(0.0, 0.3), bias_rate=0.5) and mn.constraints.guard_clearance == 0.01
+    assert (
+        mn.state == PredictedState(gain=(0.0, 0.3), bias_rate=0.5) and mn.constraints.guard_clearance == 0.01
+    )
     assert mn.torque_change.weight == 0.3 and mn.torque_change.midstep_weight == 0.3
     assert mn.rescue == PathRescue(check=EventTrigger(interval=0.005, threshold=(0.02, 0.2)))
     assert mn.trigger is None
@@ -68,11 +75,16 @@ def test_the_profiles_set_what_their_docs_say():
 
 def test_overrides_change_the_named_field_only():
     s = profile("rhc-o")[0]
-    t = with_overrides(s, ["disturbance.rate=inf", "disturbance.median=true", "bumps.trust=0.2,0.4", "decisions=12"])
+    t = with_overrides(
+        s, ["disturbance.rate=inf", "disturbance.median=true", "bumps.trust=0.2,0.4", "decisions=12"]
+    )
     assert t.disturbance.rate == math.inf and t.disturbance.median and t.bumps.trust == (0.2, 0.4)
     assert t.decisions == 12 and t.disturbance.bound == s.disturbance.bound and t.weights == s.weights
     assert with_overrides(profile("rhc-r")[0], ["trigger=none"]).trigger is None
-    assert with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight is None
+    assert (
+        with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight
+        is None
+    )
     assert with_overrides(profile("rhc-mn")[0], ["extension.shorter="]).extension.shorter == ()  # nothing: ()
 
 
@@ -116,9 +128,19 @@ def test_analyze_certifies_a_profile_on_the_designed_orbit(default_gait, tmp_pat
     orbit alone), and a stable step-to-step map (all Poincare multipliers inside the unit circle)."""
     out = tmp_path / "rhc-n.json"
     proc = subprocess.run(
-        [sys.executable, str(SCRIPTS / "analyze.py"), "--controller", "rhc-n", "--no-basin", "--json", str(out)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        [
+            sys.executable,
+            str(SCRIPTS / "analyze.py"),
+            "--controller",
+            "rhc-n",
+            "--no-basin",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     report = json.loads(out.read_text())
     z = to_section(default_gait.q_plus, default_gait.dq_plus)

@@ -167,14 +167,18 @@ def test_soft_rows_are_exact_when_the_hard_problem_is_feasible(rng):
         total = float(np.sum(np.abs(_multipliers(A, b, w, reg, C, lo, up, best))))
         f = _objective(A, b, w, reg)
         soft = np.ones(k, bool)
-        res = LeastSquaresQP(n, k, soft=SoftRows(linear=1.5 * total + 1e-6)).solve(A, b, w, reg, C, lo, up, soft=soft)
+        res = LeastSquaresQP(n, k, soft=SoftRows(linear=1.5 * total + 1e-6)).solve(
+            A, b, w, reg, C, lo, up, soft=soft
+        )
         assert res.ok
         assert res.slack < 1e-7 and res.max_violation < 1e-7
         np.testing.assert_allclose(res.x, best, rtol=1e-4, atol=1e-6)
         assert res.objective == pytest.approx(f(best), rel=1e-6)
         exact += 1
         if total > 1e-3:
-            res = LeastSquaresQP(n, k, soft=SoftRows(linear=0.5 * total)).solve(A, b, w, reg, C, lo, up, soft=soft)
+            res = LeastSquaresQP(n, k, soft=SoftRows(linear=0.5 * total)).solve(
+                A, b, w, reg, C, lo, up, soft=soft
+            )
             assert res.ok
             assert res.slack > 1e-6 and res.max_violation > 1e-6
             assert res.objective < f(best)

@@ -57,8 +57,11 @@ def _run_twice(tmp_path: Path, script: str, *argv: str) -> list[dict]:
         path = tmp_path / f"{script}{k}.json"
         proc = subprocess.run(
             [sys.executable, str(ROOT / "scripts" / script), *argv, "--json", str(path)],
-            env=env, capture_output=True, text=True, timeout=600,
-        )  # fmt: skip
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert proc.returncode == 0, proc.stderr
         data = json.loads(path.read_text())
         assert "timing" in data

@@ -37,7 +37,9 @@ def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_boun
     out, rhc = _push(walker, push)
     assert out.recovered and out.status == "walking", out.message
     assert out.peak_torque <= 150.0 * (1 + 1e-12)
-    assert len(rhc.rescues) == 1 and 0.9 - 1e-6 <= rhc.rescues[0] <= 0.905 + 1e-6  # the check at or after the push
+    assert (
+        len(rhc.rescues) == 1 and 0.9 - 1e-6 <= rhc.rescues[0] <= 0.905 + 1e-6
+    )  # the check at or after the push
     assert rhc.checks[-1].t == pytest.approx(rhc.rescues[0])  # it came from a check, not a decision instant
     step1 = [d for d in rhc.decisions if d.step == 1]
     assert all(d.t < rhc.rescues[0] for d in step1)  # the rescued step makes no more decisions
@@ -79,7 +81,9 @@ def test_engagement_needs_a_falling_plan_no_saving_plan_and_surplus_energy(walke
 
     assert r.engages(lost, surplus(1.0)) and not r.engages(lost, surplus(-1.0))  # energy surplus only
     assert calls == [1.0, -1.0]
-    assert not r.engages(dataclasses.replace(lost, initial_error=0.2), surplus(1.0))  # the plan in force stands
+    assert not r.engages(
+        dataclasses.replace(lost, initial_error=0.2), surplus(1.0)
+    )  # the plan in force stands
     missed = dataclasses.replace(lost, failed=False, predicted_error=0.6)
     assert r.engages(missed, surplus(1.0)) and not PathRescue(miss=math.inf).engages(missed, surplus(1.0))
     assert not r.engages(dataclasses.replace(missed, predicted_error=0.4), surplus(1.0))  # a plan lands near
@@ -97,10 +101,18 @@ def test_the_rescue_saturates_at_the_plans_bound_unless_told(walker):
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"miss": 0.0}, "miss"), ({"frequency": -1.0}, "frequency"), ({"frequency": math.inf}, "frequency"),
-     ({"degree": 1}, "degree"), ({"degree": True}, "degree"), ({"degree": 4.0}, "degree"),
-     ({"torque_limit": 0.0}, "torque_limit"), ({"torque_limit": "150"}, "torque_limit"), ({"check": 0.01}, "check")],
-)  # fmt: skip
+    [
+        ({"miss": 0.0}, "miss"),
+        ({"frequency": -1.0}, "frequency"),
+        ({"frequency": math.inf}, "frequency"),
+        ({"degree": 1}, "degree"),
+        ({"degree": True}, "degree"),
+        ({"degree": 4.0}, "degree"),
+        ({"torque_limit": 0.0}, "torque_limit"),
+        ({"torque_limit": "150"}, "torque_limit"),
+        ({"check": 0.01}, "check"),
+    ],
+)
 def test_bad_rescue_settings_are_rejected(kwargs, field):
     with pytest.raises(ControllerError, match=f"PathRescue.{field}"):
         PathRescue(**kwargs)
@@ -146,8 +158,12 @@ def test_the_walk_report_says_which_step_was_rescued(walker):
     from lcw.experiments import WalkOptions, run_walk
 
     spec = controller(DEFAULT_CONTROLLER, walker)
-    options = WalkOptions(steps=4, torso_offset=0.0, torso_rate=0.0,
-                          disturbances=Disturbances(pushes=(Push("torso", 12.0, step=1, time=0.1),)))  # fmt: skip
+    options = WalkOptions(
+        steps=4,
+        torso_offset=0.0,
+        torso_rate=0.0,
+        disturbances=Disturbances(pushes=(Push("torso", 12.0, step=1, time=0.1),)),
+    )
     report = run_walk(spec, walker, options)
     (rescue,) = report.rescues()
     assert rescue["step"] == 1 and abs(rescue["t_s"] - 0.9) < 1e-6
@@ -156,6 +172,8 @@ def test_the_walk_report_says_which_step_was_rescued(walker):
     calm = run_walk(spec, walker, WalkOptions(steps=2))
     assert calm.rescues() == [] and "rescue" not in calm.summary()
     # 21 N s is more than the rescue holds: the walk ends in the rescued step, which is still named
-    options = dataclasses.replace(options, disturbances=Disturbances(pushes=(Push("torso", 21.0, step=1, time=0.1),)))
+    options = dataclasses.replace(
+        options, disturbances=Disturbances(pushes=(Push("torso", 21.0, step=1, time=0.1),))
+    )
     fell = run_walk(spec, walker, options)
     assert fell.fell and len(fell.rows) == 1 and [r["step"] for r in fell.rescues()] == [1]

@@ -27,21 +27,28 @@ ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
 
 def _belief(ctl: RHCController, slope: float, mass: float):
     return dataclasses.replace(
-        ctl.belief, slope=slope, torso_mass=mass, predictor=ModelEstimator.predictor_for(ctl.context, slope, mass)
+        ctl.belief,
+        slope=slope,
+        torso_mass=mass,
+        predictor=ModelEstimator.predictor_for(ctl.context, slope, mass),
     )
 
 
-@pytest.mark.parametrize("degrees", [3.0, 1.0, -0.5])  # uphill, the orbit of this gait folds between -2.5 and -2.6 deg
+@pytest.mark.parametrize(
+    "degrees", [3.0, 1.0, -0.5]
+)  # uphill, the orbit of this gait folds between -2.5 and -2.6 deg
 def test_the_followed_orbit_is_the_plant_s_own(walker, default_gait, degrees):
     # design_gait on the plant with the controller's own prediction (the RK4 step of 0.01 s, not the design's
     # 0.005 s) and to its own tolerance (1e-11)
     slope = math.radians(degrees)
-    ctl = RHCController(walker, default_gait, dataclasses.replace(ESTIMATE, retarget=BeliefOrbit(tolerance=1e-11)))
+    ctl = RHCController(
+        walker, default_gait, dataclasses.replace(ESTIMATE, retarget=BeliefOrbit(tolerance=1e-11))
+    )
     orbit = ctl.orbit
     assert orbit.follow(_belief(ctl, slope, walker.params.MT))  # from level ground in one call
     try:
         own = design_gait(sloped_walker(slope), predictor_settings=ctl.settings.prediction)
-    except Exception as exc:  # noqa: BLE001 - design_gait's coarse scan may not find every orbit
+    except Exception as exc:
         pytest.skip(f"design_gait finds no orbit on this slope to compare with: {exc}")
     np.testing.assert_allclose(orbit.target, own.torso_post, rtol=0, atol=1e-8)
     np.testing.assert_allclose(orbit.dq_plus, own.dq_plus, rtol=0, atol=1e-8)
@@ -100,7 +107,13 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overri
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("slope_change", 0.0), ("mass_change", -1.0), ("tolerance", math.nan), ("max_iterations", 0), ("halvings", -1)],
+    [
+        ("slope_change", 0.0),
+        ("mass_change", -1.0),
+        ("tolerance", math.nan),
+        ("max_iterations", 0),
+        ("halvings", -1),
+    ],
 )
 def test_belief_orbit_settings_are_checked(field, value):
     with pytest.raises(ControllerError, match=f"BeliefOrbit.{field}"):

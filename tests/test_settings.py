@@ -17,17 +17,44 @@ from lcw.rhc import RHCController, RHCSettings
 from lcw.sim import simulate
 
 CORE = {
-    "decisions", "weights", "horizon", "bumps", "step_end", "torque_change", "constraints", "limits", "solver",
-    "prediction", "tracking", "state", "disturbance", "torso_mass", "model", "retarget", "trigger", "extension",
-    "rescue", "first_guess",
-}  # fmt: skip
+    "decisions",
+    "weights",
+    "horizon",
+    "bumps",
+    "step_end",
+    "torque_change",
+    "constraints",
+    "limits",
+    "solver",
+    "prediction",
+    "tracking",
+    "state",
+    "disturbance",
+    "torso_mass",
+    "model",
+    "retarget",
+    "trigger",
+    "extension",
+    "rescue",
+    "first_guess",
+}
 
 
 def test_the_settings_are_the_core_and_the_parts():
     assert {f.name for f in dataclasses.fields(RHCSettings)} == CORE
     # the options that act only with another part are fields of that part, not switches here
-    for name in ("slope_forces", "best_first_start", "disturbance_median", "adapt_tracking", "next_step_weight",
-                 "full_state_first_guess", "plan_from_reference", "state_estimate", "u_max", "mu"):  # fmt: skip
+    for name in (
+        "slope_forces",
+        "best_first_start",
+        "disturbance_median",
+        "adapt_tracking",
+        "next_step_weight",
+        "full_state_first_guess",
+        "plan_from_reference",
+        "state_estimate",
+        "u_max",
+        "mu",
+    ):
         with pytest.raises(TypeError):
             RHCSettings(**{name: True})
 
@@ -39,9 +66,10 @@ def test_the_limits_are_defined_once():
     assert c is None or all(not isinstance(v, PhysicalLimits) for v in c)
     with pytest.raises(ControllerError, match="TrackingLimits.friction_margin 0.5 must be below mu = 0.4"):
         RHCSettings(
-            limits=PhysicalLimits(mu=0.4), constraints=None,
+            limits=PhysicalLimits(mu=0.4),
+            constraints=None,
             tracking=TrackingSettings(limits=TrackingLimits(friction_margin=0.5)),
-        )  # fmt: skip
+        )
 
 
 @pytest.mark.parametrize("name", sorted(PROFILES))

@@ -33,10 +33,16 @@ def test_the_stop_error_is_the_tolerance_or_a_multiple_of_the_planned_error():
     assert slack.stop_error(first=False, planned=1e-4) == pytest.approx(1.5e-4 + 1e-7)
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"ratio": 0.5}, "ratio"), ({"ratio": math.inf}, "ratio"), ({"ceiling": 0.0}, "ceiling"),
-    ({"ceiling": math.nan}, "ceiling"), ({"slack": -1e-9}, "slack"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"ratio": 0.5}, "ratio"),
+        ({"ratio": math.inf}, "ratio"),
+        ({"ceiling": 0.0}, "ceiling"),
+        ({"ceiling": math.nan}, "ceiling"),
+        ({"slack": -1e-9}, "slack"),
+    ],
+)
 def test_bad_on_plan_settings_are_rejected(kwargs, field):
     with pytest.raises(ControllerError, match=f"OnPlan.{field}"):
         OnPlan(**kwargs)
@@ -51,9 +57,11 @@ def _walk(walker, gait, on_plan, jumps=(), steps=3):
     docs/model_belief.md)."""
     settings, _ = profile("rhc-mn")
     settings = replace(
-        settings, solver=replace(settings.solver, on_plan=on_plan), state=ReferenceLegs(),
+        settings,
+        solver=replace(settings.solver, on_plan=on_plan),
+        state=ReferenceLegs(),
         torque_change=replace(settings.torque_change, weight=0.1),
-    )  # fmt: skip
+    )
     ctl = RHCController(walker, gait, settings)
     q, dq = gait.q_plus.copy(), gait.dq_plus.copy()
     q[2] += 0.005
@@ -64,8 +72,12 @@ def _walk(walker, gait, on_plan, jumps=(), steps=3):
 
 
 def _torso_errors(gait, result):
-    return np.array([max(abs(s.q_post[2] - gait.torso_post[0]), abs(s.dq_post[2] - gait.torso_post[1]))
-                     for s in result.steps])  # fmt: skip
+    return np.array(
+        [
+            max(abs(s.q_post[2] - gait.torso_post[0]), abs(s.dq_post[2] - gait.torso_post[1]))
+            for s in result.steps
+        ]
+    )
 
 
 def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solves(walker, default_gait):

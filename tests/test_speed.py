@@ -36,7 +36,19 @@ def test_analyze_certifies_the_rhc_on_a_family_orbit(walker, speed_family, famil
     family, _, _ = speed_family
     member = family.member_at(1.0)
     out = tmp_path / "a.json"
-    code = load_script("analyze.py").main(["--controller", "rhc", "--speed", "1.0", "--no-basin", "--fixed-point-tol", "1e-8", "--json", str(out)])
+    code = load_script("analyze.py").main(
+        [
+            "--controller",
+            "rhc",
+            "--speed",
+            "1.0",
+            "--no-basin",
+            "--fixed-point-tol",
+            "1e-8",
+            "--json",
+            str(out),
+        ]
+    )
     assert code == 0
     assert "gait family 0.900-1.000 m/s" in capsys.readouterr().out
     data = json.loads(out.read_text())
@@ -76,9 +88,15 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
 
     family, _, _ = speed_family
     ramp = SpeedRamp()
-    held = [t for t in ramp.step_times(family.member_at(1.0).gait.step_time, family.member_at(0.9).gait.step_time) if t]
+    held = [
+        t
+        for t in ramp.step_times(family.member_at(1.0).gait.step_time, family.member_at(0.9).gait.step_time)
+        if t
+    ]
     rows = step_reach(walker, family, 0.9, [1.0], held, name)
-    assert [r["step_time"] for r in rows] == pytest.approx([family.member_at(1.0).gait.step_time, *held], rel=1e-12)
+    assert [r["step_time"] for r in rows] == pytest.approx(
+        [family.member_at(1.0).gait.step_time, *held], rel=1e-12
+    )
     spec = controller(name, walker, speed=SpeedSchedule(((0, 0.9), (2, 1.0))), family=family, ramp=ramp)
     ctl = run_walk(spec, walker, WalkOptions(steps=3, torso_offset=0.0, torso_rate=0.0)).controller
     first = next(d for d in ctl.decisions if d.step == 2)
@@ -99,4 +117,6 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
     ],
 )
 def test_family_script_rejects_bad_ramps_and_reaches(family_cache, tmp_path, argv, message, capsys):
-    assert_usage_error(load_script("family.py").main, argv + ["--png", str(tmp_path / "f.png")], message, capsys)
+    assert_usage_error(
+        load_script("family.py").main, argv + ["--png", str(tmp_path / "f.png")], message, capsys
+    )

@@ -35,7 +35,9 @@ def test_marks_stand_at_each_landing_foot_at_its_impact(run, track):
         assert m["level"] == pytest.approx(track.commanded[k] * track.scale, rel=1e-12)
         if k + 1 < len(run.steps):
             nxt = run.steps[k + 1]
-            assert m["x"] == pytest.approx(nxt.stance_foot_x, abs=1e-9) and m["t"] == pytest.approx(nxt.t_start, abs=1e-9)
+            assert m["x"] == pytest.approx(nxt.stance_foot_x, abs=1e-9) and m["t"] == pytest.approx(
+                nxt.t_start, abs=1e-9
+            )
     as_int = [(c >> 16, (c >> 8) & 0xFF, c & 0xFF) for c in (marks[0]["colour"], marks[-1]["colour"])]
     assert as_int == [SLOW, FAST]  # the slowest and the fastest command of the run
 

@@ -17,10 +17,15 @@ def _same(a, b):
     for x, y in zip(a.members, b.members, strict=True):
         for f in dataclasses.fields(x.gait):
             if f.name != "cycle":
-                np.testing.assert_array_equal(np.asarray(getattr(x.gait, f.name)), np.asarray(getattr(y.gait, f.name)))
+                np.testing.assert_array_equal(
+                    np.asarray(getattr(x.gait, f.name)), np.asarray(getattr(y.gait, f.name))
+                )
         assert (x.speed, x.cost_of_transport, x.correction_torque, x.peak_torque) == (
-            y.speed, y.cost_of_transport, y.correction_torque, y.peak_torque,
-        )  # fmt: skip
+            y.speed,
+            y.cost_of_transport,
+            y.correction_torque,
+            y.peak_torque,
+        )
 
 
 def test_a_second_call_loads_the_family_without_building_it(walker, speed_family, monkeypatch):

@@ -13,13 +13,29 @@ from lcw.experiments.table import case_key, check_path, normalize, read_rows, re
 
 def test_rows_come_back_as_written(tmp_path):
     rows = [
-        {"kind": "a", "case_key": "k1", "x": 0.1, "errors": [0.5, math.nan], "status": "walking", "fault": None},
-        {"kind": "b", "case_key": "k2", "y": 3, "note": "slipped at t = 0.4 s", "status": "error", "fault": "boom"},
+        {
+            "kind": "a",
+            "case_key": "k1",
+            "x": 0.1,
+            "errors": [0.5, math.nan],
+            "status": "walking",
+            "fault": None,
+        },
+        {
+            "kind": "b",
+            "case_key": "k2",
+            "y": 3,
+            "note": "slipped at t = 0.4 s",
+            "status": "error",
+            "fault": "boom",
+        },
     ]
     path = tmp_path / "t.parquet"
     write_rows(path, rows)
     back = read_rows(path)
-    assert [list(r) for r in back] == [["kind", "case_key", "x", "errors", "y", "note", "status", "fault"]] * 2
+    assert [list(r) for r in back] == [
+        ["kind", "case_key", "x", "errors", "y", "note", "status", "fault"]
+    ] * 2
     assert back[0]["x"] == 0.1 and back[0]["errors"][0] == 0.5 and math.isnan(back[0]["errors"][1])
     assert back[0]["y"] is None and back[1]["x"] is None and back[1]["y"] == 3 and back[1]["fault"] == "boom"
     assert normalize(rows)[1] == back[1]

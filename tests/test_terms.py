@@ -67,9 +67,14 @@ def test_next_step_linearization_matches_finite_differences(walker, default_gait
 
     def psi_plus(ds: np.ndarray, dx: np.ndarray) -> np.ndarray:
         ref = fam.build(
-            0.0, gait.step_time, gait.q_plus[:2] + ds[:2], gait.dq_plus[:2] + ds[2:], None,
-            gait.z2_final, gait.dz2_final,
-        )  # fmt: skip
+            0.0,
+            gait.step_time,
+            gait.q_plus[:2] + ds[:2],
+            gait.dq_plus[:2] + ds[2:],
+            None,
+            gait.z2_final,
+            gait.dz2_final,
+        )
         return c.belief.predictor.predict(ref, np.asarray(gait.torso_post) + dx).torso_plus
 
     h = 1e-5

@@ -12,15 +12,28 @@ from lcw.errors import ControllerError
 from lcw.experiments.walk import WalkOptions, run_walk
 
 STEP_KEYS = {
-    "index", "duration", "q_pre", "dq_pre", "q_post", "dq_post", "impulse", "min_normal_force",
-    "max_friction_ratio", "max_abs_torque", "torso_error", "qp_solves", "qp_failures",
-}  # fmt: skip
+    "index",
+    "duration",
+    "q_pre",
+    "dq_pre",
+    "q_post",
+    "dq_post",
+    "impulse",
+    "min_normal_force",
+    "max_friction_ratio",
+    "max_abs_torque",
+    "torso_error",
+    "qp_solves",
+    "qp_failures",
+}
 
 
 @pytest.fixture(scope="module")
 def report(walker, rhc_spec):
     rows = []
-    rep = run_walk(rhc_spec, walker, WalkOptions(steps=3, torso_offset=0.004, torso_rate=-0.02), on_step=rows.append)
+    rep = run_walk(
+        rhc_spec, walker, WalkOptions(steps=3, torso_offset=0.004, torso_rate=-0.02), on_step=rows.append
+    )
     rep.progress = rows
     return rep
 
@@ -106,9 +119,15 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
     "argv, message",
     [
         (["--push", "knee:5:1:0.4"], "argument --push: 'knee:5:1:0.4': push point must be one of torso, hip"),
-        (["--push", "hip:5:1:0.85", "--controller", "hzd"], "argument --push: push 1 at 0.85 s is past the step"),
+        (
+            ["--push", "hip:5:1:0.85", "--controller", "hzd"],
+            "argument --push: push 1 at 0.85 s is past the step",
+        ),
         (["--push", "hip:5"], "argument --push: 'hip:5' is not POINT:IMPULSE:STEP:TIME"),
-        (["--plant-torso-mass", "-3"], "argument --plant-torso-mass: plant torso mass must be > 0 kg, got -3.0 kg"),
+        (
+            ["--plant-torso-mass", "-3"],
+            "argument --plant-torso-mass: plant torso mass must be > 0 kg, got -3.0 kg",
+        ),
         (["--slope-deg", "-10.5"], "argument --slope-deg: slope -10.5 deg is beyond +-10 deg"),
         (["--noise", "1e-3", "-0.1"], "argument --noise: noise sigma_dq must be >= 0 rad/s"),
         (["--push", "hip:5:1:0.4", "--engine", "mujoco"], "--push: the MuJoCo engine applies no pushes"),
@@ -129,10 +148,29 @@ def test_walk_script_records_every_disturbance_in_the_json(tmp_path, capsys):
     walk = _walk_script()
     out = tmp_path / "d.json"
     argv = [
-        "--controller", "hzd", "--steps", "1", "--torso-offset", "0", "--torso-rate", "0", "--no-viz",
-        "--push", "torso:-2:0:0.3", "--slope-deg", "0.5", "--plant-torso-mass", "10.4", "--noise", "1e-4", "1e-3",
-        "--seed", "7", "--json", str(out),
-    ]  # fmt: skip
+        "--controller",
+        "hzd",
+        "--steps",
+        "1",
+        "--torso-offset",
+        "0",
+        "--torso-rate",
+        "0",
+        "--no-viz",
+        "--push",
+        "torso:-2:0:0.3",
+        "--slope-deg",
+        "0.5",
+        "--plant-torso-mass",
+        "10.4",
+        "--noise",
+        "1e-4",
+        "1e-3",
+        "--seed",
+        "7",
+        "--json",
+        str(out),
+    ]
     walk.main(argv)
     text = capsys.readouterr().out
     assert "disturbances: push -2 N s on the torso at 0.300 s of step 0; slope +0.5 deg" in text
@@ -142,7 +180,11 @@ def test_walk_script_records_every_disturbance_in_the_json(tmp_path, capsys):
     for step in data["steps"]:
         assert STEP_KEYS <= set(step)
     d = data["disturbances"]
-    assert d["slope_deg"] == pytest.approx(0.5) and d["plant_torso_mass_kg"] == 10.4 and d["model_torso_mass_kg"] == 10
+    assert (
+        d["slope_deg"] == pytest.approx(0.5)
+        and d["plant_torso_mass_kg"] == 10.4
+        and d["model_torso_mass_kg"] == 10
+    )
     assert d["noise"] == {"sigma_q_rad": 1e-4, "sigma_dq_rad_per_s": 1e-3, "hold_s": 0.005} and d["seed"] == 7
     (push,) = d["pushes"]
     assert push["point"] == "torso" and push["impulse_Ns"] == -2.0 and push["applied"]
@@ -212,8 +254,17 @@ def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
     interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one it aimed at."""
     walk = _walk_script()
     out = tmp_path / "r.json"
-    argv = ["--controller", "rhc", "--speed-schedule", "0:0.9,2:1.0", "--max-speed-change", "0.05", "--steps", "4",
-            "--no-viz"]  # fmt: skip
+    argv = [
+        "--controller",
+        "rhc",
+        "--speed-schedule",
+        "0:0.9,2:1.0",
+        "--max-speed-change",
+        "0.05",
+        "--steps",
+        "4",
+        "--no-viz",
+    ]
     code = walk.main(argv + ["--json", str(out)])
     assert code == 0
     text = capsys.readouterr().out
@@ -241,7 +292,11 @@ def test_on_a_slope_the_default_converges_to_the_orbit_it_aims_at(walker, defaul
 
     spec = controller(DEFAULT_CONTROLLER, walker, gait=default_gait)
     rep = run_walk(spec, walker, WalkOptions(steps=15, disturbances=Disturbances(slope=math.radians(1.0))))
-    assert not rep.fell and len(rep.rows) == 15 and rep.converged_at is not None and rep.converged_at <= 13, rep.summary()
+    assert not rep.fell and len(rep.rows) == 15 and rep.converged_at is not None and rep.converged_at <= 13, (
+        rep.summary()
+    )
     last = rep.rows[-1].record
-    level = np.hypot(last.q_post[2] - default_gait.torso_post[0], last.dq_post[2] - default_gait.torso_post[1])
+    level = np.hypot(
+        last.q_post[2] - default_gait.torso_post[0], last.dq_post[2] - default_gait.torso_post[1]
+    )
     assert level > 1e-2  # rad: the plant's orbit is another one

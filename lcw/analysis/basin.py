@@ -237,8 +237,13 @@ class BasinResult:
         if self.torque_limit is not None:
             box_u = self.largest_box(self.torque_limit)
             d["torque_limit_Nm"] = self.torque_limit
-            d["converged_within_torque_limit_fraction"] = float(self.converged_within(self.torque_limit).mean())
-            d["largest_converged_box_within_torque_limit"] = {"offset_rad": box_u[0], "rate_rad_per_s": box_u[1]}
+            d["converged_within_torque_limit_fraction"] = float(
+                self.converged_within(self.torque_limit).mean()
+            )
+            d["largest_converged_box_within_torque_limit"] = {
+                "offset_rad": box_u[0],
+                "rate_rad_per_s": box_u[1],
+            }
         d.update(self.extra)
         return d
 
@@ -266,9 +271,17 @@ def basin_scan(
     for done, (offset, rate) in enumerate(points, start=1):
         cells.append(
             run_cell(
-                walker, factory, z_star, offset, rate, steps=steps, tol=tol, error=error,
-                settled_tol=settled_tol, options=options,
-            )  # fmt: skip
+                walker,
+                factory,
+                z_star,
+                offset,
+                rate,
+                steps=steps,
+                tol=tol,
+                error=error,
+                settled_tol=settled_tol,
+                options=options,
+            )
         )
         if progress is not None:
             progress(done, len(points))

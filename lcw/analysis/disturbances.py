@@ -117,13 +117,17 @@ class Push:
 
     def __post_init__(self) -> None:
         if self.point not in PUSH_POINTS:
-            raise DisturbanceError(f"push point must be one of {', '.join(PUSH_POINTS)}, got {self.point!r}", "pushes")
+            raise DisturbanceError(
+                f"push point must be one of {', '.join(PUSH_POINTS)}, got {self.point!r}", "pushes"
+            )
         if not math.isfinite(self.impulse):
             raise DisturbanceError(f"push impulse must be finite (N s), got {self.impulse}", "pushes")
         if not (isinstance(self.step, (int, np.integer)) and self.step >= 0):
             raise DisturbanceError(f"push step must be an integer >= 0, got {self.step}", "pushes")
         if not (math.isfinite(self.time) and self.time > 0.0):
-            raise DisturbanceError(f"push time must be > 0 s after the start of its step, got {self.time} s", "pushes")
+            raise DisturbanceError(
+                f"push time must be > 0 s after the start of its step, got {self.time} s", "pushes"
+            )
 
     def vector(self, walker: Walker) -> np.ndarray:
         """The impulse (N s) in the frame of ``walker``: (P, 0) on level ground, rotated into the slope's frame
@@ -190,23 +194,23 @@ class NoisyController:
         ends on the true state, the noise is in the measurement only."""
         return getattr(self.inner, "guard", None)
 
-    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         self.inner.start_step(t, *self._noisy(q, dq))
 
-    def next_update(self, t: float) -> float | None:  # noqa: D102
+    def next_update(self, t: float) -> float | None:
         self._inner_next = self.inner.next_update(t)
         self._tick_next = (math.floor(t / self.period + 1e-9) + 1) * self.period
         if self._inner_next is None:
             return self._tick_next
         return min(self._tick_next, self._inner_next)
 
-    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         if abs(t - self._tick_next) <= 1e-12:
             self._redraw()
         if self._inner_next is not None and abs(t - self._inner_next) <= 1e-12:
             self.inner.update(t, *self._noisy(q, dq))
 
-    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:  # noqa: D102
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return self.inner.torque(t, *self._noisy(q, dq))
 
 
@@ -287,7 +291,9 @@ class Disturbances:
         neither is set)."""
         if self.slope == 0.0 and self.plant_torso_mass in (None, model.params.MT):
             return model
-        params = model.params if self.plant_torso_mass is None else model.params.replace(MT=self.plant_torso_mass)
+        params = (
+            model.params if self.plant_torso_mass is None else model.params.replace(MT=self.plant_torso_mass)
+        )
         return plant_walker(params, self.slope)
 
     def simulation(self, plant: Walker, base: SimulationOptions) -> SimulationOptions:
@@ -313,11 +319,15 @@ class Disturbances:
             if j is not None:
                 eff = push_effect(plant, j.q, j.dq_before, p.point, p.vector(plant))
                 entry.update(
-                    applied=True, at_s=j.t, ground_impulse_Ns=eff.ground_impulse.tolist(),
+                    applied=True,
+                    at_s=j.t,
+                    ground_impulse_Ns=eff.ground_impulse.tolist(),
                     ground_friction_ratio=eff.ground_friction_ratio,
-                )  # fmt: skip
+                )
             elif p.step < len(result.steps):
-                entry.update(applied=False, why=f"step {p.step} ended after {result.steps[p.step].duration:.4f} s")
+                entry.update(
+                    applied=False, why=f"step {p.step} ended after {result.steps[p.step].duration:.4f} s"
+                )
             else:
                 entry.update(applied=False, why=f"the run ended before step {p.step} ({result.status})")
             out.append(entry)
@@ -327,11 +337,18 @@ class Disturbances:
         """JSON-ready, with the controller's model torso mass for reference."""
         n = self.noise
         return {
-            "pushes": [{"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time} for p in self.pushes],
+            "pushes": [
+                {"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time}
+                for p in self.pushes
+            ],
             "slope_deg": math.degrees(self.slope),
-            "plant_torso_mass_kg": model.params.MT if self.plant_torso_mass is None else self.plant_torso_mass,
+            "plant_torso_mass_kg": model.params.MT
+            if self.plant_torso_mass is None
+            else self.plant_torso_mass,
             "model_torso_mass_kg": model.params.MT,
-            "noise": None if n is None else {"sigma_q_rad": n.sigma_q, "sigma_dq_rad_per_s": n.sigma_dq, "hold_s": n.hold},
+            "noise": None
+            if n is None
+            else {"sigma_q_rad": n.sigma_q, "sigma_dq_rad_per_s": n.sigma_dq, "hold_s": n.hold},
             "seed": int(self.seed),
         }
 
@@ -339,9 +356,13 @@ class Disturbances:
         """One line for a run's summary ("none" when undisturbed)."""
         parts = [p.describe() for p in self.pushes]
         if self.slope:
-            parts.append(f"slope {math.degrees(self.slope):+g} deg ({'downhill' if self.slope > 0 else 'uphill'})")
+            parts.append(
+                f"slope {math.degrees(self.slope):+g} deg ({'downhill' if self.slope > 0 else 'uphill'})"
+            )
         if self.plant_torso_mass is not None:
-            parts.append(f"plant torso mass {self.plant_torso_mass:g} kg (controller's model {model.params.MT:g} kg)")
+            parts.append(
+                f"plant torso mass {self.plant_torso_mass:g} kg (controller's model {model.params.MT:g} kg)"
+            )
         if self.noise is not None:
             n = self.noise
             parts.append(

@@ -30,6 +30,7 @@ from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord,
 ControllerFactory = Callable[[], Controller]
 """A callable returning a fresh controller (called once per simulated run)."""
 
+
 def run_from_section(
     walker: Walker,
     factory: ControllerFactory,

@@ -104,7 +104,11 @@ def run_push(
 
     def on_step(rec: StepRecord) -> bool:
         records.append(rec)
-        return bool(log) and rec.index >= push.step and section_error(post_impact(rec), z_star) <= tol * settled_fraction
+        return (
+            bool(log)
+            and rec.index >= push.step
+            and section_error(post_impact(rec), z_star) <= tol * settled_fraction
+        )
 
     res = simulate(plant, builder(model or plant), q, dq, steps, opts, on_step)
     settled = res.ok and len(res.steps) < steps
@@ -170,9 +174,14 @@ def largest_push(
     def trial(mag: float) -> Outcome:
         if mag not in memo:
             memo[mag] = run_push(
-                plant, builder, z_star, Push(point, direction * mag, step, time), steps=steps, tol=tol,
+                plant,
+                builder,
+                z_star,
+                Push(point, direction * mag, step, time),
+                steps=steps,
+                tol=tol,
                 options=options,
-            )  # fmt: skip
+            )
         return memo[mag]
 
     def ok(o: Outcome) -> bool:
@@ -273,12 +282,19 @@ def run_disturbed(
     plant = disturbances.plant(model)
     opts = disturbances.simulation(plant, options or SimulationOptions())
     out = run_orbit_shift(
-        scenario or disturbances.describe(model), plant, disturbances.measured(builder(model)), z_star,
-        steps=steps, tol=tol, options=opts,
-    )  # fmt: skip
+        scenario or disturbances.describe(model),
+        plant,
+        disturbances.measured(builder(model)),
+        z_star,
+        steps=steps,
+        tol=tol,
+        options=opts,
+    )
     res = out.result
     out.extra.update(
-        walked=res.ok, average_speed_m_per_s=res.average_speed, pushes=disturbances.push_records(plant, res, opts)
+        walked=res.ok,
+        average_speed_m_per_s=res.average_speed,
+        pushes=disturbances.push_records(plant, res, opts),
     )
     return out
 

@@ -85,7 +85,9 @@ class HZDGains:
         if self.torque_limit is not None and not self.torque_limit > 0.0:
             raise ControllerError(f"torque_limit must be > 0 N m or None, got {self.torque_limit} N m")
         if not (math.isfinite(self.touchdown_tolerance) and 0.0 < self.touchdown_tolerance <= 0.05):
-            raise ControllerError(f"touchdown_tolerance must be in (0, 0.05] m, got {self.touchdown_tolerance} m")
+            raise ControllerError(
+                f"touchdown_tolerance must be in (0, 0.05] m, got {self.touchdown_tolerance} m"
+            )
 
 
 def bhat_bernstein(y: float, dy: float, alpha: float, epsilon: float) -> float:
@@ -140,7 +142,9 @@ class HZDLaw:
 
     def decoupling(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(L_g L_f h, L_f^2 h) = (H M^-1 S, -H M^-1 (N + G)) on the controller's model (dH/dt = 0)."""
-        return self.walker.output_decoupling(self.OUTPUT_JACOBIAN, np.asarray(q, float), np.asarray(dq, float))
+        return self.walker.output_decoupling(
+            self.OUTPUT_JACOBIAN, np.asarray(q, float), np.asarray(dq, float)
+        )
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u = (L_g L_f h)^-1 (v - L_f^2 h) with v from :func:`bhat_bernstein` per output (N m)."""
@@ -163,9 +167,14 @@ class HZDLaw:
             limited = g.torque_limit is not None
             self._args = (
                 self._model.args,
-                (float(g.torso_angle), float(g.alpha), float(g.epsilon), limited,
-                 float(g.torque_limit) if limited else 0.0),
-            )  # fmt: skip
+                (
+                    float(g.torso_angle),
+                    float(g.alpha),
+                    float(g.epsilon),
+                    limited,
+                    float(g.torque_limit) if limited else 0.0,
+                ),
+            )
         return self._args
 
 
@@ -197,13 +206,13 @@ class HZDController:
         """The switching surface q1 = theta (:class:`lcw.sim.StanceAngle`), read by the simulator."""
         return self._guard
 
-    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         pass
 
-    def next_update(self, t: float) -> float | None:  # noqa: D102
+    def next_update(self, t: float) -> float | None:
         return None
 
-    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         pass
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

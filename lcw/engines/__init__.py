@@ -30,9 +30,18 @@ class Engine(Protocol):
 
     name: str
 
-    def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
-                 steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
-                 step_time: float, model: Walker | None = None) -> SimulationResult:  # fmt: skip
+    def simulate(
+        self,
+        walker: Walker,
+        controller: Controller,
+        q0: Sequence[float],
+        dq0: Sequence[float],
+        steps: int,
+        options: SimulationOptions | None,
+        on_step: Callable[[StepRecord], bool | None] | None,
+        step_time: float,
+        model: Walker | None = None,
+    ) -> SimulationResult:
         """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like :func:`lcw.sim.simulate`;
         ``step_time`` (s) is the orbit's period, ``model`` the controller's rigid model (default ``walker``)."""
 

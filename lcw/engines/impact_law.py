@@ -48,8 +48,9 @@ class ImpactPhase(Protocol):
 class ImpactLaw(Protocol):
     """Makes the :class:`ImpactPhase` of each impact."""
 
-    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
-              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+    def begin(
+        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+    ) -> ImpactPhase:
         """The phase of the impact whose touchdown is at t (s): ``q_pre, dq_pre`` the last measured state
         before it (old labels, rad and rad/s), ``u_last`` the torques then (N m), ``model`` the controller's
         rigid model."""
@@ -69,8 +70,9 @@ class _Held:
 class HeldTorques:
     """Hold the last torques of the step through the impact (module doc)."""
 
-    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
-              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+    def begin(
+        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+    ) -> ImpactPhase:
         """The phase that returns ``u_last`` (N m)."""
         return _Held(u_last)
 
@@ -93,8 +95,11 @@ class TorsoServo:
     min_duration: float = 0.03
 
     def __post_init__(self) -> None:
-        checks = {"natural_frequency": (0.0, 1000.0, "rad/s"), "damping_ratio": (0.0, 100.0, ""),
-                  "min_duration": (-1.0, 1.0, "s")}  # fmt: skip
+        checks = {
+            "natural_frequency": (0.0, 1000.0, "rad/s"),
+            "damping_ratio": (0.0, 100.0, ""),
+            "min_duration": (-1.0, 1.0, "s"),
+        }
         for name, (lo, hi, unit) in checks.items():
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and math.isfinite(value) and lo < value <= hi
@@ -104,8 +109,9 @@ class TorsoServo:
                 low = "[0" if name == "min_duration" else f"({lo:g}"
                 raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}] {unit}, got {value!r} {unit}")
 
-    def begin(self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray,
-              u_last: np.ndarray) -> ImpactPhase:  # fmt: skip
+    def begin(
+        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+    ) -> ImpactPhase:
         """The servo towards ``model.impact(q_pre, dq_pre)``'s post-impact state."""
         return _Servo(self, model, t, model.impact(q_pre, dq_pre))
 

@@ -73,10 +73,13 @@ class ContactRecord:
     def to_json(self) -> dict[str, float | int | None]:
         """The JSON entry (SI units)."""
         return {
-            "touchdown": self.touchdown, "impact_duration": self.impact_duration,
-            "peak_normal_force": self.peak_normal_force, "slip": self.slip,
-            "trailing_liftoff": self.trailing_liftoff, "scuffs": self.scuffs,
-        }  # fmt: skip
+            "touchdown": self.touchdown,
+            "impact_duration": self.impact_duration,
+            "peak_normal_force": self.peak_normal_force,
+            "slip": self.slip,
+            "trailing_liftoff": self.trailing_liftoff,
+            "scuffs": self.scuffs,
+        }
 
 
 class FootContacts:
@@ -144,20 +147,43 @@ class _Run:
     def __init__(self) -> None:
         self.rows: list[tuple] = []
 
-    def add(self, t: float, q: np.ndarray, dq: np.ndarray, u: np.ndarray, f: np.ndarray, step: int,
-            foot_x: float, rho: tuple[float, float]) -> None:  # fmt: skip
+    def add(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        u: np.ndarray,
+        f: np.ndarray,
+        step: int,
+        foot_x: float,
+        rho: tuple[float, float],
+    ) -> None:
         self.rows.append((t, q, dq, u, f, step, foot_x, rho))
 
     def trajectory(self) -> Trajectory:
         if not self.rows:
             z = np.zeros((0, 3))
-            return Trajectory(np.zeros(0), z, z, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=int),
-                              np.zeros(0), np.zeros((0, 2)))  # fmt: skip
+            return Trajectory(
+                np.zeros(0),
+                z,
+                z,
+                np.zeros((0, 2)),
+                np.zeros((0, 2)),
+                np.zeros(0, dtype=int),
+                np.zeros(0),
+                np.zeros((0, 2)),
+            )
         cols = list(zip(*self.rows, strict=True))
         return Trajectory(
-            np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[3]), np.array(cols[4]),
-            np.array(cols[5], dtype=int), np.array(cols[6]), np.array(cols[7]),
-        )  # fmt: skip
+            np.array(cols[0]),
+            np.array(cols[1]),
+            np.array(cols[2]),
+            np.array(cols[3]),
+            np.array(cols[4]),
+            np.array(cols[5], dtype=int),
+            np.array(cols[6]),
+            np.array(cols[7]),
+        )
 
 
 def simulate_mujoco(
@@ -184,7 +210,9 @@ def simulate_mujoco(
     """
     opts = options or SimulationOptions()
     if opts.jumps:
-        raise EngineError("SimulationOptions.jumps (pushes) are not applied by the MuJoCo engine; use the rigid engine")
+        raise EngineError(
+            "SimulationOptions.jumps (pushes) are not applied by the MuJoCo engine; use the rigid engine"
+        )
     if steps < 0:
         raise EngineError(f"steps must be >= 0, got {steps}")
     if not (math.isfinite(step_time) and step_time > 0):
@@ -200,9 +228,22 @@ def simulate_mujoco(
 class _Loop:
     """One run of :func:`simulate_mujoco`: the tick loop and its bookkeeping."""
 
-    def __init__(self, mw: MujocoWalker, controller: Controller, step_time: float, opts: SimulationOptions,
-                 on_step: Callable[[StepRecord], bool | None] | None, model: Walker) -> None:  # fmt: skip
-        self.mw, self.controller, self.step_time, self.opts, self.on_step = mw, controller, step_time, opts, on_step
+    def __init__(
+        self,
+        mw: MujocoWalker,
+        controller: Controller,
+        step_time: float,
+        opts: SimulationOptions,
+        on_step: Callable[[StepRecord], bool | None] | None,
+        model: Walker,
+    ) -> None:
+        self.mw, self.controller, self.step_time, self.opts, self.on_step = (
+            mw,
+            controller,
+            step_time,
+            opts,
+            on_step,
+        )
         self.model = model
         self.mj, self.s = mw.mujoco, mw.settings
         self.data = mw.new_data()
@@ -217,7 +258,9 @@ class _Loop:
 
     def _site_velocity(self, leg: str) -> np.ndarray:
         v = np.zeros(6)
-        self.mj.mj_objectVelocity(self.mw.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.mw.foot_site[leg], v, 0)
+        self.mj.mj_objectVelocity(
+            self.mw.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.mw.foot_site[leg], v, 0
+        )
         return v[[3, 5]]
 
     def _rolling(self, leg: str, q1: float) -> float:
@@ -245,8 +288,16 @@ class _Loop:
 
     # ------------------------------------------------------------------ the loop
     def finish(self, status: str, message: str) -> SimulationResult:
-        return SimulationResult(status, message, self.records, self.run_rows.trajectory(), [], self.stats,
-                                engine="mujoco", contacts=self.contacts)  # fmt: skip
+        return SimulationResult(
+            status,
+            message,
+            self.records,
+            self.run_rows.trajectory(),
+            [],
+            self.stats,
+            engine="mujoco",
+            contacts=self.contacts,
+        )
 
     def run(self, q: np.ndarray, dq: np.ndarray, steps: int) -> SimulationResult:
         mj, mw, s, d, ctrl = self.mj, self.mw, self.s, self.data, self.controller
@@ -272,26 +323,41 @@ class _Loop:
             return self.finish("walking", "took 0 steps")
         while True:
             q, dq = mw.paper_state(d, stance)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))) or d.warning[
-                mj.mjtWarning.mjWARN_BADQACC
-            ].number:
+            if (
+                not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq)))
+                or d.warning[mj.mjtWarning.mjWARN_BADQACC].number
+            ):
                 return self.finish("diverged", f"step {k}: MuJoCo's state diverged at t = {t:.4f} s")
             fell = self._fell()
             if fell is not None:
-                return self.finish("fell", f"step {k}: fell ({fell}) at t = {t:.4f} s, q = {np.round(q, 4).tolist()} rad")
+                return self.finish(
+                    "fell", f"step {k}: fell ({fell}) at t = {t:.4f} s, q = {np.round(q, 4).tolist()} rad"
+                )
             contacts = FootContacts(mw, d)
             swing = OTHER[stance]
             flight = 0.0 if contacts.touching("A") or contacts.touching("B") else flight + s.tick
             if flight > s.max_flight:
-                return self.finish("lifted_off", f"step {k}: no foot on the ground for {flight:.3f} s at t = {t:.4f} s")
+                return self.finish(
+                    "lifted_off", f"step {k}: no foot on the ground for {flight:.3f} s at t = {t:.4f} s"
+                )
             if t - t_step > self.opts.max_step_time:
                 what = "no touchdown" if impact is None else "the landing foot did not come to rest"
                 return self.finish("no_impact", f"step {k}: {what} within {self.opts.max_step_time} s")
             if impact is None:
                 if detector.update(contacts.touching(swing), self._site(swing)[0] > self._site(stance)[0]):
                     step_length = float(self._site(swing)[0] - foot_x)
-                    impact = {"t": t, "pre": prev, "impulse": np.zeros(2), "peak": 0.0, "liftoff": None,
-                              "length": step_length, "foot_x": foot_x, "slip": slip, "scuffs": detector.scuffs, "stats": (min_fn, max_ratio, max_u)}  # fmt: skip
+                    impact = {
+                        "t": t,
+                        "pre": prev,
+                        "impulse": np.zeros(2),
+                        "peak": 0.0,
+                        "liftoff": None,
+                        "length": step_length,
+                        "foot_x": foot_x,
+                        "slip": slip,
+                        "scuffs": detector.scuffs,
+                        "stats": (min_fn, max_ratio, max_u),
+                    }
                     stance, swing = swing, stance
                     q, dq = mw.paper_state(d, stance)
                     foot_x = float(self._site(stance)[0])
@@ -326,13 +392,17 @@ class _Loop:
                     t_dec, t_next = t_next, ctrl.next_update(t_next)
                 u = np.asarray(ctrl.torque(t, q, dq), dtype=float)
                 if u.shape != (2,) or not np.all(np.isfinite(u)):
-                    raise EngineError(f"the controller's torque at t = {t:.4f} s is not two finite numbers: {u!r}")
+                    raise EngineError(
+                        f"the controller's torque at t = {t:.4f} s is not two finite numbers: {u!r}"
+                    )
                 motors = mw.motor_commands(u, stance)
                 rho = s.retraction.at((t - t_step) / self.step_time) + (rho0 if k == 0 else 0.0)
             else:
                 u = np.asarray(phase.torque(t, q, dq), dtype=float)
                 if u.shape != (2,) or not np.all(np.isfinite(u)):
-                    raise EngineError(f"the impact law's torque at t = {t:.4f} s is not two finite numbers: {u!r}")
+                    raise EngineError(
+                        f"the impact law's torque at t = {t:.4f} s is not two finite numbers: {u!r}"
+                    )
                 u = np.clip(u, -s.u_max, s.u_max)
                 motors = mw.motor_commands(u, stance)
                 rho = s.retraction.at((t - t_step) / self.step_time)
@@ -343,7 +413,10 @@ class _Loop:
             max_u = np.maximum(max_u, np.abs(u))
             slip = max(slip, abs(self._rolling(stance, q[0]) - slip_ref))
             if slip > s.max_slip:
-                return self.finish("slipped", f"step {k}: the stance foot slid {slip:.3f} m > {s.max_slip} m at t = {t:.4f} s")
+                return self.finish(
+                    "slipped",
+                    f"step {k}: the stance foot slid {slip:.3f} m > {s.max_slip} m at t = {t:.4f} s",
+                )
             retr = self._retraction()
             self.run_rows.add(t, q, dq, u, f_st, k, float(self._site(stance)[0]), (retr[stance], retr[swing]))
             for leg in ("A", "B"):
@@ -356,8 +429,17 @@ class _Loop:
             self.stats["control_ticks"] += 1
             t = float(d.time)
 
-    def _end_impact(self, impact: dict, stance: str, t: float, q: np.ndarray, dq: np.ndarray, k: int,
-                    q_start: np.ndarray, dq_start: np.ndarray) -> SimulationResult | None:  # fmt: skip
+    def _end_impact(
+        self,
+        impact: dict,
+        stance: str,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        k: int,
+        q_start: np.ndarray,
+        dq_start: np.ndarray,
+    ) -> SimulationResult | None:
         """Record step k - 1 at the end of the impact that ends it; a result if the run ends here."""
         q_pre, dq_pre = impact["pre"]
         min_fn, max_ratio, max_u = impact["stats"]
@@ -365,17 +447,35 @@ class _Loop:
         trailing = self._site_velocity(OTHER[stance])
         t0 = self.records[-1].t_start + self.records[-1].duration if self.records else 0.0
         record = StepRecord(
-            index=k - 1, t_start=t0, duration=impact["t"] - t0, q_start=q_start, dq_start=dq_start,
-            q_pre=np.asarray(q_pre, dtype=float), dq_pre=np.asarray(dq_pre, dtype=float), q_post=q.copy(),
-            dq_post=dq.copy(), impulse=impulse,
+            index=k - 1,
+            t_start=t0,
+            duration=impact["t"] - t0,
+            q_start=q_start,
+            dq_start=dq_start,
+            q_pre=np.asarray(q_pre, dtype=float),
+            dq_pre=np.asarray(dq_pre, dtype=float),
+            q_post=q.copy(),
+            dq_post=dq.copy(),
+            impulse=impulse,
             impulse_friction_ratio=abs(impulse[0] / impulse[1]) if impulse[1] > 0 else math.inf,
-            trailing_foot_velocity=trailing, min_normal_force=min_fn, max_friction_ratio=max_ratio,
-            max_abs_torque=max_u, stance_foot_x=impact["foot_x"], step_length=impact["length"],
-        )  # fmt: skip
+            trailing_foot_velocity=trailing,
+            min_normal_force=min_fn,
+            max_friction_ratio=max_ratio,
+            max_abs_torque=max_u,
+            stance_foot_x=impact["foot_x"],
+            step_length=impact["length"],
+        )
         self.records.append(record)
-        self.contacts.append(ContactRecord(
-            impact["t"], t - impact["t"], impact["peak"], impact["slip"], impact["liftoff"], impact["scuffs"]
-        ))  # fmt: skip
+        self.contacts.append(
+            ContactRecord(
+                impact["t"],
+                t - impact["t"],
+                impact["peak"],
+                impact["slip"],
+                impact["liftoff"],
+                impact["scuffs"],
+            )
+        )
         stop = bool(self.on_step(record)) if self.on_step is not None else False
         if stop:
             return self.finish("walking", f"stopped after {k} steps (on_step)")
@@ -404,12 +504,23 @@ class MujocoEngine:
             self._models[id(walker)] = hit
         return hit[1]
 
-    def simulate(self, walker: Walker, controller: Controller, q0: Sequence[float], dq0: Sequence[float],
-                 steps: int, options: SimulationOptions | None, on_step: Callable[[StepRecord], bool | None] | None,
-                 step_time: float, model: Walker | None = None) -> SimulationResult:  # fmt: skip
+    def simulate(
+        self,
+        walker: Walker,
+        controller: Controller,
+        q0: Sequence[float],
+        dq0: Sequence[float],
+        steps: int,
+        options: SimulationOptions | None,
+        on_step: Callable[[StepRecord], bool | None] | None,
+        step_time: float,
+        model: Walker | None = None,
+    ) -> SimulationResult:
         """:func:`simulate_mujoco` on the MuJoCo model of ``walker``; ``model`` is the controller's rigid model
         (default ``walker``)."""
-        return simulate_mujoco(self.model(walker), controller, q0, dq0, steps, step_time, options, on_step, model)
+        return simulate_mujoco(
+            self.model(walker), controller, q0, dq0, steps, step_time, options, on_step, model
+        )
 
 
 __all__ = ["ContactRecord", "FootContacts", "MujocoEngine", "TouchdownDetector", "simulate_mujoco"]

@@ -39,8 +39,12 @@ from lcw.model.walker import Walker
 BOUND_MASS = 1e-9
 """Mass (kg) MuJoCo gives the URDF's massless base links (``compiler.boundmass``)."""
 
-INTEGRATORS = {"Euler": "mjINT_EULER", "implicit": "mjINT_IMPLICIT", "implicitfast": "mjINT_IMPLICITFAST",
-               "RK4": "mjINT_RK4"}  # fmt: skip
+INTEGRATORS = {
+    "Euler": "mjINT_EULER",
+    "implicit": "mjINT_IMPLICIT",
+    "implicitfast": "mjINT_IMPLICITFAST",
+    "RK4": "mjINT_RK4",
+}
 """MuJoCo's integrators by the names of its documentation."""
 
 LEGS = ("A", "B")
@@ -152,7 +156,9 @@ class MujocoSettings:
             ok = ok and (value > lo if open_lo else value >= lo)
             if not ok:
                 bracket = "(" if open_lo else "["
-                raise EngineError(f"MujocoSettings.{name} must be in {bracket}{lo}, {hi}] {unit}, got {value!r} {unit}")
+                raise EngineError(
+                    f"MujocoSettings.{name} must be in {bracket}{lo}, {hi}] {unit}, got {value!r} {unit}"
+                )
         if self.integrator not in INTEGRATORS:
             raise EngineError(
                 f"MujocoSettings.integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}"
@@ -218,17 +224,27 @@ class MujocoWalker:
             solref = [s.contact_timeconst or 0.02, s.contact_dampratio or 1.0]
         friction = [s.mu, 0.005, 0.0001]  # MuJoCo's torsional and rolling defaults (they act at condim > 3)
         floor = spec.worldbody.add_geom(
-            name="floor", type=mj.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, -s.foot_radius],
-            friction=friction, contype=2, conaffinity=1,
-        )  # fmt: skip
+            name="floor",
+            type=mj.mjtGeom.mjGEOM_PLANE,
+            size=[0.0, 0.0, 1.0],
+            pos=[0.0, 0.0, -s.foot_radius],
+            friction=friction,
+            contype=2,
+            conaffinity=1,
+        )
         if solref is not None:
             floor.solref = solref
         for leg, body in zip(LEGS, ("stance_leg", "swing_foot"), strict=True):
             b = spec.body(body)
             foot = b.add_geom(
-                name=f"foot_{leg}", type=mj.mjtGeom.mjGEOM_SPHERE, size=[s.foot_radius, 0.0, 0.0],
-                friction=friction, contype=1, conaffinity=2, density=0.0,
-            )  # fmt: skip
+                name=f"foot_{leg}",
+                type=mj.mjtGeom.mjGEOM_SPHERE,
+                size=[s.foot_radius, 0.0, 0.0],
+                friction=friction,
+                contype=1,
+                conaffinity=2,
+                density=0.0,
+            )
             if solref is not None:
                 foot.solref = solref
             b.add_site(name=f"foot_{leg}", pos=[0.0, 0.0, 0.0])
@@ -248,7 +264,15 @@ class MujocoWalker:
         except Exception as exc:  # MuJoCo raises ValueError with its compiler's message
             raise EngineError(f"MuJoCo cannot compile the walker of {walker.urdf_path}: {exc}") from exc
         self.spec, self.model, self.mujoco = spec, model, mj
-        names = ("base_x", "base_z", "stance_pivot", "stance_telescope", "swing_hip", "swing_telescope", "torso_hip")
+        names = (
+            "base_x",
+            "base_z",
+            "stance_pivot",
+            "stance_telescope",
+            "swing_hip",
+            "swing_telescope",
+            "torso_hip",
+        )
         self.qpos = {n: int(model.joint(n).qposadr[0]) for n in names}
         self.dof = {n: int(model.joint(n).dofadr[0]) for n in names}
         self.foot_geom = {leg: int(model.geom(f"foot_{leg}").id) for leg in LEGS}
@@ -281,8 +305,14 @@ class MujocoWalker:
         E = self._E[stance]
         return E @ data.qpos[self._angle_qpos], E @ data.qvel[self._angle_dofs]
 
-    def set_state(self, data: object, q: np.ndarray, dq: np.ndarray, foot_x: float = 0.0,
-                  retraction: tuple[float, float] = (0.0, 0.0)) -> None:  # fmt: skip
+    def set_state(
+        self,
+        data: object,
+        q: np.ndarray,
+        dq: np.ndarray,
+        foot_x: float = 0.0,
+        retraction: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         """Put leg A in stance at rest at (foot_x, 0) with the paper's state (q, dq) (rad, rad/s), telescopes
         retracted by ``retraction`` (A, B) in m and at rest, and compute the derived quantities."""
         E = self._E["A"]
@@ -326,8 +356,10 @@ class MujocoWalker:
             x = x - np.linalg.solve(J, r)
             r = residual(x)
         if not np.max(np.abs(r)) < 1e-3:
-            raise EngineError(f"the initial state cannot be loaded onto the ground: residual accelerations "
-                              f"{np.round(r, 4).tolist()} m/s^2")  # fmt: skip
+            raise EngineError(
+                f"the initial state cannot be loaded onto the ground: residual accelerations "
+                f"{np.round(r, 4).tolist()} m/s^2"
+            )
 
     def motor_commands(self, u: np.ndarray, stance: str) -> dict[str, float]:
         """The hip motors' torques (N m) of legs A and B for the paper's u = (u1, u2) with ``stance`` in stance:
@@ -351,7 +383,9 @@ class MujocoWalker:
         return M3, h3
 
 
-def cross_check(walker: Walker, mujoco_walker: MujocoWalker, states: int = 100, seed: int = 0) -> dict[str, float]:
+def cross_check(
+    walker: Walker, mujoco_walker: MujocoWalker, states: int = 100, seed: int = 0
+) -> dict[str, float]:
     """MuJoCo's pinned dynamics against lcw's Pinocchio model (eq. 1) at ``states`` random states (angles in
     [-0.6, 0.6] rad, rates in [-2, 2] rad/s): the largest absolute differences of M (kg m^2) and of the bias
     N + G (N m), and the largest entries of each for scale."""

@@ -116,8 +116,16 @@ def _where(exc: BaseException) -> str:
 
 
 def _row(case: Case, params: dict, status: str, outcome: dict, fault: str | None, wall: float) -> dict:
-    return {"kind": case.kind, "case_key": case_key(case.kind, params), **params, "status": status, **outcome,
-            "fault": fault, "revision": revision(), "wall_time_s": wall}  # fmt: skip
+    return {
+        "kind": case.kind,
+        "case_key": case_key(case.kind, params),
+        **params,
+        "status": status,
+        **outcome,
+        "fault": fault,
+        "revision": revision(),
+        "wall_time_s": wall,
+    }
 
 
 def fault_row(case: Case, status: str, fault: str) -> dict:
@@ -139,10 +147,18 @@ def execute(case: Case, timeout: float | None = None, setup_timeout: float | Non
             outcome = dict(case.run())
         clash = [k for k in outcome if k in params and outcome[k] != params[k]]
         if clash or "status" not in outcome:
-            raise SweepError(f"{case.kind} outcome: no 'status' or fields that differ from its parameters {clash}")
+            raise SweepError(
+                f"{case.kind} outcome: no 'status' or fields that differ from its parameters {clash}"
+            )
         status, fault = outcome.pop("status"), None
-    except (CaseTimeout, Exception) as exc:  # any error of a case is its outcome; after the limit, the limit's
-        outcome, status = {}, "timeout" if isinstance(exc, CaseTimeout) or (limit and limit.expired) else "error"
+    except (
+        CaseTimeout,
+        Exception,
+    ) as exc:  # any error of a case is its outcome; after the limit, the limit's
+        outcome, status = (
+            {},
+            "timeout" if isinstance(exc, CaseTimeout) or (limit and limit.expired) else "error",
+        )
         if status == "timeout":
             fault = f"{what} took longer than the limit of {limit.seconds:g} s"
         else:
@@ -222,7 +238,9 @@ class Sweep:
         try:
             from distributed import Client, LocalCluster
         except ImportError:
-            raise SweepError("--workers > 1 and --scheduler need dask.distributed: pip install 'dask[distributed]'") from None
+            raise SweepError(
+                "--workers > 1 and --scheduler need dask.distributed: pip install 'dask[distributed]'"
+            ) from None
         o = self.options
         if o.scheduler is not None:
             try:
@@ -233,9 +251,12 @@ class Sweep:
                 self.client.wait_for_workers(1, timeout=60)
             return
         self._cluster = LocalCluster(
-            n_workers=o.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            n_workers=o.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
             silence_logs=logging.CRITICAL,
-        )  # fmt: skip
+        )
         self.client = Client(self._cluster)
 
     def _flush(self, force: bool = False) -> None:
@@ -285,7 +306,9 @@ class Sweep:
         size = o.chunk or chunk_size(len(cases), self.threads)
         chunks = [cases[i : i + size] for i in range(0, len(cases), size)]
         futures = {
-            self.client.submit(run_chunk, chunk, o.timeout, o.setup_timeout, pure=False, retries=o.retries): chunk
+            self.client.submit(
+                run_chunk, chunk, o.timeout, o.setup_timeout, pure=False, retries=o.retries
+            ): chunk
             for chunk in chunks
         }
         done = 0
@@ -294,7 +317,7 @@ class Sweep:
                 chunk = futures[future]
                 try:
                     rows = future.result()
-                except Exception as exc:  # noqa: BLE001  (a task lost with its worker, or unpicklable)
+                except Exception as exc:
                     rows = [fault_row(c, "lost", f"{type(exc).__name__}: {exc}") for c in chunk]
                 self._store(rows)
                 done += len(chunk)

@@ -38,11 +38,11 @@ class Case(Protocol):
 
     kind: ClassVar[str]
 
-    def parameters(self) -> dict: ...  # noqa: D102
+    def parameters(self) -> dict: ...
 
-    def prepare(self) -> None: ...  # noqa: D102
+    def prepare(self) -> None: ...
 
-    def run(self) -> dict: ...  # noqa: D102
+    def run(self) -> dict: ...
 
 
 @functools.cache
@@ -148,7 +148,7 @@ def flat(record: dict) -> dict:
 class CaseFields:
     """``parameters()`` of a dataclass case: its fields, a :class:`ControllerRef` as its columns."""
 
-    def parameters(self) -> dict:  # noqa: D102
+    def parameters(self) -> dict:
         out: dict = {}
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)

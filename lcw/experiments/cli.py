@@ -78,7 +78,11 @@ def add_controller_arguments(
 
 
 def controller_spec(
-    parser: argparse.ArgumentParser, args: argparse.Namespace, walker: object, name: str | None = None, **kwargs: object
+    parser: argparse.ArgumentParser,
+    args: argparse.Namespace,
+    walker: object,
+    name: str | None = None,
+    **kwargs: object,
 ) -> object:
     """The :class:`lcw.experiments.registry.ControllerSpec` of the parsed ``--controller`` (or ``name``),
     ``--decisions`` and ``--set``; a bad combination is a usage error (exit 2) that names it."""
@@ -93,7 +97,9 @@ def controller_spec(
         parser.error(str(exc))
 
 
-def controller_ref(parser: argparse.ArgumentParser, args: argparse.Namespace, name: str | None = None) -> object:
+def controller_ref(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, name: str | None = None
+) -> object:
     """The :class:`lcw.experiments.cases.ControllerRef` of the parsed ``--controller`` (or ``name``),
     ``--decisions`` and ``--set``, checked by building it once (its spec is then kept for the sweep's cases in
     this process); a bad combination is a usage error (exit 2)."""
@@ -115,19 +121,29 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, table: str | None, wher
     (:class:`lcw.experiments.campaign.SweepOptions`)."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=positive_int, default=1,
+        "--workers",
+        type=positive_int,
+        default=1,
         help="worker processes: 1 runs the cases in this process, N > 1 on a local Dask cluster (default 1)",
-    )  # fmt: skip
+    )
     where.add_argument(
-        "--scheduler", metavar="ADDRESS",
+        "--scheduler",
+        metavar="ADDRESS",
         help="run the cases on a running Dask cluster, e.g. tcp://HOST:8786 (dask scheduler / dask worker)",
-    )  # fmt: skip
+    )
     parser.add_argument(
-        "--timeout", type=number(float, 0.0, low_open=True, allow_inf=True), default=600.0, metavar="S",
+        "--timeout",
+        type=number(float, 0.0, low_open=True, allow_inf=True),
+        default=600.0,
+        metavar="S",
         help="wall-clock limit per case (s; inf: none; default 600); a case past it gets a 'timeout' row",
-    )  # fmt: skip
-    parser.add_argument("--table", default=table, metavar="PATH",
-                        help=f"the results table, one row per case (Parquet; default {where or table})")  # fmt: skip
+    )
+    parser.add_argument(
+        "--table",
+        default=table,
+        metavar="PATH",
+        help=f"the results table, one row per case (Parquet; default {where or table})",
+    )
     parser.add_argument("--resume", action="store_true", help="skip the cases already in --table")
 
 
@@ -141,8 +157,13 @@ def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace, tab
 
     args.table = Path(args.table if args.table is not None else table)
     try:
-        return SweepOptions(workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
-                            table=args.table, resume=args.resume)  # fmt: skip
+        return SweepOptions(
+            workers=args.workers,
+            scheduler=args.scheduler,
+            timeout=args.timeout,
+            table=args.table,
+            resume=args.resume,
+        )
     except LcwError as exc:
         parser.error(str(exc))
 
@@ -181,7 +202,9 @@ class Progress:
         elapsed = self.clock() - self.t0
         eta = elapsed / done * (self.total - done) if done else float("nan")
         bar = "#" * int(30 * done / self.total)
-        self.stream.write(f"\r[{bar:<30}] {self.unit} {done}/{self.total}, {elapsed:5.1f} s, ETA {eta:5.1f} s ")
+        self.stream.write(
+            f"\r[{bar:<30}] {self.unit} {done}/{self.total}, {elapsed:5.1f} s, ETA {eta:5.1f} s "
+        )
         self.stream.flush()
 
     def close(self) -> None:

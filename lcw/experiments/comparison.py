@@ -128,12 +128,23 @@ class SuiteSettings:
             "push_times": all(math.isfinite(t) and 0.0 < t <= self.reference_step for t in self.push_times),
             "seeds": isinstance(self.seeds, int) and self.seeds >= 1,
         }
-        for name in ("tol", "torque_limit", "speed_tolerance", "reference_step", "resolution", "push_start",
-                     "max_push", "mixture_push", "mixture_push_time"):  # fmt: skip
+        for name in (
+            "tol",
+            "torque_limit",
+            "speed_tolerance",
+            "reference_step",
+            "resolution",
+            "push_start",
+            "max_push",
+            "mixture_push",
+            "mixture_push_time",
+        ):
             checks[name] = math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0
         for name, ok in checks.items():
             if not ok:
-                raise DisturbanceError(f"SuiteSettings.{name} is out of range (module doc): {getattr(self, name)!r}", name)
+                raise DisturbanceError(
+                    f"SuiteSettings.{name} is out of range (module doc): {getattr(self, name)!r}", name
+                )
 
     def push_time(self, nominal: float, step_time: float) -> float:
         """The push time (s) for a controller whose nominal step lasts ``step_time`` s: ``nominal`` scaled by
@@ -166,31 +177,65 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
         for point in s.push_points:
             for word in s.push_directions:
                 for t in s.push_times:
-                    rows.append(Row(f"push/{point}/{word}/{t:g}", "push", f"push {point} {word} at {t:g} s",
-                                    f"{point} {SHORT[word]} {t:g} s", point, DIRECTIONS[word], t))  # fmt: skip
+                    rows.append(
+                        Row(
+                            f"push/{point}/{word}/{t:g}",
+                            "push",
+                            f"push {point} {word} at {t:g} s",
+                            f"{point} {SHORT[word]} {t:g} s",
+                            point,
+                            DIRECTIONS[word],
+                            t,
+                        )
+                    )
     if "slope" in s.kinds:
         for deg in s.slopes_deg:
-            rows.append(Row(f"slope/{deg:+g}", "slope", f"slope {deg:+g} deg", f"slope {deg:+g}",
-                            disturbances=Disturbances(slope=math.radians(deg))))  # fmt: skip
+            rows.append(
+                Row(
+                    f"slope/{deg:+g}",
+                    "slope",
+                    f"slope {deg:+g} deg",
+                    f"slope {deg:+g}",
+                    disturbances=Disturbances(slope=math.radians(deg)),
+                )
+            )
     if "mass" in s.kinds:
         for kg in s.torso_masses:
-            rows.append(Row(f"mass/{kg:g}", "mass", f"plant torso mass {kg:g} kg", f"torso {kg:g} kg",
-                            disturbances=Disturbances(plant_torso_mass=kg)))  # fmt: skip
+            rows.append(
+                Row(
+                    f"mass/{kg:g}",
+                    "mass",
+                    f"plant torso mass {kg:g} kg",
+                    f"torso {kg:g} kg",
+                    disturbances=Disturbances(plant_torso_mass=kg),
+                )
+            )
     if "noise" in s.kinds:
         for sq, sdq in s.noise_levels:
             for seed in range(s.seeds):
-                rows.append(Row(f"noise/{sq:g}/{sdq:g}/{seed}", "noise", f"noise {sq:g} rad, {sdq:g} rad/s, seed {seed}",
-                                f"noise {sq:g} #{seed}", disturbances=Disturbances(noise=SensorNoise(sq, sdq), seed=seed)))  # fmt: skip
+                rows.append(
+                    Row(
+                        f"noise/{sq:g}/{sdq:g}/{seed}",
+                        "noise",
+                        f"noise {sq:g} rad, {sdq:g} rad/s, seed {seed}",
+                        f"noise {sq:g} #{seed}",
+                        disturbances=Disturbances(noise=SensorNoise(sq, sdq), seed=seed),
+                    )
+                )
     if "mixture" in s.kinds:
         for i, m in enumerate(s.mixtures):
             push = Push(m.point, m.direction * s.mixture_push, s.push_step, s.mixture_push_time)
             d = Disturbances(
-                pushes=(push,), slope=math.radians(m.slope * s.mixture_slope_deg),
-                plant_torso_mass=model_torso_mass * (1.0 + m.mass * s.mixture_mass), noise=SensorNoise(*s.mixture_noise),
+                pushes=(push,),
+                slope=math.radians(m.slope * s.mixture_slope_deg),
+                plant_torso_mass=model_torso_mass * (1.0 + m.mass * s.mixture_mass),
+                noise=SensorNoise(*s.mixture_noise),
                 seed=i,
-            )  # fmt: skip
-            label = (f"mixture {i + 1}: slope {m.slope * s.mixture_slope_deg:+g} deg, torso {m.mass * 100 * s.mixture_mass:+g} %, "
-                     f"{push.impulse:+g} N s on the {m.point}, noise")  # fmt: skip
+            )
+            label = (
+                f"mixture {i + 1}: slope {m.slope * s.mixture_slope_deg:+g} deg, torso {m.mass * 100 * s.mixture_mass:+g} %, "
+                f"{push.impulse:+g} N s on the {m.point}, noise"
+            )
             rows.append(Row(f"mixture/{i + 1}", "mixture", label, f"mixture {i + 1}", disturbances=d))
     return rows
 
@@ -246,34 +291,59 @@ def run_case(case: Case, settings: SuiteSettings) -> dict:
         searches = [("value_Ns", s.torque_limit)] + ([("unlimited_Ns", None)] if s.unlimited else [])
         for key, limit in searches:
             mag, best, fail = largest_push(
-                ctx.walker, ctx.spec.build, ctx.z, row.point, row.direction, step=s.push_step, time=when,
-                steps=s.steps, tol=s.tol, torque_limit=limit, resolution=s.resolution, start=s.push_start,
-                max_impulse=s.max_push, options=s.simulation, memo=memo,
-            )  # fmt: skip
+                ctx.walker,
+                ctx.spec.build,
+                ctx.z,
+                row.point,
+                row.direction,
+                step=s.push_step,
+                time=when,
+                steps=s.steps,
+                tol=s.tol,
+                torque_limit=limit,
+                resolution=s.resolution,
+                start=s.push_start,
+                max_impulse=s.max_push,
+                options=s.simulation,
+                memo=memo,
+            )
             out[key] = mag
             if limit is not None:
                 out.update(
-                    time_s=when, peak_torque_Nm=best.peak_torque if best else math.nan,
+                    time_s=when,
+                    peak_torque_Nm=best.peak_torque if best else math.nan,
                     steps_to_recover=best.steps_to_recover if best else -1,
                     fails_above=None if fail is None else f"{fail.status}, peak {fail.peak_torque:.0f} N m",
-                )  # fmt: skip
+                )
         out["passed"] = None
         out["runs"] = len(memo)
     else:
         d = row.disturbances
         d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
-        o = run_disturbed(ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation)
+        o = run_disturbed(
+            ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation
+        )
         walked = bool(o.extra["walked"])
         within = within_torque_limit(o.peak_torque, s.torque_limit)
         persistent = row.kind in ("slope", "mass")
-        speed = o.extra.get("orbit_speed_m_per_s", math.nan) if persistent else o.extra["average_speed_m_per_s"]
+        speed = (
+            o.extra.get("orbit_speed_m_per_s", math.nan) if persistent else o.extra["average_speed_m_per_s"]
+        )
         speed_ok = abs(speed / ctx.speed - 1.0) <= s.speed_tolerance
         settled = bool(o.recovered)
         passed = walked and within and (settled and speed_ok if persistent else True)
         out.update(
-            passed=passed, status=o.status, steps_taken=o.steps_taken, peak_torque_Nm=o.peak_torque, within_torque_limit=within,
-            speed_m_per_s=speed, nominal_speed_m_per_s=ctx.speed, settled=settled, speed_ok=speed_ok,
-            message=o.message, pushes_acted=sum(p["applied"] for p in o.extra["pushes"]),
-        )  # fmt: skip
+            passed=passed,
+            status=o.status,
+            steps_taken=o.steps_taken,
+            peak_torque_Nm=o.peak_torque,
+            within_torque_limit=within,
+            speed_m_per_s=speed,
+            nominal_speed_m_per_s=ctx.speed,
+            settled=settled,
+            speed_ok=speed_ok,
+            message=o.message,
+            pushes_acted=sum(p["applied"] for p in o.extra["pushes"]),
+        )
     out["wall_time_s"] = time.perf_counter() - t0
     return out

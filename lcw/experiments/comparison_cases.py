@@ -41,14 +41,20 @@ class SuiteCase:
     row: Row
     settings: SuiteSettings
 
-    def parameters(self) -> dict:  # noqa: D102
-        return flat({**self.controller.columns(), "row": self.row.key, "row_kind": self.row.kind,
-                     "settings": settings_text(self.settings)})  # fmt: skip
+    def parameters(self) -> dict:
+        return flat(
+            {
+                **self.controller.columns(),
+                "row": self.row.key,
+                "row_kind": self.row.kind,
+                "settings": settings_text(self.settings),
+            }
+        )
 
-    def prepare(self) -> None:  # noqa: D102
+    def prepare(self) -> None:
         suite_context(self.controller.name, self.controller.overrides)
 
-    def run(self) -> dict:  # noqa: D102
+    def run(self) -> dict:
         result = run_case(Case(self.controller.name, self.row, self.controller.overrides), self.settings)
         out = {k: v for k, v in result.items() if k not in MOVED}
         columns = list(out)
@@ -66,6 +72,10 @@ def case_result(row: dict) -> dict:
     head = {"controller": row["controller"], "row": row["row"], "kind": row["row_kind"]}
     if row["status"] in FAULTS:
         fault = {"passed": False, "status": row["status"], "fault": row["fault"]}
-        return {**head, **fault, **({"value_Ns": math.nan} if row["row_kind"] == "push" else {}),
-                "wall_time_s": row["wall_time_s"]}  # fmt: skip
+        return {
+            **head,
+            **fault,
+            **({"value_Ns": math.nan} if row["row_kind"] == "push" else {}),
+            "wall_time_s": row["wall_time_s"],
+        }
     return {**head, **{k: row[k] for k in row["result_columns"]}, "wall_time_s": row["wall_time_s"]}

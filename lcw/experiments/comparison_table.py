@@ -15,7 +15,13 @@ from dataclasses import dataclass
 
 from lcw.experiments.comparison import KINDS, Row
 
-KIND_NAMES = {"push": "pushes", "slope": "slopes", "mass": "torso mass", "noise": "noise", "mixture": "mixtures"}
+KIND_NAMES = {
+    "push": "pushes",
+    "slope": "slopes",
+    "mass": "torso mass",
+    "noise": "noise",
+    "mixture": "mixtures",
+}
 
 
 @dataclass
@@ -121,13 +127,16 @@ class ComparisonTable:
         r = self.result(row, name)
         return "-" if r is None else f"{r['value_Ns']:.1f}"
 
-    def figure_data(self) -> tuple[list[str], dict[str, list[float]], list[str], dict[str, list[bool | None]]]:
+    def figure_data(
+        self,
+    ) -> tuple[list[str], dict[str, list[float]], list[str], dict[str, list[bool | None]]]:
         """(push row labels, largest recovered impulse per controller label, the other rows' labels, their verdict
         per controller label) for :func:`lcw.visualization.comparison_figure`."""
         pushes = [r for r in self.rows if r.kind == "push"]
         others = [r for r in self.rows if r.kind != "push"]
         values = {
-            self.labels[n]: [(self.result(r, n) or {}).get("value_Ns", math.nan) for r in pushes] for n in self.controllers
+            self.labels[n]: [(self.result(r, n) or {}).get("value_Ns", math.nan) for r in pushes]
+            for n in self.controllers
         }
         verdicts = {self.labels[n]: [self.passed(r, n) for r in others] for n in self.controllers}
         return [r.short for r in pushes], values, [r.short for r in others], verdicts
@@ -139,9 +148,13 @@ class ComparisonTable:
             "reference": self.reference,
             "rows": [
                 {
-                    "key": r.key, "kind": r.kind, "label": r.label,
-                    "cells": {n: {"text": self.cell(r, n), "passed": self.passed(r, n)} for n in self.controllers},
-                }  # fmt: skip
+                    "key": r.key,
+                    "kind": r.kind,
+                    "label": r.label,
+                    "cells": {
+                        n: {"text": self.cell(r, n), "passed": self.passed(r, n)} for n in self.controllers
+                    },
+                }
                 for r in self.rows
             ],
             "counts": {n: {k: list(v) for k, v in self.counts(n).items()} for n in self.controllers},
@@ -173,9 +186,12 @@ def cell_text(row: Row, r: dict, verdict: bool | None = None) -> str:
 
 
 def reduce_cases(
-    results: Sequence[dict], rows: Sequence[Row], controllers: Sequence[str], labels: dict[str, str],
+    results: Sequence[dict],
+    rows: Sequence[Row],
+    controllers: Sequence[str],
+    labels: dict[str, str],
     reference: str | None = "hzd",
-) -> ComparisonTable:  # fmt: skip
+) -> ComparisonTable:
     """The :class:`ComparisonTable` of the case results (:func:`lcw.experiments.comparison.run_case`) of
     ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with (None,
     or a controller not among them: push rows count as neither)."""

@@ -56,24 +56,39 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of the module doc, in their own group of ``parser``'s help."""
     g = parser.add_argument_group("disturbances (unknown to the controller, which keeps its nominal model)")
     g.add_argument(
-        "--push", dest="pushes", type=push_argument, action="append", default=[], metavar="POINT:IMPULSE:STEP:TIME",
+        "--push",
+        dest="pushes",
+        type=push_argument,
+        action="append",
+        default=[],
+        metavar="POINT:IMPULSE:STEP:TIME",
         help=f"a horizontal push, repeatable: POINT {' or '.join(PUSH_POINTS)}, IMPULSE in N s (+ forward), STEP "
         "the step index from 0, TIME in s after that step's actual start, in (0, T] with T the nominal step "
         "duration of the controller's orbit (0.8 s for the default gait, 0.828 s for hzd); a push whose step "
         "ends sooner does not act (the summary says so)",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--slope-deg", type=_finite, default=0.0, metavar="DEG",
+        "--slope-deg",
+        type=_finite,
+        default=0.0,
+        metavar="DEG",
         help=f"ground slope in deg, + downhill, within +-{MAX_SLOPE_DEG:g}",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--plant-torso-mass", type=_finite, default=None, metavar="KG",
+        "--plant-torso-mass",
+        type=_finite,
+        default=None,
+        metavar="KG",
         help="the simulated walker's torso mass in kg, > 0; none: the controller's model's",
-    )  # fmt: skip
+    )
     g.add_argument(
-        "--noise", type=_finite, nargs=2, default=None, metavar=("SIGMA_Q", "SIGMA_DQ"),
+        "--noise",
+        type=_finite,
+        nargs=2,
+        default=None,
+        metavar=("SIGMA_Q", "SIGMA_DQ"),
         help="Gaussian noise on the measured state, std in rad and rad/s, drawn every 5 ms and held",
-    )  # fmt: skip
+    )
     g.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise, >= 0")
 
 
@@ -87,9 +102,12 @@ def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Names
     try:
         noise = None if args.noise is None else SensorNoise(*args.noise)
         return Disturbances(
-            pushes=tuple(args.pushes), slope=math.radians(args.slope_deg), plant_torso_mass=args.plant_torso_mass,
-            noise=noise, seed=args.seed,
-        )  # fmt: skip
+            pushes=tuple(args.pushes),
+            slope=math.radians(args.slope_deg),
+            plant_torso_mass=args.plant_torso_mass,
+            noise=noise,
+            seed=args.seed,
+        )
     except DisturbanceError as exc:
         _usage_error(parser, exc)
 

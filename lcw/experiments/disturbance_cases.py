@@ -62,7 +62,7 @@ class _Disturbance(CaseFields):
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre", tuple(float(v) for v in self.centre))
 
-    def prepare(self) -> None:  # noqa: D102
+    def prepare(self) -> None:
         self.controller.warm()
 
 
@@ -83,14 +83,24 @@ class PushSearch(_Disturbance):
     start: float = 2.0
     max_impulse: float = 100.0
 
-    def run(self) -> dict:  # noqa: D102
+    def run(self) -> dict:
         spec = self.controller.spec()
         mag, best, fail = recovery.largest_push(
-            shared_walker(), spec.build, self.centre, self.point, 1.0 if self.direction == "forward" else -1.0,
-            step=self.step, time=self.time, steps=self.steps, tol=self.tol, torque_limit=self.torque_limit,
-            resolution=self.resolution, start=self.start, max_impulse=self.max_impulse,
+            shared_walker(),
+            spec.build,
+            self.centre,
+            self.point,
+            1.0 if self.direction == "forward" else -1.0,
+            step=self.step,
+            time=self.time,
+            steps=self.steps,
+            tol=self.tol,
+            torque_limit=self.torque_limit,
+            resolution=self.resolution,
+            start=self.start,
+            max_impulse=self.max_impulse,
             options=_options(self.integrator),
-        )  # fmt: skip
+        )
         return {
             "status": fail.status if fail else "walking",
             "largest_recovered_Ns": mag,
@@ -107,10 +117,18 @@ class ModelError(_Disturbance):
     mass_factor: float = 1.0
     tol: float = 1e-3
 
-    def run(self) -> dict:  # noqa: D102
+    def run(self) -> dict:
         with tempfile.TemporaryDirectory(prefix="lcw_model_") as tmp:
-            o = recovery.run_model_error(shared_walker(), self.controller.spec().build, self.centre, self.mass_factor,
-                                     tmp, steps=self.steps, tol=self.tol, options=_options(self.integrator))  # fmt: skip
+            o = recovery.run_model_error(
+                shared_walker(),
+                self.controller.spec().build,
+                self.centre,
+                self.mass_factor,
+                tmp,
+                steps=self.steps,
+                tol=self.tol,
+                options=_options(self.integrator),
+            )
         return o.as_dict()
 
 
@@ -122,9 +140,16 @@ class Slope(_Disturbance):
     slope: float = 0.0
     tol: float = 1e-3
 
-    def run(self) -> dict:  # noqa: D102
-        o = recovery.run_slope(self.controller.spec().build, self.centre, self.slope, model=shared_walker(),
-                           steps=self.steps, tol=self.tol, options=_options(self.integrator))  # fmt: skip
+    def run(self) -> dict:
+        o = recovery.run_slope(
+            self.controller.spec().build,
+            self.centre,
+            self.slope,
+            model=shared_walker(),
+            steps=self.steps,
+            tol=self.tol,
+            options=_options(self.integrator),
+        )
         return o.as_dict()
 
 
@@ -137,7 +162,15 @@ class Noise(_Disturbance):
     sigma_dq: float = 1e-2
     noise_seed: int = 0
 
-    def run(self) -> dict:  # noqa: D102
-        o = recovery.run_noise(shared_walker(), self.controller.spec().build, self.centre, self.sigma_q, self.sigma_dq,
-                           steps=self.steps, seed=self.noise_seed, options=_options(self.integrator))  # fmt: skip
+    def run(self) -> dict:
+        o = recovery.run_noise(
+            shared_walker(),
+            self.controller.spec().build,
+            self.centre,
+            self.sigma_q,
+            self.sigma_dq,
+            steps=self.steps,
+            seed=self.noise_seed,
+            options=_options(self.integrator),
+        )
         return o.as_dict()

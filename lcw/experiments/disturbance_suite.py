@@ -73,12 +73,20 @@ def suite_cases(ref: ControllerRef, orbit: PeriodicOrbit, scenarios: Sequence[st
     run = {"controller": ref, "centre": tuple(orbit.z), "steps": s.steps, "integrator": _integrator(s)}
     cases: list = []
     if "push" in scenarios:
-        search = {"step": s.push_step, "time": s.push_instant(orbit), "tol": s.tol, "resolution": s.resolution,
-                  "start": s.push_start, "max_impulse": s.max_push}  # fmt: skip
+        search = {
+            "step": s.push_step,
+            "time": s.push_instant(orbit),
+            "tol": s.tol,
+            "resolution": s.resolution,
+            "start": s.push_start,
+            "max_impulse": s.max_push,
+        }
         for point in s.points:
             for word in s.directions:
                 for limit in (None, s.torque_limit) if s.limited else (None,):
-                    cases.append(dc.PushSearch(**run, **search, point=point, direction=word, torque_limit=limit))
+                    cases.append(
+                        dc.PushSearch(**run, **search, point=point, direction=word, torque_limit=limit)
+                    )
     if "model" in scenarios:
         for f in (1.0 - s.mass_error, 1.0 + s.mass_error):
             cases.append(dc.ModelError(**run, mass_factor=f, tol=s.tol))
@@ -87,7 +95,9 @@ def suite_cases(ref: ControllerRef, orbit: PeriodicOrbit, scenarios: Sequence[st
             cases.append(dc.Slope(**run, slope=sign * math.radians(deg), tol=s.tol))
     if "noise" in scenarios:
         for scale, seed in ((sc, sd) for sc in (1.0, 3.0) for sd in range(s.noise_seeds)):
-            cases.append(dc.Noise(**run, sigma_q=scale * s.noise[0], sigma_dq=scale * s.noise[1], noise_seed=seed))
+            cases.append(
+                dc.Noise(**run, sigma_q=scale * s.noise[0], sigma_dq=scale * s.noise[1], noise_seed=seed)
+            )
     return cases
 
 
@@ -102,9 +112,17 @@ def _integrator(s: SuiteSettings) -> str | None:
 
 def _fault_outcome(row: dict) -> dict:
     """The outcome entry of a case without a result."""
-    return {"scenario": f"{row['kind']} case: {row['status']}", "recovered": False, "status": row["status"],
-            "steps_taken": 0, "steps_to_recover": -1, "peak_torque_Nm": math.nan, "final_error": math.nan,
-            "max_section_error": math.nan, "message": row["fault"]}  # fmt: skip
+    return {
+        "scenario": f"{row['kind']} case: {row['status']}",
+        "recovered": False,
+        "status": row["status"],
+        "steps_taken": 0,
+        "steps_to_recover": -1,
+        "peak_torque_Nm": math.nan,
+        "final_error": math.nan,
+        "max_section_error": math.nan,
+        "message": row["fault"],
+    }
 
 
 def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], None]) -> dict:
@@ -114,7 +132,9 @@ def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], No
     for case, row in zip(cases, rows, strict=True):
         faulty = row["status"] in FAULTS
         if isinstance(case, dc.PushSearch):
-            key = f"{case.point}_{case.direction}" + ("" if case.torque_limit is None else "_within_torque_limit")
+            key = f"{case.point}_{case.direction}" + (
+                "" if case.torque_limit is None else "_within_torque_limit"
+            )
             res.setdefault("push", {})[key] = {
                 "largest_recovered_Ns": math.nan if faulty else row["largest_recovered_Ns"],
                 "at_largest": dc.outcome_of(case, row, "at_largest."),
@@ -128,7 +148,11 @@ def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], No
                 log(head + f"{row['status']}: {row['fault']}")
                 continue
             fail = res["push"][key]["smallest_failure"]
-            why = f"fails above: {fail['status']}, peak {fail['peak_torque_Nm']:.0f} N m" if fail else "no failure found"
+            why = (
+                f"fails above: {fail['status']}, peak {fail['peak_torque_Nm']:.0f} N m"
+                if fail
+                else "no failure found"
+            )
             log(head + f"largest recovered {row['largest_recovered_Ns']:.2f} N s ({why})")
             continue
         scenario = {dc.ModelError: "model", dc.Slope: "slope", dc.Noise: "noise"}[type(case)]
@@ -137,15 +161,21 @@ def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], No
         if faulty:
             log(f"  {o['scenario']}: {o['message']}")
         elif scenario == "model":
-            log(f"  {o['scenario']}: {_outcome(o)}; orbit moves by {o.get('orbit_offset', math.nan):.3f}, "
-                f"speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s")  # fmt: skip
+            log(
+                f"  {o['scenario']}: {_outcome(o)}; orbit moves by {o.get('orbit_offset', math.nan):.3f}, "
+                f"speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
+            )
         elif scenario == "slope":
-            log(f"  {o['scenario']}: {_outcome(o)}; speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
-                + ("" if o["recovered"] else f" ({o['message']})"))  # fmt: skip
+            log(
+                f"  {o['scenario']}: {_outcome(o)}; speed {o.get('orbit_speed_m_per_s', math.nan):.3f} m/s"
+                + ("" if o["recovered"] else f" ({o['message']})")
+            )
         else:
-            log(f"  {o['scenario']}: {'walks' if o['recovered'] else o['status']} {o['steps_taken']} steps, peak "
+            log(
+                f"  {o['scenario']}: {'walks' if o['recovered'] else o['status']} {o['steps_taken']} steps, peak "
                 f"{o['peak_torque_Nm']:.0f} N m, section error max {o['max_section_error']:.3f}, rms "
-                f"{o['rms_section_error']:.3f}")  # fmt: skip
+                f"{o['rms_section_error']:.3f}"
+            )
     return res
 
 
@@ -158,9 +188,13 @@ def orbit_line(spec: ControllerSpec, orbit: PeriodicOrbit, seconds: float) -> st
 
 
 def run_suite(
-    walker: Walker, spec: ControllerSpec, scenarios: Sequence[str], s: SuiteSettings, log: Callable[[str], None],
+    walker: Walker,
+    spec: ControllerSpec,
+    scenarios: Sequence[str],
+    s: SuiteSettings,
+    log: Callable[[str], None],
     sweep: Sweep | None = None,
-) -> tuple[PeriodicOrbit, dict]:  # fmt: skip
+) -> tuple[PeriodicOrbit, dict]:
     """The orbit of ``spec`` and the outcomes of each scenario (module doc), JSON-ready; the cases run on
     ``sweep`` (default: in this process). ``walker`` must be the packaged walker (the cases run on it)."""
     if walker.params != shared_walker().params:
@@ -177,16 +211,27 @@ def run_suite(
     return orbit, {"orbit": orbit.as_dict(), **suite_results(cases, rows, log)}
 
 
-def example_push(walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, impulse: float,
-                 s: SuiteSettings) -> SimulationResult:  # fmt: skip
+def example_push(
+    walker: Walker, spec: ControllerSpec, orbit: PeriodicOrbit, impulse: float, s: SuiteSettings
+) -> SimulationResult:
     """The whole run after a forward hip push of ``impulse`` N s (for the example figure)."""
     push = dist.Push("hip", impulse, step=s.push_step, time=s.push_instant(orbit))
-    o = recovery.run_push(walker, spec.build, orbit.z, push, steps=s.steps, tol=s.tol, settled_fraction=0.0,
-                      options=s.simulation)  # fmt: skip
+    o = recovery.run_push(
+        walker,
+        spec.build,
+        orbit.z,
+        push,
+        steps=s.steps,
+        tol=s.tol,
+        settled_fraction=0.0,
+        options=s.simulation,
+    )
     return o.result
 
 
-def markdown_tables(results: dict, specs: Sequence[ControllerSpec], scenarios: Sequence[str], s: SuiteSettings) -> str:
+def markdown_tables(
+    results: dict, specs: Sequence[ControllerSpec], scenarios: Sequence[str], s: SuiteSettings
+) -> str:
     """The README-ready tables of the suite, one per scenario, a column per controller."""
     out = []
     header = "| scenario | " + " | ".join(sp.label for sp in specs) + " |"
@@ -221,7 +266,11 @@ def markdown_tables(results: dict, specs: Sequence[ControllerSpec], scenarios: S
                 d = results[sp.name][key][i]
                 if key == "noise":
                     err = d["max_section_error"]
-                    what = f"walks, error max {err:.3f}" if d["recovered"] else f"**{d['status']}** (step {d['steps_taken']})"
+                    what = (
+                        f"walks, error max {err:.3f}"
+                        if d["recovered"]
+                        else f"**{d['status']}** (step {d['steps_taken']})"
+                    )
                     cells.append(f"{what}, peak {d['peak_torque_Nm']:.0f} N m")
                 elif d["recovered"]:
                     cells.append(
@@ -229,7 +278,9 @@ def markdown_tables(results: dict, specs: Sequence[ControllerSpec], scenarios: S
                         f"peak {d['peak_torque_Nm']:.0f} N m"
                     )
                 else:
-                    cells.append(f"**{d['status']}** (step {d['steps_taken']}), peak {d['peak_torque_Nm']:.0f} N m")
+                    cells.append(
+                        f"**{d['status']}** (step {d['steps_taken']}), peak {d['peak_torque_Nm']:.0f} N m"
+                    )
             out.append(f"| {results[specs[0].name][key][i]['scenario']} | " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)

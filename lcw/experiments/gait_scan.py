@@ -37,10 +37,10 @@ class GaitCase(CaseFields):
         for name in ("step_angle", "step_time", "dq1f", "dq2f"):
             object.__setattr__(self, name, float(getattr(self, name)))
 
-    def prepare(self) -> None:  # noqa: D102
+    def prepare(self) -> None:
         _warm()
 
-    def run(self) -> dict:  # noqa: D102
+    def run(self) -> dict:
         try:
             params = GaitParameters(self.step_angle, self.step_time, (self.dq1f, self.dq2f))
             g = design_gait(shared_walker(), params)

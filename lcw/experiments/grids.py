@@ -63,15 +63,22 @@ class BasinCase(CaseFields):
         if not self.tol > 0:
             raise SweepError(f"basin tol must be > 0 (rad, rad/s), got {self.tol}")
 
-    def prepare(self) -> None:  # noqa: D102
+    def prepare(self) -> None:
         self.controller.warm()
 
-    def run(self) -> dict:  # noqa: D102
+    def run(self) -> dict:
         walker, spec = shared_walker(), self.controller.spec()
         cell = run_cell(
-            walker, spec.factory(walker), self.centre, self.offset, self.rate, steps=self.steps, tol=self.tol,
-            error=ERRORS[self.error], settled_tol=self.settled_tol,
-        )  # fmt: skip
+            walker,
+            spec.factory(walker),
+            self.centre,
+            self.offset,
+            self.rate,
+            steps=self.steps,
+            tol=self.tol,
+            error=ERRORS[self.error],
+            settled_tol=self.settled_tol,
+        )
         d = cell.as_dict()
         return {
             "status": cell.status,
@@ -122,9 +129,13 @@ def cell_of(row: dict) -> BasinCell:
 
 
 def basin_result(
-    offsets: Sequence[float], rates: Sequence[float], rows: Sequence[dict], steps: int, tol: float,
+    offsets: Sequence[float],
+    rates: Sequence[float],
+    rows: Sequence[dict],
+    steps: int,
+    tol: float,
     torque_limit: float | None,
-) -> BasinResult:  # fmt: skip
+) -> BasinResult:
     """The grid of :func:`basin_cases`' rows (offsets outer, rates inner) as a BasinResult."""
     offsets, rates = np.asarray(offsets, dtype=float), np.asarray(rates, dtype=float)
     cells = [cell_of(r) for r in rows]

@@ -96,7 +96,11 @@ _PUSH = {
     "first_guess": FullStateGuess(),
 }
 _MODEL_BELIEF = replace(
-    _RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits()), model=ModelEstimator(), retarget=BeliefOrbit()
+    _RHC,
+    **_PUSH,
+    tracking=TrackingSettings(limits=TrackingLimits()),
+    model=ModelEstimator(),
+    retarget=BeliefOrbit(),
 )
 
 PROFILES: dict[str, Profile] = {
@@ -111,7 +115,8 @@ PROFILES: dict[str, Profile] = {
     "rhc-a": Profile("RHC, adaptive torso mass", replace(_RHC, torso_mass=TorsoMassEstimator())),
     "rhc2-a": Profile("RHC 2-step, adaptive torso mass", replace(_RHC2, torso_mass=TorsoMassEstimator())),
     "rhc-at": Profile(
-        "RHC, adaptive torso mass and tracking", replace(_RHC, torso_mass=TorsoMassEstimator(adapt_tracking=True))
+        "RHC, adaptive torso mass and tracking",
+        replace(_RHC, torso_mass=TorsoMassEstimator(adapt_tracking=True)),
     ),
     "rhc2-at": Profile(
         "RHC 2-step, adaptive torso mass and tracking",
@@ -131,12 +136,15 @@ PROFILES: dict[str, Profile] = {
         "RHC, push profile with tracking limits",
         replace(_RHC, **_PUSH, tracking=TrackingSettings(limits=TrackingLimits())),
     ),
-    "rhc-m": Profile("RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF),
+    "rhc-m": Profile(
+        "RHC, model belief (rhc-pl, slope and torso-mass estimate, retargeted orbit)", _MODEL_BELIEF
+    ),
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop) "
         "with the orbit's virtual constraints as rescue",
         replace(
-            _MODEL_BELIEF, state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
+            _MODEL_BELIEF,
+            state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
             model=ModelEstimator(rate=(0.0025, 0.125)),
             torque_change=TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
             solver=GaussNewtonSettings(on_plan=OnPlan()),
@@ -149,7 +157,9 @@ PROFILES: dict[str, Profile] = {
 """The named profiles (module doc)."""
 
 
-def profile(name: str, decisions: int | None = None, overrides: Iterable[str] = ()) -> tuple[RHCSettings, str]:
+def profile(
+    name: str, decisions: int | None = None, overrides: Iterable[str] = ()
+) -> tuple[RHCSettings, str]:
     """(settings, label) of the profile ``name`` with N_c = ``decisions`` (None: the profile's) and the
     ``overrides`` of :func:`with_overrides`. Raises :class:`lcw.errors.ControllerError` on an unknown name, a
     bad override or settings out of their ranges."""
@@ -162,7 +172,7 @@ def profile(name: str, decisions: int | None = None, overrides: Iterable[str] = 
 
 
 # ---------------------------------------------------------------------------------------- overrides
-def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:  # noqa: ANN401 - any frozen settings
+def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:
     """``settings`` with fields changed by ``"path=value"`` overrides, e.g. ``"disturbance.rate=inf"``,
     ``"torque_change.midstep_weight=1"``, ``"bumps.trust=0.1,0.3"``, ``"trigger=none"``: the path names
     fields of nested frozen dataclasses; the value is read by the type of the field (a number, an integer,
@@ -177,7 +187,7 @@ def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:  # noqa: ANN
     return settings
 
 
-def _set(obj: Any, names: list[str], value: str, path: str) -> Any:  # noqa: ANN401
+def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
     if not dataclasses.is_dataclass(obj):
         raise ControllerError(f"override {path!r}: {type(obj).__name__} has no fields to set")
     fields = {f.name: f for f in dataclasses.fields(obj)}
@@ -202,7 +212,7 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:  # noqa: ANN
         raise ControllerError(f"override {path!r}: {exc}") from None
 
 
-def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path: str) -> Any:  # noqa: ANN401
+def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path: str) -> Any:
     """The value of ``text`` for a field whose present value is ``current``."""
     lowered = text.lower()
     hints = typing.get_type_hints(owner)
@@ -211,7 +221,9 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
         if optional:
             return None
         raise ControllerError(f"override {path!r}: this field cannot be none")
-    if dataclasses.is_dataclass(current) or (current is None and optional and not _scalar_hint(hints[field.name])):
+    if dataclasses.is_dataclass(current) or (
+        current is None and optional and not _scalar_hint(hints[field.name])
+    ):
         raise ControllerError(
             f"override {path!r}: a part cannot be given as text; set its fields (e.g. {path}.FIELD=VALUE) or "
             "choose a profile that has it"
@@ -236,7 +248,7 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
         ) from None
 
 
-def _scalar_hint(hint: Any) -> bool:  # noqa: ANN401
+def _scalar_hint(hint: Any) -> bool:
     return any(t in str(hint) for t in ("float", "int", "bool"))
 
 

@@ -73,8 +73,13 @@ class ControllerSpec:
         """A callable returning a fresh controller on ``model`` (for :mod:`lcw.analysis`)."""
         return lambda: self.build(model)
 
-    def orbit(self, plant: Walker, model: Walker | None = None, options: SimulationOptions | None = None,
-              **newton: float) -> PeriodicOrbit:  # fmt: skip
+    def orbit(
+        self,
+        plant: Walker,
+        model: Walker | None = None,
+        options: SimulationOptions | None = None,
+        **newton: float,
+    ) -> PeriodicOrbit:
         """Its periodic orbit on ``plant`` with the controller on ``model`` (default: the plant), by Newton
         from :attr:`z_guess` (:func:`lcw.analysis.poincare.find_fixed_point`; ``newton``: its keyword
         options). Remembered for the default model and options."""
@@ -84,7 +89,10 @@ class ControllerSpec:
         step_map = StepMap(plant, self.factory(model or plant), options)
         orbit = find_fixed_point(step_map, self.z_guess, **newton)
         if key is not None:
-            self._orbits[key] = ((plant, model), orbit)  # keep the walkers alive so that their ids stay theirs
+            self._orbits[key] = (
+                (plant, model),
+                orbit,
+            )  # keep the walkers alive so that their ids stay theirs
         return orbit
 
 
@@ -128,16 +136,24 @@ def controller(
         gains = with_overrides(HZDGains(), overrides)
         q, dq = initial_guess(walker, gains)
         return ControllerSpec(
-            "hzd", "HZD (Grizzle et al. 2001)", lambda w: HZDController(w, gains), to_section(q, dq), gains,
+            "hzd",
+            "HZD (Grizzle et al. 2001)",
+            lambda w: HZDController(w, gains),
+            to_section(q, dq),
+            gains,
             overrides=overrides,
-        )  # fmt: skip
+        )
     if name not in PROFILES:
         raise ControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
     settings, label = profile(name, decisions, overrides)
     if speed is not None:
         if gait_params is not None or gait is not None:
-            raise ControllerError("a speed command walks the orbits of the gait family: no gait parameters with it")
-        return _commanded(name, label, walker, settings, speed, family, ramp or SpeedRamp(), decisions, overrides)
+            raise ControllerError(
+                "a speed command walks the orbits of the gait family: no gait parameters with it"
+            )
+        return _commanded(
+            name, label, walker, settings, speed, family, ramp or SpeedRamp(), decisions, overrides
+        )
     params = replace(gait_params or GaitParameters(), limits=settings.limits)
     if gait is None:
         gait = design_gait(walker, params)
@@ -151,13 +167,29 @@ def controller(
         return RHCController(model, hit[1], settings)
 
     return ControllerSpec(
-        name, label, build, to_section(gait.q_plus, gait.dq_plus), settings, settings.limits, gait, decisions, overrides,
-    )  # fmt: skip
+        name,
+        label,
+        build,
+        to_section(gait.q_plus, gait.dq_plus),
+        settings,
+        settings.limits,
+        gait,
+        decisions,
+        overrides,
+    )
 
 
-def _commanded(name: str, label: str, walker: Walker, settings: RHCSettings, speed: SpeedSchedule,
-               family: GaitFamily | None, ramp: SpeedRamp, decisions: int | None,
-               overrides: tuple[str, ...]) -> ControllerSpec:  # fmt: skip
+def _commanded(
+    name: str,
+    label: str,
+    walker: Walker,
+    settings: RHCSettings,
+    speed: SpeedSchedule,
+    family: GaitFamily | None,
+    ramp: SpeedRamp,
+    decisions: int | None,
+    overrides: tuple[str, ...],
+) -> ControllerSpec:
     """The RHC of ``settings`` walking the speed command on the gait family (:func:`controller`)."""
     fam_settings = FamilySettings(limits=settings.limits)
     fam = family or gait_family(walker, fam_settings)
@@ -179,5 +211,16 @@ def _commanded(name: str, label: str, walker: Walker, settings: RHCSettings, spe
     label = f"{label}, speed command {speed.text()} m/s"
     z = to_section(start.q_plus, start.dq_plus)
     return ControllerSpec(
-        name, label, build, z, settings, settings.limits, start, decisions, overrides, speed=speed, family=fam, ramp=ramp
+        name,
+        label,
+        build,
+        z,
+        settings,
+        settings.limits,
+        start,
+        decisions,
+        overrides,
+        speed=speed,
+        family=fam,
+        ramp=ramp,
     )

@@ -63,10 +63,20 @@ class EngineRun:
         step_peak = float(np.max(np.abs(traj.u[between]))) if between.any() else math.nan
 
         return EngineRun(
-            res.engine, res.status, res.message, len(res.steps), period, res.average_speed, report.peak_torque,
-            tuple(report.torso_errors), worst("impact_duration"), worst("peak_normal_force"), worst("slip"),
-            report.realtime_factor, step_peak if contacts else report.peak_torque,
-        )  # fmt: skip
+            res.engine,
+            res.status,
+            res.message,
+            len(res.steps),
+            period,
+            res.average_speed,
+            report.peak_torque,
+            tuple(report.torso_errors),
+            worst("impact_duration"),
+            worst("peak_normal_force"),
+            worst("slip"),
+            report.realtime_factor,
+            step_peak if contacts else report.peak_torque,
+        )
 
     def to_json(self) -> dict[str, Any]:
         """The JSON entry."""
@@ -74,16 +84,19 @@ class EngineRun:
 
 
 def gap(
-    spec: ControllerSpec, walker: Walker, options: WalkOptions, settings: MujocoSettings | None = None,
+    spec: ControllerSpec,
+    walker: Walker,
+    options: WalkOptions,
+    settings: MujocoSettings | None = None,
     on_step: Callable[[str, int], None] | None = None,
-) -> tuple[EngineRun, EngineRun]:  # fmt: skip
+) -> tuple[EngineRun, EngineRun]:
     """The same walk on lcw's rigid simulator and on MuJoCo (``settings``): (rigid, MuJoCo).
     ``on_step(engine, index)`` is called after each step (progress)."""
     runs = []
     for engine in (None, MujocoEngine(settings or MujocoSettings())):
         name = "lcw" if engine is None else engine.name
 
-        def progress(row: Any, name: str = name) -> None:  # noqa: ANN401 - a StepRow
+        def progress(row: Any, name: str = name) -> None:
             if on_step is not None:
                 on_step(name, row.record.index)
 
@@ -92,10 +105,14 @@ def gap(
 
 
 def sweep(
-    spec: ControllerSpec, walker: Walker, options: WalkOptions, timeconsts: Sequence[float | None],
-    timesteps: Sequence[float], settings: MujocoSettings | None = None,
+    spec: ControllerSpec,
+    walker: Walker,
+    options: WalkOptions,
+    timeconsts: Sequence[float | None],
+    timesteps: Sequence[float],
+    settings: MujocoSettings | None = None,
     on_run: Callable[[float | None, float, EngineRun], None] | None = None,
-) -> list[tuple[float | None, float, EngineRun]]:  # fmt: skip
+) -> list[tuple[float | None, float, EngineRun]]:
     """The MuJoCo walk at each (contact time constant s or None for MuJoCo's default, time step s), the
     control rate of ``settings`` (a time step that does not divide the control period is skipped)."""
     base = settings or MujocoSettings()
@@ -125,12 +142,36 @@ def gap_table(rigid: EngineRun, mujoco: EngineRun, u_max: float) -> str:
         ("speed (m/s)", lambda r: _num(r.speed, ".3f")),
         (f"peak torque (N m, bound {u_max:g})", lambda r: _num(r.peak_torque, ".1f")),
         ("peak torque outside the impacts (N m)", lambda r: _num(r.step_peak_torque, ".1f")),
-        ("torso error after touchdowns 1, 2, 3 / last", lambda r: " / ".join(
-            [", ".join(f"{e:.2g}" for e in r.torso_errors[:3]), _num(r.torso_errors[-1] if r.torso_errors else None, ".2g")])),
-        ("impact duration, longest (ms)", lambda r: _num(None if r.impact_duration is None else 1e3 * r.impact_duration, ".0f") if r.engine != "lcw" else "0 (impulsive)"),
-        ("peak contact force (N)", lambda r: _num(r.peak_contact_force, ".0f") if r.engine != "lcw" else "impulse"),
-        ("largest stance-foot slip in a step (mm)", lambda r: _num(None if r.max_slip is None else 1e3 * r.max_slip, ".1f") if r.engine != "lcw" else "0 (pinned)"),
-    ]  # fmt: skip
+        (
+            "torso error after touchdowns 1, 2, 3 / last",
+            lambda r: " / ".join(
+                [
+                    ", ".join(f"{e:.2g}" for e in r.torso_errors[:3]),
+                    _num(r.torso_errors[-1] if r.torso_errors else None, ".2g"),
+                ]
+            ),
+        ),
+        (
+            "impact duration, longest (ms)",
+            lambda r: (
+                _num(None if r.impact_duration is None else 1e3 * r.impact_duration, ".0f")
+                if r.engine != "lcw"
+                else "0 (impulsive)"
+            ),
+        ),
+        (
+            "peak contact force (N)",
+            lambda r: _num(r.peak_contact_force, ".0f") if r.engine != "lcw" else "impulse",
+        ),
+        (
+            "largest stance-foot slip in a step (mm)",
+            lambda r: (
+                _num(None if r.max_slip is None else 1e3 * r.max_slip, ".1f")
+                if r.engine != "lcw"
+                else "0 (pinned)"
+            ),
+        ),
+    ]
     lines = ["| | lcw (rigid) | MuJoCo |", "|---|---|---|"]
     lines += [f"| {name} | {f(rigid)} | {f(mujoco)} |" for name, f in rows]
     return "\n".join(lines)
@@ -149,6 +190,10 @@ def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
         cells = []
         for dt in dts:
             r = cell.get((tc, dt))
-            cells.append("–" if r is None else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.step_peak_torque, '.0f')} N m)")
+            cells.append(
+                "–"
+                if r is None
+                else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.step_peak_torque, '.0f')} N m)"
+            )
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -24,54 +24,89 @@ def member_checks(walker: Walker, family: GaitFamily) -> list[dict[str, Any]]:
         res = simulate_cycle(walker, m.gait)
         p = m.gait.params
         row: dict[str, Any] = {
-            "speed": m.speed, "step_angle": p.step_angle, "step_time": p.step_time, "step_length": m.step_length,
-            "final_velocities": list(p.final_velocities), "torso_post": m.gait.torso_post.tolist(),
-            "cost_of_transport": m.cost_of_transport, "simulated_cost_of_transport": m.simulated_cost_of_transport,
-            "peak_torque": m.peak_torque, "correction_torque": m.correction_torque,
-            "unstable_multiplier": m.unstable_multiplier, "simulated": res.status,
-        }  # fmt: skip
+            "speed": m.speed,
+            "step_angle": p.step_angle,
+            "step_time": p.step_time,
+            "step_length": m.step_length,
+            "final_velocities": list(p.final_velocities),
+            "torso_post": m.gait.torso_post.tolist(),
+            "cost_of_transport": m.cost_of_transport,
+            "simulated_cost_of_transport": m.simulated_cost_of_transport,
+            "peak_torque": m.peak_torque,
+            "correction_torque": m.correction_torque,
+            "unstable_multiplier": m.unstable_multiplier,
+            "simulated": res.status,
+        }
         if res.ok:
             s = res.steps[0]
-            row.update({
-                "fixed_point_error": float(np.max(np.abs(np.concatenate(
-                    [s.q_post - m.gait.q_plus, s.dq_post - m.gait.dq_plus])))),
-                "simulated_peak_torque": float(np.max(s.max_abs_torque)),
-                "max_friction_ratio": s.max_friction_ratio, "impulse_friction_ratio": s.impulse_friction_ratio,
-                "min_normal_force": s.min_normal_force, "lift_off_speed": float(s.trailing_foot_velocity[1]),
-            })  # fmt: skip
+            row.update(
+                {
+                    "fixed_point_error": float(
+                        np.max(np.abs(np.concatenate([s.q_post - m.gait.q_plus, s.dq_post - m.gait.dq_plus])))
+                    ),
+                    "simulated_peak_torque": float(np.max(s.max_abs_torque)),
+                    "max_friction_ratio": s.max_friction_ratio,
+                    "impulse_friction_ratio": s.impulse_friction_ratio,
+                    "min_normal_force": s.min_normal_force,
+                    "lift_off_speed": float(s.trailing_foot_velocity[1]),
+                }
+            )
         rows.append(row)
     return rows
 
 
-def rhc_orbits(walker: Walker, family: GaitFamily, speeds: Sequence[float], name: str = "rhc", tol: float = 1e-8,
-               progress: Callable[[dict[str, Any]], None] | None = None, overrides: Sequence[str] = (),
-               decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+def rhc_orbits(
+    walker: Walker,
+    family: GaitFamily,
+    speeds: Sequence[float],
+    name: str = "rhc",
+    tol: float = 1e-8,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+    overrides: Sequence[str] = (),
+    decisions: int | None = None,
+) -> list[dict[str, Any]]:
     """The closed-loop orbit of the RHC ``name`` (with N_c = ``decisions`` and the settings ``overrides`` of
     :func:`lcw.experiments.profiles.with_overrides`) walking each speed (Newton on the step map to max |P(z) - z|
     <= ``tol``, :meth:`lcw.experiments.registry.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
     few 1e-9), with the family's cost of transport there."""
     rows = []
     for v in speeds:
-        spec = controller(name, walker, speed=SpeedSchedule.constant(v), family=family, decisions=decisions,
-                          overrides=overrides)  # fmt: skip
+        spec = controller(
+            name,
+            walker,
+            speed=SpeedSchedule.constant(v),
+            family=family,
+            decisions=decisions,
+            overrides=overrides,
+        )
         orbit = spec.orbit(walker, tol=tol)
         m = family.member_at(v)
         row = {
-            "speed": v, "period": orbit.period, "step_length": orbit.step_length,
-            "peak_torque": float(np.max(orbit.peak_torque)), "dominant_multiplier": orbit.dominant,
+            "speed": v,
+            "period": orbit.period,
+            "step_length": orbit.step_length,
+            "peak_torque": float(np.max(orbit.peak_torque)),
+            "dominant_multiplier": orbit.dominant,
             "cost_of_transport": m.cost_of_transport if abs(m.speed - v) < 1e-9 else None,
             "unstable_multiplier": float(np.max(np.abs(np.linalg.eigvals(spec.gait.monodromy)))),
-        }  # fmt: skip
+        }
         rows.append(row)
         if progress is not None:
             progress(row)
     return rows
 
 
-def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[float, float]], name: str = "rhc",
-                  ramp: SpeedRamp | None = None, settle_steps: int = 10,
-                  progress: Callable[[dict[str, Any]], None] | None = None, overrides: Sequence[str] = (),
-                  decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+def speed_changes(
+    walker: Walker,
+    family: GaitFamily,
+    changes: Sequence[tuple[float, float]],
+    name: str = "rhc",
+    ramp: SpeedRamp | None = None,
+    settle_steps: int = 10,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+    overrides: Sequence[str] = (),
+    decisions: int | None = None,
+) -> list[dict[str, Any]]:
     """Walk each change ``(from, to)`` (m/s) under the RHC ``name`` (``decisions``, ``overrides`` as in
     :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
     ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
@@ -81,34 +116,52 @@ def speed_changes(walker: Walker, family: GaitFamily, changes: Sequence[tuple[fl
     rows = []
     for a, b in changes:
         schedule = SpeedSchedule(((0, float(a)), (2, float(b))))
-        spec = controller(name, walker, speed=schedule, family=family, ramp=ramp, decisions=decisions,
-                          overrides=overrides)  # fmt: skip
+        spec = controller(
+            name, walker, speed=schedule, family=family, ramp=ramp, decisions=decisions, overrides=overrides
+        )
         report = run_walk(spec, walker, WalkOptions(steps=2 + settle_steps, torso_offset=0.0, torso_rate=0.0))
         change = report.speed_changes()[1]
         row = {
-            "from": a, "to": b, "status": report.result.status, "settle_steps": change["steps"],
-            "planned": report.planned_speeds[2:], "step_times": report.controller.durations[2:],
+            "from": a,
+            "to": b,
+            "status": report.result.status,
+            "settle_steps": change["steps"],
+            "planned": report.planned_speeds[2:],
+            "step_times": report.controller.durations[2:],
             "peak_torque": report.peak_torque,
             "max_friction_ratio": max((r.record.max_friction_ratio for r in report.rows), default=None),
             "max_torso_error": max(report.torso_errors, default=None),
-        }  # fmt: skip
+        }
         rows.append(row)
         if progress is not None:
             progress(row)
     return rows
 
 
-def step_reach(walker: Walker, family: GaitFamily, start: float, speeds: Sequence[float],
-               step_times: Sequence[float], name: str = "rhc", overrides: Sequence[str] = (),
-               decisions: int | None = None) -> list[dict[str, Any]]:  # fmt: skip
+def step_reach(
+    walker: Walker,
+    family: GaitFamily,
+    start: float,
+    speeds: Sequence[float],
+    step_times: Sequence[float],
+    name: str = "rhc",
+    overrides: Sequence[str] = (),
+    decisions: int | None = None,
+) -> list[dict[str, Any]]:
     """How far one step can go: after two steps walked on the orbit at ``start`` (m/s; no perturbation), the
     first decision of the RHC ``name`` (``decisions``, ``overrides`` as in :func:`rhc_orbits`) aiming at the
     orbit at each of ``speeds`` (m/s), in its own t_f and in each of ``step_times`` (s), previewed from the
     post-impact state the walk reached (:meth:`lcw.rhc.RHCController.preview`, the decision a speed change
     previews): per speed and step time, the predicted torso error, whether the decision failed, and the peak
     |u| of its plan."""
-    spec = controller(name, walker, speed=SpeedSchedule.constant(start), family=family, decisions=decisions,
-                      overrides=overrides)  # fmt: skip
+    spec = controller(
+        name,
+        walker,
+        speed=SpeedSchedule.constant(start),
+        family=family,
+        decisions=decisions,
+        overrides=overrides,
+    )
     report = run_walk(spec, walker, WalkOptions(steps=2, torso_offset=0.0, torso_rate=0.0))
     last = report.result.steps[-1]
     t, q, dq = last.t_start + last.duration, last.q_post, last.dq_post
@@ -118,9 +171,14 @@ def step_reach(walker: Walker, family: GaitFamily, start: float, speeds: Sequenc
         gait = ctl.gait(float(v))
         for step_time in [None, *step_times]:
             record = ctl.rhc.preview(gait, t, q, dq, step_time)
-            rows.append({
-                "speed": float(v), "orbit_step_time": gait.step_time,
-                "step_time": gait.step_time if step_time is None else float(step_time),
-                "failed": record.failed, "predicted_error": record.predicted_error, "peak_torque": record.peak_torque,
-            })  # fmt: skip
+            rows.append(
+                {
+                    "speed": float(v),
+                    "orbit_step_time": gait.step_time,
+                    "step_time": gait.step_time if step_time is None else float(step_time),
+                    "failed": record.failed,
+                    "predicted_error": record.predicted_error,
+                    "peak_torque": record.peak_torque,
+                }
+            )
     return rows

@@ -41,10 +41,22 @@ def revision() -> str:
     text = lcw.__version__
     where = Path(lcw.__file__).resolve().parent
     try:
-        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=where, capture_output=True,
-                              text=True, check=True, timeout=10).stdout.strip()  # fmt: skip
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."], cwd=where,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()  # fmt: skip
+        head = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return text
     return f"{text}+git.{head}" + (".dirty" if dirty else "") if head else text
@@ -70,7 +82,9 @@ def to_arrow(rows: Sequence[dict]) -> object:
             data[name] = pa.array(values)
         except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
             kinds = sorted({type(v).__name__ for v in values if v is not None})
-            raise SweepError(f"table column {name!r} mixes values of types {', '.join(kinds)}: {exc}") from None
+            raise SweepError(
+                f"table column {name!r} mixes values of types {', '.join(kinds)}: {exc}"
+            ) from None
     return pa.table(data)
 
 

@@ -52,7 +52,9 @@ class WalkOptions:
             if not math.isfinite(getattr(self, name)):
                 raise ControllerError(f"{name} must be finite, got {getattr(self, name)}")
         if abs(self.torso_offset) >= 1.0:
-            raise ControllerError(f"torso offset {self.torso_offset} rad is not a perturbation (|offset| < 1 rad)")
+            raise ControllerError(
+                f"torso offset {self.torso_offset} rad is not a perturbation (|offset| < 1 rad)"
+            )
         if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
             raise ControllerError(f"tolerance must be > 0, got {self.tolerance}")
         if not isinstance(self.disturbances, Disturbances):
@@ -83,8 +85,12 @@ def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
     """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""
     if spec.gait is not None:
         g = spec.gait
-        return Orbit(to_section(g.q_plus, g.dq_plus), g.cycle, g.step_time, 2.0 * walker.params.r * math.sin(
-            g.params.step_angle) / g.step_time)  # fmt: skip
+        return Orbit(
+            to_section(g.q_plus, g.dq_plus),
+            g.cycle,
+            g.step_time,
+            2.0 * walker.params.r * math.sin(g.params.step_angle) / g.step_time,
+        )
     orbit = spec.orbit(walker)
     cycle = simulate(walker, spec.build(walker), orbit.q_post, orbit.dq_post, 1).trajectory
     return Orbit(orbit.z, cycle, orbit.period, orbit.speed)
@@ -261,7 +267,7 @@ class WalkReport:
         return f"speed command {self.spec.speed.text()} m/s; measured per step: {per_step} m/s"
 
     @property
-    def speed_track(self) -> Any:  # noqa: ANN401 - lcw.visualization.SpeedTrack, imported only when drawn
+    def speed_track(self) -> Any:
         """Each step's commanded speed, for the replay's speed bars (None without a speed command)."""
         if self.spec.speed is None or not self.rows:
             return None
@@ -286,10 +292,14 @@ class WalkReport:
                     settled = step + i
                     break
             done = step < len(self.rows) and (end <= len(self.rows))
-            out.append({
-                "step": step, "speed": speed, "settled_at": settled if done else None,
-                "steps": None if settled is None or not done else settled - step + 1,
-            })  # fmt: skip
+            out.append(
+                {
+                    "step": step,
+                    "speed": speed,
+                    "settled_at": settled if done else None,
+                    "steps": None if settled is None or not done else settled - step + 1,
+                }
+            )
         return out
 
     @property
@@ -333,7 +343,10 @@ class WalkReport:
             },
             "engine": self.result.engine,
             "steps": [
-                {**row.to_json(), **({"contact": c.to_json()} if (c := self._contact(row)) is not None else {})}
+                {
+                    **row.to_json(),
+                    **({"contact": c.to_json()} if (c := self._contact(row)) is not None else {}),
+                }
                 for row in self.rows
             ],
             "status": self.result.status,
@@ -385,10 +398,12 @@ class WalkReport:
         d = self.options.disturbances
         text = f"disturbances: {d.describe(self.model or self.walker)}"
         acted = [f"push {i + 1} at t = {p['at_s']:.3f} s" for i, p in enumerate(self.pushes) if p["applied"]]
-        missed = [f"push {i + 1} did not act ({p['why']})" for i, p in enumerate(self.pushes) if not p["applied"]]
+        missed = [
+            f"push {i + 1} did not act ({p['why']})" for i, p in enumerate(self.pushes) if not p["applied"]
+        ]
         return text + "".join(f"; {item}" for item in acted + missed)
 
-    def _contact(self, row: StepRow) -> Any:  # noqa: ANN401 - an engine's per-step contact record
+    def _contact(self, row: StepRow) -> Any:
         i = row.record.index
         return self.result.contacts[i] if i < len(self.result.contacts) else None
 
@@ -401,7 +416,9 @@ class WalkReport:
         elif conv is None:
             head = f"walked {n} steps, NOT converged (last torso error {self.torso_errors[-1]:.2e})"
         else:
-            head = f"walked {n} steps, converged: torso error <= {self.options.tolerance:g} from step {conv} on"
+            head = (
+                f"walked {n} steps, converged: torso error <= {self.options.tolerance:g} from step {conv} on"
+            )
         changes = self.speed_changes()
         if changes:
             head += "; speed " + ", ".join(
@@ -462,14 +479,20 @@ def run_walk(
     rows: list[StepRow] = []
     stats = getattr(controller, "step_statistics", None)
     targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
-    aimed = getattr(controller, "aimed_at", None)  # the orbit of the believed plant, if the RHC moves its target
+    aimed = getattr(
+        controller, "aimed_at", None
+    )  # the orbit of the believed plant, if the RHC moves its target
 
     def record(step: StepRecord) -> None:
         solves, failures = stats(step.index) if callable(stats) else (0, 0)
-        commanded, planned, torso = targets(step.index) if callable(targets) else (orbit.speed, orbit.speed, target)
+        commanded, planned, torso = (
+            targets(step.index) if callable(targets) else (orbit.speed, orbit.speed, target)
+        )
         if not callable(targets) and callable(aimed) and (a := aimed(step.index)) is not None:
             torso = a
-        row = StepRow(step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned)
+        row = StepRow(
+            step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned
+        )
         rows.append(row)
         if on_step is not None:
             on_step(row)
@@ -480,7 +503,9 @@ def run_walk(
     if engine is None:
         result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
     else:
-        result = engine.simulate(plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker)
+        result = engine.simulate(
+            plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker
+        )
     wall = time.perf_counter() - t1
     pushes = disturbances.push_records(plant, result, sim)
     return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)

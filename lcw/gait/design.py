@@ -258,8 +258,11 @@ def torso_orbit(
     family = ReferenceFamily()
     x, residual, _J, _pred, _it = _fixed_point(
         lambda x: _orbit_step(predictor.impact, predictor, family, params, x, jacobian=True),
-        np.asarray(x_minus, dtype=float), tol, max_iterations, params,
-    )  # fmt: skip
+        np.asarray(x_minus, dtype=float),
+        tol,
+        max_iterations,
+        params,
+    )
     if residual > 1e3 * tol:
         raise GaitError(f"no periodic orbit of the gait on this model: residual {residual:.2e}")
     zf, vf = params.z2_final, params.dz2_final
@@ -293,12 +296,17 @@ def periodic_orbit(
     else:
         x = np.asarray(guess, dtype=float)
         if x.shape != (2,) or not np.all(np.isfinite(x)):
-            raise GaitError(f"the guess must be a finite pre-impact torso state (q3 rad, dq3 rad/s), got {guess!r}")
+            raise GaitError(
+                f"the guess must be a finite pre-impact torso state (q3 rad, dq3 rad/s), got {guess!r}"
+            )
     # Newton with backtracking on the residual norm.
     x, residual, J, pred, it = _fixed_point(
         lambda x: _orbit_step(walker.impact, predictor, family, params, x, jacobian=True),
-        x, tol, max_iterations, params,
-    )  # fmt: skip
+        x,
+        tol,
+        max_iterations,
+        params,
+    )
     if residual > 1e3 * tol:
         raise GaitError(
             f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
@@ -404,7 +412,7 @@ def base_reference_controller(walker: Walker, gait: Gait) -> FunctionController:
     state: dict[str, object] = {}
 
     class _Base(FunctionController):
-        def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+        def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
             super().start_step(t, q, dq)
             state["ref"] = family.build(t, gait.step_time, q[:2], dq[:2], None, gait.z2_final, gait.dz2_final)
 
@@ -420,7 +428,9 @@ def simulate_cycle(walker: Walker, gait: Gait, steps: int = 1) -> SimulationResu
     """Simulate ``steps`` steps of the designed orbit from its post-impact state under
     :func:`base_reference_controller` (returns the :class:`lcw.sim.SimulationResult`)."""
     options = SimulationOptions(mu=gait.params.limits.mu)
-    return simulate(walker, base_reference_controller(walker, gait), gait.q_plus, gait.dq_plus, steps, options)
+    return simulate(
+        walker, base_reference_controller(walker, gait), gait.q_plus, gait.dq_plus, steps, options
+    )
 
 
 @dataclass(frozen=True)
@@ -442,7 +452,13 @@ class Margins:
     approach_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        units = {"torque": "N m", "friction": "", "normal_force": "N", "lift_off": "m/s", "approach_rate": "rad/s"}
+        units = {
+            "torque": "N m",
+            "friction": "",
+            "normal_force": "N",
+            "lift_off": "m/s",
+            "approach_rate": "rad/s",
+        }
         for name, unit in units.items():
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
@@ -462,7 +478,9 @@ def physical_problems(g: Gait, margins: Margins | None = None) -> list[str]:
         )
     mu, u_max = p.limits.mu, p.limits.u_max
     if g.max_friction_ratio > mu - m.friction:
-        problems.append(f"stance friction ratio {g.max_friction_ratio:.3f} > mu - margin = {mu - m.friction:g}")
+        problems.append(
+            f"stance friction ratio {g.max_friction_ratio:.3f} > mu - margin = {mu - m.friction:g}"
+        )
     if g.impulse[1] <= 0.0:
         problems.append(f"impact impulse F_y = {g.impulse[1]:.3f} N s does not push up")
     elif g.impulse_friction_ratio > mu - m.friction:
@@ -483,4 +501,6 @@ def physical_problems(g: Gait, margins: Margins | None = None) -> list[str]:
 
 
 def _where(p: GaitParameters) -> str:
-    return f"(alpha = {p.step_angle:.4f} rad, t_f = {p.step_time} s, dz2f = {tuple(p.final_velocities)} rad/s)"
+    return (
+        f"(alpha = {p.step_angle:.4f} rad, t_f = {p.step_time} s, dz2f = {tuple(p.final_velocities)} rad/s)"
+    )

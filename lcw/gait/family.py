@@ -104,7 +104,9 @@ class FamilySettings:
     def __post_init__(self) -> None:
         lo, hi = (float(v) for v in self.speed_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi <= 3.0):
-            raise GaitError(f"FamilySettings.speed_range must be 0 < low < high <= 3 m/s, got {self.speed_range!r}")
+            raise GaitError(
+                f"FamilySettings.speed_range must be 0 < low < high <= 3 m/s, got {self.speed_range!r}"
+            )
         if not (math.isfinite(self.speed_step) and 0.0 < self.speed_step <= 0.5):
             raise GaitError(f"FamilySettings.speed_step must be in (0, 0.5] m/s, got {self.speed_step!r}")
         a, b = (float(v) for v in self.step_angle_range)
@@ -113,20 +115,26 @@ class FamilySettings:
                 f"FamilySettings.step_angle_range must be 0 < low < high <= pi/4 rad, got {self.step_angle_range!r}"
             )
         if len(self.trust_region) != 3 or not all(math.isfinite(v) and v > 0 for v in self.trust_region):
-            raise GaitError(f"FamilySettings.trust_region must be three numbers > 0 (rad, rad/s, rad/s), got "
-                            f"{self.trust_region!r}")  # fmt: skip
+            raise GaitError(
+                f"FamilySettings.trust_region must be three numbers > 0 (rad, rad/s, rad/s), got "
+                f"{self.trust_region!r}"
+            )
         if not (math.isfinite(self.max_rate) and self.max_rate > 0.0):
             raise GaitError(f"FamilySettings.max_rate must be > 0 rad/s, got {self.max_rate!r}")
         e = self.correction_error
         if len(e) != 2 or not all(math.isfinite(v) and v > 0 for v in e):
-            raise GaitError(f"FamilySettings.correction_error must be two numbers > 0 (rad, rad/s), got {e!r}")
+            raise GaitError(
+                f"FamilySettings.correction_error must be two numbers > 0 (rad, rad/s), got {e!r}"
+            )
         if not (math.isfinite(self.max_correction_torque) and self.max_correction_torque > 0):
             raise GaitError(
                 f"FamilySettings.max_correction_torque must be > 0 N m, got {self.max_correction_torque!r}"
             )
         for name, kind in (("margins", Margins), ("limits", PhysicalLimits), ("start", GaitParameters)):
             if not isinstance(getattr(self, name), kind):
-                raise GaitError(f"FamilySettings.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+                raise GaitError(
+                    f"FamilySettings.{name} must be a {kind.__name__}, got {getattr(self, name)!r}"
+                )
 
     def grid(self) -> np.ndarray:
         """The member speeds: the multiples of ``speed_step`` within ``speed_range`` (m/s)."""
@@ -222,7 +230,9 @@ class _Measure:
         in one step, on the RHC's prediction linearized on the orbit (bumps of both legs, S2^f fixed; the
         least-squares plan of the torque-change term)."""
         p = gait.params
-        ref = self.family.build(0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final)
+        ref = self.family.build(
+            0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final
+        )
         pred = self.planning.predict(ref, gait.torso_post, include_start=True)
         if pred.fell:
             raise GaitError(f"the orbit {p} falls on the RHC's prediction")
@@ -238,17 +248,27 @@ class _Measure:
     def criterion(self, gait: Gait) -> tuple[float, float]:
         """(cost of transport, peak |u| N m) of the orbit on the prediction, one sample per RK4 step."""
         p = gait.params
-        ref = self.family.build(0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final)
+        ref = self.family.build(
+            0.0, p.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, p.z2_final, p.dz2_final
+        )
         pred = self.predictor.predict(ref, gait.torso_post, sensitivity=False)
         if pred.fell:
             raise GaitError(f"the orbit {p} falls on the fine prediction (5 ms RK4 steps)")
-        cot = cost_of_transport(pred.sample_t, pred.sample_dq, pred.sample_u, self.weight,
-                                step_length(self.walker, p.step_angle))  # fmt: skip
+        cot = cost_of_transport(
+            pred.sample_t, pred.sample_dq, pred.sample_u, self.weight, step_length(self.walker, p.step_angle)
+        )
         return cot, float(np.max(np.abs(pred.sample_u)))
 
 
-def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarray, guess: np.ndarray,
-           measure: _Measure | None = None, trust: np.ndarray | None = None) -> Gait:  # fmt: skip
+def select(
+    walker: Walker,
+    settings: FamilySettings,
+    speed: float,
+    x0: np.ndarray,
+    guess: np.ndarray,
+    measure: _Measure | None = None,
+    trust: np.ndarray | None = None,
+) -> Gait:
     """The admissible orbit of least cost of transport at ``speed`` (module doc) by SLSQP from
     x0 = (alpha, dq1f, dq2f), with Newton started from the pre-impact torso state ``guess``; with ``trust``,
     within |x - x0| <= trust (rad, rad/s, rad/s).
@@ -285,14 +305,19 @@ def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarra
             return -np.ones(6 + rows["correction"])
         g, _, peak, corr = r
         rows["correction"] = corr.size
-        return np.concatenate([[
-            (lim.u_max - mg.torque - peak) / lim.u_max,
-            lim.mu - mg.friction - g.max_friction_ratio,
-            lim.mu - mg.friction - g.impulse_friction_ratio,
-            (g.min_normal_force - mg.normal_force) / (walker.params.total_mass * walker.params.g),
-            g.trailing_foot_speed - mg.lift_off,
-            x[1] + x[2] - mg.approach_rate,
-        ], (settings.max_correction_torque - corr.ravel()) / lim.u_max])  # fmt: skip
+        return np.concatenate(
+            [
+                [
+                    (lim.u_max - mg.torque - peak) / lim.u_max,
+                    lim.mu - mg.friction - g.max_friction_ratio,
+                    lim.mu - mg.friction - g.impulse_friction_ratio,
+                    (g.min_normal_force - mg.normal_force) / (walker.params.total_mass * walker.params.g),
+                    g.trailing_foot_speed - mg.lift_off,
+                    x[1] + x[2] - mg.approach_rate,
+                ],
+                (settings.max_correction_torque - corr.ravel()) / lim.u_max,
+            ]
+        )
 
     r = settings.max_rate
     bounds = [settings.step_angle_range, (-r, r), (-r, r)]
@@ -301,13 +326,21 @@ def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarra
         bounds = [(max(lo, c - d), min(hi, c + d)) for (lo, hi), c, d in zip(bounds, x0, trust, strict=True)]
     if evaluate(x0) is not None:
         rows["correction"] = evaluate(x0)[3].size
-    res = minimize(objective, x0, method="SLSQP", bounds=bounds, constraints=[{"type": "ineq", "fun": constraints}],
-                   options={"maxiter": 100, "ftol": 1e-9, "eps": 1e-6})  # fmt: skip
+    res = minimize(
+        objective,
+        x0,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=[{"type": "ineq", "fun": constraints}],
+        options={"maxiter": 100, "ftol": 1e-9, "eps": 1e-6},
+    )
     best = evaluate(res.x)
     if best is None:  # say what is wrong where it started
         best = evaluate(x0)
         if best is None:
-            raise GaitError(f"at {speed:.3f} m/s no periodic orbit near the start x = {np.round(x0, 4).tolist()}")
+            raise GaitError(
+                f"at {speed:.3f} m/s no periodic orbit near the start x = {np.round(x0, 4).tolist()}"
+            )
     gait = best[0]
     problems = physical_problems(gait, mg)
     if best[2] > lim.u_max - mg.torque:
@@ -318,7 +351,9 @@ def select(walker: Walker, settings: FamilySettings, speed: float, x0: np.ndarra
             f"{float(np.max(best[3])):.1f} N m > {settings.max_correction_torque:g} N m"
         )
     if problems or not res.success:
-        raise GaitError(f"at {speed:.3f} m/s no admissible orbit found: " + "; ".join(problems or [str(res.message)]))
+        raise GaitError(
+            f"at {speed:.3f} m/s no admissible orbit found: " + "; ".join(problems or [str(res.message)])
+        )
     return gait
 
 
@@ -362,7 +397,10 @@ class GaitFamily:
     def describe_range(self) -> str:
         """The reachable range, and why it ends where it ends."""
         lo, hi = self.speed_range
-        why = [f"below: {self.stopped[0]}" if self.stopped[0] else "", f"above: {self.stopped[1]}" if self.stopped[1] else ""]
+        why = [
+            f"below: {self.stopped[0]}" if self.stopped[0] else "",
+            f"above: {self.stopped[1]}" if self.stopped[1] else "",
+        ]
         reasons = "; ".join(w for w in why if w)
         return f"{lo:.3f}-{hi:.3f} m/s" + (f" (the continuation stopped {reasons})" if reasons else "")
 
@@ -374,7 +412,9 @@ class GaitFamily:
         except (TypeError, ValueError):
             raise GaitError(f"speed must be a number of m/s, got {speed!r}") from None
         if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
-            raise GaitError(f"speed {speed} m/s is outside the gait family: it reaches {self.describe_range()}")
+            raise GaitError(
+                f"speed {speed} m/s is outside the gait family: it reaches {self.describe_range()}"
+            )
         return min(max(v, lo), hi)
 
     def gait(self, speed: float, walker: Walker) -> Gait:
@@ -397,11 +437,15 @@ class GaitFamily:
         x = (1 - w) * a.x + w * b.x
         guess = (1 - w) * a.torso_minus + w * b.torso_minus
         alpha = float(x[0])
-        params = GaitParameters(alpha, step_length(walker, alpha) / v, (float(x[1]), float(x[2])), self.settings.limits)
+        params = GaitParameters(
+            alpha, step_length(walker, alpha) / v, (float(x[1]), float(x[2])), self.settings.limits
+        )
         gait = periodic_orbit(walker, params, DESIGN_PREDICTION, guess=guess)
         problems = physical_problems(gait, self.settings.margins)
         if problems:
-            raise GaitError(f"the interpolated orbit at {v:.3f} m/s is not admissible: " + "; ".join(problems))
+            raise GaitError(
+                f"the interpolated orbit at {v:.3f} m/s is not admissible: " + "; ".join(problems)
+            )
         return gait
 
     def member_at(self, speed: float) -> FamilyMember:
@@ -427,7 +471,9 @@ class GaitFamily:
 
 
 def build_family(
-    walker: Walker, settings: FamilySettings | None = None, progress: Callable[[FamilyMember], None] | None = None
+    walker: Walker,
+    settings: FamilySettings | None = None,
+    progress: Callable[[FamilyMember], None] | None = None,
 ) -> GaitFamily:
     """The family by continuation (module doc), without the cache (:func:`lcw.gait.gait_family` caches it).
 
@@ -446,7 +492,9 @@ def build_family(
     try:
         optimum = _Point.of(v0, select(walker, s, v0, seed.x, seed.guess, m))
     except GaitError as exc:
-        raise GaitError(f"the gait family cannot be started at the default orbit ({v0:.3f} m/s): {exc}") from exc
+        raise GaitError(
+            f"the gait family cannot be started at the default orbit ({v0:.3f} m/s): {exc}"
+        ) from exc
     first = optimum
     grid = s.grid()
     found: list[FamilyMember] = []
@@ -457,7 +505,9 @@ def build_family(
         stopped.append(reason)
     members = tuple(sorted(found, key=lambda mb: mb.speed))
     if not members:
-        raise GaitError(f"the gait family cannot be continued from {v0:.3f} m/s: " + "; ".join(r for r in stopped if r))
+        raise GaitError(
+            f"the gait family cannot be continued from {v0:.3f} m/s: " + "; ".join(r for r in stopped if r)
+        )
     return GaitFamily(members, s, (stopped[0], stopped[1]))
 
 
@@ -474,8 +524,14 @@ class _Point:
         return _Point(speed, x, np.array([gait.q_minus[2], gait.dq_minus[2]]))
 
 
-def _continue(walker: Walker, s: FamilySettings, m: _Measure, first: _Point, targets: np.ndarray,
-              progress: Callable[[FamilyMember], None] | None) -> tuple[list[FamilyMember], str]:  # fmt: skip
+def _continue(
+    walker: Walker,
+    s: FamilySettings,
+    m: _Measure,
+    first: _Point,
+    targets: np.ndarray,
+    progress: Callable[[FamilyMember], None] | None,
+) -> tuple[list[FamilyMember], str]:
     """Members at ``targets`` (in the order of continuation) from ``first``; (members, why it stopped)."""
     found: list[FamilyMember] = []
     prev, last = None, first

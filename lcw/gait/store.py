@@ -35,9 +35,26 @@ CACHE_ENV = "LCW_CACHE_DIR"
 FORMAT = 1
 """Version of the file layout."""
 
-_ARRAYS = ("q_minus", "dq_minus", "q_plus", "dq_plus", "torso_post", "z2_final", "dz2_final", "monodromy", "impulse")
-_FLOATS = ("peak_torque", "min_normal_force", "max_friction_ratio", "impulse_friction_ratio", "trailing_foot_speed",
-           "fixed_point_residual", "cycle_error")  # fmt: skip
+_ARRAYS = (
+    "q_minus",
+    "dq_minus",
+    "q_plus",
+    "dq_plus",
+    "torso_post",
+    "z2_final",
+    "dz2_final",
+    "monodromy",
+    "impulse",
+)
+_FLOATS = (
+    "peak_torque",
+    "min_normal_force",
+    "max_friction_ratio",
+    "impulse_friction_ratio",
+    "trailing_foot_speed",
+    "fixed_point_residual",
+    "cycle_error",
+)
 
 
 def cache_directory(cache_dir: str | os.PathLike | None = None) -> Path:
@@ -65,8 +82,9 @@ def family_key(walker: Walker, settings: FamilySettings) -> dict:
     }
 
 
-def family_path(walker: Walker, settings: FamilySettings | None = None,
-                cache_dir: str | os.PathLike | None = None) -> Path:  # fmt: skip
+def family_path(
+    walker: Walker, settings: FamilySettings | None = None, cache_dir: str | os.PathLike | None = None
+) -> Path:
     """The file the family of ``walker`` and ``settings`` is cached in."""
     material = json.dumps(family_key(walker, settings or FamilySettings()), sort_keys=True)
     digest = hashlib.sha256(material.encode()).hexdigest()[:16]
@@ -151,6 +169,12 @@ def _member(d: dict, limits: PhysicalLimits) -> FamilyMember:
     fields = {name: np.array(g[name], dtype=float) for name in _ARRAYS}
     fields.update({name: float(g[name]) for name in _FLOATS})
     gait = Gait(params=params, newton_iterations=int(g["newton_iterations"]), **fields)
-    return FamilyMember(float(d["speed"]), gait, float(d["cost_of_transport"]), float(d["correction_torque"]),
-                        float(d["peak_torque"]),
-                        float(d["simulated_peak_torque"]), float(d["simulated_cost_of_transport"]))  # fmt: skip
+    return FamilyMember(
+        float(d["speed"]),
+        gait,
+        float(d["cost_of_transport"]),
+        float(d["correction_torque"]),
+        float(d["peak_torque"]),
+        float(d["simulated_peak_torque"]),
+        float(d["simulated_cost_of_transport"]),
+    )

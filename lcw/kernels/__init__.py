@@ -51,6 +51,7 @@ def refresh_caches(package: Path = PACKAGE, fingerprint: Path = FINGERPRINT) -> 
         return False
     return True
 
+
 try:  # Numba is a dependency of lcw; without it the Pinocchio paths are used
     from numba import njit
 
@@ -59,8 +60,8 @@ try:  # Numba is a dependency of lcw; without it the Pinocchio paths are used
 except ImportError:  # pragma: no cover - exercised only on installs without numba
     AVAILABLE = False
 
-    def njit(*args, **kwargs):  # noqa: ANN201, ANN002, ANN003 - stand-in decorator
-        def wrap(f):  # noqa: ANN001, ANN202
+    def njit(*args, **kwargs):  # noqa: ANN201 - stand-in decorator
+        def wrap(f):  # noqa: ANN001
             return f
 
         return wrap if not args or not callable(args[0]) else args[0]

@@ -31,7 +31,7 @@ from lcw.kernels.polynomial import reference_state
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _limit_row(scale, gi, bi):  # noqa: ANN001, ANN201
+def _limit_row(scale, gi, bi):  # noqa: ANN001
     """One row of lambda = min(1, min_i {max(0, -g_i) / b_i : b_i > 0}) (as Python's min / max take them)."""
     if bi > 0.0:
         r = -gi
@@ -44,7 +44,7 @@ def _limit_row(scale, gi, bi):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
     u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
     module doc). All in scalars: no arrays are allocated or passed on."""
@@ -122,10 +122,8 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     out[4] = lam
 
 
-
-
 @njit(cache=True, error_model="numpy", inline="always")
-def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
+def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001
     """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.baselines.hzd.bhat_bernstein`, the same
     operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``, ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2``
     with x2 = eps dy."""
@@ -136,7 +134,7 @@ def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
+def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
     of :class:`lcw.baselines.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
     reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``):
@@ -198,15 +196,15 @@ if AVAILABLE:
     from numba.extending import overload
 
     @overload(closed_loop_rhs, jit_options={"cache": True, "error_model": "numpy"})
-    def _closed_loop_typed(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+    def _closed_loop_typed(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         if isinstance(L, types.BaseTuple) and isinstance(L.types[0], types.Array):
 
-            def tracking(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+            def tracking(P, Cm, L, t, x, dx, out):  # noqa: ANN001
                 _tracking_loop(P, Cm, L, t, x, dx, out)
 
             return tracking
 
-        def hzd(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN202
+        def hzd(P, Cm, L, t, x, dx, out):  # noqa: ANN001
             _hzd_loop(P, Cm, L, t, x, dx, out)
 
         return hzd
@@ -228,5 +226,3 @@ def feedback_scale(P, Cm, L, t, x):  # noqa: ANN001, ANN201
     dx = np.empty(6)
     closed_loop_rhs(P, Cm, L, t, x, dx, ws)
     return ws[4]
-
-

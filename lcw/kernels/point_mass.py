@@ -49,17 +49,38 @@ def angles(q0, q1, q2):  # noqa: ANN001, ANN201
     c1 = math.cos(q1)
     c2 = math.cos(q2)
     return (
-        s0, s1, s2, c0, c1, c2,
-        c0 * c1 + s0 * s1, s0 * c1 - c0 * s1, c0 * c2 + s0 * s2, s0 * c2 - c0 * s2, c1 * c2 + s1 * s2,
+        s0,
+        s1,
+        s2,
+        c0,
+        c1,
+        c2,
+        c0 * c1 + s0 * s1,
+        s0 * c1 - c0 * s1,
+        c0 * c2 + s0 * s2,
+        s0 * c2 - c0 * s2,
+        c1 * c2 + s1 * s2,
         s1 * c2 - c1 * s2,
-    )  # fmt: skip
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def mass_bias(P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2):  # noqa: ANN001, ANN201
     """M(q) (upper triangle M00, M01, M02, M11, M12, M22; kg m^2), h = N + G (h0, h1, h2; N m) and the stance
     reaction at ddq = 0 (hx, hy; N) of the model P (module doc), from the :func:`angles` of q and dq = v."""
-    W00, W01, W02, W11, W12, W22, G0, G1, G2, mtot, gc = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10]
+    W00, W01, W02, W11, W12, W22, G0, G1, G2, mtot, gc = (
+        P[0],
+        P[1],
+        P[2],
+        P[3],
+        P[4],
+        P[5],
+        P[6],
+        P[7],
+        P[8],
+        P[9],
+        P[10],
+    )
     gs = P[14]
     a0 = v0 * v0
     a1 = v1 * v1
@@ -109,7 +130,7 @@ def plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _w(P, k, j):  # noqa: ANN001, ANN202
+def _w(P, k, j):  # noqa: ANN001
     """W_kj from the upper triangle in P."""
     if k > j:
         k, j = j, k
@@ -210,7 +231,7 @@ def unactuated_partials(P, q, dq, ddq, F, sc):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _cholesky_solve(A, B):  # noqa: ANN001, ANN201
+def _cholesky_solve(A, B):  # noqa: ANN001
     """X with A X = B for a symmetric positive-definite A (Cholesky, no pivoting)."""
     n = A.shape[0]
     Lc = np.zeros((n, n))

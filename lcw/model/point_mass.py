@@ -49,7 +49,11 @@ class PointMassModel:
         (W00, W01, W02, W11, W12, W22) of ``W = L^T diag(m) L`` (kg m^2), ``G = L^T m`` (kg m), the total
         mass (kg) (:attr:`inertia`), g cos(slope) (m/s^2), the swing foot's levers (m) and g sin(slope)
         (m/s^2)."""
-        gc, gs = (self.g, 0.0) if self.slope == 0.0 else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
+        gc, gs = (
+            (self.g, 0.0)
+            if self.slope == 0.0
+            else (self.g * math.cos(self.slope), self.g * math.sin(self.slope))
+        )
         return (*self.inertia, float(gc), *np.asarray(self.swing_foot, dtype=float).tolist(), float(gs))
 
     @cached_property
@@ -64,13 +68,17 @@ class PointMassModel:
 
     def same(self, other: PointMassModel) -> bool:
         """Whether ``other`` holds the same numbers in every field (and so the same :attr:`args`)."""
+
         def equal(a: np.ndarray, b: np.ndarray) -> bool:
             return a is b or np.array_equal(a, b)
 
         return self is other or (
-            self.g == other.g and self.slope == other.slope and equal(self.mass, other.mass)
-            and equal(self.lever, other.lever) and equal(self.swing_foot, other.swing_foot)
-        )  # fmt: skip
+            self.g == other.g
+            and self.slope == other.slope
+            and equal(self.mass, other.mass)
+            and equal(self.lever, other.lever)
+            and equal(self.swing_foot, other.swing_foot)
+        )
 
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to
@@ -92,7 +100,9 @@ TORSO = 3
 """Index of the torso mass in :func:`three_link`'s layout."""
 
 
-def three_link(m: float, MH: float, MT: float, r: float, l: float, g: float, slope: float = 0.0) -> PointMassModel:
+def three_link(
+    m: float, MH: float, MT: float, r: float, l: float, g: float, slope: float = 0.0
+) -> PointMassModel:
     """The point-mass layout of the three-link walker (:mod:`lcw.model`): legs r (m) with m (kg) at
     mid-leg, hip MH (kg), torso MT (kg) at l (m) above the hip; order (stance leg, hip, swing leg, torso);
     on a ground inclined by ``slope`` (rad, + downhill)."""
@@ -148,8 +158,13 @@ def check_point_mass(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Po
         imp = walker.impact(q, dq)
         dqe, lam = impact(pm.args, q, dq)
         for mine, theirs in (
-            (tau, ref.tau), (d_q, ref.d_q), (d_v, ref.d_dq), (d_a, ref.d_ddq), (dqe, imp.dqe_plus), (lam, imp.impulse)
-        ):  # fmt: skip
+            (tau, ref.tau),
+            (d_q, ref.d_q),
+            (d_v, ref.d_dq),
+            (d_a, ref.d_ddq),
+            (dqe, imp.dqe_plus),
+            (lam, imp.impulse),
+        ):
             worst = max(worst, float(np.max(np.abs(mine - theirs) / (1.0 + np.abs(theirs)))))
     if not worst <= COMPILED_TOLERANCE:
         return None, (

@@ -285,13 +285,13 @@ def check_urdf(source: str | Path, g: float = 9.81) -> UrdfSummary:
     return UrdfSummary(params=params, telescope_retraction=retraction)
 
 
-def _identity():  # noqa: ANN202 - tiny numpy helpers kept local to avoid a module-level import cost
+def _identity():
     import numpy as np
 
     return np.eye(3)
 
 
-def _zeros():  # noqa: ANN202
+def _zeros():
     import numpy as np
 
     return np.zeros(3)

@@ -112,7 +112,9 @@ class Walker:
         if slope == 0.0:
             full.gravity = pin.Motion(np.array([0.0, 0.0, -g, 0.0, 0.0, 0.0]))
         else:  # the slope's frame: x along the ground, forward and down for slope > 0
-            full.gravity = pin.Motion(np.array([g * math.sin(slope), 0.0, -g * math.cos(slope), 0.0, 0.0, 0.0]))
+            full.gravity = pin.Motion(
+                np.array([g * math.sin(slope), 0.0, -g * math.cos(slope), 0.0, 0.0, 0.0])
+            )
         self.full_model = full
         q_ref = pin.neutral(full)
         lock = [full.getJointId(n) for n in TELESCOPE_JOINTS]
@@ -215,7 +217,9 @@ class Walker:
         )
         return self._T3.T @ h
 
-    def output_decoupling(self, H: np.ndarray, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def output_decoupling(
+        self, H: np.ndarray, q: np.ndarray, dq: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(H M^-1 S, -H M^-1 (N + G)) of eq. (1) for outputs y with dy = H dq (H: (2, 3)): the outputs'
         acceleration is ``ddy = H M^-1 S u - H M^-1 (N + G) + dH/dt dq``, affine in the hip torques u."""
         M = self.mass_matrix(q)

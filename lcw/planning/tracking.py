@@ -266,11 +266,15 @@ class TrackingLaw:
         """(z2, dz2, ddz2) the legs track at t: the reference, and past its end with ``hold_end_velocity`` the
         end velocity held (zero acceleration)."""
         ref = self.reference
-        return reference_state_array(ref.coefficients, ref.t0, ref.eta, self.settings.hold_end_velocity, float(t))
+        return reference_state_array(
+            ref.coefficients, ref.t0, ref.eta, self.settings.hold_end_velocity, float(t)
+        )
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """The hip torques u (N m) at (t, q, dq)."""
-        if self.tracker is None:  # only the compiled form exists: evaluate it (the plant's entry is irrelevant)
+        if (
+            self.tracker is None
+        ):  # only the compiled form exists: evaluate it (the plant's entry is irrelevant)
             C, L = self.kernel_args()
             x = np.concatenate([np.asarray(q, float), np.asarray(dq, float)])
             return closed_loop(C, C, L, float(t), x)[1]
@@ -286,14 +290,25 @@ class TrackingLaw:
         if self._args is None:
             g, ref, lim = self.settings, self.reference, self.settings.limits
             if lim is not None:
-                limited = (True, float(self.limits.u_max), float(self.limits.mu) - float(lim.friction_margin),
-                           float(lim.min_normal_force))  # fmt: skip
+                limited = (
+                    True,
+                    float(self.limits.u_max),
+                    float(self.limits.mu) - float(lim.friction_margin),
+                    float(lim.min_normal_force),
+                )
             else:
                 limited = (False, 0.0, 0.0, 0.0)
             coefficients = np.ascontiguousarray(ref.coefficients, dtype=float)
             self._args = (
                 self.model.args,
-                (coefficients, float(ref.t0), float(ref.eta), float(g.kp), float(g.kd),
-                 bool(g.hold_end_velocity), *limited),
-            )  # fmt: skip
+                (
+                    coefficients,
+                    float(ref.t0),
+                    float(ref.eta),
+                    float(g.kp),
+                    float(g.kd),
+                    bool(g.hold_end_velocity),
+                    *limited,
+                ),
+            )
         return self._args

@@ -60,11 +60,15 @@ class OrbitPath:
             )
         q1 = q[:, 0]
         if not np.all(np.diff(q1) > 0.0):
-            raise ControllerError("the orbit's stance angle q1 must rise through the step to be its path's phase")
+            raise ControllerError(
+                "the orbit's stance angle q1 must rise through the step to be its path's phase"
+            )
         swing = Polynomial.fit(q1, q[:, 0] + q[:, 1], degree)
         torso = Polynomial.fit(q1, q[:, 2], degree)
         err = max(np.max(np.abs(swing(q1) - q[:, 0] - q[:, 1])), np.max(np.abs(torso(q1) - q[:, 2])))
-        return cls(swing, torso, Polynomial.fit(q1, energy, degree), (float(q1[0]), float(q1[-1])), float(err))
+        return cls(
+            swing, torso, Polynomial.fit(q1, energy, degree), (float(q1[0]), float(q1[-1])), float(err)
+        )
 
     @functools.cached_property
     def _slopes(self) -> tuple[Polynomial, Polynomial, Polynomial, Polynomial]:
@@ -90,7 +94,9 @@ class PathLaw:
     accuracy_factor = 1.0
     """Part of the :class:`lcw.sim.CompiledLaw` interface; unused, as the law has no compiled form."""
 
-    def __init__(self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None) -> None:
+    def __init__(
+        self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None
+    ) -> None:
         if not (math.isfinite(frequency) and frequency > 0.0):
             raise ControllerError(f"the path law's frequency must be > 0 rad/s, got {frequency}")
         self.walker, self.path = walker, path

@@ -45,11 +45,15 @@ class SpeedSchedule:
             raise ControllerError("a speed schedule needs at least one STEP:SPEED entry")
         for k, (step, speed) in enumerate(e):
             if not isinstance(step, int) or isinstance(step, bool) or step < 0:
-                raise ControllerError(f"speed schedule entry {k}: the step must be an integer >= 0, got {step!r}")
+                raise ControllerError(
+                    f"speed schedule entry {k}: the step must be an integer >= 0, got {step!r}"
+                )
             if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
                 raise ControllerError(f"speed schedule entry {k}: the speed must be > 0 m/s, got {speed!r}")
         if e[0][0] != 0:
-            raise ControllerError(f"a speed schedule starts at step 0 (the orbit walked from the start), got step {e[0][0]}")
+            raise ControllerError(
+                f"a speed schedule starts at step 0 (the orbit walked from the start), got step {e[0][0]}"
+            )
         steps = [s for s, _ in e]
         for a, b in zip(steps, steps[1:], strict=False):
             if b <= a:
@@ -62,7 +66,9 @@ class SpeedSchedule:
         for k, item in enumerate(str(text).split(",")):
             parts = item.strip().split(":")
             if len(parts) != 2:
-                raise ControllerError(f"speed schedule entry {k} {item.strip()!r} is not STEP:SPEED (e.g. 8:1.0)")
+                raise ControllerError(
+                    f"speed schedule entry {k} {item.strip()!r} is not STEP:SPEED (e.g. 8:1.0)"
+                )
             try:
                 step, speed = int(parts[0]), float(parts[1])
             except ValueError:
@@ -146,7 +152,9 @@ class SpeedRamp:
         if not isinstance(holds, tuple) or not all(
             isinstance(h, (int, float)) and math.isfinite(h) and 0.0 < h <= 2.0 for h in holds
         ):
-            raise ControllerError(f"SpeedRamp.step_time_holds must be a tuple of fractions in (0, 2], got {holds!r}")
+            raise ControllerError(
+                f"SpeedRamp.step_time_holds must be a tuple of fractions in (0, 2], got {holds!r}"
+            )
 
     def candidates(self, previous: float, commanded: float) -> list[float]:
         """The speeds tried after a step that aimed at ``previous``, the farthest first (m/s)."""
@@ -155,7 +163,10 @@ class SpeedRamp:
             return [float(commanded)]
         span = min(abs(change), self.max_change)
         n = max(1, math.ceil(span / self.resolution - 1e-9))
-        out = [round(previous + math.copysign(min(span, k * self.resolution), change), 9) for k in range(n, 0, -1)]
+        out = [
+            round(previous + math.copysign(min(span, k * self.resolution), change), 9)
+            for k in range(n, 0, -1)
+        ]
         if abs(change) <= self.max_change + 1e-12:
             out[0] = float(commanded)
         return out
@@ -238,7 +249,11 @@ class SpeedCommandedRHC:
     def step_target(self, step: int) -> tuple[float, float, np.ndarray]:
         """(commanded speed m/s, speed aimed at m/s, the post-impact torso target S1^f of the orbit aimed at)
         of step ``step``."""
-        return self.commanded[step], self.planned[step], np.asarray(self.step_gait(step).torso_post, dtype=float)
+        return (
+            self.commanded[step],
+            self.planned[step],
+            np.asarray(self.step_gait(step).torso_post, dtype=float),
+        )
 
     # ------------------------------------------------------------------ the controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -249,10 +264,11 @@ class SpeedCommandedRHC:
         if step > 0:
             last = self.rhc.schedule.t_f  # the step just walked
             planned, step_time = self.ramp.choose(
-                self.planned[-1], commanded,
+                self.planned[-1],
+                commanded,
                 lambda v, tf: self.rhc.preview(self.gait(v), t, q, dq, tf),
                 lambda v: self.ramp.step_times(self.gait(v).step_time, last),
-            )  # fmt: skip
+            )
             if planned != self.planned[-1]:
                 self.rhc.retarget(self.gait(planned), step_time)
             elif self.rhc.schedule.t_f != self.rhc.gait.step_time:  # back to the orbit's own timing
@@ -262,16 +278,16 @@ class SpeedCommandedRHC:
         self.durations.append(self.rhc.schedule.t_f)
         self.rhc.start_step(t, q, dq)
 
-    def next_update(self, t: float) -> float | None:  # noqa: D102
+    def next_update(self, t: float) -> float | None:
         return self.rhc.next_update(t)
 
-    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         self.rhc.update(t, q, dq)
 
-    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:  # noqa: D102
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return self.rhc.torque(t, q, dq)
 
-    def law(self, t: float) -> TrackingLaw | None:  # noqa: D102
+    def law(self, t: float) -> TrackingLaw | None:
         return self.rhc.law(t)
 
     # ------------------------------------------------------------------ the RHC's records

@@ -99,9 +99,11 @@ class RHCController:
                 estimator.check(predictor)
         self.estimators = tuple(e for e in (s.torso_mass, s.model, s.disturbance) if e is not None)
         self.orbit = OrbitTarget(
-            gait, s.retarget, float(walker.params.MT),
+            gait,
+            s.retarget,
+            float(walker.params.MT),
             None if s.model is None else lambda slope, mass: s.model.predictor_for(self.context, slope, mass),
-        )  # fmt: skip
+        )
         intermediate = s.horizon.intermediate_weight if isinstance(s.horizon, TwoStepHorizon) else 0.0
         self._target = Target(self.target, w, intermediate)
         self._box, self._regularization = self._parameter_box()
@@ -139,18 +141,24 @@ class RHCController:
         weight = look.at(self.transition)
         if weight == 0.0:
             return ()
-        return (LookAheadTerm(weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),)
+        return (
+            LookAheadTerm(weight, self.context.weights, self.linearization, o.q_plus, o.dq_plus, o.target),
+        )
 
     def _sized_qps(self, step_time: float) -> tuple[LeastSquaresQP, LeastSquaresQP | None]:
         """The QP sized for a present step of ``step_time`` (s) and the horizon's steps of the orbit's, and the
         same with soft rows for the steps from unphysical plans (:attr:`lcw.rhc.PlanConstraints.violated`;
         None without)."""
         h, s = self.horizon, self.settings
-        samples = h.samples_per_horizon() + max(0, h.predictor.max_samples(step_time) - h.predictor.max_samples(h.step_time))
+        samples = h.samples_per_horizon() + max(
+            0, h.predictor.max_samples(step_time) - h.predictor.max_samples(h.step_time)
+        )
         rows = h.dimension + sum(term.row_count(samples) for term in self._constraints)
         soft = None if s.constraints is None else s.constraints.violated
         qp = LeastSquaresQP(h.dimension, rows, eps_abs=s.solver.qp_eps_abs)
-        return qp, None if soft is None else LeastSquaresQP(h.dimension, rows, eps_abs=s.solver.qp_eps_abs, soft=soft)
+        return qp, None if soft is None else LeastSquaresQP(
+            h.dimension, rows, eps_abs=s.solver.qp_eps_abs, soft=soft
+        )
 
     def _parameter_box(self) -> tuple[ParameterBox, np.ndarray]:
         """The trust region, bounds and regularization of each entry of P (bumps by leg, end parameters)."""
@@ -184,8 +192,20 @@ class RHCController:
         P[:n] = np.clip(np.linalg.lstsq(A, b, rcond=None)[0], -self._box.bound[:n], self._box.bound[:n])
         return P
 
-    GAIT_PARTS = ("gait", "horizon", "schedule", "target", "_target", "orbit", "qp", "soft_qp", "linearization",
-                  "starting_point", "_error_terms", "_path")  # fmt: skip
+    GAIT_PARTS = (
+        "gait",
+        "horizon",
+        "schedule",
+        "target",
+        "_target",
+        "orbit",
+        "qp",
+        "soft_qp",
+        "linearization",
+        "starting_point",
+        "_error_terms",
+        "_path",
+    )
     """What :meth:`retarget` replaces: every part built from the gait."""
 
     def retarget(self, gait: Gait, step_time: float | None = None) -> None:
@@ -220,7 +240,9 @@ class RHCController:
         """
         ok = isinstance(step_time, (int, float)) and not isinstance(step_time, bool)
         if not (ok and math.isfinite(step_time) and 0.0 < step_time <= MAX_STEP_TIME):
-            raise ControllerError(f"the step time of a step must be in (0, {MAX_STEP_TIME:g}] s, got {step_time!r} s")
+            raise ControllerError(
+                f"the step time of a step must be in (0, {MAX_STEP_TIME:g}] s, got {step_time!r} s"
+            )
         self._time(float(step_time))
 
     def _time(self, step_time: float) -> None:
@@ -274,11 +296,19 @@ class RHCController:
             if trigger is not None and trigger.fires(t, eta, q, dq, self._law):
                 self.triggered.append(t)
                 self._decide(t, q, dq, first=False)
-            elif rescue is not None and rescue.check is not None and rescue.check.fires(t, eta, q, dq, self._law):
+            elif (
+                rescue is not None
+                and rescue.check is not None
+                and rescue.check.fires(t, eta, q, dq, self._law)
+            ):
                 self._check(t, q, dq)
                 return
         decided = len(self.decisions) > n
-        if rescue is not None and decided and rescue.engages(self.decisions[-1], lambda: self._surplus(q, dq)):
+        if (
+            rescue is not None
+            and decided
+            and rescue.engages(self.decisions[-1], lambda: self._surplus(q, dq))
+        ):
             self._start_rescue(t)
 
     def _surplus(self, q: np.ndarray, dq: np.ndarray) -> float:
@@ -390,22 +420,38 @@ class RHCController:
         s = self.settings
         effort = (TorqueChangeTerm(s.torque_change.at(first, self.transition), s.limits.u_max, anchor),)
         return DecisionProblem(
-            base=base, torso=np.array([q[2], dq[2]]), first=first, disturbance=self.belief.disturbance,
-            horizon=self.horizon.with_predictor(self.belief.predictor), target=self._target,
-            error_terms=self._error_terms, effort_terms=effort, regularization=self._regularization,
-            box=self._box, constraints=self._constraints, limits=s.limits, params=self.walker.params,
+            base=base,
+            torso=np.array([q[2], dq[2]]),
+            first=first,
+            disturbance=self.belief.disturbance,
+            horizon=self.horizon.with_predictor(self.belief.predictor),
+            target=self._target,
+            error_terms=self._error_terms,
+            effort_terms=effort,
+            regularization=self._regularization,
+            box=self._box,
+            constraints=self._constraints,
+            limits=s.limits,
+            params=self.walker.params,
             slope_forces=s.disturbance is not None and s.disturbance.slope_forces,
-        )  # fmt: skip
+        )
 
     def _solve(self, problem: DecisionProblem, start: Candidate, steps: int) -> Iterates:
         sv = self.settings.solver
         last = self.decisions[-1] if self.decisions else None
         planned = last.predicted_error if last is not None and last.step == self._step else None
         stop = sv.stop_error(problem.first, planned)
-        return gauss_newton(problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop, self.soft_qp)
+        return gauss_newton(
+            problem, self.qp, *start, steps, sv.max_iterations(problem.first), stop, self.soft_qp
+        )
 
     def _decide(
-        self, t: float, q: np.ndarray, dq: np.ndarray, first: bool, legs_offset: tuple[float, float] = (0.0, 0.0),
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        first: bool,
+        legs_offset: tuple[float, float] = (0.0, 0.0),
         warm: bool = True,
     ) -> None:
         """The decision at t from the planning state (q, dq), Gauss-Newton from the plan in force (``warm``) or
@@ -416,7 +462,11 @@ class RHCController:
             return  # past the planned impact: keep extrapolating the plan in force
         base = self.base_reference(t, q, dq, first)
         previous = None if first or self.plan is None else (self.plan.P, self.plan.prediction)
-        P = warm_start(self.horizon, self.family, self.plan, base, first) if warm else np.zeros(self.horizon.dimension)
+        P = (
+            warm_start(self.horizon, self.family, self.plan, base, first)
+            if warm
+            else np.zeros(self.horizon.dimension)
+        )
         torso = np.array([q[2], dq[2]])
         for estimator in self.estimators:
             self.belief = estimator.update(self.belief, self.plan, self._step, t, torso, first, self.context)
@@ -437,17 +487,31 @@ class RHCController:
         self.plan = Plan(self._step, t, torso.copy(), P, plan, self.belief, legs_offset)
         tracker = None if self._adapted_tracking() else self.tracker
         model = self.belief.predictor.model if tracker is None else self._law_model
-        self._law = TrackingLaw(plan.references[0], self.settings.tracking, self.settings.limits, tracker, model)
+        self._law = TrackingLaw(
+            plan.references[0], self.settings.tracking, self.settings.limits, tracker, model
+        )
         peak = float(np.max(np.abs(plan.sample_u))) if plan.sample_u.size else math.nan
         self.decisions.append(
             DecisionRecord(
-                step=self._step, index=self._i, t=t, eta=eta, iterations=iterations + result.iterations,
-                failed=failed, status=status, predicted_error=problem.error(plan), initial_error=err0,
-                next_impact_error=problem.error(plan, 0), p=P.copy(), peak_torque=peak,
-                wall_time=time.perf_counter() - wall0, disturbance=problem.disturbance,
-                torso_mass=self.belief.torso_mass, slope=self.belief.slope, target=self.target.copy(),
+                step=self._step,
+                index=self._i,
+                t=t,
+                eta=eta,
+                iterations=iterations + result.iterations,
+                failed=failed,
+                status=status,
+                predicted_error=problem.error(plan),
+                initial_error=err0,
+                next_impact_error=problem.error(plan, 0),
+                p=P.copy(),
+                peak_torque=peak,
+                wall_time=time.perf_counter() - wall0,
+                disturbance=problem.disturbance,
+                torso_mass=self.belief.torso_mass,
+                slope=self.belief.slope,
+                target=self.target.copy(),
             )
-        )  # fmt: skip
+        )
 
     def _extend(
         self, before: RHCController, t: float, q: np.ndarray, dq: np.ndarray, offset: tuple[float, float]
@@ -473,7 +537,9 @@ class RHCController:
                 continue  # a shorter step whose planned impact has passed
             r = trial.decisions[-1]
             solves += r.iterations
-            bar = min(best_error, record.predicted_error) if change < 0 else best_error  # shorter: beat the plan
+            bar = (
+                min(best_error, record.predicted_error) if change < 0 else best_error
+            )  # shorter: beat the plan
             if not r.failed and r.predicted_error < bar:
                 best, best_error = trial, r.predicted_error
                 if best_error <= ext.tolerance:
@@ -482,7 +548,17 @@ class RHCController:
         if best is None:
             record.iterations, record.wall_time = solves, wall
             return
-        for name in ("plan", "_law", "belief", "target", "_target", "_error_terms", "schedule", "qp", "soft_qp"):
+        for name in (
+            "plan",
+            "_law",
+            "belief",
+            "target",
+            "_target",
+            "_error_terms",
+            "schedule",
+            "qp",
+            "soft_qp",
+        ):
             setattr(self, name, getattr(best, name))
         self.decisions[-1] = best.decisions[-1]
         self.decisions[-1].iterations, self.decisions[-1].wall_time = solves, wall

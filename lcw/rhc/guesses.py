@@ -78,14 +78,22 @@ class OrbitLinearization:
     def _base(self, start_directions: bool = False) -> Reference:
         g = self.gait
         return self.family.build(
-            0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final,
+            0.0,
+            g.step_time,
+            g.q_plus[:2],
+            g.dq_plus[:2],
+            None,
+            g.z2_final,
+            g.dz2_final,
             start_directions=start_directions,
-        )  # fmt: skip
+        )
 
     def torso(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J_p, J_x, du): d psi+/dp, d psi+/d(q3, dq3) and the torque sensitivities at the samples."""
         if self._torso is None:
-            pred = self.predictor.predict(self._base(), self.target, initial_sensitivity=True, include_start=True)
+            pred = self.predictor.predict(
+                self._base(), self.target, initial_sensitivity=True, include_start=True
+            )
             n = self.family.dimension
             self._torso = (pred.d_torso_plus[:, :n], pred.d_torso_plus[:, n:], pred.sample_du[:, :, :n])
         return self._torso
@@ -193,7 +201,10 @@ class StartingPoint:
         return min(candidates, key=lambda c: problem.merit(c[1]))
 
     def continuation(
-        self, problem: DecisionProblem, P: np.ndarray, solve: Callable[[DecisionProblem, Candidate, int], Iterates]
+        self,
+        problem: DecisionProblem,
+        P: np.ndarray,
+        solve: Callable[[DecisionProblem, Candidate, int], Iterates],
     ) -> tuple[np.ndarray, HorizonPrediction, int]:
         """Continuation in the disturbance when the starting plan is predicted to fall under delta (no
         gradient to follow): Gauss-Newton under the largest fraction of delta (of 1/2, 1/4, 1/8, 0) under
@@ -226,9 +237,11 @@ class StartingPoint:
 
     @staticmethod
     def torso_continuation(
-        problem: DecisionProblem, P: np.ndarray, anchor: np.ndarray,
+        problem: DecisionProblem,
+        P: np.ndarray,
+        anchor: np.ndarray,
         solve: Callable[[DecisionProblem, Candidate, int], Iterates],
-    ) -> tuple[np.ndarray, HorizonPrediction, int]:  # fmt: skip
+    ) -> tuple[np.ndarray, HorizonPrediction, int]:
         """Continuation in the torso state when a mid-step warm start is predicted to fall from it (a push
         since the last decision; no gradient to follow): Gauss-Newton from the torso state ``anchor`` the plan
         in force predicted for now, moved towards the planning one by quarters of the way, each from the

@@ -66,14 +66,18 @@ class DecisionProblem:
     # ------------------------------------------------------------------ predictions
     def predict(self, P: np.ndarray, steps: int | None = None) -> HorizonPrediction:
         """The prediction of the plan P over the horizon (``steps`` = 1: the present step only)."""
-        return self.horizon.predict(self.base, P, self.torso, self.first, steps=steps, disturbance=self.disturbance)
+        return self.horizon.predict(
+            self.base, P, self.torso, self.first, steps=steps, disturbance=self.disturbance
+        )
 
     # ------------------------------------------------------------------ judging plans
     def error(self, plan: HorizonPrediction, which: int = -1) -> float:
         """The torso error of a plan after impact ``which`` of the horizon (RMS of the weighted errors)."""
         return self.target.error(plan, which)
 
-    def merit(self, plan: HorizonPrediction, P: np.ndarray | None = None, du: np.ndarray | None = None) -> float:
+    def merit(
+        self, plan: HorizonPrediction, P: np.ndarray | None = None, du: np.ndarray | None = None
+    ) -> float:
         """The QP objective with the nonlinear torso errors: with P (and the torque Jacobian du of the
         linearization) also the regularization and the effort terms (module doc of :mod:`lcw.rhc.terms`)."""
         if plan.fell:
@@ -105,17 +109,26 @@ class DecisionProblem:
         return not plan.fell and self.violation(plan) == 0.0
 
     # ------------------------------------------------------------------ the QP of one Gauss-Newton step
-    def least_squares(self, plan: HorizonPrediction, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def least_squares(
+        self, plan: HorizonPrediction, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Stacked weighted least squares (A, b, weights) of one Gauss-Newton step around P: the error terms,
         then the effort terms."""
-        rows = [r for term in (self.target, *self.error_terms, *self.effort_terms) if (r := term.rows(plan, P))]
+        rows = [
+            r for term in (self.target, *self.error_terms, *self.effort_terms) if (r := term.rows(plan, P))
+        ]
         A, b, w = zip(*rows, strict=True)
         return np.vstack(A), np.concatenate(b), np.concatenate(w)
 
     def constraint_rows(
-        self, plan: HorizonPrediction, P: np.ndarray, n_rows: int, freeze_end: bool = False, screen: bool = True,
+        self,
+        plan: HorizonPrediction,
+        P: np.ndarray,
+        n_rows: int,
+        freeze_end: bool = False,
+        screen: bool = True,
         keep_violated: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Rows l <= C P <= u (``n_rows`` of them, padded with empty rows): the box on P, then every
         constraint term's rows linearized at P; and the mask of the sample rows P violates (of those that
         depend on P: a row no plan can change is left to the nonlinear check).
@@ -148,7 +161,12 @@ class DecisionProblem:
                 lo.append(-np.ones(pad))
                 up.append(np.ones(pad))
                 violated.append(np.zeros(pad, bool))
-        C, lo_c, up_c, mask = np.vstack(rows), np.concatenate(lo), np.concatenate(up), np.concatenate(violated)
+        C, lo_c, up_c, mask = (
+            np.vstack(rows),
+            np.concatenate(lo),
+            np.concatenate(up),
+            np.concatenate(violated),
+        )
         if not screen:
             return C, lo_c, up_c, mask
         return (*drop_implied_rows(C, lo_c, up_c, lo_p, up_p, n), mask)

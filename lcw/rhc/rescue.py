@@ -61,11 +61,15 @@ class PathRescue:
     def __post_init__(self) -> None:
         checks = {
             "miss": isinstance(self.miss, (int, float)) and self.miss > 0.0,
-            "frequency": isinstance(self.frequency, (int, float)) and math.isfinite(self.frequency) and self.frequency > 0,
-            "degree": isinstance(self.degree, int) and not isinstance(self.degree, bool) and 2 <= self.degree <= 12,
+            "frequency": isinstance(self.frequency, (int, float))
+            and math.isfinite(self.frequency)
+            and self.frequency > 0,
+            "degree": isinstance(self.degree, int)
+            and not isinstance(self.degree, bool)
+            and 2 <= self.degree <= 12,
             "torque_limit": self.torque_limit is None
             or (isinstance(self.torque_limit, (int, float)) and self.torque_limit > 0),
-        }  # fmt: skip
+        }
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(f"PathRescue.{name} out of range: {getattr(self, name)!r}")
@@ -76,7 +80,9 @@ class PathRescue:
         """The decision of ``record`` (mid-step) hands the step to the rescue: the plan in force falls, the
         decision finds no plan near the orbit, and the walker has more energy than the orbit at the same stance
         angle, ``surplus()`` > 0 J (called only when the first two hold)."""
-        lost = not math.isfinite(record.initial_error) and (record.failed or record.predicted_error > self.miss)
+        lost = not math.isfinite(record.initial_error) and (
+            record.failed or record.predicted_error > self.miss
+        )
         return lost and surplus() > 0.0
 
     def law(self, walker: Walker, path: OrbitPath, u_max: float) -> PathLaw:

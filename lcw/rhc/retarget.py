@@ -95,7 +95,10 @@ class OrbitTarget:
         s = self.settings
         if s is None:
             return False
-        if abs(belief.slope - self.slope) <= s.slope_change and abs(belief.torso_mass - self.torso_mass) <= s.mass_change:
+        if (
+            abs(belief.slope - self.slope) <= s.slope_change
+            and abs(belief.torso_mass - self.torso_mass) <= s.mass_change
+        ):
             return False
         goal = np.array([belief.slope, belief.torso_mass])
         x_minus = self._reach(goal, belief.predictor)
@@ -104,7 +107,8 @@ class OrbitTarget:
             return False
         g = self.gait
         imp = belief.predictor.impact(
-            np.array([g.z2_final[0], g.z2_final[1], x_minus[0]]), np.array([g.dz2_final[0], g.dz2_final[1], x_minus[1]])
+            np.array([g.z2_final[0], g.z2_final[1], x_minus[0]]),
+            np.array([g.dz2_final[0], g.dz2_final[1], x_minus[1]]),
         )
         self.x_minus, self.target = x_minus, np.array([imp.q_plus[2], imp.dq_plus[2]])
         self.q_plus, self.dq_plus = imp.q_plus, imp.dq_plus

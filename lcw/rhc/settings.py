@@ -218,8 +218,14 @@ class RHCSettings:
         if self.model is not None and self.torso_mass is not None:
             raise ControllerError("RHCSettings.model estimates the torso mass itself: leave torso_mass None")
         if self.retarget is not None and self.model is None:
-            raise ControllerError("RHCSettings.retarget follows the believed model: it needs a model estimate")
-        if isinstance(self.horizon, OneStepHorizon) and self.step_end is not None and self.step_end.weight == 0:
+            raise ControllerError(
+                "RHCSettings.retarget follows the believed model: it needs a model estimate"
+            )
+        if (
+            isinstance(self.horizon, OneStepHorizon)
+            and self.step_end is not None
+            and self.step_end.weight == 0
+        ):
             raise ControllerError("a free step end with a one-step horizon needs FreeStepEnd.weight > 0")
         c, lim = self.constraints, self.limits
         if c is not None and not c.torque_margin < lim.u_max:
@@ -227,7 +233,9 @@ class RHCSettings:
                 f"PlanConstraints.torque_margin {c.torque_margin} N m must be below u_max = {lim.u_max} N m"
             )
         if c is not None and not c.friction_margin < lim.mu:
-            raise ControllerError(f"PlanConstraints.friction_margin {c.friction_margin} must be below mu = {lim.mu}")
+            raise ControllerError(
+                f"PlanConstraints.friction_margin {c.friction_margin} must be below mu = {lim.mu}"
+            )
         check = None if self.rescue is None else self.rescue.check
         if check is not None and self.trigger is not None and check.interval != self.trigger.interval:
             raise ControllerError(
@@ -236,7 +244,9 @@ class RHCSettings:
             )
         t = self.tracking.limits
         if t is not None and not t.friction_margin < lim.mu:
-            raise ControllerError(f"TrackingLimits.friction_margin {t.friction_margin} must be below mu = {lim.mu}")
+            raise ControllerError(
+                f"TrackingLimits.friction_margin {t.friction_margin} must be below mu = {lim.mu}"
+            )
 
     def checks(self) -> EventTrigger | None:
         """The trigger whose ``interval`` sets the check instants between decisions: the event trigger's, else

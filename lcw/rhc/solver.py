@@ -217,7 +217,11 @@ def choose_plan(
         return (P, cur), status, False
     feasible = [it for it in result.iterates if problem.feasible(it[1])]
     if feasible:
-        return min(feasible, key=lambda it: problem.error(it[1])), status + " (kept best physical iterate)", True
+        return (
+            min(feasible, key=lambda it: problem.error(it[1])),
+            status + " (kept best physical iterate)",
+            True,
+        )
     if previous is not None and problem.feasible(previous[1]):
         return previous, status + " (kept previous plan)", True
     candidates = result.iterates + ([previous] if previous is not None else [])

@@ -86,7 +86,9 @@ class TorqueChange:
         """rho of a decision: ``weight`` at the first decision of a step (``transition_weight``, if set, on a
         transition step), ``midstep_weight`` (if set) later."""
         if first:
-            return self.transition_weight if transition and self.transition_weight is not None else self.weight
+            return (
+                self.transition_weight if transition and self.transition_weight is not None else self.weight
+            )
         return self.weight if self.midstep_weight is None else self.midstep_weight
 
 
@@ -207,7 +209,7 @@ class Target:
     def _weight(self, k: int, m: int) -> float:
         return 1.0 if k == m - 1 else self.intermediate_weight
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows:
         m = plan.torso_plus.shape[0]
         rows, rhs, wts = [], [], []
         for k in range(m):
@@ -218,7 +220,7 @@ class Target:
             wts.append(self.weights * self._weight(k, m))
         return np.vstack(rows), np.concatenate(rhs), np.concatenate(wts)
 
-    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:  # noqa: D102
+    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:
         m = plan.torso_plus.shape[0]
         parts = []
         for k in range(m):
@@ -242,7 +244,7 @@ class TorqueChangeTerm:
     def _offset(self, P: np.ndarray) -> np.ndarray:
         return P if self.anchor is None else P - self.anchor
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows | None:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows | None:
         k_s = plan.sample_du.shape[0]
         if not (self.rho > 0 and k_s):
             return None
@@ -250,7 +252,7 @@ class TorqueChangeTerm:
         b = np.zeros(du.shape[0]) if self.anchor is None else du @ self.anchor
         return du, b, np.full(du.shape[0], self._scale(k_s))
 
-    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:  # noqa: D102
+    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:
         if P is None or du is None or not du.shape[0] or not self.rho > 0:
             return []
         return [self._scale(du.shape[0]) * float(np.sum((du.reshape(-1, P.shape[0]) @ self._offset(P)) ** 2))]
@@ -292,14 +294,14 @@ class LookAheadTerm:
         de = J_s @ D[[0, 1, 3, 4]] + J_x @ D[[2, 5]]
         return e, de
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows | None:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray) -> Rows | None:
         look = self.error(plan)
         if look is None:
             return None
         e, de = look
         return de, de @ P - e, self.weights * self.weight
 
-    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:  # noqa: D102
+    def merit(self, plan: HorizonPrediction, P: np.ndarray | None, du: np.ndarray | None) -> list[float]:
         look = self.error(plan)
         return [] if look is None else [self.weight * float(np.sum(self.weights * look[0] ** 2))]
 
@@ -342,15 +344,15 @@ class TorqueRows:
     def __init__(self, settings: PlanConstraints) -> None:
         self.settings = settings
 
-    def row_count(self, samples: int) -> int:  # noqa: D102
+    def row_count(self, samples: int) -> int:
         return 2 * samples
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:
         u_lim = problem.limits.u_max - self.settings.torque_margin
         du, u0 = plan.sample_du, plan.sample_u
         return [(du[:, 0], u0[:, 0], -u_lim, u_lim), (du[:, 1], u0[:, 1], -u_lim, u_lim)]
 
-    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:  # noqa: D102
+    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:
         u_max = problem.limits.u_max
         return [(float(np.max(np.abs(plan.sample_u))) - u_max) / u_max]
 
@@ -363,7 +365,7 @@ class ContactRows:
     def __init__(self, settings: PlanConstraints) -> None:
         self.settings = settings
 
-    def row_count(self, samples: int) -> int:  # noqa: D102
+    def row_count(self, samples: int) -> int:
         return 3 * samples
 
     def forces(self, plan: HorizonPrediction, problem: DecisionProblem) -> np.ndarray:
@@ -386,7 +388,7 @@ class ContactRows:
         out[:, 0] -= delta / y_c
         return out
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:
         s = self.settings
         mu = problem.limits.mu - s.friction_margin
         far = math.inf  # one-sided rows
@@ -397,7 +399,7 @@ class ContactRows:
             (dF[:, 0] + mu * dF[:, 1], F0[:, 0] + mu * F0[:, 1], 0.0, far),
         ]
 
-    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:  # noqa: D102
+    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:
         p = problem.params
         weight = p.total_mass * p.g
         mu = problem.limits.mu
@@ -418,7 +420,7 @@ class GuardRows:
     def __init__(self, settings: PlanConstraints) -> None:
         self.settings = settings
 
-    def row_count(self, samples: int) -> int:  # noqa: D102
+    def row_count(self, samples: int) -> int:
         return samples + 1
 
     @staticmethod
@@ -447,7 +449,7 @@ class GuardRows:
         prev_total = np.concatenate([[0.0], total[:-1]])
         return prev_ok & ~plan.sample_last & ahead & (prev_total < 0.0) & (total >= 0.0)
 
-    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:  # noqa: D102
+    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: DecisionProblem) -> list[LinearRows]:
         far = math.inf
         zq = plan.sample_q
         ahead = self.final_approach(plan)
@@ -458,7 +460,7 @@ class GuardRows:
             (plan.d_end_rate[None], np.array([plan.end_rate]), self.settings.min_approach_rate, far),
         ]
 
-    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:  # noqa: D102
+    def violation(self, plan: HorizonPrediction, problem: DecisionProblem) -> list[float]:
         return [1.0] if np.any(self.early_crossings(plan)) or not plan.end_rate > 0.0 else []
 
 

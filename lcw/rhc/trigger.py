@@ -53,7 +53,11 @@ class EventTrigger:
 
     def fires(self, t: float, eta: float, q: np.ndarray, dq: np.ndarray, law: TrackingLaw | None) -> bool:
         """An extra decision at t (remaining time eta, s) for the measured (q, dq)."""
-        return law is not None and eta >= self.min_remaining and legs_off_reference(law, t, q, dq, self.threshold)
+        return (
+            law is not None
+            and eta >= self.min_remaining
+            and legs_off_reference(law, t, q, dq, self.threshold)
+        )
 
 
 @dataclass(frozen=True)
@@ -98,13 +102,16 @@ class StepExtension:
             return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
 
         e, c = self.extra, self.shorter
-        check_fields(self, {
-            "threshold": positive(self.threshold),
-            "tolerance": positive(self.tolerance) and self.tolerance <= self.threshold,
-            "extra": isinstance(e, tuple) and len(e) > 0 and all(positive(x) and x <= 2.0 for x in e),
-            "shorter": isinstance(c, tuple) and all(positive(x) and x < 1.0 for x in c),
-            "min_remaining": positive(self.min_remaining),
-        })  # fmt: skip
+        check_fields(
+            self,
+            {
+                "threshold": positive(self.threshold),
+                "tolerance": positive(self.tolerance) and self.tolerance <= self.threshold,
+                "extra": isinstance(e, tuple) and len(e) > 0 and all(positive(x) and x <= 2.0 for x in e),
+                "shorter": isinstance(c, tuple) and all(positive(x) and x < 1.0 for x in c),
+                "min_remaining": positive(self.min_remaining),
+            },
+        )
 
     def changes(self, remaining: float) -> list[float]:
         """The changes of the step's duration to preview (s, - shorter) with ``remaining`` s left of it."""
@@ -118,7 +125,9 @@ def legs_off_reference(
     reference the law tracks at t."""
     z, v, _ = law.reference_state(t)
     ez, ev = threshold
-    return bool(abs(q[0] - z[0]) > ez or abs(q[1] - z[1]) > ez or abs(dq[0] - v[0]) > ev or abs(dq[1] - v[1]) > ev)
+    return bool(
+        abs(q[0] - z[0]) > ez or abs(q[1] - z[1]) > ez or abs(dq[0] - v[0]) > ev or abs(dq[1] - v[1]) > ev
+    )
 
 
 class DecisionSchedule:

@@ -66,16 +66,16 @@ class FunctionController:
         self.fn = fn
         self._t0 = 0.0
 
-    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         self._t0 = t
 
-    def next_update(self, t: float) -> float | None:  # noqa: D102
+    def next_update(self, t: float) -> float | None:
         return None
 
-    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:  # noqa: D102
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         pass
 
-    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:  # noqa: D102
+    def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return np.asarray(self.fn(t - self._t0, q, dq), dtype=float)
 
 

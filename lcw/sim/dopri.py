@@ -48,8 +48,14 @@ TABLEAU_A = (
 TABLEAU_B5 = (Fr(35, 384), Fr(0), Fr(500, 1113), Fr(125, 192), Fr(-2187, 6784), Fr(11, 84), Fr(0))
 """Weights of the 5th-order solution (propagated)."""
 TABLEAU_B4 = (
-    Fr(5179, 57600), Fr(0), Fr(7571, 16695), Fr(393, 640), Fr(-92097, 339200), Fr(187, 2100), Fr(1, 40)
-)  # fmt: skip
+    Fr(5179, 57600),
+    Fr(0),
+    Fr(7571, 16695),
+    Fr(393, 640),
+    Fr(-92097, 339200),
+    Fr(187, 2100),
+    Fr(1, 40),
+)
 """Weights of the embedded 4th-order solution (error estimate)."""
 
 _C = np.array([float(c) for c in TABLEAU_C])
@@ -68,7 +74,7 @@ ENDED_BY = (None, "impact", "hip", "torso")
 
 
 @njit(cache=True, error_model="numpy")
-def _stages(P, Cm, L, t, y, h, K, ytmp, y5, ws):  # noqa: ANN001, ANN201
+def _stages(P, Cm, L, t, y, h, K, ytmp, y5, ws):  # noqa: ANN001
     """Stages 2..6 of one Dormand-Prince step of length h from (t, y), K[0] = f(t, y) given; y5 = the
     5th-order solution at t + h. Returns the number of right-hand side evaluations (5)."""
     for st in range(1, 6):
@@ -87,7 +93,7 @@ def _stages(P, Cm, L, t, y, h, K, ytmp, y5, ws):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001, ANN201
+def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001
     """RMS of the embedded error estimate h sum (b5 - b4)_j k_j, scaled by atol + rtol max(|y|, |y5|)."""
     total = 0.0
     for i in range(6):
@@ -100,7 +106,7 @@ def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _event_values(y, r, min_hip, G, out):  # noqa: ANN001, ANN201
+def _event_values(y, r, min_hip, G, out):  # noqa: ANN001
     """The guard (impact: upward; G = (kind, angle, tolerance) of :meth:`lcw.sim.hybrid.Guard.kernel_args`:
     kind 0 q1 + q2, kind 1 the stance-angle surface of :class:`lcw.sim.hybrid.StanceAngle`), hip height
     r cos q1 - min_hip (fall: downward), cos q3 (torso below the hip: downward)."""
@@ -114,7 +120,7 @@ def _event_values(y, r, min_hip, G, out):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, G, Kp, ytmp, ye, ws, gv):  # noqa: ANN001, ANN201
+def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, G, Kp, ytmp, ye, ws, gv):  # noqa: ANN001
     """Length tau in [0, h] of the partial step from (t, y) (K[0] = f(t, y)) whose end state ye is on the
     zero of event ``which`` (fa, fb: its values at tau = 0 and at tau = h, where the state is y5; of opposite
     signs or zero), by the Illinois method. Returns (tau, right-hand side evaluations)."""
@@ -158,7 +164,7 @@ def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, G, Kp, ytmp, ye
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step(P, Cm, L, t, y, f0, t_end, rtol, atol, ws):  # noqa: ANN001, ANN201
+def _initial_step(P, Cm, L, t, y, f0, t_end, rtol, atol, ws):  # noqa: ANN001
     """Starting step (Hairer, Norsett & Wanner, sec. II.4) for a method of order 5 (error order 4)."""
     d0 = 0.0
     d1 = 0.0
@@ -184,7 +190,7 @@ def _initial_step(P, Cm, L, t, y, f0, t_end, rtol, atol, ws):  # noqa: ANN001, A
 
 
 @njit(cache=True, error_model="numpy")
-def _put(ts, x, uf, T, X, U, F, n):  # noqa: ANN001, ANN201
+def _put(ts, x, uf, T, X, U, F, n):  # noqa: ANN001
     """Sample n: time ts, state x, (u1, u2, F_x, F_y) = uf."""
     T[n] = ts
     X[n, :] = x
@@ -196,7 +202,7 @@ def _put(ts, x, uf, T, X, U, F, n):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def _store(P, Cm, L, ts, x, T, X, U, F, n, scratch, ws):  # noqa: ANN001, ANN201
+def _store(P, Cm, L, ts, x, T, X, U, F, n, scratch, ws):  # noqa: ANN001
     """Sample n: time ts, state x, and the u, F of the closed loop there."""
     closed_loop_rhs(P, Cm, L, ts, x, scratch, ws)
     return _put(ts, x, ws, T, X, U, F, n)
@@ -315,7 +321,25 @@ def integrate_segment_kernel(  # noqa: ANN201
             if not (up if which == 0 else down):
                 continue
             tau, ne = _locate(
-                P, Cm, L, t, y, y5, K, hs, which, g_old[which], g_new[which], r, min_hip, G, Kp, ytmp, ye, ws, gv
+                P,
+                Cm,
+                L,
+                t,
+                y,
+                y5,
+                K,
+                hs,
+                which,
+                g_old[which],
+                g_new[which],
+                r,
+                min_hip,
+                G,
+                Kp,
+                ytmp,
+                ye,
+                ws,
+                gv,
             )
             n_eval += ne
             te = t + tau if tau < hs else t_new
@@ -434,10 +458,24 @@ def integrate_segment(
     factor = float(accuracy_factor)
     G = np.ascontiguousarray(DEFAULT_GUARD.kernel_args() if guard is None else guard, dtype=float)
     out = integrate_segment_kernel(
-        plant.args, C, L, float(t), float(t_end), x, float(first_step), factor * float(rtol), factor * float(atol),
-        float(step_start), float(hip_radius), float(min_hip_height), G, float(sample_start), float(sample_dt),
-        float(last_sample), cap,
-    )  # fmt: skip
+        plant.args,
+        C,
+        L,
+        float(t),
+        float(t_end),
+        x,
+        float(first_step),
+        factor * float(rtol),
+        factor * float(atol),
+        float(step_start),
+        float(hip_radius),
+        float(min_hip_height),
+        G,
+        float(sample_start),
+        float(sample_dt),
+        float(last_sample),
+        cap,
+    )
     status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, _n_rej = out
     if status != 0:
         return failed_segment(float(t_out), x, "required step size is less than the spacing of numbers"), 0.0

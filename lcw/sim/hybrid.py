@@ -72,10 +72,10 @@ class FootContact:
 
     tolerance: float = 1e-9
 
-    def value(self, q: np.ndarray, r: float) -> float:  # noqa: D102
+    def value(self, q: np.ndarray, r: float) -> float:
         return float(q[0] + q[1])
 
-    def kernel_args(self) -> np.ndarray:  # noqa: D102
+    def kernel_args(self) -> np.ndarray:
         return np.array([0.0, 0.0, self.tolerance])
 
 
@@ -109,11 +109,11 @@ class StanceAngle:
         if not (math.isfinite(self.tolerance) and self.tolerance > 0.0):
             raise ControllerError(f"StanceAngle.tolerance must be > 0 m, got {self.tolerance} m")
 
-    def value(self, q: np.ndarray, r: float) -> float:  # noqa: D102
+    def value(self, q: np.ndarray, r: float) -> float:
         h = swing_foot_height(q, r)
         return max(min(q[0] - self.angle, (self.tolerance - h) / r), (-self.tolerance - h) / r)
 
-    def kernel_args(self) -> np.ndarray:  # noqa: D102
+    def kernel_args(self) -> np.ndarray:
         return np.array([1.0, self.angle, self.tolerance])
 
 
@@ -159,4 +159,3 @@ def sample_times(next_sample: float, seg_end: float, dt: float, last: float) -> 
 def failed_segment(t: float, x: np.ndarray, message: str) -> Segment:
     empty = np.zeros((0, 2))
     return Segment(t, x, None, np.zeros(0), np.zeros((0, 6)), empty, empty, error=message)
-

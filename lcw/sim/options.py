@@ -83,4 +83,3 @@ class SimulationOptions:
                 raise ValueError(
                     f"SimulationOptions.{name} must be a positive finite number, got {getattr(self, name)}"
                 )
-

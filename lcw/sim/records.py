@@ -160,9 +160,13 @@ class Recorder:
     def trajectory(self) -> Trajectory:
         if not self.chunks:
             return Trajectory(
-                np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2)), np.zeros((0, 2)),
-                np.zeros(0, dtype=int), np.zeros(0),
-            )  # fmt: skip
+                np.zeros(0),
+                np.zeros((0, 3)),
+                np.zeros((0, 3)),
+                np.zeros((0, 2)),
+                np.zeros((0, 2)),
+                np.zeros(0, dtype=int),
+                np.zeros(0),
+            )
         cols = [np.concatenate([c[i] for c in self.chunks]) for i in range(7)]
         return Trajectory(*(np.array(c, dtype=int if i == 5 else float) for i, c in enumerate(cols)))
-

@@ -129,4 +129,3 @@ def _grazing_touchdown(
         return float(value(dense(s)))
 
     return float(brentq(guard_at, tt[i], tt[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps))
-

@@ -43,10 +43,23 @@ def _segment_compiled(
     """The same as :func:`lcw.sim.scipy_path.integrate_segment_scipy` for the closed loop ``plant`` + ``law``
     (kernel arguments ``args``), in one compiled call; also returns the step size to try next (s)."""
     return integrate_segment(
-        plant, args, law.accuracy_factor, t, t_end, x, rtol=opts.rtol, atol=opts.atol, step_start=t_start,
-        min_hip_height=opts.min_hip_height, hip_radius=r, sample_start=next_sample,
-        sample_dt=opts.sample_dt, last_sample=last, first_step=first_step, guard=guard.kernel_args(),
-    )  # fmt: skip
+        plant,
+        args,
+        law.accuracy_factor,
+        t,
+        t_end,
+        x,
+        rtol=opts.rtol,
+        atol=opts.atol,
+        step_start=t_start,
+        min_hip_height=opts.min_hip_height,
+        hip_radius=r,
+        sample_start=next_sample,
+        sample_dt=opts.sample_dt,
+        last_sample=last,
+        first_step=first_step,
+        guard=guard.kernel_args(),
+    )
 
 
 def _compiled_path(
@@ -126,7 +139,9 @@ def simulate(
         next_sample = t
         impact_state: np.ndarray | None = None
         h_next = 0.0  # compiled path: step size to try first (0: choose), kept from segment to segment
-        pending = sorted((i for i, j in enumerate(opts.jumps) if j.step == k), key=lambda i: opts.jumps[i].time)
+        pending = sorted(
+            (i for i, j in enumerate(opts.jumps) if j.step == k), key=lambda i: opts.jumps[i].time
+        )
         step_guard = guard_of(controller)
         compiled_guard = step_guard.kernel_args() is not None
         while True:
@@ -253,4 +268,3 @@ def simulate(
         q, dq = imp.q_plus.copy(), imp.dq_plus.copy()
         controller.start_step(t, q, dq)
     return finish("walking", f"took {steps} steps")
-

@@ -134,13 +134,19 @@ def render(
 REQUIRED_REPORT_ATTRIBUTES = ("result", "walker", "u_max", "mu")
 """What :func:`render_run` reads from a report (:class:`lcw.experiments.WalkReport`)."""
 OPTIONAL_REPORT_ATTRIBUTES = (
-    "designed_cycle", "torso_target", "torso_errors", "tolerance", "target_speeds", "planned_speeds", "replay_note",
+    "designed_cycle",
+    "torso_target",
+    "torso_errors",
+    "tolerance",
+    "target_speeds",
+    "planned_speeds",
+    "replay_note",
     "speed_track",
-)  # fmt: skip
+)
 """What :func:`render_run` reads from a report if it is there."""
 
 
-def _report_attribute(report: Any, name: str, required: bool) -> Any:  # noqa: ANN401
+def _report_attribute(report: Any, name: str, required: bool) -> Any:
     if hasattr(report, name):
         return getattr(report, name)
     if required:
@@ -151,7 +157,7 @@ def _report_attribute(report: Any, name: str, required: bool) -> Any:  # noqa: A
     return None
 
 
-def render_run(report: Any, out_dir: Path, *, live: bool = False) -> dict[str, Path]:  # noqa: ANN401
+def render_run(report: Any, out_dir: Path, *, live: bool = False) -> dict[str, Path]:
     """Write everything a person looks at after ``scripts/walk.py`` into ``out_dir``; return the paths.
 
     ``report`` is the controller's run report; read from it: ``result`` (SimulationResult), ``walker``,

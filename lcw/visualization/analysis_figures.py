@@ -53,7 +53,9 @@ def plot_basin(basin: BasinResult, path: str, title: str = "") -> None:
     fig.savefig(path, dpi=110)
 
 
-def push_example(runs: Sequence[tuple[str, SimulationResult]], torque_limit: float, title: str, path: Path) -> Path:
+def push_example(
+    runs: Sequence[tuple[str, SimulationResult]], torque_limit: float, title: str, path: Path
+) -> Path:
     """Torso angle and the larger hip torque over time after the same push, one line per controller
     (``runs``: (label, simulation)); the torque limit dashed."""
     fig = Figure(figsize=(9, 6), layout="constrained")
@@ -74,7 +76,10 @@ def push_example(runs: Sequence[tuple[str, SimulationResult]], torque_limit: flo
 
 
 def push_bars(
-    largest: dict[str, dict[str, float]], keys: Sequence[str], variants: Sequence[tuple[str, str | None, str]], path: Path
+    largest: dict[str, dict[str, float]],
+    keys: Sequence[str],
+    variants: Sequence[tuple[str, str | None, str]],
+    path: Path,
 ) -> Path:
     """Bars of the largest recovered push (N s) per direction (``keys``, e.g. "hip_forward") and controller
     (``largest[label][key + suffix]``); ``variants``: (suffix, hatch, label suffix), e.g. the runs within the
@@ -116,8 +121,10 @@ def comparison_figure(
     controller (``values``: label -> one value per push row; the ``reference`` controller's bars hatched), and a
     pass/fail matrix of the other rows (``verdicts``: label -> True, False or None per row)."""
     panels = [k for k, n in (("bars", len(push_labels)), ("matrix", len(other_labels))) if n]
-    fig = Figure(figsize=(max(9.0, 0.45 * max(len(push_labels), len(other_labels))), 3.8 * len(panels)),
-                 layout="constrained")  # fmt: skip
+    fig = Figure(
+        figsize=(max(9.0, 0.45 * max(len(push_labels), len(other_labels))), 3.8 * len(panels)),
+        layout="constrained",
+    )
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(len(panels), 1)) if panels else []
     for ax, panel in zip(axes, panels, strict=True):
@@ -132,7 +139,14 @@ def comparison_figure(
             grid = np.array([[code[v] for v in verdicts[n]] for n in names], dtype=float)
             ax.imshow(grid, cmap="RdYlGn", vmin=-0.2, vmax=1.2, aspect="auto", interpolation="nearest")
             for (i, j), v in np.ndenumerate(grid):
-                ax.text(j, i, "-" if np.isnan(v) else ("pass" if v else "fail"), ha="center", va="center", fontsize=7)
+                ax.text(
+                    j,
+                    i,
+                    "-" if np.isnan(v) else ("pass" if v else "fail"),
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                )
             ax.set_yticks(range(len(names)), names, fontsize=8)
             ax.set_xticks(range(len(other_labels)), other_labels, rotation=60, ha="right", fontsize=7)
             ax.set_title("persistent disturbances, noise and mixtures")

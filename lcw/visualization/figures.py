@@ -330,11 +330,21 @@ def speed_history(
     if target_speeds is not None and np.all(np.isfinite(np.asarray(target_speeds, dtype=float))):
         t = np.asarray(target_speeds, dtype=float)[: v.size]
         ax.step(k, t, where="mid", color="tab:red", linewidth=1.3, label="commanded")
-        ax.fill_between(k, 0.99 * t, 1.01 * t, step="mid", color="tab:red", alpha=0.15, label="commanded +/- 1 %")
+        ax.fill_between(
+            k, 0.99 * t, 1.01 * t, step="mid", color="tab:red", alpha=0.15, label="commanded +/- 1 %"
+        )
     if planned_speeds is not None and np.all(np.isfinite(np.asarray(planned_speeds, dtype=float))):
-        ax.plot(k, np.asarray(planned_speeds, dtype=float)[: v.size], "x", color="tab:green", markersize=7,
-                label="orbit aimed at")  # fmt: skip
-    ax.plot(k, v, "o-", color="tab:blue", linewidth=1.2, markersize=4, label="measured (step length / duration)")
+        ax.plot(
+            k,
+            np.asarray(planned_speeds, dtype=float)[: v.size],
+            "x",
+            color="tab:green",
+            markersize=7,
+            label="orbit aimed at",
+        )
+    ax.plot(
+        k, v, "o-", color="tab:blue", linewidth=1.2, markersize=4, label="measured (step length / duration)"
+    )
     ax.set_xlabel("step number")
     ax.set_ylabel("walking speed (m/s)")
     ax.set_title("Walking speed of each step")

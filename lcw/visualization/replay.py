@@ -209,7 +209,9 @@ def replay_frames(
         rho_stance = np.zeros(q.shape[0])
         rho = swing_retraction(walker, q, step_phase(trajectory, steps)[sample], opts.clearance)
     else:  # the telescopes as the engine moved them
-        moved = np.clip(np.asarray(trajectory.retraction, dtype=float)[sample], 0.0, walker.telescope_retraction)
+        moved = np.clip(
+            np.asarray(trajectory.retraction, dtype=float)[sample], 0.0, walker.telescope_retraction
+        )
         rho_stance, rho = moved[:, 0], moved[:, 1]
 
     model = walker.full_model
@@ -326,7 +328,9 @@ def build_scene(
             for path, mats in frames.transforms.items():
                 frame[f"{ROOT}/world/{path}"].set_transform(mats[f])
     if speeds is not None:
-        draw_speed_track(vis, world, f"{ROOT}/world", speeds[0], speeds[1], anim, float(frames.t[0]), opts.fps)
+        draw_speed_track(
+            vis, world, f"{ROOT}/world", speeds[0], speeds[1], anim, float(frames.t[0]), opts.fps
+        )
     vis.set_animation(anim, play=play, repetitions=1)
 
 
@@ -365,9 +369,13 @@ def _frames_for(
 
 
 def write_replay(
-    result: SimulationResult, walker: Walker, path: Path, options: ReplayOptions | None = None,
-    note: str | None = None, speeds: SpeedTrack | None = None,
-) -> Path:  # fmt: skip
+    result: SimulationResult,
+    walker: Walker,
+    path: Path,
+    options: ReplayOptions | None = None,
+    note: str | None = None,
+    speeds: SpeedTrack | None = None,
+) -> Path:
     """Write ``path`` (replay.html): MeshCat's static HTML of the animated run, viewable offline.
 
     The file embeds the MeshCat viewer (three.js) and the scene; it needs no network and no server.
@@ -432,7 +440,9 @@ def serve_replay(
     with _Server(quiet=True) as vis, _signals_as_interrupt():
         build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds))
         if html_path is not None:
-            Path(html_path).write_text(with_caption(vis.static_html(), caption(result, note, speeds)), encoding="utf-8")
+            Path(html_path).write_text(
+                with_caption(vis.static_html(), caption(result, note, speeds)), encoding="utf-8"
+            )
         try:  # from the URL on, Ctrl-C is the way out (a signal right after the print included)
             print(
                 f"MeshCat replay at {vis.url()}  (the animation plays when the page opens; Ctrl-C to stop)",

@@ -52,12 +52,22 @@ class SpeedTrack:
     width: float = 0.05
 
     def __post_init__(self) -> None:
-        if not self.commanded or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.commanded):
-            raise LcwError(f"SpeedTrack.commanded must be speeds > 0 m/s, one per step, got {self.commanded!r}")
-        for name, lo, hi, low_open in (("scale", 0.0, 2.0, True), ("offset", 0.1, 3.0, False), ("width", 0.0, 0.2, True)):
+        if not self.commanded or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.commanded
+        ):
+            raise LcwError(
+                f"SpeedTrack.commanded must be speeds > 0 m/s, one per step, got {self.commanded!r}"
+            )
+        for name, lo, hi, low_open in (
+            ("scale", 0.0, 2.0, True),
+            ("offset", 0.1, 3.0, False),
+            ("width", 0.0, 0.2, True),
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and (v > lo if low_open else v >= lo) and v <= hi):
-                raise LcwError(f"SpeedTrack.{name} must be in {'(' if low_open else '['}{lo:g}, {hi:g}] m, got {v!r}")
+                raise LcwError(
+                    f"SpeedTrack.{name} must be in {'(' if low_open else '['}{lo:g}, {hi:g}] m, got {v!r}"
+                )
 
     def colour(self, speed: float) -> int:
         """The colour (0xRRGGBB) of a commanded ``speed`` (m/s) between the run's slowest and fastest."""
@@ -71,15 +81,23 @@ class SpeedTrack:
         ``commanded`` speeds (m/s), the bar ``height`` and the plate ``level`` (m) and the ``colour``.
         Raises :class:`lcw.errors.LcwError` if the steps and the commanded speeds differ in number."""
         if len(steps) != len(self.commanded):
-            raise LcwError(f"SpeedTrack has {len(self.commanded)} commanded speeds for a run of {len(steps)} steps")
+            raise LcwError(
+                f"SpeedTrack has {len(self.commanded)} commanded speeds for a run of {len(steps)} steps"
+            )
         out = []
         for s, v in zip(steps, self.commanded, strict=True):
             measured = s.step_length / s.duration if s.duration > 0 else 0.0
-            out.append({
-                "x": s.stance_foot_x + s.step_length, "t": s.t_start + s.duration, "measured": measured,
-                "commanded": float(v), "height": measured * self.scale, "level": float(v) * self.scale,
-                "colour": self.colour(float(v)),
-            })  # fmt: skip
+            out.append(
+                {
+                    "x": s.stance_foot_x + s.step_length,
+                    "t": s.t_start + s.duration,
+                    "measured": measured,
+                    "commanded": float(v),
+                    "height": measured * self.scale,
+                    "level": float(v) * self.scale,
+                    "colour": self.colour(float(v)),
+                }
+            )
         return out
 
 
@@ -90,9 +108,15 @@ def _placed(x: float, y: float, z: float) -> np.ndarray:
 
 
 def draw_speed_track(
-    vis: meshcat.Visualizer, world: meshcat.Visualizer, root: str, track: SpeedTrack, steps: Sequence[StepRecord],
-    anim: meshcat.animation.Animation, t0: float, fps: float,
-) -> None:  # fmt: skip
+    vis: meshcat.Visualizer,
+    world: meshcat.Visualizer,
+    root: str,
+    track: SpeedTrack,
+    steps: Sequence[StepRecord],
+    anim: meshcat.animation.Animation,
+    t0: float,
+    fps: float,
+) -> None:
     """Add the bars, plates and ground markers of ``track`` for ``steps`` under ``world`` (whose MeshCat path
     is ``root``), and to ``anim`` (frames at ``fps`` from time ``t0``) the keyframes that raise each bar out
     of the ground at its step's impact (below the ground before: hidden by it)."""
@@ -123,5 +147,7 @@ def legend(track: SpeedTrack) -> str:
     """One line for the replay's caption: what the bars mean."""
     lo, hi = min(track.commanded), max(track.commanded)
     colours = f"yellow {lo:g} m/s to dark green {hi:g} m/s" if hi > lo else f"{lo:g} m/s"
-    return (f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), rising at its impact; "
-            f"grey plates: the commanded speed; colour by command ({colours})")  # fmt: skip
+    return (
+        f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), rising at its impact; "
+        f"grey plates: the commanded speed; colour by command ({colours})"
+    )

@@ -23,7 +23,7 @@ from lcw.planning.reference import Reference
 
 
 @njit(cache=True, inline="always")
-def _torso_acceleration(P, z, v, acc, x, q, dq, delta):  # noqa: ANN001, ANN201
+def _torso_acceleration(P, z, v, acc, x, q, dq, delta):  # noqa: ANN001
     """ddq3 of the torso ODE (module doc of :mod:`lcw.planning.prediction.base`) with the legs at (z, v, acc)
     and the torso at x = (q3, dq3): ``(delta - f0) / slope`` of the unactuated row; NaN when the torso is
     folded beyond the hip line (slope <= 0) or the row is not finite. Writes the posture into q, dq (3,)."""
@@ -40,7 +40,7 @@ def _torso_acceleration(P, z, v, acc, x, q, dq, delta):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True)
-def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001, ANN201
+def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001
     """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``PinocchioPredictor._stage``).
 
     The unactuated row is ``a^T (M ddq + N + G) = delta`` (N m; 0: eq. 16 as written); column
@@ -68,30 +68,53 @@ def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # no
         rows(P, q, dq, ddq, tau, Dq, Dv, Da, True, sc)
     for d in range(n):
         dS[0, d] = S[1, d]
-        dS[1, d] = -(
-            Fq0 * Zp[0, d] + Fq1 * Zp[1, d] + Fq2 * S[0, d]
-            + Fv0 * Vp[0, d] + Fv1 * Vp[1, d] + Fv2 * S[1, d]
-            + Fa0 * Ap[0, d] + Fa1 * Ap[1, d]
-        ) / Fa2  # fmt: skip
+        dS[1, d] = (
+            -(
+                Fq0 * Zp[0, d]
+                + Fq1 * Zp[1, d]
+                + Fq2 * S[0, d]
+                + Fv0 * Vp[0, d]
+                + Fv1 * Vp[1, d]
+                + Fv2 * S[1, d]
+                + Fa0 * Ap[0, d]
+                + Fa1 * Ap[1, d]
+            )
+            / Fa2
+        )
     if delta_col >= 0:
         dS[1, delta_col] += 1.0 / Fa2
     if want:
         for r in range(5):
             for d in range(n):
                 dtau[r, d] = (
-                    Dq[r, 0] * Zp[0, d] + Dq[r, 1] * Zp[1, d] + Dq[r, 2] * S[0, d]
-                    + Dv[r, 0] * Vp[0, d] + Dv[r, 1] * Vp[1, d] + Dv[r, 2] * S[1, d]
-                    + Da[r, 0] * Ap[0, d] + Da[r, 1] * Ap[1, d] + Da[r, 2] * dS[1, d]
-                )  # fmt: skip
+                    Dq[r, 0] * Zp[0, d]
+                    + Dq[r, 1] * Zp[1, d]
+                    + Dq[r, 2] * S[0, d]
+                    + Dv[r, 0] * Vp[0, d]
+                    + Dv[r, 1] * Vp[1, d]
+                    + Dv[r, 2] * S[1, d]
+                    + Da[r, 0] * Ap[0, d]
+                    + Da[r, 1] * Ap[1, d]
+                    + Da[r, 2] * dS[1, d]
+                )
     return x[1], ddq3
 
 
 @njit(cache=True)
 def predict_torso(
-    P: tuple, coeffs: np.ndarray, basis: np.ndarray, eta: float,
-    x0: np.ndarray, S0: np.ndarray, n_steps: int, per_sample: int, include_start: bool, fall_angle: float,
-    delta: float = 0.0, delta_col: int = -1,
-) -> tuple:  # fmt: skip
+    P: tuple,
+    coeffs: np.ndarray,
+    basis: np.ndarray,
+    eta: float,
+    x0: np.ndarray,
+    S0: np.ndarray,
+    n_steps: int,
+    per_sample: int,
+    include_start: bool,
+    fall_angle: float,
+    delta: float = 0.0,
+    delta_col: int = -1,
+) -> tuple:
     """Classical RK4 of the torso ODE and its forward sensitivities on the half-step grid (the compiled
     twin of :meth:`lcw.planning.prediction.pinocchio.PinocchioPredictor._integrate`: same nodes, same
     samples).
@@ -120,8 +143,18 @@ def predict_torso(
     sdtau = np.zeros((cap, 5, n))
     sZp = np.zeros((cap, 2, n))
     sVp = np.zeros((cap, 2, n))
-    w = (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(5), np.zeros((5, 3)), np.zeros((5, 3)),
-         np.zeros((5, 3)), np.zeros((5, n)), np.zeros((2, 3)), np.zeros((3, 3)))  # fmt: skip
+    w = (
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(5),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((5, 3)),
+        np.zeros((5, n)),
+        np.zeros((2, 3)),
+        np.zeros((3, 3)),
+    )
     # the reference at three nodes: the step's start, middle and end (z, v, acc, Zp, Vp, Ap each)
     Rz, Rv, Ra = np.zeros((3, 2)), np.zeros((3, 2)), np.zeros((3, 2))
     RZp, RVp, RAp = np.zeros((3, 2, n)), np.zeros((3, 2, n)), np.zeros((3, 2, n))
@@ -140,8 +173,18 @@ def predict_torso(
         j = 2 * i
         want = i == n_steps or (i % per_sample == 0 and i > 0) or (include_start and i < per_sample)
         if i < n_steps:
-            reference_at(coeffs, basis, eta, (j + 1) / last, Rz[middle], Rv[middle], Ra[middle], RZp[middle],
-                          RVp[middle], RAp[middle])  # fmt: skip
+            reference_at(
+                coeffs,
+                basis,
+                eta,
+                (j + 1) / last,
+                Rz[middle],
+                Rv[middle],
+                Ra[middle],
+                RZp[middle],
+                RVp[middle],
+                RAp[middle],
+            )
             s_end = 1.0 if j + 2 == last else (j + 2) / last
             reference_at(coeffs, basis, eta, s_end, Rz[end], Rv[end], Ra[end], RZp[end], RVp[end], RAp[end])
         for st in range(4 if i < n_steps else 1):  # classical RK4: nodes start, middle, middle, end
@@ -191,8 +234,20 @@ def predict_torso(
             fell = True
             break
         start, end = end, start  # the end node is the next step's start
-    return (x, S, fell, count, node[:count], sq[:count], sdq[:count], sddq[:count], stau[:count],
-            sdtau[:count], sZp[:count], sVp[:count])  # fmt: skip
+    return (
+        x,
+        S,
+        fell,
+        count,
+        node[:count],
+        sq[:count],
+        sdq[:count],
+        sddq[:count],
+        stau[:count],
+        sdtau[:count],
+        sZp[:count],
+        sVp[:count],
+    )
 
 
 @njit(cache=True)
@@ -286,14 +341,29 @@ class CompiledPredictor(TorsoPredictor):
         pm = self.model
         basis = np.ascontiguousarray(reference.basis[:, :, :n_p])
         return predict_torso(
-            pm.args, reference.coefficients, basis, reference.eta, x, S, n_steps,
-            per_sample, include_start, self.settings.fall_angle, delta, delta_col,
-        )  # fmt: skip
+            pm.args,
+            reference.coefficients,
+            basis,
+            reference.eta,
+            x,
+            S,
+            n_steps,
+            per_sample,
+            include_start,
+            self.settings.fall_angle,
+            delta,
+            delta_col,
+        )
 
     def torso_states_at(
-        self, models: Sequence[PointMassModel], reference: Reference, torso: np.ndarray, t0: float, t1: float,
+        self,
+        models: Sequence[PointMassModel],
+        reference: Reference,
+        torso: np.ndarray,
+        t0: float,
+        t1: float,
         disturbance: float = 0.0,
-    ) -> list[np.ndarray | None]:  # fmt: skip
+    ) -> list[np.ndarray | None]:
         """The torso state (q3, dq3) at t1 on each of ``models`` (the same settings as this predictor) in one
         compiled call (:func:`torso_states`): each is ``self.with_model(model).torso_at(reference, torso, t0,
         t1, disturbance)[0]`` bit for bit, without its derivative in delta; None where the torso falls on the

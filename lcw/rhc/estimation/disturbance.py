@@ -74,9 +74,15 @@ class DisturbanceObserver:
                 raise ControllerError(f"DisturbanceObserver.{name} out of range: {getattr(self, name)!r}")
 
     def update(
-        self, belief: Belief, plan: Plan | None, step: int, t: float, torso: np.ndarray, first: bool,
+        self,
+        belief: Belief,
+        plan: Plan | None,
+        step: int,
+        t: float,
+        torso: np.ndarray,
+        first: bool,
         context: EstimationContext,
-    ) -> Belief:  # fmt: skip
+    ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``."""
         if first or plan is None or plan.step != step:
             return belief

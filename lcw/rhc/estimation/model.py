@@ -118,14 +118,24 @@ class ModelEstimator:
         then not computed again), else a new one."""
         base = context.predictor
         model = cls.model_for(context, slope, mass)
-        if isinstance(known, CompiledPredictor) and known.settings == base.settings and known.model.same(model):
+        if (
+            isinstance(known, CompiledPredictor)
+            and known.settings == base.settings
+            and known.model.same(model)
+        ):
             return known
         return base.with_model(model)
 
     def update(
-        self, belief: Belief, plan: Plan | None, step: int, t: float, torso: np.ndarray, first: bool,
+        self,
+        belief: Belief,
+        plan: Plan | None,
+        step: int,
+        t: float,
+        torso: np.ndarray,
+        first: bool,
         context: EstimationContext,
-    ) -> Belief:  # fmt: skip
+    ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
         predictor is on the believed slope and torso mass."""
         theta = np.array([belief.slope, belief.torso_mass])
@@ -140,7 +150,7 @@ class ModelEstimator:
             models = (at, at.with_slope(prev[0] + h[0]), at.with_mass(TORSO, prev[1] + h[1]))
             base, *moved = on_prev.torso_states_at(
                 models, plan.reference, plan.torso, plan.t, t, plan.belief.disturbance
-            )  # fmt: skip
+            )
             if base is not None and all(x is not None for x in moved):
                 J = np.column_stack([(moved[j] - base) / h[j] for j in range(2)])
                 w = context.weights
@@ -156,9 +166,13 @@ class ModelEstimator:
                         theta, information = self._use(held, prev, information, context)
         slope, mass = float(theta[0]), float(theta[1])
         return dataclasses.replace(
-            belief, slope=slope, torso_mass=mass, information=information, pending=pending,
+            belief,
+            slope=slope,
+            torso_mass=mass,
+            information=information,
+            pending=pending,
             predictor=self.predictor_for(context, slope, mass, known=belief.predictor),
-        )  # fmt: skip
+        )
 
     def _legs_off(self, plan: Plan) -> bool:
         """The plan in force started with the measured legs beyond ``legs_gate`` of its reference."""
@@ -166,8 +180,11 @@ class ModelEstimator:
         return gate is not None and (plan.legs_offset[0] > gate[0] or plan.legs_offset[1] > gate[1])
 
     def _use(
-        self, evidence: tuple[np.ndarray, np.ndarray, float, np.ndarray], prev: np.ndarray,
-        information: np.ndarray | None, context: EstimationContext,
+        self,
+        evidence: tuple[np.ndarray, np.ndarray, float, np.ndarray],
+        prev: np.ndarray,
+        information: np.ndarray | None,
+        context: EstimationContext,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """(slope, MT) and the information after one interval's ``evidence`` (J^T W J, J^T W r, |r|_W, the
         belief it was predicted on) from ``prev``; unchanged if the interval is gated out. The gradient is
@@ -184,10 +201,12 @@ class ModelEstimator:
         change = [_clip(c, -rate, rate) for c, rate in zip(step, self.rate, strict=True)]
         m0 = context.model_torso_mass
         lo, hi = self.mass_bounds
-        theta = np.array([
-            _clip(float(prev[0] + change[0]), -self.slope_bound, self.slope_bound),
-            _clip(float(prev[1] + change[1]), lo * m0, hi * m0),
-        ])  # fmt: skip
+        theta = np.array(
+            [
+                _clip(float(prev[0] + change[0]), -self.slope_bound, self.slope_bound),
+                _clip(float(prev[1] + change[1]), lo * m0, hi * m0),
+            ]
+        )
         return theta, information
 
     @cached_property

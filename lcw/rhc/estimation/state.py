@@ -47,9 +47,17 @@ class MeasuredState:
     """Decisions plan from the measured state."""
 
     def estimate(
-        self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
-        law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> Estimate:  # fmt: skip
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        impact: bool,
+        plan: Plan | None,
+        step: int,
+        law: TrackingLaw | None,
+        belief: Belief,
+        context: EstimationContext,
+    ) -> Estimate:
         """The state to plan from at t, given the measured (q, dq), and the belief (module doc)."""
         return q, dq, belief
 
@@ -69,11 +77,24 @@ class ReferenceLegs:
         _check_threshold("ReferenceLegs", self.threshold)
 
     def estimate(
-        self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
-        law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> Estimate:  # fmt: skip
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        impact: bool,
+        plan: Plan | None,
+        step: int,
+        law: TrackingLaw | None,
+        belief: Belief,
+        context: EstimationContext,
+    ) -> Estimate:
         """The state to plan from at t, given the measured (q, dq), and the belief (module doc)."""
-        if impact or law is None or t >= law.reference.t_end or legs_off_reference(law, t, q, dq, self.threshold):
+        if (
+            impact
+            or law is None
+            or t >= law.reference.t_end
+            or legs_off_reference(law, t, q, dq, self.threshold)
+        ):
             return q, dq, belief
         z, v, _ = law.reference.evaluate(t)
         return np.array([z[0], z[1], q[2]]), np.array([v[0], v[1], dq[2]]), belief
@@ -108,9 +129,17 @@ class PredictedState:
             raise ControllerError(f"PredictedState.bias_rate must be in [0, 1), got {self.bias_rate!r}")
 
     def estimate(
-        self, t: float, q: np.ndarray, dq: np.ndarray, impact: bool, plan: Plan | None, step: int,
-        law: TrackingLaw | None, belief: Belief, context: EstimationContext,
-    ) -> Estimate:  # fmt: skip
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        impact: bool,
+        plan: Plan | None,
+        step: int,
+        law: TrackingLaw | None,
+        belief: Belief,
+        context: EstimationContext,
+    ) -> Estimate:
         """The state to plan from at t, given the measured (q, dq), and the belief with the learned bias; for
         ``impact``, the post-impact state of the step starting at t (the prediction is then mapped through the
         impact map, eqs. 7-10)."""
@@ -142,7 +171,12 @@ class PredictedState:
 
 
 def predicted_state(
-    t: float, plan: Plan | None, step: int, law: TrackingLaw | None, belief: Belief, context: EstimationContext
+    t: float,
+    plan: Plan | None,
+    step: int,
+    law: TrackingLaw | None,
+    belief: Belief,
+    context: EstimationContext,
 ) -> State | None:
     """(q, dq) the plan in force predicts for time t of step ``step``: the legs on their reference (with
     ``hold_end_velocity`` past its end), the torso by the prediction of eq. (18) from the torso state the

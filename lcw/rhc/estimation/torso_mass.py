@@ -79,9 +79,15 @@ class TorsoMassEstimator:
         return base.with_model(base.model.with_mass(TORSO, mass))
 
     def update(
-        self, belief: Belief, plan: Plan | None, step: int, t: float, torso: np.ndarray, first: bool,
+        self,
+        belief: Belief,
+        plan: Plan | None,
+        step: int,
+        t: float,
+        torso: np.ndarray,
+        first: bool,
         context: EstimationContext,
-    ) -> Belief:  # fmt: skip
+    ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
         predictor is on the estimated torso mass."""
         mass, information = belief.torso_mass, belief.mass_information
