@@ -85,26 +85,31 @@ def test_retarget_keeps_the_belief_and_its_orbit_follows_the_new_gait(walker, sp
     import dataclasses
 
     from lcw.rhc import BeliefOrbit, ModelEstimator, RHCSettings
+    from lcw.rhc.estimation import believed_predictor
 
     family, _, _ = speed_family
     slow, fast = (m.gait for m in family.members)
-    settings = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+    settings = RHCSettings(estimators=(ModelEstimator(),), target=BeliefOrbit())
     slope = math.radians(1.0)
 
     def believing(gait):
         ctl = RHCController(walker, gait, settings)
-        predictor = ModelEstimator.predictor_for(ctl.context, slope, walker.params.MT)
-        ctl.belief = dataclasses.replace(ctl.belief, slope=slope, predictor=predictor)
-        assert ctl.orbit.follow(ctl.belief)
+        predictor = believed_predictor(ctl.model.context, slope, walker.params.MT)
+        belief = dataclasses.replace(ctl.belief, slope=slope, predictor=predictor)
+        orbit = ctl.model.follow(ctl.state.orbit, belief)
+        assert orbit is not ctl.state.orbit
+        ctl.state = dataclasses.replace(ctl.state, belief=belief, orbit=orbit)
         return ctl
 
     moved, built = believing(slow), believing(fast)
     moved.retarget(fast)
-    assert moved.belief.slope == slope and moved.orbit.gait is fast
-    np.testing.assert_array_equal(moved.target, fast.torso_post)  # the designed orbit until the next decision
-    assert moved.orbit.follow(moved.belief)
-    np.testing.assert_allclose(moved.orbit.target, built.orbit.target, rtol=0, atol=1e-9)
-    assert np.max(np.abs(built.orbit.target - fast.torso_post)) > 1e-3  # the slope moves the orbit
+    assert moved.belief.slope == slope and moved.state.orbit.gait is fast
+    np.testing.assert_array_equal(
+        moved.state.orbit.target, fast.torso_post
+    )  # designed until the next decision
+    followed = moved.model.follow(moved.state.orbit, moved.belief)
+    np.testing.assert_allclose(followed.target, built.state.orbit.target, rtol=0, atol=1e-9)
+    assert np.max(np.abs(built.state.orbit.target - fast.torso_post)) > 1e-3  # the slope moves the orbit
 
 
 def test_a_schedule_reaches_every_target_speed(walker, speed_family):
@@ -207,8 +212,8 @@ def test_retime_changes_the_step_time_only_and_checks_it(walker, default_gait):
         with pytest.raises(ControllerError, match="step time"):
             ctl.retime(bad)
     ctl.retime(1.1 * default_gait.step_time)
-    assert ctl.schedule.t_f == pytest.approx(1.1 * default_gait.step_time) and not ctl.transition
-    np.testing.assert_array_equal(ctl.target, default_gait.torso_post)
+    assert ctl.step_time == pytest.approx(1.1 * default_gait.step_time) and not ctl.state.retargeted
+    np.testing.assert_array_equal(ctl.state.orbit.target, default_gait.torso_post)
 
 
 def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker):
@@ -222,7 +227,7 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
     1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
     5 steps."""
-    from lcw.experiments.profiles import profile
+    from lcw.experiments.profiles import profile, with_overrides
     from lcw.gait import GaitParameters, design_gait
     from lcw.rhc import SpeedCommandedRHC
     from lcw.sim import SimulationOptions, simulate
@@ -268,13 +273,13 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     for k, s in enumerate(res.steps[2:5], start=2):  # each step of the change lands on the orbit it aimed at
         target = ctl.step_gait(k).torso_post
         assert np.max(np.abs([s.q_post[2] - target[0], s.dq_post[2] - target[1]])) <= 1e-3
-    assert not ctl.rhc.rescues
+    assert not ctl.log.rescues
     plain_ramp = SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=())
     rescued, plain = walk(plain_ramp)
-    assert rescued.rhc.rescues and all(
-        plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.rhc.rescues
+    assert rescued.log.rescues and all(
+        plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.log.rescues
     )
     assert plain.steps[3].step_length / plain.steps[3].duration > 1.2 * speeds[2]
-    _, plain = walk(plain_ramp, dataclasses.replace(settings, rescue=None))
+    _, plain = walk(plain_ramp, with_overrides(settings, ["rescue=none", "check=none"]))
     slow = [s.step_length / s.duration for s in plain.steps]
     assert not (plain.ok and all(abs(v - speeds[2]) <= 0.01 * speeds[2] for v in slow[6:]))

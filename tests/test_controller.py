@@ -16,13 +16,15 @@ from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc import (
     Bumps,
     EventTrigger,
+    ContactRows,
+    GuardRows,
     LeastSquaresQP,
-    PlanConstraints,
     QPResult,
     ReferenceLegs,
     RHCController,
     RHCSettings,
     StepExtension,
+    TorqueRows,
     TwoStepHorizon,
 )
 
@@ -103,21 +105,20 @@ def test_qp_failures_keep_the_last_physical_plan_and_are_counted(walker, default
     g = default_gait
     ctl = RHCController(walker, g)
     calls = {"n": 0}
+    qp, _ = ctl.model.qps(g.step_time)
 
     def failing(*args, **kwargs):
         calls["n"] += 1
-        return QPResult(
-            np.full(ctl.qp.n, np.nan), False, "PROXQP_MAX_ITER_REACHED", 1000, np.inf, np.inf, 0.0
-        )
+        return QPResult(np.full(qp.n, np.nan), False, "PROXQP_MAX_ITER_REACHED", 1000, np.inf, np.inf, 0.0)
 
-    ctl.qp.solve = failing
+    qp.solve = failing
     q0, dq0 = g.q_plus.copy(), g.dq_plus.copy()
     dq0[2] += 0.02  # off the orbit: every decision wants a QP
     res = simulate(walker, ctl, q0, dq0, 1)
     assert calls["n"] > 0
     failed = [d for d in ctl.decisions if d.failed and d.step == 0]
     assert failed and all("MAX_ITER" in d.status for d in failed)
-    assert ctl.step_statistics(0)[1] == len(failed)
+    assert ctl.log.step_statistics(0)[1] == len(failed)
     # the plan in force stayed the warm start (p = 0 at the start of the step): the walker still walks
     assert res.ok
     assert all(np.max(np.abs(d.p)) < 1e-12 for d in ctl.decisions)
@@ -139,12 +140,12 @@ def test_unreachable_torque_bound_is_reported_not_hidden(walker, default_gait):
         ({"horizon": 3}, "horizon must be a OneStepHorizon or TwoStepHorizon"),
         ({"weights": (0.0, 0.0)}, "not both 0"),
         ({"bumps": (0.1, 0.3)}, "bumps must be a Bumps"),
-        (
-            {"constraints": PlanConstraints(torque_margin=200.0)},
-            "torque_margin 200.0 N m must be below u_max",
-        ),
-        ({"constraints": PlanConstraints(friction_margin=0.9)}, "friction_margin 0.9 must be below mu"),
-        ({"disturbance": 0.5}, "disturbance must be a DisturbanceObserver or None"),
+        ({"constraints": (TorqueRows(margin=200.0),)}, "margin 200.0 N m must be below u_max"),
+        ({"constraints": (ContactRows(friction_margin=0.9),)}, "friction_margin 0.9 must be below mu"),
+        ({"constraints": [TorqueRows()]}, "constraints must be a tuple of parts"),
+        ({"estimators": (0.5,)}, r"estimators\[0\] must be a ModelEstimate"),
+        ({"supervisors": (StepExtension(), StepExtension())}, "StepExtension appears twice"),
+        ({"state": 0.5}, "state must be a MeasuredState or ReferenceLegs or PredictedState"),
     ],
 )
 def test_bad_settings_are_rejected(kwargs, message):
@@ -158,7 +159,9 @@ def test_bad_settings_are_rejected(kwargs, message):
 
 # ---------------------------------------------------------------------- robustness settings (docs/robustness.md)
 def _robust(**kw):
-    base = dict(tracking=TrackingSettings(limits=TrackingLimits()), trigger=EventTrigger(interval=0.01))
+    base = dict(
+        tracking=TrackingSettings(limits=TrackingLimits()), supervisors=(EventTrigger(interval=0.01),)
+    )
     base.update(kw)
     return RHCSettings(**base)
 
@@ -171,7 +174,7 @@ def test_robust_settings_stay_on_the_orbit(walker, default_gait):
     assert max(_torso_errors(g, res)) < 1e-8
     _physical(res)
     # nothing fires on the orbit: the tracking error stays far below the threshold
-    assert not ctl.triggered
+    assert not ctl.log.triggered
     assert [d.index for d in ctl.decisions if d.step == 1] == list(range(10))
 
 
@@ -193,7 +196,7 @@ def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait
     assert res.ok, res.message
     _physical(res)
     pre = res.steps[0]
-    assert pre.dq_pre[0] + pre.dq_pre[1] >= PlanConstraints().min_approach_rate
+    assert pre.dq_pre[0] + pre.dq_pre[1] >= GuardRows().min_approach_rate
     assert _torso_errors(g, res)[-1] < 1e-3
 
 
@@ -207,7 +210,7 @@ def test_event_triggered_replanning_after_a_push_between_decisions(walker, defau
 
     def spy(t, q, dq):
         update(t, q, dq)
-        if ctl.triggered and ctl.triggered[-1] == t and "t" not in seen:
+        if ctl.log.triggered and ctl.log.triggered[-1] == t and "t" not in seen:
             seen.update(t=t, q=q.copy(), dq=dq.copy(), ref=ctl.reference.evaluate(t))
 
     ctl.update = spy
@@ -282,10 +285,11 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     ctl.start_step(0.0, q0, dq0)
     (problem,) = problems
     P, plan = ctl.plan.P, ctl.plan.prediction
-    C, lo, up, _ = problem.constraint_rows(plan, P, ctl.qp.n_in)
+    qp, _ = ctl.model.qps(g.step_time)
+    C, lo, up, _ = problem.constraint_rows(plan, P, qp.n_in)
     n = P.shape[0]
     kept = np.linalg.norm(C[n:], axis=1) > 0
-    C0, lo0, up0, _ = problem.constraint_rows(plan, P, ctl.qp.n_in, screen=False)  # the same rows, unscreened
+    C0, lo0, up0, _ = problem.constraint_rows(plan, P, qp.n_in, screen=False)  # the same rows, unscreened
     live0 = np.linalg.norm(C0[n:], axis=1) > 0
     dropped = live0 & ~kept
     assert dropped.sum() > 0.5 * live0.sum()  # most torque / contact rows are far from their bounds
@@ -295,10 +299,8 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     vals = X @ C0[n:][dropped].T
     assert np.all(vals >= lo0[n:][dropped] - 1e-12) and np.all(vals <= up0[n:][dropped] + 1e-12)
     A, b, w = problem.least_squares(plan, P)
-    a = ctl.qp.solve(A, b, w, problem.regularization, C, lo, up)
-    raw = LeastSquaresQP(
-        ctl.qp.n, ctl.qp.n_in, eps_abs=1e-9, polish=False
-    )  # ProxQP alone on the full row set
+    a = qp.solve(A, b, w, problem.regularization, C, lo, up)
+    raw = LeastSquaresQP(qp.n, qp.n_in, eps_abs=1e-9, polish=False)  # ProxQP alone on the full row set
     r = raw.solve(A, b, w, problem.regularization, C0, lo0, up0)
     assert a.ok and r.ok
     np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
@@ -339,7 +341,7 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
     out, ctl = runs["extended"]
     assert not fixed.recovered
     assert out.recovered and out.peak_torque <= 150.0 + 1e-9, (out.status, out.peak_torque)
-    assert isinstance(ctl.settings.extension, StepExtension)
+    assert isinstance(ctl.settings.part("extension"), StepExtension)
     durations = [s.duration for s in out.result.steps]
     assert durations[1] > 0.8 + 0.05
     assert durations[2:] == pytest.approx([0.8] * (len(durations) - 2), abs=0.01)
@@ -366,7 +368,7 @@ def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(wa
     fixed, _ = _default_run(walker, ("extension.shorter=",), walk(2))
     out, ctl = _default_run(walker, (), walk(26))
     assert fixed.status == "slipped" and fixed.steps_taken == 0
-    assert ctl.settings.extension.shorter == (0.1,)
+    assert ctl.settings.part("extension").shorter == (0.1,)
     assert out.status == "walking" and out.steps_taken == 26 and out.peak_torque <= 150.0
     durations = [s.duration for s in out.result.steps]
     assert durations[:3] == pytest.approx([0.7] * 3, abs=0.01)

@@ -39,7 +39,7 @@ def _residual(model, plant, traj) -> np.ndarray:
 @pytest.mark.parametrize("two_step", [False, True])
 def test_on_the_nominal_model_the_observer_estimates_nothing(walker, default_gait, two_step):
     g = default_gait
-    settings = RHCSettings(disturbance=DisturbanceObserver(), **(TWO_STEP if two_step else {}))
+    settings = RHCSettings(estimators=(DisturbanceObserver(),), **(TWO_STEP if two_step else {}))
     ctl = RHCController(walker, g, settings)
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
     assert res.ok, res.message
@@ -54,8 +54,8 @@ def test_the_estimate_is_the_models_residual_along_the_walk(walker, default_gait
     g = default_gait
     plant = sloped_walker(math.radians(-2.0))
     settings = RHCSettings(
-        disturbance=DisturbanceObserver(
-            rate=math.inf
+        estimators=(
+            DisturbanceObserver(rate=math.inf),
         ),  # the plain Gauss-Newton estimate of the last interval
         tracking=TrackingSettings(frequency=100.0),
         **TWO_STEP,
@@ -85,7 +85,7 @@ def test_uphill_the_two_step_rhc_settles_with_the_observer(walker, default_gait)
     g = default_gait
     gamma = math.radians(-2.0)
     plant = sloped_walker(gamma)
-    ctl = RHCController(walker, g, RHCSettings(disturbance=DisturbanceObserver(), **TWO_STEP))
+    ctl = RHCController(walker, g, RHCSettings(estimators=(DisturbanceObserver(),), **TWO_STEP))
     res = simulate(plant, ctl, g.q_plus, g.dq_plus, 12)
     assert res.ok, res.message
     z = np.array([np.concatenate([s.q_post, s.dq_post]) for s in res.steps])

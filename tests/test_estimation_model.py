@@ -22,9 +22,10 @@ from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.prediction import PredictorSettings, make_predictor
 from lcw.planning.reference import ReferenceFamily
 from lcw.rhc import BeliefOrbit, ModelEstimator, ReferenceLegs, RHCController, RHCSettings
+from lcw.rhc.estimation import believed_predictor
 from lcw.sim import SimulationOptions
 
-ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+ESTIMATE = RHCSettings(estimators=(ModelEstimator(),), target=BeliefOrbit())
 MODEL_BELIEF = profile("rhc-m")[0]  # the free step end and the tracking limits keep the first steps physical
 
 
@@ -39,8 +40,10 @@ def test_on_the_nominal_model_the_estimate_stays_at_the_model(walker, default_ga
     assert res.ok, res.message
     assert max(abs(d.slope) for d in ctl.decisions) < 1e-8  # rad; measured ~1e-12
     assert max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions) < 1e-6  # kg
-    assert ctl.orbit.failures == 0
-    np.testing.assert_array_equal(ctl.target, default_gait.torso_post)  # the designed orbit is kept
+    assert ctl.state.orbit.failures == 0
+    np.testing.assert_array_equal(
+        ctl.state.orbit.target, default_gait.torso_post
+    )  # the designed orbit is kept
 
 
 @pytest.mark.parametrize("degrees", [2.0, -2.0])
@@ -82,7 +85,7 @@ def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default
     plant = sloped_walker(slope, walker_with(walker.params.replace(MT=mass), str(tmp_path)).urdf_path)
     own = make_predictor(plant, PredictorSettings())
     ctl = RHCController(walker, default_gait, ESTIMATE)
-    believed = ModelEstimator.predictor_for(ctl.context, slope, mass)
+    believed = believed_predictor(ctl.model.context, slope, mass)
     g = default_gait
     ref = ReferenceFamily().build(
         0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
@@ -100,7 +103,7 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
     jumps = (Push("torso", 0.5, step=1, time=0.1).jump(walker),)
     moved = {}
     for confirm in ((3.0, 1e-4), None):
-        settings = dataclasses.replace(MODEL_BELIEF, model=ModelEstimator(confirm=confirm))
+        settings = dataclasses.replace(MODEL_BELIEF, estimators=(ModelEstimator(confirm=confirm),))
         ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
         moved[confirm] = max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions)
         if confirm is not None:
@@ -117,12 +120,12 @@ def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, d
     # unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
     base = profile("rhc-mn")[0]
-    base = dataclasses.replace(
-        base, state=ReferenceLegs(), model=dataclasses.replace(base.model, rate=(0.005, 0.25))
-    )
+    (model,) = base.estimators
+    model = dataclasses.replace(model, rate=(0.005, 0.25))
     moved = {}
     for gate in ((0.003, 0.03), None):
-        settings = dataclasses.replace(base, model=dataclasses.replace(base.model, legs_gate=gate))
+        estimate = dataclasses.replace(model, legs_gate=gate)
+        settings = dataclasses.replace(base, state=ReferenceLegs(), estimators=(estimate,))
         ctl, res = _walk(walker, walker, default_gait, 3, settings, SimulationOptions(jumps=jumps))
         assert res.ok, res.message
         moved[gate] = max(abs(d.slope) for d in ctl.decisions)
@@ -154,12 +157,15 @@ def test_model_estimator_settings_are_checked(field, value):
 
 
 def test_the_model_estimate_excludes_the_torso_mass_estimate_and_retargeting_needs_it():
-    from lcw.rhc import TorsoMassEstimator
+    from lcw.rhc import DisturbanceObserver, TorsoMassEstimator
 
-    with pytest.raises(ControllerError, match="leave torso_mass None"):
-        RHCSettings(model=ModelEstimator(), torso_mass=TorsoMassEstimator())
-    with pytest.raises(ControllerError, match="needs a model estimate"):
-        RHCSettings(retarget=BeliefOrbit())
+    with pytest.raises(ControllerError, match="two estimators move the belief's torso_mass"):
+        RHCSettings(estimators=(ModelEstimator(), TorsoMassEstimator()))
+    with pytest.raises(ControllerError, match="needs an estimator of the slope or the torso mass"):
+        RHCSettings(target=BeliefOrbit())
+    with pytest.raises(ControllerError, match="needs an estimator of the slope or the torso mass"):
+        RHCSettings(estimators=(DisturbanceObserver(),), target=BeliefOrbit())
+    RHCSettings(estimators=(TorsoMassEstimator(), DisturbanceObserver()), target=BeliefOrbit())  # allowed
 
 
 def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_gait):
@@ -169,18 +175,18 @@ def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_
     predictor is kept when the belief does not move, and is the believed model's when it does."""
     ctl, res = _walk(sloped_walker(math.radians(2.0)), walker, default_gait, 1, MODEL_BELIEF)
     assert res.ok, res.message
-    est, ctx, plan = MODEL_BELIEF.model, ctl.context, ctl.plan
+    (est,), ctx, plan = MODEL_BELIEF.estimators, ctl.model.context, ctl.plan
     assert plan.belief.slope != 0.0  # the believed model is not the controller's
     t = plan.t + 0.5 * (plan.reference.t_end - plan.t)
     d = plan.belief.disturbance
     torso = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, d)[0] + np.array(
         [1e-3, 1e-2]
     )
-    out = est.update(ctl.belief, plan, plan.step, t, torso, False, ctx)
+    out = est.update(ctl.belief, plan=plan, step=plan.step, t=t, torso=torso, first=False, context=ctx)
     s, m = plan.belief.slope, plan.belief.torso_mass
     h = est.fd_steps
     x = [
-        ModelEstimator.predictor_for(ctx, *theta).torso_at(plan.reference, plan.torso, plan.t, t, d)[0]
+        believed_predictor(ctx, *theta).torso_at(plan.reference, plan.torso, plan.t, t, d)[0]
         for theta in ((s, m), (s + h[0], m), (s, m + h[1]))
     ]
     J = np.column_stack([(x[1] - x[0]) / h[0], (x[2] - x[0]) / h[1]])
@@ -191,5 +197,7 @@ def test_the_interval_s_evidence_equals_three_plain_predictions(walker, default_
     ):
         np.testing.assert_array_equal(got, want)
     assert out.predictor.model.same(ModelEstimator.model_for(ctx, out.slope, out.torso_mass))
-    kept = est.update(ctl.belief, plan, plan.step, t, torso, True, ctx)  # a step's first decision keeps it
+    kept = est.update(
+        ctl.belief, plan=plan, step=plan.step, t=t, torso=torso, first=True, context=ctx
+    )  # kept
     assert kept.predictor is ctl.belief.predictor

@@ -30,7 +30,7 @@ from lcw.sim import SimulationOptions
 
 PROFILE = RHCSettings(
     state=PredictedState(gain=(0.0, 0.3)),
-    torque_change=TorqueChange(weight=0.1, midstep_weight=1.0),
+    objective=(TorqueChange(weight=0.1, midstep_weight=1.0),),
     tracking=TrackingSettings(frequency=15.0),
 )
 """The noise profile ``rhc-n``."""
@@ -48,7 +48,7 @@ class _Probe:
     def _record(self, t, q, dq, impact: bool, call) -> None:
         rhc = self.rhc
         pred = predicted_state(
-            t, rhc.plan, rhc.plan.step if rhc.plan else -1, rhc.law(t), rhc.belief, rhc.context
+            t, rhc.plan, rhc.plan.step if rhc.plan else -1, rhc.law(t), rhc.belief, rhc.model.context
         )
         if pred is not None and impact:
             imp = self.walker.impact(*pred)
@@ -210,7 +210,7 @@ def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, b
     t = g.step_time / 10  # the first mid-step decision instant
     run = simulate(walker, ctl, g.q_plus, g.dq_plus, 1, SimulationOptions(max_step_time=t))
     assert run.status == "no_impact"
-    pred = predicted_state(t, ctl.plan, ctl.plan.step, ctl.law(t), ctl.belief, ctl.context)
+    pred = predicted_state(t, ctl.plan, ctl.plan.step, ctl.law(t), ctl.belief, ctl.model.context)
     r = np.array([2e-3, -2e-2])  # within the threshold (0.01 rad, 0.1 rad/s)
     q, dq = pred[0].copy(), pred[1].copy()
     q[2] += r[0]

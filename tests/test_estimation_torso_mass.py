@@ -46,7 +46,7 @@ def test_on_the_nominal_model_the_estimate_stays_at_the_true_mass(
 ):
     g = default_gait
     settings = RHCSettings(
-        torso_mass=TorsoMassEstimator(adapt_tracking=adapt_tracking), **(TWO_STEP if two_step else {})
+        estimators=(TorsoMassEstimator(adapt_tracking=adapt_tracking),), **(TWO_STEP if two_step else {})
     )
     ctl = RHCController(walker, g, settings)
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
@@ -66,7 +66,7 @@ def test_the_estimate_moves_to_the_plants_torso_mass(walker, default_gait, wrong
     RHC does (docs/adaptive.md); 10.182 kg at x1.2, then within 0.19 kg of 10 kg in steps 1-2)."""
     model, gait = wrong_models[factor]
     true, m0 = walker.params.MT, model.params.MT
-    ctl = RHCController(model, gait, RHCSettings(torso_mass=TorsoMassEstimator()))
+    ctl = RHCController(model, gait, RHCSettings(estimators=(TorsoMassEstimator(),)))
     simulate(walker, ctl, default_gait.q_plus, default_gait.dq_plus, 3)
     m = np.array([d.torso_mass for d in ctl.decisions])
     assert len(m) >= 10 and m[0] == pytest.approx(m0)
@@ -84,7 +84,7 @@ def test_with_adapted_tracking_the_heavy_model_converges_to_its_gaits_orbit(
     2.4e-6 after step 9, 5.9e-7 after step 11 (rad, rad/s)); the plain and the observer RHC slip in
     step 0-1 (docs/observer.md). The estimate ends within 0.05 kg of 10 kg (measured 2.6e-6 kg)."""
     model, gait = wrong_models[1.2]
-    settings = RHCSettings(torso_mass=TorsoMassEstimator(adapt_tracking=True))
+    settings = RHCSettings(estimators=(TorsoMassEstimator(adapt_tracking=True),))
     ctl = RHCController(model, gait, settings)
     res = simulate(walker, ctl, default_gait.q_plus, default_gait.dq_plus, 12)
     assert res.ok, res.message
@@ -100,7 +100,7 @@ def test_adapted_tracking_is_the_same_law_on_both_integrators(walker, default_ga
     model, gait = wrong_models[1.2]
     posts = []
     for integrator in ("compiled", "scipy"):
-        ctl = RHCController(model, gait, RHCSettings(torso_mass=TorsoMassEstimator(adapt_tracking=True)))
+        ctl = RHCController(model, gait, RHCSettings(estimators=(TorsoMassEstimator(adapt_tracking=True),)))
         res = simulate(
             walker,
             ctl,
@@ -126,7 +126,7 @@ def test_a_push_is_not_read_as_a_mass_error(walker, default_gait, point, impulse
     opts = SimulationOptions(jumps=(push.jump(walker),))
     moved = []
     for gate in (5.0, math.inf):
-        ctl = RHCController(walker, g, RHCSettings(torso_mass=TorsoMassEstimator(gate=gate)))
+        ctl = RHCController(walker, g, RHCSettings(estimators=(TorsoMassEstimator(gate=gate),)))
         res = simulate(walker, ctl, g.q_plus, g.dq_plus, 5, opts)
         moved.append(max(abs(d.torso_mass - walker.params.MT) for d in ctl.decisions))
         if gate == 5.0:
@@ -138,7 +138,7 @@ def test_a_push_is_not_read_as_a_mass_error(walker, default_gait, point, impulse
 
 def test_the_option_needs_the_compiled_backend(walker, default_gait):
     settings = RHCSettings(
-        torso_mass=TorsoMassEstimator(), prediction=PredictorSettings(max_step=0.01, backend="pinocchio")
+        estimators=(TorsoMassEstimator(),), prediction=PredictorSettings(max_step=0.01, backend="pinocchio")
     )
     with pytest.raises(ControllerError, match="compiled"):
         RHCController(walker, default_gait, settings)

@@ -20,7 +20,7 @@ from lcw.gait import (
     simulate_cycle,
 )
 from lcw.gait.family import select
-from lcw.rhc import PlanConstraints
+from lcw.rhc import ContactRows, GuardRows, TorqueRows
 
 
 def test_every_member_is_a_fixed_point_of_the_full_simulator(walker, speed_family):
@@ -54,11 +54,14 @@ def test_members_keep_the_planning_margins(walker, speed_family):
 
 
 def test_the_default_margins_are_the_rhc_planning_margins():
-    c = PlanConstraints()
-    assert (PLANNING_MARGINS.torque, PLANNING_MARGINS.friction) == (c.torque_margin, c.friction_margin)
+    contact = ContactRows()
+    assert (PLANNING_MARGINS.torque, PLANNING_MARGINS.friction) == (
+        TorqueRows().margin,
+        contact.friction_margin,
+    )
     assert (PLANNING_MARGINS.normal_force, PLANNING_MARGINS.approach_rate) == (
-        c.min_normal_force,
-        c.min_approach_rate,
+        contact.min_normal_force,
+        GuardRows().min_approach_rate,
     )
 
 

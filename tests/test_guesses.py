@@ -26,15 +26,14 @@ from lcw.model.variants import sloped_walker
 from lcw.rhc import (
     DisturbanceObserver,
     FreeStepEnd,
-    PlanConstraints,
     RHCController,
     RHCSettings,
     TwoStepHorizon,
 )
-from lcw.rhc.terms import ContactRows
+from lcw.rhc.constraints import ContactRows
 from lcw.sim import SimulationOptions
 
-SLOPE = {"disturbance": DisturbanceObserver(shifted_start=True)}
+SLOPE = {"estimators": (DisturbanceObserver(shifted_start=True),)}
 TWO_STEP = {"horizon": TwoStepHorizon(), "step_end": FreeStepEnd()}
 
 
@@ -52,7 +51,7 @@ def _in_friction_cone(traj, mu: float) -> None:
 
 def test_without_a_disturbance_the_slope_options_leave_the_orbit_alone(walker, default_gait):
     g = default_gait
-    settings = RHCSettings(disturbance=DisturbanceObserver(shifted_start=True, median=True, rate=math.inf))
+    settings = RHCSettings(estimators=(DisturbanceObserver(shifted_start=True, median=True, rate=math.inf),))
     ctl = RHCController(walker, g, settings)
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
     assert res.ok, res.message
@@ -65,9 +64,11 @@ def test_the_first_guess_disturbance_direction_is_the_derivative_of_psi_plus(wal
     """d psi+ / d delta on the designed orbit (used by the delta-aware first guess) against central
     differences of the prediction in delta (h = 1e-3 N m)."""
     g = default_gait
-    ctl = RHCController(walker, g, RHCSettings(disturbance=DisturbanceObserver()))
-    J = ctl.linearization.disturbance()
-    base = ctl.family.build(0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final)
+    ctl = RHCController(walker, g, RHCSettings(estimators=(DisturbanceObserver(),)))
+    J = ctl.model.linearization.disturbance()
+    base = ctl.model.family.build(
+        0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
+    )
     h = 1e-3
     plus, minus = (
         ctl.belief.predictor.predict(base, g.torso_post, sensitivity=False, include_start=True, disturbance=d)
@@ -110,7 +111,7 @@ def test_with_the_slope_torque_known_two_degrees_downhill_are_walked(walker, def
     known = float(_tilted_torque(walker, plant, [g.q_plus])[0])
     assert known > 10.0  # N m
     ctl = RHCController(
-        walker, g, RHCSettings(disturbance=DisturbanceObserver(shifted_start=True, initial=known))
+        walker, g, RHCSettings(estimators=(DisturbanceObserver(shifted_start=True, initial=known),))
     )
     res = simulate(plant, ctl, g.q_plus, g.dq_plus, 4)
     assert res.ok, res.message
@@ -145,7 +146,7 @@ def test_the_median_filter_does_not_read_a_push_as_a_torque(walker, default_gait
     opts = SimulationOptions(jumps=(jump,))
     peaks = {}
     for median in (False, True):
-        settings = RHCSettings(disturbance=DisturbanceObserver(rate=math.inf, median=median))
+        settings = RHCSettings(estimators=(DisturbanceObserver(rate=math.inf, median=median),))
         ctl = RHCController(walker, g, settings)
         res = simulate(walker, ctl, g.q_plus, g.dq_plus, 2, opts)
         assert res.ok, res.message
@@ -163,7 +164,7 @@ def test_slope_forces_give_the_tilted_plants_tangential_reaction(walker, default
 
     slope = math.radians(2.0)
     plant = sloped_walker(slope)
-    rows = ContactRows(PlanConstraints())
+    rows = ContactRows()
     weight = walker.params.total_mass * walker.params.g
     for _ in range(5):
         q = default_gait.q_plus + rng.uniform(-0.2, 0.2, 3)
@@ -205,7 +206,9 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
     from lcw.analysis.recovery import run_push
     from lcw.experiments.registry import controller
 
-    spec = controller("rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none"))
+    spec = controller(
+        "rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none", "check=none")
+    )
     z = spec.orbit(walker).z
     built = []
 

@@ -1,4 +1,4 @@
-"""lcw.rhc.rescue: when the orbit's virtual constraints take over a step, what they recover that the plans do
+"""lcw.rhc.supervisors.rescue: when the orbit's virtual constraints take over a step, what they recover that the plans do
 not, and what they leave to the plans; every walk on the full simulator (every step physical: the
 simulator stops a walk at a slip, a lift-off or an early touchdown)."""
 
@@ -14,7 +14,7 @@ from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
 from lcw.errors import ControllerError
 from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
-from lcw.rhc import EventTrigger, PathRescue, RHCSettings
+from lcw.rhc import EventTrigger, PathRescue, PlanCheck, RHCSettings
 
 
 def _push(walker, push, overrides=()):
@@ -37,22 +37,23 @@ def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_boun
     out, rhc = _push(walker, push)
     assert out.recovered and out.status == "walking", out.message
     assert out.peak_torque <= 150.0 * (1 + 1e-12)
+    log = rhc.log
     assert (
-        len(rhc.rescues) == 1 and 0.9 - 1e-6 <= rhc.rescues[0] <= 0.905 + 1e-6
+        len(log.rescues) == 1 and 0.9 - 1e-6 <= log.rescues[0] <= 0.905 + 1e-6
     )  # the check at or after the push
-    assert rhc.checks[-1].t == pytest.approx(rhc.rescues[0])  # it came from a check, not a decision instant
-    step1 = [d for d in rhc.decisions if d.step == 1]
-    assert all(d.t < rhc.rescues[0] for d in step1)  # the rescued step makes no more decisions
+    assert log.checks[-1].t == pytest.approx(log.rescues[0])  # it came from a check, not a decision instant
+    step1 = [d for d in log.decisions if d.step == 1]
+    assert all(d.t < log.rescues[0] for d in step1)  # the rescued step makes no more decisions
     assert rhc.plan is not None and rhc.plan.step > 1  # later steps plan again
-    out, rhc = _push(walker, push, ["rescue=none"])
-    assert not out.recovered and out.status == "slipped" and not rhc.rescues
+    out, rhc = _push(walker, push, ["rescue=none", "check=none"])
+    assert not out.recovered and out.status == "slipped" and not rhc.log.rescues
 
 
 def test_at_any_torque_the_rescue_needs_more_than_the_bound(walker):
     """The same push with the rescue unsaturated (``torque_limit=inf``): recovered, with a peak above 150 N m,
     so the default's recovery above used the saturation."""
     out, rhc = _push(walker, Push("torso", 12.0, step=1, time=0.1), ["rescue.torque_limit=inf"])
-    assert out.recovered and rhc.rescues and out.peak_torque > 150.0
+    assert out.recovered and rhc.log.rescues and out.peak_torque > 150.0
 
 
 def test_a_backward_push_is_left_to_the_plans(walker):
@@ -60,17 +61,17 @@ def test_a_backward_push_is_left_to_the_plans(walker):
     and the plans (with the step extension) recover it within the bound."""
     out, rhc = _push(walker, Push("hip", -10.0, step=1, time=0.1))
     assert out.recovered and out.peak_torque <= 150.0 * (1 + 1e-12), out.message
-    assert not rhc.rescues
+    assert not rhc.log.rescues
 
 
 def test_a_small_push_is_left_to_the_plans(walker):
     out, rhc = _push(walker, Push("torso", 2.0, step=1, time=0.4))
-    assert out.recovered and not rhc.rescues
+    assert out.recovered and not rhc.log.rescues
 
 
 def test_engagement_needs_a_falling_plan_no_saving_plan_and_surplus_energy(walker):
     rhc = controller(DEFAULT_CONTROLLER, walker).build(walker)
-    rhc.start_step(0.0, rhc.gait.q_plus, rhc.gait.dq_plus)
+    rhc.start_step(0.0, rhc.model.gait.q_plus, rhc.model.gait.dq_plus)
     record = rhc.decisions[-1]
     r = PathRescue(miss=0.5)
     lost = dataclasses.replace(record, initial_error=math.inf, failed=True)
@@ -92,7 +93,7 @@ def test_engagement_needs_a_falling_plan_no_saving_plan_and_surplus_energy(walke
 
 def test_the_rescue_saturates_at_the_plans_bound_unless_told(walker):
     rhc = controller(DEFAULT_CONTROLLER, walker).build(walker)
-    path = rhc._orbit_path()
+    path = rhc.model.orbit_path(PathRescue().degree)
     assert PathRescue().law(walker, path, 140.0).torque_limit == 140.0
     assert PathRescue(torque_limit=200.0).law(walker, path, 140.0).torque_limit == 200.0
     assert PathRescue(torque_limit=math.inf).law(walker, path, 140.0).torque_limit is None
@@ -110,7 +111,6 @@ def test_the_rescue_saturates_at_the_plans_bound_unless_told(walker):
         ({"degree": 4.0}, "degree"),
         ({"torque_limit": 0.0}, "torque_limit"),
         ({"torque_limit": "150"}, "torque_limit"),
-        ({"check": 0.01}, "check"),
     ],
 )
 def test_bad_rescue_settings_are_rejected(kwargs, field):
@@ -118,14 +118,21 @@ def test_bad_rescue_settings_are_rejected(kwargs, field):
         PathRescue(**kwargs)
 
 
-def test_the_rescues_check_runs_at_the_event_triggers_instants():
-    trigger = EventTrigger(interval=0.01)
-    both = RHCSettings(trigger=trigger, rescue=PathRescue(check=trigger))
-    assert both.checks() is trigger
-    assert RHCSettings(rescue=PathRescue(check=trigger)).checks() is trigger
-    assert RHCSettings(rescue=PathRescue()).checks() is None
-    with pytest.raises(ControllerError, match="interval 0.02 s must be the trigger's 0.01 s"):
-        RHCSettings(trigger=trigger, rescue=PathRescue(check=EventTrigger(interval=0.02)))
+def test_the_supervisors_check_instants_merge_into_the_schedule(walker, default_gait):
+    """Each supervisor that watches the walker asks for its own check instants; the schedule takes the
+    earliest one before the next decision instant and before the planned impact."""
+    settings = RHCSettings(supervisors=(EventTrigger(interval=0.03), PlanCheck(interval=0.05)))
+    assert settings.check_intervals() == (0.03, 0.05)
+    from lcw.rhc import RHCController
+
+    ctl = RHCController(walker, default_gait, settings)
+    schedule = ctl.model.schedule()
+    instants, t = [], 0.0
+    while (t := schedule.next_update(t, 0.0, 0)) < 0.2:
+        instants.append(round(t, 12))
+    grids = [k * h for h in (0.03, 0.05, 0.08) for k in range(1, 8)]  # both checks and the decision instants
+    assert instants == sorted({round(x, 12) for x in grids if x < 0.2})
+    assert RHCSettings(supervisors=(PathRescue(),)).check_intervals() == ()
 
 
 def test_on_the_orbit_the_rescue_changes_nothing(walker):
@@ -137,15 +144,16 @@ def test_on_the_orbit_the_rescue_changes_nothing(walker):
     from lcw.sim import simulate
 
     runs = []
-    for overrides in ((), ("rescue=none",)):
+    for overrides in ((), ("rescue=none", "check=none")):
         spec = controller(DEFAULT_CONTROLLER, walker, overrides=overrides)
         q, dq = from_section(spec.orbit(walker).z)
         q[2] += 0.005
         dq[2] += 0.03
         rhc = spec.build(walker)
         res = simulate(walker, rhc, q, dq, 6)
-        assert res.ok and not rhc.rescues and not rhc.triggered and not rhc.checks
-        runs.append((rhc.decisions, res.steps))
+        log = rhc.log
+        assert res.ok and not log.rescues and not log.triggered and not log.checks
+        runs.append((log.decisions, res.steps))
     (a, sa), (b, sb) = runs
     assert len(a) == len(b)
     assert all(np.max(np.abs(x.p - y.p)) < 1e-9 and abs(x.t - y.t) < 1e-9 for x, y in zip(a, b, strict=True))

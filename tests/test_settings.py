@@ -13,35 +13,33 @@ from lcw.errors import ControllerError
 from lcw.experiments.profiles import PROFILES
 from lcw.model import LIMITS, PhysicalLimits
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
-from lcw.rhc import RHCController, RHCSettings
+from lcw.rhc import RHCController, RHCSettings, settings
 from lcw.sim import simulate
 
-CORE = {
-    "decisions",
-    "weights",
-    "horizon",
-    "bumps",
-    "step_end",
-    "torque_change",
-    "constraints",
-    "limits",
-    "solver",
-    "prediction",
-    "tracking",
-    "state",
-    "disturbance",
-    "torso_mass",
-    "model",
-    "retarget",
-    "trigger",
-    "extension",
-    "rescue",
-    "first_guess",
-}
+CORE = {"decisions", "weights", "limits", "solver", "prediction", "tracking"}
+SLOTS = {"horizon", "bumps", "step_end", "state", "target", "first_guess"}
+LISTS = {"objective", "constraints", "estimators", "supervisors"}
 
 
-def test_the_settings_are_the_core_and_the_parts():
-    assert {f.name for f in dataclasses.fields(RHCSettings)} == CORE
+def test_the_settings_are_the_core_the_slots_and_the_lists_of_parts():
+    assert {f.name for f in dataclasses.fields(RHCSettings)} == CORE | SLOTS | LISTS
+    assert set(settings.LISTS) == LISTS and set(settings.SLOTS) | {
+        "limits",
+        "solver",
+        "prediction",
+        "tracking",
+    } == (SLOTS | {"limits", "solver", "prediction", "tracking"})
+    for name, (interface, parts) in settings.LISTS.items():
+        for part in parts:
+            assert isinstance(part(), interface), (name, part)  # every part of lcw has its list's interface
+    paper, recommended = RHCSettings.paper(), RHCSettings.recommended()
+    assert paper == RHCSettings() and paper.supervisors == () and paper.estimators == ()
+    assert [type(p).__name__ for p in recommended.supervisors] == [
+        "OnPlan",
+        "StepExtension",
+        "PathRescue",
+        "PlanCheck",
+    ]
     # the options that act only with another part are fields of that part, not switches here
     for name in (
         "slope_forces",
@@ -67,7 +65,7 @@ def test_the_limits_are_defined_once():
     with pytest.raises(ControllerError, match="TrackingLimits.friction_margin 0.5 must be below mu = 0.4"):
         RHCSettings(
             limits=PhysicalLimits(mu=0.4),
-            constraints=None,
+            constraints=(),
             tracking=TrackingSettings(limits=TrackingLimits(friction_margin=0.5)),
         )
 

@@ -28,9 +28,9 @@ from lcw.rhc import (
     FreeStepEnd,
     FullStateGuess,
     LookAhead,
-    OneStepHorizon,
     RHCController,
     RHCSettings,
+    TorqueChange,
     TwoStepHorizon,
 )
 from lcw.rhc.terms import LookAheadTerm
@@ -38,7 +38,7 @@ from lcw.sim import SimulationOptions
 
 PROFILE = RHCSettings(
     step_end=FreeStepEnd(weight=0.3),
-    horizon=OneStepHorizon(look_ahead=LookAhead(weight=1.0)),
+    objective=(TorqueChange(), LookAhead(weight=1.0)),
     first_guess=FullStateGuess(),
 )
 """The push profile ``rhc-p``."""
@@ -51,8 +51,8 @@ def test_settings_are_range_checked():
     for bad in (-1.0, 0.0, math.inf, math.nan):
         with pytest.raises(ControllerError, match="LookAhead.weight"):
             LookAhead(weight=bad)
-    with pytest.raises(TypeError):  # the look-ahead is a part of the one-step horizon only
-        TwoStepHorizon(look_ahead=LookAhead())
+    with pytest.raises(ControllerError, match="LookAhead is for a one-step horizon"):
+        RHCSettings(horizon=TwoStepHorizon(), objective=(LookAhead(),))
     with pytest.raises(ControllerError, match="one-step horizon needs FreeStepEnd.weight > 0"):
         RHCSettings(step_end=FreeStepEnd(weight=0.0))
 
@@ -62,7 +62,7 @@ def test_next_step_linearization_matches_finite_differences(walker, default_gait
     p = 0 reference from a perturbed post-impact state to S2^f, torso after its impact)."""
     gait = default_gait
     c = RHCController(walker, gait, PROFILE)
-    _, J_s, J_x, _ = c.linearization.full_state()
+    _, J_s, J_x, _ = c.model.linearization.full_state()
     fam = ReferenceFamily()  # the p = 0 member is the same cubic for every family
 
     def psi_plus(ds: np.ndarray, dx: np.ndarray) -> np.ndarray:
@@ -97,20 +97,21 @@ def test_look_ahead_derivative_in_the_decision_vector(walker, default_gait, rng)
     of e over P, P including the end parameters (step angle, final leg rates)."""
     gait = default_gait
     c = RHCController(walker, gait, PROFILE)
-    look = LookAheadTerm(1.0, c.context.weights, c.linearization, gait.q_plus, gait.dq_plus, gait.torso_post)
-    base = c.family.build(
+    m = c.model
+    look = LookAheadTerm(1.0, m.context.weights, m.linearization, gait.q_plus, gait.dq_plus, gait.torso_post)
+    base = m.family.build(
         0.0, gait.step_time, gait.q_plus[:2], gait.dq_plus[:2], None, gait.z2_final, gait.dz2_final
     )
     torso = np.asarray(gait.torso_post) + np.array([0.01, -0.05])
-    P = 0.02 * rng.standard_normal(c.family.dimension)
-    e, de = look.error(c.horizon.predict(base, P, torso, True))
+    P = 0.02 * rng.standard_normal(m.family.dimension)
+    e, de = look.error(m.horizon.predict(base, P, torso, True))
     h = 1e-6
     fd = np.zeros_like(de)
     for k in range(P.size):
         dP = np.zeros(P.size)
         dP[k] = h
-        ep = look.error(c.horizon.predict(base, P + dP, torso, True))[0]
-        em = look.error(c.horizon.predict(base, P - dP, torso, True))[0]
+        ep = look.error(m.horizon.predict(base, P + dP, torso, True))[0]
+        em = look.error(m.horizon.predict(base, P - dP, torso, True))[0]
         fd[:, k] = (ep - em) / (2 * h)
     assert np.allclose(de, fd, rtol=1e-4, atol=1e-5 * np.abs(de).max())
     assert np.abs(e).max() > 1e-3  # off the orbit: the term is not trivially zero
@@ -135,7 +136,7 @@ def test_options_leave_the_designed_orbit_unchanged(walker, default_gait):
         assert np.abs(to_section(b.q_post, b.dq_post) - z_star).max() < 1e-6
         assert abs(a.duration - b.duration) < 1e-9
         assert np.allclose(a.max_abs_torque, b.max_abs_torque, atol=1e-3)
-    n = ctrl.family.dimension
+    n = ctrl.model.family.dimension
     assert max(np.abs(d.p[n - 3 :]).max() for d in ctrl.decisions) < 1e-6  # the step end never moves
 
 

@@ -55,18 +55,11 @@ from lcw.rhc import (
     EventTrigger,
     FreeStepEnd,
     FullStateGuess,
-    GaussNewtonSettings,
     LookAhead,
     ModelEstimator,
-    OneStepHorizon,
-    OnPlan,
-    PathRescue,
-    PlanConstraints,
     PredictedState,
     ReferenceLegs,
     RHCSettings,
-    SoftRows,
-    StepExtension,
     TorqueChange,
     TorsoMassEstimator,
     TwoStepHorizon,
@@ -81,26 +74,26 @@ class Profile:
     settings: RHCSettings
 
 
-_RHC = RHCSettings()
+_RHC = RHCSettings.paper()
 _RHC2 = RHCSettings(horizon=TwoStepHorizon(), step_end=FreeStepEnd())
 _ROBUST = {
     "tracking": TrackingSettings(limits=TrackingLimits()),
-    "trigger": EventTrigger(interval=0.01),
+    "supervisors": (EventTrigger(interval=0.01),),
     "state": ReferenceLegs(),
 }
-_OBSERVER = {"disturbance": DisturbanceObserver()}
-_SLOPE = {"disturbance": DisturbanceObserver(shifted_start=True)}
+_OBSERVER = {"estimators": (DisturbanceObserver(),)}
+_SLOPE = {"estimators": (DisturbanceObserver(shifted_start=True),)}
 _PUSH = {
     "step_end": FreeStepEnd(weight=0.3),
-    "horizon": OneStepHorizon(look_ahead=LookAhead(weight=1.0, transition_weight=0.0)),
+    "objective": (TorqueChange(), LookAhead(weight=1.0, transition_weight=0.0)),
     "first_guess": FullStateGuess(),
 }
 _MODEL_BELIEF = replace(
     _RHC,
     **_PUSH,
     tracking=TrackingSettings(limits=TrackingLimits()),
-    model=ModelEstimator(),
-    retarget=BeliefOrbit(),
+    estimators=(ModelEstimator(),),
+    target=BeliefOrbit(),
 )
 
 PROFILES: dict[str, Profile] = {
@@ -112,22 +105,22 @@ PROFILES: dict[str, Profile] = {
     "rhc2-o": Profile("RHC 2-step, disturbance observer", replace(_RHC2, **_OBSERVER)),
     "rhc-s": Profile("RHC, slope profile (observer, shifted first start)", replace(_RHC, **_SLOPE)),
     "rhc2-s": Profile("RHC 2-step, slope profile (observer, shifted first start)", replace(_RHC2, **_SLOPE)),
-    "rhc-a": Profile("RHC, adaptive torso mass", replace(_RHC, torso_mass=TorsoMassEstimator())),
-    "rhc2-a": Profile("RHC 2-step, adaptive torso mass", replace(_RHC2, torso_mass=TorsoMassEstimator())),
+    "rhc-a": Profile("RHC, adaptive torso mass", replace(_RHC, estimators=(TorsoMassEstimator(),))),
+    "rhc2-a": Profile("RHC 2-step, adaptive torso mass", replace(_RHC2, estimators=(TorsoMassEstimator(),))),
     "rhc-at": Profile(
         "RHC, adaptive torso mass and tracking",
-        replace(_RHC, torso_mass=TorsoMassEstimator(adapt_tracking=True)),
+        replace(_RHC, estimators=(TorsoMassEstimator(adapt_tracking=True),)),
     ),
     "rhc2-at": Profile(
         "RHC 2-step, adaptive torso mass and tracking",
-        replace(_RHC2, torso_mass=TorsoMassEstimator(adapt_tracking=True)),
+        replace(_RHC2, estimators=(TorsoMassEstimator(adapt_tracking=True),)),
     ),
     "rhc-n": Profile(
         "RHC, noise profile (predicted state, mid-step torque weight, tracking 15 rad/s)",
         replace(
             _RHC,
             state=PredictedState(gain=(0.0, 0.3)),
-            torque_change=TorqueChange(weight=0.1, midstep_weight=1.0),
+            objective=(TorqueChange(weight=0.1, midstep_weight=1.0),),
             tracking=TrackingSettings(frequency=15.0),
         ),
     ),
@@ -142,16 +135,7 @@ PROFILES: dict[str, Profile] = {
     "rhc-mn": Profile(
         "RHC, model belief for noise (rhc-m, predicted state with learned bias, torque-change weight, on-plan stop) "
         "with the orbit's virtual constraints as rescue",
-        replace(
-            _MODEL_BELIEF,
-            state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
-            model=ModelEstimator(rate=(0.0025, 0.125)),
-            torque_change=TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
-            solver=GaussNewtonSettings(on_plan=OnPlan()),
-            constraints=PlanConstraints(guard_clearance=0.01, violated=SoftRows(linear=1e3)),
-            extension=StepExtension(),
-            rescue=PathRescue(check=EventTrigger(interval=0.005, threshold=(0.02, 0.2))),
-        ),
+        RHCSettings.recommended(),
     ),
 }
 """The named profiles (module doc)."""
@@ -193,9 +177,7 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(obj)}
     name = names[0]
     if name not in fields:
-        raise ControllerError(
-            f"override {path!r}: {type(obj).__name__} has no field {name!r}; its fields: {', '.join(fields)}"
-        )
+        return _set_part(obj, fields, names, value, path)
     current = getattr(obj, name)
     if len(names) > 1:
         if current is None:
@@ -210,6 +192,45 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
         return replace(obj, **{name: new})
     except (ControllerError, ValueError, TypeError) as exc:
         raise ControllerError(f"override {path!r}: {exc}") from None
+
+
+def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], value: str, path: str) -> Any:  # noqa: ANN401
+    """The override of a part in one of ``obj``'s lists of parts, named by its ``name`` or class name:
+    ``NAME=none`` removes it, ``NAME.FIELD=VALUE`` sets its field."""
+    name = names[0]
+    for list_name in fields:
+        parts = getattr(obj, list_name)
+        if not isinstance(parts, tuple):
+            continue
+        for k, part in enumerate(parts):
+            if name not in (getattr(part, "name", None), type(part).__name__):
+                continue
+            new = list(parts)
+            if len(names) > 1:
+                new[k] = _set(part, names[1:], value, path)
+            elif value.lower() == "none":
+                del new[k]
+            else:
+                raise ControllerError(
+                    f"override {path!r}: the part {name} of {list_name} can be removed ({name}=none) or have "
+                    f"its fields set ({name}.FIELD=VALUE)"
+                )
+            try:
+                return replace(obj, **{list_name: tuple(new)})
+            except (ControllerError, ValueError, TypeError) as exc:
+                raise ControllerError(f"override {path!r}: {exc}") from None
+    parts = [
+        getattr(p, "name", type(p).__name__)
+        for f in fields
+        if isinstance(getattr(obj, f), tuple)
+        for p in getattr(obj, f)
+        if dataclasses.is_dataclass(p)
+    ]
+    listed = f"; its parts: {', '.join(parts)}" if parts else ""
+    raise ControllerError(
+        f"override {path!r}: {type(obj).__name__} has no field or part {name!r}; its fields: "
+        f"{', '.join(fields)}{listed}"
+    )
 
 
 def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path: str) -> Any:

@@ -234,8 +234,8 @@ class WalkReport:
     @property
     def decision_times(self) -> list[float]:
         """Wall-clock time of each decision (s), if the controller reports it."""
-        fn = getattr(self.controller, "decision_times", None)
-        return list(fn()) if callable(fn) else []
+        log = getattr(self.controller, "log", None)
+        return [] if log is None else log.decision_times()
 
     @property
     def decision_time_median(self) -> float:
@@ -378,10 +378,8 @@ class WalkReport:
     def rescues(self) -> list[dict[str, Any]]:
         """The steps the RHC's rescue took over (:class:`lcw.rhc.PathRescue`): "step" and "t_s", the time (s)
         from which the orbit's virtual constraints held it; empty for a controller without a rescue."""
-        c = self.controller
-        while c is not None and not hasattr(c, "rescues"):
-            c = getattr(c, "inner", None) or getattr(c, "rhc", None)  # a noisy or speed-commanded RHC
-        times = [] if c is None else c.rescues
+        log = getattr(self.controller, "log", None)
+        times = [] if log is None else log.rescues
         starts = [row.record.t_start for row in self.rows]
         if self.rows:  # and the step in progress when the walk ended
             starts.append(self.rows[-1].record.t_start + self.rows[-1].record.duration)
@@ -477,11 +475,10 @@ def run_walk(
     dq0[2] += options.torso_rate
     target = orbit.torso_target
     rows: list[StepRow] = []
-    stats = getattr(controller, "step_statistics", None)
+    log = getattr(controller, "log", None)  # an RHC's records (lcw.rhc.RHCLog)
+    stats = None if log is None else log.step_statistics
     targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
-    aimed = getattr(
-        controller, "aimed_at", None
-    )  # the orbit of the believed plant, if the RHC moves its target
+    aimed = None if log is None else log.aimed_at  # the orbit of the believed plant, if the RHC moves it
 
     def record(step: StepRecord) -> None:
         solves, failures = stats(step.index) if callable(stats) else (0, 0)

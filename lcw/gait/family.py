@@ -7,7 +7,7 @@ S2^f). At a given speed v the free parameters are x = (alpha, dq1f, dq2f), and `
 
 **Admissible orbits.** The periodic orbit of x (:func:`lcw.gait.periodic_orbit`) within the margins of
 :class:`FamilySettings` (:func:`lcw.gait.physical_problems`): by default the RHC's planning margins
-(:class:`lcw.rhc.PlanConstraints`): peak |u| <= u_max - 10 N m, stance |F_t/F_n| and impulse |F_x/F_y| <=
+(:mod:`lcw.rhc.constraints`): peak |u| <= u_max - 10 N m, stance |F_t/F_n| and impulse |F_x/F_y| <=
 mu - 0.1, stance F_n >= 10 N, the trailing foot lifting off at >= 0.02 m/s, dq1f + dq2f >= 0.1 rad/s.
 alpha stays in ``step_angle_range``, |dq1f|, |dq2f| <= ``max_rate``. And the RHC must be able to correct the
 torso: cancelling a torso error within ``correction_error`` (0.03 rad, 0.2 rad/s) in one step may take at
@@ -61,7 +61,7 @@ from lcw.planning.prediction import PredictorSettings, make_predictor
 from lcw.planning.reference import ReferenceFamily
 
 PLANNING_MARGINS = Margins(torque=10.0, friction=0.1, normal_force=10.0, lift_off=0.02, approach_rate=0.1)
-"""The margins of the family's orbits by default: those the RHC plans with (:class:`lcw.rhc.PlanConstraints`),
+"""The margins of the family's orbits by default: those the RHC plans with (:mod:`lcw.rhc.constraints`),
 and a lift-off speed of 0.02 m/s."""
 
 MEASURE_STEP = 0.005

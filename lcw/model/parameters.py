@@ -63,7 +63,7 @@ class PhysicalLimits:
     """What the hardware and the ground allow, defined once and passed to every part that needs it.
 
     The gait design checks its orbit against these, the RHC plans within them (less its own margins,
-    :class:`lcw.rhc.PlanConstraints`), the leg tracking's feedback scaling keeps them
+    :mod:`lcw.rhc.constraints`), the leg tracking's feedback scaling keeps them
     (:class:`lcw.planning.TrackingLimits`), the simulator's contact checks use the ground's friction
     (:class:`lcw.sim.SimulationOptions`), and the reports count torques against the bound.
 

@@ -27,6 +27,7 @@ from lcw.gait import Gait
 from lcw.planning.tracking import TrackingLaw
 from lcw.rhc.controller import RHCController
 from lcw.rhc.records import DecisionRecord
+from lcw.rhc.state import RHCLog
 
 
 @dataclass(frozen=True)
@@ -231,7 +232,7 @@ class SpeedCommandedRHC:
     ) -> None:
         self.rhc, self.schedule, self.ramp = rhc, schedule, ramp
         self._gait_at = gait_at
-        self._gaits: dict[float, Gait] = {schedule.speeds[0]: rhc.gait}
+        self._gaits: dict[float, Gait] = {schedule.speeds[0]: rhc.model.gait}
         self.planned: list[float] = []
         self.commanded: list[float] = []
         self.durations: list[float] = []
@@ -262,7 +263,7 @@ class SpeedCommandedRHC:
         commanded = self.schedule.commanded(step)
         planned, step_time = commanded, None
         if step > 0:
-            last = self.rhc.schedule.t_f  # the step just walked
+            last = self.rhc.step_time  # the step just walked
             planned, step_time = self.ramp.choose(
                 self.planned[-1],
                 commanded,
@@ -271,11 +272,11 @@ class SpeedCommandedRHC:
             )
             if planned != self.planned[-1]:
                 self.rhc.retarget(self.gait(planned), step_time)
-            elif self.rhc.schedule.t_f != self.rhc.gait.step_time:  # back to the orbit's own timing
-                self.rhc.retime(self.rhc.gait.step_time)
+            elif last != self.rhc.model.gait.step_time:  # back to the orbit's own timing
+                self.rhc.retime(self.rhc.model.gait.step_time)
         self.planned.append(planned)
         self.commanded.append(commanded)
-        self.durations.append(self.rhc.schedule.t_f)
+        self.durations.append(self.rhc.model.step_time)
         self.rhc.start_step(t, q, dq)
 
     def next_update(self, t: float) -> float | None:
@@ -291,15 +292,7 @@ class SpeedCommandedRHC:
         return self.rhc.law(t)
 
     # ------------------------------------------------------------------ the RHC's records
-    def step_statistics(self, step: int) -> tuple[int, int]:
-        """(QP solves, failed decisions) during step ``step``."""
-        return self.rhc.step_statistics(step)
-
-    def decision_times(self) -> list[float]:
-        """Wall-clock time of every decision so far (s)."""
-        return self.rhc.decision_times()
-
     @property
-    def decisions(self) -> list:
-        """The RHC's :class:`lcw.rhc.DecisionRecord` s."""
-        return self.rhc.decisions
+    def log(self) -> RHCLog:
+        """The RHC's records (:class:`lcw.rhc.RHCLog`)."""
+        return self.rhc.log

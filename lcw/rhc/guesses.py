@@ -3,14 +3,13 @@ decision when even that is predicted to fall.
 
 - :func:`warm_start`: the plan in force expressed in the new decision's family (exactly: the family is time
   consistent); at a step's first decision, the next-step part of the last plan (2-step horizon) or P = 0.
-- :class:`OrbitLinearization`: psi+ linearized on the designed orbit (computed once, lazily, on the
-  controller's own model), in p, in the post-impact state and in the disturbance delta. The first guesses
-  and the look-ahead term (:class:`lcw.rhc.terms.LookAhead`) use it.
 - the first-guess strategies, a part of :class:`lcw.rhc.RHCSettings`: :class:`TorsoGuess` (the torso's
   deviation only, the default) and :class:`FullStateGuess` (the whole post-impact state);
-- :class:`StartingPoint`: the sequence a decision runs before its own Gauss-Newton (module doc of
-  :mod:`lcw.rhc.controller`): a start shifted for the estimated disturbance, continuation in the
-  disturbance, the first guess, and the 2-step horizon planned one step ahead first.
+- :class:`StartingPoint`: the sequence a decision runs before its own Gauss-Newton
+  (:func:`lcw.rhc.decision.decide`): a start shifted for the estimated disturbance, continuation in the
+  disturbance, the first guess, the 2-step horizon planned one step ahead first, and continuation in the
+  torso state after a push. The guesses use the designed orbit's linearization
+  (:class:`lcw.rhc.linearization.OrbitLinearization`).
 """
 
 from __future__ import annotations
@@ -21,14 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcw.gait import Gait
 from lcw.planning.horizon import HorizonPrediction, HorizonPredictor
-from lcw.planning.prediction import TorsoPredictor
 from lcw.planning.reference import Reference, ReferenceFamily
+from lcw.rhc.linearization import OrbitLinearization
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.records import Plan
-from lcw.rhc.retarget import OrbitTarget
 from lcw.rhc.solver import Candidate, Iterates
+from lcw.rhc.target import AimedOrbit
 
 
 @dataclass(frozen=True)
@@ -62,75 +60,6 @@ def warm_start(
     return P
 
 
-class OrbitLinearization:
-    """psi+ (eq. 19) of the p = 0 reference from the designed orbit's post-impact state, linearized in p, in
-    the start state and in the disturbance (each computed once, on first use)."""
-
-    def __init__(self, gait: Gait, family: ReferenceFamily, predictor: TorsoPredictor) -> None:
-        self.gait = gait
-        self.family = family
-        self.predictor = predictor
-        self.target = np.asarray(gait.torso_post, dtype=float)
-        self._torso: tuple[np.ndarray, ...] | None = None
-        self._full: tuple[np.ndarray, ...] | None = None
-        self._delta: np.ndarray | None = None
-
-    def _base(self, start_directions: bool = False) -> Reference:
-        g = self.gait
-        return self.family.build(
-            0.0,
-            g.step_time,
-            g.q_plus[:2],
-            g.dq_plus[:2],
-            None,
-            g.z2_final,
-            g.dz2_final,
-            start_directions=start_directions,
-        )
-
-    def torso(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J_p, J_x, du): d psi+/dp, d psi+/d(q3, dq3) and the torque sensitivities at the samples."""
-        if self._torso is None:
-            pred = self.predictor.predict(
-                self._base(), self.target, initial_sensitivity=True, include_start=True
-            )
-            n = self.family.dimension
-            self._torso = (pred.d_torso_plus[:, :n], pred.d_torso_plus[:, n:], pred.sample_du[:, :, :n])
-        return self._torso
-
-    def full_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(J_p, J_s, J_x, du): also d psi+/d(z2, dz2) of the start state of the p = 0 reference (its exact
-        start directions, :meth:`lcw.planning.ReferenceFamily.build`)."""
-        if self._full is None:
-            pred = self.predictor.predict(
-                self._base(start_directions=True), self.target, initial_sensitivity=True, include_start=True
-            )
-            n = self.family.dimension
-            D = pred.d_torso_plus
-            self._full = (D[:, :n], D[:, n : n + 4], D[:, n + 4 :], pred.sample_du[:, :, :n])
-        return self._full
-
-    def path_samples(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q, dq) ((k, 3) rad, rad/s) of the orbit at the prediction's samples of the p = 0 reference, in time
-        order from the post-impact state to the pre-impact one, for its path
-        (:class:`lcw.planning.virtual.OrbitPath`)."""
-        g = self.gait
-        pred = self.predictor.predict(self._base(), self.target, sensitivity=False)
-        q = np.vstack([g.q_plus, pred.sample_q, pred.q_minus])
-        dq = np.vstack([g.dq_plus, pred.sample_dq, pred.dq_minus])
-        keep = np.concatenate([[True], np.diff(q[:, 0]) > 0.0])  # the last sample may be at the impact
-        return q[keep], dq[keep]
-
-    def disturbance(self) -> np.ndarray:
-        """d psi+/d(delta) (rad/(N m), rad/(s N m))."""
-        if self._delta is None:
-            pred = self.predictor.predict(
-                self._base(), self.target, sensitivity=False, include_start=True, disturbance_sensitivity=True
-            )
-            self._delta = pred.d_torso_plus[:, 0].copy()
-        return self._delta
-
-
 class StartingPoint:
     """The start of a decision's Gauss-Newton, and the first guesses (module doc).
 
@@ -140,16 +69,9 @@ class StartingPoint:
         shifted_start: the disturbance-shifted start of a step's first decision
             (:attr:`lcw.rhc.DisturbanceObserver.shifted_start`); with it the first guess includes delta.
         orbit_guess: ``(J_p, du, error) -> P``, the least-squares plan on the linearization.
-        orbit: the orbit aimed at (:class:`lcw.rhc.retarget.OrbitTarget`); the guesses measure the
-            deviation from it (None: the designed orbit).
+        orbit: the orbit aimed at (:class:`lcw.rhc.target.AimedOrbit`); the guesses measure the deviation
+            from it.
     """
-
-    def _aim(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(S1^f, q+, dq+) of the orbit aimed at."""
-        if self.orbit is None:
-            g = self.linearization.gait
-            return self.linearization.target, g.q_plus, g.dq_plus
-        return self.orbit.target, self.orbit.q_plus, self.orbit.dq_plus
 
     def __init__(
         self,
@@ -157,13 +79,17 @@ class StartingPoint:
         first_guess: TorsoGuess | FullStateGuess,
         shifted_start: bool,
         orbit_guess: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
-        orbit: OrbitTarget | None = None,
+        orbit: AimedOrbit,
     ) -> None:
         self.linearization = linearization
         self.first_guess = first_guess
         self.shifted_start = shifted_start
         self.orbit_guess = orbit_guess
         self.orbit = orbit
+
+    def _aim(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(S1^f, q+, dq+) of the orbit aimed at."""
+        return self.orbit.target, self.orbit.q_plus, self.orbit.dq_plus
 
     def linear_guess(self, torso: np.ndarray, delta: float = 0.0) -> np.ndarray:
         """P of ``min ||J_p p + J_x (torso - S1^f) + J_delta delta||_Q^2 + torque-change penalty`` on the

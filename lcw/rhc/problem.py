@@ -2,7 +2,7 @@
 judged.
 
 A :class:`DecisionProblem` holds the present step's p = 0 reference, the torso state it plans from, the
-disturbance it plans with, the horizon's prediction, and its terms (:mod:`lcw.rhc.terms`). It predicts for
+disturbance it plans with, the horizon's prediction, and its terms (:mod:`lcw.rhc.terms`, :mod:`lcw.rhc.constraints`). It predicts for
 any decision vector P, assembles the QP of one Gauss-Newton step around a plan (:meth:`least_squares`,
 :meth:`constraint_rows`), and evaluates plans on their nonlinear prediction (:meth:`error`, :meth:`merit`,
 :meth:`violation`). It has no state of its own: the same problem under a fraction of the disturbance
@@ -20,7 +20,8 @@ import numpy as np
 from lcw.model.parameters import PhysicalLimits, WalkerParameters
 from lcw.planning.horizon import HorizonPrediction, HorizonPredictor
 from lcw.planning.reference import Reference
-from lcw.rhc.terms import ConstraintTerm, ObjectiveTerm, ParameterBox, Target, drop_implied_rows
+from lcw.rhc.constraints import ConstraintTerm, ParameterBox, drop_implied_rows
+from lcw.rhc.terms import ObjectiveTerm, Target
 
 
 @dataclass(frozen=True)
@@ -136,9 +137,9 @@ class DecisionProblem:
         A sample row already violated at P is relaxed to "no worse than now", so P itself is feasible and
         the QP always is; the nonlinear check then decides whether the plan is physical. With
         ``keep_violated`` such a row keeps its bound (for a QP that softens the masked rows,
-        :attr:`lcw.rhc.PlanConstraints.violated`). ``freeze_end`` keeps the end parameters where they are
+        :attr:`lcw.rhc.GaussNewtonSettings.soft_rows`). ``freeze_end`` keeps the end parameters where they are
         (used while planning one step ahead only). ``screen`` replaces the rows that no P in the box can
-        violate by empty rows (:func:`lcw.rhc.terms.drop_implied_rows`; a violated row is never one).
+        violate by empty rows (:func:`lcw.rhc.constraints.drop_implied_rows`; a violated row is never one).
         """
         n = P.shape[0]
         lo_p, up_p = self.box.limits(P, freeze_end)

@@ -1,60 +1,65 @@
-"""Settings of the receding-horizon controller: the core fields, and one small settings object per part.
+"""Settings of the receding-horizon controller: the core fields, and the parts it is composed of.
 
 :class:`RHCSettings` holds what every RHC has (N_c, the target weights Q, the limits, the solver, the
-prediction, the tracking) and the parts it is composed of, each its own frozen settings object with its
-units and ranges:
+prediction, the tracking), one frozen settings object per slot, and four lists of parts:
 
-- the horizon: :class:`OneStepHorizon` (eq. 20 as written, optionally with a :class:`lcw.rhc.LookAhead`) or
-  :class:`TwoStepHorizon`;
-- the decision vector: :class:`Bumps` on the legs, and optionally a :class:`FreeStepEnd`;
-- the terms: :class:`lcw.rhc.TorqueChange`, :class:`lcw.rhc.PlanConstraints`;
-- the estimators: the state (:class:`lcw.rhc.MeasuredState`, :class:`lcw.rhc.ReferenceLegs`,
-  :class:`lcw.rhc.PredictedState`), the disturbance (:class:`lcw.rhc.DisturbanceObserver`), the torso mass
-  (:class:`lcw.rhc.TorsoMassEstimator`);
-- the event trigger (:class:`lcw.rhc.EventTrigger`), the step extension (:class:`lcw.rhc.StepExtension`), the
-  rescue of a step no plan saves (:class:`lcw.rhc.PathRescue`) and the first guess
-  (:class:`lcw.rhc.TorsoGuess`, :class:`lcw.rhc.FullStateGuess`).
+- the horizon (:class:`OneStepHorizon`, eq. 20 as written, or :class:`TwoStepHorizon`), the decision
+  vector (:class:`Bumps` on the legs, and optionally a :class:`FreeStepEnd`), the first guess
+  (:class:`lcw.rhc.TorsoGuess`, :class:`lcw.rhc.FullStateGuess`), the state estimate
+  (:class:`lcw.rhc.MeasuredState`, :class:`lcw.rhc.ReferenceLegs`, :class:`lcw.rhc.PredictedState`) and the
+  orbit aimed at (None for the designed one, or :class:`lcw.rhc.BeliefOrbit`);
+- ``objective``: the objective terms besides the target (:class:`lcw.rhc.TorqueChange`,
+  :class:`lcw.rhc.LookAhead`; :class:`lcw.rhc.terms.Objective`);
+- ``constraints``: the constraint terms (:class:`lcw.rhc.TorqueRows`, :class:`lcw.rhc.ContactRows`,
+  :class:`lcw.rhc.GuardRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
+- ``estimators``: the model estimates, run in this order at each decision
+  (:class:`lcw.rhc.DisturbanceObserver`, :class:`lcw.rhc.TorsoMassEstimator`, :class:`lcw.rhc.ModelEstimator`;
+  :class:`lcw.rhc.estimation.ModelEstimate`);
+- ``supervisors``: the parts that act around a decision, asked in this order (:class:`lcw.rhc.OnPlan`,
+  :class:`lcw.rhc.EventTrigger`, :class:`lcw.rhc.PlanCheck`, :class:`lcw.rhc.StepExtension`,
+  :class:`lcw.rhc.PathRescue`; :class:`lcw.rhc.supervisors.Supervisor`).
 
-A part that only makes sense with another is a field of it (the look-ahead of the one-step horizon, the
-disturbance-shifted start and the slope forces of the observer, the adapted tracking of the torso-mass
-estimate), so a combination that would do nothing cannot be written. The defaults are the paper's RHC.
+Adding a term, an estimator or a supervisor is adding it to its list; a class of one's own that implements
+the list's interface is welcome there. A part that only makes sense with another is a field of it (the shifted
+start and slope forces of the disturbance observer, the adapted tracking of the torso-mass estimate).
+:meth:`RHCSettings.paper` is the paper's RHC (the defaults), :meth:`RHCSettings.recommended` the one lcw
+recommends; :mod:`lcw.rhc.settings_file` writes any settings to TOML and reads them back.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from lcw.errors import ControllerError
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.planning.prediction import PredictorSettings
 from lcw.planning.reference import ReferenceFamily
-from lcw.planning.tracking import TrackingSettings
+from lcw.planning.tracking import TrackingLimits, TrackingSettings
+from lcw.rhc.constraints import PLAN_CONSTRAINTS, ConstraintTerm, ContactRows, GuardRows, TorqueRows
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     MeasuredState,
+    ModelEstimate,
     ModelEstimator,
     PredictedState,
     ReferenceLegs,
+    StateEstimator,
     TorsoMassEstimator,
 )
 from lcw.rhc.guesses import FullStateGuess, TorsoGuess
-from lcw.rhc.rescue import PathRescue
-from lcw.rhc.retarget import BeliefOrbit
+from lcw.rhc.qp import SoftRows
 from lcw.rhc.solver import GaussNewtonSettings
-from lcw.rhc.terms import LookAhead, PlanConstraints, TorqueChange
-from lcw.rhc.trigger import EventTrigger, StepExtension
+from lcw.rhc.supervisors import EventTrigger, OnPlan, PathRescue, PlanCheck, StepExtension, Supervisor
+from lcw.rhc.target import BeliefOrbit
+from lcw.rhc.terms import LookAhead, Objective, TorqueChange
 
 
 @dataclass(frozen=True)
 class OneStepHorizon:
-    """Predict to the next impact (eq. 20 as written).
+    """Predict to the next impact (eq. 20 as written)."""
 
-    Attributes:
-        look_ahead: the look-ahead term on the post-impact state (None: none; see :class:`lcw.rhc.LookAhead`).
-    """
-
-    look_ahead: LookAhead | None = None
     steps = 1
 
 
@@ -74,7 +79,7 @@ class TwoStepHorizon:
 
     def __post_init__(self) -> None:
         w = self.intermediate_weight
-        if not (w >= 0 and math.isfinite(w)):
+        if not (isinstance(w, (int, float)) and w >= 0 and math.isfinite(w)):
             raise ControllerError(f"TwoStepHorizon.intermediate_weight out of range: {w!r}")
 
 
@@ -94,6 +99,11 @@ class Bumps:
     bound: tuple[float, float] = (0.4, 1.0)
 
     def __post_init__(self) -> None:
+        j = self.joints
+        if not (isinstance(j, tuple) and len(set(j)) == len(j) and all(x in (0, 1) for x in j)):
+            raise ControllerError(
+                f"Bumps.joints must be distinct legs among 0 (stance) and 1 (swing), got {j!r}"
+            )
         for name in ("trust", "bound"):
             v = getattr(self, name)
             if len(v) != 2 or not all(x > 0 and math.isfinite(x) for x in v):
@@ -104,7 +114,7 @@ class Bumps:
 class FreeStepEnd:
     """The step end S2^f as decision variables (eq. 12 calls it a design parameter): the step angle and the
     final leg rates (d_alpha, d_dq1f, d_dq2f) join p (:class:`lcw.planning.ReferenceFamily`). Foot
-    placement: a strong and cheap lever on the torso (docs/push.md).
+    placement: a strong and cheap lever on the torso.
 
     Attributes:
         weight: R on the end entries (per rad^2 and (rad/s)^2), >= 0; > 0 with a one-step horizon.
@@ -127,57 +137,52 @@ class FreeStepEnd:
                 raise ControllerError(f"FreeStepEnd.{name} out of range: {getattr(self, name)!r}")
 
 
-_PARTS: dict[str, tuple[type, ...]] = {
+SLOTS: dict[str, tuple[type, ...]] = {
     "horizon": (OneStepHorizon, TwoStepHorizon),
     "bumps": (Bumps,),
     "step_end": (FreeStepEnd, type(None)),
-    "torque_change": (TorqueChange,),
-    "constraints": (PlanConstraints, type(None)),
     "limits": (PhysicalLimits,),
     "solver": (GaussNewtonSettings,),
     "prediction": (PredictorSettings,),
     "tracking": (TrackingSettings,),
     "state": (MeasuredState, ReferenceLegs, PredictedState),
-    "disturbance": (DisturbanceObserver, type(None)),
-    "torso_mass": (TorsoMassEstimator, type(None)),
-    "model": (ModelEstimator, type(None)),
-    "retarget": (BeliefOrbit, type(None)),
-    "trigger": (EventTrigger, type(None)),
-    "extension": (StepExtension, type(None)),
-    "rescue": (PathRescue, type(None)),
+    "target": (BeliefOrbit, type(None)),
     "first_guess": (TorsoGuess, FullStateGuess),
 }
-"""The parts of :class:`RHCSettings` and the types each may take."""
+"""The slots of :class:`RHCSettings` holding one part, and lcw's types for each (a state estimate of one's
+own, a :class:`lcw.rhc.estimation.StateEstimator`, is welcome in ``state`` too)."""
+
+LISTS: dict[str, tuple[type, tuple[type, ...]]] = {
+    "objective": (Objective, (TorqueChange, LookAhead)),
+    "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows)),
+    "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator)),
+    "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue)),
+}
+"""The lists of parts of :class:`RHCSettings`: their interface and lcw's own parts of it."""
 
 
 @dataclass(frozen=True)
 class RHCSettings:
     """Settings of the receding-horizon controller (module doc). The defaults are the paper's RHC:
     a one-step horizon, p = two bumps on each leg, N_c = 10, up to 8 Gauss-Newton steps at the first
-    decision of a step and 4 later, Q = I, torque-change weight 1e-4 (docs/controller.md).
+    decision of a step and 4 later, Q = I, torque-change weight 1e-4, the torque, contact and guard rows.
 
     Attributes:
         decisions: N_c, decision instants per step (tau_c = t_f / N_c), an integer >= 1.
         weights: diagonal of Q in eq. (20) for the (q3, dq3) errors (1/rad^2, s^2/rad^2), >= 0, not both 0.
         horizon: :class:`OneStepHorizon` or :class:`TwoStepHorizon`.
         bumps: the bump entries of p; step_end: the free step end, or None (S2^f fixed).
-        torque_change: the torque-change term; constraints: the linearized torque and contact constraints and
-            the physical check of plans (None: neither).
+        objective: the objective terms besides the target, in order (:mod:`lcw.rhc.terms`).
+        constraints: the constraint terms, in the order of their rows (:mod:`lcw.rhc.constraints`; ():
+            none, every plan that stands is physical).
         limits: the torque bound and the friction coefficient the plans must respect.
         solver: Gauss-Newton and the QP; prediction: the resolution and backend of the prediction.
         tracking: the leg tracking between decisions.
-        state: the state a decision plans from; disturbance: the disturbance observer or None;
-            torso_mass: the torso-mass estimate or None; model: the joint estimate of the slope and the
-            torso mass (:class:`lcw.rhc.ModelEstimator`; its predictions and tracking run on the belief) or
-            None.
-        retarget: aim at the gait's periodic orbit on the believed model (:class:`lcw.rhc.BeliefOrbit`),
-            or None (the designed orbit's S1^f).
-        trigger: event-triggered extra decisions, or None.
-        extension: a longer or shorter step when a mid-step decision finds no plan landing on the orbit
-            (:class:`lcw.rhc.StepExtension`), or None (every step lasts the orbit's t_f, or the speed
-            command's duration).
-        rescue: the orbit's virtual constraints for the rest of a step whose mid-step decision finds no plan
-            (:class:`lcw.rhc.PathRescue`), or None (the plan in force is kept).
+        state: the state a decision plans from.
+        estimators: the model estimates, run in order at each decision (:mod:`lcw.rhc.estimation`).
+        target: the orbit aimed at: None for the designed orbit, or :class:`lcw.rhc.BeliefOrbit` (the gait's
+            periodic orbit on the believed model).
+        supervisors: the parts acting around a decision, asked in order (:mod:`lcw.rhc.supervisors`).
         first_guess: the first guess of a step's first decision when the warm start falls.
     """
 
@@ -186,40 +191,47 @@ class RHCSettings:
     horizon: OneStepHorizon | TwoStepHorizon = field(default_factory=OneStepHorizon)
     bumps: Bumps = field(default_factory=Bumps)
     step_end: FreeStepEnd | None = None
-    torque_change: TorqueChange = field(default_factory=TorqueChange)
-    constraints: PlanConstraints | None = field(default_factory=PlanConstraints)
+    objective: tuple[Objective, ...] = (TorqueChange(),)
+    constraints: tuple[ConstraintTerm, ...] = PLAN_CONSTRAINTS
     limits: PhysicalLimits = LIMITS
     solver: GaussNewtonSettings = field(default_factory=GaussNewtonSettings)
     prediction: PredictorSettings = field(default_factory=PredictorSettings)
     tracking: TrackingSettings = field(default_factory=TrackingSettings)
-    state: MeasuredState | ReferenceLegs | PredictedState = field(default_factory=MeasuredState)
-    disturbance: DisturbanceObserver | None = None
-    torso_mass: TorsoMassEstimator | None = None
-    model: ModelEstimator | None = None
-    retarget: BeliefOrbit | None = None
-    trigger: EventTrigger | None = None
-    extension: StepExtension | None = None
-    rescue: PathRescue | None = None
+    state: StateEstimator = field(default_factory=MeasuredState)
+    estimators: tuple[ModelEstimate, ...] = ()
+    target: BeliefOrbit | None = None
+    supervisors: tuple[Supervisor, ...] = ()
     first_guess: TorsoGuess | FullStateGuess = field(default_factory=TorsoGuess)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.decisions, int) or isinstance(self.decisions, bool) or self.decisions < 1:
-            raise ControllerError(
-                f"the number of decisions per step N_c must be an integer >= 1, got {self.decisions!r}"
-            )
+        d = self.decisions
+        if not isinstance(d, int) or isinstance(d, bool) or d < 1:
+            raise ControllerError(f"the number of decisions per step N_c must be an integer >= 1, got {d!r}")
         w = self.weights
         if len(w) != 2 or any(not (x >= 0 and math.isfinite(x)) for x in w) or sum(w) == 0:
             raise ControllerError(f"weights must be two non-negative numbers, not both 0, got {w}")
-        for name, types in _PARTS.items():
+        for name, types in SLOTS.items():
             value = getattr(self, name)
-            if not isinstance(value, types):
+            own = name == "state" and isinstance(value, StateEstimator)
+            if not (isinstance(value, types) or own):
                 names = " or ".join("None" if t is type(None) else t.__name__ for t in types)
                 raise ControllerError(f"RHCSettings.{name} must be a {names}, got {value!r}")
-        if self.model is not None and self.torso_mass is not None:
-            raise ControllerError("RHCSettings.model estimates the torso mass itself: leave torso_mass None")
-        if self.retarget is not None and self.model is None:
+        for name, (interface, _) in LISTS.items():
+            _check_list(name, getattr(self, name), interface)
+        self._check_combinations()
+
+    def _check_combinations(self) -> None:
+        """The rules between parts."""
+        moved = [q for e in self.estimators for q in sorted(e.estimates)]
+        twice = sorted({q for q in moved if moved.count(q) > 1})
+        if twice:
             raise ControllerError(
-                "RHCSettings.retarget follows the believed model: it needs a model estimate"
+                f"RHCSettings.estimators: two estimators move the belief's {', '.join(twice)}"
+            )
+        if self.target is not None and not {"slope", "torso_mass"} & set(moved):
+            raise ControllerError(
+                "RHCSettings.target: BeliefOrbit follows the believed model; it needs an estimator of the slope "
+                "or the torso mass (e.g. ModelEstimator) in RHCSettings.estimators"
             )
         if (
             isinstance(self.horizon, OneStepHorizon)
@@ -227,35 +239,85 @@ class RHCSettings:
             and self.step_end.weight == 0
         ):
             raise ControllerError("a free step end with a one-step horizon needs FreeStepEnd.weight > 0")
-        c, lim = self.constraints, self.limits
-        if c is not None and not c.torque_margin < lim.u_max:
+        if isinstance(self.horizon, TwoStepHorizon) and any(isinstance(t, LookAhead) for t in self.objective):
             raise ControllerError(
-                f"PlanConstraints.torque_margin {c.torque_margin} N m must be below u_max = {lim.u_max} N m"
+                "RHCSettings.objective: LookAhead is for a one-step horizon (TwoStepHorizon "
+                "predicts the next impact itself)"
             )
-        if c is not None and not c.friction_margin < lim.mu:
-            raise ControllerError(
-                f"PlanConstraints.friction_margin {c.friction_margin} must be below mu = {lim.mu}"
-            )
-        check = None if self.rescue is None else self.rescue.check
-        if check is not None and self.trigger is not None and check.interval != self.trigger.interval:
-            raise ControllerError(
-                f"PathRescue.check checks at the event trigger's instants: its interval {check.interval} s "
-                f"must be the trigger's {self.trigger.interval} s"
-            )
+        for term in self.constraints:
+            term.check(self.limits)
         t = self.tracking.limits
-        if t is not None and not t.friction_margin < lim.mu:
+        if t is not None and not t.friction_margin < self.limits.mu:
             raise ControllerError(
-                f"TrackingLimits.friction_margin {t.friction_margin} must be below mu = {lim.mu}"
+                f"TrackingLimits.friction_margin {t.friction_margin} must be below mu = {self.limits.mu}"
             )
 
-    def checks(self) -> EventTrigger | None:
-        """The trigger whose ``interval`` sets the check instants between decisions: the event trigger's, else
-        the rescue's check's, else None (no checks)."""
-        if self.trigger is not None:
-            return self.trigger
-        return None if self.rescue is None else self.rescue.check
+    @classmethod
+    def paper(cls) -> RHCSettings:
+        """The paper's RHC (section 5): the defaults."""
+        return cls()
+
+    @classmethod
+    def recommended(cls) -> RHCSettings:
+        """The RHC lcw recommends (the ``default`` controller): the paper's, with the step end free under a
+        look-ahead and the full-state first guess; contact- and torque-aware tracking; the joint estimate of
+        the slope and the torso mass, aimed at the believed plant's orbit; planning from the predicted state
+        with its learned bias; a torque-change weight of 0.3 (the paper's on the first decision of a speed
+        change); violated rows softened by an exact penalty and a 0.01 rad swing-foot clearance; and the
+        supervisors: the on-plan stop, a longer or shorter step when no plan lands, the orbit's virtual
+        constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or 0.2 rad/s
+        off their reference."""
+        return cls(
+            step_end=FreeStepEnd(weight=0.3),
+            objective=(
+                TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
+                LookAhead(weight=1.0, transition_weight=0.0),
+            ),
+            constraints=(TorqueRows(), ContactRows(), GuardRows(clearance=0.01)),
+            solver=GaussNewtonSettings(soft_rows=SoftRows(linear=1e3)),
+            tracking=TrackingSettings(limits=TrackingLimits()),
+            state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
+            estimators=(ModelEstimator(rate=(0.0025, 0.125)),),
+            target=BeliefOrbit(),
+            supervisors=(
+                OnPlan(),
+                StepExtension(),
+                PathRescue(),
+                PlanCheck(interval=0.005, threshold=(0.02, 0.2)),
+            ),
+            first_guess=FullStateGuess(),
+        )
 
     def family(self) -> ReferenceFamily:
         """The reference family of the present step: the bumps, and the end parameters if the step end is
         free."""
         return ReferenceFamily(bump_joints=self.bumps.joints, end_parameters=self.step_end is not None)
+
+    def check_intervals(self) -> tuple[float, ...]:
+        """The check instants' intervals the supervisors want between decision instants (s)."""
+        return tuple(x for part in self.supervisors if (x := part.check_interval()) is not None)
+
+    def part(self, name: str) -> Any:  # noqa: ANN401 - a part of any of the lists
+        """The part named ``name`` in one of the lists (its ``name``, e.g. "rescue", or its class name), None
+        if there is none."""
+        for list_name in LISTS:
+            for part in getattr(self, list_name):
+                if name in (part.name, type(part).__name__):
+                    return part
+        return None
+
+
+def _check_list(name: str, parts: object, interface: type) -> None:
+    """``parts`` is a tuple of frozen parts with the list's interface, at most one of each class and name."""
+    if not isinstance(parts, tuple):
+        raise ControllerError(f"RHCSettings.{name} must be a tuple of parts, got {parts!r}")
+    seen: set[str] = set()
+    for k, part in enumerate(parts):
+        if not isinstance(part, interface):
+            raise ControllerError(
+                f"RHCSettings.{name}[{k}] must be a {interface.__name__} (e.g. one of lcw's), got {part!r}"
+            )
+        for key in (type(part).__name__, part.name):
+            if key in seen:
+                raise ControllerError(f"RHCSettings.{name}: {key} appears twice")
+            seen.add(key)

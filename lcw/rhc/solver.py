@@ -19,51 +19,10 @@ import numpy as np
 from lcw.errors import ControllerError
 from lcw.planning.horizon import HorizonPrediction
 from lcw.rhc.problem import DecisionProblem
-from lcw.rhc.qp import LeastSquaresQP
+from lcw.rhc.qp import LeastSquaresQP, SoftRows
 
 Candidate = tuple[np.ndarray, HorizonPrediction]
 """A decision vector P and its prediction."""
-
-
-@dataclass(frozen=True)
-class OnPlan:
-    """The stop of a mid-step decision that finds the walker where the plan in force expected it.
-
-    That plan was its decision's optimum. With a torque-change or look-ahead term the optimum is not at zero
-    torso error, and the error tolerance alone would re-solve the same trade at every decision instant. A
-    mid-step decision stops as soon as its predicted torso error is at most ``ratio`` times the error the
-    plan in force predicted when it was made plus ``slack``, if that error was at most ``ceiling``: on plan,
-    it keeps the plan without a QP; a push, noise or a change of belief raises the error and it solves. The
-    slack covers what the plan cannot predict on the orbit itself (the simulated walker against the RK4
-    prediction: predicted errors of 1e-8 to 6e-8 where the plan predicted 1e-9). Far from the
-    orbit (a planned error above ``ceiling``, e.g. after a push) every decision solves: there each
-    decision's refinement speeds the return.
-
-    Attributes:
-        ratio: >= 1 (dimensionless).
-        ceiling: the largest planned error that may be kept (the error's units: rad, rad/s weighted), > 0.
-        slack: added to the bound (the error's units), >= 0.
-    """
-
-    ratio: float = 1.01
-    ceiling: float = 1e-3
-    slack: float = 1e-7
-
-    def __post_init__(self) -> None:
-        checks = {
-            "ratio": self.ratio >= 1 and math.isfinite(self.ratio),
-            "ceiling": self.ceiling > 0 and math.isfinite(self.ceiling),
-            "slack": self.slack >= 0 and math.isfinite(self.slack),
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ControllerError(f"OnPlan.{name} out of range: {getattr(self, name)!r}")
-
-    def stop_error(self, planned: float) -> float:
-        """The stop for the error ``planned`` by the plan in force (0: none)."""
-        if not (math.isfinite(planned) and planned <= self.ceiling):
-            return 0.0
-        return self.ratio * planned + self.slack
 
 
 @dataclass(frozen=True)
@@ -77,8 +36,13 @@ class GaussNewtonSettings:
             impact of the horizon) is below this, > 0.
         regularization: weight of ||P||^2 on the bump entries (1/rad^2), >= 0: keeps the QP strictly convex.
         qp_eps_abs: ProxSuite absolute tolerance, > 0.
-        on_plan: the stop of a mid-step decision that finds the walker on plan (:class:`OnPlan`; None: only
-            ``tolerance`` stops).
+        soft_rows: how a sample row that the plan being improved already violates enters the QP of the next
+            Gauss-Newton step. None: relaxed to "no worse than now" (the QP stays feasible at that plan, and
+            cannot trade the violation away). A :class:`lcw.rhc.qp.SoftRows` penalty: if that plan is
+            unphysical (its nonlinear prediction breaks a physical limit), the row keeps its bound, softened
+            by the QP's slack with that penalty (exact: with a linear weight above the rows' multipliers the
+            step is the hard one whenever the hard rows can be met), and the line search also takes a step
+            that makes the prediction less unphysical. Steps from physical plans are the same either way.
     """
 
     iterations: int = 4
@@ -86,7 +50,7 @@ class GaussNewtonSettings:
     tolerance: float = 1e-8
     regularization: float = 1e-10
     qp_eps_abs: float = 1e-9
-    on_plan: OnPlan | None = None
+    soft_rows: SoftRows | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -95,7 +59,7 @@ class GaussNewtonSettings:
             "tolerance": self.tolerance > 0 and math.isfinite(self.tolerance),
             "regularization": self.regularization >= 0 and math.isfinite(self.regularization),
             "qp_eps_abs": self.qp_eps_abs > 0 and math.isfinite(self.qp_eps_abs),
-            "on_plan": self.on_plan is None or isinstance(self.on_plan, OnPlan),
+            "soft_rows": self.soft_rows is None or isinstance(self.soft_rows, SoftRows),
         }
         for name, ok in checks.items():
             if not ok:
@@ -104,13 +68,6 @@ class GaussNewtonSettings:
     def max_iterations(self, first: bool) -> int:
         """The iteration limit of a decision."""
         return self.first_iterations if first else self.iterations
-
-    def stop_error(self, first: bool, planned: float | None) -> float:
-        """The predicted torso error below which a decision's Gauss-Newton stops: ``tolerance``, or at a
-        mid-step decision the :class:`OnPlan` bound for the error ``planned`` by the plan in force."""
-        if first or planned is None or self.on_plan is None:
-            return self.tolerance
-        return max(self.tolerance, self.on_plan.stop_error(planned))
 
 
 @dataclass(frozen=True)
@@ -146,7 +103,7 @@ def gauss_newton(
     """Gauss-Newton from (P, cur) over ``steps`` steps of the horizon (fewer than the horizon's: the end
     parameters stay where they are), with a trust region and a backtracking line search on the merit.
 
-    With ``soft_qp`` (a QP of the same size with soft rows, :attr:`lcw.rhc.PlanConstraints.violated`), a step
+    With ``soft_qp`` (a QP of the same size with soft rows, :attr:`GaussNewtonSettings.soft_rows`), a step
     from an unphysical plan (its nonlinear prediction breaks a physical limit,
     :meth:`DecisionProblem.violation`) keeps the bounds of the rows that plan violates as soft rows; the line
     search then also takes a step that lowers the nonlinear violation, and such a step does not end

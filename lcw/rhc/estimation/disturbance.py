@@ -16,15 +16,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import ClassVar
 
 import numpy as np
 
-from lcw.errors import ControllerError
+from lcw.errors import check_fields
+from lcw.rhc.estimation.context import EstimationContext
 from lcw.rhc.records import Belief, Plan
-
-if TYPE_CHECKING:
-    from lcw.rhc.estimation import EstimationContext
 
 
 @dataclass(frozen=True)
@@ -54,6 +52,9 @@ class DisturbanceObserver:
             torque).
     """
 
+    name: ClassVar[str] = "disturbance"
+    estimates: ClassVar[frozenset[str]] = frozenset({"disturbance"})
+
     gain: float = 1.0
     bound: float = 15.0
     rate: float = 0.5
@@ -69,13 +70,16 @@ class DisturbanceObserver:
             "rate": self.rate > 0,
             "initial": math.isfinite(self.initial) and abs(self.initial) <= self.bound,
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ControllerError(f"DisturbanceObserver.{name} out of range: {getattr(self, name)!r}")
+        check_fields(self, checks)
+
+    def prepare(self, belief: Belief, context: EstimationContext) -> Belief:
+        """The belief with the disturbance's ``initial`` estimate."""
+        return dataclasses.replace(belief, disturbance=float(self.initial))
 
     def update(
         self,
         belief: Belief,
+        *,
         plan: Plan | None,
         step: int,
         t: float,

@@ -32,17 +32,15 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import ClassVar
 
 import numpy as np
 
 from lcw.errors import check_fields
 from lcw.model.point_mass import TORSO, PointMassModel
-from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
+from lcw.planning.prediction import CompiledPredictor
+from lcw.rhc.estimation.context import EstimationContext, believed_predictor
 from lcw.rhc.records import Belief, Plan
-
-if TYPE_CHECKING:
-    from lcw.rhc.estimation import EstimationContext
 
 
 @dataclass(frozen=True)
@@ -70,6 +68,10 @@ class ModelEstimator:
             torso's reaction to that reads as a model error over the next interval too, which would confirm
             the push's interval.
     """
+
+    name: ClassVar[str] = "model"
+    estimates: ClassVar[frozenset[str]] = frozenset({"slope", "torso_mass"})
+    adapts_tracking: ClassVar[bool] = True
 
     slope_bound: float = 0.15
     mass_bounds: tuple[float, float] = (0.5, 2.0)
@@ -99,36 +101,20 @@ class ModelEstimator:
         }
         check_fields(self, checks)
 
-    @staticmethod
-    def check(predictor: TorsoPredictor) -> None:
-        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is on the compiled backend."""
-        CompiledPredictor.require(predictor, "ModelEstimator")
+    def prepare(self, belief: Belief, context: EstimationContext) -> Belief:
+        """The belief as it is; raises :class:`lcw.errors.ControllerError` without the compiled backend."""
+        CompiledPredictor.require(context.predictor, "ModelEstimator")
+        return belief
 
     @staticmethod
     def model_for(context: EstimationContext, slope: float, mass: float) -> PointMassModel:
         """The controller's point-mass model on the slope ``slope`` (rad) with the torso mass ``mass`` (kg)."""
         return context.predictor.model.with_mass(TORSO, mass).with_slope(slope)
 
-    @classmethod
-    def predictor_for(
-        cls, context: EstimationContext, slope: float, mass: float, known: TorsoPredictor | None = None
-    ) -> CompiledPredictor:
-        """The predictor on :meth:`model_for` (``slope``, ``mass``): ``known`` itself if it is that predictor
-        already (compiled, the controller's settings, a model with the same numbers; its kernel arguments are
-        then not computed again), else a new one."""
-        base = context.predictor
-        model = cls.model_for(context, slope, mass)
-        if (
-            isinstance(known, CompiledPredictor)
-            and known.settings == base.settings
-            and known.model.same(model)
-        ):
-            return known
-        return base.with_model(model)
-
     def update(
         self,
         belief: Belief,
+        *,
         plan: Plan | None,
         step: int,
         t: float,
@@ -145,7 +131,7 @@ class ModelEstimator:
         elif not first and plan is not None and plan.step == step:
             prev = np.array([plan.belief.slope, plan.belief.torso_mass])
             h = np.asarray(self.fd_steps, dtype=float)
-            on_prev = self.predictor_for(context, *prev, known=plan.belief.predictor)
+            on_prev = believed_predictor(context, *prev, known=plan.belief.predictor)
             at = on_prev.model  # and with the slope, the torso mass moved by their fd_steps:
             models = (at, at.with_slope(prev[0] + h[0]), at.with_mass(TORSO, prev[1] + h[1]))
             base, *moved = on_prev.torso_states_at(
@@ -171,7 +157,7 @@ class ModelEstimator:
             torso_mass=mass,
             information=information,
             pending=pending,
-            predictor=self.predictor_for(context, slope, mass, known=belief.predictor),
+            predictor=believed_predictor(context, slope, mass, known=belief.predictor),
         )
 
     def _legs_off(self, plan: Plan) -> bool:

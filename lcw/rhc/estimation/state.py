@@ -21,20 +21,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lcw.errors import ControllerError
 from lcw.planning.tracking import TrackingLaw
+from lcw.rhc.estimation.context import Estimate, EstimationContext
 from lcw.rhc.records import Belief, Plan
-from lcw.rhc.trigger import legs_off_reference
-
-if TYPE_CHECKING:
-    from lcw.rhc.estimation import EstimationContext
+from lcw.rhc.schedule import legs_off_reference
 
 State = tuple[np.ndarray, np.ndarray]
-Estimate = tuple[np.ndarray, np.ndarray, Belief]
 
 
 def _check_threshold(owner: str, threshold: tuple[float, float]) -> None:
@@ -48,6 +44,7 @@ class MeasuredState:
 
     def estimate(
         self,
+        *,
         t: float,
         q: np.ndarray,
         dq: np.ndarray,
@@ -78,6 +75,7 @@ class ReferenceLegs:
 
     def estimate(
         self,
+        *,
         t: float,
         q: np.ndarray,
         dq: np.ndarray,
@@ -130,6 +128,7 @@ class PredictedState:
 
     def estimate(
         self,
+        *,
         t: float,
         q: np.ndarray,
         dq: np.ndarray,

@@ -14,17 +14,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import ClassVar
 
 import numpy as np
 
 from lcw.errors import check_fields
 from lcw.model.point_mass import TORSO
-from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
+from lcw.planning.prediction import CompiledPredictor
+from lcw.rhc.estimation.context import EstimationContext
 from lcw.rhc.records import Belief, Plan
-
-if TYPE_CHECKING:
-    from lcw.rhc.estimation import EstimationContext
 
 
 @dataclass(frozen=True)
@@ -47,6 +45,9 @@ class TorsoMassEstimator:
             tracking law then has only its compiled form, :class:`lcw.planning.TrackingLaw`).
     """
 
+    name: ClassVar[str] = "torso_mass"
+    estimates: ClassVar[frozenset[str]] = frozenset({"torso_mass"})
+
     bounds: tuple[float, float] = (0.5, 2.0)
     rate: float = 0.5
     gain: float = 1.0
@@ -67,10 +68,15 @@ class TorsoMassEstimator:
         }
         check_fields(self, checks)
 
-    @staticmethod
-    def check(predictor: TorsoPredictor) -> None:
-        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is on the compiled backend."""
-        CompiledPredictor.require(predictor, "TorsoMassEstimator")
+    @property
+    def adapts_tracking(self) -> bool:
+        """``adapt_tracking``."""
+        return self.adapt_tracking
+
+    def prepare(self, belief: Belief, context: EstimationContext) -> Belief:
+        """The belief as it is; raises :class:`lcw.errors.ControllerError` without the compiled backend."""
+        CompiledPredictor.require(context.predictor, "TorsoMassEstimator")
+        return belief
 
     @staticmethod
     def predictor_for(context: EstimationContext, mass: float) -> CompiledPredictor:
@@ -81,6 +87,7 @@ class TorsoMassEstimator:
     def update(
         self,
         belief: Belief,
+        *,
         plan: Plan | None,
         step: int,
         t: float,

@@ -4,7 +4,8 @@ The plans of eq. (14) move the legs on a time schedule and leave the torso to fo
 forward push every such plan may let the torso fall: the leg motion that would hold it lies outside the
 family. :class:`PathRescue` then hands the rest of the step to :class:`lcw.planning.virtual.PathLaw`: the
 torso held on the orbit's lean and the swing leg on the orbit's path, both as functions of the stance angle
-(the law of the HZD baseline, on the RHC's own orbit). It engages at a mid-step decision that finds
+(the law of the HZD baseline, on the RHC's own orbit). It reviews every mid-step decision, and takes over
+when the decision finds
 
 - the plan in force falling from the present state (its initial error infinite),
 - no plan of its own that lands near the orbit (a failed decision, or a predicted error above ``miss``),
@@ -13,28 +14,30 @@ torso held on the orbit's lean and the swing leg on the orbit's path, both as fu
   walker slowed by a backward push is left to the plans (and their step extension,
   :class:`lcw.rhc.StepExtension`).
 
-With a ``check``, the decision is also made at once when the legs leave their reference between decisions
-(just after a push), so that the rescue starts within ``check.interval``. The next step starts with an
-ordinary decision again, as a run does (no plan predicts it). The rescue is a law, not a plan: nothing
-predicts that it keeps the walker within the friction cone; its torque saturates at the plans' bound
-(``torque_limit``).
+With a :class:`lcw.rhc.PlanCheck` the decision is also made at once when the legs leave their reference
+between decision instants (just after a push), so that the rescue starts within the check's interval. The
+next step starts with an ordinary decision again, as a run does (no plan predicts it). The rescue is a law,
+not a plan: nothing predicts that it keeps the walker within the friction cone; its torque saturates at the
+plans' bound (``torque_limit``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
-from lcw.errors import ControllerError
+from lcw.errors import check_fields
 from lcw.model.walker import Walker
 from lcw.planning.virtual import OrbitPath, PathLaw
 from lcw.rhc.records import DecisionRecord
-from lcw.rhc.trigger import EventTrigger
+from lcw.rhc.supervisors.base import Outcome, Planner, SupervisorBase
 
 
 @dataclass(frozen=True)
-class PathRescue:
+class PathRescue(SupervisorBase):
     """The orbit's virtual constraints for a step whose decisions find no plan (module doc).
 
     Attributes:
@@ -44,37 +47,29 @@ class PathRescue:
         degree: polynomial degree of the orbit's path in the stance angle, an integer in [2, 12].
         torque_limit: saturation of |u_i| (N m), > 0 (inf: none, as the HZD baseline's default), or None: the
             plans' bound, :attr:`lcw.model.PhysicalLimits.u_max` of the controller's limits.
-        check: also between decisions, when this trigger fires (the legs off their reference, e.g. just after a
-            push), the scheduled decision is made at once: it rescues if it engages the rescue, replaces the
-            plan in force if that plan falls from the present state and it found a physical one (counted in
-            :attr:`lcw.rhc.RHCController.triggered`), and is forgotten otherwise, so that noise does not
-            re-plan (None: only the decisions of the schedule, and of :attr:`lcw.rhc.RHCSettings.trigger`,
-            may rescue).
     """
+
+    name: ClassVar[str] = "rescue"
 
     miss: float = 0.5
     frequency: float = 15.0
     degree: int = 10
     torque_limit: float | None = None
-    check: EventTrigger | None = None
 
     def __post_init__(self) -> None:
+        def number(x: object) -> bool:
+            return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+        limit = self.torque_limit
         checks = {
-            "miss": isinstance(self.miss, (int, float)) and self.miss > 0.0,
-            "frequency": isinstance(self.frequency, (int, float))
-            and math.isfinite(self.frequency)
-            and self.frequency > 0,
+            "miss": number(self.miss) and self.miss > 0.0,
+            "frequency": number(self.frequency) and math.isfinite(self.frequency) and self.frequency > 0,
             "degree": isinstance(self.degree, int)
             and not isinstance(self.degree, bool)
             and 2 <= self.degree <= 12,
-            "torque_limit": self.torque_limit is None
-            or (isinstance(self.torque_limit, (int, float)) and self.torque_limit > 0),
+            "torque_limit": limit is None or (number(limit) and limit > 0),
         }
-        for name, ok in checks.items():
-            if not ok:
-                raise ControllerError(f"PathRescue.{name} out of range: {getattr(self, name)!r}")
-        if not (self.check is None or isinstance(self.check, EventTrigger)):
-            raise ControllerError(f"PathRescue.check must be an EventTrigger or None, got {self.check!r}")
+        check_fields(self, checks)
 
     def engages(self, record: DecisionRecord, surplus: Callable[[], float]) -> bool:
         """The decision of ``record`` (mid-step) hands the step to the rescue: the plan in force falls, the
@@ -89,3 +84,15 @@ class PathRescue:
         """The rescue's law on the controller's walker, for plans bounded by ``u_max`` (N m)."""
         limit = u_max if self.torque_limit is None else self.torque_limit
         return PathLaw(walker, path, self.frequency, None if math.isinf(limit) else limit)
+
+    def review(self, rhc: Planner, outcome: Outcome) -> Outcome:
+        """The decision with the rest of its step handed to the rescue's law if it engages (module doc); the
+        surplus is the measured state's."""
+        record, model = outcome.record, rhc.model
+        if record is None or outcome.request.first or outcome.state.rescue is not None:
+            return outcome
+        q, dq = outcome.request.measured
+        if not self.engages(record, lambda: model.energy_surplus(q, dq, self.degree)):
+            return outcome
+        law = self.law(model.walker, model.orbit_path(self.degree), model.u_max)
+        return dataclasses.replace(outcome, state=outcome.state.rescued(law))

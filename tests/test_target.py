@@ -1,4 +1,4 @@
-"""The orbit the RHC aims at (lcw.rhc.retarget): the gait's periodic orbit on the believed model.
+"""The orbit the RHC aims at (lcw.rhc.target): the gait's periodic orbit on the believed model.
 
 Checks: followed onto a slope or another torso mass, the orbit is the plant's own periodic orbit of the same gait
 (the one lcw.gait.design_gait designs on the plant's walker, itself verified by a full simulation), also when
@@ -20,9 +20,10 @@ from lcw.experiments.profiles import profile
 from lcw.gait import design_gait
 from lcw.model.variants import sloped_walker
 from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings
-from lcw.rhc.retarget import OrbitTarget
+from lcw.rhc.estimation import believed_predictor
+from lcw.rhc.target import AimedOrbit
 
-ESTIMATE = RHCSettings(model=ModelEstimator(), retarget=BeliefOrbit())
+ESTIMATE = RHCSettings(estimators=(ModelEstimator(),), target=BeliefOrbit())
 
 
 def _belief(ctl: RHCController, slope: float, mass: float):
@@ -30,7 +31,7 @@ def _belief(ctl: RHCController, slope: float, mass: float):
         ctl.belief,
         slope=slope,
         torso_mass=mass,
-        predictor=ModelEstimator.predictor_for(ctl.context, slope, mass),
+        predictor=believed_predictor(ctl.model.context, slope, mass),
     )
 
 
@@ -42,10 +43,10 @@ def test_the_followed_orbit_is_the_plant_s_own(walker, default_gait, degrees):
     # 0.005 s) and to its own tolerance (1e-11)
     slope = math.radians(degrees)
     ctl = RHCController(
-        walker, default_gait, dataclasses.replace(ESTIMATE, retarget=BeliefOrbit(tolerance=1e-11))
+        walker, default_gait, dataclasses.replace(ESTIMATE, target=BeliefOrbit(tolerance=1e-11))
     )
-    orbit = ctl.orbit
-    assert orbit.follow(_belief(ctl, slope, walker.params.MT))  # from level ground in one call
+    orbit = ctl.model.follow(ctl.state.orbit, _belief(ctl, slope, walker.params.MT))  # from level ground
+    assert orbit is not ctl.state.orbit and orbit.failures == 0 and orbit.slope == slope
     try:
         own = design_gait(sloped_walker(slope), predictor_settings=ctl.settings.prediction)
     except Exception as exc:
@@ -56,10 +57,10 @@ def test_the_followed_orbit_is_the_plant_s_own(walker, default_gait, degrees):
 
 def test_an_orbit_that_cannot_be_followed_keeps_the_last_one(walker, default_gait):
     ctl = RHCController(walker, default_gait, ESTIMATE)
-    before = ctl.orbit.target.copy()
-    assert not ctl.orbit.follow(_belief(ctl, math.radians(8.0), 4.0))  # far beyond the gait's orbits
-    assert ctl.orbit.failures == 1
-    np.testing.assert_array_equal(ctl.orbit.target, before)
+    before = ctl.state.orbit
+    after = ctl.model.follow(before, _belief(ctl, math.radians(8.0), 4.0))  # far beyond the gait's orbits
+    assert after.failures == 1 and after.slope == before.slope == 0.0
+    np.testing.assert_array_equal(after.target, before.target)
 
 
 def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker, default_gait):
@@ -67,13 +68,13 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
     # p = 0 reference walks; the plans go to zero as the start's deviation (the level orbit's state) fades.
     slope = math.radians(2.0)
     ctl = RHCController(walker, default_gait, ESTIMATE)
-    ctl.belief = _belief(ctl, slope, walker.params.MT)
+    ctl.state = dataclasses.replace(ctl.state, belief=_belief(ctl, slope, walker.params.MT))
     res = simulate(sloped_walker(slope), ctl, default_gait.q_plus, default_gait.dq_plus, 6)
     assert res.ok, res.message
     last = [d for d in ctl.decisions if d.step == 5]
     assert max(float(np.max(np.abs(d.p))) for d in last) < 1e-3  # rad
     step = res.steps[-1]
-    np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.orbit.target, atol=1e-4)
+    np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.state.orbit.target, atol=1e-4)
 
 
 @pytest.mark.parametrize("overrides", [(), ("model.rate=0.01,0.5",)], ids=["default", "earlier-rate"])
@@ -121,6 +122,9 @@ def test_belief_orbit_settings_are_checked(field, value):
 
 
 def test_without_settings_the_designed_orbit_is_kept(walker, default_gait):
-    ctl = RHCController(walker, default_gait, RHCSettings(model=ModelEstimator()))
-    assert not ctl.orbit.follow(_belief(ctl, 0.03, 11.0))
-    assert isinstance(ctl.orbit, OrbitTarget)
+    ctl = RHCController(walker, default_gait, RHCSettings(estimators=(ModelEstimator(),)))
+    orbit = ctl.state.orbit
+    assert ctl.model.follow(orbit, _belief(ctl, 0.03, 11.0)) is orbit
+    designed = AimedOrbit.designed(default_gait, walker.params.MT)
+    np.testing.assert_array_equal(orbit.target, designed.target)
+    np.testing.assert_array_equal(orbit.target, default_gait.torso_post)

@@ -1,0 +1,63 @@
+"""When the RHC decides: the decision instants of eq. (13), and the check instants of its supervisors.
+
+Decision instants ``tau_k^i = t_k + i tau_c``, ``i = 0 .. N_c - 1``, ``tau_c = t_f / N_c``, with t_k the
+start of step k. Past the last one, the instants continue every tau_c beyond the planned impact without
+deciding anything: if the impact comes late they keep the simulator's integration segments short.
+
+A supervisor that watches the walker between decisions (:class:`lcw.rhc.EventTrigger`,
+:class:`lcw.rhc.PlanCheck`) asks for check instants every ``interval`` s since the step's start; the
+schedule merges them with the decision instants. A step whose duration a supervisor changed
+(:class:`lcw.rhc.StepExtension`) takes the instants of the new duration's schedule for its rest.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lcw.planning.tracking import TrackingLaw
+
+MAX_STEP_TIME = 3.0
+"""The longest a present step may last (s): :meth:`lcw.rhc.RHCController.retime`, and a step's change by a
+:class:`lcw.rhc.StepExtension` (a longer preview beyond it is not made)."""
+
+
+def legs_off_reference(
+    law: TrackingLaw, t: float, q: np.ndarray, dq: np.ndarray, threshold: tuple[float, float]
+) -> bool:
+    """|z2 - z2_ref| or |dz2 - dz2_ref| (largest over the legs) above ``threshold`` (rad, rad/s), for the leg
+    reference the law tracks at t."""
+    z, v, _ = law.reference_state(t)
+    ez, ev = threshold
+    return bool(
+        abs(q[0] - z[0]) > ez or abs(q[1] - z[1]) > ez or abs(dq[0] - v[0]) > ev or abs(dq[1] - v[1]) > ev
+    )
+
+
+class DecisionSchedule:
+    """The instants of a step (module doc): its duration ``step_time`` t_f (s), N_c = ``decisions``, and the
+    check ``intervals`` (s) in between."""
+
+    def __init__(self, step_time: float, decisions: int, intervals: tuple[float, ...] = ()) -> None:
+        self.t_f = float(step_time)
+        self.tau_c = self.t_f / decisions
+        self.intervals = tuple(intervals)
+
+    def next_update(self, t: float, t_k: float, i: int) -> float:
+        """The next instant after t of the step that started at t_k, whose last decision was i: the next
+        decision instant, or an earlier check instant before the planned impact."""
+        i = max(i + 1, int(math.floor((t - t_k) / self.tau_c + 1e-9)) + 1)
+        t_decision = t_k + i * self.tau_c
+        t_next = t_decision
+        for h in self.intervals:
+            j = int(math.floor((t - t_k) / h + 1e-9)) + 1
+            t_check = t_k + j * h
+            if t_check < t_k + self.t_f - 1e-9 and t_check < t_decision - 1e-9:
+                t_next = min(t_next, t_check)
+        return t_next
+
+    def decision_index(self, t: float, t_k: float) -> int | None:
+        """i if t is the decision instant tau_k^i of the step that started at t_k, else None (a check)."""
+        k = (t - t_k) / self.tau_c
+        return int(round(k)) if abs(k - round(k)) <= 1e-6 else None

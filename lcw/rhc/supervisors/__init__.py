@@ -1,0 +1,29 @@
+"""The supervisors of the RHC, one file each; the interface is :class:`Supervisor`
+(:mod:`lcw.rhc.supervisors.base`)."""
+
+from lcw.rhc.supervisors.base import (
+    Outcome,
+    Planner,
+    Request,
+    SupervisedModel,
+    Supervisor,
+    SupervisorBase,
+)
+from lcw.rhc.supervisors.extension import StepExtension
+from lcw.rhc.supervisors.on_plan import OnPlan
+from lcw.rhc.supervisors.rescue import PathRescue
+from lcw.rhc.supervisors.trigger import EventTrigger, PlanCheck
+
+__all__ = [
+    "EventTrigger",
+    "OnPlan",
+    "Outcome",
+    "PathRescue",
+    "PlanCheck",
+    "Planner",
+    "Request",
+    "StepExtension",
+    "SupervisedModel",
+    "Supervisor",
+    "SupervisorBase",
+]
