@@ -39,6 +39,7 @@ from lcw.sim import (
     passive,
     simulate,
 )
+from lcw.version import __version__ as __version__
 
 __all__ = [
     "LIMITS",
@@ -66,5 +67,3 @@ __all__ = [
     "relabel",
     "simulate",
 ]
-
-__version__ = "0.1.0"

@@ -64,7 +64,7 @@ def test_the_key_follows_walker_settings_and_version(walker, speed_family, monke
         family_path(heavier, settings, cache),
         family_path(walker, dataclasses.replace(settings, speed_step=0.05), cache),
     }
-    monkeypatch.setattr(lcw, "__version__", "99.0")
+    monkeypatch.setattr(lcw.version, "__version__", "99.0")
     paths.add(family_path(walker, settings, cache))
     assert len(paths) == 4
 

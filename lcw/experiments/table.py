@@ -20,6 +20,7 @@ import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 
+from lcw import version
 from lcw.errors import SweepError
 
 FIRST = ("kind", "case_key")
@@ -36,10 +37,8 @@ def case_key(kind: str, parameters: dict) -> str:
 def revision() -> str:
     """lcw's version, with ``+git.<revision>`` (and ``.dirty`` for uncommitted changes to tracked files)
     when lcw runs from a git checkout."""
-    import lcw
-
-    text = lcw.__version__
-    where = Path(lcw.__file__).resolve().parent
+    text = version.__version__
+    where = Path(version.__file__).resolve().parent
     try:
         head = subprocess.run(
             ["git", "rev-parse", "--short=12", "HEAD"],

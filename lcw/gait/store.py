@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lcw import version
 from lcw.errors import GaitError
 from lcw.gait.design import DESIGN_PREDICTION, Gait, GaitParameters
 from lcw.gait.family import FamilyMember, FamilySettings, GaitFamily, build_family
@@ -71,11 +72,9 @@ def cache_directory(cache_dir: str | os.PathLike | None = None) -> Path:
 
 def family_key(walker: Walker, settings: FamilySettings) -> dict:
     """What the family depends on (module doc), JSON-ready."""
-    import lcw
-
     return {
         "format": FORMAT,
-        "lcw": lcw.__version__,
+        "lcw": version.__version__,
         "walker": dataclasses.asdict(walker.params),
         "settings": dataclasses.asdict(settings),
         "prediction": dataclasses.asdict(DESIGN_PREDICTION),
