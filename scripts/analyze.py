@@ -74,9 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(ap, args)
 
     from lcw.analysis import SECTION_NAMES
+    from lcw.controllers import shared_walker
     from lcw.errors import StepMapError
     from lcw.experiments.campaign import summary
-    from lcw.experiments.cases import shared_walker
     from lcw.experiments.grids import torso_basin
     from lcw.experiments.machine import machine_info
 

@@ -50,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     add_sweep_arguments(p, "out/basin.parquet")
     args = p.parse_args(argv)
     options = sweep_options(p, args)
+    from lcw.controllers import shared_walker
     from lcw.experiments.campaign import failures, summary
-    from lcw.experiments.cases import shared_walker
     from lcw.experiments.grids import torso_basin
     from lcw.experiments.walk import walk_orbit
 

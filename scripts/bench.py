@@ -52,9 +52,9 @@ from pathlib import Path
 import numpy as np
 
 from lcw.analysis.section import from_section
+from lcw.controllers import controller
 from lcw.experiments.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
 from lcw.experiments.machine import git_revision, machine_info, pin_to_one_core
-from lcw.experiments.registry import controller
 from lcw.model import constrained_impact, load_walker
 from lcw.model.closed_form import ClosedFormWalker
 from lcw.sim import SimulationOptions, simulate
@@ -675,8 +675,8 @@ def sweep_benchmarks(ap, args) -> int:
 
     from distributed import LocalCluster
 
+    from lcw.controllers import ControllerRef, clear_caches, shared_walker
     from lcw.experiments.campaign import Sweep, SweepOptions, chunk_size
-    from lcw.experiments.cases import ControllerRef, clear_caches, shared_walker
     from lcw.experiments.grids import basin_cases
     from lcw.experiments.walk import walk_orbit
 

@@ -136,8 +136,8 @@ def main(argv: list[str] | None = None) -> int:
 
     import time
 
+    from lcw.controllers import shared_walker
     from lcw.experiments.campaign import summary
-    from lcw.experiments.cases import shared_walker
     from lcw.experiments.disturbance_suite import (
         example_push,
         markdown_tables,

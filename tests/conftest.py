@@ -56,7 +56,7 @@ def default_gait(walker: lcw.Walker):
 @pytest.fixture(scope="session")
 def hzd_spec(walker):
     """The HZD baseline of the registry on the packaged walker."""
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     return controller("hzd", walker)
 
@@ -70,7 +70,7 @@ def hzd_orbit(walker, hzd_spec):
 @pytest.fixture(scope="session")
 def rhc_spec(walker, default_gait):
     """The default RHC of the registry on the default gait."""
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     return controller("rhc", walker, gait=default_gait)
 

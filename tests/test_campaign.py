@@ -9,9 +9,9 @@ import math
 
 import pytest
 
+from lcw.controllers import ControllerRef, cache_size
 from lcw.errors import SweepError
 from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions, summary
-from lcw.experiments.cases import ControllerRef, cache_size
 from lcw.experiments.grids import BasinCase, basin_cases
 from lcw.experiments.table import read_rows
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from lcw.controllers import CONTROLLERS
 from lcw.experiments.cli import add_controller_arguments, number, positive_float, positive_int, write_json
-from lcw.experiments.registry import CONTROLLERS
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError
 from lcw.experiments import WalkOptions, run_walk
-from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
 
 
@@ -222,7 +222,7 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
     1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
     5 steps."""
-    from lcw.experiments.profiles import profile
+    from lcw.controllers import profile
     from lcw.gait import GaitParameters, design_gait
     from lcw.rhc import SpeedCommandedRHC
     from lcw.sim import SimulationOptions, simulate

@@ -13,6 +13,7 @@ import pytest
 
 from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
+from lcw.controllers import DEFAULT_CONTROLLER
 from lcw.experiments.comparison import (
     Case,
     SuiteSettings,
@@ -23,7 +24,6 @@ from lcw.experiments.comparison import (
     suite_controllers,
     suite_rows,
 )
-from lcw.experiments.registry import DEFAULT_CONTROLLER
 from lcw.sim import simulate
 
 

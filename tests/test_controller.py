@@ -307,7 +307,7 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
 def _default_run(walker, overrides, run):
     """``run(build, z*)`` of rhc-mn with ``overrides`` from its orbit z*: its outcome, and the controller it
     built last (the one that walked)."""
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     spec = controller("rhc-mn", walker, overrides=overrides)
     built = []

@@ -16,8 +16,8 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
+from lcw.controllers import profile
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import profile
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.prediction import PredictorSettings, make_predictor
 from lcw.planning.reference import ReferenceFamily

@@ -240,7 +240,7 @@ def test_the_default_walks_through_noise_of_3e_3(walker):
     10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded torque has
     F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half rhc-m's
     rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9."""
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     runs = {}
     for name, overrides in (("default", ()), ("half", ("model.rate=0.005,0.25",))):

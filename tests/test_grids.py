@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from lcw.analysis import basin_scan, torso_section_error
+from lcw.controllers import ControllerRef, shared_walker
 from lcw.experiments.campaign import Sweep, SweepOptions
-from lcw.experiments.cases import ControllerRef, shared_walker
 from lcw.experiments.grids import torso_basin
 from lcw.experiments.table import read_rows
 

@@ -203,7 +203,7 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
     a part-way state falls): the decision makes a plan that stands, and the walker is back within 1e-3 of
     the orbit."""
     from lcw.analysis.recovery import run_push
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     spec = controller("rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none"))
     z = spec.orbit(walker).z

@@ -11,18 +11,22 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "lcw"
 
 BELOW: dict[str, set[str]] = {
+    "version": set(),
     "errors": set(),
     "kernels": {"errors"},
     "model": {"errors", "kernels"},
     "sim": {"errors", "kernels", "model"},
     "engines": {"errors", "kernels", "model", "sim"},
     "planning": {"errors", "kernels", "model", "sim"},
-    "gait": {"errors", "kernels", "model", "sim", "planning"},
+    "gait": {"version", "errors", "kernels", "model", "sim", "planning"},
     "rhc": {"errors", "kernels", "model", "sim", "planning", "gait"},
     "baselines": {"errors", "kernels", "model", "sim"},
     "analysis": {"errors", "model", "sim"},
     "visualization": {"errors", "model", "sim", "analysis"},
+    "controllers": {"errors", "kernels", "model", "sim", "planning", "gait", "rhc", "baselines", "analysis"},
     "experiments": {
+        "version",
+        "controllers",
         "errors",
         "kernels",
         "model",

@@ -14,6 +14,7 @@ pytest.importorskip(
 )
 
 from lcw.analysis.section import from_section
+from lcw.controllers import controller
 from lcw.engines import (
     FootContacts,
     HeldTorques,
@@ -25,7 +26,7 @@ from lcw.engines import (
     simulate_mujoco,
 )
 from lcw.errors import EngineError
-from lcw.experiments import WalkOptions, controller, run_walk
+from lcw.experiments import WalkOptions, run_walk
 from lcw.model import load_walker
 from lcw.sim import SimulationOptions, VelocityJump, passive
 

@@ -1,11 +1,10 @@
-"""lcw.experiments.profiles and the registry: the named RHC profiles are the settings their docs describe,
-overrides change exactly the field they name, and the profiles keep the designed orbit."""
+"""lcw.controllers.profiles and the registry: the named RHC profiles are the settings their docs describe
+and keep the designed orbit."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -14,9 +13,8 @@ import numpy as np
 import pytest
 
 from lcw.analysis.section import to_section
+from lcw.controllers import CONTROLLERS, PROFILES, controller, profile
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import PROFILES, profile, with_overrides
-from lcw.experiments.registry import CONTROLLERS, controller
 from lcw.rhc import (
     DisturbanceObserver,
     EventTrigger,
@@ -71,42 +69,6 @@ def test_the_profiles_set_what_their_docs_say():
     assert mn.rescue == PathRescue(check=EventTrigger(interval=0.005, threshold=(0.02, 0.2)))
     assert mn.trigger is None
     assert mn.rescue.torque_limit is None and mn.rescue.frequency == 15.0  # saturated at the plans' u_max
-
-
-def test_overrides_change_the_named_field_only():
-    s = profile("rhc-o")[0]
-    t = with_overrides(
-        s, ["disturbance.rate=inf", "disturbance.median=true", "bumps.trust=0.2,0.4", "decisions=12"]
-    )
-    assert t.disturbance.rate == math.inf and t.disturbance.median and t.bumps.trust == (0.2, 0.4)
-    assert t.decisions == 12 and t.disturbance.bound == s.disturbance.bound and t.weights == s.weights
-    assert with_overrides(profile("rhc-r")[0], ["trigger=none"]).trigger is None
-    assert (
-        with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight
-        is None
-    )
-    assert with_overrides(profile("rhc-mn")[0], ["extension.shorter="]).extension.shorter == ()  # nothing: ()
-
-
-@pytest.mark.parametrize(
-    ("override", "message"),
-    [
-        ("decisions", "not PATH=VALUE"),
-        ("wings=1", "no field 'wings'"),
-        ("disturbance.rate=1", "disturbance is None"),
-        ("disturbance=1", "a part cannot be given as text"),
-        ("decisions=0", "N_c must be an integer >= 1"),
-        ("decisions=none", "cannot be none"),
-        ("torque_change.weight=-1", "TorqueChange.weight out of range"),
-        ("limits.u_max=5", "torque_margin 10.0 N m must be below u_max = 5.0"),
-        ("weights=0,0", "not both 0"),
-        ("solver.tolerance=abc", "'abc' is not a valid float"),
-        ("bumps.trust=", "Bumps"),
-    ],
-)
-def test_bad_overrides_are_refused(override, message):
-    with pytest.raises(ControllerError, match=message):
-        with_overrides(RHCSettings(), [override])
 
 
 def test_unknown_names_are_refused(walker):

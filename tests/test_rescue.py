@@ -12,8 +12,8 @@ import pytest
 
 from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
+from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError
-from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.rhc import EventTrigger, PathRescue, RHCSettings
 
 

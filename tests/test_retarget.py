@@ -15,8 +15,8 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.poincare import to_section
+from lcw.controllers import profile
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import profile
 from lcw.gait import design_gait
 from lcw.model.variants import sloped_walker
 from lcw.rhc import BeliefOrbit, ModelEstimator, RHCController, RHCSettings

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from lcw.analysis.section import post_impact, to_section
+from lcw.controllers import PROFILES
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import PROFILES
 from lcw.model import LIMITS, PhysicalLimits
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc import RHCController, RHCSettings

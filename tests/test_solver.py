@@ -11,8 +11,8 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
+from lcw.controllers import profile
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import profile
 from lcw.rhc import ReferenceLegs, RHCController, SoftRows
 from lcw.rhc.solver import GaussNewtonSettings, OnPlan
 from lcw.sim import SimulationOptions
@@ -152,7 +152,7 @@ def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
     of an exact penalty, the steps trade the violation away and the walker is back on its orbit within
     1e-3, every step physical and within 150 N m."""
     from lcw.analysis.recovery import run_push
-    from lcw.experiments.registry import controller
+    from lcw.controllers import controller
 
     spec = controller("rhc-mn", walker)
     z = spec.orbit(walker).z

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError
-from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.planning.virtual import OrbitPath, PathLaw
 
 

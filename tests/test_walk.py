@@ -288,7 +288,7 @@ def test_on_a_slope_the_default_converges_to_the_orbit_it_aims_at(walker, defaul
     import math
 
     from lcw.analysis.disturbances import Disturbances
-    from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
+    from lcw.controllers import DEFAULT_CONTROLLER, controller
 
     spec = controller(DEFAULT_CONTROLLER, walker, gait=default_gait)
     rep = run_walk(spec, walker, WalkOptions(steps=15, disturbances=Disturbances(slope=math.radians(1.0))))

@@ -1,8 +1,15 @@
 """Experiments: the controller registry (every controller by name), the named RHC profiles, complete walks
 with their reports, and what the scripts share."""
 
-from lcw.experiments.profiles import PROFILES, Profile, profile, with_overrides
-from lcw.experiments.registry import CONTROLLERS, ControllerSpec, controller
+from lcw.controllers import (
+    CONTROLLERS,
+    PROFILES,
+    ControllerSpec,
+    Profile,
+    controller,
+    profile,
+    with_overrides,
+)
 from lcw.experiments.walk import Orbit, StepRow, WalkOptions, WalkReport, run_walk, walk_orbit
 
 __all__ = [

@@ -8,8 +8,8 @@ Where the cases run (:class:`SweepOptions`):
 - ``scheduler="tcp://HOST:PORT"``: on the workers of a running Dask cluster (``dask scheduler`` and
   ``dask worker`` on the machines, each with lcw installed).
 
-Each worker process keeps its walker and its controllers (:func:`lcw.experiments.cases.shared_walker`,
-:meth:`lcw.experiments.cases.ControllerRef.spec`) for all the cases it runs. The cases go out in chunks,
+Each worker process keeps its walker and its controllers (:func:`lcw.controllers.shared_walker`,
+:meth:`lcw.controllers.ControllerRef.spec`) for all the cases it runs. The cases go out in chunks,
 several cases per Dask task (:func:`chunk_size`), so that the scheduler's cost per task is small beside
 the cases' (``scripts/bench.py --sweeps`` measures it).
 

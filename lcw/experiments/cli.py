@@ -47,11 +47,11 @@ positive_float = number(float, 0.0, low_open=True)
 def add_controller_arguments(
     parser: argparse.ArgumentParser, default: str | tuple[str, ...] | None = None, multiple: bool = False
 ) -> None:
-    """``--controller NAME`` (one of :data:`lcw.experiments.registry.CONTROLLERS`, default ``default`` or
-    :data:`lcw.experiments.registry.DEFAULT_CONTROLLER`; ``multiple``: one or more), ``--decisions N_c`` (RHC)
+    """``--controller NAME`` (one of :data:`lcw.controllers.CONTROLLERS`, default ``default`` or
+    :data:`lcw.controllers.DEFAULT_CONTROLLER`; ``multiple``: one or more), ``--decisions N_c`` (RHC)
     and ``--set PATH=VALUE`` (repeatable changes of the controller's settings,
-    :func:`lcw.experiments.profiles.with_overrides`)."""
-    from lcw.experiments.registry import CONTROLLERS, DEFAULT_CONTROLLER
+    :func:`lcw.controllers.with_overrides`)."""
+    from lcw.controllers import CONTROLLERS, DEFAULT_CONTROLLER
 
     if default is None:
         default = (DEFAULT_CONTROLLER,) if multiple else DEFAULT_CONTROLLER
@@ -84,10 +84,10 @@ def controller_spec(
     name: str | None = None,
     **kwargs: object,
 ) -> object:
-    """The :class:`lcw.experiments.registry.ControllerSpec` of the parsed ``--controller`` (or ``name``),
+    """The :class:`lcw.controllers.ControllerSpec` of the parsed ``--controller`` (or ``name``),
     ``--decisions`` and ``--set``; a bad combination is a usage error (exit 2) that names it."""
+    from lcw.controllers import controller
     from lcw.errors import LcwError
-    from lcw.experiments.registry import controller
 
     try:
         return controller(
@@ -100,11 +100,11 @@ def controller_spec(
 def controller_ref(
     parser: argparse.ArgumentParser, args: argparse.Namespace, name: str | None = None
 ) -> object:
-    """The :class:`lcw.experiments.cases.ControllerRef` of the parsed ``--controller`` (or ``name``),
+    """The :class:`lcw.controllers.ControllerRef` of the parsed ``--controller`` (or ``name``),
     ``--decisions`` and ``--set``, checked by building it once (its spec is then kept for the sweep's cases in
     this process); a bad combination is a usage error (exit 2)."""
+    from lcw.controllers import ControllerRef
     from lcw.errors import LcwError
-    from lcw.experiments.cases import ControllerRef
 
     try:
         ref = ControllerRef(name or args.controller, args.decisions, tuple(args.overrides))

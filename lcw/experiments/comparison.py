@@ -32,8 +32,8 @@ from dataclasses import dataclass, field, replace
 
 from lcw.analysis.disturbances import PUSH_POINTS, Disturbances, Push, SensorNoise
 from lcw.analysis.recovery import largest_push, run_disturbed
+from lcw.controllers import DEFAULT_CONTROLLER, ControllerSpec, controller
 from lcw.errors import DisturbanceError
-from lcw.experiments.registry import DEFAULT_CONTROLLER, ControllerSpec, controller
 from lcw.experiments.walk import walk_orbit
 from lcw.model.parameters import LIMITS, within_torque_limit
 from lcw.model.walker import Walker, load_walker
@@ -242,7 +242,7 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
 
 @dataclass(frozen=True)
 class Case:
-    """One controller (a name of :data:`lcw.experiments.registry.CONTROLLERS` with its ``--set`` overrides) on one
+    """One controller (a name of :data:`lcw.controllers.CONTROLLERS` with its ``--set`` overrides) on one
     row."""
 
     controller: str

@@ -19,8 +19,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
+from lcw.controllers import ControllerRef
 from lcw.experiments.campaign import FAULTS
-from lcw.experiments.cases import ControllerRef, flat
+from lcw.experiments.cases import flat
 from lcw.experiments.comparison import Case, Row, SuiteSettings, run_case, suite_context
 
 MOVED = ("controller", "row", "kind", "wall_time_s")

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from lcw.analysis import recovery
-from lcw.experiments.cases import CaseFields, ControllerRef, shared_walker
+from lcw.controllers import ControllerRef, shared_walker
+from lcw.experiments.cases import CaseFields
 from lcw.sim import SimulationOptions
 
 BOOKKEEPING = ("kind", "case_key", "fault", "revision", "wall_time_s")

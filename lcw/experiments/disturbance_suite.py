@@ -1,7 +1,7 @@
 """The disturbance suite of ``scripts/disturb.py``: pushes, model error, slopes and sensor noise for one
 controller from its periodic orbit (:mod:`lcw.analysis.disturbances`), and the Markdown tables of several.
 
-For each controller: its orbit z* (:meth:`lcw.experiments.registry.ControllerSpec.orbit`), then from z*
+For each controller: its orbit z* (:meth:`lcw.controllers.ControllerSpec.orbit`), then from z*
 - push: the largest horizontal impulse (N s) on the torso or the hip, forward and backward, at mid-step,
   that the walker recovers from (bisection), with and without the torque limit;
 - model: the controller's model with the torso mass off by -``mass_error`` and +``mass_error``;
@@ -23,11 +23,10 @@ from dataclasses import dataclass
 from lcw.analysis import disturbances as dist
 from lcw.analysis import recovery
 from lcw.analysis.poincare import PeriodicOrbit
+from lcw.controllers import ControllerRef, ControllerSpec, shared_walker
 from lcw.errors import SweepError
 from lcw.experiments import disturbance_cases as dc
 from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions
-from lcw.experiments.cases import ControllerRef, shared_walker
-from lcw.experiments.registry import ControllerSpec
 from lcw.model.parameters import LIMITS
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, SimulationResult

@@ -18,8 +18,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from lcw.controllers import shared_walker
 from lcw.errors import GaitError
-from lcw.experiments.cases import CaseFields, grid, shared_walker
+from lcw.experiments.cases import CaseFields, grid
 from lcw.gait import GaitParameters, design_gait
 
 

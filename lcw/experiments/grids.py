@@ -2,7 +2,7 @@
 point, run on :mod:`lcw.experiments.campaign` (``scripts/basin.py`` and ``scripts/analyze.py``'s heat map).
 
 A :class:`BasinCase` is :func:`lcw.analysis.basin.run_cell` of a controller named by
-:class:`lcw.experiments.cases.ControllerRef`, from ``centre + (0, offset, 0, 0, rate)``; its row holds the
+:class:`lcw.controllers.ControllerRef`, from ``centre + (0, offset, 0, 0, rate)``; its row holds the
 cell's numbers (status, steps, errors after each step, peak torque, decisions). :func:`basin_result` puts the
 rows of a grid back together as a :class:`lcw.analysis.basin.BasinResult` (for the tables, the JSON and the
 heat map).
@@ -19,9 +19,10 @@ import numpy as np
 
 from lcw.analysis.basin import BasinCell, BasinResult, run_cell
 from lcw.analysis.section import section_error, torso_section_error
+from lcw.controllers import ControllerRef, shared_walker
 from lcw.errors import SweepError
 from lcw.experiments.campaign import Sweep
-from lcw.experiments.cases import CaseFields, ControllerRef, shared_walker
+from lcw.experiments.cases import CaseFields
 
 ERRORS = {"section": section_error, "torso": torso_section_error}
 """The error measures of a basin case by name: all five section coordinates, or the torso's two."""

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from lcw.controllers import ControllerSpec
 from lcw.engines import MujocoEngine, MujocoSettings
-from lcw.experiments.registry import ControllerSpec
 from lcw.experiments.walk import WalkOptions, WalkReport, run_walk
 from lcw.model.walker import Walker
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from lcw.experiments.registry import controller
+from lcw.controllers import controller
 from lcw.experiments.walk import WalkOptions, run_walk
 from lcw.gait import GaitFamily, simulate_cycle
 from lcw.model.walker import Walker
@@ -66,8 +66,8 @@ def rhc_orbits(
     decisions: int | None = None,
 ) -> list[dict[str, Any]]:
     """The closed-loop orbit of the RHC ``name`` (with N_c = ``decisions`` and the settings ``overrides`` of
-    :func:`lcw.experiments.profiles.with_overrides`) walking each speed (Newton on the step map to max |P(z) - z|
-    <= ``tol``, :meth:`lcw.experiments.registry.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
+    :func:`lcw.controllers.with_overrides`) walking each speed (Newton on the step map to max |P(z) - z|
+    <= ``tol``, :meth:`lcw.controllers.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
     few 1e-9), with the family's cost of transport there."""
     rows = []
     for v in speeds:

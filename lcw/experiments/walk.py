@@ -1,7 +1,7 @@
 """A complete walk: a controller of the registry on its orbit, started with the torso perturbed, simulated
 with every physical check, and its report (table rows, JSON, and what the figures need).
 
-:func:`run_walk` takes a :class:`lcw.experiments.registry.ControllerSpec`: the RHC walks its designed gait
+:func:`run_walk` takes a :class:`lcw.controllers.ControllerSpec`: the RHC walks its designed gait
 (started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
 are measured against that orbit's post-impact torso state. The run may be disturbed
 (:attr:`WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope, the
@@ -20,9 +20,9 @@ import numpy as np
 
 from lcw.analysis.disturbances import Disturbances
 from lcw.analysis.section import from_section, to_section, torso_error
+from lcw.controllers import ControllerSpec
 from lcw.engines import Engine
 from lcw.errors import ControllerError
-from lcw.experiments.registry import ControllerSpec
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory, simulate
 
@@ -152,7 +152,7 @@ class WalkReport:
     Attributes:
         walker: the simulated :class:`lcw.model.Walker` (the plant; with disturbances it may differ from
             ``model``).
-        spec: the controller's :class:`lcw.experiments.registry.ControllerSpec` (``spec.gait``: the RHC's
+        spec: the controller's :class:`lcw.controllers.ControllerSpec` (``spec.gait``: the RHC's
             designed gait, with its targets and checks).
         orbit: the orbit walked on (:class:`Orbit`).
         options: the :class:`WalkOptions` of the run.
@@ -453,7 +453,7 @@ def run_walk(
     """Walk the controller of ``spec`` on ``walker`` from its orbit with the torso perturbed, and report.
 
     Args:
-        spec: the controller (:func:`lcw.experiments.registry.controller`).
+        spec: the controller (:func:`lcw.controllers.controller`).
         walker: the simulated walker (the controller's model too).
         options: the run (steps, perturbation, tolerance).
         on_step: called with each :class:`StepRow` as soon as the step is complete (progress).

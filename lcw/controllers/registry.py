@@ -2,7 +2,7 @@
 
 :func:`controller` gives a :class:`ControllerSpec` for a name of :data:`CONTROLLERS`: the HZD baseline
 (``hzd``, :mod:`lcw.baselines.hzd`) or an RHC profile (``rhc``, ``rhc2``, ``rhc-p``, ...,
-:mod:`lcw.experiments.profiles`). Every script takes ``--controller NAME`` from here.
+:mod:`lcw.controllers.profiles`). Every script takes ``--controller NAME`` from here.
 
 A spec builds a fresh controller on a *model* walker (``spec.build(model)``; the model may differ from the
 simulated plant, e.g. a wrong torso mass), knows a guess of its periodic orbit on the post-impact section
@@ -21,8 +21,9 @@ import numpy as np
 from lcw.analysis.poincare import PeriodicOrbit, StepMap, find_fixed_point
 from lcw.analysis.section import to_section
 from lcw.baselines.hzd import HZDController, HZDGains, initial_guess
+from lcw.controllers.overrides import with_overrides
+from lcw.controllers.profiles import PROFILES, profile
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import PROFILES, profile, with_overrides
 from lcw.gait import FamilySettings, Gait, GaitFamily, GaitParameters, design_gait, gait_family, verified
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
@@ -49,7 +50,7 @@ class ControllerSpec:
         gait: the gait the RHC walks on the spec's own walker (None for the HZD); with a speed command, the
             orbit of the first commanded speed, which the walk starts on.
         decisions, overrides: the N_c and the ``"path=value"`` changes it was built with (so that a sweep's
-            workers can build it again by name, :class:`lcw.experiments.cases.ControllerRef`).
+            workers can build it again by name, :class:`lcw.controllers.ControllerRef`).
         speed: the speed command (None: the designed gait, no command).
         family: the gait family a speed command walks (None without one).
         ramp: how the speed aimed at follows the command (None without one).
@@ -112,7 +113,7 @@ def controller(
 
     Args:
         decisions: N_c of an RHC (None: the profile's; the HZD has none and rejects it).
-        overrides: ``"path=value"`` changes of its settings (:func:`lcw.experiments.profiles.with_overrides`),
+        overrides: ``"path=value"`` changes of its settings (:func:`lcw.controllers.with_overrides`),
             e.g. ``"disturbance.rate=inf"`` for an RHC, ``"torque_limit=150"`` for the HZD.
         gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the profile's limits).
         gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).

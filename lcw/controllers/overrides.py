@@ -1,0 +1,101 @@
+"""Changes of a controller's settings by dotted path, ``"disturbance.rate=inf"``: the command-line option
+``--set PATH=VALUE`` of the scripts, for any settings made of frozen dataclasses (an RHC's
+:class:`lcw.rhc.RHCSettings`, the HZD's :class:`lcw.baselines.hzd.HZDGains`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Iterable
+from dataclasses import replace
+from typing import Any
+
+from lcw.errors import ControllerError
+
+
+def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:
+    """``settings`` with fields changed by ``"path=value"`` overrides, e.g. ``"disturbance.rate=inf"``,
+    ``"torque_change.midstep_weight=1"``, ``"bumps.trust=0.1,0.3"``, ``"trigger=none"``: the path names
+    fields of nested frozen dataclasses; the value is read by the type of the field (a number, an integer,
+    true/false, a comma-separated tuple (nothing: the empty tuple, ``"extension.shorter="``), a word such
+    as ``prediction.backend=pinocchio``, none). Every changed object is validated again (its own range
+    checks). Raises :class:`lcw.errors.ControllerError` with the path on any problem."""
+    for text in overrides:
+        path, sep, value = text.partition("=")
+        if not sep or not path.strip():
+            raise ControllerError(f"override {text!r} is not PATH=VALUE (e.g. disturbance.rate=inf)")
+        settings = _set(settings, path.strip().split("."), value.strip(), path.strip())
+    return settings
+
+
+def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
+    if not dataclasses.is_dataclass(obj):
+        raise ControllerError(f"override {path!r}: {type(obj).__name__} has no fields to set")
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    name = names[0]
+    if name not in fields:
+        raise ControllerError(
+            f"override {path!r}: {type(obj).__name__} has no field {name!r}; its fields: {', '.join(fields)}"
+        )
+    current = getattr(obj, name)
+    if len(names) > 1:
+        if current is None:
+            raise ControllerError(
+                f"override {path!r}: {type(obj).__name__}.{name} is None here (this part is not in use); "
+                "choose a profile that has it"
+            )
+        new = _set(current, names[1:], value, path)
+    else:
+        new = _parse(value, current, fields[name], type(obj), path)
+    try:
+        return replace(obj, **{name: new})
+    except (ControllerError, ValueError, TypeError) as exc:
+        raise ControllerError(f"override {path!r}: {exc}") from None
+
+
+def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path: str) -> Any:
+    """The value of ``text`` for a field whose present value is ``current``."""
+    lowered = text.lower()
+    hints = typing.get_type_hints(owner)
+    optional = "None" in str(hints.get(field.name, ""))
+    if lowered == "none":
+        if optional:
+            return None
+        raise ControllerError(f"override {path!r}: this field cannot be none")
+    if dataclasses.is_dataclass(current) or (
+        current is None and optional and not _scalar_hint(hints[field.name])
+    ):
+        raise ControllerError(
+            f"override {path!r}: a part cannot be given as text; set its fields (e.g. {path}.FIELD=VALUE) or "
+            "choose a profile that has it"
+        )
+    if isinstance(current, str):
+        return text
+    try:
+        if isinstance(current, bool):
+            if lowered in ("true", "1", "yes", "on"):
+                return True
+            if lowered in ("false", "0", "no", "off"):
+                return False
+            raise ValueError(text)
+        if isinstance(current, tuple):
+            return tuple(_number(x, current[0] if current else 0.0) for x in text.split(",")) if text else ()
+        if isinstance(current, int):
+            return int(text)
+        return _number(text, 0.0)
+    except ValueError:
+        raise ControllerError(
+            f"override {path!r}: {text!r} is not a valid {type(current).__name__ if current is not None else 'number'}"
+        ) from None
+
+
+def _scalar_hint(hint: Any) -> bool:
+    return any(t in str(hint) for t in ("float", "int", "bool"))
+
+
+def _number(text: str, like: float) -> float:
+    value = int(text) if isinstance(like, int) and not isinstance(like, bool) else float(text)
+    if isinstance(value, float) and math.isnan(value):
+        raise ValueError(text)
+    return value
