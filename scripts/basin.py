@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.controllers import shared_walker
     from lcw.experiments.campaign import failures, summary
     from lcw.experiments.grids import torso_basin
-    from lcw.experiments.walk import walk_orbit
+    from lcw.walks import walk_orbit
 
     ref = controller_ref(p, args)
     centre = walk_orbit(ref.spec(), shared_walker()).z

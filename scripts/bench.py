@@ -392,7 +392,7 @@ def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict |
         from lcw.engines import MujocoEngine, MujocoWalker
     except ImportError:
         return None
-    from lcw.experiments import WalkOptions, run_walk
+    from lcw.walks import WalkOptions, run_walk
 
     options = WalkOptions(steps=steps, torso_offset=offset, torso_rate=rate)
     out = {}
@@ -678,7 +678,7 @@ def sweep_benchmarks(ap, args) -> int:
     from lcw.controllers import ControllerRef, clear_caches, shared_walker
     from lcw.experiments.campaign import Sweep, SweepOptions, chunk_size
     from lcw.experiments.grids import basin_cases
-    from lcw.experiments.walk import walk_orbit
+    from lcw.walks import walk_orbit
 
     machine = machine_info()
     print(

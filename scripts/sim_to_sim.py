@@ -61,9 +61,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--json: cannot write to the directory {args.json.parent}")
     from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
     from lcw.errors import LcwError
-    from lcw.experiments import WalkOptions
     from lcw.experiments.sim_to_sim import gap, gap_table, sweep, sweep_table
     from lcw.model import load_walker
+    from lcw.walks import WalkOptions
 
     try:
         law = TorsoServo() if args.impact == "servo" else HeldTorques()

@@ -172,9 +172,9 @@ def format_row(row) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser, args = parse_args(argv)
     from lcw.errors import LcwError
-    from lcw.experiments import WalkOptions, run_walk
     from lcw.gait import GaitParameters
     from lcw.model import load_walker
+    from lcw.walks import WalkOptions, run_walk
 
     disturbances = disturbances_from_args(parser, args)
     try:
@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         extra = {"gait_params": gait_params} if rhc else {}
     spec = controller_spec(parser, args, walker, **extra)
     if disturbances.pushes:
-        from lcw.experiments.walk import walk_orbit
+        from lcw.walks import walk_orbit
 
         check_step_time(parser, disturbances, walk_orbit(spec, walker).period)
     if spec.family is not None:

@@ -11,8 +11,8 @@ import pytest
 
 from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError
-from lcw.experiments import WalkOptions, run_walk
 from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
+from lcw.walks import WalkOptions, run_walk
 
 
 def test_schedule_parses_and_answers_per_step():

@@ -12,7 +12,6 @@ from checks import assert_same_run
 
 import lcw
 from lcw.errors import ControllerError, ModelError
-from lcw.experiments.walk import WalkOptions, run_walk
 from lcw.kernels.laws import closed_loop, feedback_scale
 from lcw.model import LIMITS as DEFAULT_LIMITS
 from lcw.model import PhysicalLimits
@@ -21,6 +20,7 @@ from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.reference import Reference
 from lcw.planning.tracking import Tracker, TrackingLaw, TrackingLimits, TrackingSettings
 from lcw.sim import FunctionController, SimulationOptions, dopri, simulate
+from lcw.walks import WalkOptions, run_walk
 
 # Both integrators hold the local error of every step at the 1e-10 level (rad, rad/s); a walk takes some
 # 10^3 steps, so the two solutions may drift apart by at most ~1e3 x 1e-10 = 1e-7 (the closed loop is

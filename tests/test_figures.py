@@ -210,7 +210,7 @@ def test_render_run_errors_are_clear(walker, run, tmp_path):
 def test_walk_report_has_what_render_run_reads():
     import dataclasses
 
-    from lcw.experiments.walk import WalkReport
+    from lcw.walks import WalkReport
 
     names = {f.name for f in dataclasses.fields(WalkReport)} | set(dir(WalkReport))
     wanted = set(viz.REQUIRED_REPORT_ATTRIBUTES) | set(viz.OPTIONAL_REPORT_ATTRIBUTES)

@@ -26,9 +26,9 @@ from lcw.engines import (
     simulate_mujoco,
 )
 from lcw.errors import EngineError
-from lcw.experiments import WalkOptions, run_walk
 from lcw.model import load_walker
 from lcw.sim import SimulationOptions, VelocityJump, passive
+from lcw.walks import WalkOptions, run_walk
 
 STATUSES = ("walking", "fell", "no_impact", "slipped", "lifted_off", "diverged")
 

@@ -155,7 +155,7 @@ def test_on_the_orbit_the_rescue_changes_nothing(walker):
 
 def test_the_walk_report_says_which_step_was_rescued(walker):
     from lcw.analysis.disturbances import Disturbances
-    from lcw.experiments import WalkOptions, run_walk
+    from lcw.walks import WalkOptions, run_walk
 
     spec = controller(DEFAULT_CONTROLLER, walker)
     options = WalkOptions(

@@ -82,9 +82,9 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
     (:class:`lcw.rhc.PredictedState`), which equals it to the prediction's accuracy (about 1e-9 here, 1e-6
     asserted in test_estimation_state): the two agree to 1e-6 relative then."""
     from lcw.controllers import controller
-    from lcw.experiments import WalkOptions, run_walk
     from lcw.experiments.speed import step_reach
     from lcw.rhc import SpeedRamp, SpeedSchedule
+    from lcw.walks import WalkOptions, run_walk
 
     family, _, _ = speed_family
     ramp = SpeedRamp()

@@ -1,4 +1,4 @@
-"""run_walk and its report (lcw.experiments.walk), and the scripts/walk.py front end."""
+"""run_walk and its report (lcw.walks), and the scripts/walk.py front end."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from checks import assert_usage_error, load_script
 
 from lcw.errors import ControllerError
-from lcw.experiments.walk import WalkOptions, run_walk
+from lcw.walks import WalkOptions, run_walk
 
 STEP_KEYS = {
     "index",

@@ -26,7 +26,7 @@ from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord
 
 
 class Engine(Protocol):
-    """What a walk asks of a simulation engine other than lcw's own (:func:`lcw.experiments.run_walk`)."""
+    """What a walk asks of a simulation engine other than lcw's own (:func:`lcw.walks.run_walk`)."""
 
     name: str
 

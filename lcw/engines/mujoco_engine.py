@@ -483,7 +483,7 @@ class _Loop:
 
 
 class MujocoEngine:
-    """MuJoCo as the simulation engine of a walk (:func:`lcw.experiments.run_walk`): builds the MuJoCo model
+    """MuJoCo as the simulation engine of a walk (:func:`lcw.walks.run_walk`): builds the MuJoCo model
     of each walker once, and runs :func:`simulate_mujoco` on it.
 
     Attributes:

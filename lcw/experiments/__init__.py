@@ -10,7 +10,7 @@ from lcw.controllers import (
     profile,
     with_overrides,
 )
-from lcw.experiments.walk import Orbit, StepRow, WalkOptions, WalkReport, run_walk, walk_orbit
+from lcw.walks import Orbit, StepRow, WalkOptions, WalkReport, run_walk, walk_orbit
 
 __all__ = [
     "CONTROLLERS",

@@ -2,7 +2,7 @@
 as a list of independent cases (one controller x one disturbance row, with its bisection, :func:`run_case`) and
 a reduction of their results into the table, the pass counts and the figure (:mod:`lcw.experiments.comparison_table`).
 
-The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lcw.experiments.walk.walk_orbit`):
+The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lcw.walks.walk_orbit`):
 
 - **push**: a horizontal impulse on the hip or the torso, forward or backward, at 0.1, 0.4 and 0.7 s after the
   actual start of step 1 (for a controller whose nominal step T is shorter than 0.8 s the times are scaled by
@@ -34,10 +34,10 @@ from lcw.analysis.disturbances import PUSH_POINTS, Disturbances, Push, SensorNoi
 from lcw.analysis.recovery import largest_push, run_disturbed
 from lcw.controllers import DEFAULT_CONTROLLER, ControllerSpec, controller
 from lcw.errors import DisturbanceError
-from lcw.experiments.walk import walk_orbit
 from lcw.model.parameters import LIMITS, within_torque_limit
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import SimulationOptions
+from lcw.walks import walk_orbit
 
 KINDS = ("push", "slope", "mass", "noise", "mixture")
 """The row sets of the suite."""

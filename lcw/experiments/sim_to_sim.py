@@ -1,7 +1,7 @@
 """Sim-to-sim: the same controller walked on lcw's rigid simulator and on MuJoCo, and the gap between them.
 
 :func:`gap` walks a controller of the registry from its orbit (the torso perturbed as in
-:class:`lcw.experiments.WalkOptions`) on both engines and measures, per engine: the steps taken and the run's
+:class:`lcw.walks.WalkOptions`) on both engines and measures, per engine: the steps taken and the run's
 status, the mean step period, the speed, the peak torque, the torso error after each touchdown, and on
 MuJoCo the impact duration, the peak contact force and the stance foot's slip (:class:`lcw.engines.ContactRecord`).
 :func:`sweep` walks it on MuJoCo over a grid of contact time constants (``solref``) and time steps and
@@ -19,8 +19,8 @@ import numpy as np
 
 from lcw.controllers import ControllerSpec
 from lcw.engines import MujocoEngine, MujocoSettings
-from lcw.experiments.walk import WalkOptions, WalkReport, run_walk
 from lcw.model.walker import Walker
+from lcw.walks import WalkOptions, WalkReport, run_walk
 
 
 @dataclass(frozen=True)

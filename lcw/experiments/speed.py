@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 
 from lcw.controllers import controller
-from lcw.experiments.walk import WalkOptions, run_walk
 from lcw.gait import GaitFamily, simulate_cycle
 from lcw.model.walker import Walker
 from lcw.rhc import SpeedRamp, SpeedSchedule
+from lcw.walks import WalkOptions, run_walk
 
 
 def member_checks(walker: Walker, family: GaitFamily) -> list[dict[str, Any]]:

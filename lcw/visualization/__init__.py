@@ -132,7 +132,7 @@ def render(
 
 
 REQUIRED_REPORT_ATTRIBUTES = ("result", "walker", "u_max", "mu")
-"""What :func:`render_run` reads from a report (:class:`lcw.experiments.WalkReport`)."""
+"""What :func:`render_run` reads from a report (:class:`lcw.walks.WalkReport`)."""
 OPTIONAL_REPORT_ATTRIBUTES = (
     "designed_cycle",
     "torso_target",

@@ -1,99 +1,19 @@
-"""A complete walk: a controller of the registry on its orbit, started with the torso perturbed, simulated
-with every physical check, and its report (table rows, JSON, and what the figures need).
-
-:func:`run_walk` takes a :class:`lcw.controllers.ControllerSpec`: the RHC walks its designed gait
-(started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
-are measured against that orbit's post-impact torso state. The run may be disturbed
-(:attr:`WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope, the
-plant's torso mass, sensor noise), unknown to the controller, which keeps its nominal model.
-"""
+"""The report of a walk (:class:`WalkReport`): one :class:`StepRow` per step for the table, the JSON, the
+summary line, and what the figures of :mod:`lcw.visualization` need."""
 
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from lcw.analysis.disturbances import Disturbances
-from lcw.analysis.section import from_section, to_section, torso_error
 from lcw.controllers import ControllerSpec
-from lcw.engines import Engine
-from lcw.errors import ControllerError
 from lcw.model.walker import Walker
-from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory, simulate
-
-
-@dataclass(frozen=True)
-class WalkOptions:
-    """The run besides the controller.
-
-    Attributes:
-        steps: number of steps to simulate, >= 1.
-        torso_offset: added to the orbit's post-impact torso angle (rad), |offset| < 1.
-        torso_rate: added to the orbit's post-impact torso rate (rad/s).
-        tolerance: torso error below which a step counts as converged (rad and rad/s), > 0.
-        disturbances: what disturbs the run (:class:`lcw.analysis.disturbances.Disturbances`; default none).
-    """
-
-    steps: int = 20
-    torso_offset: float = 0.03
-    torso_rate: float = 0.2
-    tolerance: float = 1e-3
-    disturbances: Disturbances = field(default_factory=Disturbances)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.steps, int) or self.steps < 1:
-            raise ControllerError(f"steps must be an integer >= 1, got {self.steps}")
-        for name in ("torso_offset", "torso_rate"):
-            if not math.isfinite(getattr(self, name)):
-                raise ControllerError(f"{name} must be finite, got {getattr(self, name)}")
-        if abs(self.torso_offset) >= 1.0:
-            raise ControllerError(
-                f"torso offset {self.torso_offset} rad is not a perturbation (|offset| < 1 rad)"
-            )
-        if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
-            raise ControllerError(f"tolerance must be > 0, got {self.tolerance}")
-        if not isinstance(self.disturbances, Disturbances):
-            raise ControllerError(f"disturbances must be a Disturbances, got {self.disturbances!r}")
-
-
-@dataclass(frozen=True)
-class Orbit:
-    """The periodic orbit a walk is started on and measured against.
-
-    Attributes:
-        z: its post-impact section state (rad, rad/s); cycle: one period of it (time from 0), or None;
-        period: its step duration (s); speed: its walking speed, step length / period (m/s).
-    """
-
-    z: np.ndarray
-    cycle: Trajectory | None
-    period: float
-    speed: float = math.nan
-
-    @property
-    def torso_target(self) -> np.ndarray:
-        """The post-impact torso state (q3, dq3) (rad, rad/s)."""
-        return np.array([self.z[1], self.z[4]])
-
-
-def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
-    """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""
-    if spec.gait is not None:
-        g = spec.gait
-        return Orbit(
-            to_section(g.q_plus, g.dq_plus),
-            g.cycle,
-            g.step_time,
-            2.0 * walker.params.r * math.sin(g.params.step_angle) / g.step_time,
-        )
-    orbit = spec.orbit(walker)
-    cycle = simulate(walker, spec.build(walker), orbit.q_post, orbit.dq_post, 1).trajectory
-    return Orbit(orbit.z, cycle, orbit.period, orbit.speed)
+from lcw.sim import Controller, SimulationResult, StepRecord, Trajectory
+from lcw.walks.options import WalkOptions
+from lcw.walks.orbit import Orbit
 
 
 @dataclass
@@ -154,8 +74,8 @@ class WalkReport:
             ``model``).
         spec: the controller's :class:`lcw.controllers.ControllerSpec` (``spec.gait``: the RHC's
             designed gait, with its targets and checks).
-        orbit: the orbit walked on (:class:`Orbit`).
-        options: the :class:`WalkOptions` of the run.
+        orbit: the orbit walked on (:class:`lcw.walks.Orbit`).
+        options: the :class:`lcw.walks.WalkOptions` of the run.
         controller: the controller object (for the RHC: ``controller.decisions``, one
             :class:`lcw.rhc.DecisionRecord` per decision instant).
         result: the :class:`lcw.sim.SimulationResult`.
@@ -440,72 +360,3 @@ class WalkReport:
                 for r in self.rescues()
             )
         )
-
-
-def run_walk(
-    spec: ControllerSpec,
-    walker: Walker,
-    options: WalkOptions | None = None,
-    on_step: Callable[[StepRow], None] | None = None,
-    simulation: SimulationOptions | None = None,
-    engine: Engine | None = None,
-) -> WalkReport:
-    """Walk the controller of ``spec`` on ``walker`` from its orbit with the torso perturbed, and report.
-
-    Args:
-        spec: the controller (:func:`lcw.controllers.controller`).
-        walker: the simulated walker (the controller's model too).
-        options: the run (steps, perturbation, tolerance).
-        on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
-        simulation: simulator options (default: the spec's friction, contact checks on).
-        engine: the engine that simulates the walker (default: lcw's rigid simulator, :func:`lcw.sim.simulate`),
-            e.g. :class:`lcw.engines.MujocoEngine`; the controller's model stays ``walker``.
-
-    With ``options.disturbances`` the plant is :meth:`~lcw.analysis.disturbances.Disturbances.plant` of
-    ``walker`` (the controller keeps ``walker`` as its model), the pushes are added to the simulation and the
-    controller sees the noisy state. Raises :class:`lcw.errors.DisturbanceError` for a push later in its step
-    than the orbit's step duration.
-    """
-    options = options or WalkOptions()
-    disturbances = options.disturbances
-    orbit = walk_orbit(spec, walker)
-    disturbances.check_step_time(orbit.period)
-    plant = disturbances.plant(walker)
-    controller = spec.build(walker)
-    q0, dq0 = from_section(orbit.z)
-    q0[2] += options.torso_offset
-    dq0[2] += options.torso_rate
-    target = orbit.torso_target
-    rows: list[StepRow] = []
-    stats = getattr(controller, "step_statistics", None)
-    targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
-    aimed = getattr(
-        controller, "aimed_at", None
-    )  # the orbit of the believed plant, if the RHC moves its target
-
-    def record(step: StepRecord) -> None:
-        solves, failures = stats(step.index) if callable(stats) else (0, 0)
-        commanded, planned, torso = (
-            targets(step.index) if callable(targets) else (orbit.speed, orbit.speed, target)
-        )
-        if not callable(targets) and callable(aimed) and (a := aimed(step.index)) is not None:
-            torso = a
-        row = StepRow(
-            step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned
-        )
-        rows.append(row)
-        if on_step is not None:
-            on_step(row)
-
-    sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu))
-    t1 = time.perf_counter()
-    measured = disturbances.measured(controller)
-    if engine is None:
-        result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
-    else:
-        result = engine.simulate(
-            plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker
-        )
-    wall = time.perf_counter() - t1
-    pushes = disturbances.push_records(plant, result, sim)
-    return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)

@@ -1,0 +1,11 @@
+"""A complete walk and its report: :func:`run_walk` walks a controller of :mod:`lcw.controllers` from its
+periodic orbit (:func:`walk_orbit`, :class:`Orbit`) with the torso perturbed and the disturbances of its
+:class:`WalkOptions`, and gives its :class:`WalkReport` (a :class:`StepRow` per step, the JSON, the summary,
+what the figures need)."""
+
+from lcw.walks.options import WalkOptions
+from lcw.walks.orbit import Orbit, walk_orbit
+from lcw.walks.report import StepRow, WalkReport
+from lcw.walks.walk import run_walk
+
+__all__ = ["Orbit", "StepRow", "WalkOptions", "WalkReport", "run_walk", "walk_orbit"]
