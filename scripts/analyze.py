@@ -76,9 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.analysis import SECTION_NAMES
     from lcw.controllers import shared_walker
     from lcw.errors import StepMapError
-    from lcw.experiments.campaign import summary
     from lcw.experiments.grids import torso_basin
     from lcw.experiments.machine import machine_info
+    from lcw.sweeps import summary
 
     walker = shared_walker()
     if args.speed is not None:

@@ -7,7 +7,7 @@ the torso error stays <= ``--tol`` from some step on. Example (the required rang
 
     python scripts/basin.py --offsets -0.005 0 0.005 --rates -0.03 0 0.03 --steps 30 --json out/basin.json
 
-Each run is a case of a sweep (lcw.experiments.campaign): ``--workers N`` runs them on N local worker
+Each run is a case of a sweep (lcw.sweeps.campaign): ``--workers N`` runs them on N local worker
 processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per run goes to ``--table`` (Parquet),
 and ``--resume`` skips the runs already there.
 """
@@ -51,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     options = sweep_options(p, args)
     from lcw.controllers import shared_walker
-    from lcw.experiments.campaign import failures, summary
     from lcw.experiments.grids import torso_basin
+    from lcw.sweeps import failures, summary
     from lcw.walks import walk_orbit
 
     ref = controller_ref(p, args)

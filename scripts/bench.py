@@ -676,8 +676,8 @@ def sweep_benchmarks(ap, args) -> int:
     from distributed import LocalCluster
 
     from lcw.controllers import ControllerRef, clear_caches, shared_walker
-    from lcw.experiments.campaign import Sweep, SweepOptions, chunk_size
     from lcw.experiments.grids import basin_cases
+    from lcw.sweeps import Sweep, SweepOptions, chunk_size
     from lcw.walks import walk_orbit
 
     machine = machine_info()

@@ -137,7 +137,6 @@ def main(argv: list[str] | None = None) -> int:
     import time
 
     from lcw.controllers import shared_walker
-    from lcw.experiments.campaign import summary
     from lcw.experiments.disturbance_suite import (
         example_push,
         markdown_tables,
@@ -147,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     from lcw.experiments.machine import machine_info
     from lcw.sim import SimulationOptions
+    from lcw.sweeps import summary
     from lcw.visualization import push_bars, push_example
 
     walker = shared_walker()
@@ -234,7 +234,6 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     import time
 
     from lcw.errors import LcwError
-    from lcw.experiments.campaign import summary
     from lcw.experiments.comparison import (
         SuiteSettings,
         column_label,
@@ -248,6 +247,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     from lcw.experiments.machine import machine_info
     from lcw.model import load_walker
     from lcw.sim import SimulationOptions
+    from lcw.sweeps import summary
     from lcw.visualization import comparison_figure
 
     t0 = time.perf_counter()

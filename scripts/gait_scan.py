@@ -62,9 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     options = sweep_options(ap, args)
 
-    from lcw.experiments.campaign import summary
     from lcw.experiments.gait_scan import gait_cases, table_lines
     from lcw.experiments.machine import machine_info
+    from lcw.sweeps import summary
 
     cases = gait_cases(args.step_angle, args.step_time, args.dq1f, args.dq2f)
     print(f"{len(cases)} gaits ...", flush=True)

@@ -23,19 +23,13 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.experiments.cli import (
-    Progress,
-    add_controller_arguments,
-    controller_spec,
-    number,
-    writable,
-    write_json,
-)
+from lcw.experiments.cli import add_controller_arguments, controller_spec, number, writable, write_json
 from lcw.experiments.disturbance_args import (
     add_disturbance_arguments,
     check_step_time,
     disturbances_from_args,
 )
+from lcw.sweeps import Progress
 
 
 def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:

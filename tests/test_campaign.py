@@ -1,4 +1,4 @@
-"""lcw.experiments.campaign: the same sweep in this process and on a 2-process Dask LocalCluster gives the
+"""lcw.sweeps.campaign: the same sweep in this process and on a 2-process Dask LocalCluster gives the
 same rows; a case that raises or runs past its limit gets a fault row and the sweep goes on; resume skips
 the rows already in the table."""
 
@@ -11,9 +11,8 @@ import pytest
 
 from lcw.controllers import ControllerRef, cache_size
 from lcw.errors import SweepError
-from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions, summary
 from lcw.experiments.grids import BasinCase, basin_cases
-from lcw.experiments.table import read_rows
+from lcw.sweeps import FAULTS, Sweep, SweepOptions, read_rows, summary
 
 HZD = ControllerRef("hzd")
 
@@ -77,7 +76,7 @@ def test_resume_runs_only_the_missing_cases(centre, tmp_path):
     # a row lost with its worker is run again on resume; the others are kept as they are
     rows = read_rows(table)
     rows[1]["status"] = "lost"
-    from lcw.experiments.table import write_rows
+    from lcw.sweeps import write_rows
 
     write_rows(table, rows)
     more = first + basin_cases(HZD, centre, [0.02], [0.1], steps=1, tol=1e-2)

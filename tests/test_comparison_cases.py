@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import json
 
-from lcw.experiments.campaign import Sweep, SweepOptions
 from lcw.experiments.comparison import SuiteSettings, run_case, suite_cases, suite_rows
 from lcw.experiments.comparison_cases import case_result, sweep_cases
 from lcw.experiments.comparison_table import reduce_cases
-from lcw.experiments.table import read_rows
+from lcw.sweeps import Sweep, SweepOptions, read_rows
 
 TINY = SuiteSettings(
     kinds=("push", "mass"),

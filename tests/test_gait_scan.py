@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from lcw.experiments.campaign import Sweep, SweepOptions
 from lcw.experiments.gait_scan import gait_cases, table_lines
+from lcw.sweeps import Sweep, SweepOptions
 
 
 def test_gait_scan_rows(default_gait):

@@ -10,9 +10,8 @@ import numpy as np
 
 from lcw.analysis import basin_scan, torso_section_error
 from lcw.controllers import ControllerRef, shared_walker
-from lcw.experiments.campaign import Sweep, SweepOptions
 from lcw.experiments.grids import torso_basin
-from lcw.experiments.table import read_rows
+from lcw.sweeps import Sweep, SweepOptions, read_rows
 
 
 def test_basin_sweep_is_the_basin_scan(hzd_spec, tmp_path):

@@ -38,10 +38,12 @@ BELOW: dict[str, set[str]] = {
         "visualization",
         "controllers",
     },
+    "sweeps": {"version", "errors"},
     "experiments": {
         "version",
         "controllers",
         "walks",
+        "sweeps",
         "errors",
         "kernels",
         "model",

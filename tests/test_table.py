@@ -1,4 +1,4 @@
-"""lcw.experiments.table: rows of several kinds go to one Parquet table and come back as they were (NaN,
+"""lcw.sweeps.table: rows of several kinds go to one Parquet table and come back as they were (NaN,
 null, lists, text); the key of a case is its kind and parameters."""
 
 from __future__ import annotations
@@ -8,7 +8,8 @@ import math
 import pytest
 
 from lcw.errors import SweepError
-from lcw.experiments.table import case_key, check_path, normalize, read_rows, revision, write_rows
+from lcw.sweeps import read_rows, write_rows
+from lcw.sweeps.table import case_key, check_path, normalize, revision
 
 
 def test_rows_come_back_as_written(tmp_path):

@@ -1,4 +1,4 @@
-"""lcw.experiments.timeouts: a time limit stops a Python loop in the main thread and in another thread, and
+"""lcw.sweeps.timeouts: a time limit stops a Python loop in the main thread and in another thread, and
 raises nothing once its block is over."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from lcw.experiments.timeouts import CaseTimeout, time_limit
+from lcw.sweeps import CaseTimeout, time_limit
 
 
 def _spin(limit: float) -> tuple[float, bool]:

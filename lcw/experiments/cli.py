@@ -1,6 +1,6 @@
 """What the scripts share: argument types with ranges (so that bad options give an argparse error, "argument
 --steps: 0 must be >= 1", instead of a traceback from deep inside the library), the controller options, the
-sweep options, a progress bar, and JSON output."""
+sweep options, and JSON output."""
 
 from __future__ import annotations
 
@@ -118,7 +118,7 @@ def controller_ref(
 def add_sweep_arguments(parser: argparse.ArgumentParser, table: str | None, where: str | None = None) -> None:
     """``--workers N`` or ``--scheduler ADDRESS``, ``--timeout S``, ``--table PATH`` (default ``table``; None:
     the script's own, given to :func:`sweep_options` and described by ``where``) and ``--resume``
-    (:class:`lcw.experiments.campaign.SweepOptions`)."""
+    (:class:`lcw.sweeps.campaign.SweepOptions`)."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
@@ -148,12 +148,12 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, table: str | None, wher
 
 
 def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace, table: object = None) -> object:
-    """The :class:`lcw.experiments.campaign.SweepOptions` of the parsed sweep options (``table``: the path
+    """The :class:`lcw.sweeps.campaign.SweepOptions` of the parsed sweep options (``table``: the path
     without ``--table``); sets ``args.table`` to the path used. A bad option is a usage error."""
     from pathlib import Path
 
     from lcw.errors import LcwError
-    from lcw.experiments.campaign import SweepOptions
+    from lcw.sweeps import SweepOptions
 
     args.table = Path(args.table if args.table is not None else table)
     try:
@@ -169,49 +169,16 @@ def sweep_options(parser: argparse.ArgumentParser, args: argparse.Namespace, tab
 
 
 def open_sweep(parser: argparse.ArgumentParser, options: object) -> object:
-    """The :class:`lcw.experiments.campaign.Sweep` of ``options`` (:func:`sweep_options`), started (its
+    """The :class:`lcw.sweeps.campaign.Sweep` of ``options`` (:func:`sweep_options`), started (its
     cluster or its connection; use it in a ``with`` block, which closes it); an unreadable table or an
     unreachable scheduler is a usage error."""
     from lcw.errors import LcwError
-    from lcw.experiments.campaign import Sweep
+    from lcw.sweeps import Sweep
 
     try:
         return Sweep(options).__enter__()
     except LcwError as exc:
         parser.error(str(exc))
-
-
-# ---------------------------------------------------------------------------------------- progress
-class Progress:
-    """A one-line progress bar on stderr for ``total`` units of work (only on a terminal: logs get the
-    scripts' own lines)."""
-
-    def __init__(self, total: int, unit: str = "step") -> None:
-        import sys
-        import time
-
-        self.total, self.unit, self.clock = total, unit, time.perf_counter
-        self.t0 = self.clock()
-        self.stream = sys.stderr
-        self.enabled = self.stream.isatty()
-
-    def update(self, done: int) -> None:
-        """Show ``done`` of ``total``."""
-        if not self.enabled:
-            return
-        elapsed = self.clock() - self.t0
-        eta = elapsed / done * (self.total - done) if done else float("nan")
-        bar = "#" * int(30 * done / self.total)
-        self.stream.write(
-            f"\r[{bar:<30}] {self.unit} {done}/{self.total}, {elapsed:5.1f} s, ETA {eta:5.1f} s "
-        )
-        self.stream.flush()
-
-    def close(self) -> None:
-        """Clear the line."""
-        if self.enabled:
-            self.stream.write("\r" + " " * 80 + "\r")
-            self.stream.flush()
 
 
 def writable(directory: object) -> bool:

@@ -1,5 +1,5 @@
 """The cases of ``scripts/disturb.py --suite`` (:mod:`lcw.experiments.comparison`) on the sweep engine
-(:mod:`lcw.experiments.campaign`): one :class:`SuiteCase` per controller and disturbance row.
+(:mod:`lcw.sweeps.campaign`): one :class:`SuiteCase` per controller and disturbance row.
 
 A case's parameters are the controller's columns (name, ``--set`` overrides), the row's key and kind
 (``row``, ``row_kind``) and the suite's settings as canonical JSON (``settings``: a row's disturbance is a
@@ -20,9 +20,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from lcw.controllers import ControllerRef
-from lcw.experiments.campaign import FAULTS
-from lcw.experiments.cases import flat
 from lcw.experiments.comparison import Case, Row, SuiteSettings, run_case, suite_context
+from lcw.sweeps import FAULTS, flat
 
 MOVED = ("controller", "row", "kind", "wall_time_s")
 """Keys of a case result that are parameters or bookkeeping of its row."""

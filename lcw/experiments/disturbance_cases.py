@@ -20,8 +20,8 @@ from typing import ClassVar
 
 from lcw.analysis import recovery
 from lcw.controllers import ControllerRef, shared_walker
-from lcw.experiments.cases import CaseFields
 from lcw.sim import SimulationOptions
+from lcw.sweeps import CaseFields
 
 BOOKKEEPING = ("kind", "case_key", "fault", "revision", "wall_time_s")
 """Row columns that are neither parameters nor outcome."""

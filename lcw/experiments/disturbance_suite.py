@@ -9,7 +9,7 @@ For each controller: its orbit z* (:meth:`lcw.controllers.ControllerSpec.orbit`)
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms, at 1x and 3x ``noise``.
 
 Each run (a whole push bisection counts as one) is a case of :mod:`lcw.experiments.disturbance_cases`:
-:func:`suite_cases` lists them, a sweep (:mod:`lcw.experiments.campaign`) runs them, in this process or on
+:func:`suite_cases` lists them, a sweep (:mod:`lcw.sweeps.campaign`) runs them, in this process or on
 Dask, and :func:`suite_results` turns their rows into the outcomes by scenario.
 """
 
@@ -26,10 +26,10 @@ from lcw.analysis.poincare import PeriodicOrbit
 from lcw.controllers import ControllerRef, ControllerSpec, shared_walker
 from lcw.errors import SweepError
 from lcw.experiments import disturbance_cases as dc
-from lcw.experiments.campaign import FAULTS, Sweep, SweepOptions
 from lcw.model.parameters import LIMITS
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, SimulationResult
+from lcw.sweeps import FAULTS, Sweep, SweepOptions
 
 SCENARIOS = ("push", "model", "slope", "noise")
 DIRECTIONS = ("forward", "backward")

@@ -1,5 +1,5 @@
 """The gait scan: a grid over the designer's gait parameters (step angle alpha, step time t_f, leg velocities
-at the step's end), one :func:`lcw.gait.design_gait` per case, on :mod:`lcw.experiments.campaign`
+at the step's end), one :func:`lcw.gait.design_gait` per case, on :mod:`lcw.sweeps.campaign`
 (``scripts/gait_scan.py``).
 
 A :class:`GaitCase` records whether the periodic orbit of those targets exists and is physical
@@ -20,8 +20,8 @@ import numpy as np
 
 from lcw.controllers import shared_walker
 from lcw.errors import GaitError
-from lcw.experiments.cases import CaseFields, grid
 from lcw.gait import GaitParameters, design_gait
+from lcw.sweeps import CaseFields, grid
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """The basin sweep: a grid of torso perturbations (angle, rate) of a post-impact state, one case per grid
-point, run on :mod:`lcw.experiments.campaign` (``scripts/basin.py`` and ``scripts/analyze.py``'s heat map).
+point, run on :mod:`lcw.sweeps.campaign` (``scripts/basin.py`` and ``scripts/analyze.py``'s heat map).
 
 A :class:`BasinCase` is :func:`lcw.analysis.basin.run_cell` of a controller named by
 :class:`lcw.controllers.ControllerRef`, from ``centre + (0, offset, 0, 0, rate)``; its row holds the
@@ -21,8 +21,7 @@ from lcw.analysis.basin import BasinCell, BasinResult, run_cell
 from lcw.analysis.section import section_error, torso_section_error
 from lcw.controllers import ControllerRef, shared_walker
 from lcw.errors import SweepError
-from lcw.experiments.campaign import Sweep
-from lcw.experiments.cases import CaseFields
+from lcw.sweeps import CaseFields, Sweep
 
 ERRORS = {"section": section_error, "torso": torso_section_error}
 """The error measures of a basin case by name: all five section coordinates, or the torso's two."""

@@ -11,7 +11,7 @@ machine) with three methods:
   :mod:`lcw.controllers.cache` for the walker and the controllers);
 - ``run() -> dict``: the flat outcome record; it has a ``status`` ("walking", "slipped", "feasible", ...).
 
-The engine (:mod:`lcw.experiments.campaign`) adds the bookkeeping around it. A case holds no walker and no
+The engine (:mod:`lcw.sweeps.campaign`) adds the bookkeeping around it. A case holds no walker and no
 controller: it names its controller by a :class:`lcw.controllers.ControllerRef`, which a worker process
 builds once, on its own walker, and keeps for every later case.
 """

@@ -1,5 +1,5 @@
-"""The sweep engine: a list of cases (:mod:`lcw.experiments.cases`), run in this process or on Dask, one
-row per case in a table (:mod:`lcw.experiments.table`).
+"""The sweep engine: a list of cases (:mod:`lcw.sweeps.cases`), run in this process or on Dask, one
+row per case in a table (:mod:`lcw.sweeps.table`).
 
 Where the cases run (:class:`SweepOptions`):
 
@@ -14,7 +14,7 @@ several cases per Dask task (:func:`chunk_size`), so that the scheduler's cost p
 the cases' (``scripts/bench.py --sweeps`` measures it).
 
 Faults (:func:`execute`): a case that raises gets a row with ``status`` "error" and the exception in
-``fault``; one that runs past ``timeout`` seconds is stopped (:mod:`lcw.experiments.timeouts`) and gets
+``fault``; one that runs past ``timeout`` seconds is stopped (:mod:`lcw.sweeps.timeouts`) and gets
 "timeout"; the tasks of a worker that dies are run again on another worker by Dask (up to the scheduler's
 ``allowed-failures``; ``retries`` more times for a task that raised outside its cases), and if that fails
 too their cases get "lost". None of them stops the sweep; :func:`summary` counts them.
@@ -39,9 +39,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lcw.errors import SweepError
-from lcw.experiments.cases import Case
-from lcw.experiments.table import case_key, check_path, normalize, read_rows, revision, write_rows
-from lcw.experiments.timeouts import CaseTimeout, time_limit
+from lcw.sweeps.cases import Case
+from lcw.sweeps.progress import Progress
+from lcw.sweeps.table import case_key, check_path, normalize, read_rows, revision, write_rows
+from lcw.sweeps.timeouts import CaseTimeout, time_limit
 
 FAULTS = ("error", "timeout", "lost")
 """The statuses of a case without a result."""
@@ -274,9 +275,7 @@ class Sweep:
         self._flush()
 
     def run(self, cases: Sequence[Case], unit: str = "case") -> list[dict]:
-        """The rows of ``cases``, in their order (normalized, :func:`lcw.experiments.table.normalize`)."""
-        from lcw.experiments.cli import Progress
-
+        """The rows of ``cases``, in their order (normalized, :func:`lcw.sweeps.table.normalize`)."""
         keys = [case_key(c.kind, c.parameters()) for c in cases]
         todo = list({k: c for k, c in zip(keys, cases, strict=True) if k not in self._rows}.items())
         self.resumed += len(set(keys)) - len(todo)
