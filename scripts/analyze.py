@@ -76,8 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.analysis import SECTION_NAMES
     from lcw.controllers import shared_walker
     from lcw.errors import StepMapError
-    from lcw.experiments.grids import torso_basin
-    from lcw.experiments.machine import machine_info
+    from lcw.studies.grids import torso_basin
+    from lcw.studies.machine import machine_info
     from lcw.sweeps import summary
 
     walker = shared_walker()

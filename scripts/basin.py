@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     options = sweep_options(p, args)
     from lcw.controllers import shared_walker
-    from lcw.experiments.grids import torso_basin
+    from lcw.studies.grids import torso_basin
     from lcw.sweeps import failures, summary
     from lcw.walks import walk_orbit
 

@@ -54,10 +54,10 @@ import numpy as np
 from lcw.analysis.section import from_section
 from lcw.controllers import controller
 from lcw.experiments.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
-from lcw.experiments.machine import git_revision, machine_info, pin_to_one_core
 from lcw.model import constrained_impact, load_walker
 from lcw.model.closed_form import ClosedFormWalker
 from lcw.sim import SimulationOptions, simulate
+from lcw.studies.machine import git_revision, machine_info, pin_to_one_core
 
 
 # ---------------------------------------------------------------------- model calls
@@ -676,7 +676,7 @@ def sweep_benchmarks(ap, args) -> int:
     from distributed import LocalCluster
 
     from lcw.controllers import ControllerRef, clear_caches, shared_walker
-    from lcw.experiments.grids import basin_cases
+    from lcw.studies.grids import basin_cases
     from lcw.sweeps import Sweep, SweepOptions, chunk_size
     from lcw.walks import walk_orbit
 

@@ -7,7 +7,7 @@
     python scripts/disturb.py [--controller hzd rhc rhc-p ... (default hzd rhc)] [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
 
-``--suite`` (lcw.experiments.comparison): the comparison of the goals, one table in one run, a column per
+``--suite`` (lcw.studies.comparison): the comparison of the goals, one table in one run, a column per
 controller (default: hzd, rhc, rhc-p and the registry's default controller), a row per disturbance:
 - pushes on the hip and the torso, forward and backward, at 0.1, 0.4 and 0.7 s of step 1 (scaled by T / 0.8 s
   for a nominal step T shorter than 0.8 s): the largest impulse recovered (back within --tol of the orbit,
@@ -22,7 +22,7 @@ It prints the table (Markdown) with a summary line per controller (cases passed 
 compact table, and draws out/disturb_suite.png (the pushes' bars, the HZD's hatched, and a pass/fail matrix).
 Without ``--suite``:
 
-For each controller: its periodic orbit z*, then from z* (lcw.experiments.disturbance_suite)
+For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbance_suite)
 - push: the largest horizontal impulse (N s) on the torso or the hip, forward and backward, at mid-step,
   that the walker recovers from (bisection), with and without the torque limit;
 - model: the controller's model with the torso mass off by -20% and +20%;
@@ -56,9 +56,9 @@ from lcw.experiments.cli import (
 
 def main(argv: list[str] | None = None) -> int:
     from lcw.analysis.disturbances import PUSH_POINTS
-    from lcw.experiments.comparison import KINDS
-    from lcw.experiments.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
     from lcw.model import LIMITS
+    from lcw.studies.comparison import KINDS
+    from lcw.studies.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap, default=("hzd", "rhc"), multiple=True)
@@ -137,15 +137,15 @@ def main(argv: list[str] | None = None) -> int:
     import time
 
     from lcw.controllers import shared_walker
-    from lcw.experiments.disturbance_suite import (
+    from lcw.sim import SimulationOptions
+    from lcw.studies.disturbance_suite import (
         example_push,
         markdown_tables,
         orbit_line,
         suite_cases,
         suite_results,
     )
-    from lcw.experiments.machine import machine_info
-    from lcw.sim import SimulationOptions
+    from lcw.studies.machine import machine_info
     from lcw.sweeps import summary
     from lcw.visualization import push_bars, push_example
 
@@ -234,7 +234,9 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     import time
 
     from lcw.errors import LcwError
-    from lcw.experiments.comparison import (
+    from lcw.model import load_walker
+    from lcw.sim import SimulationOptions
+    from lcw.studies.comparison import (
         SuiteSettings,
         column_label,
         suite_cases,
@@ -242,11 +244,9 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
         suite_controllers,
         suite_rows,
     )
-    from lcw.experiments.comparison_cases import case_result, sweep_cases
-    from lcw.experiments.comparison_table import cell_text, reduce_cases
-    from lcw.experiments.machine import machine_info
-    from lcw.model import load_walker
-    from lcw.sim import SimulationOptions
+    from lcw.studies.comparison_cases import case_result, sweep_cases
+    from lcw.studies.comparison_table import cell_text, reduce_cases
+    from lcw.studies.machine import machine_info
     from lcw.sweeps import summary
     from lcw.visualization import comparison_figure
 

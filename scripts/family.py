@@ -103,10 +103,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from lcw.errors import LcwError
-    from lcw.experiments.machine import machine_info
-    from lcw.experiments.speed import member_checks, rhc_orbits, speed_changes, step_reach
     from lcw.gait import gait_family
     from lcw.model import load_walker
+    from lcw.studies.machine import machine_info
+    from lcw.studies.speed import member_checks, rhc_orbits, speed_changes, step_reach
     from lcw.visualization import plot_gait_family
 
     walker = load_walker()

@@ -5,7 +5,7 @@ physical periodic orbit, at what speed and torque, and how unstable its torso is
     python scripts/gait_scan.py --step-angle 0.3 0.3927 0.45 --step-time 0.7 0.8 0.9 [--dq1f 1.4] [--dq2f -0.98]
                                 [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume] [--json PATH]
 
-Every combination is one case (lcw.experiments.gait_scan): lcw.gait.design_gait finds the orbit of the
+Every combination is one case (lcw.studies.gait_scan): lcw.gait.design_gait finds the orbit of the
 uncontrolled step map and checks it (stance force, friction, impact impulse, lift-off, |u| <= u_max).
 Prints a Markdown table; one row per gait goes to --table (Parquet). Exit status 1 if no gait is feasible.
 """
@@ -62,8 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     options = sweep_options(ap, args)
 
-    from lcw.experiments.gait_scan import gait_cases, table_lines
-    from lcw.experiments.machine import machine_info
+    from lcw.studies.gait_scan import gait_cases, table_lines
+    from lcw.studies.machine import machine_info
     from lcw.sweeps import summary
 
     cases = gait_cases(args.step_angle, args.step_time, args.dq1f, args.dq2f)

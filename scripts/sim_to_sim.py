@@ -61,8 +61,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--json: cannot write to the directory {args.json.parent}")
     from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
     from lcw.errors import LcwError
-    from lcw.experiments.sim_to_sim import gap, gap_table, sweep, sweep_table
     from lcw.model import load_walker
+    from lcw.studies.sim_to_sim import gap, gap_table, sweep, sweep_table
     from lcw.walks import WalkOptions
 
     try:

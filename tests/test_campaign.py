@@ -11,7 +11,7 @@ import pytest
 
 from lcw.controllers import ControllerRef, cache_size
 from lcw.errors import SweepError
-from lcw.experiments.grids import BasinCase, basin_cases
+from lcw.studies.grids import BasinCase, basin_cases
 from lcw.sweeps import FAULTS, Sweep, SweepOptions, read_rows, summary
 
 HZD = ControllerRef("hzd")

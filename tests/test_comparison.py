@@ -1,4 +1,4 @@
-"""lcw.experiments.comparison: the suite's rows, its independent cases (a push row's bisection, a persistent row's
+"""lcw.studies.comparison: the suite's rows, its independent cases (a push row's bisection, a persistent row's
 verdict) and scripts/disturb.py --suite on a tiny configuration."""
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ import pytest
 from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
 from lcw.controllers import DEFAULT_CONTROLLER
-from lcw.experiments.comparison import (
+from lcw.sim import simulate
+from lcw.studies.comparison import (
     Case,
     SuiteSettings,
     column_label,
@@ -24,7 +25,6 @@ from lcw.experiments.comparison import (
     suite_controllers,
     suite_rows,
 )
-from lcw.sim import simulate
 
 
 def test_the_full_suite_has_the_rows_of_the_goals():

@@ -1,14 +1,14 @@
-"""lcw.experiments.comparison_cases: the suite's cases through the sweep engine give the results of
-lcw.experiments.comparison.run_case called directly, back from the table's rows; a faulty case is a failed
+"""lcw.studies.comparison_cases: the suite's cases through the sweep engine give the results of
+lcw.studies.comparison.run_case called directly, back from the table's rows; a faulty case is a failed
 cell of the reduced table."""
 
 from __future__ import annotations
 
 import json
 
-from lcw.experiments.comparison import SuiteSettings, run_case, suite_cases, suite_rows
-from lcw.experiments.comparison_cases import case_result, sweep_cases
-from lcw.experiments.comparison_table import reduce_cases
+from lcw.studies.comparison import SuiteSettings, run_case, suite_cases, suite_rows
+from lcw.studies.comparison_cases import case_result, sweep_cases
+from lcw.studies.comparison_table import reduce_cases
 from lcw.sweeps import Sweep, SweepOptions, read_rows
 
 TINY = SuiteSettings(

@@ -1,4 +1,4 @@
-"""lcw.experiments.comparison_table: the reduction of the suite's cases into the table, its pass counts, the README's
+"""lcw.studies.comparison_table: the reduction of the suite's cases into the table, its pass counts, the README's
 compact table and the figure's numbers, on a tiny configuration (two push rows and three others, three
 controllers) with the cases' results given."""
 
@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from lcw.experiments.comparison import SuiteSettings, suite_rows
-from lcw.experiments.comparison_table import reduce_cases
+from lcw.studies.comparison import SuiteSettings, suite_rows
+from lcw.studies.comparison_table import reduce_cases
 
 SETTINGS = SuiteSettings(
     kinds=("push", "mass", "noise"),

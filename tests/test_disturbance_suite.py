@@ -1,4 +1,4 @@
-"""lcw.experiments.disturbance_suite: the suite's cases, run as a sweep, give the outcomes of the same runs of
+"""lcw.studies.disturbance_suite: the suite's cases, run as a sweep, give the outcomes of the same runs of
 lcw.analysis.recovery called one by one."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from lcw.analysis import recovery
-from lcw.experiments.disturbance_suite import SuiteSettings, markdown_tables, run_suite
+from lcw.studies.disturbance_suite import SuiteSettings, markdown_tables, run_suite
 
 
 def test_suite_through_the_sweep_is_the_direct_runs(walker, hzd_spec, hzd_orbit):

@@ -1,4 +1,4 @@
-"""lcw.experiments.gait_scan: a feasible gait's row holds the designed orbit (its speed is 2 sin(alpha) / t_f
+"""lcw.studies.gait_scan: a feasible gait's row holds the designed orbit (its speed is 2 sin(alpha) / t_f
 for the unit legs, its uncontrolled torso is unstable); an impossible one says why."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from lcw.experiments.gait_scan import gait_cases, table_lines
+from lcw.studies.gait_scan import gait_cases, table_lines
 from lcw.sweeps import Sweep, SweepOptions
 
 

@@ -1,4 +1,4 @@
-"""lcw.experiments.grids: the basin sweep's result, put back together from its table's rows, is the basin
+"""lcw.studies.grids: the basin sweep's result, put back together from its table's rows, is the basin
 that lcw.analysis.basin_scan walks in one loop."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 
 from lcw.analysis import basin_scan, torso_section_error
 from lcw.controllers import ControllerRef, shared_walker
-from lcw.experiments.grids import torso_basin
+from lcw.studies.grids import torso_basin
 from lcw.sweeps import Sweep, SweepOptions, read_rows
 
 

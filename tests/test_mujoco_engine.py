@@ -176,7 +176,7 @@ def test_the_default_rhc_walks_30_steps_on_mujoco(walker, rhc):
     """The goal of the sim-to-sim check: the default RHC (its model lcw's rigid one) walks 30 steps from the
     perturbed orbit on MuJoCo at its default contact and a 1 ms step, with the controller's torques within the
     bound between impacts (MuJoCo clamps the impact servo's) and the speed within 10 % of the rigid run's."""
-    from lcw.experiments.sim_to_sim import gap
+    from lcw.studies.sim_to_sim import gap
 
     rigid, mujoco = gap(rhc, walker, WalkOptions(steps=30))
     assert rigid.status == "walking" and rigid.steps == 30

@@ -1,4 +1,4 @@
-"""Experiments across the gait family (lcw.experiments.speed) and the analysis of one of its orbits under the
+"""Experiments across the gait family (lcw.studies.speed) and the analysis of one of its orbits under the
 RHC (scripts/analyze.py --speed), on the short family segment (0.9 and 1.0 m/s, ``speed_family``)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 from checks import assert_usage_error, load_script
 
 from lcw.analysis import to_section
-from lcw.experiments.speed import member_checks
+from lcw.studies.speed import member_checks
 
 
 def test_member_checks_simulate_every_member(walker, speed_family):
@@ -82,8 +82,8 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
     (:class:`lcw.rhc.PredictedState`), which equals it to the prediction's accuracy (about 1e-9 here, 1e-6
     asserted in test_estimation_state): the two agree to 1e-6 relative then."""
     from lcw.controllers import controller
-    from lcw.experiments.speed import step_reach
     from lcw.rhc import SpeedRamp, SpeedSchedule
+    from lcw.studies.speed import step_reach
     from lcw.walks import WalkOptions, run_walk
 
     family, _, _ = speed_family

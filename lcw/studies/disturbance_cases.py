@@ -1,4 +1,4 @@
-"""The cases of the disturbance suite (:mod:`lcw.experiments.disturbance_suite`), one per run of
+"""The cases of the disturbance suite (:mod:`lcw.studies.disturbance_suite`), one per run of
 :mod:`lcw.analysis.recovery`, each from the controller's orbit ``centre`` (its post-impact section state).
 
 - :class:`PushSearch`: the largest recovered push on a point in a direction (a whole bisection, several

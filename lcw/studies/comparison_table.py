@@ -1,10 +1,10 @@
-"""The reduction of the comparison's cases (:mod:`lcw.experiments.comparison`) into one table: a row per
+"""The reduction of the comparison's cases (:mod:`lcw.studies.comparison`) into one table: a row per
 disturbance, a column per controller, a pass count per controller, the README's compact table and the
 numbers of the figure (:func:`lcw.visualization.comparison_figure`).
 
 A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least the
 reference controller's (the HZD's); the reference's own push rows, and every push row when the reference is not
-in the run, count as neither. The other rows carry their own verdict (:func:`lcw.experiments.comparison.run_case`).
+in the run, count as neither. The other rows carry their own verdict (:func:`lcw.studies.comparison.run_case`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from lcw.experiments.comparison import KINDS, Row
+from lcw.studies.comparison import KINDS, Row
 
 KIND_NAMES = {
     "push": "pushes",
@@ -165,7 +165,7 @@ class ComparisonTable:
 def cell_text(row: Row, r: dict, verdict: bool | None = None) -> str:
     """The text of a case result: a push row's largest impulse (N s; at any torque in parentheses) and, with a
     ``verdict``, its mark; the other rows' verdict, with the speed and peak torque or what failed; a case
-    without a result (its ``fault``, :mod:`lcw.experiments.comparison_cases`) its status."""
+    without a result (its ``fault``, :mod:`lcw.studies.comparison_cases`) its status."""
     if r.get("fault"):
         return f"✗ {r['status']}"
     if row.kind == "push":
@@ -192,7 +192,7 @@ def reduce_cases(
     labels: dict[str, str],
     reference: str | None = "hzd",
 ) -> ComparisonTable:
-    """The :class:`ComparisonTable` of the case results (:func:`lcw.experiments.comparison.run_case`) of
+    """The :class:`ComparisonTable` of the case results (:func:`lcw.studies.comparison.run_case`) of
     ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with (None,
     or a controller not among them: push rows count as neither)."""
     table = {(r["row"], r["controller"]): r for r in results}

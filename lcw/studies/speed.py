@@ -1,4 +1,4 @@
-"""Experiments over the gait family: every member checked by the full simulator, the RHC's closed-loop orbit
+"""Studies over the gait family: every member checked by the full simulator, the RHC's closed-loop orbit
 at given speeds (its multipliers), and speed changes walked (the steps each one takes to settle).
 ``scripts/family.py`` is their front end."""
 

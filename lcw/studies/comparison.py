@@ -1,6 +1,6 @@
 """The comparison of ``scripts/disturb.py --suite``: controllers side by side under the disturbances of the goals,
 as a list of independent cases (one controller x one disturbance row, with its bisection, :func:`run_case`) and
-a reduction of their results into the table, the pass counts and the figure (:mod:`lcw.experiments.comparison_table`).
+a reduction of their results into the table, the pass counts and the figure (:mod:`lcw.studies.comparison_table`).
 
 The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lcw.walks.walk_orbit`):
 

@@ -1,12 +1,12 @@
-"""The cases of ``scripts/disturb.py --suite`` (:mod:`lcw.experiments.comparison`) on the sweep engine
+"""The cases of ``scripts/disturb.py --suite`` (:mod:`lcw.studies.comparison`) on the sweep engine
 (:mod:`lcw.sweeps.campaign`): one :class:`SuiteCase` per controller and disturbance row.
 
 A case's parameters are the controller's columns (name, ``--set`` overrides), the row's key and kind
 (``row``, ``row_kind``) and the suite's settings as canonical JSON (``settings``: a row's disturbance is a
-function of its key and the settings); its outcome is :func:`lcw.experiments.comparison.run_case`'s result,
+function of its key and the settings); its outcome is :func:`lcw.studies.comparison.run_case`'s result,
 flat, with ``result_columns`` naming its keys. A push row's ``status`` is "bisected" (the verdict comes from
 the reduction), the other rows' the simulator's. :func:`case_result` gives the result back from a row, for
-the reduction (:func:`lcw.experiments.comparison_table.reduce_cases`); a case without a result gives its
+the reduction (:func:`lcw.studies.comparison_table.reduce_cases`); a case without a result gives its
 fault (``status`` and ``fault``), which the table shows as a failed cell.
 """
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from lcw.controllers import ControllerRef
-from lcw.experiments.comparison import Case, Row, SuiteSettings, run_case, suite_context
+from lcw.studies.comparison import Case, Row, SuiteSettings, run_case, suite_context
 from lcw.sweeps import FAULTS, flat
 
 MOVED = ("controller", "row", "kind", "wall_time_s")
@@ -62,12 +62,12 @@ class SuiteCase:
 
 
 def sweep_cases(cases: Sequence[Case], settings: SuiteSettings) -> list[SuiteCase]:
-    """The :class:`SuiteCase` of each of :func:`lcw.experiments.comparison.suite_cases`' cases."""
+    """The :class:`SuiteCase` of each of :func:`lcw.studies.comparison.suite_cases`' cases."""
     return [SuiteCase(ControllerRef(c.controller, overrides=c.overrides), c.row, settings) for c in cases]
 
 
 def case_result(row: dict) -> dict:
-    """The :func:`lcw.experiments.comparison.run_case` result of a suite row (module doc); a case without a
+    """The :func:`lcw.studies.comparison.run_case` result of a suite row (module doc); a case without a
     result: its ``status`` and ``fault``, no verdict, a push row's impulse NaN."""
     head = {"controller": row["controller"], "row": row["row"], "kind": row["row_kind"]}
     if row["status"] in FAULTS:

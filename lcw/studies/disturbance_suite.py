@@ -8,7 +8,7 @@ For each controller: its orbit z* (:meth:`lcw.controllers.ControllerSpec.orbit`)
 - slope: ground inclined by + (downhill) and - (uphill) each of ``slope_deg``, unknown to the controller;
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms, at 1x and 3x ``noise``.
 
-Each run (a whole push bisection counts as one) is a case of :mod:`lcw.experiments.disturbance_cases`:
+Each run (a whole push bisection counts as one) is a case of :mod:`lcw.studies.disturbance_cases`:
 :func:`suite_cases` lists them, a sweep (:mod:`lcw.sweeps.campaign`) runs them, in this process or on
 Dask, and :func:`suite_results` turns their rows into the outcomes by scenario.
 """
@@ -25,10 +25,10 @@ from lcw.analysis import recovery
 from lcw.analysis.poincare import PeriodicOrbit
 from lcw.controllers import ControllerRef, ControllerSpec, shared_walker
 from lcw.errors import SweepError
-from lcw.experiments import disturbance_cases as dc
 from lcw.model.parameters import LIMITS
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, SimulationResult
+from lcw.studies import disturbance_cases as dc
 from lcw.sweeps import FAULTS, Sweep, SweepOptions
 
 SCENARIOS = ("push", "model", "slope", "noise")
