@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcw.experiments.cli import (
+from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
     controller_ref,

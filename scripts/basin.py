@@ -19,7 +19,7 @@ import math
 import sys
 from pathlib import Path
 
-from lcw.experiments.cli import (
+from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
     controller_ref,

@@ -52,8 +52,8 @@ from pathlib import Path
 import numpy as np
 
 from lcw.analysis.section import from_section
+from lcw.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
 from lcw.controllers import controller
-from lcw.experiments.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
 from lcw.model import constrained_impact, load_walker
 from lcw.model.closed_form import ClosedFormWalker
 from lcw.sim import SimulationOptions, simulate

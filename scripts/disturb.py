@@ -41,90 +41,24 @@ import argparse
 import sys
 from pathlib import Path
 
-from lcw.experiments.cli import (
+from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
     controller_ref,
-    number,
     open_sweep,
-    positive_float,
-    positive_int,
     sweep_options,
     write_json,
 )
+from lcw.cli.suite_args import add_suite_arguments, comparison_settings, suite_settings
 
 
 def main(argv: list[str] | None = None) -> int:
-    from lcw.analysis.disturbances import PUSH_POINTS
-    from lcw.model import LIMITS
-    from lcw.studies.comparison import KINDS
-    from lcw.studies.disturbance_suite import DIRECTIONS, SCENARIOS, SuiteSettings
+    from lcw.studies.disturbance_suite import SCENARIOS
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap, default=("hzd", "rhc"), multiple=True)
     ap.set_defaults(controller=None)  # --suite: its own default columns
-    ap.add_argument("--suite", action="store_true", help="the comparison suite (see above)")
-    ap.add_argument("--rows", nargs="+", choices=KINDS, default=list(KINDS), help="--suite: the row sets")
-    ap.add_argument(
-        "--push-times",
-        type=positive_float,
-        nargs="+",
-        default=[0.1, 0.4, 0.7],
-        metavar="S",
-        help="--suite: push times in the step (s, for a 0.8 s step)",
-    )
-    ap.add_argument("--unlimited", action="store_true", help="--suite: also bisect the pushes at any torque")
-    ap.add_argument(
-        "--reduce",
-        type=Path,
-        metavar="JSON",
-        help="--suite: reduce the cases of a suite's JSON (--json) again instead of running them",
-    )
-    ap.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
-    ap.add_argument("--json", type=Path, help="write all outcomes as JSON here")
-    ap.add_argument("--out", type=Path, default=Path("out"), help="directory of the figures (default out/)")
-    ap.add_argument("--steps", type=number(int, 2), help="steps per run (default 15, --suite 30)")
-    ap.add_argument(
-        "--tol", type=positive_float, default=1e-3, help="recovery tolerance on the section state"
-    )
-    ap.add_argument(
-        "--torque-limit", type=positive_float, default=LIMITS.u_max, help="torque limit for the pushes (N m)"
-    )
-    ap.add_argument(
-        "--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)"
-    )
-    ap.add_argument("--max-push", type=positive_float, default=100.0, help="largest push tried (N s)")
-    ap.add_argument("--points", nargs="+", choices=PUSH_POINTS, default=list(PUSH_POINTS))
-    ap.add_argument("--directions", nargs="+", choices=DIRECTIONS, default=list(DIRECTIONS))
-    ap.add_argument("--no-limited", action="store_true", help="skip the searches with the torque limit")
-    ap.add_argument(
-        "--push-start", type=positive_float, default=2.0, help="first push tried (N s, then doubled)"
-    )
-    ap.add_argument("--push-step", type=number(int, 0), default=0, help="step of the push (default 0)")
-    ap.add_argument(
-        "--push-time", type=positive_float, help="time of the push in its step (s, default mid-step)"
-    )
-    ap.add_argument(
-        "--example-push", type=number(float, 0.0), default=5.0, help="push of the example figure (N s)"
-    )
-    ap.add_argument(
-        "--mass-error",
-        type=number(float, 0.0, 0.9),
-        default=0.2,
-        help="relative torso-mass error of the model",
-    )
-    ap.add_argument(
-        "--slope-deg", type=number(float, 0.0, 44.0), nargs="+", default=[2.0], help="ground slopes (deg)"
-    )
-    ap.add_argument(
-        "--noise", type=number(float, 0.0), nargs=2, default=(1e-3, 1e-2), metavar=("SIGMA_Q", "SIGMA_DQ")
-    )
-    ap.add_argument(
-        "--noise-seeds", type=positive_int, help="noise: runs per level, seeds 0..N-1 (default 1, --suite 5)"
-    )
-    ap.add_argument(
-        "--integrator", choices=("auto", "scipy", "compiled"), help="simulator integrator (default auto)"
-    )
+    add_suite_arguments(ap)
     add_sweep_arguments(ap, None, "disturb.parquet in --out")
     args = ap.parse_args(argv)
     options = sweep_options(ap, args, args.out / "disturb.parquet")
@@ -137,7 +71,6 @@ def main(argv: list[str] | None = None) -> int:
     import time
 
     from lcw.controllers import shared_walker
-    from lcw.sim import SimulationOptions
     from lcw.studies.disturbance_suite import (
         example_push,
         markdown_tables,
@@ -154,24 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
     refs = [controller_ref(ap, args, name) for name in names]
     specs = [ref.spec() for ref in refs]
-    suite = SuiteSettings(
-        steps=args.steps,
-        tol=args.tol,
-        torque_limit=args.torque_limit,
-        resolution=args.resolution,
-        max_push=args.max_push,
-        push_start=args.push_start,
-        points=tuple(args.points),
-        directions=tuple(args.directions),
-        limited=not args.no_limited,
-        push_step=args.push_step,
-        push_time=args.push_time,
-        mass_error=args.mass_error,
-        slope_deg=tuple(args.slope_deg),
-        noise=tuple(args.noise),
-        noise_seeds=args.noise_seeds,
-        simulation=None if args.integrator is None else SimulationOptions(integrator=args.integrator),
-    )
+    suite = suite_settings(args)
     args.out.mkdir(parents=True, exist_ok=True)
     orbits, cases, results = {}, {}, {}
     for ref, spec in zip(refs, specs, strict=True):
@@ -235,9 +151,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
 
     from lcw.errors import LcwError
     from lcw.model import load_walker
-    from lcw.sim import SimulationOptions
     from lcw.studies.comparison import (
-        SuiteSettings,
         column_label,
         suite_cases,
         suite_context,
@@ -260,21 +174,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
             ap.error(f"--reduce: {args.reduce} is not the JSON of a suite: {exc}")
     names = tuple(dict.fromkeys(source.controller or suite_controllers()))
     try:
-        settings = SuiteSettings(
-            kinds=tuple(source.rows),
-            steps=source.steps or 30,
-            tol=source.tol,
-            torque_limit=source.torque_limit,
-            push_points=tuple(source.points),
-            push_directions=tuple(source.directions),
-            push_times=tuple(source.push_times),
-            resolution=source.resolution,
-            push_start=source.push_start,
-            max_push=source.max_push,
-            unlimited=source.unlimited,
-            seeds=source.noise_seeds or 5,
-            simulation=None if source.integrator is None else SimulationOptions(integrator=source.integrator),
-        )
+        settings = comparison_settings(source)
         if results is None:
             for name in names:
                 suite_context(name, tuple(args.overrides))

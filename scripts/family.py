@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.experiments.cli import add_controller_arguments, number, write_json
+from lcw.cli import add_controller_arguments, number, write_json
 
 
 def _speeds(text: str) -> list[float]:

@@ -17,7 +17,7 @@ import math
 import sys
 from pathlib import Path
 
-from lcw.experiments.cli import add_sweep_arguments, number, open_sweep, sweep_options, write_json
+from lcw.cli import add_sweep_arguments, number, open_sweep, sweep_options, write_json
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from lcw.experiments.cli import add_controller_arguments, controller_spec, number, writable, write_json
+from lcw.cli import add_controller_arguments, controller_spec, number, writable, write_json
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,11 +23,15 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.experiments.cli import add_controller_arguments, controller_spec, number, writable, write_json
-from lcw.experiments.disturbance_args import (
+from lcw.cli import (
+    add_controller_arguments,
     add_disturbance_arguments,
     check_step_time,
+    controller_spec,
     disturbances_from_args,
+    number,
+    writable,
+    write_json,
 )
 from lcw.sweeps import Progress
 

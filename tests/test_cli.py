@@ -1,4 +1,4 @@
-"""lcw.experiments.cli: range-checked argparse types, the shared controller options, and the scripts
+"""lcw.cli: range-checked argparse types, the shared controller options, and the scripts
 rejecting bad options without a traceback."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from lcw.cli import add_controller_arguments, number, positive_float, positive_int, write_json
 from lcw.controllers import CONTROLLERS
-from lcw.experiments.cli import add_controller_arguments, number, positive_float, positive_int, write_json
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 

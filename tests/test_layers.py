@@ -55,12 +55,8 @@ BELOW: dict[str, set[str]] = {
         "walks",
         "sweeps",
     },
-    "experiments": {
+    "cli": {
         "version",
-        "controllers",
-        "walks",
-        "sweeps",
-        "studies",
         "errors",
         "kernels",
         "model",
@@ -72,6 +68,10 @@ BELOW: dict[str, set[str]] = {
         "baselines",
         "analysis",
         "visualization",
+        "controllers",
+        "walks",
+        "sweeps",
+        "studies",
     },
 }
 """What each subpackage may import: the layers below it (analysis is generic over the controllers, so it

@@ -83,7 +83,7 @@ def test_a_scuff_is_not_a_touchdown():
 def rhc(walker):
     import argparse
 
-    from lcw.experiments.cli import add_controller_arguments  # the scripts' default controller
+    from lcw.cli import add_controller_arguments  # the scripts' default controller
 
     p = argparse.ArgumentParser()
     add_controller_arguments(p)
