@@ -12,7 +12,14 @@ from pathlib import Path
 
 import pytest
 
-from lcw.cli import add_controller_arguments, number, positive_float, positive_int, write_json
+from lcw.cli import (
+    add_controller_arguments,
+    add_sweep_arguments,
+    number,
+    positive_float,
+    positive_int,
+    write_json,
+)
 from lcw.controllers import CONTROLLERS
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
@@ -100,3 +107,13 @@ def test_scripts_reject_bad_options(script, argv, message):
     )
     assert proc.returncode == 2, proc.stderr
     assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_the_sweep_options_name_their_default_table():
+    for table, where, shown in [
+        ("out/basin.parquet", None, "out/basin.parquet"),
+        (None, "disturb.parquet in --out", "disturb.parquet in --out"),
+    ]:
+        p = argparse.ArgumentParser()
+        add_sweep_arguments(p, table, where)
+        assert f"(Parquet; default {shown})" in " ".join(p.format_help().split())

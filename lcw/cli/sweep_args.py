@@ -17,14 +17,14 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, table: str | None, wher
     """``--workers N`` or ``--scheduler ADDRESS``, ``--timeout S``, ``--table PATH`` (default ``table``; None:
     the script's own, given to :func:`sweep_options` and described by ``where``) and ``--resume``
     (:class:`lcw.sweeps.SweepOptions`)."""
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
+    place = parser.add_mutually_exclusive_group()
+    place.add_argument(
         "--workers",
         type=positive_int,
         default=1,
         help="worker processes: 1 runs the cases in this process, N > 1 on a local Dask cluster (default 1)",
     )
-    where.add_argument(
+    place.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run the cases on a running Dask cluster, e.g. tcp://HOST:8786 (dask scheduler / dask worker)",
