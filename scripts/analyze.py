@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcw.experiments.cli import (
+from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
     controller_ref,
@@ -74,11 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(ap, args)
 
     from lcw.analysis import SECTION_NAMES
+    from lcw.controllers import shared_walker
     from lcw.errors import StepMapError
-    from lcw.experiments.campaign import summary
-    from lcw.experiments.cases import shared_walker
-    from lcw.experiments.grids import torso_basin
-    from lcw.experiments.machine import machine_info
+    from lcw.studies.grids import torso_basin
+    from lcw.studies.machine import machine_info
+    from lcw.sweeps import summary
 
     walker = shared_walker()
     if args.speed is not None:

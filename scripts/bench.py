@@ -52,12 +52,12 @@ from pathlib import Path
 import numpy as np
 
 from lcw.analysis.section import from_section
-from lcw.experiments.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
-from lcw.experiments.machine import git_revision, machine_info, pin_to_one_core
-from lcw.experiments.registry import controller
+from lcw.cli import add_controller_arguments, controller_spec, number, positive_int, write_json
+from lcw.controllers import controller
 from lcw.model import constrained_impact, load_walker
 from lcw.model.closed_form import ClosedFormWalker
 from lcw.sim import SimulationOptions, simulate
+from lcw.studies.machine import git_revision, machine_info, pin_to_one_core
 
 
 # ---------------------------------------------------------------------- model calls
@@ -392,7 +392,7 @@ def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict |
         from lcw.engines import MujocoEngine, MujocoWalker
     except ImportError:
         return None
-    from lcw.experiments import WalkOptions, run_walk
+    from lcw.walks import WalkOptions, run_walk
 
     options = WalkOptions(steps=steps, torso_offset=offset, torso_rate=rate)
     out = {}
@@ -675,10 +675,10 @@ def sweep_benchmarks(ap, args) -> int:
 
     from distributed import LocalCluster
 
-    from lcw.experiments.campaign import Sweep, SweepOptions, chunk_size
-    from lcw.experiments.cases import ControllerRef, clear_caches, shared_walker
-    from lcw.experiments.grids import basin_cases
-    from lcw.experiments.walk import walk_orbit
+    from lcw.controllers import ControllerRef, clear_caches, shared_walker
+    from lcw.studies.grids import basin_cases
+    from lcw.sweeps import Sweep, SweepOptions, chunk_size
+    from lcw.walks import walk_orbit
 
     machine = machine_info()
     print(

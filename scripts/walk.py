@@ -23,19 +23,17 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.experiments.cli import (
-    Progress,
+from lcw.cli import (
     add_controller_arguments,
+    add_disturbance_arguments,
+    check_step_time,
     controller_spec,
+    disturbances_from_args,
     number,
     writable,
     write_json,
 )
-from lcw.experiments.disturbance_args import (
-    add_disturbance_arguments,
-    check_step_time,
-    disturbances_from_args,
-)
+from lcw.sweeps import Progress
 
 
 def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
@@ -172,9 +170,9 @@ def format_row(row) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser, args = parse_args(argv)
     from lcw.errors import LcwError
-    from lcw.experiments import WalkOptions, run_walk
     from lcw.gait import GaitParameters
     from lcw.model import load_walker
+    from lcw.walks import WalkOptions, run_walk
 
     disturbances = disturbances_from_args(parser, args)
     try:
@@ -229,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         extra = {"gait_params": gait_params} if rhc else {}
     spec = controller_spec(parser, args, walker, **extra)
     if disturbances.pushes:
-        from lcw.experiments.walk import walk_orbit
+        from lcw.walks import walk_orbit
 
         check_step_time(parser, disturbances, walk_orbit(spec, walker).period)
     if spec.family is not None:

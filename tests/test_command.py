@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
+from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError
-from lcw.experiments import WalkOptions, run_walk
-from lcw.experiments.registry import DEFAULT_CONTROLLER, controller
 from lcw.rhc import RHCController, SpeedRamp, SpeedSchedule
+from lcw.walks import WalkOptions, run_walk
 
 
 def test_schedule_parses_and_answers_per_step():
@@ -82,7 +82,6 @@ def test_retarget_keeps_the_belief_and_its_orbit_follows_the_new_gait(walker, sp
     """With the model belief (:class:`lcw.rhc.BeliefOrbit`): retargeted from the 0.9 to the 1.0 m/s orbit,
     the RHC keeps its belief (a 1 degree slope) and aims at the new gait's orbit on that slope, the one a
     controller built on the 1.0 m/s orbit follows to from the same belief."""
-    import dataclasses
 
     from lcw.rhc import BeliefOrbit, ModelEstimator, RHCSettings
     from lcw.rhc.estimation import believed_predictor
@@ -227,7 +226,7 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
     1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
     5 steps."""
-    from lcw.experiments.profiles import profile, with_overrides
+    from lcw.controllers import profile, with_overrides
     from lcw.gait import GaitParameters, design_gait
     from lcw.rhc import SpeedCommandedRHC
     from lcw.sim import SimulationOptions, simulate

@@ -14,6 +14,7 @@ pytest.importorskip(
 )
 
 from lcw.analysis.section import from_section
+from lcw.controllers import controller
 from lcw.engines import (
     FootContacts,
     HeldTorques,
@@ -25,9 +26,9 @@ from lcw.engines import (
     simulate_mujoco,
 )
 from lcw.errors import EngineError
-from lcw.experiments import WalkOptions, controller, run_walk
 from lcw.model import load_walker
 from lcw.sim import SimulationOptions, VelocityJump, passive
+from lcw.walks import WalkOptions, run_walk
 
 STATUSES = ("walking", "fell", "no_impact", "slipped", "lifted_off", "diverged")
 
@@ -82,7 +83,7 @@ def test_a_scuff_is_not_a_touchdown():
 def rhc(walker):
     import argparse
 
-    from lcw.experiments.cli import add_controller_arguments  # the scripts' default controller
+    from lcw.cli import add_controller_arguments  # the scripts' default controller
 
     p = argparse.ArgumentParser()
     add_controller_arguments(p)
@@ -175,7 +176,7 @@ def test_the_default_rhc_walks_30_steps_on_mujoco(walker, rhc):
     """The goal of the sim-to-sim check: the default RHC (its model lcw's rigid one) walks 30 steps from the
     perturbed orbit on MuJoCo at its default contact and a 1 ms step, with the controller's torques within the
     bound between impacts (MuJoCo clamps the impact servo's) and the speed within 10 % of the rigid run's."""
-    from lcw.experiments.sim_to_sim import gap
+    from lcw.studies.sim_to_sim import gap
 
     rigid, mujoco = gap(rhc, walker, WalkOptions(steps=30))
     assert rigid.status == "walking" and rigid.steps == 30

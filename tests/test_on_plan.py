@@ -11,8 +11,8 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
+from lcw.controllers import profile, with_overrides
 from lcw.errors import ControllerError
-from lcw.experiments.profiles import profile, with_overrides
 from lcw.rhc import OnPlan, ReferenceLegs, RHCController, TorqueChange
 from lcw.sim import SimulationOptions
 

@@ -1,4 +1,4 @@
-"""The cases of the disturbance suite (:mod:`lcw.experiments.disturbance_suite`), one per run of
+"""The cases of the disturbance suite (:mod:`lcw.studies.disturbance_suite`), one per run of
 :mod:`lcw.analysis.recovery`, each from the controller's orbit ``centre`` (its post-impact section state).
 
 - :class:`PushSearch`: the largest recovered push on a point in a direction (a whole bisection, several
@@ -19,8 +19,9 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from lcw.analysis import recovery
-from lcw.experiments.cases import CaseFields, ControllerRef, shared_walker
+from lcw.controllers import ControllerRef, shared_walker
 from lcw.sim import SimulationOptions
+from lcw.sweeps import CaseFields
 
 BOOKKEEPING = ("kind", "case_key", "fault", "revision", "wall_time_s")
 """Row columns that are neither parameters nor outcome."""

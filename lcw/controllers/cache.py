@@ -1,48 +1,23 @@
-"""The cases of a sweep: what one run of a grid is, and what each process builds once for all its cases.
+"""Controllers by name for a sweep's cases, built once per process.
 
-A case is a frozen dataclass of names and numbers (so that it pickles small and means the same on every
-machine) with three methods:
-
-- ``parameters()``: the flat record of its fields (:class:`CaseFields` writes it; a
-  :class:`ControllerRef` field becomes the columns ``controller``, ``decisions``, ``overrides``);
-- ``prepare()``: build what the case needs and what every other case of the process shares (the walker,
-  the controller and its designed gait, the compiled kernels loaded), through the per-process caches of
-  this module;
-- ``run() -> dict``: the flat outcome record; it has a ``status`` ("walking", "slipped", "feasible", ...).
-
-The engine (:mod:`lcw.experiments.campaign`) adds the bookkeeping around it. A case holds no walker and no
-controller: a worker process builds the controller named by :class:`ControllerRef` once, on its own walker
-(:func:`shared_walker`), and keeps it for every later case (:func:`clear_caches` empties the caches).
+A case of a sweep (:mod:`lcw.sweeps.cases`) holds no walker and no controller, only a :class:`ControllerRef`
+(a name of the registry, its N_c and its ``--set`` overrides): a worker process builds the controller it
+names once, on its own walker (:func:`shared_walker`), and keeps it for every later case
+(:func:`clear_caches` empties the caches, :func:`cache_size` counts them). In a case's table row the
+reference is its :meth:`ControllerRef.columns`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-from collections.abc import Iterable
 from dataclasses import dataclass, replace
-from typing import ClassVar, Protocol
-
-import numpy as np
 
 from lcw.analysis.section import from_section
+from lcw.controllers.registry import CONTROLLERS, ControllerSpec, controller
 from lcw.errors import ControllerError
-from lcw.experiments.registry import CONTROLLERS, ControllerSpec, controller
 from lcw.gait import GaitParameters
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import simulate
-
-
-class Case(Protocol):
-    """What the engine runs (module doc)."""
-
-    kind: ClassVar[str]
-
-    def parameters(self) -> dict: ...
-
-    def prepare(self) -> None: ...
-
-    def run(self) -> dict: ...
 
 
 @functools.cache
@@ -53,10 +28,10 @@ def shared_walker() -> Walker:
 
 @dataclass(frozen=True)
 class ControllerRef:
-    """A controller of the registry by name (:func:`lcw.experiments.registry.controller`).
+    """A controller of the registry by name (:func:`lcw.controllers.registry.controller`).
 
     Attributes:
-        name: one of :data:`lcw.experiments.registry.CONTROLLERS`.
+        name: one of :data:`lcw.controllers.registry.CONTROLLERS`.
         decisions: N_c of an RHC (None: the profile's).
         overrides: ``"path=value"`` changes of its settings, in order.
     """
@@ -84,13 +59,13 @@ class ControllerRef:
         if ref.spec().settings != spec.settings:
             raise ControllerError(
                 f"{spec.name}'s settings are not those its name, N_c and overrides give: a sweep builds its "
-                "controllers by name (add a profile to lcw.experiments.profiles.PROFILES for a new one)"
+                "controllers by name (add a profile to lcw.controllers.profiles.PROFILES for a new one)"
             )
         return ref
 
     def spec(self) -> ControllerSpec:
         """The controller on :func:`shared_walker`, built once per process (raises what
-        :func:`lcw.experiments.registry.controller` raises for a bad name or override)."""
+        :func:`lcw.controllers.registry.controller` raises for a bad name or override)."""
         return _spec(self)
 
     def warm(self) -> ControllerSpec:
@@ -99,7 +74,8 @@ class ControllerRef:
         return _warm(self)
 
     def columns(self) -> dict:
-        """Its table columns."""
+        """Its columns in a sweep's table (what :class:`lcw.sweeps.cases.CaseFields` writes for a field
+        holding it): ``controller``, ``decisions``, ``overrides``."""
         return {"controller": self.name, "decisions": self.decisions, "overrides": list(self.overrides)}
 
 
@@ -127,39 +103,3 @@ def clear_caches() -> None:
 def cache_size() -> int:
     """The controllers built and kept in this process."""
     return _spec.cache_info().currsize
-
-
-def _plain(value: object) -> object:
-    """A column value: numpy scalars as Python numbers, tuples and arrays as lists."""
-    if isinstance(value, np.ndarray):
-        return [_plain(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
-
-def flat(record: dict) -> dict:
-    """``record`` with plain column values (see :func:`_plain`)."""
-    return {str(k): _plain(v) for k, v in record.items()}
-
-
-class CaseFields:
-    """``parameters()`` of a dataclass case: its fields, a :class:`ControllerRef` as its columns."""
-
-    def parameters(self) -> dict:
-        out: dict = {}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = getattr(self, f.name)
-            out.update(value.columns() if isinstance(value, ControllerRef) else {f.name: value})
-        return flat(out)
-
-
-def grid(**axes: Iterable[object]) -> list[dict]:
-    """Every combination of the axes' values, the last axis fastest: ``grid(a=(1, 2), b=(3, 4))`` is
-    ``[{a: 1, b: 3}, {a: 1, b: 4}, {a: 2, b: 3}, {a: 2, b: 4}]``."""
-    points: list[dict] = [{}]
-    for name, values in axes.items():
-        points = [{**p, name: v} for p in points for v in values]
-    return points
