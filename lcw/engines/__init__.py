@@ -9,8 +9,10 @@ torques while MuJoCo's finite impact lasts. Importing this package does not impo
 MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
 """
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Protocol
+
+from numpy.typing import ArrayLike
 
 from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoServo
 from lcw.engines.mujoco_engine import (
@@ -34,8 +36,8 @@ class Engine(Protocol):
         self,
         walker: Walker,
         controller: Controller,
-        q0: Sequence[float],
-        dq0: Sequence[float],
+        q0: ArrayLike,
+        dq0: ArrayLike,
         steps: int,
         options: SimulationOptions | None,
         on_step: Callable[[StepRecord], bool | None] | None,

@@ -27,6 +27,7 @@ from typing import Protocol
 import numpy as np
 
 from lcw.errors import EngineError
+from lcw.model.impact import ImpactResult
 from lcw.model.walker import Walker
 
 
@@ -117,7 +118,7 @@ class TorsoServo:
 
 
 class _Servo:
-    def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: object) -> None:
+    def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: ImpactResult) -> None:
         w = law.natural_frequency
         self.kp, self.kd, self.min_duration = w * w, 2.0 * law.damping_ratio * w, law.min_duration
         self.model, self.t0 = model, t

@@ -33,16 +33,21 @@ ground for longer than ``max_flight``), "diverged" (MuJoCo's state not finite, o
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.engines.impact_law import ImpactPhase
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
 from lcw.errors import EngineError
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory
+
+if TYPE_CHECKING:  # MuJoCo is optional: imported only when a model is built
+    from mujoco import MjData
 
 OTHER = {"A": "B", "B": "A"}
 
@@ -90,7 +95,7 @@ class FootContacts:
             None when the foot does not touch the ground.
     """
 
-    def __init__(self, mw: MujocoWalker, data: object) -> None:
+    def __init__(self, mw: MujocoWalker, data: MjData) -> None:
         mj = mw.mujoco
         self.force: dict[str, np.ndarray | None] = {"A": None, "B": None}
         f6 = np.zeros(6)
@@ -189,8 +194,8 @@ class _Run:
 def simulate_mujoco(
     mujoco_walker: MujocoWalker,
     controller: Controller,
-    q0: Sequence[float],
-    dq0: Sequence[float],
+    q0: ArrayLike,
+    dq0: ArrayLike,
     steps: int,
     step_time: float,
     options: SimulationOptions | None = None,
@@ -368,6 +373,7 @@ class _Loop:
                     held = np.array([motors[stance], motors[swing]])
                     phase = s.impact_law.begin(self.model, t, *prev, held)
             if impact is not None:
+                assert phase is not None  # begun with the impact
                 f = contacts.on(stance)
                 impact["impulse"] += f * s.tick
                 impact["peak"] = max(impact["peak"], float(f[1]))
@@ -398,6 +404,7 @@ class _Loop:
                 motors = mw.motor_commands(u, stance)
                 rho = s.retraction.at((t - t_step) / self.step_time) + (rho0 if k == 0 else 0.0)
             else:
+                assert phase is not None  # begun with the impact
                 u = np.asarray(phase.torque(t, q, dq), dtype=float)
                 if u.shape != (2,) or not np.all(np.isfinite(u)):
                     raise EngineError(
@@ -508,8 +515,8 @@ class MujocoEngine:
         self,
         walker: Walker,
         controller: Controller,
-        q0: Sequence[float],
-        dq0: Sequence[float],
+        q0: ArrayLike,
+        dq0: ArrayLike,
         steps: int,
         options: SimulationOptions | None,
         on_step: Callable[[StepRecord], bool | None] | None,

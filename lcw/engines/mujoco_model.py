@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from lcw.errors import EngineError
 from lcw.model.parameters import LIMITS
 from lcw.model.urdf import POINT_INERTIA
 from lcw.model.walker import Walker
+
+if TYPE_CHECKING:  # MuJoCo is optional: imported only when a model is built
+    from mujoco import MjData
 
 BOUND_MASS = 1e-9
 """Mass (kg) MuJoCo gives the URDF's massless base links (``compiler.boundmass``)."""
@@ -300,14 +304,14 @@ class MujocoWalker:
         return self.mujoco.MjData(self.model)
 
     # ------------------------------------------------------------------ coordinates
-    def paper_state(self, data: object, stance: str) -> tuple[np.ndarray, np.ndarray]:
+    def paper_state(self, data: MjData, stance: str) -> tuple[np.ndarray, np.ndarray]:
         """(q, dq) in the paper's coordinates (rad, rad/s) with physical leg ``stance`` ("A" or "B") in stance."""
         E = self._E[stance]
         return E @ data.qpos[self._angle_qpos], E @ data.qvel[self._angle_dofs]
 
     def set_state(
         self,
-        data: object,
+        data: MjData,
         q: np.ndarray,
         dq: np.ndarray,
         foot_x: float = 0.0,
@@ -325,7 +329,7 @@ class MujocoWalker:
             data.qpos[self.qpos[self.telescope[leg]]] = rho
         self.mujoco.mj_forward(self.model, data)
 
-    def settle(self, data: object, clearance: float = 1e-4, iterations: int = 20) -> None:
+    def settle(self, data: MjData, clearance: float = 1e-4, iterations: int = 20) -> None:
         """Load the stance foot and telescope of a state put by :meth:`set_state` (commands in ``data.ctrl``):
         sink leg A's foot into the ground and compress its telescope until both have no acceleration (Newton
         on MuJoCo's forward dynamics, finite differences), and retract leg B's telescope so that its foot

@@ -53,8 +53,9 @@ class Guard(Protocol):
     """The switching surface of a step: the impact is the first upward zero crossing of :meth:`value` with the
     swing foot ahead of the stance foot (q1 > q2), after the step's first microsecond."""
 
-    tolerance: float
-    """At the impact the swing foot is within this distance of the ground (m); the simulator checks it."""
+    @property
+    def tolerance(self) -> float:
+        """At the impact the swing foot is within this distance of the ground (m); the simulator checks it."""
 
     def value(self, q: np.ndarray, r: float) -> float:
         """The guard function at the configuration q (rad) of a walker with legs of length r (m)."""

@@ -101,7 +101,7 @@ def integrate_segment_scipy(
         ddq = walker.forward_dynamics(xs[i, :3], xs[i, 3:], us[i])
         f = walker.contact_force_from_acceleration(xs[i, :3], xs[i, 3:], ddq)
         fs[i] = (f.Fx, f.Fy)
-    x_end = impact_state if ended_by == "impact" else sol.sol(seg_end)
+    x_end = impact_state if ended_by == "impact" and impact_state is not None else sol.sol(seg_end)
     return Segment(seg_end, x_end, ended_by, times, xs, us, fs, sol.nfev, len(sol.t) - 1)
 
 

@@ -9,9 +9,10 @@ impacts, step records, contact checks) is the same code.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.errors import ControllerError, ModelError
 from lcw.model.impact import ImpactResult
@@ -88,8 +89,8 @@ def _compiled_path(
 def simulate(
     walker: Walker,
     controller: Controller,
-    q0: Sequence[float],
-    dq0: Sequence[float],
+    q0: ArrayLike,
+    dq0: ArrayLike,
     steps: int,
     options: SimulationOptions | None = None,
     on_step: Callable[[StepRecord], bool | None] | None = None,
@@ -159,6 +160,7 @@ def simulate(
                     "compiled form (lcw.kernels.laws) there, or its guard has none; use integrator='auto'"
                 )
             if args is not None:
+                assert plant is not None and law is not None  # args are those of a compiled law
                 seg, h_next = _segment_compiled(
                     plant, law, args, r, t, t_end, x, opts, t_start, next_sample, last, h_next, step_guard
                 )
@@ -176,7 +178,9 @@ def simulate(
             fx, fy = seg.sample_force[:, 0], seg.sample_force[:, 1]
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = np.where(fy > 0.0, np.abs(fx) / np.where(fy > 0.0, fy, 1.0), math.inf)
-            bad = np.flatnonzero((fy < 0.0) | (ratio > opts.mu)) if opts.check_contact else []
+            bad: np.ndarray | list[int] = (
+                np.flatnonzero((fy < 0.0) | (ratio > opts.mu)) if opts.check_contact else []
+            )
             n = bad[0] + 1 if len(bad) else seg.sample_t.shape[0]
             rec.extend(seg.sample_t[:n], seg.sample_x[:n], seg.sample_u[:n], seg.sample_force[:n], k, foot_x)
             if n:
