@@ -60,7 +60,7 @@ try:  # Numba is a dependency of lcw; without it the Pinocchio paths are used
 except ImportError:  # pragma: no cover - exercised only on installs without numba
     AVAILABLE = False
 
-    def njit(*args, **kwargs):  # noqa: ANN201 - stand-in decorator
+    def njit(*args, **kwargs):  # type: ignore[no-redef]  # noqa: ANN201 - stand-in decorator
         def wrap(f):  # noqa: ANN001
             return f
 

@@ -195,9 +195,11 @@ if AVAILABLE:
     from numba import types
     from numba.extending import overload
 
-    @overload(closed_loop_rhs, jit_options={"cache": True, "error_model": "numpy"})
+    # Numba's stubs know neither the "cache" jit option of an overload nor the types of a BaseTuple (which
+    # every tuple type has)
+    @overload(closed_loop_rhs, jit_options={"cache": True, "error_model": "numpy"})  # type: ignore[typeddict-unknown-key]
     def _closed_loop_typed(P, Cm, L, t, x, dx, out):  # noqa: ANN001
-        if isinstance(L, types.BaseTuple) and isinstance(L.types[0], types.Array):
+        if isinstance(L, types.BaseTuple) and isinstance(L.types[0], types.Array):  # type: ignore[attr-defined]
 
             def tracking(P, Cm, L, t, x, dx, out):  # noqa: ANN001
                 _tracking_loop(P, Cm, L, t, x, dx, out)

@@ -134,7 +134,7 @@ def point_mass_model(walker: Walker) -> tuple[PointMassModel | None, str]:
     if hit is not None and hit[0]() is walker:
         return hit[1]
     verdict = check_point_mass(walker)
-    _VERDICTS[key] = (weakref.ref(walker, lambda _ref, key=key: _VERDICTS.pop(key, None)), verdict)
+    _VERDICTS[key] = (weakref.ref(walker, lambda _ref: _VERDICTS.pop(key, None)), verdict)
     return verdict
 
 

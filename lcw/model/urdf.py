@@ -241,12 +241,12 @@ def check_urdf(source: str | Path, g: float = 9.81) -> UrdfSummary:
         inertial = element.find("inertial")
         if inertial is None:
             continue
-        name = element.get("name")
+        link = element.get("name")
         mass_el = inertial.find("mass")
-        mass = _floats(mass_el.get("value") if mass_el is not None else None, 1, f"link '{name}' mass")[0]
+        mass = _floats(mass_el.get("value") if mass_el is not None else None, 1, f"link '{link}' mass")[0]
         if mass <= 0.0:
-            raise ModelError(f"link '{name}' has mass {mass} kg; masses must be > 0 kg")
-        _check_inertia(name, inertial.find("inertia"))
+            raise ModelError(f"link '{link}' has mass {mass} kg; masses must be > 0 kg")
+        _check_inertia(link, inertial.find("inertia"))
     masses = {}
     offsets = {}
     for name in MASS_LINKS:
