@@ -172,7 +172,7 @@ class HZDLaw:
                     float(g.alpha),
                     float(g.epsilon),
                     limited,
-                    float(g.torque_limit) if limited else 0.0,
+                    float(g.torque_limit) if g.torque_limit is not None else 0.0,
                 ),
             )
         return self._args

@@ -288,8 +288,8 @@ def select(
         key = tuple(float(v) for v in x)
         if key not in seen:
             try:
-                seen[key] = m.orbit(speed, x, start["guess"])
-                g = seen[key][0]
+                seen[key] = found = m.orbit(speed, x, start["guess"])
+                g = found[0]
                 start["guess"] = np.array([g.q_minus[2], g.dq_minus[2]])
             except GaitError:
                 seen[key] = None
@@ -324,8 +324,8 @@ def select(
     x0 = np.clip(np.asarray(x0, dtype=float), [b[0] for b in bounds], [b[1] for b in bounds])
     if trust is not None:
         bounds = [(max(lo, c - d), min(hi, c + d)) for (lo, hi), c, d in zip(bounds, x0, trust, strict=True)]
-    if evaluate(x0) is not None:
-        rows["correction"] = evaluate(x0)[3].size
+    if (first := evaluate(x0)) is not None:
+        rows["correction"] = first[3].size
     res = minimize(
         objective,
         x0,

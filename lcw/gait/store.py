@@ -20,6 +20,7 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -140,7 +141,7 @@ def save_family(path: Path, key: dict, family: GaitFamily) -> None:
     os.replace(tmp, path)
 
 
-def _plain(x: object) -> object:
+def _plain(x: dict) -> dict:
     """The JSON round trip of x (tuples become lists), so that a key compares equal to a loaded one."""
     return json.loads(json.dumps(x))
 
@@ -166,7 +167,7 @@ def _member(d: dict, limits: PhysicalLimits) -> FamilyMember:
     g = d["gait"]
     a, tf, (v1, v2) = g["params"]
     params = GaitParameters(float(a), float(tf), (float(v1), float(v2)), limits)
-    fields = {name: np.array(g[name], dtype=float) for name in _ARRAYS}
+    fields: dict[str, Any] = {name: np.array(g[name], dtype=float) for name in _ARRAYS}
     fields.update({name: float(g[name]) for name in _FLOATS})
     gait = Gait(params=params, newton_iterations=int(g["newton_iterations"]), **fields)
     return FamilyMember(

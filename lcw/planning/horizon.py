@@ -162,8 +162,10 @@ class HorizonPredictor:
                 d_end_rate=d_end_rate,
                 fell=False,
             )
-        imp = one.impact
-        ref_next = self.next_family.build(
+        imp, next_family = one.impact, self.next_family
+        # not fallen: the step ends in an impact; two steps: the horizon has a next family
+        assert imp is not None and next_family is not None
+        ref_next = next_family.build(
             one.t_end,
             self.step_time,
             imp.q_plus[:2],

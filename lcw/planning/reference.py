@@ -233,7 +233,7 @@ class ReferenceFamily:
         coeffs = np.zeros((2, DEGREE + 1))
         basis = np.zeros((2, DEGREE + 1, n))
         for j in range(2):
-            coeffs[j] = _base_coefficients(eta, z0[j], v0[j], None if cubic else a0[j], zf[j], vf[j])
+            coeffs[j] = _base_coefficients(eta, z0[j], v0[j], None if a0 is None else a0[j], zf[j], vf[j])
         bumps = BUMPS_FIRST if cubic else BUMPS_LATER
         col = 0
         for j in self.bump_joints:

@@ -275,7 +275,9 @@ class TrackingLaw:
         if (
             self.tracker is None
         ):  # only the compiled form exists: evaluate it (the plant's entry is irrelevant)
-            C, L = self.kernel_args()
+            args = self.kernel_args()
+            assert args is not None  # a law without a tracker has a point-mass model (constructor)
+            C, L = args
             x = np.concatenate([np.asarray(q, float), np.asarray(dq, float)])
             return closed_loop(C, C, L, float(t), x)[1]
         z, v, a = self.reference_state(t)

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from lcw.model.dynamics import StanceDynamics
@@ -61,7 +63,7 @@ class PinocchioPredictor(TorsoPredictor):
         dx = np.array([x[1], ddq3])
         dS = np.vstack([S[1], dddq3])
         sample = None
-        if want_sample:
+        if want_sample and D is not None:
             Qd = np.vstack([Zp, S[0]])
             Vd = np.vstack([Vp, S[1]])
             Ad = np.vstack([Ap, dddq3])
@@ -104,7 +106,7 @@ class PinocchioPredictor(TorsoPredictor):
                 break
         if not fell:
             samples.append(self._stage(g, 2 * n_steps, x, S, True, delta, delta_col)[2])
-        cols = list(zip(*samples, strict=True)) if samples else [[]] * 8
+        cols: list[Sequence] = list(zip(*samples, strict=True)) if samples else [[]] * 8
         node = np.array(cols[0], dtype=int)
         return (x, S, fell, len(samples), node) + tuple(np.array(c) for c in cols[1:])
 
