@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.analysis.poincare import ControllerFactory, run_from_section
 from lcw.analysis.section import post_impact, section_error
@@ -97,7 +98,7 @@ class BasinCell:
 def run_cell(
     walker: Walker,
     factory: ControllerFactory,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     offset: float,
     rate: float,
     *,
@@ -251,9 +252,9 @@ class BasinResult:
 def basin_scan(
     walker: Walker,
     factory: ControllerFactory,
-    z_star: Sequence[float],
-    offsets: Sequence[float],
-    rates: Sequence[float],
+    z_star: ArrayLike,
+    offsets: ArrayLike,
+    rates: ArrayLike,
     *,
     steps: int = 15,
     tol: float = 1e-3,

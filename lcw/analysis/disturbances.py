@@ -22,10 +22,11 @@ set of them for one run, unknown to the controller.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.errors import DisturbanceError
 from lcw.model.variants import plant_walker
@@ -78,9 +79,7 @@ class PushEffect:
     ground_friction_ratio: float
 
 
-def push_effect(
-    walker: Walker, q: np.ndarray, dq: np.ndarray, point: str, impulse: Sequence[float]
-) -> PushEffect:
+def push_effect(walker: Walker, q: np.ndarray, dq: np.ndarray, point: str, impulse: ArrayLike) -> PushEffect:
     """Velocity jump ``M^-1 J_p^T P`` and the ground's reaction impulse for a push P (N s) on ``point``."""
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)

@@ -17,10 +17,11 @@ records which converge.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.analysis.section import SECTION_NAMES, from_section, to_section
 from lcw.errors import StepMapError
@@ -34,7 +35,7 @@ ControllerFactory = Callable[[], Controller]
 def run_from_section(
     walker: Walker,
     factory: ControllerFactory,
-    z: Sequence[float],
+    z: ArrayLike,
     steps: int,
     options: SimulationOptions | None = None,
     on_step: Callable[[StepRecord], bool | None] | None = None,
@@ -55,7 +56,7 @@ class StepMap:
         self.options = options or SimulationOptions()
         self.evaluations = 0
 
-    def step(self, z: Sequence[float]) -> tuple[np.ndarray, StepRecord]:
+    def step(self, z: ArrayLike) -> tuple[np.ndarray, StepRecord]:
         """(P(z), the step's record); raises :class:`StepMapError` if the step is not physical."""
         self.evaluations += 1
         res = run_from_section(self.walker, self.factory, z, 1, self.options)
@@ -66,11 +67,11 @@ class StepMap:
         rec = res.steps[0]
         return to_section(rec.q_post, rec.dq_post), rec
 
-    def __call__(self, z: Sequence[float]) -> np.ndarray:
+    def __call__(self, z: ArrayLike) -> np.ndarray:
         return self.step(z)[0]
 
 
-def jacobian(step_map: Callable[[np.ndarray], np.ndarray], z: Sequence[float], h: float = 1e-5) -> np.ndarray:
+def jacobian(step_map: Callable[[np.ndarray], np.ndarray], z: ArrayLike, h: float = 1e-5) -> np.ndarray:
     """DP(z) by central differences, column i = (P(z + h e_i) - P(z - h e_i)) / (2 h); 2 n evaluations."""
     z = np.asarray(z, dtype=float)
     n = z.size
@@ -148,7 +149,7 @@ class PeriodicOrbit:
 
 def find_fixed_point(
     step_map: StepMap,
-    z0: Sequence[float],
+    z0: ArrayLike,
     *,
     iterations: int = 3,
     tol: float = 1e-9,

@@ -15,10 +15,11 @@ noise keeps the walker off any orbit, so a noisy run recovers when it walks all 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.analysis.disturbances import ControllerBuilder, Disturbances, NoisyController, Push, PushEffect
 from lcw.analysis.section import from_section, post_impact, section_error
@@ -26,6 +27,9 @@ from lcw.model.parameters import within_torque_limit
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, simulate
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 
 @dataclass
@@ -80,7 +84,7 @@ def _peak(res: SimulationResult) -> float:
 def run_push(
     plant: Walker,
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     push: Push,
     *,
     steps: int = 12,
@@ -146,7 +150,7 @@ def run_push(
 def largest_push(
     plant: Walker,
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     point: str,
     direction: float,
     *,
@@ -225,7 +229,7 @@ def run_orbit_shift(
     scenario: str,
     plant: Walker,
     controller: Controller,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     *,
     steps: int = 15,
     tol: float = 1e-3,
@@ -267,7 +271,7 @@ def run_orbit_shift(
 def run_disturbed(
     model: Walker,
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     disturbances: Disturbances,
     *,
     steps: int = 30,
@@ -291,6 +295,7 @@ def run_disturbed(
         options=opts,
     )
     res = out.result
+    assert res is not None  # run_orbit_shift keeps its run
     out.extra.update(
         walked=res.ok,
         average_speed_m_per_s=res.average_speed,
@@ -299,13 +304,22 @@ def run_disturbed(
     return out
 
 
+class OrbitShiftOptions(TypedDict, total=False):
+    """The keyword options of :func:`run_orbit_shift` that :func:`run_model_error` and :func:`run_slope` pass
+    on."""
+
+    steps: int
+    tol: float
+    options: SimulationOptions | None
+
+
 def run_model_error(
     plant: Walker,
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     torso_mass_factor: float,
     directory: str,
-    **kwargs: float,
+    **kwargs: Unpack[OrbitShiftOptions],
 ) -> Outcome:
     """The controller's model has MT * torso_mass_factor; the plant is ``plant``."""
     params = plant.params.replace(MT=plant.params.MT * torso_mass_factor)
@@ -322,10 +336,10 @@ def run_model_error(
 
 def run_slope(
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     slope: float,
     model: Walker | None = None,
-    **kwargs: float,
+    **kwargs: Unpack[OrbitShiftOptions],
 ) -> Outcome:
     """The plant walks on a slope (rad, + downhill); the controller is built for flat ground."""
     plant = sloped_walker(slope)
@@ -343,7 +357,7 @@ def run_slope(
 def run_noise(
     plant: Walker,
     builder: ControllerBuilder,
-    z_star: Sequence[float],
+    z_star: ArrayLike,
     sigma_q: float,
     sigma_dq: float,
     *,

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from lcw.sim.records import StepRecord
 
@@ -17,14 +18,14 @@ SECTION_NAMES = ("q1", "q3", "dq1", "dq2", "dq3")
 """Coordinates of the post-impact section (q2 = -q1 there)."""
 
 
-def to_section(q: Sequence[float], dq: Sequence[float]) -> np.ndarray:
+def to_section(q: ArrayLike, dq: ArrayLike) -> np.ndarray:
     """z = (q1, q3, dq1, dq2, dq3) of a post-impact state (q1 + q2 = 0 is implied)."""
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
     return np.array([q[0], q[2], dq[0], dq[1], dq[2]])
 
 
-def from_section(z: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def from_section(z: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(q, dq) of the post-impact state with section coordinates z."""
     z = np.asarray(z, dtype=float)
     if z.shape != (5,):
@@ -37,7 +38,9 @@ def post_impact(record: StepRecord) -> np.ndarray:
     return to_section(record.q_post, record.dq_post)
 
 
-def torso_error(q: Sequence[float], dq: Sequence[float], target: Sequence[float]) -> float:
+def torso_error(
+    q: np.ndarray | Sequence[float], dq: np.ndarray | Sequence[float], target: np.ndarray | Sequence[float]
+) -> float:
     """The larger of |q3 - q3^f| (rad) and |dq3 - dq3^f| (rad/s) for the torso target (q3^f, dq3^f)."""
     return float(max(abs(q[2] - target[0]), abs(dq[2] - target[1])))
 

@@ -77,7 +77,7 @@ def render(
     mu: float,
     designed_cycle: Trajectory | None = None,
     torso_target: Sequence[float] | None = None,
-    torso_errors: Sequence[float] | None = None,
+    torso_errors: np.ndarray | Sequence[float] | None = None,
     tolerance: float | None = None,
     target_speeds: Sequence[float] | None = None,
     planned_speeds: Sequence[float] | None = None,

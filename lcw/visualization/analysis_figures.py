@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -126,7 +127,7 @@ def comparison_figure(
         layout="constrained",
     )
     FigureCanvasAgg(fig)
-    axes = np.atleast_1d(fig.subplots(len(panels), 1)) if panels else []
+    axes: np.ndarray | Sequence[Axes] = np.atleast_1d(fig.subplots(len(panels), 1)) if panels else []
     for ax, panel in zip(axes, panels, strict=True):
         if panel == "bars":
             bars = [(label, vals, "//" if label == reference else None) for label, vals in values.items()]

@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from lcw.analysis.section import torso_error
 from lcw.sim import StepRecord, Trajectory
@@ -107,7 +108,8 @@ def phase_portrait(
     q3, dq3, step = d["q"][:, 2], d["dq"][:, 2], d["step"]
     fig, (ax,) = _new_figure()
     segs, idx = _step_segments(q3, dq3, step)
-    lc = LineCollection(segs, cmap="viridis", linewidths=1.6, zorder=2)
+    # an (n, 2, 2) array of segments: matplotlib's stubs accept only a sequence of them
+    lc = LineCollection(segs, cmap="viridis", linewidths=1.6, zorder=2)  # type: ignore[arg-type]
     lc.set_array(d["t"][idx])
     ax.add_collection(lc)
     fig.colorbar(lc, ax=ax, label="time (s)")
@@ -266,7 +268,7 @@ def contact_history(trajectory: Trajectory, steps: Sequence[StepRecord], mu: flo
 
 
 def convergence_history(
-    torso_errors: Sequence[float], tolerance: float | None = None, initial_error: float | None = None
+    torso_errors: ArrayLike, tolerance: float | None = None, initial_error: float | None = None
 ) -> Figure:
     """Torso error after each impact (the larger of |q3+ - q3^f| in rad and |dq3+ - dq3^f| in rad/s)
     against the step number, on a log scale; ``tolerance`` (same units) as a horizontal line, and the
