@@ -92,6 +92,15 @@ def test_the_disturbance_acts_in_both_steps_of_the_horizon(setup, walker):
             assert tau.sum() == pytest.approx(delta, abs=1e-8)
 
 
+@pytest.mark.parametrize(("horizon_steps", "steps"), [(1, 2), (2, 0), (2, 3)])
+def test_steps_beyond_the_horizon_are_refused(setup, horizon_steps, steps):
+    g, hp, base = setup
+    horizon = HorizonPredictor(hp.predictor, hp.family, horizon_steps, g.z2_final, g.dz2_final, g.step_time)
+    torso = np.array([g.q_plus[2], g.dq_plus[2]])
+    with pytest.raises(ValueError, match=f"steps must be 1 to the horizon's {horizon_steps}, got {steps}"):
+        horizon.predict(base, np.zeros(horizon.dimension), torso, first=True, steps=steps)
+
+
 def test_two_step_controller_stays_on_the_orbit(walker, default_gait):
     g = default_gait
     settings = RHCSettings(horizon=TwoStepHorizon(), step_end=FreeStepEnd())

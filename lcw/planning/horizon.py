@@ -128,11 +128,14 @@ class HorizonPredictor:
 
         ``first``: the present decision is the first of its step (then the present acceleration depends
         on p and the start instant is a constraint sample). ``steps`` = 1 predicts only the present step
-        even for a 2-step horizon (P keeps its size; p_next then has no effect). ``disturbance``: the
+        even for a 2-step horizon (P keeps its size; p_next then has no effect); other than 1 to the horizon's
+        steps it raises ValueError. ``disturbance``: the
         torque delta (N m) on the unactuated row in every step of the horizon (a persistent model error,
         :meth:`lcw.planning.TorsoPredictor.predict`; 0: none).
         """
         n_steps = self.steps if steps is None else steps
+        if not 1 <= n_steps <= self.steps:
+            raise ValueError(f"steps must be 1 to the horizon's {self.steps}, got {steps}")
         n = self.dimension
         p_now, p_next = self.split(np.asarray(P, dtype=float))
         ref_now = base.with_parameters(p_now)
@@ -163,7 +166,7 @@ class HorizonPredictor:
                 fell=False,
             )
         imp, next_family = one.impact, self.next_family
-        # not fallen: the step ends in an impact; two steps: the horizon has a next family
+        # not fallen: the step ends in an impact; two steps: a two-step horizon, which has a next family
         assert imp is not None and next_family is not None
         ref_next = next_family.build(
             one.t_end,
