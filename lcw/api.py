@@ -6,7 +6,7 @@ and the simulator itself.
     import lcw
 
     walker = lcw.load_walker()                 # the packaged robots/threelink.urdf
-    spec = lcw.controller("rhc-mn", walker)    # any name of lcw.CONTROLLERS
+    spec = lcw.controller("default", walker)   # or "rhc", "hzd": lcw.CONTROLLERS
     report = lcw.run_walk(spec, walker, lcw.WalkOptions(steps=10))
     print(report.summary())
 

@@ -52,3 +52,8 @@ def check_fields(settings: object, checks: dict[str, bool]) -> None:
             raise ControllerError(
                 f"{type(settings).__name__}.{name} out of range: {getattr(settings, name)!r}"
             )
+
+
+class ConfigError(LcwError, ValueError):
+    """A settings file that cannot be read, or that does not describe the settings it is read as (the
+    message names the file and the key)."""

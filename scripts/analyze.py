@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
-    python scripts/analyze.py --controller hzd|rhc|rhc2|rhc-p|... [--set PATH=VALUE] [--json PATH] [--png PATH]
+    python scripts/analyze.py --controller hzd|rhc|default | --settings FILE [--set PATH=VALUE] [--json PATH] [--png PATH]
                               [--grid N] [--steps N] [--no-basin] [--speed V]
 
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
@@ -25,6 +25,7 @@ import numpy as np
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    controller_names,
     controller_ref,
     controller_spec,
     open_sweep,
@@ -71,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         "--speed", type=positive_float, help="RHC: the gait family's orbit at this speed (m/s); no basin"
     )
     args = ap.parse_args(argv)
+    controller_names(ap, args)
     options = sweep_options(ap, args)
 
     from lcw.analysis import SECTION_NAMES

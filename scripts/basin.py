@@ -22,6 +22,7 @@ from pathlib import Path
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    controller_names,
     controller_ref,
     number,
     open_sweep,
@@ -49,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, default=None, help="write the grid here")
     add_sweep_arguments(p, "out/basin.parquet")
     args = p.parse_args(argv)
+    controller_names(p, args)
     options = sweep_options(p, args)
     from lcw.controllers import shared_walker
     from lcw.studies.grids import torso_basin

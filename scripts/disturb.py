@@ -4,7 +4,7 @@
     python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture] [--steps N]
                               [--noise-seeds N] [--push-times S ...] [--unlimited] [--json PATH] [--out DIR]
                               [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume]
-    python scripts/disturb.py [--controller hzd rhc rhc-p ... (default hzd rhc)] [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
+    python scripts/disturb.py [--controller hzd rhc default] [--settings FILE ...] (default hzd rhc) [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
 
 ``--suite`` (lcw.studies.comparison): the comparison of the goals, one table in one run, a column per
@@ -29,7 +29,7 @@ For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbanc
 - slope: ground inclined by +2 (downhill) and -2 (uphill) degrees, unknown to the controller;
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms.
 Prints a table per scenario (Markdown, README-ready), writes JSON and figures (out/disturb_*.png).
-``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with rhc-o rhc2-o).
+``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with ``--settings rhc-o rhc2-o``).
 With or without ``--suite``, every run (a whole push bisection is one) is a case of a sweep: ``--workers N``
 runs them on N local worker processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per case
 goes to ``--table`` (Parquet, default in --out), and ``--resume`` skips the cases already there.
@@ -44,6 +44,7 @@ from pathlib import Path
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    controller_names,
     controller_ref,
     open_sweep,
     sweep_options,
@@ -57,14 +58,13 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_controller_arguments(ap, default=("hzd", "rhc"), multiple=True)
-    ap.set_defaults(controller=None)  # --suite: its own default columns
     add_suite_arguments(ap)
     add_sweep_arguments(ap, None, "disturb.parquet in --out")
     args = ap.parse_args(argv)
+    controller_names(ap, args)
     options = sweep_options(ap, args, args.out / "disturb.parquet")
     if args.suite:
         return comparison(ap, args, options)
-    args.controller = args.controller or ["hzd", "rhc"]
     args.steps = args.steps or 15
     args.noise_seeds = args.noise_seeds or 1
 
@@ -172,17 +172,19 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
             source, results = argparse.Namespace(**data["settings"]), data["cases"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             ap.error(f"--reduce: {args.reduce} is not the JSON of a suite: {exc}")
-    names = tuple(dict.fromkeys(source.controller or suite_controllers()))
+    given = source.controller if args.reduce is not None else (args.controller if args.controller_given else None)
+    names = tuple(dict.fromkeys(given or suite_controllers()))
+    refs = [controller_ref(ap, args, name, check=False) for name in names]
     try:
         settings = comparison_settings(source)
         if results is None:
-            for name in names:
-                suite_context(name, tuple(args.overrides))
+            for ref in refs:
+                suite_context(ref)
     except LcwError as exc:
         ap.error(str(exc))
     labels = {name: column_label(name) for name in names}
     rows = suite_rows(settings, load_walker().params.MT)
-    cases = suite_cases(names, rows, args.overrides)
+    cases = suite_cases(refs, rows)
     print(f"disturbance suite: {len(rows)} rows x {len(names)} controllers = {len(cases)} cases", flush=True)
     if results is None:
         with open_sweep(ap, options) as sweep:
@@ -190,7 +192,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
         results = [case_result(r) for r in swept]
         for case, r in zip(cases, results, strict=True):
             print(
-                f"  {labels[case.controller]} | {case.row.label}: {cell_text(case.row, r)} "
+                f"  {labels[case.controller.name]} | {case.row.label}: {cell_text(case.row, r)} "
                 f"({r['wall_time_s']:.1f} s)",
                 flush=True,
             )

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from lcw.cli import add_controller_arguments, number, write_json
+from lcw.cli import add_controller_arguments, controller_names, number, write_json
 
 
 def _speeds(text: str) -> list[float]:
@@ -101,7 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         "(fractions, lcw.rhc.SpeedRamp.step_time_holds; none: every step at its orbit's t_f)",
     )
     args = ap.parse_args(argv)
+    controller_names(ap, args)
 
+    from lcw.cli import controller_ref
     from lcw.errors import LcwError
     from lcw.gait import gait_family
     from lcw.model import load_walker
@@ -109,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.studies.speed import member_checks, rhc_orbits, speed_changes, step_reach
     from lcw.visualization import plot_gait_family
 
+    ref = controller_ref(ap, args, check=False)
     walker = load_walker()
     t0 = time.perf_counter()
     try:
@@ -167,9 +170,7 @@ def main(argv: list[str] | None = None) -> int:
                 walker,
                 family,
                 args.rhc,
-                args.controller,
-                overrides=args.overrides,
-                decisions=args.decisions,
+                ref,
                 progress=lambda r: print(
                     f"{r['speed']:8.3f} {r['period']:10.4f} {r['step_length']:9.4f} {r['peak_torque']:9.1f} "
                     f"{r['cost_of_transport'] if r['cost_of_transport'] is not None else float('nan'):7.4f} "
@@ -188,10 +189,8 @@ def main(argv: list[str] | None = None) -> int:
                 walker,
                 family,
                 args.changes,
-                args.controller,
+                ref,
                 ramp=ramp,
-                overrides=args.overrides,
-                decisions=args.decisions,
                 settle_steps=args.settle_steps,
                 progress=lambda r: print(
                     f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} steps, aiming at "
@@ -213,9 +212,7 @@ def main(argv: list[str] | None = None) -> int:
                 start,
                 speeds,
                 args.reach_step_times,
-                args.controller,
-                overrides=args.overrides,
-                decisions=args.decisions,
+                ref,
             )
             for r in reach:
                 error = "failed" if r["failed"] else f"{r['predicted_error']:8.1e}"

@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from lcw.cli import add_controller_arguments, controller_spec, number, writable, write_json
+from lcw.cli import add_controller_arguments, controller_names, controller_spec, number, writable, write_json
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
     add_controller_arguments(p)
     args = p.parse_args(argv)
+    controller_names(p, args)
     if args.json is not None and not writable(args.json.parent):
         p.error(f"--json: cannot write to the directory {args.json.parent}")
     from lcw.engines import HeldTorques, MujocoSettings, TorsoServo

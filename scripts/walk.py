@@ -9,7 +9,7 @@ falls (or slips, or a step is otherwise not physical), 2 for bad options or impo
 Example::
 
     python scripts/walk.py --steps 20 --torso-offset 0.03 --torso-rate 0.2 --json out/walk.json
-    python scripts/walk.py --controller rhc-p --set step_end.weight=0.5
+    python scripts/walk.py --settings rhc-p --set step_end.weight=0.5
     python scripts/walk.py --speed-schedule 0:0.6,8:1.0,16:0.8 --steps 24   # walking speed on command
     python scripts/walk.py --controller hzd --push hip:5:1:0.4 --slope-deg 1 --noise 1e-3 1e-2 --seed 3
     python scripts/walk.py --engine mujoco --steps 30 --control-rate 1000
@@ -27,6 +27,7 @@ from lcw.cli import (
     add_controller_arguments,
     add_disturbance_arguments,
     check_step_time,
+    controller_names,
     controller_spec,
     disturbances_from_args,
     number,
@@ -108,6 +109,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
         help="MuJoCo engine: control ticks per second (default 1000)",
     )
     args = p.parse_args(argv)
+    controller_names(p, args)
     if args.control_rate is not None and args.engine != "mujoco":
         p.error("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
     if args.pushes and args.engine == "mujoco":

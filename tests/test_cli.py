@@ -15,6 +15,7 @@ import pytest
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    controller_names,
     number,
     positive_float,
     positive_int,
@@ -43,16 +44,29 @@ def test_number_ranges():
             parse(text)
 
 
-def test_every_script_takes_every_controller_name():
-    """One registry: --controller accepts the HZD and every RHC profile, with --decisions and --set."""
+def test_every_script_takes_every_controller_name_and_settings_files():
+    """One registry: --controller accepts the three public controllers, --settings a settings file or a
+    shipped ablation, with --decisions and --set; with several controllers the files join the names."""
     for multiple in (False, True):
         p = argparse.ArgumentParser()
         add_controller_arguments(p, multiple=multiple)
         for name in CONTROLLERS:
             args = p.parse_args(["--controller", name, "--set", "a.b=1", "--set", "c=2"])
+            controller_names(p, args)
             assert args.controller == ([name] if multiple else name)
             assert args.overrides == ["a.b=1", "c=2"]
-    assert {"hzd", "rhc", "rhc2", "rhc-p", "rhc-n", "rhc2-s"} <= set(CONTROLLERS)
+        args = p.parse_args(["--settings", "rhc-p"])
+        controller_names(p, args)
+        assert args.controller == (["rhc-p"] if multiple else "rhc-p") and args.controller_given
+        args = p.parse_args([])
+        controller_names(p, args)
+        assert args.controller == (["default"] if multiple else "default") and not args.controller_given
+    p = argparse.ArgumentParser()
+    add_controller_arguments(p, multiple=True)
+    args = p.parse_args(["--controller", "hzd", "--settings", "rhc-p", "rhc-n"])
+    controller_names(p, args)
+    assert args.controller == ["hzd", "rhc-p", "rhc-n"]
+    assert set(CONTROLLERS) == {"hzd", "rhc", "default"}
     for script in ("walk.py", "analyze.py", "disturb.py", "basin.py", "bench.py"):
         text = (SCRIPTS / script).read_text()
         assert "add_controller_arguments" in text and "sys.path" not in text, script
@@ -83,12 +97,14 @@ def test_json_never_holds_nan(tmp_path):
             "not allowed with",
         ),
         ("disturb.py", ["--controller", "rhc3"], "invalid choice"),
-        ("walk.py", ["--controller", "rhc-n", "--set", "state.gain=0,2"], "PredictedState.gain"),
+        ("walk.py", ["--settings", "rhc-n", "--set", "state.gain=0,2"], "PredictedState.gain"),
+        ("walk.py", ["--settings", "no-such-file"], "--settings: no settings file 'no-such-file'"),
+        ("walk.py", ["--settings", "rhc-n", "--controller", "hzd"], "leave out --controller hzd"),
         ("walk.py", ["--set", "state.bias_rate=1"], "PredictedState.bias_rate must be in"),
         ("walk.py", ["--set", "rescue.frequency=0"], "PathRescue.frequency out of range"),
         ("walk.py", ["--set", "rescue.torque_limit=-1"], "PathRescue.torque_limit out of range"),
-        ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "disturbance is None"),
-        ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field 'wings'"),
+        ("walk.py", ["--controller", "rhc", "--set", "disturbance.rate=1"], "no field or part 'disturbance'"),
+        ("walk.py", ["--controller", "rhc", "--set", "wings=1"], "no field or part 'wings'"),
         ("walk.py", ["--controller", "hzd", "--decisions", "5"], "no decision instants"),
         ("analyze.py", ["--controller", "hzd", "--set", "alpha=2"], "alpha"),
         ("walk.py", ["--control-rate", "500"], "only the MuJoCo engine has a control rate"),

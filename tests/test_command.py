@@ -226,12 +226,12 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
     1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
     5 steps."""
-    from lcw.controllers import profile, with_overrides
+    from lcw.config import with_overrides
     from lcw.gait import GaitParameters, design_gait
-    from lcw.rhc import SpeedCommandedRHC
+    from lcw.rhc import RHCSettings, SpeedCommandedRHC
     from lcw.sim import SimulationOptions, simulate
 
-    settings, _ = profile(DEFAULT_CONTROLLER)
+    settings = RHCSettings.recommended()
     table = {
         0.8: (0.3926, 0.9565, (1.814, 1.199)),
         1.0: (0.4054, 0.7887, (2.008, 1.500)),

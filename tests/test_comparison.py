@@ -13,7 +13,7 @@ import pytest
 
 from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
-from lcw.controllers import DEFAULT_CONTROLLER
+from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef
 from lcw.sim import simulate
 from lcw.studies.comparison import (
     Case,
@@ -25,6 +25,8 @@ from lcw.studies.comparison import (
     suite_controllers,
     suite_rows,
 )
+
+HZD = ControllerRef("hzd")
 
 
 def test_the_full_suite_has_the_rows_of_the_goals():
@@ -45,8 +47,9 @@ def test_the_full_suite_has_the_rows_of_the_goals():
     assert suite_controllers()[:3] == ("hzd", "rhc", "rhc-p") and DEFAULT_CONTROLLER in suite_controllers()
     assert len(set(suite_controllers())) == len(suite_controllers())
     assert column_label(DEFAULT_CONTROLLER).endswith("(default)")
-    cases = suite_cases(["hzd", "rhc"], rows, ("x=1",))
-    assert len(cases) == 2 * len(rows) and cases[0] == Case("hzd", rows[0], ("x=1",))
+    refs = [ControllerRef("hzd", overrides=("x=1",)), ControllerRef("rhc")]
+    cases = suite_cases(refs, rows)
+    assert len(cases) == 2 * len(rows) and cases[0] == Case(refs[0], rows[0])
     # push times are for a 0.8 s step, scaled down for shorter ones only
     s = SuiteSettings()
     assert s.push_time(0.7, 0.828) == 0.7 and s.push_time(0.7, 0.6) == pytest.approx(0.525)
@@ -65,8 +68,8 @@ TINY = SuiteSettings(
 
 def test_a_push_case_is_the_largest_push_recovered_within_the_torque_limit():
     row = suite_rows(TINY, 10.0)[0]
-    r = run_case(Case("hzd", row), TINY)
-    ctx = suite_context("hzd")
+    r = run_case(Case(HZD, row), TINY)
+    ctx = suite_context(HZD)
     value = r["value_Ns"]
     assert r["kind"] == "push" and r["passed"] is None and r["time_s"] == 0.4
 
@@ -83,8 +86,8 @@ def test_a_push_case_is_the_largest_push_recovered_within_the_torque_limit():
 
 def test_a_persistent_case_judges_the_walk_it_reports():
     row = suite_rows(TINY, 10.0)[1]
-    r = run_case(Case("hzd", row), TINY)
-    ctx = suite_context("hzd")
+    r = run_case(Case(HZD, row), TINY)
+    ctx = suite_context(HZD)
     # the same walk, simulated directly: the plant has the row's torso mass, the controller its nominal model
     plant = row.disturbances.plant(ctx.walker)
     assert plant.params.MT == 9.0

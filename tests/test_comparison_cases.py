@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+from lcw.controllers import ControllerRef
 from lcw.studies.comparison import SuiteSettings, run_case, suite_cases, suite_rows
 from lcw.studies.comparison_cases import case_result, sweep_cases
 from lcw.studies.comparison_table import reduce_cases
@@ -29,7 +30,7 @@ def _plain(result):
 
 def test_suite_cases_on_the_sweep_are_the_direct_runs(tmp_path):
     rows = suite_rows(TINY, 10.0)
-    cases = suite_cases(["hzd"], rows)
+    cases = suite_cases([ControllerRef("hzd")], rows)
     table = tmp_path / "suite.parquet"
     with Sweep(SweepOptions(table=table, progress=False)) as sweep:
         swept = sweep.run(sweep_cases(cases, TINY))
@@ -44,7 +45,7 @@ def test_suite_cases_on_the_sweep_are_the_direct_runs(tmp_path):
 
 def test_a_case_without_a_result_is_a_failed_cell():
     rows = suite_rows(TINY, 10.0)
-    bad = sweep_cases(suite_cases(["hzd"], rows, ("alpha=3",)), TINY)
+    bad = sweep_cases(suite_cases([ControllerRef("hzd", overrides=("alpha=3",))], rows), TINY)
     with Sweep(SweepOptions(progress=False)) as sweep:
         got = sweep.run(bad)
     assert {r["status"] for r in got} == {"error"} and all("alpha" in r["fault"] for r in got)

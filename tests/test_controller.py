@@ -307,11 +307,11 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
 
 
 def _default_run(walker, overrides, run):
-    """``run(build, z*)`` of rhc-mn with ``overrides`` from its orbit z*: its outcome, and the controller it
+    """``run(build, z*)`` of the default controller with ``overrides`` from its orbit z*: its outcome, and the controller it
     built last (the one that walked)."""
     from lcw.controllers import controller
 
-    spec = controller("rhc-mn", walker, overrides=overrides)
+    spec = controller("default", walker, overrides=overrides)
     built = []
 
     def build(w):
@@ -322,7 +322,7 @@ def _default_run(walker, overrides, run):
 
 
 def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
-    """An 11 N s backward push on the hip at 0.1 s of step 1 under rhc-mn. In the 0.7 s left the legs cannot
+    """An 11 N s backward push on the hip at 0.1 s of step 1 under the default controller. In the 0.7 s left the legs cannot
     reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
     plans miss the orbit by 0.79-0.91 and the walker slips in step 2. With the step extension the first
     decision after the push (at 0.16 s) previews longer steps and takes one that nearly lands (0.4 s longer,
@@ -352,7 +352,7 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
 
 
 def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
-    """rhc-mn from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
+    """The default controller from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
     lasting the orbit's 0.8 s the walker slips in step 0. With the shorter step the decision at 0.40 s, whose
     plan misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter
     (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision,

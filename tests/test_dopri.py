@@ -412,13 +412,13 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     for integ in ("scipy", "compiled"):
         ctl = RHCController(walker, g, settings)
         if integ == "scipy":
-            inner = ctl.tracker.feedback_scale
+            inner = ctl.model.shared.tracker.feedback_scale
 
             def recorded(*args, _inner=inner):
                 scales.append(_inner(*args))
                 return scales[-1]
 
-            ctl.tracker.feedback_scale = recorded  # an instance attribute: the tracker's type is unchanged
+            ctl.model.shared.tracker.feedback_scale = recorded  # an instance attribute: the tracker's type is unchanged
         out[integ] = simulate(
             walker, ctl, g.q_plus, g.dq_plus, steps, SimulationOptions(integrator=integ, jumps=jumps)
         )
@@ -547,7 +547,7 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
             for t in (0.0, 0.3, g.step_time + 0.05):
                 for spread in (0.01, 0.05):
                     x = np.concatenate([q0 + rng.normal(0, spread, 3), dq0 + rng.normal(0, 10 * spread, 3)])
-                    ctl.tracker.last_scale = math.nan
+                    ctl.model.shared.tracker.last_scale = math.nan
                     u = ctl.torque(t, x[:3], x[3:])
                     _, u_c, _ = closed_loop(plant, C, L, t, x)
                     np.testing.assert_allclose(u_c, u, rtol=1e-10, atol=1e-9)
@@ -555,7 +555,7 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
                     if limits is None:
                         assert lam_c == 1.0
                     else:
-                        assert lam_c == pytest.approx(ctl.tracker.last_scale, rel=0, abs=1e-9)
+                        assert lam_c == pytest.approx(ctl.model.shared.tracker.last_scale, rel=0, abs=1e-9)
                         seen.add(lam_c == 1.0)
     assert seen == {True, False}  # the scale was active at some states, not at others
 

@@ -16,7 +16,7 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
-from lcw.controllers import profile
+from lcw.controllers import load_settings
 from lcw.errors import ControllerError
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.planning.prediction import PredictorSettings, make_predictor
@@ -26,7 +26,7 @@ from lcw.rhc.estimation import believed_predictor
 from lcw.sim import SimulationOptions
 
 ESTIMATE = RHCSettings(estimators=(ModelEstimator(),), target=BeliefOrbit())
-MODEL_BELIEF = profile("rhc-m")[0]  # the free step end and the tracking limits keep the first steps physical
+MODEL_BELIEF = load_settings("rhc-m").settings  # the free step end and the tracking limits keep the first steps physical
 
 
 def _walk(plant, walker, gait, steps, settings=ESTIMATE, options=None):
@@ -112,14 +112,14 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
 
 
 def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, default_gait):
-    # rhc-mn planning from the reference's legs when the measured legs are near it (ReferenceLegs; the
+    # The recommended RHC planning from the reference's legs when the measured legs are near it (ReferenceLegs; the
     # default's own PredictedState does the same for the legs, and blends the torso), its estimate moving up
     # to 0.005 rad and 0.25 kg per decision (the default's 0.0025 rad would cap what an unguarded push can
     # do). A 1.5 N s backward torso push at 0.4 s of step 1 moves the legs by 0.07 rad/s, within that: over
     # the next interval the tracker pulls them back and the torso's reaction confirms the push's interval,
     # unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
-    base = profile("rhc-mn")[0]
+    base = RHCSettings.recommended()
     (model,) = base.estimators
     model = dataclasses.replace(model, rate=(0.005, 0.25))
     moved = {}

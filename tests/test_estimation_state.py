@@ -235,7 +235,7 @@ def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, b
 
 
 def test_the_default_walks_through_noise_of_3e_3(walker):
-    """The default controller (rhc-mn: the predicted state with its learned bias, the model estimate at a
+    """The default controller (the recommended RHC: the predicted state with its learned bias, the model estimate at a
     quarter of rhc-m's rate) under noise of 3e-3 rad / 3e-2 rad/s held 5 ms, seed 9: 30 steps, and at every
     10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded torque has
     F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half rhc-m's
@@ -244,7 +244,7 @@ def test_the_default_walks_through_noise_of_3e_3(walker):
 
     runs = {}
     for name, overrides in (("default", ()), ("half", ("model.rate=0.005,0.25",))):
-        spec = controller("rhc-mn", walker, overrides=overrides)
+        spec = controller("default", walker, overrides=overrides)
         q, dq = from_section(spec.orbit(walker).z)
         ctl = NoisyController(spec.build(walker), 3e-3, 3e-2, 0.005, seed=9)
         runs[name] = simulate(walker, ctl, q, dq, 30)

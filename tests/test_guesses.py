@@ -193,7 +193,7 @@ def test_the_observers_options_are_parts_of_the_observer():
 
 
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
-    """A 7 N s backward push on the torso at 0.1 s of step 1 under rhc-mn, every step lasting the orbit's t_f
+    """A 7 N s backward push on the torso at 0.1 s of step 1 under the default controller, every step lasting the orbit's t_f
     and the model estimate moving up to 0.005 rad and 0.25 kg per decision (at the default's 0.0025 rad the
     push's trace in the estimate fades more slowly than the 10 steps of the test), and without the rescue (whose
     check re-plans within 5 ms of the push, before the decision looked at here). From the measured state the plan
@@ -207,7 +207,7 @@ def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_stat
     from lcw.controllers import controller
 
     spec = controller(
-        "rhc-mn", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none", "check=none")
+        "default", walker, overrides=("extension=none", "model.rate=0.005,0.25", "rescue=none", "check=none")
     )
     z = spec.orbit(walker).z
     built = []

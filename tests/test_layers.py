@@ -16,6 +16,7 @@ PACKAGE = ROOT / "lcw"
 LOWER = {
     "version",
     "errors",
+    "config",
     "kernels",
     "model",
     "sim",
@@ -32,14 +33,15 @@ LOWER = {
 BELOW: dict[str, set[str]] = {
     "version": set(),
     "errors": set(),
+    "config": {"errors"},
     "kernels": {"errors"},
     "model": {"errors", "kernels"},
     "sim": {"errors", "kernels", "model"},
     "engines": {"errors", "kernels", "model", "sim"},
     "planning": {"errors", "kernels", "model", "sim"},
     "gait": {"version", "errors", "kernels", "model", "sim", "planning"},
-    "rhc": {"errors", "kernels", "model", "sim", "planning", "gait"},
-    "baselines": {"errors", "kernels", "model", "sim"},
+    "rhc": {"errors", "config", "kernels", "model", "sim", "planning", "gait"},
+    "baselines": {"errors", "config", "kernels", "model", "sim"},
     "analysis": {"errors", "model", "sim"},
     "visualization": {"errors", "model", "sim", "analysis"},
     "controllers": LOWER,
@@ -52,28 +54,6 @@ BELOW: dict[str, set[str]] = {
 """What each subpackage (or top-level module) may import: the layers before it (analysis is generic over
 the controllers, so it imports none of them; the RHC and the HZD baseline know nothing of each other; the
 sweep engine is generic too: it knows no walker and no controller, its cases name their own)."""
-
-RHC_CYCLES = (
-    frozenset({"lcw.rhc.guesses", "lcw.rhc.problem", "lcw.rhc.solver", "lcw.rhc.terms"}),
-    frozenset(
-        {
-            "lcw.rhc.estimation",
-            "lcw.rhc.estimation.disturbance",
-            "lcw.rhc.estimation.model",
-            "lcw.rhc.estimation.state",
-            "lcw.rhc.estimation.torso_mass",
-        }
-    ),
-)
-"""Known import circles, allowed for now, all inside lcw.rhc (to be removed when that package is rewritten;
-``test_the_known_rhc_circles_are_gone`` fails as soon as one is gone, so that its allowance goes too):
-
-- lcw.rhc.terms imports ``OrbitLinearization`` (lcw.rhc.guesses) and ``DecisionProblem``
-  (lcw.rhc.problem) under TYPE_CHECKING, and problem imports terms; guesses imports problem and solver,
-  solver imports problem;
-- the estimators (lcw.rhc.estimation.disturbance, .model, .state, .torso_mass) import ``EstimationContext``
-  from their package's ``__init__`` under TYPE_CHECKING, which imports them.
-"""
 
 SLIMMING = {"bench.py": "being slimmed to a front end over library modules (its measurements move out)"}
 """Scripts exempt from the size limit for now, with why (to be removed when that lands)."""
@@ -230,17 +210,9 @@ def test_imports_go_one_way(path):
 
 def test_no_import_circles():
     """No module imports, through others, itself (every import counts, also inside functions and under
-    TYPE_CHECKING), but for the known circles of lcw.rhc (:data:`RHC_CYCLES`)."""
-    circles = [c for c in _circles(GRAPH) if not any(c <= known for known in RHC_CYCLES)]
+    TYPE_CHECKING)."""
+    circles = list(_circles(GRAPH))
     assert not circles, "import circles:\n" + "\n".join(_circle_text(GRAPH, c) for c in circles)
-
-
-@pytest.mark.xfail(strict=True, reason="lcw.rhc's known import circles, allowed until it is rewritten")
-@pytest.mark.parametrize("known", RHC_CYCLES, ids=lambda c: min(c))
-def test_the_known_rhc_circles_are_gone(known):
-    """Fails (strict xfail) once the circle is gone: then remove it from :data:`RHC_CYCLES`."""
-    circles = [c for c in _circles(GRAPH) if c & known]
-    assert not circles, "\n".join(_circle_text(GRAPH, c) for c in circles)
 
 
 def test_nothing_imports_the_package_root():

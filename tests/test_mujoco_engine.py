@@ -83,11 +83,13 @@ def test_a_scuff_is_not_a_touchdown():
 def rhc(walker):
     import argparse
 
-    from lcw.cli import add_controller_arguments  # the scripts' default controller
+    from lcw.cli import add_controller_arguments, controller_names  # the scripts' default controller
 
     p = argparse.ArgumentParser()
     add_controller_arguments(p)
-    return controller(p.parse_args([]).controller, walker)
+    args = p.parse_args([])
+    controller_names(p, args)
+    return controller(args.controller, walker)
 
 
 def test_a_short_walk_steps_forward(walker, rhc):

@@ -11,9 +11,9 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
-from lcw.controllers import profile, with_overrides
+from lcw.config import with_overrides
 from lcw.errors import ControllerError
-from lcw.rhc import OnPlan, ReferenceLegs, RHCController, TorqueChange
+from lcw.rhc import OnPlan, ReferenceLegs, RHCController, RHCSettings, TorqueChange
 from lcw.sim import SimulationOptions
 
 
@@ -45,11 +45,11 @@ def test_bad_on_plan_settings_are_rejected(kwargs, field):
 
 
 def _walk(walker, gait, on_plan, jumps=(), steps=3):
-    """rhc-mn with the Gauss-Newton stop ``on_plan``, planning from the measured torso (``ReferenceLegs``) and
+    """The recommended RHC with the Gauss-Newton stop ``on_plan``, planning from the measured torso (``ReferenceLegs``) and
     weighing the first decision's torque change at 0.1: near-deadbeat plans, which make the comparison of the
     two solvers sharp (the default's own state estimate returns from small errors more slowly, by design:
     docs/model_belief.md)."""
-    settings, _ = profile("rhc-mn")
+    settings = RHCSettings.recommended()
     torque_change = replace(settings.part("torque_change"), weight=0.1)
     objective = tuple(torque_change if isinstance(t, TorqueChange) else t for t in settings.objective)
     settings = replace(settings, state=ReferenceLegs(), objective=objective)
@@ -75,7 +75,7 @@ def _torso_errors(gait, result):
 
 
 def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solves(walker, default_gait):
-    """rhc-mn has a torque-change term, so its optimum is not at zero torso error and the 1e-8 tolerance
+    """The recommended RHC has a torque-change term, so its optimum is not at zero torso error and the 1e-8 tolerance
     never stops it: the plain solver makes a QP at every decision. With :class:`OnPlan` (the default profile's), most mid-step
     decisions of an undisturbed walk find the walker on plan and solve nothing; the walk converges onto the
     orbit as the plain one does (each step's torso error within 10x of it, below 1e-6 by the fourth step)."""

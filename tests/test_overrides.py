@@ -1,5 +1,5 @@
-"""lcw.controllers.overrides: a ``"path=value"`` override changes exactly the field it names, and a bad one
-is refused with an error naming it."""
+"""lcw.config.overrides: a ``"path=value"`` override changes exactly the field it names, a part of a list is
+found by its name, and a bad override is refused with an error naming it."""
 
 from __future__ import annotations
 
@@ -7,37 +7,42 @@ import math
 
 import pytest
 
-from lcw.controllers import profile, with_overrides
+from lcw.config import with_overrides
+from lcw.controllers import load_settings
 from lcw.errors import ControllerError
 from lcw.rhc import RHCSettings
 
 
 def test_overrides_change_the_named_field_only():
-    s = profile("rhc-o")[0]
+    s = load_settings("rhc-o").settings
     t = with_overrides(
         s, ["disturbance.rate=inf", "disturbance.median=true", "bumps.trust=0.2,0.4", "decisions=12"]
     )
-    assert t.disturbance.rate == math.inf and t.disturbance.median and t.bumps.trust == (0.2, 0.4)
-    assert t.decisions == 12 and t.disturbance.bound == s.disturbance.bound and t.weights == s.weights
-    assert with_overrides(profile("rhc-r")[0], ["trigger=none"]).trigger is None
-    assert (
-        with_overrides(profile("rhc")[0], ["torque_change.midstep_weight=none"]).torque_change.midstep_weight
-        is None
-    )
-    assert with_overrides(profile("rhc-mn")[0], ["extension.shorter="]).extension.shorter == ()  # nothing: ()
+    (d,), (d0,) = t.estimators, s.estimators
+    assert d.rate == math.inf and d.median and t.bumps.trust == (0.2, 0.4)
+    assert t.decisions == 12 and d.bound == d0.bound and t.weights == s.weights
+    assert with_overrides(load_settings("rhc-r").settings, ["trigger=none"]).supervisors == ()
+    paper = with_overrides(RHCSettings.paper(), ["torque_change.midstep_weight=0.5"])
+    assert paper.part("torque_change").midstep_weight == 0.5
+    recommended = with_overrides(RHCSettings.recommended(), ["extension.shorter="])
+    assert recommended.part("extension").shorter == ()  # nothing: ()
+    assert with_overrides(recommended, ["StepExtension.shorter=0.2"]).part("extension").shorter == (0.2,)
+    kept = [type(p).__name__ for p in with_overrides(recommended, ["rescue=none"]).supervisors]
+    assert kept == ["OnPlan", "StepExtension", "PlanCheck"]
 
 
 @pytest.mark.parametrize(
     ("override", "message"),
     [
         ("decisions", "not PATH=VALUE"),
-        ("wings=1", "no field 'wings'"),
-        ("disturbance.rate=1", "disturbance is None"),
-        ("disturbance=1", "a part cannot be given as text"),
+        ("wings=1", "no field or part 'wings'"),
+        ("disturbance.rate=1", "no field or part 'disturbance'.*its parts: torque_change, torque, contact"),
+        ("torque_change=1", "can be removed .* or have its fields set"),
+        ("horizon=1", "a part cannot be given as text"),
         ("decisions=0", "N_c must be an integer >= 1"),
         ("decisions=none", "cannot be none"),
         ("torque_change.weight=-1", "TorqueChange.weight out of range"),
-        ("limits.u_max=5", "torque_margin 10.0 N m must be below u_max = 5.0"),
+        ("limits.u_max=5", "margin 10.0 N m must be below u_max = 5.0"),
         ("weights=0,0", "not both 0"),
         ("solver.tolerance=abc", "'abc' is not a valid float"),
         ("bumps.trust=", "Bumps"),

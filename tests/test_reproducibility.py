@@ -76,7 +76,7 @@ def _without_timing(text: str) -> str:
 
 
 def test_two_walks_write_the_same_json(tmp_path):
-    a, b = _run_twice(tmp_path, "walk.py", "--no-viz", "--steps", "4", "--controller", "rhc2")
+    a, b = _run_twice(tmp_path, "walk.py", "--no-viz", "--steps", "4", "--settings", "rhc2")
     assert a["timing"].keys() == b["timing"].keys()
     texts = [(tmp_path / f"walk.py{k}.json").read_text() for k in (0, 1)]
     assert _without_timing(texts[0]) == _without_timing(texts[1])  # byte for byte, floats included

@@ -5,16 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
 
-from lcw.analysis.section import post_impact, to_section
-from lcw.controllers import PROFILES
 from lcw.errors import ControllerError
 from lcw.model import LIMITS, PhysicalLimits
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc import RHCController, RHCSettings, settings
-from lcw.sim import simulate
 
 CORE = {"decisions", "weights", "limits", "solver", "prediction", "tracking"}
 SLOTS = {"horizon", "bumps", "step_end", "state", "target", "first_guess"}
@@ -68,16 +64,3 @@ def test_the_limits_are_defined_once():
             constraints=(),
             tracking=TrackingSettings(limits=TrackingLimits(friction_margin=0.5)),
         )
-
-
-@pytest.mark.parametrize("name", sorted(PROFILES))
-def test_every_profile_keeps_the_designed_orbit(walker, default_gait, name):
-    """From the designed post-impact state every profile walks a step back onto it (to 1e-6 rad, rad/s): on the
-    orbit P = 0, no estimate moves and no option acts."""
-    g = default_gait
-    ctl = RHCController(walker, g, PROFILES[name].settings)
-    res = simulate(walker, ctl, g.q_plus, g.dq_plus, 1)
-    assert res.ok, res.message
-    np.testing.assert_allclose(post_impact(res.steps[0]), to_section(g.q_plus, g.dq_plus), atol=1e-6)
-    assert all(abs(d.disturbance) < 1e-6 for d in ctl.decisions)
-    assert all(abs(d.torso_mass - walker.params.MT) < 1e-6 for d in ctl.decisions)

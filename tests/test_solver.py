@@ -10,9 +10,9 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.disturbances import Push
-from lcw.controllers import profile, with_overrides
+from lcw.config import with_overrides
 from lcw.errors import ControllerError
-from lcw.rhc import RHCController, SoftRows
+from lcw.rhc import RHCController, RHCSettings, SoftRows
 from lcw.rhc.solver import GaussNewtonSettings
 
 
@@ -23,9 +23,9 @@ def test_bad_solver_settings_are_rejected():
 
 
 def _soft_settings(violated):
-    """rhc-mn with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension) and no
+    """The recommended RHC with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension) and no
     rescue (its check re-plans at once after a push, with which the relaxed rows recover the push below too)."""
-    settings, _ = profile("rhc-mn")
+    settings = RHCSettings.recommended()
     settings = with_overrides(settings, ["extension=none", "rescue=none", "check=none"])
     return replace(settings, solver=replace(settings.solver, soft_rows=violated))
 
@@ -59,7 +59,7 @@ def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
     from lcw.analysis.recovery import run_push
     from lcw.controllers import controller
 
-    spec = controller("rhc-mn", walker)
+    spec = controller("default", walker)
     z = spec.orbit(walker).z
     outcomes = []
     for violated in (None, SoftRows(linear=1e3)):

@@ -73,16 +73,17 @@ def test_analyze_rejects_bad_speeds(family_cache, argv, message, capsys):
     assert_usage_error(load_script("analyze.py").main, argv + ["--no-basin"], message, capsys)
 
 
-@pytest.mark.parametrize("name", ["rhc", "rhc-mn"])
+@pytest.mark.parametrize("name", ["rhc", "default"])
 def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_family, name):
     """One step's reach from the 0.9 m/s orbit towards 1.0 m/s, in the orbit's own t_f and in the step times
     the ramp holds: the decision it previews for the duration a 0.9 -> 1.0 m/s change takes is the first
     decision that change makes (the same predicted torso error and plan). The preview plans from the orbit's
-    post-impact state; the walk's decision, for rhc-mn, from its own prediction of that state
+    post-impact state; the walk's decision, for the default, from its own prediction of that state
     (:class:`lcw.rhc.PredictedState`), which equals it to the prediction's accuracy (about 1e-9 here, 1e-6
     asserted in test_estimation_state): the two agree to 1e-6 relative then."""
     from lcw.controllers import controller
     from lcw.rhc import SpeedRamp, SpeedSchedule
+    from lcw.controllers import ControllerRef
     from lcw.studies.speed import step_reach
     from lcw.walks import WalkOptions, run_walk
 
@@ -93,13 +94,13 @@ def test_step_reach_previews_the_first_decision_a_change_makes(walker, speed_fam
         for t in ramp.step_times(family.member_at(1.0).gait.step_time, family.member_at(0.9).gait.step_time)
         if t
     ]
-    rows = step_reach(walker, family, 0.9, [1.0], held, name)
+    rows = step_reach(walker, family, 0.9, [1.0], held, ControllerRef(name))
     assert [r["step_time"] for r in rows] == pytest.approx(
         [family.member_at(1.0).gait.step_time, *held], rel=1e-12
     )
     spec = controller(name, walker, speed=SpeedSchedule(((0, 0.9), (2, 1.0))), family=family, ramp=ramp)
     ctl = run_walk(spec, walker, WalkOptions(steps=3, torso_offset=0.0, torso_rate=0.0)).controller
-    first = next(d for d in ctl.decisions if d.step == 2)
+    first = next(d for d in ctl.log.decisions if d.step == 2)
     row = next(r for r in rows if r["step_time"] == pytest.approx(ctl.durations[2], rel=1e-12))
     rel = 1e-9 if name == "rhc" else 1e-6
     assert row["predicted_error"] == pytest.approx(first.predicted_error, rel=rel, abs=1e-15)

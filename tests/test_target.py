@@ -15,7 +15,7 @@ import pytest
 
 from lcw import simulate
 from lcw.analysis.poincare import to_section
-from lcw.controllers import profile
+from lcw.config import with_overrides
 from lcw.errors import ControllerError
 from lcw.gait import design_gait
 from lcw.model.variants import sloped_walker
@@ -79,7 +79,7 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
 
 @pytest.mark.parametrize("overrides", [(), ("model.rate=0.01,0.5",)], ids=["default", "earlier-rate"])
 def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overrides):
-    # The default controller (rhc-mn) from the level orbit's post-impact state on a 3 deg uphill slope it does
+    # The default controller from the level orbit's post-impact state on a 3 deg uphill slope it does
     # not know. The designed gait has no periodic orbit of its p = 0 reference there (the orbit folds near
     # -2.6 deg), so the orbit aimed at stays the last one followed; the estimate finds the slope, and the walk
     # settles onto a periodic orbit of the closed loop (its plans non-zero) within the suite's criteria: 30
@@ -91,7 +91,7 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overri
     # predicted error, must not be taken (taken, it shortened steps 9, 10, 24 and 25 and the walk did not
     # settle); it settles onto a 2-cycle 3.0e-4 apart, 0.954 m/s.
     slope = math.radians(-3.0)
-    settings = profile("rhc-mn", overrides=overrides)[0]
+    settings = with_overrides(RHCSettings.recommended(), overrides)
     ctl = RHCController(walker, default_gait, settings)
     res = simulate(sloped_walker(slope), ctl, default_gait.q_plus, default_gait.dq_plus, 30)
     assert res.ok and len(res.steps) == 30, res.message

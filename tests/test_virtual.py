@@ -16,7 +16,7 @@ from lcw.planning.virtual import OrbitPath, PathLaw
 def orbit_path(walker):
     spec = controller(DEFAULT_CONTROLLER, walker)
     rhc = spec.build(walker)
-    q, dq = rhc.linearization.path_samples()
+    q, dq = rhc.model.linearization.path_samples()
     energy = np.array([walker.energy(a, b) for a, b in zip(q, dq, strict=True)])
     return spec.gait, q, dq, energy, OrbitPath.fit(q, energy, 10)
 

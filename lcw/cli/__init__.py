@@ -15,7 +15,7 @@ A bad option ends with a usage message naming it (exit status 2), never a traceb
 """
 
 from lcw.cli.arguments import number, positive_float, positive_int
-from lcw.cli.controller_args import add_controller_arguments, controller_ref, controller_spec
+from lcw.cli.controller_args import add_controller_arguments, controller_names, controller_ref, controller_spec
 from lcw.cli.disturbance_args import (
     add_disturbance_arguments,
     check_step_time,
@@ -27,6 +27,7 @@ from lcw.cli.sweep_args import add_sweep_arguments, open_sweep, sweep_options
 
 __all__ = [
     "add_controller_arguments",
+    "controller_names",
     "add_disturbance_arguments",
     "add_sweep_arguments",
     "check_step_time",

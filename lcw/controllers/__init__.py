@@ -1,25 +1,37 @@
-"""Every controller lcw can run, by name: the registry (:func:`controller`, :data:`CONTROLLERS`,
-:class:`ControllerSpec`), the named RHC profiles (:data:`PROFILES`), changes of a controller's settings by
-dotted path (:func:`with_overrides`, the scripts' ``--set``), and the controllers a sweep's cases name
+"""The controllers lcw can run: the registry (:func:`controller`, :data:`CONTROLLERS`: ``hzd``, ``rhc``,
+``default``; :class:`ControllerSpec`), RHC settings files and the shipped ablations (:func:`load_settings`,
+:func:`settings_controller`, :func:`ablations`), and the controllers a sweep's cases name
 (:class:`ControllerRef`), built once per process (:func:`shared_walker`, :func:`clear_caches`,
 :func:`cache_size`)."""
 
+from lcw.config import with_overrides
 from lcw.controllers.cache import ControllerRef, cache_size, clear_caches, shared_walker
-from lcw.controllers.overrides import with_overrides
-from lcw.controllers.profiles import PROFILES, Profile, profile
-from lcw.controllers.registry import CONTROLLERS, DEFAULT_CONTROLLER, ControllerSpec, controller
+from lcw.controllers.settings_files import SettingsFile, ablations, load_settings, write_settings
+from lcw.controllers.registry import (
+    CONTROLLERS,
+    DEFAULT_CONTROLLER,
+    controller,
+    hzd_controller,
+    rhc_controller,
+    settings_controller,
+)
+from lcw.controllers.spec import ControllerSpec
 
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_CONTROLLER",
-    "PROFILES",
     "ControllerRef",
     "ControllerSpec",
-    "Profile",
+    "SettingsFile",
+    "ablations",
     "cache_size",
     "clear_caches",
     "controller",
-    "profile",
+    "hzd_controller",
+    "load_settings",
+    "rhc_controller",
+    "settings_controller",
     "shared_walker",
     "with_overrides",
+    "write_settings",
 ]

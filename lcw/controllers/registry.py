@@ -1,106 +1,74 @@
-"""The controller registry: every controller lcw can run, by name, with one builder signature.
+"""The controller registry: the controllers lcw offers by name, each built by one function.
 
-:func:`controller` gives a :class:`ControllerSpec` for a name of :data:`CONTROLLERS`: the HZD baseline
-(``hzd``, :mod:`lcw.baselines.hzd`) or an RHC profile (``rhc``, ``rhc2``, ``rhc-p``, ...,
-:mod:`lcw.controllers.profiles`). Every script takes ``--controller NAME`` from here.
+- ``hzd``: the HZD controller of Grizzle, Abba & Plestan (2001), the baseline (:mod:`lcw.baselines.hzd`);
+- ``rhc``: the paper's receding-horizon controller (:meth:`lcw.rhc.RHCSettings.paper`);
+- ``default``: the RHC lcw recommends (:meth:`lcw.rhc.RHCSettings.recommended`), the scripts' default.
 
-A spec builds a fresh controller on a *model* walker (``spec.build(model)``; the model may differ from the
-simulated plant, e.g. a wrong torso mass), knows a guess of its periodic orbit on the post-impact section
-(``spec.z_guess``) and finds that orbit (:meth:`ControllerSpec.orbit`). The RHC walks the gait designed on
-its model (:func:`lcw.gait.design_gait`, once per model walker); the HZD walks its own orbit.
+:data:`CONTROLLERS` maps each name to its builder, :func:`controller` looks a name up; any other RHC is built
+from its settings (:func:`rhc_controller`), e.g. those of a settings file (:func:`settings_controller`,
+:mod:`lcw.controllers.settings_files`: the ablations lcw ships are such files). Every script takes
+``--controller NAME`` or ``--settings FILE``. The RHC walks the gait designed on its model
+(:func:`lcw.gait.design_gait`, once per model walker); the HZD walks its own orbit.
 """
 
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
+from collections.abc import Iterable
+from dataclasses import replace
+from typing import Any, Protocol
 
-import numpy as np
-
-from lcw.analysis.poincare import PeriodicOrbit, StepMap, find_fixed_point
 from lcw.analysis.section import to_section
 from lcw.baselines.hzd import HZDController, HZDGains, initial_guess
-from lcw.controllers.overrides import with_overrides
-from lcw.controllers.profiles import PROFILES, profile
+from lcw.config import with_overrides
+from lcw.controllers.settings_files import SettingsFile
+from lcw.controllers.spec import ControllerSpec
 from lcw.errors import ControllerError
 from lcw.gait import FamilySettings, Gait, GaitFamily, GaitParameters, design_gait, gait_family, verified
-from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
 from lcw.rhc import RHCController, RHCSettings, SpeedCommandedRHC, SpeedRamp, SpeedSchedule
-from lcw.sim import Controller, SimulationOptions
-
-CONTROLLERS: tuple[str, ...] = ("hzd", *PROFILES)
-"""Every controller name: the HZD baseline and the RHC profiles."""
-
-DEFAULT_CONTROLLER = "rhc-mn"
-"""The controller the scripts run when none is named: the model belief for disturbances (docs/model_belief.md)."""
+from lcw.sim import Controller
 
 
-@dataclass
-class ControllerSpec:
-    """A controller by name (module doc).
+class Builder(Protocol):
+    """What builds a controller of the registry: ``builder(walker, **options) -> ControllerSpec`` with the
+    keyword options of :func:`controller`."""
 
-    Attributes:
-        name, label: its registry name and a label for tables.
-        build: ``model walker -> fresh controller``.
-        z_guess: a guess of its orbit's post-impact section state (the RHC's: its designed gait's).
-        settings: its settings (:class:`lcw.rhc.RHCSettings` or :class:`lcw.baselines.hzd.HZDGains`).
-        limits: the torque bound and friction its runs are judged against.
-        gait: the gait the RHC walks on the spec's own walker (None for the HZD); with a speed command, the
-            orbit of the first commanded speed, which the walk starts on.
-        decisions, overrides: the N_c and the ``"path=value"`` changes it was built with (so that a sweep's
-            workers can build it again by name, :class:`lcw.controllers.ControllerRef`).
-        speed: the speed command (None: the designed gait, no command).
-        family: the gait family a speed command walks (None without one).
-        ramp: how the speed aimed at follows the command (None without one).
-    """
-
-    name: str
-    label: str
-    build: Callable[[Walker], Controller]
-    z_guess: np.ndarray
-    settings: RHCSettings | HZDGains
-    limits: PhysicalLimits = LIMITS
-    gait: Gait | None = None
-    decisions: int | None = None
-    overrides: tuple[str, ...] = ()
-    speed: SpeedSchedule | None = None
-    family: GaitFamily | None = None
-    ramp: SpeedRamp | None = None
-    _orbits: dict = field(default_factory=dict, repr=False)
-
-    def factory(self, model: Walker) -> Callable[[], Controller]:
-        """A callable returning a fresh controller on ``model`` (for :mod:`lcw.analysis`)."""
-        return lambda: self.build(model)
-
-    def orbit(
-        self,
-        plant: Walker,
-        model: Walker | None = None,
-        options: SimulationOptions | None = None,
-        **newton: float,
-    ) -> PeriodicOrbit:
-        """Its periodic orbit on ``plant`` with the controller on ``model`` (default: the plant), by Newton
-        from :attr:`z_guess` (:func:`lcw.analysis.poincare.find_fixed_point`; ``newton``: its keyword
-        options). Remembered for the default model and options."""
-        key = (id(plant), id(model), tuple(sorted(newton.items()))) if options is None else None
-        if key is not None and key in self._orbits:
-            return self._orbits[key][1]
-        step_map = StepMap(plant, self.factory(model or plant), options)
-        orbit = find_fixed_point(step_map, self.z_guess, **newton)
-        if key is not None:
-            self._orbits[key] = (
-                (plant, model),
-                orbit,
-            )  # keep the walkers alive so that their ids stay theirs
-        return orbit
+    def __call__(self, walker: Walker, **options: Any) -> ControllerSpec: ...  # noqa: ANN401, D102
 
 
-def controller(
-    name: str,
+def hzd_controller(
     walker: Walker,
     *,
+    decisions: int | None = None,
+    overrides: Iterable[str] = (),
+    gait_params: GaitParameters | None = None,
+    gait: Gait | None = None,
+    speed: SpeedSchedule | None = None,
+    **_: Any,  # noqa: ANN401 - the RHC's options, refused below when given
+) -> ControllerSpec:
+    """The HZD baseline on ``walker`` with its gains changed by ``overrides`` (``"alpha=0.8"``)."""
+    if speed is not None:
+        raise ControllerError("the HZD controller walks its own orbit: a speed command is for the RHC")
+    if decisions is not None:
+        raise ControllerError("the HZD controller has no decision instants (--decisions is for the RHC)")
+    if gait_params is not None or gait is not None:
+        raise ControllerError("the HZD controller walks its own orbit: gait parameters are for the RHC")
+    overrides = tuple(overrides)
+    gains = with_overrides(HZDGains(), overrides)
+    q, dq = initial_guess(walker, gains)
+    build = lambda w: HZDController(w, gains)  # noqa: E731
+    label = "HZD (Grizzle et al. 2001)"
+    return ControllerSpec("hzd", label, build, to_section(q, dq), gains, overrides=overrides)
+
+
+def rhc_controller(
+    settings: RHCSettings,
+    walker: Walker,
+    *,
+    name: str = "rhc",
+    label: str = "RHC",
+    source: str | None = None,
     decisions: int | None = None,
     overrides: Iterable[str] = (),
     gait_params: GaitParameters | None = None,
@@ -109,52 +77,18 @@ def controller(
     family: GaitFamily | None = None,
     ramp: SpeedRamp | None = None,
 ) -> ControllerSpec:
-    """The controller ``name`` (one of :data:`CONTROLLERS`) on ``walker``.
-
-    Args:
-        decisions: N_c of an RHC (None: the profile's; the HZD has none and rejects it).
-        overrides: ``"path=value"`` changes of its settings (:func:`lcw.controllers.with_overrides`),
-            e.g. ``"disturbance.rate=inf"`` for an RHC, ``"torque_limit=150"`` for the HZD.
-        gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the profile's limits).
-        gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).
-        speed: a speed command for the RHC (:class:`lcw.rhc.SpeedSchedule`): it starts on the orbit of the
-            first speed of ``family`` and walks the family's orbits (:class:`lcw.rhc.SpeedCommandedRHC`).
-        family: the gait family on ``walker`` (default: :func:`lcw.gait.gait_family` with the profile's limits,
-            from the cache or built once).
-        ramp: how the speed aimed at follows the command (default :class:`lcw.rhc.SpeedRamp`).
-
-    Raises :class:`lcw.errors.ControllerError` for an unknown name, a bad override or option, and
-    :class:`lcw.errors.GaitError` for a gait without a periodic orbit or a speed outside the family.
-    """
+    """The RHC of ``settings`` on ``walker``, named ``name`` (``source``: the settings file's text, so that a
+    sweep's workers build it again), with N_c = ``decisions`` (None: the settings') and ``overrides``; the
+    other options are those of :func:`controller`."""
     overrides = tuple(overrides)
-    if name == "hzd":
-        if speed is not None:
-            raise ControllerError("the HZD controller walks its own orbit: a speed command is for the RHC")
-        if decisions is not None:
-            raise ControllerError("the HZD controller has no decision instants (--decisions is for the RHC)")
-        if gait_params is not None or gait is not None:
-            raise ControllerError("the HZD controller walks its own orbit: gait parameters are for the RHC")
-        gains = with_overrides(HZDGains(), overrides)
-        q, dq = initial_guess(walker, gains)
-        return ControllerSpec(
-            "hzd",
-            "HZD (Grizzle et al. 2001)",
-            lambda w: HZDController(w, gains),
-            to_section(q, dq),
-            gains,
-            overrides=overrides,
-        )
-    if name not in PROFILES:
-        raise ControllerError(f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)}")
-    settings, label = profile(name, decisions, overrides)
+    settings = settings if decisions is None else replace(settings, decisions=decisions)
+    settings = with_overrides(settings, overrides)
+    label = f"{label} (N_c = {settings.decisions})"
+    common = dict(decisions=decisions, overrides=overrides, source=source)
     if speed is not None:
         if gait_params is not None or gait is not None:
-            raise ControllerError(
-                "a speed command walks the orbits of the gait family: no gait parameters with it"
-            )
-        return _commanded(
-            name, label, walker, settings, speed, family, ramp or SpeedRamp(), decisions, overrides
-        )
+            raise ControllerError("a speed command walks the orbits of the gait family: no gait parameters with it")
+        return _commanded(name, label, walker, settings, speed, family, ramp or SpeedRamp(), common)
     params = replace(gait_params or GaitParameters(), limits=settings.limits)
     if gait is None:
         gait = design_gait(walker, params)
@@ -167,17 +101,8 @@ def controller(
             gaits[id(model)] = hit
         return RHCController(model, hit[1], settings)
 
-    return ControllerSpec(
-        name,
-        label,
-        build,
-        to_section(gait.q_plus, gait.dq_plus),
-        settings,
-        settings.limits,
-        gait,
-        decisions,
-        overrides,
-    )
+    z = to_section(gait.q_plus, gait.dq_plus)
+    return ControllerSpec(name, label, build, z, settings, settings.limits, gait, **common)  # type: ignore[arg-type]
 
 
 def _commanded(
@@ -188,10 +113,9 @@ def _commanded(
     speed: SpeedSchedule,
     family: GaitFamily | None,
     ramp: SpeedRamp,
-    decisions: int | None,
-    overrides: tuple[str, ...],
+    common: dict[str, Any],
 ) -> ControllerSpec:
-    """The RHC of ``settings`` walking the speed command on the gait family (:func:`controller`)."""
+    """The RHC of ``settings`` walking the speed command on the gait family (:func:`rhc_controller`)."""
     fam_settings = FamilySettings(limits=settings.limits)
     fam = family or gait_family(walker, fam_settings)
     for v in speed.speeds:
@@ -212,16 +136,65 @@ def _commanded(
     label = f"{label}, speed command {speed.text()} m/s"
     z = to_section(start.q_plus, start.dq_plus)
     return ControllerSpec(
-        name,
-        label,
-        build,
-        z,
-        settings,
-        settings.limits,
-        start,
-        decisions,
-        overrides,
-        speed=speed,
-        family=fam,
-        ramp=ramp,
+        name, label, build, z, settings, settings.limits, start, speed=speed, family=fam, ramp=ramp, **common
     )
+
+
+def settings_controller(file: SettingsFile, walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+    """The RHC of a settings file (:func:`lcw.controllers.load_settings`), named by the file."""
+    return rhc_controller(file.settings, walker, name=file.name, label=file.label, source=file.text, **options)
+
+
+def _paper(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+    return rhc_controller(RHCSettings.paper(), walker, name="rhc", label="RHC (the paper's)", **options)
+
+
+def _recommended(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+    return rhc_controller(RHCSettings.recommended(), walker, name="default", label="RHC, recommended", **options)
+
+
+CONTROLLERS: dict[str, Builder] = {"hzd": hzd_controller, "rhc": _paper, "default": _recommended}
+"""The controllers lcw offers, by name: ``hzd`` (the baseline), ``rhc`` (the paper's), ``default`` (the
+recommended RHC)."""
+
+DEFAULT_CONTROLLER = "default"
+"""The controller the scripts run when none is named."""
+
+
+def controller(
+    name: str,
+    walker: Walker,
+    *,
+    decisions: int | None = None,
+    overrides: Iterable[str] = (),
+    gait_params: GaitParameters | None = None,
+    gait: Gait | None = None,
+    speed: SpeedSchedule | None = None,
+    family: GaitFamily | None = None,
+    ramp: SpeedRamp | None = None,
+) -> ControllerSpec:
+    """The controller ``name`` (one of :data:`CONTROLLERS`) on ``walker``.
+
+    Args:
+        decisions: N_c of an RHC (None: its settings'; the HZD has none and rejects it).
+        overrides: ``"path=value"`` changes of its settings (:func:`lcw.config.with_overrides`), e.g.
+            ``"rescue.frequency=20"`` for an RHC, ``"torque_limit=150"`` for the HZD.
+        gait_params: the RHC's gait (default :class:`lcw.gait.GaitParameters` with the settings' limits).
+        gait: an RHC gait already designed on ``walker`` (then ``gait_params`` is not used for it).
+        speed: a speed command for the RHC (:class:`lcw.rhc.SpeedSchedule`): it starts on the orbit of the
+            first speed of ``family`` and walks the family's orbits (:class:`lcw.rhc.SpeedCommandedRHC`).
+        family: the gait family on ``walker`` (default: :func:`lcw.gait.gait_family` with the settings'
+            limits, from the cache or built once).
+        ramp: how the speed aimed at follows the command (default :class:`lcw.rhc.SpeedRamp`).
+
+    Raises :class:`lcw.errors.ControllerError` for an unknown name, a bad override or option, and
+    :class:`lcw.errors.GaitError` for a gait without a periodic orbit or a speed outside the family.
+    """
+    builder = CONTROLLERS.get(name)
+    if builder is None:
+        raise ControllerError(
+            f"unknown controller {name!r}; choose one of {', '.join(CONTROLLERS)} (or an RHC settings file, "
+            "--settings FILE)"
+        )
+    options = dict(gait_params=gait_params, gait=gait, speed=speed, family=family, ramp=ramp)
+    return builder(walker, decisions=decisions, overrides=overrides, **options)

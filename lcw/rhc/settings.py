@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from lcw.config.codec import known
 from lcw.errors import ControllerError
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.planning.prediction import PredictorSettings
@@ -321,3 +322,10 @@ def _check_list(name: str, parts: object, interface: type) -> None:
             if key in seen:
                 raise ControllerError(f"RHCSettings.{name}: {key} appears twice")
             seen.add(key)
+
+
+known(
+    RHCSettings,
+    *(cls for types in SLOTS.values() for cls in types),
+    *(c for _, cs in LISTS.values() for c in cs),
+)

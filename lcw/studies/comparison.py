@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 
 from lcw.analysis.disturbances import PUSH_POINTS, Disturbances, Push, SensorNoise
 from lcw.analysis.recovery import largest_push, run_disturbed
-from lcw.controllers import DEFAULT_CONTROLLER, ControllerSpec, controller
+from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef, ControllerSpec
 from lcw.errors import DisturbanceError
 from lcw.model.parameters import LIMITS, within_torque_limit
 from lcw.model.walker import Walker, load_walker
@@ -63,7 +63,8 @@ lighter, forward on the torso."""
 
 
 def suite_controllers() -> tuple[str, ...]:
-    """The default columns: the HZD, ``rhc``, ``rhc-p`` and the registry's default controller (once)."""
+    """The default columns: the HZD, ``rhc``, the ablation ``rhc-p`` (the push profile, :func:`lcw.controllers.ablations`)
+    and the registry's default controller (once)."""
     return tuple(dict.fromkeys(("hzd", "rhc", "rhc-p", DEFAULT_CONTROLLER)))
 
 
@@ -242,17 +243,16 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
 
 @dataclass(frozen=True)
 class Case:
-    """One controller (a name of :data:`lcw.controllers.CONTROLLERS` with its ``--set`` overrides) on one
-    row."""
+    """One controller (:class:`lcw.controllers.ControllerRef`: a name or a settings file, with its ``--set``
+    overrides) on one row."""
 
-    controller: str
+    controller: ControllerRef
     row: Row
-    overrides: tuple[str, ...] = ()
 
 
-def suite_cases(controllers: Sequence[str], rows: Sequence[Row], overrides: Sequence[str] = ()) -> list[Case]:
+def suite_cases(controllers: Sequence[ControllerRef], rows: Sequence[Row]) -> list[Case]:
     """Every controller on every row (controller by controller, so that a process builds each context once)."""
-    return [Case(name, row, tuple(overrides)) for name in controllers for row in rows]
+    return [Case(ref, row) for ref in controllers for row in rows]
 
 
 @dataclass(frozen=True)
@@ -268,11 +268,11 @@ class SuiteContext:
 
 
 @functools.cache
-def suite_context(name: str, overrides: tuple[str, ...] = ()) -> SuiteContext:
+def suite_context(ref: ControllerRef) -> SuiteContext:
     """The :class:`SuiteContext` of a controller, built once per process (raises :class:`lcw.errors.LcwError`
     for an unknown name or a bad override)."""
     walker = load_walker()
-    spec = controller(name, walker, overrides=overrides)
+    spec = ref.make(walker)
     orbit = walk_orbit(spec, walker)
     speed = spec.gait.speed if spec.gait is not None else spec.orbit(walker).speed
     return SuiteContext(walker, spec, tuple(float(v) for v in orbit.z), float(orbit.period), float(speed))
@@ -281,10 +281,10 @@ def suite_context(name: str, overrides: tuple[str, ...] = ()) -> SuiteContext:
 def run_case(case: Case, settings: SuiteSettings) -> dict:
     """Run one case (module doc); JSON-ready: "controller", "row", "kind", "passed" (None for push rows: the
     reduction compares them with the reference), the numbers of the row, "wall_time_s"."""
-    ctx = suite_context(case.controller, case.overrides)
+    ctx = suite_context(case.controller)
     s, row = settings, case.row
     t0 = time.perf_counter()
-    out: dict = {"controller": case.controller, "row": row.key, "kind": row.kind}
+    out: dict = {"controller": case.controller.name, "row": row.key, "kind": row.kind}
     if row.kind == "push":
         when = s.push_time(row.time, ctx.step_time)
         memo: dict = {}

@@ -52,10 +52,10 @@ class SuiteCase:
         )
 
     def prepare(self) -> None:
-        suite_context(self.controller.name, self.controller.overrides)
+        suite_context(self.controller)
 
     def run(self) -> dict:
-        result = run_case(Case(self.controller.name, self.row, self.controller.overrides), self.settings)
+        result = run_case(Case(self.controller, self.row), self.settings)
         out = {k: v for k, v in result.items() if k not in MOVED}
         columns = list(out)
         return {"status": out.pop("status", "bisected"), **out, "result_columns": columns}
@@ -63,7 +63,7 @@ class SuiteCase:
 
 def sweep_cases(cases: Sequence[Case], settings: SuiteSettings) -> list[SuiteCase]:
     """The :class:`SuiteCase` of each of :func:`lcw.studies.comparison.suite_cases`' cases."""
-    return [SuiteCase(ControllerRef(c.controller, overrides=c.overrides), c.row, settings) for c in cases]
+    return [SuiteCase(c.controller, c.row, settings) for c in cases]
 
 
 def case_result(row: dict) -> dict:

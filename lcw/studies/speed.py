@@ -9,11 +9,14 @@ from typing import Any
 
 import numpy as np
 
-from lcw.controllers import controller
+from lcw.controllers import ControllerRef
 from lcw.gait import GaitFamily, simulate_cycle
 from lcw.model.walker import Walker
 from lcw.rhc import SpeedRamp, SpeedSchedule
 from lcw.walks import WalkOptions, run_walk
+
+RHC = ControllerRef("rhc")
+"""The paper's RHC, the default controller of these studies."""
 
 
 def member_checks(walker: Walker, family: GaitFamily) -> list[dict[str, Any]]:
@@ -59,26 +62,17 @@ def rhc_orbits(
     walker: Walker,
     family: GaitFamily,
     speeds: Sequence[float],
-    name: str = "rhc",
+    ref: ControllerRef = RHC,
     tol: float = 1e-8,
     progress: Callable[[dict[str, Any]], None] | None = None,
-    overrides: Sequence[str] = (),
-    decisions: int | None = None,
 ) -> list[dict[str, Any]]:
-    """The closed-loop orbit of the RHC ``name`` (with N_c = ``decisions`` and the settings ``overrides`` of
-    :func:`lcw.controllers.with_overrides`) walking each speed (Newton on the step map to max |P(z) - z|
+    """The closed-loop orbit of the RHC ``ref`` (a name or a settings file, with its N_c and ``--set``
+    overrides, :class:`lcw.controllers.ControllerRef`) walking each speed (Newton on the step map to max |P(z) - z|
     <= ``tol``, :meth:`lcw.controllers.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
     few 1e-9), with the family's cost of transport there."""
     rows = []
     for v in speeds:
-        spec = controller(
-            name,
-            walker,
-            speed=SpeedSchedule.constant(v),
-            family=family,
-            decisions=decisions,
-            overrides=overrides,
-        )
+        spec = ref.make(walker, speed=SpeedSchedule.constant(v), family=family)
         orbit = spec.orbit(walker, tol=tol)
         m = family.member_at(v)
         row = {
@@ -100,15 +94,12 @@ def speed_changes(
     walker: Walker,
     family: GaitFamily,
     changes: Sequence[tuple[float, float]],
-    name: str = "rhc",
+    ref: ControllerRef = RHC,
     ramp: SpeedRamp | None = None,
     settle_steps: int = 10,
     progress: Callable[[dict[str, Any]], None] | None = None,
-    overrides: Sequence[str] = (),
-    decisions: int | None = None,
 ) -> list[dict[str, Any]]:
-    """Walk each change ``(from, to)`` (m/s) under the RHC ``name`` (``decisions``, ``overrides`` as in
-    :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
+    """Walk each change ``(from, to)`` (m/s) under the RHC ``ref`` (as in :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
     ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
     and the largest torso error against the orbit each step aimed at; ``step_times``: the duration each
     step from the change on was planned with (s: the orbit's t_f, or held towards the previous step's,
@@ -116,9 +107,7 @@ def speed_changes(
     rows = []
     for a, b in changes:
         schedule = SpeedSchedule(((0, float(a)), (2, float(b))))
-        spec = controller(
-            name, walker, speed=schedule, family=family, ramp=ramp, decisions=decisions, overrides=overrides
-        )
+        spec = ref.make(walker, speed=schedule, family=family, ramp=ramp)
         report = run_walk(spec, walker, WalkOptions(steps=2 + settle_steps, torso_offset=0.0, torso_rate=0.0))
         change = report.speed_changes()[1]
         row = {
@@ -144,24 +133,15 @@ def step_reach(
     start: float,
     speeds: Sequence[float],
     step_times: Sequence[float],
-    name: str = "rhc",
-    overrides: Sequence[str] = (),
-    decisions: int | None = None,
+    ref: ControllerRef = RHC,
 ) -> list[dict[str, Any]]:
     """How far one step can go: after two steps walked on the orbit at ``start`` (m/s; no perturbation), the
-    first decision of the RHC ``name`` (``decisions``, ``overrides`` as in :func:`rhc_orbits`) aiming at the
+    first decision of the RHC ``ref`` (as in :func:`rhc_orbits`) aiming at the
     orbit at each of ``speeds`` (m/s), in its own t_f and in each of ``step_times`` (s), previewed from the
     post-impact state the walk reached (:meth:`lcw.rhc.RHCController.preview`, the decision a speed change
     previews): per speed and step time, the predicted torso error, whether the decision failed, and the peak
     |u| of its plan."""
-    spec = controller(
-        name,
-        walker,
-        speed=SpeedSchedule.constant(start),
-        family=family,
-        decisions=decisions,
-        overrides=overrides,
-    )
+    spec = ref.make(walker, speed=SpeedSchedule.constant(start), family=family)
     report = run_walk(spec, walker, WalkOptions(steps=2, torso_offset=0.0, torso_rate=0.0))
     last = report.result.steps[-1]
     t, q, dq = last.t_start + last.duration, last.q_post, last.dq_post
