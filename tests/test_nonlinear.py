@@ -146,6 +146,19 @@ def test_the_solve_stops_at_the_stop_error(captured):
     assert at_start.reached and at_start.iterations == 0 and np.array_equal(at_start.P, P0)
 
 
+@pytest.mark.parametrize("limit", [1, 3])
+def test_an_iteration_limit_keeps_the_best_iterate_whose_rows_hold(captured, limit):
+    """Stopped by its iteration limit, the solve returns no plan worse in merit than its physical start."""
+    _, decisions = captured
+    problem, P0 = decisions[0]
+    start = problem.predict(P0)
+    assert problem.feasible(start)
+    result = solve_nonlinear(problem, P0, max_iterations=limit)
+    assert not result.converged and not result.reached and result.iterations == limit
+    assert "Iteration limit" in result.status
+    assert result.feasible and result.merit <= merit_of(problem, start, P0)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -156,6 +169,7 @@ def test_the_solve_stops_at_the_stop_error(captured):
         ({"stop_error": -1e-3}, "stop_error must be a finite torso error >= 0 or None"),
         ({"stop_error": np.inf}, "stop_error must be"),
         ({"stop_error": "1e-3"}, "stop_error must be"),
+        ({"stop_error": True}, "stop_error must be"),
         ({"gradient": 1}, "gradient must be True or False"),
         ({"max_iterations": 0}, "max_iterations must be an integer >= 1"),
         ({"max_iterations": 2.5}, "max_iterations must be an integer >= 1"),

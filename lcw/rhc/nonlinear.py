@@ -45,7 +45,6 @@ import dataclasses
 import math
 import numbers
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -279,7 +278,10 @@ def _checked_start(
     if not np.all(np.isfinite(P)):
         raise ControllerError(f"{where}: P0 must be finite, got {P}")
     if stop_error is not None and not (
-        isinstance(stop_error, numbers.Real) and stop_error >= 0 and math.isfinite(stop_error)
+        isinstance(stop_error, numbers.Real)
+        and not isinstance(stop_error, bool)
+        and stop_error >= 0
+        and math.isfinite(stop_error)
     ):
         raise ControllerError(
             f"{where}: stop_error must be a finite torso error >= 0 or None, got {stop_error!r}"
@@ -346,18 +348,16 @@ def solve_nonlinear(
     while rounds < ROUNDS and iterations < max_iterations and not stopped:
         rounds += 1
         before = nlp.objective(P)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # SciPy's finite differences next to a fall
-            r = minimize(
-                nlp.objective,
-                P,
-                jac=nlp.gradient if gradient else None,
-                method="SLSQP",
-                bounds=list(zip(-bound, bound, strict=True)),
-                constraints=constraints,
-                options={"ftol": TOLERANCE, "maxiter": int(max_iterations - iterations)},
-                callback=callback,
-            )
+        r = minimize(
+            nlp.objective,
+            P,
+            jac=nlp.gradient if gradient else None,
+            method="SLSQP",
+            bounds=list(zip(-bound, bound, strict=True)),
+            constraints=constraints,
+            options={"ftol": TOLERANCE, "maxiter": int(max_iterations - iterations)},
+            callback=callback,
+        )
         iterations += int(r.nit)
         x = np.array(r.x, dtype=float)
         still = float(np.max(np.abs(x - P))) <= MOVED or before - nlp.objective(x) <= TOLERANCE
