@@ -172,7 +172,9 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
             source, results = argparse.Namespace(**data["settings"]), data["cases"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             ap.error(f"--reduce: {args.reduce} is not the JSON of a suite: {exc}")
-    given = source.controller if args.reduce is not None else (args.controller if args.controller_given else None)
+    given = (
+        source.controller if args.reduce is not None else (args.controller if args.controller_given else None)
+    )
     names = tuple(dict.fromkeys(given or suite_controllers()))
     refs = [controller_ref(ap, args, name, check=False) for name in names]
     try:

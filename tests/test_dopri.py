@@ -418,7 +418,9 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
                 scales.append(_inner(*args))
                 return scales[-1]
 
-            ctl.model.shared.tracker.feedback_scale = recorded  # an instance attribute: the tracker's type is unchanged
+            ctl.model.shared.tracker.feedback_scale = (
+                recorded  # an instance attribute: the tracker's type is unchanged
+            )
         out[integ] = simulate(
             walker, ctl, g.q_plus, g.dq_plus, steps, SimulationOptions(integrator=integ, jumps=jumps)
         )

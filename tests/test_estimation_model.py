@@ -26,7 +26,9 @@ from lcw.rhc.estimation import believed_predictor
 from lcw.sim import SimulationOptions
 
 ESTIMATE = RHCSettings(estimators=(ModelEstimator(),), target=BeliefOrbit())
-MODEL_BELIEF = load_settings("rhc-m").settings  # the free step end and the tracking limits keep the first steps physical
+MODEL_BELIEF = load_settings(
+    "rhc-m"
+).settings  # the free step end and the tracking limits keep the first steps physical
 
 
 def _walk(plant, walker, gait, steps, settings=ESTIMATE, options=None):

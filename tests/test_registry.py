@@ -19,7 +19,9 @@ from lcw.errors import ControllerError
 from lcw.rhc import RHCController, RHCSettings, TwoStepHorizon
 
 
-def test_the_public_controllers_are_the_baseline_the_paper_s_rhc_and_the_recommended_one(walker, default_gait):
+def test_the_public_controllers_are_the_baseline_the_paper_s_rhc_and_the_recommended_one(
+    walker, default_gait
+):
     assert set(CONTROLLERS) == {"hzd", "rhc", "default"} and DEFAULT_CONTROLLER == "default"
     rhc = controller("rhc", walker, gait=default_gait)
     default = controller("default", walker, gait=default_gait)
@@ -33,7 +35,9 @@ def test_the_public_controllers_are_the_baseline_the_paper_s_rhc_and_the_recomme
 def test_an_rhc_of_any_settings_and_of_a_settings_file(walker, default_gait):
     settings = RHCSettings(horizon=TwoStepHorizon())
     spec = rhc_controller(settings, walker, name="mine", gait=default_gait, decisions=8)
-    assert spec.name == "mine" and spec.settings.decisions == 8 and spec.build(walker).settings == spec.settings
+    assert (
+        spec.name == "mine" and spec.settings.decisions == 8 and spec.build(walker).settings == spec.settings
+    )
     file = load_settings("rhc-p")
     spec = settings_controller(file, walker, gait=default_gait, overrides=["step_end.weight=0.5"])
     assert spec.name == "rhc-p" and spec.source == file.text and spec.settings.step_end.weight == 0.5

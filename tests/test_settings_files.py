@@ -54,7 +54,9 @@ def test_each_ablation_sets_what_its_comment_says():
     assert n.state == PredictedState(gain=(0.0, 0.3)) and n.tracking.frequency == 15.0
     assert n.part("torque_change") == TorqueChange(weight=0.1, midstep_weight=1.0)
     s = get["rhc2-s"]
-    assert isinstance(s.horizon, TwoStepHorizon) and s.estimators == (DisturbanceObserver(shifted_start=True),)
+    assert isinstance(s.horizon, TwoStepHorizon) and s.estimators == (
+        DisturbanceObserver(shifted_start=True),
+    )
     assert get["rhc-at"].estimators == (TorsoMassEstimator(adapt_tracking=True),)
     assert get["rhc-a"].estimators == (TorsoMassEstimator(),)
     r = get["rhc-r"]
@@ -94,7 +96,10 @@ def test_every_ablation_keeps_the_designed_orbit(walker, default_gait, name):
         ("decisions = 0", r"bad.toml: the number of decisions per step N_c must be an integer"),
         ("wings = 1", r"bad.toml: wings: RHCSettings has no field 'wings'"),
         ("[tracking]\nfrequency = 'fast'", r"bad.toml: tracking.frequency: a number is needed, got 'fast'"),
-        ('[[supervisors]]\ntype = "StepExtension"\nthreshold = -1', r"supervisors\[0\]: StepExtension.threshold"),
+        (
+            '[[supervisors]]\ntype = "StepExtension"\nthreshold = -1',
+            r"supervisors\[0\]: StepExtension.threshold",
+        ),
         ("[[supervisors]]\nthreshold = 1", r"supervisors\[0\]: name its class with type"),
         ('[[supervisors]]\ntype = "Nope"', r"supervisors\[0\].type: unknown settings class 'Nope'"),
         ('[state]\ntype = "StepExtension"', r"bad.toml: RHCSettings.state must be a MeasuredState"),

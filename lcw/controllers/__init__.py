@@ -6,7 +6,6 @@
 
 from lcw.config import with_overrides
 from lcw.controllers.cache import ControllerRef, cache_size, clear_caches, shared_walker
-from lcw.controllers.settings_files import SettingsFile, ablations, load_settings, write_settings
 from lcw.controllers.registry import (
     CONTROLLERS,
     DEFAULT_CONTROLLER,
@@ -15,6 +14,7 @@ from lcw.controllers.registry import (
     rhc_controller,
     settings_controller,
 )
+from lcw.controllers.settings_files import SettingsFile, ablations, load_settings, write_settings
 from lcw.controllers.spec import ControllerSpec
 
 __all__ = [

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from lcw.analysis.section import from_section
-from lcw.controllers.settings_files import SettingsFile, ablations, load_settings
 from lcw.controllers.registry import CONTROLLERS, controller, settings_controller
+from lcw.controllers.settings_files import SettingsFile, ablations, load_settings
 from lcw.controllers.spec import ControllerSpec
 from lcw.errors import ControllerError
 from lcw.gait import GaitParameters

@@ -87,7 +87,9 @@ def rhc_controller(
     common = dict(decisions=decisions, overrides=overrides, source=source)
     if speed is not None:
         if gait_params is not None or gait is not None:
-            raise ControllerError("a speed command walks the orbits of the gait family: no gait parameters with it")
+            raise ControllerError(
+                "a speed command walks the orbits of the gait family: no gait parameters with it"
+            )
         return _commanded(name, label, walker, settings, speed, family, ramp or SpeedRamp(), common)
     params = replace(gait_params or GaitParameters(), limits=settings.limits)
     if gait is None:
@@ -142,7 +144,9 @@ def _commanded(
 
 def settings_controller(file: SettingsFile, walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
     """The RHC of a settings file (:func:`lcw.controllers.load_settings`), named by the file."""
-    return rhc_controller(file.settings, walker, name=file.name, label=file.label, source=file.text, **options)
+    return rhc_controller(
+        file.settings, walker, name=file.name, label=file.label, source=file.text, **options
+    )
 
 
 def _paper(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
@@ -150,7 +154,9 @@ def _paper(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
 
 
 def _recommended(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
-    return rhc_controller(RHCSettings.recommended(), walker, name="default", label="RHC, recommended", **options)
+    return rhc_controller(
+        RHCSettings.recommended(), walker, name="default", label="RHC, recommended", **options
+    )
 
 
 CONTROLLERS: dict[str, Builder] = {"hzd": hzd_controller, "rhc": _paper, "default": _recommended}
