@@ -384,7 +384,7 @@ def family_timings(walker) -> dict:
 def engine_walks(walker, spec, steps: int, offset: float, rate: float) -> dict | None:
     """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (lcw.engines, default
     settings: 1 ms step, 1 kHz control), with each engine's realtime factor (simulated time up to the run's
-    end / wall time; the MuJoCo walk may end early, see docs/mujoco.md), and the cost of one bare MuJoCo step. None
+    end / wall time; the MuJoCo walk may end early, see docs/howto/mujoco.md), and the cost of one bare MuJoCo step. None
     without the mujoco package."""
     try:
         import mujoco

@@ -26,13 +26,13 @@ before q1 = theta (the step ends there, an early touchdown); the simulator's che
 up, within the friction cone, trailing foot lifting off) are the same as for every controller.
 On its periodic orbit the walker steps every 0.828 s at 0.9245 m/s (step length 2 r sin(pi/8)), with a
 dominant Poincare multiplier of 0.555 and a peak torque of 149 N m, the numbers of 2001
-(docs/proof_and_speed.md).
+(docs/concepts/baselines.md).
 
 **Simulation.** The controller hands its law to the simulator (:meth:`HZDController.law`, an
 :class:`HZDLaw` that owns both the Python torque on the Pinocchio model and the same law in scalars on the
 point-mass model of the controller's walker, :func:`lcw.kernels.laws.closed_loop_rhs`), so
 ``SimulationOptions(integrator="auto")`` (the default) integrates HZD walks some 30x faster than SciPy's
-DOP853 on the Python torque (``integrator="scipy"``), equally accurately (docs/hzd_compiled.md).
+DOP853 on the Python torque (``integrator="scipy"``), equally accurately (docs/concepts/baselines.md).
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ class HZDLaw:
     (which a 1e-14 compiled one meets to 5e-12), DOP853 is off by 1e-10 in the post-impact states, 5(4)
     with the factor 0.1 by 1e-8, 1e-3 by 2.7e-10, 3e-4 by 1.0e-10 (1.1e-10 s in the step durations; 2.6e-10
     in the samples, where DOP853's dense output is off by 1.6e-8), at ~2.7x the steps of 0.1
-    (docs/hzd_compiled.md)."""
+    (docs/concepts/simulator.md)."""
 
     def __init__(self, walker: Walker, gains: HZDGains) -> None:
         self.walker = walker

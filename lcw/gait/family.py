@@ -13,7 +13,7 @@ alpha stays in ``step_angle_range``, |dq1f|, |dq2f| <= ``max_rate``. And the RHC
 torso: cancelling a torso error within ``correction_error`` (0.03 rad, 0.2 rad/s) in one step may take at
 most ``max_correction_torque`` (30 N m) of hip-torque change, on the RHC's prediction linearized on the orbit
 (:attr:`FamilyMember.correction_torque`; the default orbit needs 45 N m). Without it the least-CoT orbits
-take short fast steps the RHC cannot steer (docs/gait_family.md).
+take short fast steps the RHC cannot steer (docs/concepts/gait.md).
 
 **Criterion.** Among the admissible orbits at v, the one of least *cost of transport*: the positive
 mechanical work of the two hips over a step per weight and distance, ``CoT = W+ / (M g d)`` with

@@ -243,7 +243,7 @@ class TrackingLaw:
     delivers far less error than its tolerances on this system; measured over a 2-step RHC walk at
     rtol = atol = 1e-10 against a 1e-13 solution, DOP853 is off by 1.1e-10 (samples) and 5e-13 (pre-impact
     states), 5(4) at 1e-10 by 2.9e-9 and 5e-11, at 1e-11 by 1.1e-10 and 5e-12: the factor 0.1 makes the two
-    paths equally accurate (docs/fast_simulation.md)."""
+    paths equally accurate (docs/concepts/simulator.md)."""
 
     def __init__(
         self,
