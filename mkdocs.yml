@@ -37,6 +37,9 @@ validation:
   unrecognized_links: warn
   anchors: warn
 
+extra_css:
+  - stylesheets/extra.css
+
 markdown_extensions:
   - admonition
   - attr_list
