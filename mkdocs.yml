@@ -99,6 +99,7 @@ nav:
       - Overview: reference/README.md
       - lcw: reference/lcw.md
       - lcw.errors: reference/errors.md
+      - lcw.config: reference/config.md
       - lcw.kernels: reference/kernels.md
       - lcw.model: reference/model.md
       - lcw.sim: reference/sim.md
@@ -109,4 +110,9 @@ nav:
       - lcw.baselines: reference/baselines.md
       - lcw.analysis: reference/analysis.md
       - lcw.visualization: reference/visualization.md
-      - lcw.experiments: reference/experiments.md
+      - lcw.controllers: reference/controllers.md
+      - lcw.walks: reference/walks.md
+      - lcw.sweeps: reference/sweeps.md
+      - lcw.studies: reference/studies.md
+      - lcw.cli: reference/cli.md
+      - lcw.api: reference/api.md

@@ -32,6 +32,7 @@ from lcw.cli import (
     disturbances_from_args,
     number,
     writable,
+    write_controller_settings,
     write_json,
 )
 from lcw.sweeps import Progress
@@ -90,6 +91,12 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
     )
     add_disturbance_arguments(p)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
+    p.add_argument(
+        "--write-settings",
+        type=Path,
+        metavar="FILE",
+        help="write the RHC's settings (after --set, --decisions) to FILE as TOML, for --settings FILE, and stop",
+    )
     p.add_argument(
         "--out", type=Path, default=Path("out"), metavar="DIR", help="directory for figures and replay"
     )
@@ -171,6 +178,9 @@ def format_row(row) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser, args = parse_args(argv)
+    if args.write_settings is not None:
+        print(f"settings: {write_controller_settings(parser, args, args.write_settings)}")
+        return 0
     from lcw.errors import LcwError
     from lcw.gait import GaitParameters
     from lcw.model import load_walker

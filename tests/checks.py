@@ -74,3 +74,34 @@ def assert_usage_error(main: Callable[[list[str]], int], argv: list[str], messag
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def torso_errors(gait, result: lcw.SimulationResult) -> list[float]:
+    """Each step's post-impact torso error against the gait's S1^f (the larger of rad and rad/s)."""
+    return [
+        max(abs(s.q_post[2] - gait.torso_post[0]), abs(s.dq_post[2] - gait.torso_post[1]))
+        for s in result.steps
+    ]
+
+
+def assert_physical(result: lcw.SimulationResult, u_max: float = 150.0, mu: float = 0.8) -> None:
+    """Every step of ``result`` physical: pressed on the ground within the friction cone, an impulse pushing
+    up within it, the trailing foot lifting off, |u| <= u_max."""
+    for s in result.steps:
+        assert s.min_normal_force > 0.0
+        assert s.max_friction_ratio <= mu
+        assert s.impulse[1] > 0 and s.impulse_friction_ratio <= mu
+        assert s.trailing_foot_velocity[1] > 0.0
+        assert np.all(s.max_abs_torque <= u_max)
+
+
+def hip_push(
+    walker, gait, ctl, impulse: float, time: float, steps: int = 3, **options
+) -> lcw.SimulationResult:
+    """``ctl`` from the gait's post-impact state, pushed on the hip by ``impulse`` N s at ``time`` s of step
+    0 (``options``: more simulation options)."""
+    from lcw.analysis.disturbances import Push
+    from lcw.sim import SimulationOptions
+
+    opts = SimulationOptions(jumps=(Push("hip", impulse, step=0, time=time).jump(walker),), **options)
+    return lcw.simulate(walker, ctl, gait.q_plus, gait.dq_plus, steps, opts)

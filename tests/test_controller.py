@@ -3,20 +3,16 @@ its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
+from checks import assert_physical, hip_push, torso_errors
 
 from lcw import simulate
-from lcw.analysis.disturbances import Push
 from lcw.errors import ControllerError
 from lcw.model import PhysicalLimits
-from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc import (
     Bumps,
     ContactRows,
-    EventTrigger,
     GuardRows,
     LeastSquaresQP,
     QPResult,
@@ -27,22 +23,6 @@ from lcw.rhc import (
     TorqueRows,
     TwoStepHorizon,
 )
-
-
-def _torso_errors(gait, result):
-    return [
-        max(abs(s.q_post[2] - gait.torso_post[0]), abs(s.dq_post[2] - gait.torso_post[1]))
-        for s in result.steps
-    ]
-
-
-def _physical(result, u_max=150.0, mu=0.8):
-    for s in result.steps:
-        assert s.min_normal_force > 0.0
-        assert s.max_friction_ratio <= mu
-        assert s.impulse[1] > 0 and s.impulse_friction_ratio <= mu
-        assert s.trailing_foot_velocity[1] > 0.0
-        assert np.all(s.max_abs_torque <= u_max)
 
 
 def test_decision_instants(walker, default_gait):
@@ -64,8 +44,8 @@ def test_on_the_orbit_the_walker_stays_on_it(walker, default_gait):
     ctl = RHCController(walker, g)
     res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
     assert res.ok, res.message
-    assert max(_torso_errors(g, res)) < 1e-6
-    _physical(res)
+    assert max(torso_errors(g, res)) < 1e-6
+    assert_physical(res)
     assert not any(d.failed for d in ctl.decisions)
     # on the orbit the plan is the designed one: p stays ~0
     assert max(np.max(np.abs(d.p)) for d in ctl.decisions) < 1e-5
@@ -80,9 +60,9 @@ def test_converges_from_the_corners_of_the_required_range(walker, default_gait, 
     ctl = RHCController(walker, g)
     res = simulate(walker, ctl, q0, dq0, 2)
     assert res.ok, res.message
-    errs = _torso_errors(g, res)
+    errs = torso_errors(g, res)
     assert errs[-1] <= 1e-3 and errs[-1] < max(abs(offset), abs(rate))
-    _physical(res)
+    assert_physical(res)
 
 
 def test_the_prediction_of_the_first_decision_is_what_happens(walker, default_gait):
@@ -158,33 +138,6 @@ def test_bad_settings_are_rejected(kwargs, message):
 
 
 # ---------------------------------------------------------------------- robustness settings (docs/robustness.md)
-def _robust(**kw):
-    base = dict(
-        tracking=TrackingSettings(limits=TrackingLimits()), supervisors=(EventTrigger(interval=0.01),)
-    )
-    base.update(kw)
-    return RHCSettings(**base)
-
-
-def test_robust_settings_stay_on_the_orbit(walker, default_gait):
-    g = default_gait
-    ctl = RHCController(walker, g, _robust())
-    res = simulate(walker, ctl, g.q_plus, g.dq_plus, 3)
-    assert res.ok, res.message
-    assert max(_torso_errors(g, res)) < 1e-8
-    _physical(res)
-    # nothing fires on the orbit: the tracking error stays far below the threshold
-    assert not ctl.log.triggered
-    assert [d.index for d in ctl.decisions if d.step == 1] == list(range(10))
-
-
-def _push(walker, gait, ctl, impulse, time, steps=3, **options):
-    from lcw.sim import SimulationOptions
-
-    opts = SimulationOptions(jumps=(Push("hip", impulse, step=0, time=time).jump(walker),), **options)
-    return simulate(walker, ctl, gait.q_plus, gait.dq_plus, steps, opts)
-
-
 def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait):
     """A 1 N s forward hip push at mid-step. Past the planned impact, tracking the end velocity keeps the
     swing foot coming down at the planned rate (the end acceleration lifted it again after a graze, which the
@@ -192,42 +145,12 @@ def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait
     walker lands with the foot coming down and is back on the orbit."""
     g = default_gait
     ctl = RHCController(walker, g, RHCSettings())  # the end velocity is held by default
-    res = _push(walker, g, ctl, 1.0, 0.4, integrator="scipy")
+    res = hip_push(walker, g, ctl, 1.0, 0.4, integrator="scipy")
     assert res.ok, res.message
-    _physical(res)
+    assert_physical(res)
     pre = res.steps[0]
     assert pre.dq_pre[0] + pre.dq_pre[1] >= GuardRows().min_approach_rate
-    assert _torso_errors(g, res)[-1] < 1e-3
-
-
-def test_event_triggered_replanning_after_a_push_between_decisions(walker, default_gait):
-    """A push at 0.375 s (decisions at 0.32 and 0.40 s): the error check at 0.38 s decides at once, and the
-    new reference starts at the measured leg state (the tracker's PD error is gone)."""
-    g = default_gait
-    ctl = RHCController(walker, g, _robust())
-    seen = {}
-    update = ctl.update
-
-    def spy(t, q, dq):
-        update(t, q, dq)
-        if ctl.log.triggered and ctl.log.triggered[-1] == t and "t" not in seen:
-            seen.update(t=t, q=q.copy(), dq=dq.copy(), ref=ctl.reference.evaluate(t))
-
-    ctl.update = spy
-    res = _push(walker, g, ctl, 2.0, 0.375)
-    assert res.ok, res.message
-    _physical(res)
-    assert seen and seen["t"] == pytest.approx(0.38)
-    z, v, _ = seen["ref"]
-    np.testing.assert_allclose(z, seen["q"][:2], atol=1e-9)
-    np.testing.assert_allclose(v, seen["dq"][:2], atol=1e-9)
-    assert _torso_errors(g, res)[-1] < 1e-3
-
-
-@pytest.mark.parametrize("kwargs", [{"interval": -0.01}, {"threshold": (0.0, 0.1)}, {"min_remaining": -1.0}])
-def test_bad_trigger_settings_are_rejected(kwargs):
-    with pytest.raises(ControllerError, match="EventTrigger"):
-        EventTrigger(**kwargs)
+    assert torso_errors(g, res)[-1] < 1e-3
 
 
 def test_planning_from_the_reference_ignores_leg_noise_but_not_a_push(walker, default_gait):
@@ -256,18 +179,6 @@ def test_planning_from_the_reference_ignores_leg_noise_but_not_a_push(walker, de
             q_plan, dq_plan = ctl.planning_state(t, q, dq)
             np.testing.assert_array_equal(q_plan, q)
             np.testing.assert_array_equal(dq_plan, dq)
-
-
-def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
-    """State noise 1e-3 rad / 1e-2 rad/s held 5 ms (the disturbance scenario): the robust settings keep
-    every step physical (the plain RHC slips in the first step, docs/robustness.md)."""
-    from lcw.analysis.disturbances import NoisyController
-
-    g = default_gait
-    ctl = RHCController(walker, g, _robust(state=ReferenceLegs()))
-    res = simulate(walker, NoisyController(ctl, 1e-3, 1e-2, period=0.005, seed=0), g.q_plus, g.dq_plus, 3)
-    assert res.ok, res.message
-    _physical(res, u_max=150.0 + 1e-9)  # the tracker holds |u| at 150 N m exactly when the limit is active
 
 
 def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changing_the_qp(
@@ -304,104 +215,3 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
     r = raw.solve(A, b, w, problem.regularization, C0, lo0, up0)
     assert a.ok and r.ok
     np.testing.assert_allclose(a.x, r.x, rtol=1e-5, atol=1e-7)
-
-
-def _default_run(walker, overrides, run):
-    """``run(build, z*)`` of the default controller with ``overrides`` from its orbit z*: its outcome, and the controller it
-    built last (the one that walked)."""
-    from lcw.controllers import controller
-
-    spec = controller("default", walker, overrides=overrides)
-    built = []
-
-    def build(w):
-        built.append(spec.build(w))
-        return built[-1]
-
-    return run(build, spec.orbit(walker).z), built[-1]
-
-
-def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
-    """An 11 N s backward push on the hip at 0.1 s of step 1 under the default controller. In the 0.7 s left the legs cannot
-    reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
-    plans miss the orbit by 0.79-0.91 and the walker slips in step 2. With the step extension the first
-    decision after the push (at 0.16 s) previews longer steps and takes one that nearly lands (0.4 s longer,
-    predicted error 0.011): the walker is back within 1e-3 of the orbit, within 150 N m, and the steps after
-    the pushed one last the orbit's 0.8 s again."""
-    from lcw.analysis.recovery import run_push
-
-    push = Push("hip", -11.0, step=1, time=0.1)
-    runs = {
-        name: _default_run(
-            walker, overrides, lambda build, z: run_push(walker, build, z, push, steps=8, tol=1e-3)
-        )
-        for name, overrides in (("fixed", ("extension=none",)), ("extended", ()))
-    }
-    fixed, _ = runs["fixed"]
-    out, ctl = runs["extended"]
-    assert not fixed.recovered
-    assert out.recovered and out.peak_torque <= 150.0 + 1e-9, (out.status, out.peak_torque)
-    assert isinstance(ctl.settings.part("extension"), StepExtension)
-    durations = [s.duration for s in out.result.steps]
-    assert durations[1] > 0.8 + 0.05
-    assert durations[2:] == pytest.approx([0.8] * (len(durations) - 2), abs=0.01)
-    pushed = [d for d in ctl.decisions if d.step == 1 and d.t >= durations[0] + 0.1 - 1e-9][0]
-    assert (
-        pushed.eta > 0.7 + 0.05 and not pushed.failed
-    )  # the first decision after the push extended the step
-
-
-def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
-    """The default controller from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
-    lasting the orbit's 0.8 s the walker slips in step 0. With the shorter step the decision at 0.40 s, whose
-    plan misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter
-    (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision,
-    still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and the steps after
-    them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state
-    changes by at most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule;
-    measured 0.64 from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
-    from lcw.analysis.recovery import post_impact, run_slope
-
-    def walk(steps):
-        return lambda build, z: run_slope(build, z, math.radians(3.0), model=walker, steps=steps, tol=1e-3)
-
-    fixed, _ = _default_run(walker, ("extension.shorter=",), walk(2))
-    out, ctl = _default_run(walker, (), walk(26))
-    assert fixed.status == "slipped" and fixed.steps_taken == 0
-    assert ctl.settings.part("extension").shorter == (0.1,)
-    assert out.status == "walking" and out.steps_taken == 26 and out.peak_torque <= 150.0
-    durations = [s.duration for s in out.result.steps]
-    assert durations[:3] == pytest.approx([0.7] * 3, abs=0.01)
-    assert durations[3:] == pytest.approx([0.8] * 23, abs=0.01)
-    shortened = next(d for d in ctl.decisions if d.step == 0 and d.eta < 0.8 - d.t - 0.05)
-    assert shortened.t == pytest.approx(0.40) and not shortened.failed and shortened.predicted_error < 0.05
-    z = np.array([post_impact(s) for s in out.result.steps])
-    change = np.max(np.abs(np.diff(z, axis=0)), axis=1)
-    assert np.all(change[-7:] <= 1e-3) and change[3] > 0.1
-
-
-def test_the_step_extension_previews_shorter_steps_first_while_enough_remains():
-    ext = StepExtension(shorter=(0.1, 0.2), min_remaining=0.1)
-    assert ext.changes(0.5) == [-0.1, -0.2, 0.1, 0.2, 0.3, 0.4]
-    assert ext.changes(0.25) == [-0.1, 0.1, 0.2, 0.3, 0.4]
-    assert ext.changes(0.15) == [0.1, 0.2, 0.3, 0.4]
-    assert StepExtension(shorter=()).changes(0.5) == [0.1, 0.2, 0.3, 0.4]
-
-
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {"tolerance": 0.0},
-        {"tolerance": 0.5},
-        {"extra": ()},
-        {"extra": (0.1, -0.1)},
-        {"extra": (3.0,)},
-        {"shorter": (1.0,)},
-        {"shorter": (-0.1,)},
-        {"shorter": [0.1]},
-        {"min_remaining": 0.0},
-    ],
-)
-def test_bad_step_extension_settings_are_rejected(kwargs):
-    with pytest.raises(ControllerError, match="StepExtension"):
-        StepExtension(**kwargs)

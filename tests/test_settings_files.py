@@ -140,3 +140,19 @@ def test_walk_takes_a_settings_file(tmp_path):
     assert report["params"]["controller"] == "five" and report["params"]["decisions"] == 5
     bad = subprocess.run([*cmd, "--controller", "default"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "leave out --controller default" in bad.stderr
+
+
+def test_walk_writes_a_controller_s_settings(tmp_path):
+    """--write-settings: the default controller's settings with an override, written to a file that reads back
+    to them; the HZD has none to write (a usage error)."""
+    from lcw.config import with_overrides
+
+    path = tmp_path / "mine.toml"
+    cmd = [sys.executable, str(SCRIPTS / "walk.py"), "--write-settings", str(path)]
+    proc = subprocess.run([*cmd, "--set", "rescue.frequency=20"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    file = load_settings(path)
+    assert file.settings == with_overrides(RHCSettings.recommended(), ["rescue.frequency=20"])
+    assert file.label == "RHC, recommended" and file.name == "mine"
+    bad = subprocess.run([*cmd, "--controller", "hzd"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "has no RHC settings" in bad.stderr

@@ -20,6 +20,7 @@ from lcw.cli.controller_args import (
     controller_names,
     controller_ref,
     controller_spec,
+    write_controller_settings,
 )
 from lcw.cli.disturbance_args import (
     add_disturbance_arguments,
@@ -38,6 +39,7 @@ __all__ = [
     "check_step_time",
     "controller_ref",
     "controller_spec",
+    "write_controller_settings",
     "disturbances_from_args",
     "number",
     "open_sweep",

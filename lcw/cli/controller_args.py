@@ -6,17 +6,21 @@ to one; a bad combination is a usage error (exit status 2)."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from lcw.cli.arguments import number
 from lcw.controllers import (
     CONTROLLERS,
     DEFAULT_CONTROLLER,
+    RHC_SETTINGS,
     ControllerRef,
     ControllerSpec,
     ablations,
     controller,
     load_settings,
+    rhc_settings,
     settings_controller,
+    write_settings,
 )
 from lcw.errors import LcwError
 from lcw.model.walker import Walker
@@ -134,3 +138,26 @@ def controller_ref(
     except LcwError as exc:
         parser.error(str(exc))
     return ref
+
+
+def write_controller_settings(parser: argparse.ArgumentParser, args: argparse.Namespace, path: Path) -> Path:
+    """Write the RHC settings of the parsed controller options (``--decisions`` and ``--set`` applied) to
+    the TOML file ``path``, labelled as the controller (:func:`lcw.controllers.write_settings`); the HZD has
+    none, a usage error."""
+    if not hasattr(args, "settings_files"):
+        controller_names(parser, args)
+    file = _file(args, args.controller)
+    if file is None and args.controller not in RHC_SETTINGS:
+        parser.error(f"--write-settings: the {args.controller} controller has no RHC settings to write")
+    base, label = (file.settings, file.label) if file is not None else _registry_settings(args.controller)  # type: ignore[attr-defined]
+    try:
+        return write_settings(rhc_settings(base, args.decisions, args.overrides), path, label)
+    except LcwError as exc:
+        parser.error(str(exc))
+    except OSError as exc:
+        parser.error(f"--write-settings: cannot write {path}: {exc.strerror or exc}")
+
+
+def _registry_settings(name: str) -> tuple[object, str]:
+    make, label = RHC_SETTINGS[name]
+    return make(), label

@@ -9,9 +9,11 @@ from lcw.controllers.cache import ControllerRef, cache_size, clear_caches, share
 from lcw.controllers.registry import (
     CONTROLLERS,
     DEFAULT_CONTROLLER,
+    RHC_SETTINGS,
     controller,
     hzd_controller,
     rhc_controller,
+    rhc_settings,
     settings_controller,
 )
 from lcw.controllers.settings_files import SettingsFile, ablations, load_settings, write_settings
@@ -20,6 +22,7 @@ from lcw.controllers.spec import ControllerSpec
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_CONTROLLER",
+    "RHC_SETTINGS",
     "ControllerRef",
     "ControllerSpec",
     "SettingsFile",
@@ -30,6 +33,7 @@ __all__ = [
     "hzd_controller",
     "load_settings",
     "rhc_controller",
+    "rhc_settings",
     "settings_controller",
     "shared_walker",
     "with_overrides",

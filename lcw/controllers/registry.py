@@ -14,7 +14,7 @@ from its settings (:func:`rhc_controller`), e.g. those of a settings file (:func
 from __future__ import annotations
 
 import weakref
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import replace
 from typing import Any, Protocol
 
@@ -62,6 +62,14 @@ def hzd_controller(
     return ControllerSpec("hzd", label, build, to_section(q, dq), gains, overrides=overrides)
 
 
+def rhc_settings(
+    settings: RHCSettings, decisions: int | None = None, overrides: Iterable[str] = ()
+) -> RHCSettings:
+    """``settings`` with N_c = ``decisions`` (None: theirs) and the ``"path=value"`` ``overrides``."""
+    settings = settings if decisions is None else replace(settings, decisions=decisions)
+    return with_overrides(settings, tuple(overrides))
+
+
 def rhc_controller(
     settings: RHCSettings,
     walker: Walker,
@@ -81,8 +89,7 @@ def rhc_controller(
     sweep's workers build it again), with N_c = ``decisions`` (None: the settings') and ``overrides``; the
     other options are those of :func:`controller`."""
     overrides = tuple(overrides)
-    settings = settings if decisions is None else replace(settings, decisions=decisions)
-    settings = with_overrides(settings, overrides)
+    settings = rhc_settings(settings, decisions, overrides)
     label = f"{label} (N_c = {settings.decisions})"
     common = dict(decisions=decisions, overrides=overrides, source=source)
     if speed is not None:
@@ -149,14 +156,21 @@ def settings_controller(file: SettingsFile, walker: Walker, **options: Any) -> C
     )
 
 
+RHC_SETTINGS: dict[str, tuple[Callable[[], RHCSettings], str]] = {
+    "rhc": (RHCSettings.paper, "RHC (the paper's)"),
+    "default": (RHCSettings.recommended, "RHC, recommended"),
+}
+"""The settings and the label of the RHCs of the registry, by name."""
+
+
 def _paper(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
-    return rhc_controller(RHCSettings.paper(), walker, name="rhc", label="RHC (the paper's)", **options)
+    make, label = RHC_SETTINGS["rhc"]
+    return rhc_controller(make(), walker, name="rhc", label=label, **options)
 
 
 def _recommended(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
-    return rhc_controller(
-        RHCSettings.recommended(), walker, name="default", label="RHC, recommended", **options
-    )
+    make, label = RHC_SETTINGS["default"]
+    return rhc_controller(make(), walker, name="default", label=label, **options)
 
 
 CONTROLLERS: dict[str, Builder] = {"hzd": hzd_controller, "rhc": _paper, "default": _recommended}

@@ -83,13 +83,17 @@ class SuiteSettings:
         tol: recovery tolerance on the section state (rad, rad/s), > 0.
         torque_limit: the peak |u| of a passed case (N m), > 0.
         speed_tolerance: relative speed change of a passed slope or mass row, > 0.
-        push_points, push_directions ("forward", "backward"), push_times (s after the start of
-        ``push_step``, for a nominal step of ``reference_step`` s, scaled down for shorter steps).
-        resolution, push_start, max_push: the bisection (N s); unlimited: also search without the torque limit.
-        slopes_deg (deg, + downhill); torso_masses (kg); noise_levels ((rad, rad/s) pairs); seeds: noise seeds
-        0..seeds-1 per level.
+        push_points: the points pushed, of :data:`lcw.analysis.disturbances.PUSH_POINTS`.
+        push_directions: "forward", "backward".
+        push_times: the push instants (s after the start of ``push_step``, for a nominal step of
+            ``reference_step`` s, scaled down for shorter steps).
+        push_step: the step pushed; reference_step: the nominal step duration of ``push_times`` (s).
+        resolution: the bisection's resolution (N s); push_start, max_push: its first and largest impulse (N s).
+        unlimited: also search without the torque limit.
+        slopes_deg: the slopes (deg, + downhill); torso_masses: the plant's torso masses (kg).
+        noise_levels: (rad, rad/s) pairs; seeds: noise seeds 0..seeds-1 per level.
         mixtures: sign combinations; mixture_slope_deg (deg), mixture_mass (relative), mixture_noise (rad,
-        rad/s), mixture_push (N s) at mixture_push_time (s).
+            rad/s), mixture_push (N s) at mixture_push_time (s): their magnitudes.
         simulation: simulator options (None: the defaults).
     """
 
