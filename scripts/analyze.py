@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
-    python scripts/analyze.py --controller hzd|rhc|default | --settings FILE [--set PATH=VALUE] [--json PATH] [--png PATH]
-                              [--grid N] [--steps N] [--no-basin] [--speed V]
+    python scripts/analyze.py --controller hzd|rhc|default | --settings FILE [--set PATH=VALUE]
+                              [--json PATH] [--png PATH] [--grid N] [--steps N] [--no-basin] [--speed V]
 
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
 by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the

@@ -15,7 +15,8 @@
   prediction's sensitivities and with SciPy's finite differences, both from P = 0, and with the sensitivities
   from the P the RHC's decision started from, each stopped as soon as it is as accurate as the RHC's decision,
   over the RHC decision time; with the accuracy of both (lcw.studies.bench_nonlinear);
-- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per call;
+- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per
+  call;
 - prediction: one torso prediction psi+ with sensitivities (eqs. 18-19) over a whole step, on the compiled
   backend (compiled_prediction_s) against the Pinocchio reference implementation, us per call;
 - engines: the same walk on lcw's rigid simulator and on MuJoCo at a 1 kHz control rate (lcw.engines), the

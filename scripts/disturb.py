@@ -1,10 +1,12 @@
 #!/usr/bin/env python
 """Disturbance rejection, controllers side by side: pushes, model error, slopes, sensor noise.
 
-    python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture] [--steps N]
-                              [--noise-seeds N] [--push-times S ...] [--unlimited] [--json PATH] [--out DIR]
+    python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture]
+                              [--steps N] [--noise-seeds N] [--push-times S ...] [--unlimited]
+                              [--json PATH] [--out DIR]
                               [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume]
-    python scripts/disturb.py [--controller hzd rhc default] [--settings FILE ...] (default hzd rhc) [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
+    python scripts/disturb.py [--controller hzd rhc default] [--settings FILE ...] (default hzd rhc)
+                              [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
 
 ``--suite`` (lcw.studies.comparison): the comparison of the goals, one table in one run, a column per
@@ -17,7 +19,8 @@ controller (default: hzd, rhc, rhc-p and the registry's default controller), a r
   steps within the torque limit and settles onto a periodic orbit within 15 % of the nominal speed;
 - noise 1e-3 rad / 1e-2 rad/s and 3e-3 / 3e-2, held 5 ms, --noise-seeds seeds (default 5): walks --steps steps
   within the torque limit;
-- three mixtures (slope +-1 deg, torso mass +-8 %, noise 1e-3 / 1e-2, a 3 N s push at 0.4 s of step 1): as noise.
+- three mixtures (slope +-1 deg, torso mass +-8 %, noise 1e-3 / 1e-2, a 3 N s push at 0.4 s of step 1):
+  as noise.
 It prints the table (Markdown) with a summary line per controller (cases passed of the total) and the README's
 compact table, and draws out/disturb_suite.png (the pushes' bars, the HZD's hatched, and a pass/fail matrix).
 Without ``--suite``:
@@ -29,10 +32,11 @@ For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbanc
 - slope: ground inclined by +2 (downhill) and -2 (uphill) degrees, unknown to the controller;
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms.
 Prints a table per scenario (Markdown, README-ready), writes JSON and figures (out/disturb_*.png).
-``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with ``--settings rhc-o rhc2-o``).
-With or without ``--suite``, every run (a whole push bisection is one) is a case of a sweep: ``--workers N``
-runs them on N local worker processes, ``--scheduler tcp://HOST:8786`` on a Dask cluster; one row per case
-goes to ``--table`` (Parquet, default in --out), and ``--resume`` skips the cases already there.
+``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with
+``--settings rhc-o rhc2-o``). With or without ``--suite``, every run (a whole push bisection is one) is a case
+of a sweep: ``--workers N`` runs them on N local worker processes, ``--scheduler tcp://HOST:8786`` on a Dask
+cluster; one row per case goes to ``--table`` (Parquet, default in --out), and ``--resume`` skips the cases
+already there.
 """
 
 from __future__ import annotations
@@ -144,8 +148,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: object) -> int:
-    """``--suite``: the cases on the sweep of ``options`` (or those of ``--reduce``), then the table, the figure
-    and the JSON."""
+    """``--suite``: the cases on the sweep of ``options`` (or those of ``--reduce``), then the table, the
+    figure and the JSON."""
     import json
     import time
 

@@ -3,7 +3,8 @@
 simulator, plot cost of transport, peak torque and the uncontrolled step map's unstable multiplier against
 speed, and optionally the RHC's orbit at a few speeds and a few speed changes walked.
 
-    python scripts/family.py --png docs/gait_family.png --rhc 0.4,0.6,0.8,1.0,1.2,1.4 --changes 0.6:1.0,1.0:0.8
+    python scripts/family.py --png docs/gait_family.png --rhc 0.4,0.6,0.8,1.0,1.2,1.4 \\
+                             --changes 0.6:1.0,1.0:0.8
 
 Exit status 1 if a member fails its check (not a fixed point of the full simulator to 1e-6, or not physical).
 """

@@ -2,8 +2,9 @@
 """Scan the designed gait over its parameters: which step angles, step times and end leg velocities have a
 physical periodic orbit, at what speed and torque, and how unstable its torso is without control.
 
-    python scripts/gait_scan.py --step-angle 0.3 0.3927 0.45 --step-time 0.7 0.8 0.9 [--dq1f 1.4] [--dq2f -0.98]
-                                [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume] [--json PATH]
+    python scripts/gait_scan.py --step-angle 0.3 0.3927 0.45 --step-time 0.7 0.8 0.9
+                                [--dq1f 1.4] [--dq2f -0.98] [--workers N | --scheduler tcp://HOST:8786]
+                                [--table PATH] [--resume] [--json PATH]
 
 Every combination is one case (lcw.studies.gait_scan): lcw.gait.design_gait finds the orbit of the
 uncontrolled step map and checks it (stance force, friction, impact impulse, lift-off, |u| <= u_max).

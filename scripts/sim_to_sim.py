@@ -1,5 +1,6 @@
 #!/usr/bin/env python
-"""Sim-to-sim: the controller on lcw's rigid simulator and on MuJoCo, and a sweep of MuJoCo's contact settings.
+"""Sim-to-sim: the controller on lcw's rigid simulator and on MuJoCo, and a sweep of MuJoCo's contact
+settings.
 
 Walks ``--steps`` steps from the orbit (torso perturbed as in scripts/walk.py) on both engines and prints the
 gap as a Markdown table (period, speed, peak torque, torso errors, impact duration, contact force, slip);

@@ -1,5 +1,6 @@
 #!/usr/bin/env python
-"""Walk the three-link biped under a controller (default: the receding-horizon controller) from a perturbed start.
+"""Walk the three-link biped under a controller (default: the receding-horizon controller) from a perturbed
+start.
 
 The walker starts at the orbit's post-impact state with the torso angle and rate perturbed and walks
 ``--steps`` steps; a table row is printed per step as it completes, then a summary. Unless ``--no-viz``

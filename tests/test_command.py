@@ -216,8 +216,8 @@ def test_retime_changes_the_step_time_only_and_checks_it(walker, default_gait):
 
 
 def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker):
-    """0.8 -> 1.2 m/s under the default controller, on orbits designed from the family's parameters at 0.8, 1.0
-    and 1.2 m/s (docs/howto/speed.md) and a ramp of 0.2 m/s: a step lasting its new orbit's own t_f does
+    """0.8 -> 1.2 m/s under the default controller, on orbits designed from the family's parameters at 0.8,
+    1.0 and 1.2 m/s (docs/howto/speed.md) and a ramp of 0.2 m/s: a step lasting its new orbit's own t_f does
     not land on the 1.0 m/s orbit from the 0.8 m/s one (the hips cannot move the torso that far in the
     shorter step within the 140 N m and friction margins); held towards the previous step's duration it
     does, and the change settles to 1 % of 1.2 m/s within 5 steps, every step physical (full simulator:

@@ -1,6 +1,6 @@
-"""lcw.studies.comparison_table: the reduction of the suite's cases into the table, its pass counts, the README's
-compact table and the figure's numbers, on a tiny configuration (two push rows and three others, three
-controllers) with the cases' results given."""
+"""lcw.studies.comparison_table: the reduction of the suite's cases into the table, its pass counts, the
+README's compact table and the figure's numbers, on a tiny configuration (two push rows and three others,
+three controllers) with the cases' results given."""
 
 from __future__ import annotations
 

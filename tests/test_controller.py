@@ -1,5 +1,5 @@
-"""The receding-horizon controller (lcw.rhc.controller) in closed loop with the full simulator, and the rows of
-its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
+"""The receding-horizon controller (lcw.rhc.controller) in closed loop with the full simulator, and the rows
+of its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
 
 from __future__ import annotations
 
@@ -307,8 +307,8 @@ def test_rows_no_plan_in_the_trust_region_can_violate_are_dropped_without_changi
 
 
 def _default_run(walker, overrides, run):
-    """``run(build, z*)`` of the default controller with ``overrides`` from its orbit z*: its outcome, and the controller it
-    built last (the one that walked)."""
+    """``run(build, z*)`` of the default controller with ``overrides`` from its orbit z*: its outcome, and the
+    controller it built last (the one that walked)."""
     from lcw.controllers import controller
 
     spec = controller("default", walker, overrides=overrides)
@@ -322,12 +322,12 @@ def _default_run(walker, overrides, run):
 
 
 def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
-    """An 11 N s backward push on the hip at 0.1 s of step 1 under the default controller. In the 0.7 s left the legs cannot
-    reach the step end without throwing the torso back: with every step lasting the orbit's 0.8 s the best
-    plans miss the orbit by 0.79-0.91 and the walker slips in step 2. With the step extension the first
-    decision after the push (at 0.16 s) previews longer steps and takes one that nearly lands (0.4 s longer,
-    predicted error 0.011): the walker is back within 1e-3 of the orbit, within 150 N m, and the steps after
-    the pushed one last the orbit's 0.8 s again."""
+    """An 11 N s backward push on the hip at 0.1 s of step 1 under the default controller. In the 0.7 s left
+    the legs cannot reach the step end without throwing the torso back: with every step lasting the orbit's
+    0.8 s the best plans miss the orbit by 0.79-0.91 and the walker slips in step 2. With the step extension
+    the first decision after the push (at 0.16 s) previews longer steps and takes one that nearly lands (0.4 s
+    longer, predicted error 0.011): the walker is back within 1e-3 of the orbit, within 150 N m, and the steps
+    after the pushed one last the orbit's 0.8 s again."""
     from lcw.analysis.recovery import run_push
 
     push = Push("hip", -11.0, step=1, time=0.1)
@@ -352,14 +352,14 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
 
 
 def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
-    """The default controller from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward). With every step
-    lasting the orbit's 0.8 s the walker slips in step 0. With the shorter step the decision at 0.40 s, whose
-    plan misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter
-    (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision,
-    still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and the steps after
-    them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state
-    changes by at most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule;
-    measured 0.64 from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
+    """The default controller from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward).
+    With every step lasting the orbit's 0.8 s the walker slips in step 0. With the shorter step the decision
+    at 0.40 s, whose plan misses the orbit by more than the extension's threshold of 0.3, previews the step
+    0.1 s shorter (predicted error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad
+    per decision, still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and
+    the steps after them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the
+    post-impact state changes by at most 1e-3 from each step to the next over the last seven of 26 steps (the
+    suite's rule; measured 0.64 from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
     from lcw.analysis.recovery import post_impact, run_slope
 
     def walk(steps):

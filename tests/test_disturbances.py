@@ -1,7 +1,7 @@
-"""lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics and act at their
-time after the actual start of their step, the sloped plant is the flat one seen in a rotated frame, noise is
-sampled and held, model error goes through URDF; the Disturbances of a run check their values and make the
-plant, the simulation options and the measured state."""
+"""lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics and act at
+their time after the actual start of their step, the sloped plant is the flat one seen in a rotated frame,
+noise is sampled and held, model error goes through URDF; the Disturbances of a run check their values and
+make the plant, the simulation options and the measured state."""
 
 from __future__ import annotations
 

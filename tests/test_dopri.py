@@ -397,9 +397,10 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     # of docs/robustness.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
     # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
     # walker slips in step 0). The compiled integrator must take every segment and give the same steps,
-    # samples and end as SciPy. (Not 4 N s at 0.4 s: there the impact comes 1e-13 s before 0.8 s in one run and
-    # after it in the other, and their sample grids differ by one sample; and 3 steps on, the decision at
-    # 1.52 s is on the edge between a new plan and "kept previous plan", see docs/concepts/reproducibility.md.)
+    # samples and end as SciPy. (Not 4 N s at 0.4 s: there the impact comes 1e-13 s before 0.8 s in one run
+    # and after it in the other, and their sample grids differ by one sample; and 3 steps on, the decision at
+    # 1.52 s is on the edge between a new plan and "kept previous plan", see
+    # docs/concepts/reproducibility.md.)
     from lcw.analysis.disturbances import Push
     from lcw.rhc import FreeStepEnd, RHCController, RHCSettings, TwoStepHorizon
 

@@ -81,8 +81,8 @@ def test_a_push_is_not_read_as_a_model_error(walker, default_gait):
 
 
 def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default_gait, tmp_path):
-    """The predictor on the believed (slope, MT) is the compiled prediction on the point-mass model of a walker
-    built with that slope and torso mass (its URDF and Pinocchio check)."""
+    """The predictor on the believed (slope, MT) is the compiled prediction on the point-mass model of a
+    walker built with that slope and torso mass (its URDF and Pinocchio check)."""
     slope, mass = 0.04, 11.5
     plant = sloped_walker(slope, walker_with(walker.params.replace(MT=mass), str(tmp_path)).urdf_path)
     own = make_predictor(plant, PredictorSettings())
@@ -99,9 +99,9 @@ def test_the_believed_model_predicts_like_the_plant_s_own_walker(walker, default
 
 
 def test_a_small_push_is_not_confirmed(walker, default_gait):
-    # 0.5 N s on the torso early in step 1: small enough to pass the gate, the interval containing it is the only
-    # one with a large residual, and the next interval does not confirm it; unconfirmed, the same push moves
-    # the belief away from the plant's true model (its torso mass is the model's).
+    # 0.5 N s on the torso early in step 1: small enough to pass the gate, the interval containing it is the
+    # only one with a large residual, and the next interval does not confirm it; unconfirmed, the same push
+    # moves the belief away from the plant's true model (its torso mass is the model's).
     jumps = (Push("torso", 0.5, step=1, time=0.1).jump(walker),)
     moved = {}
     for confirm in ((3.0, 1e-4), None):
@@ -114,12 +114,12 @@ def test_a_small_push_is_not_confirmed(walker, default_gait):
 
 
 def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, default_gait):
-    # The recommended RHC planning from the reference's legs when the measured legs are near it (ReferenceLegs; the
-    # default's own PredictedState does the same for the legs, and blends the torso), its estimate moving up
-    # to 0.005 rad and 0.25 kg per decision (the default's 0.0025 rad would cap what an unguarded push can
-    # do). A 1.5 N s backward torso push at 0.4 s of step 1 moves the legs by 0.07 rad/s, within that: over
-    # the next interval the tracker pulls them back and the torso's reaction confirms the push's interval,
-    # unless the legs gate drops both.
+    # The recommended RHC planning from the reference's legs when the measured legs are near it
+    # (ReferenceLegs; the default's own PredictedState does the same for the legs, and blends the torso), its
+    # estimate moving up to 0.005 rad and 0.25 kg per decision (the default's 0.0025 rad would cap what an
+    # unguarded push can do). A 1.5 N s backward torso push at 0.4 s of step 1 moves the legs by 0.07 rad/s,
+    # within that: over the next interval the tracker pulls them back and the torso's reaction confirms the
+    # push's interval, unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
     base = RHCSettings.recommended()
     (model,) = base.estimators

@@ -130,9 +130,9 @@ def test_the_options_leave_the_designed_orbit(walker, default_gait, settings):
 
 
 def test_the_estimate_leaves_the_step_map_jacobian(walker, default_gait):
-    """The Poincaré map's Jacobian (central differences, 1e-5) with the state estimate (``PredictedState``) equals the default
-    controller's to 1e-5 (each step starts with a measured first decision; the later ones see a prediction
-    equal to the measurement to the RK4 accuracy)."""
+    """The Poincaré map's Jacobian (central differences, 1e-5) with the state estimate (``PredictedState``)
+    equals the default controller's to 1e-5 (each step starts with a measured first decision; the later ones
+    see a prediction equal to the measurement to the RK4 accuracy)."""
     g = default_gait
     z = to_section(g.q_plus, g.dq_plus)
     Js = [
@@ -235,11 +235,11 @@ def test_the_learned_bias_makes_the_estimate_offset_free(walker, default_gait, b
 
 
 def test_the_default_walks_through_noise_of_3e_3(walker):
-    """The default controller (the recommended RHC: the predicted state with its learned bias, the model estimate at a
-    quarter of rhc-m's rate) under noise of 3e-3 rad / 3e-2 rad/s held 5 ms, seed 9: 30 steps, and at every
-    10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded torque has
-    F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half rhc-m's
-    rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9."""
+    """The default controller (the recommended RHC: the predicted state with its learned bias, the model
+    estimate at a quarter of rhc-m's rate) under noise of 3e-3 rad / 3e-2 rad/s held 5 ms, seed 9: 30 steps,
+    and at every 10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded
+    torque has F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half
+    rhc-m's rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9."""
     from lcw.controllers import controller
 
     runs = {}

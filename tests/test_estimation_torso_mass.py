@@ -4,9 +4,9 @@ MT the predictions use is estimated from the measured torso between decisions.
 Checks: on the nominal model the estimate stays at the true 10 kg and the orbit is untouched; with the
 controller's model at 8 kg or 12 kg against the true 10 kg plant the estimate moves to the plant's torso
 mass (an independent number: the plant's URDF), and with the tracking on the estimated model too
-(``TorsoMassEstimator.adapt_tracking``) the x1.2 walk converges to the periodic orbit of the controller's gait; the law
-``torque()`` evaluates is the compiled law (both integrators give the same walk); the estimate needs the
-compiled prediction backend."""
+(``TorsoMassEstimator.adapt_tracking``) the x1.2 walk converges to the periodic orbit of the controller's
+gait; the law ``torque()`` evaluates is the compiled law (both integrators give the same walk); the estimate
+needs the compiled prediction backend."""
 
 from __future__ import annotations
 
@@ -96,7 +96,8 @@ def test_with_adapted_tracking_the_heavy_model_converges_to_its_gaits_orbit(
 
 
 def test_adapted_tracking_is_the_same_law_on_both_integrators(walker, default_gait, wrong_models):
-    """torque() (the SciPy integrator) evaluates the same law as its compiled form (the compiled integrator)."""
+    """torque() (the SciPy integrator) evaluates the same law as its compiled form (the compiled
+    integrator)."""
     model, gait = wrong_models[1.2]
     posts = []
     for integrator in ("compiled", "scipy"):

@@ -2,13 +2,13 @@
 median filter and slope forces (lcw.rhc.DisturbanceObserver), the disturbance-aware first guess
 (lcw.rhc.guesses).
 
-The plant walks in the slope's frame (gravity tilted, lcw.model.variants.sloped_walker); the controller's model
-is the flat-ground walker. Checks: with no disturbance the options leave the designed orbit alone; the first
-guess's disturbance direction is the derivative of the prediction (finite differences); 1 deg downhill the
-1-step RHC with the observer settles on a new orbit with the stance foot in the friction cone, and its
+The plant walks in the slope's frame (gravity tilted, lcw.model.variants.sloped_walker); the controller's
+model is the flat-ground walker. Checks: with no disturbance the options leave the designed orbit alone; the
+first guess's disturbance direction is the derivative of the prediction (finite differences); 1 deg downhill
+the 1-step RHC with the observer settles on a new orbit with the stance foot in the friction cone, and its
 estimate is the tilted gravity's torque about the stance foot computed independently from the two models'
-gravity vectors; with that torque known, 2 deg downhill is walked, and the 2-step RHC learns it and settles there; a push (a velocity jump) does not move the
-median-filtered estimate."""
+gravity vectors; with that torque known, 2 deg downhill is walked, and the 2-step RHC learns it and settles
+there; a push (a velocity jump) does not move the median-filtered estimate."""
 
 from __future__ import annotations
 
@@ -193,11 +193,11 @@ def test_the_observers_options_are_parts_of_the_observer():
 
 
 def test_a_mid_step_start_that_falls_after_a_push_is_continued_in_the_torso_state(walker, default_gait):
-    """A 7 N s backward push on the torso at 0.1 s of step 1 under the default controller, every step lasting the orbit's t_f
-    and the model estimate moving up to 0.005 rad and 0.25 kg per decision (at the default's 0.0025 rad the
-    push's trace in the estimate fades more slowly than the 10 steps of the test), and without the rescue (whose
-    check re-plans within 5 ms of the push, before the decision looked at here). From the measured state the plan
-    in force is predicted to fall before the impact, so
+    """A 7 N s backward push on the torso at 0.1 s of step 1 under the default controller, every step lasting
+    the orbit's t_f and the model estimate moving up to 0.005 rad and 0.25 kg per decision (at the default's
+    0.0025 rad the push's trace in the estimate fades more slowly than the 10 steps of the test), and without
+    the rescue (whose check re-plans within 5 ms of the push, before the decision looked at here). From the
+    measured state the plan in force is predicted to fall before the impact, so
     Gauss-Newton has no gradient to follow (the decision kept the plan in force, and the walker slipped in
     step 2). The torso continuation
     plans from the state the plan predicted, moved to the measured one by quarters of the way (halved where

@@ -1,4 +1,5 @@
-"""The two-step horizon (lcw.planning.horizon): chain rule through the first impact against finite differences."""
+"""The two-step horizon (lcw.planning.horizon): chain rule through the first impact against finite
+differences."""
 
 from __future__ import annotations
 

@@ -70,8 +70,8 @@ class StanceAngleOnly(HZDController):
 
 
 def test_a_step_never_ends_with_the_foot_off_the_ground(walker):
-    # The swing leg 0.05 rad short of its mirror image (the foot ~1 cm up at q1 = 0.2): a surface that ends the
-    # step there anyway is stopped by the simulator, on the SciPy path (the surface has no compiled form).
+    # The swing leg 0.05 rad short of its mirror image (the foot ~1 cm up at q1 = 0.2): a surface that ends
+    # the step there anyway is stopped by the simulator, on the SciPy path (the surface has no compiled form).
     q, dq = _mirror(-0.1, -0.05), np.array([1.5, -1.5, 0.0])
     q[2] = math.pi / 6
     res = simulate(walker, StanceAngleOnly(walker), q, dq, 1, SimulationOptions(check_contact=False))

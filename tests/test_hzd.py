@@ -160,8 +160,8 @@ def test_dominant_multiplier_is_the_decay_rate_of_errors(walker, orbit):
 @pytest.mark.parametrize(
     ("case", "q", "dq"),
     [
-        # q1 reaches theta 0.006 rad short of the mirror image (the foot ~2 mm up): the step ends later, when the
-        # stabilizer has brought the foot down to the tolerance
+        # q1 reaches theta 0.006 rad short of the mirror image (the foot ~2 mm up): the step ends later, when
+        # the stabilizer has brought the foot down to the tolerance
         ("late", [math.pi / 8 - 0.01, -(math.pi / 8 - 0.01) - 0.006, math.pi / 6], [1.6, -1.6, 0.0]),
         # the swing leg swung down at 5 rad/s relative to the mirror image: the foot goes below the ground's
         # level ahead of the stance foot before q1 = theta, the early touchdown

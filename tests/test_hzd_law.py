@@ -1,5 +1,6 @@
-"""lcw.baselines.hzd on the compiled integrator (the HZDLaw's kernel arguments, lcw.kernels.laws): the compiled law against the Python controller on
-Pinocchio, the input-output linearization it must achieve, and closed-loop walks against the SciPy path."""
+"""lcw.baselines.hzd on the compiled integrator (the HZDLaw's kernel arguments, lcw.kernels.laws): the
+compiled law against the Python controller on Pinocchio, the input-output linearization it must achieve, and
+closed-loop walks against the SciPy path."""
 
 from __future__ import annotations
 
@@ -17,21 +18,23 @@ from lcw.model.point_mass import point_mass_model
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.sim import SimulationOptions, simulate
 
-# Both paths hold the local error of every step below 1e-10 (atol + rtol |x|), DOP853 at rtol = atol = 1e-10 and
-# 5(4) at HZD_ACCURACY_FACTOR times that. DOP853 takes ~140 steps per walking step, so its error after a step
-# is at most ~140 x 1e-10 x (1 + |x| <= 2.5) ~ 3.5e-8 (the compiled path's bound is lower); the step-to-step map
-# contracts (dominant multiplier 0.55, the others ~0), so over a walk the bound stays below
-# 3.5e-8 / (1 - 0.55) ~ 8e-8. Measured against 1e-13 solutions: DOP853 off by 1e-10 (nominal model, 3 steps)
-# to 2.1e-9 (controller's torso mass +20%, 3 steps) and 1.8e-8 (the 5 steps back from a torso perturbation
-# of test_hzd_walk_agrees_with_scipy, in dq3 just before the switch, where the torso's output sits at the
-# stabilizer's Hoelder point), the compiled path by <= 2.2e-10. The tolerance sits between.
+# Both paths hold the local error of every step below 1e-10 (atol + rtol |x|), DOP853 at
+# rtol = atol = 1e-10 and 5(4) at HZD_ACCURACY_FACTOR times that. DOP853 takes ~140 steps per walking step, so
+# its error after a step is at most ~140 x 1e-10 x (1 + |x| <= 2.5) ~ 3.5e-8 (the compiled path's bound is
+# lower); the step-to-step map contracts (dominant multiplier 0.55, the others ~0), so over a walk the bound
+# stays below 3.5e-8 / (1 - 0.55) ~ 8e-8. Measured against 1e-13 solutions: DOP853 off by
+# 1e-10 (nominal model, 3 steps) to 2.1e-9 (controller's torso mass +20%, 3 steps) and 1.8e-8 (the 5 steps
+# back from a torso perturbation of test_hzd_walk_agrees_with_scipy, in dq3 just before the switch, where the
+# torso's output sits at the stabilizer's Hoelder point), the compiled path by <= 2.2e-10. The tolerance sits
+# between.
 IMPACT_TOL = 5e-8  # rad, rad/s, s
 # The SciPy path's samples come from DOP853's dense output, the compiled ones are step ends. Once the outputs
-# have reached zero the closed loop sits on the stabilizer's Hoelder points (y = dy = 0), where its derivatives
-# are unbounded and DOP853's interpolant between step ends is poor: measured against 1e-13 solutions in the
-# walks of these tests, the dense output is off by up to 5.3e-7 rad/s in dq and 2.2e-5 N m in u, the compiled
-# samples by <= 2.2e-9 rad/s and 6.8e-7 N m. The torques inherit the state's error through the stabilizer's
-# gain (its derivative in dy grows like |eps dy|^(alpha - 1) near dy = 0) and the decoupling matrix.
+# have reached zero the closed loop sits on the stabilizer's Hoelder points (y = dy = 0), where its
+# derivatives are unbounded and DOP853's interpolant between step ends is poor: measured against
+# 1e-13 solutions in the walks of these tests, the dense output is off by up to 5.3e-7 rad/s in dq and
+# 2.2e-5 N m in u, the compiled samples by <= 2.2e-9 rad/s and 6.8e-7 N m. The torques inherit the state's
+# error through the stabilizer's gain (its derivative in dy grows like |eps dy|^(alpha - 1) near dy = 0) and
+# the decoupling matrix.
 SAMPLE_TOL = 1e-6  # rad, rad/s
 EFFORT_TOL = 1e-4  # N m, N
 
@@ -150,9 +153,9 @@ def test_hzd_walk_agrees_with_scipy(walker, orbit):
 
 def test_wrong_model_and_torque_limit_agree_with_scipy(walker, heavy_torso, orbit):
     # The controller's model with +20% torso mass and |u| <= 140 N m (the orbit's peak is ~149 N m, so the
-    # limit acts every step). The saturation leaves u only Lipschitz where it sets in: measured against a 1e-13
-    # solution, DOP853's dense output is off by up to 1.6e-8 rad/s and 1.8e-6 N m in the samples of this walk
-    # (the compiled samples, step ends, by 4e-11 and 2e-9), within the sample tolerances.
+    # limit acts every step). The saturation leaves u only Lipschitz where it sets in: measured against a
+    # 1e-13 solution, DOP853's dense output is off by up to 1.6e-8 rad/s and 1.8e-6 N m in the samples of this
+    # walk (the compiled samples, step ends, by 4e-11 and 2e-9), within the sample tolerances.
     q, dq = from_section(orbit.z)
     a, b = _both(walker, q, dq, 3, heavy_torso, HZDGains(torque_limit=140.0))
     assert a.ok and b.ok, (a.message, b.message)
@@ -162,10 +165,10 @@ def test_wrong_model_and_torque_limit_agree_with_scipy(walker, heavy_torso, orbi
 
 def test_outputs_settle_within_the_step_on_both_paths(walker, orbit):
     # Started mid-step near the zero dynamics (torso 1 mrad off, at rest relative to the outputs), the
-    # outputs reach zero in finite time (~0.55 s) and stay there: the closed loop then sits on the stabilizer's
-    # Hoelder points (y = dy = 0). The step control must cope (no step-size underflow), the impact must be
-    # the designed one (q = (theta, -theta, pi/6), the swing foot landing tangentially on the switching surface
-    # q1 = theta) and the two paths the same.
+    # outputs reach zero in finite time (~0.55 s) and stay there: the closed loop then sits on the
+    # stabilizer's Hoelder points (y = dy = 0). The step control must cope (no step-size underflow), the
+    # impact must be the designed one (q = (theta, -theta, pi/6), the swing foot landing tangentially on the
+    # switching surface q1 = theta) and the two paths the same.
     g = HZDGains()
     ctrl = HZDController(walker, g)
     q1, dq1 = -0.3, 1.0

@@ -234,8 +234,8 @@ SCRIPTS = sorted((ROOT / "scripts").glob("*.py"))
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_scripts_are_thin_front_ends(script):
-    """An argparse front end of at most :data:`SCRIPT_LINES` lines (but :data:`SLIMMING`) that imports lcw, the
-    standard library and lcw's dependencies only: no code of its own shared through a ``sys.path`` change,
+    """An argparse front end of at most :data:`SCRIPT_LINES` lines (but :data:`SLIMMING`) that imports lcw,
+    the standard library and lcw's dependencies only: no code of its own shared through a ``sys.path`` change,
     a sibling script or a relative import."""
     text = script.read_text()
     assert "argparse" in text and "sys.path" not in text

@@ -1,5 +1,5 @@
-"""lcw.engines.mujoco_engine: touchdown detection on a scripted drop (against free fall), the impact servo against
-eq. (7), the default RHC walking 30 steps at MuJoCo's defaults, and the controller in
+"""lcw.engines.mujoco_engine: touchdown detection on a scripted drop (against free fall), the impact servo
+against eq. (7), the default RHC walking 30 steps at MuJoCo's defaults, and the controller in
 the loop on MuJoCo producing lcw's step records, trajectory and replay."""
 
 from __future__ import annotations
@@ -95,9 +95,9 @@ def rhc(walker):
 def test_a_short_walk_steps_forward(walker, rhc):
     """The default RHC on MuJoCo for 3 steps: every completed step lands ahead of the stance foot at the
     step length its last decision planned (the default's step end is free: 2 r sin(alpha + d_alpha), to 5 %;
-    measured within 3.6 %, the landing foot slides in MuJoCo's impact), the walk moves forward, the run ends with a status of the rigid engine's, the
-    telescopes move (the swing leg retracts mid-swing, then lands at full length), and the report's JSON
-    names the engine."""
+    measured within 3.6 %, the landing foot slides in MuJoCo's impact), the walk moves forward, the run ends
+    with a status of the rigid engine's, the telescopes move (the swing leg retracts mid-swing, then lands at
+    full length), and the report's JSON names the engine."""
     engine = MujocoEngine()
     report = run_walk(rhc, walker, WalkOptions(steps=3), engine=engine)
     res = report.result

@@ -1,5 +1,5 @@
-"""Eq. (20) solved by SLSQP on the nonlinear prediction (lcw.rhc.nonlinear), checked against the controller's own
-solver and against finite differences.
+"""Eq. (20) solved by SLSQP on the nonlinear prediction (lcw.rhc.nonlinear), checked against the controller's
+own solver and against finite differences.
 
 The decision problems are those of the default controller (``default``) walking two steps from its orbit with
 the torso off by (0.03 rad, 0.2 rad/s), captured with its ``on_decision`` hook: the first decision of step 0
@@ -111,8 +111,8 @@ def test_the_merit_and_its_gradient_come_from_the_least_squares_rows(captured, i
 
 
 def test_a_plan_that_falls_gets_finite_values_and_a_start_that_falls_is_returned(captured):
-    """SLSQP needs finite values: where P falls, the objective is large, the gradient zero and every constraint
-    row fails; a start that falls is returned unchanged with its status."""
+    """SLSQP needs finite values: where P falls, the objective is large, the gradient zero and every
+    constraint row fails; a start that falls is returned unchanged with its status."""
     _, decisions = captured
     problem, P0 = decisions[0]
     falls = -problem.box.bound

@@ -45,10 +45,10 @@ def test_bad_on_plan_settings_are_rejected(kwargs, field):
 
 
 def _walk(walker, gait, on_plan, jumps=(), steps=3):
-    """The recommended RHC with the Gauss-Newton stop ``on_plan``, planning from the measured torso (``ReferenceLegs``) and
-    weighing the first decision's torque change at 0.1: near-deadbeat plans, which make the comparison of the
-    two solvers sharp (the default's own state estimate returns from small errors more slowly, by design:
-    docs/model_belief.md)."""
+    """The recommended RHC with the Gauss-Newton stop ``on_plan``, planning from the measured torso
+    (``ReferenceLegs``) and weighing the first decision's torque change at 0.1: near-deadbeat plans, which
+    make the comparison of the two solvers sharp (the default's own state estimate returns from small errors
+    more slowly, by design: docs/model_belief.md)."""
     settings = RHCSettings.recommended()
     torque_change = replace(settings.part("torque_change"), weight=0.1)
     objective = tuple(torque_change if isinstance(t, TorqueChange) else t for t in settings.objective)
@@ -75,10 +75,11 @@ def _torso_errors(gait, result):
 
 
 def test_a_decision_on_plan_keeps_it_and_lands_on_the_orbit_as_the_one_that_solves(walker, default_gait):
-    """The recommended RHC has a torque-change term, so its optimum is not at zero torso error and the 1e-8 tolerance
-    never stops it: the plain solver makes a QP at every decision. With :class:`OnPlan` (the default profile's), most mid-step
-    decisions of an undisturbed walk find the walker on plan and solve nothing; the walk converges onto the
-    orbit as the plain one does (each step's torso error within 10x of it, below 1e-6 by the fourth step)."""
+    """The recommended RHC has a torque-change term, so its optimum is not at zero torso error and the
+    1e-8 tolerance never stops it: the plain solver makes a QP at every decision. With :class:`OnPlan`
+    (the default profile's), most mid-step decisions of an undisturbed walk find the walker on plan and solve
+    nothing; the walk converges onto the orbit as the plain one does (each step's torso error within 10x of
+    it, below 1e-6 by the fourth step)."""
     plain, ref = _walk(walker, default_gait, None, steps=4)
     fast, run = _walk(walker, default_gait, OnPlan(), steps=4)
     assert all(d.iterations >= 1 for d in plain.decisions if d.index > 0)

@@ -1,6 +1,6 @@
-"""The compiled point-mass kernels (lcw.kernels.point_mass, lcw.model.point_mass) against Pinocchio on the URDF: inverse dynamics with
-its derivatives, the impact map of eq. (7) and its Jacobian, and the check that refuses a walker that is
-not made of point masses."""
+"""The compiled point-mass kernels (lcw.kernels.point_mass, lcw.model.point_mass) against Pinocchio on
+the URDF: inverse dynamics with its derivatives, the impact map of eq. (7) and its Jacobian, and the check
+that refuses a walker that is not made of point masses."""
 
 from __future__ import annotations
 

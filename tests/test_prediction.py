@@ -157,8 +157,8 @@ def test_sensitivities_match_finite_differences(walker, default_gait, family, ba
 def test_compiled_backend_equals_the_pinocchio_reference_implementation(
     walker, default_gait, family, first, delta, rng
 ):
-    """The Numba loop on point masses (lcw.planning.prediction.compiled) and the Python loop on Pinocchio give the same
-    prediction, field by field (delta != 0: with a disturbance torque (N m) and its direction)."""
+    """The Numba loop on point masses (lcw.planning.prediction.compiled) and the Python loop on Pinocchio give
+    the same prediction, field by field (delta != 0: with a disturbance torque (N m) and its direction)."""
     g = default_gait
     a0 = None if first else np.array([1.5, -2.0])  # rad/s^2: a later decision continues an acceleration
     ref = family.build(

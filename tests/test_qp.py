@@ -146,7 +146,8 @@ def _multipliers(A, b, w, reg, C, lo, up, x):
 
 
 def _bounds_off_the_free_optimum(rng, A, b, w, reg, C):
-    """Row bounds around a random feasible point away from the unconstrained optimum (some rows cut it off)."""
+    """Row bounds around a random feasible point away from the unconstrained optimum
+    (some rows cut it off)."""
     n, k = A.shape[1], C.shape[0]
     stacked = np.vstack([A * np.sqrt(w)[:, None], np.diag(np.sqrt(reg))])
     x_free = np.linalg.lstsq(stacked, np.concatenate([b * np.sqrt(w), np.zeros(n)]), rcond=None)[0]
@@ -229,8 +230,8 @@ def test_polished_solution_is_the_exact_optimum(rng, conditioning):
 
 
 def test_a_wrong_active_set_guess_is_corrected_or_refused(rng):
-    """kkt_point (the polishing) starts from any guess: from an empty guess with the optimum on two rows it adds them; it
-    never returns a point that violates a row."""
+    """kkt_point (the polishing) starts from any guess: from an empty guess with the optimum on two rows it
+    adds them; it never returns a point that violates a row."""
     n, k = 4, 6
     qp = LeastSquaresQP(n, k)
     A, b, w, reg, C = _problem(rng, n=n, k=k)

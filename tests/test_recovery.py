@@ -1,4 +1,5 @@
-"""lcw.analysis.recovery: walks from a controller's orbit under disturbances, and whether the walker recovers."""
+"""lcw.analysis.recovery: walks from a controller's orbit under disturbances, and whether the walker
+recovers."""
 
 from __future__ import annotations
 

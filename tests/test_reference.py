@@ -1,4 +1,5 @@
-"""The reference family S2_ref of eqs. (14)-(15): boundary conditions, derivatives, affinity, time consistency."""
+"""The reference family S2_ref of eqs. (14)-(15): boundary conditions, derivatives, affinity, time
+consistency."""
 
 from __future__ import annotations
 

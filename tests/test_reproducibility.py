@@ -33,10 +33,11 @@ def test_proxsuite_build_is_the_portable_one():
 
 
 def test_same_problem_same_bits_on_every_qp_object():
-    """Each LeastSquaresQP owns a ProxSuite workspace; the objects are created between allocations of different
-    sizes, so their buffers sit at different addresses modulo 32 / 64. With ProxSuite's AVX2 / AVX-512 build
-    (LCW_PROXSUITE_SIMD=1) the 24 solutions of this problem fall into 2 classes a few ulps apart (measured:
-    10 / 14 on a Xeon with AVX-512, also with AVX2); polishing is off so that ProxQP's own x is compared."""
+    """Each LeastSquaresQP owns a ProxSuite workspace; the objects are created between allocations of
+    different sizes, so their buffers sit at different addresses modulo 32 / 64. With ProxSuite's
+    AVX2 / AVX-512 build (LCW_PROXSUITE_SIMD=1) the 24 solutions of this problem fall into 2 classes a few
+    ulps apart (measured: 10 / 14 on a Xeon with AVX-512, also with AVX2); polishing is off so that ProxQP's
+    own x is compared."""
     args = _ill_conditioned()
     keep, solutions = [], set()
     for k in range(24):

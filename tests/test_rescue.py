@@ -1,5 +1,5 @@
-"""lcw.rhc.supervisors.rescue: when the orbit's virtual constraints take over a step, what they recover that the plans do
-not, and what they leave to the plans; every walk on the full simulator (every step physical: the
+"""lcw.rhc.supervisors.rescue: when the orbit's virtual constraints take over a step, what they recover that
+the plans do not, and what they leave to the plans; every walk on the full simulator (every step physical: the
 simulator stops a walk at a slip, a lift-off or an early touchdown)."""
 
 from __future__ import annotations

@@ -23,17 +23,18 @@ def test_bad_solver_settings_are_rejected():
 
 
 def _soft_settings(violated):
-    """The recommended RHC with the violated rows ``violated``, every step lasting the orbit's t_f (no step extension) and no
-    rescue (its check re-plans at once after a push, with which the relaxed rows recover the push below too)."""
+    """The recommended RHC with the violated rows ``violated``, every step lasting the orbit's t_f
+    (no step extension) and no rescue (its check re-plans at once after a push, with which the relaxed rows
+    recover the push below too)."""
     settings = RHCSettings.recommended()
     settings = with_overrides(settings, ["extension=none", "rescue=none", "check=none"])
     return replace(settings, solver=replace(settings.solver, soft_rows=violated))
 
 
 def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, default_gait):
-    """Softened violated rows (:attr:`lcw.rhc.GaussNewtonSettings.soft_rows`) act only on a Gauss-Newton step from
-    a plan that violates a sample row: a walk from a small torso error, whose plans violate none, makes the
-    same decisions bit for bit with and without them."""
+    """Softened violated rows (:attr:`lcw.rhc.GaussNewtonSettings.soft_rows`) act only on a Gauss-Newton step
+    from a plan that violates a sample row: a walk from a small torso error, whose plans violate none, makes
+    the same decisions bit for bit with and without them."""
     runs = []
     for violated in (None, SoftRows(linear=1e3)):
         ctl = RHCController(walker, default_gait, _soft_settings(violated))
@@ -51,11 +52,11 @@ def test_soft_violated_rows_change_nothing_where_no_row_is_violated(walker, defa
 
 def test_soft_violated_rows_recover_a_push_the_relaxed_rows_cannot(walker):
     """A 16 N s backward push on the hip at 0.4 s of step 1, every step lasting the orbit's t_f, without the
-    rescue's check (with the step extension or the check the relaxed rows recover it too). With violated rows relaxed to "no worse than
-    now", every Gauss-Newton step after the push keeps the torque rows the plan in force already breaks,
-    the decisions find no physical plan and the walker slips; with the rows kept at their bounds as soft rows
-    of an exact penalty, the steps trade the violation away and the walker is back on its orbit within
-    1e-3, every step physical and within 150 N m."""
+    rescue's check (with the step extension or the check the relaxed rows recover it too). With violated rows
+    relaxed to "no worse than now", every Gauss-Newton step after the push keeps the torque rows the plan in
+    force already breaks, the decisions find no physical plan and the walker slips; with the rows kept at
+    their bounds as soft rows of an exact penalty, the steps trade the violation away and the walker is back
+    on its orbit within 1e-3, every step physical and within 150 N m."""
     from lcw.analysis.recovery import run_push
     from lcw.controllers import controller
 

@@ -30,9 +30,9 @@ def test_member_checks_simulate_every_member(walker, speed_family):
 
 
 def test_analyze_certifies_the_rhc_on_a_family_orbit(walker, speed_family, family_cache, tmp_path, capsys):
-    """analyze.py --controller rhc --speed 1.0: the paper's RHC's fixed point on the Poincaré section is the family orbit's own
-    post-impact state (the RHC lands on its target), walked at 1.0 m/s, and it is stable (deadbeat to a
-    few 1e-5), while the same orbit without control is unstable."""
+    """analyze.py --controller rhc --speed 1.0: the paper's RHC's fixed point on the Poincaré section is the
+    family orbit's own post-impact state (the RHC lands on its target), walked at 1.0 m/s, and it is stable
+    (deadbeat to a few 1e-5), while the same orbit without control is unstable."""
     family, _, _ = speed_family
     member = family.member_at(1.0)
     out = tmp_path / "a.json"

@@ -1,9 +1,9 @@
 """The orbit the RHC aims at (lcw.rhc.target): the gait's periodic orbit on the believed model.
 
-Checks: followed onto a slope or another torso mass, the orbit is the plant's own periodic orbit of the same gait
-(the one lcw.gait.design_gait designs on the plant's walker, itself verified by a full simulation), also when
-the belief jumps far (continuation); on the plant's own model the retargeted controller walks that orbit with
-plans p -> 0; the settings are range-checked."""
+Checks: followed onto a slope or another torso mass, the orbit is the plant's own periodic orbit of the same
+gait (the one lcw.gait.design_gait designs on the plant's walker, itself verified by a full simulation), also
+when the belief jumps far (continuation); on the plant's own model the retargeted controller walks that orbit
+with plans p -> 0; the settings are range-checked."""
 
 from __future__ import annotations
 
@@ -86,10 +86,11 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overri
     # steps within 150 N m, every step physical, the section state changing by at most 1e-3 from step to step
     # at the end, the speed within 15 % of the level orbit's. Measured: peak 143.9 N m, F_n >= 71.0 N,
     # friction <= 0.755, the estimate on -3.000 deg and 10.000 kg, a change of 5.4e-4 per step from step 19 on
-    # (a 2-cycle), 0.909 m/s, one step lengthened to 0.9 s. With the model estimate at rhc-m's rate (0.01 rad, 0.5 kg per decision) its plans fail narrowly (predicted errors
-    # about 4e-3) and land: the step extension's shorter step, which beats a failed plan there but not its
-    # predicted error, must not be taken (taken, it shortened steps 9, 10, 24 and 25 and the walk did not
-    # settle); it settles onto a 2-cycle 3.0e-4 apart, 0.954 m/s.
+    # (a 2-cycle), 0.909 m/s, one step lengthened to 0.9 s. With the model estimate at rhc-m's rate (0.01 rad,
+    # 0.5 kg per decision) its plans fail narrowly (predicted errors about 4e-3) and land: the step
+    # extension's shorter step, which beats a failed plan there but not its predicted error, must not be taken
+    # (taken, it shortened steps 9, 10, 24 and 25 and the walk did not settle); it settles onto a 2-cycle
+    # 3.0e-4 apart, 0.954 m/s.
     slope = math.radians(-3.0)
     settings = with_overrides(RHCSettings.recommended(), overrides)
     ctl = RHCController(walker, default_gait, settings)

@@ -1,4 +1,5 @@
-"""Input-output linearization of z2 (lcw.planning.tracking): torques produce the commanded leg accelerations."""
+"""Input-output linearization of z2 (lcw.planning.tracking): torques produce the commanded leg
+accelerations."""
 
 from __future__ import annotations
 

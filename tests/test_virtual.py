@@ -40,7 +40,8 @@ def test_the_path_fitted_to_the_prediction_is_the_simulated_orbits_path(walker, 
 
 def test_on_the_orbit_the_outputs_vanish(orbit_path):
     """At the samples fitted: |y| <= 6.5e-5 rad measured; |dy| <= 2.2e-3 rad/s up to q1 = 0.3 rad, and up to
-    3.7e-2 rad/s in the torso's rate at the pre-impact sample, where the polynomial's slope is least accurate."""
+    3.7e-2 rad/s in the torso's rate at the pre-impact sample, where the polynomial's slope is least
+    accurate."""
     _, q, dq, _, path = orbit_path
     for a, b in zip(q, dq, strict=True):
         y, dy, _, _ = path.outputs(a, b)

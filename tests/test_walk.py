@@ -143,8 +143,8 @@ def test_walk_script_rejects_bad_disturbances(argv, message, capsys):
 
 
 def test_walk_script_records_every_disturbance_in_the_json(tmp_path, capsys):
-    # One HZD step from its orbit with a push, a slope, a heavier plant torso and noise, all at once: the report
-    # keeps its schema and records each of them; the push acts at its time in the step, on the plant.
+    # One HZD step from its orbit with a push, a slope, a heavier plant torso and noise, all at once: the
+    # report keeps its schema and records each of them; the push acts at its time in the step, on the plant.
     walk = _walk_script()
     out = tmp_path / "d.json"
     argv = [
@@ -250,8 +250,9 @@ def test_walk_script_rejects_bad_speed_commands(family_cache, argv, message, cap
 
 
 def test_walk_script_walks_a_speed_schedule(family_cache, tmp_path, capsys):
-    """The paper's RHC, 0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two members (0.95 m/s,
-    interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one it aimed at."""
+    """The paper's RHC, 0.9 -> 1.0 m/s at most 0.05 m/s per step: step 2 walks the orbit between the two
+    members (0.95 m/s, interpolated and solved), step 3 the 1.0 m/s one; each step's measured speed is the one
+    it aimed at."""
     walk = _walk_script()
     out = tmp_path / "r.json"
     argv = [

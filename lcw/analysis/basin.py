@@ -109,7 +109,8 @@ def run_cell(
     options: SimulationOptions | None = None,
 ) -> BasinCell:
     """One run from ``z* + (0, offset, 0, 0, rate)`` (module doc). With ``settled_tol`` the run stops early
-    once the error is <= settled_tol (on the orbit to integration accuracy: it stays there if z* is stable)."""
+    once the error is <= settled_tol (on the orbit to integration accuracy: it stays there if z* is
+    stable)."""
     z_star = np.asarray(z_star, dtype=float)
     z0 = z_star + np.array([0.0, offset, 0.0, 0.0, rate])
     errors = [error(z0, z_star)]

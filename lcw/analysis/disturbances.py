@@ -1,6 +1,6 @@
-"""Disturbances (the seed paper's future work) and how a run applies them: pushes, a ground slope, a plant whose
-torso mass differs from the controller's model, and noise on the measured state; :class:`Disturbances` is the
-set of them for one run, unknown to the controller.
+"""Disturbances (the seed paper's future work) and how a run applies them: pushes, a ground slope, a plant
+whose torso mass differs from the controller's model, and noise on the measured state; :class:`Disturbances`
+is the set of them for one run, unknown to the controller.
 
 - **Push**: an impulse P (N s, horizontal, + forward) on the torso mass or on the hip. With the stance foot
   pinned, the velocity jumps by ``dq+ - dq- = M^-1 J_p^T P`` (J_p: the point's 2x3 Jacobian), the impulsive
@@ -129,8 +129,8 @@ class Push:
             )
 
     def vector(self, walker: Walker) -> np.ndarray:
-        """The impulse (N s) in the frame of ``walker``: (P, 0) on level ground, rotated into the slope's frame
-        (x along the ground) on a slope, so that the push stays horizontal."""
+        """The impulse (N s) in the frame of ``walker``: (P, 0) on level ground, rotated into the slope's
+        frame (x along the ground) on a slope, so that the push stays horizontal."""
         return self.impulse * np.array([math.cos(walker.slope), math.sin(walker.slope)])
 
     def jump(self, walker: Walker, log: list[PushEffect] | None = None) -> VelocityJump:
@@ -216,7 +216,8 @@ class NoisyController:
 # ---------------------------------------------------------------------- the set of one run
 @dataclass(frozen=True)
 class SensorNoise:
-    """Gaussian noise on the measured state, drawn every ``hold`` s and held in between (:class:`NoisyController`).
+    """Gaussian noise on the measured state, drawn every ``hold`` s and held in between
+    (:class:`NoisyController`).
 
     Attributes:
         sigma_q: standard deviation on q (rad), >= 0; sigma_dq: on dq (rad/s), >= 0; hold: s, > 0.
@@ -275,8 +276,8 @@ class Disturbances:
         return not self.pushes and self.slope == 0.0 and self.plant_torso_mass is None and self.noise is None
 
     def check_step_time(self, step_time: float) -> None:
-        """Raise :class:`lcw.errors.DisturbanceError` if a push comes later in its step than ``step_time`` (s),
-        the nominal step duration of the controller's orbit."""
+        """Raise :class:`lcw.errors.DisturbanceError` if a push comes later in its step than ``step_time``
+        (s), the nominal step duration of the controller's orbit."""
         for i, p in enumerate(self.pushes):
             if p.time > step_time:
                 raise DisturbanceError(

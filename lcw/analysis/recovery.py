@@ -1,5 +1,5 @@
-"""Recovery from disturbances (:mod:`lcw.analysis.disturbances`): a walk from a controller's orbit, and whether
-the walker recovers, after how many steps, at what peak torque.
+"""Recovery from disturbances (:mod:`lcw.analysis.disturbances`): a walk from a controller's orbit, and
+whether the walker recovers, after how many steps, at what peak torque.
 
 Every scenario runs a closed-loop walk from the nominal post-impact fixed point z* of a controller
 (:mod:`lcw.analysis.poincare`) under :func:`lcw.sim.simulate` with all its physical checks. Generic over the
@@ -279,10 +279,10 @@ def run_disturbed(
     options: SimulationOptions | None = None,
     scenario: str | None = None,
 ) -> Outcome:
-    """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built on
-    ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it (recovered:
-    settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical), "average_speed_m_per_s"
-    and the pushes' records (:meth:`Disturbances.push_records`)."""
+    """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built
+    on ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it
+    (recovered: settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical),
+    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`)."""
     plant = disturbances.plant(model)
     opts = disturbances.simulation(plant, options or SimulationOptions())
     out = run_orbit_shift(

@@ -21,9 +21,9 @@ simulator's default guard, the swing foot crossing the ground level downward, wo
 The controller therefore declares its switching surface (:attr:`HZDController.guard`, a
 :class:`lcw.sim.StanceAngle` at theta), which both integrators of :mod:`lcw.sim` use. Off the zero dynamics
 (after a push, a slope, a wrong model) the foot may be above the ground when q1 reaches theta (the step
-then ends when it comes down to ``touchdown_tolerance`` = 1 mm above the ground), or reach the ground ahead of the stance foot
-before q1 = theta (the step ends there, an early touchdown); the simulator's checks of the impact (impulse
-up, within the friction cone, trailing foot lifting off) are the same as for every controller.
+then ends when it comes down to ``touchdown_tolerance`` = 1 mm above the ground), or reach the ground ahead of
+the stance foot before q1 = theta (the step ends there, an early touchdown); the simulator's checks of the
+impact (impulse up, within the friction cone, trailing foot lifting off) are the same as for every controller.
 On its periodic orbit the walker steps every 0.828 s at 0.9245 m/s (step length 2 r sin(pi/8)), with a
 dominant Poincare multiplier of 0.555 and a peak torque of 149 N m, the numbers of 2001
 (docs/concepts/baselines.md).
@@ -60,10 +60,11 @@ class HZDGains:
         epsilon: time scale of the stabilizer (s), > 0; 2001: 0.1.
         torque_limit: optional saturation of |u_i| (N m); None (default, as in 2001) for none.
         touchdown_tolerance: the swing foot's distance from the ground accepted at the switch (m), > 0: the
-            telescopic swing leg takes up this much when it extends at q1 = theta, and its retraction clears the
-            ground by this much before (:class:`lcw.sim.StanceAngle`). On the zero dynamics the foot is on the
-            ground at the switch; off them, the 2001 output y2 = q1 + q2 leaves no clearance, so with 0.1 mm a
-            wrong torso mass (+-10 %), a 2 deg slope or 1e-3 rad of noise already end in an early touchdown.
+            telescopic swing leg takes up this much when it extends at q1 = theta, and its retraction clears
+            the ground by this much before (:class:`lcw.sim.StanceAngle`). On the zero dynamics the foot is on
+            the ground at the switch; off them, the 2001 output y2 = q1 + q2 leaves no clearance, so with
+            0.1 mm a wrong torso mass (+-10 %), a 2 deg slope or 1e-3 rad of noise already end in an early
+            touchdown.
     """
 
     torso_angle: float = math.pi / 6
@@ -113,10 +114,10 @@ class HZDLaw:
     """
 
     accuracy_factor = 3e-4
-    """The compiled integrator holds its local error below 3e-4 (atol + rtol |y|) under this law (0.1 under the
-    RHC's tracking). The finite-time stabilizer's fractional powers (``|eps dy|^0.9``, ``|phi|^0.82``, only
-    Hoelder continuous at 0) give the closed loop large high derivatives as the outputs converge, and 5(4)
-    falls behind DOP853 there: over 3 HZD steps at rtol = atol = 1e-10 against a 1e-13 DOP853 solution
+    """The compiled integrator holds its local error below 3e-4 (atol + rtol |y|) under this law (0.1 under
+    the RHC's tracking). The finite-time stabilizer's fractional powers (``|eps dy|^0.9``, ``|phi|^0.82``,
+    only Hoelder continuous at 0) give the closed loop large high derivatives as the outputs converge, and
+    5(4) falls behind DOP853 there: over 3 HZD steps at rtol = atol = 1e-10 against a 1e-13 DOP853 solution
     (which a 1e-14 compiled one meets to 5e-12), DOP853 is off by 1e-10 in the post-impact states, 5(4)
     with the factor 0.1 by 1e-8, 1e-3 by 2.7e-10, 3e-4 by 1.0e-10 (1.1e-10 s in the step durations; 2.6e-10
     in the samples, where DOP853's dense output is off by 1.6e-8), at ~2.7x the steps of 0.1
@@ -179,8 +180,8 @@ class HZDLaw:
 
 
 class HZDController:
-    """The 2001 controller as an :class:`lcw.sim.LawController` (a static state feedback, :class:`HZDLaw`) with
-    its switching surface q1 = theta (:attr:`guard`, module doc).
+    """The 2001 controller as an :class:`lcw.sim.LawController` (a static state feedback, :class:`HZDLaw`)
+    with its switching surface q1 = theta (:attr:`guard`, module doc).
 
     ``walker`` is the controller's model (it may differ from the simulated plant, e.g. a wrong torso
     mass); it supplies M, N + G and S of eq. (1).

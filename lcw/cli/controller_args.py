@@ -1,7 +1,7 @@
 """The controller options of the scripts: ``--controller NAME`` (a name of the registry,
-:mod:`lcw.controllers`: ``hzd``, ``rhc``, ``default``) or ``--settings FILE`` (an RHC settings file, or the name
-of a shipped ablation), ``--decisions N_c`` and ``--set PATH=VALUE``, made into a controller or a reference
-to one; a bad combination is a usage error (exit status 2)."""
+:mod:`lcw.controllers`: ``hzd``, ``rhc``, ``default``) or ``--settings FILE`` (an RHC settings file, or the
+name of a shipped ablation), ``--decisions N_c`` and ``--set PATH=VALUE``, made into a controller or a
+reference to one; a bad combination is a usage error (exit status 2)."""
 
 from __future__ import annotations
 

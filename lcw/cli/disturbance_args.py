@@ -1,6 +1,7 @@
-"""The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable), ``--slope-deg DEG``,
-``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
-:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the option.
+"""The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable),
+``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
+:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the
+option.
 """
 
 from __future__ import annotations
@@ -97,8 +98,8 @@ def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> None
 
 
 def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Disturbances:
-    """The :class:`lcw.analysis.disturbances.Disturbances` of the parsed options; a bad value ends with a usage
-    error naming its option."""
+    """The :class:`lcw.analysis.disturbances.Disturbances` of the parsed options; a bad value ends with a
+    usage error naming its option."""
     try:
         noise = None if args.noise is None else SensorNoise(*args.noise)
         return Disturbances(

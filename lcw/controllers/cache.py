@@ -71,8 +71,9 @@ class ControllerRef:
 
     @classmethod
     def named(cls, name: str, decisions: int | None = None, overrides: tuple[str, ...] = ()) -> ControllerRef:
-        """The reference of a name of the registry or of a shipped ablation (:func:`lcw.controllers.ablations`,
-        whose settings file's text it carries). Raises :class:`lcw.errors.ControllerError` for another name."""
+        """The reference of a name of the registry or of a shipped ablation
+        (:func:`lcw.controllers.ablations`, whose settings file's text it carries). Raises
+        :class:`lcw.errors.ControllerError` for another name."""
         if name in CONTROLLERS:
             return cls(name, decisions, overrides)
         if name in ablations():

@@ -44,8 +44,9 @@ class Engine(Protocol):
         step_time: float,
         model: Walker | None = None,
     ) -> SimulationResult:
-        """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like :func:`lcw.sim.simulate`;
-        ``step_time`` (s) is the orbit's period, ``model`` the controller's rigid model (default ``walker``)."""
+        """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like
+        :func:`lcw.sim.simulate`; ``step_time`` (s) is the orbit's period, ``model`` the controller's rigid
+        model (default ``walker``)."""
 
 
 __all__ = [

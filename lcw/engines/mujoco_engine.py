@@ -133,8 +133,8 @@ class TouchdownDetector:
         self.lifted, self.scuffs = lifted, 0
 
     def update(self, touching: bool, ahead: bool) -> bool:
-        """True at the touchdown, for the swing foot's contact now (``touching``) and its place (``ahead`` of the
-        stance foot)."""
+        """True at the touchdown, for the swing foot's contact now (``touching``) and its place (``ahead`` of
+        the stance foot)."""
         if not touching:
             self.lifted = True
             return False
@@ -523,8 +523,8 @@ class MujocoEngine:
         step_time: float,
         model: Walker | None = None,
     ) -> SimulationResult:
-        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``; ``model`` is the controller's rigid model
-        (default ``walker``)."""
+        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``; ``model`` is the controller's rigid
+        model (default ``walker``)."""
         return simulate_mujoco(
             self.model(walker), controller, q0, dq0, steps, step_time, options, on_step, model
         )

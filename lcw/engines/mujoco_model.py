@@ -305,7 +305,8 @@ class MujocoWalker:
 
     # ------------------------------------------------------------------ coordinates
     def paper_state(self, data: MjData, stance: str) -> tuple[np.ndarray, np.ndarray]:
-        """(q, dq) in the paper's coordinates (rad, rad/s) with physical leg ``stance`` ("A" or "B") in stance."""
+        """(q, dq) in the paper's coordinates (rad, rad/s) with physical leg ``stance`` ("A" or "B") in
+        stance."""
         E = self._E[stance]
         return E @ data.qpos[self._angle_qpos], E @ data.qvel[self._angle_dofs]
 
@@ -366,15 +367,16 @@ class MujocoWalker:
             )
 
     def motor_commands(self, u: np.ndarray, stance: str) -> dict[str, float]:
-        """The hip motors' torques (N m) of legs A and B for the paper's u = (u1, u2) with ``stance`` in stance:
-        u1 acts between the torso and the stance leg, u2 between the torso and the swing leg."""
+        """The hip motors' torques (N m) of legs A and B for the paper's u = (u1, u2) with ``stance``
+        in stance: u1 acts between the torso and the stance leg, u2 between the torso and the swing leg."""
         swing = "B" if stance == "A" else "A"
         return {stance: float(u[0]), swing: float(u[1])}
 
     def pinned_dynamics(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """MuJoCo's M(q) (kg m^2) and N(q, dq) + G(q) (N m) of eq. (1) in the paper's coordinates: leg A's foot
-        pinned at the origin, the telescopes at full length and at rest (the rows and columns of the three
-        angle joints of MuJoCo's full mass matrix and bias, mapped by the constant coordinate change)."""
+        """MuJoCo's M(q) (kg m^2) and N(q, dq) + G(q) (N m) of eq. (1) in the paper's coordinates: leg A's
+        foot pinned at the origin, the telescopes at full length and at rest (the rows and columns of the
+        three angle joints of MuJoCo's full mass matrix and bias, mapped by the constant coordinate
+        change)."""
         mj = self.mujoco
         data = self.new_data()
         self.set_state(data, q, dq)

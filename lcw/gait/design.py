@@ -7,11 +7,11 @@ foot ahead (q1 > q2), and the foot comes down iff ``dq1f + dq2f > 0`` (its verti
 ``-r sin(alpha) (dq1f + dq2f)``).
 
 With p = 0 the reference of the first decision of a step is the cubic from the post-impact leg state to
-S2^f (:mod:`lcw.planning.reference`); the unknown is the torso state just before impact, x- = (q3-, dq3-). One step
-of the orbit is: impact map at (S2^f, x-) -> post-impact state -> prediction under perfect tracking
-(:mod:`lcw.planning.prediction`) -> torso state at t_f. :func:`design_gait` solves ``P(x-) = x-`` by Newton's method
-with backtracking (Jacobian of P by central differences), started from the best point of a coarse scan of
-x- (15 x 13 points, coarse RK4). The step-to-step map of the uncontrolled orbit has one strongly unstable
+S2^f (:mod:`lcw.planning.reference`); the unknown is the torso state just before impact, x- = (q3-, dq3-). One
+step of the orbit is: impact map at (S2^f, x-) -> post-impact state -> prediction under perfect tracking
+(:mod:`lcw.planning.prediction`) -> torso state at t_f. :func:`design_gait` solves ``P(x-) = x-`` by Newton's
+method with backtracking (Jacobian of P by central differences), started from the best point of a coarse scan
+of x- (15 x 13 points, coarse RK4). The step-to-step map of the uncontrolled orbit has one strongly unstable
 eigenvalue (~7 for the default gait: the torso is an inverted pendulum), which Newton's method does not
 mind; the orbit is then verified by one step of the full simulator (:func:`simulate_cycle`).
 The targets of eq. (20) are then S1^f = the torso state just after impact, and S2^f.

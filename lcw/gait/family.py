@@ -19,8 +19,8 @@ take short fast steps the RHC cannot steer (docs/concepts/gait.md).
 mechanical work of the two hips over a step per weight and distance, ``CoT = W+ / (M g d)`` with
 ``W+ = sum_j int max(0, u_j (dq_j - dq3)) dt`` (u_j acts between the torso and leg j: S = [[1, 0],
 [0, 1], [-1, -1]]), negative work not recovered. It is evaluated on the prediction under perfect tracking
-(601 samples over the step, RK4 steps of at most 5 ms) and minimized by SLSQP (SciPy) over x, from a start predicted by the
-previous members. The result is a local optimum, the one the continuation follows.
+(601 samples over the step, RK4 steps of at most 5 ms) and minimized by SLSQP (SciPy) over x, from a start
+predicted by the previous members. The result is a local optimum, the one the continuation follows.
 
 **Continuation.** From the default orbit (:class:`lcw.gait.GaitParameters`, 0.957 m/s), first to the
 criterion's optimum at that speed, then outwards in both directions over the grid of ``speed_step``: each
@@ -83,7 +83,8 @@ class FamilySettings:
             continuation's prediction, per ``speed_step`` of speed (scaled with the step taken), > 0: the
             family follows one branch of optima (the cost of transport hardly depends on dq2f, and has
             optima on both sides of it).
-        correction_error: the torso errors (q3 rad, dq3 rad/s) the RHC must be able to cancel in one step, > 0.
+        correction_error: the torso errors (q3 rad, dq3 rad/s) the RHC must be able to cancel in one
+            step, > 0.
         max_correction_torque: the largest hip-torque change that cancelling any torso error within
             ``correction_error`` may take, on the linearization (:func:`correction_torque`; N m), > 0.
         limits: the torque bound and the friction the orbits respect.
@@ -218,8 +219,8 @@ class _Measure:
         return GaitParameters(a, step_length(self.walker, a) / speed, (v1, v2), self.settings.limits)
 
     def orbit(self, speed: float, x: np.ndarray, guess: np.ndarray) -> tuple[Gait, float, float, np.ndarray]:
-        """(orbit, cost of transport, peak |u| N m, correction torques N m) of x at ``speed``; raises GaitError
-        if there is none."""
+        """(orbit, cost of transport, peak |u| N m, correction torques N m) of x at ``speed``; raises
+        GaitError if there is none."""
         gait = periodic_orbit(self.walker, self.params(speed, x), DESIGN_PREDICTION, guess=guess)
         cot, peak = self.criterion(gait)
         return gait, cot, peak, self.correction(gait)
@@ -405,7 +406,8 @@ class GaitFamily:
         return f"{lo:.3f}-{hi:.3f} m/s" + (f" (the continuation stopped {reasons})" if reasons else "")
 
     def check_speed(self, speed: float) -> float:
-        """``speed`` as a float if the family reaches it, else :class:`lcw.errors.GaitError` naming the range."""
+        """``speed`` as a float if the family reaches it, else :class:`lcw.errors.GaitError` naming the
+        range."""
         lo, hi = self.speed_range
         try:
             v = float(speed)

@@ -14,9 +14,9 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
   outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
   model with v from the Bhat-Bernstein finite-time stabilizer.
 
-Either law then drives the plant of eq. (1), ``M_p ddq = S u - h_p`` (:func:`lcw.kernels.point_mass.plant_rhs`).
-:func:`closed_loop_rhs` chooses the law by the type of L (``numba.extending.overload``), so every kernel
-calling it is specialized (and cached) per law.
+Either law then drives the plant of eq. (1), ``M_p ddq = S u - h_p``
+(:func:`lcw.kernels.point_mass.plant_rhs`). :func:`closed_loop_rhs` chooses the law by the type of L
+(``numba.extending.overload``), so every kernel calling it is specialized (and cached) per law.
 """
 
 from __future__ import annotations
@@ -124,9 +124,9 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001
-    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.baselines.hzd.bhat_bernstein`, the same
-    operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``, ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2``
-    with x2 = eps dy."""
+    """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.baselines.hzd.bhat_bernstein`, the
+    same operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``,
+    ``v = (-sgn(x2)|x2|^a - sgn(phi)|phi|^(a/(2-a))) / eps^2`` with x2 = eps dy."""
     x2 = eps * dy
     phi = y + math.copysign(abs(x2) ** (2.0 - alpha), x2) / (2.0 - alpha)
     psi = -math.copysign(abs(x2) ** alpha, x2) - math.copysign(abs(phi) ** (alpha / (2.0 - alpha)), phi)
@@ -136,11 +136,12 @@ def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001
 @njit(cache=True, error_model="numpy")
 def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under an :class:`HZDLaw` (the output-zeroing controller
-    of :class:`lcw.baselines.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the stance
-    reaction (F_x, F_y) (N), 1.0. On the controller's model Cm (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``):
-    ``L_g L_f h = H M^-1 S``, ``L_f^2 h = -H M^-1 h`` with ``H = [[0, 0, 1], [1, 1, 0]]``,
-    ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v from the Bhat-Bernstein stabilizer per output, clipped to
-    the torque limit if there is one; then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
+    of :class:`lcw.baselines.hzd.HZDController`, time-invariant): dx = (dq, ddq); out = (u1, u2) (N m), the
+    stance reaction (F_x, F_y) (N), 1.0. On the controller's model Cm
+    (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``): ``L_g L_f h = H M^-1 S``,
+    ``L_f^2 h = -H M^-1 h`` with ``H = [[0, 0, 1], [1, 1, 0]]``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v
+    from the Bhat-Bernstein stabilizer per output, clipped to the torque limit if there is one; then the plant
+    (:func:`lcw.kernels.point_mass.plant_rhs`)."""
     q3d, alpha, eps, limited, u_lim = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]

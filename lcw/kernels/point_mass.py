@@ -95,8 +95,8 @@ def mass_bias(P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v
 
 @njit(cache=True, error_model="numpy", inline="always")
 def adjugate(a, b, cc, d, e, ff):  # noqa: ANN001, ANN201
-    """The upper triangle (A00, A01, A02, A11, A12, A22) of the adjugate of the symmetric 3x3 matrix with upper
-    triangle (a, b, cc, d, e, ff), and its determinant: ``M^-1 = A / det``."""
+    """The upper triangle (A00, A01, A02, A11, A12, A22) of the adjugate of the symmetric 3x3 matrix with
+    upper triangle (a, b, cc, d, e, ff), and its determinant: ``M^-1 = A / det``."""
     A00 = d * ff - e * e
     A01 = cc * e - b * ff
     A02 = b * e - cc * d
@@ -105,8 +105,8 @@ def adjugate(a, b, cc, d, e, ff):  # noqa: ANN001, ANN201
 
 @njit(cache=True, error_model="numpy", inline="always")
 def plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out):  # noqa: ANN001, ANN201
-    """The plant of eq. (1) under the hip torques (u0, u1): ``M ddq = S u - h`` by the adjugate, dx = (dq, ddq),
-    out[:4] = (u1, u2, F_x, F_y) with the stance reaction ``F = h_F + M_F ddq`` (eq. 2)."""
+    """The plant of eq. (1) under the hip torques (u0, u1): ``M ddq = S u - h`` by the adjugate,
+    dx = (dq, ddq), out[:4] = (u1, u2, F_x, F_y) with the stance reaction ``F = h_F + M_F ddq`` (eq. 2)."""
     a, b, cc, d, e, ff, h0, h1, h2, hx, hy = mass_bias(
         P, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )

@@ -1,5 +1,5 @@
-"""The leg reference polynomial of :class:`lcw.planning.Reference`, compiled: its value, rate and acceleration,
-and their partials in p, by Horner's scheme.
+"""The leg reference polynomial of :class:`lcw.planning.Reference`, compiled: its value, rate and
+acceleration, and their partials in p, by Horner's scheme.
 
 A reference is ``z2_ref(t) = sum_k C[:, k] s^k`` with ``s = (t - t0) / eta`` on [t0, t0 + eta], affine in p
 with ``dC/dp = basis`` (2, K, n_p). Past its end (an impact that comes late) it continues with the end
@@ -73,8 +73,8 @@ def reference_partials(basis, t0, eta, t, Z, V, A):  # noqa: ANN001, ANN201
 
 @njit(cache=True, error_model="numpy")
 def reference_at(coeffs, basis, eta, s, z, v, acc, Zp, Vp, Ap):  # noqa: ANN001, ANN201
-    """The reference at normalized time s in [0, 1]: (z2, dz2, ddz2) into z, v, acc and their partials in p into
-    the first ``basis.shape[2]`` columns of Zp, Vp, Ap (the other columns stay zero)."""
+    """The reference at normalized time s in [0, 1]: (z2, dz2, ddz2) into z, v, acc and their partials in p
+    into the first ``basis.shape[2]`` columns of Zp, Vp, Ap (the other columns stay zero)."""
     for leg in range(2):
         p, dp, ddp = horner(coeffs[leg], s)
         z[leg] = p

@@ -11,9 +11,9 @@ extended 5-DOF model (:attr:`lcw.model.Walker.model`) evaluated with the stance 
 - the ground reaction ``(F_x, F_y)`` on the stance foot (rows 3-4, the lambda of eq. 2).
 
 ``pinocchio.computeRNEADerivatives`` gives their exact partial derivatives in q, dq and ddq; the prediction
-(:mod:`lcw.planning.prediction`) uses them for its forward sensitivities and the QP (:mod:`lcw.rhc.qp`) for its linearized
-torque and contact constraints. The map from paper coordinates to Pinocchio's is the constant linear map of
-:meth:`lcw.model.Walker.pinocchio_configuration`; it is recovered here once, column by column.
+(:mod:`lcw.planning.prediction`) uses them for its forward sensitivities and the QP (:mod:`lcw.rhc.qp`) for
+its linearized torque and contact constraints. The map from paper coordinates to Pinocchio's is the constant
+linear map of :meth:`lcw.model.Walker.pinocchio_configuration`; it is recovered here once, column by column.
 """
 
 from __future__ import annotations
@@ -99,10 +99,10 @@ class StanceDynamics:
 
         Returns ``(ddq3, F_q, F_dq, F_ddq, full_derivatives)`` where ``F = a^T (M ddq + N + G)`` (which
         equals ``residual`` (N m) at the returned ddq3: 0 by default, else a disturbance torque on the
-        unactuated row, :mod:`lcw.planning.prediction`) and ``F_q, F_dq, F_ddq`` are its (3,) partials in q, dq, ddq; with
-        ``full=True`` also the :class:`InverseDynamics` of all 5 rows at that acceleration. For a posture
-        where ``a^T M[:, 2] <= 0`` (torso folded beyond the hip line; never on a walking motion) ddq3 and
-        the partials are NaN.
+        unactuated row, :mod:`lcw.planning.prediction`) and ``F_q, F_dq, F_ddq`` are its (3,) partials in q,
+        dq, ddq; with ``full=True`` also the :class:`InverseDynamics` of all 5 rows at that acceleration. For
+        a posture where ``a^T M[:, 2] <= 0`` (torso folded beyond the hip line; never on a walking motion)
+        ddq3 and the partials are NaN.
         """
         model, data, T3 = self._model, self._data, self._T3
         qp = T3 @ q

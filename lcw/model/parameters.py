@@ -87,7 +87,8 @@ LIMITS = PhysicalLimits()
 
 TORQUE_ROUND_OFF = 1e-12
 """Relative round-off allowed when a peak torque is judged against its bound: the leg tracking's feedback
-scaling puts a saturated torque on the bound in exact arithmetic, a few 1e-14 N m above it in floating point."""
+scaling puts a saturated torque on the bound in exact arithmetic, a few 1e-14 N m above it in floating
+point."""
 
 
 def within_torque_limit(peak, limit):  # noqa: ANN001, ANN201 - floats or arrays alike

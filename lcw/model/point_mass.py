@@ -143,7 +143,8 @@ def check_point_mass(walker: Walker, states: int = 4, seed: int = 0) -> tuple[Po
     (eq. 7) of the walker's point-mass layout with :class:`~lcw.model.dynamics.StanceDynamics` and
     :meth:`~lcw.model.Walker.impact` at ``states`` pseudo-random states (angles within 1 rad, rates within
     3 rad/s, accelerations within 30 rad/s^2); uncached. Returns ``(model, "")`` if the largest
-    disagreement relative to ``1 + |value|`` is at most :data:`COMPILED_TOLERANCE`, else ``(None, reason)``."""
+    disagreement relative to ``1 + |value|`` is at most :data:`COMPILED_TOLERANCE`, else
+    ``(None, reason)``."""
     p = walker.params
     pm = three_link(p.m, p.MH, p.MT, p.r, p.l, p.g, walker.slope)
     dyn = StanceDynamics(walker)

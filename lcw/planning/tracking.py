@@ -1,7 +1,7 @@
 """Input-output linearization of the directly controlled coordinates z2 = (q1, q2) (eq. 11).
 
-Between two decision instants the legs follow the reference of :mod:`lcw.planning.reference`. The commanded leg
-acceleration is ``v = ddz2_ref + Kd (dz2_ref - dz2) + Kp (z2_ref - z2)``; the hip torques that produce it
+Between two decision instants the legs follow the reference of :mod:`lcw.planning.reference`. The commanded
+leg acceleration is ``v = ddz2_ref + Kd (dz2_ref - dz2) + Kp (z2_ref - z2)``; the hip torques that produce it
 come from the three rows of eq. (1), ``M ddq + N + G = S u`` with ``ddq = (v, ddq3)``: three linear
 equations in the three unknowns (u1, u2, ddq3). The unactuated combination ``a^T`` (a = (1, 1, 1)) gives
 ddq3 (the torso's response), then rows 0 and 1 give u (S's upper block is the identity). With the exact

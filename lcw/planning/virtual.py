@@ -1,4 +1,5 @@
-"""Virtual constraints on a periodic orbit's path: the torso and the swing leg as functions of the stance angle.
+"""Virtual constraints on a periodic orbit's path: the torso and the swing leg as functions of the stance
+angle.
 
 Along a walking orbit the stance-leg angle q1 rises monotonically through the step, so the orbit's path in
 the configuration space is a curve ``q1 + q2 = s(q1)``, ``q3 = c(q1)`` (:class:`OrbitPath`, polynomials fitted

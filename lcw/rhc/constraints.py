@@ -1,5 +1,5 @@
-"""The constraints of the decision problem (eq. 20): rows ``l <= C P <= u`` of the QP of one Gauss-Newton step,
-and the physical check of a plan.
+"""The constraints of the decision problem (eq. 20): rows ``l <= C P <= u`` of the QP of one Gauss-Newton
+step, and the physical check of a plan.
 
 The trust region and bounds of P (:class:`ParameterBox`) are always there. The terms of
 :attr:`lcw.rhc.RHCSettings.constraints`, each a frozen settings object that is also its own term (a
@@ -57,7 +57,8 @@ class ConstraintTerm(Protocol):
 
 class ParameterBox:
     """The trust region and the bounds of P: ``max(P - trust, -bound) <= P' <= min(P + trust, bound)`` per
-    entry (rad, rad/s); the end parameters can be frozen where they are (while planning one step ahead only)."""
+    entry (rad, rad/s); the end parameters can be frozen where they are (while planning one step ahead
+    only)."""
 
     def __init__(self, trust: np.ndarray, bound: np.ndarray, end: slice | None) -> None:
         self.trust = np.asarray(trust, dtype=float)

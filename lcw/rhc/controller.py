@@ -225,8 +225,8 @@ class RHCController:
         return request.q, request.dq
 
     def decide(self, state: RHCState, request: Request) -> Outcome:
-        """The decision of ``request`` from ``state`` on the controller's model, seen by the hooks unless it is
-        a preview (:func:`lcw.rhc.decision.decide`)."""
+        """The decision of ``request`` from ``state`` on the controller's model, seen by the hooks unless it
+        is a preview (:func:`lcw.rhc.decision.decide`)."""
         return decide(self.model, state, request, () if request.preview else self.on_decision)
 
     def review(self, outcome: Outcome) -> Outcome:

@@ -64,8 +64,8 @@ class OrbitLinearization:
         return self._full
 
     def path_samples(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q, dq) ((k, 3) rad, rad/s) of the orbit at the prediction's samples of the p = 0 reference, in time
-        order from the post-impact state to the pre-impact one, for its path
+        """(q, dq) ((k, 3) rad, rad/s) of the orbit at the prediction's samples of the p = 0 reference, in
+        time order from the post-impact state to the pre-impact one, for its path
         (:class:`lcw.planning.virtual.OrbitPath`)."""
         g = self.gait
         pred = self.predictor.predict(self._base(), self.target, sensitivity=False)

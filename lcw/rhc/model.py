@@ -149,9 +149,10 @@ class RHCModel:
         return DecisionSchedule(t_f, self.settings.decisions, self.settings.check_intervals())
 
     def qps(self, step_time: float) -> tuple[LeastSquaresQP, LeastSquaresQP | None]:
-        """The QP sized for a present step of ``step_time`` (s) and the horizon's steps of the orbit's, and the
-        same with soft rows for the steps from unphysical plans (:attr:`lcw.rhc.GaussNewtonSettings.soft_rows`;
-        None without). ProxSuite's result does not depend on the object's history: one object per size."""
+        """The QP sized for a present step of ``step_time`` (s) and the horizon's steps of the orbit's, and
+        the same with soft rows for the steps from unphysical plans
+        (:attr:`lcw.rhc.GaussNewtonSettings.soft_rows`; None without). ProxSuite's result does not depend on
+        the object's history: one object per size."""
         h, s = self.horizon, self.settings
         extra = h.predictor.max_samples(step_time) - h.predictor.max_samples(h.step_time)
         samples = h.samples_per_horizon() + max(0, extra)
@@ -176,7 +177,8 @@ class RHCModel:
         return self.family.build(t, eta, q[:2], dq[:2], a0, g.z2_final, g.dz2_final)
 
     def follow(self, orbit: AimedOrbit, belief: Belief) -> AimedOrbit:
-        """The orbit aimed at after a change of belief (:class:`lcw.rhc.BeliefOrbit`; the same without one)."""
+        """The orbit aimed at after a change of belief (:class:`lcw.rhc.BeliefOrbit`; the same without
+        one)."""
         target = self.settings.target
         if target is None:
             return orbit
@@ -233,7 +235,8 @@ class RHCModel:
         )
 
     def starting_point(self, orbit: AimedOrbit, transition: bool) -> StartingPoint:
-        """The start of a decision's Gauss-Newton aiming at ``orbit`` (:class:`lcw.rhc.guesses.StartingPoint`)."""
+        """The start of a decision's Gauss-Newton aiming at ``orbit``
+        (:class:`lcw.rhc.guesses.StartingPoint`)."""
         s = self.settings
         shifted = any(capability(e, "shifted_start") for e in s.estimators)
 

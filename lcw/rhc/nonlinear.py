@@ -6,8 +6,8 @@ the decision problem that the Gauss-Newton/ProxSuite path (:mod:`lcw.rhc.solver`
   :meth:`DecisionProblem.merit` sums them: the target, the error terms (the look-ahead), the effort terms (the
   torque change) and the regularization ``||P||_R^2``.
 - Its gradient comes from the same terms' least-squares rows at P (:meth:`DecisionProblem.least_squares`:
-  ``(A, b, w)``, the merit's summands being ``w (A P - b)^2``): ``2 A^T W (A P - b) + 2 R P``. The terms on the
-  predicted torso are exact there (A is the prediction's sensitivity). The torque change measures
+  ``(A, b, w)``, the merit's summands being ``w (A P - b)^2``): ``2 A^T W (A P - b) + 2 R P``. The terms on
+  the predicted torso are exact there (A is the prediction's sensitivity). The torque change measures
   ``du/dP (P - P_a)`` with a torque Jacobian du: the gradient is exact with du held fixed, and Gauss-Newton
   holds it at each iterate's. So SLSQP runs in *rounds*: each minimizes the merit with du frozen at the
   round's start (an objective whose gradient is exact), and the next round starts from its solution with
@@ -92,7 +92,8 @@ class NonlinearResult:
     Attributes:
         P: the decision vector the solve ended at (rad, rad/s).
         prediction: its nonlinear prediction over the horizon.
-        error: its torso error after the horizon's last impact (:meth:`DecisionProblem.error`; inf if it falls).
+        error: its torso error after the horizon's last impact (:meth:`DecisionProblem.error`; inf if it
+            falls).
         merit: its merit (:func:`merit_of`; inf if it falls).
         feasible: its prediction stands and is physical (:meth:`DecisionProblem.feasible`).
         iterations: SLSQP's major iterations, over all rounds.
@@ -122,8 +123,8 @@ class NonlinearResult:
 def merit_of(
     problem: DecisionProblem, plan: HorizonPrediction, P: np.ndarray, du: np.ndarray | None = None
 ) -> float:
-    """The merit of P on its nonlinear prediction ``plan`` (:meth:`DecisionProblem.merit`), the effort terms with
-    the torque Jacobian ``du`` (default: the plan's own, ``plan.sample_du``); inf if it falls."""
+    """The merit of P on its nonlinear prediction ``plan`` (:meth:`DecisionProblem.merit`), the effort terms
+    with the torque Jacobian ``du`` (default: the plan's own, ``plan.sample_du``); inf if it falls."""
     return problem.merit(plan, P, plan.sample_du if du is None else du)
 
 

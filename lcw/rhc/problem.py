@@ -2,11 +2,11 @@
 judged.
 
 A :class:`DecisionProblem` holds the present step's p = 0 reference, the torso state it plans from, the
-disturbance it plans with, the horizon's prediction, and its terms (:mod:`lcw.rhc.terms`, :mod:`lcw.rhc.constraints`). It predicts for
-any decision vector P, assembles the QP of one Gauss-Newton step around a plan (:meth:`least_squares`,
-:meth:`constraint_rows`), and evaluates plans on their nonlinear prediction (:meth:`error`, :meth:`merit`,
-:meth:`violation`). It has no state of its own: the same problem under a fraction of the disturbance
-(:meth:`with_disturbance`) is a new object.
+disturbance it plans with, the horizon's prediction, and its terms (:mod:`lcw.rhc.terms`,
+:mod:`lcw.rhc.constraints`). It predicts for any decision vector P, assembles the QP of one Gauss-Newton step
+around a plan (:meth:`least_squares`, :meth:`constraint_rows`), and evaluates plans on their nonlinear
+prediction (:meth:`error`, :meth:`merit`, :meth:`violation`). It has no state of its own: the same problem
+under a fraction of the disturbance (:meth:`with_disturbance`) is a new object.
 """
 
 from __future__ import annotations

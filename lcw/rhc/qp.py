@@ -8,11 +8,12 @@ One Gauss-Newton step of the decision linearizes psi+ around the current p_k,
                                  linearized torque / contact constraints: hard or softened by one slack)
 
 This module is the generic weighted least-squares QP with linear inequalities; the decision problem
-(:mod:`lcw.rhc.problem`) fills in the rows. One :class:`proxsuite.proxqp.dense.QP` object is built at the first solve and reused with ``update``
-+ ``solve`` for every later decision; the problem size is fixed at construction. By default every solve
-starts from ProxQP's equality-constrained initial guess (see ``warm_start``). A solve that does not reach
-PROXQP_SOLVED is repeated (same object) from the cold start if it was warm started, then once with the
-other column scaling (``retries`` counts these); only a solve that fails every way is a failure.
+(:mod:`lcw.rhc.problem`) fills in the rows. One :class:`proxsuite.proxqp.dense.QP` object is built at the
+first solve and reused with ``update`` + ``solve`` for every later decision; the problem size is fixed at
+construction. By default every solve starts from ProxQP's equality-constrained initial guess (see
+``warm_start``). A solve that does not reach PROXQP_SOLVED is repeated (same object) from the cold start if it
+was warm started, then once with the other column scaling (``retries`` counts these); only a solve that fails
+every way is a failure.
 
 Conditioning: the constraint rows mix N m, N and rad, so every row is normalized to unit norm before
 ProxQP's own equilibration (without it ProxQP often ran out of iterations on the controller's problems).

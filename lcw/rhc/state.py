@@ -33,8 +33,8 @@ class RHCState:
         rescue: the law holding the rest of the present step (:class:`lcw.rhc.PathRescue`), or None.
         transition: the present step aims at a new orbit; retargeted: the coming one will
             (:meth:`lcw.rhc.RHCController.retarget`).
-        step_time: the present step's duration when a supervisor changed it (s; :class:`lcw.rhc.StepExtension`),
-            else None (the model's).
+        step_time: the present step's duration when a supervisor changed it (s;
+            :class:`lcw.rhc.StepExtension`), else None (the model's).
         planned_error: the predicted torso error of the present step's last decision kept (None: none yet).
     """
 

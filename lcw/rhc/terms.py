@@ -280,8 +280,8 @@ class LookAheadTerm:
         self.q_plus, self.dq_plus, self.target = q_plus, dq_plus, target
 
     def error(self, plan: HorizonPrediction) -> tuple[np.ndarray, np.ndarray] | None:
-        """(e, de/dP): e = J_x (S1+ - S1^f) + J_s (S2+ - S2*), the linearized torso error after the next impact
-        under the next step's p = 0 reference (rad, rad/s); None if the plan falls."""
+        """(e, de/dP): e = J_x (S1+ - S1^f) + J_s (S2+ - S2*), the linearized torso error after the next
+        impact under the next step's p = 0 reference (rad, rad/s); None if the plan falls."""
         if plan.fell:
             return None
         one = plan.steps[0]

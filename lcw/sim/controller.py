@@ -43,8 +43,8 @@ class CompiledLaw(Protocol):
         """u = (u1, u2) in N m."""
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, law args)`` for :func:`lcw.kernels.laws.closed_loop_rhs`, or None when the
-        law has no compiled form (e.g. the controller's walker is not a point-mass walker)."""
+        """``(controller model args, law args)`` for :func:`lcw.kernels.laws.closed_loop_rhs`, or None when
+        the law has no compiled form (e.g. the controller's walker is not a point-mass walker)."""
 
 
 class LawController(Controller, Protocol):

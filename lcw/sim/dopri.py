@@ -233,9 +233,9 @@ def integrate_segment_kernel(  # noqa: ANN201
     P, Cm: plant and controller models (:attr:`lcw.model.point_mass.PointMassModel.args`); L: the law
     (its ``kernel_args``, :mod:`lcw.kernels.laws`).
     h: first step to try (<= 0: choose). Events: the guard G (:func:`_event_values`) counts only after
-    ``t_step + 1e-6`` (the step's start) and with q1 > q2; r (m), min_hip (m) of the hip event. Samples: the times
-    ``grid_start + j dt`` (as numpy.arange spaces them) after ``last + 1e-12`` and before the segment's end
-    ``- 1e-12``, then the end itself; at most ``cap``.
+    ``t_step + 1e-6`` (the step's start) and with q1 > q2; r (m), min_hip (m) of the hip event. Samples: the
+    times ``grid_start + j dt`` (as numpy.arange spaces them) after ``last + 1e-12`` and before the segment's
+    end ``- 1e-12``, then the end itself; at most ``cap``.
 
     Returns (status: 0 ok, 1 step size underflow; t reached (s); state there (6,); ended_by code
     (:data:`ENDED_BY`); sample times, states, u, F; next step to try (s); right-hand side evaluations;

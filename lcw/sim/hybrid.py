@@ -61,15 +61,15 @@ class Guard(Protocol):
         """The guard function at the configuration q (rad) of a walker with legs of length r (m)."""
 
     def kernel_args(self) -> np.ndarray | None:
-        """(kind, angle rad, tolerance m) for the compiled integrator (:func:`lcw.sim.dopri.integrate_segment`):
-        kind 0 is :class:`FootContact`, 1 :class:`StanceAngle`; None if the guard has no compiled form (its
-        steps are then integrated by SciPy)."""
+        """(kind, angle rad, tolerance m) for the compiled integrator
+        (:func:`lcw.sim.dopri.integrate_segment`): kind 0 is :class:`FootContact`, 1 :class:`StanceAngle`;
+        None if the guard has no compiled form (its steps are then integrated by SciPy)."""
 
 
 @dataclass(frozen=True)
 class FootContact:
-    """The default guard: the swing foot reaches the ground moving down, ahead of the stance foot (module doc):
-    ``value = q1 + q2`` (rad)."""
+    """The default guard: the swing foot reaches the ground moving down, ahead of the stance foot
+    (module doc): ``value = q1 + q2`` (rad)."""
 
     tolerance: float = 1e-9
 
@@ -151,7 +151,8 @@ class Segment:
 
 
 def sample_times(next_sample: float, seg_end: float, dt: float, last: float) -> np.ndarray:
-    """The grid ``next_sample + j dt`` after ``last`` and before ``seg_end`` (1e-12 s margins), then seg_end."""
+    """The grid ``next_sample + j dt`` after ``last`` and before ``seg_end`` (1e-12 s margins), then
+    seg_end."""
     grid = np.arange(next_sample, seg_end, dt)
     grid = grid[(grid > last + 1e-12) & (grid < seg_end - 1e-12)]
     return np.append(grid, seg_end)

@@ -115,8 +115,8 @@ def _grazing_touchdown(
     value: Callable[[np.ndarray], float],
 ) -> float | None:
     """The first upward guard crossing (``value`` of the state through 0 with q1 > q2, after t_start + 1e-6 s)
-    between consecutive samples (the segment start (t, x), then ``times``/``xs``), located by Brent's method on
-    the dense output; None if the samples show none."""
+    between consecutive samples (the segment start (t, x), then ``times``/``xs``), located by Brent's method
+    on the dense output; None if the samples show none."""
     g = np.array([value(x), *(value(row) for row in xs)])
     tt = np.concatenate([[t], times])
     ahead = np.concatenate([[x[0] > x[1]], xs[:, 0] > xs[:, 1]])

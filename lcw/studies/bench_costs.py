@@ -1,7 +1,8 @@
-"""What one model call and one prediction cost (``scripts/bench.py``): Pinocchio (:class:`lcw.model.Walker`) against
-the closed-form model (:mod:`lcw.model.closed_form`), and one torso prediction psi+ with its sensitivities
-(eqs. 18-19) over a whole step on the compiled backend against the Pinocchio reference implementation
-(:mod:`lcw.planning.prediction`). Wall times, best of a few repeats; they are measurements, never checked."""
+"""What one model call and one prediction cost (``scripts/bench.py``): Pinocchio (:class:`lcw.model.Walker`)
+against the closed-form model (:mod:`lcw.model.closed_form`), and one torso prediction psi+ with its
+sensitivities (eqs. 18-19) over a whole step on the compiled backend against the Pinocchio reference
+implementation (:mod:`lcw.planning.prediction`). Wall times, best of a few repeats; they are measurements,
+never checked."""
 
 from __future__ import annotations
 

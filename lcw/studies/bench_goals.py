@@ -28,7 +28,8 @@ RATIOS = (
 
 
 def realtime_limit(summary: dict) -> float:
-    """``1 / (1 / hzd_realtime_factor + decisions_per_simulated_second x decision_time_median_s)`` (module doc)."""
+    """``1 / (1 / hzd_realtime_factor + decisions_per_simulated_second x decision_time_median_s)``
+    (module doc)."""
     return 1.0 / (
         1.0 / summary["hzd_realtime_factor"]
         + summary["decisions_per_simulated_second"] * summary["decision_time_median_s"]

@@ -34,9 +34,9 @@ COMPONENTS = (
 
 
 def profile_rhc(walker: Walker, spec: ControllerSpec, steps: int, offset: float, rate: float) -> dict:
-    """The profile of an N-step walk of ``spec`` from its orbit with the torso off by (offset rad, rate rad/s):
-    the total own time (s), the own time by component of :data:`COMPONENTS` (the rest: "other Python"), and
-    the 15 functions of the most own time."""
+    """The profile of an N-step walk of ``spec`` from its orbit with the torso off by
+    (offset rad, rate rad/s): the total own time (s), the own time by component of :data:`COMPONENTS`
+    (the rest: "other Python"), and the 15 functions of the most own time."""
     q, dq = from_section(spec.z_guess + np.array([0.0, offset, 0.0, 0.0, rate]))
     ctrl = spec.build(walker)
     prof = cProfile.Profile()

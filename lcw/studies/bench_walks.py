@@ -1,6 +1,7 @@
-"""Timed walks (``scripts/bench.py``): the realtime factor and decision times of an RHC walk, the decision time of a
-controller against the paper's RHC's in the same process, the HZD on its compiled and SciPy paths, the same
-walk on lcw and on MuJoCo with the cost of a bare MuJoCo step, and the gait family built cold and cached.
+"""Timed walks (``scripts/bench.py``): the realtime factor and decision times of an RHC walk, the decision
+time of a controller against the paper's RHC's in the same process, the HZD on its compiled and SciPy paths,
+the same walk on lcw and on MuJoCo with the cost of a bare MuJoCo step, and the gait family built cold and
+cached.
 
 The realtime factor is simulated time over wall time. The RHC walks start on their orbit with the torso off
 by a small offset, so that the decisions have work to do. Wall times are measurements, never checked; compare
@@ -141,8 +142,8 @@ def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float
 
 
 def family_timings(walker: Walker) -> dict:
-    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and the
-    wall time of loading it from the cache; whether the loaded family equals the built one."""
+    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and
+    the wall time of loading it from the cache; whether the loaded family equals the built one."""
     import tempfile
 
     from lcw.gait import gait_family

@@ -1,6 +1,7 @@
-"""The comparison of ``scripts/disturb.py --suite``: controllers side by side under the disturbances of the goals,
-as a list of independent cases (one controller x one disturbance row, with its bisection, :func:`run_case`) and
-a reduction of their results into the table, the pass counts and the figure (:mod:`lcw.studies.comparison_table`).
+"""The comparison of ``scripts/disturb.py --suite``: controllers side by side under the disturbances of the
+goals, as a list of independent cases (one controller x one disturbance row, with its bisection,
+:func:`run_case`) and a reduction of their results into the table, the pass counts and the figure
+(:mod:`lcw.studies.comparison_table`).
 
 The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lcw.walks.walk_orbit`):
 
@@ -11,11 +12,12 @@ The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lc
   recovered at any torque. A push row passes when it reaches the reference controller's (the HZD's) impulse;
 - **slope** (-3..+3 deg) and **plant torso mass** (8..12 kg against the controller's 10 kg model), unknown to
   the controller: pass when the walker walks ``steps`` steps within 150 N m and settles onto a periodic orbit
-  (max |z_{k+1} - z_k| <= ``tol`` from some step to the end) whose speed is within 15 % of the nominal orbit's;
+  (max |z_{k+1} - z_k| <= ``tol`` from some step to the end) whose speed is within 15 % of the nominal
+  orbit's;
 - **noise** (1e-3 rad / 1e-2 rad/s and 3e-3 / 3e-2, drawn every 5 ms and held, seeds 0..4): pass when it walks
   ``steps`` steps within 150 N m;
-- **mixture**: a slope of 1 deg, the plant's torso mass off by 8 %, noise 1e-3 / 1e-2 and a 3 N s push at 0.4 s
-  of step 1, all at once, in the sign combinations of :data:`MIXTURES`: pass as noise.
+- **mixture**: a slope of 1 deg, the plant's torso mass off by 8 %, noise 1e-3 / 1e-2 and a 3 N s push at
+  0.4 s of step 1, all at once, in the sign combinations of :data:`MIXTURES`: pass as noise.
 
 A case is a function of (controller name, its ``--set`` overrides, row, settings) alone: it builds its walker,
 controller and orbit (once per process, :func:`suite_context`), so the cases can run in any order and in any
@@ -58,13 +60,13 @@ class Mixture:
 
 
 MIXTURES = (Mixture(+1, +1, "hip", +1), Mixture(-1, -1, "torso", -1), Mixture(+1, -1, "torso", +1))
-"""Downhill with a heavier torso and a forward push on the hip; uphill, lighter, backward on the torso; downhill,
-lighter, forward on the torso."""
+"""Downhill with a heavier torso and a forward push on the hip; uphill, lighter, backward on the torso;
+downhill, lighter, forward on the torso."""
 
 
 def suite_controllers() -> tuple[str, ...]:
-    """The default columns: the HZD, ``rhc``, the ablation ``rhc-p`` (the push profile, :func:`lcw.controllers.ablations`)
-    and the registry's default controller (once)."""
+    """The default columns: the HZD, ``rhc``, the ablation ``rhc-p`` (the push profile,
+    :func:`lcw.controllers.ablations`) and the registry's default controller (once)."""
     return tuple(dict.fromkeys(("hzd", "rhc", "rhc-p", DEFAULT_CONTROLLER)))
 
 
@@ -85,7 +87,8 @@ class SuiteSettings:
         speed_tolerance: relative speed change of a passed slope or mass row, > 0.
         push_points, push_directions ("forward", "backward"), push_times (s after the start of
         ``push_step``, for a nominal step of ``reference_step`` s, scaled down for shorter steps).
-        resolution, push_start, max_push: the bisection (N s); unlimited: also search without the torque limit.
+        resolution, push_start, max_push: the bisection (N s); unlimited: also search without the torque
+            limit.
         slopes_deg (deg, + downhill); torso_masses (kg); noise_levels ((rad, rad/s) pairs); seeds: noise seeds
         0..seeds-1 per level.
         mixtures: sign combinations; mixture_slope_deg (deg), mixture_mass (relative), mixture_noise (rad,
@@ -155,8 +158,8 @@ class SuiteSettings:
 
 @dataclass(frozen=True)
 class Row:
-    """One disturbance row: ``key`` (unique), ``kind`` (of :data:`KINDS`), ``label`` (the table's), ``short`` (the
-    figure's); a push row's ``point``, ``direction`` (+1 forward) and nominal ``time`` (s); the others'
+    """One disturbance row: ``key`` (unique), ``kind`` (of :data:`KINDS`), ``label`` (the table's), ``short``
+    (the figure's); a push row's ``point``, ``direction`` (+1 forward) and nominal ``time`` (s); the others'
     ``disturbances`` (their pushes at nominal times)."""
 
     key: str
@@ -251,7 +254,8 @@ class Case:
 
 
 def suite_cases(controllers: Sequence[ControllerRef], rows: Sequence[Row]) -> list[Case]:
-    """Every controller on every row (controller by controller, so that a process builds each context once)."""
+    """Every controller on every row (controller by controller, so that a process builds each context
+    once)."""
     return [Case(ref, row) for ref in controllers for row in rows]
 
 

@@ -2,9 +2,10 @@
 disturbance, a column per controller, a pass count per controller, the README's compact table and the
 numbers of the figure (:func:`lcw.visualization.comparison_figure`).
 
-A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least the
-reference controller's (the HZD's); the reference's own push rows, and every push row when the reference is not
-in the run, count as neither. The other rows carry their own verdict (:func:`lcw.studies.comparison.run_case`).
+A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least
+the reference controller's (the HZD's); the reference's own push rows, and every push row when the reference
+is not in the run, count as neither. The other rows carry their own verdict
+(:func:`lcw.studies.comparison.run_case`).
 """
 
 from __future__ import annotations
@@ -130,8 +131,8 @@ class ComparisonTable:
     def figure_data(
         self,
     ) -> tuple[list[str], dict[str, list[float]], list[str], dict[str, list[bool | None]]]:
-        """(push row labels, largest recovered impulse per controller label, the other rows' labels, their verdict
-        per controller label) for :func:`lcw.visualization.comparison_figure`."""
+        """(push row labels, largest recovered impulse per controller label, the other rows' labels, their
+        verdict per controller label) for :func:`lcw.visualization.comparison_figure`."""
         pushes = [r for r in self.rows if r.kind == "push"]
         others = [r for r in self.rows if r.kind != "push"]
         values = {
@@ -193,8 +194,8 @@ def reduce_cases(
     reference: str | None = "hzd",
 ) -> ComparisonTable:
     """The :class:`ComparisonTable` of the case results (:func:`lcw.studies.comparison.run_case`) of
-    ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with (None,
-    or a controller not among them: push rows count as neither)."""
+    ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with
+    (None, or a controller not among them: push rows count as neither)."""
     table = {(r["row"], r["controller"]): r for r in results}
     ref = reference if reference in controllers else None
     return ComparisonTable(list(controllers), dict(labels), list(rows), table, ref)

@@ -71,7 +71,8 @@ class _Disturbance(CaseFields):
 class PushSearch(_Disturbance):
     """The largest recovered push (N s) on ``point`` ("torso", "hip") in ``direction`` ("forward",
     "backward") at ``time`` s of step ``step``, within ``torque_limit`` N m (None: any torque), bisected to
-    ``resolution`` N s from ``start`` N s up to ``max_impulse`` N s; recovery tolerance ``tol`` (rad, rad/s)."""
+    ``resolution`` N s from ``start`` N s up to ``max_impulse`` N s; recovery tolerance ``tol``
+    (rad, rad/s)."""
 
     kind: ClassVar[str] = "push_search"
     point: str = "torso"

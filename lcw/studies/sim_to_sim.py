@@ -3,9 +3,9 @@
 :func:`gap` walks a controller of the registry from its orbit (the torso perturbed as in
 :class:`lcw.walks.WalkOptions`) on both engines and measures, per engine: the steps taken and the run's
 status, the mean step period, the speed, the peak torque, the torso error after each touchdown, and on
-MuJoCo the impact duration, the peak contact force and the stance foot's slip (:class:`lcw.engines.ContactRecord`).
-:func:`sweep` walks it on MuJoCo over a grid of contact time constants (``solref``) and time steps and
-reports how far it walked at each.
+MuJoCo the impact duration, the peak contact force and the stance foot's slip
+(:class:`lcw.engines.ContactRecord`). :func:`sweep` walks it on MuJoCo over a grid of contact time constants
+(``solref``) and time steps and reports how far it walked at each.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ class EngineRun:
     """What one walk measured (module doc). Units: s, m/s, N m, rad and rad/s (torso error), N, m.
 
     ``peak_torque`` is over the completed steps, ``step_peak_torque`` the same outside MuJoCo's impacts (where
-    the impact law, not the controller, sets the torques, clamped to the motors' bound); on the rigid engine the
-    two are the same. Outside the impacts they are the controller's torques as it asked for them (MuJoCo clamps
-    them to the bound)."""
+    the impact law, not the controller, sets the torques, clamped to the motors' bound); on the rigid engine
+    the two are the same. Outside the impacts they are the controller's torques as it asked for them (MuJoCo
+    clamps them to the bound)."""
 
     engine: str
     status: str

@@ -67,9 +67,9 @@ def rhc_orbits(
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """The closed-loop orbit of the RHC ``ref`` (a name or a settings file, with its N_c and ``--set``
-    overrides, :class:`lcw.controllers.ControllerRef`) walking each speed (Newton on the step map to max |P(z) - z|
-    <= ``tol``, :meth:`lcw.controllers.ControllerSpec.orbit`; the deadbeat RHC holds its orbits to a
-    few 1e-9), with the family's cost of transport there."""
+    overrides, :class:`lcw.controllers.ControllerRef`) walking each speed (Newton on the step map to
+    max |P(z) - z| <= ``tol``, :meth:`lcw.controllers.ControllerSpec.orbit`; the deadbeat RHC holds its orbits
+    to a few 1e-9), with the family's cost of transport there."""
     rows = []
     for v in speeds:
         spec = ref.make(walker, speed=SpeedSchedule.constant(v), family=family)
@@ -99,11 +99,11 @@ def speed_changes(
     settle_steps: int = 10,
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Walk each change ``(from, to)`` (m/s) under the RHC ``ref`` (as in :func:`rhc_orbits`): two steps at ``from`` (no perturbation), then ``to`` for
-    ``settle_steps`` steps; the steps it took to settle to 1 %, the peak torque, the largest friction ratio
-    and the largest torso error against the orbit each step aimed at; ``step_times``: the duration each
-    step from the change on was planned with (s: the orbit's t_f, or held towards the previous step's,
-    :class:`lcw.rhc.SpeedRamp`)."""
+    """Walk each change ``(from, to)`` (m/s) under the RHC ``ref`` (as in :func:`rhc_orbits`): two steps at
+    ``from`` (no perturbation), then ``to`` for ``settle_steps`` steps; the steps it took to settle to 1 %,
+    the peak torque, the largest friction ratio and the largest torso error against the orbit each step aimed
+    at; ``step_times``: the duration each step from the change on was planned with (s: the orbit's t_f, or
+    held towards the previous step's, :class:`lcw.rhc.SpeedRamp`)."""
     rows = []
     for a, b in changes:
         schedule = SpeedSchedule(((0, float(a)), (2, float(b))))

@@ -55,7 +55,8 @@ def flat(record: dict) -> dict:
 
 class CaseFields:
     """``parameters()`` of a dataclass case: its fields, each a column, but a field whose value has a
-    ``columns()`` method (e.g. :class:`lcw.controllers.ControllerRef`) gives the columns that method returns."""
+    ``columns()`` method (e.g. :class:`lcw.controllers.ControllerRef`) gives the columns that method
+    returns."""
 
     def parameters(self) -> dict:
         out: dict = {}

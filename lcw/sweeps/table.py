@@ -62,7 +62,8 @@ def revision() -> str:
 
 
 def columns(rows: Sequence[dict]) -> list[str]:
-    """The union of the rows' columns: :data:`FIRST`, then the others in order of appearance, then :data:`LAST`."""
+    """The union of the rows' columns: :data:`FIRST`, then the others in order of appearance, then
+    :data:`LAST`."""
     seen = dict.fromkeys(FIRST)
     for row in rows:
         seen.update(dict.fromkeys(row))
@@ -94,7 +95,8 @@ def normalize(rows: Sequence[dict]) -> list[dict]:
 
 
 def write_rows(path: Path, rows: Sequence[dict]) -> None:
-    """Write the table at ``path`` (Parquet), replacing it in one step (a file at ``path`` is always whole)."""
+    """Write the table at ``path`` (Parquet), replacing it in one step (a file at ``path`` is always
+    whole)."""
     import pyarrow.parquet as pq
 
     path = Path(path)

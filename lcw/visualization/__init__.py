@@ -1,7 +1,7 @@
 """Looking at a walk: the MeshCat replay (:mod:`lcw.visualization.replay`, screenshots by
 :mod:`lcw.visualization.browser`), the paper's figures (:mod:`lcw.visualization.figures`) and the analyses'
-(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of ``scripts/walk.py``;
-:func:`render` does the same from explicit arguments.
+(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of
+``scripts/walk.py``; :func:`render` does the same from explicit arguments.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Figures of the analyses: basin heat maps, disturbance rejection (largest pushes, an example push, the comparison suite)."""
+"""Figures of the analyses: basin heat maps, disturbance rejection (largest pushes, an example push, the
+comparison suite)."""
 
 from __future__ import annotations
 
@@ -119,8 +120,8 @@ def comparison_figure(
     reference: str | None = None,
 ) -> Path:
     """The comparison of the disturbance suite: bars of the largest recovered push (N s) per push row and
-    controller (``values``: label -> one value per push row; the ``reference`` controller's bars hatched), and a
-    pass/fail matrix of the other rows (``verdicts``: label -> True, False or None per row)."""
+    controller (``values``: label -> one value per push row; the ``reference`` controller's bars hatched), and
+    a pass/fail matrix of the other rows (``verdicts``: label -> True, False or None per row)."""
     panels = [k for k, n in (("bars", len(push_labels)), ("matrix", len(other_labels))) if n]
     fig = Figure(
         figsize=(max(9.0, 0.45 * max(len(push_labels), len(other_labels))), 3.8 * len(panels)),

@@ -32,7 +32,8 @@ from lcw.sim import StepRecord
 SLOW, FAST = (0xF2, 0xD0, 0x3B), (0x1B, 0x6E, 0x3A)
 """The bar colours (RGB) of the slowest and the fastest commanded speed of the run."""
 BELOW = 0.05
-"""How far below the ground's top a bar waits for its step's impact (m): the ground (0.04 m thick) hides it."""
+"""How far below the ground's top a bar waits for its step's impact (m): the ground (0.04 m thick) hides
+it."""
 
 
 @dataclass(frozen=True)

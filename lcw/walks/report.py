@@ -228,9 +228,9 @@ class WalkReport:
         return max((float(np.max(r.record.max_abs_torque)) for r in self.rows), default=0.0)
 
     def to_json(self) -> dict[str, Any]:
-        """The report (q, dq in the paper's coordinates; pre = just before the impact that ends the step, post =
-        just after it, relabeled). Everything but ``timing`` is a function of the inputs: two identical runs
-        give identical JSON there."""
+        """The report (q, dq in the paper's coordinates; pre = just before the impact that ends the step,
+        post = just after it, relabeled). Everything but ``timing`` is a function of the inputs: two identical
+        runs give identical JSON there."""
         wp = self.walker.params
         q_end = None if self.orbit.cycle is None or not len(self.orbit.cycle.t) else self.orbit.cycle
         if self.spec.gait is not None:
@@ -307,8 +307,8 @@ class WalkReport:
         return [{"step": k, "t_s": float(t)} for k, t in zip(step, times, strict=True)]
 
     def disturbance_record(self) -> dict[str, Any]:
-        """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with what
-        became of it."""
+        """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with
+        what became of it."""
         return {**self.options.disturbances.as_dict(self.model or self.walker), "pushes": self.pushes}
 
     def disturbance_summary(self) -> str:

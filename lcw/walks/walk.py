@@ -5,8 +5,8 @@ figures need).
 :func:`run_walk` takes a :class:`lcw.controllers.ControllerSpec`: the RHC walks its designed gait
 (started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
 are measured against that orbit's post-impact torso state. The run may be disturbed
-(:attr:`lcw.walks.WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope, the
-plant's torso mass, sensor noise), unknown to the controller, which keeps its nominal model.
+(:attr:`lcw.walks.WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope,
+the plant's torso mass, sensor noise), unknown to the controller, which keeps its nominal model.
 """
 
 from __future__ import annotations
@@ -40,8 +40,9 @@ def run_walk(
         options: the run (steps, perturbation, tolerance).
         on_step: called with each :class:`StepRow` as soon as the step is complete (progress).
         simulation: simulator options (default: the spec's friction, contact checks on).
-        engine: the engine that simulates the walker (default: lcw's rigid simulator, :func:`lcw.sim.simulate`),
-            e.g. :class:`lcw.engines.MujocoEngine`; the controller's model stays ``walker``.
+        engine: the engine that simulates the walker (default: lcw's rigid simulator,
+            :func:`lcw.sim.simulate`), e.g. :class:`lcw.engines.MujocoEngine`; the controller's model stays
+            ``walker``.
 
     With ``options.disturbances`` the plant is :meth:`~lcw.analysis.disturbances.Disturbances.plant` of
     ``walker`` (the controller keeps ``walker`` as its model), the pushes are added to the simulation and the

@@ -1,7 +1,7 @@
 """The torso prediction psi and psi+ of eqs. (17)-(19), with exact forward sensitivities in p.
 
-Under perfect tracking of a leg reference z2_ref(t) (:mod:`lcw.planning.reference`), the torso obeys the row of
-eq. (1) the inputs do not enter (:mod:`lcw.model.dynamics`): ``a^T (M ddq + N + G) = 0`` with
+Under perfect tracking of a leg reference z2_ref(t) (:mod:`lcw.planning.reference`), the torso obeys the row
+of eq. (1) the inputs do not enter (:mod:`lcw.model.dynamics`): ``a^T (M ddq + N + G) = 0`` with
 ``ddq = (ddz2_ref, ddq3)``, i.e. the angular momentum about the stance foot changes only by the gravity
 torque. This is the exact form of eq. (16) for the Pinocchio model; it is affine in ddq3::
 
@@ -21,8 +21,9 @@ direction: ``d(ddq3)/d(delta) = 1 / slope`` plus the state terms, propagated by 
 Linearization (how dpsi+/dp is computed): forward sensitivity equations of the same ODE, integrated by the
 same RK4 alongside it (so they are the exact derivative of the discrete prediction), with the partials of
 ``a^T (M ddq + N + G)`` from Pinocchio's ``computeRNEADerivatives``; the reference is affine in p so its
-partials are exact. The impact map is differentiated by central finite differences (step 1e-6) (:meth:`Predictor.impact_jacobian`). The tests
-check the whole Jacobian against finite differences of :meth:`Predictor.predict`.
+partials are exact. The impact map is differentiated by central finite differences (step 1e-6)
+(:meth:`Predictor.impact_jacobian`). The tests check the whole Jacobian against finite differences of
+:meth:`Predictor.predict`.
 
 Along the way the prediction records, at sample instants of the planned step, the hip torques the plan
 needs (rows 0-1 of ``M ddq + N + G``, since S = [[1, 0], [0, 1], [-1, -1]]), the stance-foot reaction

@@ -41,15 +41,16 @@ def _torso_acceleration(P, z, v, acc, x, q, dq, delta):  # noqa: ANN001
 
 @njit(cache=True)
 def _stage(P, z, v, acc, Zp, Vp, Ap, x, S, want, w, dS, delta, delta_col):  # noqa: ANN001
-    """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of ``PinocchioPredictor._stage``).
+    """Torso ODE and its sensitivity ODE at one grid node (the compiled twin of
+    ``PinocchioPredictor._stage``).
 
     The unactuated row is ``a^T (M ddq + N + G) = delta`` (N m; 0: eq. 16 as written); column
     ``delta_col`` of S (-1: none) is the direction of delta, d(ddq3)/d(delta) = 1 / (a^T M[:, 2]).
 
-    ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos, F partials); returns (dq3, ddq3), writes the
-    sensitivity rates into ``dS`` (2, n) and, if ``want``, leaves the planned (q, dq, ddq), the 5 rows and
-    their derivatives along the n directions (dtau) in ``w``. A posture with the torso folded beyond the
-    hip line (no finite torso acceleration) gives NaN."""
+    ``w`` is a workspace tuple (q, dq, ddq, tau, d_q, d_dq, d_ddq, dtau, sin/cos, F partials); returns
+    (dq3, ddq3), writes the sensitivity rates into ``dS`` (2, n) and, if ``want``, leaves the planned
+    (q, dq, ddq), the 5 rows and their derivatives along the n directions (dtau) in ``w``. A posture with the
+    torso folded beyond the hip line (no finite torso acceleration) gives NaN."""
     q, dq, ddq, tau, Dq, Dv, Da, dtau, sc, F = w
     n = S.shape[1]
     ddq[0] = acc[0]
@@ -121,11 +122,11 @@ def predict_torso(
 
     P is the point-mass model (:attr:`lcw.model.point_mass.PointMassModel.args`). The leg reference is the
     polynomial ``coeffs @ s^k`` (2, K) in ``s = (t - tau) / eta`` with partials ``basis`` (2, K, n_p) in p
-    (:class:`lcw.planning.Reference`, :func:`lcw.kernels.polynomial.reference_at`); grid node j is at s = j / (2 n_steps),
-    RK4 step h = eta / n_steps. S0 (2, n), n >= n_p, is the initial sensitivity of (q3, dq3) (its columns
-    after n_p: directions that do not move the reference). ``delta`` (N m) is a constant disturbance torque
-    on the unactuated row, ``a^T (M ddq + N + G) = delta``; column ``delta_col`` of S (-1: none) is its
-    direction (S0's column there should be 0).
+    (:class:`lcw.planning.Reference`, :func:`lcw.kernels.polynomial.reference_at`); grid node j is at
+    s = j / (2 n_steps), RK4 step h = eta / n_steps. S0 (2, n), n >= n_p, is the initial sensitivity of
+    (q3, dq3) (its columns after n_p: directions that do not move the reference). ``delta`` (N m) is a
+    constant disturbance torque on the unactuated row, ``a^T (M ddq + N + G) = delta``; column ``delta_col``
+    of S (-1: none) is its direction (S0's column there should be 0).
     Returns ``(x, S, fell, count, node, q, dq, ddq, tau, dtau, dz2, dv2)``: the final (q3, dq3) and its
     (2, n) sensitivity, whether the torso passed ``fall_angle`` (rad) or the dynamics broke down, and the
     ``count`` constraint samples (grid node index, planned q, dq, ddq (3,), the 5 rows (N m, N), their
@@ -253,13 +254,13 @@ def predict_torso(
 @njit(cache=True)
 def torso_states(models, coeffs, eta, x0, n_steps, fall_angle, delta):  # noqa: ANN001, ANN201
     """The torso state (q3, dq3) at the end of the reference ``coeffs`` (2, K) over eta (s) from x0, on each
-    of several point-mass models at once (``models``: a tuple of :attr:`lcw.model.point_mass.PointMassModel.args`),
-    by the RK4 of :func:`predict_torso` with ``n_steps`` steps, without sensitivities or samples: the same
-    nodes, stages and arithmetic, so each row is bit for bit the state :func:`predict_torso` gives on that
-    model (its x). The reference is evaluated once per node for all the models. ``delta`` (N m): the
-    disturbance torque on the unactuated row. Returns ``(x, fell)``: (m, 2) and (m,), fell as in
-    :func:`predict_torso` (past ``fall_angle`` (rad), or the dynamics broke down; that row is then
-    meaningless)."""
+    of several point-mass models at once (``models``: a tuple of
+    :attr:`lcw.model.point_mass.PointMassModel.args`), by the RK4 of :func:`predict_torso` with ``n_steps``
+    steps, without sensitivities or samples: the same nodes, stages and arithmetic, so each row is bit for bit
+    the state :func:`predict_torso` gives on that model (its x). The reference is evaluated once per node for
+    all the models. ``delta`` (N m): the disturbance torque on the unactuated row. Returns ``(x, fell)``:
+    (m, 2) and (m,), fell as in :func:`predict_torso` (past ``fall_angle`` (rad), or the dynamics broke down;
+    that row is then meaningless)."""
     m = len(models)
     h = eta / n_steps
     last = 2 * n_steps
@@ -310,8 +311,8 @@ class CompiledPredictor(TorsoPredictor):
 
     @staticmethod
     def require(predictor: TorsoPredictor, owner: str) -> None:
-        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is compiled (``owner``, the part that
-        needs it, is named in the message)."""
+        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is compiled (``owner``, the part
+        that needs it, is named in the message)."""
         if not isinstance(predictor, CompiledPredictor):
             raise ControllerError(
                 f"{owner} needs the compiled prediction backend, but the predictor uses "

@@ -108,7 +108,8 @@ class ModelEstimator:
 
     @staticmethod
     def model_for(context: EstimationContext, slope: float, mass: float) -> PointMassModel:
-        """The controller's point-mass model on the slope ``slope`` (rad) with the torso mass ``mass`` (kg)."""
+        """The controller's point-mass model on the slope ``slope`` (rad) with the torso mass ``mass``
+        (kg)."""
         return context.predictor.model.with_mass(TORSO, mass).with_slope(slope)
 
     def update(

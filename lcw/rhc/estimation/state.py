@@ -112,7 +112,8 @@ class PredictedState:
             (:attr:`lcw.rhc.records.Belief.prediction_bias`), and the torso estimate is
             ``predicted + b + gain (r - b)``: offset-free, so that a model error the prediction does not know
             (a slope, a torso mass, before the model estimate has them) does not bias the state planned
-            from. 0: no bias (the estimate then lags a biased prediction by (1 - gain) / gain intervals' drift).
+            from. 0: no bias (the estimate then lags a biased prediction by (1 - gain) / gain intervals'
+            drift).
     """
 
     gain: tuple[float, float] = (0.0, 0.3)

@@ -1,4 +1,5 @@
-"""A longer or shorter step when a mid-step decision finds no plan landing on the orbit (:class:`StepExtension`).
+"""A longer or shorter step when a mid-step decision finds no plan landing on the orbit
+(:class:`StepExtension`).
 
 The step's duration changes for the rest of the step (:attr:`lcw.rhc.RHCState.step_time`): its remaining
 decision instants are those of the new duration's schedule, and the next step walks its planned duration
@@ -25,14 +26,14 @@ class StepExtension(SupervisorBase):
     A push backwards slows the walker: the legs must then reach the step end S2^f in the time left by
     accelerating, and the hips' reaction throws the torso back. When the plan of a mid-step decision fails or
     is predicted to miss the orbit by more than ``threshold``, the same decision is previewed with the step
-    lasting ``extra`` s longer, each in turn, Gauss-Newton from p = 0 of the longer step (the step end S2^f and
-    the target S1^f stay the orbit's, as with :meth:`lcw.rhc.RHCController.retime`); the first whose plan lands within
-    ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A step's
-    duration is changed at most once (after previews that all fail or do no better, the next decision tries
-    again); the next step walks its planned duration again. The threshold sits above the predicted errors
-    that sensor noise and model errors leave (up to 0.1 after a start on the wrong model), which the orbit's
-    own duration corrects: a longer step there swings the foot lower for longer, and uphill it struck the
-    ground early.
+    lasting ``extra`` s longer, each in turn, Gauss-Newton from p = 0 of the longer step (the step end S2^f
+    and the target S1^f stay the orbit's, as with :meth:`lcw.rhc.RHCController.retime`); the first whose plan
+    lands within ``tolerance`` is taken, else the one of least predicted error if it is below the plan's. A
+    step's duration is changed at most once (after previews that all fail or do no better, the next decision
+    tries again); the next step walks its planned duration again. The threshold sits above the predicted
+    errors that sensor noise and model errors leave (up to 0.1 after a start on the wrong model), which the
+    orbit's own duration corrects: a longer step there swings the foot lower for longer, and uphill it struck
+    the ground early.
 
     The other way round, a torso falling forward (an unknown downhill slope: gravity tilted forward) is caught
     by stepping sooner: the step ``shorter`` s shorter is previewed first, in the same way, and kept only if
@@ -46,7 +47,8 @@ class StepExtension(SupervisorBase):
         tolerance: the predicted torso error counted as landing, in (0, threshold].
         extra: the extensions tried, in this order (s), each in (0, 2].
         shorter: the shortenings tried before them, in this order (s), each in (0, 1); () for none.
-        min_remaining: a shortening is not tried when less than this would remain of the shorter step (s), > 0.
+        min_remaining: a shortening is not tried when less than this would remain of the shorter step
+            (s), > 0.
     """
 
     name: ClassVar[str] = "extension"

@@ -73,8 +73,8 @@ class PathRescue(SupervisorBase):
 
     def engages(self, record: DecisionRecord, surplus: Callable[[], float]) -> bool:
         """The decision of ``record`` (mid-step) hands the step to the rescue: the plan in force falls, the
-        decision finds no plan near the orbit, and the walker has more energy than the orbit at the same stance
-        angle, ``surplus()`` > 0 J (called only when the first two hold)."""
+        decision finds no plan near the orbit, and the walker has more energy than the orbit at the same
+        stance angle, ``surplus()`` > 0 J (called only when the first two hold)."""
         lost = not math.isfinite(record.initial_error) and (
             record.failed or record.predicted_error > self.miss
         )
