@@ -107,10 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     t_fp = time.perf_counter() - t0
     print(
-        f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
+        "  fixed point z* = "
+        f"({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
     )
     print(
-        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)"
+        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, "
+        f"{t_fp:.1f} s)"
     )
     print(
         f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s"

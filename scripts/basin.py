@@ -62,8 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     with open_sweep(p, options) as sweep:
         basin, table = torso_basin(sweep, ref, centre, args.offsets, args.rates, args.steps, tol=args.tol)
     print(
-        f"{'offset':>8} {'rate':>7} {'status':>10} {'conv@':>5} {'final err':>9} {'max err >=' + str(args.check_from):>12} "
-        f"{'peak |u|':>8} {'fails':>9} {'wall':>6}"
+        f"{'offset':>8} {'rate':>7} {'status':>10} {'conv@':>5} {'final err':>9} "
+        f"{'max err >=' + str(args.check_from):>12} {'peak |u|':>8} {'fails':>9} {'wall':>6}"
     )
     rows, n_ok = [], 0
     for row in basin.cells:
@@ -74,8 +74,9 @@ def main(argv: list[str] | None = None) -> int:
             n_ok += ok
             conv = "-" if c.converged_at is None else str(c.converged_at)
             print(
-                f"{c.offset:+8.4f} {c.rate:+7.3f} {c.status:>10} {conv:>5} {c.final_error:9.1e} {worst:12.1e} "
-                f"{c.peak_torque:8.1f} {c.failed_decisions:4d}/{c.decisions:<4d} {c.wall_time:6.1f}"
+                f"{c.offset:+8.4f} {c.rate:+7.3f} {c.status:>10} {conv:>5} {c.final_error:9.1e} "
+                f"{worst:12.1e} {c.peak_torque:8.1f} {c.failed_decisions:4d}/{c.decisions:<4d} "
+                f"{c.wall_time:6.1f}"
             )
             rows.append({**c.as_dict(), "max_error_after": worst, "ok": bool(ok), "wall_time_s": c.wall_time})
     total = len(rows)

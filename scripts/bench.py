@@ -169,8 +169,8 @@ def main(argv: list[str] | None = None) -> int:
         summary.update(rhc_benchmarks(walker, spec, args, report))
     if spec.name not in ("hzd", "rhc"):
         say(
-            f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, {args.ratio_rounds} rounds, "
-            "for the ratio of decision times ..."
+            f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, "
+            f"{args.ratio_rounds} rounds, for the ratio of decision times ..."
         )
         ratio = decision_ratio(
             walker, spec, args.ratio_rounds, args.steps, args.torso_offset, args.torso_rate

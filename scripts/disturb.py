@@ -100,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         print(orbit_line(spec, orbit, time.perf_counter() - t0), flush=True)
         if "push" in scenarios and args.push_time is not None and args.push_time >= orbit.period:
             ap.error(
-                f"--push-time {args.push_time:g} s is not within a step of {spec.label} (period {orbit.period:.4f} s)"
+                f"--push-time {args.push_time:g} s is not within a step of {spec.label} "
+                f"(period {orbit.period:.4f} s)"
             )
         cases[spec.name] = suite_cases(ref, orbit, scenarios, suite)
     with open_sweep(ap, options) as sweep:

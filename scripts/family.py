@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"family.py: {exc}", file=sys.stderr)
         return 2
     print(
-        f"gait family: {len(family.members)} orbits, {family.describe_range()} ({time.perf_counter() - t0:.1f} s)"
+        f"gait family: {len(family.members)} orbits, {family.describe_range()} "
+        f"({time.perf_counter() - t0:.1f} s)"
     )
     print(family.table())
     checks = member_checks(walker, family)
@@ -165,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.rhc:
             print(
-                f"{'v (m/s)':>8} {'period (s)':>10} {'step (m)':>9} {'peak |u|':>9} {'CoT':>7} {'RHC |lam|':>10}"
+                f"{'v (m/s)':>8} {'period (s)':>10} {'step (m)':>9} {'peak |u|':>9} {'CoT':>7} "
+                f"{'RHC |lam|':>10}"
             )
             report["rhc"] = rhc_orbits(
                 walker,
@@ -194,10 +196,11 @@ def main(argv: list[str] | None = None) -> int:
                 ramp=ramp,
                 settle_steps=args.settle_steps,
                 progress=lambda r: print(
-                    f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} steps, aiming at "
-                    f"{', '.join(f'{p:.3f}' for p in r['planned'][:8])} in "
-                    f"{', '.join(f'{t:.3f}' for t in r['step_times'][:8])} s; peak |u| {r['peak_torque']:.1f} N m, "
-                    f"friction {r['max_friction_ratio']:.3f}, largest torso error {r['max_torso_error']:.1e}",
+                    f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} "
+                    f"steps, aiming at {', '.join(f'{p:.3f}' for p in r['planned'][:8])} in "
+                    f"{', '.join(f'{t:.3f}' for t in r['step_times'][:8])} s; "
+                    f"peak |u| {r['peak_torque']:.1f} N m, friction {r['max_friction_ratio']:.3f}, "
+                    f"largest torso error {r['max_torso_error']:.1e}",
                     flush=True,
                 ),
             )

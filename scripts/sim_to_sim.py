@@ -79,9 +79,9 @@ def main(argv: list[str] | None = None) -> int:
         rigid, mujoco = gap(spec, walker, options, settings)
         print(
             f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
-            f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact settings, "
-            f"time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, impact law "
-            f"{law}\n"
+            f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact "
+            f"settings, time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, "
+            f"impact law {law}\n"
         )
         print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
         print(f"\nMuJoCo: {mujoco.message}\n", flush=True)

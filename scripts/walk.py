@@ -80,14 +80,16 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
     speed.add_argument(
         "--speed-schedule",
         metavar="STEP:V,...",
-        help="RHC: commanded speeds (m/s) from the given steps on, e.g. 0:0.6,8:1.0,16:0.8 (steps from 0, increasing)",
+        help="RHC: commanded speeds (m/s) from the given steps on, "
+        "e.g. 0:0.6,8:1.0,16:0.8 (steps from 0, increasing)",
     )
     p.add_argument(
         "--max-speed-change",
         type=number(float, 0.0, 1.0, low_open=True),
         default=None,
         metavar="DV",
-        help="with a speed command: largest change of the speed aimed at per step (m/s; default lcw.rhc.SpeedRamp's)",
+        help="with a speed command: largest change of the speed aimed at per step (m/s; "
+        "default lcw.rhc.SpeedRamp's)",
     )
     add_disturbance_arguments(p)
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the JSON report here")
@@ -136,7 +138,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
             p.error(f"{'--speed' if args.speed is not None else '--speed-schedule'}: {exc}")
         if args.controller == "hzd":
             p.error(
-                "--speed/--speed-schedule: the HZD controller walks its own orbit; a speed command is for the RHC"
+                "--speed/--speed-schedule: the HZD controller walks its own orbit; "
+                "a speed command is for the RHC"
             )
         gait_options = (args.step_angle, args.step_time, tuple(args.final_velocities))
         if gait_options != (math.pi / 8, 0.8, (1.4, -0.98)):
@@ -166,7 +169,8 @@ def format_row(row) -> str:
     return (
         f"{r.index:4d} {r.duration:7.4f} {r.q_post[2]:10.5f} {r.dq_post[2]:12.5f} {row.torso_error:10.2e} "
         f"{r.max_abs_torque[0]:9.1f} {r.max_abs_torque[1]:9.1f} {r.min_normal_force:10.1f} "
-        f"{r.max_friction_ratio:9.3f} {row.qp_solves:4d} {row.qp_failures:4d} {row.speed:8.4f} {row.target_speed:7.3f}"
+        f"{r.max_friction_ratio:9.3f} {row.qp_solves:4d} {row.qp_failures:4d} {row.speed:8.4f} "
+        f"{row.target_speed:7.3f}"
     )
 
 
@@ -199,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     except LcwError as exc:
         parser.error(str(exc))
     print(
-        f"lcw walk on {args.engine}: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, {args.torso_rate:+.4f} rad/s)",
+        f"lcw walk on {args.engine}: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, "
+        f"{args.torso_rate:+.4f} rad/s)",
         flush=True,
     )
     walker = load_walker()
@@ -211,8 +216,8 @@ def main(argv: list[str] | None = None) -> int:
         (1.4, -0.98),
     ):
         print(
-            "note: the HZD controller walks its own periodic orbit: --step-angle/--step-time/--final-velocities do "
-            "not apply to it"
+            "note: the HZD controller walks its own periodic orbit: "
+            "--step-angle/--step-time/--final-velocities do not apply to it"
         )
     if args.speed_command is not None:
         from lcw.gait import family_path

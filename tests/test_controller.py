@@ -157,7 +157,7 @@ def test_bad_settings_are_rejected(kwargs, message):
         TwoStepHorizon(intermediate_weight=-1.0)
 
 
-# ---------------------------------------------------------------------- robustness settings (docs/robustness.md)
+# ------------------------------------------------------------------ robustness settings (docs/robustness.md)
 def _robust(**kw):
     base = dict(
         tracking=TrackingSettings(limits=TrackingLimits()), supervisors=(EventTrigger(interval=0.01),)

@@ -54,9 +54,9 @@ def test_each_option_sets_its_field():
         simulation=SimulationOptions(integrator="scipy"),
     )
     args = _parse(
-        "--suite --rows mass noise --steps 4 --tol 0.002 --torque-limit 120 --points torso --directions forward "
-        "--push-times 0.2 0.5 --resolution 0.25 --push-start 1 --max-push 50 --unlimited --noise-seeds 2 "
-        "--integrator compiled".split()
+        "--suite --rows mass noise --steps 4 --tol 0.002 --torque-limit 120 --points torso --directions "
+        "forward --push-times 0.2 0.5 --resolution 0.25 --push-start 1 --max-push 50 --unlimited "
+        "--noise-seeds 2 --integrator compiled".split()
     )
     assert comparison_settings(args) == comparison.SuiteSettings(
         kinds=("mass", "noise"),

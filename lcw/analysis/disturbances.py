@@ -167,8 +167,8 @@ class NoisyController:
     ) -> None:
         if not (sigma_q >= 0 and sigma_dq >= 0 and math.isfinite(sigma_q + sigma_dq) and period > 0):
             raise DisturbanceError(
-                f"noise needs sigma_q >= 0 rad, sigma_dq >= 0 rad/s and period > 0 s, got {sigma_q}, {sigma_dq}, "
-                f"{period}",
+                f"noise needs sigma_q >= 0 rad, sigma_dq >= 0 rad/s and period > 0 s, got {sigma_q}, "
+                f"{sigma_dq}, {period}",
                 "noise",
             )
         self.inner = inner
@@ -366,6 +366,7 @@ class Disturbances:
         if self.noise is not None:
             n = self.noise
             parts.append(
-                f"noise {n.sigma_q:g} rad / {n.sigma_dq:g} rad/s held {1e3 * n.hold:g} ms (seed {int(self.seed)})"
+                f"noise {n.sigma_q:g} rad / {n.sigma_dq:g} rad/s held {1e3 * n.hold:g} ms "
+                f"(seed {int(self.seed)})"
             )
         return "; ".join(parts) if parts else "none"

@@ -134,7 +134,9 @@ def run_push(
         peaks.append(_peak(res))
     status = res.status if log else "push_not_applied"
     return Outcome(
-        scenario=f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}",
+        scenario=(
+            f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}"
+        ),
         recovered=recovered,
         status=status,
         steps_taken=len(records),
@@ -325,7 +327,8 @@ def run_model_error(
     params = plant.params.replace(MT=plant.params.MT * torso_mass_factor)
     model = walker_with(params, directory)
     return run_orbit_shift(
-        f"controller model with torso mass x{torso_mass_factor:g} ({params.MT:g} kg vs {plant.params.MT:g} kg)",
+        f"controller model with torso mass x{torso_mass_factor:g} "
+        f"({params.MT:g} kg vs {plant.params.MT:g} kg)",
         plant,
         builder(model),
         z_star,
@@ -377,8 +380,10 @@ def run_noise(
     err = np.array([section_error(post_impact(r), z_star) for r in res.steps])
     recovered = res.ok
     return Outcome(
-        scenario=f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
-        + (f", seed {seed}" if seed else ""),
+        scenario=(
+            f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
+            + (f", seed {seed}" if seed else "")
+        ),
         recovered=recovered,
         status=res.status,
         steps_taken=len(res.steps),

@@ -58,8 +58,8 @@ def add_controller_arguments(
         action="append",
         default=[],
         metavar="PATH=VALUE",
-        help="change a setting of the controller, e.g. --set rescue.frequency=20, --set tracking.frequency=20, "
-        "--set alpha=0.8 (HZD); repeatable",
+        help="change a setting of the controller, e.g. --set rescue.frequency=20, "
+        "--set tracking.frequency=20, --set alpha=0.8 (HZD); repeatable",
     )
 
 

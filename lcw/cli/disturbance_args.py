@@ -63,10 +63,10 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="POINT:IMPULSE:STEP:TIME",
-        help=f"a horizontal push, repeatable: POINT {' or '.join(PUSH_POINTS)}, IMPULSE in N s (+ forward), STEP "
-        "the step index from 0, TIME in s after that step's actual start, in (0, T] with T the nominal step "
-        "duration of the controller's orbit (0.8 s for the default gait, 0.828 s for hzd); a push whose step "
-        "ends sooner does not act (the summary says so)",
+        help=f"a horizontal push, repeatable: POINT {' or '.join(PUSH_POINTS)}, IMPULSE in N s (+ forward), "
+        "STEP the step index from 0, TIME in s after that step's actual start, "
+        "in (0, T] with T the nominal step duration of the controller's orbit (0.8 s for the default gait, "
+        "0.828 s for hzd); a push whose step ends sooner does not act (the summary says so)",
     )
     g.add_argument(
         "--slope-deg",

@@ -271,8 +271,8 @@ def _lookup(name: str, source: str, path: str) -> type:
         return obj
     if name not in KNOWN:
         raise ConfigError(
-            f"{source}: {_where(path, 'type')}: unknown settings class {name!r}; lcw's: {', '.join(sorted(KNOWN))} "
-            "(a class of one's own: 'module:Class')"
+            f"{source}: {_where(path, 'type')}: unknown settings class {name!r}; lcw's: "
+            f"{', '.join(sorted(KNOWN))} (a class of one's own: 'module:Class')"
         )
     return KNOWN[name]
 

@@ -123,7 +123,8 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
         return _number(text, 0.0)
     except ValueError:
         raise ControllerError(
-            f"override {path!r}: {text!r} is not a valid {type(current).__name__ if current is not None else 'number'}"
+            f"override {path!r}: "
+            f"{text!r} is not a valid {type(current).__name__ if current is not None else 'number'}"
         ) from None
 
 

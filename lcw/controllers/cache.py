@@ -57,14 +57,14 @@ class ControllerRef:
         are not those of its name."""
         if spec.gait is not None and spec.gait.params != replace(GaitParameters(), limits=spec.limits):
             raise ControllerError(
-                f"{spec.name} walks its own gait parameters {spec.gait.params}: a sweep builds its controllers "
-                "again, on its settings' default gait"
+                f"{spec.name} walks its own gait parameters {spec.gait.params}: "
+                "a sweep builds its controllers again, on its settings' default gait"
             )
         ref = cls(spec.name, spec.decisions, spec.overrides, spec.source)
         if ref.spec().settings != spec.settings:
             raise ControllerError(
-                f"{spec.name}'s settings are not those its name (or settings file), N_c and overrides give: a "
-                "sweep builds its controllers again from them (write its settings to a file, "
+                f"{spec.name}'s settings are not those its name (or settings file), N_c and overrides give: "
+                "a sweep builds its controllers again from them (write its settings to a file, "
                 "lcw.controllers.write_settings, and name the file)"
             )
         return ref

@@ -177,8 +177,8 @@ class MujocoSettings:
         ratio = 1.0 / (self.control_rate * self.timestep)
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-6 * ratio:
             raise EngineError(
-                f"MujocoSettings: a control tick (1 / {self.control_rate:g} Hz) must be a whole number of MuJoCo "
-                f"steps of {self.timestep:g} s, got {ratio:.4g}"
+                f"MujocoSettings: a control tick (1 / {self.control_rate:g} Hz) must be a whole number of "
+                f"MuJoCo steps of {self.timestep:g} s, got {ratio:.4g}"
             )
 
     @property

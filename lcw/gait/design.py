@@ -157,10 +157,12 @@ class Gait:
                 f"  post-impact torso S1^f = ({self.torso_post[0]:.5f} rad, {self.torso_post[1]:.5f} rad/s), "
                 f"pre-impact torso = ({self.q_minus[2]:.5f} rad, {self.dq_minus[2]:.5f} rad/s)",
                 f"  peak |u| = {self.peak_torque:.1f} N m, min F_n = {self.min_normal_force:.1f} N, "
-                f"max |F_t/F_n| = {self.max_friction_ratio:.3f}, impulse ratio = {self.impulse_friction_ratio:.3f}, "
+                f"max |F_t/F_n| = {self.max_friction_ratio:.3f}, "
+                f"impulse ratio = {self.impulse_friction_ratio:.3f}, "
                 f"trailing foot vy+ = {self.trailing_foot_speed:.3f} m/s",
                 f"  uncontrolled step-map eigenvalues {np.round(ev, 3).tolist()}, "
-                f"fixed-point residual {self.fixed_point_residual:.1e}, simulated-cycle error {self.cycle_error:.1e}",
+                f"fixed-point residual {self.fixed_point_residual:.1e}, "
+                f"simulated-cycle error {self.cycle_error:.1e}",
             ]
         )
 
@@ -235,9 +237,10 @@ def _fixed_point(
             lam *= 0.5
             if lam < 1e-4:
                 raise GaitError(
-                    f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
-                    f"dz2f = {tuple(params.final_velocities)} rad/s: Newton stalled at pre-impact torso "
-                    f"({x[0]:.4f} rad, {x[1]:.4f} rad/s) with residual {np.linalg.norm(F):.2e}"
+                    f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, "
+                    f"t_f = {params.step_time} s, dz2f = {tuple(params.final_velocities)} rad/s: "
+                    f"Newton stalled at pre-impact torso ({x[0]:.4f} rad, {x[1]:.4f} rad/s) "
+                    f"with residual {np.linalg.norm(F):.2e}"
                 )
         x, F, J, pred = xn, Fn, Jn, predn
     return x, float(np.linalg.norm(F)), J, pred, it
@@ -310,7 +313,8 @@ def periodic_orbit(
     if residual > 1e3 * tol:
         raise GaitError(
             f"no periodic orbit found for alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
-            f"dz2f = {tuple(params.final_velocities)} rad/s: residual {residual:.2e} after {it} Newton iterations"
+            f"dz2f = {tuple(params.final_velocities)} rad/s: "
+            f"residual {residual:.2e} after {it} Newton iterations"
         )
     if abs(x[0]) > math.pi / 2 - 0.05:
         raise GaitError(f"the orbit's torso angle {x[0]:.3f} rad is too close to horizontal")
@@ -358,7 +362,8 @@ def _scan(walker: Walker, family: ReferenceFamily, params: GaitParameters) -> np
     if best is None:
         raise GaitError(
             f"no periodic orbit: with alpha = {params.step_angle:.4f} rad, t_f = {params.step_time} s, "
-            f"dz2f = {tuple(params.final_velocities)} rad/s the torso falls from every scanned pre-impact state"
+            f"dz2f = {tuple(params.final_velocities)} rad/s "
+            "the torso falls from every scanned pre-impact state"
         )
     return best[1]
 

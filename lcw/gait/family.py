@@ -113,7 +113,8 @@ class FamilySettings:
         a, b = (float(v) for v in self.step_angle_range)
         if not (0.0 < a < b <= math.pi / 4):
             raise GaitError(
-                f"FamilySettings.step_angle_range must be 0 < low < high <= pi/4 rad, got {self.step_angle_range!r}"
+                "FamilySettings.step_angle_range must be 0 < low < high <= pi/4 rad, "
+                f"got {self.step_angle_range!r}"
             )
         if len(self.trust_region) != 3 or not all(math.isfinite(v) and v > 0 for v in self.trust_region):
             raise GaitError(
@@ -466,8 +467,8 @@ class GaitFamily:
             lines.append(
                 f"{m.speed:8.3f} {p.step_angle:7.4f} {p.step_time:8.4f} {m.step_length:6.3f} "
                 f"{p.final_velocities[0]:7.3f} {p.final_velocities[1]:7.3f} {g.torso_post[0]:7.4f} "
-                f"{g.torso_post[1]:8.4f} {m.cost_of_transport:7.4f} {m.peak_torque:7.1f} {m.correction_torque:7.1f} "
-                f"{m.unstable_multiplier:6.2f} {g.cycle_error:8.1e}"
+                f"{g.torso_post[1]:8.4f} {m.cost_of_transport:7.4f} {m.peak_torque:7.1f} "
+                f"{m.correction_torque:7.1f} {m.unstable_multiplier:6.2f} {g.cycle_error:8.1e}"
             )
         return "\n".join(lines)
 

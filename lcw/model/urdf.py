@@ -66,7 +66,8 @@ def _vec(v: tuple[float, ...]) -> str:
 def _inertial(mass: float, origin: tuple[float, float, float]) -> str:
     i = _fmt(POINT_INERTIA)
     return (
-        f'    <inertial>\n      <origin xyz="{_vec(origin)}" rpy="0 0 0"/>\n      <mass value="{_fmt(mass)}"/>\n'
+        f'    <inertial>\n      <origin xyz="{_vec(origin)}" rpy="0 0 0"/>\n'
+        f'      <mass value="{_fmt(mass)}"/>\n'
         f'      <inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/>\n    </inertial>\n'
     )
 
@@ -226,7 +227,8 @@ def check_urdf(source: str | Path, g: float = 9.81) -> UrdfSummary:
             raise ModelError(f"joint '{name}' is of type '{joint.type}', expected '{kind}'")
         if joint.parent != parent or joint.child != child:
             raise ModelError(
-                f"joint '{name}' connects '{joint.parent}' -> '{joint.child}', expected '{parent}' -> '{child}'"
+                f"joint '{name}' connects '{joint.parent}' -> '{joint.child}', "
+                f"expected '{parent}' -> '{child}'"
             )
         got_axis = tuple(float(a) for a in joint.axis)
         if max(abs(a - b) for a, b in zip(got_axis, axis, strict=True)) > 1e-9:

@@ -72,8 +72,8 @@ class TrackingLimits:
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(
-                    f"TrackingLimits.{name} out of range: {getattr(self, name)!r} (0 <= friction_margin < mu, "
-                    "min_normal_force N >= 0)"
+                    f"TrackingLimits.{name} out of range: {getattr(self, name)!r} "
+                    "(0 <= friction_margin < mu, min_normal_force N >= 0)"
                 )
 
 
@@ -284,9 +284,9 @@ class TrackingLaw:
         return self.tracker.torque(q, dq, z, v, a)
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, (coefficients, t0, eta, kp, kd, hold, limited, u_max, mu - friction_margin,
-        min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0 when not limited), or
-        None without a point-mass model."""
+        """``(controller model args, (coefficients, t0, eta, kp, kd, hold, limited, u_max,
+        mu - friction_margin, min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0
+        when not limited), or None without a point-mass model."""
         if self.model is None:
             return None
         if self._args is None:

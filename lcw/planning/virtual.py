@@ -56,8 +56,8 @@ class OrbitPath:
         q, energy = np.asarray(q, dtype=float), np.asarray(energy, dtype=float)
         if q.ndim != 2 or q.shape[1] != 3 or len(q) <= degree or energy.shape != (len(q),):
             raise ControllerError(
-                f"an orbit path of degree {degree} needs more than {degree} samples: q (k, 3) and energy (k,), got "
-                f"{q.shape} and {energy.shape}"
+                f"an orbit path of degree {degree} needs more than {degree} samples: q (k, 3) and energy "
+                f"(k,), got {q.shape} and {energy.shape}"
             )
         q1 = q[:, 0]
         if not np.all(np.diff(q1) > 0.0):

@@ -74,7 +74,8 @@ class SpeedSchedule:
                 step, speed = int(parts[0]), float(parts[1])
             except ValueError:
                 raise ControllerError(
-                    f"speed schedule entry {k} {item.strip()!r}: STEP must be an integer and SPEED a number of m/s"
+                    f"speed schedule entry {k} {item.strip()!r}: "
+                    "STEP must be an integer and SPEED a number of m/s"
                 ) from None
             entries.append((step, speed))
         return cls(tuple(entries))

@@ -176,7 +176,7 @@ class RHCController:
         s = self.state
         return s.law if s.rescue is None else s.rescue
 
-    # ------------------------------------------------------------------ the decision (lcw.rhc.supervisors.Planner)
+    # ------------------------------------------------------------ the decision (lcw.rhc.supervisors.Planner)
     def request(
         self,
         state: RHCState,

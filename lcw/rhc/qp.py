@@ -76,8 +76,9 @@ def _import_proxsuite() -> types.ModuleType:
 
         if not keep_choice and _build_name(proxsuite) != "proxsuite_pywrap":
             warnings.warn(
-                f"proxsuite was imported before lcw and uses {_build_name(proxsuite)}: QP solutions may differ "
-                "in the last bits between runs (heap alignment); import lcw first for bit-reproducible runs",
+                f"proxsuite was imported before lcw and uses {_build_name(proxsuite)}: "
+                "QP solutions may differ in the last bits between runs (heap alignment); "
+                "import lcw first for bit-reproducible runs",
                 RuntimeWarning,
                 stacklevel=3,
             )

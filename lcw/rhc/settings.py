@@ -231,8 +231,8 @@ class RHCSettings:
             )
         if self.target is not None and not {"slope", "torso_mass"} & set(moved):
             raise ControllerError(
-                "RHCSettings.target: BeliefOrbit follows the believed model; it needs an estimator of the slope "
-                "or the torso mass (e.g. ModelEstimator) in RHCSettings.estimators"
+                "RHCSettings.target: BeliefOrbit follows the believed model; it needs an estimator of the "
+                "slope or the torso mass (e.g. ModelEstimator) in RHCSettings.estimators"
             )
         if (
             isinstance(self.horizon, OneStepHorizon)

@@ -68,7 +68,8 @@ class SimulationOptions:
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
             raise ValueError(
-                f"SimulationOptions.integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}"
+                f"SimulationOptions.integrator must be one of {', '.join(INTEGRATORS)}, "
+                f"got {self.integrator!r}"
             )
         checks = {
             "rtol": self.rtol > 0,

@@ -75,7 +75,8 @@ def _compiled_path(
         if opts.integrator == "compiled":
             raise ControllerError(
                 f"integrator='compiled' needs a controller that hands over its law, law(t) "
-                f"(lcw.sim.LawController); {type(controller).__name__} has none: use integrator='auto' or 'scipy'"
+                f"(lcw.sim.LawController); {type(controller).__name__} has none: "
+                "use integrator='auto' or 'scipy'"
             )
         return None, None
     plant, reason = point_mass_model(walker)
@@ -156,8 +157,9 @@ def simulate(
             args = law.kernel_args() if law is not None else None
             if args is None and opts.integrator == "compiled":
                 raise ControllerError(
-                    f"integrator='compiled': {type(controller).__name__}.law(t = {t:.4f} s) gave no law with a "
-                    "compiled form (lcw.kernels.laws) there, or its guard has none; use integrator='auto'"
+                    f"integrator='compiled': {type(controller).__name__}.law(t = {t:.4f} s) "
+                    "gave no law with a compiled form (lcw.kernels.laws) there, or its guard has none; "
+                    "use integrator='auto'"
                 )
             if args is not None:
                 assert plant is not None and law is not None  # args are those of a compiled law
@@ -195,7 +197,8 @@ def simulate(
                     )
                 return finish(
                     "slipped",
-                    f"step {k}: stance friction ratio |F_t/F_n| = {ratio[i]:.3f} > mu = {opts.mu} at t = {ts:.4f} s",
+                    f"step {k}: stance friction ratio |F_t/F_n| = {ratio[i]:.3f} > mu = {opts.mu} "
+                    f"at t = {ts:.4f} s",
                 )
             if seg.sample_t.shape[0] > 1:
                 next_sample = seg.sample_t[-2] + opts.sample_dt
@@ -225,8 +228,8 @@ def simulate(
         if abs(height) > step_guard.tolerance + 1e-9:
             return finish(
                 "off_ground",
-                f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {height:.3g} m from the "
-                f"ground (tolerance {step_guard.tolerance:g} m)",
+                f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {height:.3g} m "
+                f"from the ground (tolerance {step_guard.tolerance:g} m)",
             )
         imp = walker.impact(q_pre, dq_pre)
         impacts.append(imp)
@@ -264,7 +267,8 @@ def simulate(
             if not imp.lifts_off:
                 return finish(
                     "no_liftoff",
-                    f"step {k}: trailing foot vertical speed {imp.trailing_foot_velocity[1]:.4f} m/s <= 0 after impact",
+                    f"step {k}: trailing foot vertical speed {imp.trailing_foot_velocity[1]:.4f} m/s <= 0 "
+                    "after impact",
                 )
         if stop:
             return finish("walking", f"stopped after {k + 1} of {steps} steps (on_step)")

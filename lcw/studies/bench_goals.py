@@ -2,7 +2,8 @@
 measured in the same run, with the goal and the aim of each. They are measurements: nothing fails on a goal.
 
 - ``realtime_factor / realtime_limit``: the RHC walk's realtime factor over the one its decisions allow,
-  ``realtime_limit = 1 / (1 / hzd_realtime_factor + decisions_per_simulated_second x decision_time_median_s)``:
+  ``realtime_limit = 1 / (1 / hzd_realtime_factor + decisions_per_simulated_second x
+  decision_time_median_s)``:
   simulating costs what the HZD walk's simulation costs per simulated second, plus the decisions, each at the
   median decision time. Goal >= 0.8, aim 0.95.
 - ``decision_time_median_s / compiled_prediction_s``: a decision over one compiled torso prediction with
@@ -94,12 +95,14 @@ def summary_lines(summary: dict, name: str, steps: int) -> list[str]:
         rows.append(f"| one compiled prediction over a step | {1e3 * s['compiled_prediction_s']:.3f} ms | |")
     if "decision_time_over_paper_rhc" in s:
         rows.append(
-            f"| decision time median, {name} / rhc, same run | {s['decision_time_over_paper_rhc']:.2f} | <= 2 |"
+            f"| decision time median, {name} / rhc, same run "
+            f"| {s['decision_time_over_paper_rhc']:.2f} | <= 2 |"
         )
     if "hzd_realtime_factor" in s:
         rows += [
             f"| realtime factor, HZD | {s['hzd_realtime_factor']:.2f} | |",
-            f"| realtime factor, HZD, SciPy path (integrator scipy) | {s['hzd_realtime_factor_scipy']:.2f} | |",
+            "| realtime factor, HZD, SciPy path (integrator scipy) "
+            f"| {s['hzd_realtime_factor_scipy']:.2f} | |",
         ]
     if "mujoco_realtime_factor" in s:
         rows += [

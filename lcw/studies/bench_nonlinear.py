@@ -88,6 +88,7 @@ def nonlinear_lines(result: dict) -> list[str]:
         v = result[key]
         lines.append(
             f"  {label}: median {1e3 * v['time_median_s']:.2f} ms, ratio {v['ratio_of_medians']:.1f}, "
-            f"reached the RHC's accuracy on {v['reached_rhc_accuracy']}/{n}, error median {v['error_median']:.2e}"
+            f"reached the RHC's accuracy on {v['reached_rhc_accuracy']}/{n}, "
+            f"error median {v['error_median']:.2e}"
         )
     return lines

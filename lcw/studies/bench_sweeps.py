@@ -80,8 +80,8 @@ def sweep_timings(ref: object, steps: int, repeat: int, say: Callable[[str], Non
     t_local, rows_local = timed(quiet, repeat)
     report["in_process_busy"] = _busy(rows_local, t_local, 1)
     say(
-        f"in this process: {t_local:.2f} s for {len(cases)} cases ({t_local / len(cases):.3f} s per case; setup "
-        f"before {setup:.2f} s); {100 * report['in_process_busy']:.1f} % of it inside the cases"
+        f"in this process: {t_local:.2f} s for {len(cases)} cases ({t_local / len(cases):.3f} s per case; "
+        f"setup before {setup:.2f} s); {100 * report['in_process_busy']:.1f} % of it inside the cases"
     )
     few = cases[:3]  # a case's cost with and without the per-process cache (walker, controller, kernels)
     t = time.perf_counter()
@@ -125,10 +125,11 @@ def sweep_timings(ref: object, steps: int, repeat: int, say: Callable[[str], Non
             "case_time_mean_s": sum(r["wall_time_s"] for r in rows_warm) / len(cases),
         }
         say(
-            f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s (workers "
-            f"import lcw and build their caches), again {t_warm:.2f} s ({runs[n]['case_time_mean_s']:.3f} s per "
-            f"case; {100 * runs[n]['busy']:.1f} % of the workers' time inside the cases); "
-            f"{chunk_size(len(cases), n)} case(s) per task; rows as in this process: {same}"
+            f"{n} Dask worker{'s' * (n > 1)}: cluster start {t_start:.2f} s, first sweep {t_cold:.2f} s "
+            f"(workers import lcw and build their caches), again {t_warm:.2f} s "
+            f"({runs[n]['case_time_mean_s']:.3f} s per case; {100 * runs[n]['busy']:.1f} % of the workers' "
+            f"time inside the cases); {chunk_size(len(cases), n)} case(s) per task; rows as in this process: "
+            f"{same}"
         )
     report["dask"] = runs
     load.append(os.getloadavg()[0])
@@ -147,11 +148,13 @@ def sweep_lines(report: dict) -> list[str]:
         "|---|---|",
         f"| speed-up, 2 workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |",
         f"| speed-up, 2 workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |",
-        f"| Dask overhead, 1 worker against this process (warm) | {100 * report['dask_overhead_1_worker']:+.1f} % |",
+        "| Dask overhead, 1 worker against this process (warm) "
+        f"| {100 * report['dask_overhead_1_worker']:+.1f} % |",
     ]
     for n in (1, 2):
         lines.append(
-            f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | {100 * (1 - runs[n]['busy']):.1f} % |"
+            f"| workers' time outside the cases, {n} worker{'s' * (n > 1)} | "
+            f"{100 * (1 - runs[n]['busy']):.1f} % |"
         )
     lines += [
         f"| this process's time outside the cases | {100 * (1 - report['in_process_busy']):.1f} % |",

@@ -187,7 +187,8 @@ def engine_lines(engines: dict) -> list[str]:
             f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}"
         )
     lines.append(
-        f"  one bare mj_step: {engines['mj_step_us']:.1f} us, realtime factor {engines['bare_realtime_factor']:.0f} "
-        f"at {1e3 * engines['timestep_s']:g} ms steps (MuJoCo {engines['mujoco_version']})"
+        f"  one bare mj_step: {engines['mj_step_us']:.1f} us, "
+        f"realtime factor {engines['bare_realtime_factor']:.0f} at {1e3 * engines['timestep_s']:g} ms steps "
+        f"(MuJoCo {engines['mujoco_version']})"
     )
     return lines

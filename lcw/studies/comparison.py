@@ -237,8 +237,8 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
                 seed=i,
             )
             label = (
-                f"mixture {i + 1}: slope {m.slope * s.mixture_slope_deg:+g} deg, torso {m.mass * 100 * s.mixture_mass:+g} %, "
-                f"{push.impulse:+g} N s on the {m.point}, noise"
+                f"mixture {i + 1}: slope {m.slope * s.mixture_slope_deg:+g} deg, "
+                f"torso {m.mass * 100 * s.mixture_mass:+g} %, {push.impulse:+g} N s on the {m.point}, noise"
             )
             rows.append(Row(f"mixture/{i + 1}", "mixture", label, f"mixture {i + 1}", disturbances=d))
     return rows

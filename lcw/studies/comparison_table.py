@@ -107,7 +107,10 @@ class ComparisonTable:
                 groups.setdefault((row.point, row.direction), []).append(row)
         for (point, direction), rows in groups.items():
             times = " / ".join(f"{r.time:g}" for r in rows)
-            label = f"largest push within the torque limit (N s), {point} {'forward' if direction > 0 else 'backward'}, at {times} s"
+            label = (
+                f"largest push within the torque limit (N s), {point} "
+                f"{'forward' if direction > 0 else 'backward'}, at {times} s"
+            )
             cells = [" / ".join(self._value(r, n) for r in rows) for n in self.controllers]
             out.append(f"| {label} | " + " | ".join(cells) + " |")
         for kind in KINDS[1:]:

@@ -171,8 +171,8 @@ def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], No
             )
         else:
             log(
-                f"  {o['scenario']}: {'walks' if o['recovered'] else o['status']} {o['steps_taken']} steps, peak "
-                f"{o['peak_torque_Nm']:.0f} N m, section error max {o['max_section_error']:.3f}, rms "
+                f"  {o['scenario']}: {'walks' if o['recovered'] else o['status']} {o['steps_taken']} steps, "
+                f"peak {o['peak_torque_Nm']:.0f} N m, section error max {o['max_section_error']:.3f}, rms "
                 f"{o['rms_section_error']:.3f}"
             )
     return res
@@ -273,8 +273,8 @@ def markdown_tables(
                     cells.append(f"{what}, peak {d['peak_torque_Nm']:.0f} N m")
                 elif d["recovered"]:
                     cells.append(
-                        f"new orbit in {d['steps_to_recover']} steps, {d.get('orbit_speed_m_per_s', 0):.2f} m/s, "
-                        f"peak {d['peak_torque_Nm']:.0f} N m"
+                        f"new orbit in {d['steps_to_recover']} steps, "
+                        f"{d.get('orbit_speed_m_per_s', 0):.2f} m/s, peak {d['peak_torque_Nm']:.0f} N m"
                     )
                 else:
                     cells.append(

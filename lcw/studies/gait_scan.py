@@ -84,16 +84,20 @@ def gait_cases(
 def table_lines(rows: Sequence[dict]) -> list[str]:
     """A Markdown table of the scan's rows."""
     out = [
-        "| alpha (rad) | t_f (s) | dq1f, dq2f (rad/s) | status | speed (m/s) | peak |u| (N m) | min F_n (N) | "
-        "S1^f (rad, rad/s) | unstable multiplier | why not |",
+        "| alpha (rad) | t_f (s) | dq1f, dq2f (rad/s) | status | speed (m/s) | peak |u| (N m) | min F_n (N) "
+        "| S1^f (rad, rad/s) | unstable multiplier | why not |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        head = f"| {r['step_angle']:.4f} | {r['step_time']:.3f} | {r['dq1f']:.3f}, {r['dq2f']:.3f} | {r['status']} |"
+        head = (
+            f"| {r['step_angle']:.4f} | {r['step_time']:.3f} | {r['dq1f']:.3f}, {r['dq2f']:.3f} "
+            f"| {r['status']} |"
+        )
         if r["status"] == "feasible":
             out.append(
-                f"{head} {r['speed_m_per_s']:.3f} | {r['peak_torque_Nm']:.1f} | {r['min_normal_force_N']:.1f} | "
-                f"{r['torso_post_rad']:.4f}, {r['torso_post_rate_rad_per_s']:.4f} | {r['unstable_multiplier']:.3g} | |"
+                f"{head} {r['speed_m_per_s']:.3f} | {r['peak_torque_Nm']:.1f} | "
+                f"{r['min_normal_force_N']:.1f} | {r['torso_post_rad']:.4f}, "
+                f"{r['torso_post_rate_rad_per_s']:.4f} | {r['unstable_multiplier']:.3g} | |"
             )
         else:
             why = (r.get("reason") or r.get("fault") or "").replace("|", "\\|")

@@ -193,7 +193,10 @@ def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
             cells.append(
                 "–"
                 if r is None
-                else f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.step_peak_torque, '.0f')} N m)"
+                else (
+                    f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, "
+                    f"{_num(r.step_peak_torque, '.0f')} N m)"
+                )
             )
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

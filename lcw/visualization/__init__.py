@@ -152,7 +152,8 @@ def _report_attribute(report: Any, name: str, required: bool) -> Any:
     if required:
         raise AttributeError(
             f"render_run: the report ({type(report).__name__}) has no attribute {name!r}; it needs "
-            f"{', '.join(REQUIRED_REPORT_ATTRIBUTES)} (and optionally {', '.join(OPTIONAL_REPORT_ATTRIBUTES)})"
+            f"{', '.join(REQUIRED_REPORT_ATTRIBUTES)} "
+            f"(and optionally {', '.join(OPTIONAL_REPORT_ATTRIBUTES)})"
         )
     return None
 

@@ -130,8 +130,8 @@ def walker_geometry(walker: Walker) -> WalkerGeometry:
             )
         if not np.allclose(data.oMi[js].homogeneous, data.oMi[jw].homogeneous, atol=1e-9):
             raise ModelError(
-                f"joints {model.names[js]} and {model.names[jw]} carry twin leg visuals but do not coincide in "
-                "the neutral configuration"
+                f"joints {model.names[js]} and {model.names[jw]} carry twin leg visuals but do not coincide "
+                "in the neutral configuration"
             )
     order = sorted(joint_pairs, key=lambda js: data.oMi[js].translation[2])
     names = ("lower", "upper") if len(order) == 2 else tuple(f"segment{k}" for k in range(len(order)))

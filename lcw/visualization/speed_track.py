@@ -149,6 +149,6 @@ def legend(track: SpeedTrack) -> str:
     lo, hi = min(track.commanded), max(track.commanded)
     colours = f"yellow {lo:g} m/s to dark green {hi:g} m/s" if hi > lo else f"{lo:g} m/s"
     return (
-        f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), rising at its impact; "
-        f"grey plates: the commanded speed; colour by command ({colours})"
+        f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), "
+        f"rising at its impact; grey plates: the commanded speed; colour by command ({colours})"
     )
