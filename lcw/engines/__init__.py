@@ -4,9 +4,10 @@ sphere feet and telescopes that really retract.
 
 :mod:`lcw.engines.mujoco_model` builds the MuJoCo model from the walker's URDF and checks it against
 lcw's model; :mod:`lcw.engines.mujoco_engine` runs any :class:`lcw.sim.Controller` on it and produces the
-same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`; :mod:`lcw.engines.impact_law` sets the hip
-torques while MuJoCo's finite impact lasts. Importing this package does not import
-MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
+same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`, reading the feet's contacts through
+:mod:`lcw.engines.mujoco_contacts`; :mod:`lcw.engines.impact_law` sets the hip torques while MuJoCo's finite
+impact lasts. Importing this package does not import MuJoCo; building a model without it raises
+:class:`lcw.errors.EngineError`.
 """
 
 from collections.abc import Callable
@@ -15,13 +16,8 @@ from typing import Protocol
 from numpy.typing import ArrayLike
 
 from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoServo
-from lcw.engines.mujoco_engine import (
-    ContactRecord,
-    FootContacts,
-    MujocoEngine,
-    TouchdownDetector,
-    simulate_mujoco,
-)
+from lcw.engines.mujoco_contacts import ContactRecord, FootContacts, TouchdownDetector
+from lcw.engines.mujoco_engine import MujocoEngine, simulate_mujoco
 from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingRetraction, cross_check
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord

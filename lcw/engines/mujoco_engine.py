@@ -5,8 +5,9 @@ At every control tick (``MujocoSettings.control_rate``) the engine
 
 1. reads MuJoCo's state and maps it to the paper's coordinates with the stance leg of the contacts (the leg
    whose foot touched down last);
-2. detects the touchdown: a new contact of the swing foot (after it has left the ground) ahead of the
-   stance foot; the legs are relabeled there (eq. 8);
+2. detects the touchdown (:class:`lcw.engines.TouchdownDetector`, on the contacts of
+   :mod:`lcw.engines.mujoco_contacts`): a new contact of the swing foot (after it has left the ground) ahead
+   of the stance foot; the legs are relabeled there (eq. 8);
 3. calls the controller as lcw's simulator does: ``update`` at each decision instant (at the first tick at
    or after it, with the instant's time), ``torque`` at every tick, held over the tick's MuJoCo steps;
    ``start_step`` with the measured, relabeled state once the impact is over;
@@ -23,7 +24,7 @@ touchdown, so it includes the impact: the controller's step starts at the impact
 Each :class:`lcw.sim.StepRecord` has the pre-impact state of the tick before the touchdown, the state
 measured at the end of the impact as the post-impact state, the impulse of the ground on the landing foot
 over the impact (N s), and the contact forces that MuJoCo computed on the stance foot; the
-:class:`ContactRecord` of each step has what the rigid model does not have (impact duration, peak
+:class:`lcw.engines.ContactRecord` of each step has what the rigid model does not have (impact duration, peak
 force, slip). The run ends with a status like the rigid simulator's: "fell" (hip below
 ``SimulationOptions.min_hip_height`` or torso below the hip), "no_impact" (no touchdown within
 ``max_step_time``), "slipped" (a stance foot slid farther than ``max_slip``), "lifted_off" (no foot on the
@@ -34,116 +35,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from lcw.engines.impact_law import ImpactPhase
+from lcw.engines.mujoco_contacts import OTHER, ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
 from lcw.errors import EngineError
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory
-
-if TYPE_CHECKING:  # MuJoCo is optional: imported only when a model is built
-    from mujoco import MjData
-
-OTHER = {"A": "B", "B": "A"}
-
-
-@dataclass(frozen=True)
-class ContactRecord:
-    """What the compliant contact did in one step (the rigid model has none of it).
-
-    Attributes:
-        touchdown: time of the touchdown that ends the step (s).
-        impact_duration: from that touchdown until the landing foot stopped sinking (s).
-        peak_normal_force: largest normal force on the landing foot during the impact (N).
-        slip: largest sliding of the stance foot's contact point during the step, from its touchdown to the
-            next (m): the displacement of the foot's centre less its rolling ``foot_radius * angle``.
-        trailing_liftoff: time from the touchdown until the trailing foot left the ground (s), None if it had
-            not left by the end of the impact (the swing telescope then lifts it).
-        scuffs: contacts of the swing foot with the ground that were not a touchdown (foot behind the stance
-            foot, or before it had left the ground after the step's start).
-    """
-
-    touchdown: float
-    impact_duration: float
-    peak_normal_force: float
-    slip: float
-    trailing_liftoff: float | None
-    scuffs: int
-
-    def to_json(self) -> dict[str, float | int | None]:
-        """The JSON entry (SI units)."""
-        return {
-            "touchdown": self.touchdown,
-            "impact_duration": self.impact_duration,
-            "peak_normal_force": self.peak_normal_force,
-            "slip": self.slip,
-            "trailing_liftoff": self.trailing_liftoff,
-            "scuffs": self.scuffs,
-        }
-
-
-class FootContacts:
-    """The ground's contact forces on the two feet of a MuJoCo walker at one instant.
-
-    Attributes:
-        force: per physical leg ("A", "B"), the world (F_x, F_z) on its foot (N), summed over its contacts;
-            None when the foot does not touch the ground.
-    """
-
-    def __init__(self, mw: MujocoWalker, data: MjData) -> None:
-        mj = mw.mujoco
-        self.force: dict[str, np.ndarray | None] = {"A": None, "B": None}
-        f6 = np.zeros(6)
-        for i in range(data.ncon):
-            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
-            for leg, geom in mw.foot_geom.items():
-                if geom in (g1, g2) and mw.floor in (g1, g2):
-                    mj.mj_contactForce(mw.model, data, i, f6)
-                    F = f6[:3] @ data.contact.frame[i].reshape(3, 3)  # on geom2, from geom1
-                    F = F if geom == g2 else -F
-                    prev = self.force[leg]
-                    self.force[leg] = F[[0, 2]] if prev is None else prev + F[[0, 2]]
-
-    def touching(self, leg: str) -> bool:
-        """The foot of ``leg`` touches the ground."""
-        return self.force[leg] is not None
-
-    def on(self, leg: str) -> np.ndarray:
-        """(F_x, F_z) on the foot of ``leg`` (N), zero without contact."""
-        f = self.force[leg]
-        return np.zeros(2) if f is None else f
-
-
-class TouchdownDetector:
-    """The touchdown of the swing foot: a new contact with the ground, after the foot has left it since the
-    step's start, with the foot ahead of the stance foot. A contact that is not one (the foot behind the
-    stance foot, or touching again before it has left the ground) is counted as a scuff.
-
-    Attributes:
-        lifted: the swing foot has been off the ground since the step's start (or the last scuff).
-        scuffs: the scuffs of this step.
-    """
-
-    def __init__(self, lifted: bool = False) -> None:
-        self.lifted, self.scuffs = lifted, 0
-
-    def update(self, touching: bool, ahead: bool) -> bool:
-        """True at the touchdown, for the swing foot's contact now (``touching``) and its place (``ahead`` of
-        the stance foot)."""
-        if not touching:
-            self.lifted = True
-            return False
-        if self.lifted and ahead:
-            return True
-        if self.lifted:
-            self.scuffs += 1
-        self.lifted = False
-        return False
 
 
 class _Run:
@@ -530,4 +431,4 @@ class MujocoEngine:
         )
 
 
-__all__ = ["ContactRecord", "FootContacts", "MujocoEngine", "TouchdownDetector", "simulate_mujoco"]
+__all__ = ["MujocoEngine", "simulate_mujoco"]
