@@ -1,7 +1,7 @@
-"""The gait family (lcw.gait.family): its members are periodic orbits of the full simulator, within the
-margins, continuous in speed, with the cost of transport of their energy balance. The members checked here are
-those of a short segment (0.9 and 1.0 m/s, the ``speed_family`` fixture); docs/concepts/gait.md checks the
-whole family (0.40-1.35 m/s) the same way."""
+"""The gait family (lcw.gait.family, built by lcw.gait.continuation): its members are periodic orbits of the
+full simulator, within the margins, continuous in speed, with the cost of transport of their energy balance.
+The members checked here are those of a short segment (0.9 and 1.0 m/s, the ``speed_family`` fixture);
+docs/concepts/gait.md checks the whole family (0.40-1.35 m/s) the same way."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from lcw.gait import (
     physical_problems,
     simulate_cycle,
 )
-from lcw.gait.family import select
+from lcw.gait.continuation import select
 from lcw.rhc import ContactRows, GuardRows, TorqueRows
 
 

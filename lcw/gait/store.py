@@ -26,8 +26,9 @@ import numpy as np
 
 from lcw import version
 from lcw.errors import GaitError
+from lcw.gait.continuation import build_family
 from lcw.gait.design import DESIGN_PREDICTION, Gait, GaitParameters
-from lcw.gait.family import FamilyMember, FamilySettings, GaitFamily, build_family
+from lcw.gait.family import FamilyMember, FamilySettings, GaitFamily
 from lcw.model.parameters import PhysicalLimits
 from lcw.model.walker import Walker
 
