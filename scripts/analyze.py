@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Stability certificate of a closed-loop gait: Poincaré fixed point, multipliers, basin heat map.
 
-    python scripts/analyze.py --controller hzd|rhc|default | --settings FILE [--set PATH=VALUE] [--json PATH] [--png PATH]
-                              [--grid N] [--steps N] [--no-basin] [--speed V]
+    python scripts/analyze.py --controller hzd|rhc|default | --settings FILE [--set PATH=VALUE]
+                              [--json PATH] [--png PATH] [--grid N] [--steps N] [--no-basin] [--speed V]
 
 Finds the fixed point of the step-to-step map on the post-impact section (lcw.analysis.poincare), its Jacobian
 by central differences and the eigenvalues, then scans a grid of torso perturbations (angle, rate) of the
@@ -107,10 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     t_fp = time.perf_counter() - t0
     print(
-        f"  fixed point z* = ({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
+        "  fixed point z* = "
+        f"({', '.join(f'{n} {v:.6f}' for n, v in zip(SECTION_NAMES, orbit.z, strict=True))})"
     )
     print(
-        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, {t_fp:.1f} s)"
+        f"  residual max|P(z*) - z*| = {orbit.residual:.2e}   ({orbit.map_evaluations} one-step simulations, "
+        f"{t_fp:.1f} s)"
     )
     print(
         f"  period {orbit.period:.4f} s, step length {orbit.step_length:.4f} m, speed {orbit.speed:.4f} m/s"

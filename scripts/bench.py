@@ -15,7 +15,8 @@
   prediction's sensitivities and with SciPy's finite differences, both from P = 0, and with the sensitivities
   from the P the RHC's decision started from, each stopped as soon as it is as accurate as the RHC's decision,
   over the RHC decision time; with the accuracy of both (lcw.studies.bench_nonlinear);
-- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per call;
+- model calls: Pinocchio (lcw.model.Walker) against the closed-form model (lcw.model.closed_form), us per
+  call;
 - prediction: one torso prediction psi+ with sensitivities (eqs. 18-19) over a whole step, on the compiled
   backend (compiled_prediction_s) against the Pinocchio reference implementation, us per call;
 - engines: the same walk on lcw's rigid simulator and on MuJoCo at a 1 kHz control rate (lcw.engines), the
@@ -168,8 +169,8 @@ def main(argv: list[str] | None = None) -> int:
         summary.update(rhc_benchmarks(walker, spec, args, report))
     if spec.name not in ("hzd", "rhc"):
         say(
-            f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, {args.ratio_rounds} rounds, "
-            "for the ratio of decision times ..."
+            f"\n{spec.name} and the paper's RHC (rhc), the same walk alternating, "
+            f"{args.ratio_rounds} rounds, for the ratio of decision times ..."
         )
         ratio = decision_ratio(
             walker, spec, args.ratio_rounds, args.steps, args.torso_offset, args.torso_rate

@@ -3,7 +3,8 @@
 simulator, plot cost of transport, peak torque and the uncontrolled step map's unstable multiplier against
 speed, and optionally the RHC's orbit at a few speeds and a few speed changes walked.
 
-    python scripts/family.py --png docs/gait_family.png --rhc 0.4,0.6,0.8,1.0,1.2,1.4 --changes 0.6:1.0,1.0:0.8
+    python scripts/family.py --png docs/gait_family.png --rhc 0.4,0.6,0.8,1.0,1.2,1.4 \\
+                             --changes 0.6:1.0,1.0:0.8
 
 Exit status 1 if a member fails its check (not a fixed point of the full simulator to 1e-6, or not physical).
 """
@@ -124,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"family.py: {exc}", file=sys.stderr)
         return 2
     print(
-        f"gait family: {len(family.members)} orbits, {family.describe_range()} ({time.perf_counter() - t0:.1f} s)"
+        f"gait family: {len(family.members)} orbits, {family.describe_range()} "
+        f"({time.perf_counter() - t0:.1f} s)"
     )
     print(family.table())
     checks = member_checks(walker, family)
@@ -164,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.rhc:
             print(
-                f"{'v (m/s)':>8} {'period (s)':>10} {'step (m)':>9} {'peak |u|':>9} {'CoT':>7} {'RHC |lam|':>10}"
+                f"{'v (m/s)':>8} {'period (s)':>10} {'step (m)':>9} {'peak |u|':>9} {'CoT':>7} "
+                f"{'RHC |lam|':>10}"
             )
             report["rhc"] = rhc_orbits(
                 walker,
@@ -193,10 +196,11 @@ def main(argv: list[str] | None = None) -> int:
                 ramp=ramp,
                 settle_steps=args.settle_steps,
                 progress=lambda r: print(
-                    f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} steps, aiming at "
-                    f"{', '.join(f'{p:.3f}' for p in r['planned'][:8])} in "
-                    f"{', '.join(f'{t:.3f}' for t in r['step_times'][:8])} s; peak |u| {r['peak_torque']:.1f} N m, "
-                    f"friction {r['max_friction_ratio']:.3f}, largest torso error {r['max_torso_error']:.1e}",
+                    f"  {r['from']:g} -> {r['to']:g} m/s: {r['status']}, settled in {r['settle_steps']} "
+                    f"steps, aiming at {', '.join(f'{p:.3f}' for p in r['planned'][:8])} in "
+                    f"{', '.join(f'{t:.3f}' for t in r['step_times'][:8])} s; "
+                    f"peak |u| {r['peak_torque']:.1f} N m, friction {r['max_friction_ratio']:.3f}, "
+                    f"largest torso error {r['max_torso_error']:.1e}",
                     flush=True,
                 ),
             )

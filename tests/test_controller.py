@@ -1,5 +1,5 @@
-"""The receding-horizon controller (lcw.rhc.controller) in closed loop with the full simulator, and the rows of
-its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
+"""The receding-horizon controller (lcw.rhc.controller) in closed loop with the full simulator, and the rows
+of its decision problem (lcw.rhc.problem, lcw.rhc.terms)."""
 
 from __future__ import annotations
 
@@ -137,7 +137,6 @@ def test_bad_settings_are_rejected(kwargs, message):
         TwoStepHorizon(intermediate_weight=-1.0)
 
 
-# ---------------------------------------------------------------------- robustness settings (docs/robustness.md)
 def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait):
     """A 1 N s forward hip push at mid-step. Past the planned impact, tracking the end velocity keeps the
     swing foot coming down at the planned rate (the end acceleration lifted it again after a graze, which the

@@ -29,7 +29,9 @@ def _mid_step(walker, gait, settings):
     return ctl, state, request
 
 
-@pytest.mark.parametrize("settings", [RHCSettings.paper(), RHCSettings.recommended()], ids=["paper", "default"])
+@pytest.mark.parametrize(
+    "settings", [RHCSettings.paper(), RHCSettings.recommended()], ids=["paper", "default"]
+)
 def test_a_decision_is_a_function_of_the_model_the_state_and_the_request(walker, default_gait, settings):
     ctl, state, request = _mid_step(walker, default_gait, settings)
     frozen = dataclasses.replace(state)
@@ -61,7 +63,9 @@ def test_the_walk_is_the_fold_of_its_decisions(walker, default_gait):
 
 def test_a_step_starts_afresh_and_a_rescue_drops_the_plan(walker, default_gait):
     ctl = RHCController(walker, default_gait)
-    state = dataclasses.replace(ctl.state, step=2, t_k=1.6, i=7, retargeted=True, step_time=1.0, planned_error=0.1)
+    state = dataclasses.replace(
+        ctl.state, step=2, t_k=1.6, i=7, retargeted=True, step_time=1.0, planned_error=0.1
+    )
     nxt = state.next_step(2.4)
     assert (nxt.step, nxt.t_k, nxt.i, nxt.transition, nxt.retargeted) == (3, 2.4, 0, True, False)
     assert nxt.step_time is None and nxt.planned_error is None and nxt.rescue is None

@@ -82,8 +82,8 @@ def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
 
 
 def test_the_plan_check_forgets_a_decision_whose_plan_in_force_stands(walker, default_gait):
-    """A 2 N s hip push at 0.375 s under the paper's RHC with a plan check (0.005 s, 0.01 rad / 0.1 rad/s): the
-    legs leave their reference, the check decides at once, finds the plan in force still standing and
+    """A 2 N s hip push at 0.375 s under the paper's RHC with a plan check (0.005 s, 0.01 rad / 0.1 rad/s):
+    the legs leave their reference, the check decides at once, finds the plan in force still standing and
     forgets its decision (in the log's checks, not in its decisions): the walk is the one without the check,
     to the integrator's accuracy (the check instants split its segments)."""
     g = default_gait

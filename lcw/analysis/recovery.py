@@ -1,5 +1,5 @@
-"""Recovery from disturbances (:mod:`lcw.analysis.disturbances`): a walk from a controller's orbit, and whether
-the walker recovers, after how many steps, at what peak torque.
+"""Recovery from disturbances (:mod:`lcw.analysis.disturbances`): a walk from a controller's orbit, and
+whether the walker recovers, after how many steps, at what peak torque.
 
 Every scenario runs a closed-loop walk from the nominal post-impact fixed point z* of a controller
 (:mod:`lcw.analysis.poincare`) under :func:`lcw.sim.simulate` with all its physical checks. Generic over the
@@ -134,7 +134,9 @@ def run_push(
         peaks.append(_peak(res))
     status = res.status if log else "push_not_applied"
     return Outcome(
-        scenario=f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}",
+        scenario=(
+            f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}"
+        ),
         recovered=recovered,
         status=status,
         steps_taken=len(records),
@@ -279,10 +281,10 @@ def run_disturbed(
     options: SimulationOptions | None = None,
     scenario: str | None = None,
 ) -> Outcome:
-    """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built on
-    ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it (recovered:
-    settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical), "average_speed_m_per_s"
-    and the pushes' records (:meth:`Disturbances.push_records`)."""
+    """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built
+    on ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it
+    (recovered: settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical),
+    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`)."""
     plant = disturbances.plant(model)
     opts = disturbances.simulation(plant, options or SimulationOptions())
     out = run_orbit_shift(
@@ -325,7 +327,8 @@ def run_model_error(
     params = plant.params.replace(MT=plant.params.MT * torso_mass_factor)
     model = walker_with(params, directory)
     return run_orbit_shift(
-        f"controller model with torso mass x{torso_mass_factor:g} ({params.MT:g} kg vs {plant.params.MT:g} kg)",
+        f"controller model with torso mass x{torso_mass_factor:g} "
+        f"({params.MT:g} kg vs {plant.params.MT:g} kg)",
         plant,
         builder(model),
         z_star,
@@ -377,8 +380,10 @@ def run_noise(
     err = np.array([section_error(post_impact(r), z_star) for r in res.steps])
     recovered = res.ok
     return Outcome(
-        scenario=f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
-        + (f", seed {seed}" if seed else ""),
+        scenario=(
+            f"state noise sigma_q = {sigma_q:g} rad, sigma_dq = {sigma_dq:g} rad/s, held {period * 1e3:g} ms"
+            + (f", seed {seed}" if seed else "")
+        ),
         recovered=recovered,
         status=res.status,
         steps_taken=len(res.steps),

@@ -1,7 +1,7 @@
 """The controller options of the scripts: ``--controller NAME`` (a name of the registry,
-:mod:`lcw.controllers`: ``hzd``, ``rhc``, ``default``) or ``--settings FILE`` (an RHC settings file, or the name
-of a shipped ablation), ``--decisions N_c`` and ``--set PATH=VALUE``, made into a controller or a reference
-to one; a bad combination is a usage error (exit status 2)."""
+:mod:`lcw.controllers`: ``hzd``, ``rhc``, ``default``) or ``--settings FILE`` (an RHC settings file, or the
+name of a shipped ablation), ``--decisions N_c`` and ``--set PATH=VALUE``, made into a controller or a
+reference to one; a bad combination is a usage error (exit status 2)."""
 
 from __future__ import annotations
 
@@ -62,8 +62,8 @@ def add_controller_arguments(
         action="append",
         default=[],
         metavar="PATH=VALUE",
-        help="change a setting of the controller, e.g. --set rescue.frequency=20, --set tracking.frequency=20, "
-        "--set alpha=0.8 (HZD); repeatable",
+        help="change a setting of the controller, e.g. --set rescue.frequency=20, "
+        "--set tracking.frequency=20, --set alpha=0.8 (HZD); repeatable",
     )
 
 

@@ -1,6 +1,7 @@
-"""The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable), ``--slope-deg DEG``,
-``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
-:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the option.
+"""The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable),
+``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
+:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the
+option.
 """
 
 from __future__ import annotations
@@ -62,10 +63,10 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="POINT:IMPULSE:STEP:TIME",
-        help=f"a horizontal push, repeatable: POINT {' or '.join(PUSH_POINTS)}, IMPULSE in N s (+ forward), STEP "
-        "the step index from 0, TIME in s after that step's actual start, in (0, T] with T the nominal step "
-        "duration of the controller's orbit (0.8 s for the default gait, 0.828 s for hzd); a push whose step "
-        "ends sooner does not act (the summary says so)",
+        help=f"a horizontal push, repeatable: POINT {' or '.join(PUSH_POINTS)}, IMPULSE in N s (+ forward), "
+        "STEP the step index from 0, TIME in s after that step's actual start, "
+        "in (0, T] with T the nominal step duration of the controller's orbit (0.8 s for the default gait, "
+        "0.828 s for hzd); a push whose step ends sooner does not act (the summary says so)",
     )
     g.add_argument(
         "--slope-deg",
@@ -97,8 +98,8 @@ def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> None
 
 
 def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Disturbances:
-    """The :class:`lcw.analysis.disturbances.Disturbances` of the parsed options; a bad value ends with a usage
-    error naming its option."""
+    """The :class:`lcw.analysis.disturbances.Disturbances` of the parsed options; a bad value ends with a
+    usage error naming its option."""
     try:
         noise = None if args.noise is None else SensorNoise(*args.noise)
         return Disturbances(

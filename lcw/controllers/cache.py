@@ -57,22 +57,23 @@ class ControllerRef:
         are not those of its name."""
         if spec.gait is not None and spec.gait.params != replace(GaitParameters(), limits=spec.limits):
             raise ControllerError(
-                f"{spec.name} walks its own gait parameters {spec.gait.params}: a sweep builds its controllers "
-                "again, on its settings' default gait"
+                f"{spec.name} walks its own gait parameters {spec.gait.params}: "
+                "a sweep builds its controllers again, on its settings' default gait"
             )
         ref = cls(spec.name, spec.decisions, spec.overrides, spec.source)
         if ref.spec().settings != spec.settings:
             raise ControllerError(
-                f"{spec.name}'s settings are not those its name (or settings file), N_c and overrides give: a "
-                "sweep builds its controllers again from them (write its settings to a file, "
+                f"{spec.name}'s settings are not those its name (or settings file), N_c and overrides give: "
+                "a sweep builds its controllers again from them (write its settings to a file, "
                 "lcw.controllers.write_settings, and name the file)"
             )
         return ref
 
     @classmethod
     def named(cls, name: str, decisions: int | None = None, overrides: tuple[str, ...] = ()) -> ControllerRef:
-        """The reference of a name of the registry or of a shipped ablation (:func:`lcw.controllers.ablations`,
-        whose settings file's text it carries). Raises :class:`lcw.errors.ControllerError` for another name."""
+        """The reference of a name of the registry or of a shipped ablation
+        (:func:`lcw.controllers.ablations`, whose settings file's text it carries). Raises
+        :class:`lcw.errors.ControllerError` for another name."""
         if name in CONTROLLERS:
             return cls(name, decisions, overrides)
         if name in ablations():

@@ -1,7 +1,7 @@
 """Input-output linearization of the directly controlled coordinates z2 = (q1, q2) (eq. 11).
 
-Between two decision instants the legs follow the reference of :mod:`lcw.planning.reference`. The commanded leg
-acceleration is ``v = ddz2_ref + Kd (dz2_ref - dz2) + Kp (z2_ref - z2)``; the hip torques that produce it
+Between two decision instants the legs follow the reference of :mod:`lcw.planning.reference`. The commanded
+leg acceleration is ``v = ddz2_ref + Kd (dz2_ref - dz2) + Kp (z2_ref - z2)``; the hip torques that produce it
 come from the three rows of eq. (1), ``M ddq + N + G = S u`` with ``ddq = (v, ddq3)``: three linear
 equations in the three unknowns (u1, u2, ddq3). The unactuated combination ``a^T`` (a = (1, 1, 1)) gives
 ddq3 (the torso's response), then rows 0 and 1 give u (S's upper block is the identity). With the exact
@@ -72,8 +72,8 @@ class TrackingLimits:
         for name, ok in checks.items():
             if not ok:
                 raise ControllerError(
-                    f"TrackingLimits.{name} out of range: {getattr(self, name)!r} (0 <= friction_margin < mu, "
-                    "min_normal_force N >= 0)"
+                    f"TrackingLimits.{name} out of range: {getattr(self, name)!r} "
+                    "(0 <= friction_margin < mu, min_normal_force N >= 0)"
                 )
 
 
@@ -284,9 +284,9 @@ class TrackingLaw:
         return self.tracker.torque(q, dq, z, v, a)
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, (coefficients, t0, eta, kp, kd, hold, limited, u_max, mu - friction_margin,
-        min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0 when not limited), or
-        None without a point-mass model."""
+        """``(controller model args, (coefficients, t0, eta, kp, kd, hold, limited, u_max,
+        mu - friction_margin, min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0
+        when not limited), or None without a point-mass model."""
         if self.model is None:
             return None
         if self._args is None:

@@ -176,7 +176,7 @@ class RHCController:
         s = self.state
         return s.law if s.rescue is None else s.rescue
 
-    # ------------------------------------------------------------------ the decision (lcw.rhc.supervisors.Planner)
+    # ------------------------------------------------------------ the decision (lcw.rhc.supervisors.Planner)
     def request(
         self,
         state: RHCState,
@@ -225,8 +225,8 @@ class RHCController:
         return request.q, request.dq
 
     def decide(self, state: RHCState, request: Request) -> Outcome:
-        """The decision of ``request`` from ``state`` on the controller's model, seen by the hooks unless it is
-        a preview (:func:`lcw.rhc.decision.decide`)."""
+        """The decision of ``request`` from ``state`` on the controller's model, seen by the hooks unless it
+        is a preview (:func:`lcw.rhc.decision.decide`)."""
         return decide(self.model, state, request, () if request.preview else self.on_decision)
 
     def review(self, outcome: Outcome) -> Outcome:

@@ -8,11 +8,12 @@ One Gauss-Newton step of the decision linearizes psi+ around the current p_k,
                                  linearized torque / contact constraints: hard or softened by one slack)
 
 This module is the generic weighted least-squares QP with linear inequalities; the decision problem
-(:mod:`lcw.rhc.problem`) fills in the rows. One :class:`proxsuite.proxqp.dense.QP` object is built at the first solve and reused with ``update``
-+ ``solve`` for every later decision; the problem size is fixed at construction. By default every solve
-starts from ProxQP's equality-constrained initial guess (see ``warm_start``). A solve that does not reach
-PROXQP_SOLVED is repeated (same object) from the cold start if it was warm started, then once with the
-other column scaling (``retries`` counts these); only a solve that fails every way is a failure.
+(:mod:`lcw.rhc.problem`) fills in the rows. One :class:`proxsuite.proxqp.dense.QP` object is built at the
+first solve and reused with ``update`` + ``solve`` for every later decision; the problem size is fixed at
+construction. By default every solve starts from ProxQP's equality-constrained initial guess (see
+``warm_start``). A solve that does not reach PROXQP_SOLVED is repeated (same object) from the cold start if it
+was warm started, then once with the other column scaling (``retries`` counts these); only a solve that fails
+every way is a failure.
 
 Conditioning: the constraint rows mix N m, N and rad, so every row is normalized to unit norm before
 ProxQP's own equilibration (without it ProxQP often ran out of iterations on the controller's problems).
@@ -75,8 +76,9 @@ def _import_proxsuite() -> types.ModuleType:
 
         if not keep_choice and _build_name(proxsuite) != "proxsuite_pywrap":
             warnings.warn(
-                f"proxsuite was imported before lcw and uses {_build_name(proxsuite)}: QP solutions may differ "
-                "in the last bits between runs (heap alignment); import lcw first for bit-reproducible runs",
+                f"proxsuite was imported before lcw and uses {_build_name(proxsuite)}: "
+                "QP solutions may differ in the last bits between runs (heap alignment); "
+                "import lcw first for bit-reproducible runs",
                 RuntimeWarning,
                 stacklevel=3,
             )

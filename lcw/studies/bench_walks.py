@@ -1,6 +1,7 @@
-"""Timed walks (``scripts/bench.py``): the realtime factor and decision times of an RHC walk, the decision time of a
-controller against the paper's RHC's in the same process, the HZD on its compiled and SciPy paths, the same
-walk on lcw and on MuJoCo with the cost of a bare MuJoCo step, and the gait family built cold and cached.
+"""Timed walks (``scripts/bench.py``): the realtime factor and decision times of an RHC walk, the decision
+time of a controller against the paper's RHC's in the same process, the HZD on its compiled and SciPy paths,
+the same walk on lcw and on MuJoCo with the cost of a bare MuJoCo step, and the gait family built cold and
+cached.
 
 The realtime factor is simulated time over wall time. The RHC walks start on their orbit with the torso off
 by a small offset, so that the decisions have work to do. Wall times are measurements, never checked; compare
@@ -141,8 +142,8 @@ def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float
 
 
 def family_timings(walker: Walker) -> dict:
-    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and the
-    wall time of loading it from the cache; whether the loaded family equals the built one."""
+    """Wall time (and the process's CPU time) of the gait family built cold (an empty cache directory), and
+    the wall time of loading it from the cache; whether the loaded family equals the built one."""
     import tempfile
 
     from lcw.gait import gait_family
@@ -186,7 +187,8 @@ def engine_lines(engines: dict) -> list[str]:
             f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}"
         )
     lines.append(
-        f"  one bare mj_step: {engines['mj_step_us']:.1f} us, realtime factor {engines['bare_realtime_factor']:.0f} "
-        f"at {1e3 * engines['timestep_s']:g} ms steps (MuJoCo {engines['mujoco_version']})"
+        f"  one bare mj_step: {engines['mj_step_us']:.1f} us, "
+        f"realtime factor {engines['bare_realtime_factor']:.0f} at {1e3 * engines['timestep_s']:g} ms steps "
+        f"(MuJoCo {engines['mujoco_version']})"
     )
     return lines

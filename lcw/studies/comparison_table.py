@@ -2,9 +2,10 @@
 disturbance, a column per controller, a pass count per controller, the README's compact table and the
 numbers of the figure (:func:`lcw.visualization.comparison_figure`).
 
-A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least the
-reference controller's (the HZD's); the reference's own push rows, and every push row when the reference is not
-in the run, count as neither. The other rows carry their own verdict (:func:`lcw.studies.comparison.run_case`).
+A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least
+the reference controller's (the HZD's); the reference's own push rows, and every push row when the reference
+is not in the run, count as neither. The other rows carry their own verdict
+(:func:`lcw.studies.comparison.run_case`).
 """
 
 from __future__ import annotations
@@ -106,7 +107,10 @@ class ComparisonTable:
                 groups.setdefault((row.point, row.direction), []).append(row)
         for (point, direction), rows in groups.items():
             times = " / ".join(f"{r.time:g}" for r in rows)
-            label = f"largest push within the torque limit (N s), {point} {'forward' if direction > 0 else 'backward'}, at {times} s"
+            label = (
+                f"largest push within the torque limit (N s), {point} "
+                f"{'forward' if direction > 0 else 'backward'}, at {times} s"
+            )
             cells = [" / ".join(self._value(r, n) for r in rows) for n in self.controllers]
             out.append(f"| {label} | " + " | ".join(cells) + " |")
         for kind in KINDS[1:]:
@@ -130,8 +134,8 @@ class ComparisonTable:
     def figure_data(
         self,
     ) -> tuple[list[str], dict[str, list[float]], list[str], dict[str, list[bool | None]]]:
-        """(push row labels, largest recovered impulse per controller label, the other rows' labels, their verdict
-        per controller label) for :func:`lcw.visualization.comparison_figure`."""
+        """(push row labels, largest recovered impulse per controller label, the other rows' labels, their
+        verdict per controller label) for :func:`lcw.visualization.comparison_figure`."""
         pushes = [r for r in self.rows if r.kind == "push"]
         others = [r for r in self.rows if r.kind != "push"]
         values = {
@@ -193,8 +197,8 @@ def reduce_cases(
     reference: str | None = "hzd",
 ) -> ComparisonTable:
     """The :class:`ComparisonTable` of the case results (:func:`lcw.studies.comparison.run_case`) of
-    ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with (None,
-    or a controller not among them: push rows count as neither)."""
+    ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with
+    (None, or a controller not among them: push rows count as neither)."""
     table = {(r["row"], r["controller"]): r for r in results}
     ref = reference if reference in controllers else None
     return ComparisonTable(list(controllers), dict(labels), list(rows), table, ref)

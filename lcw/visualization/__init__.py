@@ -1,7 +1,7 @@
 """Looking at a walk: the MeshCat replay (:mod:`lcw.visualization.replay`, screenshots by
 :mod:`lcw.visualization.browser`), the paper's figures (:mod:`lcw.visualization.figures`) and the analyses'
-(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of ``scripts/walk.py``;
-:func:`render` does the same from explicit arguments.
+(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of
+``scripts/walk.py``; :func:`render` does the same from explicit arguments.
 """
 
 from __future__ import annotations
@@ -152,7 +152,8 @@ def _report_attribute(report: Any, name: str, required: bool) -> Any:
     if required:
         raise AttributeError(
             f"render_run: the report ({type(report).__name__}) has no attribute {name!r}; it needs "
-            f"{', '.join(REQUIRED_REPORT_ATTRIBUTES)} (and optionally {', '.join(OPTIONAL_REPORT_ATTRIBUTES)})"
+            f"{', '.join(REQUIRED_REPORT_ATTRIBUTES)} "
+            f"(and optionally {', '.join(OPTIONAL_REPORT_ATTRIBUTES)})"
         )
     return None
 

@@ -32,7 +32,8 @@ from lcw.sim import StepRecord
 SLOW, FAST = (0xF2, 0xD0, 0x3B), (0x1B, 0x6E, 0x3A)
 """The bar colours (RGB) of the slowest and the fastest commanded speed of the run."""
 BELOW = 0.05
-"""How far below the ground's top a bar waits for its step's impact (m): the ground (0.04 m thick) hides it."""
+"""How far below the ground's top a bar waits for its step's impact (m): the ground (0.04 m thick) hides
+it."""
 
 
 @dataclass(frozen=True)
@@ -148,6 +149,6 @@ def legend(track: SpeedTrack) -> str:
     lo, hi = min(track.commanded), max(track.commanded)
     colours = f"yellow {lo:g} m/s to dark green {hi:g} m/s" if hi > lo else f"{lo:g} m/s"
     return (
-        f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), rising at its impact; "
-        f"grey plates: the commanded speed; colour by command ({colours})"
+        f"bars behind the walker: each step's measured speed ({track.scale:g} m per m/s), "
+        f"rising at its impact; grey plates: the commanded speed; colour by command ({colours})"
     )
