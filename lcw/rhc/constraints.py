@@ -28,12 +28,23 @@ LinearRows = tuple[np.ndarray, np.ndarray, float | np.ndarray, float | np.ndarra
 
 
 class RowContext(Protocol):
-    """What a constraint term reads of the decision problem (:class:`lcw.rhc.DecisionProblem`)."""
+    """What a constraint term reads of the decision problem (:class:`lcw.rhc.DecisionProblem`), read-only."""
 
-    limits: PhysicalLimits
-    params: WalkerParameters
-    disturbance: float
-    slope_forces: bool
+    @property
+    def limits(self) -> PhysicalLimits:
+        """The physical limits the plan must respect."""
+
+    @property
+    def params(self) -> WalkerParameters:
+        """The walker's parameters the plan is predicted with."""
+
+    @property
+    def disturbance(self) -> float:
+        """delta, the torque on the unactuated row the predictions use (N m)."""
+
+    @property
+    def slope_forces(self) -> bool:
+        """Whether the contact rows read the disturbance as a ground slope."""
 
 
 @runtime_checkable

@@ -81,11 +81,19 @@ class Outcome:
 
 
 class SupervisedModel(Protocol):
-    """What a supervisor reads of the controller's model (:class:`lcw.rhc.RHCModel`)."""
+    """What a supervisor reads of the controller's model (:class:`lcw.rhc.RHCModel`), read-only."""
 
-    walker: Walker
-    step_time: float
-    u_max: float
+    @property
+    def walker(self) -> Walker:
+        """The controller's model walker."""
+
+    @property
+    def step_time(self) -> float:
+        """The planned duration of a step (s)."""
+
+    @property
+    def u_max(self) -> float:
+        """The torque bound of the plans (N m)."""
 
     def orbit_path(self, degree: int) -> OrbitPath:
         """The designed orbit's path, as polynomials of the stance angle of ``degree``."""
@@ -97,9 +105,12 @@ class SupervisedModel(Protocol):
 class Planner(Protocol):
     """What a supervisor sees of the controller (:class:`lcw.rhc.RHCController`)."""
 
-    model: SupervisedModel
     state: RHCState
     log: RHCLog
+
+    @property
+    def model(self) -> SupervisedModel:
+        """The controller's model (read-only here: a supervisor does not replace it)."""
 
     @property
     def step_time(self) -> float:
