@@ -21,7 +21,7 @@ from lcw.gait import Gait
 from lcw.model.point_mass import PointMassModel, point_mass_model
 from lcw.model.walker import Walker
 from lcw.planning.horizon import HorizonPredictor
-from lcw.planning.prediction import TorsoPredictor, make_predictor
+from lcw.planning.prediction import CompiledPredictor, TorsoPredictor, make_predictor
 from lcw.planning.reference import Reference, ReferenceFamily
 from lcw.planning.tracking import Tracker, TrackingLaw
 from lcw.planning.virtual import OrbitPath
@@ -272,7 +272,11 @@ class RHCModel:
         s, shared = self.settings, self.shared
         adapted = any(capability(e, "adapts_tracking") for e in s.estimators)
         tracker = None if adapted else shared.tracker
-        model = belief.predictor.model if tracker is None else shared.law_model  # type: ignore[attr-defined]
+        model: PointMassModel | None
+        if tracker is None:  # the estimators that adapt the tracking need the compiled backend
+            model = CompiledPredictor.require(belief.predictor, "an adapted tracking").model
+        else:
+            model = shared.law_model
         return TrackingLaw(reference, s.tracking, s.limits, tracker, model)
 
     # ------------------------------------------------------------------ the rescue's path

@@ -309,14 +309,15 @@ class CompiledPredictor(TorsoPredictor):
     backend = "compiled"
 
     @staticmethod
-    def require(predictor: TorsoPredictor, owner: str) -> None:
-        """Raise :class:`lcw.errors.ControllerError` unless ``predictor`` is compiled (``owner``, the part that
-        needs it, is named in the message)."""
+    def require(predictor: TorsoPredictor, owner: str) -> CompiledPredictor:
+        """``predictor`` itself if it is compiled, else raise :class:`lcw.errors.ControllerError` (``owner``,
+        the part that needs it, is named in the message)."""
         if not isinstance(predictor, CompiledPredictor):
             raise ControllerError(
                 f"{owner} needs the compiled prediction backend, but the predictor uses "
                 f"{predictor.backend!r}: {predictor.backend_reason}"
             )
+        return predictor
 
     def __init__(self, model: PointMassModel, settings: PredictorSettings | None = None) -> None:
         super().__init__(settings)

@@ -114,8 +114,7 @@ def believed_predictor(
     ``mass`` (kg): ``known`` itself if it is that predictor already (compiled, the controller's settings, a
     model with the same numbers; its kernel arguments are then not computed again), else a new one. Needs the
     compiled backend (the point-mass kernels carry the slope as tilted gravity)."""
-    base = context.predictor
-    CompiledPredictor.require(base, "an estimate of the slope or the torso mass")
+    base = CompiledPredictor.require(context.predictor, "an estimate of the slope or the torso mass")
     model = base.model.with_mass(TORSO, mass).with_slope(slope)
     if isinstance(known, CompiledPredictor) and known.settings == base.settings and known.model.same(model):
         return known

@@ -109,7 +109,8 @@ class ModelEstimator:
     @staticmethod
     def model_for(context: EstimationContext, slope: float, mass: float) -> PointMassModel:
         """The controller's point-mass model on the slope ``slope`` (rad) with the torso mass ``mass`` (kg)."""
-        return context.predictor.model.with_mass(TORSO, mass).with_slope(slope)
+        base = CompiledPredictor.require(context.predictor, "ModelEstimator")
+        return base.model.with_mass(TORSO, mass).with_slope(slope)
 
     def update(
         self,
@@ -131,7 +132,7 @@ class ModelEstimator:
         elif not first and plan is not None and plan.step == step:
             prev = np.array([plan.belief.slope, plan.belief.torso_mass])
             h = np.asarray(self.fd_steps, dtype=float)
-            on_prev = believed_predictor(context, *prev, known=plan.belief.predictor)
+            on_prev = believed_predictor(context, prev[0], prev[1], known=plan.belief.predictor)
             at = on_prev.model  # and with the slope, the torso mass moved by their fd_steps:
             models = (at, at.with_slope(prev[0] + h[0]), at.with_mass(TORSO, prev[1] + h[1]))
             base, *moved = on_prev.torso_states_at(

@@ -81,7 +81,7 @@ class TorsoMassEstimator:
     @staticmethod
     def predictor_for(context: EstimationContext, mass: float) -> CompiledPredictor:
         """The predictor on the controller's point-mass model with the torso mass ``mass`` (kg)."""
-        base = context.predictor
+        base = CompiledPredictor.require(context.predictor, "TorsoMassEstimator")
         return base.with_model(base.model.with_mass(TORSO, mass))
 
     def update(
@@ -105,8 +105,9 @@ class TorsoMassEstimator:
                 self.predictor_for(context, m).torso_at(plan.reference, plan.torso, plan.t, t, d_prev)
                 for m in (m_prev, m_prev + h, m_prev - h)
             ]
-            if all(o is not None for o in outs):
-                x0, xp, xm = (o[0] for o in outs)
+            states = [o[0] for o in outs if o is not None]
+            if len(states) == len(outs):
+                x0, xp, xm = states
                 J = (xp - xm) / (2.0 * h)
                 w = context.weights
                 info = float(J @ (w * J))
