@@ -25,6 +25,7 @@ import numpy as np
 from lcw.errors import ControllerError
 from lcw.gait import Gait
 from lcw.planning.tracking import TrackingLaw
+from lcw.planning.virtual import PathLaw
 from lcw.rhc.controller import RHCController
 from lcw.rhc.records import DecisionRecord
 from lcw.rhc.state import RHCLog
@@ -288,7 +289,7 @@ class SpeedCommandedRHC:
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return self.rhc.torque(t, q, dq)
 
-    def law(self, t: float) -> TrackingLaw | None:
+    def law(self, t: float) -> TrackingLaw | PathLaw | None:
         return self.rhc.law(t)
 
     # ------------------------------------------------------------------ the RHC's records

@@ -24,8 +24,8 @@ class OrbitLinearization:
         self.family = family
         self.predictor = predictor
         self.target = np.asarray(gait.torso_post, dtype=float)
-        self._torso: tuple[np.ndarray, ...] | None = None
-        self._full: tuple[np.ndarray, ...] | None = None
+        self._torso: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._full: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._delta: np.ndarray | None = None
 
     def _base(self, start_directions: bool = False) -> Reference:

@@ -46,12 +46,16 @@ import math
 import numbers
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lcw.errors import ControllerError
 from lcw.planning.horizon import HorizonPrediction
 from lcw.rhc.problem import DecisionProblem
+
+if TYPE_CHECKING:
+    from scipy.optimize import OptimizeResult
 
 FALLEN_MERIT = 1e6
 """The merit of a plan that falls, relative to the start's merit (and its least value)."""
@@ -280,7 +284,7 @@ def _checked_start(
     if stop_error is not None and not (
         isinstance(stop_error, numbers.Real)
         and not isinstance(stop_error, bool)
-        and stop_error >= 0
+        and float(stop_error) >= 0
         and math.isfinite(stop_error)
     ):
         raise ControllerError(
@@ -331,7 +335,7 @@ def solve_nonlinear(
     stopped: list[np.ndarray] = []
     iterates = [P0]
 
-    def callback(intermediate_result: object) -> None:
+    def callback(intermediate_result: OptimizeResult) -> None:
         P = np.array(intermediate_result.x, dtype=float)
         iterates.append(P)
         if stop_error is not None and problem.error(nlp.prediction(P)) <= stop_error:

@@ -82,7 +82,7 @@ def _import_proxsuite() -> types.ModuleType:
             )
         return proxsuite
     stand_in = types.ModuleType("proxsuite.instructionset")
-    stand_in.has_AVX2 = stand_in.has_AVX512F = lambda: False
+    vars(stand_in).update(has_AVX2=lambda: False, has_AVX512F=lambda: False)
     sys.modules["proxsuite.instructionset"] = stand_in
     try:
         import proxsuite

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar, Protocol, cast
 
 from lcw.config.codec import known
 from lcw.errors import ControllerError
@@ -308,6 +308,12 @@ class RHCSettings:
         return None
 
 
+class _Part(Protocol):
+    """What the parts of every list have: each list's interface declares its ``name``."""
+
+    name: ClassVar[str]
+
+
 def _check_list(name: str, parts: object, interface: type) -> None:
     """``parts`` is a tuple of frozen parts with the list's interface, at most one of each class and name."""
     if not isinstance(parts, tuple):
@@ -318,7 +324,7 @@ def _check_list(name: str, parts: object, interface: type) -> None:
             raise ControllerError(
                 f"RHCSettings.{name}[{k}] must be a {interface.__name__} (e.g. one of lcw's), got {part!r}"
             )
-        for key in (type(part).__name__, part.name):
+        for key in (type(part).__name__, cast(_Part, part).name):
             if key in seen:
                 raise ControllerError(f"RHCSettings.{name}: {key} appears twice")
             seen.add(key)

@@ -120,11 +120,11 @@ def gauss_newton(
         v_cur = problem.violation(cur) if soft_qp is not None and np.any(violated) else 0.0
         softened = v_cur > 0.0
         res = None
-        if softened:
+        if softened and soft_qp is not None:
             kept = problem.constraint_rows(cur, P, qp.n_in, freeze_end=freeze_end, keep_violated=True)
             res = soft_qp.solve(A, b, wts, problem.regularization, *kept[:3], soft=violated)
             softened = res.ok  # otherwise the step of the relaxed rows ("no worse than now")
-        if not softened:
+        if res is None or not softened:
             res = qp.solve(A, b, wts, problem.regularization, C, lo, up)
         status = res.status
         if not res.ok:
