@@ -30,7 +30,7 @@ def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:
 
 
 def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
-    if not dataclasses.is_dataclass(obj):
+    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
         raise ControllerError(f"override {path!r}: {type(obj).__name__} has no fields to set")
     fields = {f.name: f for f in dataclasses.fields(obj)}
     name = names[0]
