@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -145,6 +146,15 @@ class PeriodicOrbit:
             "fd_step": self.fd_step,
             "map_evaluations": self.map_evaluations,
         }
+
+
+class NewtonOptions(TypedDict, total=False):
+    """The keyword options of :func:`find_fixed_point`, for the functions that pass them on."""
+
+    iterations: int
+    tol: float
+    max_newton: int
+    fd_step: float
 
 
 def find_fixed_point(

@@ -6,6 +6,7 @@ to one; a bad combination is a usage error (exit status 2)."""
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from lcw.cli.arguments import number
 from lcw.controllers import (
@@ -13,6 +14,7 @@ from lcw.controllers import (
     DEFAULT_CONTROLLER,
     ControllerRef,
     ControllerSpec,
+    SettingsFile,
     ablations,
     controller,
     load_settings,
@@ -20,6 +22,11 @@ from lcw.controllers import (
 )
 from lcw.errors import LcwError
 from lcw.model.walker import Walker
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from lcw.controllers.registry import GaitOptions
 
 
 def add_controller_arguments(
@@ -87,7 +94,7 @@ def controller_names(parser: argparse.ArgumentParser, args: argparse.Namespace) 
         args.controller = args.controller or args.controller_default
 
 
-def _file(args: argparse.Namespace, name: str) -> object:
+def _file(args: argparse.Namespace, name: str) -> SettingsFile | None:
     return next((f for f in getattr(args, "settings_files", []) if f.name == name), None)
 
 
@@ -96,19 +103,19 @@ def controller_spec(
     args: argparse.Namespace,
     walker: Walker,
     name: str | None = None,
-    **kwargs: object,
+    **kwargs: Unpack[GaitOptions],
 ) -> ControllerSpec:
     """The :class:`lcw.controllers.ControllerSpec` of the parsed ``--controller`` or ``--settings`` (or
     ``name``), ``--decisions`` and ``--set``; a bad combination is a usage error (exit 2) that names it."""
     if not hasattr(args, "settings_files"):
         controller_names(parser, args)
     name = name or args.controller
-    options = dict(decisions=args.decisions, overrides=args.overrides, **kwargs)
+    decisions, overrides = args.decisions, args.overrides
     try:
         file = _file(args, name)
         if file is not None:
-            return settings_controller(file, walker, **options)  # type: ignore[arg-type]
-        return controller(name, walker, **options)  # type: ignore[arg-type]
+            return settings_controller(file, walker, decisions=decisions, overrides=overrides, **kwargs)
+        return controller(name, walker, decisions=decisions, overrides=overrides, **kwargs)
     except LcwError as exc:
         parser.error(str(exc))
 
@@ -128,7 +135,7 @@ def controller_ref(
         if file is None:
             ref = ControllerRef.named(name, args.decisions, tuple(args.overrides))
         else:
-            ref = ControllerRef(name, args.decisions, tuple(args.overrides), file.text)  # type: ignore[attr-defined]
+            ref = ControllerRef(name, args.decisions, tuple(args.overrides), file.text)
         if check:
             ref.spec()
     except LcwError as exc:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import NoReturn
 
 from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS, Disturbances, Push, SensorNoise
 from lcw.errors import DisturbanceError
@@ -92,7 +93,7 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise, >= 0")
 
 
-def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> None:
+def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> NoReturn:
     parser.error(f"argument {OPTIONS.get(exc.field or '', 'disturbances')}: {exc}")
 
 

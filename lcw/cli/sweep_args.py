@@ -50,7 +50,10 @@ def sweep_options(
 ) -> SweepOptions:
     """The :class:`lcw.sweeps.SweepOptions` of the parsed sweep options (``table``: the path
     without ``--table``); sets ``args.table`` to the path used. A bad option is a usage error."""
-    args.table = Path(args.table if args.table is not None else table)
+    path = args.table if args.table is not None else table
+    if path is None:
+        parser.error("argument --table: this script needs the path of the results table")
+    args.table = Path(path)
     try:
         return SweepOptions(
             workers=args.workers,

@@ -16,7 +16,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Iterable
 from dataclasses import replace
-from typing import Any, Protocol
+from typing import Any, Protocol, TypedDict
 
 from lcw.analysis.section import to_section
 from lcw.baselines.hzd import HZDController, HZDGains, initial_guess
@@ -35,6 +35,25 @@ class Builder(Protocol):
     keyword options of :func:`controller`."""
 
     def __call__(self, walker: Walker, **options: Any) -> ControllerSpec: ...  # noqa: ANN401, D102
+
+
+class GaitOptions(TypedDict, total=False):
+    """The keyword options of :func:`controller` on the gait an RHC walks: ``gait_params``, ``gait``,
+    ``speed``, ``family``, ``ramp``."""
+
+    gait_params: GaitParameters | None
+    gait: Gait | None
+    speed: SpeedSchedule | None
+    family: GaitFamily | None
+    ramp: SpeedRamp | None
+
+
+class _Common(TypedDict):
+    """The fields of an RHC's :class:`lcw.controllers.ControllerSpec` that say how it was built."""
+
+    decisions: int | None
+    overrides: tuple[str, ...]
+    source: str | None
 
 
 def hzd_controller(
@@ -84,7 +103,7 @@ def rhc_controller(
     settings = settings if decisions is None else replace(settings, decisions=decisions)
     settings = with_overrides(settings, overrides)
     label = f"{label} (N_c = {settings.decisions})"
-    common = dict(decisions=decisions, overrides=overrides, source=source)
+    common: _Common = {"decisions": decisions, "overrides": overrides, "source": source}
     if speed is not None:
         if gait_params is not None or gait is not None:
             raise ControllerError(
@@ -104,7 +123,7 @@ def rhc_controller(
         return RHCController(model, hit[1], settings)
 
     z = to_section(gait.q_plus, gait.dq_plus)
-    return ControllerSpec(name, label, build, z, settings, settings.limits, gait, **common)  # type: ignore[arg-type]
+    return ControllerSpec(name, label, build, z, settings, settings.limits, gait, **common)
 
 
 def _commanded(
@@ -115,7 +134,7 @@ def _commanded(
     speed: SpeedSchedule,
     family: GaitFamily | None,
     ramp: SpeedRamp,
-    common: dict[str, Any],
+    common: _Common,
 ) -> ControllerSpec:
     """The RHC of ``settings`` walking the speed command on the gait family (:func:`rhc_controller`)."""
     fam_settings = FamilySettings(limits=settings.limits)

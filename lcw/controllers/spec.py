@@ -9,16 +9,20 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lcw.analysis.poincare import PeriodicOrbit, StepMap, find_fixed_point
+from lcw.analysis.poincare import NewtonOptions, PeriodicOrbit, StepMap, find_fixed_point
 from lcw.baselines.hzd import HZDGains
 from lcw.gait import Gait, GaitFamily
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
 from lcw.rhc import RHCSettings, SpeedRamp, SpeedSchedule
 from lcw.sim import Controller, SimulationOptions
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 
 @dataclass
@@ -66,7 +70,7 @@ class ControllerSpec:
         plant: Walker,
         model: Walker | None = None,
         options: SimulationOptions | None = None,
-        **newton: float,
+        **newton: Unpack[NewtonOptions],
     ) -> PeriodicOrbit:
         """Its periodic orbit on ``plant`` with the controller on ``model`` (default: the plant), by Newton
         from :attr:`z_guess` (:func:`lcw.analysis.poincare.find_fixed_point`; ``newton``: its keyword
