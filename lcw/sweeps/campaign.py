@@ -37,12 +37,16 @@ import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lcw.errors import SweepError
 from lcw.sweeps.cases import Case
 from lcw.sweeps.progress import Progress
 from lcw.sweeps.table import case_key, check_path, normalize, read_rows, revision, write_rows
 from lcw.sweeps.timeouts import CaseTimeout, time_limit
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
 
 FAULTS = ("error", "timeout", "lost")
 """The statuses of a case without a result."""
@@ -161,6 +165,7 @@ def execute(case: Case, timeout: float | None = None, setup_timeout: float | Non
             "timeout" if isinstance(exc, CaseTimeout) or (limit and limit.expired) else "error",
         )
         if status == "timeout":
+            assert limit is not None  # a timeout comes from the time limit of the block it ended
             fault = f"{what} took longer than the limit of {limit.seconds:g} s"
         else:
             fault = f"{type(exc).__name__}: {exc}{_where(exc)}"
@@ -199,14 +204,14 @@ class Sweep:
 
     def __init__(self, options: SweepOptions | None = None) -> None:
         self.options = options or SweepOptions()
-        self.client = None
-        self._cluster = None
+        self.client: Client | None = None
+        self._cluster: LocalCluster | None = None
         self._rows: dict[str, dict] = {}
         self._written = -math.inf
         self._dirty = False
         self.resumed = 0
         o = self.options
-        if o.resume and o.table.exists():
+        if o.resume and o.table is not None and o.table.exists():
             self._rows = {r["case_key"]: r for r in read_rows(o.table) if r["status"] != "lost"}
 
     def __enter__(self) -> Sweep:
@@ -287,7 +292,7 @@ class Sweep:
                     if progress:
                         progress.update(done)
             else:
-                self._run_on_dask([c for _, c in todo], progress)
+                self._run_on_dask(self.client, [c for _, c in todo], progress)
         finally:
             if progress:
                 progress.close()
@@ -298,16 +303,14 @@ class Sweep:
             self._flush(force=True)
         return normalize([self._rows[k] for k in keys])
 
-    def _run_on_dask(self, cases: list[Case], progress: object) -> None:
+    def _run_on_dask(self, client: Client, cases: list[Case], progress: Progress | None) -> None:
         from distributed import as_completed
 
         o = self.options
         size = o.chunk or chunk_size(len(cases), self.threads)
         chunks = [cases[i : i + size] for i in range(0, len(cases), size)]
         futures = {
-            self.client.submit(
-                run_chunk, chunk, o.timeout, o.setup_timeout, pure=False, retries=o.retries
-            ): chunk
+            client.submit(run_chunk, chunk, o.timeout, o.setup_timeout, pure=False, retries=o.retries): chunk
             for chunk in chunks
         }
         done = 0
@@ -323,4 +326,4 @@ class Sweep:
                 if progress:
                     progress.update(done)
         finally:
-            self.client.cancel(list(futures))
+            client.cancel(list(futures))

@@ -19,9 +19,13 @@ import os
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lcw import version
 from lcw.errors import SweepError
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 FIRST = ("kind", "case_key")
 LAST = ("status", "fault", "revision", "wall_time_s")
@@ -70,7 +74,7 @@ def columns(rows: Sequence[dict]) -> list[str]:
     return [*FIRST, *middle, *(c for c in LAST if c in seen)]
 
 
-def to_arrow(rows: Sequence[dict]) -> object:
+def to_arrow(rows: Sequence[dict]) -> pa.Table:
     """The rows as a ``pyarrow.Table`` (a column missing from a row is null there)."""
     import pyarrow as pa
 
