@@ -34,7 +34,7 @@ from lcw.model.impact import ImpactResult
 from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.model.walker import Walker
 from lcw.planning.prediction import Prediction, PredictorSettings, TorsoPredictor, make_predictor
-from lcw.planning.reference import ReferenceFamily
+from lcw.planning.reference import Reference, ReferenceFamily
 from lcw.planning.tracking import Tracker
 from lcw.sim import FunctionController, SimulationOptions, SimulationResult, Trajectory, simulate
 
@@ -409,7 +409,7 @@ def base_reference_controller(walker: Walker, gait: Gait) -> FunctionController:
     t_f), by input-output linearization: the uncontrolled orbit of the gait, no decisions."""
     tracker = Tracker(walker)
     family = ReferenceFamily()
-    state: dict[str, object] = {}
+    state: dict[str, Reference] = {}
 
     class _Base(FunctionController):
         def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
@@ -418,7 +418,7 @@ def base_reference_controller(walker: Walker, gait: Gait) -> FunctionController:
 
     def law(t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         ref = state["ref"]
-        z, v, a = ref.evaluate(ref.t0 + t)  # type: ignore[attr-defined]
+        z, v, a = ref.evaluate(ref.t0 + t)
         return tracker.torque(q, dq, z, v, a)
 
     return _Base(law)

@@ -5,6 +5,7 @@ the closed-form model (:mod:`lcw.model.closed_form`), and one torso prediction p
 
 from __future__ import annotations
 
+import functools
 import timeit
 
 import numpy as np
@@ -66,7 +67,7 @@ def prediction_costs(walker: Walker, repeat: int = 5) -> list[dict]:
     for backend, calls in (("compiled", 200), ("pinocchio", 10)):
         pr = make_predictor(walker, PredictorSettings(max_step=0.01, backend=backend))
         pr.predict(ref, torso)  # compile / warm up
-        t = min(timeit.repeat(lambda pr=pr: pr.predict(ref, torso), repeat=repeat, number=calls)) / calls
+        t = min(timeit.repeat(functools.partial(pr.predict, ref, torso), repeat=repeat, number=calls)) / calls
         rows.append({"backend": backend, "rk4_steps": pr.steps_for(ref.eta)[0], "us_per_call": 1e6 * t})
     return rows
 

@@ -43,10 +43,11 @@ def profile_rhc(walker: Walker, spec: ControllerSpec, steps: int, offset: float,
     prof.enable()
     simulate(walker, ctrl, q, dq, steps)
     prof.disable()
-    st = pstats.Stats(prof)
-    total = sum(v[2] for v in st.stats.values())  # tottime
+    # the table pstats reads the profile into (typeshed's stubs of pstats do not declare it)
+    stats: dict[tuple[str, int, str], tuple] = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in stats.values())  # tottime
     by = dict.fromkeys([c[0] for c in COMPONENTS] + ["other Python"], 0.0)
-    for (fname, _line, func), (_cc, _nc, tt, _ct, _callers) in st.stats.items():
+    for (fname, _line, func), (_cc, _nc, tt, _ct, _callers) in stats.items():
         where = f"{fname}:{func}"
         for comp, keys in COMPONENTS:
             if any(k in where for k in keys):
@@ -57,7 +58,7 @@ def profile_rhc(walker: Walker, spec: ControllerSpec, steps: int, offset: float,
                 by["NumPy"] += tt
             else:
                 by["other Python"] += tt
-    top = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:15]
+    top = sorted(stats.items(), key=lambda kv: -kv[1][2])[:15]
     return {
         "steps": steps,
         "total_s": total,

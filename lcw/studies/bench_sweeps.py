@@ -14,10 +14,14 @@ import math
 import os
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lcw.studies.machine import git_revision, machine_info
+
+if TYPE_CHECKING:
+    from lcw.controllers import ControllerRef
 
 
 def _same_rows(a: dict, b: dict) -> bool:
@@ -32,7 +36,7 @@ def _busy(rows: list, seconds: float, workers: int) -> float:
     return sum(r["wall_time_s"] for r in rows) / (workers * seconds)
 
 
-def sweep_timings(ref: object, steps: int, repeat: int, say: Callable[[str], None] = print) -> dict:
+def sweep_timings(ref: ControllerRef, steps: int, repeat: int, say: Callable[[str], None] = print) -> dict:
     """The sweep benchmark (module doc) of the controller ``ref`` (:class:`lcw.controllers.ControllerRef`),
     ``steps`` steps per case, the fastest of ``repeat`` warm sweeps; ``say`` reports each stage as it ends."""
     import logging

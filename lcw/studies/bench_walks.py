@@ -16,12 +16,14 @@ import numpy as np
 
 from lcw.analysis.section import from_section
 from lcw.controllers import ControllerSpec, controller
+from lcw.errors import ControllerError
 from lcw.model.walker import Walker
-from lcw.sim import SimulationOptions, simulate
+from lcw.rhc import RHCController
+from lcw.sim import SimulationOptions, SimulationResult, simulate
 from lcw.walks import WalkOptions, run_walk
 
 
-def capture_decisions(ctrl: object) -> list[tuple]:
+def capture_decisions(ctrl: RHCController) -> list[tuple]:
     """Record the problem and the start P of every decision of the RHC ``ctrl`` (its ``on_decision`` hook)."""
     captured: list[tuple] = []
     ctrl.on_decision.append(lambda problem, P0: captured.append((problem, np.array(P0, dtype=float))))
@@ -30,12 +32,14 @@ def capture_decisions(ctrl: object) -> list[tuple]:
 
 def rhc_walk(
     walker: Walker, spec: ControllerSpec, steps: int, offset: float, rate: float
-) -> tuple[dict, object, object, list]:
+) -> tuple[dict, SimulationResult, RHCController, list]:
     """An N-step walk of the RHC ``spec`` from its orbit with the torso off by (offset rad, rate rad/s):
     (its numbers, the simulation result, the controller, the captured decisions). Its numbers: status, steps,
     simulated and wall time (s), realtime factor, decisions, decisions per simulated second, the median,
     95th percentile and largest decision time (s) and the decisions' share of the wall time."""
     ctrl = spec.build(walker)
+    if not isinstance(ctrl, RHCController):
+        raise ControllerError(f"the timed walk times an RHC's decisions; {spec.name} is not an RHC")
     captured = capture_decisions(ctrl)
     q, dq = from_section(spec.z_guess + np.array([0.0, offset, 0.0, 0.0, rate]))
     t0 = time.perf_counter()

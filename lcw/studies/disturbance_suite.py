@@ -19,6 +19,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypedDict
 
 from lcw.analysis import disturbances as dist
 from lcw.analysis import recovery
@@ -67,12 +68,32 @@ def _outcome(o: dict) -> str:
     return f"**{o['status']}** (step {o['steps_taken']}), peak {o['peak_torque_Nm']:.0f} N m"
 
 
+class _Run(TypedDict):
+    """The fields of every case of one controller (:class:`lcw.studies.disturbance_cases.PushSearch` etc.)."""
+
+    controller: ControllerRef
+    centre: tuple[float, ...]
+    steps: int
+    integrator: str | None
+
+
+class _Search(TypedDict):
+    """The fields of every push search (:class:`lcw.studies.disturbance_cases.PushSearch`)."""
+
+    step: int
+    time: float
+    tol: float
+    resolution: float
+    start: float
+    max_impulse: float
+
+
 def suite_cases(ref: ControllerRef, orbit: PeriodicOrbit, scenarios: Sequence[str], s: SuiteSettings) -> list:
     """The cases of the suite for one controller from its orbit (module doc), in the order of its tables."""
-    run = {"controller": ref, "centre": tuple(orbit.z), "steps": s.steps, "integrator": _integrator(s)}
+    run: _Run = {"controller": ref, "centre": tuple(orbit.z), "steps": s.steps, "integrator": _integrator(s)}
     cases: list = []
     if "push" in scenarios:
-        search = {
+        search: _Search = {
             "step": s.push_step,
             "time": s.push_instant(orbit),
             "tol": s.tol,
@@ -156,6 +177,7 @@ def suite_results(cases: Sequence, rows: Sequence[dict], log: Callable[[str], No
             continue
         scenario = {dc.ModelError: "model", dc.Slope: "slope", dc.Noise: "noise"}[type(case)]
         o = _fault_outcome(row) if faulty else dc.outcome_of(case, row)
+        assert o is not None  # a case that ran has its outcome
         res.setdefault(scenario, []).append(o)
         if faulty:
             log(f"  {o['scenario']}: {o['message']}")
@@ -225,6 +247,7 @@ def example_push(
         settled_fraction=0.0,
         options=s.simulation,
     )
+    assert o.result is not None  # run_push keeps its run
     return o.result
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar, TypedDict
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from lcw.analysis.section import section_error, torso_section_error
 from lcw.controllers import ControllerRef, shared_walker
 from lcw.errors import SweepError
 from lcw.sweeps import CaseFields, Sweep
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 ERRORS = {"section": section_error, "torso": torso_section_error}
 """The error measures of a basin case by name: all five section coordinates, or the torso's two."""
@@ -96,9 +99,9 @@ class BasinCase(CaseFields):
 
 def basin_cases(
     controller: ControllerRef,
-    centre: Sequence[float],
-    offsets: Sequence[float],
-    rates: Sequence[float],
+    centre: Sequence[float] | np.ndarray,
+    offsets: Sequence[float] | np.ndarray,
+    rates: Sequence[float] | np.ndarray,
     steps: int,
     tol: float = 1e-3,
     error: str = "torso",
@@ -129,8 +132,8 @@ def cell_of(row: dict) -> BasinCell:
 
 
 def basin_result(
-    offsets: Sequence[float],
-    rates: Sequence[float],
+    offsets: Sequence[float] | np.ndarray,
+    rates: Sequence[float] | np.ndarray,
     rows: Sequence[dict],
     steps: int,
     tol: float,
@@ -143,15 +146,23 @@ def basin_result(
     return BasinResult(offsets, rates, grid, steps, tol, torque_limit)
 
 
+class CellOptions(TypedDict, total=False):
+    """The keyword options of :func:`basin_cases` that :func:`torso_basin` passes on."""
+
+    tol: float
+    error: str
+    settled_tol: float | None
+
+
 def torso_basin(
     sweep: Sweep,
     controller: ControllerRef,
-    centre: Sequence[float],
-    offsets: Sequence[float],
-    rates: Sequence[float],
+    centre: Sequence[float] | np.ndarray,
+    offsets: Sequence[float] | np.ndarray,
+    rates: Sequence[float] | np.ndarray,
     steps: int,
     torque_limit: float | None = None,
-    **cell: object,
+    **cell: Unpack[CellOptions],
 ) -> tuple[BasinResult, list[dict]]:
     """The basin of ``controller`` around ``centre`` on ``sweep`` (``cell``: ``tol``, ``error``,
     ``settled_tol`` of :func:`basin_cases`): the result (its counts within ``torque_limit`` N m, default the

@@ -12,7 +12,7 @@ import numpy as np
 from lcw.controllers import ControllerRef
 from lcw.gait import GaitFamily, simulate_cycle
 from lcw.model.walker import Walker
-from lcw.rhc import SpeedRamp, SpeedSchedule
+from lcw.rhc import SpeedCommandedRHC, SpeedRamp, SpeedSchedule
 from lcw.walks import WalkOptions, run_walk
 
 RHC = ControllerRef("rhc")
@@ -75,6 +75,7 @@ def rhc_orbits(
         spec = ref.make(walker, speed=SpeedSchedule.constant(v), family=family)
         orbit = spec.orbit(walker, tol=tol)
         m = family.member_at(v)
+        assert spec.gait is not None  # a speed command's spec has the orbit it starts on
         row = {
             "speed": v,
             "period": orbit.period,
@@ -110,6 +111,7 @@ def speed_changes(
         spec = ref.make(walker, speed=schedule, family=family, ramp=ramp)
         report = run_walk(spec, walker, WalkOptions(steps=2 + settle_steps, torso_offset=0.0, torso_rate=0.0))
         change = report.speed_changes()[1]
+        assert isinstance(report.controller, SpeedCommandedRHC)  # the RHC of a speed command
         row = {
             "from": a,
             "to": b,
@@ -146,6 +148,7 @@ def step_reach(
     last = report.result.steps[-1]
     t, q, dq = last.t_start + last.duration, last.q_post, last.dq_post
     ctl = report.controller
+    assert isinstance(ctl, SpeedCommandedRHC)  # the RHC of a speed command
     rows = []
     for v in speeds:
         gait = ctl.gait(float(v))

@@ -233,6 +233,8 @@ class WalkReport:
         give identical JSON there."""
         wp = self.walker.params
         q_end = None if self.orbit.cycle is None or not len(self.orbit.cycle.t) else self.orbit.cycle
+        step_angle: float | None
+        final_velocities: list[float] | None
         if self.spec.gait is not None:
             p = self.spec.gait.params
             step_angle, final_velocities = p.step_angle, list(p.final_velocities)
