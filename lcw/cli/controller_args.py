@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lcw.cli.arguments import number
 from lcw.controllers import (
@@ -15,6 +16,7 @@ from lcw.controllers import (
     RHC_SETTINGS,
     ControllerRef,
     ControllerSpec,
+    SettingsFile,
     ablations,
     controller,
     load_settings,
@@ -24,6 +26,12 @@ from lcw.controllers import (
 )
 from lcw.errors import LcwError
 from lcw.model.walker import Walker
+from lcw.rhc import RHCSettings
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from lcw.controllers.registry import GaitOptions
 
 
 def add_controller_arguments(
@@ -91,7 +99,7 @@ def controller_names(parser: argparse.ArgumentParser, args: argparse.Namespace) 
         args.controller = args.controller or args.controller_default
 
 
-def _file(args: argparse.Namespace, name: str) -> object:
+def _file(args: argparse.Namespace, name: str) -> SettingsFile | None:
     return next((f for f in getattr(args, "settings_files", []) if f.name == name), None)
 
 
@@ -100,19 +108,19 @@ def controller_spec(
     args: argparse.Namespace,
     walker: Walker,
     name: str | None = None,
-    **kwargs: object,
+    **kwargs: Unpack[GaitOptions],
 ) -> ControllerSpec:
     """The :class:`lcw.controllers.ControllerSpec` of the parsed ``--controller`` or ``--settings`` (or
     ``name``), ``--decisions`` and ``--set``; a bad combination is a usage error (exit 2) that names it."""
     if not hasattr(args, "settings_files"):
         controller_names(parser, args)
     name = name or args.controller
-    options = dict(decisions=args.decisions, overrides=args.overrides, **kwargs)
+    decisions, overrides = args.decisions, args.overrides
     try:
         file = _file(args, name)
         if file is not None:
-            return settings_controller(file, walker, **options)  # type: ignore[arg-type]
-        return controller(name, walker, **options)  # type: ignore[arg-type]
+            return settings_controller(file, walker, decisions=decisions, overrides=overrides, **kwargs)
+        return controller(name, walker, decisions=decisions, overrides=overrides, **kwargs)
     except LcwError as exc:
         parser.error(str(exc))
 
@@ -132,7 +140,7 @@ def controller_ref(
         if file is None:
             ref = ControllerRef.named(name, args.decisions, tuple(args.overrides))
         else:
-            ref = ControllerRef(name, args.decisions, tuple(args.overrides), file.text)  # type: ignore[attr-defined]
+            ref = ControllerRef(name, args.decisions, tuple(args.overrides), file.text)
         if check:
             ref.spec()
     except LcwError as exc:
@@ -149,7 +157,7 @@ def write_controller_settings(parser: argparse.ArgumentParser, args: argparse.Na
     file = _file(args, args.controller)
     if file is None and args.controller not in RHC_SETTINGS:
         parser.error(f"--write-settings: the {args.controller} controller has no RHC settings to write")
-    base, label = (file.settings, file.label) if file is not None else _registry_settings(args.controller)  # type: ignore[attr-defined]
+    base, label = (file.settings, file.label) if file is not None else _registry_settings(args.controller)
     try:
         return write_settings(rhc_settings(base, args.decisions, args.overrides), path, label)
     except LcwError as exc:
@@ -158,6 +166,6 @@ def write_controller_settings(parser: argparse.ArgumentParser, args: argparse.Na
         parser.error(f"--write-settings: cannot write {path}: {exc.strerror or exc}")
 
 
-def _registry_settings(name: str) -> tuple[object, str]:
+def _registry_settings(name: str) -> tuple[RHCSettings, str]:
     make, label = RHC_SETTINGS[name]
     return make(), label
