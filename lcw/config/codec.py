@@ -44,7 +44,7 @@ def known(*classes: type) -> None:
             known(*_classes(hint))
 
 
-def _classes(hint: Any) -> list[type]:  # noqa: ANN401 - any annotation
+def _classes(hint: Any) -> list[type]:
     """The dataclasses an annotation names (in unions and tuples)."""
     if isinstance(hint, type):
         return [hint] if dataclasses.is_dataclass(hint) else []
@@ -52,7 +52,7 @@ def _classes(hint: Any) -> list[type]:  # noqa: ANN401 - any annotation
 
 
 # ---------------------------------------------------------------------------------------- writing
-def to_data(obj: Any, ref: Any = dataclasses.MISSING) -> dict[str, Any]:  # noqa: ANN401
+def to_data(obj: Any, ref: Any = dataclasses.MISSING) -> dict[str, Any]:
     """The TOML data of the settings object ``obj``: the fields that differ from those of ``ref`` (the
     value it replaces: an object of its class, the field's default, or MISSING at the top, where its class's
     defaults are the reference), and its class's name where ``ref`` is not of its class."""
@@ -70,21 +70,21 @@ def to_data(obj: Any, ref: Any = dataclasses.MISSING) -> dict[str, Any]:  # noqa
     return data
 
 
-def _defaults(cls: type) -> Any:  # noqa: ANN401
+def _defaults(cls: type) -> Any:
     try:
         return cls()
     except (LcwError, TypeError, ValueError):
         return None  # a class without defaults for every field: write every field
 
 
-def _same(a: Any, b: Any) -> bool:  # noqa: ANN401
+def _same(a: Any, b: Any) -> bool:
     try:
         return type(a) is type(b) and bool(a == b)
     except (ValueError, TypeError):
         return False
 
 
-def _value(value: Any, ref: Any) -> Any:  # noqa: ANN401
+def _value(value: Any, ref: Any) -> Any:
     if value is None:
         return "none"
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
@@ -123,11 +123,11 @@ def _table(data: dict[str, Any], path: list[str], lines: list[str]) -> None:
                 _table(item, [*path, key], lines)
 
 
-def _is_table(v: Any) -> bool:  # noqa: ANN401
+def _is_table(v: Any) -> bool:
     return isinstance(v, dict)
 
 
-def _is_tables(v: Any) -> bool:  # noqa: ANN401
+def _is_tables(v: Any) -> bool:
     return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
 
 
@@ -135,7 +135,7 @@ def _key(key: str) -> str:
     return key if key.replace("_", "").replace("-", "").isalnum() else json.dumps(key)
 
 
-def _scalar(v: Any) -> str:  # noqa: ANN401
+def _scalar(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -162,7 +162,7 @@ def loads(text: str, source: str = "settings") -> dict[str, Any]:
         raise ConfigError(f"{source}: not TOML: {exc}") from None
 
 
-def from_data(cls: type, data: dict[str, Any], source: str = "settings", path: str = "") -> Any:  # noqa: ANN401
+def from_data(cls: type, data: dict[str, Any], source: str = "settings", path: str = "") -> Any:
     """The settings object of class ``cls`` from TOML ``data`` (module doc); the defaults for what ``data``
     leaves out. Raises :class:`lcw.errors.ConfigError` naming ``source`` and the key."""
     if not isinstance(data, dict):
@@ -193,7 +193,7 @@ def from_data(cls: type, data: dict[str, Any], source: str = "settings", path: s
         raise ConfigError(f"{source}: {where}{exc}") from None
 
 
-def _read(hint: Any, value: Any, ref: Any, source: str, path: str) -> Any:  # noqa: ANN401
+def _read(hint: Any, value: Any, ref: Any, source: str, path: str) -> Any:
     """The field value of TOML ``value`` for a field annotated ``hint`` whose default is ``ref``."""
     optional = _optional(hint)
     if value == "none" and optional:
@@ -213,7 +213,7 @@ SCALARS: dict[type, tuple[type, ...]] = {float: (float, int), int: (int,), bool:
 """The TOML value types a field of each scalar type takes."""
 
 
-def _check_scalar(hint: Any, value: Any, source: str, path: str) -> None:  # noqa: ANN401
+def _check_scalar(hint: Any, value: Any, source: str, path: str) -> None:
     """``value`` is of a scalar type ``hint`` allows (anything when ``hint`` names no scalar type)."""
     allowed = [t for t in (float, int, bool, str) if t in (hint, *typing.get_args(hint))]
     if not allowed:
@@ -224,7 +224,7 @@ def _check_scalar(hint: Any, value: Any, source: str, path: str) -> None:  # noq
         raise ConfigError(f"{source}: {path}: {names} is needed, got {value!r}")
 
 
-def _table_class(hint: Any, value: dict[str, Any], ref: Any, source: str, path: str) -> type:  # noqa: ANN401
+def _table_class(hint: Any, value: dict[str, Any], ref: Any, source: str, path: str) -> type:
     if "type" in value:
         return object  # the table names its class
     if ref is not None and dataclasses.is_dataclass(ref):
@@ -236,18 +236,18 @@ def _table_class(hint: Any, value: dict[str, Any], ref: Any, source: str, path: 
     raise ConfigError(f'{source}: {path}: name its class with type = "..." (one of {names})')
 
 
-def _optional(hint: Any) -> bool:  # noqa: ANN401
+def _optional(hint: Any) -> bool:
     return type(None) in typing.get_args(hint) or hint is type(None)
 
 
-def _is_tuple(hint: Any) -> bool:  # noqa: ANN401
+def _is_tuple(hint: Any) -> bool:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         return any(_is_tuple(a) for a in typing.get_args(hint))
     return origin is tuple or hint is tuple
 
 
-def _item_hint(hint: Any) -> Any:  # noqa: ANN401
+def _item_hint(hint: Any) -> Any:
     origin = typing.get_origin(hint)
     if origin in (typing.Union, types.UnionType):
         for a in typing.get_args(hint):
@@ -282,7 +282,7 @@ def _where(path: str, key: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------- files
-def write(obj: Any, path: str | Path, header: str = "") -> Path:  # noqa: ANN401
+def write(obj: Any, path: str | Path, header: str = "") -> Path:
     """Write the settings object ``obj`` to the TOML file ``path`` (:func:`to_data`, :func:`dumps`)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)

@@ -52,7 +52,7 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
         raise ControllerError(f"override {path!r}: {exc}") from None
 
 
-def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], value: str, path: str) -> Any:  # noqa: ANN401
+def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], value: str, path: str) -> Any:
     """The override of a part in one of ``obj``'s lists of parts, named by its ``name`` or class name:
     ``NAME=none`` removes it, ``NAME.FIELD=VALUE`` sets its field."""
     name = names[0]

@@ -83,7 +83,7 @@ class ControllerRef:
             f"{', '.join(ablations())}"
         )
 
-    def make(self, walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+    def make(self, walker: Walker, **options: Any) -> ControllerSpec:
         """The controller on ``walker``, built now (``options``: those of :func:`lcw.controllers.controller`
         besides N_c and the overrides, e.g. a speed command)."""
         options = {"decisions": self.decisions, "overrides": self.overrides, **options}

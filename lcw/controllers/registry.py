@@ -34,7 +34,7 @@ class Builder(Protocol):
     """What builds a controller of the registry: ``builder(walker, **options) -> ControllerSpec`` with the
     keyword options of :func:`controller`."""
 
-    def __call__(self, walker: Walker, **options: Any) -> ControllerSpec: ...  # noqa: ANN401, D102
+    def __call__(self, walker: Walker, **options: Any) -> ControllerSpec: ...
 
 
 class GaitOptions(TypedDict, total=False):
@@ -64,7 +64,7 @@ def hzd_controller(
     gait_params: GaitParameters | None = None,
     gait: Gait | None = None,
     speed: SpeedSchedule | None = None,
-    **_: Any,  # noqa: ANN401 - the RHC's options, refused below when given
+    **_: Any,
 ) -> ControllerSpec:
     """The HZD baseline on ``walker`` with its gains changed by ``overrides`` (``"alpha=0.8"``)."""
     if speed is not None:
@@ -168,7 +168,7 @@ def _commanded(
     )
 
 
-def settings_controller(file: SettingsFile, walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+def settings_controller(file: SettingsFile, walker: Walker, **options: Any) -> ControllerSpec:
     """The RHC of a settings file (:func:`lcw.controllers.load_settings`), named by the file."""
     return rhc_controller(
         file.settings, walker, name=file.name, label=file.label, source=file.text, **options
@@ -182,12 +182,12 @@ RHC_SETTINGS: dict[str, tuple[Callable[[], RHCSettings], str]] = {
 """The settings and the label of the RHCs of the registry, by name."""
 
 
-def _paper(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+def _paper(walker: Walker, **options: Any) -> ControllerSpec:
     make, label = RHC_SETTINGS["rhc"]
     return rhc_controller(make(), walker, name="rhc", label=label, **options)
 
 
-def _recommended(walker: Walker, **options: Any) -> ControllerSpec:  # noqa: ANN401
+def _recommended(walker: Walker, **options: Any) -> ControllerSpec:
     make, label = RHC_SETTINGS["default"]
     return rhc_controller(make(), walker, name="default", label=label, **options)
 

@@ -18,7 +18,6 @@ with theirs. The chain rule through the first impact uses the full post-impact s
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -97,9 +96,9 @@ class HorizonPredictor:
 
     def with_predictor(self, predictor: TorsoPredictor) -> HorizonPredictor:
         """The same horizon predicting with another one-step predictor (e.g. another torso mass)."""
-        other = copy.copy(self)
-        other.predictor = predictor
-        return other
+        return HorizonPredictor(
+            predictor, self.family, self.steps, self.z2_final, self.dz2_final, self.step_time
+        )
 
     @property
     def dimension(self) -> int:

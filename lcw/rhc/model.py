@@ -160,7 +160,7 @@ class RHCModel:
         soft = s.solver.soft_rows if s.constraints else None
         return self._qp(rows, None), None if soft is None else self._qp(rows, soft)
 
-    def _qp(self, rows: int, soft: Any) -> LeastSquaresQP:  # noqa: ANN401 - SoftRows or None
+    def _qp(self, rows: int, soft: Any) -> LeastSquaresQP:
         key = (rows, soft is not None)
         if key not in self.shared.qps:
             eps = self.settings.solver.qp_eps_abs

@@ -298,7 +298,7 @@ class RHCSettings:
         """The check instants' intervals the supervisors want between decision instants (s)."""
         return tuple(x for part in self.supervisors if (x := part.check_interval()) is not None)
 
-    def part(self, name: str) -> Any:  # noqa: ANN401 - a part of any of the lists
+    def part(self, name: str) -> Any:
         """The part named ``name`` in one of the lists (its ``name``, e.g. "rescue", or its class name), None
         if there is none."""
         for list_name in LISTS:

@@ -71,8 +71,8 @@ def suite_controllers() -> tuple[str, ...]:
 
 
 def column_label(name: str) -> str:
-    """A controller's column label: its registry name, "(default)" after the registry's default."""
-    return f"{name} (default)" if name == DEFAULT_CONTROLLER else name
+    """A controller's column label: its name (the registry's default is named so)."""
+    return name
 
 
 @dataclass(frozen=True)
