@@ -16,20 +16,9 @@ theme:
   palette:
     scheme: default
 
-# The design notes of the RHC stay in docs/ as they are until they are folded into the RHC's pages; they are
-# not part of the built guide (their links point to notes that the guide replaced).
+# docs/_ext holds the build's extension (the Sphinx roles of the docstrings), not pages.
 exclude_docs: |
   _ext/
-  adaptive.md
-  controller.md
-  disturbance_suite.md
-  model_belief.md
-  noise.md
-  observer.md
-  push.md
-  rescue.md
-  robustness.md
-  slope.md
 
 validation:
   omitted_files: warn
@@ -85,6 +74,8 @@ nav:
       - The gait and the gait family: concepts/gait.md
       - The receding-horizon controller: rhc.md
       - Estimation: estimation.md
+      - The ablations: ablations.md
+      - Disturbance rejection: disturbance-rejection.md
       - The HZD baseline: concepts/baselines.md
       - Stability analysis: concepts/analysis.md
       - Engines (MuJoCo): concepts/engines.md
