@@ -43,11 +43,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    arguments_record,
     controller_names,
     controller_ref,
     open_sweep,
@@ -139,10 +139,14 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("figures: " + ", ".join(figures))
     if args.json:
-        settings = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
         write_json(
             args.json,
-            {"results": results, "figures": figures, "settings": settings, "machine": machine_info()},
+            {
+                "results": results,
+                "figures": figures,
+                "settings": arguments_record(args),
+                "machine": machine_info(),
+            },
         )
         print(f"wrote {args.json}")
     return 0
@@ -215,13 +219,12 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     wall = time.perf_counter() - t0
     print(f"figure: {figure}\nwall time {wall:.0f} s")
     if args.json:
-        settings_record = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(source).items()}
         write_json(
             args.json,
             {
                 "cases": results,
                 "table": table.as_dict(),
-                "settings": settings_record,
+                "settings": arguments_record(source),
                 "figure": str(figure),
                 "wall_time_s": wall,
                 "machine": machine_info(),

@@ -15,6 +15,7 @@ import pytest
 from lcw.cli import (
     add_controller_arguments,
     add_sweep_arguments,
+    arguments_record,
     controller_names,
     number,
     positive_float,
@@ -76,6 +77,22 @@ def test_json_never_holds_nan(tmp_path):
     out = tmp_path / "r.json"
     write_json(out, {"a": math.nan, "b": [1.0, math.inf], "c": {"d": 2}})
     assert json.loads(out.read_text()) == {"a": None, "b": [1.0, None], "c": {"d": 2}}
+
+
+def test_the_command_line_is_recorded_as_json_holds_it(tmp_path):
+    """A settings file read (an object) is recorded by its name, paths as strings: the JSON of a run whose
+    command line read ``--settings`` is written."""
+    from lcw.controllers import load_settings
+
+    args = argparse.Namespace(out=tmp_path, steps=3, settings_files=[load_settings("rhc-p")], push=None)
+    out = tmp_path / "r.json"
+    write_json(out, {"settings": arguments_record(args)})
+    assert json.loads(out.read_text())["settings"] == {
+        "out": str(tmp_path),
+        "steps": 3,
+        "settings_files": ["rhc-p"],
+        "push": None,
+    }
 
 
 @pytest.mark.parametrize(

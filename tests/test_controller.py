@@ -140,7 +140,7 @@ def test_bad_settings_are_rejected(kwargs, message):
 def test_holding_the_end_velocity_lets_a_late_impact_happen(walker, default_gait):
     """A 1 N s forward hip push at mid-step. Past the planned impact, tracking the end velocity keeps the
     swing foot coming down at the planned rate (the end acceleration lifted it again after a graze, which the
-    SciPy integrator's guard detection misses, and the plain RHC slipped there: docs/robustness.md); the
+    SciPy integrator's guard detection misses, and the plain RHC slipped there: docs/ablations.md); the
     walker lands with the foot coming down and is back on the orbit."""
     g = default_gait
     ctl = RHCController(walker, g, RHCSettings())  # the end velocity is held by default

@@ -394,7 +394,7 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     walker, default_gait, impulse, push_time, steps, status
 ):
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
-    # of docs/robustness.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
+    # of docs/ablations.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
     # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
     # walker slips in step 0). The compiled integrator must take every segment and give the same steps,
     # samples and end as SciPy. (Not 4 N s at 0.4 s: there the impact comes 1e-13 s before 0.8 s in one run

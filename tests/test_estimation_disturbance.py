@@ -1,4 +1,4 @@
-"""The disturbance observer of the RHC (lcw.rhc.estimation.disturbance, docs/observer.md): a constant
+"""The disturbance observer of the RHC (lcw.rhc.estimation.disturbance, docs/estimation.md): a constant
 torque delta on the unactuated row, estimated from the measured torso between decisions.
 
 Checks: on the nominal model it estimates nothing and leaves the orbit alone; on a slope unknown to the

@@ -1,7 +1,7 @@
-"""The RHC under sensor noise (docs/noise.md): the state estimate :class:`lcw.rhc.PredictedState`
-(lcw.rhc.estimation.state: decisions plan from the plan in force's prediction of (S1, S2), corrected by a
-fraction of the measured innovation) and ``TorqueChange.midstep_weight`` (the torque-change weight rho of the
-decisions i >= 1).
+"""The RHC under sensor noise (docs/disturbance-rejection.md): the state estimate
+:class:`lcw.rhc.PredictedState` (lcw.rhc.estimation.state: decisions plan from the plan in force's prediction
+of (S1, S2), corrected by a fraction of the measured innovation) and ``TorqueChange.midstep_weight`` (the
+torque-change weight rho of the decisions i >= 1).
 
 Checks: the prediction the estimate starts from is the plant's own state on the noise-free closed loop
 (mid-step and through the impact map at the actual impact); the options leave the designed orbit and

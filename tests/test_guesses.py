@@ -1,5 +1,5 @@
-"""The RHC on a ground slope unknown to it (docs/slope.md): the disturbance observer's shifted first start,
-median filter and slope forces (lcw.rhc.DisturbanceObserver), the disturbance-aware first guess
+"""The RHC on a ground slope unknown to it (docs/disturbance-rejection.md): the disturbance observer's shifted
+first start, median filter and slope forces (lcw.rhc.DisturbanceObserver), the disturbance-aware first guess
 (lcw.rhc.guesses).
 
 The plant walks in the slope's frame (gravity tilted, lcw.model.variants.sloped_walker); the controller's
@@ -96,16 +96,16 @@ def test_one_degree_downhill_the_observer_finds_the_tilted_gravity_torque(walker
     # the independent value, and its closed form for point masses: M g sin(gamma) y_c (y_c ~ 0.97 m)
     p = walker.params
     assert r.mean() == pytest.approx(p.total_mass * p.g * math.sin(slope) * 0.97, rel=0.05)
-    # the estimate is that torque, less what the legs' tracking error absorbs (~10 %, docs/observer.md)
+    # the estimate is that torque, less what the legs' tracking error absorbs (~10 %, docs/estimation.md)
     est = ctl.decisions[-1].disturbance
     assert abs(est - r.mean()) <= 0.15 * abs(r.mean())
     assert abs(ctl.decisions[-1].disturbance - ctl.decisions[-11].disturbance) < 0.05  # settled (N m)
 
 
 def test_with_the_slope_torque_known_two_degrees_downhill_are_walked(walker, default_gait):
-    """The 1-step family holds an orbit 2 deg downhill with the designed targets (docs/slope.md); from the
-    first decision on, with delta = the tilted gravity's torque at the designed post-impact posture, the
-    controller walks onto it."""
+    """The 1-step family holds an orbit 2 deg downhill with the designed targets
+    (docs/disturbance-rejection.md); from the first decision on, with delta = the tilted gravity's torque at
+    the designed post-impact posture, the controller walks onto it."""
     g = default_gait
     plant = sloped_walker(math.radians(2.0))
     known = float(_tilted_torque(walker, plant, [g.q_plus])[0])

@@ -48,7 +48,7 @@ def _walk(walker, gait, on_plan, jumps=(), steps=3):
     """The recommended RHC with the Gauss-Newton stop ``on_plan``, planning from the measured torso
     (``ReferenceLegs``) and weighing the first decision's torque change at 0.1: near-deadbeat plans, which
     make the comparison of the two solvers sharp (the default's own state estimate returns from small errors
-    more slowly, by design: docs/model_belief.md)."""
+    more slowly, by design: docs/estimation.md)."""
     settings = RHCSettings.recommended()
     torque_change = replace(settings.part("torque_change"), weight=0.1)
     objective = tuple(torque_change if isinstance(t, TorqueChange) else t for t in settings.objective)

@@ -1,7 +1,7 @@
-"""The RHC against pushes (docs/push.md): a free step end (eq. 12's S2^f as a decision variable,
-:class:`lcw.rhc.FreeStepEnd`) on the 1-step horizon, with the look-ahead term on the post-impact state
-(:class:`lcw.rhc.LookAhead`, lcw.rhc.terms) and the full-state first guess (:class:`lcw.rhc.FullStateGuess`,
-lcw.rhc.guesses).
+"""The RHC against pushes (docs/disturbance-rejection.md): a free step end (eq. 12's S2^f as a decision
+variable, :class:`lcw.rhc.FreeStepEnd`) on the 1-step horizon, with the look-ahead term on the post-impact
+state (:class:`lcw.rhc.LookAhead`, lcw.rhc.terms) and the full-state first guess
+(:class:`lcw.rhc.FullStateGuess`, lcw.rhc.guesses).
 
 Checks: range checks; the look-ahead's linearization (the torso after the next impact in the post-impact
 state, on the designed orbit) against finite differences of the nonlinear prediction; the options leave the
@@ -152,8 +152,9 @@ def _check_physical(walker, res, settings):
 
 @pytest.mark.parametrize("impulse", [-3.0, 3.0])
 def test_a_push_the_default_does_not_recover_is_recovered_by_foot_placement(walker, default_gait, impulse):
-    """3 N s on the torso at mid-step of step 0: the default (fixed step end) fails (docs/push.md: it
-    recovers 1.75 N s backward and 2.0 N s forward on a 0.25 N s grid), the profile walks back onto
+    """3 N s on the torso at mid-step of step 0: the default (fixed step end) fails
+    (docs/disturbance-rejection.md: it recovers 1.75 N s backward and 2.0 N s forward on a 0.25 N s grid), the
+    profile walks back onto
     the orbit within 1e-3 with physical contact and |u| <= 150 N m, by moving its foot."""
     gait = default_gait
     push = Push("torso", impulse, step=0, time=MID_STEP)

@@ -69,7 +69,7 @@ def test_bad_trigger_settings_are_rejected(kwargs):
 
 def test_robust_settings_walk_through_sensor_noise(walker, default_gait):
     """State noise 1e-3 rad / 1e-2 rad/s held 5 ms (the disturbance scenario): the robust settings keep
-    every step physical (the plain RHC slips in the first step, docs/robustness.md)."""
+    every step physical (the plain RHC slips in the first step, docs/ablations.md)."""
     from lcw.analysis.disturbances import NoisyController
 
     g = default_gait

@@ -8,7 +8,7 @@
   :mod:`lcw.cli.sweep_args`);
 - the disturbance options (:func:`add_disturbance_arguments`, :func:`disturbances_from_args`,
   :func:`check_step_time`, :mod:`lcw.cli.disturbance_args`);
-- the output (:func:`write_json`, :func:`writable`, :mod:`lcw.cli.output`);
+- the output (:func:`write_json`, :func:`arguments_record`, :func:`writable`, :mod:`lcw.cli.output`);
 - the options of ``scripts/disturb.py``'s suites and the settings they make (:mod:`lcw.cli.suite_args`).
 
 A bad option ends with a usage message naming it (exit status 2), never a traceback.
@@ -28,13 +28,14 @@ from lcw.cli.disturbance_args import (
     disturbances_from_args,
     push_argument,
 )
-from lcw.cli.output import writable, write_json
+from lcw.cli.output import arguments_record, writable, write_json
 from lcw.cli.sweep_args import add_sweep_arguments, open_sweep, sweep_options
 
 __all__ = [
     "add_controller_arguments",
     "controller_names",
     "add_disturbance_arguments",
+    "arguments_record",
     "add_sweep_arguments",
     "check_step_time",
     "controller_ref",

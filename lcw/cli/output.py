@@ -3,6 +3,7 @@ first (:func:`writable`)."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -28,6 +29,22 @@ def write_json(path: str | Path, report: dict) -> None:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps(_finite(report), indent=1))
+
+
+def arguments_record(args: argparse.Namespace) -> dict:
+    """The parsed command line as JSON can hold it: paths as strings, and what is neither a number, a string
+    nor a list of them (a settings file read, say) by its ``name``."""
+    return {k: _plain(v) for k, v in vars(args).items()}
+
+
+def _plain(x: object) -> object:
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    if isinstance(x, Path):
+        return str(x)
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return getattr(x, "name", str(x))
 
 
 def _finite(x: object) -> object:

@@ -125,7 +125,7 @@ class SpeedRamp:
     A step of a change lasts the orbit's own t_f, or, where that does not land, a step time held towards the
     previous step's (``step_time_holds``): the step still ends on the orbit aimed at (its S2^f and S1^f), but
     the hips have longer to move the torso. From the 0.8 m/s orbit a step of the orbit's own duration lands
-    up to 0.875 m/s; lasting as long as the previous step, up to 1.1 m/s (docs/gait_family.md).
+    up to 0.875 m/s; lasting as long as the previous step, up to 1.1 m/s (docs/concepts/gait.md).
 
     Attributes:
         max_change: largest change of the speed aimed at from one step to the next (m/s), > 0.

@@ -39,8 +39,8 @@ class TorsoGuess:
 class FullStateGuess:
     """First guess from the linearization of psi+ on the designed orbit in the deviation of the whole
     post-impact state, torso S1 *and* legs S2 (the start of the p = 0 reference), from the orbit's. After a
-    step whose end was moved (a free step end, docs/push.md) the legs start off the orbit, and the
-    torso-only guess falls too. Acts only on fallen predictions (never on or near the orbit)."""
+    step whose end was moved (a free step end, docs/disturbance-rejection.md) the legs start off the orbit,
+    and the torso-only guess falls too. Acts only on fallen predictions (never on or near the orbit)."""
 
 
 def warm_start(
@@ -113,7 +113,7 @@ class StartingPoint:
         """The standing candidate with the smallest torso error among the warm start (P, cur) and P + s g,
         s = 1, 1/2, 1/4, with g the disturbance part of the linear guess (the designed orbit's plan shifted
         for delta); (P, cur) if none stands or delta = 0. Under a persistent disturbance (a slope,
-        docs/slope.md) the periodic plan is not p = 0, and p = 0 may be predicted to fall."""
+        docs/disturbance-rejection.md) the periodic plan is not p = 0, and p = 0 may be predicted to fall."""
         delta = problem.disturbance
         if delta == 0.0:
             return P, cur

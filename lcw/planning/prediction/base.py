@@ -11,7 +11,7 @@ torque. This is the exact form of eq. (16) for the Pinocchio model; it is affine
 state to the planned impact time tau + eta (psi, eq. 18), then applies the impact map of eqs. (7)-(10) to
 the planned pre-impact state (z2_ref, S1) (psi+, eq. 19).
 
-Offset-free prediction (the paper's future work, docs/observer.md): with a constant disturbance torque
+Offset-free prediction (the paper's future work, docs/estimation.md): with a constant disturbance torque
 delta (N m) on the unactuated row, ``a^T (M ddq + N + G) = delta``, i.e. ``ddq3 = (delta - f0) / slope``
 with ``f0`` the row at ddq3 = 0 and ``slope = a^T M[:, 2]``. delta stands for whatever the controller's
 model misses in the angular-momentum balance about the stance foot (a torso-mass error, a ground slope,

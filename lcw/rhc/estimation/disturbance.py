@@ -1,4 +1,4 @@
-"""The disturbance observer: offset-free prediction (docs/observer.md).
+"""The disturbance observer: offset-free prediction (docs/estimation.md).
 
 A constant disturbance torque delta (N m) on the unactuated row, ``a^T (M ddq + N + G) = delta``, stands for
 what the controller's model misses in the angular-momentum balance about the stance foot (a torso-mass
@@ -37,7 +37,7 @@ class DisturbanceObserver:
         median: delta moves toward the median of this interval's own estimate, the previous interval's and
             delta itself (before ``rate``): a push reads as one outlying interval and is ignored, a
             persistent torque (a slope) is taken after two intervals that agree, so the rate limit can be
-            lifted (docs/slope.md).
+            lifted (docs/disturbance-rejection.md).
         shifted_start: the first decision of a step starts Gauss-Newton from the candidate whose prediction
             stands with the smallest torso error among the warm start P and P + s g (s = 1, 1/2, 1/4), g the
             linear guess on the designed orbit for delta alone (the shift of the periodic plan that delta

@@ -5,15 +5,15 @@
   in force, the legs' state is the reference's (the tracker's PD removes the small difference), the torso
   the measured one: noise on the measured leg state then does not enter the plan. Larger errors (pushes)
   are planned from as measured.
-- :class:`PredictedState`: against sensor noise (docs/noise.md), the state the plan in force predicts for
-  now, S^(tau_k^i | tau_k^(i-1)) (legs on their reference, torso by eq. 18's prediction from the state the
-  previous decision planned from; at the first decision of a step through the impact map at the actual
-  impact time), moved toward the measurement by a gain times the innovation (measured minus predicted) of
-  each sub-state whose innovation is within a threshold; a larger innovation (a push) is taken as measured.
-  On the model's own orbit the prediction equals the measurement (to the prediction's accuracy), so the
-  orbit and its multipliers do not change. With a ``bias_rate`` the torso innovation's running mean is
-  learned as the prediction's bias and added to it (offset-free): a model error that the prediction does
-  not know leaves a steady innovation, which would otherwise bias every state planned from.
+- :class:`PredictedState`: against sensor noise (docs/disturbance-rejection.md), the state the plan in force
+  predicts for now, S^(tau_k^i | tau_k^(i-1)) (legs on their reference, torso by eq. 18's prediction from the
+  state the previous decision planned from; at the first decision of a step through the impact map at the
+  actual impact time), moved toward the measurement by a gain times the innovation (measured minus predicted)
+  of each sub-state whose innovation is within a threshold; a larger innovation (a push) is taken as measured.
+  On the model's own orbit the prediction equals the measurement (to the prediction's accuracy), so the orbit
+  and its multipliers do not change. With a ``bias_rate`` the torso innovation's running mean is learned as
+  the prediction's bias and added to it (offset-free): a model error that the prediction does not know leaves
+  a steady innovation, which would otherwise bias every state planned from.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The torso-mass estimate: adaptive prediction (docs/adaptive.md).
+"""The torso-mass estimate: adaptive prediction (docs/estimation.md).
 
 The dynamics are linear in the point masses, and the torso mass MT is the one a user most often gets wrong.
 At each mid-step decision the torso is re-predicted from the previous decision's planning torso state over
