@@ -46,7 +46,7 @@ def test_the_full_suite_has_the_rows_of_the_goals():
     # the columns: hzd, rhc, rhc-p and the registry's default, once
     assert suite_controllers()[:3] == ("hzd", "rhc", "rhc-p") and DEFAULT_CONTROLLER in suite_controllers()
     assert len(set(suite_controllers())) == len(suite_controllers())
-    assert column_label(DEFAULT_CONTROLLER).endswith("(default)")
+    assert column_label(DEFAULT_CONTROLLER) == DEFAULT_CONTROLLER == "default"
     refs = [ControllerRef("hzd", overrides=("x=1",)), ControllerRef("rhc")]
     cases = suite_cases(refs, rows)
     assert len(cases) == 2 * len(rows) and cases[0] == Case(refs[0], rows[0])
