@@ -109,11 +109,11 @@ def hzd_walk(walker: Walker, spec: ControllerSpec, steps: int, integrator: str =
 
 
 def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float, rate: float) -> dict | None:
-    """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (:mod:`lcw.engines`, 1
-    ms steps, the controller at 1 kHz), with each engine's realtime factor (simulated time up to the run's end
-    over wall time; the MuJoCo walk may end early, docs/howto/mujoco.md), and bare ``mujoco.mj_step`` calls at
-    the same time step: their cost (``mj_step_us``) and realtime factor (``bare_realtime_factor``). None
-    without the mujoco package."""
+    """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (:mod:`lcw.engines`,
+    steps of 1 ms, the controller at 1 kHz), with each engine's realtime factor (simulated time up to the
+    run's end over wall time; the MuJoCo walk may end early, docs/howto/mujoco.md), and bare
+    ``mujoco.mj_step`` calls at the same time step: their cost (``mj_step_us``) and realtime factor
+    (``bare_realtime_factor``). None without the mujoco package."""
     try:
         import mujoco
 
