@@ -576,3 +576,91 @@ def test_tracking_law_needs_a_form(walker):
     np.testing.assert_allclose(
         _law(pm).torque(0.1, x[:3], x[3:]), both.torque(0.1, x[:3], x[3:]), rtol=1e-10, atol=1e-9
     )
+
+
+# ---------------------------------------------------------------------------------------- check instants
+class _EveryInstant:
+    """A controller without its ``checks``: the simulator calls it at every instant it returns, one segment
+    each (as it does a controller that does not say what it checks for)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def start_step(self, t, q, dq):
+        self.inner.start_step(t, q, dq)
+
+    def next_update(self, t):
+        return self.inner.next_update(t)
+
+    def update(self, t, q, dq):
+        self.inner.update(t, q, dq)
+
+    def torque(self, t, q, dq):
+        return self.inner.torque(t, q, dq)
+
+    def law(self, t):
+        return self.inner.law(t)
+
+
+@pytest.mark.parametrize(
+    ("point", "impulse", "time"),
+    [
+        ("torso", 8.0, 0.3),  # the check finds every plan falling: the rescue holds the step
+        ("hip", 10.0, 0.5),  # the check decides at once
+        ("hip", -10.0, 61 * 0.005),  # on a check instant of the step (the push first, then the check)
+    ],
+)
+def test_compiled_check_instants_take_the_steps_of_one_segment_per_instant(walker, point, impulse, time):
+    # The default controller (a PlanCheck every 5 ms) after a push: its check instants passed by the compiled
+    # integrator against the same walk called at every instant. The same steps exactly: every record, sample
+    # and decision bit for bit, the same right-hand side evaluations and accepted steps, in far fewer calls.
+    from lcw.analysis.disturbances import Push
+    from lcw.analysis.section import from_section
+    from lcw.controllers import controller
+
+    spec = controller("default", walker)
+    q, dq = from_section(spec.orbit(walker).z)
+    opts = SimulationOptions(jumps=(Push(point, impulse, step=1, time=time).jump(walker),))
+    runs = []
+    for wrap in (lambda c: c, _EveryInstant):
+        ctl = spec.build(walker)
+        runs.append((ctl, simulate(walker, wrap(ctl), q, dq, 3, opts)))
+    (ca, a), (cb, b) = runs
+    assert a.status == b.status and a.message == b.message and len(a.steps) == len(b.steps) > 1
+    assert len(a.jumps) == len(b.jumps) == 1
+    for sa, sb in zip(a.steps, b.steps, strict=True):
+        for name, value in vars(sa).items():
+            assert np.array_equal(value, getattr(sb, name)), name
+    for name, value in vars(a.trajectory).items():
+        assert np.array_equal(value, getattr(b.trajectory, name)), name
+    la, lb = ca.log, cb.log
+    assert [d.t for d in la.decisions] == [d.t for d in lb.decisions]
+    assert [d.t for d in la.checks] == [d.t for d in lb.checks]
+    assert la.triggered == lb.triggered and la.rescues == lb.rescues
+    assert [d.p.tolist() for d in la.decisions] == [d.p.tolist() for d in lb.decisions]
+    assert ca.log.checks  # the compiled check fired: a check's decision was made
+    for key in ("rhs_evaluations", "integration_steps", "scipy_segments"):
+        assert a.stats[key] == b.stats[key], key
+    assert 4 * a.stats["compiled_segments"] < b.stats["compiled_segments"]
+
+
+def test_check_instants_are_checked():
+    from lcw.sim import CheckInstants
+
+    ref = (np.zeros((2, 3)), 0.0, 0.8, True)
+    ok = CheckInstants(np.array([0.1, 0.2]), np.array([[0.02, 0.2], [math.inf, math.inf]]), ref, 0.3)
+    assert ok.times.shape == (2,) and ok.kernel_args()[2][3] is True
+    bad = [
+        (dict(times=np.array([0.2, 0.1])), "times must be increasing"),
+        (dict(times=np.array([0.1, math.nan])), "times must be increasing"),
+        (dict(until=0.2), "before until"),
+        (dict(thresholds=np.array([[0.02, 0.2]])), "thresholds must be"),
+        (dict(thresholds=np.array([[0.02, -0.2], [0.0, 0.0]])), "thresholds must be"),
+        (dict(thresholds=np.array([[0.02, math.nan], [0.0, 0.0]])), "thresholds must be"),
+        (dict(reference=(np.zeros(3), 0.0, 0.8, True)), "reference must be"),
+        (dict(reference=(np.zeros((2, 3)), 0.0, 0.0, True)), "eta > 0"),
+    ]
+    base = dict(times=ok.times, thresholds=ok.thresholds, reference=ref, until=0.3)
+    for change, message in bad:
+        with pytest.raises(ControllerError, match=f"CheckInstants.*{message}"):
+            CheckInstants(**{**base, **change})

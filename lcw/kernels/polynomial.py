@@ -55,6 +55,15 @@ def reference_state(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
+def legs_off(coeffs, t0, eta, hold, t, x, ez, ev):  # noqa: ANN001, ANN201
+    """The legs of the state x = (q, dq) (rad, rad/s) off the reference at t: |z2 - z2_ref| > ez (rad) or
+    |dz2 - dz2_ref| > ev (rad/s) for either leg, as :func:`lcw.rhc.schedule.legs_off_reference` compares
+    them (the same operations, so the same verdict)."""
+    z0, z1, r0, r1, _a0, _a1 = reference_state(coeffs, t0, eta, hold, t)
+    return abs(x[0] - z0) > ez or abs(x[1] - z1) > ez or abs(x[3] - r0) > ev or abs(x[4] - r1) > ev
+
+
+@njit(cache=True, error_model="numpy")
 def reference_partials(basis, t0, eta, t, Z, V, A):  # noqa: ANN001, ANN201
     """d(z2, dz2, ddz2)/dp at time t into Z, V, A (2, n_p), with the end-acceleration continuation past the
     end (the reference is affine in p: these are exact)."""

@@ -29,6 +29,7 @@ from lcw.planning.virtual import PathLaw
 from lcw.rhc.controller import RHCController
 from lcw.rhc.records import DecisionRecord
 from lcw.rhc.state import RHCLog
+from lcw.sim import CheckInstants
 
 
 @dataclass(frozen=True)
@@ -292,6 +293,9 @@ class SpeedCommandedRHC:
 
     def law(self, t: float) -> TrackingLaw | PathLaw | None:
         return self.rhc.law(t)
+
+    def checks(self, t: float) -> CheckInstants | None:
+        return self.rhc.checks(t)
 
     # ------------------------------------------------------------------ the RHC's records
     @property

@@ -10,11 +10,14 @@ estimate (:attr:`lcw.rhc.RHCSettings.state`) gives the state to plan from, the d
 review it; at a check instant between decision instants the supervisors may decide at once. Between
 decisions the legs track the plan's reference (:class:`lcw.planning.TrackingLaw`, handed to the simulator
 by :meth:`RHCController.law`), or a supervisor's law holds the rest of the step (:class:`lcw.rhc.PathRescue`).
+The check instants come with what the supervisors watch there (:meth:`RHCController.checks`), so that the
+compiled integrator calls :meth:`RHCController.update` only at those where a supervisor may decide.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -29,7 +32,8 @@ from lcw.rhc.model import RHCModel
 from lcw.rhc.records import Belief, DecisionRecord, Plan
 from lcw.rhc.settings import RHCSettings
 from lcw.rhc.state import RHCLog, RHCState
-from lcw.rhc.supervisors import Outcome, Request
+from lcw.rhc.supervisors import Outcome, Request, Watch
+from lcw.sim import CheckInstants
 
 
 class RHCController:
@@ -48,6 +52,7 @@ class RHCController:
         self.state = self.model.initial_state()
         self.log = RHCLog()
         self.on_decision: list[Hook] = []
+        self._watches: tuple[RHCSettings | None, list[Watch | None]] = (None, [])
 
     @property
     def settings(self) -> RHCSettings:
@@ -162,6 +167,31 @@ class RHCController:
                 self.commit(outcome)
                 return
 
+    def checks(self, t: float) -> CheckInstants | None:
+        """The check instants after t up to the next decision instant (:class:`lcw.sim.CheckInstants`), each
+        with the legs' tracking error above which :meth:`update` may decide there: the smallest threshold
+        of the supervisors' watches (:meth:`lcw.rhc.supervisors.Supervisor.watch`) whose ``min_remaining``
+        holds there, inf where none does and all through a rescued step; None before the first decision or
+        when a supervisor does not say what it watches."""
+        s, settings = self.state, self.settings
+        if self._watches[0] is not settings:
+            self._watches = (settings, [part.watch() for part in settings.supervisors])
+        watches = self._watches[1]
+        if s.law is None or any(w is None for w in watches):
+            return None
+        instants, until = self.model.schedule(s.step_time).checks(t, s.t_k, s.i)
+        times = np.array(instants)
+        limits = np.full((times.size, 2), math.inf)
+        if s.rescue is None:
+            remaining = (s.t_k + self.step_time) - times  # as lcw.rhc.EventTrigger.early has it
+            for w in watches:
+                if w.threshold[0] < math.inf or w.threshold[1] < math.inf:
+                    on = remaining >= w.min_remaining
+                    limits[on] = np.minimum(limits[on], w.threshold)
+        ref = s.law.reference
+        reference = (ref.coefficients, ref.t0, ref.eta, s.law.settings.hold_end_velocity)
+        return CheckInstants(times, limits, reference, until)
+
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Tracking torque of the plan in force (N m), or the rescue's: the torque of :meth:`law`."""
         law = self.law(t)
@@ -171,8 +201,8 @@ class RHCController:
 
     def law(self, t: float) -> TrackingLaw | PathLaw | None:
         """The law :meth:`torque` follows from t until the next decision (the reference in force tracked by
-        computed torque, with both its Python and its compiled form; or a supervisor's law, which has no
-        compiled form, to the end of the step), None before the first decision."""
+        computed torque, with both its Python and its compiled form; or a supervisor's law to the end of the
+        step, :class:`lcw.planning.virtual.PathLaw`, also in both forms), None before the first decision."""
         s = self.state
         return s.law if s.rescue is None else s.rescue
 

@@ -77,6 +77,7 @@ class RHCModel:
     designed: AimedOrbit
     shared: Shared
     paths: dict[int, OrbitPath] = field(default_factory=dict, compare=False)
+    schedules: dict[float, DecisionSchedule] = field(default_factory=dict, compare=False)
 
     @classmethod
     def build(cls, walker: Walker, gait: Gait, settings: RHCSettings) -> RHCModel:
@@ -144,9 +145,13 @@ class RHCModel:
         return RHCState(belief, self.designed)
 
     def schedule(self, step_time: float | None = None) -> DecisionSchedule:
-        """The instants of a step of ``step_time`` (s; None: :attr:`step_time`)."""
+        """The instants of a step of ``step_time`` (s; None: :attr:`step_time`), made once per duration."""
         t_f = self.step_time if step_time is None else step_time
-        return DecisionSchedule(t_f, self.settings.decisions, self.settings.check_intervals())
+        schedule = self.schedules.get(t_f)
+        if schedule is None:
+            schedule = DecisionSchedule(t_f, self.settings.decisions, self.settings.check_intervals())
+            self.schedules[t_f] = schedule
+        return schedule
 
     def qps(self, step_time: float) -> tuple[LeastSquaresQP, LeastSquaresQP | None]:
         """The QP sized for a present step of ``step_time`` (s) and the horizon's steps of the orbit's, and

@@ -57,6 +57,26 @@ class DecisionSchedule:
                 t_next = min(t_next, t_check)
         return t_next
 
+    def checks(self, t: float, t_k: float, i: int) -> tuple[list[float], float]:
+        """The instants :meth:`next_update` returns one after the other from t until the first decision
+        instant after decision i (one whose :meth:`decision_index` is above i): (the instants before it, that
+        decision instant)."""
+        tau_c, intervals = self.tau_c, self.intervals
+        t_last = t_k + self.t_f - 1e-9
+        out: list[float] = []
+        while True:  # next_update and decision_index, inline
+            t_decision = t_k + max(i + 1, int(math.floor((t - t_k) / tau_c + 1e-9)) + 1) * tau_c
+            t_next = t_decision
+            for h in intervals:
+                t_check = t_k + (int(math.floor((t - t_k) / h + 1e-9)) + 1) * h
+                if t_check < t_last and t_check < t_decision - 1e-9:
+                    t_next = min(t_next, t_check)
+            k = (t_next - t_k) / tau_c
+            if (abs(k - round(k)) <= 1e-6 and int(round(k)) > i) or (out and not t_next > out[-1]):
+                return out, t_next
+            out.append(t_next)
+            t = t_next
+
     def decision_index(self, t: float, t_k: float) -> int | None:
         """i if t is the decision instant tau_k^i of the step that started at t_k, else None (a check)."""
         k = (t - t_k) / self.tau_c

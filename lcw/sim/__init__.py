@@ -1,7 +1,15 @@
 """The hybrid walker in simulation: the controller protocol, the hybrid parts (continuous dynamics, guard,
 reset map), the two integrators and the simulator with its physical checks and records."""
 
-from lcw.sim.controller import CompiledLaw, Controller, FunctionController, LawController, passive
+from lcw.sim.controller import (
+    CheckingController,
+    CheckInstants,
+    CompiledLaw,
+    Controller,
+    FunctionController,
+    LawController,
+    passive,
+)
 from lcw.sim.hybrid import DEFAULT_GUARD, FootContact, Guard, StanceAngle, guard, is_impact, swing_foot_height
 from lcw.sim.options import INTEGRATORS, SimulationOptions, VelocityJump
 from lcw.sim.records import JumpRecord, SimulationResult, StepRecord, Trajectory
@@ -10,6 +18,8 @@ from lcw.sim.simulator import simulate
 __all__ = [
     "DEFAULT_GUARD",
     "INTEGRATORS",
+    "CheckInstants",
+    "CheckingController",
     "CompiledLaw",
     "Controller",
     "FootContact",

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+
+from lcw.errors import ControllerError
 
 
 class Controller(Protocol):
@@ -54,6 +58,81 @@ class LawController(Controller, Protocol):
     def law(self, t: float) -> CompiledLaw | None:
         """The law ``torque`` follows from t (just after ``start_step``/``update``) until the next decision
         instant; None if there is none (the simulator then integrates ``torque`` by SciPy)."""
+
+
+@dataclass(frozen=True)
+class CheckInstants:
+    """The instants between two decisions at which a controller looks at the walker, and what it looks for
+    (:meth:`CheckingController.checks`): at ``times[j]`` it acts only if the legs are off the leg reference
+    by more than ``thresholds[j]``, i.e. |z2 - z2_ref| > thresholds[j, 0] (rad) or |dz2 - dz2_ref| >
+    thresholds[j, 1] (rad/s) for either leg (inf: it does not act there). The compiled integrator evaluates
+    this at each instant itself and calls :meth:`Controller.update` only where it holds, so a check costs
+    nothing while the walker is on plan; the steps it takes are those of one segment per instant.
+
+    Attributes:
+        times: the check instants (s), increasing, before ``until``.
+        thresholds: (len(times), 2): the thresholds at each (rad, rad/s), >= 0 or inf.
+        reference: the leg reference the legs are compared with: ``(coefficients (2, K), t0 s, eta s,
+            hold)`` of :func:`lcw.kernels.polynomial.reference_state`.
+        until: the next instant the controller must be called at (s; its next decision instant).
+    """
+
+    times: np.ndarray
+    thresholds: np.ndarray
+    reference: tuple[np.ndarray, float, float, bool]
+    until: float
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=float)
+        limits = np.asarray(self.thresholds, dtype=float)
+        if times.ndim != 1 or not (
+            times.size == 0
+            or (np.isfinite(times).all() and (times[1:] > times[:-1]).all() and times[-1] < self.until)
+        ):
+            raise ControllerError(
+                f"CheckInstants.times must be increasing finite times (s) before until = {self.until} s, "
+                f"got {self.times!r}"
+            )
+        if limits.shape != (times.size, 2) or not (limits >= 0.0).all():
+            raise ControllerError(
+                f"CheckInstants.thresholds must be ({times.size}, 2) numbers >= 0 (rad, rad/s) or inf, "
+                f"got {self.thresholds!r}"
+            )
+        ref = self.reference
+        coefficients = np.asarray(ref[0], dtype=float) if isinstance(ref, tuple) and len(ref) == 4 else None
+        if coefficients is None or coefficients.ndim != 2 or coefficients.shape[0] != 2:
+            raise ControllerError(
+                f"CheckInstants.reference must be (coefficients (2, K), t0 s, eta s, hold), got {ref!r}"
+            )
+        if not (math.isfinite(ref[1]) and ref[2] > 0.0 and math.isfinite(self.until)):
+            raise ControllerError(
+                f"CheckInstants: the reference's t0 and until must be finite and its eta > 0 s, got t0 = "
+                f"{ref[1]}, eta = {ref[2]}, until = {self.until}"
+            )
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "thresholds", limits)
+
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, float, float, bool]]:
+        """(times, thresholds, reference) for :func:`lcw.sim.dopri.integrate_segment_kernel`."""
+        c, t0, eta, hold = self.reference
+        return (
+            np.ascontiguousarray(self.times, dtype=float),
+            np.ascontiguousarray(self.thresholds, dtype=float),
+            (np.ascontiguousarray(c, dtype=float), float(t0), float(eta), bool(hold)),
+        )
+
+
+class CheckingController(LawController, Protocol):
+    """A controller that checks the walker between decisions (e.g. the RHC with a
+    :class:`lcw.rhc.PlanCheck`) and says what it checks for, so that the compiled integrator can pass the
+    check instants where it would not act. A controller without :meth:`checks` is called at every instant
+    :meth:`Controller.next_update` returns, as is the SciPy path."""
+
+    def checks(self, t: float) -> CheckInstants | None:
+        """The check instants after t (just after ``start_step``/``update``) up to the next instant the
+        controller must be called at, with what it looks for at each; None: it must be called at every
+        instant :meth:`Controller.next_update` returns. Read only with a law of a compiled form (:meth:`law`);
+        the instants are those :meth:`Controller.next_update` would return one after the other."""
 
 
 class FunctionController:

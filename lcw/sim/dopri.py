@@ -17,195 +17,45 @@ the ends of an accepted step (``g <= 0 <= g_new`` upward, ``g >= 0 >= g_new`` do
 Illinois variant of regula falsi on the length of a partial step re-taken from the accepted step's start,
 so the event state is a genuine 5th-order Runge-Kutta state, on the event surface to rounding. The steps
 end on the simulator's sample times, so the samples are step ends; only the samples before an event inside a
-step are partial steps, taken the same way. No dense-output formula is used.
+step are partial steps, taken the same way. No dense-output formula is used. The method's parts are in
+:mod:`lcw.sim.dopri_core`.
+
+Check instants (:class:`lcw.sim.CheckInstants`): a controller that looks at the walker between its decisions
+hands over those instants with what it looks for there; the kernel ends the segment at each instant and
+starts the next one from there exactly as the simulator starts a segment (so the steps are those of one
+segment per instant), evaluates the condition in compiled code, and returns to Python only where it holds.
 """
 
 from __future__ import annotations
 
 import math
-from fractions import Fraction as Fr
 
 import numpy as np
 
 from lcw.kernels import njit
-from lcw.kernels.laws import closed_loop_rhs
+from lcw.kernels.polynomial import legs_off
 from lcw.model.point_mass import PointMassModel
+from lcw.sim.controller import CheckInstants
+from lcw.sim.dopri_core import TABLEAU_A, TABLEAU_B4, TABLEAU_B5, TABLEAU_C, fixed_steps, segment
 from lcw.sim.hybrid import DEFAULT_GUARD, Segment, failed_segment
 
-# ------------------------------------------------------------------------------------------ the tableau
-TABLEAU_C = (Fr(0), Fr(1, 5), Fr(3, 10), Fr(4, 5), Fr(8, 9), Fr(1), Fr(1))
-"""Nodes c_i of the Dormand-Prince 5(4) pair (exact)."""
-TABLEAU_A = (
-    (),
-    (Fr(1, 5),),
-    (Fr(3, 40), Fr(9, 40)),
-    (Fr(44, 45), Fr(-56, 15), Fr(32, 9)),
-    (Fr(19372, 6561), Fr(-25360, 2187), Fr(64448, 6561), Fr(-212, 729)),
-    (Fr(9017, 3168), Fr(-355, 33), Fr(46732, 5247), Fr(49, 176), Fr(-5103, 18656)),
-    (Fr(35, 384), Fr(0), Fr(500, 1113), Fr(125, 192), Fr(-2187, 6784), Fr(11, 84)),
-)
-"""Rows a_ij (j < i) of the Dormand-Prince 5(4) pair (exact); the last row is the 5th-order weights (FSAL)."""
-TABLEAU_B5 = (Fr(35, 384), Fr(0), Fr(500, 1113), Fr(125, 192), Fr(-2187, 6784), Fr(11, 84), Fr(0))
-"""Weights of the 5th-order solution (propagated)."""
-TABLEAU_B4 = (
-    Fr(5179, 57600),
-    Fr(0),
-    Fr(7571, 16695),
-    Fr(393, 640),
-    Fr(-92097, 339200),
-    Fr(187, 2100),
-    Fr(1, 40),
-)
-"""Weights of the embedded 4th-order solution (error estimate)."""
+_NO_CHECKS = (np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, False))
+"""The kernel arguments of no check instants (:meth:`lcw.sim.CheckInstants.kernel_args`)."""
 
-_C = np.array([float(c) for c in TABLEAU_C])
-_A = np.zeros((7, 7))
-for _i, _row in enumerate(TABLEAU_A):
-    for _j, _a in enumerate(_row):
-        _A[_i, _j] = float(_a)
-_B5 = np.array([float(b) for b in TABLEAU_B5])
-_E = np.array([float(b5 - b4) for b5, b4 in zip(TABLEAU_B5, TABLEAU_B4, strict=True)])
-
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
-"""Step-size control: new step = old step * clip(SAFETY err^(-1/5), MIN_FACTOR, MAX_FACTOR)."""
-
-ENDED_BY = (None, "impact", "hip", "torso")
-"""What ended a segment, by the kernel's code (0: the segment's end time)."""
+ENDED_BY = (None, "impact", "hip", "torso", "check")
+"""What ended a segment, by the kernel's code (0: the segment's end time; 4: a check instant whose condition
+holds, :func:`integrate_segment_kernel`)."""
 
 
 @njit(cache=True, error_model="numpy")
-def _stages(P, Cm, L, t, y, h, K, ytmp, y5, ws):  # noqa: ANN001
-    """Stages 2..6 of one Dormand-Prince step of length h from (t, y), K[0] = f(t, y) given; y5 = the
-    5th-order solution at t + h. Returns the number of right-hand side evaluations (5)."""
-    for st in range(1, 6):
-        for i in range(6):
-            acc = 0.0
-            for j in range(st):
-                acc += _A[st, j] * K[j, i]
-            ytmp[i] = y[i] + h * acc
-        closed_loop_rhs(P, Cm, L, t + _C[st] * h, ytmp, K[st], ws)
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += _B5[j] * K[j, i]
-        y5[i] = y[i] + h * acc
-    return 5
-
-
-@njit(cache=True, error_model="numpy")
-def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001
-    """RMS of the embedded error estimate h sum (b5 - b4)_j k_j, scaled by atol + rtol max(|y|, |y5|)."""
-    total = 0.0
-    for i in range(6):
-        e = 0.0
-        for j in range(7):
-            e += _E[j] * K[j, i]
-        sc = atol + rtol * max(abs(y[i]), abs(y5[i]))
-        total += (h * e / sc) ** 2
-    return math.sqrt(total / 6.0)
-
-
-@njit(cache=True, error_model="numpy")
-def _event_values(y, r, min_hip, G, out):  # noqa: ANN001
-    """The guard (impact: upward; G = (kind, angle, tolerance) of :meth:`lcw.sim.hybrid.Guard.kernel_args`:
-    kind 0 q1 + q2, kind 1 the stance-angle surface of :class:`lcw.sim.hybrid.StanceAngle`), hip height
-    r cos q1 - min_hip (fall: downward), cos q3 (torso below the hip: downward)."""
-    if G[0] == 0.0:
-        out[0] = y[0] + y[1]
-    else:
-        h = r * (math.cos(y[0]) - math.cos(y[1]))
-        out[0] = max(min(y[0] - G[1], (G[2] - h) / r), (-G[2] - h) / r)
-    out[1] = r * math.cos(y[0]) - min_hip
-    out[2] = math.cos(y[2])
-
-
-@njit(cache=True, error_model="numpy")
-def _locate(P, Cm, L, t, y, y5, K, h, which, fa, fb, r, min_hip, G, Kp, ytmp, ye, ws, gv):  # noqa: ANN001
-    """Length tau in [0, h] of the partial step from (t, y) (K[0] = f(t, y)) whose end state ye is on the
-    zero of event ``which`` (fa, fb: its values at tau = 0 and at tau = h, where the state is y5; of opposite
-    signs or zero), by the Illinois method. Returns (tau, right-hand side evaluations)."""
-    if fa == 0.0:
-        ye[:] = y
-        return 0.0, 0
-    if fb == 0.0:
-        ye[:] = y5
-        return h, 0
-    n_eval = 0
-    Kp[0, :] = K[0, :]
-    a = 0.0
-    b = h
-    tol = 4.0 * 2.220446049250313e-16 * max(1.0, abs(t) + abs(h))
-    side = 0
-    tau = h
-    for _ in range(200):
-        tau = (a * fb - b * fa) / (fb - fa)
-        if not (a < tau < b):
-            tau = 0.5 * (a + b)
-        n_eval += _stages(P, Cm, L, t, y, tau, Kp, ytmp, ye, ws)
-        _event_values(ye, r, min_hip, G, gv)
-        fc = gv[which]
-        if fc == 0.0:
-            break
-        if (fc > 0.0) == (fb > 0.0):  # the root is in [a, tau]
-            b = tau
-            fb = fc
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:  # in [tau, b]
-            a = tau
-            fa = fc
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        if b - a <= tol:
-            break
-    return tau, n_eval
-
-
-@njit(cache=True, error_model="numpy")
-def _initial_step(P, Cm, L, t, y, f0, t_end, rtol, atol, ws):  # noqa: ANN001
-    """Starting step (Hairer, Norsett & Wanner, sec. II.4) for a method of order 5 (error order 4)."""
-    d0 = 0.0
-    d1 = 0.0
-    for i in range(6):
-        sc = atol + rtol * abs(y[i])
-        d0 += (y[i] / sc) ** 2
-        d1 += (f0[i] / sc) ** 2
-    d0 = math.sqrt(d0 / 6.0)
-    d1 = math.sqrt(d1 / 6.0)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    h0 = min(h0, t_end - t)
-    y1 = y + h0 * f0
-    f1 = np.empty(6)
-    closed_loop_rhs(P, Cm, L, t + h0, y1, f1, ws)
-    d2 = 0.0
-    for i in range(6):
-        sc = atol + rtol * abs(y[i])
-        d2 += ((f1[i] - f0[i]) / sc) ** 2
-    d2 = math.sqrt(d2 / 6.0) / h0
-    m = max(d1, d2)
-    h1 = max(1e-6, 1e-3 * h0) if m <= 1e-15 else (0.01 / m) ** 0.2
-    return min(100.0 * h0, h1, t_end - t)
-
-
-@njit(cache=True, error_model="numpy")
-def _put(ts, x, uf, T, X, U, F, n):  # noqa: ANN001
-    """Sample n: time ts, state x, (u1, u2, F_x, F_y) = uf."""
-    T[n] = ts
-    X[n, :] = x
-    U[n, 0] = uf[0]
-    U[n, 1] = uf[1]
-    F[n, 0] = uf[2]
-    F[n, 1] = uf[3]
-    return n + 1
-
-
-@njit(cache=True, error_model="numpy")
-def _store(P, Cm, L, ts, x, T, X, U, F, n, scratch, ws):  # noqa: ANN001
-    """Sample n: time ts, state x, and the u, F of the closed loop there."""
-    closed_loop_rhs(P, Cm, L, ts, x, scratch, ws)
-    return _put(ts, x, ws, T, X, U, F, n)
+def _violates_contact(F, n0, n, mu):  # noqa: ANN001
+    """A sample n0 <= j < n whose stance reaction pulls (F_y < 0) or leaves the friction cone
+    (|F_x| / F_y > mu; F_y = 0 counts as outside), as :func:`lcw.sim.simulate` checks them."""
+    for j in range(n0, n):
+        fx, fy = F[j, 0], F[j, 1]
+        if fy < 0.0 or (abs(fx) / fy if fy > 0.0 else math.inf) > mu:
+            return True
+    return False
 
 
 @njit(cache=True, error_model="numpy")
@@ -227,8 +77,13 @@ def integrate_segment_kernel(  # noqa: ANN201
     dt,  # noqa: ANN001
     last,  # noqa: ANN001
     cap,  # noqa: ANN001
+    checks,  # noqa: ANN001
+    limits,  # noqa: ANN001
+    ref,  # noqa: ANN001
+    mu,  # noqa: ANN001
 ):
-    """Integrate the closed loop from (t, x0) to t_end or the first event (see the module doc).
+    """Integrate the closed loop from (t, x0) to t_end or the first event (see the module doc), through the
+    check instants ``checks`` before t_end.
 
     P, Cm: plant and controller models (:attr:`lcw.model.point_mass.PointMassModel.args`); L: the law
     (its ``kernel_args``, :mod:`lcw.kernels.laws`).
@@ -237,142 +92,59 @@ def integrate_segment_kernel(  # noqa: ANN201
     times ``grid_start + j dt`` (as numpy.arange spaces them) after ``last + 1e-12`` and before the segment's
     end ``- 1e-12``, then the end itself; at most ``cap``.
 
+    Check instants (increasing times, s): the segment ends at each and the next one starts there as the
+    simulator starts a segment (the step to try carried over, the sample grid continued after the last
+    sample before the end, the end sampled), so the steps are those of one segment per check instant. It
+    returns at a check instant (ended_by code 4) only when the legs are off the leg reference
+    ``ref = (coefficients, t0, eta, hold)`` by more than ``limits[j]`` (rad, rad/s;
+    :func:`lcw.kernels.polynomial.legs_off`), at the end of a segment with a sample out of the contact's
+    bounds when ``mu >= 0`` (the simulator ends the run there: pulling normal force, or friction ratio above
+    mu), or when a later segment fails (the next call from there fails the same way).
+
     Returns (status: 0 ok, 1 step size underflow; t reached (s); state there (6,); ended_by code
     (:data:`ENDED_BY`); sample times, states, u, F; next step to try (s); right-hand side evaluations;
-    accepted steps; rejected steps).
+    accepted steps; rejected steps; start of the sample grid of the next segment (s)).
     """
-    ws = np.zeros(5)
-    y = x0.copy()
-    y5 = np.empty(6)
-    ytmp = np.empty(6)
-    ye = np.empty(6)
-    ybest = np.empty(6)
-    scratch = np.empty(6)
-    K = np.empty((7, 6))
-    Kp = np.empty((7, 6))
-    gv = np.empty(3)
-    g_old = np.empty(3)
-    g_new = np.empty(3)
     T = np.empty(cap)
     X = np.empty((cap, 6))
     U = np.empty((cap, 2))
     F = np.empty((cap, 2))
+    y = x0.copy()
+    y0 = np.empty(6)
+    coef, ref_t0, ref_eta, hold = ref
     n = 0
-    n_eval = 1
+    n_eval = 0
     n_acc = 0
     n_rej = 0
-    status = 0
-    ended = 0
-    closed_loop_rhs(P, Cm, L, t, y, K[0], ws)
-    if h <= 0.0:
-        h = _initial_step(P, Cm, L, t, y, K[0], t_end, rtol, atol, ws)
-        n_eval += 1
-    h_next = h
-    _event_values(y, r, min_hip, G, g_old)
-    # the sample grid, spaced as numpy.arange(grid_start, ., dt) spaces it; tg: the next sample time
-    delta = (grid_start + dt) - grid_start
-    jg = 0
-    tg = grid_start
-    while tg <= t or tg <= last + 1e-12:
-        if tg == t and tg > last + 1e-12:
-            n = _store(P, Cm, L, t, y, T, X, U, F, n, scratch, ws)
-        jg += 1
-        tg = grid_start + dt if jg == 1 else grid_start + jg * delta
-    uf = np.empty(5)
-    rejected = False
-    while t < t_end:
-        # the step ends at t + h, or at the segment's end (end = 1), or at the next sample time (end = 2):
-        # the samples are then step ends, with no extra evaluations
-        hs = h
-        end = 0
-        if t + hs >= t_end:
-            hs = t_end - t
-            end = 1
-        if tg < t_end - 1e-12 and tg < t + hs:
-            hs = tg - t
-            end = 2
-        t_new = t_end if end == 1 else (tg if end == 2 else t + hs)
-        n_eval += _stages(P, Cm, L, t, y, hs, K, ytmp, y5, ws)
-        closed_loop_rhs(P, Cm, L, t_new, y5, K[6], ws)
-        uf[:] = ws
-        n_eval += 1
-        err = _error_norm(K, hs, y, y5, rtol, atol)
-        if not (err <= 1.0):  # rejected (or not finite)
-            n_rej += 1
-            fac = max(MIN_FACTOR, SAFETY * err**-0.2) if math.isfinite(err) else MIN_FACTOR
-            h = hs * min(fac, 1.0)
-            rejected = True
-            if h < 10.0 * 2.220446049250313e-16 * max(abs(t), 1e-300):
-                status = 1
-                break
-            continue
-        n_acc += 1
-        fac = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, max(MIN_FACTOR, SAFETY * err**-0.2))
-        if rejected:
-            fac = min(fac, 1.0)
-        rejected = False
-        h_next = h if end != 0 and hs < h else hs * fac  # a shortened step says nothing about h
-        # events in this step
-        _event_values(y5, r, min_hip, G, g_new)
-        t_stop = t_new
-        for which in range(3):
-            up = g_old[which] <= 0.0 and g_new[which] >= 0.0
-            down = g_old[which] >= 0.0 and g_new[which] <= 0.0
-            if not (up if which == 0 else down):
-                continue
-            tau, ne = _locate(
-                P,
-                Cm,
-                L,
-                t,
-                y,
-                y5,
-                K,
-                hs,
-                which,
-                g_old[which],
-                g_new[which],
-                r,
-                min_hip,
-                G,
-                Kp,
-                ytmp,
-                ye,
-                ws,
-                gv,
-            )
-            n_eval += ne
-            te = t + tau if tau < hs else t_new
-            if which == 0 and not (te > t_step + 1e-6 and ye[0] > ye[1]):
-                continue  # the mid-stance crossing, or the impact that started the step
-            if te <= t_stop:  # the guard comes first in this loop: a fall at the same time wins
-                t_stop = te
-                ended = which + 1
-                ybest[:] = ye
-        # samples in (t, t_stop]: the step's end, or (before an event) partial steps
-        while tg <= t_stop:
-            if tg == t_new and ended == 0:
-                n = _put(tg, y5, uf, T, X, U, F, n)
-            else:
-                Kp[0, :] = K[0, :]
-                n_eval += _stages(P, Cm, L, t, y, tg - t, Kp, ytmp, ye, ws)
-                n = _store(P, Cm, L, tg, ye, T, X, U, F, n, scratch, ws)
-            jg += 1
-            tg = grid_start + dt if jg == 1 else grid_start + jg * delta
-        if ended:
-            t = t_stop
-            y[:] = ybest
+    j = 0
+    while True:
+        at_check = j < checks.shape[0] and checks[j] < t_end
+        t0, n0, h0 = t, n, h
+        y0[:] = y
+        status, t, ended, n, h_next, ne, na, nr = segment(
+            P, Cm, L, t, checks[j] if at_check else t_end, y, h, rtol, atol, t_step, r, min_hip, G,
+            grid_start, dt, last, T, X, U, F, n
+        )  # fmt: skip
+        n_eval += ne
+        n_acc += na
+        n_rej += nr
+        if status != 0 and j > 0:  # hand back at the last check instant: the next call fails there
+            status, t, n, h_next, ended = 0, t0, n0, h0, 4
+            y[:] = y0
             break
-        t = t_new
-        y[:] = y5
-        K[0, :] = K[6, :]
-        g_old[:] = g_new
-        if end != 1:
-            h = h_next
-    while n > 0 and T[n - 1] >= t - 1e-12:  # the grid stops short of the segment's end
-        n -= 1
-    if status == 0:
-        n = _store(P, Cm, L, t, y, T, X, U, F, n, scratch, ws)
+        if n - n0 > 1:  # the simulator continues the grid after the segment's last sample before its end
+            grid_start = T[n - 2] + dt
+        if status != 0 or ended != 0 or not at_check:
+            break
+        if mu >= 0.0 and _violates_contact(F, n0, n, mu):  # the simulator ends the run at this segment
+            ended = 4
+            break
+        if legs_off(coef, ref_t0, ref_eta, hold, t, y, limits[j, 0], limits[j, 1]):
+            ended = 4
+            break
+        last = t
+        h = h_next
+        j += 1
     return (
         status,
         t,
@@ -386,33 +158,8 @@ def integrate_segment_kernel(  # noqa: ANN201
         n_eval,
         n_acc,
         n_rej,
+        grid_start,
     )
-
-
-@njit(cache=True, error_model="numpy")
-def fixed_steps(P, Cm, L, t, x0, h, n):  # noqa: ANN001, ANN201
-    """n Dormand-Prince steps of length h from (t, x0), no step control (for the convergence test).
-
-    Returns (x at t + n h, the embedded error estimate of the last step (6,))."""
-    ws = np.zeros(5)
-    y = x0.copy()
-    y5 = np.empty(6)
-    ytmp = np.empty(6)
-    K = np.empty((7, 6))
-    err = np.zeros(6)
-    closed_loop_rhs(P, Cm, L, t, y, K[0], ws)
-    for _ in range(n):
-        _stages(P, Cm, L, t, y, h, K, ytmp, y5, ws)
-        closed_loop_rhs(P, Cm, L, t + h, y5, K[6], ws)
-        for i in range(6):
-            e = 0.0
-            for j in range(7):
-                e += _E[j] * K[j, i]
-            err[i] = h * e
-        t += h
-        y[:] = y5
-        K[0, :] = K[6, :]
-    return y, err
 
 
 def integrate_segment(
@@ -433,10 +180,14 @@ def integrate_segment(
     last_sample: float,
     first_step: float = 0.0,
     guard: np.ndarray | None = None,
+    checks: CheckInstants | None = None,
+    mu: float | None = None,
 ) -> tuple[Segment, float]:
-    """Integrate the closed loop ``plant`` + ``law`` from (t, x) to t_end or the first event (module doc).
-    Returns the :class:`lcw.sim.hybrid.Segment` (failed if the step size underflowed: the state stopped
-    being integrable) and the step size (s) to try first in the next segment.
+    """Integrate the closed loop ``plant`` + ``law`` from (t, x) to t_end or the first event (module doc),
+    through the check instants before t_end. Returns the :class:`lcw.sim.hybrid.Segment` (failed if the step
+    size underflowed: the state stopped being integrable; ended by "check" at a check instant whose
+    condition holds, with :attr:`lcw.sim.hybrid.Segment.next_sample` set) and the step size (s) to try first
+    in the next segment.
 
     Args:
         plant: the plant's point-mass model; law_args: the kernel arguments of the controller's law in force
@@ -451,8 +202,14 @@ def integrate_segment(
         first_step: the step size (s) to try first (<= 0: chosen by the starting-step heuristic).
         guard: the guard's kernel arguments (:meth:`lcw.sim.hybrid.Guard.kernel_args`; default
             :class:`lcw.sim.hybrid.FootContact`).
+        checks: the controller's check instants (:class:`lcw.sim.CheckInstants`; those before t_end count):
+            the steps are those of one segment per check instant, and the segment ends at the first whose
+            condition holds (:func:`integrate_segment_kernel`); None: none.
+        mu: with checks, the segment also ends at a check instant after a sample whose stance reaction is
+            out of the friction cone of ``mu`` or pulls (None: no such end).
     """
-    cap = max(int(math.ceil((t_end - sample_start) / sample_dt)), 0) + 3
+    times, limits, reference = _NO_CHECKS if checks is None else checks.kernel_args()
+    cap = max(int(math.ceil((t_end - sample_start) / sample_dt)), 0) + 3 + 2 * times.shape[0]
     x = np.ascontiguousarray(x, dtype=float)
     C, L = law_args
     factor = float(accuracy_factor)
@@ -475,9 +232,27 @@ def integrate_segment(
         float(sample_dt),
         float(last_sample),
         cap,
+        times,
+        limits,
+        reference,
+        -1.0 if mu is None else float(mu),
     )
-    status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, _n_rej = out
+    status, t_out, x_out, ended, ts, xs, us, fs, h_next, n_eval, n_acc, _n_rej, grid = out
     if status != 0:
         return failed_segment(float(t_out), x, "required step size is less than the spacing of numbers"), 0.0
-    segment = Segment(float(t_out), x_out, ENDED_BY[ended], ts, xs, us, fs, int(n_eval), int(n_acc))
+    segment = Segment(
+        float(t_out), x_out, ENDED_BY[ended], ts, xs, us, fs, int(n_eval), int(n_acc), next_sample=float(grid)
+    )
     return segment, float(h_next)
+
+
+__all__ = [
+    "ENDED_BY",
+    "TABLEAU_A",
+    "TABLEAU_B4",
+    "TABLEAU_B5",
+    "TABLEAU_C",
+    "fixed_steps",
+    "integrate_segment",
+    "integrate_segment_kernel",
+]

@@ -135,8 +135,10 @@ def is_impact(q: np.ndarray, dq: np.ndarray) -> bool:
 @dataclass
 class Segment:
     """One integrated segment: where it ended (s), the state there, what ended it (None, "impact", "hip",
-    "torso"), its samples (times s, states, u N m, forces N; the last at t), and the integrator's counts.
-    ``error`` is set (and ``t`` is where it happened) if the integration failed."""
+    "torso", or "check": a check instant whose condition holds, :class:`lcw.sim.CheckInstants`), its samples
+    (times s, states, u N m, forces N; the last at t), and the integrator's counts. ``error`` is set (and
+    ``t`` is where it happened) if the integration failed. ``next_sample``: where the sample grid of the
+    next segment starts (s), None: after the segment's last sample before its end."""
 
     t: float
     x: np.ndarray
@@ -148,6 +150,7 @@ class Segment:
     evaluations: int = 0
     steps: int = 0
     error: str | None = None
+    next_sample: float | None = None
 
 
 def sample_times(next_sample: float, seg_end: float, dt: float, last: float) -> np.ndarray:

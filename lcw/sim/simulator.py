@@ -18,7 +18,7 @@ from lcw.errors import ControllerError, ModelError
 from lcw.model.impact import ImpactResult
 from lcw.model.point_mass import PointMassModel, point_mass_model
 from lcw.model.walker import Walker
-from lcw.sim.controller import CompiledLaw, Controller
+from lcw.sim.controller import CheckInstants, CompiledLaw, Controller
 from lcw.sim.dopri import integrate_segment
 from lcw.sim.hybrid import Guard, Segment, guard_of, swing_foot_height
 from lcw.sim.options import SimulationOptions
@@ -40,9 +40,11 @@ def _segment_compiled(
     last: float,
     first_step: float,
     guard: Guard,
+    checks: CheckInstants | None,
 ) -> tuple[Segment, float]:
     """The same as :func:`lcw.sim.scipy_path.integrate_segment_scipy` for the closed loop ``plant`` + ``law``
-    (kernel arguments ``args``), in one compiled call; also returns the step size to try next (s)."""
+    (kernel arguments ``args``), in one compiled call, through the controller's ``checks``; also returns the
+    step size to try next (s)."""
     return integrate_segment(
         plant,
         args,
@@ -60,6 +62,8 @@ def _segment_compiled(
         last_sample=last,
         first_step=first_step,
         guard=guard.kernel_args(),
+        checks=checks,
+        mu=opts.mu if opts.check_contact else None,
     )
 
 
@@ -120,6 +124,7 @@ def simulate(
         raise ValueError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
     r = walker.params.r
     plant, law_of = _compiled_path(walker, controller, opts)
+    checks_of = getattr(controller, "checks", None) if law_of is not None else None
     rec = Recorder()
     records: list[StepRecord] = []
     impacts: list[ImpactResult] = []
@@ -155,6 +160,12 @@ def simulate(
             last = rec.last_time(k)
             law = law_of(t) if law_of is not None and compiled_guard else None
             args = law.kernel_args() if law is not None else None
+            # the check instants the compiled integrator passes itself, up to the controller's next call
+            checks = checks_of(t) if args is not None and callable(checks_of) else None
+            if checks is not None:
+                t_upd = checks.until
+                t_end = min(t_deadline, t_upd) if t_upd > t else t_deadline
+                t_end = min(t_end, t_jump) if t_jump > t else t_end
             if args is None and opts.integrator == "compiled":
                 raise ControllerError(
                     f"integrator='compiled': {type(controller).__name__}.law(t = {t:.4f} s) "
@@ -164,7 +175,20 @@ def simulate(
             if args is not None:
                 assert plant is not None and law is not None  # args are those of a compiled law
                 seg, h_next = _segment_compiled(
-                    plant, law, args, r, t, t_end, x, opts, t_start, next_sample, last, h_next, step_guard
+                    plant,
+                    law,
+                    args,
+                    r,
+                    t,
+                    t_end,
+                    x,
+                    opts,
+                    t_start,
+                    next_sample,
+                    last,
+                    h_next,
+                    step_guard,
+                    checks,
                 )
                 stats["compiled_segments"] += 1
             else:
@@ -200,7 +224,9 @@ def simulate(
                     f"step {k}: stance friction ratio |F_t/F_n| = {ratio[i]:.3f} > mu = {opts.mu} "
                     f"at t = {ts:.4f} s",
                 )
-            if seg.sample_t.shape[0] > 1:
+            if seg.next_sample is not None:
+                next_sample = seg.next_sample
+            elif seg.sample_t.shape[0] > 1:
                 next_sample = seg.sample_t[-2] + opts.sample_dt
             t, x, ended_by = seg.t, seg.x, seg.ended_by
             if ended_by in ("hip", "torso"):
@@ -220,7 +246,11 @@ def simulate(
                 dq_new = np.asarray(opts.jumps[index].apply(x[:3].copy(), x[3:].copy()), dtype=float)
                 applied.append(JumpRecord(index, k, t, x[:3].copy(), x[3:].copy(), dq_new.copy()))
                 x = np.concatenate([x[:3], dq_new])
-                if not (t_upd is not None and t >= t_upd):
+                # the controller is called if the jump came at one of its instants
+                due = t_upd is not None and t >= t_upd
+                if checks is not None:
+                    due = due or bool(np.any(checks.times == t))
+                if not due:
                     continue
             controller.update(t, x[:3], x[3:])
         q_pre, dq_pre = impact_state[:3].copy(), impact_state[3:].copy()

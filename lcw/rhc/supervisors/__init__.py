@@ -2,12 +2,14 @@
 (:mod:`lcw.rhc.supervisors.base`)."""
 
 from lcw.rhc.supervisors.base import (
+    NEVER,
     Outcome,
     Planner,
     Request,
     SupervisedModel,
     Supervisor,
     SupervisorBase,
+    Watch,
 )
 from lcw.rhc.supervisors.extension import StepExtension
 from lcw.rhc.supervisors.on_plan import OnPlan
@@ -15,6 +17,7 @@ from lcw.rhc.supervisors.rescue import PathRescue
 from lcw.rhc.supervisors.trigger import EventTrigger, PlanCheck
 
 __all__ = [
+    "NEVER",
     "EventTrigger",
     "OnPlan",
     "Outcome",
@@ -26,4 +29,5 @@ __all__ = [
     "SupervisedModel",
     "Supervisor",
     "SupervisorBase",
+    "Watch",
 ]

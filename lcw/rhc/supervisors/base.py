@@ -5,7 +5,9 @@ each, in the order of that list:
 
 - for the check instants it wants between decision instants (:meth:`Supervisor.check_interval`);
 - at such an instant, whether to decide now (:meth:`Supervisor.between`), e.g. after a push
-  (:class:`lcw.rhc.EventTrigger`, :class:`lcw.rhc.PlanCheck`);
+  (:class:`lcw.rhc.EventTrigger`, :class:`lcw.rhc.PlanCheck`), and what that depends on
+  (:meth:`Supervisor.watch`: a threshold on the legs' tracking error), so that the compiled integrator
+  passes the check instants where it would not decide without calling the controller;
 - for the predicted torso error at which a decision may stop (:meth:`Supervisor.stop_error`,
   :class:`lcw.rhc.OnPlan`);
 - to review a mid-step decision just made (:meth:`Supervisor.review`): keep it, make it again another way
@@ -19,15 +21,50 @@ previews a decision by deciding from a state and dropping what it does not keep.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from lcw.errors import check_fields
 from lcw.model.walker import Walker
 from lcw.planning.virtual import OrbitPath
 from lcw.rhc.records import DecisionRecord
 from lcw.rhc.state import RHCLog, RHCState
+
+
+@dataclass(frozen=True)
+class Watch:
+    """What a supervisor's :meth:`Supervisor.between` watches: it decides at a check instant t only if the
+    legs are off the reference of the tracking law in force by more than ``threshold``
+    (:func:`lcw.rhc.schedule.legs_off_reference`) and ``t_k + step_time - t >= min_remaining`` (at least that
+    long is left before the planned impact). The controller hands this to the simulator
+    (:class:`lcw.sim.CheckInstants`), whose compiled integrator then calls it only at the instants where the
+    condition holds.
+
+    Attributes:
+        threshold: (|z2 - z2_ref| in rad, |dz2 - dz2_ref| in rad/s), largest over the two legs, each >= 0;
+            (inf, inf) (the default, :data:`NEVER`): it never decides between decision instants.
+        min_remaining: s, >= 0.
+    """
+
+    threshold: tuple[float, float] = (math.inf, math.inf)
+    min_remaining: float = 0.0
+
+    def __post_init__(self) -> None:
+        t = self.threshold
+        checks = {
+            "threshold": isinstance(t, tuple)
+            and len(t) == 2
+            and all(isinstance(x, (int, float)) and x >= 0.0 for x in t),
+            "min_remaining": self.min_remaining >= 0.0 and math.isfinite(self.min_remaining),
+        }
+        check_fields(self, checks)
+
+
+NEVER = Watch()
+"""The watch of a supervisor that never decides between decision instants."""
 
 
 @dataclass(frozen=True)
@@ -155,13 +192,18 @@ class Supervisor(Protocol):
     def between(self, rhc: Planner, *, t: float, q: np.ndarray, dq: np.ndarray) -> Outcome | None:
         """At a check instant t with the measured (q, dq): the outcome of a decision made now, or None."""
 
+    def watch(self) -> Watch | None:
+        """What :meth:`between` watches (:class:`Watch`): it returns None wherever the watch's condition does
+        not hold; None: it may decide at any check instant (the simulator then calls the controller at every
+        one)."""
+
     def review(self, rhc: Planner, outcome: Outcome) -> Outcome:
         """A mid-step decision just made, kept as it is or replaced."""
 
 
 class SupervisorBase:
     """The defaults of :class:`Supervisor`: no check instants, no say on the stop, no decision between
-    instants, every decision kept as it is."""
+    instants (and a watch that says so), every decision kept as it is."""
 
     name: ClassVar[str] = "supervisor"
 
@@ -176,6 +218,11 @@ class SupervisorBase:
     def between(self, rhc: Planner, *, t: float, q: np.ndarray, dq: np.ndarray) -> Outcome | None:
         """No decision between instants."""
         return None
+
+    def watch(self) -> Watch | None:
+        """:data:`NEVER` with this class's :meth:`between`, which never decides; None (any check instant)
+        for a subclass that overrides :meth:`between` and not this."""
+        return NEVER if type(self).between is SupervisorBase.between else None
 
     def review(self, rhc: Planner, outcome: Outcome) -> Outcome:
         """The decision kept as it is."""

@@ -22,7 +22,7 @@ import numpy as np
 from lcw.errors import check_fields
 from lcw.planning.tracking import TrackingLaw
 from lcw.rhc.schedule import legs_off_reference
-from lcw.rhc.supervisors.base import Outcome, Planner, SupervisorBase
+from lcw.rhc.supervisors.base import Outcome, Planner, SupervisorBase, Watch
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,11 @@ class EventTrigger(SupervisorBase):
     def check_interval(self) -> float | None:
         """``interval``."""
         return self.interval
+
+    def watch(self) -> Watch:
+        """``threshold`` and ``min_remaining``: what :meth:`fires` asks (with a tracking law in force and no
+        rescue)."""
+        return Watch(self.threshold, self.min_remaining)
 
     def fires(self, t: float, eta: float, q: np.ndarray, dq: np.ndarray, law: TrackingLaw | None) -> bool:
         """A decision at t (remaining time eta, s) for the measured (q, dq) under the tracking ``law``."""
