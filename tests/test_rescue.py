@@ -45,6 +45,7 @@ def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_boun
     step1 = [d for d in log.decisions if d.step == 1]
     assert all(d.t < log.rescues[0] for d in step1)  # the rescued step makes no more decisions
     assert rhc.plan is not None and rhc.plan.step > 1  # later steps plan again
+    assert out.result.stats["scipy_segments"] == 0  # the rescue's law is integrated compiled too
     out, rhc = _push(walker, push, ["rescue=none", "check=none"])
     assert not out.recovered and out.status == "slipped" and not rhc.log.rescues
 

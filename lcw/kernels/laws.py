@@ -1,7 +1,7 @@
 """The closed-loop right-hand sides of the laws that the compiled integrator (:mod:`lcw.sim.dopri`) can take.
 
 A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
-(:attr:`lcw.model.point_mass.PointMassModel.args`) and the law's own numbers. Two laws exist:
+(:attr:`lcw.model.point_mass.PointMassModel.args`) and the law's own numbers. Three laws exist:
 
 - the RHC's leg tracking (:class:`lcw.planning.TrackingLaw`): a polynomial leg reference
   ``z2_ref(t) = sum_k C[:, k] s^k``, ``s = (t - t0) / eta``, continued after ``t0 + eta`` with the end
@@ -12,9 +12,11 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
   :meth:`lcw.planning.Tracker.feedback_scale`;
 - the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
   outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
-  model with v from the Bhat-Bernstein finite-time stabilizer.
+  model with v from the Bhat-Bernstein finite-time stabilizer;
+- the RHC's rescue (:class:`lcw.planning.virtual.PathLaw`): the same output zeroing for outputs on the
+  orbit's path in the stance angle, ``y = (q3 - c(q1), q1 + q2 - s(q1))``, to a critically damped error.
 
-Either law then drives the plant of eq. (1), ``M_p ddq = S u - h_p``
+Each law then drives the plant of eq. (1), ``M_p ddq = S u - h_p``
 (:func:`lcw.kernels.point_mass.plant_rhs`). :func:`closed_loop_rhs` chooses the law by the type of L
 (``numba.extending.overload``), so every kernel calling it is specialized (and cached) per law.
 """
@@ -181,13 +183,87 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     out[4] = 1.0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _polyval(c, x):  # noqa: ANN001
+    """The polynomial with ascending coefficients c at x, by Horner's scheme (as numpy's polyval takes it)."""
+    p = 0.0
+    for k in range(c.shape[0] - 1, -1, -1):
+        p = p * x + c[k]
+    return p
+
+
+@njit(cache=True, error_model="numpy")
+def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
+    """Right-hand side of the closed loop at (t, x) under a :class:`PathLaw` (the rescue's virtual constraints
+    on the orbit's path, :mod:`lcw.planning.virtual`; time-invariant): dx = (dq, ddq); out = (u1, u2) (N m),
+    the stance reaction (F_x, F_y) (N), 1.0. The path's six polynomials (s, c, s', c', s'', c'' in rows of
+    ``coefficients``) are evaluated at ``off + scl q1`` (numpy's domain map); with
+    ``H = [[-c', 0, 1], [1 - s', 1, 0]]``, ``y = (q3 - c, q1 + q2 - s)`` and, on the controller's model,
+    ``ddy = H M^-1 S u - H M^-1 h - (c'', s'') dq1^2``, the torque gives
+    ``ddy = -w^2 y - 2 w dy`` (Cramer's rule on the 2x2 gain), clipped to the torque limit if there is one;
+    then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
+    off, scl, w, limited, u_lim, coefficients = L
+    s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
+    v0 = x[3]
+    v1 = x[4]
+    v2 = x[5]
+    phase = off + scl * x[0]
+    sw = _polyval(coefficients[0], phase)
+    to = _polyval(coefficients[1], phase)
+    dsw = _polyval(coefficients[2], phase)
+    dto = _polyval(coefficients[3], phase)
+    ddsw = _polyval(coefficients[4], phase)
+    ddto = _polyval(coefficients[5], phase)
+    # the outputs, dy = H dq, and the curvature dH/dt dq = -(c'', s'') dq1^2
+    y0 = x[2] - to
+    y1 = x[0] + x[1] - sw
+    h00 = -dto
+    h10 = 1.0 - dsw
+    dy0 = h00 * v0 + v2
+    dy1 = h10 * v0 + v1
+    k0 = -ddto * v0 * v0
+    k1 = -ddsw * v0 * v0
+    # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
+    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = mass_bias(
+        Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
+    )
+    A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
+    X00 = (A00 - A02) / det  # M^-1 S, column 0 = M^-1 (1, 0, -1)
+    X10 = (A01 - A12) / det
+    X20 = (A02 - A22) / det
+    X01 = (A01 - A02) / det  # column 1 = M^-1 (0, 1, -1)
+    X11 = (A11 - A12) / det
+    X21 = (A12 - A22) / det
+    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det  # M^-1 h
+    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
+    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    # gain H M^-1 S, drift -H M^-1 h, and u = gain^-1 (-w^2 y - 2 w dy - curvature - drift)
+    D00 = h00 * X00 + X20
+    D01 = h00 * X01 + X21
+    D10 = h10 * X00 + X10
+    D11 = h10 * X01 + X11
+    r0 = -w * w * y0 - 2.0 * w * dy0 - k0 + (h00 * m0 + m2)
+    r1 = -w * w * y1 - 2.0 * w * dy1 - k1 + (h10 * m0 + m1)
+    dg = D00 * D11 - D01 * D10
+    u0 = (D11 * r0 - D01 * r1) / dg
+    u1 = (D00 * r1 - D10 * r0) / dg
+    if limited:
+        u0 = min(max(u0, -u_lim), u_lim)
+        u1 = min(max(u1, -u_lim), u_lim)
+    plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
+    out[4] = 1.0
+
+
 def closed_loop_rhs(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
-    """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args` or
-    :meth:`HZDLaw.kernel_args`): :func:`_tracking_loop` if L starts with the reference's coefficient array,
-    else :func:`_hzd_loop`. Compiled, the choice is made on L's type (``numba.extending.overload``), so every
-    kernel calling this is specialized (and cached) per law."""
+    """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args`,
+    :meth:`HZDLaw.kernel_args` or :meth:`PathLaw.kernel_args`): :func:`_tracking_loop` if L starts with the
+    reference's coefficient array (10 entries), :func:`_path_loop` if it ends with the path's coefficients
+    (6 entries), else :func:`_hzd_loop`. Compiled, the choice is made on L's type
+    (``numba.extending.overload``), so every kernel calling this is specialized (and cached) per law."""
     if isinstance(L[0], np.ndarray):
         _tracking_loop(P, Cm, L, t, x, dx, out)
+    elif isinstance(L[-1], np.ndarray):
+        _path_loop(P, Cm, L, t, x, dx, out)
     else:
         _hzd_loop(P, Cm, L, t, x, dx, out)
 
@@ -206,6 +282,13 @@ if AVAILABLE:
                 _tracking_loop(P, Cm, L, t, x, dx, out)
 
             return tracking
+
+        if isinstance(L, types.BaseTuple) and isinstance(L.types[-1], types.Array):  # type: ignore[attr-defined]
+
+            def path(P, Cm, L, t, x, dx, out):  # noqa: ANN001
+                _path_loop(P, Cm, L, t, x, dx, out)
+
+            return path
 
         def hzd(P, Cm, L, t, x, dx, out):  # noqa: ANN001
             _hzd_loop(P, Cm, L, t, x, dx, out)

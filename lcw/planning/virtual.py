@@ -15,7 +15,9 @@ controller's eq. (1), as the HZD baseline does with its constant outputs (:mod:`
 a critically damped error at the natural frequency w. The torso is then held on the orbit's lean whatever
 the stance leg's rate, and the swing leg keeps the orbit's clearance and lands at the orbit's step angle
 (s = 0 there: the swing foot reaches the ground): the law turns a push's energy into a faster, shorter step
-instead of a torso rotation. The torque is whatever the outputs need (optionally saturated).
+instead of a torso rotation. The torque is whatever the outputs need (optionally saturated). The law has a
+compiled form on a point-mass walker (:func:`lcw.kernels.laws.closed_loop_rhs`), so a rescued step is
+integrated compiled like the plans' steps.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from lcw.errors import ControllerError
+from lcw.model.point_mass import point_mass_model
 from lcw.model.walker import Walker
 
 
@@ -89,11 +92,17 @@ class OrbitPath:
 
 class PathLaw:
     """Input-output linearization of the :class:`OrbitPath` outputs on the controller's walker (module doc): a
-    static state feedback, :meth:`torque` on the walker's Pinocchio model (no compiled form: the simulator
-    integrates it by SciPy)."""
+    static state feedback. It owns both forms of the law: :meth:`torque` on the walker's Pinocchio model, and
+    :meth:`kernel_args`, the same law on the walker's point-mass model for the compiled integrator
+    (:func:`lcw.kernels.laws.closed_loop_rhs`; None when the walker is not a point-mass walker)."""
 
-    accuracy_factor = 1.0
-    """Part of the :class:`lcw.sim.CompiledLaw` interface; unused, as the law has no compiled form."""
+    accuracy_factor = 0.1
+    """The compiled integrator holds its local error below 0.1 (atol + rtol |y|) under this law, as under the
+    RHC's tracking. Measured over 3 steps under the law from the orbit's start pushed by (0.3, 0, 0.6) rad/s,
+    at rtol = atol = 1e-10 against a 1e-13 DOP853 solution (the pre-impact states): unsaturated, DOP853 is
+    off by 2.5e-11, 5(4) with the factor 1 by 2.8e-11 and 0.1 by 1.1e-11; with the torque saturating at
+    95 N m (where the law is only Lipschitz), DOP853 by 4.4e-10, 5(4) with 1 by 3.6e-9, 0.3 by 1.1e-9 and
+    0.1 by 2.7e-10 (docs/concepts/simulator.md)."""
 
     def __init__(
         self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None
@@ -102,6 +111,7 @@ class PathLaw:
             raise ControllerError(f"the path law's frequency must be > 0 rad/s, got {frequency}")
         self.walker, self.path = walker, path
         self.frequency, self.torque_limit = float(frequency), torque_limit
+        self._args: tuple | None = None
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u with ``ddy = -w^2 y - 2 w dy`` (N m), saturated at ``torque_limit`` if set."""
@@ -114,6 +124,34 @@ class PathLaw:
             u = np.clip(u, -self.torque_limit, self.torque_limit)
         return u
 
-    def kernel_args(self) -> None:
-        """None: the law has no compiled form."""
-        return None
+    def kernel_args(self) -> tuple | None:
+        """``(controller model args, (off, scl, w, limited, torque_limit (0 if none), coefficients (6, K)))``
+        for :func:`lcw.kernels.laws.closed_loop_rhs`: the rows of ``coefficients`` are s, c, s', c', s'', c''
+        of the path (numpy's coefficients, zero-padded), evaluated at ``off + scl q1`` (their common domain
+        map); None if the walker is not a point-mass walker."""
+        if self._args is None:
+            standard = np.array_equal(self.walker.input_matrix(), [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]])
+            model = point_mass_model(self.walker)[0] if standard else None
+            if model is None:
+                return None
+            path = self.path
+            curves = (path.swing, path.torso, *path._slopes)
+            off, scl = path.swing.mapparms()
+            if any(not np.array_equal(p.mapparms(), (off, scl)) for p in curves):
+                return None  # (fitted together, the curves share one domain)
+            coefficients = np.zeros((6, max(len(p.coef) for p in curves)))
+            for row, p in zip(coefficients, curves, strict=True):
+                row[: len(p.coef)] = p.coef
+            limit = self.torque_limit
+            self._args = (
+                model.args,
+                (
+                    float(off),
+                    float(scl),
+                    self.frequency,
+                    limit is not None,
+                    0.0 if limit is None else float(limit),
+                    coefficients,
+                ),
+            )
+        return self._args
