@@ -38,3 +38,34 @@ def test_a_change_in_a_callee_drops_the_callers_cache(tmp_path: Path) -> None:
 
 def test_the_installed_package_is_up_to_date() -> None:
     assert not refresh_caches()
+
+
+def test_a_c_function_called_by_address_is_the_function() -> None:
+    # libm's sin and pow through lcw.kernels.ccall, from compiled code, against Python's math.sin and **
+    # (which call the same libm): the same doubles, also where pow(x, 2) is not x * x.
+    import ctypes
+    import ctypes.util
+    import math
+    import random
+
+    import numpy as np
+
+    from lcw.kernels import njit
+    from lcw.kernels.ccall import call_d_d, call_d_dd
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    sin, pow_ = (ctypes.cast(f, ctypes.c_void_p).value for f in (libm.sin, libm.pow))
+
+    @njit
+    def both(fs, fp, xs, out):
+        for i in range(xs.shape[0]):
+            out[i, 0] = call_d_d(fs, xs[i])
+            out[i, 1] = call_d_dd(fp, out[i, 0], 2.0)
+
+    rng = random.Random(3)
+    xs = np.array([math.pi * rng.random() for _ in range(20000)])
+    out = np.empty((len(xs), 2))
+    both(sin, pow_, xs, out)
+    assert [math.sin(x) for x in xs] == out[:, 0].tolist()
+    assert [math.sin(x) ** 2 for x in xs] == out[:, 1].tolist()
+    assert any(s**2 != s * s for s in out[:, 0])  # (so the call matters)

@@ -42,16 +42,19 @@ from numpy.typing import ArrayLike
 from lcw.engines.impact_law import ImpactPhase
 from lcw.engines.mujoco_contacts import OTHER, ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
+from lcw.engines.mujoco_ticks import CompiledTicks
 from lcw.errors import EngineError
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory
 
 
 class _Run:
-    """The per-tick record of a MuJoCo run (module doc), turned into a :class:`lcw.sim.Trajectory`."""
+    """The per-tick record of a MuJoCo run (module doc), turned into a :class:`lcw.sim.Trajectory`: the ticks
+    done in Python one by one, those done compiled in blocks (:mod:`lcw.engines.mujoco_ticks`)."""
 
     def __init__(self) -> None:
         self.rows: list[tuple] = []
+        self.blocks: list[tuple[np.ndarray, ...]] = []
 
     def add(
         self,
@@ -66,8 +69,34 @@ class _Run:
     ) -> None:
         self.rows.append((t, q, dq, u, f, step, foot_x, rho))
 
+    def add_block(self, rows: np.ndarray, steps: np.ndarray) -> None:
+        """Compiled ticks: rows (n, :data:`lcw.engines.mujoco_ticks.ROW`) and their steps (n,)."""
+        self._flush()
+        r = rows.copy()
+        self.blocks.append(
+            (r[:, 0], r[:, 1:4], r[:, 4:7], r[:, 7:9], r[:, 9:11], steps.copy(), r[:, 11], r[:, 12:14])
+        )
+
+    def _flush(self) -> None:
+        if self.rows:
+            cols = list(zip(*self.rows, strict=True))
+            self.blocks.append(
+                (
+                    np.array(cols[0]),
+                    np.array(cols[1]),
+                    np.array(cols[2]),
+                    np.array(cols[3]),
+                    np.array(cols[4]),
+                    np.array(cols[5], dtype=int),
+                    np.array(cols[6]),
+                    np.array(cols[7]),
+                )
+            )
+            self.rows = []
+
     def trajectory(self) -> Trajectory:
-        if not self.rows:
+        self._flush()
+        if not self.blocks:
             z = np.zeros((0, 3))
             return Trajectory(
                 np.zeros(0),
@@ -79,17 +108,7 @@ class _Run:
                 np.zeros(0),
                 np.zeros((0, 2)),
             )
-        cols = list(zip(*self.rows, strict=True))
-        return Trajectory(
-            np.array(cols[0]),
-            np.array(cols[1]),
-            np.array(cols[2]),
-            np.array(cols[3]),
-            np.array(cols[4]),
-            np.array(cols[5], dtype=int),
-            np.array(cols[6]),
-            np.array(cols[7]),
-        )
+        return Trajectory(*(np.concatenate(col) for col in zip(*self.blocks, strict=True)))
 
 
 def simulate_mujoco(
@@ -156,7 +175,8 @@ class _Loop:
         self.run_rows = _Run()
         self.records: list[StepRecord] = []
         self.contacts: list[ContactRecord] = []
-        self.stats = {"mujoco_steps": 0, "control_ticks": 0, "decisions": 0}
+        self.stats = {"mujoco_steps": 0, "control_ticks": 0, "decisions": 0, "compiled_ticks": 0}
+        self.ticks: CompiledTicks | None = None
 
     # ------------------------------------------------------------------ measurements
     def _site(self, leg: str) -> np.ndarray:
@@ -191,6 +211,27 @@ class _Loop:
         if torso < hip:
             return "torso below the hip"
         return None
+
+    # ------------------------------------------------------------------ the compiled ticks
+    def _compiled(
+        self, loop: tuple[float, ...], k: int, stance: str, detector: TouchdownDetector
+    ) -> tuple[bool, int, np.ndarray] | None:
+        """The plain ticks from the loop's state ``loop`` compiled (:meth:`CompiledTicks.run`), recorded and
+        counted: (the rows were full, ticks done, the loop's state after them); None if the controller's law
+        has no compiled form. The detector is updated."""
+        assert self.ticks is not None  # called only with compiled ticks
+        out = self.ticks.run(self.controller, loop, k, stance, detector)
+        if out is None:
+            if self.ticks.raw is None:
+                self.ticks = None
+            return None
+        full, state, ints, rows, steps = out
+        if len(rows):
+            self.run_rows.add_block(rows, steps)
+        for key, value in (("decisions", ints[5]), ("mujoco_steps", ints[6]), ("control_ticks", ints[7])):
+            self.stats[key] += int(value)
+        self.stats["compiled_ticks"] += int(ints[7])
+        return full, len(rows), state
 
     # ------------------------------------------------------------------ the loop
     def finish(self, status: str, message: str) -> SimulationResult:
@@ -227,7 +268,21 @@ class _Loop:
         prev = (q.copy(), dq.copy())
         if steps == 0:
             return self.finish("walking", "took 0 steps")
+        if s.compiled_ticks:
+            self.ticks = CompiledTicks(mw, d, self.opts, self.step_time, rho0)
         while True:
+            if impact is None and self.ticks is not None:
+                loop = (t, t_dec, t_step, flight, min_fn, max_ratio, *max_u, slip, slip_ref)
+                ran = self._compiled(loop, k, stance, detector)
+                if ran is not None:
+                    full, n, state = ran
+                    if n:
+                        t, t_dec, flight, min_fn, max_ratio = (float(x) for x in state[[0, 1, 3, 4, 5]])
+                        max_u, slip = state[6:8].copy(), float(state[8])
+                        prev = (state[10:13].copy(), state[13:16].copy())
+                        motors = {"A": float(state[16]), "B": float(state[17])}
+                    if full:
+                        continue
             q, dq = mw.paper_state(d, stance)
             if (
                 not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq)))

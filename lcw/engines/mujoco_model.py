@@ -119,6 +119,9 @@ class MujocoSettings:
             the impact law's ``min_duration``).
         max_slip: a stance foot that slides farther than this in one step ends the run as "slipped" (m), > 0.
         max_flight: no foot on the ground for longer than this ends the run as "lifted_off" (s), > 0.
+        compiled_ticks: between two calls of the controller, run the ticks compiled when its law has a
+            compiled form (:mod:`lcw.engines.mujoco_ticks`: the same ticks, with the law's compiled torque);
+            False: every tick in Python, with the controller's ``torque``.
     """
 
     timestep: float = 0.001
@@ -136,8 +139,13 @@ class MujocoSettings:
     rest_speed: float = 0.02
     max_slip: float = 0.05
     max_flight: float = 0.05
+    compiled_ticks: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.compiled_ticks, bool):
+            raise EngineError(
+                f"MujocoSettings.compiled_ticks must be True or False, got {self.compiled_ticks!r}"
+            )
         ranges = {  # name: (low, high, low open, unit)
             "timestep": (0.0, 0.01, True, "s"),
             "control_rate": (0.0, 1e5, True, "Hz"),
@@ -304,6 +312,12 @@ class MujocoWalker:
         return self.mujoco.MjData(self.model)
 
     # ------------------------------------------------------------------ coordinates
+    @property
+    def paper_maps(self) -> dict[str, np.ndarray]:
+        """E of :meth:`paper_state` with leg A and with leg B in stance (copies): the paper's angles per
+        MuJoCo's (stance pivot, swing hip, torso hip)."""
+        return {leg: E.copy() for leg, E in self._E.items()}
+
     def paper_state(self, data: MjData, stance: str) -> tuple[np.ndarray, np.ndarray]:
         """(q, dq) in the paper's coordinates (rad, rad/s) with physical leg ``stance`` ("A" or "B") in
         stance."""
