@@ -1,18 +1,21 @@
-"""lcw.sweeps.campaign: the same sweep in this process and on a 2-process Dask LocalCluster gives the
-same rows; a case that raises or runs past its limit gets a fault row and the sweep goes on; resume skips
-the rows already in the table."""
+"""lcw.sweeps.campaign: the same sweep in this process and on 2 local worker processes (lcw.sweeps.local)
+gives the same rows; a case that raises or runs past its limit gets a fault row and the sweep goes on, and so
+does one whose worker process dies; resume skips the rows already in the table."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import os
+from typing import ClassVar
 
 import pytest
 
-from lcw.controllers import ControllerRef, cache_size
+from lcw.controllers import ControllerRef
 from lcw.errors import SweepError
 from lcw.studies.grids import BasinCase, basin_cases
-from lcw.sweeps import FAULTS, Sweep, SweepOptions, read_rows, summary
+from lcw.sweeps import FAULTS, CaseFields, Sweep, SweepOptions, read_rows, summary
 
 HZD = ControllerRef("hzd")
 
@@ -46,11 +49,10 @@ def test_two_workers_give_the_rows_of_one(centre, tmp_path):
             workers=workers, timeout=1.5, table=tmp_path / f"w{workers}.parquet", progress=False
         )
         with Sweep(options) as sweep:
-            assert (sweep.client is None) == (workers == 1)
+            assert (sweep.local is None) == (workers == 1) and sweep.threads == workers
             rows[workers] = sweep.run(cases)
-            if workers == 2:  # each worker built the HZD once for all its cases (the bad setting raised)
-                built = sweep.client.run(cache_size)
-                assert len(built) == 2 and set(built.values()) <= {0, 1} and sum(built.values()) >= 1
+            if workers == 2:  # two worker processes ran the cases, each still there for the next run
+                assert len({p.process.pid for p in sweep.local.processes}) == 2
         assert _without_wall_times(read_rows(options.table)) == _without_wall_times(rows[workers])
     assert _without_wall_times(rows[1]) == _without_wall_times(rows[2])
     got = rows[1]
@@ -101,3 +103,30 @@ def test_options_are_checked(tmp_path):
     (tmp_path / "x.parquet").write_text("not a table")
     with pytest.raises(SweepError, match="cannot read the sweep table"):
         Sweep(SweepOptions(table=tmp_path / "x.parquet", resume=True))
+
+
+@dataclasses.dataclass(frozen=True)
+class _KillsItsWorker(CaseFields):
+    """A case whose run ends its process at once (as a crash or an out-of-memory kill would)."""
+
+    kind: ClassVar[str] = "kills_its_worker"
+    label: str = "dies"
+
+    def prepare(self) -> None:
+        pass
+
+    def run(self) -> dict:
+        os._exit(3)
+
+
+def test_a_case_that_kills_its_worker_is_lost_and_the_sweep_goes_on(centre):
+    # On 2 local workers: the dying case is run again once (retries=1) on a new process, dies again and gets
+    # a "lost" row; every other case has its result.
+    cases = [*basin_cases(HZD, centre, [0.0, 0.02], [-0.1, 0.1], steps=1, tol=1e-2), _KillsItsWorker()]
+    with Sweep(SweepOptions(workers=2, retries=1, chunk=1, progress=False)) as sweep:
+        rows = sweep.run(cases)
+        more = sweep.run(basin_cases(HZD, centre, [0.01], [0.0, 0.05], steps=1, tol=1e-2))  # on those left
+    assert [r["status"] for r in rows] == ["walking"] * 4 + ["lost"]
+    assert "worker process died (exit code 3) 2 times" in rows[-1]["fault"]
+    assert summary(rows) == "5 cases: 4 with a result, 1 lost"
+    assert [r["status"] for r in more] == ["walking"] * 2

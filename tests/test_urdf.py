@@ -124,3 +124,31 @@ def test_parameters_reject_non_positive(field):
         lcw.PAPER.replace(**{field: -1.0})
     with pytest.raises(ModelError, match="finite"):
         lcw.PAPER.replace(**{field: float("nan")})
+
+
+def test_a_urdf_that_passed_is_not_checked_again(tmp_path, monkeypatch):
+    # The verdict of a text that passed is kept in the cache directory: the same text later gives the same
+    # summary without yourdfpy (its loader made to fail here); another text, and a text that fails, are
+    # checked (and the failure is not kept).
+    import yourdfpy
+
+    monkeypatch.setenv("LCW_CACHE_DIR", str(tmp_path))
+    text = walker_urdf()
+    first = check_urdf(text)
+    assert len(list((tmp_path / "urdf-checked").glob("*.json"))) == 1
+
+    def no_yourdfpy(*args, **kwargs):
+        raise RuntimeError("yourdfpy was asked")
+
+    monkeypatch.setattr(yourdfpy.URDF, "load", no_yourdfpy)
+    assert check_urdf(text) == first
+    assert check_urdf(text, g=9.81) == first
+    with pytest.raises(ModelError, match="yourdfpy cannot load the URDF"):
+        check_urdf(text, g=9.8)  # another g: another verdict, checked
+    monkeypatch.undo()
+    monkeypatch.setenv("LCW_CACHE_DIR", str(tmp_path))
+    bad = text.replace('type="prismatic"', 'type="fixed"', 1)
+    for _ in range(2):
+        with pytest.raises(ModelError, match="base_x"):
+            check_urdf(bad)
+    assert len(list((tmp_path / "urdf-checked").glob("*.json"))) == 1

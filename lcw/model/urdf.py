@@ -17,7 +17,11 @@ The telescope joints' positive direction shortens the leg (retraction, for groun
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -198,6 +202,36 @@ def _floats(text: str | None, n: int, what: str) -> tuple[float, ...]:
     return values
 
 
+CACHE_ENV = "LCW_CACHE_DIR"
+"""The environment variable that relocates lcw's cache directory (also :mod:`lcw.gait.store`'s)."""
+
+
+def _verdict_file(text: str, g: float) -> Path:
+    """Where the verdict of :func:`check_urdf` on ``text`` is kept: a file in the cache directory keyed by
+    the text, g, this module's checks and yourdfpy's version."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        checker = version("yourdfpy")
+    except PackageNotFoundError:
+        checker = "none"
+    material = {
+        "urdf": hashlib.sha256(text.encode()).hexdigest(),
+        "g": repr(float(g)),
+        "checks": hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
+        "yourdfpy": checker,
+    }
+    digest = hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()[:24]
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        folder = Path(env)
+    else:
+        import platformdirs
+
+        folder = Path(platformdirs.user_cache_dir("lcw"))
+    return folder / "urdf-checked" / f"{digest}.json"
+
+
 def check_urdf(source: str | Path, g: float = 9.81) -> UrdfSummary:
     """Check that ``source`` (a path or URDF text) describes lcw's walker, and read its parameters.
 
@@ -205,10 +239,36 @@ def check_urdf(source: str | Path, g: float = 9.81) -> UrdfSummary:
     yourdfpy nor Pinocchio checks: every joint of :data:`REQUIRED_JOINTS` with its type, parent, child and
     axis; masses > 0 kg; inertias symmetric positive definite and satisfying the triangle inequality;
     the point masses where the point-mass model puts them. Raises :class:`ModelError` naming the problem.
+
+    A text that passes is remembered in the cache directory (``LCW_CACHE_DIR``, else the user's cache
+    directory), keyed by the text, g, these checks and yourdfpy's version: a later process reads the verdict
+    instead of importing yourdfpy (and the libraries it imports, about a second) to check the same text
+    again. A text that fails is checked every time.
     """
+    root, text = _parse(source)
+    where = _verdict_file(text, g)
+    try:
+        kept = json.loads(where.read_text())
+        return UrdfSummary(WalkerParameters(**kept["params"]), float(kept["telescope_retraction"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    summary = _check(root, text, g)
+    try:
+        where.parent.mkdir(parents=True, exist_ok=True)
+        record = {
+            "params": dataclasses.asdict(summary.params),
+            "telescope_retraction": summary.telescope_retraction,
+        }
+        where.write_text(json.dumps(record))
+    except OSError:  # a cache that cannot be written: checked again next time
+        pass
+    return summary
+
+
+def _check(root: ET.Element, text: str, g: float) -> UrdfSummary:
+    """:func:`check_urdf` itself, on the parsed ``root`` of ``text``."""
     import yourdfpy
 
-    root, text = _parse(source)
     try:
         import io
 

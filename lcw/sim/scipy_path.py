@@ -1,4 +1,5 @@
-"""The SciPy integrator of a segment: DOP853 on the controller's torque and the Pinocchio model.
+"""The SciPy integrator of a segment: DOP853 on the controller's torque and the Pinocchio model (SciPy is
+imported at the first segment it integrates: a run on the compiled path does not load it).
 
 It works for any controller and any walker (Pinocchio's dynamics of the URDF, whatever its inertias or its
 gravity), and it is the reference the compiled integrator (:mod:`lcw.sim.dopri`) is tested against.
@@ -10,8 +11,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from lcw.model.walker import Walker
 from lcw.sim.controller import Controller
@@ -34,6 +33,8 @@ def integrate_segment_scipy(
     """Integrate [t, t_end] by SciPy's DOP853 on ``controller.torque`` and the Pinocchio model, up to the
     first event: the ``guard`` (:class:`lcw.sim.hybrid.Guard`, after ``t_start + 1e-6`` with q1 > q2), the hip
     below ``opts.min_hip_height``, the torso below the hip."""
+    from scipy.integrate import solve_ivp  # imported here: a third of lcw's import time
+
     r = walker.params.r
 
     def rhs(t_: float, x_: np.ndarray) -> np.ndarray:
@@ -124,6 +125,7 @@ def _grazing_touchdown(
     if not up.size:
         return None
     i = int(up[0])
+    from scipy.optimize import brentq
 
     def guard_at(s: float) -> float:
         return float(value(dense(s)))

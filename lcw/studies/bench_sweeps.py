@@ -1,10 +1,12 @@
 """The sweep benchmark (``scripts/bench.py --sweeps``, on all cores): a 20-case basin sweep
-(:mod:`lcw.sweeps.campaign`) in this process, and on a Dask LocalCluster of 1 and of 2 worker processes,
-each started cold (the workers import lcw and build their walker and controller) and again warm.
+(:mod:`lcw.sweeps.campaign`) in this process, on 2 local worker processes (:mod:`lcw.sweeps.local`), and on
+a Dask LocalCluster of 1 and of 2 worker processes, each started cold (the workers import lcw and build their
+walker and controller) and again warm; and a whole sweep command (:func:`command_timings`: start-up, imports
+and the compiled kernels' loading count) on 2 local workers against 1.
 
 It gives the speed-up of 2 workers over 1, the overhead of Dask over the in-process loop, the workers' time
 outside the cases (scheduling, transfers, idle: 1 - the cases' summed wall times / (workers x the sweep's wall
-time)), and the cost of a case with and without the per-process cache.
+time)), the cost of a case with and without the per-process cache, and the whole command's speed-up.
 """
 
 from __future__ import annotations
@@ -12,6 +14,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -104,6 +109,20 @@ def sweep_timings(ref: ControllerRef, steps: int, repeat: int, say: Callable[[st
     report.update(
         {"in_process_s": t_local, "case_without_cache_s": t_cold_case, "case_with_cache_s": t_warm_case}
     )
+    t_cold, _ = timed(SweepOptions(workers=2, progress=False))
+    t_warm, rows_warm = timed(SweepOptions(workers=2, progress=False), repeat)
+    report["local_2_workers"] = {
+        "cold_s": t_cold,
+        "warm_s": t_warm,
+        "rows_as_in_process": all(_same_rows(a, b) for a, b in zip(rows_local, rows_warm, strict=True)),
+        "busy": _busy(rows_warm, t_warm, 2),
+    }
+    local = report["local_2_workers"]
+    say(
+        f"2 local workers (forked from this process, with its imports and caches): a first sweep "
+        f"{t_cold:.2f} s, again {t_warm:.2f} s ({100 * local['busy']:.1f} % of the workers' time inside the "
+        f"cases); rows as in this process: {local['rows_as_in_process']}"
+    )
     runs = {}
     for n in (1, 2):
         t = time.perf_counter()
@@ -138,10 +157,65 @@ def sweep_timings(ref: ControllerRef, steps: int, repeat: int, say: Callable[[st
     report["dask"] = runs
     load.append(os.getloadavg()[0])
     report["load_average_1min"] = load
+    report["speedup_local_2_workers_over_in_process"] = t_local / report["local_2_workers"]["warm_s"]
     report["speedup_2_over_1_workers"] = runs[1]["warm_s"] / runs[2]["warm_s"]
     report["speedup_2_workers_over_in_process"] = t_local / runs[2]["warm_s"]
     report["dask_overhead_1_worker"] = runs[1]["warm_s"] / t_local - 1.0
     return report
+
+
+COMMAND_GOAL = (1.8, 2.0)
+"""(goal, aim) of the whole sweep command's speed-up on 2 local workers over 1."""
+
+
+def command_timings(command: list[str], rounds: int, say: Callable[[str], None] = print) -> dict:
+    """The whole sweep command ``command`` (a script and its arguments, without ``--workers`` and
+    ``--table``) run by this Python with ``--workers 1`` and ``--workers 2``, in turn for ``rounds`` rounds
+    (each into an empty table): every run's wall time from the process's start to its exit (s), their
+    medians and the median of the rounds' ratios (``speedup_2_over_1``), with its goal and aim
+    (:data:`COMMAND_GOAL`)."""
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory() as folder:
+        for k in range(rounds):
+            for workers in (1, 2):
+                table = os.path.join(folder, f"r{k}-w{workers}.parquet")
+                args = [sys.executable, *command, "--workers", str(workers), "--table", table]
+                t = time.perf_counter()
+                done = subprocess.run(args, capture_output=True, text=True, check=False)
+                walls[workers].append(time.perf_counter() - t)
+                if done.returncode not in (0, 1):  # 1: not every case converged, still a sweep
+                    raise RuntimeError(f"{' '.join(args)} failed ({done.returncode}): {done.stderr[-500:]}")
+            say(
+                f"  round {k + 1}: --workers 1 {walls[1][-1]:.1f} s, --workers 2 {walls[2][-1]:.1f} s "
+                f"({walls[1][-1] / walls[2][-1]:.2f}x)"
+            )
+    ratios = [a / b for a, b in zip(walls[1], walls[2], strict=True)]
+    goal, aim = COMMAND_GOAL
+    speedup = float(np.median(ratios))
+    return {
+        "command": command,
+        "rounds": rounds,
+        "wall_s": {str(n): w for n, w in walls.items()},
+        "median_s": {str(n): float(np.median(w)) for n, w in walls.items()},
+        "speedup_2_over_1": speedup,
+        "goal": goal,
+        "aim": aim,
+        "meets_goal": speedup >= goal,
+        "meets_aim": speedup >= aim,
+    }
+
+
+def command_lines(timings: dict) -> list[str]:
+    """The whole command's speed-up, as printed (with its goal and aim)."""
+    t = timings
+    meets = "aim" if t["meets_aim"] else "goal" if t["meets_goal"] else "no"
+    return [
+        "| ratio | value | goal | aim | meets |",
+        "|---|---|---|---|---|",
+        f"| whole sweep command, --workers 2 over --workers 1 (median of {t['rounds']} rounds; "
+        f"{t['median_s']['1']:.1f} s / {t['median_s']['2']:.1f} s) | {t['speedup_2_over_1']:.3f} "
+        f"| >= {t['goal']:g} | >= {t['aim']:g} | {meets} |",
+    ]
 
 
 def sweep_lines(report: dict) -> list[str]:
@@ -150,8 +224,10 @@ def sweep_lines(report: dict) -> list[str]:
     lines = [
         "| metric | value |",
         "|---|---|",
-        f"| speed-up, 2 workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |",
-        f"| speed-up, 2 workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |",
+        "| speed-up, 2 local workers over this process (warm) "
+        f"| {report['speedup_local_2_workers_over_in_process']:.2f} |",
+        f"| speed-up, 2 Dask workers over 1 (warm) | {report['speedup_2_over_1_workers']:.2f} |",
+        f"| speed-up, 2 Dask workers over this process | {report['speedup_2_workers_over_in_process']:.2f} |",
         "| Dask overhead, 1 worker against this process (warm) "
         f"| {100 * report['dask_overhead_1_worker']:+.1f} % |",
     ]

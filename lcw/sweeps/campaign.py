@@ -4,20 +4,22 @@ row per case in a table (:mod:`lcw.sweeps.table`).
 Where the cases run (:class:`SweepOptions`):
 
 - ``workers=1``: in this process, one after the other (Dask is not imported);
-- ``workers=N``: on a ``dask.distributed.LocalCluster`` of N worker processes, one thread each;
+- ``workers=N``: on N worker processes of this machine (:mod:`lcw.sweeps.local`; Dask is not imported),
+  forked from this process on Linux, so that they start with what it has imported and built;
 - ``scheduler="tcp://HOST:PORT"``: on the workers of a running Dask cluster (``dask scheduler`` and
   ``dask worker`` on the machines, each with lcw installed).
 
 Each worker process keeps its walker and its controllers (:func:`lcw.controllers.shared_walker`,
 :meth:`lcw.controllers.ControllerRef.spec`) for all the cases it runs. The cases go out in chunks,
-several cases per Dask task (:func:`chunk_size`), so that the scheduler's cost per task is small beside
-the cases' (``scripts/bench.py --sweeps`` measures it).
+several cases per task (:func:`chunk_size`), so that the cost per task is small beside the cases'
+(``scripts/bench.py --sweeps`` measures it).
 
 Faults (:func:`execute`): a case that raises gets a row with ``status`` "error" and the exception in
 ``fault``; one that runs past ``timeout`` seconds is stopped (:mod:`lcw.sweeps.timeouts`) and gets
-"timeout"; the tasks of a worker that dies are run again on another worker by Dask (up to the scheduler's
-``allowed-failures``; ``retries`` more times for a task that raised outside its cases), and if that fails
-too their cases get "lost". None of them stops the sweep; :func:`summary` counts them.
+"timeout"; the tasks of a worker that dies are run again on another worker (local workers: ``retries``
+times; Dask: up to the scheduler's ``allowed-failures``, and ``retries`` more times for a task that raised
+outside its cases), and if that fails too their cases get "lost". None of them stops the sweep;
+:func:`summary` counts them.
 
 Rows do not depend on the number of workers or on the order the cases finish in: a case's row is a function
 of its parameters (seeds are parameters), and :meth:`Sweep.run` returns the rows in the order of its cases.
@@ -30,7 +32,6 @@ after an interruption); with ``resume`` the cases whose rows are in the table al
 
 from __future__ import annotations
 
-import logging
 import math
 import time
 import traceback
@@ -41,12 +42,13 @@ from typing import TYPE_CHECKING
 
 from lcw.errors import SweepError
 from lcw.sweeps.cases import Case
+from lcw.sweeps.local import LocalWorkers
 from lcw.sweeps.progress import Progress
 from lcw.sweeps.table import case_key, check_path, normalize, read_rows, revision, write_rows
 from lcw.sweeps.timeouts import CaseTimeout, time_limit
 
 if TYPE_CHECKING:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
 FAULTS = ("error", "timeout", "lost")
 """The statuses of a case without a result."""
@@ -57,14 +59,15 @@ class SweepOptions:
     """Where and how a sweep runs (module doc).
 
     Attributes:
-        workers: worker processes, >= 1 (1: in this process).
+        workers: worker processes, >= 1 (1: in this process; more: local processes, :mod:`lcw.sweeps.local`).
         scheduler: address of a running Dask scheduler (``tcp://HOST:PORT``); then ``workers`` is not used.
         timeout: wall-clock limit per case (s, > 0; inf: none).
         setup_timeout: wall-clock limit of a case's ``prepare()`` (s, > 0; inf: none), apart from
             ``timeout``: the first case of a worker builds what all its cases share, and whether a case
             times out must not depend on the worker it lands on.
         chunk: cases per Dask task (None: :func:`chunk_size`).
-        retries: extra attempts of a Dask task that raised outside its cases, >= 0.
+        retries: extra attempts of a task whose worker died (local workers) or that raised outside its
+            cases (Dask), >= 0.
         table: the Parquet table of the rows (None: rows in memory only).
         resume: skip the cases already in ``table``.
         flush_seconds: shortest time between two writes of the table (s, >= 0).
@@ -104,7 +107,7 @@ class SweepOptions:
 
     @property
     def distributed(self) -> bool:
-        """The cases run on Dask."""
+        """The cases run in other processes: local workers or Dask."""
         return self.scheduler is not None or self.workers > 1
 
 
@@ -198,14 +201,14 @@ def failures(rows: Sequence[dict]) -> list[dict]:
 
 # ---------------------------------------------------------------------------------------- the sweep
 class Sweep:
-    """A place to run cases: this process, a LocalCluster or a scheduler (module doc). A context manager
-    (``with Sweep(options) as sweep: rows = sweep.run(cases)``); :meth:`run` may be called several times,
-    every row going to the one table."""
+    """A place to run cases: this process, local worker processes or a scheduler (module doc). A context
+    manager (``with Sweep(options) as sweep: rows = sweep.run(cases)``); :meth:`run` may be called several
+    times, every row going to the one table."""
 
     def __init__(self, options: SweepOptions | None = None) -> None:
         self.options = options or SweepOptions()
         self.client: Client | None = None
-        self._cluster: LocalCluster | None = None
+        self.local: LocalWorkers | None = None
         self._rows: dict[str, dict] = {}
         self._written = -math.inf
         self._dirty = False
@@ -215,55 +218,49 @@ class Sweep:
             self._rows = {r["case_key"]: r for r in read_rows(o.table) if r["status"] != "lost"}
 
     def __enter__(self) -> Sweep:
-        """Start the cluster or connect to the scheduler (once; entering again does nothing)."""
-        if self.options.distributed and self.client is None:
+        """Prepare the local workers or connect to the scheduler (once; entering again does nothing). Local
+        workers start at the first :meth:`run`, from this process as it is then."""
+        o = self.options
+        if o.scheduler is not None and self.client is None:
             self._connect()
+        elif o.scheduler is None and o.workers > 1 and self.local is None:
+            self.local = LocalWorkers(o.workers, run_chunk, o.timeout, o.setup_timeout, o.retries)
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
     def close(self) -> None:
-        """Write the table and stop the cluster (a scheduler given by address keeps running)."""
+        """Write the table and stop the local workers (a scheduler keeps running)."""
         self._flush(force=True)
         if self.client is not None:
             self.client.close()
             self.client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        if self.local is not None:
+            self.local.close()
+            self.local = None
 
     @property
     def threads(self) -> int:
         """Worker threads the cases run on (1 in this process)."""
+        if self.local is not None:
+            return self.local.workers
         if self.client is None:
             return 1
         return max(1, sum(self.client.nthreads().values()))
 
     def _connect(self) -> None:
         try:
-            from distributed import Client, LocalCluster
+            from distributed import Client
         except ImportError:
-            raise SweepError(
-                "--workers > 1 and --scheduler need dask.distributed: pip install 'dask[distributed]'"
-            ) from None
+            raise SweepError("--scheduler needs dask.distributed: pip install 'dask[distributed]'") from None
         o = self.options
-        if o.scheduler is not None:
-            try:
-                self.client = Client(o.scheduler, timeout=30)
-            except (OSError, TimeoutError) as exc:
-                raise SweepError(f"no Dask scheduler at {o.scheduler}: {exc}") from None
-            if not self.client.nthreads():
-                self.client.wait_for_workers(1, timeout=60)
-            return
-        self._cluster = LocalCluster(
-            n_workers=o.workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.CRITICAL,
-        )
-        self.client = Client(self._cluster)
+        try:
+            self.client = Client(o.scheduler, timeout=30)
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"no Dask scheduler at {o.scheduler}: {exc}") from None
+        if not self.client.nthreads():
+            self.client.wait_for_workers(1, timeout=60)
 
     def _flush(self, force: bool = False) -> None:
         table = self.options.table
@@ -286,7 +283,9 @@ class Sweep:
         self.resumed += len(set(keys)) - len(todo)
         progress = Progress(len(todo), unit) if self.options.progress and todo else None
         try:
-            if self.client is None:
+            if self.local is not None:
+                self._run_locally(self.local, [c for _, c in todo], progress)
+            elif self.client is None:
                 for done, (_, case) in enumerate(todo, start=1):
                     self._store([execute(case, self.options.timeout, self.options.setup_timeout)])
                     if progress:
@@ -302,6 +301,22 @@ class Sweep:
             self._dirty = True
             self._flush(force=True)
         return normalize([self._rows[k] for k in keys])
+
+    def _run_locally(self, local: LocalWorkers, cases: list[Case], progress: Progress | None) -> None:
+        size = self.options.chunk or chunk_size(len(cases), local.workers)
+        chunks = [cases[i : i + size] for i in range(0, len(cases), size)]
+        finished = [0]
+
+        def done(i: int, rows: list[dict]) -> None:
+            self._store(rows)
+            finished[0] += len(chunks[i])
+            if progress:
+                progress.update(finished[0])
+
+        def lost(i: int, why: str) -> None:
+            done(i, [fault_row(c, "lost", why) for c in chunks[i]])
+
+        local.run(chunks, done, lost)
 
     def _run_on_dask(self, client: Client, cases: list[Case], progress: Progress | None) -> None:
         from distributed import as_completed
