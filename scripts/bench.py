@@ -20,11 +20,12 @@
 - prediction: one torso prediction psi+ with sensitivities (eqs. 18-19) over a whole step, on the compiled
   backend (compiled_prediction_s) against the Pinocchio reference implementation, us per call;
 - engines: the same walk on lcw's rigid simulator and on MuJoCo at a 1 kHz control rate (lcw.engines), the
-  realtime factor of each side by side (mujoco_realtime_factor), and bare mj_step calls at the same time step
+  realtime factor of each side by side (mujoco_realtime_factor; mujoco_loop_realtime_factor: with the
+  controller's decisions' wall time taken out), and bare mj_step calls at the same time step
   (mujoco_bare_realtime_factor);
-- goals: three ratios of these, each with its goal and aim (lcw.studies.bench_goals): the RHC's realtime
+- goals: four ratios of these, each with its goal and aim (lcw.studies.bench_goals): the RHC's realtime
   factor over the limit its decisions allow, the median decision over one compiled prediction, MuJoCo with
-  the controller over bare mj_step;
+  the controller over bare mj_step, and the same with the controller's decisions taken out;
 - profile: cProfile of a 3-step RHC walk, the own time by component. Boost.Python functions (Pinocchio,
   ProxSuite) are invisible to cProfile: their time is in the own time of the lcw function calling them
   (the model-call table gives their cost per call).
@@ -33,7 +34,10 @@
   import lcw and build their walker and controller) and again warm; the speed-up of 2 workers over 1, the
   overhead of Dask over the in-process loop, the workers' time outside the cases (scheduling, transfers,
   idle: 1 - the cases' summed wall times / (workers x the sweep's wall time)), and the cost of a case with
-  and without the per-process cache.
+  and without the per-process cache; the same on 2 local worker processes (lcw.sweeps.local); and the whole
+  basin command (scripts/basin.py, a 5 x 5 grid, ``--command-steps`` 30 steps each) with --workers 2 and
+  --workers 1 in turn, ``--command-rounds`` times: its speed-up, start-up, imports and kernel loading
+  included, with its goal (>= 1.8).
 - with ``--family``: the gait family (lcw.gait.gait_family) built cold into an empty cache directory and then
   loaded from it, wall time of each (``--family-only``: only that).
 The process pins itself to core 0 (like ``taskset -c 0``) unless --no-pin or --sweeps. No result is asserted,
@@ -63,7 +67,7 @@ from lcw.studies.bench_costs import compiled_prediction_s, cost_lines, model_cal
 from lcw.studies.bench_goals import goal_ratios, ratio_lines, summary_lines
 from lcw.studies.bench_nonlinear import nonlinear_lines, nonlinear_vs_qp
 from lcw.studies.bench_profile import profile_lines, profile_rhc
-from lcw.studies.bench_sweeps import sweep_lines, sweep_timings
+from lcw.studies.bench_sweeps import command_lines, command_timings, sweep_lines, sweep_timings
 from lcw.studies.bench_walks import (
     decision_ratio,
     engine_lines,
@@ -114,6 +118,12 @@ def parser() -> argparse.ArgumentParser:
         "--sweep-repeat", type=positive_int, default=2, help="sweeps: warm runs, the fastest counts"
     )
     ap.add_argument(
+        "--command-rounds", type=positive_int, default=3, help="sweeps: rounds of the whole basin command"
+    )
+    ap.add_argument(
+        "--command-steps", type=positive_int, default=30, help="sweeps: steps per case of the basin command"
+    )
+    ap.add_argument(
         "--family", action="store_true", help="also time the gait family, cold and cached (minutes)"
     )
     ap.add_argument("--family-only", action="store_true", help="only time the gait family, cold and cached")
@@ -128,6 +138,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.sweeps:
         report = sweep_timings(controller_ref(ap, args), args.sweep_steps, args.sweep_repeat, say)
         say("", *sweep_lines(report))
+        grid = ["--offsets", "-0.005", "-0.0025", "0", "0.0025", "0.005"]
+        grid += ["--rates", "-0.03", "-0.015", "0", "0.015", "0.03", "--steps", str(args.command_steps)]
+        command = [str(Path(__file__).with_name("basin.py")), *controller_options(args), *grid]
+        say(f"\nthe whole basin command (25 cases), --workers 1 and 2 in turn, {args.command_rounds} rounds")
+        report["command"] = timed = command_timings(command, args.command_rounds, say)
+        report["command_speedup_2_over_1"] = timed["speedup_2_over_1"]
+        say("", *command_lines(timed))
         return finish(args, report, report["machine"])
     walker = load_walker()
     spec = controller_spec(ap, args, walker)
@@ -188,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         report["engines"] = engines
         say(*engine_lines(engines))
         summary["mujoco_realtime_factor"] = engines["mujoco"]["realtime_factor"]
+        summary["mujoco_loop_realtime_factor"] = engines["mujoco"]["loop_realtime_factor"]
         summary["mujoco_bare_realtime_factor"] = engines["bare_realtime_factor"]
         summary["mujoco_vs_rigid_realtime_ratio"] = (
             engines["mujoco"]["realtime_factor"] / engines["lcw"]["realtime_factor"]
@@ -196,6 +214,13 @@ def main(argv: list[str] | None = None) -> int:
     report["goal_ratios"] = ratios = goal_ratios(summary)
     say("", *summary_lines(summary, spec.name, args.steps), "", *ratio_lines(ratios))
     return finish(args, report, machine)
+
+
+def controller_options(args: argparse.Namespace) -> list[str]:
+    """The controller options of this run, for another script's command line."""
+    out = ["--settings", args.settings] if args.settings else ["--controller", args.controller]
+    out += ["--decisions", str(args.decisions)] if args.decisions is not None else []
+    return out + [x for change in args.overrides for x in ("--set", change)]
 
 
 def rhc_benchmarks(walker: object, spec: object, args: argparse.Namespace, report: dict) -> dict:

@@ -19,7 +19,7 @@ KEYS = (
     "decision_time_median_s",
     "compiled_prediction_s",
 )
-MUJOCO_KEYS = ("mujoco_realtime_factor", "mujoco_bare_realtime_factor")
+MUJOCO_KEYS = ("mujoco_realtime_factor", "mujoco_loop_realtime_factor", "mujoco_bare_realtime_factor")
 
 
 @pytest.mark.parametrize(
@@ -30,6 +30,7 @@ MUJOCO_KEYS = ("mujoco_realtime_factor", "mujoco_bare_realtime_factor")
         (["--profile-steps", "x"], "--profile-steps"),
         (["--torso-offset", "0.7"], "--torso-offset: 0.7 must be <= 0.5"),
         (["--sweep-repeat", "0"], "--sweep-repeat: 0 must be >= 1"),
+        (["--command-rounds", "0"], "--command-rounds: 0 must be >= 1"),
         (["--controller", "rhc9"], "invalid choice"),
         (["--set", "wings=1"], "no field or part 'wings'"),
         (["--speed", "1"], "unrecognized arguments: --speed"),
@@ -77,7 +78,7 @@ def test_a_quick_run_writes_every_measurement_of_the_goals(tmp_path, capsys):
         assert state[f"{key}_evaluations"] >= 1 and state[f"{key}_time_s"] > 0
     ratios = {r["key"]: r for r in report["goal_ratios"]}
     assert set(ratios) == {"realtime_over_limit", "decision_over_prediction"} | (
-        {"mujoco_over_bare"} if mujoco else set()
+        {"mujoco_over_bare", "mujoco_loop_over_bare"} if mujoco else set()
     )
     assert ratios["realtime_over_limit"]["value"] == pytest.approx(
         report["realtime_factor"] / realtime_limit(report)
@@ -89,6 +90,10 @@ def test_a_quick_run_writes_every_measurement_of_the_goals(tmp_path, capsys):
         assert ratios["mujoco_over_bare"]["value"] == pytest.approx(
             report["mujoco_realtime_factor"] / report["mujoco_bare_realtime_factor"]
         )
+        assert ratios["mujoco_loop_over_bare"]["value"] == pytest.approx(
+            report["mujoco_loop_realtime_factor"] / report["mujoco_bare_realtime_factor"]
+        )
+        assert report["mujoco_loop_realtime_factor"] >= report["mujoco_realtime_factor"]
     for r in ratios.values():
         assert f"| {r['label']} | {r['value']:.3f} |" in printed
     assert f"(CPU: {report['cpu']}" in printed
@@ -111,6 +116,14 @@ def test_the_goal_ratios_follow_their_definitions():
     assert over["value"] == pytest.approx(40.0 * 0.06) and over["meets_goal"] and over["meets_aim"]
     per = ratios["decision_over_prediction"]
     assert per["value"] == pytest.approx(1.6) and per["meets_goal"] and not per["meets_aim"]
-    slow = goal_ratios(summary | {"mujoco_realtime_factor": 10.0, "mujoco_bare_realtime_factor": 100.0})
-    assert [r["meets_goal"] for r in slow if r["key"] == "mujoco_over_bare"] == [False]
+    slow = goal_ratios(
+        summary
+        | {
+            "mujoco_realtime_factor": 10.0,
+            "mujoco_loop_realtime_factor": 40.0,
+            "mujoco_bare_realtime_factor": 100.0,
+        }
+    )
+    meets = {r["key"]: (r["value"], r["meets_goal"]) for r in slow if r["key"].startswith("mujoco")}
+    assert meets == {"mujoco_over_bare": (0.1, False), "mujoco_loop_over_bare": (0.4, True)}
     assert goal_ratios({"hzd_realtime_factor": 100.0}) == []

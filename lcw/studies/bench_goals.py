@@ -1,4 +1,4 @@
-"""The speed goals of ``scripts/bench.py``: the summary of a run and three ratios of its measurements, each
+"""The speed goals of ``scripts/bench.py``: the summary of a run and four ratios of its measurements, each
 measured in the same run, with the goal and the aim of each. They are measurements: nothing fails on a goal.
 
 - ``realtime_factor / realtime_limit``: the RHC walk's realtime factor over the one its decisions allow,
@@ -10,6 +10,9 @@ measured in the same run, with the goal and the aim of each. They are measuremen
   sensitivities over a step, what a decision cannot do without. Goal <= 2, aim 1.5.
 - ``mujoco_realtime_factor / mujoco_bare_realtime_factor``: the controller on MuJoCo at a 1 kHz control rate
   over bare ``mujoco.mj_step`` calls at the same time step. Goal >= 0.3, aim 0.6.
+- ``mujoco_loop_realtime_factor / mujoco_bare_realtime_factor``: the same with the controller's decisions'
+  wall time taken out: the engine's own loop over bare steps (the decisions of a walk on MuJoCo, off the
+  controller's rigid model, cost more than the loop, which the ratio above includes). Goal >= 0.3, aim 0.6.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ RATIOS = (
     ),
     ("decision time median / compiled prediction", "decision_over_prediction", ("<=", 2.0, 1.5)),
     ("MuJoCo realtime factor / bare mj_step", "mujoco_over_bare", (">=", 0.3, 0.6)),
+    ("MuJoCo realtime factor, decisions taken out / bare mj_step", "mujoco_loop_over_bare", (">=", 0.3, 0.6)),
 )
 """(label, key, (direction, goal, aim)) of each ratio."""
 
@@ -57,6 +61,10 @@ def goal_ratios(summary: dict) -> list[dict]:
     if {"mujoco_realtime_factor", "mujoco_bare_realtime_factor"} <= have:
         values["mujoco_over_bare"] = (
             summary["mujoco_realtime_factor"] / summary["mujoco_bare_realtime_factor"]
+        )
+    if {"mujoco_loop_realtime_factor", "mujoco_bare_realtime_factor"} <= have:
+        values["mujoco_loop_over_bare"] = (
+            summary["mujoco_loop_realtime_factor"] / summary["mujoco_bare_realtime_factor"]
         )
     out = []
     for label, key, (direction, goal, aim) in RATIOS:

@@ -111,9 +111,10 @@ def hzd_walk(walker: Walker, spec: ControllerSpec, steps: int, integrator: str =
 def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float, rate: float) -> dict | None:
     """The same walk (controller, start, steps) on lcw's rigid simulator and on MuJoCo (:mod:`lcw.engines`,
     1 ms steps, the controller at 1 kHz), with each engine's realtime factor (simulated time up to the run's
-    end over wall time; the MuJoCo walk may end early, docs/mujoco.md), and bare ``mujoco.mj_step`` calls at
-    the same time step: their cost (``mj_step_us``) and realtime factor (``bare_realtime_factor``). None
-    without the mujoco package."""
+    end over wall time; the MuJoCo walk may end early, docs/mujoco.md) and the same with the decisions' wall
+    time (their records' ``wall_time``) taken out (``loop_realtime_factor``: the engine's own speed), and bare
+    ``mujoco.mj_step`` calls at the same time step: their cost (``mj_step_us``) and realtime factor
+    (``bare_realtime_factor``). None without the mujoco package."""
     try:
         import mujoco
 
@@ -126,12 +127,18 @@ def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float
     for name, engine in (("lcw", None), ("mujoco", MujocoEngine(settings))):
         rep = run_walk(spec, walker, options, engine=engine)
         simulated = float(rep.result.trajectory.t[-1]) if len(rep.result.trajectory.t) else 0.0
+        log = getattr(rep.controller, "log", None)
+        deciding = sum(d.wall_time for d in log.decisions) if log is not None else 0.0
         out[name] = {
             "status": rep.result.status,
             "steps": len(rep.rows),
             "simulated_s": simulated,
             "wall_s": rep.wall_time,
             "realtime_factor": simulated / rep.wall_time,
+            "decisions_wall_s": deciding,
+            "loop_realtime_factor": simulated / (rep.wall_time - deciding),
+            "compiled_ticks": rep.result.stats.get("compiled_ticks", 0),
+            "control_ticks": rep.result.stats.get("control_ticks", 0),
         }
     mw = MujocoWalker(walker, settings)
     data = mw.new_data()
@@ -188,8 +195,11 @@ def engine_lines(engines: dict) -> list[str]:
         e = engines[name]
         lines.append(
             f"  {name}: {e['steps']} steps ({e['status']}), {e['simulated_s']:.2f} s simulated in "
-            f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f}"
+            f"{e['wall_s']:.2f} s, realtime factor {e['realtime_factor']:.2f} "
+            f"({e['loop_realtime_factor']:.1f} with the {e['decisions_wall_s']:.2f} s of decisions taken out)"
         )
+    m = engines["mujoco"]
+    lines.append(f"  MuJoCo: {m['compiled_ticks']} of {m['control_ticks']} control ticks compiled")
     lines.append(
         f"  one bare mj_step: {engines['mj_step_us']:.1f} us, "
         f"realtime factor {engines['bare_realtime_factor']:.0f} at {1e3 * engines['timestep_s']:g} ms steps "
