@@ -176,8 +176,8 @@ class RHCController:
         s, settings = self.state, self.settings
         if self._watches[0] is not settings:
             self._watches = (settings, [part.watch() for part in settings.supervisors])
-        watches = self._watches[1]
-        if s.law is None or any(w is None for w in watches):
+        watches = [w for w in self._watches[1] if w is not None]
+        if s.law is None or len(watches) < len(self._watches[1]):
             return None
         instants, until = self.model.schedule(s.step_time).checks(t, s.t_k, s.i)
         times = np.array(instants)
