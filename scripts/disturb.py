@@ -1,28 +1,39 @@
 #!/usr/bin/env python
 """Disturbance rejection, controllers side by side: pushes, model error, slopes, sensor noise.
 
-    python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture]
-                              [--steps N] [--noise-seeds N] [--push-times S ...] [--unlimited]
+    python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture ...]
+                              [--steps N] [--noise-seeds N] [--push-times S ...] [--push-scan minimum]
+                              [--resolution N_S] [--max-push N_S] [--unlimited]
                               [--json PATH] [--out DIR]
                               [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume]
     python scripts/disturb.py [--controller hzd rhc default] [--settings FILE ...] (default hzd rhc)
                               [--set PATH=VALUE] [--scenario push|model|slope|noise|all]
                               [--json PATH] [--out DIR] [--steps N] [--torque-limit N_M]
 
-``--suite`` (lcw.studies.comparison): the comparison of the goals, one table in one run, a column per
-controller (default: hzd, rhc, rhc-p and the registry's default controller), a row per disturbance:
-- pushes on the hip and the torso, forward and backward, at 0.1, 0.4 and 0.7 s of step 1 (scaled by T / 0.8 s
-  for a nominal step T shorter than 0.8 s): the largest impulse recovered (back within --tol of the orbit,
-  every step physical, peak |u| <= --torque-limit), by bisection; with --unlimited also at any torque, in
-  parentheses; a push row passes when it reaches the HZD's;
-- slopes -3..+3 deg and plant torso masses 8..12 kg (the controller keeps its 10 kg model): walks --steps
-  steps within the torque limit and settles onto a periodic orbit within 15 % of the nominal speed;
-- noise 1e-3 rad / 1e-2 rad/s and 3e-3 / 3e-2, held 5 ms, --noise-seeds seeds (default 5): walks --steps steps
-  within the torque limit;
-- three mixtures (slope +-1 deg, torso mass +-8 %, noise 1e-3 / 1e-2, a 3 N s push at 0.4 s of step 1):
-  as noise.
-It prints the table (Markdown) with a summary line per controller (cases passed of the total) and the README's
-compact table, and draws out/disturb_suite.png (the pushes' bars, the HZD's hatched, and a pass/fail matrix).
+``--suite`` (lcw.studies.comparison, its numbers lcw.studies.suite_settings): the comparison of the goals,
+one table in one run, a column per controller (default: hzd, rhc, rhc-p and the registry's default
+controller), a row per disturbance:
+- push, a row per point (hip, torso) and direction: the envelope over the phases --push-times (default 0.05,
+  0.15, ..., 0.75 s of step 1, scaled by T / 0.8 s for a nominal step T shorter than 0.8 s). A phase's figure
+  is the largest impulse I of the grid (--resolution, up to --max-push, default 0.5 and 40 N s) such that
+  every grid impulse up to I is recovered at that phase (back within --tol of the orbit, every step physical,
+  peak |u| <= --torque-limit); the cell shows the least over the phases and its phase (with --unlimited also
+  at any torque, in parentheses). A push row passes when at no phase it is below the HZD's (also at any
+  torque with --unlimited). --push-scan minimum stops every phase at the smallest first failure (cheaper;
+  the other phases' figures are then lower bounds);
+- slopes -4..+4 deg and plant torso masses 7..13 kg, every 0.5 (the controller keeps its 10 kg model): walks
+  --steps steps within the torque limit and settles onto a periodic orbit within 15 % of the nominal speed;
+- noise 1e-3 rad / 1e-2 rad/s, 3e-3 / 3e-2 and 5e-3 / 5e-2, held 5 ms, --noise-seeds seeds (default 5):
+  walks --steps steps within the torque limit;
+- three mixtures (slope +-1 deg, torso mass +-8 %, noise 1e-3 / 1e-2, a 3 N s push at 0.4 s of step 1): as
+  noise;
+- speed-push: 0.8 -> 1.2 and 1.2 -> 0.8 m/s commanded at step 2, a 5 N s push (torso backward, hip forward)
+  at 0.3 s of step 2 or 3: walks, settles, its last step within 2 % of the command (the HZD: n/a);
+- double-push: two pushes at 0.4 s of steps 1 and 2 (12 N s torso backward, 15 N s hip forward); push-train:
+  8 N s at 0.4 s of each of steps 1-10, each point and direction: as noise.
+It prints the table (Markdown) with a summary line per controller (cases passed of the total), the push
+envelopes phase by phase, each controller's failures, and the README's compact table, and draws
+out/disturb_suite.png (the envelopes over the phase, the HZD's dashed, and a pass/fail matrix).
 Without ``--suite``:
 
 For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbance_suite)
@@ -207,7 +218,14 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
             f"{summary(swept)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else "")
         )
     table = reduce_cases(results, rows, names, labels)
-    print("\n" + table.markdown() + "\n\nCompact (README):\n\n" + table.compact_markdown() + "\n")
+    print("\n" + table.markdown() + "\n")
+    if any(r.kind == "push" for r in rows):
+        print("Push envelopes (N s; >= a lower bound; at any torque in parentheses):\n")
+        print(table.envelope_markdown() + "\n")
+    for name in names:
+        for line in table.failures(name):
+            print(f"{labels[name]} fails: {line}")
+    print("\nCompact (README):\n\n" + table.compact_markdown() + "\n")
     args.out.mkdir(parents=True, exist_ok=True)
     figure = comparison_figure(
         *table.figure_data(), args.out / "disturb_suite.png", reference=labels.get(table.reference or "")

@@ -6,16 +6,17 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from lcw.analysis.disturbances import Push
-from lcw.analysis.recovery import run_push
+from lcw.analysis.section import to_section
 from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef
 from lcw.sim import simulate
 from lcw.studies.comparison import (
+    KINDS,
     Case,
     SuiteSettings,
     column_label,
@@ -32,26 +33,46 @@ HZD = ControllerRef("hzd")
 def test_the_full_suite_has_the_rows_of_the_goals():
     rows = suite_rows(SuiteSettings(), 10.0)
     kinds = [r.kind for r in rows]
-    assert [kinds.count(k) for k in ("push", "slope", "mass", "noise", "mixture")] == [12, 6, 4, 10, 3]
-    assert {(r.point, r.direction, r.time) for r in rows if r.kind == "push"} == {
-        (p, d, t) for p in ("hip", "torso") for d in (1.0, -1.0) for t in (0.1, 0.4, 0.7)
+    assert tuple(dict.fromkeys(kinds)) == KINDS
+    counts = [kinds.count(k) for k in KINDS]
+    assert counts == [4, 16, 12, 15, 3, 8, 3, 4]
+    assert {(r.point, r.direction) for r in rows if r.kind == "push"} == {
+        (p, d) for p in ("hip", "torso") for d in (1.0, -1.0)
     }
-    slopes = sorted(round(math.degrees(r.disturbances.slope)) for r in rows if r.kind == "slope")
-    assert slopes == [-3, -2, -1, 1, 2, 3]
+    # at least 8 phases over 0.05-0.75 s of a 0.8 s step
+    s = SuiteSettings()
+    assert len(s.push_times) >= 8 and min(s.push_times) == 0.05 and max(s.push_times) == 0.75
+    slopes = sorted(math.degrees(r.disturbances.slope) for r in rows if r.kind == "slope")
+    assert slopes == pytest.approx([x / 2 for x in range(-8, 9) if x])
+    masses = sorted(r.disturbances.plant_torso_mass for r in rows if r.kind == "mass")
+    assert masses == [7 + x / 2 for x in range(13) if x != 6]
+    assert {r.disturbances.noise.sigma_q for r in rows if r.kind == "noise"} == {1e-3, 3e-3, 5e-3}
     mixtures = [r.disturbances for r in rows if r.kind == "mixture"]
     assert {
         (round(math.degrees(d.slope)), round(d.plant_torso_mass, 9), d.pushes[0].impulse) for d in mixtures
     } == {(1, 10.8, 3.0), (-1, 9.2, -3.0), (1, 9.2, 3.0)}
     assert all(d.noise.sigma_q == 1e-3 and d.pushes[0].step == 1 for d in mixtures)
+    # a push during a speed change: in the change's step and in the step after, both ways
+    speed = [r for r in rows if r.kind == "speed-push"]
+    assert {r.speed for r in speed} == {((0, 0.8), (2, 1.2)), ((0, 1.2), (2, 0.8))}
+    assert {r.disturbances.pushes[0].step for r in speed} == {2, 3}
+    double = [r.disturbances.pushes for r in rows if r.kind == "double-push"]
+    assert all([p.step for p in pushes] == [1, 2] for pushes in double)
+    trains = [r.disturbances.pushes for r in rows if r.kind == "push-train"]
+    assert all(
+        [p.step for p in pushes] == list(range(1, 11))
+        and len({(p.point, p.impulse, p.time) for p in pushes}) == 1
+        for pushes in trains
+    )
+    assert len({r.key for r in rows}) == len(rows)
     # the columns: hzd, rhc, rhc-p and the registry's default, once
     assert suite_controllers()[:3] == ("hzd", "rhc", "rhc-p") and DEFAULT_CONTROLLER in suite_controllers()
     assert len(set(suite_controllers())) == len(suite_controllers())
-    assert column_label(DEFAULT_CONTROLLER).endswith("(default)")
+    assert column_label(DEFAULT_CONTROLLER) == DEFAULT_CONTROLLER
     refs = [ControllerRef("hzd", overrides=("x=1",)), ControllerRef("rhc")]
     cases = suite_cases(refs, rows)
     assert len(cases) == 2 * len(rows) and cases[0] == Case(refs[0], rows[0])
     # push times are for a 0.8 s step, scaled down for shorter ones only
-    s = SuiteSettings()
     assert s.push_time(0.7, 0.828) == 0.7 and s.push_time(0.7, 0.6) == pytest.approx(0.525)
 
 
@@ -64,24 +85,52 @@ TINY = SuiteSettings(
     resolution=0.5,
     torso_masses=(9.0,),
 )
+RHC = ControllerRef("rhc")
+PHASES = replace(TINY, steps=6, push_times=(0.25, 0.55), resolution=1.0, max_push=8.0)
 
 
-def test_a_push_case_is_the_largest_push_recovered_within_the_torque_limit():
-    row = suite_rows(TINY, 10.0)[0]
-    r = run_case(Case(HZD, row), TINY)
-    ctx = suite_context(HZD)
-    value = r["value_Ns"]
-    assert r["kind"] == "push" and r["passed"] is None and r["time_s"] == 0.4
+def _script(name: str):
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"{name}_script", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
-    def within(mag: float) -> bool:
-        o = run_push(
-            ctx.walker, ctx.spec.build, ctx.z, Push("hip", mag, 1, 0.4), steps=TINY.steps, tol=TINY.tol
-        )
-        return o.recovered and o.peak_torque <= TINY.torque_limit
 
-    # the bisection's bracket: recovered within the limit at the value, not half a newton second above it
-    assert within(value) and not within(value + TINY.resolution)
-    assert r["peak_torque_Nm"] <= TINY.torque_limit
+def test_a_push_phase_of_the_suite_is_the_push_walk_py_places_by_hand(tmp_path, capsys):
+    row = suite_rows(PHASES, 10.0)[0]
+    r = run_case(Case(RHC, row), PHASES)
+    assert r["kind"] == "push" and r["passed"] is None and r["nominal_times_s"] == [0.25, 0.55]
+    assert [p["time_s"] for p in r["phases"]] == [0.25, 0.55]  # a 0.8 s step: the phases as given
+    low = r["phases"][r["phase"]]
+    assert r["value_Ns"] == low["value_Ns"] == min(p["value_Ns"] for p in r["phases"])
+    walk = _script("walk")
+    ctx = suite_context(RHC)
+
+    def by_hand(impulse: float, time: float) -> dict:
+        out = tmp_path / f"walk_{impulse:g}_{time:g}.json"
+        argv = ["--controller", "rhc", "--push", f"hip:{impulse:g}:1:{time:g}", "--torso-offset", "0"]
+        argv += ["--torso-rate", "0", "--steps", str(PHASES.steps), "--no-viz", "--json", str(out)]
+        argv += ["--out", str(tmp_path)]
+        walk.main(argv)
+        capsys.readouterr()
+        return json.loads(out.read_text())
+
+    phase = r["phase"]
+    t = PHASES.push_times[phase]
+    # the first impulse that failed at the phase of the minimum fails by hand, in the same way
+    failed = by_hand(low["failed_at_Ns"], t)
+    status, _, step = low["failure"].partition(" in step ")
+    assert step, f"a push case failing by torque or convergence: {low['failure']}"
+    assert failed["status"] == status and len(failed["steps"]) == int(step)
+    # the figure itself walks by hand: every step within the limit, back on the orbit
+    if low["value_Ns"] > 0.0:
+        ok = by_hand(low["value_Ns"], t)
+        assert ok["status"] == "walking" and len(ok["steps"]) == PHASES.steps
+        last = ok["steps"][-1]
+        z = to_section(np.array(last["q_post"]), np.array(last["dq_post"]))
+        assert float(np.abs(z - np.array(ctx.z)).max()) <= PHASES.tol
+        assert ok["peak_torque"] <= PHASES.torque_limit
 
 
 def test_a_persistent_case_judges_the_walk_it_reports():
@@ -107,16 +156,25 @@ def test_a_persistent_case_judges_the_walk_it_reports():
 
 
 def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
-    path = Path(__file__).resolve().parents[1] / "scripts" / "disturb.py"
-    spec = importlib.util.spec_from_file_location("disturb_script", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _script("disturb")
     argv = [
         "--suite",
         "--controller",
         "hzd",
         "--rows",
+        "push",
         "mass",
+        "double-push",
+        "--points",
+        "hip",
+        "--directions",
+        "forward",
+        "--push-times",
+        "0.4",
+        "--resolution",
+        "1",
+        "--max-push",
+        "2",
         "--steps",
         "3",
         "--out",
@@ -127,10 +185,12 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     assert module.main(argv) == 0
     text = capsys.readouterr().out
     assert "| disturbance | hzd |" in text and "| plant torso mass 12 kg |" in text
-    assert "hzd: " in text and " of 4 cases passed (torso mass " in text
+    assert "hzd: " in text and " of 15 cases passed (pushes: the reference; torso mass " in text
+    assert "| push hip forward | hzd |" in text  # the envelope, phase by phase
     assert (tmp_path / "disturb_suite.png").stat().st_size > 0
     data = json.loads((tmp_path / "s.json").read_text())
-    assert len(data["cases"]) == 4 and data["table"]["controllers"] == ["hzd"]
+    assert len(data["cases"]) == 16 and data["table"]["controllers"] == ["hzd"]
+    assert data["cases"][0]["phases"][0]["time_s"] == 0.4
     # the reduction alone, from the JSON: the same table
     table = text[text.index("| disturbance |") : text.index("Compact (README)")]
     assert module.main(["--suite", "--reduce", str(tmp_path / "s.json"), "--out", str(tmp_path)]) == 0

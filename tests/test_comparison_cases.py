@@ -5,6 +5,8 @@ cell of the reduced table."""
 from __future__ import annotations
 
 import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 
 from lcw.controllers import ControllerRef
 from lcw.studies.comparison import SuiteSettings, run_case, suite_cases, suite_rows
@@ -52,3 +54,43 @@ def test_a_case_without_a_result_is_a_failed_cell():
     results = [case_result(r) for r in got]
     table = reduce_cases(results, rows, ["hzd"], {"hzd": "hzd"})
     assert table.cell(rows[1], "hzd") == "✗ error" and table.counts("hzd")["mass"] == (0, 1)
+
+
+COMBINATIONS = SuiteSettings(
+    kinds=("speed-push", "double-push", "push-train"),
+    steps=4,
+    speed_changes=((0.8, 1.2),),
+    speed_pushes=(("hip", 2.0),),
+    double_pushes=((("torso", -2.0), ("hip", 2.0)),),
+    train_pushes=(("hip", 1.0),),
+    train_length=2,
+)
+
+
+def test_each_combination_row_is_an_independent_case_in_any_process():
+    rows = suite_rows(COMBINATIONS, 10.0)
+    assert [r.kind for r in rows] == ["speed-push", "speed-push", "double-push", "push-train"]
+    cases = suite_cases([ControllerRef("rhc")], rows) + suite_cases([ControllerRef("hzd")], rows[:1])
+    # in a fresh process (spawned: nothing inherited but the arguments), in the given order
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        elsewhere = list(pool.map(run_case, cases, [COMBINATIONS] * len(cases)))
+    # here, in the reverse order
+    here = [run_case(c, COMBINATIONS) for c in reversed(cases)][::-1]
+    assert [_plain(r) for r in here] == [_plain(r) for r in elsewhere]
+    speed, after, double, train, hzd = here
+    assert speed["pushes_acted"] == after["pushes_acted"] == 1 and double["pushes_acted"] == 2
+    assert train["pushes_acted"] == 2
+    # the speed change is judged on the command's last speed, the others on walking their steps
+    assert speed["nominal_speed_m_per_s"] == 1.2 and double["passed"] == (
+        double["status"] == "walking" and double["peak_torque_Nm"] <= COMBINATIONS.torque_limit
+    )
+    assert speed["passed"] == (
+        speed["status"] == "walking"
+        and speed["within_torque_limit"]
+        and speed["settled"]
+        and abs(speed["speed_m_per_s"] / 1.2 - 1.0) <= COMBINATIONS.command_tolerance
+    )
+    # the HZD takes no speed command: the row counts as neither
+    assert hzd["passed"] is None and hzd["status"] == "no speed command"
+    table = reduce_cases(here, rows, ["hzd", "rhc"], {"hzd": "hzd", "rhc": "rhc"})
+    assert table.counts("hzd")["speed-push"] == (0, 0) and table.cell(rows[0], "hzd").startswith("n/a")

@@ -54,12 +54,12 @@ def test_each_option_sets_its_field():
         simulation=SimulationOptions(integrator="scipy"),
     )
     args = _parse(
-        "--suite --rows mass noise --steps 4 --tol 0.002 --torque-limit 120 --points torso --directions "
-        "forward --push-times 0.2 0.5 --resolution 0.25 --push-start 1 --max-push 50 --unlimited "
-        "--noise-seeds 2 --integrator compiled".split()
+        "--suite --rows mass noise push-train --steps 4 --tol 0.002 --torque-limit 120 --points torso "
+        "--directions forward --push-times 0.2 0.5 --resolution 0.25 --max-push 50 --push-scan minimum "
+        "--unlimited --noise-seeds 2 --integrator compiled".split()
     )
     assert comparison_settings(args) == comparison.SuiteSettings(
-        kinds=("mass", "noise"),
+        kinds=("mass", "noise", "push-train"),
         steps=4,
         tol=0.002,
         torque_limit=120.0,
@@ -67,8 +67,8 @@ def test_each_option_sets_its_field():
         push_directions=("forward",),
         push_times=(0.2, 0.5),
         resolution=0.25,
-        push_start=1.0,
         max_push=50.0,
+        push_scan="minimum",
         unlimited=True,
         seeds=2,
         simulation=SimulationOptions(integrator="compiled"),

@@ -12,8 +12,10 @@ from lcw.cli.arguments import number, positive_float, positive_int
 from lcw.model.parameters import LIMITS
 from lcw.sim import SimulationOptions
 from lcw.studies import comparison, disturbance_suite
-from lcw.studies.comparison import KINDS
 from lcw.studies.disturbance_suite import DIRECTIONS, SCENARIOS
+from lcw.studies.suite_settings import KINDS, PUSH_SCANS
+
+SUITE = comparison.SuiteSettings()
 
 
 def add_suite_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,12 +27,19 @@ def add_suite_arguments(parser: argparse.ArgumentParser) -> None:
         "--push-times",
         type=positive_float,
         nargs="+",
-        default=[0.1, 0.4, 0.7],
+        default=list(SUITE.push_times),
         metavar="S",
-        help="--suite: push times in the step (s, for a 0.8 s step)",
+        help="--suite: the push phases in the step (s, for a 0.8 s step; default 0.05 0.15 ... 0.75)",
     )
     parser.add_argument(
-        "--unlimited", action="store_true", help="--suite: also bisect the pushes at any torque"
+        "--push-scan",
+        choices=PUSH_SCANS,
+        default=SUITE.push_scan,
+        help="--suite: scan every phase to its own first failure (envelope, the default), or every phase "
+        "only up to the smallest first failure (minimum: the least figure exact, the others lower bounds)",
+    )
+    parser.add_argument(
+        "--unlimited", action="store_true", help="--suite: also the push envelopes at any torque"
     )
     parser.add_argument(
         "--reduce",
@@ -51,9 +60,14 @@ def add_suite_arguments(parser: argparse.ArgumentParser) -> None:
         "--torque-limit", type=positive_float, default=LIMITS.u_max, help="torque limit for the pushes (N m)"
     )
     parser.add_argument(
-        "--resolution", type=positive_float, default=0.5, help="bisection resolution of the pushes (N s)"
+        "--resolution",
+        type=positive_float,
+        default=0.5,
+        help="resolution of the pushes (N s): the bisection's, --suite the impulse grid's",
     )
-    parser.add_argument("--max-push", type=positive_float, default=100.0, help="largest push tried (N s)")
+    parser.add_argument(
+        "--max-push", type=positive_float, help="largest push tried (N s; default 100, --suite 40)"
+    )
     parser.add_argument("--points", nargs="+", choices=PUSH_POINTS, default=list(PUSH_POINTS))
     parser.add_argument("--directions", nargs="+", choices=DIRECTIONS, default=list(DIRECTIONS))
     parser.add_argument("--no-limited", action="store_true", help="skip the searches with the torque limit")
@@ -95,7 +109,7 @@ def suite_settings(args: argparse.Namespace) -> disturbance_suite.SuiteSettings:
         tol=args.tol,
         torque_limit=args.torque_limit,
         resolution=args.resolution,
-        max_push=args.max_push,
+        max_push=100.0 if args.max_push is None else args.max_push,
         push_start=args.push_start,
         points=tuple(args.points),
         directions=tuple(args.directions),
@@ -122,8 +136,8 @@ def comparison_settings(source: argparse.Namespace) -> comparison.SuiteSettings:
         push_directions=tuple(source.directions),
         push_times=tuple(source.push_times),
         resolution=source.resolution,
-        push_start=source.push_start,
-        max_push=source.max_push,
+        max_push=SUITE.max_push if source.max_push is None else source.max_push,
+        push_scan=getattr(source, "push_scan", SUITE.push_scan),
         unlimited=source.unlimited,
         seeds=source.noise_seeds or 5,
         simulation=None if source.integrator is None else SimulationOptions(integrator=source.integrator),

@@ -1,23 +1,36 @@
 """The comparison of ``scripts/disturb.py --suite``: controllers side by side under the disturbances of the
-goals, as a list of independent cases (one controller x one disturbance row, with its bisection,
-:func:`run_case`) and a reduction of their results into the table, the pass counts and the figure
-(:mod:`lcw.studies.comparison_table`).
+goals, as a list of independent cases (one controller x one disturbance row, :func:`run_case`) and a reduction
+of their results into the table, the pass counts and the figure (:mod:`lcw.studies.comparison_table`). The
+numbers are the fields of :class:`lcw.studies.suite_settings.SuiteSettings`.
 
 The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lcw.walks.walk_orbit`):
 
-- **push**: a horizontal impulse on the hip or the torso, forward or backward, at 0.1, 0.4 and 0.7 s after the
-  actual start of step 1 (for a controller whose nominal step T is shorter than 0.8 s the times are scaled by
-  T / 0.8 s): the largest impulse (N s) after which the walker is back within ``tol`` of the orbit, every step
-  physical, with a peak |u| <= 150 N m, by bisection to ``resolution``; with ``unlimited``, also the largest
-  recovered at any torque. A push row passes when it reaches the reference controller's (the HZD's) impulse;
-- **slope** (-3..+3 deg) and **plant torso mass** (8..12 kg against the controller's 10 kg model), unknown to
-  the controller: pass when the walker walks ``steps`` steps within 150 N m and settles onto a periodic orbit
-  (max |z_{k+1} - z_k| <= ``tol`` from some step to the end) whose speed is within 15 % of the nominal
-  orbit's;
-- **noise** (1e-3 rad / 1e-2 rad/s and 3e-3 / 3e-2, drawn every 5 ms and held, seeds 0..4): pass when it walks
-  ``steps`` steps within 150 N m;
+- **push**, a row per point (hip, torso) and direction: the push envelope over the phases 0.05, 0.15, ...,
+  0.75 s after the actual start of step 1 (for a controller whose nominal step T is shorter than 0.8 s the
+  phases are scaled by T / 0.8 s). A phase's figure is the largest impulse I of the grid (0.5 N s, up to
+  40 N s) such that every grid impulse up to I is recovered at that phase (back within ``tol`` of the orbit,
+  every step physical, peak |u| <= 150 N m); the row's figure is the minimum over the phases
+  (:mod:`lcw.studies.push_envelope`). With ``unlimited`` also the envelope at any torque. A push row passes
+  when at no phase it is below the reference controller's (the HZD's), within the limit and, with
+  ``unlimited``, at any torque;
+- **slope** (-4..+4 deg every 0.5 deg) and **plant torso mass** (7..13 kg every 0.5 kg against the
+  controller's 10 kg model), unknown to the controller: pass when the walker walks ``steps`` steps within
+  150 N m and settles onto a periodic orbit (max |z_{k+1} - z_k| <= ``tol`` from some step to the end) whose
+  speed is within 15 % of the nominal orbit's;
+- **noise** (1e-3 rad / 1e-2 rad/s, 3e-3 / 3e-2 and 5e-3 / 5e-2, drawn every 5 ms and held, seeds 0..4): pass
+  when it walks ``steps`` steps within 150 N m;
 - **mixture**: a slope of 1 deg, the plant's torso mass off by 8 %, noise 1e-3 / 1e-2 and a 3 N s push at
-  0.4 s of step 1, all at once, in the sign combinations of :data:`MIXTURES`: pass as noise.
+  0.4 s of step 1, all at once, in the sign combinations of
+  :data:`lcw.studies.suite_settings.MIXTURES`: pass as noise;
+- **speed-push**: an RHC commanded from 0.8 to 1.2 m/s, and from 1.2 to 0.8 m/s, at step 2
+  (:class:`lcw.rhc.SpeedSchedule`, starting on the first speed's orbit of the gait family), pushed 5 N s
+  backward on the torso or forward on the hip at 0.3 s of the change's step or of the step after: pass when it
+  walks ``steps`` steps within 150 N m, settles onto a periodic orbit and its last step's speed is within 2 %
+  of the command. A controller that takes no speed command (the HZD) counts as neither;
+- **double-push**: two pushes at 0.4 s of steps 1 and 2 (12 N s backward on the torso twice, 15 N s forward
+  on the hip twice, 15 N s forward on the hip then 12 N s backward on the torso): pass as noise;
+- **push-train**: the same push at 0.4 s of each of steps 1..10 (8 N s, each point and direction): pass as
+  noise.
 
 A case is a function of (controller name, its ``--set`` overrides, row, settings) alone: it builds its walker,
 controller and orbit (once per process, :func:`suite_context`), so the cases can run in any order and in any
@@ -32,36 +45,44 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
-from lcw.analysis.disturbances import PUSH_POINTS, Disturbances, Push, SensorNoise
-from lcw.analysis.recovery import largest_push, run_disturbed
+from lcw.analysis.disturbances import Disturbances, Push, SensorNoise
+from lcw.analysis.recovery import run_disturbed
 from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef, ControllerSpec
-from lcw.errors import DisturbanceError
-from lcw.model.parameters import LIMITS, within_torque_limit
+from lcw.errors import ControllerError
+from lcw.model.parameters import within_torque_limit
 from lcw.model.walker import Walker, load_walker
-from lcw.sim import SimulationOptions
+from lcw.rhc import SpeedSchedule
+from lcw.studies.push_envelope import push_envelope
+from lcw.studies.suite_settings import (
+    DIRECTIONS,
+    KINDS,
+    MIXTURES,
+    SHORT,
+    Mixture,
+    PushSpec,
+    SuiteSettings,
+)
 from lcw.walks import walk_orbit
 
-KINDS = ("push", "slope", "mass", "noise", "mixture")
-"""The row sets of the suite."""
+__all__ = [
+    "DIRECTIONS",
+    "KINDS",
+    "MIXTURES",
+    "Case",
+    "Mixture",
+    "Row",
+    "SuiteContext",
+    "SuiteSettings",
+    "column_label",
+    "run_case",
+    "suite_cases",
+    "suite_context",
+    "suite_controllers",
+    "suite_rows",
+]
 
-DIRECTIONS = {"forward": 1.0, "backward": -1.0}
-SHORT = {"forward": "fwd", "backward": "back"}
-
-
-@dataclass(frozen=True)
-class Mixture:
-    """The signs of one mixture row: slope (+1 downhill), plant torso mass (+1 heavier), the push's point and
-    direction (+1 forward)."""
-
-    slope: int
-    mass: int
-    point: str
-    direction: int
-
-
-MIXTURES = (Mixture(+1, +1, "hip", +1), Mixture(-1, -1, "torso", -1), Mixture(+1, -1, "torso", +1))
-"""Downhill with a heavier torso and a forward push on the hip; uphill, lighter, backward on the torso;
-downhill, lighter, forward on the torso."""
+PERSISTENT = ("slope", "mass")
+"""The row kinds that move the orbit: judged by the periodic orbit they settle onto."""
 
 
 def suite_controllers() -> tuple[str, ...]:
@@ -76,95 +97,11 @@ def column_label(name: str) -> str:
 
 
 @dataclass(frozen=True)
-class SuiteSettings:
-    """What the suite runs (module doc).
-
-    Attributes:
-        kinds: the row sets, of :data:`KINDS`.
-        steps: steps per walk (pushes: at most; a recovered push stops once back on the orbit), >= 2.
-        tol: recovery tolerance on the section state (rad, rad/s), > 0.
-        torque_limit: the peak |u| of a passed case (N m), > 0.
-        speed_tolerance: relative speed change of a passed slope or mass row, > 0.
-        push_points: the points pushed, of :data:`lcw.analysis.disturbances.PUSH_POINTS`.
-        push_directions: "forward", "backward".
-        push_times: the push instants (s after the start of ``push_step``, for a nominal step of
-            ``reference_step`` s, scaled down for shorter steps).
-        push_step: the step pushed; reference_step: the nominal step duration of ``push_times`` (s).
-        resolution: the bisection's resolution (N s); push_start, max_push: its first and largest impulse
-            (N s).
-        unlimited: also search without the torque limit.
-        slopes_deg: the slopes (deg, + downhill); torso_masses: the plant's torso masses (kg).
-        noise_levels: (rad, rad/s) pairs; seeds: noise seeds 0..seeds-1 per level.
-        mixtures: sign combinations; mixture_slope_deg (deg), mixture_mass (relative), mixture_noise (rad,
-            rad/s), mixture_push (N s) at mixture_push_time (s): their magnitudes.
-        simulation: simulator options (None: the defaults).
-    """
-
-    kinds: tuple[str, ...] = KINDS
-    steps: int = 30
-    tol: float = 1e-3
-    torque_limit: float = LIMITS.u_max
-    speed_tolerance: float = 0.15
-    push_points: tuple[str, ...] = ("hip", "torso")
-    push_directions: tuple[str, ...] = ("forward", "backward")
-    push_times: tuple[float, ...] = (0.1, 0.4, 0.7)
-    push_step: int = 1
-    reference_step: float = 0.8
-    resolution: float = 0.5
-    push_start: float = 2.0
-    max_push: float = 100.0
-    unlimited: bool = False
-    slopes_deg: tuple[float, ...] = (-3.0, -2.0, -1.0, 1.0, 2.0, 3.0)
-    torso_masses: tuple[float, ...] = (8.0, 9.0, 11.0, 12.0)
-    noise_levels: tuple[tuple[float, float], ...] = ((1e-3, 1e-2), (3e-3, 3e-2))
-    seeds: int = 5
-    mixtures: tuple[Mixture, ...] = MIXTURES
-    mixture_slope_deg: float = 1.0
-    mixture_mass: float = 0.08
-    mixture_noise: tuple[float, float] = (1e-3, 1e-2)
-    mixture_push: float = 3.0
-    mixture_push_time: float = 0.4
-    simulation: SimulationOptions | None = None
-
-    def __post_init__(self) -> None:
-        bad = [k for k in self.kinds if k not in KINDS]
-        checks = {
-            "kinds": not bad,
-            "steps": isinstance(self.steps, int) and self.steps >= 2,
-            "push_points": all(p in PUSH_POINTS for p in self.push_points),
-            "push_directions": all(d in DIRECTIONS for d in self.push_directions),
-            "push_times": all(math.isfinite(t) and 0.0 < t <= self.reference_step for t in self.push_times),
-            "seeds": isinstance(self.seeds, int) and self.seeds >= 1,
-        }
-        for name in (
-            "tol",
-            "torque_limit",
-            "speed_tolerance",
-            "reference_step",
-            "resolution",
-            "push_start",
-            "max_push",
-            "mixture_push",
-            "mixture_push_time",
-        ):
-            checks[name] = math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0
-        for name, ok in checks.items():
-            if not ok:
-                raise DisturbanceError(
-                    f"SuiteSettings.{name} is out of range (module doc): {getattr(self, name)!r}", name
-                )
-
-    def push_time(self, nominal: float, step_time: float) -> float:
-        """The push time (s) for a controller whose nominal step lasts ``step_time`` s: ``nominal`` scaled by
-        min(1, step_time / reference_step)."""
-        return nominal * min(1.0, step_time / self.reference_step)
-
-
-@dataclass(frozen=True)
 class Row:
     """One disturbance row: ``key`` (unique), ``kind`` (of :data:`KINDS`), ``label`` (the table's), ``short``
-    (the figure's); a push row's ``point``, ``direction`` (+1 forward) and nominal ``time`` (s); the others'
-    ``disturbances`` (their pushes at nominal times)."""
+    (the figure's); a push row's ``point`` and ``direction`` (+1 forward; its phases are the settings'
+    ``push_times``); the others' ``disturbances`` (their pushes at nominal times) and, for a speed change,
+    the command's ``speed`` entries ((step, m/s), ...)."""
 
     key: str
     kind: str
@@ -172,30 +109,85 @@ class Row:
     short: str
     point: str = ""
     direction: float = 0.0
-    time: float = 0.0
     disturbances: Disturbances = field(default_factory=Disturbances)
+    speed: tuple[tuple[int, float], ...] = ()
+
+
+def _push_text(p: PushSpec) -> str:
+    return f"{p[1]:+g} N s on the {p[0]}"
+
+
+def _combination_rows(s: SuiteSettings) -> list[Row]:
+    rows: list[Row] = []
+    if "speed-push" in s.kinds:
+        k = s.speed_change_step
+        for before, after in s.speed_changes:
+            for point, impulse in s.speed_pushes:
+                for step in (k, k + 1):
+                    which = "the change's step" if step == k else "the step after"
+                    rows.append(
+                        Row(
+                            f"speed-push/{before:g}-{after:g}/{point}/{impulse:+g}/{step}",
+                            "speed-push",
+                            f"speed {before:g} -> {after:g} m/s at step {k}, "
+                            f"{_push_text((point, impulse))} in {which}",
+                            f"{before:g}->{after:g} {point} {impulse:+g} s{step}",
+                            disturbances=Disturbances(
+                                pushes=(Push(point, impulse, step, s.speed_push_time),)
+                            ),
+                            speed=((0, before), (k, after)),
+                        )
+                    )
+    if "double-push" in s.kinds:
+        for i, (first, second) in enumerate(s.double_pushes):
+            pushes = (
+                Push(first[0], first[1], s.push_step, s.double_push_time),
+                Push(second[0], second[1], s.push_step + 1, s.double_push_time),
+            )
+            rows.append(
+                Row(
+                    f"double-push/{i + 1}",
+                    "double-push",
+                    f"two pushes: {_push_text(first)}, then {_push_text(second)} in the next step",
+                    f"2 pushes #{i + 1}",
+                    disturbances=Disturbances(pushes=pushes),
+                )
+            )
+    if "push-train" in s.kinds:
+        for point, impulse in s.train_pushes:
+            steps = range(s.push_step, s.push_step + s.train_length)
+            rows.append(
+                Row(
+                    f"push-train/{point}/{impulse:+g}",
+                    "push-train",
+                    f"{_push_text((point, impulse))} in each of {s.train_length} steps",
+                    f"train {point} {impulse:+g}",
+                    disturbances=Disturbances(
+                        pushes=tuple(Push(point, impulse, k, s.train_time) for k in steps)
+                    ),
+                )
+            )
+    return rows
 
 
 def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
-    """The rows of ``settings.kinds`` (module doc); ``model_torso_mass`` (kg) is the controllers' model's (the
-    mixtures' torso mass is off by ``mixture_mass`` of it)."""
+    """The rows of ``settings.kinds`` (module doc), in the order of :data:`KINDS`; ``model_torso_mass`` (kg)
+    is the controllers' model's (the mixtures' torso mass is off by ``mixture_mass`` of it)."""
     s = settings
     rows: list[Row] = []
     if "push" in s.kinds:
         for point in s.push_points:
             for word in s.push_directions:
-                for t in s.push_times:
-                    rows.append(
-                        Row(
-                            f"push/{point}/{word}/{t:g}",
-                            "push",
-                            f"push {point} {word} at {t:g} s",
-                            f"{point} {SHORT[word]} {t:g} s",
-                            point,
-                            DIRECTIONS[word],
-                            t,
-                        )
+                rows.append(
+                    Row(
+                        f"push/{point}/{word}",
+                        "push",
+                        f"push {point} {word}",
+                        f"{point} {SHORT[word]}",
+                        point,
+                        DIRECTIONS[word],
                     )
+                )
     if "slope" in s.kinds:
         for deg in s.slopes_deg:
             rows.append(
@@ -245,7 +237,7 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
                 f"torso {m.mass * 100 * s.mixture_mass:+g} %, {push.impulse:+g} N s on the {m.point}, noise"
             )
             rows.append(Row(f"mixture/{i + 1}", "mixture", label, f"mixture {i + 1}", disturbances=d))
-    return rows
+    return rows + _combination_rows(s)
 
 
 @dataclass(frozen=True)
@@ -276,82 +268,90 @@ class SuiteContext:
 
 
 @functools.cache
-def suite_context(ref: ControllerRef) -> SuiteContext:
-    """The :class:`SuiteContext` of a controller, built once per process (raises :class:`lcw.errors.LcwError`
-    for an unknown name or a bad override)."""
+def suite_context(ref: ControllerRef, speed: tuple[tuple[int, float], ...] = ()) -> SuiteContext:
+    """The :class:`SuiteContext` of a controller, built once per process; with ``speed`` entries, the
+    controller under that speed command (:class:`lcw.rhc.SpeedSchedule`), on the first speed's orbit. Raises
+    :class:`lcw.errors.LcwError` for an unknown name, a bad override or a controller that takes no speed
+    command."""
     walker = load_walker()
-    spec = ref.make(walker)
+    spec = ref.make(walker, **({"speed": SpeedSchedule(speed)} if speed else {}))
     orbit = walk_orbit(spec, walker)
-    speed = spec.gait.speed if spec.gait is not None else spec.orbit(walker).speed
-    return SuiteContext(walker, spec, tuple(float(v) for v in orbit.z), float(orbit.period), float(speed))
+    speed_now = spec.gait.speed if spec.gait is not None else spec.orbit(walker).speed
+    return SuiteContext(walker, spec, tuple(float(v) for v in orbit.z), float(orbit.period), float(speed_now))
 
 
 def run_case(case: Case, settings: SuiteSettings) -> dict:
     """Run one case (module doc); JSON-ready: "controller", "row", "kind", "passed" (None for push rows: the
-    reduction compares them with the reference), the numbers of the row, "wall_time_s"."""
-    ctx = suite_context(case.controller)
+    reduction compares them with the reference; None too for a speed change of a controller that takes no
+    speed command), the numbers of the row, "wall_time_s"."""
     s, row = settings, case.row
     t0 = time.perf_counter()
     out: dict = {"controller": case.controller.name, "row": row.key, "kind": row.kind}
     if row.kind == "push":
-        when = s.push_time(row.time, ctx.step_time)
-        memo: dict = {}
-        searches = [("value_Ns", s.torque_limit)] + ([("unlimited_Ns", None)] if s.unlimited else [])
-        for key, limit in searches:
-            mag, best, fail = largest_push(
+        ctx = suite_context(case.controller)
+        out.update(
+            push_envelope(
                 ctx.walker,
                 ctx.spec.build,
                 ctx.z,
                 row.point,
                 row.direction,
+                [s.push_time(t, ctx.step_time) for t in s.push_times],
                 step=s.push_step,
-                time=when,
                 steps=s.steps,
                 tol=s.tol,
-                torque_limit=limit,
+                torque_limit=s.torque_limit,
                 resolution=s.resolution,
-                start=s.push_start,
-                max_impulse=s.max_push,
+                max_push=s.max_push,
+                stop_at_minimum=s.push_scan == "minimum",
+                unlimited=s.unlimited,
                 options=s.simulation,
-                memo=memo,
             )
-            out[key] = mag
-            if limit is not None:
-                out.update(
-                    time_s=when,
-                    peak_torque_Nm=best.peak_torque if best else math.nan,
-                    steps_to_recover=best.steps_to_recover if best else -1,
-                    fails_above=None if fail is None else f"{fail.status}, peak {fail.peak_torque:.0f} N m",
-                )
+        )
+        out["nominal_times_s"] = list(s.push_times)
         out["passed"] = None
-        out["runs"] = len(memo)
     else:
-        d = row.disturbances
-        d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
-        o = run_disturbed(
-            ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation
-        )
-        walked = bool(o.extra["walked"])
-        within = within_torque_limit(o.peak_torque, s.torque_limit)
-        persistent = row.kind in ("slope", "mass")
-        speed = (
-            o.extra.get("orbit_speed_m_per_s", math.nan) if persistent else o.extra["average_speed_m_per_s"]
-        )
-        speed_ok = abs(speed / ctx.speed - 1.0) <= s.speed_tolerance
-        settled = bool(o.recovered)
-        passed = walked and within and (settled and speed_ok if persistent else True)
-        out.update(
-            passed=passed,
-            status=o.status,
-            steps_taken=o.steps_taken,
-            peak_torque_Nm=o.peak_torque,
-            within_torque_limit=within,
-            speed_m_per_s=speed,
-            nominal_speed_m_per_s=ctx.speed,
-            settled=settled,
-            speed_ok=speed_ok,
-            message=o.message,
-            pushes_acted=sum(p["applied"] for p in o.extra["pushes"]),
-        )
+        try:
+            ctx = suite_context(case.controller, row.speed)
+        except ControllerError as exc:
+            if not row.speed:
+                raise
+            out.update(passed=None, status="no speed command", message=str(exc))
+            out["wall_time_s"] = time.perf_counter() - t0
+            return out
+        out.update(_judged_walk(ctx, row, s))
     out["wall_time_s"] = time.perf_counter() - t0
     return out
+
+
+def _judged_walk(ctx: SuiteContext, row: Row, s: SuiteSettings) -> dict:
+    """The walk of a row other than a push envelope, and its verdict (module doc)."""
+    d = row.disturbances
+    d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
+    o = run_disturbed(ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation)
+    walked = bool(o.extra["walked"])
+    within = within_torque_limit(o.peak_torque, s.torque_limit)
+    settled = bool(o.recovered)
+    last_speed = o.extra.get("orbit_speed_m_per_s", math.nan)
+    if row.kind in PERSISTENT:
+        speed, reference, tolerance = last_speed, ctx.speed, s.speed_tolerance
+    elif row.speed:
+        speed, reference, tolerance = last_speed, row.speed[-1][1], s.command_tolerance
+    else:
+        speed, reference, tolerance = o.extra["average_speed_m_per_s"], ctx.speed, math.inf
+    speed_ok = abs(speed / reference - 1.0) <= tolerance
+    judged_on_orbit = row.kind in PERSISTENT or bool(row.speed)
+    passed = walked and within and (settled and speed_ok if judged_on_orbit else True)
+    return dict(
+        passed=passed,
+        status=o.status,
+        steps_taken=o.steps_taken,
+        peak_torque_Nm=o.peak_torque,
+        within_torque_limit=within,
+        speed_m_per_s=speed,
+        nominal_speed_m_per_s=reference,
+        settled=settled,
+        speed_ok=speed_ok,
+        message=o.message,
+        pushes_acted=sum(p["applied"] for p in o.extra["pushes"]),
+    )

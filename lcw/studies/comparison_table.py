@@ -2,10 +2,13 @@
 disturbance, a column per controller, a pass count per controller, the README's compact table and the
 numbers of the figure (:func:`lcw.visualization.comparison_figure`).
 
-A push row passes for a controller when its largest recovered impulse (within the torque limit) is at least
-the reference controller's (the HZD's); the reference's own push rows, and every push row when the reference
-is not in the run, count as neither. The other rows carry their own verdict
-(:func:`lcw.studies.comparison.run_case`).
+A push row (a point and a direction) holds the envelope over the phases (:mod:`lcw.studies.push_envelope`);
+its cell shows the minimum over the phases and the phase of it. It passes for a controller when at no phase
+its figure is below the reference controller's (the HZD's), within the torque limit and, when the run has
+them, at any torque (:func:`phase_verdicts`); the reference's own push rows, and every push row when the
+reference is not in the run, count as neither. The other rows carry their own verdict
+(:func:`lcw.studies.comparison.run_case`; None, a speed change of a controller that takes no speed command,
+counts as neither).
 """
 
 from __future__ import annotations
@@ -22,7 +25,40 @@ KIND_NAMES = {
     "mass": "torso mass",
     "noise": "noise",
     "mixture": "mixtures",
+    "speed-push": "push in a speed change",
+    "double-push": "two pushes",
+    "push-train": "push on every step",
 }
+
+Envelope = tuple[list[float], list[float], list[bool]]
+"""A controller's envelope on one push row: the nominal phases (s), the figure at each (N s) and whether it is
+exact (False: a lower bound)."""
+
+
+def phase_verdicts(mine: dict, reference: dict, prefix: str = "") -> list[bool | None]:
+    """Per phase of two push results (:func:`lcw.studies.push_envelope.push_envelope`): True when ``mine``'s
+    figure is at least the reference's, False when below it, None when a lower bound leaves it open (a scan
+    stopped at the minimum); ``prefix`` "unlimited_" compares the envelopes at any torque. Results of other
+    phases give no verdicts."""
+    value, exact = ("unlimited_Ns", "unlimited_exact") if prefix else ("value_Ns", "exact")
+    a, b = mine.get("phases", []), reference.get("phases", [])
+    if len(a) != len(b) or mine.get("nominal_times_s") != reference.get("nominal_times_s"):
+        return []
+    out: list[bool | None] = []
+    for p, q in zip(a, b, strict=True):
+        if p[value] >= q[value] - 1e-12:
+            out.append(True if q[exact] else None)
+        else:
+            out.append(False if p[exact] else None)
+    return out
+
+
+def _minimum_text(r: dict, prefix: str = "") -> str:
+    value = r[f"{prefix}value_Ns"]
+    if math.isnan(value):
+        return "-"
+    t = r["nominal_times_s"][r[f"{prefix}phase"]]
+    return f"{value:.1f} at {t:g} s"
 
 
 @dataclass
@@ -50,10 +86,35 @@ class ComparisonTable:
         r = self.result(row, name)
         if r is None:
             return None
+        if r.get("fault"):
+            return False
         if row.kind != "push":
-            return bool(r["passed"])
+            return None if r["passed"] is None else bool(r["passed"])
         ref = self.result(row, self.reference) if self.reference and name != self.reference else None
-        return None if ref is None else r["value_Ns"] >= ref["value_Ns"] - 1e-12
+        if ref is None or ref.get("fault"):
+            return None
+        verdicts = phase_verdicts(r, ref, "")
+        if "unlimited_value_Ns" in r and "unlimited_value_Ns" in ref:
+            verdicts += phase_verdicts(r, ref, "unlimited_")
+        if not verdicts or any(v is False for v in verdicts):
+            return None if not verdicts else False
+        return True if all(verdicts) else None
+
+    def below_reference(self, row: Row, name: str) -> list[str]:
+        """The phases of a push cell below the reference's, as text (e.g. "0.35 s: 4.5 < 7.0 N s", "at any
+        torque" for the envelope without the limit)."""
+        r, ref = self.result(row, name), self.result(row, self.reference) if self.reference else None
+        if row.kind != "push" or r is None or ref is None or r.get("fault") or ref.get("fault"):
+            return []
+        out = []
+        for prefix, key, where in (("", "value_Ns", ""), ("unlimited_", "unlimited_Ns", " at any torque")):
+            if f"{prefix}value_Ns" not in r or f"{prefix}value_Ns" not in ref:
+                continue
+            for i, v in enumerate(phase_verdicts(r, ref, prefix)):
+                if v is False:
+                    mine, theirs = r["phases"][i][key], ref["phases"][i][key]
+                    out.append(f"{r['nominal_times_s'][i]:g} s{where}: {mine:.1f} < {theirs:.1f} N s")
+        return out
 
     def counts(self, name: str) -> dict[str, tuple[int, int]]:
         """Per row kind: (cases passed, cases counted)."""
@@ -88,6 +149,29 @@ class ComparisonTable:
             lines.append(f"{self.labels[name]}: {passed} of {total} cases passed ({'; '.join(parts)})")
         return lines
 
+    def failures(self, name: str) -> list[str]:
+        """A line per failed cell of ``name``: the row and how it failed (a push row: the phases below the
+        reference's, and the first impulse that failed at the phase of the minimum and how)."""
+        out = []
+        for row in self.rows:
+            if self.passed(row, name) is not False:
+                continue
+            r = self.result(row, name) or {}
+            if row.kind == "push" and not r.get("fault"):
+                low = r["phases"][r["phase"]]
+                first = (
+                    f"; at {r['nominal_times_s'][r['phase']]:g} s {low['failed_at_Ns']:.1f} N s failed: "
+                    f"{low['failure']}"
+                    if low["failed_at_Ns"] is not None
+                    else ""
+                )
+                out.append(
+                    f"{row.label}: below the reference at {', '.join(self.below_reference(row, name))}{first}"
+                )
+            else:
+                out.append(f"{row.label}: {self.cell(row, name)}")
+        return out
+
     def markdown(self) -> str:
         """The full table (a row per disturbance) and the summary lines."""
         head = "| disturbance | " + " | ".join(self.labels[n] for n in self.controllers) + " |"
@@ -96,57 +180,87 @@ class ComparisonTable:
             out.append(f"| {row.label} | " + " | ".join(self.cell(row, n) for n in self.controllers) + " |")
         return "\n".join(out + [""] + [f"- {line}" for line in self.summary_lines()])
 
+    def envelope_markdown(self) -> str:
+        """The push envelopes: a row per push row and controller, a column per phase (N s; "≥" marks a lower
+        bound)."""
+        pushes = [r for r in self.rows if r.kind == "push"]
+        times = next(
+            (
+                res["nominal_times_s"]
+                for r in pushes
+                for n in self.controllers
+                if (res := self.result(r, n)) and "nominal_times_s" in res
+            ),
+            None,
+        )
+        if times is None:
+            return ""
+        out = ["| push | controller | " + " | ".join(f"{t:g} s" for t in times) + " |"]
+        out.append("|---" * (len(times) + 2) + "|")
+        for row in pushes:
+            for n in self.controllers:
+                r = self.result(row, n)
+                if r is None or "phases" not in r:
+                    continue
+                cells = []
+                for p in r["phases"]:
+                    text = ("" if p["exact"] else "≥ ") + f"{p['value_Ns']:.1f}"
+                    if "unlimited_Ns" in p:
+                        text += f" ({'' if p['unlimited_exact'] else '≥ '}{p['unlimited_Ns']:.1f})"
+                    cells.append(text)
+                out.append(f"| {row.label} | {self.labels[n]} | " + " | ".join(cells) + " |")
+        return "\n".join(out)
+
     def compact_markdown(self) -> str:
-        """The README's table: the pushes per point and direction (at the suite's times), the pass counts of
-        the other row kinds, the totals."""
+        """The README's table: the push envelopes' minima per point and direction (and the phase of each), the
+        pass counts of the other row kinds, the totals."""
         head = "| | " + " | ".join(self.labels[n] for n in self.controllers) + " |"
         out = [head, "|---" * (len(self.controllers) + 1) + "|"]
-        groups: dict[tuple[str, float], list[Row]] = {}
         for row in self.rows:
             if row.kind == "push":
-                groups.setdefault((row.point, row.direction), []).append(row)
-        for (point, direction), rows in groups.items():
-            times = " / ".join(f"{r.time:g}" for r in rows)
-            label = (
-                f"largest push within the torque limit (N s), {point} "
-                f"{'forward' if direction > 0 else 'backward'}, at {times} s"
-            )
-            cells = [" / ".join(self._value(r, n) for r in rows) for n in self.controllers]
-            out.append(f"| {label} | " + " | ".join(cells) + " |")
+                cells = []
+                for n in self.controllers:
+                    r = self.result(row, n)
+                    cells.append("-" if r is None or r.get("fault") else _minimum_text(r))
+                out.append(f"| {row.label}: least over the phases (N s) | " + " | ".join(cells) + " |")
         for kind in KINDS[1:]:
             if any(r.kind == kind for r in self.rows):
                 cells = []
                 for n in self.controllers:
                     p, total = self.counts(n).get(kind, (0, 0))
-                    cells.append(f"{p} of {total}")
+                    cells.append(f"{p} of {total}" if total else "-")
                 out.append(f"| {KIND_NAMES[kind]}: passed | " + " | ".join(cells) + " |")
         totals = []
         for n in self.controllers:
             c = self.counts(n)
             totals.append(f"{sum(p for p, _ in c.values())} of {sum(k for _, k in c.values())}")
-        out.append("| all cases passed (pushes: at least the HZD's) | " + " | ".join(totals) + " |")
+        out.append("| all cases passed (pushes: at no phase below the HZD's) | " + " | ".join(totals) + " |")
         return "\n".join(out)
-
-    def _value(self, row: Row, name: str) -> str:
-        r = self.result(row, name)
-        return "-" if r is None else f"{r['value_Ns']:.1f}"
 
     def figure_data(
         self,
-    ) -> tuple[list[str], dict[str, list[float]], list[str], dict[str, list[bool | None]]]:
-        """(push row labels, largest recovered impulse per controller label, the other rows' labels, their
-        verdict per controller label) for :func:`lcw.visualization.comparison_figure`."""
-        pushes = [r for r in self.rows if r.kind == "push"]
+    ) -> tuple[dict[str, dict[str, Envelope]], list[str], dict[str, list[bool | None]]]:
+        """(per push row's label, per controller label: its :data:`Envelope` within the torque limit; the
+        other rows' labels; their verdict per controller label) for
+        :func:`lcw.visualization.comparison_figure`."""
+        envelopes: dict[str, dict[str, Envelope]] = {}
+        for row in (r for r in self.rows if r.kind == "push"):
+            lines: dict[str, Envelope] = {}
+            for n in self.controllers:
+                r = self.result(row, n)
+                if r is not None and "phases" in r:
+                    lines[self.labels[n]] = (
+                        list(r["nominal_times_s"]),
+                        [p["value_Ns"] for p in r["phases"]],
+                        [bool(p["exact"]) for p in r["phases"]],
+                    )
+            envelopes[row.label] = lines
         others = [r for r in self.rows if r.kind != "push"]
-        values = {
-            self.labels[n]: [(self.result(r, n) or {}).get("value_Ns", math.nan) for r in pushes]
-            for n in self.controllers
-        }
         verdicts = {self.labels[n]: [self.passed(r, n) for r in others] for n in self.controllers}
-        return [r.short for r in pushes], values, [r.short for r in others], verdicts
+        return envelopes, [r.short for r in others], verdicts
 
     def as_dict(self) -> dict:
-        """JSON-ready: every cell's text and verdict, and the summary."""
+        """JSON-ready: every cell's text and verdict, the summary and each controller's failures."""
         return {
             "controllers": self.controllers,
             "reference": self.reference,
@@ -163,20 +277,25 @@ class ComparisonTable:
             ],
             "counts": {n: {k: list(v) for k, v in self.counts(n).items()} for n in self.controllers},
             "summary": self.summary_lines(),
+            "failures": {n: self.failures(n) for n in self.controllers},
         }
 
 
 def cell_text(row: Row, r: dict, verdict: bool | None = None) -> str:
-    """The text of a case result: a push row's largest impulse (N s; at any torque in parentheses) and, with a
-    ``verdict``, its mark; the other rows' verdict, with the speed and peak torque or what failed; a case
-    without a result (its ``fault``, :mod:`lcw.studies.comparison_cases`) its status."""
+    """The text of a case result: a push row's minimum over the phases and its phase (N s, s; at any torque in
+    parentheses) and, with a ``verdict``, its mark; the other rows' verdict, with the speed and peak torque or
+    what failed; a case without a result (its ``fault``, :mod:`lcw.studies.comparison_cases`) its status."""
     if r.get("fault"):
         return f"✗ {r['status']}"
     if row.kind == "push":
-        text = f"{r['value_Ns']:.1f}" + (f" ({r['unlimited_Ns']:.1f})" if "unlimited_Ns" in r else "")
+        text = _minimum_text(r) + (
+            f" ({_minimum_text(r, 'unlimited_')})" if "unlimited_value_Ns" in r else ""
+        )
         return text if verdict is None else text + (" ✓" if verdict else " ✗")
+    if r["passed"] is None:
+        return f"n/a ({r['status']})"
     if r["passed"]:
-        what = "orbit" if row.kind in ("slope", "mass") else "walks"
+        what = "orbit" if row.kind in ("slope", "mass", "speed-push") else "walks"
         return f"✓ {what} {r['speed_m_per_s']:.2f} m/s, {r['peak_torque_Nm']:.0f} N m"
     if r["status"] != "walking":
         why = f"{r['status']} in step {r['steps_taken']}"

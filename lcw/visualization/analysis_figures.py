@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -111,47 +110,54 @@ def _grouped_bars(ax, groups: Sequence[str], bars: Sequence[tuple[str, Sequence[
 
 
 def comparison_figure(
-    push_labels: Sequence[str],
-    values: dict[str, Sequence[float]],
+    envelopes: dict[str, dict[str, tuple[Sequence[float], Sequence[float], Sequence[bool]]]],
     other_labels: Sequence[str],
     verdicts: dict[str, Sequence[bool | None]],
     path: Path,
     title: str = "",
     reference: str | None = None,
 ) -> Path:
-    """The comparison of the disturbance suite: bars of the largest recovered push (N s) per push row and
-    controller (``values``: label -> one value per push row; the ``reference`` controller's bars hatched), and
-    a pass/fail matrix of the other rows (``verdicts``: label -> True, False or None per row)."""
-    panels = [k for k, n in (("bars", len(push_labels)), ("matrix", len(other_labels))) if n]
+    """The comparison of the disturbance suite: a panel per push row (a point and a direction) with each
+    controller's envelope, the largest impulse recovered within the torque limit (N s) against the push's
+    phase in the step (s) (``envelopes``: row label -> controller label -> (phases, figures, exact); a lower
+    bound is an open marker, the ``reference`` controller's line dashed), and a pass/fail matrix of the other
+    rows (``verdicts``: label -> True, False or None per row)."""
+    rows = (1 if envelopes else 0) + (1 if other_labels else 0)
     fig = Figure(
-        figsize=(max(9.0, 0.45 * max(len(push_labels), len(other_labels))), 3.8 * len(panels)),
+        figsize=(max(10.0, 0.3 * len(other_labels)), 3.6 * max(rows, 1) + 0.4),
         layout="constrained",
     )
     FigureCanvasAgg(fig)
-    axes: np.ndarray | Sequence[Axes] = np.atleast_1d(fig.subplots(len(panels), 1)) if panels else []
-    for ax, panel in zip(axes, panels, strict=True):
-        if panel == "bars":
-            bars = [(label, vals, "//" if label == reference else None) for label, vals in values.items()]
-            _grouped_bars(ax, push_labels, bars)
-            ax.tick_params(axis="x", labelrotation=45, labelsize=8)
-            ax.set_title("pushes: largest impulse recovered within the torque limit")
-        else:
-            names = list(verdicts)
-            code = {True: 1.0, False: 0.0, None: np.nan}
-            grid = np.array([[code[v] for v in verdicts[n]] for n in names], dtype=float)
-            ax.imshow(grid, cmap="RdYlGn", vmin=-0.2, vmax=1.2, aspect="auto", interpolation="nearest")
-            for (i, j), v in np.ndenumerate(grid):
-                ax.text(
-                    j,
-                    i,
-                    "-" if np.isnan(v) else ("pass" if v else "fail"),
-                    ha="center",
-                    va="center",
-                    fontsize=7,
-                )
-            ax.set_yticks(range(len(names)), names, fontsize=8)
-            ax.set_xticks(range(len(other_labels)), other_labels, rotation=60, ha="right", fontsize=7)
-            ax.set_title("persistent disturbances, noise and mixtures")
+    grid = fig.add_gridspec(max(rows, 1), max(len(envelopes), 1))
+    if envelopes:
+        for k, (label, lines) in enumerate(envelopes.items()):
+            ax = fig.add_subplot(grid[0, k])
+            for j, (name, (times, values, exact)) in enumerate(lines.items()):
+                t, v = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
+                closed = np.asarray(exact, dtype=bool)
+                color = f"C{j}"
+                ax.plot(t, v, "--" if name == reference else "-", color=color, linewidth=1.3, label=name)
+                ax.plot(t[closed], v[closed], "o", color=color, markersize=4)
+                ax.plot(t[~closed], v[~closed], "o", color=color, markersize=5, markerfacecolor="none")
+            ax.set_title(label, fontsize=9)
+            ax.set_xlabel("push phase (s after the step's start)", fontsize=8)
+            if k == 0:
+                ax.set_ylabel("largest push recovered (N s)", fontsize=8)
+                ax.legend(fontsize=7, loc="best")
+            ax.set_ylim(bottom=0.0)
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+    if other_labels:
+        ax = fig.add_subplot(grid[rows - 1, :])
+        names = list(verdicts)
+        code = {True: 1.0, False: 0.0, None: np.nan}
+        cells = np.array([[code[v] for v in verdicts[n]] for n in names], dtype=float)
+        ax.imshow(cells, cmap="RdYlGn", vmin=-0.2, vmax=1.2, aspect="auto", interpolation="nearest")
+        for (i, j), v in np.ndenumerate(cells):
+            ax.text(j, i, "-" if np.isnan(v) else ("✓" if v else "✗"), ha="center", va="center", fontsize=7)
+        ax.set_yticks(range(len(names)), names, fontsize=8)
+        ax.set_xticks(range(len(other_labels)), other_labels, rotation=70, ha="right", fontsize=6)
+        ax.set_title("persistent disturbances, noise and combinations", fontsize=9)
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)

@@ -1,0 +1,203 @@
+"""The settings of the disturbance comparison (``scripts/disturb.py --suite``, :mod:`lcw.studies.comparison`):
+what it runs, how much, and how it judges. Every number of the suite is a range-checked field of
+:class:`SuiteSettings`; the rows are built from them by :func:`lcw.studies.comparison.suite_rows`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS
+from lcw.errors import DisturbanceError
+from lcw.model.parameters import LIMITS
+from lcw.sim import SimulationOptions
+
+KINDS = ("push", "slope", "mass", "noise", "mixture", "speed-push", "double-push", "push-train")
+"""The row sets of the suite: the push envelope per point and direction, the persistent disturbances (slope,
+plant torso mass), sensor noise, and the combinations (mixtures of everything at once, a push during a speed
+change, two pushes in consecutive steps, a push on every step)."""
+
+DIRECTIONS = {"forward": 1.0, "backward": -1.0}
+SHORT = {"forward": "fwd", "backward": "back"}
+PUSH_SCANS = ("envelope", "minimum")
+"""How a push row scans its phases (:func:`lcw.analysis.envelope.scan_envelope`): every phase to its own first
+failure, or every phase only up to the smallest first failure (the minimum exact, the other phases' figures
+lower bounds)."""
+
+
+@dataclass(frozen=True)
+class Mixture:
+    """The signs of one mixture row: slope (+1 downhill), plant torso mass (+1 heavier), the push's point and
+    direction (+1 forward)."""
+
+    slope: int
+    mass: int
+    point: str
+    direction: int
+
+
+MIXTURES = (Mixture(+1, +1, "hip", +1), Mixture(-1, -1, "torso", -1), Mixture(+1, -1, "torso", +1))
+"""Downhill with a heavier torso and a forward push on the hip; uphill, lighter, backward on the torso;
+downhill, lighter, forward on the torso."""
+
+PushSpec = tuple[str, float]
+"""A push of a combination row: (point, impulse N s, + forward)."""
+
+
+def _half_steps(low: float, high: float, skip: float) -> tuple[float, ...]:
+    """``low, low + 0.5, ..., high`` without ``skip``."""
+    n = round((high - low) / 0.5)
+    return tuple(low + 0.5 * k for k in range(n + 1) if abs(low + 0.5 * k - skip) > 1e-9)
+
+
+@dataclass(frozen=True)
+class SuiteSettings:
+    """What the suite runs (:mod:`lcw.studies.comparison`).
+
+    Attributes:
+        kinds: the row sets, of :data:`KINDS`.
+        steps: steps per walk (pushes: at most; a recovered push stops once back on the orbit), >= 2.
+        tol: recovery tolerance on the section state (rad, rad/s), > 0.
+        torque_limit: the peak |u| of a passed case (N m), > 0.
+        speed_tolerance: relative speed change of a passed slope or mass row, > 0.
+        push_points: the points pushed, of :data:`lcw.analysis.disturbances.PUSH_POINTS`.
+        push_directions: "forward", "backward".
+        push_times: the push phases (s after the start of ``push_step``, for a nominal step of
+            ``reference_step`` s, scaled down for shorter steps), at least one, in (0, reference_step].
+        push_step: the step pushed (and the first step of the combinations' pushes), >= 0;
+            reference_step: the nominal step duration of ``push_times`` (s).
+        resolution: the impulse grid's spacing (N s); max_push: its largest impulse (N s), at least the
+            resolution.
+        push_scan: of :data:`PUSH_SCANS`.
+        unlimited: also the envelope without the torque limit (the same walks, judged without it).
+        slopes_deg: the slopes (deg, + downhill, within +-10); torso_masses: the plant's torso masses (kg).
+        noise_levels: (rad, rad/s) pairs; seeds: noise seeds 0..seeds-1 per level.
+        mixtures: sign combinations; mixture_slope_deg (deg), mixture_mass (relative), mixture_noise (rad,
+            rad/s), mixture_push (N s) at mixture_push_time (s): their magnitudes.
+        speed_changes: (speed before, speed after) (m/s) of the speed-change rows, speeds of the RHC's gait
+            family; speed_change_step: the step from which the second speed is commanded, >= 1;
+            speed_pushes: the pushes (:data:`PushSpec`), each in the change's step and in the step after, at
+            speed_push_time (s); command_tolerance: the relative error of the last step's speed from the
+            command of a passed row, > 0.
+        double_pushes: pairs of pushes, the first in ``push_step``, the second in the step after, both at
+            double_push_time (s).
+        train_pushes: pushes each given on ``train_length`` consecutive steps from ``push_step`` (>= 1), at
+            train_time (s) of every one.
+        simulation: simulator options (None: the defaults).
+
+    Raises :class:`lcw.errors.DisturbanceError` naming the field for a value out of range.
+    """
+
+    kinds: tuple[str, ...] = KINDS
+    steps: int = 30
+    tol: float = 1e-3
+    torque_limit: float = LIMITS.u_max
+    speed_tolerance: float = 0.15
+    push_points: tuple[str, ...] = ("hip", "torso")
+    push_directions: tuple[str, ...] = ("forward", "backward")
+    push_times: tuple[float, ...] = (0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
+    push_step: int = 1
+    reference_step: float = 0.8
+    resolution: float = 0.5
+    max_push: float = 40.0
+    push_scan: str = "envelope"
+    unlimited: bool = False
+    slopes_deg: tuple[float, ...] = _half_steps(-4.0, 4.0, 0.0)
+    torso_masses: tuple[float, ...] = _half_steps(7.0, 13.0, 10.0)
+    noise_levels: tuple[tuple[float, float], ...] = ((1e-3, 1e-2), (3e-3, 3e-2), (5e-3, 5e-2))
+    seeds: int = 5
+    mixtures: tuple[Mixture, ...] = MIXTURES
+    mixture_slope_deg: float = 1.0
+    mixture_mass: float = 0.08
+    mixture_noise: tuple[float, float] = (1e-3, 1e-2)
+    mixture_push: float = 3.0
+    mixture_push_time: float = 0.4
+    speed_changes: tuple[tuple[float, float], ...] = ((0.8, 1.2), (1.2, 0.8))
+    speed_change_step: int = 2
+    speed_pushes: tuple[PushSpec, ...] = (("torso", -5.0), ("hip", 5.0))
+    speed_push_time: float = 0.3
+    command_tolerance: float = 0.02
+    double_pushes: tuple[tuple[PushSpec, PushSpec], ...] = (
+        (("torso", -12.0), ("torso", -12.0)),
+        (("hip", 15.0), ("hip", 15.0)),
+        (("hip", 15.0), ("torso", -12.0)),
+    )
+    double_push_time: float = 0.4
+    train_pushes: tuple[PushSpec, ...] = (("torso", -8.0), ("torso", 8.0), ("hip", 8.0), ("hip", -8.0))
+    train_length: int = 10
+    train_time: float = 0.4
+    simulation: SimulationOptions | None = None
+
+    def __post_init__(self) -> None:
+        bad = [k for k in self.kinds if k not in KINDS]
+        combination_pushes = [
+            *self.speed_pushes,
+            *(p for pair in self.double_pushes for p in pair),
+            *self.train_pushes,
+        ]
+        checks = {
+            "kinds": not bad,
+            "steps": _integer(self.steps, 2),
+            "push_step": _integer(self.push_step, 0),
+            "push_points": all(p in PUSH_POINTS for p in self.push_points),
+            "push_directions": all(d in DIRECTIONS for d in self.push_directions),
+            "push_times": bool(self.push_times)
+            and all(_in_step(t, self.reference_step) for t in self.push_times),
+            "push_scan": self.push_scan in PUSH_SCANS,
+            "max_push": math.isfinite(self.max_push) and self.max_push >= self.resolution,
+            "slopes_deg": all(math.isfinite(d) and abs(d) <= MAX_SLOPE_DEG for d in self.slopes_deg),
+            "torso_masses": all(math.isfinite(m) and m > 0.0 for m in self.torso_masses),
+            "noise_levels": all(len(n) == 2 and all(v >= 0.0 for v in n) for n in self.noise_levels),
+            "seeds": _integer(self.seeds, 1),
+            "speed_changes": all(
+                len(c) == 2 and all(math.isfinite(v) and v > 0.0 for v in c) for c in self.speed_changes
+            ),
+            "speed_change_step": _integer(self.speed_change_step, 1),
+            "speed_pushes": all(_push_spec(p) for p in self.speed_pushes),
+            "double_pushes": all(len(pair) == 2 for pair in self.double_pushes)
+            and all(_push_spec(p) for p in combination_pushes),
+            "train_pushes": all(_push_spec(p) for p in self.train_pushes),
+            "train_length": _integer(self.train_length, 1),
+        }
+        for name in ("speed_push_time", "double_push_time", "train_time", "mixture_push_time"):
+            checks[name] = _in_step(getattr(self, name), self.reference_step)
+        for name in (
+            "tol",
+            "torque_limit",
+            "speed_tolerance",
+            "reference_step",
+            "resolution",
+            "mixture_push",
+            "command_tolerance",
+        ):
+            checks[name] = math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0
+        for name, ok in checks.items():
+            if not ok:
+                raise DisturbanceError(
+                    f"SuiteSettings.{name} is out of range (lcw.studies.suite_settings): "
+                    f"{getattr(self, name)!r}",
+                    name,
+                )
+
+    def push_time(self, nominal: float, step_time: float) -> float:
+        """The push time (s) for a controller whose nominal step lasts ``step_time`` s: ``nominal`` scaled by
+        min(1, step_time / reference_step)."""
+        return nominal * min(1.0, step_time / self.reference_step)
+
+
+def _integer(value: object, low: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= low
+
+
+def _in_step(t: object, step: float) -> bool:
+    return isinstance(t, (int, float)) and math.isfinite(t) and 0.0 < t <= step
+
+
+def _push_spec(p: object) -> bool:
+    return (
+        isinstance(p, (tuple, list))
+        and len(p) == 2
+        and p[0] in PUSH_POINTS
+        and isinstance(p[1], (int, float))
+        and math.isfinite(p[1])
+    )
