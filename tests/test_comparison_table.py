@@ -108,7 +108,7 @@ def test_the_reduction_compares_the_envelopes_phase_by_phase():
     # at no phase below the HZD's: equal passes; a larger minimum does not save a phase below the HZD's
     assert table.passed(fwd, "rhc") and table.passed(fwd, "new") and table.passed(back, "new")
     assert table.passed(back, "rhc") is False
-    assert table.below_reference(back, "rhc") == ["0.6 s: 0.5 < 1.0 N s"]
+    assert table.below_reference(back, "rhc") == ["0.6 s: 0.5 < 1.0 N s (1.0 N s: slipped in step 2)"]
     assert table.passed(fwd, "hzd") is None
     assert table.cell(back, "rhc") == "0.5 at 0.6 s ✗" and table.cell(back, "hzd") == "1.0 at 0.6 s"
     assert table.counts("hzd") == {
@@ -134,8 +134,7 @@ def test_the_reduction_compares_the_envelopes_phase_by_phase():
     assert table.cell(ROWS[8], "rhc") == "✗ peak 160 N m"
     failures = table.failures("rhc")
     assert failures[0] == (
-        "push hip backward: below the reference at 0.6 s: 0.5 < 1.0 N s; "
-        "at 0.6 s 1.0 N s failed: slipped in step 2"
+        "push hip backward: below the reference at 0.6 s: 0.5 < 1.0 N s (1.0 N s: slipped in step 2)"
     )
     assert len(failures) == 1 + 3 + 1 + 2 and table.failures("new") == [
         "plant torso mass 8 kg: ✗ speed 0.60 m/s"

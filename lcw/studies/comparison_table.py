@@ -101,20 +101,31 @@ class ComparisonTable:
         return True if all(verdicts) else None
 
     def below_reference(self, row: Row, name: str) -> list[str]:
-        """The phases of a push cell below the reference's, as text (e.g. "0.35 s: 4.5 < 7.0 N s", "at any
-        torque" for the envelope without the limit)."""
+        """The phases of a push cell below the reference's, as text: the phase, the two figures and the first
+        impulse not recovered and how, e.g. "0.35 s: 4.5 < 7.0 N s (5.0 N s: slipped in step 2)"; "at any
+        torque" for the envelope without the limit."""
         r, ref = self.result(row, name), self.result(row, self.reference) if self.reference else None
         if row.kind != "push" or r is None or ref is None or r.get("fault") or ref.get("fault"):
             return []
         out = []
-        for prefix, key, where in (("", "value_Ns", ""), ("unlimited_", "unlimited_Ns", " at any torque")):
+        for prefix, where in (("", ""), ("unlimited_", " at any torque")):
             if f"{prefix}value_Ns" not in r or f"{prefix}value_Ns" not in ref:
                 continue
+            key = "unlimited_Ns" if prefix else "value_Ns"
             for i, v in enumerate(phase_verdicts(r, ref, prefix)):
                 if v is False:
-                    mine, theirs = r["phases"][i][key], ref["phases"][i][key]
-                    out.append(f"{r['nominal_times_s'][i]:g} s{where}: {mine:.1f} < {theirs:.1f} N s")
+                    p, theirs = r["phases"][i], ref["phases"][i][key]
+                    failed = p[f"{prefix}failure"]
+                    first = p[key] + self._resolution(r)
+                    how = f" ({first:.1f} N s: {failed})" if failed else ""
+                    out.append(f"{r['nominal_times_s'][i]:g} s{where}: {p[key]:.1f} < {theirs:.1f} N s{how}")
         return out
+
+    @staticmethod
+    def _resolution(r: dict) -> float:
+        """The grid's spacing of a push result (its first failure above its figure at some phase)."""
+        gaps = [p["failed_at_Ns"] - p["value_Ns"] for p in r["phases"] if p.get("failed_at_Ns") is not None]
+        return min(gaps) if gaps else math.nan
 
     def counts(self, name: str) -> dict[str, tuple[int, int]]:
         """Per row kind: (cases passed, cases counted)."""
@@ -151,22 +162,15 @@ class ComparisonTable:
 
     def failures(self, name: str) -> list[str]:
         """A line per failed cell of ``name``: the row and how it failed (a push row: the phases below the
-        reference's, and the first impulse that failed at the phase of the minimum and how)."""
+        reference's, :meth:`below_reference`)."""
         out = []
         for row in self.rows:
             if self.passed(row, name) is not False:
                 continue
             r = self.result(row, name) or {}
             if row.kind == "push" and not r.get("fault"):
-                low = r["phases"][r["phase"]]
-                first = (
-                    f"; at {r['nominal_times_s'][r['phase']]:g} s {low['failed_at_Ns']:.1f} N s failed: "
-                    f"{low['failure']}"
-                    if low["failed_at_Ns"] is not None
-                    else ""
-                )
                 out.append(
-                    f"{row.label}: below the reference at {', '.join(self.below_reference(row, name))}{first}"
+                    f"{row.label}: below the reference at {'; '.join(self.below_reference(row, name))}"
                 )
             else:
                 out.append(f"{row.label}: {self.cell(row, name)}")
