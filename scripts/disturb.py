@@ -44,7 +44,7 @@ For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbanc
 - noise: Gaussian noise on the measured state, sampled and held every 5 ms.
 Prints a table per scenario (Markdown, README-ready), writes JSON and figures (out/disturb_*.png).
 ``--set`` applies to every controller given (e.g. ``--set disturbance.rate=inf`` with
-``--settings rhc-o rhc2-o``). With or without ``--suite``, every run (a whole push bisection is one) is a case
+``--settings rhc-o rhc2-o``). With or without ``--suite``, every run (a whole push search is one) is a case
 of a sweep: ``--workers N`` runs them on N local worker processes, ``--scheduler tcp://HOST:8786`` on a Dask
 cluster; one row per case goes to ``--table`` (Parquet, default in --out), and ``--resume`` skips the cases
 already there.

@@ -121,8 +121,14 @@ def test_a_push_phase_of_the_suite_is_the_push_walk_py_places_by_hand(tmp_path, 
     # the first impulse that failed at the phase of the minimum fails by hand, in the same way
     failed = by_hand(low["failed_at_Ns"], t)
     status, _, step = low["failure"].partition(" in step ")
-    assert step, f"a push case failing by torque or convergence: {low['failure']}"
-    assert failed["status"] == status and len(failed["steps"]) == int(step)
+    if step:  # the simulator stopped the walk
+        assert failed["status"] == status and len(failed["steps"]) == int(step)
+    elif status.startswith("peak "):  # above the torque limit
+        assert failed["peak_torque"] > PHASES.torque_limit
+    else:  # not back on the orbit
+        last = failed["steps"][-1]
+        z = to_section(np.array(last["q_post"]), np.array(last["dq_post"]))
+        assert float(np.abs(z - np.array(ctx.z)).max()) > PHASES.tol
     # the figure itself walks by hand: every step within the limit, back on the orbit
     if low["value_Ns"] > 0.0:
         ok = by_hand(low["value_Ns"], t)

@@ -36,7 +36,7 @@ def test_suite_cases_on_the_sweep_are_the_direct_runs(tmp_path):
     table = tmp_path / "suite.parquet"
     with Sweep(SweepOptions(table=table, progress=False)) as sweep:
         swept = sweep.run(sweep_cases(cases, TINY))
-    assert [r["status"] for r in swept][0] == "bisected" and all(r["fault"] is None for r in swept)
+    assert [r["status"] for r in swept][0] == "scanned" and all(r["fault"] is None for r in swept)
     back = [case_result(r) for r in read_rows(table)]
     direct = [run_case(c, TINY) for c in cases]
     assert [_plain(r) for r in back] == [_plain(r) for r in direct]

@@ -4,7 +4,7 @@
 A case's parameters are the controller's columns (name, ``--set`` overrides), the row's key and kind
 (``row``, ``row_kind``) and the suite's settings as canonical JSON (``settings``: a row's disturbance is a
 function of its key and the settings); its outcome is :func:`lcw.studies.comparison.run_case`'s result,
-flat, with ``result_columns`` naming its keys. A push row's ``status`` is "bisected" (the verdict comes from
+flat, with ``result_columns`` naming its keys. A push row's ``status`` is "scanned" (the verdict comes from
 the reduction), the other rows' the simulator's. :func:`case_result` gives the result back from a row, for
 the reduction (:func:`lcw.studies.comparison_table.reduce_cases`); a case without a result gives its
 fault (``status`` and ``fault``), which the table shows as a failed cell.
@@ -58,7 +58,7 @@ class SuiteCase:
         result = run_case(Case(self.controller, self.row), self.settings)
         out = {k: v for k, v in result.items() if k not in MOVED}
         columns = list(out)
-        return {"status": out.pop("status", "bisected"), **out, "result_columns": columns}
+        return {"status": out.pop("status", "scanned"), **out, "result_columns": columns}
 
 
 def sweep_cases(cases: Sequence[Case], settings: SuiteSettings) -> list[SuiteCase]:
