@@ -40,6 +40,12 @@ class DisturbanceError(LcwError, ValueError):
         self.field = field
 
 
+class MetastabilityError(LcwError, ValueError):
+    """Input to the metastability estimators (:mod:`lcw.analysis.metastability`, :mod:`lcw.analysis.mesh`)
+    that describes no chain or no walks: a matrix that is not stochastic, negative step counts, a mesh
+    without points, ... The message names the argument."""
+
+
 class EngineError(LcwError):
     """A simulation engine other than lcw's own is not installed, or was given impossible settings."""
 
