@@ -1,7 +1,8 @@
 """lcw.analysis.disturbances and the simulator's velocity-jump hook: pushes obey impulse mechanics and act at
 their time after the actual start of their step, the sloped plant is the flat one seen in a rotated frame,
-noise is sampled and held, model error goes through URDF; the Disturbances of a run check their values and
-make the plant, the simulation options and the measured state."""
+noise is sampled and held, model error goes through URDF, random pushes are drawn from their distribution and
+the run's seed; the Disturbances of a run check their values and make the plant, the simulation options and
+the measured state."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from lcw.analysis.disturbances import (
     Disturbances,
     NoisyController,
     Push,
+    RandomPushes,
     SensorNoise,
     point_jacobian,
     point_position,
@@ -180,6 +182,16 @@ def test_noise_is_sampled_and_held(walker):
             "pushes",
             "past the step",
         ),
+        (lambda: RandomPushes(0.0), "random_pushes", "sigma must be > 0 N s"),
+        (lambda: RandomPushes(math.nan), "random_pushes", "sigma must be > 0 N s"),
+        (lambda: RandomPushes(1.0, "knee"), "random_pushes", "random push point"),
+        (lambda: RandomPushes(1.0).draw(0, 3, 0.0), "random_pushes", "step duration"),
+        (lambda: Disturbances(random_pushes=2.0), "random_pushes", "RandomPushes"),
+        (
+            lambda: Disturbances(random_pushes=RandomPushes(1.0)).simulation(None, SimulationOptions()),
+            "random_pushes",
+            "steps and its orbit's step duration",
+        ),
     ],
 )
 def test_bad_disturbances_name_their_field(make, field, message):
@@ -239,3 +251,46 @@ def test_push_acts_after_the_actual_start_of_its_step(walker):
     assert first["applied"] and first["at_s"] == jump.t
     np.testing.assert_allclose(first["ground_impulse_Ns"], effect.ground_impulse)
     assert not second["applied"] and "before step 5" in second["why"]
+
+
+def test_random_pushes_follow_their_distribution_from_the_seed():
+    pushes = RandomPushes(2.5, "torso")
+    drawn = pushes.draw(seed=4, steps=4000, step_time=0.8)
+    impulses = np.array([p.impulse for p in drawn])
+    times = np.array([p.time for p in drawn])
+    assert [p.step for p in drawn] == list(range(4000)) and {p.point for p in drawn} == {"torso"}
+    # N(0, 2.5^2) N s and uniform in (0, 0.8] s: the sample's moments within 4 standard errors
+    assert abs(impulses.mean()) <= 4 * 2.5 / math.sqrt(4000)
+    assert impulses.std() == pytest.approx(2.5, abs=4 * 2.5 / math.sqrt(2 * 4000))
+    assert 0.0 < times.min() and times.max() <= 0.8
+    assert times.mean() == pytest.approx(0.4, abs=4 * 0.8 / math.sqrt(12 * 4000))
+    # the same seed the same draws, step by step: a shorter run walks the first steps of a longer one
+    assert pushes.draw(4, 10, 0.8) == drawn[:10]
+    assert pushes.draw(5, 10, 0.8) != drawn[:10]
+
+
+def test_random_pushes_act_on_every_step_and_leave_the_noise_as_it_was(walker):
+    q0, dq0 = initial_guess(walker)
+    noisy = Disturbances(noise=SensorNoise(1e-4, 1e-3), seed=3)
+    both = Disturbances(noise=SensorNoise(1e-4, 1e-3), seed=3, random_pushes=RandomPushes(0.5, "hip"))
+    assert not both.none and "random pushes N(0, (0.5 N s)^2) on the hip" in both.describe(walker)
+    np.testing.assert_array_equal(
+        both.measured(build_hzd(walker)).noise, noisy.measured(build_hzd(walker)).noise
+    )
+    fixed = Disturbances(pushes=(Push("hip", 0.2, 0, 0.1),), random_pushes=RandomPushes(0.5, "hip"), seed=3)
+    opts = fixed.simulation(walker, SimulationOptions(), 2, 0.828)
+    assert len(opts.jumps) == 3
+    res = simulate(walker, build_hzd(walker), q0, dq0, 2, opts)
+    assert res.ok, res.message
+    drawn = RandomPushes(0.5, "hip").draw(3, 2, 0.828)
+    (push,) = fixed.push_records(walker, res, opts, 2, 0.828)
+    assert push["applied"] and push["at_s"] == pytest.approx(0.1, abs=1e-12)
+    records = fixed.random_push_records(walker, res, opts, 2, 0.828)
+    starts = [0.0, res.steps[0].duration]
+    for record, p, start in zip(records, drawn, starts, strict=True):
+        assert record["impulse_Ns"] == p.impulse and record["step"] == p.step
+        if p.time < res.steps[p.step].duration:
+            assert record["applied"] and record["at_s"] == pytest.approx(start + p.time, abs=1e-12)
+        else:
+            assert not record["applied"] and "ended after" in record["why"]
+    assert fixed.as_dict(walker)["random_pushes"] == {"sigma_Ns": 0.5, "point": "hip"}

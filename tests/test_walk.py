@@ -131,6 +131,15 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
         (["--slope-deg", "-10.5"], "argument --slope-deg: slope -10.5 deg is beyond +-10 deg"),
         (["--noise", "1e-3", "-0.1"], "argument --noise: noise sigma_dq must be >= 0 rad/s"),
         (["--push", "hip:5:1:0.4", "--engine", "mujoco"], "--push: the MuJoCo engine applies no pushes"),
+        (["--random-push", "hip:0"], "argument --random-push: 'hip:0': random push sigma must be > 0 N s"),
+        (["--random-push", "knee:1"], "argument --random-push: 'knee:1': random push point must be one of"),
+        (["--random-push", "hip"], "argument --random-push: 'hip' is not POINT:SIGMA"),
+        (["--random-push", "hip:x"], "argument --random-push: 'hip:x': SIGMA (N s) must be a number"),
+        (["--random-push", "hip:1", "--seed", "-1"], "argument --seed: seed must be an integer >= 0"),
+        (
+            ["--random-push", "hip:1", "--engine", "mujoco"],
+            "--random-push: the MuJoCo engine applies no pushes",
+        ),
     ],
 )
 def test_walk_script_rejects_bad_disturbances(argv, message, capsys):
@@ -190,6 +199,31 @@ def test_walk_script_records_every_disturbance_in_the_json(tmp_path, capsys):
     assert push["point"] == "torso" and push["impulse_Ns"] == -2.0 and push["applied"]
     assert push["at_s"] == pytest.approx(0.3, abs=1e-12) and push["ground_impulse_Ns"][1] != 0.0
     assert data["params"]["walker"]["MT"] == 10.4  # the simulated walker
+
+
+def test_walk_script_records_the_random_pushes_in_the_json(tmp_path, capsys):
+    # Two HZD steps with a random push on each, drawn from --seed: the JSON records each push drawn, where it
+    # acted (its time after its step's actual start), and the summary counts them.
+    from lcw.analysis.disturbances import RandomPushes
+
+    walk = _walk_script()
+    out = tmp_path / "r.json"
+    argv = ["--controller", "hzd", "--steps", "2", "--torso-offset", "0", "--torso-rate", "0", "--no-viz"]
+    walk.main([*argv, "--random-push", "torso:0.5", "--seed", "5", "--json", str(out)])
+    text = capsys.readouterr().out
+    assert "random pushes N(0, (0.5 N s)^2) on the torso at a uniform phase of every step (seed 5)" in text
+    data = json.loads(out.read_text())
+    record = data["disturbances"]["random_pushes"]
+    assert record["sigma_Ns"] == 0.5 and record["point"] == "torso" and len(record["drawn"]) == 2
+    drawn = RandomPushes(0.5, "torso").draw(5, 2, data["params"]["step_time"])  # the orbit's step duration
+    start = 0.0
+    for entry, push, step in zip(record["drawn"], drawn, data["steps"], strict=True):
+        assert entry["impulse_Ns"] == push.impulse and entry["time_s"] == push.time
+        if entry["applied"]:
+            assert entry["at_s"] == pytest.approx(start + entry["time_s"], abs=1e-9)
+        start += step["duration"]
+    applied = sum(e["applied"] for e in record["drawn"])
+    assert f"{applied} of 2 random pushes acted" in text
 
 
 def test_walk_script_runs_and_writes_json(tmp_path, capsys):

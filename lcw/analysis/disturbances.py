@@ -15,6 +15,12 @@ is the set of them for one run, unknown to the controller.
   (:func:`lcw.model.variants.walker_with`, through the URDF).
 - **Noise**: the controller sees ``(q + n_q, dq + n_dq)``, Gaussian, redrawn every ``period`` s and held
   in between (a sampled sensor), with a fixed seed (:class:`NoisyController`).
+- **Random pushes**: a push on every step (:class:`RandomPushes`), its impulse drawn from N(0, sigma^2) N s
+  and its time from a uniform phase of the step, drawn from the run's seed.
+
+The noise and the random pushes are the stochastic disturbances: each step gets its own random draw, from
+the run's seed, which is what the metastability tools take (:mod:`lcw.analysis.metastability`,
+:mod:`lcw.studies.mfpt`).
 
 :mod:`lcw.analysis.recovery` runs them from a controller's orbit and judges the recovery.
 """
@@ -150,6 +156,65 @@ class Push:
         return f"push {self.impulse:+g} N s on the {self.point} at {self.time:.3f} s of step {self.step}"
 
 
+RANDOM_PUSH_STREAM = 1
+"""The random pushes draw from ``numpy.random.default_rng((seed, RANDOM_PUSH_STREAM))``, a stream apart from
+the noise's ``default_rng(seed)``, so that adding pushes to a noisy run leaves its noise as it was."""
+
+
+@dataclass(frozen=True)
+class RandomPushes:
+    """A horizontal push on every step, drawn from the run's seed.
+
+    Step k (from 0) gets a :class:`Push` on ``point`` with an impulse from N(0, sigma^2) N s (+ forward) at
+    ``u_k T`` s after the step's actual start, u_k uniform in (0, 1] and T the nominal step duration of the
+    controller's orbit; a step that ends sooner does not get its push. The draws of step k do not depend on
+    the number of steps of the run (the draws go step by step: impulse, then phase), so a shorter run walks
+    the first steps of a longer one.
+
+    Attributes:
+        sigma: standard deviation of the impulse (N s), > 0.
+        point: "torso" (the torso mass) or "hip".
+
+    Raises :class:`lcw.errors.DisturbanceError` (field "random_pushes") for an unknown point or a sigma that
+    is not > 0.
+    """
+
+    sigma: float
+    point: str = "hip"
+
+    def __post_init__(self) -> None:
+        if self.point not in PUSH_POINTS:
+            raise DisturbanceError(
+                f"random push point must be one of {', '.join(PUSH_POINTS)}, got {self.point!r}",
+                "random_pushes",
+            )
+        if not (math.isfinite(self.sigma) and self.sigma > 0.0):
+            raise DisturbanceError(
+                f"random push sigma must be > 0 N s, got {self.sigma} N s", "random_pushes"
+            )
+
+    def draw(self, seed: int, steps: int, step_time: float) -> tuple[Push, ...]:
+        """The pushes of steps 0 to ``steps - 1`` of a run with ``seed`` whose orbit's step lasts
+        ``step_time`` s."""
+        if not (math.isfinite(step_time) and step_time > 0.0):
+            raise DisturbanceError(
+                f"random pushes need the nominal step duration > 0 s, got {step_time} s", "random_pushes"
+            )
+        rng = np.random.default_rng((int(seed), RANDOM_PUSH_STREAM))
+        pushes = []
+        for k in range(int(steps)):
+            impulse = float(rng.normal(0.0, self.sigma))
+            phase = 1.0 - float(rng.random())  # in (0, 1]
+            pushes.append(Push(self.point, impulse, k, phase * step_time))
+        return tuple(pushes)
+
+    def describe(self) -> str:
+        """E.g. "random pushes N(0, (2 N s)^2) on the hip at a uniform phase of every step"."""
+        return (
+            f"random pushes N(0, ({self.sigma:g} N s)^2) on the {self.point} at a uniform phase of every step"
+        )
+
+
 # ---------------------------------------------------------------------- noise
 class NoisyController:
     """Wraps a controller so that it sees a noisy measured state (sample-and-hold Gaussian noise).
@@ -245,7 +310,11 @@ class Disturbances:
         slope: ground slope (rad, + downhill), at most :data:`MAX_SLOPE_DEG` either way.
         plant_torso_mass: the simulated walker's torso mass (kg), > 0; None: the controller's model's.
         noise: noise on the measured state (:class:`SensorNoise`), or None.
-        seed: seed of the noise (an integer >= 0).
+        random_pushes: a random push on every step (:class:`RandomPushes`), or None.
+        seed: seed of the noise and of the random pushes (an integer >= 0).
+
+    The random pushes need the run's steps and its orbit's step duration: :meth:`simulation` and
+    :meth:`random_push_records` take them.
 
     Raises :class:`lcw.errors.DisturbanceError` naming the field, the value and its unit.
     """
@@ -255,6 +324,7 @@ class Disturbances:
     plant_torso_mass: float | None = None
     noise: SensorNoise | None = None
     seed: int = 0
+    random_pushes: RandomPushes | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pushes", tuple(self.pushes))
@@ -269,11 +339,21 @@ class Disturbances:
             raise DisturbanceError(f"plant torso mass must be > 0 kg, got {mass} kg", "plant_torso_mass")
         if not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
             raise DisturbanceError(f"seed must be an integer >= 0, got {self.seed}", "seed")
+        if self.random_pushes is not None and not isinstance(self.random_pushes, RandomPushes):
+            raise DisturbanceError(
+                f"random_pushes must be a RandomPushes, got {self.random_pushes!r}", "random_pushes"
+            )
 
     @property
     def none(self) -> bool:
         """True if the run is undisturbed (the seed alone does nothing)."""
-        return not self.pushes and self.slope == 0.0 and self.plant_torso_mass is None and self.noise is None
+        return (
+            not self.pushes
+            and self.slope == 0.0
+            and self.plant_torso_mass is None
+            and self.noise is None
+            and self.random_pushes is None
+        )
 
     def check_step_time(self, step_time: float) -> None:
         """Raise :class:`lcw.errors.DisturbanceError` if a push comes later in its step than ``step_time``
@@ -296,9 +376,25 @@ class Disturbances:
         )
         return plant_walker(params, self.slope)
 
-    def simulation(self, plant: Walker, base: SimulationOptions) -> SimulationOptions:
-        """``base`` with the pushes (on ``plant``) added to its velocity jumps."""
-        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in self.pushes))
+    def drawn_pushes(self, steps: int | None, step_time: float | None) -> tuple[Push, ...]:
+        """The random pushes of a run of ``steps`` steps on an orbit whose step lasts ``step_time`` s (none
+        without :attr:`random_pushes`; raises :class:`lcw.errors.DisturbanceError` if they are set and
+        ``steps`` or ``step_time`` is not given)."""
+        if self.random_pushes is None:
+            return ()
+        if steps is None or step_time is None:
+            raise DisturbanceError(
+                "random pushes need the run's steps and its orbit's step duration", "random_pushes"
+            )
+        return self.random_pushes.draw(int(self.seed), steps, step_time)
+
+    def simulation(
+        self, plant: Walker, base: SimulationOptions, steps: int | None = None, step_time: float | None = None
+    ) -> SimulationOptions:
+        """``base`` with the pushes (on ``plant``) added to its velocity jumps, the random pushes of a run
+        of ``steps`` steps on an orbit whose step lasts ``step_time`` s (:meth:`drawn_pushes`) after them."""
+        pushes = self.pushes + self.drawn_pushes(steps, step_time)
+        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in pushes))
 
     def measured(self, controller: Controller) -> Controller:
         """The controller as the run drives it: behind :class:`NoisyController` if there is noise."""
@@ -307,13 +403,45 @@ class Disturbances:
         n = self.noise
         return NoisyController(controller, n.sigma_q, n.sigma_dq, n.hold, int(self.seed))
 
-    def push_records(self, plant: Walker, result: SimulationResult, options: SimulationOptions) -> list[dict]:
-        """What became of each push in ``result`` (simulated with ``options`` = :meth:`simulation`): when it
-        acted and the ground's impulse, or why it did not."""
-        first = len(options.jumps) - len(self.pushes)
-        acted = {j.index - first: j for j in result.jumps if j.index >= first}
+    def push_records(
+        self,
+        plant: Walker,
+        result: SimulationResult,
+        options: SimulationOptions,
+        steps: int | None = None,
+        step_time: float | None = None,
+    ) -> list[dict]:
+        """What became of each push in ``result`` (simulated with ``options`` = :meth:`simulation`, with the
+        same ``steps`` and ``step_time``): when it acted and the ground's impulse, or why it did not."""
+        drawn = len(self.drawn_pushes(steps, step_time))
+        return self._records(plant, result, options, self.pushes, len(options.jumps) - drawn)
+
+    def random_push_records(
+        self,
+        plant: Walker,
+        result: SimulationResult,
+        options: SimulationOptions,
+        steps: int | None = None,
+        step_time: float | None = None,
+    ) -> list[dict]:
+        """:meth:`push_records` of the random pushes (empty without them)."""
+        drawn = self.drawn_pushes(steps, step_time)
+        return self._records(plant, result, options, drawn, len(options.jumps))
+
+    @staticmethod
+    def _records(
+        plant: Walker,
+        result: SimulationResult,
+        options: SimulationOptions,
+        pushes: tuple[Push, ...],
+        end: int,
+    ) -> list[dict]:
+        """The records of ``pushes``, whose jumps are the last ones of ``options.jumps`` before index
+        ``end``."""
+        first = end - len(pushes)
+        acted = {j.index - first: j for j in result.jumps if first <= j.index < end}
         out = []
-        for i, p in enumerate(self.pushes):
+        for i, p in enumerate(pushes):
             entry = {"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time}
             j = acted.get(i)
             if j is not None:
@@ -349,6 +477,9 @@ class Disturbances:
             "noise": None
             if n is None
             else {"sigma_q_rad": n.sigma_q, "sigma_dq_rad_per_s": n.sigma_dq, "hold_s": n.hold},
+            "random_pushes": None
+            if self.random_pushes is None
+            else {"sigma_Ns": self.random_pushes.sigma, "point": self.random_pushes.point},
             "seed": int(self.seed),
         }
 
@@ -369,4 +500,6 @@ class Disturbances:
                 f"noise {n.sigma_q:g} rad / {n.sigma_dq:g} rad/s held {1e3 * n.hold:g} ms "
                 f"(seed {int(self.seed)})"
             )
+        if self.random_pushes is not None:
+            parts.append(f"{self.random_pushes.describe()} (seed {int(self.seed)})")
         return "; ".join(parts) if parts else "none"

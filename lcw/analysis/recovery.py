@@ -280,13 +280,15 @@ def run_disturbed(
     tol: float = 1e-3,
     options: SimulationOptions | None = None,
     scenario: str | None = None,
+    step_time: float | None = None,
 ) -> Outcome:
     """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built
     on ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it
     (recovered: settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical),
-    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`)."""
+    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`). Random pushes need
+    ``step_time``, the nominal step duration (s) of the orbit of z*."""
     plant = disturbances.plant(model)
-    opts = disturbances.simulation(plant, options or SimulationOptions())
+    opts = disturbances.simulation(plant, options or SimulationOptions(), steps, step_time)
     out = run_orbit_shift(
         scenario or disturbances.describe(model),
         plant,
@@ -301,8 +303,10 @@ def run_disturbed(
     out.extra.update(
         walked=res.ok,
         average_speed_m_per_s=res.average_speed,
-        pushes=disturbances.push_records(plant, res, opts),
+        pushes=disturbances.push_records(plant, res, opts, steps, step_time),
     )
+    if disturbances.random_pushes is not None:
+        out.extra["random_pushes"] = disturbances.random_push_records(plant, res, opts, steps, step_time)
     return out
 
 

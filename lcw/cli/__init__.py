@@ -27,6 +27,7 @@ from lcw.cli.disturbance_args import (
     check_step_time,
     disturbances_from_args,
     push_argument,
+    random_push_argument,
 )
 from lcw.cli.output import writable, write_json
 from lcw.cli.sweep_args import add_sweep_arguments, open_sweep, sweep_options
@@ -46,6 +47,7 @@ __all__ = [
     "positive_float",
     "positive_int",
     "push_argument",
+    "random_push_argument",
     "sweep_options",
     "writable",
     "write_json",

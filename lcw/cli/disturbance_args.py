@@ -1,7 +1,7 @@
 """The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable),
-``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
-:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the
-option.
+``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ``, ``--random-push POINT:SIGMA``
+and ``--seed N``, made into one :class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error
+(exit status 2) naming the option.
 """
 
 from __future__ import annotations
@@ -10,7 +10,14 @@ import argparse
 import math
 from typing import NoReturn
 
-from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS, Disturbances, Push, SensorNoise
+from lcw.analysis.disturbances import (
+    MAX_SLOPE_DEG,
+    PUSH_POINTS,
+    Disturbances,
+    Push,
+    RandomPushes,
+    SensorNoise,
+)
 from lcw.errors import DisturbanceError
 
 OPTIONS = {
@@ -18,6 +25,7 @@ OPTIONS = {
     "slope": "--slope-deg",
     "plant_torso_mass": "--plant-torso-mass",
     "noise": "--noise",
+    "random_pushes": "--random-push",
     "seed": "--seed",
 }
 """The option of each field of :class:`lcw.analysis.disturbances.Disturbances`."""
@@ -37,6 +45,22 @@ def push_argument(text: str) -> Push:
         ) from None
     try:
         return Push(point, *values)
+    except DisturbanceError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+
+
+def random_push_argument(text: str) -> RandomPushes:
+    """An argparse ``type=``: ``POINT:SIGMA`` -> :class:`lcw.analysis.disturbances.RandomPushes`."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} is not POINT:SIGMA (e.g. hip:2)")
+    point, sigma = parts
+    try:
+        value = float(sigma)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: SIGMA (N s) must be a number") from None
+    try:
+        return RandomPushes(value, point)
     except DisturbanceError as exc:
         raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
 
@@ -91,7 +115,18 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         metavar=("SIGMA_Q", "SIGMA_DQ"),
         help="Gaussian noise on the measured state, std in rad and rad/s, drawn every 5 ms and held",
     )
-    g.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise, >= 0")
+    g.add_argument(
+        "--random-push",
+        dest="random_pushes",
+        type=random_push_argument,
+        default=None,
+        metavar="POINT:SIGMA",
+        help=f"a push on every step: POINT {' or '.join(PUSH_POINTS)}, the impulse from N(0, SIGMA^2) N s "
+        "(SIGMA > 0), at a uniformly random time of the step's nominal duration, drawn from --seed",
+    )
+    g.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="seed of the noise and the random pushes, >= 0"
+    )
 
 
 def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> NoReturn:
@@ -109,6 +144,7 @@ def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Names
             plant_torso_mass=args.plant_torso_mass,
             noise=noise,
             seed=args.seed,
+            random_pushes=args.random_pushes,
         )
     except DisturbanceError as exc:
         _usage_error(parser, exc)

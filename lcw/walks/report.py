@@ -84,6 +84,8 @@ class WalkReport:
         wall_time: wall-clock time of the simulation (s).
         model: the controller's model walker (None: ``walker``).
         pushes: what became of each push (:meth:`lcw.analysis.disturbances.Disturbances.push_records`).
+        random_pushes: what became of each random push
+            (:meth:`lcw.analysis.disturbances.Disturbances.random_push_records`).
     """
 
     walker: Walker
@@ -98,6 +100,7 @@ class WalkReport:
     wall_time: float
     model: Walker | None = None
     pushes: list[dict] = field(default_factory=list)
+    random_pushes: list[dict] = field(default_factory=list)
 
     @property
     def designed_cycle(self) -> Trajectory | None:
@@ -310,8 +313,11 @@ class WalkReport:
 
     def disturbance_record(self) -> dict[str, Any]:
         """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with
-        what became of it."""
-        return {**self.options.disturbances.as_dict(self.model or self.walker), "pushes": self.pushes}
+        what became of it, and the random pushes with each one drawn (``drawn``) and what became of it."""
+        record = {**self.options.disturbances.as_dict(self.model or self.walker), "pushes": self.pushes}
+        if record["random_pushes"] is not None:
+            record["random_pushes"] = {**record["random_pushes"], "drawn": self.random_pushes}
+        return record
 
     def disturbance_summary(self) -> str:
         """One line: the disturbances applied (and the pushes that did not act, with why)."""
@@ -321,6 +327,9 @@ class WalkReport:
         missed = [
             f"push {i + 1} did not act ({p['why']})" for i, p in enumerate(self.pushes) if not p["applied"]
         ]
+        if d.random_pushes is not None:
+            applied = sum(1 for p in self.random_pushes if p["applied"])
+            acted.append(f"{applied} of {len(self.random_pushes)} random pushes acted")
         return text + "".join(f"; {item}" for item in acted + missed)
 
     def _contact(self, row: StepRow) -> Any:

@@ -45,8 +45,9 @@ def run_walk(
             ``walker``.
 
     With ``options.disturbances`` the plant is :meth:`~lcw.analysis.disturbances.Disturbances.plant` of
-    ``walker`` (the controller keeps ``walker`` as its model), the pushes are added to the simulation and the
-    controller sees the noisy state. Raises :class:`lcw.errors.DisturbanceError` for a push later in its step
+    ``walker`` (the controller keeps ``walker`` as its model), the pushes (and the random pushes, drawn for
+    ``options.steps`` steps of the orbit's step duration) are added to the simulation and the controller sees
+    the noisy state. Raises :class:`lcw.errors.DisturbanceError` for a push later in its step
     than the orbit's step duration.
     """
     options = options or WalkOptions()
@@ -79,7 +80,8 @@ def run_walk(
         if on_step is not None:
             on_step(row)
 
-    sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu))
+    run = (options.steps, orbit.period)  # what the random pushes are drawn for
+    sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu), *run)
     t1 = time.perf_counter()
     measured = disturbances.measured(controller)
     if engine is None:
@@ -89,5 +91,8 @@ def run_walk(
             plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker
         )
     wall = time.perf_counter() - t1
-    pushes = disturbances.push_records(plant, result, sim)
-    return WalkReport(plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes)
+    pushes = disturbances.push_records(plant, result, sim, *run)
+    drawn = disturbances.random_push_records(plant, result, sim, *run)
+    return WalkReport(
+        plant, spec, orbit, options, controller, result, rows, q0, dq0, wall, walker, pushes, drawn
+    )
