@@ -8,5 +8,8 @@
   the controllers side by side under the goals' disturbances (``scripts/disturb.py --suite``);
 - :mod:`lcw.studies.speed`: the gait family checked and walked (``scripts/family.py``);
 - :mod:`lcw.studies.sim_to_sim`: the same walk on lcw and on MuJoCo (``scripts/sim_to_sim.py``);
+- :mod:`lcw.studies.mfpt` and its results :mod:`lcw.studies.mfpt_report`: the mean first passage time of a
+  controller under a stochastic disturbance, by Monte Carlo walks and from the step-to-step chain on a mesh
+  (``scripts/metastability.py``);
 - :mod:`lcw.studies.machine`: what a measurement was taken on.
 """

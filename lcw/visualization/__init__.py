@@ -1,7 +1,8 @@
 """Looking at a walk: the MeshCat replay (:mod:`lcw.visualization.replay`, screenshots by
 :mod:`lcw.visualization.browser`), the paper's figures (:mod:`lcw.visualization.figures`) and the analyses'
-(:mod:`lcw.visualization.analysis_figures`). :func:`render_run` writes them all for one run of
-``scripts/walk.py``; :func:`render` does the same from explicit arguments.
+(:mod:`lcw.visualization.analysis_figures`, :mod:`lcw.visualization.metastability_figures`).
+:func:`render_run` writes them all for one run of ``scripts/walk.py``; :func:`render` does the same from
+explicit arguments.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from lcw.visualization.figures import (
     torso_errors_from_steps,
 )
 from lcw.visualization.geometry import walker_geometry
+from lcw.visualization.metastability_figures import MfptSeries, plot_mfpt
 from lcw.visualization.replay import (
     ReplayFrames,
     ReplayOptions,
@@ -185,7 +187,9 @@ __all__ = [
     "convergence_history",
     "find_chromium",
     "joint_trajectories",
+    "MfptSeries",
     "phase_portrait",
+    "plot_mfpt",
     "plot_basin",
     "plot_gait_family",
     "push_bars",
