@@ -373,9 +373,9 @@ def principal_mesh(
         return Mesh([[0.0]], z0, np.eye(z0.size)[:, :1]), [], 0.0, np.ones(z0.size)
     dev = np.asarray(outcomes, dtype=float) - z0
     rms = np.sqrt(np.mean(dev**2, axis=0))
-    scale = np.maximum(rms, 1e-9 * max(float(rms.max()), 1e-300))
     if not rms.max() > 0.0:
         raise SweepError("the disturbance does not move the post-impact state: there is nothing to mesh")
+    scale = np.maximum(rms, 1e-9 * rms.max())  # a coordinate the disturbance does not move stays finite
     u = dev / scale
     moments, vectors = np.linalg.eigh(u.T @ u / u.shape[0])
     order = np.argsort(moments)[::-1]
