@@ -95,6 +95,7 @@ nav:
       - Walking speed on command: howto/speed.md
       - MuJoCo: howto/mujoco.md
       - Sweeps on a laptop or a cluster: howto/sweeps.md
+      - The mean first passage time: howto/metastability.md
   - API reference:
       - Overview: reference/README.md
       - lcw: reference/lcw.md
