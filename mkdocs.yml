@@ -87,6 +87,7 @@ nav:
       - MuJoCo: howto/mujoco.md
       - Sweeps on a laptop or a cluster: howto/sweeps.md
       - Extending the RHC: howto/extend.md
+      - The mean first passage time: howto/metastability.md
   - API reference:
       - Overview: reference/README.md
       - lcw: reference/lcw.md
