@@ -15,6 +15,10 @@ is the set of them for one run, unknown to the controller.
   (:func:`lcw.model.variants.walker_with`, through the URDF).
 - **Noise**: the controller sees ``(q + n_q, dq + n_dq)``, Gaussian, redrawn every ``period`` s and held
   in between (a sampled sensor), with a fixed seed (:class:`NoisyController`).
+- **Ground**: blocks at their own heights (:class:`lcw.model.ground.Ground`: step edges, rough ground), in
+  the simulation's options (:attr:`lcw.sim.SimulationOptions.ground`): the swing foot lands on the block
+  under it, or trips on a block's face. The controller is told nothing of it. With a slope the blocks are in
+  the slope's frame.
 
 :mod:`lcw.analysis.recovery` runs them from a controller's orbit and judges the recovery.
 """
@@ -29,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lcw.errors import DisturbanceError
+from lcw.model.ground import FLAT, Ground
 from lcw.model.variants import plant_walker
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, VelocityJump
@@ -246,6 +251,8 @@ class Disturbances:
         plant_torso_mass: the simulated walker's torso mass (kg), > 0; None: the controller's model's.
         noise: noise on the measured state (:class:`SensorNoise`), or None.
         seed: seed of the noise (an integer >= 0).
+        ground: the ground (:class:`lcw.model.ground.Ground`; default lcw's level ground), in the slope's
+            frame on a slope.
 
     Raises :class:`lcw.errors.DisturbanceError` naming the field, the value and its unit.
     """
@@ -255,9 +262,12 @@ class Disturbances:
     plant_torso_mass: float | None = None
     noise: SensorNoise | None = None
     seed: int = 0
+    ground: Ground = FLAT
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pushes", tuple(self.pushes))
+        if not isinstance(self.ground, Ground):
+            raise DisturbanceError(f"ground must be a lcw.model.ground.Ground, got {self.ground!r}", "ground")
         if not all(isinstance(p, Push) for p in self.pushes):
             raise DisturbanceError(f"pushes must be Push objects, got {self.pushes!r}", "pushes")
         if not (math.isfinite(self.slope) and abs(self.slope) <= math.radians(MAX_SLOPE_DEG) + 1e-15):
@@ -273,7 +283,13 @@ class Disturbances:
     @property
     def none(self) -> bool:
         """True if the run is undisturbed (the seed alone does nothing)."""
-        return not self.pushes and self.slope == 0.0 and self.plant_torso_mass is None and self.noise is None
+        return (
+            not self.pushes
+            and self.slope == 0.0
+            and self.plant_torso_mass is None
+            and self.noise is None
+            and self.ground.level
+        )
 
     def check_step_time(self, step_time: float) -> None:
         """Raise :class:`lcw.errors.DisturbanceError` if a push comes later in its step than ``step_time``
@@ -297,8 +313,10 @@ class Disturbances:
         return plant_walker(params, self.slope)
 
     def simulation(self, plant: Walker, base: SimulationOptions) -> SimulationOptions:
-        """``base`` with the pushes (on ``plant``) added to its velocity jumps."""
-        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in self.pushes))
+        """``base`` with the pushes (on ``plant``) added to its velocity jumps, on the ground (``base``'s own
+        when this one is level)."""
+        ground = base.ground if self.ground.level else self.ground
+        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in self.pushes), ground=ground)
 
     def measured(self, controller: Controller) -> Controller:
         """The controller as the run drives it: behind :class:`NoisyController` if there is noise."""
@@ -350,6 +368,7 @@ class Disturbances:
             if n is None
             else {"sigma_q_rad": n.sigma_q, "sigma_dq_rad_per_s": n.sigma_dq, "hold_s": n.hold},
             "seed": int(self.seed),
+            "ground": self.ground.to_json(),
         }
 
     def describe(self, model: Walker) -> str:
@@ -369,4 +388,6 @@ class Disturbances:
                 f"noise {n.sigma_q:g} rad / {n.sigma_dq:g} rad/s held {1e3 * n.hold:g} ms "
                 f"(seed {int(self.seed)})"
             )
+        if not self.ground.level:
+            parts.append(self.ground.describe())
         return "; ".join(parts) if parts else "none"

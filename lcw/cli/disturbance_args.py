@@ -1,7 +1,8 @@
 """The disturbance options of the scripts: ``--push POINT:IMPULSE:STEP:TIME`` (repeatable),
-``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, made into one
-:class:`lcw.analysis.disturbances.Disturbances`; a bad value is a usage error (exit status 2) naming the
-option.
+``--slope-deg DEG``, ``--plant-torso-mass KG``, ``--noise SIGMA_Q SIGMA_DQ`` and ``--seed N``, and the ground:
+``--step-edge X:DH`` (repeatable), ``--rough-ground SIGMA``, ``--block-width W``, ``--ground-seed N``
+(:mod:`lcw.model.ground`), made into one :class:`lcw.analysis.disturbances.Disturbances`; a bad value is a
+usage error (exit status 2) naming the option.
 """
 
 from __future__ import annotations
@@ -12,6 +13,17 @@ from typing import NoReturn
 
 from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS, Disturbances, Push, SensorNoise
 from lcw.errors import DisturbanceError
+from lcw.model.ground import (
+    BLOCK_WIDTH,
+    BLOCK_WIDTH_RANGE,
+    FLAT,
+    MAX_ROUGHNESS,
+    MAX_STEP,
+    ROUGH_START,
+    Ground,
+    rough_ground,
+    step_edges,
+)
 
 OPTIONS = {
     "pushes": "--push",
@@ -19,8 +31,18 @@ OPTIONS = {
     "plant_torso_mass": "--plant-torso-mass",
     "noise": "--noise",
     "seed": "--seed",
+    "ground": "--step-edge/--rough-ground",
+    "step_edges": "--step-edge",
+    "rough_ground": "--rough-ground",
+    "block_width": "--block-width",
+    "ground_seed": "--ground-seed",
 }
-"""The option of each field of :class:`lcw.analysis.disturbances.Disturbances`."""
+"""The option of each field of :class:`lcw.analysis.disturbances.Disturbances` (and of the ground's
+builders, :mod:`lcw.model.ground`)."""
+
+ROUGH_PER_STEP = 1.5
+"""Rough ground reaches this far per step of ``--steps`` past its start (m): farther than any step of the
+packaged walker (at most 2 r sin(pi/4) = 1.41 m)."""
 
 
 def push_argument(text: str) -> Push:
@@ -39,6 +61,22 @@ def push_argument(text: str) -> Push:
         return Push(point, *values)
     except DisturbanceError as exc:
         raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+
+
+def step_edge_argument(text: str) -> tuple[float, float]:
+    """An argparse ``type=``: ``X:DH`` (m, m) -> (X, DH), checked by :func:`lcw.model.ground.step_edges`."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        x, dh = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X:DH, two numbers in m (e.g. 1.8:-0.02)") from None
+    try:
+        step_edges([(x, dh)])
+    except DisturbanceError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+    return x, dh
 
 
 def _finite(text: str) -> float:
@@ -92,6 +130,43 @@ def add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         help="Gaussian noise on the measured state, std in rad and rad/s, drawn every 5 ms and held",
     )
     g.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the noise, >= 0")
+    g.add_argument(
+        "--step-edge",
+        dest="step_edges",
+        type=step_edge_argument,
+        action="append",
+        default=[],
+        metavar="X:DH",
+        help="a step in the ground, repeatable: at X m (> 0) from the initial stance foot the ground rises "
+        f"by DH m (- drops; |DH| <= {MAX_STEP:g} m); with --slope-deg X and DH are along the slope and its "
+        "normal",
+    )
+    g.add_argument(
+        "--rough-ground",
+        type=_finite,
+        default=None,
+        metavar="SIGMA",
+        help=f"rough ground: blocks --block-width m wide from {ROUGH_START:g} m on (past the first step's "
+        "landing), their height changing by N(0, SIGMA^2) m at every edge, SIGMA in "
+        f"[0, {MAX_ROUGHNESS:g}] m, over {ROUGH_PER_STEP:g} m per step of --steps; added to the --step-edge "
+        "steps",
+    )
+    lo, hi = BLOCK_WIDTH_RANGE
+    g.add_argument(
+        "--block-width",
+        type=_finite,
+        default=None,
+        metavar="W",
+        help=f"rough ground: the blocks' width in m, in [{lo:g}, {hi:g}] (default {BLOCK_WIDTH:g} m, about a "
+        "third of the default gait's 0.765 m step)",
+    )
+    g.add_argument(
+        "--ground-seed",
+        type=int,
+        default=None,
+        metavar="N",
+        help="rough ground: seed of the heights, >= 0 (default 0)",
+    )
 
 
 def _usage_error(parser: argparse.ArgumentParser, exc: DisturbanceError) -> NoReturn:
@@ -109,7 +184,32 @@ def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Names
             plant_torso_mass=args.plant_torso_mass,
             noise=noise,
             seed=args.seed,
+            ground=ground_from_args(parser, args),
         )
+    except DisturbanceError as exc:
+        _usage_error(parser, exc)
+
+
+def ground_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Ground:
+    """The :class:`lcw.model.ground.Ground` of ``--step-edge``, ``--rough-ground``, ``--block-width`` and
+    ``--ground-seed`` (level ground without them); rough ground reaches :data:`ROUGH_PER_STEP` m per step of
+    ``args.steps`` (30 m without). A bad value, or ``--block-width``/``--ground-seed`` without
+    ``--rough-ground``, ends with a usage error naming the option."""
+    for name in ("block_width", "ground_seed"):
+        if getattr(args, name) is not None and args.rough_ground is None:
+            parser.error(f"argument {OPTIONS[name]}: only rough ground has it (add --rough-ground SIGMA)")
+    try:
+        ground = step_edges(args.step_edges) if args.step_edges else FLAT
+        if args.rough_ground is not None:
+            steps = getattr(args, "steps", None)
+            rough = rough_ground(
+                args.rough_ground,
+                BLOCK_WIDTH if args.block_width is None else args.block_width,
+                0 if args.ground_seed is None else args.ground_seed,
+                length=30.0 if not steps else ROUGH_PER_STEP * steps,
+            )
+            ground = ground.plus(rough)
+        return ground
     except DisturbanceError as exc:
         _usage_error(parser, exc)
 

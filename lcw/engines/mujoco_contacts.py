@@ -61,16 +61,28 @@ class FootContacts:
     Attributes:
         force: per physical leg ("A", "B"), the world (F_x, F_z) on its foot (N), summed over its contacts;
             None when the foot does not touch the ground.
+        side: per leg, whether the foot touches a block's side face: a contact whose normal is more than 45
+            deg from the vertical (a block's face or the rounded-off part of its top edge; never on a plane).
+        top: per leg, the height (m) of the highest block whose top the foot touches (None: no top).
     """
 
     def __init__(self, mw: MujocoWalker, data: MjData) -> None:
         mj = mw.mujoco
         self.force: dict[str, np.ndarray | None] = {"A": None, "B": None}
+        self.side = {"A": False, "B": False}
+        self.top: dict[str, float | None] = {"A": None, "B": None}
         f6 = np.zeros(6)
         for i in range(data.ncon):
             g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
+            block = g1 if g1 in mw.ground_geoms else g2
             for leg, geom in mw.foot_geom.items():
-                if geom in (g1, g2) and mw.floor in (g1, g2):
+                if geom in (g1, g2) and block in mw.ground_geoms and block != geom:
+                    normal = data.contact.frame[i][:3]
+                    if abs(normal[2]) < abs(normal[0]):
+                        self.side[leg] = True
+                    else:
+                        height, seen = mw.ground_geoms[block], self.top[leg]
+                        self.top[leg] = height if seen is None else max(height, seen)
                     mj.mj_contactForce(mw.model, data, i, f6)
                     F = f6[:3] @ data.contact.frame[i].reshape(3, 3)  # on geom2, from geom1
                     F = F if geom == g2 else -F

@@ -28,7 +28,12 @@ over the impact (N s), and the contact forces that MuJoCo computed on the stance
 force, slip). The run ends with a status like the rigid simulator's: "fell" (hip below
 ``SimulationOptions.min_hip_height`` or torso below the hip), "no_impact" (no touchdown within
 ``max_step_time``), "slipped" (a stance foot slid farther than ``max_slip``), "lifted_off" (no foot on the
-ground for longer than ``max_flight``), "diverged" (MuJoCo's state not finite, or its accelerations unstable).
+ground for longer than ``max_flight``), "diverged" (MuJoCo's state not finite, or its accelerations unstable),
+and on a ground of blocks (``SimulationOptions.ground``, built into the MuJoCo model as boxes) "tripped": the
+swing foot touched a block's side face during its swing (a contact normal more than 45 deg from the vertical,
+:class:`lcw.engines.FootContacts`). The records carry the stance foot's block height and each touchdown's
+height change (the block whose top the landing foot touched), the hip's height is measured from the stance
+foot's block.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from lcw.engines.impact_law import ImpactPhase
 from lcw.engines.mujoco_contacts import OTHER, ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
 from lcw.errors import EngineError
+from lcw.model.ground import FLAT, Ground
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, Trajectory
 
@@ -63,8 +69,9 @@ class _Run:
         step: int,
         foot_x: float,
         rho: tuple[float, float],
+        foot_y: float = 0.0,
     ) -> None:
-        self.rows.append((t, q, dq, u, f, step, foot_x, rho))
+        self.rows.append((t, q, dq, u, f, step, foot_x, rho, foot_y))
 
     def trajectory(self) -> Trajectory:
         if not self.rows:
@@ -78,6 +85,7 @@ class _Run:
                 np.zeros(0, dtype=int),
                 np.zeros(0),
                 np.zeros((0, 2)),
+                np.zeros(0),
             )
         cols = list(zip(*self.rows, strict=True))
         return Trajectory(
@@ -89,6 +97,7 @@ class _Run:
             np.array(cols[5], dtype=int),
             np.array(cols[6]),
             np.array(cols[7]),
+            np.array(cols[8]),
         )
 
 
@@ -110,7 +119,7 @@ def simulate_mujoco(
         step_time: the nominal step time (s) that the swing retraction's phase is measured in.
         options: ``max_step_time`` and ``min_hip_height`` as for lcw's simulator; ``jumps`` are not applied
             on MuJoCo (an error); the contact checks are MuJoCo's physics here, and ``mu`` is
-            ``MujocoSettings.mu``.
+            ``MujocoSettings.mu``; ``ground`` must be the MuJoCo walker's (:attr:`MujocoWalker.ground`).
         on_step: called with each step's record as soon as its impact is over; True ends the run.
         model: the controller's rigid model, which the impact law uses (default: ``mujoco_walker.walker``).
     """
@@ -121,6 +130,11 @@ def simulate_mujoco(
         )
     if steps < 0:
         raise EngineError(f"steps must be >= 0, got {steps}")
+    if opts.ground != mujoco_walker.ground:
+        raise EngineError(
+            "SimulationOptions.ground is not the ground of the MuJoCo model: build the model on it, "
+            "MujocoWalker(walker, settings, ground)"
+        )
     if not (math.isfinite(step_time) and step_time > 0):
         raise EngineError(f"step_time must be a positive number of s, got {step_time!r} s")
     q = np.asarray(q0, dtype=float).copy()
@@ -157,6 +171,7 @@ class _Loop:
         self.records: list[StepRecord] = []
         self.contacts: list[ContactRecord] = []
         self.stats = {"mujoco_steps": 0, "control_ticks": 0, "decisions": 0}
+        self.foot_y = mw.ground.height_at(0.0)  # the stance foot's block height (m)
 
     # ------------------------------------------------------------------ measurements
     def _site(self, leg: str) -> np.ndarray:
@@ -184,8 +199,8 @@ class _Loop:
         return {leg: float(self.data.qpos[self.mw.qpos[self.mw.telescope[leg]]]) for leg in ("A", "B")}
 
     def _fell(self) -> str | None:
-        hip = self.data.xpos[self.mw.hip_body][2]
-        torso = self.data.xipos[self.mw.torso_body][2]
+        hip = self.data.xpos[self.mw.hip_body][2] - self.foot_y
+        torso = self.data.xipos[self.mw.torso_body][2] - self.foot_y
         if hip < self.opts.min_hip_height:
             return f"hip below {self.opts.min_hip_height:.2f} m"
         if torso < hip:
@@ -246,6 +261,13 @@ class _Loop:
                 return self.finish(
                     "lifted_off", f"step {k}: no foot on the ground for {flight:.3f} s at t = {t:.4f} s"
                 )
+            if impact is None and contacts.side[swing]:
+                x, z = self._site(swing)
+                return self.finish(
+                    "tripped",
+                    f"step {k}: the swing foot struck a block's side face at x = {x:.4f} m, its centre "
+                    f"{z - self.foot_y:.4f} m above the stance foot's block, at t = {t:.4f} s",
+                )
             if t - t_step > self.opts.max_step_time:
                 what = "no touchdown" if impact is None else "the landing foot did not come to rest"
                 return self.finish("no_impact", f"step {k}: {what} within {self.opts.max_step_time} s")
@@ -260,6 +282,7 @@ class _Loop:
                         "liftoff": None,
                         "length": step_length,
                         "foot_x": foot_x,
+                        "foot_y": self.foot_y,
                         "slip": slip,
                         "scuffs": detector.scuffs,
                         "stats": (min_fn, max_ratio, max_u),
@@ -267,6 +290,9 @@ class _Loop:
                     stance, swing = swing, stance
                     q, dq = mw.paper_state(d, stance)
                     foot_x = float(self._site(stance)[0])
+                    top = contacts.top[stance]
+                    self.foot_y = mw.ground.height_at(foot_x) if top is None else top
+                    impact["landing"] = self.foot_y
                     slip_ref, slip = self._rolling(stance, q[0]), 0.0
                     min_fn, max_ratio, max_u = math.inf, 0.0, np.zeros(2)
                     k += 1
@@ -326,7 +352,9 @@ class _Loop:
                     f"step {k}: the stance foot slid {slip:.3f} m > {s.max_slip} m at t = {t:.4f} s",
                 )
             retr = self._retraction()
-            self.run_rows.add(t, q, dq, u, f_st, k, float(self._site(stance)[0]), (retr[stance], retr[swing]))
+            self.run_rows.add(
+                t, q, dq, u, f_st, k, float(self._site(stance)[0]), (retr[stance], retr[swing]), self.foot_y
+            )
             for leg in ("A", "B"):
                 d.ctrl[mw.motor[leg]] = motors[leg]
             d.ctrl[mw.servo[stance]] = 0.0
@@ -372,6 +400,8 @@ class _Loop:
             max_abs_torque=max_u,
             stance_foot_x=impact["foot_x"],
             step_length=impact["length"],
+            stance_foot_y=impact["foot_y"],
+            step_height=impact["landing"] - impact["foot_y"],
         )
         self.records.append(record)
         self.contacts.append(
@@ -402,14 +432,14 @@ class MujocoEngine:
 
     def __init__(self, settings: MujocoSettings | None = None) -> None:
         self.settings = settings or MujocoSettings()
-        self._models: dict[int, tuple[Walker, MujocoWalker]] = {}
+        self._models: dict[tuple[int, Ground], tuple[Walker, MujocoWalker]] = {}
 
-    def model(self, walker: Walker) -> MujocoWalker:
-        """The MuJoCo model of ``walker`` (built once)."""
-        hit = self._models.get(id(walker))
+    def model(self, walker: Walker, ground: Ground = FLAT) -> MujocoWalker:
+        """The MuJoCo model of ``walker`` on ``ground`` (built once)."""
+        hit = self._models.get((id(walker), ground))
         if hit is None or hit[0] is not walker:
-            hit = (walker, MujocoWalker(walker, self.settings))
-            self._models[id(walker)] = hit
+            hit = (walker, MujocoWalker(walker, self.settings, ground))
+            self._models[(id(walker), ground)] = hit
         return hit[1]
 
     def simulate(
@@ -424,10 +454,11 @@ class MujocoEngine:
         step_time: float,
         model: Walker | None = None,
     ) -> SimulationResult:
-        """:func:`simulate_mujoco` on the MuJoCo model of ``walker``; ``model`` is the controller's rigid
-        model (default ``walker``)."""
+        """:func:`simulate_mujoco` on the MuJoCo model of ``walker`` on the options' ground; ``model`` is the
+        controller's rigid model (default ``walker``)."""
+        ground = (options or SimulationOptions()).ground
         return simulate_mujoco(
-            self.model(walker), controller, q0, dq0, steps, step_time, options, on_step, model
+            self.model(walker, ground), controller, q0, dq0, steps, step_time, options, on_step, model
         )
 
 

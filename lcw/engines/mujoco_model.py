@@ -6,7 +6,10 @@ edit adds only what a URDF cannot say:
 
 - a ground plane at height ``-foot_radius`` and a sphere of radius ``foot_radius`` centred on each leg end,
   so that a foot resting on the ground has its leg end at height 0, where lcw's point foot is;
-  the feet collide with the ground only (not with each other), friction ``mu``;
+  the feet collide with the ground only (not with each other), friction ``mu``. On a ground of blocks
+  (:class:`lcw.model.ground.Ground`) the plane is a box per block instead, its top ``foot_radius`` below the
+  block's height (the first and the last block reach 1 km beyond the outermost edges), so that a foot on a
+  block's top has its leg end at the block's height; a foot can also strike a box's side face;
 - the paper's two hip motors, u1 between the torso and leg A and u2 between the torso and leg B while leg A
   is the stance leg (the roles swap with the legs), as MuJoCo motors on fixed tendons: the URDF's hip is
   rigid with leg A, so ``angle(leg) - angle(torso)`` is ``-torso_hip`` for leg A and
@@ -33,6 +36,7 @@ import numpy as np
 
 from lcw.engines.impact_law import ImpactLaw, TorsoServo
 from lcw.errors import EngineError
+from lcw.model.ground import FLAT, Ground
 from lcw.model.parameters import LIMITS
 from lcw.model.urdf import POINT_INERTIA
 from lcw.model.walker import Walker
@@ -201,13 +205,19 @@ class MujocoWalker:
         qpos, dof: qpos and dof address of each URDF joint, by name.
         foot_geom, foot_site, leg_body: per physical leg (A, B), the foot sphere's geom id, the site at its
             centre, and the body whose frame origin is the leg end.
-        hip_body, torso_body: body ids of the hip and the torso; floor: the ground plane's geom id.
+        hip_body, torso_body: body ids of the hip and the torso; floor: the ground plane's geom id (the first
+            block's on a ground of blocks).
+        ground: the :class:`lcw.model.ground.Ground`; ground_geoms: the height of the block (m) of each of the
+            ground's geom ids.
         motor: actuator ids of the hip motors of legs A and B; servo: of the telescope servos of A and B.
     """
 
-    def __init__(self, walker: Walker, settings: MujocoSettings | None = None) -> None:
+    def __init__(self, walker: Walker, settings: MujocoSettings | None = None, ground: Ground = FLAT) -> None:
         mj = import_mujoco()
         self.walker, self.settings = walker, settings or MujocoSettings()
+        if not isinstance(ground, Ground):
+            raise EngineError(f"the MuJoCo walker's ground must be a lcw.model.ground.Ground, got {ground!r}")
+        self.ground = ground
         s = self.settings
         if s.retraction.depth > walker.telescope_retraction:
             raise EngineError(
@@ -227,17 +237,36 @@ class MujocoWalker:
         if s.contact_timeconst is not None or s.contact_dampratio is not None:
             solref = [s.contact_timeconst or 0.02, s.contact_dampratio or 1.0]
         friction = [s.mu, 0.005, 0.0001]  # MuJoCo's torsional and rolling defaults (they act at condim > 3)
-        floor = spec.worldbody.add_geom(
-            name="floor",
-            type=mj.mjtGeom.mjGEOM_PLANE,
-            size=[0.0, 0.0, 1.0],
-            pos=[0.0, 0.0, -s.foot_radius],
-            friction=friction,
-            contype=2,
-            conaffinity=1,
-        )
+        blocks = []
+        if ground.level:
+            floor = spec.worldbody.add_geom(
+                name="floor",
+                type=mj.mjtGeom.mjGEOM_PLANE,
+                size=[0.0, 0.0, 1.0],
+                pos=[0.0, 0.0, ground.heights[0] - s.foot_radius],
+                friction=friction,
+                contype=2,
+                conaffinity=1,
+            )
+            blocks.append(("floor", floor))
+        else:
+            bottom = min(ground.heights) - s.foot_radius - 1.0
+            xs = [ground.edges[0] - 1000.0, *ground.edges, ground.edges[-1] + 1000.0]
+            for i, height in enumerate(ground.heights):
+                top = height - s.foot_radius
+                box = spec.worldbody.add_geom(
+                    name=f"block{i}",
+                    type=mj.mjtGeom.mjGEOM_BOX,
+                    size=[(xs[i + 1] - xs[i]) / 2, 1.0, (top - bottom) / 2],
+                    pos=[(xs[i] + xs[i + 1]) / 2, 0.0, (top + bottom) / 2],
+                    friction=friction,
+                    contype=2,
+                    conaffinity=1,
+                )
+                blocks.append((f"block{i}", box))
         if solref is not None:
-            floor.solref = solref
+            for _, geom in blocks:
+                geom.solref = solref
         for leg, body in zip(LEGS, ("stance_leg", "swing_foot"), strict=True):
             b = spec.body(body)
             foot = b.add_geom(
@@ -283,7 +312,10 @@ class MujocoWalker:
         self.foot_site = {leg: int(model.site(f"foot_{leg}").id) for leg in LEGS}
         self.leg_body = {"A": int(model.body("stance_leg").id), "B": int(model.body("swing_foot").id)}
         self.hip_body, self.torso_body = int(model.body("hip").id), int(model.body("torso").id)
-        self.floor = int(model.geom("floor").id)
+        self.ground_geoms = {
+            int(model.geom(name).id): height for (name, _), height in zip(blocks, ground.heights, strict=True)
+        }
+        self.floor = int(model.geom(blocks[0][0]).id)
         self.motor = {leg: int(model.actuator(f"hip_{leg}").id) for leg in LEGS}
         self.servo = {leg: int(model.actuator(f"telescope_{leg}").id) for leg in LEGS}
         self.telescope = {"A": "stance_telescope", "B": "swing_telescope"}
@@ -318,14 +350,16 @@ class MujocoWalker:
         foot_x: float = 0.0,
         retraction: tuple[float, float] = (0.0, 0.0),
     ) -> None:
-        """Put leg A in stance at rest at (foot_x, 0) with the paper's state (q, dq) (rad, rad/s), telescopes
-        retracted by ``retraction`` (A, B) in m and at rest, and compute the derived quantities."""
+        """Put leg A in stance at rest at foot_x, on the ground there, with the paper's state (q, dq) (rad,
+        rad/s), telescopes retracted by ``retraction`` (A, B) in m and at rest, and compute the derived
+        quantities."""
         E = self._E["A"]
         data.qpos[:] = 0.0
         data.qvel[:] = 0.0
         data.qpos[self._angle_qpos] = np.linalg.solve(E, np.asarray(q, dtype=float))
         data.qvel[self._angle_dofs] = np.linalg.solve(E, np.asarray(dq, dtype=float))
         data.qpos[self.qpos["base_x"]] = foot_x
+        data.qpos[self.qpos["base_z"]] = self.ground.height_at(foot_x)
         for leg, rho in zip(LEGS, retraction, strict=True):
             data.qpos[self.qpos[self.telescope[leg]]] = rho
         self.mujoco.mj_forward(self.model, data)

@@ -1,6 +1,7 @@
 """The hybrid walker in simulation: the controller protocol, the hybrid parts (continuous dynamics, guard,
 reset map), the two integrators and the simulator with its physical checks and records."""
 
+from lcw.sim.blocks import BlockGuard
 from lcw.sim.controller import (
     CheckingController,
     CheckInstants,
@@ -18,6 +19,7 @@ from lcw.sim.simulator import simulate
 __all__ = [
     "DEFAULT_GUARD",
     "INTEGRATORS",
+    "BlockGuard",
     "CheckInstants",
     "CheckingController",
     "CompiledLaw",

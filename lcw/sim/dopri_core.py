@@ -10,6 +10,7 @@ from fractions import Fraction as Fr
 import numpy as np
 
 from lcw.kernels import njit
+from lcw.kernels.ground import clearance, within_stance_block
 from lcw.kernels.laws import closed_loop_rhs
 
 # ------------------------------------------------------------------------------------------ the tableau
@@ -85,13 +86,25 @@ def _error_norm(K, h, y, y5, rtol, atol):  # noqa: ANN001
 @njit(cache=True, error_model="numpy")
 def _event_values(y, r, min_hip, G, out):  # noqa: ANN001
     """The guard (impact: upward; G = (kind, angle, tolerance) of :meth:`lcw.sim.hybrid.Guard.kernel_args`:
-    kind 0 q1 + q2, kind 1 the stance-angle surface of :class:`lcw.sim.hybrid.StanceAngle`), hip height
-    r cos q1 - min_hip (fall: downward), cos q3 (torso below the hip: downward)."""
+    kind 0 q1 + q2, kind 1 the stance-angle surface of :class:`lcw.sim.hybrid.StanceAngle`; kinds 2 and 3 the
+    same on a ground of blocks, packed after them, :class:`lcw.sim.blocks.BlockGuard`), hip height
+    r cos q1 - min_hip (fall: downward), cos q3 (torso below the hip: downward); and the second guard of kind
+    2 (the blocks other than the stance foot's, upward; -1 for the other kinds)."""
+    out[3] = -1.0
     if G[0] == 0.0:
         out[0] = y[0] + y[1]
-    else:
+    elif G[0] == 1.0:
         h = r * (math.cos(y[0]) - math.cos(y[1]))
         out[0] = max(min(y[0] - G[1], (G[2] - h) / r), (-G[2] - h) / r)
+    else:
+        x = r * (math.sin(y[0]) - math.sin(y[1]))
+        h = r * (math.cos(y[0]) - math.cos(y[1]))
+        if G[0] == 2.0:
+            out[0] = within_stance_block(x, r * math.sin(0.5 * (y[0] + y[1])), G, 3) / r
+            out[3] = -clearance(x, h, G, 3, int(G[4])) / r
+        else:
+            low = -clearance(x, h - G[2], G, 3, -1) / r
+            out[0] = max(min(y[0] - G[1], low), -clearance(x, h + G[2], G, 3, -1) / r)
     out[1] = r * math.cos(y[0]) - min_hip
     out[2] = math.cos(y[2])
 
@@ -221,9 +234,9 @@ def segment(  # noqa: ANN201
     scratch = np.empty(6)
     K = np.empty((7, 6))
     Kp = np.empty((7, 6))
-    gv = np.empty(3)
-    g_old = np.empty(3)
-    g_new = np.empty(3)
+    gv = np.empty(4)
+    g_old = np.empty(4)
+    g_new = np.empty(4)
     n0 = n
     n_eval = 1
     n_acc = 0
@@ -282,10 +295,11 @@ def segment(  # noqa: ANN201
         # events in this step
         _event_values(y5, r, min_hip, G, g_new)
         t_stop = t_new
-        for which in range(3):
+        for which in (0, 3, 1, 2):  # the two guards, then the falls
+            guard = which == 0 or which == 3
             up = g_old[which] <= 0.0 and g_new[which] >= 0.0
             down = g_old[which] >= 0.0 and g_new[which] <= 0.0
-            if not (up if which == 0 else down):
+            if not (up if guard else down):
                 continue
             tau, ne = _locate(
                 P,
@@ -310,11 +324,11 @@ def segment(  # noqa: ANN201
             )
             n_eval += ne
             te = t + tau if tau < hs else t_new
-            if which == 0 and not (te > t_step + 1e-6 and ye[0] > ye[1]):
+            if guard and not (te > t_step + 1e-6 and ye[0] > ye[1]):
                 continue  # the mid-stance crossing, or the impact that started the step
-            if te <= t_stop:  # the guard comes first in this loop: a fall at the same time wins
+            if te < t_stop or (te == t_stop and not (guard and ended == 1)):  # a fall at the same time wins
                 t_stop = te
-                ended = which + 1
+                ended = 1 if guard else which + 1
                 ybest[:] = ye
         # samples in (t, t_stop]: the step's end, or (before an event) partial steps
         while tg <= t_stop:

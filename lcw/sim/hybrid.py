@@ -62,8 +62,10 @@ class Guard(Protocol):
 
     def kernel_args(self) -> np.ndarray | None:
         """(kind, angle rad, tolerance m) for the compiled integrator
-        (:func:`lcw.sim.dopri.integrate_segment`): kind 0 is :class:`FootContact`, 1 :class:`StanceAngle`;
-        None if the guard has no compiled form (its steps are then integrated by SciPy)."""
+        (:func:`lcw.sim.dopri.integrate_segment`): kind 0 is :class:`FootContact`, 1 :class:`StanceAngle`
+        (2 and 3: the same on a ground of blocks, the blocks packed after them,
+        :class:`lcw.sim.blocks.BlockGuard`); None if the guard has no compiled form (its steps are then
+        integrated by SciPy)."""
 
 
 @dataclass(frozen=True)

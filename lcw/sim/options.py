@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw.model.ground import FLAT, Ground
 from lcw.model.parameters import LIMITS
 
 INTEGRATORS = ("auto", "scipy", "compiled")
@@ -53,6 +54,10 @@ class SimulationOptions:
             walker, SciPy otherwise. Both take ``rtol`` and ``atol`` (the compiled path holds its local
             error to the law's ``accuracy_factor`` times them, which makes the two about equally accurate)
             and have the same events and samples.
+        ground: the ground (:class:`lcw.model.ground.Ground`; default lcw's level ground): the swing foot
+            meets it under it, and a swing foot that strikes a block's vertical face ends the run as
+            "tripped" (:mod:`lcw.sim.blocks`). The initial stance foot stands at world x = 0, on the block
+            there.
     """
 
     rtol: float = 1e-10
@@ -64,12 +69,17 @@ class SimulationOptions:
     check_contact: bool = True
     jumps: tuple[VelocityJump, ...] = ()
     integrator: str = "auto"
+    ground: Ground = FLAT
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
             raise ValueError(
                 f"SimulationOptions.integrator must be one of {', '.join(INTEGRATORS)}, "
                 f"got {self.integrator!r}"
+            )
+        if not isinstance(self.ground, Ground):
+            raise ValueError(
+                f"SimulationOptions.ground must be a lcw.model.ground.Ground, got {self.ground!r}"
             )
         checks = {
             "rtol": self.rtol > 0,

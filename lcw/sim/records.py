@@ -29,6 +29,10 @@ class StepRecord:
         max_abs_torque: largest (|u1|, |u2|) over the step's samples (N m).
         stance_foot_x: world x of the stance foot during the step (m).
         step_length: distance from the stance foot to the landing foot (m).
+        stance_foot_y: world height of the stance foot during the step (m): the height of its block
+            (:class:`lcw.model.ground.Ground`; 0 on lcw's level ground).
+        step_height: the landing foot's block height less the stance foot's (m, + up): the height change
+            under the new stance foot.
     """
 
     index: int
@@ -48,6 +52,13 @@ class StepRecord:
     max_abs_torque: np.ndarray
     stance_foot_x: float
     step_length: float
+    stance_foot_y: float = 0.0
+    step_height: float = 0.0
+
+    @property
+    def landing_foot(self) -> tuple[float, float]:
+        """World (x, y) of the landing foot, the next step's stance foot (m)."""
+        return self.stance_foot_x + self.step_length, self.stance_foot_y + self.step_height
 
 
 @dataclass(frozen=True)
@@ -75,7 +86,8 @@ class Trajectory:
     Attributes: t (s), q (rad), dq (rad/s), u (N m), force (F_x, F_y on the stance foot, N),
     step (index of the step), stance_foot_x (world x of the stance foot, m), retraction (the (stance, swing)
     telescopes' retraction, m, shape (n, 2), from an engine that moves them; None: the rigid legs of lcw's
-    simulator, whose swing foot clears the ground by assumption).
+    simulator, whose swing foot clears the ground by assumption), stance_foot_y (world height of the stance
+    foot, m; None: 0 throughout).
     """
 
     t: np.ndarray
@@ -86,6 +98,16 @@ class Trajectory:
     step: np.ndarray
     stance_foot_x: np.ndarray
     retraction: np.ndarray | None = None
+    stance_foot_y: np.ndarray | None = None
+
+    @property
+    def stance_foot_heights(self) -> np.ndarray:
+        """:attr:`stance_foot_y`, zeros when it is None (m)."""
+        return (
+            np.zeros(len(self.t))
+            if self.stance_foot_y is None
+            else np.asarray(self.stance_foot_y, dtype=float)
+        )
 
 
 @dataclass
@@ -93,9 +115,9 @@ class SimulationResult:
     """Outcome of :func:`simulate`.
 
     ``status`` is "walking" when all requested steps were taken, else one of "fell", "no_impact",
-    "lifted_off", "slipped", "no_liftoff", "off_ground", "diverged"; ``message`` says what happened, with
-    numbers. ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each path),
-    "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
+    "lifted_off", "slipped", "no_liftoff", "off_ground", "tripped", "diverged"; ``message`` says what
+    happened, with numbers. ``stats``: "scipy_segments", "compiled_segments" (segments integrated by each
+    path), "rhs_evaluations" and "integration_steps" (right-hand side evaluations and accepted steps of both).
     ``jumps``: the velocity jumps applied, in order (a jump whose step ended before its time is not there).
     ``engine``: the engine that simulated the run ("lcw": this simulator; "mujoco": :mod:`lcw.engines`).
     ``contacts``: per step, what an engine with compliant contacts measured (objects with ``to_json()``,
@@ -143,13 +165,30 @@ class Recorder:
         self._last: tuple[int, float] = (-1, -math.inf)
 
     def extend(
-        self, t: np.ndarray, x: np.ndarray, u: np.ndarray, f: np.ndarray, step: int, xf: float
+        self,
+        t: np.ndarray,
+        x: np.ndarray,
+        u: np.ndarray,
+        f: np.ndarray,
+        step: int,
+        xf: float,
+        yf: float = 0.0,
     ) -> None:
-        """Rows at the times t (n,) with states x (n, 6), torques u (n, 2), forces f (n, 2)."""
+        """Rows at the times t (n,) with states x (n, 6), torques u (n, 2), forces f (n, 2), the stance foot
+        at world (xf, yf) (m)."""
         n = t.shape[0]
         if n:
             self.chunks.append(
-                (t, x[:, :3], x[:, 3:], u, f, np.full(n, step, dtype=int), np.full(n, float(xf)))
+                (
+                    t,
+                    x[:, :3],
+                    x[:, 3:],
+                    u,
+                    f,
+                    np.full(n, step, dtype=int),
+                    np.full(n, float(xf)),
+                    np.full(n, float(yf)),
+                )
             )
             self._last = (step, float(t[-1]))
 
@@ -167,6 +206,10 @@ class Recorder:
                 np.zeros((0, 2)),
                 np.zeros(0, dtype=int),
                 np.zeros(0),
+                stance_foot_y=np.zeros(0),
             )
-        cols = [np.concatenate([c[i] for c in self.chunks]) for i in range(7)]
-        return Trajectory(*(np.array(c, dtype=int if i == 5 else float) for i, c in enumerate(cols)))
+        cols = [np.concatenate([c[i] for c in self.chunks]) for i in range(8)]
+        t, q, dq, u, f, step, xf, yf = (
+            np.array(c, dtype=int if i == 5 else float) for i, c in enumerate(cols)
+        )
+        return Trajectory(t, q, dq, u, f, step, xf, stance_foot_y=yf)

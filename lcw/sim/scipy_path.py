@@ -32,9 +32,14 @@ def integrate_segment_scipy(
     guard: Guard = DEFAULT_GUARD,
 ) -> Segment:
     """Integrate [t, t_end] by SciPy's DOP853 on ``controller.torque`` and the Pinocchio model, up to the
-    first event: the ``guard`` (:class:`lcw.sim.hybrid.Guard`, after ``t_start + 1e-6`` with q1 > q2), the hip
-    below ``opts.min_hip_height``, the torso below the hip."""
+    first event: the ``guard`` (:class:`lcw.sim.hybrid.Guard`, after ``t_start + 1e-6`` with q1 > q2; also its
+    ``second_value`` if it has one, :class:`lcw.sim.BlockGuard`), the hip below ``opts.min_hip_height``, the
+    torso below the hip."""
     r = walker.params.r
+    second = getattr(guard, "second_value", None)
+    values: list[Callable[[np.ndarray], float]] = [lambda y: guard.value(y[:3], r)]
+    if callable(second) and second(x[:3], r) is not None:
+        values.append(lambda y: float(second(y[:3], r)))
 
     def rhs(t_: float, x_: np.ndarray) -> np.ndarray:
         u = controller.torque(t_, x_[:3], x_[3:])
@@ -57,6 +62,12 @@ def integrate_segment_scipy(
     ev_torso.terminal = True  # type: ignore[attr-defined]
     ev_torso.direction = -1.0  # type: ignore[attr-defined]
 
+    def ev_second(t_: float, x_: np.ndarray) -> float:
+        return values[1](x_)
+
+    ev_second.direction = 1.0  # type: ignore[attr-defined]
+    events = (ev_guard, ev_hip, ev_torso) + ((ev_second,) if len(values) > 1 else ())
+
     try:
         sol = solve_ivp(
             rhs,
@@ -65,7 +76,7 @@ def integrate_segment_scipy(
             method="DOP853",
             rtol=opts.rtol,
             atol=opts.atol,
-            events=(ev_guard, ev_hip, ev_torso),
+            events=events,
             dense_output=True,
         )
     except (FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
@@ -73,10 +84,12 @@ def integrate_segment_scipy(
     seg_end = sol.t[-1]
     ended_by = None
     impact_state = None
-    for te, ye in zip(sol.t_events[0], sol.y_events[0], strict=True):
-        if te > t_start + 1e-6 and ye[0] > ye[1]:
-            seg_end, ended_by, impact_state = te, "impact", ye
-            break
+    for idx in (0, 3)[: len(values)]:
+        for te, ye in zip(sol.t_events[idx], sol.y_events[idx], strict=True):
+            if te > t_start + 1e-6 and ye[0] > ye[1]:
+                if ended_by is None or te < seg_end:
+                    seg_end, ended_by, impact_state = te, "impact", ye
+                break
     for name, idx in (("hip", 1), ("torso", 2)):
         if len(sol.t_events[idx]) and sol.t_events[idx][0] <= seg_end:
             seg_end, ended_by = sol.t_events[idx][0], name
@@ -89,7 +102,10 @@ def integrate_segment_scipy(
     xs = sol.sol(times).T
     # A touchdown that dips below the ground and back within one DOP853 step (a grazing foot) shows no
     # sign change at the step ends; the samples (every sample_dt) see it: locate it on the dense output.
-    graze = _grazing_touchdown(sol.sol, t, x, times, xs, t_start, lambda y: guard.value(y[:3], r))
+    grazes = [
+        g for v in values if (g := _grazing_touchdown(sol.sol, t, x, times, xs, t_start, v)) is not None
+    ]
+    graze = min(grazes) if grazes else None
     if graze is not None:
         seg_end, ended_by, impact_state = graze, "impact", sol.sol(graze)
         times = sample_times(next_sample, seg_end, opts.sample_dt, last)

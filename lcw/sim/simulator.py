@@ -18,6 +18,7 @@ from lcw.errors import ControllerError, ModelError
 from lcw.model.impact import ImpactResult
 from lcw.model.point_mass import PointMassModel, point_mass_model
 from lcw.model.walker import Walker
+from lcw.sim.blocks import on_ground, swing_foot
 from lcw.sim.controller import CheckInstants, CompiledLaw, Controller
 from lcw.sim.dopri import integrate_segment
 from lcw.sim.hybrid import Guard, Segment, guard_of, swing_foot_height
@@ -110,10 +111,12 @@ def simulate(
     ``options.min_hip_height`` or torso below the hip), when no impact comes within
     ``options.max_step_time``, when the state stops being finite, or (``options.check_contact``) when the
     stance foot would need a pulling normal force or more friction than ``options.mu``, or the trailing
-    foot would not lift off at impact, and ("off_ground") when the guard ends a step with the swing foot
-    farther from the ground than the guard's tolerance. Velocity jumps (``options.jumps``) act at their time
-    after the actual start of their step; the applied ones are in ``result.jumps``. The trajectory never
-    contains non-finite values.
+    foot would not lift off at impact, ("off_ground") when the guard ends a step with the swing foot
+    farther from the ground than the guard's tolerance, and ("tripped") when the swing foot strikes a block's
+    vertical face on a ground with steps (``options.ground``; :mod:`lcw.sim.blocks`: the swing foot meets the
+    ground under it, and a touchdown on a block's top is one like any other). Velocity jumps
+    (``options.jumps``) act at their time after the actual start of their step; the applied ones are in
+    ``result.jumps``. The trajectory never contains non-finite values.
     """
     opts = options or SimulationOptions()
     if steps < 0:
@@ -131,6 +134,8 @@ def simulate(
     stats = {"scipy_segments": 0, "compiled_segments": 0, "rhs_evaluations": 0, "integration_steps": 0}
     t = 0.0
     foot_x = 0.0
+    foot_y = opts.ground.height_at(foot_x)  # the initial stance foot stands on its block
+    reach = 2.02 * r  # the swing foot is within 2 r of the stance foot
     applied: list[JumpRecord] = []
 
     def finish(status: str, message: str) -> SimulationResult:
@@ -149,7 +154,8 @@ def simulate(
         pending = sorted(
             (i for i, j in enumerate(opts.jumps) if j.step == k), key=lambda i: opts.jumps[i].time
         )
-        step_guard = guard_of(controller)
+        local = opts.ground.local(foot_x, foot_y, reach)
+        step_guard = on_ground(guard_of(controller), local)
         compiled_guard = step_guard.kernel_args() is not None
         while True:
             t_deadline = t_start + opts.max_step_time
@@ -208,7 +214,9 @@ def simulate(
                 np.flatnonzero((fy < 0.0) | (ratio > opts.mu)) if opts.check_contact else []
             )
             n = bad[0] + 1 if len(bad) else seg.sample_t.shape[0]
-            rec.extend(seg.sample_t[:n], seg.sample_x[:n], seg.sample_u[:n], seg.sample_force[:n], k, foot_x)
+            rec.extend(
+                seg.sample_t[:n], seg.sample_x[:n], seg.sample_u[:n], seg.sample_force[:n], k, foot_x, foot_y
+            )
             if n:
                 min_fn = min(min_fn, float(np.min(fy[:n])))
                 max_ratio = max(max_ratio, float(np.max(ratio[:n])))
@@ -254,13 +262,34 @@ def simulate(
                     continue
             controller.update(t, x[:3], x[3:])
         q_pre, dq_pre = impact_state[:3].copy(), impact_state[3:].copy()
-        height = swing_foot_height(q_pre, r)
-        if abs(height) > step_guard.tolerance + 1e-9:
-            return finish(
-                "off_ground",
-                f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {height:.3g} m "
-                f"from the ground (tolerance {step_guard.tolerance:g} m)",
-            )
+        landing = foot_y  # the world height of the block the swing foot lands on
+        if local.level:
+            height = swing_foot_height(q_pre, r)
+            if abs(height) > step_guard.tolerance + 1e-9:
+                return finish(
+                    "off_ground",
+                    f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {height:.3g} m "
+                    f"from the ground (tolerance {step_guard.tolerance:g} m)",
+                )
+        else:
+            x_sw, y_sw = swing_foot(q_pre, r)
+            what, i = local.contact(x_sw, y_sw, step_guard.tolerance)
+            if what == "face":
+                top = max(local.heights[i], local.heights[i + 1])
+                return finish(
+                    "tripped",
+                    f"step {k}: the swing foot struck the vertical face of the block at x = "
+                    f"{local.x + local.edges[i]:.4f} m at t = {t:.4f} s, {100 * (top - y_sw):.2f} cm below "
+                    f"its top ({100 * top:+.2f} cm from the stance foot's level)",
+                )
+            if what == "none":
+                gap = y_sw - local.height_at(x_sw)
+                return finish(
+                    "off_ground",
+                    f"step {k}: the guard ended the step at t = {t:.4f} s with the swing foot {gap:.3g} m "
+                    f"from the ground under it (tolerance {step_guard.tolerance:g} m)",
+                )
+            landing = local.world_heights[i]
         imp = walker.impact(q_pre, dq_pre)
         impacts.append(imp)
         step_length = float(walker.swing_foot_position(q_pre)[0])
@@ -282,6 +311,8 @@ def simulate(
             max_abs_torque=max_u,
             stance_foot_x=foot_x,
             step_length=step_length,
+            stance_foot_y=foot_y,
+            step_height=landing - foot_y,
         )
         records.append(record)
         stop = bool(on_step(record)) if on_step is not None else False
@@ -303,6 +334,7 @@ def simulate(
         if stop:
             return finish("walking", f"stopped after {k + 1} of {steps} steps (on_step)")
         foot_x += step_length
+        foot_y = landing
         q, dq = imp.q_plus.copy(), imp.dq_plus.copy()
         controller.start_step(t, q, dq)
     return finish("walking", f"took {steps} steps")

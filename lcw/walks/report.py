@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from lcw.controllers import ControllerSpec
+from lcw.model.ground import Ground
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationResult, StepRecord, Trajectory
 from lcw.walks.options import WalkOptions
@@ -59,6 +60,8 @@ class StepRow:
             "impulse_friction_ratio": r.impulse_friction_ratio,
             "trailing_foot_velocity": r.trailing_foot_velocity.tolist(),
             "step_length": r.step_length,
+            "landing_foot": list(r.landing_foot),
+            "step_height": r.step_height,
             "speed": self.speed,
             "target_speed": self.target_speed,
             "planned_speed": self.planned_speed,
@@ -98,6 +101,11 @@ class WalkReport:
     wall_time: float
     model: Walker | None = None
     pushes: list[dict] = field(default_factory=list)
+
+    @property
+    def ground(self) -> Ground:
+        """The ground walked on (:class:`lcw.model.ground.Ground`)."""
+        return self.options.disturbances.ground
 
     @property
     def designed_cycle(self) -> Trajectory | None:
