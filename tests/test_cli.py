@@ -133,3 +133,43 @@ def test_the_sweep_options_name_their_default_table():
         p = argparse.ArgumentParser()
         add_sweep_arguments(p, table, where)
         assert f"(Parquet; default {shown})" in " ".join(p.format_help().split())
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--step-edge", "0:0.01"], "argument --step-edge: '0:0.01': a step edge's X must be > 0 m"),
+        (["--step-edge", "1.5"], "argument --step-edge: '1.5' is not X:DH"),
+        (["--step-edge", "1.5:0.4"], "DH must be within +-0.25 m"),
+        (["--rough-ground", "0.5"], "argument --rough-ground: rough ground's sigma must be in [0, 0.1] m"),
+        (["--block-width", "0.3"], "argument --block-width: only rough ground has it"),
+        (
+            ["--rough-ground", "0.01", "--block-width", "0"],
+            "argument --block-width: the block width must be in",
+        ),
+        (
+            ["--rough-ground", "0.01", "--ground-seed", "-1"],
+            "argument --ground-seed: the ground's seed must be",
+        ),
+    ],
+)
+def test_bad_ground_options_name_their_option(argv, message, capsys):
+    from checks import assert_usage_error, load_script
+
+    assert_usage_error(load_script("walk.py").main, ["--no-viz", *argv], message, capsys)
+
+
+def test_the_ground_options_make_the_runs_ground():
+    from lcw.cli import add_disturbance_arguments, disturbances_from_args
+    from lcw.model.ground import ROUGH_START, rough_ground, step_edges
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--steps", type=int, default=20)
+    add_disturbance_arguments(p)
+    argv = ["--step-edge", "0.5:0.02", "--step-edge", "1.2:-0.01", "--rough-ground", "0.01", "--steps", "4"]
+    ground = disturbances_from_args(
+        p, p.parse_args([*argv, "--block-width", "0.3", "--ground-seed", "2"])
+    ).ground
+    assert ground == step_edges([(0.5, 0.02), (1.2, -0.01)]).plus(rough_ground(0.01, 0.3, 2, length=6.0))
+    assert ground.height_at(ROUGH_START - 1e-9) == pytest.approx(0.02)
+    assert disturbances_from_args(p, p.parse_args([])).ground.level

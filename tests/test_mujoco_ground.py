@@ -1,0 +1,92 @@
+"""lcw.engines on a ground of blocks: MuJoCo's boxes (lcw.engines.mujoco_model), a touchdown on a box's top
+at its height and a trip on a box's side face in the engine's records (lcw.engines.mujoco_engine)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip(
+    "mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')"
+)
+
+from lcw.analysis.disturbances import Disturbances
+from lcw.analysis.section import from_section
+from lcw.controllers import controller
+from lcw.engines import MujocoEngine, MujocoSettings, MujocoWalker, simulate_mujoco
+from lcw.errors import EngineError
+from lcw.model import load_walker
+from lcw.model.ground import step_edges
+from lcw.sim import SimulationOptions, passive
+from lcw.walks import WalkOptions, run_walk
+
+
+@pytest.fixture(scope="module")
+def walker():
+    return load_walker()
+
+
+@pytest.fixture(scope="module")
+def rhc(walker):
+    return controller("default", walker)
+
+
+def test_the_blocks_are_boxes_whose_tops_are_a_foot_radius_below_their_heights(walker):
+    ground = step_edges([(1.0, -0.01), (1.5, 0.03)])
+    mw = MujocoWalker(walker, MujocoSettings(), ground)
+    m, radius = mw.model, mw.settings.foot_radius
+    assert sorted(mw.ground_geoms.values()) == sorted(ground.heights)
+    for geom, height in mw.ground_geoms.items():
+        assert m.geom_pos[geom][2] + m.geom_size[geom][2] == pytest.approx(height - radius, abs=1e-12)
+    middle = [g for g, h in mw.ground_geoms.items() if h == -0.01][0]
+    x0, half = m.geom_pos[middle][0], m.geom_size[middle][0]
+    assert (x0 - half, x0 + half) == pytest.approx((1.0, 1.5), abs=1e-12)
+
+
+def test_a_touchdown_on_a_lower_box_lands_at_its_height(walker, rhc):
+    # 1 cm down at 1.0 m, within step 1 (its stance foot at 0.77 m)
+    ground = step_edges([(1.0, -0.01)])
+    report = run_walk(
+        rhc, walker, WalkOptions(steps=3, disturbances=Disturbances(ground=ground)), engine=MujocoEngine()
+    )
+    res = report.result
+    assert len(res.steps) >= 2, res.message
+    first, second = res.steps[0], res.steps[1]
+    assert first.step_height == 0.0 and second.stance_foot_y == 0.0 and second.step_height == -0.01
+    x, y = second.landing_foot
+    assert x > 1.0 and y == -0.01
+    traj = res.trajectory
+    assert np.all(traj.stance_foot_y[traj.step == 1] == 0.0) and np.all(
+        traj.stance_foot_y[traj.step == 2] == -0.01
+    )
+    entry = report.to_json()
+    assert entry["disturbances"]["ground"] == ground.to_json() and entry["steps"][1]["step_height"] == -0.01
+
+
+def test_a_box_face_in_the_swing_foots_way_trips_it(walker, rhc):
+    # 3 cm up at 1.0 m: the swing foot of step 1 comes at it below its top
+    ground = step_edges([(1.0, 0.03)])
+    res = MujocoEngine().simulate(
+        walker,
+        rhc.build(walker),
+        *from_section(rhc.z_guess),
+        3,
+        SimulationOptions(ground=ground),
+        None,
+        rhc.gait.step_time,
+    )
+    assert res.status == "tripped" and "side face" in res.message and len(res.steps) == 1, res.message
+
+
+def test_the_ground_must_be_the_models(walker, rhc):
+    q0, dq0 = from_section(rhc.z_guess)
+    with pytest.raises(EngineError, match="ground of the MuJoCo model"):
+        simulate_mujoco(
+            MujocoWalker(walker),
+            passive(),
+            q0,
+            dq0,
+            1,
+            0.8,
+            SimulationOptions(ground=step_edges([(1.0, 0.01)])),
+        )
