@@ -215,3 +215,40 @@ def test_walk_report_has_what_render_run_reads():
     names = {f.name for f in dataclasses.fields(WalkReport)} | set(dir(WalkReport))
     wanted = set(viz.REQUIRED_REPORT_ATTRIBUTES) | set(viz.OPTIONAL_REPORT_ATTRIBUTES)
     assert wanted <= names, f"WalkReport lacks {sorted(wanted - names)}"
+
+
+def test_ground_profile_draws_the_steps_and_the_footfalls(walker, tmp_path):
+    from lcw.model.ground import step_edges
+
+    ground = step_edges([(0.3, -0.02), (1.0, 0.01)])
+
+    def u(t, q, dq):
+        u2 = -40.0 * (q[1] + 0.45) - 10.0 * dq[1]
+        torso = -300.0 * (q[2] - 0.1) - 40.0 * dq[2]
+        return np.array([-u2 - torso, u2])
+
+    res = lcw.simulate(
+        walker,
+        lcw.FunctionController(u),
+        [-0.35, 0.35, 0.1],
+        [1.5, -1.0, 0.0],
+        3,
+        lcw.SimulationOptions(ground=ground),
+    )
+    assert res.ok and [s.step_height for s in res.steps] == pytest.approx([-0.02, 0.01, 0.0])
+    fig = figures.ground_profile(res.trajectory, res.steps, ground, walker.params.r)
+    ax = fig.axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    line = lines["ground"]
+    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    # the ground as steps, in cm: vertical at the edges
+    for edge, below, above in ((0.3, 0.0, -2.0), (1.0, -2.0, -1.0)):
+        at = np.flatnonzero(x == edge)
+        assert len(at) == 2 and list(y[at]) == pytest.approx([below, above])
+    feet = lines["footfall"]
+    np.testing.assert_allclose(feet.get_xdata(), [s.landing_foot[0] for s in res.steps])
+    np.testing.assert_allclose(feet.get_ydata(), [100 * s.landing_foot[1] for s in res.steps])
+    assert ax.get_ylabel() == "height (cm)"
+    assert_png(figures.save_figure(fig, tmp_path / "ground.png"))
+    with pytest.raises(ValueError, match="fewer than two samples"):
+        figures.ground_profile(rows(res.trajectory, res.trajectory.t < 0.0), [], ground, 1.0)

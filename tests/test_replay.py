@@ -356,3 +356,55 @@ def test_live_server_serves_until_interrupted(stop, start):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+class _Node:
+    """A stand-in for a MeshCat node: records the objects and transforms set under it."""
+
+    def __init__(self, scene: dict, path: str = "") -> None:
+        self.scene, self.path = scene, path
+
+    def __getitem__(self, name: str) -> _Node:
+        return _Node(self.scene, f"{self.path}/{name}")
+
+    def set_object(self, geometry, material) -> None:
+        self.scene.setdefault(self.path, {})["box"] = geometry
+
+    def set_transform(self, matrix) -> None:
+        self.scene.setdefault(self.path, {})["at"] = np.asarray(matrix)
+
+
+def test_the_replay_stands_on_the_blocks(walker):
+    from lcw.model.ground import step_edges
+    from lcw.visualization.ground_view import draw_ground
+
+    ground = step_edges([(0.3, -0.02), (0.55, 0.05)])
+
+    def u(t, q, dq):
+        u2 = -40.0 * (q[1] + 0.45) - 10.0 * dq[1]
+        torso = -300.0 * (q[2] - 0.1) - 40.0 * dq[2]
+        return np.array([-u2 - torso, u2])
+
+    res = lcw.simulate(
+        walker,
+        lcw.FunctionController(u),
+        [-0.35, 0.35, 0.1],
+        [1.5, -1.0, 0.0],
+        2,
+        lcw.SimulationOptions(ground=ground),
+    )
+    # it lands on the higher block
+    assert res.ok and [s.stance_foot_y for s in res.steps] == [0.0, ground.heights[2]]
+    frames = replay.replay_frames(walker, res.trajectory, res.steps, ground=ground)
+    for k in range(len(res.steps)):
+        stance = _foot(frames, "A" if k % 2 == 0 else "B")[frames.step == k]
+        np.testing.assert_allclose(stance[:, 1], res.steps[k].stance_foot_y, atol=1e-12)
+    scene: dict = {}
+    draw_ground(_Node(scene), ground, (-1.0, 2.0), 0.5, (-2.0, 6.0))
+    tiles = [v for k, v in scene.items() if "/tile" in k]
+    for tile in tiles:  # each piece on one block, its top at the block's height
+        width, _, height = tile["box"].lengths
+        x, z = tile["at"][0, 3], tile["at"][2, 3]
+        assert z + height / 2 == pytest.approx(ground.height_at(x), abs=1e-12)
+        assert not any(x - width / 2 < e < x + width / 2 for e in ground.edges)
+    assert sum(t["box"].lengths[0] for t in tiles) == pytest.approx(3.0)

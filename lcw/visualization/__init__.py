@@ -15,6 +15,7 @@ import numpy as np
 
 from lcw.analysis.section import torso_error
 from lcw.model import Walker
+from lcw.model.ground import Ground
 from lcw.sim import SimulationResult, Trajectory
 from lcw.visualization.analysis_figures import (
     comparison_figure,
@@ -27,6 +28,7 @@ from lcw.visualization.browser import find_chromium, screenshot
 from lcw.visualization.figures import (
     contact_history,
     convergence_history,
+    ground_profile,
     joint_trajectories,
     phase_portrait,
     save_figure,
@@ -53,6 +55,7 @@ OUTPUT_FILES = {
     "contact": "contact.png",
     "convergence": "convergence.png",
     "speed": "speed.png",
+    "ground": "ground.png",
 }
 """Keys of :func:`render`'s result and the file each one is written to in the output directory."""
 
@@ -85,12 +88,14 @@ def render(
     speed_track: SpeedTrack | None = None,
     live: bool = False,
     options: ReplayOptions | None = None,
+    ground: Ground | None = None,
 ) -> dict[str, Path]:
     """Write the replay and the figures of one run into ``out_dir`` and return their paths.
 
     ``target_speeds`` and ``planned_speeds`` (m/s per step) go into the speed figure, ``replay_note`` (e.g. a
     speed command) into the replay's caption, ``speed_track`` (each step's commanded speed) into the replay's
-    scene as a bar per step (:class:`SpeedTrack`).
+    scene as a bar per step (:class:`SpeedTrack`). ``ground`` (:class:`lcw.model.ground.Ground`, default
+    level) is drawn in the replay and the ground figure.
 
     ``torso_errors`` (after each impact) default to those against ``torso_target``; without either the
     convergence figure is skipped. With ``live`` the MeshCat server is started after the files are written,
@@ -112,6 +117,7 @@ def render(
         "joints": lambda: joint_trajectories(traj, steps),
         "torques": lambda: torque_history(traj, steps, u_max),
         "contact": lambda: contact_history(traj, steps, mu),
+        "ground": lambda: ground_profile(traj, steps, ground, walker.params.r),
     }
     if steps:
         figures["speed"] = lambda: speed_history(steps, target_speeds, planned_speeds)
@@ -125,9 +131,13 @@ def render(
     html = out / OUTPUT_FILES["replay"]
     if live:
         paths["replay"] = html
-        serve_replay(result, walker, options, html_path=html, note=replay_note, speeds=speed_track)
+        serve_replay(
+            result, walker, options, html_path=html, note=replay_note, speeds=speed_track, ground=ground
+        )
     else:
-        paths["replay"] = write_replay(result, walker, html, options, note=replay_note, speeds=speed_track)
+        paths["replay"] = write_replay(
+            result, walker, html, options, note=replay_note, speeds=speed_track, ground=ground
+        )
     return {key: paths[key] for key in OUTPUT_FILES if key in paths}
 
 
@@ -142,6 +152,7 @@ OPTIONAL_REPORT_ATTRIBUTES = (
     "planned_speeds",
     "replay_note",
     "speed_track",
+    "ground",
 )
 """What :func:`render_run` reads from a report if it is there."""
 
@@ -164,8 +175,8 @@ def render_run(report: Any, out_dir: Path, *, live: bool = False) -> dict[str, P
     ``report`` is the controller's run report; read from it: ``result`` (SimulationResult), ``walker``,
     ``u_max`` (N m), ``mu``, and if present ``designed_cycle`` (one-period Trajectory), ``torso_target``
     ((q3^f, dq3^f) just after impact), ``torso_errors`` (after each impact), ``tolerance``, ``target_speeds``,
-    ``planned_speeds`` (per step, m/s), ``replay_note`` (a line for the replay's caption) and ``speed_track``
-    (the speed bars of the replay's scene, :class:`SpeedTrack`).
+    ``planned_speeds`` (per step, m/s), ``replay_note`` (a line for the replay's caption), ``speed_track``
+    (the speed bars of the replay's scene, :class:`SpeedTrack`) and ``ground`` (the ground walked on).
     Files (keys of the returned dict): see :data:`OUTPUT_FILES`.
     """
     req = {n: _report_attribute(report, n, True) for n in REQUIRED_REPORT_ATTRIBUTES}
@@ -184,6 +195,7 @@ __all__ = [
     "contact_history",
     "convergence_history",
     "find_chromium",
+    "ground_profile",
     "joint_trajectories",
     "phase_portrait",
     "plot_basin",

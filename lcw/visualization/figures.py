@@ -7,6 +7,8 @@
 - :func:`contact_history`: the stance-foot reaction lambda = (F_t, F_n) of eq. (2) and the friction ratio
   |F_t| / F_n against time, with mu; the impulse ratio of each impact (eq. 7) as markers.
 - :func:`convergence_history`: the torso error after each impact against the step number (log scale).
+- :func:`ground_profile`: the walk from the side, the ground as steps (:class:`lcw.model.ground.Ground`),
+  the swing foot's path over it and the footfalls.
 
 Every function takes explicit arrays/records, validates them (an empty run raises ValueError saying so)
 and returns a :class:`matplotlib.figure.Figure`; :func:`save_figure` writes it. The object-oriented
@@ -26,6 +28,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from lcw.analysis.section import torso_error
+from lcw.model.ground import Ground
 from lcw.sim import StepRecord, Trajectory
 
 FIGSIZE = (9.0, 5.6)
@@ -351,4 +354,58 @@ def speed_history(
     ax.set_ylabel("walking speed (m/s)")
     ax.set_title("Walking speed of each step")
     ax.legend(loc="best", fontsize=9)
+    return fig
+
+
+def ground_profile(
+    trajectory: Trajectory, steps: Sequence[StepRecord], ground: Ground | None, leg_length: float
+) -> Figure:
+    """The walk seen from the side, heights in cm against world x (m): the ground as steps (level without
+    ``ground``), the swing foot's path ahead of the stance foot (the full-length leg's end of the rigid
+    model; the telescope's own length on an engine that moves it), each footfall, and where the run ended.
+
+    Raises ValueError for a run without samples."""
+    t = np.asarray(trajectory.t, dtype=float)
+    if t.size < 2:
+        raise ValueError("ground profile: the run has fewer than two samples; nothing to plot")
+    q = np.asarray(trajectory.q, dtype=float)
+    foot_x = np.asarray(trajectory.stance_foot_x, dtype=float)
+    foot_y = trajectory.stance_foot_heights
+    r = leg_length
+    stance_len = np.full(t.size, r)
+    swing_len = np.full(t.size, r)
+    if trajectory.retraction is not None:
+        stance_len = r - np.asarray(trajectory.retraction, dtype=float)[:, 0]
+        swing_len = r - np.asarray(trajectory.retraction, dtype=float)[:, 1]
+    hip_x = foot_x + stance_len * np.sin(q[:, 0])
+    hip_y = foot_y + stance_len * np.cos(q[:, 0])
+    swing_x = hip_x - swing_len * np.sin(q[:, 1])
+    swing_y = hip_y - swing_len * np.cos(q[:, 1])
+    fig, (ax,) = _new_figure()
+    x_lo = float(min(foot_x.min(), swing_x.min())) - 0.3
+    x_hi = float(max(foot_x.max(), swing_x.max())) + 0.3
+    g = ground or Ground()
+    inside = [e for e in g.edges if x_lo < e < x_hi]
+    xs = np.array([x_lo, *np.repeat(inside, 2), x_hi])
+    ys = np.repeat([g.height_at(x) for x in [x_lo, *inside]], 2)
+    ax.fill_between(xs, 100 * ys, 100 * (min(ys) - 0.02), color="0.85", linewidth=0)
+    ax.plot(xs, 100 * ys, color="0.25", linewidth=1.4, label="ground")
+    ahead = swing_x > foot_x
+    path_x = np.where(ahead, swing_x, np.nan)
+    ax.plot(
+        path_x,
+        100 * np.where(ahead, swing_y, np.nan),
+        color="tab:blue",
+        linewidth=1.0,
+        label="swing foot (ahead of the stance foot)",
+    )
+    if steps:
+        land = np.array([s.landing_foot for s in steps])
+        ax.plot(land[:, 0], 100 * land[:, 1], "v", color="tab:red", markersize=7, label="footfall")
+    ax.plot([swing_x[-1]], [100 * swing_y[-1]], "x", color="black", markersize=9, label="last state")
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_xlabel("world x (m)")
+    ax.set_ylabel("height (cm)")
+    ax.set_title("The walk from the side: the ground, the swing foot's path and the footfalls")
+    ax.legend(loc="best", fontsize=8)
     return fig

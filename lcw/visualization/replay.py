@@ -13,12 +13,14 @@ What is shown
   assumption (the swing foot does not scuff), with the retraction of :func:`swing_retraction`, zero at
   lift-off and at touch-down.
 - The ground (a long thin box of alternating tiles, 0.5 m each, so that progress is visible) and the
-  walker moving forward in the world: the stance foot is at ``trajectory.stance_foot_x``.
+  walker moving forward in the world: the stance foot is at ``trajectory.stance_foot_x`` (and at the
+  height ``trajectory.stance_foot_y``). A ground of blocks (:class:`lcw.model.ground.Ground`) is drawn as
+  its blocks, each tile cut at the blocks' edges and topped at its block's height, so that the faces show.
 
 MeshCat's orbit camera always looks at the scene origin, so to keep the walker in view the whole world
-(ground and walker) is translated by minus a smoothed hip position: the camera follows the walker, and
-the walker moves over the tiles. The planar model lives in MeshCat's x-z plane (z up); the camera looks
-along +y, so +x (the walking direction) points to the right of the screen.
+(ground and walker) is translated by minus a smoothed hip position (and stance foot height): the camera
+follows the walker, and the walker moves over the tiles. The planar model lives in MeshCat's x-z plane (z
+up); the camera looks along +y, so +x (the walking direction) points to the right of the screen.
 
 The animation plays at real speed (keyframe k at time k / fps of the simulation clock).
 """
@@ -43,8 +45,10 @@ import numpy as np
 import pinocchio as pin
 
 from lcw.model import Walker
+from lcw.model.ground import Ground
 from lcw.sim import SimulationResult, StepRecord, Trajectory
 from lcw.visualization.geometry import Part, WalkerGeometry, body_name, walker_geometry
+from lcw.visualization.ground_view import draw_ground
 from lcw.visualization.speed_track import SpeedTrack, draw_speed_track, legend
 
 ROOT = "lcw"
@@ -120,8 +124,15 @@ def step_phase(trajectory: Trajectory, steps: Sequence[StepRecord]) -> np.ndarra
     return s
 
 
-def swing_retraction(walker: Walker, q: np.ndarray, phase: np.ndarray, clearance: float) -> np.ndarray:
-    """Swing-telescope retraction (m) that keeps the swing foot at least ``clearance sin(pi s)`` high.
+def swing_retraction(
+    walker: Walker,
+    q: np.ndarray,
+    phase: np.ndarray,
+    clearance: float,
+    ground_under: np.ndarray | None = None,
+) -> np.ndarray:
+    """Swing-telescope retraction (m) that keeps the swing foot at least ``clearance sin(pi s)`` high (over
+    the ground under it, ``ground_under``: its height relative to the stance foot, m; default 0).
 
     With the legs' absolute angles (q1, q2) and leg length r, a swing leg of length r - rho puts the foot
     at height ``r cos q1 - (r - rho) cos q2`` above the stance foot. The retraction is the smallest rho
@@ -138,6 +149,8 @@ def swing_retraction(walker: Walker, q: np.ndarray, phase: np.ndarray, clearance
     c2 = np.cos(q[:, 1])
     height_rigid = r * np.cos(q[:, 0]) - r * c2
     target = clearance * np.sin(np.pi * np.clip(s, 0.0, 1.0))
+    if ground_under is not None:
+        target = target + np.broadcast_to(np.asarray(ground_under, dtype=float), target.shape)
     rho = np.where(c2 > 1e-6, (target - height_rigid) / np.maximum(c2, 1e-6), walker.telescope_retraction)
     return np.clip(rho, 0.0, walker.telescope_retraction)
 
@@ -152,6 +165,7 @@ class ReplayFrames:
         step: step index of each frame. retraction: swing-telescope retraction (m): the trajectory's own
             (an engine that moves the telescopes), else :func:`swing_retraction`.
         hip_x: world x of the hip (m). camera_x: the smoothed hip x that the camera follows (m).
+        camera_z: the smoothed stance foot height that the camera follows (m).
         transforms: for each animated node (relative path under :data:`ROOT`), its world placements,
             shape (n, 4, 4): ``walker/leg_A/lower`` etc. (physical legs) and ``walker/body/<link>``.
     """
@@ -163,6 +177,7 @@ class ReplayFrames:
     hip_x: np.ndarray
     camera_x: np.ndarray
     transforms: dict[str, np.ndarray]
+    camera_z: np.ndarray | None = None
 
 
 def _check_trajectory(trajectory: Trajectory) -> None:
@@ -190,8 +205,10 @@ def replay_frames(
     steps: Sequence[StepRecord],
     options: ReplayOptions | None = None,
     geometry: WalkerGeometry | None = None,
+    ground: Ground | None = None,
 ) -> ReplayFrames:
-    """Sample the run at ``options.fps`` and compute every node's placement in each frame."""
+    """Sample the run at ``options.fps`` and compute every node's placement in each frame (the rigid swing
+    leg's retraction over ``ground``, level by default)."""
     opts = options or ReplayOptions()
     _check_trajectory(trajectory)
     geo = geometry or walker_geometry(walker)
@@ -205,9 +222,15 @@ def replay_frames(
     q = np.asarray(trajectory.q, dtype=float)[sample]
     step = np.asarray(trajectory.step, dtype=int)[sample]
     foot_x = np.asarray(trajectory.stance_foot_x, dtype=float)[sample]
+    foot_y = trajectory.stance_foot_heights[sample]
+    r = walker.params.r
     if trajectory.retraction is None:  # rigid legs: the retraction of the telescopic-leg assumption
         rho_stance = np.zeros(q.shape[0])
-        rho = swing_retraction(walker, q, step_phase(trajectory, steps)[sample], opts.clearance)
+        under = None
+        if ground is not None and not ground.level:
+            swing_x = foot_x + r * (np.sin(q[:, 0]) - np.sin(q[:, 1]))
+            under = np.array([ground.height_at(x) for x in swing_x]) - foot_y
+        rho = swing_retraction(walker, q, step_phase(trajectory, steps)[sample], opts.clearance, under)
     else:  # the telescopes as the engine moved them
         moved = np.clip(
             np.asarray(trajectory.retraction, dtype=float)[sample], 0.0, walker.telescope_retraction
@@ -227,7 +250,9 @@ def replay_frames(
     # Leg A nearer the camera (which looks along +y from negative y).
     lateral = {"A": -opts.leg_spacing / 2, "B": opts.leg_spacing / 2}
     for f in range(n):
-        qf = walker.full_configuration(q[f], (foot_x[f], 0.0), (float(rho_stance[f]), float(rho[f])))
+        qf = walker.full_configuration(
+            q[f], (foot_x[f], float(foot_y[f])), (float(rho_stance[f]), float(rho[f]))
+        )
         pin.forwardKinematics(model, data, qf)
         a_is_stance = step[f] % 2 == 0
         for path, leg, js, jw in seg_nodes:
@@ -236,9 +261,16 @@ def replay_frames(
             transforms[path][f, 1, 3] += lateral[leg]
         for path, j in body_nodes:
             transforms[path][f] = data.oMi[j].homogeneous
-    hip_x = foot_x + walker.params.r * np.sin(q[:, 0])
+    hip_x = foot_x + r * np.sin(q[:, 0])
     return ReplayFrames(
-        t, sample, step, rho, hip_x, _moving_average(t, hip_x, opts.follow_window), transforms
+        t,
+        sample,
+        step,
+        rho,
+        hip_x,
+        _moving_average(t, hip_x, opts.follow_window),
+        transforms,
+        _moving_average(t, foot_y, opts.follow_window),
     )
 
 
@@ -264,9 +296,11 @@ def build_scene(
     *,
     play: bool = True,
     speeds: tuple[SpeedTrack, Sequence[StepRecord]] | None = None,
+    ground: Ground | None = None,
 ) -> None:
-    """Draw the ground and the walker in ``vis`` and load the animation of ``frames`` (real speed); with
-    ``speeds`` = (track, the run's steps) also each step's speed (:mod:`lcw.visualization.speed_track`)."""
+    """Draw the ground (``ground``'s blocks; level by default) and the walker in ``vis`` and load the
+    animation of ``frames`` (real speed); with ``speeds`` = (track, the run's steps) also each step's speed
+    (:mod:`lcw.visualization.speed_track`)."""
     opts = options or ReplayOptions()
     geo = geometry or walker_geometry(walker)
     root = vis[ROOT]
@@ -281,26 +315,11 @@ def build_scene(
     )
 
     world = root["world"]
-    # Ground: tiles of alternating shade along x, top face at z = 0.
+    # Ground: tiles of alternating shade along x (cut at the blocks' edges and topped at their heights).
     x_lo = float(min(frames.hip_x.min(), frames.camera_x.min())) - opts.ground_margin
     x_hi = float(max(frames.hip_x.max(), frames.camera_x.max())) + opts.ground_margin
-    k0, k1 = math.floor(x_lo / opts.tile_length), math.ceil(x_hi / opts.tile_length)
     # Across the view: from just in front of the camera to well behind the walker (a far horizon).
-    thickness, y_near, y_far = 0.04, -opts.camera_distance - 0.5, 6.0
-    shades = (0xB4ADA2, 0x8F887E)
-    for k in range(k0, k1):
-        tile = world["ground"][f"tile{k - k0:04d}"]
-        tile.set_object(mg.Box([opts.tile_length, y_far - y_near, thickness]), _material(shades[k % 2]))
-        tile.set_transform(_translation(((k + 0.5) * opts.tile_length, (y_near + y_far) / 2, -thickness / 2)))
-    # Plain aprons beyond the tiles, so that no end of the ground shows in the view.
-    apron = 40.0
-    for name, x_c in (
-        ("apron_back", k0 * opts.tile_length - apron / 2),
-        ("apron_front", k1 * opts.tile_length + apron / 2),
-    ):
-        node = world["ground"][name]
-        node.set_object(mg.Box([apron, y_far - y_near, thickness]), _material(0xA29B91))
-        node.set_transform(_translation((x_c, (y_near + y_far) / 2, -thickness / 2)))
+    draw_ground(world["ground"], ground, (x_lo, x_hi), opts.tile_length, (-opts.camera_distance - 0.5, 6.0))
 
     # Walker: one node per animated joint frame, the visuals as its children.
     def add_parts(path: str, parts: list[Part]) -> None:
@@ -316,7 +335,11 @@ def build_scene(
     for j, parts in geo.body_parts.items():
         add_parts(f"walker/body/{body_name(geo, j)}", parts)
 
-    offsets = [_translation((-cx, 0.0, -opts.view_height)) for cx in frames.camera_x]
+    camera_z = np.zeros(len(frames.camera_x)) if frames.camera_z is None else frames.camera_z
+    offsets = [
+        _translation((-cx, 0.0, -opts.view_height - cz))
+        for cx, cz in zip(frames.camera_x, camera_z, strict=True)
+    ]
     world.set_transform(offsets[0])
     for path, mats in frames.transforms.items():
         world[path].set_transform(mats[0])
@@ -362,10 +385,10 @@ class _Server:
 
 
 def _frames_for(
-    result: SimulationResult, walker: Walker, options: ReplayOptions
+    result: SimulationResult, walker: Walker, options: ReplayOptions, ground: Ground | None = None
 ) -> tuple[ReplayFrames, WalkerGeometry]:
     geo = walker_geometry(walker)
-    return replay_frames(walker, result.trajectory, result.steps, options, geo), geo
+    return replay_frames(walker, result.trajectory, result.steps, options, geo, ground), geo
 
 
 def write_replay(
@@ -375,18 +398,19 @@ def write_replay(
     options: ReplayOptions | None = None,
     note: str | None = None,
     speeds: SpeedTrack | None = None,
+    ground: Ground | None = None,
 ) -> Path:
     """Write ``path`` (replay.html): MeshCat's static HTML of the animated run, viewable offline.
 
     The file embeds the MeshCat viewer (three.js) and the scene; it needs no network and no server.
     ``note``: one more line for the caption (e.g. the speed command); ``speeds``: each step's speed drawn in
-    the scene (:class:`lcw.visualization.SpeedTrack`).
+    the scene (:class:`lcw.visualization.SpeedTrack`); ``ground``: the ground walked on (default level).
     """
     opts = options or ReplayOptions()
-    frames, geo = _frames_for(result, walker, opts)
+    frames, geo = _frames_for(result, walker, opts, ground)
     path = Path(path)
     with _Server() as vis:
-        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds))
+        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds), ground=ground)
         html = vis.static_html()
     path.write_text(with_caption(html, caption(result, note, speeds)), encoding="utf-8")
     return path
@@ -428,17 +452,19 @@ def serve_replay(
     html_path: Path | None = None,
     note: str | None = None,
     speeds: SpeedTrack | None = None,
+    ground: Ground | None = None,
 ) -> None:
-    """Start a MeshCat server, print its URL, play the run there and serve until Ctrl-C.
+    """Start a MeshCat server, print its URL, play the run there (on ``ground``, default level) and serve
+    until Ctrl-C.
 
     If ``html_path`` is given, the static replay is written there too (from the same scene). SIGTERM
     stops it like Ctrl-C (in the main thread), so that the server subprocess never outlives it; Ctrl-C works
     also in a process started with SIGINT ignored (as a shell starts background jobs).
     """
     opts = options or ReplayOptions()
-    frames, geo = _frames_for(result, walker, opts)
+    frames, geo = _frames_for(result, walker, opts, ground)
     with _Server(quiet=True) as vis, _signals_as_interrupt():
-        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds))
+        build_scene(vis, walker, frames, opts, geo, speeds=_track(result, speeds), ground=ground)
         if html_path is not None:
             Path(html_path).write_text(
                 with_caption(vis.static_html(), caption(result, note, speeds)), encoding="utf-8"
