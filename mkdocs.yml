@@ -92,6 +92,7 @@ nav:
       - Reproducibility and speed: concepts/reproducibility.md
   - How-tos:
       - Disturbances: howto/disturbances.md
+      - Uneven ground: howto/ground.md
       - Walking speed on command: howto/speed.md
       - MuJoCo: howto/mujoco.md
       - Sweeps on a laptop or a cluster: howto/sweeps.md
