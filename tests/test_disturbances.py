@@ -239,3 +239,25 @@ def test_push_acts_after_the_actual_start_of_its_step(walker):
     assert first["applied"] and first["at_s"] == jump.t
     np.testing.assert_allclose(first["ground_impulse_Ns"], effect.ground_impulse)
     assert not second["applied"] and "before step 5" in second["why"]
+
+
+def test_the_ground_is_a_disturbance_of_the_run(walker):
+    from lcw.model.ground import FLAT, step_edges
+
+    ground = step_edges([(1.0, -0.01)])
+    d = Disturbances(slope=math.radians(1.0), ground=ground)
+    plant = d.plant(walker)
+    # on a slope the blocks are in the slope's frame: the simulation takes the ground as it is
+    assert d.simulation(plant, SimulationOptions()).ground == ground and not d.none
+    assert Disturbances().simulation(walker, SimulationOptions(ground=ground)).ground == ground
+    assert Disturbances().as_dict(walker)["ground"] == FLAT.to_json() == {"edges_m": [], "heights_m": [0.0]}
+    assert d.as_dict(walker)["ground"] == ground.to_json()
+    assert "ground: -1 cm at x = 1 m" in d.describe(walker) and "slope +1 deg" in d.describe(walker)
+    with pytest.raises(DisturbanceError, match="ground must be a") as exc:
+        Disturbances(ground={"edges_m": []})
+    assert exc.value.field == "ground"
+    # a walk on the slope with the step down: the sloped plant steps onto the lower block
+    hzd = build_hzd(walker)
+    q0, dq0 = initial_guess(walker)
+    res = simulate(plant, hzd, q0, dq0, 2, SimulationOptions(ground=step_edges([(0.5, 0.0005)])))
+    assert res.steps and res.steps[0].step_height == 0.0005, res.message
