@@ -17,6 +17,10 @@ is the set of them for one run, unknown to the controller.
   in between (a sampled sensor), with a fixed seed (:class:`NoisyController`).
 - **Random pushes**: a push on every step (:class:`RandomPushes`), its impulse drawn from N(0, sigma^2) N s
   and its time from a uniform phase of the step, drawn from the run's seed.
+- **Ground**: blocks at their own heights (:class:`lcw.model.ground.Ground`: step edges, rough ground), in
+  the simulation's options (:attr:`lcw.sim.SimulationOptions.ground`): the swing foot lands on the block
+  under it, or trips on a block's face. The controller is told nothing of it. With a slope the blocks are in
+  the slope's frame.
 
 The noise and the random pushes are the stochastic disturbances: each step gets its own random draw, from
 the run's seed, which is what the metastability tools take (:mod:`lcw.analysis.metastability`,
@@ -35,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lcw.errors import DisturbanceError
+from lcw.model.ground import FLAT, Ground
 from lcw.model.variants import plant_walker
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, VelocityJump
@@ -312,6 +317,8 @@ class Disturbances:
         noise: noise on the measured state (:class:`SensorNoise`), or None.
         random_pushes: a random push on every step (:class:`RandomPushes`), or None.
         seed: seed of the noise and of the random pushes (an integer >= 0).
+        ground: the ground (:class:`lcw.model.ground.Ground`; default lcw's level ground), in the slope's
+            frame on a slope.
 
     The random pushes need the run's steps and its orbit's step duration: :meth:`simulation` and
     :meth:`random_push_records` take them.
@@ -325,9 +332,12 @@ class Disturbances:
     noise: SensorNoise | None = None
     seed: int = 0
     random_pushes: RandomPushes | None = None
+    ground: Ground = FLAT
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pushes", tuple(self.pushes))
+        if not isinstance(self.ground, Ground):
+            raise DisturbanceError(f"ground must be a lcw.model.ground.Ground, got {self.ground!r}", "ground")
         if not all(isinstance(p, Push) for p in self.pushes):
             raise DisturbanceError(f"pushes must be Push objects, got {self.pushes!r}", "pushes")
         if not (math.isfinite(self.slope) and abs(self.slope) <= math.radians(MAX_SLOPE_DEG) + 1e-15):
@@ -353,6 +363,7 @@ class Disturbances:
             and self.plant_torso_mass is None
             and self.noise is None
             and self.random_pushes is None
+            and self.ground.level
         )
 
     def check_step_time(self, step_time: float) -> None:
@@ -392,9 +403,11 @@ class Disturbances:
         self, plant: Walker, base: SimulationOptions, steps: int | None = None, step_time: float | None = None
     ) -> SimulationOptions:
         """``base`` with the pushes (on ``plant``) added to its velocity jumps, the random pushes of a run
-        of ``steps`` steps on an orbit whose step lasts ``step_time`` s (:meth:`drawn_pushes`) after them."""
+        of ``steps`` steps on an orbit whose step lasts ``step_time`` s (:meth:`drawn_pushes`) after them, on
+        the ground (``base``'s own when this one is level)."""
         pushes = self.pushes + self.drawn_pushes(steps, step_time)
-        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in pushes))
+        ground = base.ground if self.ground.level else self.ground
+        return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in pushes), ground=ground)
 
     def measured(self, controller: Controller) -> Controller:
         """The controller as the run drives it: behind :class:`NoisyController` if there is noise."""
@@ -481,6 +494,7 @@ class Disturbances:
             if self.random_pushes is None
             else {"sigma_Ns": self.random_pushes.sigma, "point": self.random_pushes.point},
             "seed": int(self.seed),
+            "ground": self.ground.to_json(),
         }
 
     def describe(self, model: Walker) -> str:
@@ -502,4 +516,6 @@ class Disturbances:
             )
         if self.random_pushes is not None:
             parts.append(f"{self.random_pushes.describe()} (seed {int(self.seed)})")
+        if not self.ground.level:
+            parts.append(self.ground.describe())
         return "; ".join(parts) if parts else "none"

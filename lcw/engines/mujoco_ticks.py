@@ -14,7 +14,9 @@ that is not finite; Python then does that tick.
 
 :class:`RawData` finds what the compiled ticks read in the ``mjData`` (the number of contacts, the time, the
 contacts' array and its fields) and checks it against the bindings' own view; on a MuJoCo whose layout it does
-not recognize it says why, and the engine runs every tick in Python.
+not recognize it says why, and the engine runs every tick in Python. On a ground of blocks
+(:mod:`lcw.model.ground`) every tick runs in Python too: the compiled ticks watch neither a trip on a block's
+face nor the stance foot's height.
 """
 
 from __future__ import annotations
