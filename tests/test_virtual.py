@@ -83,6 +83,60 @@ def test_the_law_saturates_at_its_torque_limit(walker, orbit_path):
     assert np.array_equal(limited, np.clip(free, -150.0, 150.0))
 
 
+def _contact(walker, margin=0.05, f_min=20.0):
+    from lcw.planning import Tracker, TrackingLimits, TrackingSettings
+
+    return Tracker(walker, TrackingSettings(limits=TrackingLimits(margin, f_min)))
+
+
+def test_within_the_contact_limits_the_feedback_is_scaled_to_keep_the_stance_foot(walker, orbit_path, rng):
+    """Off the path, the plain law's torque can make the stance foot slip; with the tracking's contact limits
+    the feedback is scaled (lambda < 1) so that the controller model's reaction stays within (mu - margin)
+    F_y wherever the part that keeps the outputs' rates (lambda = 0) does, and lambda = 1 (the plain law,
+    to rounding) far from the limits. The reaction is the Pinocchio model's (forward dynamics and contact
+    force), independent of the law's affine form."""
+    _, q, dq, _, path = orbit_path
+    plain, limited = PathLaw(walker, path, 15.0), PathLaw(walker, path, 15.0, contact=_contact(walker))
+    mu = limited.contact.limits.mu - 0.05
+
+    def ratio(x, v, u):
+        f = walker.contact_force_from_acceleration(x, v, walker.forward_dynamics(x, v, u))
+        return abs(f.Fx) / f.Fy, f.Fy
+
+    scaled = 0
+    for k in rng.integers(0, len(q), 40):
+        x, v = q[k] + rng.normal(0, 0.06, 3), dq[k] + rng.normal(0, 0.8, 3)
+        u = limited.torque(0.0, x, v)
+        lam = limited.last_scale
+        if lam == 1.0:
+            np.testing.assert_allclose(u, plain.torque(0.0, x, v), rtol=1e-9, atol=1e-8)
+            continue
+        scaled += 1
+        fed = PathLaw(walker, path, 1e-9, contact=_contact(walker)).torque(0.0, x, v)  # the rates kept
+        r_ff, fy_ff = ratio(x, v, fed)
+        r, fy = ratio(x, v, u)
+        if r_ff <= mu and fy_ff >= 20.0 and np.max(np.abs(fed)) <= 150.0:
+            assert r <= mu + 1e-6 and fy >= 20.0 - 1e-6 and np.max(np.abs(u)) <= 150.0 + 1e-6
+    assert scaled >= 5  # the limits were exercised
+
+
+def test_the_compiled_law_within_the_contact_limits_is_the_laws_torque(walker, orbit_path, rng):
+    """The compiled path law with contact limits (lambda on the point-mass rows) against PathLaw.torque
+    (lambda on the Pinocchio tracker's affine stance), torque and lambda, at states where it scales."""
+    _, q, dq, _, path = orbit_path
+    plant = point_mass_model(walker)[0].args
+    law = PathLaw(walker, path, 15.0, 150.0, contact=_contact(walker))
+    C, L = law.kernel_args()
+    scaled = 0
+    for k in rng.integers(0, len(q), 40):
+        x = np.concatenate([q[k] + rng.normal(0, 0.06, 3), dq[k] + rng.normal(0, 0.8, 3)])
+        u = law.torque(0.0, x[:3], x[3:])
+        dx, u_c, _ = closed_loop(plant, C, L, 0.0, x)
+        np.testing.assert_allclose(u_c, u, rtol=1e-9, atol=1e-8)
+        scaled += law.last_scale < 1.0
+    assert scaled >= 5
+
+
 def test_bad_paths_and_gains_are_refused(walker, orbit_path):
     _, q, _, energy, path = orbit_path
     with pytest.raises(ControllerError, match="must rise"):

@@ -143,7 +143,7 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     (:func:`lcw.kernels.point_mass.mass_bias`, ``h = N + G``): ``L_g L_f h = H M^-1 S``,
     ``L_f^2 h = -H M^-1 h`` with ``H = [[0, 0, 1], [1, 1, 0]]``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` with v
     from the Bhat-Bernstein stabilizer per output, clipped to the torque limit if there is one; then the plant
-    (:func:`lcw.kernels.point_mass.plant_rhs`)."""
+    then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
     q3d, alpha, eps, limited, u_lim = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
@@ -196,13 +196,13 @@ def _polyval(c, x):  # noqa: ANN001
 def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under a :class:`PathLaw` (the rescue's virtual constraints
     on the orbit's path, :mod:`lcw.planning.virtual`; time-invariant): dx = (dq, ddq); out = (u1, u2) (N m),
-    the stance reaction (F_x, F_y) (N), 1.0. The path's six polynomials (s, c, s', c', s'', c'' in rows of
-    ``coefficients``) are evaluated at ``off + scl q1`` (numpy's domain map); with
-    ``H = [[-c', 0, 1], [1 - s', 1, 0]]``, ``y = (q3 - c, q1 + q2 - s)`` and, on the controller's model,
-    ``ddy = H M^-1 S u - H M^-1 h - (c'', s'') dq1^2``, the torque gives
+    the stance reaction (F_x, F_y) (N), the feedback scale lambda (1 without contact limits). The path's six
+    polynomials (s, c, s', c', s'', c'' in rows of ``coefficients``) are evaluated at ``off + scl q1``
+    (numpy's domain map); with ``H = [[-c', 0, 1], [1 - s', 1, 0]]``, ``y = (q3 - c, q1 + q2 - s)`` and, on
+    the controller's model, ``ddy = H M^-1 S u - H M^-1 h - (c'', s'') dq1^2``, the torque gives
     ``ddy = -w^2 y - 2 w dy`` (Cramer's rule on the 2x2 gain), clipped to the torque limit if there is one;
     then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
-    off, scl, w, limited, u_lim, coefficients = L
+    off, scl, w, limited, u_lim, contact, u_max, mu, f_min, coefficients = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
@@ -224,7 +224,7 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     k0 = -ddto * v0 * v0
     k1 = -ddsw * v0 * v0
     # M^-1 S and M^-1 h on the controller's model, by the adjugate of the symmetric 3x3 M
-    a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = mass_bias(
+    a, b, cc, d, e, ff, h0, h1, h2, hx, hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
     A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
@@ -242,23 +242,60 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     D01 = h00 * X01 + X21
     D10 = h10 * X00 + X10
     D11 = h10 * X01 + X11
-    r0 = -w * w * y0 - 2.0 * w * dy0 - k0 + (h00 * m0 + m2)
-    r1 = -w * w * y1 - 2.0 * w * dy1 - k1 + (h10 * m0 + m1)
     dg = D00 * D11 - D01 * D10
-    u0 = (D11 * r0 - D01 * r1) / dg
-    u1 = (D00 * r1 - D10 * r0) / dg
+    lam = 1.0
+    if not contact:
+        r0 = -w * w * y0 - 2.0 * w * dy0 - k0 + (h00 * m0 + m2)
+        r1 = -w * w * y1 - 2.0 * w * dy1 - k1 + (h10 * m0 + m1)
+        u0 = (D11 * r0 - D01 * r1) / dg
+        u1 = (D00 * r1 - D10 * r0) / dg
+    else:
+        # the part that keeps the outputs' rates (ddy = 0) and the feedback, scaled to the contact's limits
+        # as the tracking's feedback (lcw.planning.virtual.PathLaw.torque): ddq = M^-1 S u - M^-1 h, and
+        # (F_x, F_y) = (hx, hy) + sum_k G_k (cos q_k, -sin q_k) ddq_k on the controller's model
+        f0 = -k0 + (h00 * m0 + m2)
+        f1 = -k1 + (h10 * m0 + m1)
+        b0 = -w * w * y0 - 2.0 * w * dy0
+        b1 = -w * w * y1 - 2.0 * w * dy1
+        uf0 = (D11 * f0 - D01 * f1) / dg
+        uf1 = (D00 * f1 - D10 * f0) / dg
+        du0 = (D11 * b0 - D01 * b1) / dg
+        du1 = (D00 * b1 - D10 * b0) / dg
+        ex0 = Cm[6] * c0
+        ex1 = Cm[7] * c1
+        ex2 = Cm[8] * c2
+        ey0 = -Cm[6] * s0
+        ey1 = -Cm[7] * s1
+        ey2 = -Cm[8] * s2
+        gx0 = ex0 * X00 + ex1 * X10 + ex2 * X20
+        gx1 = ex0 * X01 + ex1 * X11 + ex2 * X21
+        gy0 = ey0 * X00 + ey1 * X10 + ey2 * X20
+        gy1 = ey0 * X01 + ey1 * X11 + ey2 * X21
+        ffx = hx - (ex0 * m0 + ex1 * m1 + ex2 * m2) + gx0 * uf0 + gx1 * uf1
+        ffy = hy - (ey0 * m0 + ey1 * m1 + ey2 * m2) + gy0 * uf0 + gy1 * uf1
+        dfx = gx0 * du0 + gx1 * du1
+        dfy = gy0 * du0 + gy1 * du1
+        lam = _limit_row(lam, uf0 - u_max, du0)
+        lam = _limit_row(lam, -uf0 - u_max, -du0)
+        lam = _limit_row(lam, uf1 - u_max, du1)
+        lam = _limit_row(lam, -uf1 - u_max, -du1)
+        lam = _limit_row(lam, f_min - ffy, -dfy)
+        lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
+        lam = _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+        u0 = uf0 + lam * du0
+        u1 = uf1 + lam * du1
     if limited:
         u0 = min(max(u0, -u_lim), u_lim)
         u1 = min(max(u1, -u_lim), u_lim)
     plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
-    out[4] = 1.0
+    out[4] = lam
 
 
 def closed_loop_rhs(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args`,
     :meth:`HZDLaw.kernel_args` or :meth:`PathLaw.kernel_args`): :func:`_tracking_loop` if L starts with the
     reference's coefficient array (10 entries), :func:`_path_loop` if it ends with the path's coefficients
-    (6 entries), else :func:`_hzd_loop`. Compiled, the choice is made on L's type
+    (10 entries), else :func:`_hzd_loop`. Compiled, the choice is made on L's type
     (``numba.extending.overload``), so every kernel calling this is specialized (and cached) per law."""
     if isinstance(L[0], np.ndarray):
         _tracking_loop(P, Cm, L, t, x, dx, out)

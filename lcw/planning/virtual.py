@@ -18,6 +18,16 @@ the stance leg's rate, and the swing leg keeps the orbit's clearance and lands a
 instead of a torso rotation. The torque is whatever the outputs need (optionally saturated). The law has a
 compiled form on a point-mass walker (:func:`lcw.kernels.laws.closed_loop_rhs`), so a rescued step is
 integrated compiled like the plans' steps.
+
+**Within the contact's limits** (optional: a :class:`lcw.planning.Tracker` whose settings have
+:class:`lcw.planning.TrackingLimits`, the RHC's own). The torque splits into the part that keeps the outputs'
+rates, ``u_ff = (H M^-1 S)^-1 (H M^-1 (N + G) - dH/dt dq)`` (ddy = 0), and the feedback
+``u_fb = (H M^-1 S)^-1 (-w^2 y - 2 w dy)``. At a given state the hip torques and the stance reaction are
+affine in the commanded leg acceleration (:meth:`lcw.planning.Tracker.affine`), hence in u, and the
+feedback is scaled by the same lambda as the tracking's (:meth:`lcw.planning.Tracker.feedback_scale`): the
+largest fraction in [0, 1] that keeps |u_j| <= u_max, F_y >= F_min and |F_x| <= (mu - margin) F_y where
+``u_ff`` keeps them. Far from the limits lambda = 1 and the law is the plain one; near them the outputs
+converge more slowly instead of the foot slipping.
 """
 
 from __future__ import annotations
@@ -32,6 +42,7 @@ from numpy.polynomial import Polynomial
 from lcw.errors import ControllerError
 from lcw.model.point_mass import point_mass_model
 from lcw.model.walker import Walker
+from lcw.planning.tracking import Tracker
 
 
 @dataclass(frozen=True)
@@ -105,27 +116,47 @@ class PathLaw:
     0.1 by 2.7e-10 (docs/concepts/simulator.md)."""
 
     def __init__(
-        self, walker: Walker, path: OrbitPath, frequency: float, torque_limit: float | None = None
+        self,
+        walker: Walker,
+        path: OrbitPath,
+        frequency: float,
+        torque_limit: float | None = None,
+        contact: Tracker | None = None,
     ) -> None:
         if not (math.isfinite(frequency) and frequency > 0.0):
             raise ControllerError(f"the path law's frequency must be > 0 rad/s, got {frequency}")
+        if contact is not None and contact.walker is not walker:
+            raise ControllerError("the path law's contact limits must be on its own walker")
         self.walker, self.path = walker, path
         self.frequency, self.torque_limit = float(frequency), torque_limit
+        self.contact = contact if contact is not None and contact.gains.limits is not None else None
         self._args: tuple | None = None
+        self.last_scale = 1.0
+        """The feedback scale lambda of the last :meth:`torque` call (1 without contact limits)."""
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u with ``ddy = -w^2 y - 2 w dy`` (N m), saturated at ``torque_limit`` if set."""
+        """u with ``ddy = -w^2 y - 2 w dy`` (N m), its feedback scaled to the contact's limits if the law has
+        them (module doc), saturated at ``torque_limit`` if set."""
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
         y, dy, H, curvature = self.path.outputs(q, dq)
         w = self.frequency
         gain, drift = self.walker.output_decoupling(H, q, dq)
-        u = np.linalg.solve(gain, -w * w * y - 2.0 * w * dy - curvature - drift)
+        if self.contact is None:
+            u = np.linalg.solve(gain, -w * w * y - 2.0 * w * dy - curvature - drift)
+        else:
+            u_ff = np.linalg.solve(gain, -curvature - drift)
+            u_fb = np.linalg.solve(gain, -w * w * y - 2.0 * w * dy)
+            aff = self.contact.affine(q, dq)
+            v_ff, d = np.linalg.solve(aff.U, np.column_stack([u_ff - aff.u0, u_fb])).T
+            self.last_scale = self.contact.feedback_scale(aff, v_ff, d)
+            u = u_ff + self.last_scale * u_fb
         if self.torque_limit is not None:
             u = np.clip(u, -self.torque_limit, self.torque_limit)
         return u
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, (off, scl, w, limited, torque_limit (0 if none), coefficients (6, K)))``
+        """``(controller model args, (off, scl, w, limited, torque_limit (0 if none), contact, u_max,
+        mu - friction_margin, min_normal_force (the three 0 without contact limits), coefficients (6, K)))``
         for :func:`lcw.kernels.laws.closed_loop_rhs`: the rows of ``coefficients`` are s, c, s', c', s'', c''
         of the path (numpy's coefficients, zero-padded), evaluated at ``off + scl q1`` (their common domain
         map); None if the walker is not a point-mass walker."""
@@ -142,7 +173,17 @@ class PathLaw:
             coefficients = np.zeros((6, max(len(p.coef) for p in curves)))
             for row, p in zip(coefficients, curves, strict=True):
                 row[: len(p.coef)] = p.coef
-            limit = self.torque_limit
+            limit, contact = self.torque_limit, self.contact
+            if contact is None or contact.gains.limits is None:
+                bounds = (False, 0.0, 0.0, 0.0)
+            else:
+                margins = contact.gains.limits
+                bounds = (
+                    True,
+                    float(contact.limits.u_max),
+                    float(contact.limits.mu) - float(margins.friction_margin),
+                    float(margins.min_normal_force),
+                )
             self._args = (
                 model.args,
                 (
@@ -151,6 +192,7 @@ class PathLaw:
                     self.frequency,
                     limit is not None,
                     0.0 if limit is None else float(limit),
+                    *bounds,
                     coefficients,
                 ),
             )

@@ -17,8 +17,9 @@ when the decision finds
 With a :class:`lcw.rhc.PlanCheck` the decision is also made at once when the legs leave their reference
 between decision instants (just after a push), so that the rescue starts within the check's interval. The
 next step starts with an ordinary decision again, as a run does (no plan predicts it). The rescue is a law,
-not a plan: nothing predicts that it keeps the walker within the friction cone; its torque saturates at the
-plans' bound (``torque_limit``).
+not a plan: nothing predicts that it keeps the walker within the friction cone, but where the RHC's tracking
+keeps the contact's limits (:class:`lcw.planning.TrackingLimits`) the rescue's feedback is scaled to the same
+limits (:class:`lcw.planning.virtual.PathLaw`); its torque saturates at the plans' bound (``torque_limit``).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from typing import ClassVar
 
 from lcw.errors import check_fields
 from lcw.model.walker import Walker
+from lcw.planning.tracking import Tracker
 from lcw.planning.virtual import OrbitPath, PathLaw
 from lcw.rhc.records import DecisionRecord
 from lcw.rhc.supervisors.base import Outcome, Planner, SupervisorBase
@@ -80,10 +82,11 @@ class PathRescue(SupervisorBase):
         )
         return lost and surplus() > 0.0
 
-    def law(self, walker: Walker, path: OrbitPath, u_max: float) -> PathLaw:
-        """The rescue's law on the controller's walker, for plans bounded by ``u_max`` (N m)."""
+    def law(self, walker: Walker, path: OrbitPath, u_max: float, contact: Tracker | None = None) -> PathLaw:
+        """The rescue's law on the controller's walker, for plans bounded by ``u_max`` (N m), within the
+        contact limits of the tracker ``contact`` if it has them (the RHC's own tracking's)."""
         limit = u_max if self.torque_limit is None else self.torque_limit
-        return PathLaw(walker, path, self.frequency, None if math.isinf(limit) else limit)
+        return PathLaw(walker, path, self.frequency, None if math.isinf(limit) else limit, contact)
 
     def review(self, rhc: Planner, outcome: Outcome) -> Outcome:
         """The decision with the rest of its step handed to the rescue's law if it engages (module doc); the
@@ -94,5 +97,5 @@ class PathRescue(SupervisorBase):
         q, dq = outcome.request.measured
         if not self.engages(record, lambda: model.energy_surplus(q, dq, self.degree)):
             return outcome
-        law = self.law(model.walker, model.orbit_path(self.degree), model.u_max)
+        law = self.law(model.walker, model.orbit_path(self.degree), model.u_max, model.context.tracker)
         return dataclasses.replace(outcome, state=outcome.state.rescued(law))
