@@ -128,8 +128,8 @@ class RHCController:
 
     # ------------------------------------------------------------------ the controller protocol
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
-        """Impact (or start): new step, decision i = 0."""
-        self.commit(self._start(self.model, self.state, t, q, dq, self.on_decision))
+        """Impact (or start): new step, decision i = 0, reviewed by the supervisors."""
+        self.commit(self.review(self._start(self.model, self.state, t, q, dq, self.on_decision)))
 
     def _start(
         self,
@@ -260,8 +260,9 @@ class RHCController:
         return decide(self.model, state, request, () if request.preview else self.on_decision)
 
     def review(self, outcome: Outcome) -> Outcome:
-        """A mid-step decision after every supervisor's review, in the order of the settings."""
-        if outcome.record is None or outcome.request.first:
+        """A decision after every supervisor's review, in the order of the settings (each supervisor says
+        which decisions it acts on: the first of a step, the later ones, or both)."""
+        if outcome.record is None:
             return outcome
         for part in self.settings.supervisors:
             outcome = part.review(self, outcome)
@@ -269,7 +270,7 @@ class RHCController:
 
     def commit(self, outcome: Outcome) -> None:
         """Keep ``outcome``'s state; log its record if kept, and the start of a supervisor's law."""
-        if outcome.state.rescue is not None and self.state.rescue is None:
+        if outcome.state.rescue is not None and outcome.before.rescue is None:
             self.log.rescues.append(outcome.request.t)
         self.state = outcome.state
         if outcome.record is not None and outcome.kept:

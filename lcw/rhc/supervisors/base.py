@@ -10,7 +10,7 @@ each, in the order of that list:
   passes the check instants where it would not decide without calling the controller;
 - for the predicted torso error at which a decision may stop (:meth:`Supervisor.stop_error`,
   :class:`lcw.rhc.OnPlan`);
-- to review a mid-step decision just made (:meth:`Supervisor.review`): keep it, make it again another way
+- to review a decision just made (:meth:`Supervisor.review`): keep it, make it again another way
   (:class:`lcw.rhc.StepExtension`), or hand the step to another law (:class:`lcw.rhc.PathRescue`).
 
 A decision is a :class:`Request` turned into an :class:`Outcome` by :meth:`Planner.decide`; the controller
@@ -198,7 +198,8 @@ class Supervisor(Protocol):
         one)."""
 
     def review(self, rhc: Planner, outcome: Outcome) -> Outcome:
-        """A mid-step decision just made, kept as it is or replaced."""
+        """A decision just made (the first of a step, ``outcome.request.first``, or a later one), kept as it
+        is or replaced."""
 
 
 class SupervisorBase:

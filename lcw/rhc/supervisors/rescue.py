@@ -4,10 +4,11 @@ The plans of eq. (14) move the legs on a time schedule and leave the torso to fo
 forward push every such plan may let the torso fall: the leg motion that would hold it lies outside the
 family. :class:`PathRescue` then hands the rest of the step to :class:`lcw.planning.virtual.PathLaw`: the
 torso held on the orbit's lean and the swing leg on the orbit's path, both as functions of the stance angle
-(the law of the HZD baseline, on the RHC's own orbit). It reviews every mid-step decision, and takes over
-when the decision finds
+(the law of the HZD baseline, on the RHC's own orbit). It reviews every decision, the first of a step too,
+and takes over when the decision finds
 
-- the plan in force falling from the present state (its initial error infinite),
+- the plan in force falling from the present state (its initial error infinite; at a step's first decision,
+  the starting plan),
 - no plan of its own that lands near the orbit (a failed decision, or a predicted error above ``miss``),
 - and the walker with more energy than on the orbit at the same stance angle
   (:meth:`lcw.model.Walker.energy`): the law turns a surplus of energy into a faster, shorter step, so a
@@ -15,11 +16,13 @@ when the decision finds
   :class:`lcw.rhc.StepExtension`).
 
 With a :class:`lcw.rhc.PlanCheck` the decision is also made at once when the legs leave their reference
-between decision instants (just after a push), so that the rescue starts within the check's interval. The
-next step starts with an ordinary decision again, as a run does (no plan predicts it). The rescue is a law,
-not a plan: nothing predicts that it keeps the walker within the friction cone, but where the RHC's tracking
-keeps the contact's limits (:class:`lcw.planning.TrackingLimits`) the rescue's feedback is scaled to the same
-limits (:class:`lcw.planning.virtual.PathLaw`); its torque saturates at the plans' bound (``torque_limit``).
+between decision instants (just after a push), so that the rescue starts within the check's interval. The next
+step starts with an ordinary decision again, as a run does (no plan predicts it), and the rescue takes that
+step over too if its first decision finds no plan either (a rescued step may land far from the orbit, where
+the plans' family has no motion that stands). The rescue is a law, not a plan: nothing predicts that it keeps
+the walker within the friction cone, but where the RHC's tracking keeps the contact's limits
+(:class:`lcw.planning.TrackingLimits`) the rescue's feedback is scaled to the same limits
+(:class:`lcw.planning.virtual.PathLaw`); its torque saturates at the plans' bound (``torque_limit``).
 """
 
 from __future__ import annotations
@@ -74,7 +77,7 @@ class PathRescue(SupervisorBase):
         check_fields(self, checks)
 
     def engages(self, record: DecisionRecord, surplus: Callable[[], float]) -> bool:
-        """The decision of ``record`` (mid-step) hands the step to the rescue: the plan in force falls, the
+        """The decision of ``record`` hands the step to the rescue: the plan in force falls, the
         decision finds no plan near the orbit, and the walker has more energy than the orbit at the same
         stance angle, ``surplus()`` > 0 J (called only when the first two hold)."""
         lost = not math.isfinite(record.initial_error) and (
@@ -92,7 +95,7 @@ class PathRescue(SupervisorBase):
         """The decision with the rest of its step handed to the rescue's law if it engages (module doc); the
         surplus is the measured state's."""
         record, model = outcome.record, rhc.model
-        if record is None or outcome.request.first or outcome.state.rescue is not None:
+        if record is None or outcome.state.rescue is not None:
             return outcome
         q, dq = outcome.request.measured
         if not self.engages(record, lambda: model.energy_surplus(q, dq, self.degree)):
