@@ -223,8 +223,8 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     does, and the change settles to 1 % of 1.2 m/s within 5 steps, every step physical (full simulator:
     |u| <= 150 N m, stance and impulse within the friction cone, F_n > 0, the trailing foot lifting off),
     each step of the change ending on the orbit it aimed at. Without the held step times no plan of step 3
-    lands: the rescue's virtual constraints take that step over (lcw.rhc.PathRescue; the step then runs at
-    1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
+    lands: the rescue's virtual constraints take that step over from its start (lcw.rhc.PathRescue, which
+    reviews a step's first decision too; the step then runs at 1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
     5 steps."""
     from lcw.config import with_overrides
     from lcw.gait import GaitParameters, design_gait
@@ -276,7 +276,7 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     plain_ramp = SpeedRamp(max_change=0.2, resolution=0.2, step_time_holds=())
     rescued, plain = walk(plain_ramp)
     assert rescued.log.rescues and all(
-        plain.steps[3].t_start < t < plain.steps[4].t_start for t in rescued.log.rescues
+        plain.steps[3].t_start <= t < plain.steps[4].t_start for t in rescued.log.rescues
     )
     assert plain.steps[3].step_length / plain.steps[3].duration > 1.2 * speeds[2]
     _, plain = walk(plain_ramp, with_overrides(settings, ["rescue=none", "check=none"]))

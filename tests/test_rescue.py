@@ -50,11 +50,14 @@ def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_boun
     assert not out.recovered and out.status == "slipped" and not rhc.log.rescues
 
 
-def test_at_any_torque_the_rescue_needs_more_than_the_bound(walker):
-    """The same push with the rescue unsaturated (``torque_limit=inf``): recovered, with a peak above 150 N m,
-    so the default's recovery above used the saturation."""
+def test_without_its_own_saturation_the_rescue_keeps_the_contact_limits(walker):
+    """The same push with the rescue's saturation removed (``torque_limit=inf``): its feedback is scaled to
+    the RHC's tracking limits (lcw.planning.virtual.PathLaw with a contact), so the torque still stays within
+    their 150 N m and the stance foot in the friction cone (the walk is physical at every step), and the push
+    is recovered as with the saturation."""
     out, rhc = _push(walker, Push("torso", 12.0, step=1, time=0.1), ["rescue.torque_limit=inf"])
-    assert out.recovered and rhc.log.rescues and out.peak_torque > 150.0
+    assert out.recovered and rhc.log.rescues, out.message
+    assert out.peak_torque <= 150.0 * (1 + 1e-12)
 
 
 def test_a_backward_push_is_left_to_the_plans(walker):

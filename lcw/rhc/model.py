@@ -128,6 +128,11 @@ class RHCModel:
         return self.shared.context
 
     @property
+    def tracker(self) -> Tracker:
+        """The legs' tracking (eq. 11) with its contact limits, on the nominal model."""
+        return self.shared.tracker
+
+    @property
     def family(self) -> ReferenceFamily:
         """The reference family of the present step."""
         return self.shared.family

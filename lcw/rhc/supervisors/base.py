@@ -29,6 +29,7 @@ import numpy as np
 
 from lcw.errors import check_fields
 from lcw.model.walker import Walker
+from lcw.planning.tracking import Tracker
 from lcw.planning.virtual import OrbitPath
 from lcw.rhc.records import DecisionRecord
 from lcw.rhc.state import RHCLog, RHCState
@@ -131,6 +132,10 @@ class SupervisedModel(Protocol):
     @property
     def u_max(self) -> float:
         """The torque bound of the plans (N m)."""
+
+    @property
+    def tracker(self) -> Tracker:
+        """The legs' tracking, whose contact limits a law of a supervisor may keep too."""
 
     def orbit_path(self, degree: int) -> OrbitPath:
         """The designed orbit's path, as polynomials of the stance angle of ``degree``."""

@@ -100,5 +100,5 @@ class PathRescue(SupervisorBase):
         q, dq = outcome.request.measured
         if not self.engages(record, lambda: model.energy_surplus(q, dq, self.degree)):
             return outcome
-        law = self.law(model.walker, model.orbit_path(self.degree), model.u_max, model.context.tracker)
+        law = self.law(model.walker, model.orbit_path(self.degree), model.u_max, model.tracker)
         return dataclasses.replace(outcome, state=outcome.state.rescued(law))
