@@ -224,8 +224,8 @@ def test_the_default_controller_speeds_up_from_0_8_to_1_2_within_5_steps(walker)
     |u| <= 150 N m, stance and impulse within the friction cone, F_n > 0, the trailing foot lifting off),
     each step of the change ending on the orbit it aimed at. Without the held step times no plan of step 3
     lands: the rescue's virtual constraints take that step over from its start (lcw.rhc.PathRescue, which
-    reviews a step's first decision too; the step then runs at 1.53 m/s, 28 % above the command), and without the rescue either 1.2 m/s is not reached within those
-    5 steps."""
+    reviews a step's first decision too; the step then runs at 1.53 m/s, 28 % above the command), and
+    without the rescue either 1.2 m/s is not reached within those 5 steps."""
     from lcw.config import with_overrides
     from lcw.gait import GaitParameters, design_gait
     from lcw.rhc import RHCSettings, SpeedCommandedRHC
