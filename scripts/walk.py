@@ -123,10 +123,6 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
     controller_names(p, args)
     if args.control_rate is not None and args.engine != "mujoco":
         p.error("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
-    if args.pushes and args.engine == "mujoco":
-        p.error("--push: the MuJoCo engine applies no pushes (use --engine lcw)")
-    if args.random_pushes and args.engine == "mujoco":
-        p.error("--random-push: the MuJoCo engine applies no pushes (use --engine lcw)")
     for what, path in (
         ("--out", None if args.no_viz else args.out),
         ("--json", args.json and args.json.parent),

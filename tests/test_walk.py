@@ -130,16 +130,11 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
         ),
         (["--slope-deg", "-10.5"], "argument --slope-deg: slope -10.5 deg is beyond +-10 deg"),
         (["--noise", "1e-3", "-0.1"], "argument --noise: noise sigma_dq must be >= 0 rad/s"),
-        (["--push", "hip:5:1:0.4", "--engine", "mujoco"], "--push: the MuJoCo engine applies no pushes"),
         (["--random-push", "hip:0"], "argument --random-push: 'hip:0': random push sigma must be > 0 N s"),
         (["--random-push", "knee:1"], "argument --random-push: 'knee:1': random push point must be one of"),
         (["--random-push", "hip"], "argument --random-push: 'hip' is not POINT:SIGMA"),
         (["--random-push", "hip:x"], "argument --random-push: 'hip:x': SIGMA (N s) must be a number"),
         (["--random-push", "hip:1", "--seed", "-1"], "argument --seed: seed must be an integer >= 0"),
-        (
-            ["--random-push", "hip:1", "--engine", "mujoco"],
-            "--random-push: the MuJoCo engine applies no pushes",
-        ),
     ],
 )
 def test_walk_script_rejects_bad_disturbances(argv, message, capsys):

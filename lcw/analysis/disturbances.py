@@ -7,7 +7,9 @@ is the set of them for one run, unknown to the controller.
   analogue of eq. (4) with the push in place of the impact; the ground supplies the impulse
   ``Lambda = d(linear momentum) - P`` (reported, with its friction ratio: an ideal impulse has no time for
   gravity to load the foot, so the ratio says how short a push the foot would hold). Applied through
-  :class:`lcw.sim.VelocityJump` at its time after the actual start of its step.
+  :class:`lcw.sim.VelocityJump` at its time after the actual start of its step; the MuJoCo engine applies
+  the same push as a constant horizontal force over a short window from that time
+  (:mod:`lcw.engines.mujoco_pushes`), and measures the ground's impulse.
 - **Slope**: ground inclined by gamma (rad, + downhill), :func:`lcw.model.variants.sloped_walker`: the
   plant is simulated in the slope's frame, where the ground is flat and gravity is tilted. The controller
   is unchanged: for it, the slope is an unknown tilt of gravity.
@@ -43,12 +45,13 @@ from lcw.errors import DisturbanceError
 from lcw.model.ground import FLAT, Ground
 from lcw.model.variants import plant_walker
 from lcw.model.walker import Walker
-from lcw.sim import Controller, SimulationOptions, SimulationResult, VelocityJump
+from lcw.sim import JUMP_POINTS, Controller, SimulationOptions, SimulationResult, VelocityJump
 
 ControllerBuilder = Callable[[Walker], Controller]
 """Builds a fresh controller on the given model walker."""
 
-PUSH_POINTS = ("torso", "hip")
+PUSH_POINTS = JUMP_POINTS
+"""The points a push may act on: the torso mass and the hip."""
 
 MAX_SLOPE_DEG = 10.0
 """The steepest slope a run may be given (deg, either way)."""
@@ -146,7 +149,10 @@ class Push:
         return self.impulse * np.array([math.cos(walker.slope), math.sin(walker.slope)])
 
     def jump(self, walker: Walker, log: list[PushEffect] | None = None) -> VelocityJump:
-        """The :class:`lcw.sim.VelocityJump` of this push on ``walker`` (the plant)."""
+        """The :class:`lcw.sim.VelocityJump` of this push on ``walker`` (the plant): lcw's simulator jumps
+        the velocity by :func:`push_effect`; the jump also carries the point and the impulse (in the plant's
+        frame), which the MuJoCo engine applies as a force over a short window
+        (:mod:`lcw.engines.mujoco_pushes`)."""
         impulse = self.vector(walker)
 
         def apply(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -155,7 +161,7 @@ class Push:
                 log.append(eff)
             return eff.dq_plus
 
-        return VelocityJump(self.step, self.time, apply)
+        return VelocityJump(self.step, self.time, apply, self.point, (float(impulse[0]), float(impulse[1])))
 
     def describe(self) -> str:
         """E.g. "push +5 N s on the hip at 0.400 s of step 1"."""
@@ -341,7 +347,10 @@ class Disturbances:
         step_time: float | None = None,
     ) -> list[dict]:
         """What became of each push in ``result`` (simulated with ``options`` = :meth:`simulation`, with the
-        same ``steps`` and ``step_time``): when it acted and the ground's impulse, or why it did not."""
+        same ``steps`` and ``step_time``): the engine, when it acted (``at_s``, s from the run's start), over
+        what window (``window_s``: 0 for lcw's instantaneous jump, the force's window on MuJoCo) and the
+        ground's impulse on the stance foot (N s: the rigid model's for a jump, MuJoCo's measured one over
+        the window), or why it did not."""
         drawn = len(self.drawn_pushes(steps, step_time))
         return self._records(plant, result, options, self.pushes, len(options.jumps) - drawn)
 
@@ -373,11 +382,22 @@ class Disturbances:
         for i, p in enumerate(pushes):
             entry = {"point": p.point, "impulse_Ns": p.impulse, "step": p.step, "time_s": p.time}
             j = acted.get(i)
-            if j is not None:
+            entry["engine"] = result.engine
+            if j is not None and j.ground_impulse is not None:  # a force over a window, the ground measured
+                lam = np.asarray(j.ground_impulse, dtype=float)
+                entry.update(
+                    applied=True,
+                    at_s=j.t,
+                    window_s=j.window,
+                    ground_impulse_Ns=lam.tolist(),
+                    ground_friction_ratio=abs(lam[0]) / lam[1] if lam[1] > 0.0 else math.inf,
+                )
+            elif j is not None:
                 eff = push_effect(plant, j.q, j.dq_before, p.point, p.vector(plant))
                 entry.update(
                     applied=True,
                     at_s=j.t,
+                    window_s=0.0,
                     ground_impulse_Ns=eff.ground_impulse.tolist(),
                     ground_friction_ratio=eff.ground_friction_ratio,
                 )

@@ -6,8 +6,8 @@ sphere feet and telescopes that really retract.
 lcw's model; :mod:`lcw.engines.mujoco_engine` runs any :class:`lcw.sim.Controller` on it and produces the
 same :class:`lcw.sim.SimulationResult` as :func:`lcw.sim.simulate`, reading the feet's contacts through
 :mod:`lcw.engines.mujoco_contacts`; :mod:`lcw.engines.impact_law` sets the hip torques while MuJoCo's finite
-impact lasts. Importing this package does not import MuJoCo; building a model without it raises
-:class:`lcw.errors.EngineError`.
+impact lasts; :mod:`lcw.engines.mujoco_pushes` applies pushes as forces over a short window. Importing this
+package does not import MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
 """
 
 from collections.abc import Callable
@@ -19,6 +19,7 @@ from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoSer
 from lcw.engines.mujoco_contacts import ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_engine import MujocoEngine, simulate_mujoco
 from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingRetraction, cross_check
+from lcw.engines.mujoco_pushes import PUSH_WINDOW, PushForces
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord
 
@@ -47,6 +48,7 @@ class Engine(Protocol):
 
 __all__ = [
     "INTEGRATORS",
+    "PUSH_WINDOW",
     "Engine",
     "FootContacts",
     "ContactRecord",
@@ -56,6 +58,7 @@ __all__ = [
     "MujocoEngine",
     "MujocoSettings",
     "MujocoWalker",
+    "PushForces",
     "SwingRetraction",
     "TorsoServo",
     "TouchdownDetector",

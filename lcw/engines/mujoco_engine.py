@@ -33,7 +33,8 @@ and on a ground of blocks (``SimulationOptions.ground``, built into the MuJoCo m
 swing foot touched a block's side face during its swing (a contact normal more than 45 deg from the vertical,
 :class:`lcw.engines.FootContacts`). The records carry the stance foot's block height and each touchdown's
 height change (the block whose top the landing foot touched), the hip's height is measured from the stance
-foot's block.
+foot's block. Pushes (``SimulationOptions.jumps``) act as constant forces over a short window
+(:mod:`lcw.engines.mujoco_pushes`); a run with pushes does every tick in Python.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from numpy.typing import ArrayLike
 from lcw.engines.impact_law import ImpactPhase
 from lcw.engines.mujoco_contacts import OTHER, ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_model import MujocoSettings, MujocoWalker
+from lcw.engines.mujoco_pushes import PushForces
 from lcw.engines.mujoco_record import TickRecord
 from lcw.engines.mujoco_ticks import CompiledTicks
 from lcw.errors import EngineError
@@ -71,17 +73,15 @@ def simulate_mujoco(
 
     Args:
         step_time: the nominal step time (s) that the swing retraction's phase is measured in.
-        options: ``max_step_time`` and ``min_hip_height`` as for lcw's simulator; ``jumps`` are not applied
-            on MuJoCo (an error); the contact checks are MuJoCo's physics here, and ``mu`` is
-            ``MujocoSettings.mu``; ``ground`` must be the MuJoCo walker's (:attr:`MujocoWalker.ground`).
+        options: ``max_step_time`` and ``min_hip_height`` as for lcw's simulator; ``jumps`` (pushes) act as
+            forces over a short window (:mod:`lcw.engines.mujoco_pushes`; a jump without its point and
+            impulse is an error), in ``result.jumps`` when they acted; the contact checks are MuJoCo's
+            physics here, and ``mu`` is ``MujocoSettings.mu``; ``ground`` must be the MuJoCo walker's
+            (:attr:`MujocoWalker.ground`).
         on_step: called with each step's record as soon as its impact is over; True ends the run.
         model: the controller's rigid model, which the impact law uses (default: ``mujoco_walker.walker``).
     """
     opts = options or SimulationOptions()
-    if opts.jumps:
-        raise EngineError(
-            "SimulationOptions.jumps (pushes) are not applied by the MuJoCo engine; use the rigid engine"
-        )
     if steps < 0:
         raise EngineError(f"steps must be >= 0, got {steps}")
     if opts.ground != mujoco_walker.ground:
@@ -95,7 +95,8 @@ def simulate_mujoco(
     dq = np.asarray(dq0, dtype=float).copy()
     if q.shape != (3,) or dq.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
         raise EngineError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
-    loop = _Loop(mujoco_walker, controller, step_time, opts, on_step, model or mujoco_walker.walker)
+    pushes = PushForces(mujoco_walker, opts.jumps) if opts.jumps else None
+    loop = _Loop(mujoco_walker, controller, step_time, opts, on_step, model or mujoco_walker.walker, pushes)
     return loop.run(q, dq, steps)
 
 
@@ -110,7 +111,9 @@ class _Loop:
         opts: SimulationOptions,
         on_step: Callable[[StepRecord], bool | None] | None,
         model: Walker,
+        pushes: PushForces | None = None,
     ) -> None:
+        self.pushes, self.stance = pushes, "A"
         self.mw, self.controller, self.step_time, self.opts, self.on_step = (
             mw,
             controller,
@@ -185,6 +188,10 @@ class _Loop:
 
     # ------------------------------------------------------------------ the loop
     def finish(self, status: str, message: str) -> SimulationResult:
+        jumps = []
+        if self.pushes is not None:
+            self.pushes.close(self.data, self.mw.paper_state(self.data, self.stance)[1])
+            jumps = self.pushes.records
         return SimulationResult(
             status,
             message,
@@ -192,6 +199,7 @@ class _Loop:
             self.run_rows.trajectory(),
             [],
             self.stats,
+            jumps,
             engine="mujoco",
             contacts=self.contacts,
         )
@@ -218,8 +226,8 @@ class _Loop:
         prev = (q.copy(), dq.copy())
         if steps == 0:
             return self.finish("walking", "took 0 steps")
-        # the compiled ticks know no blocks: no trip on a face, no stance foot above the floor
-        if s.compiled_ticks and mw.ground == FLAT:
+        # the compiled ticks know no blocks (no trip on a face, no stance foot above the floor) and no pushes
+        if s.compiled_ticks and mw.ground == FLAT and self.pushes is None:
             self.ticks = CompiledTicks(mw, d, self.opts, self.step_time, rho0)
         while True:
             if impact is None and self.ticks is not None:
@@ -351,7 +359,12 @@ class _Loop:
             d.ctrl[mw.servo[stance]] = 0.0
             d.ctrl[mw.servo[swing]] = rho
             prev = (q, dq)
-            mj.mj_step(mw.model, d, nstep=s.substeps)
+            if self.pushes is None:
+                mj.mj_step(mw.model, d, nstep=s.substeps)
+            else:  # the pushes' forces over the tick (lcw.engines.mujoco_pushes)
+                self.stance = stance
+                self.pushes.tick(d, k, t, t_step, q, dq)
+                self.pushes.step(d)
             self.stats["mujoco_steps"] += s.substeps
             self.stats["control_ticks"] += 1
             t = float(d.time)

@@ -8,11 +8,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcw.errors import DisturbanceError
 from lcw.model.ground import FLAT, Ground
 from lcw.model.parameters import LIMITS
 
 INTEGRATORS = ("auto", "scipy", "compiled")
 """Values of :attr:`SimulationOptions.integrator`."""
+
+JUMP_POINTS = ("torso", "hip")
+"""The walker's points a :class:`VelocityJump` with an impulse may act on."""
 
 
 @dataclass(frozen=True)
@@ -23,11 +27,39 @@ class VelocityJump:
         step: index of the step during which it acts (0 for the first).
         time: time after that step's start (s), > 0; it does not act if the step has ended before.
         apply: ``(q, dq) -> dq_new`` (rad, rad/s); the configuration does not change.
+        point, impulse: what the jump is, for an engine that does not jump velocities but applies forces
+            (:mod:`lcw.engines.mujoco_pushes`): an impulse ``(P_x, P_y)`` (N s, in the plant's frame) on the
+            walker's ``point``, one of :data:`JUMP_POINTS` ("torso": the torso mass, "hip": the hip); both
+            None (default) for a jump that is only its ``apply``. lcw's simulator uses ``apply`` alone.
+
+    Raises :class:`lcw.errors.DisturbanceError` (field "pushes") for a point without its impulse or the other
+    way round, an unknown point, or an impulse that is not two finite numbers.
     """
 
     step: int
     time: float
     apply: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    point: str | None = None
+    impulse: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if (self.point is None) != (self.impulse is None):
+            raise DisturbanceError(
+                "a velocity jump needs both its point and its impulse, or neither", "pushes"
+            )
+        if self.impulse is None:
+            return
+        if self.point not in JUMP_POINTS:
+            raise DisturbanceError(
+                f"a velocity jump's point must be one of {', '.join(JUMP_POINTS)}, got {self.point!r}",
+                "pushes",
+            )
+        impulse = np.asarray(self.impulse, dtype=float)
+        if impulse.shape != (2,) or not np.all(np.isfinite(impulse)):
+            raise DisturbanceError(
+                f"a velocity jump's impulse must be two finite numbers (N s), got {self.impulse!r}", "pushes"
+            )
+        object.__setattr__(self, "impulse", (float(impulse[0]), float(impulse[1])))
 
 
 @dataclass(frozen=True)

@@ -69,6 +69,10 @@ class JumpRecord:
         index: its index in :attr:`lcw.sim.SimulationOptions.jumps`; step: the step it acted in.
         t: when (s, from the start of the run); q: the configuration then (rad);
         dq_before, dq_after: the velocity just before and just after it (rad/s).
+        window: how long it acted (s): 0 for lcw's instantaneous jump; an engine that applies the jump's
+            impulse as a force (:mod:`lcw.engines.mujoco_pushes`) gives its window, ``dq_after`` at its end.
+        ground_impulse: over the window, the ground's impulse on the feet (N s, (x, y); the stance foot's
+            alone in single support) that the engine measured; None for an instantaneous jump.
     """
 
     index: int
@@ -77,6 +81,8 @@ class JumpRecord:
     q: np.ndarray
     dq_before: np.ndarray
     dq_after: np.ndarray
+    window: float = 0.0
+    ground_impulse: np.ndarray | None = None
 
 
 @dataclass
