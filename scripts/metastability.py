@@ -1,24 +1,28 @@
 #!/usr/bin/env python
-"""The mean first passage time (MFPT, the expected steps up to a fall) of controllers under sensor noise and
-random pushes, by Monte Carlo walks and from the step-to-step chain on a mesh of the post-impact section.
+"""The mean first passage time (MFPT, the expected steps up to a fall) of controllers under sensor noise,
+random pushes and rough ground, by Monte Carlo walks and from the step-to-step chain on a mesh of the
+post-impact section.
 
     python scripts/metastability.py [--controller hzd rhc default] [--settings FILE ...] [--set PATH=VALUE]
         [--noise SIGMA_Q ...] [--rate-factor F] [--push-sigma SIGMA ...] [--push-point hip|torso]
+        [--rough-ground SIGMA ...] [--block-width W]
         [--walks N] [--steps N] [--no-walks]
         [--directions D] [--points P] [--width W] [--draws K] [--pilot K] [--outside nearest|fall] [--no-mesh]
         [--json PATH] [--figure PATH] [--workers N | --scheduler tcp://HOST:8786] [--table PATH] [--resume]
 
 Every controller walks from its orbit under each disturbance level: sensor noise of std SIGMA_Q rad on the
 angles and F * SIGMA_Q rad/s on the rates (held 5 ms), and a push on every step on --push-point, its impulse
-from N(0, SIGMA^2) N s at a uniformly random time of the step (lcw.analysis.disturbances). Two estimates
-(lcw.studies.mfpt):
+from N(0, SIGMA^2) N s at a uniformly random time of the step (lcw.analysis.disturbances), and rough ground
+whose height changes by N(0, SIGMA^2) m at every --block-width m, each walk on its own ground drawn from its
+seed (lcw.analysis.rough). Two estimates (lcw.studies.mfpt):
 
 - walks: --walks walks (seeds 0 to N-1) of up to --steps steps from the orbit, the MFPT of their falls
   (maximum likelihood, geometric model) with its 95 % interval; no fall gives a lower bound;
 - chain: a pilot of --pilot one-step draws from the orbit, a mesh of --points points on each of its
   --directions principal directions (+- --width root-mean-squares), --draws one-step draws from every mesh
   point, each outcome snapped to its cell or a fall; lambda_2 of the chain, 1 / (1 - lambda_2) and the
-  expected steps from the orbit.
+  expected steps from the orbit. Not for rough ground (its state would need the ground ahead): the chain
+  skips those scenarios and says so.
 
 Every step drawn and every walk is a case of a sweep: --workers N runs them on N local processes, --scheduler
 on a Dask cluster; one row per case goes to --table (Parquet) and --resume skips the cases already there. It
@@ -46,6 +50,7 @@ from lcw.cli import (
     writable,
     write_json,
 )
+from lcw.model.ground import BLOCK_WIDTH, BLOCK_WIDTH_RANGE, MAX_ROUGHNESS, ROUGH_START
 
 
 def parse(argv: list[str] | None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
@@ -80,6 +85,24 @@ def parse(argv: list[str] | None) -> tuple[argparse.ArgumentParser, argparse.Nam
         choices=("hip", "torso"),
         default="hip",
         help="where the random pushes act (default hip)",
+    )
+    g.add_argument(
+        "--rough-ground",
+        type=number(float, 0.0, MAX_ROUGHNESS, low_open=True),
+        nargs="*",
+        default=[],
+        metavar="SIGMA",
+        help="rough ground levels: std of the height change at every block edge (m), in "
+        f"(0, {MAX_ROUGHNESS:g}], from {ROUGH_START:g} m on, each walk on its own ground drawn from its seed "
+        "(default none)",
+    )
+    g.add_argument(
+        "--block-width",
+        type=number(float, *BLOCK_WIDTH_RANGE),
+        default=None,
+        metavar="W",
+        help=f"rough ground: the blocks' width (m), in [{BLOCK_WIDTH_RANGE[0]:g}, {BLOCK_WIDTH_RANGE[1]:g}] "
+        f"(default {BLOCK_WIDTH:g})",
     )
     w = p.add_argument_group("Monte Carlo walks")
     w.add_argument(
@@ -125,8 +148,12 @@ def parse(argv: list[str] | None) -> tuple[argparse.ArgumentParser, argparse.Nam
     controller_names(p, args)
     if args.points % 2 == 0:
         p.error(f"argument --points: {args.points} must be odd (the orbit is the mesh's centre)")
-    if not (args.noise or args.push_sigma):
-        p.error("argument --noise, --push-sigma: give at least one disturbance level")
+    if not (args.noise or args.push_sigma or args.rough_ground):
+        p.error("argument --noise, --push-sigma, --rough-ground: give at least one disturbance level")
+    if args.block_width is not None and not args.rough_ground:
+        p.error("argument --block-width: only rough ground has it (add --rough-ground SIGMA ...)")
+    if args.no_walks and not (args.noise or args.push_sigma):
+        p.error("argument --no-walks: rough ground is measured by the walks alone")
     if args.no_walks and args.no_mesh:
         p.error("argument --no-walks, --no-mesh: nothing left to do")
     for what, path in (("--json", args.json), ("--figure", args.figure)):
@@ -138,6 +165,7 @@ def parse(argv: list[str] | None) -> tuple[argparse.ArgumentParser, argparse.Nam
 def measurements(p: argparse.ArgumentParser, args: argparse.Namespace) -> list:
     """A :class:`lcw.studies.mfpt_report.Measurement` to fill for every controller and level."""
     from lcw.analysis.disturbances import Disturbances, RandomPushes, SensorNoise
+    from lcw.analysis.rough import RoughGround
     from lcw.errors import LcwError
     from lcw.studies.mfpt import Scenario
     from lcw.studies.mfpt_report import Measurement
@@ -150,6 +178,8 @@ def measurements(p: argparse.ArgumentParser, args: argparse.Namespace) -> list:
             ("random_push", s, Disturbances(random_pushes=RandomPushes(s, args.push_point)))
             for s in args.push_sigma
         ]
+        width = BLOCK_WIDTH if args.block_width is None else args.block_width
+        levels += [("rough_ground", s, Disturbances(rough=RoughGround(s, width))) for s in args.rough_ground]
         for kind, level, d in levels:
             try:
                 out.append(Measurement(kind, level, Scenario.of(ref, d, name)))
@@ -158,12 +188,24 @@ def measurements(p: argparse.ArgumentParser, args: argparse.Namespace) -> list:
     return out
 
 
+def chains_of(sweep, todo: list, settings) -> list:
+    """The chain of every measurement but those on rough ground (None), which it says it skips."""
+    from lcw.studies.mfpt import step_chains
+
+    meshed = [m.scenario for m in todo if m.scenario.disturbances.rough is None]
+    if len(meshed) < len(todo):
+        n = len(todo) - len(meshed)
+        print(f"the chain skips {n} rough-ground scenario{'s' * (n > 1)}: measured by the walks alone")
+    chains = iter(step_chains(sweep, meshed, settings) if meshed else [])
+    return [None if m.scenario.disturbances.rough is not None else next(chains) for m in todo]
+
+
 def main(argv: list[str] | None = None) -> int:
     p, args = parse(argv)
     options = sweep_options(p, args)
     from lcw.errors import LcwError
     from lcw.studies.machine import cpu_model, machine_info
-    from lcw.studies.mfpt import MeshSettings, passages, step_chains
+    from lcw.studies.mfpt import MeshSettings, passages
     from lcw.studies.mfpt_report import HEADER, direction_line, series, table_line
     from lcw.sweeps import summary
     from lcw.visualization import plot_mfpt
@@ -185,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
                 if args.no_walks
                 else passages(sweep, scenarios, range(args.walks), args.steps)
             )
-            chains = [None] * len(todo) if args.no_mesh else step_chains(sweep, scenarios, settings)
+            chains = [None] * len(todo) if args.no_mesh else chains_of(sweep, todo, settings)
     except LcwError as exc:
         p.error(str(exc))
     wall = time.perf_counter() - t0
@@ -208,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-SETTINGS = ("controller", "noise", "rate_factor", "push_sigma", "push_point", "walks", "steps", "directions")
+SETTINGS = ("controller", "noise", "rate_factor", "push_sigma", "push_point", "rough_ground", "block_width")
+SETTINGS += ("walks", "steps", "directions")
 SETTINGS += ("points", "width", "draws", "pilot", "outside", "mesh_seed", "overrides", "decisions")
 """The options the JSON report records."""
 

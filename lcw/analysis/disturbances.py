@@ -21,10 +21,12 @@ is the set of them for one run, unknown to the controller.
   the simulation's options (:attr:`lcw.sim.SimulationOptions.ground`): the swing foot lands on the block
   under it, or trips on a block's face. The controller is told nothing of it. With a slope the blocks are in
   the slope's frame.
+- **Rough ground**: each run on its own rough ground drawn from the run's seed
+  (:class:`lcw.analysis.rough.RoughGround`), added to the fixed ground.
 
-The noise and the random pushes are the stochastic disturbances: each step gets its own random draw, from
-the run's seed, which is what the metastability tools take (:mod:`lcw.analysis.metastability`,
-:mod:`lcw.studies.mfpt`).
+The noise, the random pushes and the rough ground are the stochastic disturbances: each run gets its own
+random draw, from the run's seed, which is what the metastability tools take
+(:mod:`lcw.analysis.metastability`, :mod:`lcw.studies.mfpt`).
 
 :mod:`lcw.analysis.recovery` runs them from a controller's orbit and judges the recovery.
 """
@@ -39,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lcw.analysis.noise import NoisyController, SensorNoise
+from lcw.analysis.rough import RoughGround
 from lcw.errors import DisturbanceError
 from lcw.model.ground import FLAT, Ground
 from lcw.model.variants import plant_walker
@@ -232,12 +235,14 @@ class Disturbances:
         plant_torso_mass: the simulated walker's torso mass (kg), > 0; None: the controller's model's.
         noise: noise on the measured state (:class:`SensorNoise`), or None.
         random_pushes: a random push on every step (:class:`RandomPushes`), or None.
-        seed: seed of the noise and of the random pushes (an integer >= 0).
-        ground: the ground (:class:`lcw.model.ground.Ground`; default lcw's level ground), in the slope's
-            frame on a slope.
+        seed: seed of the noise, of the random pushes and of the rough ground (an integer >= 0).
+        ground: the fixed ground (:class:`lcw.model.ground.Ground`; default lcw's level ground), in the
+            slope's frame on a slope.
+        rough: rough ground drawn from the seed (:class:`lcw.analysis.rough.RoughGround`), or None; the
+            run walks on ``ground`` plus it (:meth:`walked_ground`).
 
-    The random pushes need the run's steps and its orbit's step duration: :meth:`simulation` and
-    :meth:`random_push_records` take them.
+    The random pushes need the run's steps and its orbit's step duration, the rough ground the run's steps:
+    :meth:`simulation` and :meth:`random_push_records` take them.
 
     Raises :class:`lcw.errors.DisturbanceError` naming the field, the value and its unit.
     """
@@ -249,6 +254,7 @@ class Disturbances:
     seed: int = 0
     random_pushes: RandomPushes | None = None
     ground: Ground = FLAT
+    rough: RoughGround | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pushes", tuple(self.pushes))
@@ -269,6 +275,8 @@ class Disturbances:
             raise DisturbanceError(
                 f"random_pushes must be a RandomPushes, got {self.random_pushes!r}", "random_pushes"
             )
+        if self.rough is not None and not isinstance(self.rough, RoughGround):
+            raise DisturbanceError(f"rough must be a RoughGround, got {self.rough!r}", "rough")
 
     @property
     def none(self) -> bool:
@@ -280,6 +288,7 @@ class Disturbances:
             and self.noise is None
             and self.random_pushes is None
             and self.ground.level
+            and self.rough is None
         )
 
     def check_step_time(self, step_time: float) -> None:
@@ -315,14 +324,26 @@ class Disturbances:
             )
         return self.random_pushes.draw(int(self.seed), steps, step_time)
 
+    def walked_ground(self, steps: int | None) -> Ground:
+        """The ground of a run of ``steps`` steps: :attr:`ground`, plus with :attr:`rough` the rough ground
+        drawn from the seed (:meth:`lcw.analysis.rough.RoughGround.draw`; raises
+        :class:`lcw.errors.DisturbanceError` if it is set and ``steps`` is not given)."""
+        if self.rough is None:
+            return self.ground
+        if steps is None:
+            raise DisturbanceError("rough ground needs the run's steps", "rough")
+        drawn = self.rough.draw(int(self.seed), steps)
+        return drawn if self.ground == FLAT else self.ground.plus(drawn)
+
     def simulation(
         self, plant: Walker, base: SimulationOptions, steps: int | None = None, step_time: float | None = None
     ) -> SimulationOptions:
         """``base`` with the pushes (on ``plant``) added to its velocity jumps, the random pushes of a run
         of ``steps`` steps on an orbit whose step lasts ``step_time`` s (:meth:`drawn_pushes`) after them, on
-        the ground (``base``'s own when this one is level)."""
+        the ground of the run (:meth:`walked_ground`; ``base``'s own when that is level)."""
         pushes = self.pushes + self.drawn_pushes(steps, step_time)
-        ground = base.ground if self.ground.level else self.ground
+        walked = self.walked_ground(steps)
+        ground = base.ground if walked.level else walked
         return replace(base, jumps=base.jumps + tuple(p.jump(plant) for p in pushes), ground=ground)
 
     def measured(self, controller: Controller) -> Controller:
@@ -390,8 +411,10 @@ class Disturbances:
             out.append(entry)
         return out
 
-    def as_dict(self, model: Walker) -> dict:
-        """JSON-ready, with the controller's model torso mass for reference."""
+    def as_dict(self, model: Walker, steps: int | None = None) -> dict:
+        """JSON-ready, with the controller's model torso mass for reference; "ground" is the ground of a run
+        of ``steps`` steps (:meth:`walked_ground`), the fixed ground alone without ``steps``, and
+        "rough_ground" the rough ground's parameters (None without)."""
         n = self.noise
         return {
             "pushes": [
@@ -410,7 +433,8 @@ class Disturbances:
             if self.random_pushes is None
             else {"sigma_Ns": self.random_pushes.sigma, "point": self.random_pushes.point},
             "seed": int(self.seed),
-            "ground": self.ground.to_json(),
+            "ground": (self.ground if steps is None else self.walked_ground(steps)).to_json(),
+            "rough_ground": None if self.rough is None else self.rough.as_dict(),
         }
 
     def describe(self, model: Walker) -> str:
@@ -434,4 +458,6 @@ class Disturbances:
             parts.append(f"{self.random_pushes.describe()} (seed {int(self.seed)})")
         if not self.ground.level:
             parts.append(self.ground.describe())
+        if self.rough is not None:
+            parts.append(f"{self.rough.describe()} (seed {int(self.seed)})")
         return "; ".join(parts) if parts else "none"

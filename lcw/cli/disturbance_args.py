@@ -27,6 +27,7 @@ from lcw.model.ground import (
     FLAT,
     MAX_ROUGHNESS,
     MAX_STEP,
+    ROUGH_PER_STEP,
     ROUGH_START,
     Ground,
     rough_ground,
@@ -48,10 +49,6 @@ OPTIONS = {
 }
 """The option of each field of :class:`lcw.analysis.disturbances.Disturbances` (and of the ground's
 builders, :mod:`lcw.model.ground`)."""
-
-ROUGH_PER_STEP = 1.5
-"""Rough ground reaches this far per step of ``--steps`` past its start (m): farther than any step of the
-packaged walker (at most 2 r sin(pi/4) = 1.41 m)."""
 
 
 def push_argument(text: str) -> Push:
@@ -229,9 +226,10 @@ def disturbances_from_args(parser: argparse.ArgumentParser, args: argparse.Names
 
 def ground_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Ground:
     """The :class:`lcw.model.ground.Ground` of ``--step-edge``, ``--rough-ground``, ``--block-width`` and
-    ``--ground-seed`` (level ground without them); rough ground reaches :data:`ROUGH_PER_STEP` m per step of
-    ``args.steps`` (30 m without). A bad value, or ``--block-width``/``--ground-seed`` without
-    ``--rough-ground``, ends with a usage error naming the option."""
+    ``--ground-seed`` (level ground without them); rough ground reaches
+    :data:`lcw.model.ground.ROUGH_PER_STEP` m per step of ``args.steps`` (30 m without). A bad value, or
+    ``--block-width``/``--ground-seed`` without ``--rough-ground``, ends with a usage error naming the
+    option."""
     for name in ("block_width", "ground_seed"):
         if getattr(args, name) is not None and args.rough_ground is None:
             parser.error(f"argument {OPTIONS[name]}: only rough ground has it (add --rough-ground SIGMA)")

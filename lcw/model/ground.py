@@ -44,6 +44,9 @@ BLOCK_WIDTH = 0.25
 """The default width of rough ground's blocks (m): about a third of the default gait's 0.765 m step."""
 BLOCK_WIDTH_RANGE = (0.01, 10.0)
 """The widths rough ground's blocks may have (m)."""
+ROUGH_PER_STEP = 1.5
+"""Rough ground for a run reaches this far per step past its start (m): farther than any step of the
+packaged walker (at most 2 r sin(pi/4) = 1.41 m)."""
 
 
 def _number(value: object) -> float | None:
@@ -345,6 +348,7 @@ __all__ = [
     "MAX_HEIGHT",
     "MAX_ROUGHNESS",
     "MAX_STEP",
+    "ROUGH_PER_STEP",
     "ROUGH_START",
     "Ground",
     "LocalGround",

@@ -26,6 +26,11 @@ random draw given to the step map, and nothing here knows which disturbance it i
 The chain is that of the walker and a controller that starts afresh on each step; a controller that
 remembers across steps (the RHC's estimators, its learned bias) is Markov only together with its memory,
 which the Monte Carlo walks keep and the chain does not.
+
+Rough ground drawn from the seed (:class:`lcw.analysis.rough.RoughGround`) is measured by the Monte Carlo
+walks alone: on rough ground the step-to-step state would need the height of the ground ahead relative to
+the stance foot, which the section state does not hold (and one step from z* ends before the rough ground
+starts), so :func:`step_chains` refuses such a scenario.
 """
 
 from __future__ import annotations
@@ -395,6 +400,12 @@ def step_chains(sweep: Sweep, scenarios: Sequence[Scenario], settings: MeshSetti
     """The step-to-step chain of each scenario (module doc): the pilots of all of them on ``sweep`` at
     once, then the draws from all their mesh points."""
     s = settings
+    for sc in scenarios:
+        if sc.disturbances.rough is not None:
+            raise SweepError(
+                f"{sc.label}: the step-to-step chain does not model rough ground (its state would need the "
+                "ground's height ahead); measure it by the Monte Carlo walks"
+            )
     pilots = [
         [_step_case(sc, sc.centre, -1, k, s.draw_seed(-1, k)) for k in range(s.pilot)] for sc in scenarios
     ]

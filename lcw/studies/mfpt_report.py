@@ -11,7 +11,11 @@ from lcw.controllers import shared_walker
 from lcw.studies.mfpt import ChainResult, PassageResult, Scenario
 from lcw.visualization.metastability_figures import MfptSeries
 
-AXES = {"noise": "sensor noise sigma_q (rad)", "random_push": "random push sigma (N s)"}
+AXES = {
+    "noise": "sensor noise sigma_q (rad)",
+    "random_push": "random push sigma (N s)",
+    "rough_ground": "rough ground sigma (m)",
+}
 """The disturbances of the study by name, and the figure's axis label of their level."""
 
 
@@ -20,7 +24,8 @@ class Measurement:
     """The MFPT of one scenario both ways.
 
     Attributes:
-        disturbance: a key of :data:`AXES`; level: its level (rad for noise, N s for pushes).
+        disturbance: a key of :data:`AXES`; level: its level (rad for noise, N s for pushes, m for
+            rough ground).
         scenario: the controller under the disturbance; walks, chain: the Monte Carlo and the chain's results
             (None: not measured).
     """
@@ -57,7 +62,9 @@ HEADER = (
 
 def table_line(m: Measurement) -> str:
     """One line of the table under :data:`HEADER`."""
-    what = f"noise {m.level:g} rad" if m.disturbance == "noise" else f"push {m.level:g} N s"
+    what = {"noise": f"noise {m.level:g} rad", "random_push": f"push {m.level:g} N s"}.get(
+        m.disturbance, f"rough {m.level:g} m"
+    )
     line = f"{m.scenario.label:>10} {what:>17} | "
     est = None if m.walks is None else m.walks.estimate
     if est is None:

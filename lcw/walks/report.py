@@ -107,8 +107,9 @@ class WalkReport:
 
     @property
     def ground(self) -> Ground:
-        """The ground walked on (:class:`lcw.model.ground.Ground`)."""
-        return self.options.disturbances.ground
+        """The ground walked on (:class:`lcw.model.ground.Ground`): the fixed ground, plus the rough ground
+        drawn from the seed if any (:meth:`lcw.analysis.disturbances.Disturbances.walked_ground`)."""
+        return self.options.disturbances.walked_ground(self.options.steps)
 
     @property
     def designed_cycle(self) -> Trajectory | None:
@@ -322,7 +323,8 @@ class WalkReport:
     def disturbance_record(self) -> dict[str, Any]:
         """The run's disturbances (:meth:`lcw.analysis.disturbances.Disturbances.as_dict`), each push with
         what became of it, and the random pushes with each one drawn (``drawn``) and what became of it."""
-        record = {**self.options.disturbances.as_dict(self.model or self.walker), "pushes": self.pushes}
+        d = self.options.disturbances
+        record = {**d.as_dict(self.model or self.walker, self.options.steps), "pushes": self.pushes}
         if record["random_pushes"] is not None:
             record["random_pushes"] = {**record["random_pushes"], "drawn": self.random_pushes}
         return record
