@@ -17,36 +17,51 @@ from lcw.rhc.supervisors import NEVER, SupervisorBase, Watch
 
 
 def _one_by_one(schedule: DecisionSchedule, t: float, t_k: float, i: int) -> tuple[list[float], float]:
-    """The instants next_update returns from t, each from the last, up to the first decision after i."""
+    """The instants next_update returns from t, each from the last, up to the first decision after i or the
+    first instant past the planned impact."""
     out = []
+    overdue = {t_k + schedule.t_f + d for d in schedule.overdue}
     while True:
         t = schedule.next_update(t, t_k, i)
         k = schedule.decision_index(t, t_k)
-        if k is not None and k > i:
+        if (k is not None and k > i) or t in overdue:
             return out, t
         out.append(t)
 
 
 @pytest.mark.parametrize(
-    ("step_time", "decisions", "intervals"),
+    ("step_time", "decisions", "intervals", "overdue"),
     [
-        (0.8, 10, (0.005,)),
-        (0.8, 10, ()),
-        (0.93, 7, (0.005, 0.0125)),
-        (0.7, 10, (0.01, 0.004)),
-        (1.2, 3, (0.08,)),
+        (0.8, 10, (0.005,), ()),
+        (0.8, 10, (), ()),
+        (0.93, 7, (0.005, 0.0125), ()),
+        (0.7, 10, (0.01, 0.004), ()),
+        (1.2, 3, (0.08,), ()),
+        (0.8, 10, (0.005,), (0.002,)),
+        (0.93, 7, (0.005, 0.0125), (0.03, 0.002)),
     ],
 )
 def test_the_check_instants_are_those_next_update_returns_one_after_the_other(
-    step_time, decisions, intervals
+    step_time, decisions, intervals, overdue
 ):
-    schedule = DecisionSchedule(step_time, decisions, intervals)
+    schedule = DecisionSchedule(step_time, decisions, intervals, overdue)
     for t_k in (0.0, 0.8, 17.353):
         tau = step_time / decisions
         starts = [(t_k, 0), (t_k + tau, 1), (t_k + 2.5 * tau, 2), (t_k + step_time - 0.01, decisions - 1)]
         starts += [(t_k + step_time + 0.3, decisions - 1), (t_k + 3 * tau, 1)]  # late; a decided instant
+        starts += [(t_k + step_time, decisions), (t_k + step_time + 0.001, decisions)]  # just past the impact
         for t, i in starts:
             assert schedule.checks(t, t_k, i) == _one_by_one(schedule, t, t_k, i)
+
+
+def test_the_instants_past_the_planned_impact_come_once_each():
+    schedule = DecisionSchedule(0.8, 10, (), (0.002,))
+    t_k = 1.6
+    assert schedule.next_update(t_k + 0.72, t_k, 9) == pytest.approx(t_k + 0.8)  # the decision instant first
+    assert schedule.next_update(t_k + 0.8, t_k, 10) == pytest.approx(t_k + 0.802)
+    assert schedule.next_update(t_k + 0.802, t_k, 10) == pytest.approx(t_k + 0.88)  # then every tau_c again
+    assert schedule.overdue_after(t_k + 0.802, t_k) == math.inf
+    assert DecisionSchedule(0.8, 10).overdue_after(t_k, t_k) == math.inf
 
 
 def test_the_compiled_condition_is_legs_off_reference(walker, default_gait, rng):

@@ -129,3 +129,24 @@ def test_without_settings_the_designed_orbit_is_kept(walker, default_gait):
     designed = AimedOrbit.designed(default_gait, walker.params.MT)
     np.testing.assert_array_equal(orbit.target, designed.target)
     np.testing.assert_array_equal(orbit.target, default_gait.torso_post)
+
+
+def test_a_belief_back_on_the_controller_s_model_aims_at_the_designed_orbit_again(walker, default_gait):
+    """A belief that moved (a push the estimate briefly read as a slope) and came back: within the
+    thresholds of the orbit it left, it would keep that orbit (whose post-impact torso is 1.4e-3 rad off the
+    designed one for a believed slope of -1.5e-4 rad); within the thresholds of the controller's own model it
+    aims at the designed orbit, the same object once there."""
+    ctl = RHCController(walker, default_gait, ESTIMATE)
+    designed = ctl.state.orbit
+    assert designed.is_designed
+    away = ctl.model.follow(designed, _belief(ctl, -1.5e-4, walker.params.MT))
+    assert away is designed  # within slope_change (2e-4 rad) of where it was: kept
+    away = ctl.model.follow(designed, _belief(ctl, -4e-4, walker.params.MT))
+    assert not away.is_designed and away.slope == -4e-4
+    near = ctl.model.follow(away, _belief(ctl, -2.5e-4, walker.params.MT))
+    assert near is away  # moved by less than slope_change from the orbit aimed at, still off home
+    back = ctl.model.follow(away, _belief(ctl, -1e-4, walker.params.MT + 5e-4))
+    assert back.is_designed and back.model_mass == walker.params.MT
+    np.testing.assert_array_equal(back.target, designed.target)
+    np.testing.assert_array_equal(back.q_plus, designed.q_plus)
+    assert ctl.model.follow(back, _belief(ctl, 0.0, walker.params.MT)) is back

@@ -85,6 +85,19 @@ class OrbitPath:
             swing, torso, Polynomial.fit(q1, energy, degree), (float(q1[0]), float(q1[-1])), float(err)
         )
 
+    @classmethod
+    def held(cls, q: np.ndarray, retraction: float) -> OrbitPath:
+        """The path from the configuration ``q`` (rad) that holds the torso's angle and turns the swing leg
+        back towards the vertical at ``retraction`` times the stance leg's rate (0: the swing leg holds its
+        angle): q3 = q3(0), q1 + q2 = (q1 + q2)(0) + (1 + retraction)(q1 - q1(0)). Its outputs vanish at
+        ``q``; as the stance leg turns on, the swing foot comes down (the hip's height r cos q1 falls while
+        the swing leg's reach r cos q2 does not)."""
+        q = np.asarray(q, dtype=float)
+        a = float(q[0])
+        k = 1.0 + float(retraction)
+        swing = Polynomial([float(q[0] + q[1]) - k * a, k])
+        return cls(swing, Polynomial([float(q[2]), 0.0]), Polynomial([0.0]), (a, a + math.pi / 2), 0.0)
+
     @functools.cached_property
     def _slopes(self) -> tuple[Polynomial, Polynomial, Polynomial, Polynomial]:
         """(s', c', s'', c''), built once: the law evaluates them at every step of the integrator."""

@@ -34,7 +34,7 @@ from lcw.rhc.records import Belief, DecisionRecord, Plan
 from lcw.rhc.settings import Bumps, FreeStepEnd, OneStepHorizon, RHCSettings, TwoStepHorizon
 from lcw.rhc.solver import GaussNewtonSettings
 from lcw.rhc.state import RHCLog, RHCState
-from lcw.rhc.supervisors import EventTrigger, OnPlan, PathRescue, PlanCheck, StepExtension
+from lcw.rhc.supervisors import EventTrigger, OnPlan, OverdueStep, PathRescue, PlanCheck, StepExtension
 from lcw.rhc.target import BeliefOrbit
 from lcw.rhc.terms import LookAhead, TorqueChange
 
@@ -57,6 +57,7 @@ __all__ = [
     "ModelEstimator",
     "OnPlan",
     "OneStepHorizon",
+    "OverdueStep",
     "PathRescue",
     "Plan",
     "PlanCheck",

@@ -269,9 +269,10 @@ class RHCController:
         return outcome
 
     def commit(self, outcome: Outcome) -> None:
-        """Keep ``outcome``'s state; log its record if kept, and the start of a supervisor's law."""
+        """Keep ``outcome``'s state; log its record if kept, and the start of a supervisor's law (at a
+        decision: a rescue; without one: an overdue step)."""
         if outcome.state.rescue is not None and outcome.before.rescue is None:
-            self.log.rescues.append(outcome.request.t)
+            (self.log.rescues if outcome.record is not None else self.log.overdue).append(outcome.request.t)
         self.state = outcome.state
         if outcome.record is not None and outcome.kept:
             self.log.decisions.append(outcome.record)

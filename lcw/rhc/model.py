@@ -154,7 +154,9 @@ class RHCModel:
         t_f = self.step_time if step_time is None else step_time
         schedule = self.schedules.get(t_f)
         if schedule is None:
-            schedule = DecisionSchedule(t_f, self.settings.decisions, self.settings.check_intervals())
+            schedule = DecisionSchedule(
+                t_f, self.settings.decisions, self.settings.check_intervals(), self.settings.overdue_delays()
+            )
             self.schedules[t_f] = schedule
         return schedule
 

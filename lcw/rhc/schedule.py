@@ -6,7 +6,9 @@ deciding anything: if the impact comes late they keep the simulator's integratio
 
 A supervisor that watches the walker between decisions (:class:`lcw.rhc.EventTrigger`,
 :class:`lcw.rhc.PlanCheck`) asks for check instants every ``interval`` s since the step's start; the
-schedule merges them with the decision instants. A step whose duration a supervisor changed
+schedule merges them with the decision instants. A supervisor that acts on a step outlasting its plan
+(:class:`lcw.rhc.OverdueStep`) asks for an instant ``delay`` s past the planned impact, where the simulator
+calls the controller whatever the legs do. A step whose duration a supervisor changed
 (:class:`lcw.rhc.StepExtension`) takes the instants of the new duration's schedule for its rest.
 """
 
@@ -39,16 +41,31 @@ class DecisionSchedule:
     """The instants of a step (module doc): its duration ``step_time`` t_f (s), N_c = ``decisions``, and the
     check ``intervals`` (s) in between."""
 
-    def __init__(self, step_time: float, decisions: int, intervals: tuple[float, ...] = ()) -> None:
+    def __init__(
+        self,
+        step_time: float,
+        decisions: int,
+        intervals: tuple[float, ...] = (),
+        overdue: tuple[float, ...] = (),
+    ) -> None:
         self.t_f = float(step_time)
         self.tau_c = self.t_f / decisions
         self.intervals = tuple(intervals)
+        self.overdue = tuple(sorted(overdue))
+
+    def overdue_after(self, t: float, t_k: float) -> float:
+        """The first instant ``t_k + t_f + delay`` after t of the ``overdue`` delays (s; inf: none)."""
+        for delay in self.overdue:
+            if t_k + self.t_f + delay > t + 1e-9:
+                return t_k + self.t_f + delay
+        return math.inf
 
     def next_update(self, t: float, t_k: float, i: int) -> float:
         """The next instant after t of the step that started at t_k, whose last decision was i: the next
-        decision instant, or an earlier check instant before the planned impact."""
+        decision instant, or an earlier check instant before the planned impact, or an earlier instant past
+        it (:meth:`overdue_after`)."""
         i = max(i + 1, int(math.floor((t - t_k) / self.tau_c + 1e-9)) + 1)
-        t_decision = t_k + i * self.tau_c
+        t_decision = min(t_k + i * self.tau_c, self.overdue_after(t, t_k))
         t_next = t_decision
         for h in self.intervals:
             j = int(math.floor((t - t_k) / h + 1e-9)) + 1
@@ -59,20 +76,26 @@ class DecisionSchedule:
 
     def checks(self, t: float, t_k: float, i: int) -> tuple[list[float], float]:
         """The instants :meth:`next_update` returns one after the other from t until the first decision
-        instant after decision i (one whose :meth:`decision_index` is above i): (the instants before it, that
-        decision instant)."""
+        instant after decision i (one whose :meth:`decision_index` is above i) or the first instant past the
+        planned impact (:meth:`overdue_after`): (the instants before it, that instant)."""
         tau_c, intervals = self.tau_c, self.intervals
         t_last = t_k + self.t_f - 1e-9
         out: list[float] = []
         while True:  # next_update and decision_index, inline
             t_decision = t_k + max(i + 1, int(math.floor((t - t_k) / tau_c + 1e-9)) + 1) * tau_c
+            t_over = self.overdue_after(t, t_k) if self.overdue else math.inf
+            t_decision = min(t_decision, t_over)
             t_next = t_decision
             for h in intervals:
                 t_check = t_k + (int(math.floor((t - t_k) / h + 1e-9)) + 1) * h
                 if t_check < t_last and t_check < t_decision - 1e-9:
                     t_next = min(t_next, t_check)
             k = (t_next - t_k) / tau_c
-            if (abs(k - round(k)) <= 1e-6 and int(round(k)) > i) or (out and not t_next > out[-1]):
+            if (
+                (abs(k - round(k)) <= 1e-6 and int(round(k)) > i)
+                or t_next == t_over
+                or (out and not t_next > out[-1])
+            ):
                 return out, t_next
             out.append(t_next)
             t = t_next

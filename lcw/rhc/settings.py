@@ -52,7 +52,15 @@ from lcw.rhc.estimation import (
 from lcw.rhc.guesses import FullStateGuess, TorsoGuess
 from lcw.rhc.qp import SoftRows
 from lcw.rhc.solver import GaussNewtonSettings
-from lcw.rhc.supervisors import EventTrigger, OnPlan, PathRescue, PlanCheck, StepExtension, Supervisor
+from lcw.rhc.supervisors import (
+    EventTrigger,
+    OnPlan,
+    OverdueStep,
+    PathRescue,
+    PlanCheck,
+    StepExtension,
+    Supervisor,
+)
 from lcw.rhc.target import BeliefOrbit
 from lcw.rhc.terms import LookAhead, Objective, TorqueChange
 
@@ -157,7 +165,7 @@ LISTS: dict[str, tuple[type, tuple[type, ...]]] = {
     "objective": (Objective, (TorqueChange, LookAhead)),
     "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows)),
     "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator)),
-    "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue)),
+    "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue, OverdueStep)),
 }
 """The lists of parts of :class:`RHCSettings`: their interface and lcw's own parts of it."""
 
@@ -297,6 +305,10 @@ class RHCSettings:
     def check_intervals(self) -> tuple[float, ...]:
         """The check instants' intervals the supervisors want between decision instants (s)."""
         return tuple(x for part in self.supervisors if (x := part.check_interval()) is not None)
+
+    def overdue_delays(self) -> tuple[float, ...]:
+        """The delays past the planned impact at which the supervisors want to be asked (s)."""
+        return tuple(x for part in self.supervisors if (x := part.overdue_delay()) is not None)
 
     def part(self, name: str) -> Any:
         """The part named ``name`` in one of the lists (its ``name``, e.g. "rescue", or its class name), None

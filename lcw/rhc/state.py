@@ -78,7 +78,10 @@ class RHCLog:
         decisions: the :class:`lcw.rhc.DecisionRecord` of every decision kept.
         triggered: times (s) of the decisions made between decision instants (:class:`lcw.rhc.EventTrigger`,
             and the decisions of a :class:`lcw.rhc.PlanCheck` that were kept).
-        rescues: times (s) from which the rescue held a step (:class:`lcw.rhc.PathRescue`).
+        rescues: times (s) from which the rescue held a step (:class:`lcw.rhc.PathRescue`): a supervisor's
+            law taking over at a decision.
+        overdue: times (s) from which a step that outlasted its plan was held by its posture
+            (:class:`lcw.rhc.OverdueStep`): a supervisor's law taking over without a decision.
         checks: the record of every decision of a :class:`lcw.rhc.PlanCheck`, kept or forgotten (a kept one
             is in ``decisions`` too).
     """
@@ -86,6 +89,7 @@ class RHCLog:
     decisions: list[DecisionRecord] = field(default_factory=list)
     triggered: list[float] = field(default_factory=list)
     rescues: list[float] = field(default_factory=list)
+    overdue: list[float] = field(default_factory=list)
     checks: list[DecisionRecord] = field(default_factory=list)
 
     def step_statistics(self, step: int) -> tuple[int, int]:

@@ -10,7 +10,9 @@ weak, for the whole change), :func:`lcw.gait.torso_orbit` follows the orbit by N
 continuation through intermediate models when the belief moved too far for one Newton solve), and the
 target, the post-impact state the look-ahead and the first guesses refer to, change with it. On the
 plant's own model that orbit is walked with p = 0: the walk settles where the gait is periodic for the
-plant, at the designed step length and period.
+plant, at the designed step length and period. A belief that comes back within the thresholds of the
+controller's own model aims at the designed orbit again (a push the estimate briefly read as a slope leaves
+no target behind off the designed orbit).
 
 The orbit aimed at is a value (:class:`AimedOrbit`), part of the controller's state
 (:class:`lcw.rhc.RHCState`): following the belief gives a new one.
@@ -44,6 +46,7 @@ class AimedOrbit:
         q_plus, dq_plus: its post-impact state (rad, rad/s).
         slope, torso_mass: the believed model it belongs to (rad, kg).
         failures: how many times the orbit could not be followed (the last one found is kept).
+        model_mass: the torso mass of the controller's own model (kg), on which ``gait`` is designed.
     """
 
     gait: Gait
@@ -54,6 +57,7 @@ class AimedOrbit:
     slope: float
     torso_mass: float
     failures: int = 0
+    model_mass: float = math.nan
 
     @classmethod
     def designed(cls, gait: Gait, torso_mass: float) -> AimedOrbit:
@@ -66,7 +70,13 @@ class AimedOrbit:
             gait.dq_plus,
             0.0,
             float(torso_mass),
+            model_mass=float(torso_mass),
         )
+
+    @property
+    def is_designed(self) -> bool:
+        """The designed orbit itself: on the controller's own model (no slope, its torso mass)."""
+        return self.slope == 0.0 and self.torso_mass == self.model_mass
 
 
 @dataclass(frozen=True)
@@ -105,8 +115,13 @@ class BeliefOrbit:
 
     def follow(self, orbit: AimedOrbit, belief: Belief, predictor_for: PredictorFor) -> AimedOrbit:
         """The orbit of the believed model if the belief moved enough from ``orbit``'s, else ``orbit`` itself
-        (also when it cannot be followed: then with one more failure). ``predictor_for`` gives the
+        (also when it cannot be followed: then with one more failure); the designed orbit when the belief is
+        back within ``slope_change`` and ``mass_change`` of the controller's own model (a push the estimate
+        briefly misread leaves no target off the designed orbit behind). ``predictor_for`` gives the
         prediction on an intermediate model of the continuation."""
+        home = abs(belief.slope) <= self.slope_change
+        if home and abs(belief.torso_mass - orbit.model_mass) <= self.mass_change:
+            return orbit if orbit.is_designed else AimedOrbit.designed(orbit.gait, orbit.model_mass)
         moved_slope = abs(belief.slope - orbit.slope) > self.slope_change
         if not moved_slope and abs(belief.torso_mass - orbit.torso_mass) <= self.mass_change:
             return orbit

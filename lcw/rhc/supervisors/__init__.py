@@ -13,6 +13,7 @@ from lcw.rhc.supervisors.base import (
 )
 from lcw.rhc.supervisors.extension import StepExtension
 from lcw.rhc.supervisors.on_plan import OnPlan
+from lcw.rhc.supervisors.overdue import OverdueStep
 from lcw.rhc.supervisors.rescue import PathRescue
 from lcw.rhc.supervisors.trigger import EventTrigger, PlanCheck
 
@@ -21,6 +22,7 @@ __all__ = [
     "EventTrigger",
     "OnPlan",
     "Outcome",
+    "OverdueStep",
     "PathRescue",
     "PlanCheck",
     "Planner",

@@ -3,7 +3,8 @@
 A supervisor is a frozen settings object in :attr:`lcw.rhc.RHCSettings.supervisors`. The controller asks
 each, in the order of that list:
 
-- for the check instants it wants between decision instants (:meth:`Supervisor.check_interval`);
+- for the check instants it wants between decision instants (:meth:`Supervisor.check_interval`), and past
+  the planned impact of a step that outlasts its plan (:meth:`Supervisor.overdue_delay`);
 - at such an instant, whether to decide now (:meth:`Supervisor.between`), e.g. after a push
   (:class:`lcw.rhc.EventTrigger`, :class:`lcw.rhc.PlanCheck`), and what that depends on
   (:meth:`Supervisor.watch`: a threshold on the legs' tracking error), so that the compiled integrator
@@ -189,6 +190,10 @@ class Supervisor(Protocol):
     def check_interval(self) -> float | None:
         """The interval (s) of the check instants it wants between decision instants (None: none)."""
 
+    def overdue_delay(self) -> float | None:
+        """The delay (s) past the planned impact at which it wants to be asked (:meth:`between`) if the step
+        has not ended (None: none)."""
+
     def stop_error(self, *, first: bool, planned: float | None) -> float | None:
         """The predicted torso error at which a decision may stop (None: no say), for a decision that is the
         first of a step or not, with the error ``planned`` by the present step's last decision (None: none
@@ -215,6 +220,10 @@ class SupervisorBase:
 
     def check_interval(self) -> float | None:
         """No check instants."""
+        return None
+
+    def overdue_delay(self) -> float | None:
+        """No instant past the planned impact."""
         return None
 
     def stop_error(self, *, first: bool, planned: float | None) -> float | None:
