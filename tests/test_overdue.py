@@ -107,3 +107,16 @@ def test_a_blind_step_down_lands_with_the_posture_held(walker):
     assert held.steps[2].duration < plain.steps[2].duration  # the swing foot came down sooner
     assert max(float(np.max(s.max_abs_torque)) for s in held.steps) <= 150.0 * (1 + 1e-12)
     assert held.stats["scipy_segments"] == 0
+
+
+def test_the_walk_reports_the_step_held(walker):
+    from lcw.analysis.disturbances import Disturbances
+    from lcw.walks import WalkOptions, run_walk
+
+    spec = rhc_controller(_with_overdue(controller(DEFAULT_CONTROLLER, walker).settings), walker)
+    ground = step_edges([(1.84, -0.02)])
+    report = run_walk(spec, walker, WalkOptions(steps=5, disturbances=Disturbances(ground=ground)))
+    assert report.result.ok, report.result.message
+    (held,) = report.overdue()
+    assert held["step"] == 2 and not report.rescues()
+    assert "overdue: step 2 outlasted its plan" in report.summary()

@@ -291,6 +291,7 @@ class WalkReport:
             "speed_command": self._speed_command(),
             "disturbances": self.disturbance_record(),
             "rescues": self.rescues(),
+            "overdue": self.overdue(),
             "timing": {
                 "wall_time_s": self.wall_time,
                 "realtime_factor": self.realtime_factor,
@@ -313,7 +314,15 @@ class WalkReport:
         """The steps the RHC's rescue took over (:class:`lcw.rhc.PathRescue`): "step" and "t_s", the time (s)
         from which the orbit's virtual constraints held it; empty for a controller without a rescue."""
         log = getattr(self.controller, "log", None)
-        times = [] if log is None else log.rescues
+        return self._steps_at([] if log is None else log.rescues)
+
+    def overdue(self) -> list[dict[str, Any]]:
+        """The steps that outlasted their plan and whose posture was held (:class:`lcw.rhc.OverdueStep`):
+        "step" and "t_s", the time (s) from which; empty for a controller without it."""
+        log = getattr(self.controller, "log", None)
+        return self._steps_at(getattr(log, "overdue", []) if log is not None else [])
+
+    def _steps_at(self, times: list[float]) -> list[dict[str, Any]]:
         starts = [row.record.t_start for row in self.rows]
         if self.rows:  # and the step in progress when the walk ended
             starts.append(self.rows[-1].record.t_start + self.rows[-1].record.duration)
@@ -377,5 +386,9 @@ class WalkReport:
             + "".join(
                 f"\nrescue: the orbit's virtual constraints held step {r['step']} from t = {r['t_s']:.3f} s"
                 for r in self.rescues()
+            )
+            + "".join(
+                f"\noverdue: step {r['step']} outlasted its plan, its posture held from t = {r['t_s']:.3f} s"
+                for r in self.overdue()
             )
         )
