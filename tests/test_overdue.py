@@ -63,8 +63,11 @@ def test_bad_settings_name_their_field(field, value):
         OverdueStep(**{field: value})
 
 
-def _with_overdue(settings: RHCSettings, **fields) -> RHCSettings:
-    return dataclasses.replace(settings, supervisors=(*settings.supervisors, OverdueStep(**fields)))
+def _overdue(settings: RHCSettings, **fields) -> RHCSettings:
+    """``settings`` with its OverdueStep replaced by one of ``fields``, or removed (``remove=True``)."""
+    parts = tuple(p for p in settings.supervisors if not isinstance(p, OverdueStep))
+    extra = () if fields.get("remove") else (OverdueStep(**fields),)
+    return dataclasses.replace(settings, supervisors=parts + extra)
 
 
 def _walk(walker, settings, steps, ground=None):
@@ -80,30 +83,34 @@ def _walk(walker, settings, steps, ground=None):
 
 def test_on_the_orbit_nothing_changes(walker):
     """The default's touchdowns come at their planned impact to within microseconds: with the posture held
-    2 ms past it the walk is the same to the bit, and it never acts."""
-    base = controller(DEFAULT_CONTROLLER, walker).settings
-    a, _ = _walk(walker, base, 4)
-    b, rhc = _walk(walker, _with_overdue(base), 4)
-    assert a.ok and b.ok and not rhc.log.overdue and not rhc.log.rescues
-    np.testing.assert_array_equal(a.trajectory.q, b.trajectory.q)
-    np.testing.assert_array_equal(a.trajectory.u, b.trajectory.u)
+    past it (the default's 8 ms, or 2 ms) the walk is the same to the bit as without, and it never acts."""
+    default = controller(DEFAULT_CONTROLLER, walker).settings
+    assert any(isinstance(p, OverdueStep) and p.delay == 0.008 for p in default.supervisors)
+    a, _ = _walk(walker, _overdue(default, remove=True), 4)
+    for settings in (default, _overdue(default, delay=0.002)):
+        b, rhc = _walk(walker, settings, 4)
+        assert a.ok and b.ok and not rhc.log.overdue and not rhc.log.rescues
+        np.testing.assert_array_equal(a.trajectory.q, b.trajectory.q)
+        np.testing.assert_array_equal(a.trajectory.u, b.trajectory.u)
 
 
-def test_a_blind_step_down_lands_with_the_posture_held(walker):
-    """A 3 cm step down in the second step, unknown to the controller: the default's swing foot, past the
-    planned impact, follows its plan's extrapolation and lands late with the torso pitched on, and its
-    trailing foot cannot lift off after the impact; with the posture held 2 ms past the planned impact
-    (torso angle, swing leg turning back at the stance leg's rate) it lands sooner and walks on, every step
-    physical within the plans' 150 N m, integrated compiled."""
-    base = controller(DEFAULT_CONTROLLER, walker).settings
-    ground = step_edges([(1.84, -0.03)])
-    plain, _ = _walk(walker, base, 8, ground)
+@pytest.mark.parametrize(("drop", "delay"), [(0.02, 0.008), (0.03, 0.002)])
+def test_a_blind_step_down_lands_with_the_posture_held(walker, drop, delay):
+    """A step down in the second step, unknown to the controller: without the part, the swing foot past the
+    planned impact follows its plan's extrapolation and lands late with the torso pitched on, and the
+    trailing foot cannot lift off after the impact; with the posture held ``delay`` s past the planned
+    impact (torso angle, swing leg turning back at the stance leg's rate) it lands sooner and walks on,
+    every step physical within the plans' 150 N m, integrated compiled. 2 cm with the default's 8 ms, 3 cm
+    with 2 ms."""
+    default = controller(DEFAULT_CONTROLLER, walker).settings
+    ground = step_edges([(1.84, -drop)])
+    plain, _ = _walk(walker, _overdue(default, remove=True), 8, ground)
     assert plain.status == "no_liftoff" and len(plain.steps) == 3, plain.message
-    held, rhc = _walk(walker, _with_overdue(base), 8, ground)
+    held, rhc = _walk(walker, _overdue(default, delay=delay), 8, ground)
     assert held.ok and len(held.steps) == 8, held.message
-    assert held.steps[2].step_height == pytest.approx(-0.03)
-    (t,) = rhc.log.overdue  # once, in the step down, 2 ms past its planned impact
-    assert t == pytest.approx(held.steps[2].t_start + 0.8 + 0.002, abs=1e-9)
+    assert held.steps[2].step_height == pytest.approx(-drop)
+    (t,) = rhc.log.overdue  # once, in the step down, delay s past its planned impact
+    assert t == pytest.approx(held.steps[2].t_start + 0.8 + delay, abs=1e-9)
     assert held.steps[2].duration < plain.steps[2].duration  # the swing foot came down sooner
     assert max(float(np.max(s.max_abs_torque)) for s in held.steps) <= 150.0 * (1 + 1e-12)
     assert held.stats["scipy_segments"] == 0
@@ -113,7 +120,7 @@ def test_the_walk_reports_the_step_held(walker):
     from lcw.analysis.disturbances import Disturbances
     from lcw.walks import WalkOptions, run_walk
 
-    spec = rhc_controller(_with_overdue(controller(DEFAULT_CONTROLLER, walker).settings), walker)
+    spec = controller(DEFAULT_CONTROLLER, walker)
     ground = step_edges([(1.84, -0.02)])
     report = run_walk(spec, walker, WalkOptions(steps=5, disturbances=Disturbances(ground=ground)))
     assert report.result.ok, report.result.message

@@ -275,7 +275,7 @@ class RHCSettings:
         change); violated rows softened by an exact penalty and a 0.01 rad swing-foot clearance; and the
         supervisors: the on-plan stop, a longer or shorter step when no plan lands, the orbit's virtual
         constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or 0.2 rad/s
-        off their reference."""
+        off their reference, and the posture held through a step that outlasts its plan by 8 ms."""
         return cls(
             step_end=FreeStepEnd(weight=0.3),
             objective=(
@@ -293,6 +293,7 @@ class RHCSettings:
                 StepExtension(),
                 PathRescue(),
                 PlanCheck(interval=0.005, threshold=(0.02, 0.2)),
+                OverdueStep(),
             ),
             first_guess=FullStateGuess(),
         )

@@ -34,7 +34,10 @@ class OverdueStep(SupervisorBase):
 
     Attributes:
         delay: how long past the planned impact the step may go on before the posture is held (s), in
-            (0, 0.05]: a touchdown that late is a touchdown on the plan.
+            (0, 0.05]: a touchdown that late is a touchdown on the plan. Sensor noise of 3e-3 rad / 3e-2
+            rad/s delays the default's touchdowns by up to 6 ms (5 seeds, 30 steps each); the default 8 ms
+            leaves those alone (with 2 ms the posture was held 7-11 times in each such walk, and one of them
+            slipped in step 29) and still catches a 2 cm step down (with 2 ms, 3 cm).
         retraction: the swing leg's rate back towards the vertical, in units of the stance leg's rate, in
             [0, 5] (0: the swing leg holds its angle).
         frequency: natural frequency w of the outputs' critically damped error (rad/s), > 0.
@@ -44,7 +47,7 @@ class OverdueStep(SupervisorBase):
 
     name: ClassVar[str] = "overdue"
 
-    delay: float = 0.002
+    delay: float = 0.008
     retraction: float = 1.0
     frequency: float = 15.0
     torque_limit: float | None = None
