@@ -28,7 +28,10 @@ def test_overrides_change_the_named_field_only():
     assert recommended.part("extension").shorter == ()  # nothing: ()
     assert with_overrides(recommended, ["StepExtension.shorter=0.2"]).part("extension").shorter == (0.2,)
     kept = [type(p).__name__ for p in with_overrides(recommended, ["rescue=none"]).supervisors]
-    assert kept == ["OnPlan", "StepExtension", "PlanCheck"]
+    assert kept == ["OnPlan", "StepExtension", "PlanCheck", "OverdueStep"]
+    kept = [type(p).__name__ for p in with_overrides(recommended, ["overdue=none"]).supervisors]
+    assert kept == ["OnPlan", "StepExtension", "PathRescue", "PlanCheck"]
+    assert with_overrides(recommended, ["overdue.delay=0.002"]).part("overdue").delay == 0.002
 
 
 @pytest.mark.parametrize(

@@ -35,6 +35,7 @@ def test_the_settings_are_the_core_the_slots_and_the_lists_of_parts():
         "StepExtension",
         "PathRescue",
         "PlanCheck",
+        "OverdueStep",
     ]
     # the options that act only with another part are fields of that part, not switches here
     for name in (

@@ -125,6 +125,24 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _minv_s_h(a, b, cc, d, e, ff, h0, h1, h2):  # noqa: ANN001
+    """M^-1 S (by columns: M^-1 (1, 0, -1), M^-1 (0, 1, -1)) and M^-1 h on the controller's model, by the
+    adjugate of the symmetric 3x3 M = (a, b, cc; b, d, e; cc, e, ff): (X00, X10, X20, X01, X11, X21, m0, m1,
+    m2)."""
+    A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
+    X00 = (A00 - A02) / det
+    X10 = (A01 - A12) / det
+    X20 = (A02 - A22) / det
+    X01 = (A01 - A02) / det
+    X11 = (A11 - A12) / det
+    X21 = (A12 - A22) / det
+    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det
+    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
+    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    return X00, X10, X20, X01, X11, X21, m0, m1, m2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _bhat_bernstein(y, dy, alpha, eps):  # noqa: ANN001
     """v(y, dy) of the Bhat-Bernstein finite-time stabilizer (:func:`lcw.baselines.hzd.bhat_bernstein`, the
     same operations): ``phi = y + sgn(x2)|x2|^(2-a)/(2-a)``,
@@ -156,16 +174,7 @@ def _hzd_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     a, b, cc, d, e, ff, h0, h1, h2, _hx, _hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
-    A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
-    X00 = (A00 - A02) / det  # M^-1 S, column 0 = M^-1 (1, 0, -1)
-    X10 = (A01 - A12) / det
-    X20 = (A02 - A22) / det
-    X01 = (A01 - A02) / det  # column 1 = M^-1 (0, 1, -1)
-    X11 = (A11 - A12) / det
-    X21 = (A12 - A22) / det
-    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det  # M^-1 h
-    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
-    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    X00, X10, X20, X01, X11, X21, m0, m1, m2 = _minv_s_h(a, b, cc, d, e, ff, h0, h1, h2)
     # u = (L_g L_f h)^-1 (v - L_f^2 h), by Cramer's rule on the 2x2 decoupling matrix
     D00 = X20
     D01 = X21
@@ -227,16 +236,7 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     a, b, cc, d, e, ff, h0, h1, h2, hx, hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )
-    A00, A01, A02, A11, A12, A22, det = adjugate(a, b, cc, d, e, ff)
-    X00 = (A00 - A02) / det  # M^-1 S, column 0 = M^-1 (1, 0, -1)
-    X10 = (A01 - A12) / det
-    X20 = (A02 - A22) / det
-    X01 = (A01 - A02) / det  # column 1 = M^-1 (0, 1, -1)
-    X11 = (A11 - A12) / det
-    X21 = (A12 - A22) / det
-    m0 = (A00 * h0 + A01 * h1 + A02 * h2) / det  # M^-1 h
-    m1 = (A01 * h0 + A11 * h1 + A12 * h2) / det
-    m2 = (A02 * h0 + A12 * h1 + A22 * h2) / det
+    X00, X10, X20, X01, X11, X21, m0, m1, m2 = _minv_s_h(a, b, cc, d, e, ff, h0, h1, h2)
     # gain H M^-1 S, drift -H M^-1 h, and u = gain^-1 (-w^2 y - 2 w dy - curvature - drift)
     D00 = h00 * X00 + X20
     D01 = h00 * X01 + X21
