@@ -76,9 +76,11 @@ class PushForces:
             and impulse (else :class:`lcw.errors.EngineError`).
 
     Attributes:
-        ticks: control ticks per window; force_scale: 1 / window (1/s), the force per unit impulse;
+        ticks: control ticks per window.
+        window: the window (s), a whole number of ticks.
+        force_scale: 1 / window (1/s), the force per unit impulse.
         records: the applied pushes, as :class:`lcw.sim.JumpRecord` (``t`` the window's start, ``dq_after``
-        at its end, ``window`` and the measured ``ground_impulse``), in the order their windows ended.
+            at its end, ``window`` and the measured ``ground_impulse``), in the order their windows ended.
     """
 
     def __init__(self, mw: MujocoWalker, jumps: tuple[VelocityJump, ...]) -> None:
