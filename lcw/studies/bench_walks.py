@@ -10,6 +10,7 @@ ratios measured side by side in one run.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import timeit
 
@@ -115,7 +116,9 @@ def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float
     decisions' wall time (their records' ``wall_time``) taken out (``loop_realtime_factor``: the engine's
     own speed), and bare
     ``mujoco.mj_step`` calls at the same time step: their cost (``mj_step_us``) and realtime factor
-    (``bare_realtime_factor``). None without the mujoco package."""
+    (``bare_realtime_factor``). Each engine first walks one step untimed, so that the timed walk measures its
+    loop, not its start-up (the MuJoCo model built from the URDF, the compiled ticks loaded). None without the
+    mujoco package."""
     try:
         import mujoco
 
@@ -126,6 +129,7 @@ def engine_walks(walker: Walker, spec: ControllerSpec, steps: int, offset: float
     options = WalkOptions(steps=steps, torso_offset=offset, torso_rate=rate)
     out: dict = {"timestep_s": settings.timestep, "control_rate_hz": settings.control_rate}
     for name, engine in (("lcw", None), ("mujoco", MujocoEngine(settings))):
+        run_walk(spec, walker, dataclasses.replace(options, steps=1), engine=engine)  # start-up, untimed
         rep = run_walk(spec, walker, options, engine=engine)
         simulated = float(rep.result.trajectory.t[-1]) if len(rep.result.trajectory.t) else 0.0
         log = getattr(rep.controller, "log", None)
