@@ -14,7 +14,7 @@ import pytest
 
 from lcw.analysis.section import to_section
 from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef
-from lcw.sim import simulate
+from lcw.sim import SimulationOptions, simulate
 from lcw.studies.comparison import (
     KINDS,
     Case,
@@ -35,7 +35,7 @@ def test_the_full_suite_has_the_rows_of_the_goals():
     kinds = [r.kind for r in rows]
     assert tuple(dict.fromkeys(kinds)) == KINDS
     counts = [kinds.count(k) for k in KINDS]
-    assert counts == [4, 16, 12, 15, 3, 8, 3, 4]
+    assert counts == [4, 16, 12, 15, 3, 8, 3, 4, 16, 16]
     assert {(r.point, r.direction) for r in rows if r.kind == "push"} == {
         (p, d) for p in ("hip", "torso") for d in (1.0, -1.0)
     }
@@ -64,6 +64,11 @@ def test_the_full_suite_has_the_rows_of_the_goals():
         and len({(p.point, p.impulse, p.time) for p in pushes}) == 1
         for pushes in trains
     )
+    # a single step down or up, at four positions of step 2
+    ground = [r for r in rows if r.kind in ("step-down", "step-up")]
+    assert {r.edge[0] for r in ground} == {2} and {r.edge[1] for r in ground} == {0.1, 0.3, 0.5, 0.7}
+    assert sorted({r.edge[2] for r in ground}) == [-0.05, -0.03, -0.02, -0.01, 0.005, 0.01, 0.02, 0.03]
+    assert all((r.edge[2] < 0) == (r.kind == "step-down") for r in ground)
     assert len({r.key for r in rows}) == len(rows)
     # the columns: hzd, rhc, rhc-p and the registry's default, once
     assert suite_controllers()[:3] == ("hzd", "rhc", "rhc-p") and DEFAULT_CONTROLLER in suite_controllers()
@@ -204,3 +209,34 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         module.main(["--suite", "--controller", "hzd", "--set", "alpha=3"])
     assert exc.value.code == 2
+
+
+def test_a_ground_case_is_the_walk_walk_py_places_by_hand():
+    """A step-down row: the edge 0.3 m ahead of step 2's stance foot on the controller's orbit (two of its
+    step lengths from the first stance foot), judged as the noise rows; the same walk simulated directly on
+    that ground. The default walks a 2 cm step down there, the paper's RHC does not (its trailing foot does
+    not lift off after the impact)."""
+    from lcw.model.ground import step_edges
+
+    s = replace(SuiteSettings(kinds=("step-down",)), step_downs=(0.02,), ground_positions=(0.3,), steps=8)
+    (row,) = suite_rows(s, 10.0)
+    assert row.edge == (2, 0.3, -0.02)
+    results = {}
+    for ref in (ControllerRef("default"), RHC):
+        ctx = suite_context(ref)
+        r = run_case(Case(ref, row), s)
+        x = 2 * ctx.speed * ctx.step_time + 0.3
+        q = np.array([ctx.z[0], -ctx.z[0], ctx.z[1]])
+        res = simulate(
+            ctx.walker,
+            ctx.spec.build(ctx.walker),
+            q,
+            np.array(ctx.z[2:]),
+            s.steps,
+            SimulationOptions(ground=step_edges([(x, -0.02)])),
+        )
+        assert r["status"] == res.status and r["steps_taken"] == len(res.steps)
+        assert r["passed"] == (res.ok and r["peak_torque_Nm"] <= 150.0)
+        results[ref.name] = r
+    assert results["default"]["passed"] and not results["rhc"]["passed"]
+    assert results["rhc"]["status"] == "no_liftoff"

@@ -226,6 +226,10 @@ def test_cases_reduce_alike_in_any_order_and_missing_ones_show():
         {"speed_pushes": (("knee", 1.0),)},
         {"train_length": 0},
         {"double_pushes": ((("hip", 1.0),),)},
+        {"ground_step": 0},
+        {"ground_positions": (1.5,)},
+        {"step_downs": (0.3,)},
+        {"step_ups": (0.0,)},
     ],
 )
 def test_bad_settings_are_rejected(bad):
@@ -234,3 +238,27 @@ def test_bad_settings_are_rejected(bad):
     with pytest.raises(DisturbanceError) as exc:
         SuiteSettings(**bad)
     assert exc.value.field == next(iter(bad))
+
+
+def test_the_largest_step_walked_at_every_position_has_every_smaller_one_walked():
+    s = SuiteSettings(kinds=("step-down",), step_downs=(0.01, 0.02, 0.03), ground_positions=(0.1, 0.5))
+    rows = suite_rows(s, 10.0)
+    # "a": walks everything up to 2 cm, and 3 cm only at 0.5 m; "b": walks 2 cm but not 1 cm at 0.1 m;
+    # "c": nothing
+    walked = {
+        "a": {(0.01, 0.1), (0.01, 0.5), (0.02, 0.1), (0.02, 0.5), (0.03, 0.5)},
+        "b": {(0.01, 0.5), (0.02, 0.1), (0.02, 0.5), (0.03, 0.1), (0.03, 0.5)},
+        "c": set(),
+    }
+    results = [
+        {"controller": n, "row": r.key, "kind": r.kind, "passed": (-r.edge[2], r.edge[1]) in ok}
+        for n, ok in walked.items()
+        for r in rows
+    ]
+    table = reduce_cases(results, rows, list(walked), {n: n for n in walked}, reference=None)
+    assert [table.largest_step("step-down", n) for n in walked] == ["2 cm", "none", "none"]
+    assert table.counts("a")["step-down"] == (5, 6)
+    assert (
+        "| a step down: the largest walked at every position | 2 cm | none | none |"
+        in table.compact_markdown()
+    )

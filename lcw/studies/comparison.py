@@ -30,7 +30,11 @@ The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lc
 - **double-push**: two pushes at 0.4 s of steps 1 and 2 (12 N s backward on the torso twice, 15 N s forward
   on the hip twice, 15 N s forward on the hip then 12 N s backward on the torso): pass as noise;
 - **push-train**: the same push at 0.4 s of each of steps 1..10 (8 N s, each point and direction): pass as
-  noise.
+  noise;
+- **step-down**, **step-up**: a single step in the ground (1, 2, 3, 5 cm down; 0.5, 1, 2, 3 cm up), the
+  controller told nothing, its edge 0.1, 0.3, 0.5 or 0.7 m ahead of step 2's stance foot on the controller's
+  orbit (:mod:`lcw.model.ground`): pass as noise; the compact table gives the largest height walked at every
+  position, every smaller one walked too.
 
 A case is a function of (controller name, its ``--set`` overrides, row, settings) alone: it builds its walker,
 controller and orbit (once per process, :func:`suite_context`), so the cases can run in any order and in any
@@ -49,6 +53,7 @@ from lcw.analysis.disturbances import Disturbances, Push, SensorNoise
 from lcw.analysis.recovery import run_disturbed
 from lcw.controllers import DEFAULT_CONTROLLER, ControllerRef, ControllerSpec
 from lcw.errors import ControllerError
+from lcw.model.ground import step_edges
 from lcw.model.parameters import within_torque_limit
 from lcw.model.walker import Walker, load_walker
 from lcw.rhc import SpeedSchedule
@@ -101,7 +106,8 @@ class Row:
     """One disturbance row: ``key`` (unique), ``kind`` (of :data:`KINDS`), ``label`` (the table's), ``short``
     (the figure's); a push row's ``point`` and ``direction`` (+1 forward; its phases are the settings'
     ``push_times``); the others' ``disturbances`` (their pushes at nominal times) and, for a speed change,
-    the command's ``speed`` entries ((step, m/s), ...)."""
+    the command's ``speed`` entries ((step, m/s), ...); a ground row's ``edge``: (step k, distance d m, height
+    change m, + up), the edge d ahead of step k's stance foot on the controller's orbit."""
 
     key: str
     kind: str
@@ -111,6 +117,7 @@ class Row:
     direction: float = 0.0
     disturbances: Disturbances = field(default_factory=Disturbances)
     speed: tuple[tuple[int, float], ...] = ()
+    edge: tuple[float, ...] = ()
 
 
 def _push_text(p: PushSpec) -> str:
@@ -237,7 +244,28 @@ def suite_rows(settings: SuiteSettings, model_torso_mass: float) -> list[Row]:
                 f"torso {m.mass * 100 * s.mixture_mass:+g} %, {push.impulse:+g} N s on the {m.point}, noise"
             )
             rows.append(Row(f"mixture/{i + 1}", "mixture", label, f"mixture {i + 1}", disturbances=d))
-    return rows + _combination_rows(s)
+    return rows + _combination_rows(s) + _ground_rows(s)
+
+
+def _ground_rows(s: SuiteSettings) -> list[Row]:
+    """A row per height and position of ``step_downs`` and ``step_ups`` (module doc)."""
+    rows: list[Row] = []
+    for kind, heights, sign in (("step-down", s.step_downs, -1.0), ("step-up", s.step_ups, 1.0)):
+        if kind not in s.kinds:
+            continue
+        for h in heights:
+            for d in s.ground_positions:
+                word = "down" if sign < 0 else "up"
+                rows.append(
+                    Row(
+                        f"{kind}/{100 * h:g}/{d:g}",
+                        kind,
+                        f"step {word} {100 * h:g} cm, {d:g} m ahead of step {s.ground_step}'s stance foot",
+                        f"{word} {100 * h:g} cm @{d:g}",
+                        edge=(s.ground_step, float(d), sign * float(h)),
+                    )
+                )
+    return rows
 
 
 @dataclass(frozen=True)
@@ -328,6 +356,10 @@ def _judged_walk(ctx: SuiteContext, row: Row, s: SuiteSettings) -> dict:
     """The walk of a row other than a push envelope, and its verdict (module doc)."""
     d = row.disturbances
     d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
+    if row.edge:
+        k, distance, height = row.edge
+        step_length = ctx.speed * ctx.step_time  # on the orbit: the stance foot of step k is k of them ahead
+        d = replace(d, ground=step_edges([(int(k) * step_length + distance, height)]))
     o = run_disturbed(ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation)
     walked = bool(o.extra["walked"])
     within = within_torque_limit(o.peak_torque, s.torque_limit)

@@ -28,6 +28,8 @@ KIND_NAMES = {
     "speed-push": "push in a speed change",
     "double-push": "two pushes",
     "push-train": "push on every step",
+    "step-down": "a step down",
+    "step-up": "a step up",
 }
 
 Envelope = tuple[list[float], list[float], list[bool]]
@@ -137,6 +139,20 @@ class ComparisonTable:
                 out[kind] = (sum(counted), len(counted))
         return out
 
+    def largest_step(self, kind: str, name: str) -> str:
+        """The largest height (cm) of the ``kind`` rows ("step-down", "step-up") that ``name`` walked at every
+        position, every smaller height walked too ("none": not even the smallest; "-": no results)."""
+        rows = [r for r in self.rows if r.kind == kind and r.edge]
+        verdicts = [(abs(r.edge[2]), self.passed(r, name)) for r in rows]
+        if not verdicts or any(v is None for _, v in verdicts):
+            return "-"
+        best = None
+        for h in sorted({h for h, _ in verdicts}):
+            if not all(v for x, v in verdicts if x == h):
+                break
+            best = h
+        return "none" if best is None else f"{100 * best:g} cm"
+
     def cell(self, row: Row, name: str) -> str:
         """The table's text of a cell (:func:`cell_text`)."""
         r = self.result(row, name)
@@ -234,6 +250,14 @@ class ComparisonTable:
                     p, total = self.counts(n).get(kind, (0, 0))
                     cells.append(f"{p} of {total}" if total else "-")
                 out.append(f"| {KIND_NAMES[kind]}: passed | " + " | ".join(cells) + " |")
+        for kind in ("step-down", "step-up"):
+            if any(r.kind == kind for r in self.rows):
+                cells = [self.largest_step(kind, n) for n in self.controllers]
+                out.append(
+                    f"| {KIND_NAMES[kind]}: the largest walked at every position | "
+                    + " | ".join(cells)
+                    + " |"
+                )
         totals = []
         for n in self.controllers:
             c = self.counts(n)

@@ -9,16 +9,31 @@ from dataclasses import dataclass
 
 from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS
 from lcw.errors import DisturbanceError
+from lcw.model.ground import MAX_STEP
 from lcw.model.parameters import LIMITS
 from lcw.sim import SimulationOptions
 
-KINDS = ("push", "slope", "mass", "noise", "mixture", "speed-push", "double-push", "push-train")
+KINDS = (
+    "push",
+    "slope",
+    "mass",
+    "noise",
+    "mixture",
+    "speed-push",
+    "double-push",
+    "push-train",
+    "step-down",
+    "step-up",
+)
 """The row sets of the suite: the push envelope per point and direction, the persistent disturbances (slope,
-plant torso mass), sensor noise, and the combinations (mixtures of everything at once, a push during a speed
-change, two pushes in consecutive steps, a push on every step)."""
+plant torso mass), sensor noise, the combinations (mixtures of everything at once, a push during a speed
+change, two pushes in consecutive steps, a push on every step), and a single step down or up in the ground,
+unknown to the controller, at several positions within a step."""
 
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 SHORT = {"forward": "fwd", "backward": "back"}
+MAX_POSITION = 1.0
+"""The farthest a ground row's edge may lie ahead of its step's stance foot (m): past a step of the walker."""
 PUSH_SCANS = ("envelope", "minimum")
 """How a push row scans its phases (:func:`lcw.analysis.envelope.scan_envelope`): every phase to its own first
 failure, or every phase only up to the smallest first failure (the minimum exact, the other phases' figures
@@ -83,6 +98,11 @@ class SuiteSettings:
             double_push_time (s).
         train_pushes: pushes each given on ``train_length`` consecutive steps from ``push_step`` (>= 1), at
             train_time (s) of every one.
+        ground_step: the step (>= 1) whose stance foot the ground rows' edges are measured from, on the
+            controller's orbit (k times its step length from the first stance foot);
+            ground_positions: the edges' distances ahead of that stance foot (m, in (0, 1]);
+            step_downs, step_ups: the heights of the single steps (m, in (0, 0.25]), a row per height and
+            position (a "step-down" or "step-up" row).
         simulation: simulator options (None: the defaults).
 
     Raises :class:`lcw.errors.DisturbanceError` naming the field for a value out of range.
@@ -126,6 +146,10 @@ class SuiteSettings:
     train_pushes: tuple[PushSpec, ...] = (("torso", -8.0), ("torso", 8.0), ("hip", 8.0), ("hip", -8.0))
     train_length: int = 10
     train_time: float = 0.4
+    ground_step: int = 2
+    ground_positions: tuple[float, ...] = (0.1, 0.3, 0.5, 0.7)
+    step_downs: tuple[float, ...] = (0.01, 0.02, 0.03, 0.05)
+    step_ups: tuple[float, ...] = (0.005, 0.01, 0.02, 0.03)
     simulation: SimulationOptions | None = None
 
     def __post_init__(self) -> None:
@@ -158,6 +182,11 @@ class SuiteSettings:
             and all(_push_spec(p) for p in combination_pushes),
             "train_pushes": all(_push_spec(p) for p in self.train_pushes),
             "train_length": _integer(self.train_length, 1),
+            "ground_step": _integer(self.ground_step, 1),
+            "ground_positions": bool(self.ground_positions)
+            and all(_number(x) and 0.0 < x <= MAX_POSITION for x in self.ground_positions),
+            "step_downs": all(_number(h) and 0.0 < h <= MAX_STEP for h in self.step_downs),
+            "step_ups": all(_number(h) and 0.0 < h <= MAX_STEP for h in self.step_ups),
         }
         for name in ("speed_push_time", "double_push_time", "train_time", "mixture_push_time"):
             checks[name] = _in_step(getattr(self, name), self.reference_step)
@@ -183,6 +212,10 @@ class SuiteSettings:
         """The push time (s) for a controller whose nominal step lasts ``step_time`` s: ``nominal`` scaled by
         min(1, step_time / reference_step)."""
         return nominal * min(1.0, step_time / self.reference_step)
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _integer(value: object, low: int) -> bool:
