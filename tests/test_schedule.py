@@ -153,3 +153,16 @@ def test_the_rhc_hands_its_check_instants_with_the_smallest_threshold_in_force(w
 
 def _a_path_law(rhc):
     return PathRescue().law(rhc.model.walker, rhc.model.orbit_path(10), rhc.model.u_max)
+
+
+def test_the_check_limits_are_the_smallest_threshold_in_force():
+    from lcw.rhc.schedule import check_limits
+
+    times = np.array([0.1, 0.5, 0.75])
+    remaining = 0.8 - times
+    watches = [((0.02, 0.2), 0.1), ((0.01, 0.1), 0.5), ((math.inf, math.inf), 0.0)]
+    limits = check_limits(times, remaining, watches)
+    np.testing.assert_array_equal(limits, [[0.01, 0.1], [0.02, 0.2], [math.inf, math.inf]])
+    assert check_limits(times, remaining, []).shape == (3, 2) and np.all(
+        np.isinf(check_limits(times, remaining, []))
+    )

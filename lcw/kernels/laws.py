@@ -45,6 +45,20 @@ def _limit_row(scale, gi, bi):  # noqa: ANN001
     return scale
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu):  # noqa: ANN001
+    """``lam`` limited by the contact's rows at u = u_ff + lam du: |u_j| <= u_max, F_y >= f_min and
+    |F_x| <= mu F_y, with the feedforward's values (uf, ffx, ffy) and their change along the feedback (du,
+    dfx, dfy)."""
+    lam = _limit_row(lam, uf0 - u_max, du0)
+    lam = _limit_row(lam, -uf0 - u_max, -du0)
+    lam = _limit_row(lam, uf1 - u_max, du1)
+    lam = _limit_row(lam, -uf1 - u_max, -du1)
+    lam = _limit_row(lam, f_min - ffy, -dfy)
+    lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
+    return _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+
+
 @njit(cache=True, error_model="numpy")
 def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
@@ -108,13 +122,7 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         du1 = U10 * d0 + U11 * d1
         dfx = F00 * d0 + F01 * d1
         dfy = F10 * d0 + F11 * d1
-        lam = _limit_row(lam, uf0 - u_max, du0)
-        lam = _limit_row(lam, -uf0 - u_max, -du0)
-        lam = _limit_row(lam, uf1 - u_max, du1)
-        lam = _limit_row(lam, -uf1 - u_max, -du1)
-        lam = _limit_row(lam, f_min - ffy, -dfy)
-        lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
-        lam = _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+        lam = _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
         w0 = a0 + lam * d0
         w1 = a1 + lam * d1
         u0 = p0 + (U00 * w0 + U01 * w1)
@@ -275,13 +283,7 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         ffy = hy - (ey0 * m0 + ey1 * m1 + ey2 * m2) + gy0 * uf0 + gy1 * uf1
         dfx = gx0 * du0 + gx1 * du1
         dfy = gy0 * du0 + gy1 * du1
-        lam = _limit_row(lam, uf0 - u_max, du0)
-        lam = _limit_row(lam, -uf0 - u_max, -du0)
-        lam = _limit_row(lam, uf1 - u_max, du1)
-        lam = _limit_row(lam, -uf1 - u_max, -du1)
-        lam = _limit_row(lam, f_min - ffy, -dfy)
-        lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
-        lam = _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
+        lam = _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
         u0 = uf0 + lam * du0
         u1 = uf1 + lam * du1
     if limited:

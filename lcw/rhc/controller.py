@@ -17,7 +17,6 @@ compiled integrator calls :meth:`RHCController.update` only at those where a sup
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -30,6 +29,7 @@ from lcw.planning.virtual import PathLaw
 from lcw.rhc.decision import Hook, decide
 from lcw.rhc.model import RHCModel
 from lcw.rhc.records import Belief, DecisionRecord, Plan
+from lcw.rhc.schedule import check_limits
 from lcw.rhc.settings import RHCSettings
 from lcw.rhc.state import RHCLog, RHCState
 from lcw.rhc.supervisors import Outcome, Request, Watch
@@ -181,13 +181,9 @@ class RHCController:
             return None
         instants, until = self.model.schedule(s.step_time).checks(t, s.t_k, s.i)
         times = np.array(instants)
-        limits = np.full((times.size, 2), math.inf)
-        if s.rescue is None:
-            remaining = (s.t_k + self.step_time) - times  # as lcw.rhc.EventTrigger.early has it
-            for w in watches:
-                if w.threshold[0] < math.inf or w.threshold[1] < math.inf:
-                    on = remaining >= w.min_remaining
-                    limits[on] = np.minimum(limits[on], w.threshold)
+        remaining = (s.t_k + self.step_time) - times  # as lcw.rhc.EventTrigger.early has it
+        watched = [] if s.rescue is not None else [(w.threshold, w.min_remaining) for w in watches]
+        limits = check_limits(times, remaining, watched)
         ref = s.law.reference
         reference = (ref.coefficients, ref.t0, ref.eta, s.law.settings.hold_end_velocity)
         return CheckInstants(times, limits, reference, until)

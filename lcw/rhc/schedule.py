@@ -104,3 +104,17 @@ class DecisionSchedule:
         """i if t is the decision instant tau_k^i of the step that started at t_k, else None (a check)."""
         k = (t - t_k) / self.tau_c
         return int(round(k)) if abs(k - round(k)) <= 1e-6 else None
+
+
+def check_limits(
+    times: np.ndarray, remaining: np.ndarray, watches: list[tuple[tuple[float, float], float]]
+) -> np.ndarray:
+    """The legs' tracking error (rad, rad/s) above which a supervisor may decide at each check instant of
+    ``times``, with ``remaining`` s left to the planned impact there: the smallest ``threshold`` of the
+    ``(threshold, min_remaining)`` watches whose ``min_remaining`` holds, inf where none does; (n, 2)."""
+    limits = np.full((len(times), 2), math.inf)
+    for threshold, min_remaining in watches:
+        if threshold[0] < math.inf or threshold[1] < math.inf:
+            on = remaining >= min_remaining
+            limits[on] = np.minimum(limits[on], threshold)
+    return limits
