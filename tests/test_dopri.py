@@ -179,10 +179,11 @@ def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
     # lambda (Pinocchio: RNEA + CRBA of the extended model, lcw.planning.Tracker.affine / feedback_scale) on
     # the controller's model, and the plant's ABA accelerations and stance reaction: near the reference
     # (small feedback, lambda = 1), farther (0 < lambda < 1), and with a feedforward that violates a limit
-    # (lambda = 0), before and after the reference's end, with and without the end velocity held.
+    # (lambda = 0; beyond the torque bound, the torque saturated at it), before and after the reference's
+    # end, with and without the end velocity held.
     plant, _ = point_mass_model(walker)
     P = plant.args
-    seen = {"one": 0, "partial": 0, "zero": 0}
+    seen = {"one": 0, "partial": 0, "zero": 0, "saturated": 0}
     for ctrl_walker in (walker, heavy_torso):
         model, reason = point_mass_model(ctrl_walker)
         assert model is not None, reason
@@ -216,6 +217,10 @@ def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
                     np.testing.assert_allclose(dx[3:], ddq, rtol=1e-10, atol=1e-9)
                     np.testing.assert_allclose(f_c, [f.Fx, f.Fy], rtol=1e-10, atol=1e-8)
                     seen["one" if lam == 1.0 else "zero" if lam == 0.0 else "partial"] += 1
+                    # the actuators saturate: never beyond u_max, and exactly at it when the
+                    # feedforward is beyond it
+                    assert np.all(np.abs(u) <= physical.u_max)
+                    seen["saturated"] += int(np.any(np.abs(u) == physical.u_max))
     assert min(seen.values()) >= 10, seen  # every case was exercised
 
 

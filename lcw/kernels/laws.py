@@ -9,7 +9,7 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
   controller's model) ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``, ``Q = h_c + M_c[:, :2] v``,
   ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2] ddq3)[:2]``; with limits
   (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the lambda of
-  :meth:`lcw.planning.Tracker.feedback_scale`;
+  :meth:`lcw.planning.Tracker.feedback_scale` and u saturates at u_max;
 - the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
   outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
   model with v from the Bhat-Bernstein finite-time stabilizer;
@@ -125,8 +125,9 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         lam = _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
         w0 = a0 + lam * d0
         w1 = a1 + lam * d1
-        u0 = p0 + (U00 * w0 + U01 * w1)
-        u1 = p1 + (U10 * w0 + U11 * w1)
+        # the actuators saturate at u_max (lcw.planning.Tracker.torque)
+        u0 = min(max(p0 + (U00 * w0 + U01 * w1), -u_max), u_max)
+        u1 = min(max(p1 + (U10 * w0 + U11 * w1), -u_max), u_max)
     # the plant: M ddq = S u - h
     plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
     out[4] = lam

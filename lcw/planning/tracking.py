@@ -26,6 +26,12 @@ stays an ODE with a Lipschitz right-hand side (no switching, no chattering); far
 and the tracker is the plain computed torque above. Inequalities the feedforward already violates only
 stop the feedback from making them worse (lambda_i = 0 when b_i . d > 0).
 
+A feedforward beyond the torque bound (a reference the plant cannot follow within it, e.g. the plan kept
+after a failed decision, planned from a state a push has since moved) is then **saturated** as the hip
+actuators would saturate: ``u_j = clip(u_j, -u_max, u_max)``, and the legs fall behind the reference. The
+clip is also continuous in the state, and does nothing whenever the feedforward is within the bound (the
+scaled feedback keeps it there).
+
 **The law object** (:class:`TrackingLaw`): what the RHC hands the simulator between two decisions, the
 reference in force tracked this way. It owns both forms of the law: :meth:`TrackingLaw.torque`, the Python
 torque on the controller's Pinocchio model (this module's :class:`Tracker`), and
@@ -86,8 +92,8 @@ class TrackingSettings:
         frequency: natural frequency w (rad/s), > 0: Kp = w^2, Kd = 2 zeta w.
         damping: damping ratio zeta, > 0.
         limits: if given, the PD feedback is scaled down so that it keeps the hip torques and the stance
-            reaction within the controller's physical limits less these margins (module doc); None
-            (default) is the plain computed torque.
+            reaction within the controller's physical limits less these margins, and the torque saturates
+            at the controller's u_max (module doc); None (default) is the plain computed torque.
         hold_end_velocity: past the planned impact (an impact that comes late) the legs track the end
             velocity (zero reference acceleration) instead of the reference's end acceleration, so that the
             swing foot, planned to come down, keeps coming down (default; False: the reference's own
@@ -213,8 +219,8 @@ class Tracker:
     def torque(
         self, q: np.ndarray, dq: np.ndarray, z_ref: np.ndarray, dz_ref: np.ndarray, ddz_ref: np.ndarray
     ) -> np.ndarray:
-        """Hip torques u = (u1, u2) (N m) that make z2 track the reference (with the feedback scaled to the
-        limits, if any)."""
+        """Hip torques u = (u1, u2) (N m) that make z2 track the reference (with limits: the feedback scaled
+        to them, and the torque saturated at u_max; module doc)."""
         if self.gains.limits is None:
             return self.solve(q, dq, self.commanded_acceleration(q, dq, z_ref, dz_ref, ddz_ref))[0]
         g = self.gains
@@ -222,7 +228,8 @@ class Tracker:
         aff = self.affine(q, dq)
         lam = self.feedback_scale(aff, ddz_ref, d)
         self.last_scale = lam
-        return aff.u0 + aff.U @ (ddz_ref + lam * d)
+        u_max = self.limits.u_max
+        return np.clip(aff.u0 + aff.U @ (ddz_ref + lam * d), -u_max, u_max)
 
 
 class TrackingLaw:
