@@ -3,10 +3,15 @@ accelerations."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from lcw import FunctionController, SimulationOptions, simulate
+from lcw.analysis.disturbances import Push
+from lcw.analysis.recovery import run_push
+from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError, ModelError
 from lcw.model import PhysicalLimits
 from lcw.planning.reference import ReferenceFamily
@@ -148,3 +153,40 @@ def test_limits_are_validated(walker):
         TrackingLimits(min_normal_force=-1.0)
     with pytest.raises(ControllerError, match="TrackingLimits"):
         TrackingSettings(limits=(150.0, 0.8))
+
+
+def test_a_feedforward_beyond_the_torque_bound_saturates(walker, default_gait, rng):
+    """Where the reference's own acceleration asks more than u_max of a hip, the limited tracker gives that
+    hip exactly +-u_max (as a saturated actuator), and a hip within the bound the torque of the scaled
+    command (eq. 1 solved for it by RNEA)."""
+    tracker = _limited(walker)
+    plain = Tracker(walker)
+    saturated = 0
+    for q, dq, z, v, a in _post_jump_states(walker, default_gait, rng, 30):
+        a = a + rng.normal(0.0, 150.0, 2)  # rad/s^2: a reference the hips cannot follow within 150 N m
+        u = tracker.torque(q, dq, z, v, a)
+        lam = tracker.last_scale
+        aff = tracker.affine(q, dq)
+        g = tracker.gains
+        d = g.kd * (v - dq[:2]) + g.kp * (z - q[:2])
+        u_cmd = aff.u0 + aff.U @ (a + lam * d)  # the scaled command, unsaturated
+        np.testing.assert_allclose(u_cmd, plain.solve(q, dq, a + lam * d)[0], atol=1e-8)
+        assert np.all(np.abs(u) <= 150.0)
+        for j in range(2):
+            if abs(u_cmd[j]) > 150.0:
+                saturated += 1
+                assert u[j] == math.copysign(150.0, u_cmd[j])
+            else:
+                assert u[j] == pytest.approx(u_cmd[j], abs=1e-9)
+    assert saturated >= 10  # the test exercised the saturation
+
+
+def test_a_late_backward_push_is_walked_within_the_bound(walker):
+    """-4.5 N s on the hip at 0.65 s of step 1: the plan kept after the next step's failed decisions asks up
+    to 161 N m of the tracking; saturated at 150 N m, the default walks back onto its orbit (every step
+    physical on the full simulator)."""
+    spec = controller(DEFAULT_CONTROLLER, walker)
+    push = Push("hip", -4.5, step=1, time=0.65)
+    out = run_push(walker, spec.build, spec.orbit(walker).z, push, steps=30, tol=1e-3)
+    assert out.recovered and out.status == "walking", out.message
+    assert out.peak_torque == pytest.approx(150.0, rel=1e-12)  # the bound was reached, and held
