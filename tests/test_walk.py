@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from checks import assert_usage_error, load_script
 
+from lcw.analysis.section import torso_error
 from lcw.errors import ControllerError
-from lcw.walks import WalkOptions, run_walk
+from lcw.walks import WalkOptions, impact_rotation, run_walk
 
 STEP_KEYS = {
     "index",
@@ -80,6 +81,44 @@ def test_report_converges_and_carries_what_the_figures_need(report):
     cyc = report.designed_cycle
     assert cyc.t[0] == 0.0 and cyc.t[-1] == pytest.approx(report.spec.gait.step_time, abs=1e-6)
     assert "converged" in report.summary()
+
+
+def test_on_lcws_engine_the_section_is_just_after_the_impact(report, default_gait):
+    """The rigid impact is instantaneous: the landing leg does not turn in it (eq. 8 relabels the legs), so
+    the section's torso error is the plain post-impact one, against the orbit's S1^f."""
+    for row in report.rows:
+        step = row.record
+        assert impact_rotation(step) == 0.0
+        assert row.torso_error == torso_error(step.q_post, step.dq_post, default_gait.torso_post)
+    np.testing.assert_array_equal(report.orbit.torso_advance(0.0), [0.0, 0.0])
+
+
+def test_on_mujoco_the_section_is_where_the_impact_ended(walker, rhc_spec, default_gait):
+    """On MuJoCo the torso error is taken at the end of the impact against the orbit at the stance angle the
+    landing leg reached by then, by hand from the per-tick record: the tick before the touchdown and the tick
+    at the impact's end, the orbit's samples interpolated at the same stance-leg turn."""
+    pytest.importorskip("mujoco", reason="the MuJoCo engine needs the mujoco package")
+    from lcw.engines import MujocoEngine
+
+    report = run_walk(rhc_spec, walker, WalkOptions(steps=3), engine=MujocoEngine())
+    traj, cycle = report.result.trajectory, default_gait.cycle
+    assert len(report.rows) == 3
+    # (the run ends with the last impact: the per-tick record holds the ends of the others)
+    for row, contact in zip(report.rows[:-1], report.result.contacts[:-1], strict=True):
+        touchdown = int(np.searchsorted(traj.t, contact.touchdown - 1e-9))
+        end = int(np.searchsorted(traj.t, contact.touchdown + contact.impact_duration - 1e-9))
+        turn = traj.q[end, 0] - traj.q[touchdown - 1, 1]  # the landing leg was the swing leg before
+        assert turn == pytest.approx(impact_rotation(row.record), abs=1e-12) and turn > 0.0
+        i = int(np.searchsorted(cycle.q[:, 0], cycle.q[0, 0] + turn))  # the orbit's samples around it
+        w = (cycle.q[0, 0] + turn - cycle.q[i - 1, 0]) / (cycle.q[i, 0] - cycle.q[i - 1, 0])
+        orbit_q3 = (1 - w) * cycle.q[i - 1, 2] + w * cycle.q[i, 2]
+        orbit_dq3 = (1 - w) * cycle.dq[i - 1, 2] + w * cycle.dq[i, 2]
+        aimed = report.controller.log.aimed_at(row.record.index)
+        expected = max(
+            abs(traj.q[end, 2] - (aimed[0] + orbit_q3 - cycle.q[0, 2])),
+            abs(traj.dq[end, 2] - (aimed[1] + orbit_dq3 - cycle.dq[0, 2])),
+        )
+        assert row.torso_error == pytest.approx(expected, rel=1e-9)
 
 
 def test_options_are_validated():

@@ -33,6 +33,19 @@ class Orbit:
         """The post-impact torso state (q3, dq3) (rad, rad/s)."""
         return np.array([self.z[1], self.z[4]])
 
+    def torso_advance(self, rotation: float) -> np.ndarray:
+        """How far the torso state (q3, dq3) moves on the orbit from its post-impact state while the stance
+        leg turns by ``rotation`` (rad) (rad, rad/s): linear in the stance angle q1 between the samples of
+        :attr:`cycle`, zero for a rotation <= 0 (the orbit starts at its post-impact state) or without a
+        cycle, and the end of the cycle's stance for a rotation beyond it."""
+        cycle = self.cycle
+        if rotation <= 0.0 or cycle is None or len(cycle.t) < 2:
+            return np.zeros(2)
+        stance = cycle.q[:, 0]
+        at = stance[0] + rotation
+        q3, dq3 = np.interp(at, stance, cycle.q[:, 2]), np.interp(at, stance, cycle.dq[:, 2])
+        return np.array([q3 - cycle.q[0, 2], dq3 - cycle.dq[0, 2]])
+
 
 def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
     """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""

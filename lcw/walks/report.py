@@ -21,11 +21,12 @@ from lcw.walks.orbit import Orbit
 class StepRow:
     """One row of the per-step table (a :class:`lcw.sim.StepRecord` plus the controller's numbers).
 
-    ``torso_error``: the post-impact torso state's distance to the target the step aimed at (the designed
-    orbit's S1^f, or the believed plant's orbit of an RHC that moves its target, or the commanded speed's
-    orbit). ``target_speed``: the commanded speed of the step (the orbit's without a command),
-    ``planned_speed``: the speed of the orbit the step aimed at (an intermediate one while a change is
-    absorbed), m/s."""
+    ``torso_error``: the post-impact torso state's distance to the orbit the step aimed at (the designed
+    orbit, or the believed plant's orbit of an RHC that moves its target, or the commanded speed's orbit), at
+    the section after the impact (:func:`lcw.walks.section_error`: on an engine whose impact lasts, the state
+    at its end against the orbit's at the same stance angle). ``target_speed``: the commanded speed of the
+    step (the orbit's without a command), ``planned_speed``: the speed of the orbit the step aimed at (an
+    intermediate one while a change is absorbed), m/s."""
 
     record: StepRecord
     torso_error: float
@@ -138,7 +139,7 @@ class WalkReport:
 
     @property
     def torso_errors(self) -> list[float]:
-        """Torso error after each impact."""
+        """Torso error at the section after each impact (:func:`lcw.walks.section_error`)."""
         return [row.torso_error for row in self.rows]
 
     @property

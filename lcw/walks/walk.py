@@ -4,7 +4,8 @@ figures need).
 
 :func:`run_walk` takes a :class:`lcw.controllers.ControllerSpec`: the RHC walks its designed gait
 (started at the gait's post-impact state), the HZD its own orbit (found by Newton, ~5 s). The torso errors
-are measured against that orbit's post-impact torso state. The run may be disturbed
+are measured against that orbit's torso state at the section after each impact
+(:func:`section_error`). The run may be disturbed
 (:attr:`lcw.walks.WalkOptions.disturbances`, :class:`lcw.analysis.disturbances.Disturbances`: pushes, a slope,
 the plant's torso mass, sensor noise), unknown to the controller, which keeps its nominal model.
 """
@@ -14,14 +15,35 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+import numpy as np
+
 from lcw.analysis.section import from_section, torso_error
 from lcw.controllers import ControllerSpec
 from lcw.engines import Engine
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, StepRecord, simulate
 from lcw.walks.options import WalkOptions
-from lcw.walks.orbit import walk_orbit
+from lcw.walks.orbit import Orbit, walk_orbit
 from lcw.walks.report import StepRow, WalkReport
+
+
+def impact_rotation(step: StepRecord) -> float:
+    """How far the landing leg turned during the impact that ends ``step`` (rad): the post-impact stance angle
+    less the swing angle just before the touchdown, q1+ - q2-. Zero on lcw's rigid engine, whose impact is
+    instantaneous (eq. 8 relabels the legs); on an engine whose impact lasts (MuJoCo's), the stance leg's
+    turn until the impact ended."""
+    return float(step.q_post[0] - step.q_pre[1])
+
+
+def section_error(step: StepRecord, orbit: Orbit, target: np.ndarray) -> float:
+    """The torso error of ``step`` at the section after its impact (:func:`lcw.analysis.section.torso_error`,
+    rad or rad/s): the measured post-impact torso state against the orbit aimed at when its stance leg has
+    turned as far, i.e. ``target`` (its post-impact torso state S1^f) moved on by
+    :meth:`lcw.walks.Orbit.torso_advance` of :func:`impact_rotation`. On lcw's engine it is the error just
+    after the impact; on MuJoCo the state at the end of its impact against the orbit's at the same stance
+    angle, so that the torso's motion while the impact lasts counts once."""
+    aimed = np.asarray(target, dtype=float) + orbit.torso_advance(impact_rotation(step))
+    return torso_error(step.q_post, step.dq_post, aimed)
 
 
 def run_walk(
@@ -73,9 +95,7 @@ def run_walk(
         )
         if not callable(targets) and callable(aimed) and (a := aimed(step.index)) is not None:
             torso = a
-        row = StepRow(
-            step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned
-        )
+        row = StepRow(step, section_error(step, orbit, torso), solves, failures, commanded, planned)
         rows.append(row)
         if on_step is not None:
             on_step(row)
