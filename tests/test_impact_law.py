@@ -1,5 +1,6 @@
 """lcw.engines.impact_law: the torso servo's torques give, by lcw's forward dynamics (Pinocchio's ABA, not the
-servo's own mass-matrix solve), the accelerations of its PD law towards eq. (7)'s post-impact state; held
+servo's own mass-matrix solve), the accelerations of its PD law towards eq. (7)'s post-impact state, moving
+on with the time or with the stance leg; held
 torques are held; bad settings are rejected by name. (On MuJoCo: tests/test_mujoco_engine.py.)"""
 
 from __future__ import annotations
@@ -27,22 +28,30 @@ def pre_impact(walker):
     return q_pre, np.array([1.36, -0.96, 1.19])
 
 
-def test_servo_torques_give_the_pd_accelerations(walker, pre_impact):
-    law = TorsoServo(natural_frequency=40.0, damping_ratio=0.8, min_duration=0.02)
+@pytest.mark.parametrize("phase", ["time", "stance"])
+def test_servo_torques_give_the_pd_accelerations(walker, pre_impact, phase):
+    """Towards the reference moving on from eq. (7)'s post-impact state with the time since the touchdown, or
+    with the stance leg's turn since it (the rates scaled by the stance leg's own)."""
+    law = TorsoServo(natural_frequency=40.0, damping_ratio=0.8, min_duration=0.02, phase=phase)
     q_pre, dq_pre = pre_impact
-    phase = law.begin(walker, 1.0, q_pre, dq_pre, np.zeros(2))
+    phase_law = law.begin(walker, 1.0, q_pre, dq_pre, np.zeros(2))
     rigid = walker.impact(q_pre, dq_pre)
-    assert phase.min_duration == 0.02
+    assert phase_law.min_duration == 0.02
     rng = np.random.default_rng(3)
     kp, kd = 40.0**2, 2 * 0.8 * 40.0
     for _ in range(20):
         t = 1.0 + rng.uniform(0.0, 0.04)
         q = rigid.q_plus + rng.uniform(-0.05, 0.05, 3)
         dq = rigid.dq_plus + rng.uniform(-1.0, 1.0, 3)
-        u = phase.torque(t, q, dq)
+        u = phase_law.torque(t, q, dq)
         ddq = walker.forward_dynamics(q, dq, u)
-        q_ref = rigid.q_plus + rigid.dq_plus * (t - 1.0)
-        want = -kp * (q - q_ref) - kd * (dq - rigid.dq_plus)
+        if phase == "time":
+            s, scale = t - 1.0, 1.0
+        else:
+            s = max(0.0, (q[0] - rigid.q_plus[0]) / rigid.dq_plus[0])
+            scale = max(0.0, dq[0]) / rigid.dq_plus[0]
+        q_ref = rigid.q_plus + rigid.dq_plus * s
+        want = -kp * (q - q_ref) - kd * (dq - scale * rigid.dq_plus)
         np.testing.assert_allclose(ddq[1:], want[1:], rtol=1e-9, atol=1e-7)
 
 
@@ -51,8 +60,11 @@ def test_servo_is_at_rest_on_the_rigid_post_impact_state(walker, pre_impact):
     the torso: it only holds what the rigid impact would have given."""
     q_pre, dq_pre = pre_impact
     rigid = walker.impact(q_pre, dq_pre)
-    u = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2)).torque(0.0, rigid.q_plus, rigid.dq_plus)
-    np.testing.assert_allclose(walker.forward_dynamics(rigid.q_plus, rigid.dq_plus, u)[1:], 0.0, atol=1e-8)
+    for phase in ("time", "stance"):
+        law = TorsoServo(phase=phase).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2))
+        u = law.torque(0.0, rigid.q_plus, rigid.dq_plus)
+        ddq = walker.forward_dynamics(rigid.q_plus, rigid.dq_plus, u)
+        np.testing.assert_allclose(ddq[1:], 0.0, atol=1e-8)
 
 
 def test_held_torques_are_held(walker, pre_impact):
@@ -69,6 +81,7 @@ def test_held_torques_are_held(walker, pre_impact):
         ("min_duration", -0.01),
         ("natural_frequency", float("nan")),
         ("min_duration", 2.0),
+        ("phase", "clock"),
     ],
 )
 def test_bad_servo_settings_are_named(field, value):

@@ -117,17 +117,28 @@ def test_passive_walker_falls_with_a_clear_status(walker, rhc):
 
 def test_the_impact_servo_lands_on_the_rigid_impact_map(walker, rhc):
     """MuJoCo's 40 ms impact at its default contact, against eq. (7) applied to the measured pre-impact state:
-    holding the last torques through it leaves the torso's rate more than 0.5 rad/s off the rigid map's;
-    the default torso servo ends the impact within 0.1 rad/s of it."""
-    off = {}
-    for law in (HeldTorques(), TorsoServo()):
+    holding the last torques through it leaves the torso's rate more than 0.5 rad/s off the rigid map's; the
+    default servo, by time, ends the impact within 0.1 rad/s of it, with the torso turned on at that rate
+    while the stance leg turned little; the servo by the stance leg's turn ends it with the torso within
+    0.03 rad of the rigid map's post-impact state moved on by that turn (measured 0.025 rad; the servo by time
+    0.076 rad), and a smaller torso error at the section after the impact (lcw.walks.section_error)."""
+    out = {}
+    laws = (("held", HeldTorques()), ("time", TorsoServo()), ("stance", TorsoServo(phase="stance")))
+    for name, law in laws:
         report = run_walk(
             rhc, walker, WalkOptions(steps=1), engine=MujocoEngine(MujocoSettings(impact_law=law))
         )
         step = report.result.steps[0]
         rigid = walker.impact(step.q_pre, step.dq_pre)
-        off[type(law).__name__] = abs(step.dq_post[2] - rigid.dq_plus[2])
-    assert off["HeldTorques"] > 0.5 and off["TorsoServo"] < 0.1, off
+        turned = (step.q_post[0] - rigid.q_plus[0]) / rigid.dq_plus[0]  # s at the post-impact stance rate
+        out[name] = (
+            abs(step.dq_post[2] - rigid.dq_plus[2]),
+            abs(step.q_post[2] - (rigid.q_plus[2] + rigid.dq_plus[2] * turned)),
+            report.torso_errors[0],
+        )
+    assert out["held"][0] > 0.5 and out["time"][0] < 0.1, out
+    assert out["stance"][1] < 0.03 < out["time"][1], out
+    assert out["stance"][2] < out["time"][2] < out["held"][2], out
 
 
 def test_the_default_rhc_walks_30_steps_on_mujoco(walker, rhc):

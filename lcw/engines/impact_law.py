@@ -12,8 +12,12 @@ foot has stopped (:mod:`lcw.engines.mujoco_engine`). An :class:`ImpactLaw` sets 
   the touchdown it applies lcw's impact map (:meth:`lcw.model.Walker.impact`, the controller's rigid model)
   to the measured pre-impact state; during the impact it computes the torques with which the rigid model
   (new stance foot pinned) gives the swing leg and the torso the accelerations of a PD law towards that
-  post-impact state (angles moving at the post-impact rates from the touchdown). The landing foot carries
-  the torques into the ground, so the torso is actuated as long as the foot holds.
+  post-impact state, moving on from it at the post-impact rates. The landing foot carries the torques into
+  the ground, so the torso is actuated as long as the foot holds. Its ``phase`` says what the reference
+  moves with: ``"time"`` (the default) with the time since the touchdown; ``"stance"`` with the stance leg,
+  as far as it has turned since the touchdown at the post-impact stance rate, at the rates scaled by the
+  stance leg's own (the torso waits while the landing leg does: on MuJoCo's 40 ms impact the stance leg
+  turns about 0.02 rad, where the rigid map's stance rate would turn it 0.035 rad).
 
 Each law is frozen settings; :meth:`ImpactLaw.begin` makes the :class:`ImpactPhase` of one impact.
 """
@@ -29,6 +33,9 @@ import numpy as np
 from lcw.errors import EngineError
 from lcw.model.impact import ImpactResult
 from lcw.model.walker import Walker
+
+PHASES = ("stance", "time")
+"""Values of :attr:`TorsoServo.phase`."""
 
 
 class ImpactPhase(Protocol):
@@ -89,11 +96,16 @@ class TorsoServo:
         damping_ratio: of that law, > 0.
         min_duration: the impact phase lasts at least this long (s), >= 0: on a stiff contact the landing
             foot stops within a few ms, before the servo has converged.
+        phase: what the reference moves with from the post-impact state (module doc): ``"stance"``, the
+            stance leg's turn since the touchdown (angles q+ + dq+ s with s = max(0, q1 - q1+) / dq1+ in s,
+            rates dq+ max(0, dq1) / dq1+; by time when dq1+ <= 0), or ``"time"``, the time since the
+            touchdown (q+ + dq+ (t - t0), rates dq+).
     """
 
     natural_frequency: float = 50.0
     damping_ratio: float = 1.0
     min_duration: float = 0.03
+    phase: str = "time"
 
     def __post_init__(self) -> None:
         checks = {
@@ -109,6 +121,8 @@ class TorsoServo:
             if not ok:
                 low = "[0" if name == "min_duration" else f"({lo:g}"
                 raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}] {unit}, got {value!r} {unit}")
+        if self.phase not in PHASES:
+            raise EngineError(f"TorsoServo.phase must be one of {', '.join(PHASES)}, got {self.phase!r}")
 
     def begin(
         self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
@@ -123,13 +137,19 @@ class _Servo:
         self.kp, self.kd, self.min_duration = w * w, 2.0 * law.damping_ratio * w, law.min_duration
         self.model, self.t0 = model, t
         self.q_plus, self.dq_plus = rigid.q_plus.copy(), rigid.dq_plus.copy()
+        self.stance = law.phase == "stance" and self.dq_plus[0] > 0  # (else the stance leg does not advance)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """u with which eq. (1) gives (ddq2, ddq3) = -kp (q - q_ref) - kd (dq - dq+) in rows 2, 3, q_ref the
-        post-impact angles moving at the post-impact rates since the touchdown."""
+        """u with which eq. (1) gives (ddq2, ddq3) = -kp (q - q_ref) - kd (dq - dq_ref) in rows 2, 3, the
+        reference moving on from the post-impact state with the law's phase (:attr:`TorsoServo.phase`)."""
         m = self.model
-        q_ref = self.q_plus + self.dq_plus * (t - self.t0)
-        a = -self.kp * (q - q_ref) - self.kd * (dq - self.dq_plus)
+        if self.stance:
+            rate = self.dq_plus[0]
+            s, scale = max(0.0, (q[0] - self.q_plus[0]) / rate), max(0.0, dq[0]) / rate
+        else:
+            s, scale = t - self.t0, 1.0
+        q_ref = self.q_plus + self.dq_plus * s
+        a = -self.kp * (q - q_ref) - self.kd * (dq - scale * self.dq_plus)
         # ddq = M^-1 (S u - h): rows 2 and 3 are A u - b
         Minv = np.linalg.inv(m.mass_matrix(q))
         A = (Minv @ m.input_matrix())[1:]
