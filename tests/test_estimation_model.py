@@ -122,7 +122,7 @@ def test_an_interval_begun_with_the_legs_off_the_reference_is_not_used(walker, d
     # push's interval, unless the legs gate drops both.
     jumps = (Push("torso", -1.5, step=1, time=0.4).jump(walker),)
     base = RHCSettings.recommended()
-    (model,) = base.estimators
+    model = base.part("model")  # (the default's other estimator, of the impact, learns nothing here)
     model = dataclasses.replace(model, rate=(0.005, 0.25))
     moved = {}
     for gate in ((0.003, 0.03), None):

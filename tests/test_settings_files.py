@@ -22,6 +22,7 @@ from lcw.rhc import (
     EventTrigger,
     FreeStepEnd,
     FullStateGuess,
+    ImpactEstimator,
     LookAhead,
     ModelEstimator,
     PredictedState,
@@ -64,7 +65,8 @@ def test_each_ablation_sets_what_its_comment_says():
     m = get["rhc-m"]
     assert m.estimators == (ModelEstimator(),) and m.target is not None and m.step_end == p.step_end
     recommended = RHCSettings.recommended()
-    assert recommended.estimators == (ModelEstimator(rate=(0.0025, 0.125)),)  # a quarter of rhc-m's rate
+    # a quarter of rhc-m's rate, and the impact estimate (which learns only from impacts that last)
+    assert recommended.estimators == (ModelEstimator(rate=(0.0025, 0.125)), ImpactEstimator())
     assert recommended.target == m.target and recommended.first_guess == m.first_guess
 
 

@@ -58,6 +58,13 @@ class NoisyController:
     def start_step(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
         self.inner.start_step(t, *self._noisy(q, dq))
 
+    def touchdown(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """An engine's touchdown (:meth:`lcw.rhc.RHCController.touchdown`), seen with the noise, if the inner
+        controller takes it."""
+        hook = getattr(self.inner, "touchdown", None)
+        if callable(hook):
+            hook(t, *self._noisy(q, dq))
+
     def next_update(self, t: float) -> float | None:
         self._inner_next = self.inner.next_update(t)
         self._tick_next = (math.floor(t / self.period + 1e-9) + 1) * self.period

@@ -10,7 +10,9 @@ At every control tick (``MujocoSettings.control_rate``) the engine
    of the stance foot; the legs are relabeled there (eq. 8);
 3. calls the controller as lcw's simulator does: ``update`` at each decision instant (at the first tick at
    or after it, with the instant's time), ``torque`` at every tick, held over the tick's MuJoCo steps;
-   ``start_step`` with the measured, relabeled state once the impact is over;
+   ``start_step`` with the measured, relabeled state once the impact is over (and, if the controller has
+   one, ``touchdown`` at the touchdown with the last state before it, e.g.
+   :meth:`lcw.rhc.RHCController.touchdown`);
 4. sets the telescope servos: the stance leg at full length, the swing leg on its retraction profile
    (:class:`lcw.engines.SwingRetraction`), so that its foot clears the ground mid-swing.
 
@@ -298,6 +300,9 @@ class _Loop:
                     t_step = t
                     held = np.array([motors[stance], motors[swing]])
                     phase = s.impact_law.begin(self.model, t, *prev, held)
+                    seen = getattr(ctrl, "touchdown", None)
+                    if callable(seen):  # the impact lasts: a controller may learn from it
+                        seen(t, *prev)
             if impact is not None:
                 assert phase is not None  # begun with the impact
                 f = contacts.on(stance)

@@ -20,6 +20,7 @@ from lcw.rhc.constraints import ContactRows, GuardRows, TorqueRows
 from lcw.rhc.controller import RHCController
 from lcw.rhc.estimation import (
     DisturbanceObserver,
+    ImpactEstimator,
     MeasuredState,
     ModelEstimator,
     PredictedState,
@@ -54,6 +55,7 @@ __all__ = [
     "LeastSquaresQP",
     "LookAhead",
     "MeasuredState",
+    "ImpactEstimator",
     "ModelEstimator",
     "OnPlan",
     "OneStepHorizon",

@@ -282,6 +282,9 @@ class SpeedCommandedRHC:
         self.durations.append(self.rhc.model.step_time)
         self.rhc.start_step(t, q, dq)
 
+    def touchdown(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        self.rhc.touchdown(t, q, dq)
+
     def next_update(self, t: float) -> float | None:
         return self.rhc.next_update(t)
 

@@ -131,6 +131,12 @@ class RHCController:
         """Impact (or start): new step, decision i = 0, reviewed by the supervisors."""
         self.commit(self.review(self._start(self.model, self.state, t, q, dq, self.on_decision)))
 
+    def touchdown(self, t: float, q: np.ndarray, dq: np.ndarray) -> None:
+        """The swing foot touched down at t with the state (q, dq) (old labels), and the impact lasts: an
+        engine whose impacts are not instantaneous calls this, then :meth:`start_step` at the impact's end
+        (the impact estimate learns from it, :class:`lcw.rhc.ImpactEstimator`)."""
+        self.state = dataclasses.replace(self.state, touchdown=(float(t), float(np.asarray(q, float)[1])))
+
     def _start(
         self,
         model: RHCModel,
@@ -237,7 +243,8 @@ class RHCController:
             x for part in s.supervisors if (x := part.stop_error(first=first, planned=planned)) is not None
         ]
         tolerance = max(s.solver.tolerance, *stops) if stops else None
-        request = Request(t, qp, dqp, first, (q, dq), offset, tolerance=tolerance)
+        seen = self.model.touchdown(state.touchdown, t, q, dq) if first else None
+        request = Request(t, qp, dqp, first, (q, dq), offset, tolerance=tolerance, touchdown=seen)
         return dataclasses.replace(state, belief=belief), request
 
     def planning_state(

@@ -69,7 +69,14 @@ def decide(model: RHCModel, state: RHCState, request: Request, hooks: Sequence[H
     belief = state.belief
     for estimator in settings.estimators:
         belief = estimator.update(
-            belief, plan=plan, step=state.step, t=t, torso=torso, first=first, context=model.context
+            belief,
+            plan=plan,
+            step=state.step,
+            t=t,
+            torso=torso,
+            first=first,
+            context=model.context,
+            touchdown=request.touchdown,
         )
     orbit = model.follow(state.orbit, belief) if first else state.orbit
     anchor = P.copy() if state.transition and not first else None  # keep the transition the step planned

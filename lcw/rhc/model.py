@@ -26,12 +26,12 @@ from lcw.planning.reference import Reference, ReferenceFamily
 from lcw.planning.tracking import Tracker, TrackingLaw
 from lcw.planning.virtual import OrbitPath
 from lcw.rhc.constraints import ParameterBox
-from lcw.rhc.estimation import EstimationContext, believed_predictor, capability
+from lcw.rhc.estimation import EstimationContext, believed_predictor, capability, impact_target
 from lcw.rhc.guesses import StartingPoint
 from lcw.rhc.linearization import OrbitLinearization
 from lcw.rhc.problem import DecisionProblem
 from lcw.rhc.qp import LeastSquaresQP
-from lcw.rhc.records import Belief
+from lcw.rhc.records import Belief, Touchdown
 from lcw.rhc.schedule import MAX_STEP_TIME, DecisionSchedule
 from lcw.rhc.settings import RHCSettings, TwoStepHorizon
 from lcw.rhc.state import RHCState
@@ -188,6 +188,19 @@ class RHCModel:
         g = self.gait
         return self.family.build(t, eta, q[:2], dq[:2], a0, g.z2_final, g.dz2_final)
 
+    def touchdown(
+        self, seen: tuple[float, float] | None, t: float, q: np.ndarray, dq: np.ndarray
+    ) -> Touchdown | None:
+        """The impact that ended at t (s) with the measured state (q, dq), from the touchdown ``seen`` =
+        (time s, swing angle q2 rad) (:class:`lcw.rhc.records.Touchdown`, the advance along the gait's
+        cycle); None without a touchdown or for an instantaneous one."""
+        if seen is None or not t > seen[0]:
+            return None
+        rotation = float(q[0] - seen[1])
+        cycle = self.gait.cycle
+        advance = np.zeros(2) if cycle is None else cycle.torso_advance(rotation)
+        return Touchdown(t - seen[0], rotation, advance, np.array([q[2], dq[2]], dtype=float))
+
     def follow(self, orbit: AimedOrbit, belief: Belief) -> AimedOrbit:
         """The orbit aimed at after a change of belief (:class:`lcw.rhc.BeliefOrbit`; the same without
         one)."""
@@ -225,7 +238,8 @@ class RHCModel:
         transition: bool,
     ) -> DecisionProblem:
         """The decision problem at ``base.t0`` from the torso state ``torso`` with ``belief``, aiming at
-        ``orbit``; ``anchor``: the P the torque change is measured from (None: p = 0)."""
+        ``orbit`` (its S1^f less the belief's learned impact offset, :class:`lcw.rhc.ImpactEstimator`);
+        ``anchor``: the P the torque change is measured from (None: p = 0)."""
         s = self.settings
         error, effort = self.terms(self.term_context(first, transition, anchor, orbit))
         intermediate = s.horizon.intermediate_weight if isinstance(s.horizon, TwoStepHorizon) else 0.0
@@ -235,7 +249,7 @@ class RHCModel:
             first=first,
             disturbance=belief.disturbance,
             horizon=self.horizon.with_predictor(belief.predictor),
-            target=Target(orbit.target, self.context.weights, intermediate),
+            target=Target(impact_target(orbit.target, belief), self.context.weights, intermediate),
             error_terms=error,
             effort_terms=effort,
             regularization=self.shared.regularization,

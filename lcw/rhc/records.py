@@ -34,6 +34,9 @@ class Belief:
         prediction_bias: the state estimate's learned bias of its torso prediction
             (:attr:`lcw.rhc.PredictedState.bias_rate`), rows (mid-step decisions, step starts), columns
             (q3 in rad, dq3 in rad/s); None before there is one.
+        impact_offset: the impact estimate's learned offset of the torso state at the end of an impact that
+            lasts from the plan's post-impact prediction (q3 rad, dq3 rad/s;
+            :class:`lcw.rhc.ImpactEstimator`); None before there is one (the decisions then aim at S1^f).
     """
 
     disturbance: float
@@ -45,6 +48,27 @@ class Belief:
     information: np.ndarray | None = None
     pending: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None = None
     prediction_bias: np.ndarray | None = None
+    impact_offset: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """An impact that lasted, as the step it starts sees it (reported by an engine whose impacts are not
+    instantaneous, :meth:`lcw.rhc.RHCController.touchdown`).
+
+    Attributes:
+        duration: from the touchdown to the start of the step (s), > 0.
+        rotation: how far the landing leg turned meanwhile (rad): the step's start stance angle less the swing
+            angle at the touchdown.
+        advance: how far the torso state (q3, dq3) moves on the orbit aimed at while its stance leg turns by
+            ``rotation`` (rad, rad/s; :meth:`lcw.sim.Trajectory.torso_advance`).
+        torso: the torso state (q3, dq3) measured at the step's start (rad, rad/s).
+    """
+
+    duration: float
+    rotation: float
+    advance: np.ndarray
+    torso: np.ndarray
 
 
 @dataclass(frozen=True)

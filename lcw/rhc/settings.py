@@ -13,8 +13,8 @@ prediction, the tracking), one frozen settings object per slot, and four lists o
 - ``constraints``: the constraint terms (:class:`lcw.rhc.TorqueRows`, :class:`lcw.rhc.ContactRows`,
   :class:`lcw.rhc.GuardRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
 - ``estimators``: the model estimates, run in this order at each decision
-  (:class:`lcw.rhc.DisturbanceObserver`, :class:`lcw.rhc.TorsoMassEstimator`, :class:`lcw.rhc.ModelEstimator`;
-  :class:`lcw.rhc.estimation.ModelEstimate`);
+  (:class:`lcw.rhc.DisturbanceObserver`, :class:`lcw.rhc.TorsoMassEstimator`, :class:`lcw.rhc.ModelEstimator`,
+  :class:`lcw.rhc.ImpactEstimator`; :class:`lcw.rhc.estimation.ModelEstimate`);
 - ``supervisors``: the parts that act around a decision, asked in this order (:class:`lcw.rhc.OnPlan`,
   :class:`lcw.rhc.EventTrigger`, :class:`lcw.rhc.PlanCheck`, :class:`lcw.rhc.StepExtension`,
   :class:`lcw.rhc.PathRescue`; :class:`lcw.rhc.supervisors.Supervisor`).
@@ -41,6 +41,7 @@ from lcw.planning.tracking import TrackingLimits, TrackingSettings
 from lcw.rhc.constraints import PLAN_CONSTRAINTS, ConstraintTerm, ContactRows, GuardRows, TorqueRows
 from lcw.rhc.estimation import (
     DisturbanceObserver,
+    ImpactEstimator,
     MeasuredState,
     ModelEstimate,
     ModelEstimator,
@@ -164,7 +165,7 @@ own, a :class:`lcw.rhc.estimation.StateEstimator`, is welcome in ``state`` too).
 LISTS: dict[str, tuple[type, tuple[type, ...]]] = {
     "objective": (Objective, (TorqueChange, LookAhead)),
     "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows)),
-    "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator)),
+    "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator, ImpactEstimator)),
     "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue, OverdueStep)),
 }
 """The lists of parts of :class:`RHCSettings`: their interface and lcw's own parts of it."""
@@ -270,12 +271,13 @@ class RHCSettings:
     def recommended(cls) -> RHCSettings:
         """The RHC lcw recommends (the ``default`` controller): the paper's, with the step end free under a
         look-ahead and the full-state first guess; contact- and torque-aware tracking; the joint estimate of
-        the slope and the torso mass, aimed at the believed plant's orbit; planning from the predicted state
-        with its learned bias; a torque-change weight of 0.3 (the paper's on the first decision of a speed
-        change); violated rows softened by an exact penalty and a 0.01 rad swing-foot clearance; and the
-        supervisors: the on-plan stop, a longer or shorter step when no plan lands, the orbit's virtual
-        constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or 0.2 rad/s
-        off their reference, and the posture held through a step that outlasts its plan by 8 ms."""
+        the slope and the torso mass, aimed at the believed plant's orbit, and the estimate of what an impact
+        that lasts does to the torso (nothing on lcw's engine, whose impacts are instantaneous); planning from
+        the predicted state with its learned bias; a torque-change weight of 0.3 (the paper's on the first
+        decision of a speed change); violated rows softened by an exact penalty and a 0.01 rad swing-foot
+        clearance; and the supervisors: the on-plan stop, a longer or shorter step when no plan lands, the
+        orbit's virtual constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or
+        0.2 rad/s off their reference, and the posture held through a step that outlasts its plan by 8 ms."""
         return cls(
             step_end=FreeStepEnd(weight=0.3),
             objective=(
@@ -286,7 +288,7 @@ class RHCSettings:
             solver=GaussNewtonSettings(soft_rows=SoftRows(linear=1e3)),
             tracking=TrackingSettings(limits=TrackingLimits()),
             state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
-            estimators=(ModelEstimator(rate=(0.0025, 0.125)),),
+            estimators=(ModelEstimator(rate=(0.0025, 0.125)), ImpactEstimator()),
             target=BeliefOrbit(),
             supervisors=(
                 OnPlan(),

@@ -36,6 +36,8 @@ class RHCState:
         step_time: the present step's duration when a supervisor changed it (s;
             :class:`lcw.rhc.StepExtension`), else None (the model's).
         planned_error: the predicted torso error of the present step's last decision kept (None: none yet).
+        touchdown: (time s, swing angle q2 rad) of the touchdown an engine whose impacts last reported
+            during the present step (:meth:`lcw.rhc.RHCController.touchdown`); None: none.
     """
 
     belief: Belief
@@ -50,6 +52,7 @@ class RHCState:
     retargeted: bool = False
     step_time: float | None = None
     planned_error: float | None = None
+    touchdown: tuple[float, float] | None = None
 
     def next_step(self, t: float) -> RHCState:
         """The state at the start of the next step, at t (s): its first decision comes next."""
@@ -63,6 +66,7 @@ class RHCState:
             retargeted=False,
             step_time=None,
             planned_error=None,
+            touchdown=None,
         )
 
     def rescued(self, law: PathLaw) -> RHCState:

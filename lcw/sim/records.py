@@ -115,6 +115,18 @@ class Trajectory:
             else np.asarray(self.stance_foot_y, dtype=float)
         )
 
+    def torso_advance(self, rotation: float) -> np.ndarray:
+        """How far the torso state (q3, dq3) moves from the first sample while the stance leg turns by
+        ``rotation`` (rad) (rad, rad/s), for a trajectory of one step whose stance angle q1 increases (an
+        orbit's cycle from its post-impact state): linear in q1 between the samples, zero for a rotation
+        <= 0 or fewer than two samples, the last sample's for a rotation beyond it."""
+        if rotation <= 0.0 or len(self.t) < 2:
+            return np.zeros(2)
+        stance = self.q[:, 0]
+        at = stance[0] + rotation
+        q3, dq3 = np.interp(at, stance, self.q[:, 2]), np.interp(at, stance, self.dq[:, 2])
+        return np.array([q3 - self.q[0, 2], dq3 - self.dq[0, 2]])
+
 
 @dataclass
 class SimulationResult:

@@ -35,16 +35,9 @@ class Orbit:
 
     def torso_advance(self, rotation: float) -> np.ndarray:
         """How far the torso state (q3, dq3) moves on the orbit from its post-impact state while the stance
-        leg turns by ``rotation`` (rad) (rad, rad/s): linear in the stance angle q1 between the samples of
-        :attr:`cycle`, zero for a rotation <= 0 (the orbit starts at its post-impact state) or without a
-        cycle, and the end of the cycle's stance for a rotation beyond it."""
-        cycle = self.cycle
-        if rotation <= 0.0 or cycle is None or len(cycle.t) < 2:
-            return np.zeros(2)
-        stance = cycle.q[:, 0]
-        at = stance[0] + rotation
-        q3, dq3 = np.interp(at, stance, cycle.q[:, 2]), np.interp(at, stance, cycle.dq[:, 2])
-        return np.array([q3 - cycle.q[0, 2], dq3 - cycle.dq[0, 2]])
+        leg turns by ``rotation`` (rad) (rad, rad/s; :meth:`lcw.sim.Trajectory.torso_advance` of
+        :attr:`cycle`, zero without one)."""
+        return np.zeros(2) if self.cycle is None else self.cycle.torso_advance(rotation)
 
 
 def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:

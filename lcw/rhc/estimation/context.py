@@ -19,7 +19,7 @@ import numpy as np
 from lcw.model.point_mass import TORSO
 from lcw.planning.prediction import CompiledPredictor, TorsoPredictor
 from lcw.planning.tracking import Tracker, TrackingLaw, TrackingSettings
-from lcw.rhc.records import Belief, Plan
+from lcw.rhc.records import Belief, Plan, Touchdown
 
 Estimate = tuple[np.ndarray, np.ndarray, Belief]
 """(q, dq, belief): the state to plan from (rad, rad/s) and the belief with what the estimate learned."""
@@ -97,9 +97,11 @@ class ModelEstimate(Protocol):
         torso: np.ndarray,
         first: bool,
         context: EstimationContext,
+        touchdown: Touchdown | None = None,
     ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) planned from at t of step
-        ``step`` (``first``: its first decision), with the plan in force."""
+        ``step`` (``first``: its first decision), with the plan in force; ``touchdown``: at the first
+        decision of a step that started after an impact that lasted, that impact (None otherwise)."""
 
 
 def capability(estimator: object, name: str) -> bool:

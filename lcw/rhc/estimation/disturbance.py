@@ -22,7 +22,7 @@ import numpy as np
 
 from lcw.errors import check_fields
 from lcw.rhc.estimation.context import EstimationContext
-from lcw.rhc.records import Belief, Plan
+from lcw.rhc.records import Belief, Plan, Touchdown
 
 
 @dataclass(frozen=True)
@@ -86,6 +86,7 @@ class DisturbanceObserver:
         torso: np.ndarray,
         first: bool,
         context: EstimationContext,
+        touchdown: Touchdown | None = None,
     ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``."""
         if first or plan is None or plan.step != step:

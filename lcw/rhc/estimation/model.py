@@ -40,7 +40,7 @@ from lcw.errors import check_fields
 from lcw.model.point_mass import TORSO, PointMassModel
 from lcw.planning.prediction import CompiledPredictor
 from lcw.rhc.estimation.context import EstimationContext, believed_predictor
-from lcw.rhc.records import Belief, Plan
+from lcw.rhc.records import Belief, Plan, Touchdown
 
 
 @dataclass(frozen=True)
@@ -123,6 +123,7 @@ class ModelEstimator:
         torso: np.ndarray,
         first: bool,
         context: EstimationContext,
+        touchdown: Touchdown | None = None,
     ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
         predictor is on the believed slope and torso mass."""

@@ -22,7 +22,7 @@ from lcw.errors import check_fields
 from lcw.model.point_mass import TORSO
 from lcw.planning.prediction import CompiledPredictor
 from lcw.rhc.estimation.context import EstimationContext
-from lcw.rhc.records import Belief, Plan
+from lcw.rhc.records import Belief, Plan, Touchdown
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,7 @@ class TorsoMassEstimator:
         torso: np.ndarray,
         first: bool,
         context: EstimationContext,
+        touchdown: Touchdown | None = None,
     ) -> Belief:
         """The belief after observing the torso state ``torso`` (rad, rad/s) at t of step ``step``; its
         predictor is on the estimated torso mass."""

@@ -32,7 +32,7 @@ from lcw.errors import check_fields
 from lcw.model.walker import Walker
 from lcw.planning.tracking import Tracker
 from lcw.planning.virtual import OrbitPath
-from lcw.rhc.records import DecisionRecord
+from lcw.rhc.records import DecisionRecord, Touchdown
 from lcw.rhc.state import RHCLog, RHCState
 
 
@@ -84,6 +84,8 @@ class Request:
         tolerance: the predicted torso error at which Gauss-Newton stops (None: the solver's tolerance;
             :class:`lcw.rhc.OnPlan`).
         preview: a supervisor's preview (no instrumentation hook sees it).
+        touchdown: at the first decision of a step that started after an impact that lasted, that impact
+            (:class:`lcw.rhc.records.Touchdown`); None otherwise.
     """
 
     t: float
@@ -95,6 +97,7 @@ class Request:
     warm: bool = True
     tolerance: float | None = None
     preview: bool = False
+    touchdown: Touchdown | None = None
 
     def as_preview(self) -> Request:
         """The same decision previewed by a supervisor: from p = 0, to the solver's tolerance."""
