@@ -33,6 +33,12 @@ class Orbit:
         """The post-impact torso state (q3, dq3) (rad, rad/s)."""
         return np.array([self.z[1], self.z[4]])
 
+    def torso_advance(self, rotation: float) -> np.ndarray:
+        """How far the torso state (q3, dq3) moves on the orbit from its post-impact state while the stance
+        leg turns by ``rotation`` (rad) (rad, rad/s; :meth:`lcw.sim.Trajectory.torso_advance` of
+        :attr:`cycle`, zero without one)."""
+        return np.zeros(2) if self.cycle is None else self.cycle.torso_advance(rotation)
+
 
 def walk_orbit(spec: ControllerSpec, walker: Walker) -> Orbit:
     """The orbit the controller walks on ``walker``: the RHC's designed gait, or the HZD's own fixed point."""
