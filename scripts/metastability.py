@@ -21,8 +21,8 @@ seed (lcw.analysis.rough). Two estimates (lcw.studies.mfpt):
 - chain: a pilot of --pilot one-step draws from the orbit, a mesh of --points points on each of its
   --directions principal directions (+- --width root-mean-squares), --draws one-step draws from every mesh
   point, each outcome snapped to its cell or a fall; lambda_2 of the chain, 1 / (1 - lambda_2) and the
-  expected steps from the orbit. Not for rough ground (its state would need the ground ahead): the chain
-  skips those scenarios and says so.
+  expected steps from the orbit. On rough ground the state is the section's and the last step's height
+  change, and every step drawn walks its own rough ground from the stance foot on.
 
 Every step drawn and every walk is a case of a sweep: --workers N runs them on N local processes, --scheduler
 on a Dask cluster; one row per case goes to --table (Parquet) and --resume skips the cases already there. It
@@ -152,8 +152,6 @@ def parse(argv: list[str] | None) -> tuple[argparse.ArgumentParser, argparse.Nam
         p.error("argument --noise, --push-sigma, --rough-ground: give at least one disturbance level")
     if args.block_width is not None and not args.rough_ground:
         p.error("argument --block-width: only rough ground has it (add --rough-ground SIGMA ...)")
-    if args.no_walks and not (args.noise or args.push_sigma):
-        p.error("argument --no-walks: rough ground is measured by the walks alone")
     if args.no_walks and args.no_mesh:
         p.error("argument --no-walks, --no-mesh: nothing left to do")
     for what, path in (("--json", args.json), ("--figure", args.figure)):
@@ -188,24 +186,12 @@ def measurements(p: argparse.ArgumentParser, args: argparse.Namespace) -> list:
     return out
 
 
-def chains_of(sweep, todo: list, settings) -> list:
-    """The chain of every measurement but those on rough ground (None), which it says it skips."""
-    from lcw.studies.mfpt import step_chains
-
-    meshed = [m.scenario for m in todo if m.scenario.disturbances.rough is None]
-    if len(meshed) < len(todo):
-        n = len(todo) - len(meshed)
-        print(f"the chain skips {n} rough-ground scenario{'s' * (n > 1)}: measured by the walks alone")
-    chains = iter(step_chains(sweep, meshed, settings) if meshed else [])
-    return [None if m.scenario.disturbances.rough is not None else next(chains) for m in todo]
-
-
 def main(argv: list[str] | None = None) -> int:
     p, args = parse(argv)
     options = sweep_options(p, args)
     from lcw.errors import LcwError
     from lcw.studies.machine import cpu_model, machine_info
-    from lcw.studies.mfpt import MeshSettings, passages
+    from lcw.studies.mfpt import MeshSettings, passages, step_chains
     from lcw.studies.mfpt_report import HEADER, direction_line, series, table_line
     from lcw.sweeps import summary
     from lcw.visualization import plot_mfpt
@@ -227,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
                 if args.no_walks
                 else passages(sweep, scenarios, range(args.walks), args.steps)
             )
-            chains = [None] * len(todo) if args.no_mesh else chains_of(sweep, todo, settings)
+            chains = [None] * len(todo) if args.no_mesh else step_chains(sweep, scenarios, settings)
     except LcwError as exc:
         p.error(str(exc))
     wall = time.perf_counter() - t0

@@ -1,8 +1,10 @@
 """Rough ground drawn from the run's seed (lcw.analysis.rough): the ground of a run is rough_ground of the
 seed derived on its own stream, the same for the same seed whatever else is disturbed, and leaves the noise
-and the random pushes as they were; the Monte Carlo walks on it are the single walks of the same seeds; the
-chain refuses it; bad values are refused naming the field; scripts/metastability.py --rough-ground parses,
-runs and rejects bad options."""
+and the random pushes as they were; the Monte Carlo walks on it are the single walks of the same seeds and
+count the steps on it; the chain's state on it puts the trailing foot at the last height change, its steps
+walk their own ground drawn from the seed, and its MFPT lies within the walks' interval where both are cheap;
+bad values are refused naming the field; scripts/metastability.py --rough-ground parses, runs both ways and
+rejects bad options."""
 
 from __future__ import annotations
 
@@ -17,13 +19,14 @@ import pytest
 
 import lcw
 from lcw.analysis.disturbances import Disturbances, RandomPushes, SensorNoise
-from lcw.analysis.rough import RoughGround, ground_seed
-from lcw.analysis.section import from_section
+from lcw.analysis.rough import RoughGround, from_rough_section, ground_seed
+from lcw.analysis.section import from_section, to_section
 from lcw.controllers import ControllerRef
-from lcw.errors import DisturbanceError, SweepError
+from lcw.errors import DisturbanceError
 from lcw.model.ground import ROUGH_PER_STEP, ROUGH_START, rough_ground, step_edges
 from lcw.sim import SimulationOptions, simulate
-from lcw.studies.mfpt import MeshSettings, Scenario, passages, step_chains
+from lcw.sim.blocks import swing_foot
+from lcw.studies.mfpt import ChainStep, MeshSettings, Scenario, passages, step_chains
 from lcw.sweeps import Sweep, SweepOptions
 
 SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "metastability.py"
@@ -112,13 +115,68 @@ def test_monte_carlo_walks_on_rough_ground_are_the_single_walks_of_their_seeds(s
         fell += row["fell"]
     assert on_rough.estimate.falls == fell >= 1  # the orbit's low swing foot trips on 0.5 mm blocks
     assert on_flat.estimate.falls == 0 and all(r["steps_walked"] == steps for r in on_flat.rows)
-    assert on_rough.estimate.steps == sum(r["steps_walked"] for r in on_rough.rows) + fell
+    # the steps at risk: those on the rough ground (the first, on flat ground before it, left out)
+    assert all(r["flat_steps"] == min(1, r["steps_walked"]) for r in on_rough.rows)
+    assert on_rough.estimate.steps == sum(r["steps_walked"] - 1 for r in on_rough.rows) + fell
+    assert on_flat.estimate.steps == steps * len(seeds) and all(r["flat_steps"] == 0 for r in on_flat.rows)
 
 
-def test_the_chain_refuses_rough_ground(sweep):
-    rough = Scenario.of(ControllerRef.named("hzd"), Disturbances(rough=RoughGround(0.002)), "hzd")
-    with pytest.raises(SweepError, match="does not model rough ground"):
-        step_chains(sweep, [rough], MeshSettings(1, 3, 2.0, 1, 2))
+def test_the_state_on_rough_ground_puts_the_trailing_foot_h_below(walker):
+    r = walker.params.r
+    for h in (-0.03, -0.004, 0.0, 0.01, 0.05):
+        q, dq = from_rough_section([-0.39, 0.3, 1.2, 0.9, -0.4, h], r)
+        x, y = swing_foot(q, r)
+        assert y == pytest.approx(-h, abs=1e-12) and x < 0.0 and q[0] == -0.39
+        np.testing.assert_array_equal(dq, [1.2, 0.9, -0.4])
+    np.testing.assert_array_equal(from_rough_section([-0.39, 0.3, 1, 2, 3, 0.0], r)[0], [-0.39, 0.39, 0.3])
+    with pytest.raises(DisturbanceError, match="no leg angle"):
+        from_rough_section([-0.1, 0.3, 1, 2, 3, 0.05], r)
+
+
+def test_a_chain_step_walks_its_own_ground_from_the_stance_foot():
+    rough = RoughGround(0.004, 0.3)
+    g = rough.step_ground(11, 0.02)
+    assert g == rough.step_ground(11, 0.02) != rough.step_ground(12, 0.02)
+    assert g.height_at(0.0) == 0.0 and g.height_at(-0.7) == -0.02 and -0.3 < g.edges[0] <= 0.0
+    np.testing.assert_allclose(np.diff(g.edges), 0.3)
+    assert g.edges[-1] >= ROUGH_PER_STEP - 0.3
+    # N(0, sigma^2) per edge ahead, the stance foot uniformly placed on its block
+    grounds = [rough.step_ground(seed, 0.0) for seed in range(200)]
+    changes = np.concatenate([np.diff(g.heights[1:]) for g in grounds])
+    assert np.mean(changes) == pytest.approx(0.0, abs=2e-4) and np.std(changes) == pytest.approx(
+        0.004, rel=0.05
+    )
+    offsets = np.array([-g.edges[0] for g in grounds]) / 0.3
+    assert 0.4 < np.mean(offsets) < 0.6 and offsets.min() < 0.05 and offsets.max() > 0.95
+
+
+def test_a_chain_step_on_rough_ground_is_its_simulation_by_hand(walker):
+    scenario = Scenario.of(ControllerRef.named("hzd"), Disturbances(rough=RoughGround(0.002)), "hzd")
+    assert scenario.names[-1] == "h" and scenario.chain_centre == (*scenario.centre, 0.0)
+    start = (*scenario.centre, -0.003)
+    d = replace(scenario.disturbances, seed=1)  # a seed whose step lands (many trip)
+    row = ChainStep(scenario.controller, start, scenario.step_time, d, point=0, draw=0).run()
+    q, dq = from_rough_section(start, walker.params.r)
+    ground = RoughGround(0.002).step_ground(1, -0.003)
+    spec = lcw.controller("hzd", walker)
+    res = simulate(walker, spec.build(walker), q, dq, 1, SimulationOptions(mu=spec.limits.mu, ground=ground))
+    assert row["status"] == res.status == "walking"
+    step = res.steps[0]
+    np.testing.assert_allclose(row["next_state"][:5], to_section(step.q_post, step.dq_post), atol=1e-9)
+    assert row["next_state"][5] == step.step_height == pytest.approx(ground.height_at(step.step_length))
+
+
+def test_the_chain_on_rough_ground_agrees_with_the_walks(sweep):
+    # The HZD's swing foot skims the ground: on 1 mm rough ground it falls within a few steps, which both
+    # estimates resolve cheaply; the chain's MFPT from the orbit lies within the walks' 95 % interval.
+    rough = Scenario.of(ControllerRef.named("hzd"), Disturbances(rough=RoughGround(0.001)), "hzd")
+    (walks,) = passages(sweep, [rough], range(10), 50)
+    (chain,) = step_chains(sweep, [rough], MeshSettings(2, 3, 2.0, 4, 8))
+    est = walks.estimate
+    assert est.falls == 10 and est.low <= chain.expected_steps <= est.high
+    assert chain.mesh_chain.falls.sum() > 0 and 0.0 < chain.lambda2 < 1.0
+    assert all(len(r["next_state"]) == 6 for r in chain.rows if r["status"] == "walking")
+    assert set(chain.directions[0]["components"]) == set(rough.names)
 
 
 @pytest.mark.parametrize(
@@ -170,7 +228,7 @@ def test_the_script_makes_rough_ground_scenarios():
     assert kinds[-1] == ("rough_ground", RoughGround(0.005, 0.4)) and len(kinds) == 4  # 2 noise, 1 push
 
 
-def test_the_script_measures_rough_ground_by_the_walks(tmp_path, capsys):
+def test_the_script_measures_rough_ground_both_ways(tmp_path, capsys):
     out = tmp_path / "m.json"
     argv = ["--controller", "hzd", "--noise", "1e-3", "--push-sigma", "--rough-ground", "0.002"]
     argv += ["--walks", "2", "--steps", "3", "--directions", "1", "--points", "3", "--draws", "1"]
@@ -178,9 +236,9 @@ def test_the_script_measures_rough_ground_by_the_walks(tmp_path, capsys):
     argv += ["--table", str(tmp_path / "m.parquet")]
     assert _script().main(argv) == 0
     text = capsys.readouterr().out
-    assert "the chain skips 1 rough-ground scenario:" in text and "hzd     rough 0.002 m |" in text
+    assert "hzd     rough 0.002 m |" in text
     noise, rough = json.loads(out.read_text())["scenarios"]
-    assert noise["chain"] is not None and rough["chain"] is None
+    assert noise["chain"] is not None and rough["chain"]["draws"] >= 2
     assert rough["disturbance"] == "rough_ground" and rough["level"] == 0.002
     assert rough["disturbances"]["rough_ground"]["sigma_m"] == 0.002
     assert [w["seed"] for w in rough["walks"]["walks"]] == [0, 1] and rough["walks"]["estimate"]["walks"] == 2
@@ -196,7 +254,6 @@ def test_the_script_measures_rough_ground_by_the_walks(tmp_path, capsys):
         (["--rough-ground", "0.01", "--block-width", "0.001"], "argument --block-width"),
         (["--block-width", "0.3"], "argument --block-width: only rough ground has it"),
         (["--noise", "--push-sigma", "--rough-ground"], "give at least one disturbance level"),
-        (["--noise", "--push-sigma", "--rough-ground", "0.01", "--no-walks"], "by the walks alone"),
     ],
 )
 def test_the_script_rejects_bad_rough_ground_options(argv, message, capsys):

@@ -27,10 +27,11 @@ The chain is that of the walker and a controller that starts afresh on each step
 remembers across steps (the RHC's estimators, its learned bias) is Markov only together with its memory,
 which the Monte Carlo walks keep and the chain does not.
 
-Rough ground drawn from the seed (:class:`lcw.analysis.rough.RoughGround`) is measured by the Monte Carlo
-walks alone: on rough ground the step-to-step state would need the height of the ground ahead relative to
-the stance foot, which the section state does not hold (and one step from z* ends before the rough ground
-starts), so :func:`step_chains` refuses such a scenario.
+On rough ground (:class:`lcw.analysis.rough.RoughGround`) the chain's state is z and the last step's height
+change h (:data:`lcw.analysis.rough.ROUGH_SECTION_NAMES`; h = 0 at z*), meshed the same way, and every step
+drawn walks its own ground from the stance foot on (:meth:`lcw.analysis.rough.RoughGround.step_ground`). The
+walks' MFPT on rough ground counts the steps on it: their first steps, on the flat ground before
+:data:`lcw.model.ground.ROUGH_START`, are not at risk and left out of the steps started.
 """
 
 from __future__ import annotations
@@ -46,9 +47,11 @@ import numpy as np
 from lcw.analysis.disturbances import Disturbances, Push
 from lcw.analysis.mesh import OUTSIDE, Mesh, MeshChain, chain_from_outcomes
 from lcw.analysis.metastability import PassageEstimate
+from lcw.analysis.rough import ROUGH_SECTION_NAMES, from_rough_section
 from lcw.analysis.section import SECTION_NAMES, from_section, post_impact
 from lcw.controllers import ControllerRef, shared_walker
 from lcw.errors import SweepError
+from lcw.model.ground import ROUGH_START
 from lcw.sim import SimulationOptions, SimulationResult, simulate
 from lcw.sweeps import FAULTS, CaseFields, Sweep, flat
 from lcw.walks import walk_orbit
@@ -98,6 +101,16 @@ class Scenario:
         if not (math.isfinite(self.step_time) and self.step_time > 0.0):
             raise SweepError(f"a scenario's step time must be > 0 s, got {self.step_time}")
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names of the chain's state: the section's, and h on rough ground (module doc)."""
+        return SECTION_NAMES if self.disturbances.rough is None else ROUGH_SECTION_NAMES
+
+    @property
+    def chain_centre(self) -> tuple[float, ...]:
+        """The chain's state of z* (h = 0 on rough ground)."""
+        return self.centre + (0.0,) * (len(self.names) - len(self.centre))
+
     @classmethod
     def of(cls, controller: ControllerRef, disturbances: Disturbances, label: str = "") -> Scenario:
         """The scenario of ``controller`` on its orbit (:func:`lcw.walks.walk_orbit` on the shared walker)."""
@@ -128,13 +141,17 @@ class _Run(CaseFields):
     def prepare(self) -> None:
         self.controller.warm()
 
+    def initial(self, r: float) -> tuple[np.ndarray, np.ndarray, Disturbances]:
+        """(q, dq) of ``start`` and the run's disturbances (``r``: the leg length, m)."""
+        q, dq = from_section(self.start)
+        return q, dq, self.disturbances
+
     def walk(self, steps: int) -> SimulationResult:
         """``steps`` steps from ``start`` under the disturbances, a fresh controller on the shared walker."""
         model, spec = shared_walker(), self.controller.spec()
-        d = self.disturbances
+        q, dq, d = self.initial(model.params.r)
         plant = d.plant(model)
         options = d.simulation(plant, SimulationOptions(mu=spec.limits.mu), steps, self.step_time)
-        q, dq = from_section(self.start)
         return simulate(plant, d.measured(spec.build(model)), q, dq, steps, options)
 
 
@@ -153,12 +170,21 @@ class ChainStep(_Run):
     point: int = -1
     draw: int = 0
 
+    def initial(self, r: float) -> tuple[np.ndarray, np.ndarray, Disturbances]:
+        """On rough ground: ``start`` is (z, h), and the step walks its own ground (module doc)."""
+        d = self.disturbances
+        if d.rough is None:
+            return super().initial(r)
+        q, dq = from_rough_section(self.start, r)
+        return q, dq, replace(d, ground=d.rough.step_ground(d.seed, self.start[5]), rough=None)
+
     def run(self) -> dict:
         res = self.walk(1)
         done = res.ok and len(res.steps) == 1
+        rough = () if self.disturbances.rough is None or not done else (res.steps[0].step_height,)
         return {
             "status": res.status,
-            "next_state": post_impact(res.steps[0]).tolist() if done else None,
+            "next_state": [*post_impact(res.steps[0]).tolist(), *rough] if done else None,
             "duration_s": res.steps[0].duration if done else math.nan,
             "peak_torque_Nm": _peak(res),
         }
@@ -173,9 +199,11 @@ class PassageWalk(_Run):
 
     def run(self) -> dict:
         res = self.walk(self.steps)
+        rough = self.disturbances.rough is not None
         return {
             "status": res.status,
             "steps_walked": len(res.steps),
+            "flat_steps": sum(rough and s.landing_foot[0] < ROUGH_START for s in res.steps),
             "fell": not res.ok,
             "message": res.message,
             "peak_torque_Nm": _peak(res),
@@ -245,7 +273,7 @@ def passage_of(scenario: Scenario, rows: Sequence[dict], confidence: float = 0.9
     estimate = None
     if good:
         falls = sum(1 for r in good if r["fell"])
-        started = sum(int(r["steps_walked"]) for r in good) + falls
+        started = sum(int(r["steps_walked"]) - int(r.get("flat_steps", 0)) for r in good) + falls
         estimate = PassageEstimate.of(falls, started, len(good), confidence)
     return PassageResult(scenario, estimate, len(rows) - len(good), _cost(rows), list(rows))
 
@@ -369,10 +397,14 @@ def _outcome(row: dict) -> np.ndarray | None:
 
 
 def principal_mesh(
-    centre: Sequence[float], outcomes: Sequence[np.ndarray], settings: MeshSettings
+    centre: Sequence[float],
+    outcomes: Sequence[np.ndarray],
+    settings: MeshSettings,
+    names: Sequence[str] = SECTION_NAMES,
 ) -> tuple[Mesh, list[dict], float, np.ndarray]:
     """The mesh around ``centre`` along the principal directions of the outcomes' spread (module doc):
-    (mesh, the directions, the fraction of the spread they hold, the coordinates' scales)."""
+    (mesh, the directions, the fraction of the spread they hold, the coordinates' scales); ``names``: the
+    state's coordinates."""
     z0 = np.asarray(centre, dtype=float)
     if len(outcomes) < 2:  # (almost) every pilot step fell: one cell, the centre
         return Mesh([[0.0]], z0, np.eye(z0.size)[:, :1]), [], 0.0, np.ones(z0.size)
@@ -390,7 +422,7 @@ def principal_mesh(
     basis = scale[:, None] * vectors[:, :keep]
     mesh = Mesh.regular(list(settings.width * sizes), [settings.points] * keep, z0, basis, scale)
     directions = [
-        {"rms": float(sizes[j]), "components": dict(zip(SECTION_NAMES, vectors[:, j].tolist(), strict=True))}
+        {"rms": float(sizes[j]), "components": dict(zip(names, vectors[:, j].tolist(), strict=True))}
         for j in range(keep)
     ]
     return mesh, directions, float(moments[:keep].sum() / moments.sum()), scale
@@ -400,14 +432,9 @@ def step_chains(sweep: Sweep, scenarios: Sequence[Scenario], settings: MeshSetti
     """The step-to-step chain of each scenario (module doc): the pilots of all of them on ``sweep`` at
     once, then the draws from all their mesh points."""
     s = settings
-    for sc in scenarios:
-        if sc.disturbances.rough is not None:
-            raise SweepError(
-                f"{sc.label}: the step-to-step chain does not model rough ground (its state would need the "
-                "ground's height ahead); measure it by the Monte Carlo walks"
-            )
     pilots = [
-        [_step_case(sc, sc.centre, -1, k, s.draw_seed(-1, k)) for k in range(s.pilot)] for sc in scenarios
+        [_step_case(sc, sc.chain_centre, -1, k, s.draw_seed(-1, k)) for k in range(s.pilot)]
+        for sc in scenarios
     ]
     pilot_rows = sweep.run([c for group in pilots for c in group], unit="step")
     meshes, cases, i = [], [], 0
@@ -418,8 +445,8 @@ def step_chains(sweep: Sweep, scenarios: Sequence[Scenario], settings: MeshSetti
         if not good:
             raise SweepError(f"{sc.label}: every pilot step failed to run (see the table's faults)")
         outcomes = [o for o in map(_outcome, good) if o is not None]
-        mesh, directions, explained, scale = principal_mesh(sc.centre, outcomes, s)
-        centre = int(mesh.snap(sc.centre)[0][0])
+        mesh, directions, explained, scale = principal_mesh(sc.chain_centre, outcomes, s, sc.names)
+        centre = int(mesh.snap(sc.chain_centre)[0][0])
         todo = [
             _step_case(sc, x, p, k, s.draw_seed(p, k))
             for p, x in enumerate(mesh.points())

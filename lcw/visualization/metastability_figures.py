@@ -36,7 +36,8 @@ class MfptSeries:
 
 
 def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -> Path:
-    """MFPT (steps, log scale) against the level: the walks' maximum-likelihood estimate with its interval
+    """MFPT (steps, log scale) against the level (log scale too where a panel's levels span a decade or
+    more): the walks' maximum-likelihood estimate with its interval
     (a walk set without a fall: its lower bound, a triangle pointing up), the chain's estimate dashed (an
     infinite one at the panel's top, a triangle pointing up)."""
     panels = list(dict.fromkeys(s.disturbance for s in series))
@@ -88,6 +89,9 @@ def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -
                     label=f"{s.label}: chain, inf",
                 )
         ticks = sorted({float(v) for s in series if s.disturbance == panel for v in s.levels})
+        if ticks and ticks[0] > 0.0 and ticks[-1] >= 10.0 * ticks[0]:
+            ax.set_xscale("log")  # levels over a decade or more
+            ax.minorticks_off()
         ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
         ax.set_yscale("log")
         ax.set_ylim(0.8, top * 1.5)
