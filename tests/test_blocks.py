@@ -1,6 +1,6 @@
 """lcw.sim.blocks and the simulator on a ground of blocks: the guard on the block under the swing foot, the
-impact of eq. (7) with the feet at different heights, the trip on a block's face, both integrators, and the
-level ground unchanged."""
+impact of eq. (7) with the feet at different heights, the trip on a block's face, both integrators, the
+level ground unchanged, and the touchdown sensor's reading of a step."""
 
 from __future__ import annotations
 
@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 from checks import assert_same_run
 
+from lcw.analysis.disturbances import Disturbances, SensorNoise
 from lcw.baselines import build_hzd, initial_guess
 from lcw.errors import ControllerError
 from lcw.model.ground import FLAT, Ground, step_edges
 from lcw.model.impact import RELABEL, constrained_impact
 from lcw.sim import BlockGuard, FootContact, SimulationOptions, StanceAngle, simulate
-from lcw.sim.blocks import on_ground, swing_foot
+from lcw.sim.blocks import on_ground, sensed_step_height, swing_foot
 from lcw.walks import WalkOptions, run_walk
 
 DOWN = step_edges([(0.3, -0.02)])
@@ -37,10 +38,15 @@ def flat_walk(walker, rhc_spec):
 
 
 @pytest.fixture(scope="module")
-def down_walk(walker, rhc_spec):
+def down_report(walker, rhc_spec):
     """Without the contact checks: the trailing foot does not lift off after this touchdown (its vertical
     speed is -0.1 m/s), which would end the run there."""
-    return _walk(rhc_spec, walker, DOWN, check_contact=False).result
+    return _walk(rhc_spec, walker, DOWN, check_contact=False)
+
+
+@pytest.fixture(scope="module")
+def down_walk(down_report):
+    return down_report.result
 
 
 def _angular_momentum(walker, q, dqe, point):
@@ -72,6 +78,25 @@ def test_a_touchdown_on_a_lower_block_is_later_and_lower(walker, flat_walk, down
     assert np.all(traj.stance_foot_y[traj.step == 0] == 0.0)
     assert np.all(traj.stance_foot_y[traj.step == 1] == -0.02)
     assert down_walk.steps[1].stance_foot_y == -0.02 and down_walk.steps[1].stance_foot_x == down.step_length
+
+
+def test_the_touchdown_sensor_reads_the_step_from_the_legs(walker, down_report):
+    # the height of the new stance foot over the old one from the legs' angles at touchdown: the hand-placed
+    # 2 cm drop in step 0, level in step 1, in the walk's JSON beside the ground's own height change
+    r = walker.params.r
+    steps = down_report.to_json()["steps"]
+    assert [s["step_height"] for s in steps] == [-0.02, 0.0]
+    assert [s["sensed_step_height"] for s in steps] == pytest.approx([-0.02, 0.0], abs=1e-9)
+    q = np.array([-0.35, 0.41, 0.2])
+    assert sensed_step_height(q, r) == pytest.approx(-swing_foot(q, r)[1]) and sensed_step_height(q, r) < 0
+    assert sensed_step_height(q[[1, 0, 2]], r) == pytest.approx(swing_foot(q, r)[1])  # the pre-impact view
+    # through the controller's own noisy measurement, off by the noise on the angles
+    noisy = Disturbances(ground=DOWN, noise=SensorNoise(2e-3, 2e-2), seed=3)
+    options = WalkOptions(steps=1, torso_offset=0.0, torso_rate=0.0, disturbances=noisy)
+    sim = SimulationOptions(mu=0.7, check_contact=False)
+    (row,) = run_walk(down_report.spec, walker, options, simulation=sim).rows
+    error = row.sensed_step_height - row.record.step_height
+    assert row.record.step_height == -0.02 and 1e-6 < abs(error) < 4 * 2e-3 * r * 2
 
 
 def test_the_impact_on_a_step_is_eq7_of_q_and_dq(walker, closed_form, down_walk):

@@ -40,6 +40,14 @@ from lcw.model.ground import LocalGround
 from lcw.sim.hybrid import FootContact, Guard, StanceAngle
 
 
+def sensed_step_height(q_post: np.ndarray, r: float) -> float:
+    """The height of the new stance foot over the old one (m, + up) from the legs' angles just after an
+    impact (relabeled, eq. 8): ``r (cos q2 - cos q1)``, the pre-impact ``r (cos q1 - cos q2)`` (the impact
+    leaves q as it is). What a controller can tell of the ground at touchdown from its own joint measurement,
+    on a walker of leg length ``r`` (m)."""
+    return r * (math.cos(q_post[1]) - math.cos(q_post[0]))
+
+
 def swing_foot(q: np.ndarray, r: float) -> tuple[float, float]:
     """(x, y) of the full-length swing leg's end relative to the stance foot (m)."""
     return r * (math.sin(q[0]) - math.sin(q[1])), r * (math.cos(q[0]) - math.cos(q[1]))
@@ -93,4 +101,4 @@ def on_ground(guard: Guard, ground: LocalGround) -> Guard:
     )
 
 
-__all__ = ["BlockGuard", "on_ground", "swing_foot"]
+__all__ = ["BlockGuard", "on_ground", "sensed_step_height", "swing_foot"]

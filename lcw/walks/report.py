@@ -25,7 +25,9 @@ class StepRow:
     orbit's S1^f, or the believed plant's orbit of an RHC that moves its target, or the commanded speed's
     orbit). ``target_speed``: the commanded speed of the step (the orbit's without a command),
     ``planned_speed``: the speed of the orbit the step aimed at (an intermediate one while a change is
-    absorbed), m/s."""
+    absorbed), m/s. ``sensed_step_height``: the step's height change as the controller's own measurement
+    of the legs' angles at touchdown gives it (:func:`lcw.sim.blocks.sensed_step_height`; the record's
+    ``step_height`` is the ground's), m."""
 
     record: StepRecord
     torso_error: float
@@ -33,6 +35,7 @@ class StepRow:
     qp_failures: int
     target_speed: float = math.nan
     planned_speed: float = math.nan
+    sensed_step_height: float = math.nan
 
     @property
     def speed(self) -> float:
@@ -62,6 +65,7 @@ class StepRow:
             "step_length": r.step_length,
             "landing_foot": list(r.landing_foot),
             "step_height": r.step_height,
+            "sensed_step_height": self.sensed_step_height,
             "speed": self.speed,
             "target_speed": self.target_speed,
             "planned_speed": self.planned_speed,

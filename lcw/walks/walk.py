@@ -19,6 +19,7 @@ from lcw.controllers import ControllerSpec
 from lcw.engines import Engine
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions, StepRecord, simulate
+from lcw.sim.blocks import sensed_step_height
 from lcw.walks.options import WalkOptions
 from lcw.walks.orbit import walk_orbit
 from lcw.walks.report import StepRow, WalkReport
@@ -65,6 +66,7 @@ def run_walk(
     stats = None if log is None else log.step_statistics
     targets = getattr(controller, "step_target", None)  # a speed command: each step's own orbit
     aimed = None if log is None else log.aimed_at  # the orbit of the believed plant, if the RHC moves it
+    measured = disturbances.measured(controller)
 
     def record(step: StepRecord) -> None:
         solves, failures = stats(step.index) if callable(stats) else (0, 0)
@@ -73,8 +75,16 @@ def run_walk(
         )
         if not callable(targets) and callable(aimed) and (a := aimed(step.index)) is not None:
             torso = a
+        noise = getattr(measured, "noise", None)  # the noise held at the impact (a NoisyController's)
+        seen = step.q_post if noise is None else step.q_post + noise[:3]  # what the controller sees
         row = StepRow(
-            step, torso_error(step.q_post, step.dq_post, torso), solves, failures, commanded, planned
+            step,
+            torso_error(step.q_post, step.dq_post, torso),
+            solves,
+            failures,
+            commanded,
+            planned,
+            sensed_step_height(seen, walker.params.r),
         )
         rows.append(row)
         if on_step is not None:
@@ -83,7 +93,6 @@ def run_walk(
     run = (options.steps, orbit.period)  # what the random pushes are drawn for
     sim = disturbances.simulation(plant, simulation or SimulationOptions(mu=spec.limits.mu), *run)
     t1 = time.perf_counter()
-    measured = disturbances.measured(controller)
     if engine is None:
         result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
     else:
