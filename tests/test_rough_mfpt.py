@@ -164,6 +164,9 @@ def test_a_chain_step_on_rough_ground_is_its_simulation_by_hand(walker):
     step = res.steps[0]
     np.testing.assert_allclose(row["next_state"][:5], to_section(step.q_post, step.dq_post), atol=1e-9)
     assert row["next_state"][5] == step.step_height == pytest.approx(ground.height_at(step.step_length))
+    # a state whose height change no leg angles give is counted as a fall
+    up = ChainStep(scenario.controller, (*scenario.centre, 0.2), scenario.step_time, d).run()
+    assert up["status"] == "unreachable" and up["next_state"] is None
 
 
 def test_the_chain_on_rough_ground_agrees_with_the_walks(sweep):

@@ -50,7 +50,7 @@ from lcw.analysis.metastability import PassageEstimate
 from lcw.analysis.rough import ROUGH_SECTION_NAMES, from_rough_section
 from lcw.analysis.section import SECTION_NAMES, from_section, post_impact
 from lcw.controllers import ControllerRef, shared_walker
-from lcw.errors import SweepError
+from lcw.errors import DisturbanceError, SweepError
 from lcw.model.ground import ROUGH_START
 from lcw.sim import SimulationOptions, SimulationResult, simulate
 from lcw.sweeps import FAULTS, CaseFields, Sweep, flat
@@ -163,8 +163,9 @@ def _peak(result: SimulationResult) -> float:
 @dataclass(frozen=True)
 class ChainStep(_Run):
     """One step drawn from mesh point ``point`` (-1: the pilot at the centre), draw ``draw``; its row: the
-    status ("walking": the step was physical), the post-impact section state it ended in (``next_state``),
-    its duration and peak torque."""
+    status ("walking": the step was physical; "unreachable": a state on rough ground whose height change no
+    leg angles give, counted as a fall), the state it ended in (``next_state``), its duration and peak
+    torque."""
 
     kind: ClassVar[str] = "chain_step"
     point: int = -1
@@ -179,7 +180,11 @@ class ChainStep(_Run):
         return q, dq, replace(d, ground=d.rough.step_ground(d.seed, self.start[5]), rough=None)
 
     def run(self) -> dict:
-        res = self.walk(1)
+        try:
+            res = self.walk(1)
+        except DisturbanceError:  # a mesh point no leg angles reach (rough ground): a fall
+            nan = math.nan
+            return {"status": "unreachable", "next_state": None, "duration_s": nan, "peak_torque_Nm": nan}
         done = res.ok and len(res.steps) == 1
         rough = () if self.disturbances.rough is None or not done else (res.steps[0].step_height,)
         return {
