@@ -40,7 +40,11 @@ def sweep():
 
 def test_the_ground_of_a_run_is_rough_ground_of_its_seed():
     rough = RoughGround(0.01, 0.3)
-    by_hand = rough_ground(0.01, 0.3, ground_seed(5), length=ROUGH_PER_STEP * 12, start=ROUGH_START)
+    start = rough.start(5)
+    assert ROUGH_START <= start < ROUGH_START + 0.3 and start != rough.start(6)
+    starts = [rough.start(seed) - ROUGH_START for seed in range(200)]  # every phase of the blocks
+    assert min(starts) < 0.03 and max(starts) > 0.27 and np.mean(starts) == pytest.approx(0.15, abs=0.02)
+    by_hand = rough_ground(0.01, 0.3, ground_seed(5), length=ROUGH_PER_STEP * 12, start=start)
     assert rough.draw(5, 12) == by_hand == RoughGround(0.01, 0.3).draw(5, 12)
     assert len(by_hand.edges) == math.ceil(ROUGH_PER_STEP * 12 / 0.3 - 1e-9)
     assert rough.draw(6, 12) != by_hand
@@ -106,7 +110,8 @@ def test_monte_carlo_walks_on_rough_ground_are_the_single_walks_of_their_seeds(s
         assert report.ground == rough.disturbances.rough.draw(seed, steps)
         assert report.to_json()["disturbances"]["ground"] == report.ground.to_json()
         # and so does a bare simulation on the ground built by hand
-        ground = rough_ground(5e-4, 0.25, ground_seed(seed), length=ROUGH_PER_STEP * steps)
+        start = d.rough.start(seed)
+        ground = rough_ground(5e-4, 0.25, ground_seed(seed), length=ROUGH_PER_STEP * steps, start=start)
         q, dq = from_section(rough.centre)
         res = simulate(
             walker, spec.build(walker), q, dq, steps, SimulationOptions(mu=spec.limits.mu, ground=ground)

@@ -2,8 +2,9 @@
 stochastic disturbance like the sensor noise and the random pushes, each run walking on its own rough ground.
 :class:`RoughGround` says how rough; :meth:`RoughGround.draw` is the ground of one run.
 
-The ground is :func:`lcw.model.ground.rough_ground` (flat up to :data:`lcw.model.ground.ROUGH_START`, then
-blocks whose height changes by N(0, sigma^2) m at every edge) with the ground seed
+The ground is :func:`lcw.model.ground.rough_ground` (flat up to :data:`lcw.model.ground.ROUGH_START` plus a
+random fraction of a block, :meth:`RoughGround.start`, then blocks whose height changes by N(0, sigma^2) m at
+every edge) with the ground seed
 :func:`ground_seed` derives from the run's seed on a stream of its own (:data:`ROUGH_GROUND_STREAM`), so that
 adding rough ground to a run leaves its noise and its random pushes as they were, and the heights are not
 the noise's draws.
@@ -82,17 +83,25 @@ class RoughGround:
             )
 
     def length(self, steps: int) -> float:
-        """How far past :data:`lcw.model.ground.ROUGH_START` the ground of a run of ``steps`` steps is rough
+        """How far past its start (:meth:`start`) the ground of a run of ``steps`` steps is rough
         (m): :data:`lcw.model.ground.ROUGH_PER_STEP` per step, farther than the walker can go."""
         if not (isinstance(steps, (int, np.integer)) and steps >= 1):
             raise DisturbanceError(f"rough ground needs the run's steps, >= 1, got {steps!r}", "rough")
         return ROUGH_PER_STEP * int(steps)
 
+    def start(self, seed: int) -> float:
+        """Where the run with ``seed`` finds its first edge (m): :data:`lcw.model.ground.ROUGH_START` plus
+        u, drawn uniformly in [0, width) (``default_rng(ground_seed(seed) + [1])``), so that the walks'
+        footfalls meet the blocks at every phase (a walk near its orbit steps the same length every step,
+        and from one start it would put its feet at the same places on the blocks in every run)."""
+        u = np.random.default_rng([ground_seed(seed), 1]).uniform(0.0, self.width)
+        return ROUGH_START + float(u)
+
     def draw(self, seed: int, steps: int) -> Ground:
         """The ground of a run of ``steps`` steps with ``seed``: ``rough_ground(sigma, width,
-        ground_seed(seed), length(steps))``. The heights go edge by edge, so a shorter run's ground is the
-        start of a longer one's."""
-        return rough_ground(self.sigma, self.width, ground_seed(seed), self.length(steps))
+        ground_seed(seed), length(steps), start(seed))``. The heights go edge by edge, so a shorter run's
+        ground is the start of a longer one's."""
+        return rough_ground(self.sigma, self.width, ground_seed(seed), self.length(steps), self.start(seed))
 
     def step_ground(self, seed: int, height: float) -> Ground:
         """The ground of one step from a stance foot at x = 0 (module doc): an edge at -u behind it (u drawn
@@ -110,7 +119,8 @@ class RoughGround:
         return Ground(tuple(edges), tuple(heights))
 
     def as_dict(self) -> dict:
-        """JSON-ready: ``{"sigma_m", "block_width_m", "start_m", "per_step_m"}``."""
+        """JSON-ready: ``{"sigma_m", "block_width_m", "start_m", "per_step_m"}`` (``start_m``: the earliest
+        start, :data:`lcw.model.ground.ROUGH_START`; a run's own is within a block width past it)."""
         return {
             "sigma_m": self.sigma,
             "block_width_m": self.width,
@@ -119,8 +129,9 @@ class RoughGround:
         }
 
     def describe(self) -> str:
-        """E.g. "rough ground N(0, (0.005 m)^2) per 0.25 m block from 1 m"."""
-        return f"rough ground N(0, ({self.sigma:g} m)^2) per {self.width:g} m block from {ROUGH_START:g} m"
+        """E.g. "rough ground N(0, (0.005 m)^2) per 0.25 m block from 1-1.25 m"."""
+        start = f"{ROUGH_START:g}-{ROUGH_START + self.width:g} m"
+        return f"rough ground N(0, ({self.sigma:g} m)^2) per {self.width:g} m block from {start}"
 
 
 def from_rough_section(x: Sequence[float], r: float) -> tuple[np.ndarray, np.ndarray]:

@@ -30,8 +30,8 @@ which the Monte Carlo walks keep and the chain does not.
 On rough ground (:class:`lcw.analysis.rough.RoughGround`) the chain's state is z and the last step's height
 change h (:data:`lcw.analysis.rough.ROUGH_SECTION_NAMES`; h = 0 at z*), meshed the same way, and every step
 drawn walks its own ground from the stance foot on (:meth:`lcw.analysis.rough.RoughGround.step_ground`). The
-walks' MFPT on rough ground counts the steps on it: their first steps, on the flat ground before
-:data:`lcw.model.ground.ROUGH_START`, are not at risk and left out of the steps started.
+walks' MFPT on rough ground counts the steps on it: their first steps, on the flat ground before it starts
+(:meth:`lcw.analysis.rough.RoughGround.start`), are not at risk and left out of the steps started.
 """
 
 from __future__ import annotations
@@ -51,7 +51,6 @@ from lcw.analysis.rough import ROUGH_SECTION_NAMES, from_rough_section
 from lcw.analysis.section import SECTION_NAMES, from_section, post_impact
 from lcw.controllers import ControllerRef, shared_walker
 from lcw.errors import DisturbanceError, SweepError
-from lcw.model.ground import ROUGH_START
 from lcw.sim import SimulationOptions, SimulationResult, simulate
 from lcw.sweeps import FAULTS, CaseFields, Sweep, flat
 from lcw.walks import walk_orbit
@@ -204,11 +203,12 @@ class PassageWalk(_Run):
 
     def run(self) -> dict:
         res = self.walk(self.steps)
-        rough = self.disturbances.rough is not None
+        d = self.disturbances
+        start = -math.inf if d.rough is None else d.rough.start(d.seed)  # where the rough ground starts
         return {
             "status": res.status,
             "steps_walked": len(res.steps),
-            "flat_steps": sum(rough and s.landing_foot[0] < ROUGH_START for s in res.steps),
+            "flat_steps": sum(s.landing_foot[0] < start for s in res.steps),
             "fell": not res.ok,
             "message": res.message,
             "peak_torque_Nm": _peak(res),
