@@ -37,7 +37,7 @@ class MfptSeries:
 
 def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -> Path:
     """MFPT (steps, log scale) against the level (log scale too where a panel's levels span a decade or
-    more): the walks' maximum-likelihood estimate with its interval
+    more, the chain's points then beside the walks'): the walks' maximum-likelihood estimate with its interval
     (a walk set without a fall: its lower bound, a triangle pointing up), the chain's estimate dashed (an
     infinite one at the panel's top, a triangle pointing up)."""
     panels = list(dict.fromkeys(s.disturbance for s in series))
@@ -54,6 +54,8 @@ def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -
     ]
     top = 3.0 * max(finite) if finite else 10.0
     for ax, panel in zip(axes, panels, strict=False):
+        ticks = sorted({float(v) for s in series if s.disturbance == panel for v in s.levels})
+        log = bool(ticks) and ticks[0] > 0.0 and ticks[-1] >= 10.0 * ticks[0]  # levels over a decade or more
         for s in (s for s in series if s.disturbance == panel):
             c, x = colours[s.label], np.asarray(s.levels, dtype=float)
             est = [(xi, w) for xi, w in zip(x, s.walks, strict=True) if w is not None]
@@ -76,6 +78,7 @@ def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -
                 )
             m = np.asarray(s.mesh, dtype=float)
             shown = np.isfinite(m)
+            x = x * 1.08 if log else x  # the chain's points beside the walks' intervals
             if shown.any():
                 ax.plot(x[shown], m[shown], color=c, ls="--", marker="x", label=f"{s.label}: chain")
             if np.isinf(m).any():
@@ -88,11 +91,10 @@ def plot_mfpt(series: Sequence[MfptSeries], path: str | Path, title: str = "") -
                     s=50,
                     label=f"{s.label}: chain, inf",
                 )
-        ticks = sorted({float(v) for s in series if s.disturbance == panel for v in s.levels})
-        if ticks and ticks[0] > 0.0 and ticks[-1] >= 10.0 * ticks[0]:
-            ax.set_xscale("log")  # levels over a decade or more
+        if log:
+            ax.set_xscale("log")
             ax.minorticks_off()
-        ax.set_xticks(ticks, [f"{v:g}" for v in ticks])
+        ax.set_xticks(ticks, [f"{v:g}" for v in ticks], rotation=45 if log and len(ticks) > 5 else 0)
         ax.set_yscale("log")
         ax.set_ylim(0.8, top * 1.5)
         ax.set_xlabel(panel)
