@@ -26,7 +26,9 @@ class StepRow:
     the section after the impact (:func:`lcw.walks.section_error`: on an engine whose impact lasts, the state
     at its end against the orbit's at the same stance angle). ``target_speed``: the commanded speed of the
     step (the orbit's without a command), ``planned_speed``: the speed of the orbit the step aimed at (an
-    intermediate one while a change is absorbed), m/s."""
+    intermediate one while a change is absorbed), m/s. ``sensed_step_height``: the step's height change as
+    the controller's own measurement of the legs' angles at touchdown gives it
+    (:func:`lcw.sim.blocks.sensed_step_height`; the record's ``step_height`` is the ground's), m."""
 
     record: StepRecord
     torso_error: float
@@ -34,6 +36,7 @@ class StepRow:
     qp_failures: int
     target_speed: float = math.nan
     planned_speed: float = math.nan
+    sensed_step_height: float = math.nan
 
     @property
     def speed(self) -> float:
@@ -63,6 +66,7 @@ class StepRow:
             "step_length": r.step_length,
             "landing_foot": list(r.landing_foot),
             "step_height": r.step_height,
+            "sensed_step_height": self.sensed_step_height,
             "speed": self.speed,
             "target_speed": self.target_speed,
             "planned_speed": self.planned_speed,
