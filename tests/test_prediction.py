@@ -301,3 +301,25 @@ def test_torso_states_at_equals_torso_at_on_each_model_bit_for_bit(walker, defau
             fell.append(plain is None)
     assert fell == [False] * 11 + [True]
     assert pr.torso_states_at(models, ref, torso, ref.t0, ref.t_end + 0.1) == [None] * len(models)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_torso_state_at_is_the_state_of_torso_at_bit_for_bit(walker, default_gait, backend):
+    """The state estimate's fast path (:meth:`torso_state_at`, on the compiled backend one model of
+    :meth:`torso_states_at`) against its plain reference, the state :meth:`torso_at` gives: the same numbers
+    exactly, None where that falls or the interval is outside the reference."""
+    g = default_gait
+    pr = make_predictor(walker, PredictorSettings(backend=backend))
+    ref = _reference(g, np.array([0.02, -0.03, 0.2, -0.1]))
+    torso = np.array([g.q_plus[2] + 0.01, g.dq_plus[2] - 0.05])
+    for t0, t1, delta in (
+        (ref.t0, ref.t0 + 0.1, 0.0),
+        (ref.t0 + 0.3, ref.t0 + 0.42, 1.5),
+        (ref.t0, ref.t_end, -3.0),
+    ):
+        plain = pr.torso_at(ref, torso, t0, t1, delta)
+        fast = pr.torso_state_at(ref, torso, t0, t1, delta)
+        assert plain is not None and fast is not None
+        np.testing.assert_array_equal(fast, plain[0])
+    assert pr.torso_state_at(ref, np.array([g.q_plus[2], g.dq_plus[2] + 5.0]), ref.t0, ref.t_end) is None
+    assert pr.torso_state_at(ref, torso, ref.t0, ref.t_end + 0.1) is None

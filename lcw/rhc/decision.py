@@ -131,5 +131,6 @@ def predicted_torso(state: RHCState, t: float) -> np.ndarray | None:
     plan = state.plan
     if plan is None or plan.step != state.step:
         return None
-    out = plan.belief.predictor.torso_at(plan.reference, plan.torso, plan.t, t, plan.belief.disturbance)
-    return None if out is None else out[0]
+    return plan.belief.predictor.torso_state_at(
+        plan.reference, plan.torso, plan.t, t, plan.belief.disturbance
+    )

@@ -290,6 +290,14 @@ class TorsoPredictor:
             return None
         return out[0], out[1][:, 0].copy()
 
+    def torso_state_at(
+        self, reference: Reference, torso: np.ndarray, t0: float, t1: float, disturbance: float = 0.0
+    ) -> np.ndarray | None:
+        """The torso state (q3, dq3) of :meth:`torso_at`, without its derivative in delta (a backend may
+        compute it faster); None where :meth:`torso_at` gives None."""
+        out = self.torso_at(reference, torso, t0, t1, disturbance)
+        return None if out is None else out[0]
+
     def _interval(
         self, reference: Reference, torso: np.ndarray, t0: float, t1: float
     ) -> tuple[np.ndarray, float, np.ndarray, int] | None:

@@ -378,6 +378,13 @@ class CompiledPredictor(TorsoPredictor):
         states, fell = torso_states(args, coeffs, eta, x, n, self.settings.fall_angle, float(disturbance))
         return [None if f else state for state, f in zip(states, fell.tolist(), strict=True)]
 
+    def torso_state_at(
+        self, reference: Reference, torso: np.ndarray, t0: float, t1: float, disturbance: float = 0.0
+    ) -> np.ndarray | None:
+        """:meth:`lcw.planning.TorsoPredictor.torso_state_at` by :meth:`torso_states_at` on this predictor's
+        own model: the same state bit for bit, without integrating its derivative in delta."""
+        return self.torso_states_at((self.model,), reference, torso, t0, t1, disturbance)[0]
+
     def impact(self, q: np.ndarray, dq: np.ndarray) -> ImpactResult:
         """The impact map of eqs. (7)-(10) at a pre-impact state (:func:`lcw.kernels.point_mass.impact`)."""
         pm = self.model

@@ -188,10 +188,10 @@ def predicted_state(
     t_end = ref.t_end
     t_pred = min(t, t_end)
     if t_pred > plan.t:
-        out = belief.predictor.torso_at(ref, plan.torso, plan.t, t_pred, belief.disturbance)
+        out = belief.predictor.torso_state_at(ref, plan.torso, plan.t, t_pred, belief.disturbance)
         if out is None:
             return None
-        x3 = out[0]
+        x3 = out
     else:
         x3 = plan.torso.copy()
     z, v, _ = law.reference_state(t)
