@@ -203,3 +203,23 @@ def test_a_model_on_another_slope_shares_the_inertia_and_has_a_fresh_model_s_arg
     heavier = pm.with_mass(point_mass.TORSO, pm.mass[point_mass.TORSO] + 0.01)
     assert not heavier.same(pm) and not pm.with_slope(1e-9).same(pm)
     assert heavier.args[:10] != pm.args[:10] and heavier.args[10:] == pm.args[10:]
+
+
+def test_varies_is_a_sufficient_check_of_same_against_the_varied_model(point_masses):
+    """:meth:`PointMassModel.varies` (the believed predictor's quick check) against its plain reference,
+    :meth:`PointMassModel.same` on the model ``base.with_mass(i, m).with_slope(s)`` built: True only where
+    that is True, and True for a model varied that way from the same base."""
+    pm, torso = point_masses, point_mass.TORSO
+    mt = float(pm.mass[torso])
+    models = [
+        pm.with_mass(torso, mt + dm).with_slope(s) for dm in (0.0, 0.5, -1.0) for s in (0.0, 0.02, -0.01)
+    ]
+    models += [pm.with_mass(0, float(pm.mass[0]) + 0.1), pm.with_slope(0.02), pm.with_mass(torso, math.nan)]
+    for model in models:
+        for dm in (0.0, 0.5, -1.0, math.nan):
+            for s in (0.0, 0.02, -0.01):
+                quick = model.varies(pm, torso, mt + dm, s)
+                assert not quick or model.same(pm.with_mass(torso, mt + dm).with_slope(s))
+        assert model.varies(pm, torso, float(model.mass[torso]), model.slope) == (
+            model.same(pm.with_mass(torso, float(model.mass[torso])).with_slope(model.slope))
+        )

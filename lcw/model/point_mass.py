@@ -80,6 +80,21 @@ class PointMassModel:
             and equal(self.swing_foot, other.swing_foot)
         )
 
+    def varies(self, base: PointMassModel, index: int, mass: float, slope: float) -> bool:
+        """Whether this model is ``base.with_mass(index, mass).with_slope(slope)`` by its numbers, sharing
+        ``base``'s levers (a quick sufficient check of :meth:`same` against that model, without building
+        it: False may still be the same numbers)."""
+        m, b = self.mass, base.mass
+        return (
+            self.lever is base.lever
+            and self.swing_foot is base.swing_foot
+            and self.g == base.g
+            and self.slope == slope
+            and np.shape(m) == np.shape(b)
+            and m[index] == mass
+            and all(m[i] == b[i] for i in range(len(b)) if i != index)
+        )
+
     def with_mass(self, index: int, mass: float) -> PointMassModel:
         """The same model with point mass ``index`` (0 stance leg, 1 hip, 2 swing leg, 3 torso) set to
         ``mass`` (kg)."""

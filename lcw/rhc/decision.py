@@ -75,7 +75,7 @@ def decide(model: RHCModel, state: RHCState, request: Request, hooks: Sequence[H
     anchor = P.copy() if state.transition and not first else None  # keep the transition the step planned
     problem = model.problem(base, torso, first, anchor, belief, orbit, state.transition)
     cur = problem.predict(P)
-    err0 = problem.error(cur)
+    err0, start_prediction = problem.error(cur), cur
     for hook in hooks:
         hook(problem, P)
     qp, soft_qp = model.qps(t_f)
@@ -91,6 +91,9 @@ def decide(model: RHCModel, state: RHCState, request: Request, hooks: Sequence[H
     result = solve(problem, (P, cur), problem.horizon.steps)
     (P, prediction), status, failed = choose_plan(problem, result, previous)
     new_plan = Plan(state.step, t, torso.copy(), P, prediction, belief, request.legs_offset)
+    # the torso errors of the plan kept (a function of its prediction: those of the start when it is kept)
+    error = err0 if prediction is start_prediction else problem.error(prediction)
+    next_error = error if len(prediction.torso_plus) == 1 else problem.error(prediction, 0)
     record = DecisionRecord(
         step=state.step,
         index=state.i,
@@ -99,9 +102,9 @@ def decide(model: RHCModel, state: RHCState, request: Request, hooks: Sequence[H
         iterations=iterations + result.iterations,
         failed=failed,
         status=status,
-        predicted_error=problem.error(prediction),
+        predicted_error=error,
         initial_error=err0,
-        next_impact_error=problem.error(prediction, 0),
+        next_impact_error=next_error,
         p=P.copy(),
         peak_torque=_peak(prediction),
         wall_time=time.perf_counter() - wall0,

@@ -115,7 +115,11 @@ def believed_predictor(
     model with the same numbers; its kernel arguments are then not computed again), else a new one. Needs the
     compiled backend (the point-mass kernels carry the slope as tilted gravity)."""
     base = CompiledPredictor.require(context.predictor, "an estimate of the slope or the torso mass")
-    model = base.model.with_mass(TORSO, mass).with_slope(slope)
-    if isinstance(known, CompiledPredictor) and known.settings == base.settings and known.model.same(model):
-        return known
-    return base.with_model(model)
+    if isinstance(known, CompiledPredictor) and known.settings == base.settings:
+        if known.model.varies(base.model, TORSO, mass, slope):
+            return known  # (without building the model to compare)
+        model = base.model.with_mass(TORSO, mass).with_slope(slope)
+        if known.model.same(model):
+            return known
+        return base.with_model(model)
+    return base.with_model(base.model.with_mass(TORSO, mass).with_slope(slope))
