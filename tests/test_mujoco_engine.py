@@ -69,12 +69,18 @@ def test_a_short_walk_steps_forward(walker, rhc):
     assert np.all(np.diff([s.stance_foot_x for s in res.steps] + [res.distance]) > 0)
     assert len(res.contacts) == len(res.steps)
     assert all(c.impact_duration > 0 and c.peak_normal_force > 0 for c in res.contacts)
+    # the first step's swing foot, from the legs' kinematics and the measured telescopes, well above the
+    # stance foot in mid-step (its progress to the planned step length), and a full-length leg at touchdown
     traj = res.trajectory
     first = traj.step == 0
-    phase = traj.t[first] / rhc.gait.step_time
-    mid = first & (np.abs(traj.t / rhc.gait.step_time - 0.4) < 0.05)
-    assert traj.retraction[mid, 1].min() > 0.5 * engine.settings.retraction.depth
-    assert np.abs(traj.retraction[first][phase > 0.9, 1]).max() < 0.005
+    q, rho, r = traj.q[first], traj.retraction[first], walker.params.r
+    ahead = r * (np.sin(q[:, 0]) - np.sin(q[:, 1]))
+    progress = (ahead - ahead[0]) / (2.0 * r * math.sin(alpha) - ahead[0])
+    height = (r - rho[:, 0]) * np.cos(q[:, 0]) - (r - rho[:, 1]) * np.cos(q[:, 1])
+    mid = (progress > 0.3) & (progress < 0.7)
+    clearance = engine.settings.retraction.clearance
+    assert mid.any() and np.all(height[mid] > 0.5 * clearance * np.sin(np.pi * progress[mid]))
+    assert abs(rho[-1, 1]) < 0.005
     data = report.to_json()
     assert data["engine"] == "mujoco" and "contact" in data["steps"][0]
     if res.status != "walking":
@@ -86,11 +92,12 @@ def test_replay_shows_mujocos_telescopes(walker, rhc):
 
     engine = MujocoEngine()
     q0, dq0 = from_section(rhc.z_guess)
-    res = engine.simulate(walker, rhc.build(walker), q0, dq0, 1, None, None, rhc.gait.step_time)
+    alpha = rhc.gait.params.step_angle
+    res = engine.simulate(walker, rhc.build(walker), q0, dq0, 1, None, None, alpha)
     frames = replay_frames(walker, res.trajectory, res.steps)
     moved = np.clip(res.trajectory.retraction[frames.sample, 1], 0.0, walker.telescope_retraction)
     assert np.allclose(frames.retraction, moved)
-    assert frames.retraction.max() > 0.5 * engine.settings.retraction.depth
+    assert frames.retraction.max() > 0.5 * engine.settings.retraction.clearance
 
 
 def test_bad_runs_are_rejected(walker, rhc):
@@ -98,16 +105,16 @@ def test_bad_runs_are_rejected(walker, rhc):
     q0, dq0 = from_section(rhc.z_guess)
     push = SimulationOptions(jumps=(VelocityJump(0, 0.2, lambda q, dq: dq),))
     with pytest.raises(EngineError, match="jumps"):
-        simulate_mujoco(mw, passive(), q0, dq0, 1, 0.8, push)
-    with pytest.raises(EngineError, match="step_time"):
+        simulate_mujoco(mw, passive(), q0, dq0, 1, 0.39, push)
+    with pytest.raises(EngineError, match="step_angle"):
         simulate_mujoco(mw, passive(), q0, dq0, 1, -1.0)
     with pytest.raises(EngineError, match="initial state"):
-        simulate_mujoco(mw, passive(), [np.nan, 0, 0], dq0, 1, 0.8)
+        simulate_mujoco(mw, passive(), [np.nan, 0, 0], dq0, 1, 0.39)
 
 
 def test_passive_walker_falls_with_a_clear_status(walker, rhc):
     q0, dq0 = from_section(rhc.z_guess)
-    res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 2, 0.8)
+    res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 2, 0.39)
     assert (
         res.status in ("fell", "slipped", "lifted_off", "no_impact")
         and f"step {len(res.steps)}" in res.message

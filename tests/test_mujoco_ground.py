@@ -64,8 +64,9 @@ def test_a_touchdown_on_a_lower_box_lands_at_its_height(walker, rhc):
 
 
 def test_a_box_face_in_the_swing_foots_way_trips_it(walker, rhc):
-    # 3 cm up at 1.0 m: the swing foot of step 1 comes at it below its top
-    ground = step_edges([(1.0, 0.03)])
+    # 8 cm up at 1.0 m: the swing foot of step 1, kept 4.5 cm above its stance foot's level there (the
+    # engine's clearance, blind to the ground), comes at it below its top
+    ground = step_edges([(1.0, 0.08)])
     res = MujocoEngine().simulate(
         walker,
         rhc.build(walker),
@@ -73,7 +74,7 @@ def test_a_box_face_in_the_swing_foots_way_trips_it(walker, rhc):
         3,
         SimulationOptions(ground=ground),
         None,
-        rhc.gait.step_time,
+        rhc.gait.params.step_angle,
     )
     assert res.status == "tripped" and "side face" in res.message and len(res.steps) == 1, res.message
 
@@ -87,6 +88,6 @@ def test_the_ground_must_be_the_models(walker, rhc):
             q0,
             dq0,
             1,
-            0.8,
+            0.39,
             SimulationOptions(ground=step_edges([(1.0, 0.01)])),
         )

@@ -3,6 +3,8 @@ motors), and bad settings are rejected by name."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ pytest.importorskip(
     "mujoco", reason="the MuJoCo engine needs the mujoco package (pip install -e '.[mujoco]')"
 )
 
-from lcw.engines import MujocoSettings, MujocoWalker, SwingRetraction, cross_check
+from lcw.engines import MujocoSettings, MujocoWalker, SwingClearance, cross_check
 from lcw.errors import EngineError
 from lcw.model import load_walker
 
@@ -87,9 +89,12 @@ def test_bad_settings_are_named(kwargs, field):
         MujocoSettings(**kwargs)
 
 
-def test_retraction_profile():
-    r = SwingRetraction(depth=0.04, end=0.8)
-    assert r.at(0.0) == 0.0 and r.at(0.8) == 0.0 and r.at(0.95) == 0.0
-    assert r.at(0.4) == pytest.approx(0.04)
-    with pytest.raises(EngineError, match="depth"):
-        SwingRetraction(depth=-0.01)
+def test_swing_clearance_settings():
+    with pytest.raises(EngineError, match="clearance"):
+        SwingClearance(clearance=-0.01)
+    with pytest.raises(EngineError, match="margin"):
+        SwingClearance(margin=math.nan)
+    with pytest.raises(EngineError, match="lead"):
+        SwingClearance(lead=0.5)
+    with pytest.raises(EngineError, match="SwingClearance"):
+        MujocoSettings(retraction=0.05)

@@ -121,7 +121,8 @@ def test_a_push_acts_after_the_actual_step_start_and_a_later_one_does_not(walker
     assert abs(start - report.orbit.period) > tick  # not the nominal step time
     first, later = report.pushes
     assert first["engine"] == "mujoco" and first["applied"]
-    assert 0.0 <= first["at_s"] - (start + time) < tick + 1e-9
+    # at the first tick at or after it, as the engine compares times: within 1e-9 s of MuJoCo's summed clock
+    assert -1e-9 <= first["at_s"] - (start + time) < tick + 1e-9
     assert first["window_s"] == pytest.approx(PUSH_WINDOW)
     assert first["ground_impulse_Ns"][1] > 0.0
     (jump,) = res.jumps

@@ -57,12 +57,17 @@ def test_the_compiled_ticks_are_the_python_ticks(walker):
     }
     assert sa["compiled_ticks"] == 0 and sb["compiled_ticks"] > 0.9 * sb["control_ticks"]
     assert [d.t for d in python.controller.log.decisions] == [d.t for d in compiled.controller.log.decisions]
+    # the swing clearance moved the telescopes the same: retracted mid-step, at full length at each touchdown
+    swing = python.result.trajectory.retraction[:, 1]
+    assert swing.max() > 0.5 * MujocoSettings().retraction.clearance
+    ends = [np.flatnonzero(python.result.trajectory.step == k)[-1] for k in range(3)]
+    assert np.all(np.abs(swing[ends]) < 0.005)
 
 
 def test_a_law_with_a_pinocchio_torque_runs_its_compiled_torque(walker):
     # The HZD's torque in Python is Pinocchio's; the compiled ticks take its compiled form, which agrees with
-    # it to ~1e-11 relative (tests/test_hzd_law.py). Over its first step (it slips at the second touchdown
-    # from this start) the same ticks and events, the states to 1e-9 (measured 8e-13 rad/s) and the torques
+    # it to ~1e-11 relative (tests/test_hzd_law.py). Over its first two steps the same ticks and events, the
+    # states to 1e-9 (measured 8e-13 rad/s) and the torques
     # and forces to 1e-6 (measured 1.5e-10 N).
     python, compiled = _both(controller("hzd", walker), walker, 2)
     a, b = python.result, compiled.result
@@ -73,12 +78,14 @@ def test_a_law_with_a_pinocchio_torque_runs_its_compiled_torque(walker):
     np.testing.assert_allclose(tb.dq, ta.dq, rtol=0, atol=1e-9)
     np.testing.assert_allclose(tb.u, ta.u, rtol=0, atol=1e-6)
     np.testing.assert_allclose(tb.force, ta.force, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(tb.retraction, ta.retraction, rtol=0, atol=1e-9)
+    assert a.status == "walking" and len(a.steps) == 2
     assert b.stats["compiled_ticks"] > 0.9 * b.stats["control_ticks"]
 
 
 def test_a_controller_without_a_compiled_law_runs_in_python(walker):
     q0, dq0 = from_section(controller("hzd", walker).z_guess)
-    res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 1, 0.8)
+    res = simulate_mujoco(MujocoWalker(walker), passive(), q0, dq0, 1, 0.39)
     assert res.stats["control_ticks"] > 0 and res.stats["compiled_ticks"] == 0
     with pytest.raises(EngineError, match="compiled_ticks"):
         MujocoSettings(compiled_ticks=1)

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoServo
 from lcw.engines.mujoco_contacts import ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_engine import MujocoEngine, simulate_mujoco
-from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingRetraction, cross_check
+from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingClearance, cross_check
 from lcw.engines.mujoco_pushes import PUSH_WINDOW, PushForces
 from lcw.model.walker import Walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord
@@ -38,12 +38,13 @@ class Engine(Protocol):
         steps: int,
         options: SimulationOptions | None,
         on_step: Callable[[StepRecord], bool | None] | None,
-        step_time: float,
+        step_angle: float,
         model: Walker | None = None,
     ) -> SimulationResult:
         """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like
-        :func:`lcw.sim.simulate`; ``step_time`` (s) is the orbit's period, ``model`` the controller's rigid
-        model (default ``walker``)."""
+        :func:`lcw.sim.simulate`; ``step_angle`` (rad) is the stance angle at the touchdowns of the orbit the
+        controller walks (its planned touchdown, :attr:`lcw.walks.Orbit.step_angle`), ``model`` the
+        controller's rigid model (default ``walker``)."""
 
 
 __all__ = [
@@ -59,7 +60,7 @@ __all__ = [
     "MujocoSettings",
     "MujocoWalker",
     "PushForces",
-    "SwingRetraction",
+    "SwingClearance",
     "TorsoServo",
     "TouchdownDetector",
     "cross_check",

@@ -11,8 +11,11 @@ At every control tick (``MujocoSettings.control_rate``) the engine
 3. calls the controller as lcw's simulator does: ``update`` at each decision instant (at the first tick at
    or after it, with the instant's time), ``torque`` at every tick, held over the tick's MuJoCo steps;
    ``start_step`` with the measured, relabeled state once the impact is over;
-4. sets the telescope servos: the stance leg at full length, the swing leg on its retraction profile
-   (:class:`lcw.engines.SwingRetraction`), so that its foot clears the ground mid-swing.
+4. sets the telescope servos: the stance leg at full length, the swing leg retracted by the clearance the
+   engine keeps (:class:`lcw.engines.SwingClearance`): computed from the measured joint state, it holds the
+   swing foot above a clearance profile until the foot reaches the planned step length (``step_angle``, the
+   orbit's), and gives the full length from there, so that the foot lands on a full-length leg where the
+   controller planned its touchdown.
 
 The impact is not instantaneous: it lasts from the touchdown until the landing foot stops sinking into the
 ground (slower than ``rest_speed``), and at least the impact law's ``min_duration``. Meanwhile the hip torques
@@ -63,7 +66,7 @@ def simulate_mujoco(
     q0: ArrayLike,
     dq0: ArrayLike,
     steps: int,
-    step_time: float,
+    step_angle: float,
     options: SimulationOptions | None = None,
     on_step: Callable[[StepRecord], bool | None] | None = None,
     model: Walker | None = None,
@@ -72,7 +75,9 @@ def simulate_mujoco(
     (module doc).
 
     Args:
-        step_time: the nominal step time (s) that the swing retraction's phase is measured in.
+        step_angle: the stance angle at the planned touchdowns (rad), in (0, pi/2): the swing leg is at full
+            length once its foot is ``2 r sin(step_angle)`` ahead of the stance foot
+            (:class:`lcw.engines.SwingClearance`).
         options: ``max_step_time`` and ``min_hip_height`` as for lcw's simulator; ``jumps`` (pushes) act as
             forces over a short window (:mod:`lcw.engines.mujoco_pushes`; a jump without its point and
             impulse is an error), in ``result.jumps`` when they acted; the contact checks are MuJoCo's
@@ -89,14 +94,14 @@ def simulate_mujoco(
             "SimulationOptions.ground is not the ground of the MuJoCo model: build the model on it, "
             "MujocoWalker(walker, settings, ground)"
         )
-    if not (math.isfinite(step_time) and step_time > 0):
-        raise EngineError(f"step_time must be a positive number of s, got {step_time!r} s")
+    if not (isinstance(step_angle, (int, float)) and 0.0 < step_angle < math.pi / 2):
+        raise EngineError(f"step_angle must be in (0, pi/2) rad, got {step_angle!r} rad")
     q = np.asarray(q0, dtype=float).copy()
     dq = np.asarray(dq0, dtype=float).copy()
     if q.shape != (3,) or dq.shape != (3,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
         raise EngineError(f"initial state must be two finite 3-vectors, got q0={q0!r}, dq0={dq0!r}")
     pushes = PushForces(mujoco_walker, opts.jumps) if opts.jumps else None
-    loop = _Loop(mujoco_walker, controller, step_time, opts, on_step, model or mujoco_walker.walker, pushes)
+    loop = _Loop(mujoco_walker, controller, step_angle, opts, on_step, model or mujoco_walker.walker, pushes)
     return loop.run(q, dq, steps)
 
 
@@ -107,20 +112,16 @@ class _Loop:
         self,
         mw: MujocoWalker,
         controller: Controller,
-        step_time: float,
+        step_angle: float,
         opts: SimulationOptions,
         on_step: Callable[[StepRecord], bool | None] | None,
         model: Walker,
         pushes: PushForces | None = None,
     ) -> None:
         self.pushes, self.stance = pushes, "A"
-        self.mw, self.controller, self.step_time, self.opts, self.on_step = (
-            mw,
-            controller,
-            step_time,
-            opts,
-            on_step,
-        )
+        self.mw, self.controller, self.opts, self.on_step = mw, controller, opts, on_step
+        self.r, self.rho_max = mw.walker.params.r, mw.walker.telescope_retraction
+        self.length = 2.0 * self.r * math.sin(step_angle)  # the planned step length (m)
         self.model = model
         self.mj, self.s = mw.mujoco, mw.settings
         self.data = mw.new_data()
@@ -156,6 +157,16 @@ class _Loop:
     def _retraction(self) -> dict[str, float]:
         return {leg: float(self.data.qpos[self.mw.qpos[self.mw.telescope[leg]]]) for leg in ("A", "B")}
 
+    def _ahead(self, q: np.ndarray) -> float:
+        """The swing foot's distance ahead of the stance foot on full-length legs (m)."""
+        return self.r * (math.sin(q[0]) - math.sin(q[1]))
+
+    def _swing(self, q: np.ndarray, dq: np.ndarray, stance: str, start: float) -> float:
+        """The swing telescope's command (m): the clearance the engine keeps (:class:`SwingClearance`), in
+        a step that started with the swing foot ``start`` (m) ahead of the stance foot."""
+        rho_stance = float(self.data.qpos[self.mw.qpos[self.mw.telescope[stance]]])
+        return self.s.retraction.retraction(q, dq, rho_stance, start, self.length, self.r, self.rho_max)
+
     def _fell(self) -> str | None:
         hip = self.data.xpos[self.mw.hip_body][2] - self.foot_y
         torso = self.data.xipos[self.mw.torso_body][2] - self.foot_y
@@ -167,13 +178,13 @@ class _Loop:
 
     # ------------------------------------------------------------------ the compiled ticks
     def _compiled(
-        self, loop: tuple[float, ...], k: int, stance: str, detector: TouchdownDetector
+        self, loop: tuple[float, ...], k: int, stance: str, detector: TouchdownDetector, start: float
     ) -> tuple[bool, int, np.ndarray] | None:
         """The plain ticks from the loop's state ``loop`` compiled (:meth:`CompiledTicks.run`), recorded and
         counted: (the rows were full, ticks done, the loop's state after them); None if the controller's law
         has no compiled form. The detector is updated."""
         assert self.ticks is not None  # called only with compiled ticks
-        out = self.ticks.run(self.controller, loop, k, stance, detector)
+        out = self.ticks.run(self.controller, loop, k, stance, detector, start)
         if out is None:
             if self.ticks.raw is None:
                 self.ticks = None
@@ -214,7 +225,7 @@ class _Loop:
         for leg in ("A", "B"):
             d.ctrl[mw.motor[leg]] = motors[leg]
         mw.settle(d)
-        rho0 = float(d.qpos[mw.qpos["swing_telescope"]])  # keeps foot B at the surface: held in step 0
+        start = self._ahead(q)  # where the swing foot started the step (m, ahead of the stance foot)
         t_dec = t_step = 0.0  # the last decision instant, the step's start (its touchdown)
         q_start, dq_start = q.copy(), dq.copy()
         foot_x = float(self._site("A")[0])
@@ -228,11 +239,11 @@ class _Loop:
             return self.finish("walking", "took 0 steps")
         # the compiled ticks know no blocks (no trip on a face, no stance foot above the floor) and no pushes
         if s.compiled_ticks and mw.ground == FLAT and self.pushes is None:
-            self.ticks = CompiledTicks(mw, d, self.opts, self.step_time, rho0)
+            self.ticks = CompiledTicks(mw, d, self.opts, self.length)
         while True:
             if impact is None and self.ticks is not None:
                 loop = (t, t_dec, t_step, flight, min_fn, max_ratio, *max_u, slip, slip_ref)
-                ran = self._compiled(loop, k, stance, detector)
+                ran = self._compiled(loop, k, stance, detector, start)
                 if ran is not None:
                     full, n, state = ran
                     if n:
@@ -288,6 +299,7 @@ class _Loop:
                     }
                     stance, swing = swing, stance
                     q, dq = mw.paper_state(d, stance)
+                    start = self._ahead(q)
                     foot_x = float(self._site(stance)[0])
                     top = contacts.top[stance]
                     self.foot_y = mw.ground.height_at(foot_x) if top is None else top
@@ -328,7 +340,6 @@ class _Loop:
                         f"the controller's torque at t = {t:.4f} s is not two finite numbers: {u!r}"
                     )
                 motors = mw.motor_commands(u, stance)
-                rho = s.retraction.at((t - t_step) / self.step_time) + (rho0 if k == 0 else 0.0)
             else:
                 assert phase is not None  # begun with the impact
                 u = np.asarray(phase.torque(t, q, dq), dtype=float)
@@ -338,7 +349,7 @@ class _Loop:
                     )
                 u = np.clip(u, -s.u_max, s.u_max)
                 motors = mw.motor_commands(u, stance)
-                rho = s.retraction.at((t - t_step) / self.step_time)
+            rho = self._swing(q, dq, stance, start)
             f_st = contacts.on(stance)
             if f_st[1] > 0:
                 max_ratio = max(max_ratio, abs(f_st[0]) / f_st[1])
@@ -455,14 +466,14 @@ class MujocoEngine:
         steps: int,
         options: SimulationOptions | None,
         on_step: Callable[[StepRecord], bool | None] | None,
-        step_time: float,
+        step_angle: float,
         model: Walker | None = None,
     ) -> SimulationResult:
         """:func:`simulate_mujoco` on the MuJoCo model of ``walker`` on the options' ground; ``model`` is the
         controller's rigid model (default ``walker``)."""
         ground = (options or SimulationOptions()).ground
         return simulate_mujoco(
-            self.model(walker, ground), controller, q0, dq0, steps, step_time, options, on_step, model
+            self.model(walker, ground), controller, q0, dq0, steps, step_angle, options, on_step, model
         )
 
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from lcw.engines.impact_law import ImpactLaw, TorsoServo
 from lcw.errors import EngineError
+from lcw.kernels.telescope import clearance_retraction
 from lcw.model.ground import FLAT, Ground
 from lcw.model.parameters import LIMITS
 from lcw.model.urdf import POINT_INERTIA
@@ -71,32 +72,56 @@ def import_mujoco():  # noqa: ANN201 - the module, or a clear error
 
 
 @dataclass(frozen=True)
-class SwingRetraction:
-    """The swing telescope's retraction profile, a function of the step phase s = (t - t_td) / T (T the
-    nominal step time, t_td the touchdown that started the step): ``depth sin^2(pi s / end)`` for
-    0 <= s < end, then 0 (full length) until the next touchdown. The trailing leg starts to retract at the
-    touchdown, during the impact, which unloads its foot.
+class SwingClearance:
+    """The clearance the engine keeps under the swing foot: each tick, the swing telescope's retraction is
+    computed from the measured joint state by the legs' kinematics (:mod:`lcw.kernels.telescope`) so that
+    the swing foot stays at least ``margin + clearance sin(pi s)`` above the stance foot's level, s the
+    swing foot's progress from where the step started towards the planned step length (its distance ahead
+    of the stance foot on full-length legs, ``r (sin q1 - sin q2)``). From s = 1, the planned touchdown, the
+    leg is at full length, so that the foot lands on a full-length leg; the controller, blind to the
+    ground, needs to know nothing of it. The trailing foot is lifted by ``margin`` from the touchdown on,
+    during the impact, which unloads it. The telescope's servo lags its command by about its damping over its
+    stiffness; the law is evaluated at the angles ``lead`` ahead (``q + lead dq``), which makes up for it.
 
     Attributes:
-        depth: largest retraction (m), in (0, the telescope's range].
-        end: phase at which the swing leg is back at full length, in (0, 1]: before the planned touchdown,
-            so that the foot lands on a full-length leg.
+        clearance: the profile's height in mid-step (m), in [0, 0.2].
+        margin: the foot's height above the stance foot's level all through the step (m), in [0, 0.02].
+        lead: how far ahead the angles are taken (s), in [0, 0.1]; 0.02 s is the default servo's lag
+            (``MujocoSettings``' telescope damping over its stiffness).
     """
 
-    depth: float = 0.05
-    end: float = 0.8
+    clearance: float = 0.05
+    margin: float = 0.002
+    lead: float = 0.02
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.depth) and 0.0 < self.depth <= 1.0):
-            raise EngineError(f"SwingRetraction.depth must be in (0, 1] m, got {self.depth!r} m")
-        if not (math.isfinite(self.end) and 0.0 < self.end <= 1.0):
-            raise EngineError(f"SwingRetraction.end must be a step phase in (0, 1], got {self.end!r}")
+        if not (isinstance(self.clearance, (int, float)) and 0.0 <= self.clearance <= 0.2):
+            raise EngineError(f"SwingClearance.clearance must be in [0, 0.2] m, got {self.clearance!r} m")
+        if not (isinstance(self.margin, (int, float)) and 0.0 <= self.margin <= 0.02):
+            raise EngineError(f"SwingClearance.margin must be in [0, 0.02] m, got {self.margin!r} m")
+        if not (isinstance(self.lead, (int, float)) and 0.0 <= self.lead <= 0.1):
+            raise EngineError(f"SwingClearance.lead must be in [0, 0.1] s, got {self.lead!r} s")
 
-    def at(self, phase: float) -> float:
-        """Retraction (m) at step phase ``phase`` (dimensionless)."""
-        if phase < 0.0 or phase >= self.end:
-            return 0.0
-        return self.depth * math.sin(math.pi * phase / self.end) ** 2
+    def retraction(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        rho_stance: float,
+        start: float,
+        length: float,
+        r: float,
+        rho_max: float,
+    ) -> float:
+        """The swing telescope's retraction (m) in [0, rho_max] in the paper's state (q, dq) (rad, rad/s),
+        leg length r (m), the stance telescope retracted by ``rho_stance`` (m), the step started with the
+        swing foot ``start`` (m) ahead of the stance foot and planned to end ``length`` (m) ahead of it
+        (:func:`lcw.kernels.telescope.clearance_retraction`)."""
+        return float(
+            clearance_retraction(
+                q[0], q[1], dq[0], dq[1], self.lead, rho_stance, start, length, self.clearance, self.margin,
+                r, rho_max,
+            )
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -116,7 +141,7 @@ class MujocoSettings:
         telescope_stiffness: the telescope servos' stiffness (N/m), > 0.
         telescope_damping: the telescope servos' damping (N s/m), >= 0.
         integrator: MuJoCo's integrator, one of :data:`INTEGRATORS`.
-        retraction: the swing telescope's profile (:class:`SwingRetraction`).
+        retraction: the clearance the swing telescope keeps (:class:`SwingClearance`).
         impact_law: the hip torques while an impact lasts (:mod:`lcw.engines.impact_law`); default the
             :class:`lcw.engines.TorsoServo` to the rigid impact map's post-impact state.
         rest_speed: the impact ends when the landing foot sinks slower than this (m/s), > 0 (and not before
@@ -138,7 +163,7 @@ class MujocoSettings:
     telescope_stiffness: float = 2e5
     telescope_damping: float = 4e3
     integrator: str = "implicitfast"
-    retraction: SwingRetraction = field(default_factory=SwingRetraction)
+    retraction: SwingClearance = field(default_factory=SwingClearance)
     impact_law: ImpactLaw = field(default_factory=TorsoServo)
     rest_speed: float = 0.02
     max_slip: float = 0.05
@@ -179,8 +204,8 @@ class MujocoSettings:
             raise EngineError(
                 f"MujocoSettings.integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}"
             )
-        if not isinstance(self.retraction, SwingRetraction):
-            raise EngineError(f"MujocoSettings.retraction must be a SwingRetraction, got {self.retraction!r}")
+        if not isinstance(self.retraction, SwingClearance):
+            raise EngineError(f"MujocoSettings.retraction must be a SwingClearance, got {self.retraction!r}")
         if not callable(getattr(self.impact_law, "begin", None)):
             raise EngineError(
                 f"MujocoSettings.impact_law must be an impact law (e.g. TorsoServo(), HeldTorques()), got "
@@ -227,11 +252,6 @@ class MujocoWalker:
             raise EngineError(f"the MuJoCo walker's ground must be a lcw.model.ground.Ground, got {ground!r}")
         self.ground = ground
         s = self.settings
-        if s.retraction.depth > walker.telescope_retraction:
-            raise EngineError(
-                f"SwingRetraction.depth {s.retraction.depth} m exceeds the telescopes' range "
-                f"{walker.telescope_retraction} m"
-            )
         spec = mj.MjSpec.from_file(str(walker.urdf_path))
         spec.compiler.boundmass = BOUND_MASS
         spec.compiler.boundinertia = POINT_INERTIA

@@ -6,9 +6,9 @@ Between its decisions a controller that hands over a law with a compiled form (:
 law's torque and the swing telescope's retraction, record the tick, step MuJoCo. :func:`plain_ticks` does
 these ticks in one compiled call, with MuJoCo's C functions called by address (:mod:`lcw.kernels.ccall`) on
 the raw memory of the ``mjData`` the Python bindings hand out, and the same operations as the Python tick in
-the same order (libm's ``sin`` and ``pow`` as Python's ``math.sin`` and ``**`` call them), so the run is the
-same to the bit. It returns to Python at the start of the first tick that is not a plain one: one where the
-controller must be called (a decision instant, or a check instant whose condition holds,
+the same order (the swing clearance is the same compiled kernel in both, :mod:`lcw.kernels.telescope`), so
+the run is the same to the bit. It returns to Python at the start of the first tick that is not a plain one:
+one where the controller must be called (a decision instant, or a check instant whose condition holds,
 :class:`lcw.sim.CheckInstants`), a touchdown, a fall, a slip, a flight, the step's deadline, a state or torque
 that is not finite; Python then does that tick.
 
@@ -22,7 +22,6 @@ face nor the stance foot's height.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import math
 import os
 from typing import TYPE_CHECKING, Any
@@ -34,10 +33,11 @@ from lcw.engines.mujoco_model import MujocoWalker
 from lcw.kernels import AVAILABLE, njit
 from lcw.kernels.laws import closed_loop_rhs
 from lcw.kernels.polynomial import legs_off
+from lcw.kernels.telescope import clearance_retraction
 from lcw.sim import Controller, SimulationOptions
 
 if AVAILABLE:
-    from lcw.kernels.ccall import call_d_d, call_d_dd, call_pp, call_ppip
+    from lcw.kernels.ccall import call_pp, call_ppip
 
 if TYPE_CHECKING:  # MuJoCo is optional: imported only when a model is built
     from mujoco import MjData
@@ -45,7 +45,7 @@ if TYPE_CHECKING:  # MuJoCo is optional: imported only when a model is built
 ROW = 14
 """Floats of a recorded tick: t, q (3), dq (3), u (2), the stance force (2), the stance foot's x, the
 telescopes' retractions (stance, swing)."""
-STATE = 18
+STATE = 19
 """Floats of the loop's state (:func:`plain_ticks`)."""
 MAX_CONTACTS = 16
 """Contacts the compiled ticks read at most (more: Python does the tick)."""
@@ -97,11 +97,7 @@ class RawData:
         self.warnings = data.warning.number
         self.badqacc = int(mj.mjtWarning.mjWARN_BADQACC)
         lib = ctypes.CDLL(_library(mj))
-        libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
-        self.functions = np.array(
-            [_address(lib.mj_step), _address(lib.mj_contactForce), _address(libm.sin), _address(libm.pow)],
-            dtype=np.uint64,
-        )
+        self.functions = np.array([_address(lib.mj_step), _address(lib.mj_contactForce)], dtype=np.uint64)
         self.model, self.data = int(mw.model._address), base
         self.views = (
             data.qpos,
@@ -215,16 +211,18 @@ def plain_ticks(  # noqa: ANN201
     """The plain ticks from the present one (module doc), at most ``len(rows)``; returns (0: the rows are
     full, 1: Python must do the present tick; the ticks done).
 
-    fn: addresses of mj_step, mj_contactForce, sin, pow; m, d: of the mjModel and the mjData; views: of
+    fn: addresses of mj_step and mj_contactForce; m, d: of the mjModel and the mjData; views: of
     :class:`RawData`. index: qpos (3) and dof (3) addresses of the angles, hip and torso bodies, feet sites
     (A, B), feet geoms (A, B), floor, motors (A, B), servos (A, B), telescopes' qpos (A, B), substeps, the
     BADQACC warning, the contacts' layout (:attr:`RawData.layout`). params: tick, min hip height, max
-    flight, max step time, max slip, foot radius, nominal step time, retraction depth and end, rho0, then E
-    of legs A and B in stance (2 x 9, :meth:`lcw.engines.MujocoWalker.paper_state`). (C, L): the law's
+    flight, max step time, max slip, foot radius, leg length, planned step length, the swing clearance's
+    clearance and margin, the telescopes' range, its lead (:class:`lcw.engines.SwingClearance`), then E of
+    legs A and B in stance (2 x 9, :meth:`lcw.engines.MujocoWalker.paper_state`). (C, L): the law's
     kernel arguments; times, limits, ref: the check instants after the last instant the controller was
     called at, and until: the next instant it must be (:class:`lcw.sim.CheckInstants`). state: t, t_dec,
     t_step, flight, min_fn, max_ratio, max_u (2), slip, slip_ref, the last tick's q (3) and dq (3), the
-    motors' torques of legs A and B (updated); ints: k, stance (0 A, 1 B), lifted, scuffs, the next check
+    motors' torques of legs A and B (updated), where the swing foot started the step (m ahead of the stance
+    foot); ints: k, stance (0 A, 1 B), lifted, scuffs, the next check
     instant's index, instants passed, MuJoCo steps, ticks (updated). rows (n, ROW) and steps (n,): the
     ticks' records.
     """
@@ -246,7 +244,7 @@ def plain_ticks(  # noqa: ANN201
         for i in range(3):
             a[i] = qpos[index[i]]
             v[i] = qvel[index[3 + i]]
-        e = 10 + 9 * s
+        e = 12 + 9 * s
         for r in range(3):
             x[r] = params[e + 3 * r] * a[0] + params[e + 3 * r + 1] * a[1] + params[e + 3 * r + 2] * a[2]
             x[3 + r] = params[e + 3 * r] * v[0] + params[e + 3 * r + 1] * v[1] + params[e + 3 * r + 2] * v[2]
@@ -292,11 +290,10 @@ def plain_ticks(  # noqa: ANN201
         u0, u1 = ws[0], ws[1]
         if not (math.isfinite(u0) and math.isfinite(u1)):
             return 1, n
-        phase = (t - state[2]) / params[6]
-        rho = 0.0
-        if not (phase < 0.0 or phase >= params[8]):
-            rho = params[7] * call_d_dd(fn[3], call_d_d(fn[2], math.pi * phase / params[8]), 2.0)
-        rho = rho + (params[9] if ints[0] == 0 else 0.0)
+        rho = clearance_retraction(
+            x[0], x[1], x[3], x[4], params[11], qpos[index[17 + s]], state[18], params[7], params[8],
+            params[9], params[6], params[10],
+        )  # fmt: skip
         fx, fz = (force[s, 0], force[s, 1]) if touch[s] else (0.0, 0.0)
         max_ratio, min_fn = state[5], state[4]
         if fz > 0.0:
@@ -345,16 +342,14 @@ class CompiledTicks:
     Args:
         mw, data: the MuJoCo walker and the run's data (settled: the stance foot touches the ground).
         options: the run's :class:`lcw.sim.SimulationOptions` (``min_hip_height``, ``max_step_time``).
-        step_time: the nominal step time (s) of the swing retraction's phase; rho0: the swing telescope's
-            retraction held in step 0 (m).
+        length: the planned step length (m) where the swing leg is back at full length
+            (:class:`lcw.engines.SwingClearance`).
     """
 
     ROWS = 4096
     """Ticks per call at most."""
 
-    def __init__(
-        self, mw: MujocoWalker, data: MjData, options: SimulationOptions, step_time: float, rho0: float
-    ) -> None:
+    def __init__(self, mw: MujocoWalker, data: MjData, options: SimulationOptions, length: float) -> None:
         s = mw.settings
         self.data = data
         self.raw, self.reason = RawData.of(mw, data)
@@ -370,7 +365,7 @@ class CompiledTicks:
             self.index[21:26] = self.raw.layout
         o, r = options, s.retraction
         params = [s.tick, o.min_hip_height, s.max_flight, o.max_step_time, s.max_slip, s.foot_radius]
-        params += [step_time, r.depth, r.end, rho0]
+        params += [mw.walker.params.r, length, r.clearance, r.margin, mw.walker.telescope_retraction, r.lead]
         E = mw.paper_maps
         self.params = np.array(params + list(E["A"].ravel()) + list(E["B"].ravel()), dtype=float)
         self.rows = np.empty((self.ROWS, ROW))
@@ -383,9 +378,11 @@ class CompiledTicks:
         k: int,
         stance: str,
         detector: TouchdownDetector,
+        start: float,
     ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         """The plain ticks from the loop's state ``loop`` (t, t_dec, t_step, flight, min_fn, max_ratio, max_u
-        (2), slip, slip_ref) in step k with ``stance`` ("A" or "B") in stance, if the controller's law has a
+        (2), slip, slip_ref) in step k with ``stance`` ("A" or "B") in stance, the step started with the swing
+        foot ``start`` (m) ahead of the stance foot, if the controller's law has a
         compiled form: (the rows were full, the state after them (:data:`STATE`), the counts (ints of
         :func:`plain_ticks`), the ticks' rows and steps); None otherwise (and when the data's contacts moved:
         ``raw`` is None from then on). The detector is updated."""
@@ -412,6 +409,7 @@ class CompiledTicks:
             until = math.inf if upcoming is None else float(upcoming)
         state = np.zeros(STATE)
         state[:10] = loop
+        state[18] = start
         ints = np.array(
             [k, 0 if stance == "A" else 1, detector.lifted, detector.scuffs, 0, 0, 0, 0], dtype=np.int64
         )

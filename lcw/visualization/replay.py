@@ -10,8 +10,8 @@ What is shown
   leg B (blue) on odd steps, so each frame the placements of the two chains are assigned to the two
   physical-leg node groups according to the parity of the step.
 - The swing leg shortening through mid-swing by its telescope joint: the paper's telescopic-leg
-  assumption (the swing foot does not scuff), with the retraction of :func:`swing_retraction`, zero at
-  lift-off and at touch-down.
+  assumption (the swing foot does not scuff), with the retraction of
+  :func:`lcw.model.telescope.swing_retraction`, zero at lift-off and at touch-down.
 - The ground (a long thin box of alternating tiles, 0.5 m each, so that progress is visible) and the
   walker moving forward in the world: the stance foot is at ``trajectory.stance_foot_x`` (and at the
   height ``trajectory.stance_foot_y``). A ground of blocks (:class:`lcw.model.ground.Ground`) is drawn as
@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from lcw.model import Walker
 from lcw.model.ground import Ground
+from lcw.model.telescope import swing_retraction
 from lcw.sim import SimulationResult, StepRecord, Trajectory
 from lcw.visualization.geometry import Part, WalkerGeometry, body_name, walker_geometry
 from lcw.visualization.ground_view import draw_ground
@@ -124,37 +125,6 @@ def step_phase(trajectory: Trajectory, steps: Sequence[StepRecord]) -> np.ndarra
     return s
 
 
-def swing_retraction(
-    walker: Walker,
-    q: np.ndarray,
-    phase: np.ndarray,
-    clearance: float,
-    ground_under: np.ndarray | None = None,
-) -> np.ndarray:
-    """Swing-telescope retraction (m) that keeps the swing foot at least ``clearance sin(pi s)`` high (over
-    the ground under it, ``ground_under``: its height relative to the stance foot, m; default 0).
-
-    With the legs' absolute angles (q1, q2) and leg length r, a swing leg of length r - rho puts the foot
-    at height ``r cos q1 - (r - rho) cos q2`` above the stance foot. The retraction is the smallest rho
-    >= 0 that lifts it to the clearance profile, capped at the telescope range. At lift-off and
-    touch-down (s = 0, 1, on the guard q1 + q2 = 0) the profile and the rigid-leg height are both zero,
-    so the retraction is zero there.
-
-    Args:
-        q: angles, shape (n, 3) or (3,) (rad). phase: step phase s, shape (n,) or scalar.
-    """
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    s = np.broadcast_to(np.asarray(phase, dtype=float), (q.shape[0],))
-    r = walker.params.r
-    c2 = np.cos(q[:, 1])
-    height_rigid = r * np.cos(q[:, 0]) - r * c2
-    target = clearance * np.sin(np.pi * np.clip(s, 0.0, 1.0))
-    if ground_under is not None:
-        target = target + np.broadcast_to(np.asarray(ground_under, dtype=float), target.shape)
-    rho = np.where(c2 > 1e-6, (target - height_rigid) / np.maximum(c2, 1e-6), walker.telescope_retraction)
-    return np.clip(rho, 0.0, walker.telescope_retraction)
-
-
 @dataclass
 class ReplayFrames:
     """The animation, frame by frame (n frames at the replay's fps).
@@ -163,7 +133,7 @@ class ReplayFrames:
         t: frame times (s), from the first to the last sample of the run.
         sample: index of the trajectory sample shown in each frame (the last one at or before t).
         step: step index of each frame. retraction: swing-telescope retraction (m): the trajectory's own
-            (an engine that moves the telescopes), else :func:`swing_retraction`.
+            (an engine that moves the telescopes), else :func:`lcw.model.telescope.swing_retraction`.
         hip_x: world x of the hip (m). camera_x: the smoothed hip x that the camera follows (m).
         camera_z: the smoothed stance foot height that the camera follows (m).
         transforms: for each animated node (relative path under :data:`ROOT`), its world placements,

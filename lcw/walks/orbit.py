@@ -29,6 +29,12 @@ class Orbit:
     speed: float = math.nan
 
     @property
+    def step_angle(self) -> float:
+        """Its step angle alpha (rad), the stance angle at its touchdowns: its post-impact stance angle is
+        -alpha (the legs relabeled by eq. 8, q1 + q2 = 0)."""
+        return float(-self.z[0])
+
+    @property
     def torso_target(self) -> np.ndarray:
         """The post-impact torso state (q3, dq3) (rad, rad/s)."""
         return np.array([self.z[1], self.z[4]])

@@ -88,7 +88,7 @@ def run_walk(
         result = simulate(plant, measured, q0, dq0, options.steps, sim, on_step=record)
     else:
         result = engine.simulate(
-            plant, measured, q0, dq0, options.steps, sim, record, orbit.period, model=walker
+            plant, measured, q0, dq0, options.steps, sim, record, orbit.step_angle, model=walker
         )
     wall = time.perf_counter() - t1
     pushes = disturbances.push_records(plant, result, sim, *run)
