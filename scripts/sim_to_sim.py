@@ -4,11 +4,12 @@ settings.
 
 Walks ``--steps`` steps from the orbit (torso perturbed as in scripts/walk.py) on both engines and prints the
 gap as a Markdown table (period, speed, peak torque, torso errors, impact duration, contact force, slip);
-then, unless ``--no-sweep``, walks on MuJoCo at each contact time constant (``solref``, s) and time step and
-prints how far it walked. Exit status 2 for bad options.
+then, unless ``--no-sweep``, walks on MuJoCo at each contact time constant (``solref``, s) and time step, and
+at each friction coefficient of ``--mus`` (the controller keeps its own), and prints how far it walked. Exit
+status 2 for bad options.
 
     python scripts/sim_to_sim.py --steps 30 --json out/sim_to_sim.json
-    python scripts/sim_to_sim.py --timeconsts 0.005 0.01 0.02 --timesteps 0.0005 0.001
+    python scripts/sim_to_sim.py --timeconsts 0.005 0.01 0.02 --timesteps 0.0005 0.001 --mus 0.6
     python scripts/sim_to_sim.py --no-sweep --impact hold     # the last torques held through MuJoCo's impact
 """
 
@@ -48,6 +49,14 @@ def main(argv: list[str] | None = None) -> int:
         help="MuJoCo time steps to sweep (s)",
     )
     p.add_argument(
+        "--mus",
+        type=number(float, 0.0, 10.0, low_open=True),
+        nargs="*",
+        default=[0.6, 1.0],
+        metavar="MU",
+        help="MuJoCo friction coefficients to sweep (none: no friction sweep)",
+    )
+    p.add_argument(
         "--impact",
         choices=("servo", "hold"),
         default="servo",
@@ -64,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
     from lcw.errors import LcwError
     from lcw.model import load_walker
-    from lcw.studies.sim_to_sim import gap, gap_table, sweep, sweep_table
+    from lcw.studies.sim_to_sim import friction_sweep, friction_table, gap, gap_table, sweep, sweep_table
     from lcw.walks import WalkOptions
 
     try:
@@ -85,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
         print(f"\nMuJoCo: {mujoco.message}\n", flush=True)
-        results = []
+        results, frictions = [], []
         if not args.no_sweep:
             results = sweep(
                 spec,
@@ -98,7 +107,17 @@ def main(argv: list[str] | None = None) -> int:
                     f"  solref {tc} s, dt {dt} s: {r.steps} steps, {r.status}", flush=True
                 ),
             )
-            print("\n" + sweep_table(results))
+            print("\n" + sweep_table(results), flush=True)
+            frictions = friction_sweep(
+                spec,
+                walker,
+                options,
+                args.mus,
+                settings,
+                on_run=lambda mu, r: print(f"  mu {mu}: {r.steps} steps, {r.status}", flush=True),
+            )
+            if frictions:
+                print("\n" + friction_table(frictions))
     except LcwError as exc:
         print(f"sim_to_sim.py: error: {exc}", file=sys.stderr)
         return 2
@@ -112,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
                 "rigid": rigid.to_json(),
                 "mujoco": mujoco.to_json(),
                 "sweep": [{"timeconst": tc, "timestep": dt, **r.to_json()} for tc, dt, r in results],
+                "friction": [{"mu": mu, **r.to_json()} for mu, r in frictions],
             },
         )
         print(f"files: {args.json}")

@@ -92,8 +92,8 @@ def test_bad_settings_are_named(kwargs, field):
 def test_swing_clearance_settings():
     with pytest.raises(EngineError, match="clearance"):
         SwingClearance(clearance=-0.01)
-    with pytest.raises(EngineError, match="margin"):
-        SwingClearance(margin=math.nan)
+    with pytest.raises(EngineError, match="clearance"):
+        SwingClearance(clearance=math.nan)
     with pytest.raises(EngineError, match="lead"):
         SwingClearance(lead=0.5)
     with pytest.raises(EngineError, match="SwingClearance"):

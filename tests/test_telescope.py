@@ -15,7 +15,7 @@ from lcw.kernels.telescope import clearance_retraction, profile, retraction, ste
 from lcw.model import load_walker
 from lcw.model.telescope import swing_retraction
 
-CLEARANCE, MARGIN = 0.05, 0.002
+CLEARANCE = 0.05
 
 
 @pytest.fixture(scope="module")
@@ -62,29 +62,25 @@ def test_the_clearance_law_keeps_the_profile_until_the_planned_touchdown(walker)
     for q1 in np.linspace(-alpha, alpha + 0.05, 121):
         for lag in (0.0, 0.1):  # the swing leg behind its mirror image
             q = np.array([q1, -q1 + lag, 0.5])
-            rho = clearance_retraction(
-                q[0], q[1], 0.0, 0.0, 0.0, 0.0, start, length, CLEARANCE, MARGIN, r, top
-            )
+            rho = clearance_retraction(q[0], q[1], 0.0, 0.0, 0.0, 0.0, start, length, CLEARANCE, r, top)
             assert 0.0 <= rho <= top
             s = step_progress(q[0], q[1], start, length, r)
             if s >= 1.0:  # at and after the planned touchdown: full length
                 assert rho == 0.0
             elif rho < top:
-                assert _swing_foot_height(walker, q, 0.0, rho) >= MARGIN + profile(s, CLEARANCE) - 1e-12
+                assert _swing_foot_height(walker, q, 0.0, rho) >= profile(s, CLEARANCE) - 1e-12
                 retracted += rho > 0.0
     assert retracted > 100
     # the planned touchdown itself: foot at the planned step length, leg at full length
     assert step_progress(alpha, -alpha, start, length, r) == pytest.approx(1.0, abs=1e-12)
-    assert (
-        clearance_retraction(alpha, -alpha, 0.0, 0.0, 0.0, 0.0, start, length, CLEARANCE, MARGIN, r, top) == 0
-    )
+    assert clearance_retraction(alpha, -alpha, 0.0, 0.0, 0.0, 0.0, start, length, CLEARANCE, r, top) == 0
 
 
 def test_the_law_leads_by_the_rates(walker):
     r, top, length = walker.params.r, walker.telescope_retraction, 0.765
     q, dq, lead = np.array([-0.1, 0.05]), np.array([1.1, -0.9]), 0.02
     ahead = q + lead * dq
-    args = (0.003, -length, length, CLEARANCE, MARGIN, r, top)
+    args = (0.003, -length, length, CLEARANCE, r, top)
     moving = clearance_retraction(q[0], q[1], dq[0], dq[1], lead, *args)
     assert moving == clearance_retraction(ahead[0], ahead[1], 0.0, 0.0, 0.0, *args)
     assert moving != clearance_retraction(q[0], q[1], 0.0, 0.0, 0.0, *args)

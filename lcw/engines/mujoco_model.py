@@ -75,30 +75,25 @@ def import_mujoco():  # noqa: ANN201 - the module, or a clear error
 class SwingClearance:
     """The clearance the engine keeps under the swing foot: each tick, the swing telescope's retraction is
     computed from the measured joint state by the legs' kinematics (:mod:`lcw.kernels.telescope`) so that
-    the swing foot stays at least ``margin + clearance sin(pi s)`` above the stance foot's level, s the
+    the swing foot stays at least ``clearance sin(pi s)`` above the stance foot's level, s the
     swing foot's progress from where the step started towards the planned step length (its distance ahead
     of the stance foot on full-length legs, ``r (sin q1 - sin q2)``). From s = 1, the planned touchdown, the
     leg is at full length, so that the foot lands on a full-length leg; the controller, blind to the
-    ground, needs to know nothing of it. The trailing foot is lifted by ``margin`` from the touchdown on,
-    during the impact, which unloads it. The telescope's servo lags its command by about its damping over its
+    ground, needs to know nothing of it. The telescope's servo lags its command by about its damping over its
     stiffness; the law is evaluated at the angles ``lead`` ahead (``q + lead dq``), which makes up for it.
 
     Attributes:
         clearance: the profile's height in mid-step (m), in [0, 0.2].
-        margin: the foot's height above the stance foot's level all through the step (m), in [0, 0.02].
         lead: how far ahead the angles are taken (s), in [0, 0.1]; 0.02 s is the default servo's lag
             (``MujocoSettings``' telescope damping over its stiffness).
     """
 
     clearance: float = 0.05
-    margin: float = 0.002
     lead: float = 0.02
 
     def __post_init__(self) -> None:
         if not (isinstance(self.clearance, (int, float)) and 0.0 <= self.clearance <= 0.2):
             raise EngineError(f"SwingClearance.clearance must be in [0, 0.2] m, got {self.clearance!r} m")
-        if not (isinstance(self.margin, (int, float)) and 0.0 <= self.margin <= 0.02):
-            raise EngineError(f"SwingClearance.margin must be in [0, 0.02] m, got {self.margin!r} m")
         if not (isinstance(self.lead, (int, float)) and 0.0 <= self.lead <= 0.1):
             raise EngineError(f"SwingClearance.lead must be in [0, 0.1] s, got {self.lead!r} s")
 
@@ -118,8 +113,7 @@ class SwingClearance:
         (:func:`lcw.kernels.telescope.clearance_retraction`)."""
         return float(
             clearance_retraction(
-                q[0], q[1], dq[0], dq[1], self.lead, rho_stance, start, length, self.clearance, self.margin,
-                r, rho_max,
+                q[0], q[1], dq[0], dq[1], self.lead, rho_stance, start, length, self.clearance, r, rho_max
             )
         )  # fmt: skip
 

@@ -216,7 +216,7 @@ def plain_ticks(  # noqa: ANN201
     (A, B), feet geoms (A, B), floor, motors (A, B), servos (A, B), telescopes' qpos (A, B), substeps, the
     BADQACC warning, the contacts' layout (:attr:`RawData.layout`). params: tick, min hip height, max
     flight, max step time, max slip, foot radius, leg length, planned step length, the swing clearance's
-    clearance and margin, the telescopes' range, its lead (:class:`lcw.engines.SwingClearance`), then E of
+    clearance, the telescopes' range, its lead (:class:`lcw.engines.SwingClearance`), then E of
     legs A and B in stance (2 x 9, :meth:`lcw.engines.MujocoWalker.paper_state`). (C, L): the law's
     kernel arguments; times, limits, ref: the check instants after the last instant the controller was
     called at, and until: the next instant it must be (:class:`lcw.sim.CheckInstants`). state: t, t_dec,
@@ -244,7 +244,7 @@ def plain_ticks(  # noqa: ANN201
         for i in range(3):
             a[i] = qpos[index[i]]
             v[i] = qvel[index[3 + i]]
-        e = 12 + 9 * s
+        e = 11 + 9 * s
         for r in range(3):
             x[r] = params[e + 3 * r] * a[0] + params[e + 3 * r + 1] * a[1] + params[e + 3 * r + 2] * a[2]
             x[3 + r] = params[e + 3 * r] * v[0] + params[e + 3 * r + 1] * v[1] + params[e + 3 * r + 2] * v[2]
@@ -291,8 +291,8 @@ def plain_ticks(  # noqa: ANN201
         if not (math.isfinite(u0) and math.isfinite(u1)):
             return 1, n
         rho = clearance_retraction(
-            x[0], x[1], x[3], x[4], params[11], qpos[index[17 + s]], state[18], params[7], params[8],
-            params[9], params[6], params[10],
+            x[0], x[1], x[3], x[4], params[10], qpos[index[17 + s]], state[18], params[7], params[8],
+            params[6], params[9],
         )  # fmt: skip
         fx, fz = (force[s, 0], force[s, 1]) if touch[s] else (0.0, 0.0)
         max_ratio, min_fn = state[5], state[4]
@@ -365,7 +365,7 @@ class CompiledTicks:
             self.index[21:26] = self.raw.layout
         o, r = options, s.retraction
         params = [s.tick, o.min_hip_height, s.max_flight, o.max_step_time, s.max_slip, s.foot_radius]
-        params += [mw.walker.params.r, length, r.clearance, r.margin, mw.walker.telescope_retraction, r.lead]
+        params += [mw.walker.params.r, length, r.clearance, mw.walker.telescope_retraction, r.lead]
         E = mw.paper_maps
         self.params = np.array(params + list(E["A"].ravel()) + list(E["B"].ravel()), dtype=float)
         self.rows = np.empty((self.ROWS, ROW))

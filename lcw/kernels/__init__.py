@@ -8,6 +8,8 @@
   compiled (the RHC's leg tracking, the HZD baseline's output zeroing), chosen by the type of their
   arguments. The Python law objects that own these arguments live with their controllers
   (:class:`lcw.planning.TrackingLaw`, :class:`lcw.baselines.hzd.HZDLaw`).
+- :mod:`lcw.kernels.telescope`: the swing telescope's retraction from the legs' kinematics (the MuJoCo
+  engine's swing clearance, the replay's telescopes).
 
 Every kernel here has an independent reference implementation on Pinocchio, and the tests compare them.
 The kernels are compiled once per machine and cached next to the sources (``cache=True``). Numba checks a

@@ -65,12 +65,11 @@ def clearance_retraction(
     start: float,
     length: float,
     clearance: float,
-    margin: float,
     r: float,
     rho_max: float,
 ) -> float:
-    """The swing telescope's retraction (m) that keeps the swing foot at least ``margin + clearance
-    sin(pi s)`` (m) above the stance foot's level until it reaches the planned step length, s its progress
+    """The swing telescope's retraction (m) that keeps the swing foot at least ``clearance sin(pi s)`` (m)
+    above the stance foot's level until it reaches the planned step length, s its progress
     (:func:`step_progress` from ``start`` to ``length``, m), and 0 (full length) from there on, so that the
     foot lands on a full-length leg at the planned touchdown. Legs as in :func:`retraction`, at the angles
     ``lead`` (s) ahead, ``q + lead dq`` (rates dq1, dq2 in rad/s): a servo that lags its command by
@@ -80,7 +79,7 @@ def clearance_retraction(
     s = step_progress(a1, a2, start, length, r)
     if s >= 1.0:
         return 0.0
-    return retraction(a1, a2, rho_stance, margin + profile(s, clearance), r, rho_max)
+    return retraction(a1, a2, rho_stance, profile(s, clearance), r, rho_max)
 
 
 @njit(cache=True, error_model="numpy")

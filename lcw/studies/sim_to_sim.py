@@ -5,7 +5,8 @@
 status, the mean step period, the speed, the peak torque, the torso error after each touchdown, and on
 MuJoCo the impact duration, the peak contact force and the stance foot's slip
 (:class:`lcw.engines.ContactRecord`). :func:`sweep` walks it on MuJoCo over a grid of contact time constants
-(``solref``) and time steps and reports how far it walked at each.
+(``solref``) and time steps and reports how far it walked at each, :func:`friction_sweep` over MuJoCo's
+friction coefficients (the controller keeps its own).
 """
 
 from __future__ import annotations
@@ -130,6 +131,26 @@ def sweep(
     return out
 
 
+def friction_sweep(
+    spec: ControllerSpec,
+    walker: Walker,
+    options: WalkOptions,
+    mus: Sequence[float],
+    settings: MujocoSettings | None = None,
+    on_run: Callable[[float, EngineRun], None] | None = None,
+) -> list[tuple[float, EngineRun]]:
+    """The MuJoCo walk at each friction coefficient of the feet and the ground (``MujocoSettings.mu``), the
+    rest of ``settings``; the controller keeps the friction of its own limits."""
+    base = settings or MujocoSettings()
+    out = []
+    for mu in mus:
+        run = EngineRun.of(run_walk(spec, walker, options, engine=MujocoEngine(replace(base, mu=mu))))
+        out.append((mu, run))
+        if on_run is not None:
+            on_run(mu, run)
+    return out
+
+
 def _num(x: float | None, fmt: str) -> str:
     return "–" if x is None or not math.isfinite(x) else format(x, fmt)
 
@@ -190,13 +211,18 @@ def sweep_table(results: list[tuple[float | None, float, EngineRun]]) -> str:
         cells = []
         for dt in dts:
             r = cell.get((tc, dt))
-            cells.append(
-                "–"
-                if r is None
-                else (
-                    f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, "
-                    f"{_num(r.step_peak_torque, '.0f')} N m)"
-                )
-            )
+            cells.append("–" if r is None else _cell(r))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _cell(r: EngineRun) -> str:
+    return f"{r.steps} ({r.status}, {_num(r.speed, '.3f')} m/s, {_num(r.step_peak_torque, '.0f')} N m)"
+
+
+def friction_table(results: list[tuple[float, EngineRun]]) -> str:
+    """The friction sweep as a Markdown table: steps walked (status, speed, peak torque outside the impacts)
+    per friction coefficient."""
+    lines = ["| friction coefficient | steps walked (status, speed, peak torque outside the impacts) |"]
+    lines += ["|---|---|"] + [f"| {mu:g} | {_cell(r)} |" for mu, r in results]
     return "\n".join(lines)
