@@ -124,13 +124,17 @@ def test_passive_walker_falls_with_a_clear_status(walker, rhc):
 
 def test_the_impact_servo_lands_on_the_rigid_impact_map(walker, rhc):
     """MuJoCo's 40 ms impact at its default contact, against eq. (7) applied to the measured pre-impact state:
-    holding the last torques through it leaves the torso's rate more than 0.5 rad/s off the rigid map's;
-    the default torso servo ends the impact within 0.1 rad/s of it."""
+    holding the last torques through it leaves the torso's rate more than 0.5 rad/s off the rigid map's (or
+    the walker does not come through the impact: the feet bounce off the ground); the default torso servo
+    ends the impact within 0.1 rad/s of it."""
     off = {}
     for law in (HeldTorques(), TorsoServo()):
         report = run_walk(
             rhc, walker, WalkOptions(steps=1), engine=MujocoEngine(MujocoSettings(impact_law=law))
         )
+        if not report.result.steps:  # the first impact never ended
+            off[type(law).__name__] = math.inf
+            continue
         step = report.result.steps[0]
         rigid = walker.impact(step.q_pre, step.dq_pre)
         off[type(law).__name__] = abs(step.dq_post[2] - rigid.dq_plus[2])

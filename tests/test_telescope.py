@@ -77,13 +77,19 @@ def test_the_clearance_law_keeps_the_profile_until_the_planned_touchdown(walker)
 
 
 def test_the_law_leads_by_the_rates(walker):
-    r, top, length = walker.params.r, walker.telescope_retraction, 0.765
-    q, dq, lead = np.array([-0.1, 0.05]), np.array([1.1, -0.9]), 0.02
-    ahead = q + lead * dq
-    args = (0.003, -length, length, CLEARANCE, r, top)
-    moving = clearance_retraction(q[0], q[1], dq[0], dq[1], lead, *args)
-    assert moving == clearance_retraction(ahead[0], ahead[1], 0.0, 0.0, 0.0, *args)
-    assert moving != clearance_retraction(q[0], q[1], 0.0, 0.0, 0.0, *args)
+    # 10 ms before the planned touchdown, legs moving towards it: still retracted without a lead, at full
+    # length with a lead of 20 ms (the servo's lag); at rest the lead changes nothing
+    r, top, alpha = walker.params.r, walker.telescope_retraction, math.pi / 8
+    length = 2.0 * r * math.sin(alpha)
+    dq = np.array([1.1, -1.1])
+    q = np.array([alpha, -alpha]) - 0.01 * dq
+    args = (0.0, -length, length, CLEARANCE, r, top)
+    assert clearance_retraction(q[0], q[1], dq[0], dq[1], 0.0, *args) > 0.0
+    assert clearance_retraction(q[0], q[1], dq[0], dq[1], 0.02, *args) == 0.0
+    mid = (-0.05, 0.02)
+    assert clearance_retraction(*mid, 0.0, 0.0, 0.02, *args) == clearance_retraction(
+        *mid, 0.0, 0.0, 0.0, *args
+    )
 
 
 def test_the_replays_retraction_is_the_same_formula(walker):

@@ -80,7 +80,8 @@ class SwingClearance:
     of the stance foot on full-length legs, ``r (sin q1 - sin q2)``). From s = 1, the planned touchdown, the
     leg is at full length, so that the foot lands on a full-length leg; the controller, blind to the
     ground, needs to know nothing of it. The telescope's servo lags its command by about its damping over its
-    stiffness; the law is evaluated at the angles ``lead`` ahead (``q + lead dq``), which makes up for it.
+    stiffness; the full length is asked for once the angles ``lead`` ahead (``q + lead dq``) reach the
+    planned step length, so that the leg is back at full length when the foot does.
 
     Attributes:
         clearance: the profile's height in mid-step (m), in [0, 0.2].

@@ -71,15 +71,14 @@ def clearance_retraction(
     """The swing telescope's retraction (m) that keeps the swing foot at least ``clearance sin(pi s)`` (m)
     above the stance foot's level until it reaches the planned step length, s its progress
     (:func:`step_progress` from ``start`` to ``length``, m), and 0 (full length) from there on, so that the
-    foot lands on a full-length leg at the planned touchdown. Legs as in :func:`retraction`, at the angles
-    ``lead`` (s) ahead, ``q + lead dq`` (rates dq1, dq2 in rad/s): a servo that lags its command by
-    ``lead`` then follows the profile of the present angles."""
-    a1 = q1 + lead * dq1
-    a2 = q2 + lead * dq2
-    s = step_progress(a1, a2, start, length, r)
-    if s >= 1.0:
+    foot lands on a full-length leg at the planned touchdown. Legs as in :func:`retraction`; the full length
+    is asked for from the progress of the angles ``lead`` (s) ahead, ``q + lead dq`` (rates dq1, dq2 in
+    rad/s), so that a servo that lags its command by ``lead`` is back at full length when the foot reaches
+    the planned step length."""
+    if step_progress(q1 + lead * dq1, q2 + lead * dq2, start, length, r) >= 1.0:
         return 0.0
-    return retraction(a1, a2, rho_stance, profile(s, clearance), r, rho_max)
+    s = step_progress(q1, q2, start, length, r)
+    return retraction(q1, q2, rho_stance, profile(s, clearance), r, rho_max)
 
 
 @njit(cache=True, error_model="numpy")
