@@ -43,7 +43,7 @@ class Engine(Protocol):
     ) -> SimulationResult:
         """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like
         :func:`lcw.sim.simulate`; ``step_angle`` (rad) is the stance angle at the touchdowns of the orbit the
-        controller walks (its planned touchdown, :attr:`lcw.walks.Orbit.step_angle`), ``model`` the
+        controller walks (its planned touchdown, :attr:`lcw.walks.orbit.Orbit.step_angle`), ``model`` the
         controller's rigid model (default ``walker``)."""
 
 
