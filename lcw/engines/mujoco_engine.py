@@ -163,11 +163,27 @@ class _Loop:
         """The swing foot's distance ahead of the stance foot on full-length legs (m)."""
         return self.r * (math.sin(q[0]) - math.sin(q[1]))
 
-    def _swing(self, q: np.ndarray, dq: np.ndarray, stance: str, start: float) -> float:
-        """The swing telescope's command (m): the clearance the engine keeps (:class:`SwingClearance`), in
-        a step that started with the swing foot ``start`` (m) ahead of the stance foot."""
+    def planned_length(self, t: float) -> float:
+        """The step length the controller plans at t (m): the swing foot's distance ahead at the end of its
+        law's leg reference (``end_legs``, e.g. :meth:`lcw.planning.TrackingLaw.end_legs`: the RHC's free step
+        end moves it), or, for a law without one, the orbit's ``2 r sin(step_angle)``."""
+        law_of = getattr(self.controller, "law", None)
+        law = law_of(t) if callable(law_of) else None
+        end_legs = getattr(law, "end_legs", None)
+        if callable(end_legs):
+            z = end_legs()
+            length = self.r * (math.sin(z[0]) - math.sin(z[1]))
+            if length > 0.0:
+                return length
+        return self.length
+
+    def _swing(self, t: float, q: np.ndarray, dq: np.ndarray, stance: str, start: float) -> float:
+        """The swing telescope's command (m): the clearance the engine keeps (:class:`SwingClearance`) up
+        to the planned step length, in a step that started with the swing foot ``start`` (m) ahead of the
+        stance foot."""
         rho_stance = float(self.data.qpos[self.mw.qpos[self.mw.telescope[stance]]])
-        return self.s.retraction.retraction(q, dq, rho_stance, start, self.length, self.r, self.rho_max)
+        length = self.planned_length(t)
+        return self.s.retraction.retraction(q, dq, rho_stance, start, length, self.r, self.rho_max)
 
     def _fell(self) -> str | None:
         hip = self.data.xpos[self.mw.hip_body][2] - self.foot_y
@@ -186,7 +202,7 @@ class _Loop:
         counted: (the rows were full, ticks done, the loop's state after them); None if the controller's law
         has no compiled form. The detector is updated."""
         assert self.ticks is not None  # called only with compiled ticks
-        out = self.ticks.run(self.controller, loop, k, stance, detector, start)
+        out = self.ticks.run(self.controller, loop, k, stance, detector, start, self.planned_length(loop[0]))
         if out is None:
             if self.ticks.raw is None:
                 self.ticks = None
@@ -354,7 +370,7 @@ class _Loop:
                     )
                 u = np.clip(u, -s.u_max, s.u_max)
                 motors = mw.motor_commands(u, stance)
-            rho = self._swing(q, dq, stance, start)
+            rho = self._swing(t, q, dq, stance, start)
             f_st = contacts.on(stance)
             if f_st[1] > 0:
                 max_ratio = max(max_ratio, abs(f_st[0]) / f_st[1])

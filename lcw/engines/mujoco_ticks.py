@@ -342,8 +342,8 @@ class CompiledTicks:
     Args:
         mw, data: the MuJoCo walker and the run's data (settled: the stance foot touches the ground).
         options: the run's :class:`lcw.sim.SimulationOptions` (``min_hip_height``, ``max_step_time``).
-        length: the planned step length (m) where the swing leg is back at full length
-            (:class:`lcw.engines.SwingClearance`).
+        length: the orbit's step length (m), where the swing leg is back at full length
+            (:class:`lcw.engines.SwingClearance`); each :meth:`run` is given the controller's.
     """
 
     ROWS = 4096
@@ -379,10 +379,12 @@ class CompiledTicks:
         stance: str,
         detector: TouchdownDetector,
         start: float,
+        length: float,
     ) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         """The plain ticks from the loop's state ``loop`` (t, t_dec, t_step, flight, min_fn, max_ratio, max_u
         (2), slip, slip_ref) in step k with ``stance`` ("A" or "B") in stance, the step started with the swing
-        foot ``start`` (m) ahead of the stance foot, if the controller's law has a
+        foot ``start`` (m) ahead of the stance foot and ``length`` (m) its planned step length (the
+        swing clearance's), if the controller's law has a
         compiled form: (the rows were full, the state after them (:data:`STATE`), the counts (ints of
         :func:`plain_ticks`), the ticks' rows and steps); None otherwise (and when the data's contacts moved:
         ``raw`` is None from then on). The detector is updated."""
@@ -407,6 +409,7 @@ class CompiledTicks:
             times, limits, reference = np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, False)
             upcoming = controller.next_update(t_dec)
             until = math.inf if upcoming is None else float(upcoming)
+        self.params[7] = length
         state = np.zeros(STATE)
         state[:10] = loop
         state[18] = start

@@ -277,6 +277,10 @@ class TrackingLaw:
             ref.coefficients, ref.t0, ref.eta, self.settings.hold_end_velocity, float(t)
         )
 
+    def end_legs(self) -> np.ndarray:
+        """(q1, q2) of the reference at its end (rad): the legs at the planned impact."""
+        return self.reference.evaluate(self.reference.t_end)[0]
+
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """The hip torques u (N m) at (t, q, dq)."""
         if (
