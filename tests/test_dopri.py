@@ -111,25 +111,38 @@ COEF = np.array(
 )  # a smooth leg reference in s (rad)
 
 
-def _gains(limits=None, hold=False) -> TrackingSettings:
-    return TrackingSettings(limits=limits, hold_end_velocity=hold)
+FADES = (math.inf, 0.0, 0.01)
+"""The reference's continuations past its end (s): the end acceleration kept, the end velocity held at once,
+the end acceleration faded (lcw.kernels.polynomial)."""
+
+
+def _gains(limits=None, fade=math.inf) -> TrackingSettings:
+    return TrackingSettings(limits=limits, end_fade=fade)
 
 
 def _reference(coef=COEF, t0=0.0, eta=0.4) -> Reference:
     return Reference(t0, eta, coef, np.zeros((2, coef.shape[1], 0)), np.zeros(0))
 
 
-def _law(model, coef=COEF, t0=0.0, eta=0.4, hold=False, limits=None, physical=DEFAULT_LIMITS) -> TrackingLaw:
+def _law(
+    model, coef=COEF, t0=0.0, eta=0.4, fade=math.inf, limits=None, physical=DEFAULT_LIMITS
+) -> TrackingLaw:
     """The tracking law in its compiled form only (no Pinocchio tracker)."""
-    return TrackingLaw(_reference(coef, t0, eta), _gains(limits, hold), physical, None, model)
+    return TrackingLaw(_reference(coef, t0, eta), _gains(limits, fade), physical, None, model)
 
 
-def _reference_state(ref: Reference, t: float, hold: bool):
-    """(z, dz, ddz) of the reference as the RHC tracks it (lcw.planning.TrackingLaw.reference_state)."""
-    if hold and t > ref.t_end:
-        z_end, v_end, _ = ref.evaluate(ref.t_end)
-        return z_end + v_end * (t - ref.t_end), v_end, np.zeros(2)
-    return ref.evaluate(t)
+def _reference_state(ref: Reference, t: float, fade: float):
+    """(z, dz, ddz) of the reference as the RHC tracks it (lcw.planning.TrackingLaw.reference_state): past
+    its end, the end acceleration a_e kept (fade inf, Reference.evaluate's own continuation), or
+    a_e exp(-h / fade) and its integrals."""
+    if math.isinf(fade) or t <= ref.t_end:
+        return ref.evaluate(t)
+    z_end, v_end, a_end = ref.evaluate(ref.t_end)
+    h = t - ref.t_end
+    if fade == 0.0:
+        return z_end + v_end * h, v_end, np.zeros(2)
+    e = math.exp(-h / fade)
+    return z_end + v_end * h + a_end * fade * (h - fade * (1 - e)), v_end + a_end * fade * (1 - e), a_end * e
 
 
 @pytest.fixture(scope="module")
@@ -142,23 +155,20 @@ def heavy_torso(walker, tmp_path_factory):
 def test_closed_loop_matches_pinocchio(walker, heavy_torso, rng):
     # u from lcw.planning.Tracker on the controller's Pinocchio model, ddq and the stance reaction from
     # the plant's Pinocchio model: the compiled right-hand side must give the same, also after the
-    # reference's end (constant-acceleration continuation, or the end velocity held).
+    # reference's end (constant-acceleration continuation, the end velocity held, the end acceleration faded).
     plant, _ = point_mass_model(walker)
     for ctrl_walker in (walker, heavy_torso):
         model, reason = point_mass_model(ctrl_walker)
         assert model is not None, reason
         tracker = Tracker(ctrl_walker, _gains())
-        for hold in (False, True):
-            law = _law(model, hold=hold)
+        for fade in FADES:
+            law = _law(model, fade=fade)
             ref = law.reference
             C, L = law.kernel_args()
             for _ in range(6):
                 t = float(rng.uniform(0.0, 0.6))
                 x = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.0, 2.0, 3)])
-                z, v, a = ref.evaluate(t)
-                if hold and t > ref.t_end:
-                    z_end, v_end, _ = ref.evaluate(ref.t_end)
-                    z, v, a = z_end + v_end * (t - ref.t_end), v_end, np.zeros(2)
+                z, v, a = _reference_state(ref, t, fade)
                 u = tracker.torque(x[:3], x[3:], z, v, a)
                 ddq = walker.forward_dynamics(x[:3], x[3:], u)
                 f = walker.contact_force_from_acceleration(x[:3], x[3:], ddq)
@@ -189,14 +199,14 @@ def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
         assert model is not None, reason
         for limits, physical in (LIMITS, TIGHT):
             tracker = Tracker(ctrl_walker, TrackingSettings(limits=limits), physical)
-            for hold in (False, True):
-                law = _law(model, hold=hold, limits=limits, physical=physical)
+            for fade in FADES:
+                law = _law(model, fade=fade, limits=limits, physical=physical)
                 assert law.kernel_args()[1][6]  # limited
                 ref = law.reference
                 C, L = law.kernel_args()
                 for k in range(12):
                     t = float(rng.uniform(0.0, 0.6))
-                    z, v, a = _reference_state(ref, t, hold)
+                    z, v, a = _reference_state(ref, t, fade)
                     sq, sv = ((0.002, 0.02), (0.02, 0.3), (0.1, 1.0))[k % 3]  # rad, rad/s off the reference
                     x = np.concatenate(
                         [
@@ -324,7 +334,7 @@ def test_fall_is_a_fall(walker):
     # No leg feedback and no leg acceleration commanded (Kp = Kd = 0, z_ref = 0): the legs keep their rates,
     # the swing foot stays above the ground (q1 + q2 = -0.5 rad), and the hip drops below 0.5 m when
     # r cos q1 = 0.5, at t = acos(0.5 / r) / dq1: both integrators must stop there with "fell".
-    gains = TrackingSettings(frequency=1e-9, damping=1.0, hold_end_velocity=False)  # kp, kd ~ 0
+    gains = TrackingSettings(frequency=1e-9, damping=1.0, end_fade=math.inf)  # kp, kd ~ 0
     q0, dq0 = np.array([0.0, -0.5, 0.0]), np.array([3.0, -3.0, 0.0])
     t_fall = math.acos(0.5 / walker.params.r) / 3.0
     out = {}
@@ -524,7 +534,7 @@ def test_integrator_option_is_checked():
 
 def test_rhc_law_is_its_torque(walker, default_gait, rng):
     # The RHC's law in its compiled form gives the RHC's own torque (Pinocchio tracker) at any state, before
-    # and after the planned impact, with and without hold_end_velocity, with and without tracker limits
+    # and after the planned impact, with each continuation past the end, with and without tracker limits
     # (then also the tracker's feedback scale).
     from dataclasses import replace
 
@@ -536,16 +546,16 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
     plant = point_mass_model(walker)[0].args
     seen = set()
     for limits, physical in ((None, PhysicalLimits()), LIMITS, TIGHT):
-        for hold in (False, True):
+        for fade in FADES:
             settings = replace(
-                RHCSettings(limits=physical), tracking=TrackingSettings(limits=limits, hold_end_velocity=hold)
+                RHCSettings(limits=physical), tracking=TrackingSettings(limits=limits, end_fade=fade)
             )
             ctl = RHCController(walker, g, settings)
             ctl.start_step(0.0, q0, dq0)
             law = ctl.law(0.0)
-            assert isinstance(law, TrackingLaw) and law.settings.hold_end_velocity == hold
+            assert isinstance(law, TrackingLaw) and law.settings.end_fade == fade
             C, L = law.kernel_args()
-            assert L[5] == hold and L[6] == (limits is not None)
+            assert L[5] == fade and L[6] == (limits is not None)
             if limits is not None:
                 assert L[7:] == (
                     physical.u_max,

@@ -72,7 +72,7 @@ def test_the_compiled_condition_is_legs_off_reference(walker, default_gait, rng)
     rhc.start_step(0.0, g.q_plus, g.dq_plus)
     law = rhc.law(0.0)
     ref = law.reference
-    args = (np.ascontiguousarray(ref.coefficients), ref.t0, ref.eta, law.settings.hold_end_velocity)
+    args = (np.ascontiguousarray(ref.coefficients), ref.t0, ref.eta, law.settings.end_fade)
     seen = set()
     for t in np.concatenate([rng.uniform(0.0, g.step_time, 30), [g.step_time + 0.05]]):
         z, v, _ = law.reference_state(t)

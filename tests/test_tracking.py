@@ -15,7 +15,7 @@ from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError, ModelError
 from lcw.model import PhysicalLimits
 from lcw.planning.reference import ReferenceFamily
-from lcw.planning.tracking import Tracker, TrackingLimits, TrackingSettings
+from lcw.planning.tracking import Tracker, TrackingLaw, TrackingLimits, TrackingSettings
 
 
 def test_torque_produces_the_commanded_leg_acceleration(walker, rng):
@@ -190,3 +190,43 @@ def test_a_late_backward_push_is_walked_within_the_bound(walker):
     out = run_push(walker, spec.build, spec.orbit(walker).z, push, steps=30, tol=1e-3)
     assert out.recovered and out.status == "walking", out.message
     assert out.peak_torque == pytest.approx(150.0, rel=1e-12)  # the bound was reached, and held
+
+
+@pytest.mark.parametrize("fade", [0.0, 0.01, 0.05, math.inf])
+def test_past_its_end_the_reference_goes_on_as_its_integrals_say(walker, default_gait, fade):
+    """Past the planned impact the law's reference is the end state continued with the end acceleration
+    faded (TrackingSettings.end_fade): its angle and rate are the integrals of its rate and acceleration
+    (central differences), the acceleration is continuous at the end for a fade > 0 and vanishes for
+    0, and a fade of inf keeps the end acceleration."""
+    g = default_gait
+    ref = ReferenceFamily().build(
+        0.0, g.step_time, g.q_plus[:2], g.dq_plus[:2], None, g.z2_final, g.dz2_final
+    )
+    law = TrackingLaw(ref, TrackingSettings(end_fade=fade), PhysicalLimits(), Tracker(walker), None)
+    t_end = ref.t_end
+    _, _, a_end = ref.evaluate(t_end)
+    assert np.max(np.abs(a_end)) > 1.0  # rad/s^2: a continuation that holds the velocity at once jumps
+    z, v, a = law.reference_state(t_end + 1e-9)
+    if fade > 0.0:
+        np.testing.assert_allclose(a, a_end, rtol=1e-5)
+    else:
+        np.testing.assert_array_equal(a, 0.0)
+    h = 1e-5
+    for dt in (1e-3, 0.01, 0.03, 0.1):
+        t = t_end + dt
+        zm, vm, _ = law.reference_state(t - h)
+        zp, vp, _ = law.reference_state(t + h)
+        z, v, a = law.reference_state(t)
+        np.testing.assert_allclose((zp - zm) / (2 * h), v, atol=1e-8)
+        np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=1e-6)
+        if math.isinf(fade):  # the end acceleration kept
+            z_e, v_e, _ = ref.evaluate(t_end)
+            np.testing.assert_allclose(z, z_e + v_e * dt + 0.5 * a_end * dt**2, atol=1e-12)
+            np.testing.assert_allclose(a, a_end, atol=1e-12)
+
+
+def test_the_end_fade_is_checked():
+    with pytest.raises(ControllerError, match="end_fade"):
+        TrackingSettings(end_fade=-0.01)
+    with pytest.raises(ControllerError, match="end_fade"):
+        TrackingSettings(end_fade=math.nan)

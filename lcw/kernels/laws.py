@@ -5,11 +5,11 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
 
 - the RHC's leg tracking (:class:`lcw.planning.TrackingLaw`): a polynomial leg reference
   ``z2_ref(t) = sum_k C[:, k] s^k``, ``s = (t - t0) / eta``, continued after ``t0 + eta`` with the end
-  acceleration (or, ``hold_end_velocity``, the end velocity); computed torque (eq. 11 + eq. 1 on the
-  controller's model) ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``, ``Q = h_c + M_c[:, :2] v``,
-  ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2] ddq3)[:2]``; with limits
-  (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the lambda of
-  :meth:`lcw.planning.Tracker.feedback_scale` and u saturates at u_max;
+  acceleration faded to zero (:attr:`lcw.planning.TrackingSettings.end_fade`); computed torque (eq. 11 +
+  eq. 1 on the controller's model) ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``,
+  ``Q = h_c + M_c[:, :2] v``, ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2]
+  ddq3)[:2]``; with limits (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the
+  lambda of :meth:`lcw.planning.Tracker.feedback_scale` and u saturates at u_max;
 - the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
   outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
   model with v from the Bhat-Bernstein finite-time stabilizer;
@@ -64,13 +64,13 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
     u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
     module doc). All in scalars: no arrays are allocated or passed on."""
-    coef, t0, eta, kp, kd, hold, limited, u_max, mu, f_min = L
+    coef, t0, eta, kp, kd, fade, limited, u_max, mu, f_min = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
     v2 = x[5]
     # the reference and its continuation after t0 + eta (lcw.kernels.polynomial)
-    z0, z1, r0, r1, a0, a1 = reference_state(coef, t0, eta, hold, t)
+    z0, z1, r0, r1, a0, a1 = reference_state(coef, t0, eta, fade, t)
     M00, M01, M02, M11, M12, M22, h0, h1, h2, hx, hy = mass_bias(
         Cm, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2
     )

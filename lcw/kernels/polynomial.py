@@ -2,9 +2,12 @@
 acceleration, and their partials in p, by Horner's scheme.
 
 A reference is ``z2_ref(t) = sum_k C[:, k] s^k`` with ``s = (t - t0) / eta`` on [t0, t0 + eta], affine in p
-with ``dC/dp = basis`` (2, K, n_p). Past its end (an impact that comes late) it continues with the end
-acceleration, or (``hold``) with the end velocity and zero acceleration. One implementation for the Python
-:class:`lcw.planning.Reference`, the compiled prediction and the tracking law of :mod:`lcw.kernels.laws`.
+with ``dC/dp = basis`` (2, K, n_p). Past its end (an impact that comes late) it continues with its end
+acceleration a_e faded to zero with the time constant ``fade`` (s), ``a(t_e + h) = a_e exp(-h / fade)``, the
+rate and the angle its integrals, so that the commanded acceleration stays continuous; ``fade = 0`` holds
+the end velocity at once (zero acceleration), ``fade = inf`` keeps the end acceleration. One implementation
+for the Python :class:`lcw.planning.Reference`, the compiled prediction and the tracking law of
+:mod:`lcw.kernels.laws`.
 """
 
 from __future__ import annotations
@@ -28,9 +31,9 @@ def horner(c, s):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def reference_state(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
+def reference_state(coeffs, t0, eta, fade, t):  # noqa: ANN001, ANN201
     """(z0, z1, dz0, dz1, ddz0, ddz1) of the reference at time t (rad, rad/s, rad/s^2), with its continuation
-    past ``t0 + eta`` (module doc)."""
+    past ``t0 + eta`` (module doc; ``fade`` in s)."""
     t_end = t0 + eta
     s = ((t if t <= t_end else t_end) - t0) / eta
     z0, d0, dd0 = horner(coeffs[0], s)
@@ -41,11 +44,20 @@ def reference_state(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
     a1 = dd1 / (eta * eta)
     if t > t_end:
         dt = t - t_end
-        if hold:
+        if fade == 0.0:
             z0 += r0 * dt
             z1 += r1 * dt
             a0 = 0.0
             a1 = 0.0
+        elif fade < np.inf:
+            e = np.exp(-dt / fade)
+            w = fade * (1.0 - e)
+            z0 += r0 * dt + a0 * fade * (dt - w)
+            z1 += r1 * dt + a1 * fade * (dt - w)
+            r0 += a0 * w
+            r1 += a1 * w
+            a0 *= e
+            a1 *= e
         else:
             z0 += r0 * dt + 0.5 * a0 * dt * dt
             z1 += r1 * dt + 0.5 * a1 * dt * dt
@@ -55,11 +67,11 @@ def reference_state(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
 
 
 @njit(cache=True, error_model="numpy")
-def legs_off(coeffs, t0, eta, hold, t, x, ez, ev):  # noqa: ANN001, ANN201
+def legs_off(coeffs, t0, eta, fade, t, x, ez, ev):  # noqa: ANN001, ANN201
     """The legs of the state x = (q, dq) (rad, rad/s) off the reference at t: |z2 - z2_ref| > ez (rad) or
     |dz2 - dz2_ref| > ev (rad/s) for either leg, as :func:`lcw.rhc.schedule.legs_off_reference` compares
     them (the same operations, so the same verdict)."""
-    z0, z1, r0, r1, _a0, _a1 = reference_state(coeffs, t0, eta, hold, t)
+    z0, z1, r0, r1, _a0, _a1 = reference_state(coeffs, t0, eta, fade, t)
     return abs(x[0] - z0) > ez or abs(x[1] - z1) > ez or abs(x[3] - r0) > ev or abs(x[4] - r1) > ev
 
 
@@ -108,14 +120,14 @@ def evaluate_many(coeffs, t0, eta, ts):  # noqa: ANN001, ANN201
     v = np.empty((n, 2))
     a = np.empty((n, 2))
     for i in range(n):
-        z[i, 0], z[i, 1], v[i, 0], v[i, 1], a[i, 0], a[i, 1] = reference_state(coeffs, t0, eta, False, ts[i])
+        z[i, 0], z[i, 1], v[i, 0], v[i, 1], a[i, 0], a[i, 1] = reference_state(coeffs, t0, eta, np.inf, ts[i])
     return z, v, a
 
 
 @njit(cache=True, error_model="numpy")
-def reference_state_array(coeffs, t0, eta, hold, t):  # noqa: ANN001, ANN201
+def reference_state_array(coeffs, t0, eta, fade, t):  # noqa: ANN001, ANN201
     """:func:`reference_state` as three (2,) arrays."""
-    z0, z1, r0, r1, a0, a1 = reference_state(coeffs, t0, eta, hold, t)
+    z0, z1, r0, r1, a0, a1 = reference_state(coeffs, t0, eta, fade, t)
     return np.array([z0, z1]), np.array([r0, r1]), np.array([a0, a1])
 
 

@@ -94,22 +94,27 @@ class TrackingSettings:
         limits: if given, the PD feedback is scaled down so that it keeps the hip torques and the stance
             reaction within the controller's physical limits less these margins, and the torque saturates
             at the controller's u_max (module doc); None (default) is the plain computed torque.
-        hold_end_velocity: past the planned impact (an impact that comes late) the legs track the end
-            velocity (zero reference acceleration) instead of the reference's end acceleration, so that the
-            swing foot, planned to come down, keeps coming down (default; False: the reference's own
-            extrapolation, which can lift the swing foot again after a graze).
+        end_fade: past the planned impact (an impact that comes late) the reference's end acceleration fades
+            to zero with this time constant (s), in [0, inf]: the legs go on at the end velocity, so that the
+            swing foot, planned to come down, keeps coming down, and the commanded acceleration (hence the
+            torque and the stance force) stays continuous at the planned impact
+            (:mod:`lcw.kernels.polynomial`). 0: the end velocity at once, a jump of the commanded
+            acceleration by the end acceleration; inf: the reference's own extrapolation at its end
+            acceleration, which can lift the swing foot again after a graze.
     """
 
     frequency: float = 30.0
     damping: float = 1.0
     limits: TrackingLimits | None = None
-    hold_end_velocity: bool = True
+    end_fade: float = 0.01
 
     def __post_init__(self) -> None:
         if not (self.frequency > 0 and math.isfinite(self.frequency)):
             raise ControllerError(f"tracking frequency must be > 0 rad/s, got {self.frequency} rad/s")
         if not (self.damping > 0 and math.isfinite(self.damping)):
             raise ControllerError(f"tracking damping ratio must be > 0, got {self.damping}")
+        if not self.end_fade >= 0.0:
+            raise ControllerError(f"tracking end_fade must be in [0, inf] s, got {self.end_fade!r} s")
         if self.limits is not None and not isinstance(self.limits, TrackingLimits):
             raise ControllerError(f"tracking limits must be a TrackingLimits or None, got {self.limits!r}")
 
@@ -237,7 +242,7 @@ class TrackingLaw:
 
     Args:
         reference: the leg reference in force (:class:`lcw.planning.Reference`).
-        settings: the tracking settings (gains, limit margins, ``hold_end_velocity``).
+        settings: the tracking settings (gains, limit margins, ``end_fade``).
         limits: the controller's physical limits (for the feedback scaling).
         tracker: the Python tracker on the controller's Pinocchio model, or None for a law on an estimated
             point-mass model, which has none (its torque is then the compiled law's).
@@ -270,11 +275,11 @@ class TrackingLaw:
         self._args: tuple | None = None
 
     def reference_state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(z2, dz2, ddz2) the legs track at t: the reference, and past its end with ``hold_end_velocity`` the
-        end velocity held (zero acceleration)."""
+        """(z2, dz2, ddz2) the legs track at t: the reference, and past its end its continuation with the end
+        acceleration faded (``end_fade``)."""
         ref = self.reference
         return reference_state_array(
-            ref.coefficients, ref.t0, ref.eta, self.settings.hold_end_velocity, float(t)
+            ref.coefficients, ref.t0, ref.eta, float(self.settings.end_fade), float(t)
         )
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -291,7 +296,7 @@ class TrackingLaw:
         return self.tracker.torque(q, dq, z, v, a)
 
     def kernel_args(self) -> tuple | None:
-        """``(controller model args, (coefficients, t0, eta, kp, kd, hold, limited, u_max,
+        """``(controller model args, (coefficients, t0, eta, kp, kd, fade, limited, u_max,
         mu - friction_margin, min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0
         when not limited), or None without a point-mass model."""
         if self.model is None:
@@ -316,7 +321,7 @@ class TrackingLaw:
                     float(ref.eta),
                     float(g.kp),
                     float(g.kd),
-                    bool(g.hold_end_velocity),
+                    float(g.end_fade),
                     *limited,
                 ),
             )

@@ -191,7 +191,7 @@ class RHCController:
         watched = [] if s.rescue is not None else [(w.threshold, w.min_remaining) for w in watches]
         limits = check_limits(times, remaining, watched)
         ref = s.law.reference
-        reference = (ref.coefficients, ref.t0, ref.eta, s.law.settings.hold_end_velocity)
+        reference = (ref.coefficients, ref.t0, ref.eta, s.law.settings.end_fade)
         return CheckInstants(times, limits, reference, until)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:

@@ -73,13 +73,13 @@ class CheckInstants:
         times: the check instants (s), increasing, before ``until``.
         thresholds: (len(times), 2): the thresholds at each (rad, rad/s), >= 0 or inf.
         reference: the leg reference the legs are compared with: ``(coefficients (2, K), t0 s, eta s,
-            hold)`` of :func:`lcw.kernels.polynomial.reference_state`.
+            fade s)`` of :func:`lcw.kernels.polynomial.reference_state`.
         until: the next instant the controller must be called at (s; its next decision instant).
     """
 
     times: np.ndarray
     thresholds: np.ndarray
-    reference: tuple[np.ndarray, float, float, bool]
+    reference: tuple[np.ndarray, float, float, float]
     until: float
 
     def __post_init__(self) -> None:
@@ -102,7 +102,7 @@ class CheckInstants:
         coefficients = np.asarray(ref[0], dtype=float) if isinstance(ref, tuple) and len(ref) == 4 else None
         if coefficients is None or coefficients.ndim != 2 or coefficients.shape[0] != 2:
             raise ControllerError(
-                f"CheckInstants.reference must be (coefficients (2, K), t0 s, eta s, hold), got {ref!r}"
+                f"CheckInstants.reference must be (coefficients (2, K), t0 s, eta s, fade s), got {ref!r}"
             )
         if not (math.isfinite(ref[1]) and ref[2] > 0.0 and math.isfinite(self.until)):
             raise ControllerError(
@@ -112,13 +112,13 @@ class CheckInstants:
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "thresholds", limits)
 
-    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, float, float, bool]]:
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, float, float, float]]:
         """(times, thresholds, reference) for :func:`lcw.sim.dopri.integrate_segment_kernel`."""
-        c, t0, eta, hold = self.reference
+        c, t0, eta, fade = self.reference
         return (
             np.ascontiguousarray(self.times, dtype=float),
             np.ascontiguousarray(self.thresholds, dtype=float),
-            (np.ascontiguousarray(c, dtype=float), float(t0), float(eta), bool(hold)),
+            (np.ascontiguousarray(c, dtype=float), float(t0), float(eta), float(fade)),
         )
 
 

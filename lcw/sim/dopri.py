@@ -96,7 +96,7 @@ def integrate_segment_kernel(  # noqa: ANN201
     simulator starts a segment (the step to try carried over, the sample grid continued after the last
     sample before the end, the end sampled), so the steps are those of one segment per check instant. It
     returns at a check instant (ended_by code 4) only when the legs are off the leg reference
-    ``ref = (coefficients, t0, eta, hold)`` by more than ``limits[j]`` (rad, rad/s;
+    ``ref = (coefficients, t0, eta, fade)`` by more than ``limits[j]`` (rad, rad/s;
     :func:`lcw.kernels.polynomial.legs_off`), at the end of a segment with a sample out of the contact's
     bounds when ``mu >= 0`` (the simulator ends the run there: pulling normal force, or friction ratio above
     mu), or when a later segment fails (the next call from there fails the same way).
@@ -111,7 +111,7 @@ def integrate_segment_kernel(  # noqa: ANN201
     F = np.empty((cap, 2))
     y = x0.copy()
     y0 = np.empty(6)
-    coef, ref_t0, ref_eta, hold = ref
+    coef, ref_t0, ref_eta, fade = ref
     n = 0
     n_eval = 0
     n_acc = 0
@@ -139,7 +139,7 @@ def integrate_segment_kernel(  # noqa: ANN201
         if mu >= 0.0 and _violates_contact(F, n0, n, mu):  # the simulator ends the run at this segment
             ended = 4
             break
-        if legs_off(coef, ref_t0, ref_eta, hold, t, y, limits[j, 0], limits[j, 1]):
+        if legs_off(coef, ref_t0, ref_eta, fade, t, y, limits[j, 0], limits[j, 1]):
             ended = 4
             break
         last = t

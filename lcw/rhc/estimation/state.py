@@ -178,10 +178,11 @@ def predicted_state(
     belief: Belief,
     context: EstimationContext,
 ) -> State | None:
-    """(q, dq) the plan in force predicts for time t of step ``step``: the legs on their reference (with
-    ``hold_end_velocity`` past its end), the torso by the prediction of eq. (18) from the torso state the
-    decision that made the plan started from (past the planned impact, extrapolated with the
-    single-support torso acceleration at the held leg velocity). None without such a plan."""
+    """(q, dq) the plan in force predicts for time t of step ``step``: the legs on their reference (with its
+    continuation past its end, :attr:`lcw.planning.TrackingSettings.end_fade`), the torso by the prediction
+    of eq. (18) from the torso state the decision that made the plan started from (past the planned impact,
+    extrapolated with the single-support torso acceleration at the end leg velocity held, or at the end
+    acceleration with ``end_fade = inf``). None without such a plan."""
     if law is None or plan is None or plan.step != step:
         return None
     ref = plan.reference
@@ -197,7 +198,7 @@ def predicted_state(
     z, v, _ = law.reference_state(t)
     if t > t_end:
         ze, ve, ae = ref.evaluate(t_end)
-        a_end = np.zeros(2) if context.tracking.hold_end_velocity else ae
+        a_end = ae if math.isinf(context.tracking.end_fade) else np.zeros(2)
         dd3 = context.tracker.solve(np.array([*ze, x3[0]]), np.array([*ve, x3[1]]), a_end)[1]
         h = t - t_end
         x3 = np.array([x3[0] + x3[1] * h + 0.5 * dd3 * h * h, x3[1] + dd3 * h])

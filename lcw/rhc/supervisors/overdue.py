@@ -3,7 +3,7 @@
 The RHC's plans end at the planned impact, on the controller's model of the ground. When the swing foot
 reaches the ground later (a step down the controller was not told of, an uphill slope, a push that slowed
 the step), the legs follow the plan's extrapolation
-(:attr:`lcw.planning.TrackingSettings.hold_end_velocity`) and nothing holds the torso: a 2 cm step down
+(:attr:`lcw.planning.TrackingSettings.end_fade`) and nothing holds the torso: a 2 cm step down
 lands 98 ms late with the torso pitched on from 1.1 to 3.5 rad/s, and the trailing foot cannot lift off
 after the impact. :class:`OverdueStep` asks for an instant ``delay`` s
 past the planned impact and, if the step is still on, hands its rest to :class:`lcw.planning.virtual.PathLaw`
