@@ -406,7 +406,7 @@ class CompiledTicks:
             times, limits, reference = checks.kernel_args()
             until = checks.until
         else:
-            times, limits, reference = np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, False)
+            times, limits, reference = np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, 0.0)
             upcoming = controller.next_update(t_dec)
             until = math.inf if upcoming is None else float(upcoming)
         self.params[7] = length

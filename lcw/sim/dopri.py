@@ -39,7 +39,7 @@ from lcw.sim.controller import CheckInstants
 from lcw.sim.dopri_core import TABLEAU_A, TABLEAU_B4, TABLEAU_B5, TABLEAU_C, fixed_steps, segment
 from lcw.sim.hybrid import DEFAULT_GUARD, Segment, failed_segment
 
-_NO_CHECKS = (np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, False))
+_NO_CHECKS = (np.zeros(0), np.zeros((0, 2)), (np.zeros((2, 1)), 0.0, 1.0, 0.0))
 """The kernel arguments of no check instants (:meth:`lcw.sim.CheckInstants.kernel_args`)."""
 
 ENDED_BY = (None, "impact", "hip", "torso", "check")
