@@ -662,9 +662,9 @@ def test_compiled_check_instants_take_the_steps_of_one_segment_per_instant(walke
 def test_check_instants_are_checked():
     from lcw.sim import CheckInstants
 
-    ref = (np.zeros((2, 3)), 0.0, 0.8, True)
+    ref = (np.zeros((2, 3)), 0.0, 0.8, 0.01)
     ok = CheckInstants(np.array([0.1, 0.2]), np.array([[0.02, 0.2], [math.inf, math.inf]]), ref, 0.3)
-    assert ok.times.shape == (2,) and ok.kernel_args()[2][3] is True
+    assert ok.times.shape == (2,) and ok.kernel_args()[2][3] == 0.01
     bad = [
         (dict(times=np.array([0.2, 0.1])), "times must be increasing"),
         (dict(times=np.array([0.1, math.nan])), "times must be increasing"),
@@ -672,8 +672,8 @@ def test_check_instants_are_checked():
         (dict(thresholds=np.array([[0.02, 0.2]])), "thresholds must be"),
         (dict(thresholds=np.array([[0.02, -0.2], [0.0, 0.0]])), "thresholds must be"),
         (dict(thresholds=np.array([[0.02, math.nan], [0.0, 0.0]])), "thresholds must be"),
-        (dict(reference=(np.zeros(3), 0.0, 0.8, True)), "reference must be"),
-        (dict(reference=(np.zeros((2, 3)), 0.0, 0.0, True)), "eta > 0"),
+        (dict(reference=(np.zeros(3), 0.0, 0.8, 0.01)), "reference must be"),
+        (dict(reference=(np.zeros((2, 3)), 0.0, 0.0, 0.01)), "eta > 0"),
     ]
     base = dict(times=ok.times, thresholds=ok.thresholds, reference=ref, until=0.3)
     for change, message in bad:

@@ -133,7 +133,7 @@ class Reference:
         After the planned impact (an impact that comes late) the reference continues with the constant
         acceleration it has at ``t_end`` (a polynomial of degree 6 would run away).
         """
-        return reference_state_array(self.coefficients, self.t0, self.eta, False, float(t))
+        return reference_state_array(self.coefficients, self.t0, self.eta, math.inf, float(t))
 
     def partials(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """d(z2, dz2, ddz2)/dp at time t, each (2, n_p) (exact: the reference is affine in p)."""

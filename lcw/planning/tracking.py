@@ -98,15 +98,16 @@ class TrackingSettings:
             to zero with this time constant (s), in [0, inf]: the legs go on at the end velocity, so that the
             swing foot, planned to come down, keeps coming down, and the commanded acceleration (hence the
             torque and the stance force) stays continuous at the planned impact
-            (:mod:`lcw.kernels.polynomial`). 0: the end velocity at once, a jump of the commanded
-            acceleration by the end acceleration; inf: the reference's own extrapolation at its end
-            acceleration, which can lift the swing foot again after a graze.
+            (:mod:`lcw.kernels.polynomial`). 0 (default, the paper's RHC): the end velocity at once, a jump
+            of the commanded acceleration by the end acceleration; inf: the reference's own extrapolation at
+            its end acceleration, which can lift the swing foot again after a graze; the default controller
+            fades over 10 ms (:meth:`lcw.rhc.RHCSettings.recommended`).
     """
 
     frequency: float = 30.0
     damping: float = 1.0
     limits: TrackingLimits | None = None
-    end_fade: float = 0.01
+    end_fade: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.frequency > 0 and math.isfinite(self.frequency)):
