@@ -164,7 +164,7 @@ def gap_table(rigid: EngineRun, mujoco: EngineRun, u_max: float) -> str:
         (f"peak torque (N m, bound {u_max:g})", lambda r: _num(r.peak_torque, ".1f")),
         ("peak torque outside the impacts (N m)", lambda r: _num(r.step_peak_torque, ".1f")),
         (
-            "torso error after touchdowns 1, 2, 3 / last",
+            "torso error after impacts 1, 2, 3 / last (at the section after each)",
             lambda r: " / ".join(
                 [
                     ", ".join(f"{e:.2g}" for e in r.torso_errors[:3]),
