@@ -2,6 +2,7 @@
 """Disturbance rejection, controllers side by side: pushes, model error, slopes, sensor noise.
 
     python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture ...]
+                              [--engine lcw|mujoco [--control-rate HZ]]
                               [--steps N] [--noise-seeds N] [--push-times S ...] [--push-scan minimum]
                               [--resolution N_S] [--max-push N_S] [--unlimited]
                               [--json PATH] [--out DIR]
@@ -34,6 +35,10 @@ controller), a row per disturbance:
 It prints the table (Markdown) with a summary line per controller (cases passed of the total), the push
 envelopes phase by phase, each controller's failures, and the README's compact table, and draws
 out/disturb_suite.png (the envelopes over the phase, the HZD's dashed, and a pass/fail matrix).
+``--engine mujoco`` runs every walk of the suite on MuJoCo (``--control-rate`` ticks per second, default
+1000): the same rows and cases, each disturbance applied by MuJoCo (a push as a force over 5 ms), every walk
+started from the controller's orbit and judged by the same rules; the tables, the figure and the JSON name the
+engine. Without ``--suite`` the walks run on lcw's engine only.
 Without ``--suite``:
 
 For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbance_suite)
@@ -65,7 +70,7 @@ from lcw.cli import (
     sweep_options,
     write_json,
 )
-from lcw.cli.suite_args import add_suite_arguments, comparison_settings, suite_settings
+from lcw.cli.suite_args import add_suite_arguments, comparison_settings, suite_engine, suite_settings
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(ap, args, args.out / "disturb.parquet")
     if args.suite:
         return comparison(ap, args, options)
+    if args.engine not in (None, "lcw") or args.control_rate is not None:
+        ap.error("--engine/--control-rate: only the comparison suite (--suite) runs on another engine")
     args.steps = args.steps or 15
     args.noise_seeds = args.noise_seeds or 1
 
@@ -172,7 +179,10 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     from lcw.errors import LcwError
     from lcw.model import load_walker
     from lcw.studies.comparison import (
+        SuiteEngine,
         column_label,
+        nominal_text,
+        nominal_walk,
         suite_cases,
         suite_context,
         suite_controllers,
@@ -197,7 +207,14 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     )
     names = tuple(dict.fromkeys(given or suite_controllers()))
     refs = [controller_ref(ap, args, name, check=False) for name in names]
+    if args.reduce is not None and (args.engine is not None or args.control_rate is not None):
+        ap.error("--engine/--control-rate: --reduce takes the engine that the suite's JSON ran on")
     try:
+        engine = (
+            suite_engine(source)
+            if args.reduce is None
+            else SuiteEngine(getattr(source, "engine", None) or "lcw", getattr(source, "control_rate", None))
+        )
         settings = comparison_settings(source)
         if results is None:
             for ref in refs:
@@ -206,8 +223,15 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
         ap.error(str(exc))
     labels = {name: column_label(name) for name in names}
     rows = suite_rows(settings, load_walker().params.MT)
-    cases = suite_cases(refs, rows)
-    print(f"disturbance suite: {len(rows)} rows x {len(names)} controllers = {len(cases)} cases", flush=True)
+    cases = suite_cases(refs, rows, engine)
+    size = f"{len(rows)} rows x {len(names)} controllers = {len(cases)} cases"
+    print(f"disturbance suite on {engine.label}: {size}", flush=True)
+    if results is None:
+        nominal = {ref.name: nominal_walk(ref, settings, engine) for ref in refs}
+    else:
+        nominal = data.get("nominal") or {}
+    for name, walk in nominal.items():
+        print(nominal_text(labels.get(name, name), walk, settings, engine.label), flush=True)
     if results is None:
         with open_sweep(ap, options) as sweep:
             swept = sweep.run(sweep_cases(cases, settings))
@@ -221,7 +245,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
         print(
             f"{summary(swept)}; table {args.table}" + (f" ({sweep.resumed} resumed)" if sweep.resumed else "")
         )
-    table = reduce_cases(results, rows, names, labels)
+    table = reduce_cases(results, rows, names, labels, engine=engine.label)
     print("\n" + table.markdown() + "\n")
     if any(r.kind == "push" for r in rows):
         print("Push envelopes (N s; >= a lower bound; at any torque in parentheses):\n")
@@ -232,7 +256,10 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     print("\nCompact (README):\n\n" + table.compact_markdown() + "\n")
     args.out.mkdir(parents=True, exist_ok=True)
     figure = comparison_figure(
-        *table.figure_data(), args.out / "disturb_suite.png", reference=labels.get(table.reference or "")
+        *table.figure_data(),
+        args.out / "disturb_suite.png",
+        title=f"engine: {engine.label}",
+        reference=labels.get(table.reference or ""),
     )
     wall = time.perf_counter() - t0
     print(f"figure: {figure}\nwall time {wall:.0f} s")
@@ -240,6 +267,8 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
         write_json(
             args.json,
             {
+                "engine": engine.as_dict(),
+                "nominal": nominal,
                 "cases": results,
                 "table": table.as_dict(),
                 "settings": arguments_record(source),

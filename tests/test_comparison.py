@@ -195,7 +195,7 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     ]
     assert module.main(argv) == 0
     text = capsys.readouterr().out
-    assert "| disturbance | hzd |" in text and "| plant torso mass 12 kg |" in text
+    assert "| disturbance (engine: lcw) | hzd |" in text and "| plant torso mass 12 kg |" in text
     assert "hzd: " in text and " of 15 cases passed (pushes: the reference; torso mass " in text
     assert "| push hip forward | hzd |" in text  # the envelope, phase by phase
     assert (tmp_path / "disturb_suite.png").stat().st_size > 0
@@ -203,7 +203,7 @@ def test_disturb_script_runs_a_tiny_suite(tmp_path, capsys):
     assert len(data["cases"]) == 16 and data["table"]["controllers"] == ["hzd"]
     assert data["cases"][0]["phases"][0]["time_s"] == 0.4
     # the reduction alone, from the JSON: the same table
-    table = text[text.index("| disturbance |") : text.index("Compact (README)")]
+    table = text[text.index("| disturbance (engine: lcw) |") : text.index("Compact (README)")]
     assert module.main(["--suite", "--reduce", str(tmp_path / "s.json"), "--out", str(tmp_path)]) == 0
     assert table in capsys.readouterr().out
     with pytest.raises(SystemExit) as exc:

@@ -10,6 +10,11 @@ Recovery criteria (section error ``e_k = max |z_k - z*|`` after step k, in rad a
 pushes recover when ``e_k <= tol`` from some step on to the end of the run; model error and slopes move
 the orbit, so they recover when the run settles on a periodic orbit, ``max |z_{k+1} - z_k| <= tol``;
 noise keeps the walker off any orbit, so a noisy run recovers when it walks all its steps.
+
+:func:`run_push` and :func:`run_disturbed` walk on lcw's simulator or, given an ``engine``
+(:class:`lcw.engines.Engine`, e.g. :class:`lcw.engines.MujocoEngine`), on it: the same disturbances, applied
+by that engine (on MuJoCo a push is a force over a short window, :mod:`lcw.engines.mujoco_pushes`), judged
+alike against the same orbit.
 """
 
 from __future__ import annotations
@@ -23,13 +28,18 @@ from numpy.typing import ArrayLike
 
 from lcw.analysis.disturbances import ControllerBuilder, Disturbances, NoisyController, Push, PushEffect
 from lcw.analysis.section import from_section, post_impact, section_error
+from lcw.errors import DisturbanceError
 from lcw.model.parameters import within_torque_limit
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.model.walker import Walker, load_walker
 from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, simulate
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from typing_extensions import Unpack
+
+    from lcw.engines import Engine
 
 
 @dataclass
@@ -81,6 +91,31 @@ def _peak(res: SimulationResult) -> float:
     return float(np.abs(res.trajectory.u).max()) if res.trajectory.u.size else math.nan
 
 
+def _simulate(
+    plant: Walker,
+    controller: Controller,
+    q: np.ndarray,
+    dq: np.ndarray,
+    steps: int,
+    options: SimulationOptions | None,
+    on_step: Callable[[StepRecord], bool | None] | None = None,
+    *,
+    engine: Engine | None = None,
+    step_time: float | None = None,
+    model: Walker | None = None,
+) -> SimulationResult:
+    """:func:`lcw.sim.simulate`, or ``engine``'s walk (``step_time``: the orbit's step duration, s; ``model``:
+    the controller's rigid model, default ``plant``). Raises :class:`lcw.errors.DisturbanceError` for an
+    engine without ``step_time``."""
+    if engine is None:
+        return simulate(plant, controller, q, dq, steps, options, on_step)
+    if step_time is None:
+        raise DisturbanceError(
+            f"a walk on the {engine.name} engine needs the orbit's step duration (step_time)", "step_time"
+        )
+    return engine.simulate(plant, controller, q, dq, steps, options, on_step, step_time, model=model)
+
+
 def run_push(
     plant: Walker,
     builder: ControllerBuilder,
@@ -92,12 +127,16 @@ def run_push(
     settled_fraction: float = 0.1,
     model: Walker | None = None,
     options: SimulationOptions | None = None,
+    engine: Engine | None = None,
+    step_time: float | None = None,
 ) -> Outcome:
     """Walk from z* with ``push``; recovered when e_k <= tol from some step after the push to the end.
 
     The run stops early (recovered) once e_k <= tol * settled_fraction after the push: back on the
-    orbit to well within the tolerance, where the orbit's own stability keeps it. ``result`` holds the
-    simulation.
+    orbit to well within the tolerance, where the orbit's own stability keeps it (on an ``engine``, which
+    reports its pushes at the run's end, from the step after the push's on). ``result`` holds the
+    simulation. With ``engine`` the walk runs on it (:func:`_simulate`; ``step_time``, the orbit's step
+    duration in s, is then needed).
     """
     z_star = np.asarray(z_star, dtype=float)
     log: list[PushEffect] = []
@@ -108,18 +147,23 @@ def run_push(
 
     def on_step(rec: StepRecord) -> bool:
         records.append(rec)
+        pushed = bool(log) if engine is None else rec.index > push.step
         return (
-            bool(log)
+            pushed
             and rec.index >= push.step
             and section_error(post_impact(rec), z_star) <= tol * settled_fraction
         )
 
-    res = simulate(plant, builder(model or plant), q, dq, steps, opts, on_step)
+    controller = builder(model or plant)
+    res = _simulate(
+        plant, controller, q, dq, steps, opts, on_step, engine=engine, step_time=step_time, model=model
+    )
+    applied = bool(log) or any(j.index == 0 for j in res.jumps)
     settled = res.ok and len(res.steps) < steps
     err = np.array([section_error(post_impact(r), z_star) for r in records])
     k = _settle_index(err, tol)
     walked = res.ok
-    recovered = walked and bool(log) and k < len(err)
+    recovered = walked and applied and k < len(err)
     extra = {
         "push_point": push.point,
         "push_impulse_Ns": push.impulse,
@@ -129,10 +173,14 @@ def run_push(
     if log:
         extra["ground_impulse_Ns"] = log[0].ground_impulse.tolist()
         extra["ground_friction_ratio"] = log[0].ground_friction_ratio
+    elif applied:  # an engine's force over a window, the ground's impulse measured
+        lam = np.asarray(next(j for j in res.jumps if j.index == 0).ground_impulse, dtype=float)
+        extra["ground_impulse_Ns"] = lam.tolist()
+        extra["ground_friction_ratio"] = abs(lam[0]) / lam[1] if lam[1] > 0.0 else math.inf
     peaks = [float(np.max(r.max_abs_torque)) for r in records]
     if res.trajectory.u.size:
         peaks.append(_peak(res))
-    status = res.status if log else "push_not_applied"
+    status = res.status if applied else "push_not_applied"
     return Outcome(
         scenario=(
             f"push {push.impulse:+.2f} N s on the {push.point} at t = {push.time:.3f} s of step {push.step}"
@@ -219,9 +267,12 @@ def _run_to_orbit(
     tol: float,
     z_star: np.ndarray,
     options: SimulationOptions | None,
+    engine: Engine | None = None,
+    step_time: float | None = None,
+    model: Walker | None = None,
 ) -> tuple[SimulationResult, np.ndarray, int]:
     q, dq = from_section(z0)
-    res = simulate(plant, controller, q, dq, steps, options)
+    res = _simulate(plant, controller, q, dq, steps, options, engine=engine, step_time=step_time, model=model)
     zs = np.array([post_impact(r) for r in res.steps]).reshape(-1, 5)
     change = np.abs(np.diff(np.vstack([z0, zs]), axis=0)).max(axis=1) if len(zs) else np.array([])
     return res, change, _settle_index(change, tol)
@@ -237,12 +288,18 @@ def run_orbit_shift(
     tol: float = 1e-3,
     options: SimulationOptions | None = None,
     extra: dict | None = None,
+    engine: Engine | None = None,
+    step_time: float | None = None,
+    model: Walker | None = None,
 ) -> Outcome:
     """Walk from z* under a persistent disturbance (model error, slope): recovered when the run
     settles on a periodic orbit, max |z_{k+1} - z_k| <= tol from some step to the end; reports the new
-    orbit's offset from z*, its period and speed."""
+    orbit's offset from z*, its period and speed. ``engine``, ``step_time`` and ``model`` (the controller's
+    rigid model): as for :func:`run_push`."""
     z_star = np.asarray(z_star, dtype=float)
-    res, change, k = _run_to_orbit(plant, controller, z_star, steps, tol, z_star, options)
+    res, change, k = _run_to_orbit(
+        plant, controller, z_star, steps, tol, z_star, options, engine, step_time, model
+    )
     recovered = res.ok and k < len(change)
     info = dict(extra or {})
     if res.steps:
@@ -281,12 +338,14 @@ def run_disturbed(
     options: SimulationOptions | None = None,
     scenario: str | None = None,
     step_time: float | None = None,
+    engine: Engine | None = None,
 ) -> Outcome:
     """Walk ``steps`` steps from z* with every disturbance of ``disturbances`` at once (the controller built
     on ``model``, the plant :meth:`Disturbances.plant`), judged as :func:`run_orbit_shift` judges it
     (recovered: settled on a periodic orbit). ``extra`` adds "walked" (all steps, every one physical),
-    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`). Random pushes need
-    ``step_time``, the nominal step duration (s) of the orbit of z*."""
+    "average_speed_m_per_s" and the pushes' records (:meth:`Disturbances.push_records`). Random pushes, and
+    a walk on ``engine`` (:func:`run_push`), need ``step_time``, the nominal step duration (s) of the orbit
+    of z*."""
     plant = disturbances.plant(model)
     opts = disturbances.simulation(plant, options or SimulationOptions(), steps, step_time)
     out = run_orbit_shift(
@@ -297,6 +356,9 @@ def run_disturbed(
         steps=steps,
         tol=tol,
         options=opts,
+        engine=engine,
+        step_time=step_time,
+        model=model,
     )
     res = out.result
     assert res is not None  # run_orbit_shift keeps its run

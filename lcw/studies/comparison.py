@@ -36,9 +36,17 @@ The rows (:func:`suite_rows`), every walk from the controller's orbit (:func:`lc
   orbit (:mod:`lcw.model.ground`): pass as noise; the compact table gives the largest height walked at every
   position, every smaller one walked too.
 
-A case is a function of (controller name, its ``--set`` overrides, row, settings) alone: it builds its walker,
-controller and orbit (once per process, :func:`suite_context`), so the cases can run in any order and in any
-process; their results are small JSON-ready dicts.
+A case is a function of (controller name, its ``--set`` overrides, row, engine, settings) alone: it builds its
+walker, controller and orbit (once per process, :func:`suite_context`), so the cases can run in any order and
+in any process; their results are small JSON-ready dicts.
+
+**The engine** (:class:`lcw.studies.suite_settings.SuiteEngine`, a field of each case): lcw's rigid simulator
+or MuJoCo. A row's disturbance has one description (:class:`lcw.analysis.disturbances.Disturbances`, a push
+envelope's :class:`lcw.analysis.disturbances.Push`), which the engine applies its own way (on MuJoCo a push is
+a force over 5 ms, :mod:`lcw.engines.mujoco_pushes`; a slope tilts gravity; a step of the ground is a box).
+Every walk starts from the same state, the controller's orbit on its rigid model, and is judged by the same
+rule against that orbit's post-impact state z*; on MuJoCo the post-impact state of a step is the one measured
+at the end of its finite impact (:mod:`lcw.engines.mujoco_engine`).
 """
 
 from __future__ import annotations
@@ -48,6 +56,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from lcw.analysis.disturbances import Disturbances, Push, SensorNoise
 from lcw.analysis.recovery import run_disturbed
@@ -60,25 +69,34 @@ from lcw.rhc import SpeedSchedule
 from lcw.studies.push_envelope import push_envelope
 from lcw.studies.suite_settings import (
     DIRECTIONS,
+    ENGINES,
     KINDS,
     MIXTURES,
     SHORT,
     Mixture,
     PushSpec,
+    SuiteEngine,
     SuiteSettings,
 )
 from lcw.walks import walk_orbit
 
+if TYPE_CHECKING:
+    from lcw.engines import Engine
+
 __all__ = [
     "DIRECTIONS",
+    "ENGINES",
     "KINDS",
     "MIXTURES",
     "Case",
     "Mixture",
     "Row",
     "SuiteContext",
+    "SuiteEngine",
     "SuiteSettings",
     "column_label",
+    "nominal_text",
+    "nominal_walk",
     "run_case",
     "suite_cases",
     "suite_context",
@@ -271,16 +289,20 @@ def _ground_rows(s: SuiteSettings) -> list[Row]:
 @dataclass(frozen=True)
 class Case:
     """One controller (:class:`lcw.controllers.ControllerRef`: a name or a settings file, with its ``--set``
-    overrides) on one row."""
+    overrides) on one row, its walks on ``engine``."""
 
     controller: ControllerRef
     row: Row
+    engine: SuiteEngine = field(default_factory=SuiteEngine)
 
 
-def suite_cases(controllers: Sequence[ControllerRef], rows: Sequence[Row]) -> list[Case]:
-    """Every controller on every row (controller by controller, so that a process builds each context
-    once)."""
-    return [Case(ref, row) for ref in controllers for row in rows]
+def suite_cases(
+    controllers: Sequence[ControllerRef], rows: Sequence[Row], engine: SuiteEngine | None = None
+) -> list[Case]:
+    """Every controller on every row, on ``engine`` (default lcw's), controller by controller, so that a
+    process builds each context once."""
+    engine = engine or SuiteEngine()
+    return [Case(ref, row, engine) for ref in controllers for row in rows]
 
 
 @dataclass(frozen=True)
@@ -308,13 +330,69 @@ def suite_context(ref: ControllerRef, speed: tuple[tuple[int, float], ...] = ())
     return SuiteContext(walker, spec, tuple(float(v) for v in orbit.z), float(orbit.period), float(speed_now))
 
 
+def nominal_walk(ref: ControllerRef, settings: SuiteSettings, engine: SuiteEngine | None = None) -> dict:
+    """The undisturbed walk of a controller on ``engine`` (default lcw's), ``settings.steps`` steps from its
+    orbit, measured as the rows are judged: JSON-ready "status", "steps_taken", "walked", "settled" (onto a
+    periodic orbit, each step's post-impact state within ``tol`` of the one before from some step on),
+    "section_error" (the last step's max |z_k - z*| from the orbit's post-impact state, rad and rad/s),
+    "step_change" (the last max |z_k - z_{k-1}|) and "peak_torque_Nm". Not a row of the table: what the rows
+    judged against the orbit (pushes, slopes, torso masses, speed changes) ask of every walk, that it keeps
+    within ``tol``, this walk shows undisturbed (on lcw's engine the walk starts on its orbit and stays; on
+    another engine it need not)."""
+    ctx = suite_context(ref)
+    engine = engine or SuiteEngine()
+    o = run_disturbed(
+        ctx.walker,
+        ctx.spec.build,
+        ctx.z,
+        Disturbances(),
+        steps=settings.steps,
+        tol=settings.tol,
+        options=settings.simulation,
+        step_time=ctx.step_time,
+        engine=engine.build(),
+    )
+    return {
+        "engine": engine.name,
+        "status": o.status,
+        "steps_taken": o.steps_taken,
+        "walked": bool(o.extra["walked"]),
+        "settled": bool(o.recovered),
+        "section_error": float(o.extra.get("orbit_offset", math.nan)),
+        "step_change": float(o.final_error),
+        "peak_torque_Nm": float(o.peak_torque),
+    }
+
+
+def nominal_text(label: str, nominal: dict, settings: SuiteSettings, engine: str) -> str:
+    """The log line of a :func:`nominal_walk`."""
+    head = f"{label} undisturbed on {engine}: "
+    if not nominal["walked"]:
+        return head + f"{nominal['status']} in step {nominal['steps_taken']}: every row fails with it"
+    text = (
+        head + f"walks {nominal['steps_taken']} steps, the last {nominal['section_error']:.2g} from the "
+        f"orbit's z* and {nominal['step_change']:.2g} from the step before (tol {settings.tol:g})"
+    )
+    if nominal["section_error"] > settings.tol or not nominal["settled"]:
+        text += (
+            ": the rows judged against the orbit (pushes, slopes, torso masses, speed changes) fail with it"
+        )
+    return text
+
+
 def run_case(case: Case, settings: SuiteSettings) -> dict:
-    """Run one case (module doc); JSON-ready: "controller", "row", "kind", "passed" (None for push rows: the
-    reduction compares them with the reference; None too for a speed change of a controller that takes no
-    speed command), the numbers of the row, "wall_time_s"."""
+    """Run one case (module doc); JSON-ready: "controller", "row", "kind", "engine", "passed" (None for push
+    rows: the reduction compares them with the reference; None too for a speed change of a controller that
+    takes no speed command), the numbers of the row, "wall_time_s"."""
     s, row = settings, case.row
     t0 = time.perf_counter()
-    out: dict = {"controller": case.controller.name, "row": row.key, "kind": row.kind}
+    out: dict = {
+        "controller": case.controller.name,
+        "row": row.key,
+        "kind": row.kind,
+        "engine": case.engine.name,
+    }
+    engine = case.engine.build()  # one per case: its MuJoCo models are built once for all the case's walks
     if row.kind == "push":
         ctx = suite_context(case.controller)
         out.update(
@@ -334,6 +412,8 @@ def run_case(case: Case, settings: SuiteSettings) -> dict:
                 stop_at_minimum=s.push_scan == "minimum",
                 unlimited=s.unlimited,
                 options=s.simulation,
+                engine=engine,
+                step_time=ctx.step_time,
             )
         )
         out["nominal_times_s"] = list(s.push_times)
@@ -347,12 +427,12 @@ def run_case(case: Case, settings: SuiteSettings) -> dict:
             out.update(passed=None, status="no speed command", message=str(exc))
             out["wall_time_s"] = time.perf_counter() - t0
             return out
-        out.update(_judged_walk(ctx, row, s))
+        out.update(_judged_walk(ctx, row, s, engine))
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
 
-def _judged_walk(ctx: SuiteContext, row: Row, s: SuiteSettings) -> dict:
+def _judged_walk(ctx: SuiteContext, row: Row, s: SuiteSettings, engine: Engine | None = None) -> dict:
     """The walk of a row other than a push envelope, and its verdict (module doc)."""
     d = row.disturbances
     d = replace(d, pushes=tuple(replace(p, time=s.push_time(p.time, ctx.step_time)) for p in d.pushes))
@@ -360,7 +440,17 @@ def _judged_walk(ctx: SuiteContext, row: Row, s: SuiteSettings) -> dict:
         k, distance, height = row.edge
         step_length = ctx.speed * ctx.step_time  # on the orbit: the stance foot of step k is k of them ahead
         d = replace(d, ground=step_edges([(int(k) * step_length + distance, height)]))
-    o = run_disturbed(ctx.walker, ctx.spec.build, ctx.z, d, steps=s.steps, tol=s.tol, options=s.simulation)
+    o = run_disturbed(
+        ctx.walker,
+        ctx.spec.build,
+        ctx.z,
+        d,
+        steps=s.steps,
+        tol=s.tol,
+        options=s.simulation,
+        step_time=ctx.step_time,
+        engine=engine,
+    )
     walked = bool(o.extra["walked"])
     within = within_torque_limit(o.peak_torque, s.torque_limit)
     settled = bool(o.recovered)

@@ -8,7 +8,9 @@ its figure is below the reference controller's (the HZD's), within the torque li
 them, at any torque (:func:`phase_verdicts`); the reference's own push rows, and every push row when the
 reference is not in the run, count as neither. The other rows carry their own verdict
 (:func:`lcw.studies.comparison.run_case`; None, a speed change of a controller that takes no speed command,
-counts as neither).
+counts as neither). The table names the engine its walks ran on
+(:class:`lcw.studies.suite_settings.SuiteEngine`) in the first header cell of each of its Markdown tables and
+in its dict.
 """
 
 from __future__ import annotations
@@ -71,6 +73,8 @@ class ComparisonTable:
         controllers: the column names (registry names), labels: their table labels.
         rows: the disturbance rows, in order; results: ``(row key, controller) -> case result``.
         reference: the controller push rows are compared with ("hzd"), or None.
+        engine: the label of the engine the walks ran on
+            (:attr:`lcw.studies.suite_settings.SuiteEngine.label`).
     """
 
     controllers: list[str]
@@ -78,6 +82,7 @@ class ComparisonTable:
     rows: list[Row]
     results: dict[tuple[str, str], dict]
     reference: str | None
+    engine: str = "lcw"
 
     def result(self, row: Row, name: str) -> dict | None:
         """The case result of ``name`` on ``row`` (None if the case was not run)."""
@@ -194,7 +199,11 @@ class ComparisonTable:
 
     def markdown(self) -> str:
         """The full table (a row per disturbance) and the summary lines."""
-        head = "| disturbance | " + " | ".join(self.labels[n] for n in self.controllers) + " |"
+        head = (
+            f"| disturbance (engine: {self.engine}) | "
+            + " | ".join(self.labels[n] for n in self.controllers)
+            + " |"
+        )
         out = [head, "|---" * (len(self.controllers) + 1) + "|"]
         for row in self.rows:
             out.append(f"| {row.label} | " + " | ".join(self.cell(row, n) for n in self.controllers) + " |")
@@ -215,7 +224,9 @@ class ComparisonTable:
         )
         if times is None:
             return ""
-        out = ["| push | controller | " + " | ".join(f"{t:g} s" for t in times) + " |"]
+        out = [
+            f"| push (engine: {self.engine}) | controller | " + " | ".join(f"{t:g} s" for t in times) + " |"
+        ]
         out.append("|---" * (len(times) + 2) + "|")
         for row in pushes:
             for n in self.controllers:
@@ -234,7 +245,7 @@ class ComparisonTable:
     def compact_markdown(self) -> str:
         """The README's table: the push envelopes' minima per point and direction (and the phase of each), the
         pass counts of the other row kinds, the totals."""
-        head = "| | " + " | ".join(self.labels[n] for n in self.controllers) + " |"
+        head = f"| engine: {self.engine} | " + " | ".join(self.labels[n] for n in self.controllers) + " |"
         out = [head, "|---" * (len(self.controllers) + 1) + "|"]
         for row in self.rows:
             if row.kind == "push":
@@ -290,6 +301,7 @@ class ComparisonTable:
     def as_dict(self) -> dict:
         """JSON-ready: every cell's text and verdict, the summary and each controller's failures."""
         return {
+            "engine": self.engine,
             "controllers": self.controllers,
             "reference": self.reference,
             "rows": [
@@ -342,10 +354,12 @@ def reduce_cases(
     controllers: Sequence[str],
     labels: dict[str, str],
     reference: str | None = "hzd",
+    engine: str = "lcw",
 ) -> ComparisonTable:
     """The :class:`ComparisonTable` of the case results (:func:`lcw.studies.comparison.run_case`) of
     ``controllers`` on ``rows``, in any order; ``reference``: the controller push rows are compared with
-    (None, or a controller not among them: push rows count as neither)."""
+    (None, or a controller not among them: push rows count as neither); ``engine``: the label of the engine
+    they ran on."""
     table = {(r["row"], r["controller"]): r for r in results}
     ref = reference if reference in controllers else None
-    return ComparisonTable(list(controllers), dict(labels), list(rows), table, ref)
+    return ComparisonTable(list(controllers), dict(labels), list(rows), table, ref, engine)

@@ -5,13 +5,16 @@ and, optionally, at any torque.
 Every walk starts on the controller's orbit and is pushed once, at a phase of step ``push_step``
 (:func:`lcw.analysis.recovery.run_push`): recovered when back within ``tol`` of the orbit, every step
 physical; within the torque limit when its peak |u| is too. The same walks serve both envelopes: the one
-without the limit reuses the runs of the one with it and goes on from where the limit stopped a phase.
+without the limit reuses the runs of the one with it and goes on from where the limit stopped a phase. The
+walks run on lcw's simulator or on a given engine (:class:`lcw.engines.Engine`), which applies the same
+pushes its own way.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from numpy.typing import ArrayLike
 
@@ -21,6 +24,9 @@ from lcw.analysis.recovery import Outcome, run_push
 from lcw.model.parameters import within_torque_limit
 from lcw.model.walker import Walker
 from lcw.sim import SimulationOptions
+
+if TYPE_CHECKING:
+    from lcw.engines import Engine
 
 
 def failure_text(o: Outcome, torque_limit: float | None) -> str:
@@ -50,13 +56,16 @@ def push_envelope(
     stop_at_minimum: bool = False,
     unlimited: bool = False,
     options: SimulationOptions | None = None,
+    engine: Engine | None = None,
+    step_time: float | None = None,
 ) -> dict:
     """The envelope of pushes on ``point`` in ``direction`` (+1 forward) at ``times`` (s after the actual
     start of ``step``), JSON-ready: "value_Ns" and "phase" (the minimum over the phases and the index of its
     phase), "phases" (per phase: "time_s", "value_Ns", "exact", "failed_at_Ns", "failure", "runs", and the
     walk at the figure: "peak_torque_Nm", "steps_to_recover"; with ``unlimited`` also "unlimited_Ns",
     "unlimited_exact", "unlimited_failure"), with ``unlimited`` "unlimited_value_Ns" and "unlimited_phase",
-    and "runs" (the walks run)."""
+    and "runs" (the walks run). With ``engine`` the walks run on it (``step_time``: the orbit's step
+    duration, s; :func:`lcw.analysis.recovery.run_push`)."""
     memo: dict[tuple[int, float], Outcome] = {}
 
     def walk(i: int, impulse: float) -> Outcome:
@@ -70,6 +79,8 @@ def push_envelope(
                 steps=steps,
                 tol=tol,
                 options=options,
+                engine=engine,
+                step_time=step_time,
             )
         return memo[key]
 

@@ -1,17 +1,26 @@
 """The settings of the disturbance comparison (``scripts/disturb.py --suite``, :mod:`lcw.studies.comparison`):
 what it runs, how much, and how it judges. Every number of the suite is a range-checked field of
-:class:`SuiteSettings`; the rows are built from them by :func:`lcw.studies.comparison.suite_rows`."""
+:class:`SuiteSettings`; the rows are built from them by :func:`lcw.studies.comparison.suite_rows`. The engine
+its walks run on is a :class:`SuiteEngine`, a field of each case."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from lcw.analysis.disturbances import MAX_SLOPE_DEG, PUSH_POINTS
-from lcw.errors import DisturbanceError
+from lcw.errors import DisturbanceError, EngineError
 from lcw.model.ground import MAX_STEP
 from lcw.model.parameters import LIMITS
 from lcw.sim import SimulationOptions
+
+if TYPE_CHECKING:
+    from lcw.engines import Engine, MujocoSettings
+
+ENGINES = ("lcw", "mujoco")
+"""The engines the suite's walks run on: lcw's rigid simulator, MuJoCo (:mod:`lcw.engines`)."""
 
 KINDS = (
     "push",
@@ -234,3 +243,83 @@ def _push_spec(p: object) -> bool:
         and isinstance(p[1], (int, float))
         and math.isfinite(p[1])
     )
+
+
+@dataclass(frozen=True)
+class SuiteEngine:
+    """The engine every walk of a suite's case runs on (a field of the case: small, picklable, and in the
+    sweep table's columns): lcw's rigid simulator (:func:`lcw.sim.simulate`) or MuJoCo
+    (:class:`lcw.engines.MujocoEngine` with its default :class:`lcw.engines.MujocoSettings` but the control
+    rate). Each disturbance keeps its one description (:class:`lcw.analysis.disturbances.Disturbances`),
+    which the engine applies: on MuJoCo a push is a force over a short window
+    (:mod:`lcw.engines.mujoco_pushes`), a slope tilts gravity, a ground row's step is a box.
+
+    Attributes:
+        name: of :data:`ENGINES`.
+        control_rate: MuJoCo's control ticks per second (Hz; None: MuJoCo's default, given here as the number
+            so that both spellings are the same case); lcw's engine has none.
+
+    Raises :class:`lcw.errors.EngineError` for an unknown engine, a control rate on lcw's engine, or a rate
+    MuJoCo's settings refuse (a tick must be a whole number of MuJoCo steps)."""
+
+    name: str = "lcw"
+    control_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in ENGINES:
+            raise EngineError(f"the suite's engine must be one of {', '.join(ENGINES)}, got {self.name!r}")
+        if self.name == "lcw":
+            if self.control_rate is not None:
+                raise EngineError("only the MuJoCo engine has a control rate (lcw's simulator integrates)")
+            return
+        rate = self.mujoco_settings().control_rate
+        object.__setattr__(self, "control_rate", float(rate))
+
+    def mujoco_settings(self) -> MujocoSettings:
+        """The :class:`lcw.engines.MujocoSettings` of a MuJoCo engine (the defaults but the control rate)."""
+        from lcw.engines import MujocoSettings
+
+        if self.control_rate is None:
+            return MujocoSettings()
+        return MujocoSettings(control_rate=self.control_rate)
+
+    def build(self) -> Engine | None:
+        """The engine of :func:`lcw.walks.run_walk` and :mod:`lcw.analysis.recovery` (None: lcw's own)."""
+        if self.name == "lcw":
+            return None
+        from lcw.engines import MujocoEngine
+
+        return MujocoEngine(self.mujoco_settings())
+
+    def check(self) -> None:
+        """Raise :class:`lcw.errors.EngineError` if the engine cannot run here (MuJoCo not installed), before
+        any case is run."""
+        if self.name == "mujoco":
+            from lcw.engines.mujoco_model import import_mujoco
+
+            import_mujoco()
+
+    @property
+    def label(self) -> str:
+        """E.g. "lcw", "mujoco (1000 Hz control)"."""
+        return self.name if self.control_rate is None else f"{self.name} ({self.control_rate:g} Hz control)"
+
+    def columns(self) -> dict:
+        """The case's columns in a sweep table."""
+        return {"engine": self.name, "control_rate_Hz": self.control_rate}
+
+    def as_dict(self) -> dict:
+        """JSON-ready: the name, the control rate and MuJoCo's settings in full (None on lcw's engine)."""
+        mj = None if self.name == "lcw" else _plain(dataclasses.asdict(self.mujoco_settings()))
+        return {"name": self.name, "control_rate_Hz": self.control_rate, "mujoco_settings": mj}
+
+
+def _plain(x: object) -> object:
+    """Numbers, strings and None as they are, containers item by item, anything else as its text."""
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return repr(x)
