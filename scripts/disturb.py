@@ -196,6 +196,8 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
 
     t0 = time.perf_counter()
     source, results = args, None
+    if args.reduce is not None and (args.engine is not None or args.control_rate is not None):
+        ap.error("--engine/--control-rate: --reduce takes the engine that the suite's JSON ran on")
     if args.reduce is not None:
         try:
             data = json.loads(args.reduce.read_text())
@@ -207,8 +209,6 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     )
     names = tuple(dict.fromkeys(given or suite_controllers()))
     refs = [controller_ref(ap, args, name, check=False) for name in names]
-    if args.reduce is not None and (args.engine is not None or args.control_rate is not None):
-        ap.error("--engine/--control-rate: --reduce takes the engine that the suite's JSON ran on")
     try:
         engine = (
             suite_engine(source)

@@ -1,15 +1,25 @@
 """lcw.cli.suite_args: the options of scripts/disturb.py give the settings of its two studies, by default the
-studies' own defaults, and each option the field it names."""
+studies' own defaults, and each option the field it names; --engine and --control-rate the suite's engine, and
+what the engine cannot run is refused before any walk (exit status 2)."""
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import json
+import re
 from dataclasses import replace
+from pathlib import Path
+
+import pytest
 
 from lcw.analysis.disturbances import PUSH_POINTS
-from lcw.cli.suite_args import add_suite_arguments, comparison_settings, suite_settings
+from lcw.cli.suite_args import add_suite_arguments, comparison_settings, suite_engine, suite_settings
+from lcw.engines import mujoco_model
+from lcw.errors import EngineError
 from lcw.sim import SimulationOptions
 from lcw.studies import comparison, disturbance_suite
+from lcw.studies.suite_settings import SuiteEngine
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -73,3 +83,71 @@ def test_each_option_sets_its_field():
         seeds=2,
         simulation=SimulationOptions(integrator="compiled"),
     )
+
+
+def test_the_engine_options_give_the_suites_engine(monkeypatch):
+    assert suite_engine(_parse(["--suite"])) == SuiteEngine() == SuiteEngine("lcw", None)
+    # MuJoCo's check stands in for the package here: the options are what is tested
+    monkeypatch.setattr(mujoco_model, "import_mujoco", lambda: None)
+    assert suite_engine(_parse("--suite --engine mujoco".split())) == SuiteEngine("mujoco", 1000.0)
+    engine = suite_engine(_parse("--suite --engine mujoco --control-rate 500".split()))
+    assert engine == SuiteEngine("mujoco", 500.0) and engine.mujoco_settings().substeps == 2
+    assert engine.columns() == {"engine": "mujoco", "control_rate_Hz": 500.0}
+    assert SuiteEngine().columns() == {"engine": "lcw", "control_rate_Hz": None}
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        ("--suite --control-rate 500", "--control-rate: only the MuJoCo engine has a control rate"),
+        ("--suite --engine lcw --control-rate 500", "--control-rate: only the MuJoCo engine"),
+        ("--suite --engine mujoco --integrator scipy", "--integrator: it chooses lcw's simulator's"),
+        ("--suite --engine mujoco --control-rate 300", "--engine mujoco --control-rate 300: MujocoSettings"),
+    ],
+)
+def test_engine_options_the_suite_cannot_run_are_refused(argv, says, monkeypatch):
+    monkeypatch.setattr(mujoco_model, "import_mujoco", lambda: None)
+    with pytest.raises(EngineError, match=re.escape(says)):
+        suite_engine(_parse(argv.split()))
+
+
+def test_the_suite_on_mujoco_without_mujoco_is_refused(monkeypatch):
+    def missing():
+        raise EngineError("the MuJoCo engine needs the mujoco package")
+
+    monkeypatch.setattr(mujoco_model, "import_mujoco", missing)
+    with pytest.raises(EngineError, match=r"^--engine mujoco: the MuJoCo engine needs the mujoco package"):
+        suite_engine(_parse("--suite --engine mujoco".split()))
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        ("--suite --control-rate 500", "--control-rate: only the MuJoCo engine has a control rate"),
+        ("--suite --engine mujoco --integrator compiled", "--integrator"),
+        ("--suite --engine mujoco --control-rate 300", "must be a whole number of MuJoCo steps"),
+        ("--engine mujoco", "--engine/--control-rate: only the comparison suite (--suite)"),
+        ("--control-rate 1000", "--engine/--control-rate: only the comparison suite (--suite)"),
+        ("--suite --reduce {json} --engine mujoco", "--reduce takes the engine that the suite's JSON ran on"),
+        ("--suite --engine mujoco", "--engine mujoco: no MuJoCo here"),
+    ],
+)
+def test_disturb_py_refuses_them_before_any_walk(argv, says, tmp_path, monkeypatch, capsys):
+    """Exit status 2 and the message, up front: each case of these would fail (or walk on the wrong engine)
+    in a worker otherwise."""
+
+    def missing():
+        raise EngineError("no MuJoCo here")
+
+    if argv == "--suite --engine mujoco":
+        monkeypatch.setattr(mujoco_model, "import_mujoco", missing)
+    suite = tmp_path / "s.json"
+    suite.write_text(json.dumps({"settings": {}, "cases": []}))
+    path = Path(__file__).resolve().parents[1] / "scripts" / "disturb.py"
+    spec = importlib.util.spec_from_file_location("disturb_script", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.raises(SystemExit) as exc:
+        module.main([*argv.format(json=suite).split(), "--out", str(tmp_path)])
+    assert exc.value.code == 2 and says in capsys.readouterr().err
