@@ -12,7 +12,7 @@ the orbit, so they recover when the run settles on a periodic orbit, ``max |z_{k
 noise keeps the walker off any orbit, so a noisy run recovers when it walks all its steps.
 
 :func:`run_push` and :func:`run_disturbed` walk on lcw's simulator or, given an ``engine``
-(:class:`lcw.engines.Engine`, e.g. :class:`lcw.engines.MujocoEngine`), on it: the same disturbances, applied
+(:class:`Engine`, e.g. :class:`lcw.engines.MujocoEngine`), on it: the same disturbances, applied
 by that engine (on MuJoCo a push is a force over a short window, :mod:`lcw.engines.mujoco_pushes`), judged
 alike against the same orbit.
 """
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, TypedDict
+from typing import TYPE_CHECKING, Protocol, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,7 +39,27 @@ if TYPE_CHECKING:
 
     from typing_extensions import Unpack
 
-    from lcw.engines import Engine
+
+class Engine(Protocol):
+    """What a walk here asks of an engine other than lcw's simulator: :class:`lcw.engines.Engine` (e.g.
+    :class:`lcw.engines.MujocoEngine`), named here by its shape, as this layer sits below the engines."""
+
+    name: str
+
+    def simulate(
+        self,
+        walker: Walker,
+        controller: Controller,
+        q0: ArrayLike,
+        dq0: ArrayLike,
+        steps: int,
+        options: SimulationOptions | None,
+        on_step: Callable[[StepRecord], bool | None] | None,
+        step_time: float,
+        model: Walker | None = None,
+    ) -> SimulationResult:
+        """Walk ``steps`` steps as :func:`lcw.sim.simulate` does (``step_time``: the orbit's period, s;
+        ``model``: the controller's rigid model)."""
 
 
 @dataclass
