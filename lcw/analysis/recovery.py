@@ -55,11 +55,12 @@ class Engine(Protocol):
         steps: int,
         options: SimulationOptions | None,
         on_step: Callable[[StepRecord], bool | None] | None,
-        step_time: float,
+        step_angle: float,
         model: Walker | None = None,
     ) -> SimulationResult:
-        """Walk ``steps`` steps as :func:`lcw.sim.simulate` does (``step_time``: the orbit's period, s;
-        ``model``: the controller's rigid model)."""
+        """Walk ``steps`` steps as :func:`lcw.sim.simulate` does (``step_angle``: the orbit's step angle, rad,
+        where the engine's swing clearance ends for a law without a planned step end; ``model``: the
+        controller's rigid model)."""
 
 
 @dataclass
@@ -122,18 +123,23 @@ def _simulate(
     *,
     engine: Engine | None = None,
     step_time: float | None = None,
+    z_star: np.ndarray | None = None,
     model: Walker | None = None,
 ) -> SimulationResult:
-    """:func:`lcw.sim.simulate`, or ``engine``'s walk (``step_time``: the orbit's step duration, s; ``model``:
-    the controller's rigid model, default ``plant``). Raises :class:`lcw.errors.DisturbanceError` for an
-    engine without ``step_time``."""
+    """:func:`lcw.sim.simulate`, or ``engine``'s walk (``step_time``: the orbit's step duration, s;
+    ``z_star``: the orbit's section state, whose stance angle is minus the orbit's step angle; ``model``: the
+    controller's rigid model, default ``plant``). Raises :class:`lcw.errors.DisturbanceError` for an engine
+    without ``step_time`` or ``z_star``."""
     if engine is None:
         return simulate(plant, controller, q, dq, steps, options, on_step)
-    if step_time is None:
+    if step_time is None or z_star is None:
         raise DisturbanceError(
-            f"a walk on the {engine.name} engine needs the orbit's step duration (step_time)", "step_time"
+            f"a walk on the {engine.name} engine needs the orbit's step duration (step_time) and section "
+            "state (z_star)",
+            "step_time",
         )
-    return engine.simulate(plant, controller, q, dq, steps, options, on_step, step_time, model=model)
+    step_angle = -float(z_star[0])
+    return engine.simulate(plant, controller, q, dq, steps, options, on_step, step_angle, model=model)
 
 
 def run_push(
@@ -176,7 +182,17 @@ def run_push(
 
     controller = builder(model or plant)
     res = _simulate(
-        plant, controller, q, dq, steps, opts, on_step, engine=engine, step_time=step_time, model=model
+        plant,
+        controller,
+        q,
+        dq,
+        steps,
+        opts,
+        on_step,
+        engine=engine,
+        step_time=step_time,
+        z_star=z_star,
+        model=model,
     )
     applied = bool(log) or any(j.index == 0 for j in res.jumps)
     settled = res.ok and len(res.steps) < steps
@@ -292,7 +308,18 @@ def _run_to_orbit(
     model: Walker | None = None,
 ) -> tuple[SimulationResult, np.ndarray, int]:
     q, dq = from_section(z0)
-    res = _simulate(plant, controller, q, dq, steps, options, engine=engine, step_time=step_time, model=model)
+    res = _simulate(
+        plant,
+        controller,
+        q,
+        dq,
+        steps,
+        options,
+        engine=engine,
+        step_time=step_time,
+        z_star=z_star,
+        model=model,
+    )
     zs = np.array([post_impact(r) for r in res.steps]).reshape(-1, 5)
     change = np.abs(np.diff(np.vstack([z0, zs]), axis=0)).max(axis=1) if len(zs) else np.array([])
     return res, change, _settle_index(change, tol)
