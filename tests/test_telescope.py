@@ -78,7 +78,7 @@ def test_the_clearance_law_keeps_the_profile_until_the_planned_touchdown(walker)
 
 def test_the_law_leads_by_the_rates(walker):
     # 10 ms before the planned touchdown, legs moving towards it: still retracted without a lead, at full
-    # length with a lead of 20 ms (the servo's lag); at rest the lead changes nothing
+    # length with a lead of 20 ms (the servo's lag); at rest a lead changes nothing
     r, top, alpha = walker.params.r, walker.telescope_retraction, math.pi / 8
     length = 2.0 * r * math.sin(alpha)
     dq = np.array([1.1, -1.1])
