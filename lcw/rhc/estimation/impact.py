@@ -38,10 +38,9 @@ class ImpactEstimator:
     Attributes:
         rate: fraction of the residual learned per impact, in (0, 1] (dimensionless).
         bound: (rad, rad/s), > 0 each: the offset's q3 and dq3 are held within +-bound. On MuJoCo's default
-            contact the nominal walk learns about (0.05, 0.2). With (0.3, 1.5) and a rate of 0.5 the walk with
-            an 11.1 kg torso slipped in step 4; with (0.1, 0.4) and 0.3, under sensor noise of (2e-3 rad,
-            2e-2 rad/s) six seeds walked 79 steps of 180 where they walk 112 without the estimate; with the
-            defaults 108, and the torso mass walks.
+            contact the nominal walk learns about (0.05, 0.2), at the bound; wider bounds and faster rates
+            made the disturbed walks there (a heavier torso, sensor noise) slip sooner
+            (docs/concepts/engines.md).
     """
 
     name: ClassVar[str] = "impact"
