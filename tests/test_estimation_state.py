@@ -239,22 +239,22 @@ def test_the_default_walks_through_noise_of_3e_3(walker):
     estimate at a quarter of rhc-m's rate) under noise of 3e-3 rad / 3e-2 rad/s held 5 ms, seed 9: 30 steps,
     and at every 10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded
     torque has F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half
-    rhc-m's rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) walk the 30 steps too
-    with the default's end fade, and end in a slip in step 9 with the end velocity held at once
-    (``tracking.end_fade=0``): the commanded acceleration's jump at a late step's planned impact."""
+    rhc-m's rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9;
+    with the reference's end acceleration faded over 10 ms past the planned impact (``tracking.end_fade``) they
+    walk the 30 steps."""
     from lcw.controllers import controller
 
     runs = {}
     half_rate = "model.rate=0.005,0.25"
-    variants = (("default", ()), ("half", (half_rate,)), ("half-held", (half_rate, "tracking.end_fade=0")))
+    variants = (("default", ()), ("half", (half_rate,)), ("half-faded", (half_rate, "tracking.end_fade=0.01")))
     for name, overrides in variants:
         spec = controller("default", walker, overrides=overrides)
         q, dq = from_section(spec.orbit(walker).z)
         ctl = NoisyController(spec.build(walker), 3e-3, 3e-2, 0.005, seed=9)
         runs[name] = simulate(walker, ctl, q, dq, 30)
-    held = runs["half-held"]
-    assert held.status == "slipped" and len(held.steps) == 9, held.message
-    assert runs["half"].ok and len(runs["half"].steps) == 30, runs["half"].message
+    half = runs["half"]
+    assert half.status == "slipped" and len(half.steps) == 9, half.message
+    assert runs["half-faded"].ok and len(runs["half-faded"].steps) == 30, runs["half-faded"].message
     res = runs["default"]
     assert res.ok and len(res.steps) == 30, res.message
     tr = res.trajectory

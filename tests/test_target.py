@@ -77,9 +77,7 @@ def test_on_the_plant_s_model_the_retargeted_orbit_is_walked_with_p_zero(walker,
     np.testing.assert_allclose([step.q_post[2], step.dq_post[2]], ctl.state.orbit.target, atol=1e-4)
 
 
-@pytest.mark.parametrize(
-    "overrides", [(), ("model.rate=0.01,0.5", "tracking.end_fade=0")], ids=["default", "earlier-rate"]
-)
+@pytest.mark.parametrize("overrides", [(), ("model.rate=0.01,0.5",)], ids=["default", "earlier-rate"])
 def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overrides):
     # The default controller from the level orbit's post-impact state on a 3 deg uphill slope it does
     # not know. The designed gait has no periodic orbit of its p = 0 reference there (the orbit folds near
@@ -92,9 +90,7 @@ def test_the_default_walks_3_deg_uphill_and_settles(walker, default_gait, overri
     # 0.5 kg per decision) its plans fail narrowly (predicted errors about 4e-3) and land: the step
     # extension's shorter step, which beats a failed plan there but not its predicted error, must not be taken
     # (taken, it shortened steps 9, 10, 24 and 25 and the walk did not settle); it settles onto a 2-cycle
-    # 3.0e-4 apart, 0.954 m/s. (That variant with the default's end fade, 10 ms, settles only to 1.4e-2 per
-    # step: it is checked here with the end velocity held at once, where the step extension's rule was
-    # measured.)
+    # 3.0e-4 apart, 0.954 m/s.
     slope = math.radians(-3.0)
     settings = with_overrides(RHCSettings.recommended(), overrides)
     ctl = RHCController(walker, default_gait, settings)

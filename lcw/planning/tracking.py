@@ -98,10 +98,11 @@ class TrackingSettings:
             to zero with this time constant (s), in [0, inf]: the legs go on at the end velocity, so that the
             swing foot, planned to come down, keeps coming down, and the commanded acceleration (hence the
             torque and the stance force) stays continuous at the planned impact
-            (:mod:`lcw.kernels.polynomial`). 0 (default, the paper's RHC): the end velocity at once, a jump
-            of the commanded acceleration by the end acceleration; inf: the reference's own extrapolation at
-            its end acceleration, which can lift the swing foot again after a graze; the default controller
-            fades over 10 ms (:meth:`lcw.rhc.RHCSettings.recommended`).
+            (:mod:`lcw.kernels.polynomial`). 0 (default): the end velocity at once, a jump of the commanded
+            acceleration by the end acceleration; inf: the reference's own extrapolation at its end
+            acceleration, which can lift the swing foot again after a graze. On the default controller a
+            10 ms fade walks the +2.5 deg slope and the 12.5 kg torso of the disturbance suite, but 26 of 30
+            seeds of 3e-3 rad noise where 0 walks all 30 (docs/disturbance-rejection.md).
     """
 
     frequency: float = 30.0

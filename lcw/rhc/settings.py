@@ -270,8 +270,7 @@ class RHCSettings:
     @classmethod
     def recommended(cls) -> RHCSettings:
         """The RHC lcw recommends (the ``default`` controller): the paper's, with the step end free under a
-        look-ahead and the full-state first guess; contact- and torque-aware tracking, its reference's end
-        acceleration faded over 10 ms past the planned impact; the joint estimate of
+        look-ahead and the full-state first guess; contact- and torque-aware tracking; the joint estimate of
         the slope and the torso mass, aimed at the believed plant's orbit, and the estimate of what an impact
         that lasts does to the torso (nothing on lcw's engine, whose impacts are instantaneous); planning from
         the predicted state with its learned bias; a torque-change weight of 0.3 (the paper's on the first
@@ -287,7 +286,7 @@ class RHCSettings:
             ),
             constraints=(TorqueRows(), ContactRows(), GuardRows(clearance=0.01)),
             solver=GaussNewtonSettings(soft_rows=SoftRows(linear=1e3)),
-            tracking=TrackingSettings(limits=TrackingLimits(), end_fade=0.01),
+            tracking=TrackingSettings(limits=TrackingLimits()),
             state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
             estimators=(ModelEstimator(rate=(0.0025, 0.125)), ImpactEstimator()),
             target=BeliefOrbit(),
