@@ -240,13 +240,14 @@ def test_the_default_walks_through_noise_of_3e_3(walker):
     and at every 10 ms sample the stance reaction recomputed from the plant's dynamics under the recorded
     torque has F_n > 0 and |F_t| <= mu F_n, with |u| <= u_max. The same draws with the model estimate at half
     rhc-m's rate (which lets the noise move it to 0.56 deg and 10.53 kg by step 8) end in a slip in step 9;
-    with the reference's end acceleration faded over 10 ms past the planned impact (``tracking.end_fade``) they
-    walk the 30 steps."""
+    with the reference's end acceleration faded over 10 ms past the planned impact (``tracking.end_fade``)
+    they walk the 30 steps."""
     from lcw.controllers import controller
 
     runs = {}
     half_rate = "model.rate=0.005,0.25"
-    variants = (("default", ()), ("half", (half_rate,)), ("half-faded", (half_rate, "tracking.end_fade=0.01")))
+    faded = (half_rate, "tracking.end_fade=0.01")
+    variants = (("default", ()), ("half", (half_rate,)), ("half-faded", faded))
     for name, overrides in variants:
         spec = controller("default", walker, overrides=overrides)
         q, dq = from_section(spec.orbit(walker).z)
