@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, TypedDict
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,35 +32,12 @@ from lcw.errors import DisturbanceError
 from lcw.model.parameters import within_torque_limit
 from lcw.model.variants import sloped_walker, walker_with
 from lcw.model.walker import Walker, load_walker
-from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord, simulate
+from lcw.sim import Controller, Engine, SimulationOptions, SimulationResult, StepRecord, simulate
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
     from typing_extensions import Unpack
-
-
-class Engine(Protocol):
-    """What a walk here asks of an engine other than lcw's simulator: :class:`lcw.engines.Engine` (e.g.
-    :class:`lcw.engines.MujocoEngine`), named here by its shape, as this layer sits below the engines."""
-
-    name: str
-
-    def simulate(
-        self,
-        walker: Walker,
-        controller: Controller,
-        q0: ArrayLike,
-        dq0: ArrayLike,
-        steps: int,
-        options: SimulationOptions | None,
-        on_step: Callable[[StepRecord], bool | None] | None,
-        step_angle: float,
-        model: Walker | None = None,
-    ) -> SimulationResult:
-        """Walk ``steps`` steps as :func:`lcw.sim.simulate` does (``step_angle``: the orbit's step angle, rad,
-        where the engine's swing clearance ends for a law without a planned step end; ``model``: the
-        controller's rigid model)."""
 
 
 @dataclass

@@ -10,42 +10,12 @@ impact lasts; :mod:`lcw.engines.mujoco_pushes` applies pushes as forces over a s
 package does not import MuJoCo; building a model without it raises :class:`lcw.errors.EngineError`.
 """
 
-from collections.abc import Callable
-from typing import Protocol
-
-from numpy.typing import ArrayLike
-
 from lcw.engines.impact_law import HeldTorques, ImpactLaw, ImpactPhase, TorsoServo
 from lcw.engines.mujoco_contacts import ContactRecord, FootContacts, TouchdownDetector
 from lcw.engines.mujoco_engine import MujocoEngine, simulate_mujoco
 from lcw.engines.mujoco_model import INTEGRATORS, MujocoSettings, MujocoWalker, SwingClearance, cross_check
 from lcw.engines.mujoco_pushes import PUSH_WINDOW, PushForces
-from lcw.model.walker import Walker
-from lcw.sim import Controller, SimulationOptions, SimulationResult, StepRecord
-
-
-class Engine(Protocol):
-    """What a walk asks of a simulation engine other than lcw's own (:func:`lcw.walks.run_walk`)."""
-
-    name: str
-
-    def simulate(
-        self,
-        walker: Walker,
-        controller: Controller,
-        q0: ArrayLike,
-        dq0: ArrayLike,
-        steps: int,
-        options: SimulationOptions | None,
-        on_step: Callable[[StepRecord], bool | None] | None,
-        step_angle: float,
-        model: Walker | None = None,
-    ) -> SimulationResult:
-        """Walk ``steps`` steps of ``walker`` under ``controller`` from (q0, dq0), like
-        :func:`lcw.sim.simulate`; ``step_angle`` (rad) is the stance angle at the touchdowns of the orbit the
-        controller walks (its planned touchdown, :attr:`lcw.walks.orbit.Orbit.step_angle`), ``model`` the
-        controller's rigid model (default ``walker``)."""
-
+from lcw.sim.engine import Engine
 
 __all__ = [
     "INTEGRATORS",

@@ -11,12 +11,14 @@ from lcw.sim.controller import (
     LawController,
     passive,
 )
+from lcw.sim.engine import Engine
 from lcw.sim.hybrid import DEFAULT_GUARD, FootContact, Guard, StanceAngle, guard, is_impact, swing_foot_height
 from lcw.sim.options import INTEGRATORS, JUMP_POINTS, SimulationOptions, VelocityJump
 from lcw.sim.records import JumpRecord, SimulationResult, StepRecord, Trajectory
 from lcw.sim.simulator import simulate
 
 __all__ = [
+    "Engine",
     "DEFAULT_GUARD",
     "INTEGRATORS",
     "JUMP_POINTS",
