@@ -674,6 +674,8 @@ def test_check_instants_are_checked():
         (dict(thresholds=np.array([[0.02, math.nan], [0.0, 0.0]])), "thresholds must be"),
         (dict(reference=(np.zeros(3), 0.0, 0.8, 0.01)), "reference must be"),
         (dict(reference=(np.zeros((2, 3)), 0.0, 0.0, 0.01)), "eta > 0"),
+        (dict(reference=(np.zeros((2, 3)), 0.0, 0.8, -0.01)), "end fade"),
+        (dict(reference=(np.zeros((2, 3)), 0.0, 0.8, math.nan)), "end fade"),
     ]
     base = dict(times=ok.times, thresholds=ok.thresholds, reference=ref, until=0.3)
     for change, message in bad:

@@ -19,7 +19,10 @@ def default_spec(walker, default_gait):
     return controller("default", walker, gait=default_gait)
 
 
-@pytest.mark.parametrize(("field", "value"), [("rate", 0.0), ("rate", 1.5), ("bound", (0.1, -1.0))])
+BAD = [("rate", 0.0), ("rate", 1.5), ("bound", (0.1, -1.0)), ("bound", 5.0), ("bound", ("a", "b"))]
+
+
+@pytest.mark.parametrize(("field", "value"), BAD)
 def test_bad_settings_are_named(field, value):
     with pytest.raises(ControllerError, match=f"ImpactEstimator.{field}"):
         ImpactEstimator(**{field: value})

@@ -104,6 +104,10 @@ class CheckInstants:
             raise ControllerError(
                 f"CheckInstants.reference must be (coefficients (2, K), t0 s, eta s, fade s), got {ref!r}"
             )
+        if not ref[3] >= 0.0:
+            raise ControllerError(
+                f"CheckInstants: the reference's end fade must be in [0, inf] s, got {ref[3]!r} s"
+            )
         if not (math.isfinite(ref[1]) and ref[2] > 0.0 and math.isfinite(self.until)):
             raise ControllerError(
                 f"CheckInstants: the reference's t0 and until must be finite and its eta > 0 s, got t0 = "

@@ -53,7 +53,9 @@ class ImpactEstimator:
         b = self.bound
         checks = {
             "rate": isinstance(self.rate, (int, float)) and 0.0 < self.rate <= 1.0,
-            "bound": len(b) == 2 and all(x > 0 and math.isfinite(x) for x in b),
+            "bound": isinstance(b, (tuple, list))
+            and len(b) == 2
+            and all(isinstance(x, (int, float)) and x > 0 and math.isfinite(x) for x in b),
         }
         check_fields(self, checks)
 
