@@ -275,6 +275,7 @@ class TrackingLaw:
         self.tracker = tracker
         self.model = model
         self._args: tuple | None = None
+        self._end_legs: np.ndarray | None = None
 
     def reference_state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(z2, dz2, ddz2) the legs track at t: the reference, and past its end its continuation with the end
@@ -285,8 +286,11 @@ class TrackingLaw:
         )
 
     def end_legs(self) -> np.ndarray:
-        """(q1, q2) of the reference at its end (rad): the legs at the planned impact."""
-        return self.reference.evaluate(self.reference.t_end)[0]
+        """(q1, q2) of the reference at its end (rad): the legs at the planned impact (evaluated once per
+        law: an engine asks for it at every tick)."""
+        if self._end_legs is None:
+            self._end_legs = self.reference.evaluate(self.reference.t_end)[0]
+        return self._end_legs
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """The hip torques u (N m) at (t, q, dq)."""
