@@ -403,7 +403,7 @@ def test_wrong_model_runs_agree_with_scipy(
 
 
 @pytest.mark.parametrize(
-    ("impulse", "push_time", "steps", "status"), [(4.5, 0.4, 1, "walking"), (4.0, 0.3, 3, "slipped")]
+    ("impulse", "push_time", "steps", "status"), [(4.5, 0.4, 1, "walking"), (4.0, 0.3, 3, "fell")]
 )
 def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     walker, default_gait, impulse, push_time, steps, status
@@ -411,7 +411,7 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
     # of docs/ablations.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
     # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
-    # walker slips in step 0). The compiled integrator must take every segment and give the same steps,
+    # walker falls in step 1, its stance foot held by the contact-feasible torque). The compiled integrator must take every segment and give the same steps,
     # samples and end as SciPy. (Not 4 N s at 0.4 s: there the impact comes 1e-13 s before 0.8 s in one run
     # and after it in the other, and their sample grids differ by one sample; and 3 steps on, the decision at
     # 1.52 s is on the edge between a new plan and "kept previous plan", see
@@ -561,6 +561,7 @@ def test_rhc_law_is_its_torque(walker, default_gait, rng):
                     physical.u_max,
                     physical.mu - limits.friction_margin,
                     limits.min_normal_force,
+                    limits.projection,
                 )
             for t in (0.0, 0.3, g.step_time + 0.05):
                 for spread in (0.01, 0.05):

@@ -156,10 +156,10 @@ def test_limits_are_validated(walker):
 
 
 def test_a_feedforward_beyond_the_torque_bound_saturates(walker, default_gait, rng):
-    """Where the reference's own acceleration asks more than u_max of a hip, the limited tracker gives that
-    hip exactly +-u_max (as a saturated actuator), and a hip within the bound the torque of the scaled
-    command (eq. 1 solved for it by RNEA)."""
-    tracker = _limited(walker)
+    """Without the projection, where the reference's own acceleration asks more than u_max of a hip, the
+    limited tracker gives that hip exactly +-u_max (as a saturated actuator), and a hip within the bound the
+    torque of the scaled command (eq. 1 solved for it by RNEA)."""
+    tracker = _limited(walker, projection=False)
     plain = Tracker(walker)
     saturated = 0
     for q, dq, z, v, a in _post_jump_states(walker, default_gait, rng, 30):

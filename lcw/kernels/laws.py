@@ -9,7 +9,9 @@ A law is given to the kernels as ``(Cm, L)``: the controller's point-mass model
   eq. 1 on the controller's model) ``v = ddz_ref + Kd (dz_ref - dz2) + Kp (z_ref - z2)``,
   ``Q = h_c + M_c[:, :2] v``, ``ddq3 = -a.Q / a.M_c[:, 2]`` (a = (1, 1, 1)), ``u = (Q + M_c[:, 2]
   ddq3)[:2]``; with limits (:class:`lcw.planning.TrackingLimits`) the PD part d of v is scaled by the
-  lambda of :meth:`lcw.planning.Tracker.feedback_scale` and u saturates at u_max;
+  lambda of :meth:`lcw.planning.Tracker.feedback_scale`, and the torque applied is the contact-feasible torque
+  nearest the command (:func:`lcw.kernels.contact.feasible_torque`) or, without the projection, the command
+  saturated at u_max;
 - the HZD baseline's output zeroing (:class:`lcw.baselines.hzd.HZDLaw`, Grizzle, Abba & Plestan 2001):
   outputs ``y = (q3 - q3_d, q1 + q2)``, ``u = (L_g L_f h)^-1 (v - L_f^2 h)`` on the controller's
   model with v from the Bhat-Bernstein finite-time stabilizer;
@@ -28,35 +30,9 @@ import math
 import numpy as np
 
 from lcw.kernels import AVAILABLE, njit
+from lcw.kernels.contact import contact_scale, feasible_torque
 from lcw.kernels.point_mass import adjugate, angles, mass_bias, plant_rhs
 from lcw.kernels.polynomial import reference_state
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _limit_row(scale, gi, bi):  # noqa: ANN001
-    """One row of lambda = min(1, min_i {max(0, -g_i) / b_i : b_i > 0}) (as Python's min / max take them)."""
-    if bi > 0.0:
-        r = -gi
-        if not (r > 0.0):
-            r = 0.0
-        r = r / bi
-        if r < scale:
-            return r
-    return scale
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu):  # noqa: ANN001
-    """``lam`` limited by the contact's rows at u = u_ff + lam du: |u_j| <= u_max, F_y >= f_min and
-    |F_x| <= mu F_y, with the feedforward's values (uf, ffx, ffy) and their change along the feedback (du,
-    dfx, dfy)."""
-    lam = _limit_row(lam, uf0 - u_max, du0)
-    lam = _limit_row(lam, -uf0 - u_max, -du0)
-    lam = _limit_row(lam, uf1 - u_max, du1)
-    lam = _limit_row(lam, -uf1 - u_max, -du1)
-    lam = _limit_row(lam, f_min - ffy, -dfy)
-    lam = _limit_row(lam, ffx - mu * ffy, dfx - mu * dfy)
-    return _limit_row(lam, -ffx - mu * ffy, -dfx - mu * dfy)
 
 
 @njit(cache=True, error_model="numpy")
@@ -64,7 +40,7 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     """Right-hand side of the closed loop at (t, x) under a :class:`TrackingLaw`: dx = (dq, ddq); out = (u1,
     u2) (N m), the stance reaction (F_x, F_y) (N) and the feedback scale lambda (1 without limits) (see the
     module doc). All in scalars: no arrays are allocated or passed on."""
-    coef, t0, eta, kp, kd, fade, limited, u_max, mu, f_min = L
+    coef, t0, eta, kp, kd, fade, limited, u_max, mu, f_min, project = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
@@ -122,12 +98,26 @@ def _tracking_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         du1 = U10 * d0 + U11 * d1
         dfx = F00 * d0 + F01 * d1
         dfy = F10 * d0 + F11 * d1
-        lam = _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
+        lam = contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
         w0 = a0 + lam * d0
         w1 = a1 + lam * d1
-        # the actuators saturate at u_max (lcw.planning.Tracker.torque)
-        u0 = min(max(p0 + (U00 * w0 + U01 * w1), -u_max), u_max)
-        u1 = min(max(p1 + (U10 * w0 + U11 * w1), -u_max), u_max)
+        u0 = p0 + (U00 * w0 + U01 * w1)
+        u1 = p1 + (U10 * w0 + U11 * w1)
+        if project:
+            # the contact-feasible torque nearest the command (lcw.kernels.contact.feasible_torque), with the
+            # reaction's change per torque A = Fv U^-1
+            det = U00 * U11 - U01 * U10
+            A00 = (F00 * U11 - F01 * U10) / det
+            A01 = (F01 * U00 - F00 * U01) / det
+            A10 = (F10 * U11 - F11 * U10) / det
+            A11 = (F11 * U00 - F10 * U01) / det
+            fcx = fx0 + (F00 * w0 + F01 * w1)
+            fcy = fy0 + (F10 * w0 + F11 * w1)
+            u0, u1 = feasible_torque(u0, u1, fcx, fcy, A00, A01, A10, A11, u_max, f_min, mu)
+        else:
+            # the actuators saturate at u_max (lcw.planning.Tracker.torque)
+            u0 = min(max(u0, -u_max), u_max)
+            u1 = min(max(u1, -u_max), u_max)
     # the plant: M ddq = S u - h
     plant_rhs(P, u0, u1, s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12, v0, v1, v2, dx, out)
     out[4] = lam
@@ -218,9 +208,11 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
     polynomials (s, c, s', c', s'', c'' in rows of ``coefficients``) are evaluated at ``off + scl q1``
     (numpy's domain map); with ``H = [[-c', 0, 1], [1 - s', 1, 0]]``, ``y = (q3 - c, q1 + q2 - s)`` and, on
     the controller's model, ``ddy = H M^-1 S u - H M^-1 h - (c'', s'') dq1^2``, the torque gives
-    ``ddy = -w^2 y - 2 w dy`` (Cramer's rule on the 2x2 gain), clipped to the torque limit if there is one;
-    then the plant (:func:`lcw.kernels.point_mass.plant_rhs`)."""
-    off, scl, w, limited, u_lim, contact, u_max, mu, f_min, coefficients = L
+    ``ddy = -w^2 y - 2 w dy`` (Cramer's rule on the 2x2 gain); with contact limits its feedback scaled to them
+    and, with the projection, the contact-feasible torque nearest that command
+    (:func:`lcw.kernels.contact.feasible_torque`); clipped to the torque limit if there is one; then the plant
+    (:func:`lcw.kernels.point_mass.plant_rhs`)."""
+    off, scl, w, limited, u_lim, contact, u_max, mu, f_min, project, coefficients = L
     s0, s1, s2, c0, c1, c2, c01, s01, c02, s02, c12, s12 = angles(x[0], x[1], x[2])
     v0 = x[3]
     v1 = x[4]
@@ -284,9 +276,14 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
         ffy = hy - (ey0 * m0 + ey1 * m1 + ey2 * m2) + gy0 * uf0 + gy1 * uf1
         dfx = gx0 * du0 + gx1 * du1
         dfy = gy0 * du0 + gy1 * du1
-        lam = _contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
+        lam = contact_scale(lam, uf0, uf1, du0, du1, ffx, ffy, dfx, dfy, u_max, f_min, mu)
         u0 = uf0 + lam * du0
         u1 = uf1 + lam * du1
+        if project:
+            # the contact-feasible torque nearest the command (lcw.kernels.contact.feasible_torque)
+            fcx = ffx + lam * dfx
+            fcy = ffy + lam * dfy
+            u0, u1 = feasible_torque(u0, u1, fcx, fcy, gx0, gx1, gy0, gy1, u_max, f_min, mu)
     if limited:
         u0 = min(max(u0, -u_lim), u_lim)
         u1 = min(max(u1, -u_lim), u_lim)
@@ -297,8 +294,8 @@ def _path_loop(P, Cm, L, t, x, dx, out):  # noqa: ANN001
 def closed_loop_rhs(P, Cm, L, t, x, dx, out):  # noqa: ANN001, ANN201
     """The closed-loop right-hand side at (t, x) for the law L (:meth:`TrackingLaw.kernel_args`,
     :meth:`HZDLaw.kernel_args` or :meth:`PathLaw.kernel_args`): :func:`_tracking_loop` if L starts with the
-    reference's coefficient array (10 entries), :func:`_path_loop` if it ends with the path's coefficients
-    (10 entries), else :func:`_hzd_loop`. Compiled, the choice is made on L's type
+    reference's coefficient array (11 entries), :func:`_path_loop` if it ends with the path's coefficients
+    (11 entries), else :func:`_hzd_loop`. Compiled, the choice is made on L's type
     (``numba.extending.overload``), so every kernel calling this is specialized (and cached) per law."""
     if isinstance(L[0], np.ndarray):
         _tracking_loop(P, Cm, L, t, x, dx, out)

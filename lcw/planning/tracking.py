@@ -26,11 +26,20 @@ stays an ODE with a Lipschitz right-hand side (no switching, no chattering); far
 and the tracker is the plain computed torque above. Inequalities the feedforward already violates only
 stop the feedback from making them worse (lambda_i = 0 when b_i . d > 0).
 
-A feedforward beyond the torque bound (a reference the plant cannot follow within it, e.g. the plan kept
-after a failed decision, planned from a state a push has since moved) is then **saturated** as the hip
-actuators would saturate: ``u_j = clip(u_j, -u_max, u_max)``, and the legs fall behind the reference. The
-clip is also continuous in the state, and does nothing whenever the feedforward is within the bound (the
-scaled feedback keeps it there).
+The scaled feedback cannot repair a feedforward that itself asks for too much: a reference the plant cannot
+follow within the limits (e.g. the plan kept after a failed decision, planned from a state a push has since
+moved, or a late impact, past which the reference holds its end velocity and the commanded acceleration
+jumps). The torque applied is therefore the **contact-feasible torque nearest the command** (``projection``,
+the default): the stance reaction is affine in the hip torques, ``F = F_c + A (u - u_c)`` with
+``A = Fv U^-1``, so the seven limits are a convex polygon in the torque plane, and the command
+``u_c = u0 + U (v_ff + lambda d)`` is replaced by its Euclidean projection onto it
+(:func:`lcw.kernels.contact.feasible_torque`, one compiled kernel for both forms of the law). On the torque
+box alone this is the hip actuators' saturation ``u_j = clip(u_j, -u_max, u_max)``; with the contact's rows
+the legs fall behind the reference instead of the stance foot slipping. When no torque of the box keeps the
+contact, the box stays hard and the torque is the nearest among those whose worst contact row is least.
+The projection is continuous in the state and does nothing whenever the command is within the limits (the
+scaled feedback keeps it there when the feedforward is). Without ``projection`` only the box is applied
+(the clip).
 
 **The law object** (:class:`TrackingLaw`): what the RHC hands the simulator between two decisions, the
 reference in force tracked this way. It owns both forms of the law: :meth:`TrackingLaw.torque`, the Python
@@ -48,6 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lcw.errors import ControllerError
+from lcw.kernels.contact import feasible_torque
 from lcw.kernels.laws import closed_loop
 from lcw.kernels.polynomial import reference_state_array
 from lcw.model.dynamics import StanceDynamics
@@ -65,12 +75,17 @@ class TrackingLimits:
     Attributes:
         friction_margin: the feedback keeps |F_x| <= (mu - friction_margin) F_y, in [0, mu).
         min_normal_force: the feedback keeps F_y >= this (N), >= 0.
+        projection: True (default): the torque applied is the torque nearest the command (N m, Euclidean)
+            within u_max and these contact limits (module doc); False: the command saturated at u_max only.
     """
 
     friction_margin: float = 0.05
     min_normal_force: float = 20.0
+    projection: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.projection, bool):
+            raise ControllerError(f"TrackingLimits.projection must be True or False, got {self.projection!r}")
         checks = {
             "friction_margin": self.friction_margin >= 0 and math.isfinite(self.friction_margin),
             "min_normal_force": self.min_normal_force >= 0 and math.isfinite(self.min_normal_force),
@@ -92,8 +107,9 @@ class TrackingSettings:
         frequency: natural frequency w (rad/s), > 0: Kp = w^2, Kd = 2 zeta w.
         damping: damping ratio zeta, > 0.
         limits: if given, the PD feedback is scaled down so that it keeps the hip torques and the stance
-            reaction within the controller's physical limits less these margins, and the torque saturates
-            at the controller's u_max (module doc); None (default) is the plain computed torque.
+            reaction within the controller's physical limits less these margins, and the torque applied is
+            the nearest within them (or the torque saturated at the controller's u_max, without the
+            limits' ``projection``) (module doc); None (default) is the plain computed torque.
         end_fade: past the planned impact (an impact that comes late) the reference's end acceleration fades
             to zero with this time constant (s), in [0, inf]: the legs go on at the end velocity, so that the
             swing foot, planned to come down, keeps coming down, and the commanded acceleration (hence the
@@ -227,7 +243,7 @@ class Tracker:
         self, q: np.ndarray, dq: np.ndarray, z_ref: np.ndarray, dz_ref: np.ndarray, ddz_ref: np.ndarray
     ) -> np.ndarray:
         """Hip torques u = (u1, u2) (N m) that make z2 track the reference (with limits: the feedback scaled
-        to them, and the torque saturated at u_max; module doc)."""
+        to them, and the torque the nearest within them or saturated at u_max; module doc)."""
         if self.gains.limits is None:
             return self.solve(q, dq, self.commanded_acceleration(q, dq, z_ref, dz_ref, ddz_ref))[0]
         g = self.gains
@@ -235,8 +251,32 @@ class Tracker:
         aff = self.affine(q, dq)
         lam = self.feedback_scale(aff, ddz_ref, d)
         self.last_scale = lam
+        v = ddz_ref + lam * d
+        return self.applied(aff.u0 + aff.U @ v, aff.f0 + aff.Fv @ v, aff.Fv @ np.linalg.inv(aff.U))
+
+    def applied(self, u: np.ndarray, f: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """The torque applied for the command u (N m) with the stance reaction f (N) and its change per torque
+        A (N / (N m)) under it: the nearest within the limits (``projection``), or u saturated at u_max."""
+        lim = self.gains.limits
         u_max = self.limits.u_max
-        return np.clip(aff.u0 + aff.U @ (ddz_ref + lam * d), -u_max, u_max)
+        if lim is None or not lim.projection:
+            return np.clip(u, -u_max, u_max)
+        mu = self.limits.mu - lim.friction_margin
+        return np.array(
+            feasible_torque(
+                float(u[0]),
+                float(u[1]),
+                float(f[0]),
+                float(f[1]),
+                float(A[0, 0]),
+                float(A[0, 1]),
+                float(A[1, 0]),
+                float(A[1, 1]),
+                float(u_max),
+                float(lim.min_normal_force),
+                float(mu),
+            )
+        )
 
 
 class TrackingLaw:
@@ -307,8 +347,8 @@ class TrackingLaw:
 
     def kernel_args(self) -> tuple | None:
         """``(controller model args, (coefficients, t0, eta, kp, kd, fade, limited, u_max,
-        mu - friction_margin, min_normal_force))`` for :func:`lcw.kernels.laws.closed_loop_rhs` (the limits 0
-        when not limited), or None without a point-mass model."""
+        mu - friction_margin, min_normal_force, projection))`` for :func:`lcw.kernels.laws.closed_loop_rhs`
+        (the limits 0 and no projection when not limited), or None without a point-mass model."""
         if self.model is None:
             return None
         if self._args is None:
@@ -319,9 +359,10 @@ class TrackingLaw:
                     float(self.limits.u_max),
                     float(self.limits.mu) - float(lim.friction_margin),
                     float(lim.min_normal_force),
+                    bool(lim.projection),
                 )
             else:
-                limited = (False, 0.0, 0.0, 0.0)
+                limited = (False, 0.0, 0.0, 0.0, False)
             coefficients = np.ascontiguousarray(ref.coefficients, dtype=float)
             self._args = (
                 self.model.args,

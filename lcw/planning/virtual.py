@@ -27,7 +27,8 @@ affine in the commanded leg acceleration (:meth:`lcw.planning.Tracker.affine`), 
 feedback is scaled by the same lambda as the tracking's (:meth:`lcw.planning.Tracker.feedback_scale`): the
 largest fraction in [0, 1] that keeps |u_j| <= u_max, F_y >= F_min and |F_x| <= (mu - margin) F_y where
 ``u_ff`` keeps them. Far from the limits lambda = 1 and the law is the plain one; near them the outputs
-converge more slowly instead of the foot slipping.
+converge more slowly instead of the foot slipping. With the limits' ``projection`` the torque applied is then
+the contact-feasible torque nearest this command, as the tracking's (:mod:`lcw.planning.tracking`).
 """
 
 from __future__ import annotations
@@ -161,15 +162,20 @@ class PathLaw:
             u_fb = np.linalg.solve(gain, -w * w * y - 2.0 * w * dy)
             aff = self.contact.affine(q, dq)
             v_ff, d = np.linalg.solve(aff.U, np.column_stack([u_ff - aff.u0, u_fb])).T
-            self.last_scale = self.contact.feedback_scale(aff, v_ff, d)
-            u = u_ff + self.last_scale * u_fb
+            lam = self.last_scale = self.contact.feedback_scale(aff, v_ff, d)
+            u = u_ff + lam * u_fb
+            lim = self.contact.gains.limits
+            if lim is not None and lim.projection:
+                A = aff.Fv @ np.linalg.inv(aff.U)
+                u = self.contact.applied(u, aff.f0 + aff.Fv @ (v_ff + lam * d), A)
         if self.torque_limit is not None:
             u = np.clip(u, -self.torque_limit, self.torque_limit)
         return u
 
     def kernel_args(self) -> tuple | None:
         """``(controller model args, (off, scl, w, limited, torque_limit (0 if none), contact, u_max,
-        mu - friction_margin, min_normal_force (the three 0 without contact limits), coefficients (6, K)))``
+        mu - friction_margin, min_normal_force (the three 0 without contact limits), projection,
+        coefficients (6, K)))``
         for :func:`lcw.kernels.laws.closed_loop_rhs`: the rows of ``coefficients`` are s, c, s', c', s'', c''
         of the path (numpy's coefficients, zero-padded), evaluated at ``off + scl q1`` (their common domain
         map); None if the walker is not a point-mass walker."""
@@ -188,7 +194,7 @@ class PathLaw:
                 row[: len(p.coef)] = p.coef
             limit, contact = self.torque_limit, self.contact
             if contact is None or contact.gains.limits is None:
-                bounds = (False, 0.0, 0.0, 0.0)
+                bounds = (False, 0.0, 0.0, 0.0, False)
             else:
                 margins = contact.gains.limits
                 bounds = (
@@ -196,6 +202,7 @@ class PathLaw:
                     float(contact.limits.u_max),
                     float(contact.limits.mu) - float(margins.friction_margin),
                     float(margins.min_normal_force),
+                    bool(margins.projection),
                 )
             self._args = (
                 model.args,
