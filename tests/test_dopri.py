@@ -189,11 +189,12 @@ def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
     # lambda (Pinocchio: RNEA + CRBA of the extended model, lcw.planning.Tracker.affine / feedback_scale) on
     # the controller's model, and the plant's ABA accelerations and stance reaction: near the reference
     # (small feedback, lambda = 1), farther (0 < lambda < 1), and with a feedforward that violates a limit
-    # (lambda = 0; beyond the torque bound, the torque saturated at it), before and after the reference's
-    # end, with and without the end velocity held.
+    # (lambda = 0; beyond the torque bound, the torque saturated at it; outside the contact's limits, the
+    # nearest torque within them), before and after the reference's end, with and without the end velocity
+    # held.
     plant, _ = point_mass_model(walker)
     P = plant.args
-    seen = {"one": 0, "partial": 0, "zero": 0, "saturated": 0}
+    seen = {"one": 0, "partial": 0, "zero": 0, "saturated": 0, "projected": 0}
     for ctrl_walker in (walker, heavy_torso):
         model, reason = point_mass_model(ctrl_walker)
         assert model is not None, reason
@@ -231,6 +232,12 @@ def test_closed_loop_with_limits_matches_the_tracker(walker, heavy_torso, rng):
                     # feedforward is beyond it
                     assert np.all(np.abs(u) <= physical.u_max)
                     seen["saturated"] += int(np.any(np.abs(u) == physical.u_max))
+                    # the contact-feasible torque nearest the command: not the command's clip
+                    aff = tracker.affine(x[:3], x[3:])
+                    d = tracker.gains.kd * (v - x[3:5]) + tracker.gains.kp * (z - x[:2])
+                    u_cmd = aff.u0 + aff.U @ (a + lam * d)
+                    clip = np.clip(u_cmd, -physical.u_max, physical.u_max)
+                    seen["projected"] += int(np.max(np.abs(u - clip)) > 1e-6)
     assert min(seen.values()) >= 10, seen  # every case was exercised
 
 
@@ -411,11 +418,11 @@ def test_rhc_with_limits_after_a_push_agrees_with_scipy(
     # rhc2 with the contact- and torque-aware tracking and the end velocity held (the "hold limits" variant
     # of docs/ablations.md), pushed forward at the hip by 4.5 N s at 0.4 s or 4 N s at 0.3 s: the feedback is
     # scaled down after the push (lambda < 1, recorded on the SciPy run's tracker; at 0.3 s down to 0, and the
-    # walker falls in step 1, its stance foot held by the contact-feasible torque). The compiled integrator must take every segment and give the same steps,
-    # samples and end as SciPy. (Not 4 N s at 0.4 s: there the impact comes 1e-13 s before 0.8 s in one run
-    # and after it in the other, and their sample grids differ by one sample; and 3 steps on, the decision at
-    # 1.52 s is on the edge between a new plan and "kept previous plan", see
-    # docs/concepts/reproducibility.md.)
+    # walker falls in step 1, its stance foot held by the contact-feasible torque). The compiled integrator
+    # must take every segment and give the same steps, samples and end as SciPy. (Not 4 N s at 0.4 s: there
+    # the impact comes 1e-13 s before 0.8 s in one run and after it in the other, and their sample grids
+    # differ by one sample; and 3 steps on, the decision at 1.52 s is on the edge between a new plan and
+    # "kept previous plan", see docs/concepts/reproducibility.md.)
     from lcw.analysis.disturbances import Push
     from lcw.rhc import FreeStepEnd, RHCController, RHCSettings, TwoStepHorizon
 

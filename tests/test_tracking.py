@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
 from lcw import FunctionController, SimulationOptions, simulate
 from lcw.analysis.disturbances import Push
@@ -179,6 +180,39 @@ def test_a_feedforward_beyond_the_torque_bound_saturates(walker, default_gait, r
             else:
                 assert u[j] == pytest.approx(u_cmd[j], abs=1e-9)
     assert saturated >= 10  # the test exercised the saturation
+
+
+def test_a_command_outside_the_contacts_limits_is_projected_onto_them(walker, default_gait, rng):
+    """With the projection, where the reference's own acceleration asks for a stance reaction outside the
+    friction cone (or beyond u_max, or below F_min), the torque applied keeps the simulated reaction within
+    (mu - margin) F_y and F_y >= F_min, and |u| <= u_max, whenever some torque of the box does; else the
+    torque stays within the box. The reaction is the plant's (ABA, then the extended model's RNEA), and
+    whether the limits can be met at all is decided by an LP on that reaction, affine in u."""
+    tracker = _limited(walker)
+    plain = Tracker(walker)
+    mu = 0.8 - 0.05
+    held = empty = 0
+    for q, dq, z, v, a in _post_jump_states(walker, default_gait, rng, 40):
+        a = a + rng.normal(0.0, 150.0, 2)  # rad/s^2: a reference outside the limits
+        forces = [walker.stance_force(q, dq, w) for w in (np.zeros(2), np.eye(2)[0], np.eye(2)[1])]
+        F0 = np.array([forces[0].Fx, forces[0].Fy])
+        A = np.array([[f.Fx, f.Fy] for f in forces[1:]]).T - F0[:, None]
+        rows = np.array([-A[1], A[0] - mu * A[1], -A[0] - mu * A[1]])
+        bound = np.array([F0[1] - 20.0, mu * F0[1] - F0[0], mu * F0[1] + F0[0]])
+        lp = linprog(np.zeros(2), A_ub=rows, b_ub=bound, bounds=[(-150.0, 150.0)] * 2, method="highs")
+        u = tracker.torque(q, dq, z, v, a)
+        f = walker.stance_force(q, dq, u)
+        assert np.max(np.abs(u)) <= 150.0
+        d = tracker.gains.kd * (v - dq[:2]) + tracker.gains.kp * (z - q[:2])
+        u_cmd = plain.solve(q, dq, a + tracker.last_scale * d)[0]  # the command: feedforward, scaled feedback
+        f_cmd = walker.stance_force(q, dq, u_cmd)
+        outside = abs(f_cmd.Fx) > mu * f_cmd.Fy or f_cmd.Fy < 20.0 or np.max(np.abs(u_cmd)) > 150.0
+        if lp.status == 0:  # some torque of the box keeps the contact
+            assert f.Fy >= 20.0 - 1e-6 and abs(f.Fx) <= mu * f.Fy + 1e-6
+            held += outside
+        else:
+            empty += 1
+    assert held >= 10, (held, empty)  # the projection was exercised
 
 
 def test_a_late_backward_push_is_walked_within_the_bound(walker):
