@@ -12,6 +12,7 @@ from scipy.optimize import linprog
 from lcw import FunctionController, SimulationOptions, simulate
 from lcw.analysis.disturbances import Push
 from lcw.analysis.recovery import run_push
+from lcw.analysis.section import from_section
 from lcw.controllers import DEFAULT_CONTROLLER, controller
 from lcw.errors import ControllerError, ModelError
 from lcw.model import PhysicalLimits
@@ -213,6 +214,33 @@ def test_a_command_outside_the_contacts_limits_is_projected_onto_them(walker, de
         else:
             empty += 1
     assert held >= 10, (held, empty)  # the projection was exercised
+
+
+def test_after_a_late_push_the_projection_holds_the_stance_reaction_within_the_margin(walker):
+    """-11 N s on the torso at 0.7 s of step 0: the default's command asks for a stance reaction beyond
+    (mu - margin) F_y in step 0 (|F_t/F_n| 0.76 with the torque only clipped); the contact-feasible torque
+    holds it at 0.75, and the default walks on with every step's friction ratio within mu - margin (the
+    plant's reaction, on the full simulator)."""
+    import dataclasses
+
+    from lcw.controllers.registry import rhc_controller
+    from lcw.rhc import RHCSettings
+
+    spec = controller(DEFAULT_CONTROLLER, walker)
+    q0, dq0 = from_section(spec.orbit(walker).z)
+    jump = Push("torso", -11.0, step=0, time=0.7).jump(walker)
+    base = RHCSettings.recommended()
+    ratios = {}
+    for projection in (False, True):
+        tracking = dataclasses.replace(base.tracking, limits=TrackingLimits(projection=projection))
+        settings = dataclasses.replace(base, tracking=tracking)
+        ctl = rhc_controller(settings, walker, gait=spec.gait).build(walker)
+        res = simulate(walker, ctl, q0, dq0, 3, SimulationOptions(jumps=(jump,)))
+        assert res.ok, res.message
+        ratios[projection] = [s.max_friction_ratio for s in res.steps]
+    margin = base.limits.mu - TrackingLimits().friction_margin
+    assert ratios[False][0] > margin + 1e-3  # the clipped command leaves the margin (within mu: it walks)
+    assert max(ratios[True]) <= margin + 1e-9  # the projected one does not
 
 
 def test_a_late_backward_push_is_walked_within_the_bound(walker):

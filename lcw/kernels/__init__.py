@@ -8,6 +8,8 @@
   compiled (the RHC's leg tracking, the HZD baseline's output zeroing), chosen by the type of their
   arguments. The Python law objects that own these arguments live with their controllers
   (:class:`lcw.planning.TrackingLaw`, :class:`lcw.baselines.hzd.HZDLaw`).
+- :mod:`lcw.kernels.contact`: the stance contact's limits on the hip torques (the tracking's feedback scale,
+  and the contact-feasible torque nearest a command), shared by the compiled laws and the Python tracker.
 - :mod:`lcw.kernels.telescope`: the swing telescope's retraction from the legs' kinematics (the MuJoCo
   engine's swing clearance, the replay's telescopes).
 

@@ -126,21 +126,18 @@ def _least_violation(g, bx, by, lo0, hi0, lo1, hi1, tol):  # noqa: ANN001
         for j in range(i + 1, ROWS):
             # the line (b_i - b_j) . w = g_j - g_i across each side of the box
             ex, ey, r = bx[i] - bx[j], by[i] - by[j], g[j] - g[i]
+            e, lo, hi = (ex, ey), (lo0, lo1), (hi0, hi1)
             for side in range(4):
-                if side < 2:
-                    p0 = lo0 if side == 0 else hi0
-                    if abs(ey) < 1e-12:
-                        continue
-                    p1 = (r - ex * p0) / ey
-                    if not (lo1 - tol <= p1 <= hi1 + tol):
-                        continue
-                else:
-                    p1 = lo1 if side == 2 else hi1
-                    if abs(ex) < 1e-12:
-                        continue
-                    p0 = (r - ey * p1) / ex
-                    if not (lo0 - tol <= p0 <= hi0 + tol):
-                        continue
+                # the side w_k = lo_k or hi_k; the line gives the other coordinate o
+                k = side // 2
+                o = 1 - k
+                fixed = lo[k] if side % 2 == 0 else hi[k]
+                if abs(e[o]) < 1e-12:
+                    continue
+                free = (r - e[k] * fixed) / e[o]
+                if not (lo[o] - tol <= free <= hi[o] + tol):
+                    continue
+                p0, p1 = (fixed, free) if k == 0 else (free, fixed)
                 t = _worst(g, bx, by, p0, p1)
                 if t < best:
                     best, b0, b1 = t, p0, p1
