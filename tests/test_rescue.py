@@ -32,7 +32,8 @@ def _push(walker, push, overrides=()):
 def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_bound(walker):
     """+12 N s on the torso at 0.1 s of step 1 (step 1 starts at 0.8 s): the first check after the push finds
     every plan falling; the virtual constraints hold the rest of the step, saturated at 150 N m, and the
-    walker is back within 1e-3 of the orbit. Without the rescue the same push slips in step 1."""
+    walker is back within 1e-3 of the orbit. Without the rescue the same push fails in step 1 (the walker
+    falls, its stance foot held by the tracking's contact-feasible torque)."""
     push = Push("torso", 12.0, step=1, time=0.1)
     out, rhc = _push(walker, push)
     assert out.recovered and out.status == "walking", out.message
@@ -47,7 +48,7 @@ def test_a_forward_torso_push_no_plan_survives_is_rescued_within_the_torque_boun
     assert rhc.plan is not None and rhc.plan.step > 1  # later steps plan again
     assert out.result.stats["scipy_segments"] == 0  # the rescue's law is integrated compiled too
     out, rhc = _push(walker, push, ["rescue=none", "check=none"])
-    assert not out.recovered and out.status == "slipped" and not rhc.log.rescues
+    assert not out.recovered and out.status == "fell" and not rhc.log.rescues
 
 
 def test_without_its_own_saturation_the_rescue_keeps_the_contact_limits(walker):
