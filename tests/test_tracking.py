@@ -155,6 +155,8 @@ def test_limits_are_validated(walker):
         TrackingLimits(min_normal_force=-1.0)
     with pytest.raises(ControllerError, match="TrackingLimits"):
         TrackingSettings(limits=(150.0, 0.8))
+    with pytest.raises(ControllerError, match="projection must be True or False"):
+        TrackingLimits(projection="yes")
 
 
 def test_a_feedforward_beyond_the_torque_bound_saturates(walker, default_gait, rng):
