@@ -1,7 +1,8 @@
 """lcw.engines.impact_law: the torso servo's torques give, by lcw's forward dynamics (Pinocchio's ABA, not the
 servo's own mass-matrix solve), the accelerations of its PD law towards eq. (7)'s post-impact state, moving
-on with the time or with the stance leg; held
-torques are held; bad settings are rejected by name. (On MuJoCo: tests/test_mujoco_engine.py.)"""
+on with the time or with the stance leg; beyond the motors' bound, the bounded torques closest to them, the
+torso's first; held torques are held; bad settings are rejected by name. (On MuJoCo:
+tests/test_mujoco_engine.py, tests/test_mujoco_ground.py.)"""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 
 from lcw.analysis.section import from_section
 from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
+from lcw.engines.impact_law import bounded_torques
 from lcw.errors import EngineError
 from lcw.model import load_walker
 from lcw.model.impact import relabel
@@ -67,6 +69,52 @@ def test_servo_is_at_rest_on_the_rigid_post_impact_state(walker, pre_impact):
         np.testing.assert_allclose(ddq[1:], 0.0, atol=1e-8)
 
 
+def _cost(A, c, w, u):
+    r = A @ u - c
+    return float(r @ (w * r))
+
+
+def test_bounded_torques_are_the_least_squares_within_the_bound():
+    """Within the bound: the exact solution of A u = c; beyond it: a u within the bound whose weighted cost is
+    no larger than at any point of a fine grid of the box (the convex problem's minimizer)."""
+    rng = np.random.default_rng(5)
+    grid = np.linspace(-1.0, 1.0, 401)
+    U = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
+    for _ in range(30):
+        A = rng.normal(size=(2, 2)) + 2.0 * np.eye(2)
+        w = rng.uniform(0.01, 1.0, 2)
+        inside = rng.uniform(-0.9, 0.9, 2)
+        np.testing.assert_allclose(bounded_torques(A, A @ inside, w, 1.0), inside, atol=1e-12)
+        c = A @ rng.uniform(-4.0, 4.0, 2)
+        u = bounded_torques(A, c, w, 1.0)
+        assert np.all(np.abs(u) <= 1.0)
+        R = U @ A.T - c
+        assert _cost(A, c, w, u) <= np.min(np.sum(w * R * R, axis=1)) + 1e-12
+
+
+def test_beyond_the_bound_the_servo_holds_the_torso_first(walker, pre_impact):
+    """A landing the bound cannot stop (the swing leg and the torso 3 rad/s off eq. (7)'s post-impact rates):
+    the torques are within the bound, and the torso's acceleration is closer to the PD law's than with the
+    law's torques clipped one by one, or with the swing leg weighed alike."""
+    q_pre, dq_pre = pre_impact
+    rigid = walker.impact(q_pre, dq_pre)
+    q, dq = rigid.q_plus.copy(), rigid.dq_plus + np.array([0.0, 3.0, 3.0])
+    free = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2))
+    want = walker.forward_dynamics(q, dq, free.torque(0.0, q, dq))[2]
+    bound = 150.0
+    assert np.max(np.abs(free.torque(0.0, q, dq))) > bound  # the law asks for more than the bound
+
+    def torso_miss(u):
+        return abs(walker.forward_dynamics(q, dq, u)[2] - want)
+
+    first = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound).torque(0.0, q, dq)
+    alike = TorsoServo(swing_weight=1.0).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
+    alike_u = alike.torque(0.0, q, dq)
+    clipped = np.clip(free.torque(0.0, q, dq), -bound, bound)
+    assert np.all(np.abs(first) <= bound + 1e-9) and np.all(np.abs(alike_u) <= bound + 1e-9)
+    assert torso_miss(first) < torso_miss(alike_u) < torso_miss(clipped)
+
+
 def test_held_torques_are_held(walker, pre_impact):
     phase = HeldTorques().begin(walker, 0.0, *pre_impact, np.array([12.0, -3.0]))
     assert phase.min_duration == 0.0
@@ -82,11 +130,18 @@ def test_held_torques_are_held(walker, pre_impact):
         ("natural_frequency", float("nan")),
         ("min_duration", 2.0),
         ("phase", "clock"),
+        ("swing_weight", 0.0),
+        ("swing_weight", 1.5),
     ],
 )
 def test_bad_servo_settings_are_named(field, value):
     with pytest.raises(EngineError, match=f"TorsoServo.{field}"):
         TorsoServo(**{field: value})
+
+
+def test_a_bad_bound_is_named(walker, pre_impact):
+    with pytest.raises(EngineError, match="bound"):
+        TorsoServo().begin(walker, 0.0, *pre_impact, np.zeros(2), bound=0.0)
 
 
 def test_settings_take_only_an_impact_law():

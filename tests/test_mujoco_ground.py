@@ -91,3 +91,34 @@ def test_the_ground_must_be_the_models(walker, rhc):
             0.39,
             SimulationOptions(ground=step_edges([(1.0, 0.01)])),
         )
+
+
+def test_the_default_walks_a_blind_2_cm_step_down_on_mujoco(walker, rhc):
+    """2 cm down 0.3 m into step 2, unknown to the controller, walked from the orbit as the suite walks it: the
+    landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down at
+    about 1 m/s), which holds the torso first (lcw.engines.TorsoServo.swing_weight). The walk goes on past the
+    steps after it, physical: the stance foot within the friction cone (its normal force touches 0 for a tick
+    in some steps, on level ground too), |u| within the bound (the impacts' included), the torso after the step down within 0.3 rad and 1 rad/s of the orbit's post-impact state."""
+    from lcw.walks.orbit import walk_orbit
+
+    orbit = walk_orbit(rhc, walker)
+    length = orbit.speed * orbit.period
+    ground = step_edges([(2 * length + 0.3, -0.02)])
+    q0, dq0 = from_section(orbit.z)
+    res = MujocoEngine().simulate(
+        walker,
+        rhc.build(walker),
+        q0,
+        dq0,
+        6,
+        SimulationOptions(mu=rhc.limits.mu, ground=ground),
+        None,
+        orbit.step_angle,
+    )
+    assert res.status == "walking" and len(res.steps) == 6, res.message
+    assert [s.step_height for s in res.steps] == [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]
+    for s in res.steps:
+        assert s.max_friction_ratio <= rhc.limits.mu * (1 + 1e-6) and s.min_normal_force >= 0.0
+        assert np.max(s.max_abs_torque) <= rhc.limits.u_max * (1 + 1e-9)
+    down = res.steps[2]
+    assert abs(down.q_post[2] - orbit.z[2]) < 0.3 and abs(down.dq_post[2] - orbit.z[4]) < 1.0

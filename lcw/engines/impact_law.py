@@ -17,7 +17,11 @@ foot has stopped (:mod:`lcw.engines.mujoco_engine`). An :class:`ImpactLaw` sets 
   moves with: ``"time"`` (the default) with the time since the touchdown; ``"stance"`` with the stance leg,
   as far as it has turned since the touchdown at the post-impact stance rate, at the rates scaled by the
   stance leg's own (the torso waits while the landing leg does: on MuJoCo's 40 ms impact the stance leg
-  turns about 0.02 rad, where the rigid map's stance rate would turn it 0.035 rad).
+  turns about 0.02 rad, where the rigid map's stance rate would turn it 0.035 rad). A hard landing (a foot
+  that comes down a step in the ground, 1 m/s where a level step lands at 0.2 m/s) asks for more than the
+  motors' bound: the servo's torques are then the bounded ones whose accelerations come closest to the
+  law's, the torso's first (:attr:`TorsoServo.swing_weight`), not the law's torques clipped one by one,
+  which spend the bound on the swing leg and leave the torso, the walker's unstable mode, to the impact.
 
 Each law is frozen settings; :meth:`ImpactLaw.begin` makes the :class:`ImpactPhase` of one impact.
 """
@@ -57,11 +61,17 @@ class ImpactLaw(Protocol):
     """Makes the :class:`ImpactPhase` of each impact."""
 
     def begin(
-        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+        self,
+        model: Walker,
+        t: float,
+        q_pre: np.ndarray,
+        dq_pre: np.ndarray,
+        u_last: np.ndarray,
+        bound: float = math.inf,
     ) -> ImpactPhase:
         """The phase of the impact whose touchdown is at t (s): ``q_pre, dq_pre`` the last measured state
         before it (old labels, rad and rad/s), ``u_last`` the torques then (N m), ``model`` the controller's
-        rigid model."""
+        rigid model, ``bound`` the motors' bound on each |u| (N m)."""
 
 
 class _Held:
@@ -79,9 +89,15 @@ class HeldTorques:
     """Hold the last torques of the step through the impact (module doc)."""
 
     def begin(
-        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+        self,
+        model: Walker,
+        t: float,
+        q_pre: np.ndarray,
+        dq_pre: np.ndarray,
+        u_last: np.ndarray,
+        bound: float = math.inf,
     ) -> ImpactPhase:
-        """The phase that returns ``u_last`` (N m)."""
+        """The phase that returns ``u_last`` (N m; the engine clamps it to ``bound``)."""
         return _Held(u_last)
 
 
@@ -100,18 +116,23 @@ class TorsoServo:
             stance leg's turn since the touchdown (angles q+ + dq+ s with s = max(0, q1 - q1+) / dq1+ in s,
             rates dq+ max(0, dq1) / dq1+; by time when dq1+ <= 0), or ``"time"``, the time since the
             touchdown (q+ + dq+ (t - t0), rates dq+).
+        swing_weight: when the law's torques exceed the motors' bound, the weight of the swing leg's
+            acceleration error against the torso's (1) in the bounded torques closest to the law
+            (:func:`bounded_torques`), in (0, 1]: 1 weighs both alike, 0.03 holds the torso first.
     """
 
     natural_frequency: float = 50.0
     damping_ratio: float = 1.0
     min_duration: float = 0.03
     phase: str = "time"
+    swing_weight: float = 0.03
 
     def __post_init__(self) -> None:
         checks = {
             "natural_frequency": (0.0, 1000.0, "rad/s"),
             "damping_ratio": (0.0, 100.0, ""),
             "min_duration": (-1.0, 1.0, "s"),
+            "swing_weight": (0.0, 1.0, ""),
         }
         for name, (lo, hi, unit) in checks.items():
             value = getattr(self, name)
@@ -125,23 +146,57 @@ class TorsoServo:
             raise EngineError(f"TorsoServo.phase must be one of {', '.join(PHASES)}, got {self.phase!r}")
 
     def begin(
-        self, model: Walker, t: float, q_pre: np.ndarray, dq_pre: np.ndarray, u_last: np.ndarray
+        self,
+        model: Walker,
+        t: float,
+        q_pre: np.ndarray,
+        dq_pre: np.ndarray,
+        u_last: np.ndarray,
+        bound: float = math.inf,
     ) -> ImpactPhase:
-        """The servo towards ``model.impact(q_pre, dq_pre)``'s post-impact state."""
-        return _Servo(self, model, t, model.impact(q_pre, dq_pre))
+        """The servo towards ``model.impact(q_pre, dq_pre)``'s post-impact state, within ``bound`` (N m)."""
+        if not (isinstance(bound, (int, float)) and bound > 0.0):
+            raise EngineError(f"the motors' bound must be a positive number of N m, got {bound!r}")
+        return _Servo(self, model, t, model.impact(q_pre, dq_pre), float(bound))
+
+
+def bounded_torques(A: np.ndarray, c: np.ndarray, weights: np.ndarray, bound: float) -> np.ndarray:
+    """The torques u (N m), |u_i| <= ``bound``, that minimize ``sum_i weights_i (A u - c)_i^2``: A (2, 2)
+    maps u to accelerations, c (2,) the accelerations asked for, weights (2,) > 0. Exact: the unconstrained
+    minimizer when it is within the bound, else the best of the minimizers along the four edges of the
+    box (the problem is convex, so its minimizer outside the box's interior lies on an edge)."""
+    H = A.T @ (weights[:, None] * A)
+    g = A.T @ (weights * c)
+    u = np.linalg.solve(H, g)
+    if np.all(np.abs(u) <= bound):
+        return u
+    best, best_u = math.inf, u
+    for fixed in (0, 1):
+        free = 1 - fixed
+        for side in (-bound, bound):
+            v = np.empty(2)
+            v[fixed] = side
+            v[free] = min(bound, max(-bound, (g[free] - H[free, fixed] * side) / H[free, free]))
+            r = A @ v - c
+            cost = float(r @ (weights * r))
+            if cost < best:
+                best, best_u = cost, v
+    return best_u
 
 
 class _Servo:
-    def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: ImpactResult) -> None:
+    def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: ImpactResult, bound: float) -> None:
         w = law.natural_frequency
         self.kp, self.kd, self.min_duration = w * w, 2.0 * law.damping_ratio * w, law.min_duration
+        self.bound, self.weights = bound, np.array([law.swing_weight, 1.0])
         self.model, self.t0 = model, t
         self.q_plus, self.dq_plus = rigid.q_plus.copy(), rigid.dq_plus.copy()
         self.stance = law.phase == "stance" and self.dq_plus[0] > 0  # (else the stance leg does not advance)
 
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u with which eq. (1) gives (ddq2, ddq3) = -kp (q - q_ref) - kd (dq - dq_ref) in rows 2, 3, the
-        reference moving on from the post-impact state with the law's phase (:attr:`TorsoServo.phase`)."""
+        reference moving on from the post-impact state with the law's phase (:attr:`TorsoServo.phase`);
+        beyond the bound, the bounded u closest to it (:func:`bounded_torques`)."""
         m = self.model
         if self.stance:
             rate = self.dq_plus[0]
@@ -154,7 +209,7 @@ class _Servo:
         Minv = np.linalg.inv(m.mass_matrix(q))
         A = (Minv @ m.input_matrix())[1:]
         b = (Minv @ m.bias(q, dq))[1:]
-        return np.linalg.solve(A, a[1:] + b)
+        return bounded_torques(A, a[1:] + b, self.weights, self.bound)
 
 
-__all__ = ["HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo"]
+__all__ = ["HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo", "bounded_torques"]

@@ -327,7 +327,7 @@ class _Loop:
                     k += 1
                     t_step = t
                     held = np.array([motors[stance], motors[swing]])
-                    phase = s.impact_law.begin(self.model, t, *prev, held)
+                    phase = s.impact_law.begin(self.model, t, *prev, held, bound=s.u_max)
                     seen = getattr(ctrl, "touchdown", None)
                     if callable(seen):  # the impact lasts: a controller may learn from it
                         seen(t, *prev)
