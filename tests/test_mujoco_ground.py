@@ -94,11 +94,12 @@ def test_the_ground_must_be_the_models(walker, rhc):
 
 
 def test_the_default_walks_a_blind_2_cm_step_down_on_mujoco(walker, rhc):
-    """2 cm down 0.3 m into step 2, unknown to the controller, walked from the orbit as the suite walks it: the
-    landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down at
-    about 1 m/s), which holds the torso first (lcw.engines.TorsoServo.swing_weight). The walk goes on past the
-    steps after it, physical: the stance foot within the friction cone (its normal force touches 0 for a tick
-    in some steps, on level ground too), |u| within the bound (the impacts' included), the torso after the step down within 0.3 rad and 1 rad/s of the orbit's post-impact state."""
+    """2 cm down 0.3 m into step 2, unknown to the controller, walked from the orbit as the suite walks it:
+    the landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down
+    at about 1 m/s), which holds the torso first (lcw.engines.TorsoServo.swing_weight). The walk goes on past
+    the steps after it, physical: the stance foot within the friction cone (its normal force touches 0 for a
+    tick in some steps, on level ground too), |u| within the bound (the impacts' included), the torso after
+    the step down within 0.3 rad and 1 rad/s of the orbit's post-impact state."""
     from lcw.walks.orbit import walk_orbit
 
     orbit = walk_orbit(rhc, walker)

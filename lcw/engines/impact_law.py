@@ -118,14 +118,14 @@ class TorsoServo:
             touchdown (q+ + dq+ (t - t0), rates dq+).
         swing_weight: when the law's torques exceed the motors' bound, the weight of the swing leg's
             acceleration error against the torso's (1) in the bounded torques closest to the law
-            (:func:`bounded_torques`), in (0, 1]: 1 weighs both alike, 0.03 holds the torso first.
+            (:func:`bounded_torques`), in (0, 1]: 1 weighs both alike, 0.1 holds the torso first.
     """
 
     natural_frequency: float = 50.0
     damping_ratio: float = 1.0
     min_duration: float = 0.03
     phase: str = "time"
-    swing_weight: float = 0.03
+    swing_weight: float = 0.1
 
     def __post_init__(self) -> None:
         checks = {
