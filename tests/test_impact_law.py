@@ -94,8 +94,9 @@ def test_bounded_torques_are_the_least_squares_within_the_bound():
 
 def test_beyond_the_bound_the_servo_holds_the_torso_first(walker, pre_impact):
     """A landing the bound cannot stop (the swing leg and the torso 3 rad/s off eq. (7)'s post-impact rates):
-    the torques are within the bound, and the torso's acceleration is closer to the PD law's than with the
-    law's torques clipped one by one, or with the swing leg weighed alike."""
+    with a swing weight the torques are within the bound, and the torso's acceleration is closer to the PD
+    law's than with the law's torques clipped one by one, or with the swing leg weighed alike; without one
+    (the default) they are the law's, which the engine clips."""
     q_pre, dq_pre = pre_impact
     rigid = walker.impact(q_pre, dq_pre)
     q, dq = rigid.q_plus.copy(), rigid.dq_plus + np.array([0.0, 3.0, 3.0])
@@ -107,7 +108,10 @@ def test_beyond_the_bound_the_servo_holds_the_torso_first(walker, pre_impact):
     def torso_miss(u):
         return abs(walker.forward_dynamics(q, dq, u)[2] - want)
 
-    first = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound).torque(0.0, q, dq)
+    default = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound).torque(0.0, q, dq)
+    np.testing.assert_array_equal(default, free.torque(0.0, q, dq))
+    first = TorsoServo(swing_weight=0.1).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
+    first = first.torque(0.0, q, dq)
     alike = TorsoServo(swing_weight=1.0).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
     alike_u = alike.torque(0.0, q, dq)
     clipped = np.clip(free.torque(0.0, q, dq), -bound, bound)

@@ -53,7 +53,7 @@ def _walk(disturbances: Disturbances, steps: int):
     return ctx, res, z, float(np.abs(res.trajectory.u).max())
 
 
-@pytest.mark.parametrize(("deg", "passed"), [(-0.5, True), (-1.5, False)])
+@pytest.mark.parametrize(("deg", "passed"), [(1.0, True), (-1.5, False)])
 def test_a_slope_row_on_mujoco_is_the_walk_run_walk_gives(deg, passed):
     """A slope row: walks its steps within the torque limit and settles (each step's post-impact state within
     tol of the one before from some step on) at a speed within 15 % of the orbit's; tol 0.1 here, since on
