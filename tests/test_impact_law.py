@@ -94,9 +94,10 @@ def test_bounded_torques_are_the_least_squares_within_the_bound():
 
 def test_beyond_the_bound_the_servo_holds_the_torso_first(walker, pre_impact):
     """A landing the bound cannot stop (the swing leg and the torso 3 rad/s off eq. (7)'s post-impact rates):
-    with a swing weight the torques are within the bound, and the torso's acceleration is closer to the PD
-    law's than with the law's torques clipped one by one, or with the swing leg weighed alike; without one
-    (the default) they are the law's, which the engine clips."""
+    weighted, the torques are within the bound, and the torso's acceleration is closer to the PD law's than
+    with the law's torques clipped one by one, or with the swing leg weighed alike; scaled, they are the law's
+    times one factor, the larger at the bound; clipped (the default), they are the law's, which the engine
+    clips."""
     q_pre, dq_pre = pre_impact
     rigid = walker.impact(q_pre, dq_pre)
     q, dq = rigid.q_plus.copy(), rigid.dq_plus + np.array([0.0, 3.0, 3.0])
@@ -110,13 +111,18 @@ def test_beyond_the_bound_the_servo_holds_the_torso_first(walker, pre_impact):
 
     default = TorsoServo().begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound).torque(0.0, q, dq)
     np.testing.assert_array_equal(default, free.torque(0.0, q, dq))
-    first = TorsoServo(swing_weight=0.1).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
+    first = TorsoServo(saturation="weighted").begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
     first = first.torque(0.0, q, dq)
-    alike = TorsoServo(swing_weight=1.0).begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
+    alike = TorsoServo(saturation="weighted", swing_weight=1.0)
+    alike = alike.begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
     alike_u = alike.torque(0.0, q, dq)
     clipped = np.clip(free.torque(0.0, q, dq), -bound, bound)
     assert np.all(np.abs(first) <= bound + 1e-9) and np.all(np.abs(alike_u) <= bound + 1e-9)
     assert torso_miss(first) < torso_miss(alike_u) < torso_miss(clipped)
+    scaled = TorsoServo(saturation="scale").begin(walker, 0.0, q_pre, dq_pre, np.zeros(2), bound=bound)
+    scaled_u, law_u = scaled.torque(0.0, q, dq), free.torque(0.0, q, dq)
+    np.testing.assert_allclose(scaled_u, law_u * bound / np.max(np.abs(law_u)), rtol=1e-12)
+    assert np.max(np.abs(scaled_u)) == pytest.approx(bound, rel=1e-12)
 
 
 def test_held_torques_are_held(walker, pre_impact):
@@ -136,6 +142,7 @@ def test_held_torques_are_held(walker, pre_impact):
         ("phase", "clock"),
         ("swing_weight", 0.0),
         ("swing_weight", 1.5),
+        ("saturation", "cut"),
     ],
 )
 def test_bad_servo_settings_are_named(field, value):

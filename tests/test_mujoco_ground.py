@@ -98,10 +98,10 @@ def test_the_torso_first_impact_servo_walks_a_blind_2_cm_step_down_on_mujoco(wal
     the landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down
     at about 1 m/s). Clipped one by one (the default servo), the torques leave the torso more than 1 rad/s
     faster than eq. (7) puts it and the stance foot slips in step 3; holding the torso first
-    (lcw.engines.TorsoServo.swing_weight) the walk goes on past the steps after it, physical: the stance foot
-    within the friction cone (its normal force touches 0 for a tick in some steps, on level ground too), |u|
-    within the bound (the impacts' included), the torso rate after the step down within 0.6 rad/s of eq.
-    (7)'s from the same pre-impact state."""
+    (lcw.engines.TorsoServo, saturation="weighted") the walk goes on past the steps after it, physical: the
+    stance foot within the friction cone (its normal force touches 0 for a tick in some steps, on level
+    ground too), |u| within the bound (the impacts' included), the torso rate after the step down within
+    0.6 rad/s of eq. (7)'s from the same pre-impact state."""
     from lcw.engines import TorsoServo
     from lcw.walks.orbit import walk_orbit
 
@@ -110,7 +110,7 @@ def test_the_torso_first_impact_servo_walks_a_blind_2_cm_step_down_on_mujoco(wal
     ground = step_edges([(2 * length + 0.3, -0.02)])
     q0, dq0 = from_section(orbit.z)
     runs = {}
-    for name, law in (("clipped", TorsoServo()), ("torso first", TorsoServo(swing_weight=0.1))):
+    for name, law in (("clipped", TorsoServo()), ("torso first", TorsoServo(saturation="weighted"))):
         runs[name] = MujocoEngine(MujocoSettings(impact_law=law)).simulate(
             walker,
             rhc.build(walker),

@@ -19,11 +19,11 @@ foot has stopped (:mod:`lcw.engines.mujoco_engine`). An :class:`ImpactLaw` sets 
   stance leg's own (the torso waits while the landing leg does: on MuJoCo's 40 ms impact the stance leg
   turns about 0.02 rad, where the rigid map's stance rate would turn it 0.035 rad). A hard landing (a foot
   that comes down a step in the ground, 1 m/s where a level step lands at 0.2-0.4 m/s) asks for more than the
-  motors' bound. By default the engine clips each of the law's torques to it; with
-  :attr:`TorsoServo.swing_weight` the torques are the bounded ones whose accelerations come closest to the
-  law's, the torso's first, rather than clipped one by one, which spends the bound on the swing leg and
-  leaves the torso, the RHC's unstable mode, to the impact (the default RHC then walks blind steps down on
-  MuJoCo; the HZD, whose outputs need the swing leg, slips on level ground).
+  motors' bound. :attr:`TorsoServo.saturation` says what the servo does then: ``"clip"`` (the default)
+  leaves the engine to clip each of the law's torques to the bound, which spends it on the swing leg and
+  leaves the torso, the RHC's unstable mode, to the impact; ``"scale"`` scales both torques alike into the
+  bound (the law's torque in the same direction); ``"weighted"`` takes the bounded torques whose
+  accelerations come closest to the law's, the torso's first (:attr:`TorsoServo.swing_weight`).
 
 Each law is frozen settings; :meth:`ImpactLaw.begin` makes the :class:`ImpactPhase` of one impact.
 """
@@ -42,6 +42,8 @@ from lcw.model.walker import Walker
 
 PHASES = ("stance", "time")
 """Values of :attr:`TorsoServo.phase`."""
+SATURATIONS = ("clip", "scale", "weighted")
+"""Values of :attr:`TorsoServo.saturation`."""
 
 
 class ImpactPhase(Protocol):
@@ -118,17 +120,20 @@ class TorsoServo:
             stance leg's turn since the touchdown (angles q+ + dq+ s with s = max(0, q1 - q1+) / dq1+ in s,
             rates dq+ max(0, dq1) / dq1+; by time when dq1+ <= 0), or ``"time"``, the time since the
             touchdown (q+ + dq+ (t - t0), rates dq+).
-        swing_weight: when the law's torques exceed the motors' bound, the weight of the swing leg's
-            acceleration error against the torso's (1) in the bounded torques closest to the law
-            (:func:`bounded_torques`), in (0, 1]: 1 weighs both alike, 0.1 holds the torso first; None (the
-            default): the law's torques as they are, each clipped to the bound by the engine.
+        saturation: what the servo does when the law's torques exceed the motors' bound (module doc):
+            ``"clip"``, the law's torques as they are, each clipped to the bound by the engine; ``"scale"``,
+            both scaled by the same factor into the bound; ``"weighted"``, the bounded torques closest to the
+            law (:func:`bounded_torques`, weighted by ``swing_weight``).
+        swing_weight: with ``saturation="weighted"``, the weight of the swing leg's acceleration error
+            against the torso's (1), in (0, 1]: 1 weighs both alike, 0.1 holds the torso first.
     """
 
     natural_frequency: float = 50.0
     damping_ratio: float = 1.0
     min_duration: float = 0.03
     phase: str = "time"
-    swing_weight: float | None = None
+    saturation: str = "clip"
+    swing_weight: float = 0.1
 
     def __post_init__(self) -> None:
         checks = {
@@ -139,8 +144,6 @@ class TorsoServo:
         }
         for name, (lo, hi, unit) in checks.items():
             value = getattr(self, name)
-            if name == "swing_weight" and value is None:
-                continue
             ok = isinstance(value, (int, float)) and math.isfinite(value) and lo < value <= hi
             if name == "min_duration":
                 ok = ok and value >= 0.0
@@ -149,6 +152,10 @@ class TorsoServo:
                 raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}] {unit}, got {value!r} {unit}")
         if self.phase not in PHASES:
             raise EngineError(f"TorsoServo.phase must be one of {', '.join(PHASES)}, got {self.phase!r}")
+        if self.saturation not in SATURATIONS:
+            raise EngineError(
+                f"TorsoServo.saturation must be one of {', '.join(SATURATIONS)}, got {self.saturation!r}"
+            )
 
     def begin(
         self,
@@ -193,8 +200,8 @@ class _Servo:
     def __init__(self, law: TorsoServo, model: Walker, t: float, rigid: ImpactResult, bound: float) -> None:
         w = law.natural_frequency
         self.kp, self.kd, self.min_duration = w * w, 2.0 * law.damping_ratio * w, law.min_duration
-        self.bound = bound
-        self.weights = None if law.swing_weight is None else np.array([law.swing_weight, 1.0])
+        self.bound, self.saturation = bound, law.saturation
+        self.weights = np.array([law.swing_weight, 1.0])
         self.model, self.t0 = model, t
         self.q_plus, self.dq_plus = rigid.q_plus.copy(), rigid.dq_plus.copy()
         self.stance = law.phase == "stance" and self.dq_plus[0] > 0  # (else the stance leg does not advance)
@@ -202,8 +209,7 @@ class _Servo:
     def torque(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """u with which eq. (1) gives (ddq2, ddq3) = -kp (q - q_ref) - kd (dq - dq_ref) in rows 2, 3, the
         reference moving on from the post-impact state with the law's phase (:attr:`TorsoServo.phase`);
-        beyond the bound, with a :attr:`TorsoServo.swing_weight`, the bounded u closest to it
-        (:func:`bounded_torques`)."""
+        beyond the bound, as :attr:`TorsoServo.saturation` says."""
         m = self.model
         if self.stance:
             rate = self.dq_plus[0]
@@ -216,9 +222,13 @@ class _Servo:
         Minv = np.linalg.inv(m.mass_matrix(q))
         A = (Minv @ m.input_matrix())[1:]
         b = (Minv @ m.bias(q, dq))[1:]
-        if self.weights is None:
-            return np.linalg.solve(A, a[1:] + b)
-        return bounded_torques(A, a[1:] + b, self.weights, self.bound)
+        if self.saturation == "weighted":
+            return bounded_torques(A, a[1:] + b, self.weights, self.bound)
+        u = np.linalg.solve(A, a[1:] + b)
+        peak = float(np.max(np.abs(u)))
+        if self.saturation == "scale" and peak > self.bound:
+            return u * (self.bound / peak)
+        return u
 
 
 __all__ = ["HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo", "bounded_torques"]
