@@ -93,15 +93,15 @@ def test_the_ground_must_be_the_models(walker, rhc):
         )
 
 
-def test_the_torso_first_impact_servo_walks_a_blind_2_cm_step_down_on_mujoco(walker, rhc):
+def test_a_blind_2_cm_step_down_on_mujoco_walks_with_the_impact_servo_scaled_or_torso_first(walker, rhc):
     """2 cm down 0.3 m into step 2, unknown to the controller, walked from the orbit as the suite walks it:
     the landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down
     at about 1 m/s). Clipped one by one (the default servo), the torques leave the torso more than 1 rad/s
-    faster than eq. (7) puts it and the stance foot slips in step 3; holding the torso first
-    (lcw.engines.TorsoServo, saturation="weighted") the walk goes on past the steps after it, physical: the
+    faster than eq. (7) puts it and the stance foot slips in step 3. Scaled into the bound, or holding the
+    torso first (lcw.engines.TorsoServo.saturation), the walk goes on past the steps after it, physical: the
     stance foot within the friction cone (its normal force touches 0 for a tick in some steps, on level
-    ground too), |u| within the bound (the impacts' included), the torso rate after the step down within
-    0.6 rad/s of eq. (7)'s from the same pre-impact state."""
+    ground too), |u| within the bound (the impacts' included); torso first, the torso rate after the step
+    down is within 0.6 rad/s of eq. (7)'s from the same pre-impact state."""
     from lcw.engines import TorsoServo
     from lcw.walks.orbit import walk_orbit
 
@@ -110,8 +110,9 @@ def test_the_torso_first_impact_servo_walks_a_blind_2_cm_step_down_on_mujoco(wal
     ground = step_edges([(2 * length + 0.3, -0.02)])
     q0, dq0 = from_section(orbit.z)
     runs = {}
-    for name, law in (("clipped", TorsoServo()), ("torso first", TorsoServo(saturation="weighted"))):
-        runs[name] = MujocoEngine(MujocoSettings(impact_law=law)).simulate(
+    for saturation in ("clip", "scale", "weighted"):
+        engine = MujocoEngine(MujocoSettings(impact_law=TorsoServo(saturation=saturation)))
+        runs[saturation] = engine.simulate(
             walker,
             rhc.build(walker),
             q0,
@@ -121,14 +122,18 @@ def test_the_torso_first_impact_servo_walks_a_blind_2_cm_step_down_on_mujoco(wal
             None,
             orbit.step_angle,
         )
-    clipped, res = runs["clipped"], runs["torso first"]
-    assert clipped.status == "slipped" and len(clipped.steps) == 3, clipped.message
-    assert res.status == "walking" and len(res.steps) == 6, res.message
-    assert [s.step_height for s in res.steps] == [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]
-    for s in res.steps:
-        assert s.max_friction_ratio <= rhc.limits.mu * (1 + 1e-6) and s.min_normal_force >= 0.0
-        assert np.max(s.max_abs_torque) <= rhc.limits.u_max * (1 + 1e-9)
-    for run, off in ((clipped, 1.0), (res, 0.6)):
+
+    def off(run):  # the torso rate after the step down, less eq. (7)'s from the same pre-impact state
         down = run.steps[2]
-        rigid = walker.impact(down.q_pre, down.dq_pre).dq_plus[2]
-        assert (down.dq_post[2] - rigid > off) == (run is clipped), (down.dq_post[2], rigid)
+        return down.dq_post[2] - walker.impact(down.q_pre, down.dq_pre).dq_plus[2]
+
+    clipped = runs.pop("clip")
+    assert clipped.status == "slipped" and len(clipped.steps) == 3, clipped.message
+    assert off(clipped) > 1.0
+    for res in runs.values():
+        assert res.status == "walking" and len(res.steps) == 6, res.message
+        assert [s.step_height for s in res.steps] == [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]
+        for s in res.steps:
+            assert s.max_friction_ratio <= rhc.limits.mu * (1 + 1e-6) and s.min_normal_force >= 0.0
+            assert np.max(s.max_abs_torque) <= rhc.limits.u_max * (1 + 1e-9)
+    assert off(runs["weighted"]) < 0.6 < off(clipped)
