@@ -91,3 +91,49 @@ def test_the_ground_must_be_the_models(walker, rhc):
             0.39,
             SimulationOptions(ground=step_edges([(1.0, 0.01)])),
         )
+
+
+def test_a_blind_2_cm_step_down_on_mujoco_walks_with_the_impact_servo_scaled_or_torso_first(walker, rhc):
+    """2 cm down 0.3 m into step 2, unknown to the controller, walked from the orbit as the suite walks it:
+    the landing on the lower block asks the impact servo for more than the motors' bound (the foot comes down
+    at about 1 m/s). Clipped one by one (the default servo), the torques leave the torso more than 1 rad/s
+    faster than eq. (7) puts it and the stance foot slips in step 3. Scaled into the bound, or holding the
+    torso first (lcw.engines.TorsoServo.saturation), the walk goes on past the steps after it, physical: the
+    stance foot within the friction cone (its normal force touches 0 for a tick in some steps, on level
+    ground too), |u| within the bound (the impacts' included); torso first, the torso rate after the step
+    down is within 0.6 rad/s of eq. (7)'s from the same pre-impact state."""
+    from lcw.engines import TorsoServo
+    from lcw.walks.orbit import walk_orbit
+
+    orbit = walk_orbit(rhc, walker)
+    length = orbit.speed * orbit.period
+    ground = step_edges([(2 * length + 0.3, -0.02)])
+    q0, dq0 = from_section(orbit.z)
+    runs = {}
+    for saturation in ("clip", "scale", "weighted"):
+        engine = MujocoEngine(MujocoSettings(impact_law=TorsoServo(saturation=saturation)))
+        runs[saturation] = engine.simulate(
+            walker,
+            rhc.build(walker),
+            q0,
+            dq0,
+            6,
+            SimulationOptions(mu=rhc.limits.mu, ground=ground),
+            None,
+            orbit.step_angle,
+        )
+
+    def off(run):  # the torso rate after the step down, less eq. (7)'s from the same pre-impact state
+        down = run.steps[2]
+        return down.dq_post[2] - walker.impact(down.q_pre, down.dq_pre).dq_plus[2]
+
+    clipped = runs.pop("clip")
+    assert clipped.status == "slipped" and len(clipped.steps) == 3, clipped.message
+    assert off(clipped) > 1.0
+    for res in runs.values():
+        assert res.status == "walking" and len(res.steps) == 6, res.message
+        assert [s.step_height for s in res.steps] == [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]
+        for s in res.steps:
+            assert s.max_friction_ratio <= rhc.limits.mu * (1 + 1e-6) and s.min_normal_force >= 0.0
+            assert np.max(s.max_abs_torque) <= rhc.limits.u_max * (1 + 1e-9)
+    assert off(runs["weighted"]) < 0.6 < off(clipped)
