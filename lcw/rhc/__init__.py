@@ -16,7 +16,7 @@
 """
 
 from lcw.rhc.command import SpeedCommandedRHC, SpeedRamp, SpeedSchedule
-from lcw.rhc.constraints import ContactRows, GuardRows, TorqueRows
+from lcw.rhc.constraints import ContactRows, GuardRows, LiftOffRows, TorqueRows
 from lcw.rhc.controller import RHCController
 from lcw.rhc.estimation import (
     DisturbanceObserver,
@@ -53,6 +53,7 @@ __all__ = [
     "GaussNewtonSettings",
     "GuardRows",
     "LeastSquaresQP",
+    "LiftOffRows",
     "LookAhead",
     "MeasuredState",
     "ImpactEstimator",

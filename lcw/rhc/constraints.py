@@ -4,8 +4,9 @@ step, and the physical check of a plan.
 The trust region and bounds of P (:class:`ParameterBox`) are always there. The terms of
 :attr:`lcw.rhc.RHCSettings.constraints`, each a frozen settings object that is also its own term (a
 :class:`ConstraintTerm`), add rows linearized at the constraint samples of the plan: the hip torques
-(:class:`TorqueRows`), the stance contact (:class:`ContactRows`) and the swing foot's approach to the ground
-(:class:`GuardRows`). The QP plans with the physical limits (:class:`lcw.model.PhysicalLimits`) less the
+(:class:`TorqueRows`), the stance contact (:class:`ContactRows`), the swing foot's approach to the ground
+(:class:`GuardRows`) and the trailing foot's lift-off at the planned impact (:class:`LiftOffRows`). The QP
+plans with the physical limits (:class:`lcw.model.PhysicalLimits`) less the
 terms' margins, which absorb linearization and sampling; each term also checks the nonlinear prediction
 against the limits themselves, and a plan is accepted only if every term finds it physical. Without
 terms the QP has the box only, and every plan that stands is physical.
@@ -22,6 +23,11 @@ import numpy as np
 from lcw.errors import ControllerError, check_fields
 from lcw.model.parameters import PhysicalLimits, WalkerParameters
 from lcw.planning.horizon import HorizonPrediction
+from lcw.planning.prediction import Prediction
+
+MAX_LIFT_OFF_MARGIN = 1.0
+"""The largest lift-off margin of :class:`LiftOffRows` (m/s): a trailing foot leaving the ground faster is no
+walking gait of lcw's walker (0.21 m/s on the designed orbit)."""
 
 LinearRows = tuple[np.ndarray, np.ndarray, float | np.ndarray, float | np.ndarray]
 """Linearized constraint rows (D, value at P, lower, upper): ``lower <= value + D (P' - P) <= upper``."""
@@ -280,6 +286,66 @@ class GuardRows:
     def violation(self, plan: HorizonPrediction, problem: RowContext) -> list[float]:
         """1 for an early crossing or a swing foot that does not come down."""
         return [1.0] if np.any(self.early_crossings(plan)) or not plan.end_rate > 0.0 else []
+
+
+@dataclass(frozen=True)
+class LiftOffRows:
+    """The trailing foot lifts off at the planned impact with a margin: its vertical velocity just after the
+    present step's planned impact (the impact map of eq. (7) and the relabeling (8)-(10) at the predicted
+    pre-impact state), ``v_y+ >= margin`` (one row, linearized in P); the check: ``v_y+ > 0`` at every impact
+    of the horizon.
+
+    The simulator ends a walk whose trailing foot does not leave the ground (``v_y+ <= 0``). The other rows
+    only ask for ``v_y+ > 0`` of the nonlinear prediction, so a plan may put the planned impact right at the
+    edge, and a touchdown on a plant other than the believed one then fails to lift off: with the plant's
+    torso at 7 kg and the model's at 10 kg, the default's last plan of step 1 predicted 0.022 m/s and the
+    trailing foot left at -0.028 m/s. The margin keeps the planned lift-off that far from the edge; on the
+    designed orbit ``v_y+`` is 0.21 m/s, so a margin below that leaves the orbit alone. With the new stance
+    foot pinned, ``v_y+ = r (sin q2+ dq2+ - sin q1+ dq1+)`` on the relabeled post-impact state, whose
+    derivative in P the prediction gives (:attr:`lcw.planning.Prediction.d_post`); the row's value is the
+    impact map's own.
+
+    Attributes:
+        margin: v_y+ >= margin at the planned impact (m/s), >= 0 and below :data:`MAX_LIFT_OFF_MARGIN`.
+    """
+
+    name: ClassVar[str] = "lift_off"
+
+    margin: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"margin": _margin(self.margin) and self.margin < MAX_LIFT_OFF_MARGIN})
+
+    def check(self, limits: PhysicalLimits) -> None:
+        """Nothing to fit: the physical limit is v_y+ > 0."""
+
+    def row_count(self, samples: int) -> int:
+        """One row, at the present step's planned impact."""
+        return 1
+
+    @staticmethod
+    def lift_off(step: Prediction, r: float) -> tuple[float, np.ndarray]:
+        """(v_y+ in m/s, its derivative in the prediction's directions) at the planned impact of ``step``
+        (not fallen), on legs of length ``r`` (m)."""
+        imp = step.impact
+        assert imp is not None  # a prediction that did not fall ends in its impact
+        q, dq = imp.q_plus, imp.dq_plus
+        s1, s2, c1, c2 = math.sin(q[0]), math.sin(q[1]), math.cos(q[0]), math.cos(q[1])
+        grad = r * np.array([-c1 * dq[0], c2 * dq[1], 0.0, -s1, s2, 0.0])
+        return float(imp.trailing_foot_velocity[1]), grad @ step.d_post
+
+    def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: RowContext) -> list[LinearRows]:
+        """Its linearized row at P (none for a plan that falls)."""
+        if plan.fell:
+            return []
+        value, grad = self.lift_off(plan.steps[0], problem.params.r)
+        D = np.zeros((1, P.shape[0]))
+        D[0, : grad.shape[0]] = grad
+        return [(D, np.array([value]), self.margin, math.inf)]
+
+    def violation(self, plan: HorizonPrediction, problem: RowContext) -> list[float]:
+        """1 for an impact of the horizon whose trailing foot does not lift off."""
+        return [1.0] if any(st.impact is None or not st.impact.lifts_off for st in plan.steps) else []
 
 
 PLAN_CONSTRAINTS: tuple[ConstraintTerm, ...] = (TorqueRows(), ContactRows(), GuardRows())

@@ -11,7 +11,7 @@ prediction, the tracking), one frozen settings object per slot, and four lists o
 - ``objective``: the objective terms besides the target (:class:`lcw.rhc.TorqueChange`,
   :class:`lcw.rhc.LookAhead`; :class:`lcw.rhc.terms.Objective`);
 - ``constraints``: the constraint terms (:class:`lcw.rhc.TorqueRows`, :class:`lcw.rhc.ContactRows`,
-  :class:`lcw.rhc.GuardRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
+  :class:`lcw.rhc.GuardRows`, :class:`lcw.rhc.LiftOffRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
 - ``estimators``: the model estimates, run in this order at each decision
   (:class:`lcw.rhc.DisturbanceObserver`, :class:`lcw.rhc.TorsoMassEstimator`, :class:`lcw.rhc.ModelEstimator`,
   :class:`lcw.rhc.ImpactEstimator`; :class:`lcw.rhc.estimation.ModelEstimate`);
@@ -38,7 +38,14 @@ from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.planning.prediction import PredictorSettings
 from lcw.planning.reference import ReferenceFamily
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
-from lcw.rhc.constraints import PLAN_CONSTRAINTS, ConstraintTerm, ContactRows, GuardRows, TorqueRows
+from lcw.rhc.constraints import (
+    PLAN_CONSTRAINTS,
+    ConstraintTerm,
+    ContactRows,
+    GuardRows,
+    LiftOffRows,
+    TorqueRows,
+)
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     ImpactEstimator,
@@ -164,7 +171,7 @@ own, a :class:`lcw.rhc.estimation.StateEstimator`, is welcome in ``state`` too).
 
 LISTS: dict[str, tuple[type, tuple[type, ...]]] = {
     "objective": (Objective, (TorqueChange, LookAhead)),
-    "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows)),
+    "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows, LiftOffRows)),
     "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator, ImpactEstimator)),
     "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue, OverdueStep)),
 }
