@@ -1,6 +1,7 @@
 """The lift-off rows of the decision problem (:class:`lcw.rhc.LiftOffRows`, lcw.rhc.constraints).
 
-Checks: range checks, and the part in a settings file and under ``--set``; the row's linearization in P
+Checks: range checks, and the part in a settings file and under ``--set``; the window of decisions it holds
+at; the row's linearization in P
 against central differences of the full nonlinear map (the horizon's prediction to the planned pre-impact
 state, then Pinocchio's impact map of eq. (7) with the relabeling (8)-(10)); the velocity it constrains
 against the simulator's own lift-off check on a walk (the trailing foot's velocity the simulator records
@@ -43,6 +44,9 @@ def test_the_margin_is_range_checked():
         with pytest.raises(ControllerError, match="LiftOffRows.margin"):
             LiftOffRows(margin=bad)  # type: ignore[arg-type]
     assert LiftOffRows(margin=0.0).margin == 0.0
+    for bad in (0.0, -1.0, math.nan, True):
+        with pytest.raises(ControllerError, match="LiftOffRows.window"):
+            LiftOffRows(window=bad)  # type: ignore[arg-type]
 
 
 def test_the_rows_are_a_part_of_settings_files_and_overrides(tmp_path):
@@ -85,6 +89,18 @@ def test_the_row_is_the_derivative_of_the_impact_of_the_prediction(walker, defau
     fd = np.array([(v_y(P + h * e) - v_y(P - h * e)) / (2 * h) for e in np.eye(n)])
     assert np.abs(fd).max() > 0.1  # the step end moves the lift-off: a real test of the derivative
     np.testing.assert_allclose(D[0], fd, rtol=1e-5, atol=1e-6)
+
+
+def test_the_row_holds_within_its_window_only(walker, default_gait):
+    """At a step's first decision the planned impact is the step time ahead: a shorter window leaves the
+    plan without the row, a longer one has it."""
+    problem = _first_problem(walker, default_gait, RHCSettings(constraints=ROWS), (0.03, 0.2))
+    P = np.zeros(problem.horizon.dimension)
+    plan = problem.predict(P)
+    eta = plan.references[0].eta
+    assert eta == pytest.approx(default_gait.step_time)
+    assert LiftOffRows(window=0.9 * eta).rows(plan, P, problem) == []
+    assert len(LiftOffRows(window=1.1 * eta).rows(plan, P, problem)) == 1
 
 
 def test_the_constrained_velocity_is_the_simulators(walker, default_gait):

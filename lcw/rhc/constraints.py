@@ -305,16 +305,29 @@ class LiftOffRows:
     derivative in P the prediction gives (:attr:`lcw.planning.Prediction.d_post`); the row's value is the
     impact map's own.
 
+    A plan made long before its impact is made again at every later decision; the impact that happens is
+    the last plans'. With ``window`` the row holds only at the decisions within that time of the planned
+    impact, and the earlier ones keep the step end free to move (a mid-step plan may pass through a low
+    lift-off on its way to another foot placement).
+
     Attributes:
         margin: v_y+ >= margin at the planned impact (m/s), >= 0 and below :data:`MAX_LIFT_OFF_MARGIN`.
+        window: the row holds at the decisions whose planned impact is at most this far ahead (s), > 0
+            (inf: at every decision).
     """
 
     name: ClassVar[str] = "lift_off"
 
     margin: float = 0.1
+    window: float = math.inf
 
     def __post_init__(self) -> None:
-        check_fields(self, {"margin": _margin(self.margin) and self.margin < MAX_LIFT_OFF_MARGIN})
+        window = self.window
+        checks = {
+            "margin": _margin(self.margin) and self.margin < MAX_LIFT_OFF_MARGIN,
+            "window": isinstance(window, (int, float)) and not isinstance(window, bool) and window > 0,
+        }
+        check_fields(self, checks)
 
     def check(self, limits: PhysicalLimits) -> None:
         """Nothing to fit: the physical limit is v_y+ > 0."""
@@ -335,8 +348,8 @@ class LiftOffRows:
         return float(imp.trailing_foot_velocity[1]), grad @ step.d_post
 
     def rows(self, plan: HorizonPrediction, P: np.ndarray, problem: RowContext) -> list[LinearRows]:
-        """Its linearized row at P (none for a plan that falls)."""
-        if plan.fell:
+        """Its linearized row at P (none for a plan that falls or whose impact is beyond the window)."""
+        if plan.fell or not plan.references[0].eta <= self.window:
             return []
         value, grad = self.lift_off(plan.steps[0], problem.params.r)
         D = np.zeros((1, P.shape[0]))
