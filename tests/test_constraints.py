@@ -6,13 +6,12 @@ against central differences of the full nonlinear map (the horizon's prediction 
 state, then Pinocchio's impact map of eq. (7) with the relabeling (8)-(10)); the velocity it constrains
 against the simulator's own lift-off check on a walk (the trailing foot's velocity the simulator records
 just after the impact, on the controller's own model); and a plant whose impact the rows change: with the
-plant's torso at 12.5 kg (the model's 10 kg) the default's trailing foot does not leave the ground at the
-first impact, with the rows it does.
+plant's torso at 12.5 kg (the model's 10 kg) the default without the rows does not lift its trailing foot
+off at the first impact, the default (with them) does.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -122,15 +121,17 @@ def test_the_constrained_velocity_is_the_simulators(walker, default_gait):
 
 
 def test_the_rows_lift_the_trailing_foot_of_a_heavier_plant(walker):
-    """The default on a plant with a 12.5 kg torso (its model's is 10 kg), from the orbit: its first impact
-    does not lift the trailing foot off; with the rows (margin 0.05 m/s) it does."""
+    """The default on a plant with a 12.5 kg torso (its model's is 10 kg), from the orbit: without the rows
+    its first impact does not lift the trailing foot off; with them (0.05 m/s at the last three decisions)
+    it does."""
     options = WalkOptions(
         steps=1, torso_offset=0.0, torso_rate=0.0, disturbances=Disturbances(plant_torso_mass=12.5)
     )
     default = RHCSettings.recommended()
-    lifted = dataclasses.replace(default, constraints=(*default.constraints, LiftOffRows(margin=0.05)))
-    before = run_walk(rhc_controller(default, walker), walker, options)
-    after = run_walk(rhc_controller(lifted, walker), walker, options)
+    assert default.part("lift_off") == LiftOffRows(margin=0.05, window=0.25)
+    without = with_overrides(default, ["lift_off=none"])
+    before = run_walk(rhc_controller(without, walker), walker, options)
+    after = run_walk(rhc_controller(default, walker), walker, options)
     assert before.result.status == "no_liftoff"
     assert before.result.impacts[0].trailing_foot_velocity[1] <= 0.0
     assert after.result.status == "walking"

@@ -298,9 +298,10 @@ class LiftOffRows:
     The simulator ends a walk whose trailing foot does not leave the ground (``v_y+ <= 0``). The other rows
     only ask for ``v_y+ > 0`` of the nonlinear prediction, so a plan may put the planned impact right at the
     edge, and a touchdown on a plant other than the believed one then fails to lift off: with the plant's
-    torso at 7 kg and the model's at 10 kg, the default's last plan of step 1 predicted 0.022 m/s and the
-    trailing foot left at -0.028 m/s. The margin keeps the planned lift-off that far from the edge; on the
-    designed orbit ``v_y+`` is 0.21 m/s, so a margin below that leaves the orbit alone. With the new stance
+    torso at 7 kg and the model's at 10 kg, the recommended settings' last plan of step 1 without this row
+    predicted 0.022 m/s and the trailing foot left at -0.028 m/s (docs/rhc.md). The margin keeps the
+    planned lift-off that far from the edge; on the designed orbit ``v_y+`` is 0.21 m/s, so a margin below
+    that leaves the orbit alone. With the new stance
     foot pinned, ``v_y+ = r (sin q2+ dq2+ - sin q1+ dq1+)`` on the relabeled post-impact state, whose
     derivative in P the prediction gives (:attr:`lcw.planning.Prediction.d_post`); the row's value is the
     impact map's own.

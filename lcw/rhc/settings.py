@@ -282,7 +282,8 @@ class RHCSettings:
         that lasts does to the torso (nothing on lcw's engine, whose impacts are instantaneous); planning from
         the predicted state with its learned bias; a torque-change weight of 0.3 (the paper's on the first
         decision of a speed change); violated rows softened by an exact penalty and a 0.01 rad swing-foot
-        clearance; and the supervisors: the on-plan stop, a longer or shorter step when no plan lands, the
+        clearance; at the last three decisions of a step, the trailing foot planned to lift off at 0.05 m/s or
+        more; and the supervisors: the on-plan stop, a longer or shorter step when no plan lands, the
         orbit's virtual constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or
         0.2 rad/s off their reference, and the posture held through a step that outlasts its plan by 8 ms."""
         return cls(
@@ -291,7 +292,12 @@ class RHCSettings:
                 TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
                 LookAhead(weight=1.0, transition_weight=0.0),
             ),
-            constraints=(TorqueRows(), ContactRows(), GuardRows(clearance=0.01)),
+            constraints=(
+                TorqueRows(),
+                ContactRows(),
+                GuardRows(clearance=0.01),
+                LiftOffRows(margin=0.05, window=0.25),
+            ),
             solver=GaussNewtonSettings(soft_rows=SoftRows(linear=1e3)),
             tracking=TrackingSettings(limits=TrackingLimits()),
             state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
