@@ -11,7 +11,7 @@ prediction, the tracking), one frozen settings object per slot, and four lists o
 - ``objective``: the objective terms besides the target (:class:`lcw.rhc.TorqueChange`,
   :class:`lcw.rhc.LookAhead`; :class:`lcw.rhc.terms.Objective`);
 - ``constraints``: the constraint terms (:class:`lcw.rhc.TorqueRows`, :class:`lcw.rhc.ContactRows`,
-  :class:`lcw.rhc.GuardRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
+  :class:`lcw.rhc.GuardRows`, :class:`lcw.rhc.LiftOffRows`; :class:`lcw.rhc.constraints.ConstraintTerm`);
 - ``estimators``: the model estimates, run in this order at each decision
   (:class:`lcw.rhc.DisturbanceObserver`, :class:`lcw.rhc.TorsoMassEstimator`, :class:`lcw.rhc.ModelEstimator`,
   :class:`lcw.rhc.ImpactEstimator`; :class:`lcw.rhc.estimation.ModelEstimate`);
@@ -38,7 +38,14 @@ from lcw.model.parameters import LIMITS, PhysicalLimits
 from lcw.planning.prediction import PredictorSettings
 from lcw.planning.reference import ReferenceFamily
 from lcw.planning.tracking import TrackingLimits, TrackingSettings
-from lcw.rhc.constraints import PLAN_CONSTRAINTS, ConstraintTerm, ContactRows, GuardRows, TorqueRows
+from lcw.rhc.constraints import (
+    PLAN_CONSTRAINTS,
+    ConstraintTerm,
+    ContactRows,
+    GuardRows,
+    LiftOffRows,
+    TorqueRows,
+)
 from lcw.rhc.estimation import (
     DisturbanceObserver,
     ImpactEstimator,
@@ -164,7 +171,7 @@ own, a :class:`lcw.rhc.estimation.StateEstimator`, is welcome in ``state`` too).
 
 LISTS: dict[str, tuple[type, tuple[type, ...]]] = {
     "objective": (Objective, (TorqueChange, LookAhead)),
-    "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows)),
+    "constraints": (ConstraintTerm, (TorqueRows, ContactRows, GuardRows, LiftOffRows)),
     "estimators": (ModelEstimate, (DisturbanceObserver, TorsoMassEstimator, ModelEstimator, ImpactEstimator)),
     "supervisors": (Supervisor, (OnPlan, EventTrigger, PlanCheck, StepExtension, PathRescue, OverdueStep)),
 }
@@ -275,7 +282,8 @@ class RHCSettings:
         that lasts does to the torso (nothing on lcw's engine, whose impacts are instantaneous); planning from
         the predicted state with its learned bias; a torque-change weight of 0.3 (the paper's on the first
         decision of a speed change); violated rows softened by an exact penalty and a 0.01 rad swing-foot
-        clearance; and the supervisors: the on-plan stop, a longer or shorter step when no plan lands, the
+        clearance; at the last three decisions of a step, the trailing foot planned to lift off at 0.05 m/s or
+        more; and the supervisors: the on-plan stop, a longer or shorter step when no plan lands, the
         orbit's virtual constraints for a step no plan saves, checked every 5 ms once the legs are 0.02 rad or
         0.2 rad/s off their reference, and the posture held through a step that outlasts its plan by 8 ms."""
         return cls(
@@ -284,7 +292,12 @@ class RHCSettings:
                 TorqueChange(weight=0.3, midstep_weight=0.3, transition_weight=1e-4),
                 LookAhead(weight=1.0, transition_weight=0.0),
             ),
-            constraints=(TorqueRows(), ContactRows(), GuardRows(clearance=0.01)),
+            constraints=(
+                TorqueRows(),
+                ContactRows(),
+                GuardRows(clearance=0.01),
+                LiftOffRows(margin=0.05, window=0.25),
+            ),
             solver=GaussNewtonSettings(soft_rows=SoftRows(linear=1e3)),
             tracking=TrackingSettings(limits=TrackingLimits()),
             state=PredictedState(gain=(0.0, 0.3), bias_rate=0.5),
