@@ -41,14 +41,14 @@ def known(*classes: type) -> None:
             continue
         KNOWN[cls.__name__] = cls
         for hint in typing.get_type_hints(cls).values():
-            known(*_classes(hint))
+            known(*dataclasses_of(hint))
 
 
-def _classes(hint: Any) -> list[type]:
+def dataclasses_of(hint: Any) -> list[type]:
     """The dataclasses an annotation names (in unions and tuples)."""
     if isinstance(hint, type):
         return [hint] if dataclasses.is_dataclass(hint) else []
-    return [c for arg in typing.get_args(hint) for c in _classes(arg)]
+    return [c for arg in typing.get_args(hint) for c in dataclasses_of(arg)]
 
 
 # ---------------------------------------------------------------------------------------- writing
@@ -229,7 +229,7 @@ def _table_class(hint: Any, value: dict[str, Any], ref: Any, source: str, path: 
         return object  # the table names its class
     if ref is not None and dataclasses.is_dataclass(ref):
         return type(ref)
-    options = _classes(hint)
+    options = dataclasses_of(hint)
     if len(options) == 1:
         return options[0]
     names = ", ".join(c.__name__ for c in options) or "a settings class"

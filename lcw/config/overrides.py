@@ -1,6 +1,12 @@
-"""Changes of a controller's settings by dotted path, ``"disturbance.rate=inf"``: the command-line option
-``--set PATH=VALUE`` of the scripts, for any settings made of frozen dataclasses (an RHC's
-:class:`lcw.rhc.RHCSettings`, the HZD's :class:`lcw.baselines.hzd.HZDGains`)."""
+"""Changes of settings by dotted path, ``"disturbance.rate=inf"``: the scripts' options ``--set PATH=VALUE``
+(a controller's settings: an RHC's :class:`lcw.rhc.RHCSettings`, the HZD's
+:class:`lcw.baselines.hzd.HZDGains`) and ``--engine-set PATH=VALUE`` (the MuJoCo engine's
+:class:`lcw.engines.MujocoSettings`), for any settings made of frozen dataclasses.
+
+A field that holds a part of one of several kinds takes the kind's name, ``horizon=TwoStepHorizon``: the kinds
+are the dataclasses of the field's annotation (``OneStepHorizon | TwoStepHorizon``) and those its metadata
+names under :data:`KINDS` (``field(metadata={"kinds": {"hold": HeldTorques, "servo": TorsoServo}})``, by short
+name and by class name), for a field annotated with a protocol. The part is then the kind's defaults."""
 
 from __future__ import annotations
 
@@ -11,27 +17,39 @@ from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
-from lcw.errors import ControllerError
+from lcw.config.codec import dataclasses_of
+from lcw.errors import ControllerError, LcwError
+
+KINDS = "kinds"
+"""The key of a field's metadata that names the kinds of part it may hold (a mapping: name -> dataclass)."""
 
 
-def with_overrides(settings: Any, overrides: Iterable[str]) -> Any:
+class _RefusedError(Exception):
+    """An override that cannot be applied (raised as the caller's error kind by :func:`with_overrides`)."""
+
+
+def with_overrides(settings: Any, overrides: Iterable[str], error: type[LcwError] = ControllerError) -> Any:
     """``settings`` with fields changed by ``"path=value"`` overrides, e.g. ``"disturbance.rate=inf"``,
     ``"torque_change.midstep_weight=1"``, ``"bumps.trust=0.1,0.3"``, ``"trigger=none"``: the path names
     fields of nested frozen dataclasses; the value is read by the type of the field (a number, an integer,
     true/false, a comma-separated tuple (nothing: the empty tuple, ``"extension.shorter="``), a word such
-    as ``prediction.backend=pinocchio``, none). Every changed object is validated again (its own range
-    checks). Raises :class:`lcw.errors.ControllerError` with the path on any problem."""
+    as ``prediction.backend=pinocchio``, none, the kind of a part (module doc), ``impact_law=hold``). Every
+    changed object is validated again (its own range checks). Raises ``error`` (default
+    :class:`lcw.errors.ControllerError`) with the path on any problem."""
     for text in overrides:
         path, sep, value = text.partition("=")
         if not sep or not path.strip():
-            raise ControllerError(f"override {text!r} is not PATH=VALUE (e.g. disturbance.rate=inf)")
-        settings = _set(settings, path.strip().split("."), value.strip(), path.strip())
+            raise error(f"override {text!r} is not PATH=VALUE (e.g. disturbance.rate=inf)")
+        try:
+            settings = _set(settings, path.strip().split("."), value.strip(), path.strip())
+        except _RefusedError as exc:
+            raise error(str(exc)) from None
     return settings
 
 
 def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
     if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
-        raise ControllerError(f"override {path!r}: {type(obj).__name__} has no fields to set")
+        raise _RefusedError(f"override {path!r}: {type(obj).__name__} has no fields to set")
     fields = {f.name: f for f in dataclasses.fields(obj)}
     name = names[0]
     if name not in fields:
@@ -39,7 +57,7 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
     current = getattr(obj, name)
     if len(names) > 1:
         if current is None:
-            raise ControllerError(
+            raise _RefusedError(
                 f"override {path!r}: {type(obj).__name__}.{name} is None here (this part is not in use); "
                 "choose a profile that has it"
             )
@@ -48,8 +66,8 @@ def _set(obj: Any, names: list[str], value: str, path: str) -> Any:
         new = _parse(value, current, fields[name], type(obj), path)
     try:
         return replace(obj, **{name: new})
-    except (ControllerError, ValueError, TypeError) as exc:
-        raise ControllerError(f"override {path!r}: {exc}") from None
+    except (LcwError, ValueError, TypeError) as exc:
+        raise _RefusedError(f"override {path!r}: {exc}") from None
 
 
 def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], value: str, path: str) -> Any:
@@ -69,14 +87,14 @@ def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], 
             elif value.lower() == "none":
                 del new[k]
             else:
-                raise ControllerError(
+                raise _RefusedError(
                     f"override {path!r}: the part {name} of {list_name} can be removed ({name}=none) or have "
                     f"its fields set ({name}.FIELD=VALUE)"
                 )
             try:
                 return replace(obj, **{list_name: tuple(new)})
-            except (ControllerError, ValueError, TypeError) as exc:
-                raise ControllerError(f"override {path!r}: {exc}") from None
+            except (LcwError, ValueError, TypeError) as exc:
+                raise _RefusedError(f"override {path!r}: {exc}") from None
     parts = [
         getattr(p, "name", type(p).__name__)
         for f in fields
@@ -85,9 +103,9 @@ def _set_part(obj: Any, fields: dict[str, dataclasses.Field], names: list[str], 
         if dataclasses.is_dataclass(p)
     ]
     listed = f"; its parts: {', '.join(parts)}" if parts else ""
-    raise ControllerError(
-        f"override {path!r}: {type(obj).__name__} has no field or part {name!r}; its fields: "
-        f"{', '.join(fields)}{listed}"
+    own = f"its fields: {', '.join(fields)}" if fields else "it has no fields"
+    raise _RefusedError(
+        f"override {path!r}: {type(obj).__name__} has no field or part {name!r}; {own}{listed}"
     )
 
 
@@ -99,11 +117,19 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
     if lowered == "none":
         if optional:
             return None
-        raise ControllerError(f"override {path!r}: this field cannot be none")
+        raise _RefusedError(f"override {path!r}: this field cannot be none")
     if dataclasses.is_dataclass(current) or (
         current is None and optional and not _scalar_hint(hints[field.name])
     ):
-        raise ControllerError(
+        kinds = _kinds(field, hints[field.name])
+        if text in kinds:
+            return kinds[text]()
+        if kinds:
+            raise _RefusedError(
+                f"override {path!r}: {text!r} is no kind of this part; its kinds: {', '.join(kinds)} (or set "
+                f"its fields, {path}.FIELD=VALUE)"
+            )
+        raise _RefusedError(
             f"override {path!r}: a part cannot be given as text; set its fields (e.g. {path}.FIELD=VALUE) or "
             "choose a profile that has it"
         )
@@ -122,10 +148,17 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
             return int(text)
         return _number(text, 0.0)
     except ValueError:
-        raise ControllerError(
+        raise _RefusedError(
             f"override {path!r}: "
             f"{text!r} is not a valid {type(current).__name__ if current is not None else 'number'}"
         ) from None
+
+
+def _kinds(field: dataclasses.Field, hint: Any) -> dict[str, type]:
+    """The kinds of part a field may hold, by name (module doc)."""
+    named = dict(field.metadata.get(KINDS, {}))
+    classes = [*named.values(), *dataclasses_of(hint)]
+    return {**named, **{c.__name__: c for c in classes}}
 
 
 def _scalar_hint(hint: Any) -> bool:

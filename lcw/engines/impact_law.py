@@ -231,4 +231,7 @@ class _Servo:
         return u
 
 
-__all__ = ["HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo", "bounded_torques"]
+IMPACT_LAWS: dict[str, type] = {"servo": TorsoServo, "hold": HeldTorques}
+"""lcw's impact laws by their short names (``--engine-set impact_law=hold``, ``sim_to_sim.py --impact``)."""
+
+__all__ = ["IMPACT_LAWS", "HeldTorques", "ImpactLaw", "ImpactPhase", "TorsoServo", "bounded_torques"]

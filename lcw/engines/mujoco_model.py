@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lcw.engines.impact_law import ImpactLaw, TorsoServo
+from lcw.engines.impact_law import IMPACT_LAWS, ImpactLaw, TorsoServo
 from lcw.errors import EngineError
 from lcw.kernels.telescope import clearance_retraction
 from lcw.model.ground import FLAT, Ground
@@ -138,7 +138,9 @@ class MujocoSettings:
         integrator: MuJoCo's integrator, one of :data:`INTEGRATORS`.
         retraction: the clearance the swing telescope keeps (:class:`SwingClearance`).
         impact_law: the hip torques while an impact lasts (:mod:`lcw.engines.impact_law`); default the
-            :class:`lcw.engines.TorsoServo` to the rigid impact map's post-impact state.
+            :class:`lcw.engines.TorsoServo` to the rigid impact map's post-impact state. On the command
+            line (``--engine-set``) one of :data:`lcw.engines.impact_law.IMPACT_LAWS` by name,
+            ``impact_law=hold``.
         rest_speed: the impact ends when the landing foot sinks slower than this (m/s), > 0 (and not before
             the impact law's ``min_duration``).
         max_slip: a stance foot that slides farther than this in one step ends the run as "slipped" (m), > 0.
@@ -159,7 +161,7 @@ class MujocoSettings:
     telescope_damping: float = 4e3
     integrator: str = "implicitfast"
     retraction: SwingClearance = field(default_factory=SwingClearance)
-    impact_law: ImpactLaw = field(default_factory=TorsoServo)
+    impact_law: ImpactLaw = field(default_factory=TorsoServo, metadata={"kinds": IMPACT_LAWS})
     rest_speed: float = 0.02
     max_slip: float = 0.05
     max_flight: float = 0.05
