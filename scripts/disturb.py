@@ -2,7 +2,7 @@
 """Disturbance rejection, controllers side by side: pushes, model error, slopes, sensor noise.
 
     python scripts/disturb.py --suite [--controller NAME ...] [--rows push slope mass noise mixture ...]
-                              [--engine lcw|mujoco [--control-rate HZ]]
+                              [--engine lcw|mujoco [--control-rate HZ] [--engine-set PATH=VALUE ...]]
                               [--steps N] [--noise-seeds N] [--push-times S ...] [--push-scan minimum]
                               [--resolution N_S] [--max-push N_S] [--unlimited]
                               [--json PATH] [--out DIR]
@@ -36,9 +36,11 @@ It prints the table (Markdown) with a summary line per controller (cases passed 
 envelopes phase by phase, each controller's failures, and the README's compact table, and draws
 out/disturb_suite.png (the envelopes over the phase, the HZD's dashed, and a pass/fail matrix).
 ``--engine mujoco`` runs every walk of the suite on MuJoCo (``--control-rate`` ticks per second, default
-1000): the same rows and cases, each disturbance applied by MuJoCo (a push as a force over 5 ms), every walk
-started from the controller's orbit and judged by the same rules; the tables, the figure and the JSON name the
-engine. Without ``--suite`` the walks run on lcw's engine only.
+1000; ``--engine-set PATH=VALUE``, repeatable, changes a field of its lcw.engines.MujocoSettings, e.g.
+``--engine-set impact_law.saturation=scale``): the same rows and cases, each disturbance applied by MuJoCo (a
+push as a force over 5 ms), every walk started from the controller's orbit and judged by the same rules; the
+tables, the figure, the sweep table's columns and the JSON name the engine and its settings. Without
+``--suite`` the walks run on lcw's engine only.
 Without ``--suite``:
 
 For each controller: its periodic orbit z*, then from z* (lcw.studies.disturbance_suite)
@@ -85,8 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     options = sweep_options(ap, args, args.out / "disturb.parquet")
     if args.suite:
         return comparison(ap, args, options)
-    if args.engine not in (None, "lcw") or args.control_rate is not None:
-        ap.error("--engine/--control-rate: only the comparison suite (--suite) runs on another engine")
+    if args.engine not in (None, "lcw") or args.control_rate is not None or args.engine_set:
+        ap.error("--engine/--control-rate/--engine-set: only the comparison suite (--suite) runs on MuJoCo")
     args.steps = args.steps or 15
     args.noise_seeds = args.noise_seeds or 1
 
@@ -179,7 +181,6 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     from lcw.errors import LcwError
     from lcw.model import load_walker
     from lcw.studies.comparison import (
-        SuiteEngine,
         column_label,
         nominal_text,
         nominal_walk,
@@ -196,8 +197,8 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
 
     t0 = time.perf_counter()
     source, results = args, None
-    if args.reduce is not None and (args.engine is not None or args.control_rate is not None):
-        ap.error("--engine/--control-rate: --reduce takes the engine that the suite's JSON ran on")
+    if args.reduce is not None and (args.engine or args.control_rate is not None or args.engine_set):
+        ap.error("--engine/--control-rate/--engine-set: --reduce takes the engine its suite's JSON ran on")
     if args.reduce is not None:
         try:
             data = json.loads(args.reduce.read_text())
@@ -210,11 +211,7 @@ def comparison(ap: argparse.ArgumentParser, args: argparse.Namespace, options: o
     names = tuple(dict.fromkeys(given or suite_controllers()))
     refs = [controller_ref(ap, args, name, check=False) for name in names]
     try:
-        engine = (
-            suite_engine(source)
-            if args.reduce is None
-            else SuiteEngine(getattr(source, "engine", None) or "lcw", getattr(source, "control_rate", None))
-        )
+        engine = suite_engine(source, check=args.reduce is None)
         settings = comparison_settings(source)
         if results is None:
             for ref in refs:

@@ -6,11 +6,14 @@ Walks ``--steps`` steps from the orbit (torso perturbed as in scripts/walk.py) o
 gap as a Markdown table (period, speed, peak torque, torso errors, impact duration, contact force, slip);
 then, unless ``--no-sweep``, walks on MuJoCo at each contact time constant (``solref``, s) and time step, and
 at each friction coefficient of ``--mus`` (the controller keeps its own), and prints how far it walked. Exit
-status 2 for bad options.
+status 2 for bad options. ``--engine-set PATH=VALUE`` (repeatable) changes any field of MuJoCo's settings
+(lcw.engines.MujocoSettings) for every walk on it; the sweeps then set their own time constant, time step and
+friction.
 
     python scripts/sim_to_sim.py --steps 30 --json out/sim_to_sim.json
     python scripts/sim_to_sim.py --timeconsts 0.005 0.01 0.02 --timesteps 0.0005 0.001 --mus 0.6
     python scripts/sim_to_sim.py --no-sweep --impact hold     # the last torques held through MuJoCo's impact
+    python scripts/sim_to_sim.py --no-sweep --engine-set impact_law.saturation=scale --engine-set mu=0.6
 """
 
 from __future__ import annotations
@@ -19,19 +22,22 @@ import argparse
 import sys
 from pathlib import Path
 
-from lcw.cli import add_controller_arguments, controller_names, controller_spec, number, writable, write_json
+from lcw.cli import (
+    add_controller_arguments,
+    add_engine_arguments,
+    controller_names,
+    controller_spec,
+    engine_from_args,
+    number,
+    writable,
+    write_json,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=number(int, 1, 1000), default=30, help="steps per walk")
-    p.add_argument(
-        "--control-rate",
-        type=number(float, 0.0, 1e5, low_open=True),
-        default=1000.0,
-        metavar="HZ",
-        help="MuJoCo control rate (Hz)",
-    )
+    add_engine_arguments(p, "MuJoCo")
     p.add_argument(
         "--timeconsts",
         type=number(float, 0.0, 1.0, low_open=True),
@@ -59,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--impact",
         choices=("servo", "hold"),
-        default="servo",
         help="hip torques during MuJoCo's impact: servo the torso to the rigid impact map's post-impact "
-        "state (default), or hold the last torques",
+        "state (default), or hold the last torques; the same as --engine-set impact_law=servo|hold, "
+        "before the --engine-set options",
     )
     p.add_argument("--no-sweep", action="store_true", help="only the gap at MuJoCo's defaults")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the results here")
@@ -70,15 +76,14 @@ def main(argv: list[str] | None = None) -> int:
     controller_names(p, args)
     if args.json is not None and not writable(args.json.parent):
         p.error(f"--json: cannot write to the directory {args.json.parent}")
-    from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
     from lcw.errors import LcwError
     from lcw.model import load_walker
     from lcw.studies.sim_to_sim import friction_sweep, friction_table, gap, gap_table, sweep, sweep_table
     from lcw.walks import WalkOptions
 
+    engine = engine_from_args(p, args, "mujoco", [f"impact_law={args.impact}"] if args.impact else [])
+    settings = engine.mujoco_settings()
     try:
-        law = TorsoServo() if args.impact == "servo" else HeldTorques()
-        settings = MujocoSettings(control_rate=args.control_rate, impact_law=law)
         options = WalkOptions(steps=args.steps)
     except LcwError as exc:
         p.error(str(exc))
@@ -88,9 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         rigid, mujoco = gap(spec, walker, options, settings)
         print(
             f"{spec.label}, {args.steps} steps from the orbit, torso perturbed by "
-            f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default contact "
-            f"settings, time step {settings.timestep * 1e3:g} ms, control at {settings.control_rate:g} Hz, "
-            f"impact law {law}\n"
+            f"({options.torso_offset} rad, {options.torso_rate} rad/s); MuJoCo at its default settings"
+            f"{''.join(f', {o}' for o in engine.overrides)}: time step {settings.timestep * 1e3:g} ms, "
+            f"control at {settings.control_rate:g} Hz, impact law {settings.impact_law}\n"
         )
         print(gap_table(rigid, mujoco, spec.limits.u_max), flush=True)
         print(f"\nMuJoCo: {mujoco.message}\n", flush=True)
@@ -126,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
             args.json,
             {
                 "controller": spec.name,
-                "impact_law": args.impact,
+                "impact_law": type(settings.impact_law).__name__,
+                "engine": engine.as_dict(),
                 "steps": args.steps,
                 "rigid": rigid.to_json(),
                 "mujoco": mujoco.to_json(),

@@ -14,6 +14,7 @@ Example::
     python scripts/walk.py --speed-schedule 0:0.6,8:1.0,16:0.8 --steps 24   # walking speed on command
     python scripts/walk.py --controller hzd --push hip:5:1:0.4 --slope-deg 1 --noise 1e-3 1e-2 --seed 3
     python scripts/walk.py --engine mujoco --steps 30 --control-rate 1000
+    python scripts/walk.py --engine mujoco --engine-set impact_law.saturation=scale --engine-set mu=0.6
 """
 
 from __future__ import annotations
@@ -27,10 +28,12 @@ from pathlib import Path
 from lcw.cli import (
     add_controller_arguments,
     add_disturbance_arguments,
+    add_engine_arguments,
     check_step_time,
     controller_names,
     controller_spec,
     disturbances_from_args,
+    engine_from_args,
     number,
     writable,
     write_controller_settings,
@@ -112,17 +115,10 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.ArgumentParser, 
         default="lcw",
         help='simulation engine: lcw\'s rigid simulator, or MuJoCo (pip install -e ".[mujoco]")',
     )
-    p.add_argument(
-        "--control-rate",
-        type=number(float, 0.0, 1e5, low_open=True),
-        default=None,
-        metavar="HZ",
-        help="MuJoCo engine: control ticks per second (default 1000)",
-    )
+    add_engine_arguments(p, "--engine mujoco")
     args = p.parse_args(argv)
     controller_names(p, args)
-    if args.control_rate is not None and args.engine != "mujoco":
-        p.error("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
+    args.engine_ref = engine_from_args(p, args, args.engine)
     for what, path in (
         ("--out", None if args.no_viz else args.out),
         ("--json", args.json and args.json.parent),
@@ -192,12 +188,7 @@ def main(argv: list[str] | None = None) -> int:
 
     disturbances = disturbances_from_args(parser, args)
     try:
-        engine = None
-        if args.engine == "mujoco":
-            from lcw.engines import MujocoEngine, MujocoSettings
-
-            rate = {} if args.control_rate is None else {"control_rate": args.control_rate}
-            engine = MujocoEngine(MujocoSettings(**rate))
+        engine = args.engine_ref.build()
         options = WalkOptions(
             steps=args.steps,
             torso_offset=args.torso_offset,
@@ -212,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     except LcwError as exc:
         parser.error(str(exc))
     print(
-        f"lcw walk on {args.engine}: {args.controller}, torso perturbation ({args.torso_offset:+.4f} rad, "
+        f"lcw walk on {args.engine_ref.label if args.engine_set else args.engine}: {args.controller}, "
+        f"torso perturbation ({args.torso_offset:+.4f} rad, "
         f"{args.torso_rate:+.4f} rad/s)",
         flush=True,
     )
@@ -277,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
     print(report.summary())
     written = []
     if args.json is not None:
-        write_json(args.json, report.to_json())
+        changed = {"engine_settings": args.engine_ref.as_dict()} if args.engine_set else {}
+        write_json(args.json, {**report.to_json(), **changed})
         written.append(str(args.json))
     if not args.no_viz:
         from lcw.visualization import render_run

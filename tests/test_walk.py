@@ -157,6 +157,76 @@ def test_walk_script_rejects_bad_options_cleanly(argv, message, capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
+        (
+            ["--engine-set", "impact_law.saturation=scale"],
+            "--engine-set impact_law.saturation=scale: only the MuJoCo engine has these settings "
+            "(add --engine mujoco)",
+        ),
+        (
+            ["--engine", "lcw", "--control-rate", "500"],
+            "--control-rate: only the MuJoCo engine has a control",
+        ),
+        (
+            ["--engine", "mujoco", "--engine-set", "wings=1"],
+            "--engine-set: override 'wings': MujocoSettings has no field or part 'wings'",
+        ),
+        (
+            ["--engine", "mujoco", "--engine-set", "impact_law.saturation=bogus"],
+            "override 'impact_law.saturation': TorsoServo.saturation must be one of clip, scale, weighted, "
+            "got 'bogus'",
+        ),
+        (
+            ["--engine", "mujoco", "--engine-set", "impact_law=zero"],
+            "override 'impact_law': 'zero' is no kind",
+        ),
+        (
+            ["--engine", "mujoco", "--engine-set", "mu=-1"],
+            "override 'mu': MujocoSettings.mu must be in (0.0, ",
+        ),
+        (["--engine", "mujoco", "--engine-set", "mu"], "override 'mu' is not PATH=VALUE"),
+        (
+            ["--engine", "mujoco", "--engine-set", "timestep=0.003"],
+            "override 'timestep': MujocoSettings: a control tick",
+        ),
+    ],
+)
+def test_walk_script_rejects_bad_engine_settings(argv, message, capsys):
+    """Before any design or walk: exit status 2, the option and the path named."""
+    assert_usage_error(_walk_script().main, ["--steps", "1", "--no-viz", *argv], message, capsys)
+
+
+def test_the_engine_settings_reach_the_engine():
+    """The engine walk.py's main builds (args.engine_ref.build()): --engine-set in order after
+    --control-rate, each a field of the MujocoEngine's settings; without them the defaults, and on lcw's
+    engine none (its own simulator)."""
+    from lcw.engines import HeldTorques, MujocoEngine, MujocoSettings, TorsoServo
+
+    walk = _walk_script()
+
+    def engine(*argv: str):
+        return walk.parse_args(["--no-viz", *argv])[1].engine_ref.build()
+
+    scaled = engine("--engine", "mujoco", "--engine-set", "impact_law.saturation=scale")
+    assert isinstance(scaled, MujocoEngine)
+    assert scaled.settings == MujocoSettings(impact_law=TorsoServo(saturation="scale"))
+    assert engine("--engine", "mujoco").settings == MujocoSettings()
+    assert engine("--engine", "lcw") is None
+    both = engine(
+        "--engine",
+        "mujoco",
+        "--control-rate",
+        "500",
+        "--engine-set",
+        "impact_law=hold",
+        "--engine-set",
+        "mu=0.6",
+    )
+    assert both.settings == MujocoSettings(control_rate=500.0, impact_law=HeldTorques(), mu=0.6)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
         (["--push", "knee:5:1:0.4"], "argument --push: 'knee:5:1:0.4': push point must be one of torso, hip"),
         (
             ["--push", "hip:5:1:0.85", "--controller", "hzd"],

@@ -8,6 +8,8 @@
   :mod:`lcw.cli.sweep_args`);
 - the disturbance options (:func:`add_disturbance_arguments`, :func:`disturbances_from_args`,
   :func:`check_step_time`, :mod:`lcw.cli.disturbance_args`);
+- the MuJoCo engine's options, ``--control-rate`` and ``--engine-set PATH=VALUE``
+  (:func:`add_engine_arguments`, :func:`engine_from_args`, :mod:`lcw.cli.engine_args`);
 - the output (:func:`write_json`, :func:`arguments_record`, :func:`writable`, :mod:`lcw.cli.output`);
 - the options of ``scripts/disturb.py``'s suites and the settings they make (:mod:`lcw.cli.suite_args`).
 
@@ -29,6 +31,7 @@ from lcw.cli.disturbance_args import (
     push_argument,
     random_push_argument,
 )
+from lcw.cli.engine_args import add_engine_arguments, engine_from_args, engine_of
 from lcw.cli.output import arguments_record, writable, write_json
 from lcw.cli.sweep_args import add_sweep_arguments, open_sweep, sweep_options
 
@@ -36,6 +39,7 @@ __all__ = [
     "add_controller_arguments",
     "controller_names",
     "add_disturbance_arguments",
+    "add_engine_arguments",
     "arguments_record",
     "add_sweep_arguments",
     "check_step_time",
@@ -43,6 +47,8 @@ __all__ = [
     "controller_spec",
     "write_controller_settings",
     "disturbances_from_args",
+    "engine_from_args",
+    "engine_of",
     "number",
     "open_sweep",
     "positive_float",

@@ -1,7 +1,7 @@
 """The options of ``scripts/disturb.py`` besides the controller and sweep options: those of each
 controller's disturbance suite (:mod:`lcw.studies.disturbance_suite`) and those of the comparison of the
 goals (``--suite``, :mod:`lcw.studies.comparison`), and the settings of either from the parsed options (the
-suite's engine, ``--engine`` and ``--control-rate``, :func:`suite_engine`)."""
+suite's engine, ``--engine``, ``--control-rate`` and ``--engine-set``, :func:`suite_engine`)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pathlib import Path
 
 from lcw.analysis.disturbances import PUSH_POINTS
 from lcw.cli.arguments import number, positive_float, positive_int
+from lcw.cli.engine_args import add_engine_arguments, engine_of
 from lcw.errors import EngineError
 from lcw.model.parameters import LIMITS
 from lcw.sim import SimulationOptions
@@ -55,12 +56,7 @@ def add_suite_arguments(parser: argparse.ArgumentParser) -> None:
         help="--suite: the engine every walk runs on, lcw's rigid simulator (the default) or MuJoCo "
         '(pip install -e ".[mujoco]"), which applies the same disturbances its own way',
     )
-    parser.add_argument(
-        "--control-rate",
-        type=number(float, 0.0, 1e5, low_open=True),
-        metavar="HZ",
-        help="--suite --engine mujoco: control ticks per second (default 1000)",
-    )
+    add_engine_arguments(parser, "--suite --engine mujoco")
     parser.add_argument("--scenario", choices=(*SCENARIOS, "all"), default="all")
     parser.add_argument("--json", type=Path, help="write all outcomes as JSON here")
     parser.add_argument(
@@ -158,25 +154,22 @@ def comparison_settings(source: argparse.Namespace) -> comparison.SuiteSettings:
     )
 
 
-def suite_engine(source: argparse.Namespace) -> SuiteEngine:
+def suite_engine(source: argparse.Namespace, check: bool = True) -> SuiteEngine:
     """The :class:`lcw.studies.suite_settings.SuiteEngine` of the parsed options (or of those a suite's JSON
     recorded, ``--reduce``; one without them ran on lcw's engine), checked before any case runs. Raises
-    :class:`lcw.errors.EngineError` naming the option: ``--control-rate`` without ``--engine mujoco``,
-    ``--integrator`` (lcw's simulator's) with it, a rate MuJoCo refuses, or MuJoCo not installed."""
+    :class:`lcw.errors.EngineError` naming the option: ``--control-rate`` or ``--engine-set`` without
+    ``--engine mujoco``, ``--integrator`` (lcw's simulator's) with it, a rate or an override MuJoCo refuses
+    (:func:`lcw.cli.engine_args.engine_of`), or (with ``check``) MuJoCo not installed."""
     name = getattr(source, "engine", None) or "lcw"
-    rate = getattr(source, "control_rate", None)
-    if rate is not None and name != "mujoco":
-        raise EngineError("--control-rate: only the MuJoCo engine has a control rate (add --engine mujoco)")
     if name == "mujoco" and getattr(source, "integrator", None) is not None:
         raise EngineError(
             "--integrator: it chooses lcw's simulator's integrator; the MuJoCo engine integrates with "
             "MuJoCo's own (leave --integrator out, or use --engine lcw)"
         )
-    try:
-        engine = SuiteEngine(name, rate)
-        engine.check()
-    except EngineError as exc:
-        raise EngineError(
-            f"--engine {name}{'' if rate is None else f' --control-rate {rate:g}'}: {exc}"
-        ) from None
+    engine = engine_of(name, source)
+    if check:
+        try:
+            engine.check()
+        except EngineError as exc:
+            raise EngineError(f"--engine {name}: {exc}") from None
     return engine

@@ -39,7 +39,7 @@ def with_overrides(settings: Any, overrides: Iterable[str], error: type[LcwError
     for text in overrides:
         path, sep, value = text.partition("=")
         if not sep or not path.strip():
-            raise error(f"override {text!r} is not PATH=VALUE (e.g. disturbance.rate=inf)")
+            raise error(f"override {text!r} is not PATH=VALUE (a dotted path to a field, =, its value)")
         try:
             settings = _set(settings, path.strip().split("."), value.strip(), path.strip())
         except _RefusedError as exc:

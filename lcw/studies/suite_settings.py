@@ -248,40 +248,55 @@ def _push_spec(p: object) -> bool:
 @dataclass(frozen=True)
 class SuiteEngine:
     """The engine every walk of a suite's case runs on (a field of the case: small, picklable, and in the
-    sweep table's columns): lcw's rigid simulator (:func:`lcw.sim.simulate`) or MuJoCo
-    (:class:`lcw.engines.MujocoEngine` with its default :class:`lcw.engines.MujocoSettings` but the control
-    rate). Each disturbance keeps its one description (:class:`lcw.analysis.disturbances.Disturbances`),
-    which the engine applies: on MuJoCo a push is a force over a short window
-    (:mod:`lcw.engines.mujoco_pushes`), a slope tilts gravity, a ground row's step is a box.
+    sweep table's columns), also what the scripts' engine options make (:mod:`lcw.cli.engine_args`): lcw's
+    rigid simulator (:func:`lcw.sim.simulate`) or MuJoCo (:class:`lcw.engines.MujocoEngine` with the default
+    :class:`lcw.engines.MujocoSettings` but the control rate and the overrides). Each disturbance keeps its
+    one description (:class:`lcw.analysis.disturbances.Disturbances`), which the engine applies: on MuJoCo a
+    push is a force over a short window (:mod:`lcw.engines.mujoco_pushes`), a slope tilts gravity, a ground
+    row's step is a box.
 
     Attributes:
         name: of :data:`ENGINES`.
         control_rate: MuJoCo's control ticks per second (Hz; None: MuJoCo's default, given here as the number
-            so that both spellings are the same case); lcw's engine has none.
+            so that both spellings are the same case; an override of ``control_rate`` sets it too); lcw's
+            engine has none.
+        overrides: changes of MuJoCo's settings by dotted path, applied in order after the control rate
+            (:func:`lcw.config.with_overrides`, the scripts' ``--engine-set``), e.g.
+            ``("impact_law.saturation=scale",)``; lcw's engine has none.
 
-    Raises :class:`lcw.errors.EngineError` for an unknown engine, a control rate on lcw's engine, or a rate
-    MuJoCo's settings refuse (a tick must be a whole number of MuJoCo steps)."""
+    Raises :class:`lcw.errors.EngineError` for an unknown engine, a control rate or overrides on lcw's
+    engine, or settings MuJoCo's settings refuse (the message names the override's path; a tick must be a
+    whole number of MuJoCo steps)."""
 
     name: str = "lcw"
     control_rate: float | None = None
+    overrides: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.name not in ENGINES:
             raise EngineError(f"the suite's engine must be one of {', '.join(ENGINES)}, got {self.name!r}")
+        if isinstance(self.overrides, str) or not all(isinstance(o, str) for o in self.overrides):
+            raise EngineError(f"the engine's overrides must be PATH=VALUE texts, got {self.overrides!r}")
+        object.__setattr__(self, "overrides", tuple(o.strip() for o in self.overrides))
         if self.name == "lcw":
             if self.control_rate is not None:
                 raise EngineError("only the MuJoCo engine has a control rate (lcw's simulator integrates)")
+            if self.overrides:
+                raise EngineError("only the MuJoCo engine has settings to override (lcw's has none here)")
             return
         rate = self.mujoco_settings().control_rate
         object.__setattr__(self, "control_rate", float(rate))
 
     def mujoco_settings(self) -> MujocoSettings:
-        """The :class:`lcw.engines.MujocoSettings` of a MuJoCo engine (the defaults but the control rate)."""
+        """The :class:`lcw.engines.MujocoSettings` of a MuJoCo engine (the defaults but the control rate and
+        the overrides)."""
+        from lcw.config import with_overrides
         from lcw.engines import MujocoSettings
 
-        if self.control_rate is None:
-            return MujocoSettings()
-        return MujocoSettings(control_rate=self.control_rate)
+        base = (
+            MujocoSettings() if self.control_rate is None else MujocoSettings(control_rate=self.control_rate)
+        )
+        return with_overrides(base, self.overrides, EngineError)
 
     def build(self) -> Engine | None:
         """The engine of :func:`lcw.walks.run_walk` and :mod:`lcw.analysis.recovery` (None: lcw's own)."""
@@ -301,17 +316,32 @@ class SuiteEngine:
 
     @property
     def label(self) -> str:
-        """E.g. "lcw", "mujoco (1000 Hz control)"."""
-        return self.name if self.control_rate is None else f"{self.name} ({self.control_rate:g} Hz control)"
+        """E.g. "lcw", "mujoco (1000 Hz control)", "mujoco (1000 Hz control, impact_law.saturation=scale)"."""
+        if self.control_rate is None:
+            return self.name
+        return f"{self.name} ({', '.join((f'{self.control_rate:g} Hz control', *self.overrides))})"
 
     def columns(self) -> dict:
-        """The case's columns in a sweep table."""
-        return {"engine": self.name, "control_rate_Hz": self.control_rate}
+        """The case's columns in a sweep table: ``engine``, ``control_rate_Hz``, and ``engine_overrides`` when
+        there are overrides (so that the cases on MuJoCo's defaults keep the keys they had without)."""
+        overrides = {"engine_overrides": list(self.overrides)} if self.overrides else {}
+        return {"engine": self.name, "control_rate_Hz": self.control_rate, **overrides}
 
     def as_dict(self) -> dict:
-        """JSON-ready: the name, the control rate and MuJoCo's settings in full (None on lcw's engine)."""
-        mj = None if self.name == "lcw" else _plain(dataclasses.asdict(self.mujoco_settings()))
-        return {"name": self.name, "control_rate_Hz": self.control_rate, "mujoco_settings": mj}
+        """JSON-ready: the name, the control rate, the overrides and MuJoCo's settings in full (None on lcw's
+        engine; the impact law's fields with its ``type``)."""
+        mj: dict | None = None
+        if self.name != "lcw":
+            settings = self.mujoco_settings()
+            mj = {k: _plain(v) for k, v in dataclasses.asdict(settings).items()}
+            law = mj["impact_law"] if isinstance(mj["impact_law"], dict) else {}
+            mj["impact_law"] = {"type": type(settings.impact_law).__name__, **law}
+        return {
+            "name": self.name,
+            "control_rate_Hz": self.control_rate,
+            "overrides": list(self.overrides),
+            "mujoco_settings": mj,
+        }
 
 
 def _plain(x: object) -> object:
