@@ -1,6 +1,7 @@
 """lcw.cli.suite_args: the options of scripts/disturb.py give the settings of its two studies, by default the
-studies' own defaults, and each option the field it names; --engine and --control-rate the suite's engine, and
-what the engine cannot run is refused before any walk (exit status 2)."""
+studies' own defaults, and each option the field it names; --engine, --control-rate and --engine-set the
+suite's engine (a field of each case, in its columns and the JSON), and what the engine cannot run is refused
+before any walk (exit status 2)."""
 
 from __future__ import annotations
 
@@ -96,11 +97,55 @@ def test_the_engine_options_give_the_suites_engine(monkeypatch):
     assert SuiteEngine().columns() == {"engine": "lcw", "control_rate_Hz": None}
 
 
+def _no() -> None:
+    """MuJoCo's check, standing in for the package (the options are what is tested)."""
+
+
+def test_the_engine_set_options_are_part_of_each_case(monkeypatch):
+    """--engine-set, in order, after --control-rate: the engine builds MuJoCo with them; a case with them
+    has other columns (so --resume tells it from one without), a case without them the columns it had; the
+    JSON records them, and --reduce reads back the same engine from the recorded options."""
+    monkeypatch.setattr(mujoco_model, "import_mujoco", _no)
+    from lcw.cli import arguments_record
+    from lcw.controllers import ControllerRef
+    from lcw.engines import HeldTorques, MujocoSettings, TorsoServo
+    from lcw.studies.comparison_cases import SuiteCase
+
+    args = _parse("--suite --engine mujoco --engine-set impact_law.saturation=scale".split())
+    engine = suite_engine(args)
+    assert engine == SuiteEngine("mujoco", 1000.0, ("impact_law.saturation=scale",))
+    assert engine.build().settings == MujocoSettings(impact_law=TorsoServo(saturation="scale"))
+    assert engine.columns() == {
+        "engine": "mujoco",
+        "control_rate_Hz": 1000.0,
+        "engine_overrides": ["impact_law.saturation=scale"],
+    }
+    assert engine.label == "mujoco (1000 Hz control, impact_law.saturation=scale)"
+    recorded = engine.as_dict()
+    assert recorded["overrides"] == ["impact_law.saturation=scale"]
+    assert recorded["mujoco_settings"]["impact_law"]["saturation"] == "scale"
+    assert recorded["mujoco_settings"]["impact_law"]["type"] == "TorsoServo"
+    reread = argparse.Namespace(**json.loads(json.dumps(arguments_record(args))))
+    assert suite_engine(reread, check=False) == engine
+    plain = suite_engine(_parse("--suite --engine mujoco".split()))
+    row = comparison.suite_rows(comparison.SuiteSettings(kinds=("slope",)), 10.0)[0]
+    cases = [SuiteCase(ControllerRef("rhc"), row, comparison.SuiteSettings(), e) for e in (plain, engine)]
+    without, with_ = (c.parameters() for c in cases)
+    assert "engine_overrides" not in without and with_["engine_overrides"] == ["impact_law.saturation=scale"]
+    assert {k: v for k, v in with_.items() if k != "engine_overrides"} == without
+    held = suite_engine(
+        _parse("--suite --engine mujoco --control-rate 500 --engine-set impact_law=hold".split())
+    )
+    assert held.mujoco_settings() == MujocoSettings(control_rate=500.0, impact_law=HeldTorques())
+
+
 @pytest.mark.parametrize(
     ("argv", "says"),
     [
         ("--suite --control-rate 500", "--control-rate: only the MuJoCo engine has a control rate"),
         ("--suite --engine lcw --control-rate 500", "--control-rate: only the MuJoCo engine"),
+        ("--suite --engine lcw --engine-set mu=1", "--engine-set mu=1: only the MuJoCo engine has these"),
+        ("--suite --engine mujoco --engine-set mu=0", "--engine-set: override 'mu': MujocoSettings.mu must"),
         ("--suite --engine mujoco --integrator scipy", "--integrator: it chooses lcw's simulator's"),
         ("--suite --engine mujoco --control-rate 300", "--engine mujoco --control-rate 300: MujocoSettings"),
     ],
@@ -126,9 +171,20 @@ def test_the_suite_on_mujoco_without_mujoco_is_refused(monkeypatch):
         ("--suite --control-rate 500", "--control-rate: only the MuJoCo engine has a control rate"),
         ("--suite --engine mujoco --integrator compiled", "--integrator"),
         ("--suite --engine mujoco --control-rate 300", "must be a whole number of MuJoCo steps"),
-        ("--engine mujoco", "--engine/--control-rate: only the comparison suite (--suite)"),
-        ("--control-rate 1000", "--engine/--control-rate: only the comparison suite (--suite)"),
-        ("--suite --reduce {json} --engine mujoco", "--reduce takes the engine that the suite's JSON ran on"),
+        ("--engine mujoco", "--engine/--control-rate/--engine-set: only the comparison suite (--suite)"),
+        ("--control-rate 1000", "--engine/--control-rate/--engine-set: only the comparison suite (--suite)"),
+        ("--engine-set mu=0.6", "--engine/--control-rate/--engine-set: only the comparison suite (--suite)"),
+        ("--suite --reduce {json} --engine mujoco", "--reduce takes the engine its suite's JSON ran on"),
+        ("--suite --reduce {json} --engine-set mu=0.6", "--reduce takes the engine its suite's JSON ran on"),
+        ("--suite --engine-set mu=0.6", "--engine-set mu=0.6: only the MuJoCo engine has these settings"),
+        (
+            "--suite --engine mujoco --engine-set wings=1",
+            "--engine-set: override 'wings': MujocoSettings has no",
+        ),
+        (
+            "--suite --engine mujoco --engine-set impact_law.saturation=bogus",
+            "--engine-set: override 'impact_law.saturation': TorsoServo.saturation must be one of",
+        ),
         ("--suite --engine mujoco", "--engine mujoco: no MuJoCo here"),
     ],
 )
@@ -139,8 +195,7 @@ def test_disturb_py_refuses_them_before_any_walk(argv, says, tmp_path, monkeypat
     def missing():
         raise EngineError("no MuJoCo here")
 
-    if argv == "--suite --engine mujoco":
-        monkeypatch.setattr(mujoco_model, "import_mujoco", missing)
+    monkeypatch.setattr(mujoco_model, "import_mujoco", missing if argv == "--suite --engine mujoco" else _no)
     suite = tmp_path / "s.json"
     suite.write_text(json.dumps({"settings": {}, "cases": []}))
     path = Path(__file__).resolve().parents[1] / "scripts" / "disturb.py"

@@ -160,23 +160,29 @@ def _script(name: str):
 
 
 def test_disturb_script_runs_a_tiny_suite_on_mujoco(tmp_path, capsys):
+    """With its engine settings: named in the tables, the sweep table's columns and the JSON, and taken back
+    from the JSON by the reduction."""
     module = _script("disturb")
     argv = "--suite --controller default --engine mujoco --control-rate 500 --rows push --points hip "
     argv += "--directions forward --push-times 0.4 --resolution 1 --max-push 1 --steps 2"
-    argv += f" --out {tmp_path} --json {tmp_path / 's.json'}"
+    argv += f" --engine-set impact_law.saturation=scale --out {tmp_path} --json {tmp_path / 's.json'}"
     assert module.main(argv.split()) == 0
     text = capsys.readouterr().out
-    assert "disturbance suite on mujoco (500 Hz control): 1 rows x 1 controllers = 1 cases" in text
-    assert "default undisturbed on mujoco (500 Hz control): walks 2 steps" in text
-    assert "| disturbance (engine: mujoco (500 Hz control)) | default |" in text
-    assert "| engine: mujoco (500 Hz control) | default |" in text
+    label = "mujoco (500 Hz control, impact_law.saturation=scale)"
+    assert f"disturbance suite on {label}: 1 rows x 1 controllers = 1 cases" in text
+    assert f"default undisturbed on {label}: walks 2 steps" in text
+    assert f"| disturbance (engine: {label}) | default |" in text
+    assert f"| engine: {label} | default |" in text
     data = json.loads((tmp_path / "s.json").read_text())
     assert data["engine"]["name"] == "mujoco" and data["engine"]["control_rate_Hz"] == 500.0
+    assert data["engine"]["overrides"] == ["impact_law.saturation=scale"]
     assert data["engine"]["mujoco_settings"]["control_rate"] == 500.0
-    assert data["table"]["engine"] == "mujoco (500 Hz control)" and data["cases"][0]["engine"] == "mujoco"
+    assert data["engine"]["mujoco_settings"]["impact_law"]["saturation"] == "scale"
+    assert data["table"]["engine"] == label and data["cases"][0]["engine"] == "mujoco"
     assert data["nominal"]["default"]["engine"] == "mujoco"
     (row,) = read_rows(tmp_path / "disturb.parquet")
     assert row["engine"] == "mujoco" and row["control_rate_Hz"] == 500.0
+    assert row["engine_overrides"] == ["impact_law.saturation=scale"]
     # the reduction alone takes the engine from the JSON
     assert module.main(["--suite", "--reduce", str(tmp_path / "s.json"), "--out", str(tmp_path)]) == 0
-    assert "| engine: mujoco (500 Hz control) | default |" in capsys.readouterr().out
+    assert f"| engine: {label} | default |" in capsys.readouterr().out
