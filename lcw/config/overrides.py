@@ -123,7 +123,10 @@ def _parse(text: str, current: Any, field: dataclasses.Field, owner: type, path:
     ):
         kinds = _kinds(field, hints[field.name])
         if text in kinds:
-            return kinds[text]()
+            try:
+                return kinds[text]()
+            except (LcwError, ValueError, TypeError) as exc:
+                raise _RefusedError(f"override {path!r}: {text} has no defaults: {exc}") from None
         if kinds:
             raise _RefusedError(
                 f"override {path!r}: {text!r} is no kind of this part; its kinds: {', '.join(kinds)} (or set "
