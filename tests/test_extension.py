@@ -60,14 +60,16 @@ def test_a_backward_push_that_leaves_no_landing_plan_lengthens_the_step(walker):
 
 def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(walker):
     """The default controller from its orbit onto an unknown 3 deg downhill slope (gravity tilted forward).
-    With every step lasting the orbit's 0.8 s the walker slips in step 1 (in step 0 without the lift-off
-    margin, :class:`lcw.rhc.LiftOffRows`). With the shorter step the decision at 0.40 s, whose plan misses
-    the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter (predicted
-    error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad
-    per decision, still lags the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and
-    the steps after them last the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the
-    post-impact state changes by at most 1e-3 from each step to the next over the last seven of 26 steps (the
-    suite's rule; measured 0.64 from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19)."""
+    With every step lasting the orbit's 0.8 s the walker falls in step 1 (the torso below the hip at 0.88 s;
+    without the lift-off margin, :class:`lcw.rhc.LiftOffRows`, it slips in step 0, and without the tracking's
+    contact-feasible torque it slips in step 1). With the shorter step the decision at 0.40 s, whose plan
+    misses the orbit by more than the extension's threshold of 0.3, previews the step 0.1 s shorter (predicted
+    error 0.011) and takes it; while the model estimate, at its rate of 0.0025 rad per decision, still lags
+    the slope (1.1 deg at the end of step 2), steps 1 and 2 are shortened too, and the steps after them last
+    the orbit's 0.8 s, within 150 N m (measured 144 N m). The walk settles: the post-impact state changes by
+    at most 1e-3 from each step to the next over the last seven of 26 steps (the suite's rule; measured 0.64
+    from step 3 to 4, 2.4e-3 from step 9 to 10, 8e-4 from step 18 to 19).
+    """
     from lcw.analysis.recovery import post_impact, run_slope
 
     def walk(steps):
@@ -75,7 +77,7 @@ def test_a_downhill_slope_that_tips_the_torso_forward_shortens_the_first_step(wa
 
     fixed, _ = _default_run(walker, ("extension.shorter=",), walk(2))
     out, ctl = _default_run(walker, (), walk(26))
-    assert fixed.status == "slipped" and fixed.steps_taken == 1
+    assert fixed.status == "fell" and fixed.steps_taken == 1
     assert ctl.settings.part("extension").shorter == (0.1,)
     assert out.status == "walking" and out.steps_taken == 26 and out.peak_torque <= 150.0
     durations = [s.duration for s in out.result.steps]
