@@ -149,7 +149,8 @@ class TorsoServo:
                 ok = ok and value >= 0.0
             if not ok:
                 low = "[0" if name == "min_duration" else f"({lo:g}"
-                raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}] {unit}, got {value!r} {unit}")
+                unit = f" {unit}" if unit else ""
+                raise EngineError(f"TorsoServo.{name} must be in {low}, {hi:g}]{unit}, got {value!r}{unit}")
         if self.phase not in PHASES:
             raise EngineError(f"TorsoServo.phase must be one of {', '.join(PHASES)}, got {self.phase!r}")
         if self.saturation not in SATURATIONS:
